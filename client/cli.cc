@@ -1,0 +1,156 @@
+#include "cli.h"
+
+#include <cstdio>
+#include <memory>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "covplan/mesh/mesh_io.h"
+#include "region_input.h"
+
+namespace covplan {
+namespace {
+
+// Every status code that means "the input was wrong" exits with 2; the rest with 1.
+int ExitCodeFor(const absl::Status& status) {
+  switch (status.code()) {
+    case absl::StatusCode::kInvalidArgument:
+    case absl::StatusCode::kNotFound:
+    case absl::StatusCode::kOutOfRange:
+      return kExitUsage;
+    default:
+      return kExitFailure;
+  }
+}
+
+int Fail(std::ostream& err, const absl::Status& status) {
+  err << "covplan: error: " << status.message() << "\n";
+  return ExitCodeFor(status);
+}
+
+nlohmann::json DistortionJson(const DistortionStats& d) {
+  return {{"mean", d.mean}, {"p95", d.p95}, {"max", d.max}, {"flipped", d.flipped}};
+}
+
+nlohmann::json MapSummaryJson(const std::string& input, const AnnulusMap& map) {
+  const MapStats& s = map.stats();
+  nlohmann::json stages = nlohmann::json::object();
+  for (const auto& [name, seconds] : s.stages) stages[name] = seconds;
+  return {
+      {"input", input},
+      {"modulus", s.modulus.value},
+      {"modulus_lower", s.modulus.lower},
+      {"modulus_upper", s.modulus.upper},
+      {"inner_radius", map.inner_radius()},
+      {"vertices", s.vertices},
+      {"triangles", s.triangles},
+      {"split_triangles", s.split_triangles},
+      {"cut_edges", s.cut_length},
+      {"flipped_triangles", s.distortion.flipped},
+      {"beltrami_mean", s.distortion.mean},
+      {"beltrami_p95", s.distortion.p95},
+      {"beltrami_max", s.distortion.max},
+      {"before_correction", DistortionJson(s.before_correction)},
+      {"seconds", s.seconds},
+      {"stages", stages},
+  };
+}
+
+void PrintMapSummary(std::ostream& out, const std::string& input, const AnnulusMap& map) {
+  const MapStats& s = map.stats();
+  char line[256];
+  out << "region      " << input << "\n";
+  std::snprintf(line, sizeof line, "mesh        %d vertices, %d triangles (%d boundary ears split)\n",
+                s.vertices, s.triangles, s.split_triangles);
+  out << line;
+  std::snprintf(line, sizeof line, "modulus     L* = %.10g   bracket [%.10g, %.10g]\n",
+                s.modulus.value, s.modulus.lower, s.modulus.upper);
+  out << line;
+  std::snprintf(line, sizeof line, "annulus     inner radius %.6g, outer radius 1\n", map.inner_radius());
+  out << line;
+  std::snprintf(line, sizeof line, "distortion  |mu| mean %.3g, p95 %.3g, max %.3g; flipped triangles %d\n",
+                s.distortion.mean, s.distortion.p95, s.distortion.max, s.distortion.flipped);
+  out << line;
+  std::snprintf(line, sizeof line, "time        %.3f s:", s.seconds);
+  out << line;
+  for (const auto& [name, seconds] : s.stages) {
+    std::snprintf(line, sizeof line, " %s %.3f", name.c_str(), seconds);
+    out << line;
+  }
+  out << "\n";
+}
+
+struct MapArgs {
+  std::string region;
+  int vertices = 20000;
+  bool json = false;
+  std::string export_mesh, export_map, save_map;
+};
+
+int RunMap(const MapArgs& args, std::ostream& out, std::ostream& err) {
+  absl::StatusOr<RegionInput> input = ReadRegionInput(args.region);
+  if (!input.ok()) return Fail(err, input.status());
+  MapOptions options;
+  options.mesh.target_vertices = args.vertices;
+  absl::StatusOr<AnnulusMap> map = MapRegionInput(*input, options);
+  if (!map.ok()) return Fail(err, map.status());
+  if (!args.export_mesh.empty()) {
+    const std::string off = FormatOff(map->WorldMesh(), "covplan mesh of " + args.region);
+    if (absl::Status s = WriteFile(args.export_mesh, off); !s.ok()) return Fail(err, s);
+  }
+  if (!args.export_map.empty()) {
+    const std::string comment = absl::StrCat("covplan annulus map of ", args.region,
+                                             "\nvertices are tau(mesh vertices); modulus ",
+                                             map->modulus(), ", inner radius ", map->inner_radius());
+    if (absl::Status s = WriteFile(args.export_map, FormatOff(map->AnnulusMesh(), comment)); !s.ok()) {
+      return Fail(err, s);
+    }
+  }
+  if (!args.save_map.empty()) {
+    if (absl::Status s = map->Save(args.save_map); !s.ok()) return Fail(err, s);
+  }
+  if (args.json) {
+    out << MapSummaryJson(args.region, *map).dump(2) << "\n";
+  } else {
+    PrintMapSummary(out, args.region, *map);
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  CLI::App app{"covplan: coverage plans for robot fleets in regions with an obstacle", "covplan"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "covplan 0.1.0");
+
+  MapArgs map_args;
+  CLI::App* map = app.add_subcommand("map", "Map a region conformally onto a round annulus");
+  map->add_option("REGION", map_args.region, "GeoJSON region (- for stdin) or an OFF/OBJ mesh")->required();
+  map->add_option("--vertices", map_args.vertices, "Target mesh vertex count (GeoJSON input)")
+      ->check(CLI::Range(16, 20000000));
+  map->add_flag("--json", map_args.json, "Print one JSON object");
+  map->add_option("--export-mesh", map_args.export_mesh, "Write the mesh (OFF, world coordinates)");
+  map->add_option("--export-map", map_args.export_map, "Write the mesh in annulus coordinates (OFF)");
+  map->add_option("--save-map", map_args.save_map, "Write the map in covplan's binary format");
+
+  if (args.size() > 1 && !args[1].empty() && args[1][0] != '-' && args[1] != "map") {
+    err << "covplan: error: unknown command '" << args[1] << "' (commands: map; run with --help)\n";
+    return kExitUsage;
+  }
+  std::vector<std::string> reversed(args.rbegin(), args.rend() - (args.empty() ? 0 : 1));
+  try {
+    app.parse(reversed);
+  } catch (const CLI::ParseError& e) {
+    // --help and --version arrive as "errors" with exit code 0; CLI11 prints the right page.
+    if (e.get_exit_code() == 0) return app.exit(e, out, err);
+    err << "covplan: error: " << e.what() << " (run with --help for usage)\n";
+    return kExitUsage;
+  }
+  if (map->parsed()) return RunMap(map_args, out, err);
+  return kExitUsage;
+}
+
+}  // namespace covplan

@@ -1,0 +1,31 @@
+# One library per module. Public headers expose std, Abseil status and Eigen types only; CGAL and
+# CHOLMOD stay in the .cc files.
+function(covplan_module name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
+  add_library(covplan_${name} ${ARG_SOURCES})
+  add_library(covplan::${name} ALIAS covplan_${name})
+  target_include_directories(covplan_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                             PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(covplan_${name} PUBLIC ${ARG_PUBLIC} PRIVATE ${ARG_PRIVATE})
+endfunction()
+
+covplan_module(geometry
+  SOURCES src/geometry/region.cc src/geometry/geojson.cc src/geometry/similarity.cc
+  PUBLIC Eigen3::Eigen absl::status absl::statusor
+  PRIVATE nlohmann_json::nlohmann_json CGAL::CGAL)
+
+covplan_module(mesh
+  SOURCES src/mesh/tri_mesh.cc src/mesh/mesh_io.cc src/mesh/mesher.cc src/mesh/point_locator.cc
+  PUBLIC covplan::geometry Eigen3::Eigen absl::status absl::statusor
+  PRIVATE CGAL::CGAL)
+
+covplan_module(linalg
+  SOURCES src/linalg/sparse_cholesky.cc
+  PUBLIC Eigen3::Eigen absl::status absl::statusor
+  PRIVATE covplan_cholmod::cholmod)
+
+covplan_module(conformal
+  SOURCES src/conformal/cotan_laplacian.cc src/conformal/beltrami.cc src/conformal/annulus_map.cc
+          src/conformal/map_io.cc
+  PUBLIC covplan::mesh covplan::geometry covplan::linalg Eigen3::Eigen absl::status absl::statusor
+  PRIVATE Threads::Threads)

@@ -1,0 +1,37 @@
+// The P1 finite-element stiffness (cotangent Laplacian) of a planar triangle mesh, in the per-face
+// form the conformal map needs: half-cotangent weights per corner, energies, and Dirichlet solves.
+//
+//   CotanWeights w = ComputeCotanWeights(V, F);
+//   double e = DirichletEnergy(w, F, u);          // = integral of |grad u|^2
+#ifndef COVPLAN_CONFORMAL_COTAN_LAPLACIAN_H_
+#define COVPLAN_CONFORMAL_COTAN_LAPLACIAN_H_
+
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+namespace covplan {
+
+// #F x 3: entry (f, k) is half the cotangent of the angle at corner k of face f, the weight of the
+// edge opposite that corner (between corners k+1 and k+2).
+using CotanWeights = Eigen::Matrix<double, Eigen::Dynamic, 3>;
+
+// V  #V x 2 vertex positions; F  #F x 3 counter-clockwise faces.
+CotanWeights ComputeCotanWeights(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F);
+
+// The #V x #V stiffness matrix K with u^T K u = integral of |grad u|^2 (symmetric, PSD).
+Eigen::SparseMatrix<double> StiffnessMatrix(const CotanWeights& w, const Eigen::MatrixX3i& F,
+                                            int num_vertices);
+
+// Integral of |grad u|^2 for the P1 function with vertex values u (#V).
+double DirichletEnergy(const CotanWeights& w, const Eigen::MatrixX3i& F, const Eigen::VectorXd& u);
+
+// Restriction of a #V x #V matrix to the rows and columns where `keep` is true, renumbered in
+// vertex order; `index` (#V) gets each kept vertex's new number, -1 for the others.
+Eigen::SparseMatrix<double> Restrict(const Eigen::SparseMatrix<double>& K,
+                                     const std::vector<char>& keep, std::vector<int>& index);
+
+}  // namespace covplan
+
+#endif  // COVPLAN_CONFORMAL_COTAN_LAPLACIAN_H_

@@ -1,0 +1,52 @@
+// Planar triangle meshes of annulus topology, the discrete form of a region that the conformal
+// map works on. AnalyzeAnnulus checks that a mesh is a manifold annulus and finds its two boundary
+// loops; SplitBoundaryTriangles removes triangles whose three vertices lie on one boundary loop
+// (ears at convex corners), which every map sending that loop to a line or circle would flatten.
+//
+//   absl::StatusOr<AnnulusTopology> topo = AnalyzeAnnulus(mesh);   // may reorient faces
+//   SplitBoundaryTriangles(mesh, *topo);
+#ifndef COVPLAN_MESH_TRI_MESH_H_
+#define COVPLAN_MESH_TRI_MESH_H_
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/statusor.h"
+
+namespace covplan {
+
+struct TriMesh {
+  Eigen::MatrixX2d V;  // #V x 2 vertex positions, metres
+  Eigen::MatrixX3i F;  // #F x 3 vertex indices, counter-clockwise once analysed
+};
+
+struct AnnulusTopology {
+  // Boundary loops as vertex cycles, each traversed with the region on its left: the inner loop
+  // (the obstacle) clockwise, the outer loop counter-clockwise.
+  std::vector<int> inner_loop;
+  std::vector<int> outer_loop;
+  // Per vertex: 0 interior, 1 on the inner loop, 2 on the outer loop.
+  std::vector<int> boundary_label;
+};
+
+enum BoundaryLabel { kInterior = 0, kInner = 1, kOuter = 2 };
+
+// Checks that `mesh` is a connected, consistently oriented, edge- and vertex-manifold triangle mesh
+// with exactly two boundary loops, no degenerate (repeated index or zero area), duplicate or
+// unused element, and no inverted triangle. Reorients all faces when they are all clockwise.
+// Errors are InvalidArgument naming the face, vertex or loop count at fault.
+absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh);
+
+// Splits each triangle whose three vertices lie on the same boundary loop: an ear (two boundary
+// edges) by the midpoint of its interior edge, which also splits the neighbour across that edge;
+// any other such triangle by its centroid. Updates `topology.boundary_label` for the new (interior)
+// vertices. Returns the number of triangles split.
+int SplitBoundaryTriangles(TriMesh& mesh, AnnulusTopology& topology);
+
+// Twice the signed area of face f (positive when counter-clockwise), square metres.
+double TwiceSignedArea(const TriMesh& mesh, int f);
+
+}  // namespace covplan
+
+#endif  // COVPLAN_MESH_TRI_MESH_H_

@@ -1,0 +1,453 @@
+#include "covplan/conformal/annulus_map.h"
+
+#include <chrono>
+#include <cmath>
+#include <future>
+#include <limits>
+#include <queue>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "conformal/map_state.h"
+#include "covplan/conformal/cotan_laplacian.h"
+
+namespace covplan {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+// Records the wall time of each stage and reports progress, which may cancel the build.
+class StageTimer {
+ public:
+  StageTimer(MapStats& stats, const MapOptions& options)
+      : stats_(stats), progress_(options.progress), start_(Clock::now()), last_(start_) {}
+
+  absl::Status Finish(const std::string& stage, double fraction) {
+    stats_.stages.emplace_back(stage, SecondsSince(last_));
+    last_ = Clock::now();
+    stats_.seconds = SecondsSince(start_);
+    if (progress_ && !progress_(stage, fraction)) {
+      return absl::CancelledError(absl::StrCat("map build cancelled after stage ", stage));
+    }
+    return absl::OkStatus();
+  }
+
+ private:
+  MapStats& stats_;
+  std::function<bool(std::string_view, double)> progress_;
+  Clock::time_point start_, last_;
+};
+
+// Vertex -> incident faces, in CSR form.
+struct VertexFaces {
+  std::vector<int> start, faces;
+  VertexFaces(const Eigen::MatrixX3i& F, int nv) : start(nv + 1, 0), faces(3 * F.rows()) {
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) ++start[F(f, k) + 1];
+    for (int v = 0; v < nv; ++v) start[v + 1] += start[v];
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) faces[fill[F(f, k)]++] = static_cast<int>(f);
+  }
+};
+
+int CornerOf(const Eigen::MatrixX3i& F, int f, int v) {
+  return F(f, 0) == v ? 0 : (F(f, 1) == v ? 1 : 2);
+}
+
+// Shortest mesh path (Dijkstra on edge lengths) from any obstacle vertex to the outer boundary:
+// returns p0 (on the obstacle), ..., pk (on the outer boundary).
+std::vector<int> ShortestCut(const TriMesh& mesh, const std::vector<int>& label,
+                             const VertexFaces& vf) {
+  const int nv = static_cast<int>(mesh.V.rows());
+  std::vector<double> dist(nv, std::numeric_limits<double>::infinity());
+  std::vector<int> parent(nv, -1);
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  for (int v = 0; v < nv; ++v) {
+    if (label[v] == kInner) {
+      dist[v] = 0;
+      queue.emplace(0.0, v);
+    }
+  }
+  int end = -1;
+  while (!queue.empty()) {
+    const auto [d, v] = queue.top();
+    queue.pop();
+    if (d > dist[v]) continue;
+    if (label[v] == kOuter) {
+      end = v;
+      break;
+    }
+    for (int i = vf.start[v]; i < vf.start[v + 1]; ++i) {
+      const int f = vf.faces[i];
+      for (int k = 0; k < 3; ++k) {
+        const int w = mesh.F(f, k);
+        const double nd = d + (mesh.V.row(w) - mesh.V.row(v)).norm();
+        if (nd < dist[w]) {
+          dist[w] = nd;
+          parent[w] = v;
+          queue.emplace(nd, w);
+        }
+      }
+    }
+  }
+  std::vector<int> path;
+  for (int v = end; v >= 0; v = parent[v]) path.push_back(v);
+  std::reverse(path.begin(), path.end());
+  return path;
+}
+
+// Marks the face corners that lie on the left of the directed cut p0 -> pk with shift -1, so that
+// y on those corners is y(vertex) - 1: y then increases counter-clockwise around the obstacle.
+Eigen::Matrix<int8_t, Eigen::Dynamic, 3> CutShifts(const TriMesh& mesh, const std::vector<int>& path,
+                                                   const VertexFaces& vf) {
+  const Eigen::MatrixX3i& F = mesh.F;
+  Eigen::Matrix<int8_t, Eigen::Dynamic, 3> shift =
+      Eigen::Matrix<int8_t, Eigen::Dynamic, 3>::Zero(F.rows(), 3);
+  auto next_of = [&](int f, int v) { return F(f, (CornerOf(F, f, v) + 1) % 3); };
+  auto prev_of = [&](int f, int v) { return F(f, (CornerOf(F, f, v) + 2) % 3); };
+  auto find_face = [&](int v, auto&& pred) {
+    for (int i = vf.start[v]; i < vf.start[v + 1]; ++i)
+      if (pred(vf.faces[i])) return vf.faces[i];
+    return -1;
+  };
+  const int k = static_cast<int>(path.size()) - 1;
+  for (int j = 0; j <= k; ++j) {
+    const int v = path[j];
+    const int degree = vf.start[v + 1] - vf.start[v];
+    if (j < k) {
+      // Counter-clockwise about v from the outgoing cut edge to the incoming one (or the boundary).
+      int f = find_face(v, [&](int g) { return next_of(g, v) == path[j + 1]; });
+      for (int steps = 0; f >= 0 && steps < degree; ++steps) {
+        shift(f, CornerOf(F, f, v)) = -1;
+        const int c = prev_of(f, v);
+        if (j > 0 && c == path[j - 1]) break;
+        f = find_face(v, [&](int g) { return next_of(g, v) == c; });
+      }
+    } else {
+      // Clockwise about the outer end from the last cut edge to the boundary.
+      int f = find_face(v, [&](int g) { return prev_of(g, v) == path[j - 1]; });
+      for (int steps = 0; f >= 0 && steps < degree; ++steps) {
+        shift(f, CornerOf(F, f, v)) = -1;
+        const int a = next_of(f, v);
+        f = find_face(v, [&](int g) { return prev_of(g, v) == a; });
+      }
+    }
+  }
+  return shift;
+}
+
+// Right-hand side -K_IB g_B of the Dirichlet problem on interior vertices, for each column of
+// the boundary data g (#V x c, read at boundary vertices only).
+Eigen::MatrixXd DirichletRhs(const CotanWeights& w, const Eigen::MatrixX3i& F,
+                             const std::vector<int>& interior_index, int n_interior,
+                             const Eigen::MatrixXd& g) {
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n_interior, g.cols());
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, (k + 1) % 3), b = F(f, (k + 2) % 3);
+      const int ia = interior_index[a], ib = interior_index[b];
+      // K_ab = -w: an interior row a gains +w g_b for each boundary neighbour b.
+      if (ia >= 0 && ib < 0) rhs.row(ia) += w(f, k) * g.row(b);
+      if (ib >= 0 && ia < 0) rhs.row(ib) += w(f, k) * g.row(a);
+    }
+  }
+  return rhs;
+}
+
+struct ConjugateResult {
+  Eigen::VectorXd y;  // per vertex, right side of the cut
+  double energy = 0;  // E2
+  absl::Status status;
+};
+
+// The conjugate problem: minimise the Dirichlet energy of y + shift over y (one vertex pinned).
+ConjugateResult SolveConjugate(const Eigen::SparseMatrix<double>& K, const CotanWeights& w,
+                               const Eigen::MatrixX3i& F,
+                               const Eigen::Matrix<int8_t, Eigen::Dynamic, 3>& shift, int pinned) {
+  const int nv = static_cast<int>(K.rows());
+  std::vector<char> keep(nv, 1);
+  keep[pinned] = 0;
+  std::vector<int> index;
+  const Eigen::SparseMatrix<double> A = Restrict(K, keep, index);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(nv - 1);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    if (shift.row(f).isZero()) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int ca = (k + 1) % 3, cb = (k + 2) % 3;
+      const double ds = shift(f, ca) - shift(f, cb);
+      // d/dy of w (y_a + s_a - y_b - s_b)^2 contributes 2 w ds at a and -2 w ds at b; halved.
+      if (index[F(f, ca)] >= 0) rhs[index[F(f, ca)]] -= w(f, k) * ds;
+      if (index[F(f, cb)] >= 0) rhs[index[F(f, cb)]] += w(f, k) * ds;
+    }
+  }
+  ConjugateResult result;
+  absl::StatusOr<SparseCholesky> chol = SparseCholesky::Factorize(A);
+  if (!chol.ok()) {
+    result.status = chol.status();
+    return result;
+  }
+  const Eigen::VectorXd sol = chol->Solve(rhs);
+  result.y = Eigen::VectorXd::Zero(nv);
+  for (int v = 0; v < nv; ++v)
+    if (index[v] >= 0) result.y[v] = sol[index[v]];
+  double energy = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int ca = (k + 1) % 3, cb = (k + 2) % 3;
+      const double d = result.y[F(f, ca)] + shift(f, ca) - result.y[F(f, cb)] - shift(f, cb);
+      energy += w(f, k) * d * d;
+    }
+  }
+  result.energy = energy;
+  return result;
+}
+
+Eigen::MatrixX2d RollIntoAnnulus(const Eigen::VectorXd& x, const Eigen::VectorXd& y, double L) {
+  Eigen::MatrixX2d W(x.size(), 2);
+  for (Eigen::Index v = 0; v < x.size(); ++v) {
+    const double r = std::exp(2 * M_PI * (x[v] - L));
+    W(v, 0) = r * std::cos(2 * M_PI * y[v]);
+    W(v, 1) = r * std::sin(2 * M_PI * y[v]);
+  }
+  return W;
+}
+
+double TotalSignedArea(const Eigen::MatrixX2d& W, const Eigen::MatrixX3i& F) {
+  double twice = 0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector2d a = W.row(F(f, 0)), b = W.row(F(f, 1)), c = W.row(F(f, 2));
+    twice += (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+  }
+  return 0.5 * twice;
+}
+
+absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity& frame,
+                                                  StageTimer& timer,
+                                                  std::unique_ptr<AnnulusMap::State> state);
+
+}  // namespace
+
+void AnnulusMap::State::BuildIndexes() {
+  inner_radius = std::exp(-2 * M_PI * stats.modulus.value);
+  source_locator = PointLocator(mesh.V, mesh.F);
+  annulus_locator = PointLocator(annulus, mesh.F);
+  // Boundary edges of the image are chords of the circles: points of Xi between a chord and its
+  // arc are snapped onto the chord's triangle. The gap is at most the largest sagitta.
+  double sagitta = 0;
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = mesh.F(f, k), b = mesh.F(f, (k + 1) % 3);
+      if (boundary_label[a] == kInterior || boundary_label[a] != boundary_label[b]) continue;
+      const double r = boundary_label[a] == kInner ? inner_radius : 1.0;
+      const double half = 0.5 * (annulus.row(a) - annulus.row(b)).norm();
+      sagitta = std::max(sagitta, r - std::sqrt(std::max(0.0, r * r - half * half)));
+    }
+  }
+  annulus_tolerance = 2 * sagitta + 1e-9;
+}
+
+AnnulusMap::AnnulusMap(std::unique_ptr<State> state) : state_(std::move(state)) {}
+AnnulusMap AnnulusMap::FromState(std::unique_ptr<State> state) { return AnnulusMap(std::move(state)); }
+AnnulusMap::AnnulusMap(AnnulusMap&&) noexcept = default;
+AnnulusMap& AnnulusMap::operator=(AnnulusMap&&) noexcept = default;
+AnnulusMap::~AnnulusMap() = default;
+
+absl::StatusOr<AnnulusMap> AnnulusMap::Build(const Region& region, const MapOptions& options) {
+  auto state = std::make_unique<State>();
+  StageTimer timer(state->stats, options);
+  const Similarity frame = CanonicalFrame(region);
+  const Region snapped = ToCanonical(region, frame);
+  std::vector<std::vector<Eigen::Vector2d>> rings(2);
+  for (int r = 0; r < 2; ++r) {
+    const Ring& ring = r == 0 ? snapped.outer : snapped.hole;
+    for (Eigen::Index i = 0; i < ring.rows(); ++i) rings[r].push_back(ring.row(i).transpose());
+  }
+  absl::StatusOr<Region> canonical = MakeRegion(rings);
+  if (!canonical.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "region has features smaller than 1e-12 of its size: ", canonical.status().message()));
+  }
+  if (absl::Status s = timer.Finish("canonicalize", 0.01); !s.ok()) return s;
+  absl::StatusOr<TriMesh> mesh = MeshRegion(*canonical, options.mesh);
+  if (!mesh.ok()) return mesh.status();
+  if (absl::Status s = timer.Finish("mesh", 0.3); !s.ok()) return s;
+  return BuildFromCanonicalMesh(*std::move(mesh), frame, timer, std::move(state));
+}
+
+absl::StatusOr<AnnulusMap> AnnulusMap::Build(const TriMesh& mesh, const MapOptions& options) {
+  auto state = std::make_unique<State>();
+  StageTimer timer(state->stats, options);
+  if (mesh.V.rows() < 3) return absl::InvalidArgumentError("mesh has fewer than 3 vertices");
+  if (!mesh.V.allFinite()) return absl::InvalidArgumentError("mesh has a non-finite vertex coordinate");
+  const Similarity frame = NormalizingFrame(mesh.V);
+  TriMesh canonical{frame.ApplyRows(mesh.V), mesh.F};
+  if (absl::Status s = timer.Finish("canonicalize", 0.01); !s.ok()) return s;
+  return BuildFromCanonicalMesh(std::move(canonical), frame, timer, std::move(state));
+}
+
+namespace {
+
+absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity& frame,
+                                                  StageTimer& t,
+                                                  std::unique_ptr<AnnulusMap::State> state) {
+  MapStats& stats = state->stats;
+  absl::StatusOr<AnnulusTopology> topo = AnalyzeAnnulus(mesh);
+  if (!topo.ok()) return topo.status();
+  stats.split_triangles = SplitBoundaryTriangles(mesh, *topo);
+  const int nv = static_cast<int>(mesh.V.rows());
+  stats.vertices = nv;
+  stats.triangles = static_cast<int>(mesh.F.rows());
+  if (absl::Status s = t.Finish("topology", 0.35); !s.ok()) return s;
+
+  const VertexFaces vf(mesh.F, nv);
+  const std::vector<int> path = ShortestCut(mesh, topo->boundary_label, vf);
+  if (path.size() < 2) return absl::InternalError("no path from the obstacle to the outer boundary");
+  stats.cut_length = static_cast<int>(path.size()) - 1;
+  state->cut_shift = CutShifts(mesh, path, vf);
+  if (absl::Status s = t.Finish("cut", 0.4); !s.ok()) return s;
+
+  const CotanWeights w = ComputeCotanWeights(mesh.V, mesh.F);
+  const Eigen::SparseMatrix<double> K = StiffnessMatrix(w, mesh.F, nv);
+  std::vector<char> interior(nv);
+  for (int v = 0; v < nv; ++v) interior[v] = topo->boundary_label[v] == kInterior;
+  const Eigen::SparseMatrix<double> K_ii = Restrict(K, interior, state->interior_index);
+  const int n_interior = static_cast<int>(K_ii.rows());
+  if (absl::Status s = t.Finish("assemble", 0.45); !s.ok()) return s;
+
+  // The conjugate problem runs on a second thread while this one solves the harmonic measure.
+  std::future<ConjugateResult> conjugate = std::async(std::launch::async, [&] {
+    return SolveConjugate(K, w, mesh.F, state->cut_shift, path.front());
+  });
+  absl::StatusOr<SparseCholesky> chol = SparseCholesky::Factorize(K_ii);
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(nv);
+  if (chol.ok()) {
+    Eigen::MatrixXd g(nv, 1);
+    for (int v = 0; v < nv; ++v) g(v, 0) = topo->boundary_label[v] == kOuter ? 1.0 : 0.0;
+    const Eigen::VectorXd u_i = chol->Solve(DirichletRhs(w, mesh.F, state->interior_index, n_interior, g));
+    for (int v = 0; v < nv; ++v) {
+      u[v] = state->interior_index[v] >= 0 ? u_i[state->interior_index[v]] : g(v, 0);
+    }
+  }
+  ConjugateResult conj = conjugate.get();
+  if (!chol.ok()) return absl::InternalError(absl::StrCat("harmonic solve: ", chol.status().message()));
+  if (!conj.status.ok()) return absl::InternalError(absl::StrCat("conjugate solve: ", conj.status.message()));
+  const double e1 = DirichletEnergy(w, mesh.F, u);
+  stats.modulus.lower = 1.0 / e1;
+  stats.modulus.upper = conj.energy;
+  stats.modulus.value = std::sqrt(stats.modulus.lower * stats.modulus.upper);
+  const double L = stats.modulus.value;
+  if (absl::Status s = t.Finish("harmonic_and_conjugate", 0.8); !s.ok()) return s;
+
+  // theta*: x in [0, L*]; the cut's obstacle end p0 at y = 1 on the right side, 0 on the left.
+  state->rect_x = L * u;
+  state->rect_y = conj.y.array() + (1.0 - conj.y[path.front()]);
+  const Eigen::MatrixX2d rolled = RollIntoAnnulus(state->rect_x, state->rect_y, L);
+  if (!(TotalSignedArea(rolled, mesh.F) > 0)) {
+    return absl::InternalError("annulus image has the wrong orientation");
+  }
+  stats.before_correction = SummarizeDistortion(mesh.V, rolled, mesh.F);
+
+  // varpi: boundary circles held, interior by the cotangent Laplace equation (see header).
+  Eigen::MatrixX2d corrected = rolled;
+  if (n_interior > 0) {
+    const Eigen::MatrixXd W_i = chol->Solve(DirichletRhs(w, mesh.F, state->interior_index, n_interior, rolled));
+    for (int v = 0; v < nv; ++v) {
+      if (state->interior_index[v] >= 0) corrected.row(v) = W_i.row(state->interior_index[v]);
+    }
+  }
+  const DistortionStats after = SummarizeDistortion(mesh.V, corrected, mesh.F);
+  // The correction can only be kept where it does not fold a triangle the rolled map did not.
+  if (after.flipped <= stats.before_correction.flipped) {
+    state->annulus = std::move(corrected);
+    stats.distortion = after;
+  } else {
+    state->annulus = rolled;
+    stats.distortion = stats.before_correction;
+  }
+  if (absl::Status s = t.Finish("correction", 0.9); !s.ok()) return s;
+
+  state->frame = frame;
+  state->boundary_label = topo->boundary_label;
+  state->mesh = std::move(mesh);
+  state->harmonic = std::make_unique<SparseCholesky>(*std::move(chol));
+  state->BuildIndexes();
+  if (absl::Status s = t.Finish("index", 1.0); !s.ok()) return s;
+  return AnnulusMap::FromState(std::move(state));
+}
+
+}  // namespace
+
+absl::StatusOr<Eigen::MatrixX2d> AnnulusMap::ToAnnulus(const Eigen::MatrixX2d& points) const {
+  const State& s = *state_;
+  Eigen::MatrixX2d out(points.rows(), 2);
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    const Eigen::Vector2d p = points.row(i).transpose();
+    const std::optional<Location> hit = s.source_locator.Locate(s.frame.Apply(p), 1e-9);
+    if (!hit) {
+      return absl::InvalidArgumentError(absl::StrCat("points[", i, "]: (", p.x(), ", ", p.y(),
+                                                     ") is outside the region"));
+    }
+    Eigen::Vector2d w = Eigen::Vector2d::Zero();
+    for (int k = 0; k < 3; ++k) w += hit->barycentric[k] * s.annulus.row(s.mesh.F(hit->face, k)).transpose();
+    out.row(i) = w.transpose();
+  }
+  return out;
+}
+
+absl::StatusOr<Eigen::MatrixX2d> AnnulusMap::ToWorld(const Eigen::MatrixX2d& points) const {
+  const State& s = *state_;
+  Eigen::MatrixX2d out(points.rows(), 2);
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    const Eigen::Vector2d w = points.row(i).transpose();
+    const double r = w.norm();
+    std::optional<Location> hit;
+    if (w.allFinite() && r >= s.inner_radius * (1 - 1e-9) && r <= 1 + 1e-9) {
+      hit = s.annulus_locator.Locate(w, s.annulus_tolerance);
+    }
+    if (!hit) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "points[", i, "]: (", w.x(), ", ", w.y(), ") is outside the annulus (|w| = ", r,
+          ", radii ", s.inner_radius, " to 1)"));
+    }
+    Eigen::Vector2d x = Eigen::Vector2d::Zero();
+    for (int k = 0; k < 3; ++k) x += hit->barycentric[k] * s.mesh.V.row(s.mesh.F(hit->face, k)).transpose();
+    out.row(i) = s.frame.ApplyInverse(x).transpose();
+  }
+  return out;
+}
+
+double AnnulusMap::modulus() const { return state_->stats.modulus.value; }
+double AnnulusMap::inner_radius() const { return state_->inner_radius; }
+const MapStats& AnnulusMap::stats() const { return state_->stats; }
+const Eigen::MatrixX2d& AnnulusMap::AnnulusVertices() const { return state_->annulus; }
+bool AnnulusMap::has_factorization() const { return state_->harmonic != nullptr; }
+
+TriMesh AnnulusMap::WorldMesh() const {
+  return TriMesh{state_->frame.ApplyInverseRows(state_->mesh.V), state_->mesh.F};
+}
+
+TriMesh AnnulusMap::AnnulusMesh() const { return TriMesh{state_->annulus, state_->mesh.F}; }
+
+Eigen::MatrixXd AnnulusMap::RectangleCorners() const {
+  const State& s = *state_;
+  Eigen::MatrixXd out(s.mesh.F.rows(), 6);
+  for (Eigen::Index f = 0; f < s.mesh.F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      out(f, 2 * k) = s.rect_x[s.mesh.F(f, k)];
+      out(f, 2 * k + 1) = s.rect_y[s.mesh.F(f, k)] + s.cut_shift(f, k);
+    }
+  }
+  return out;
+}
+
+absl::StatusOr<AnnulusMap> BuildAnnulusMap(const Region& region, const MapOptions& options) {
+  return AnnulusMap::Build(region, options);
+}
+
+}  // namespace covplan

@@ -1,0 +1,167 @@
+#include "covplan/mesh/mesher.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <list>
+#include <unordered_map>
+
+#include <CGAL/Constrained_Delaunay_triangulation_2.h>
+#include <CGAL/Delaunay_mesh_face_base_2.h>
+#include <CGAL/Delaunay_mesh_size_criteria_2.h>
+#include <CGAL/Delaunay_mesh_vertex_base_2.h>
+#include <CGAL/Delaunay_mesher_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+
+namespace covplan {
+namespace {
+
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Vb = CGAL::Delaunay_mesh_vertex_base_2<Kernel>;
+using Fb = CGAL::Delaunay_mesh_face_base_2<Kernel>;
+using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
+using Cdt = CGAL::Constrained_Delaunay_triangulation_2<Kernel, Tds, CGAL::Exact_predicates_tag>;
+using Criteria = CGAL::Delaunay_mesh_size_criteria_2<Cdt>;
+using Mesher = CGAL::Delaunay_mesher_2<Cdt, Criteria>;
+using Point = Kernel::Point_2;
+
+void InsertRing(Cdt& cdt, const Ring& ring) {
+  std::vector<Point> points;
+  points.reserve(ring.rows());
+  for (Eigen::Index i = 0; i < ring.rows(); ++i) points.emplace_back(ring(i, 0), ring(i, 1));
+  cdt.insert_constraint(points.begin(), points.end(), /*close=*/true);
+}
+
+// A point strictly inside the hole: the centroid of a face of the constrained triangulation of
+// the rings that lies inside the interior ring (faces never straddle a constraint).
+Point HoleSeed(const Cdt& cdt, const Ring& hole) {
+  for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
+    const Point c = CGAL::centroid(f->vertex(0)->point(), f->vertex(1)->point(), f->vertex(2)->point());
+    if (PointInRing(hole, Eigen::Vector2d(c.x(), c.y()))) return c;
+  }
+  return Point(hole(0, 0), hole(0, 1));  // unreachable for a valid region
+}
+
+// Longest-edge bound giving about `target` vertices: equilateral triangles of edge l number
+// 2N = A / (sqrt(3)/4 l^2); CGAL's bound caps the longest edge, so scale up by kEdgeRatio
+// (measured: refined meshes have mean edge about 1/kEdgeRatio of the bound).
+constexpr double kEdgeRatio = 1.48;
+
+double SizeBound(double area, double target) {
+  return kEdgeRatio * std::sqrt(2.0 * area / (std::sqrt(3.0) * target));
+}
+
+TriMesh Extract(const Cdt& cdt) {
+  std::unordered_map<Cdt::Vertex_handle, int> index;
+  std::vector<Eigen::RowVector2d> vertices;
+  std::vector<Eigen::RowVector3i> faces;
+  for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
+    if (!f->is_in_domain()) continue;
+    Eigen::RowVector3i t;
+    for (int k = 0; k < 3; ++k) {
+      auto [it, inserted] = index.try_emplace(f->vertex(k), static_cast<int>(vertices.size()));
+      if (inserted) vertices.emplace_back(f->vertex(k)->point().x(), f->vertex(k)->point().y());
+      t[k] = it->second;
+    }
+    faces.push_back(t);
+  }
+  TriMesh mesh;
+  mesh.V.resize(vertices.size(), 2);
+  for (size_t i = 0; i < vertices.size(); ++i) mesh.V.row(i) = vertices[i];
+  mesh.F.resize(faces.size(), 3);
+  for (size_t i = 0; i < faces.size(); ++i) mesh.F.row(i) = faces[i];
+  return mesh;
+}
+
+TriMesh Refine(const Region& region, double min_angle_degrees, double size_bound) {
+  Cdt cdt;
+  InsertRing(cdt, region.outer);
+  InsertRing(cdt, region.hole);
+  std::list<Point> seeds = {HoleSeed(cdt, region.hole)};
+  Mesher mesher(cdt);
+  mesher.set_seeds(seeds.begin(), seeds.end(), /*mark=*/false);
+  const double s = std::sin(min_angle_degrees * M_PI / 180.0);
+  mesher.set_criteria(Criteria(s * s, size_bound));
+  mesher.refine_mesh();
+  return Extract(cdt);
+}
+
+// Splits every triangle into four similar ones at its edge midpoints: angles are kept exactly and
+// boundary midpoints stay on the (straight) input edges.
+TriMesh Subdivide(const TriMesh& mesh) {
+  const int nv = static_cast<int>(mesh.V.rows());
+  struct Edge {
+    uint64_t key;
+    int face, corner;
+  };
+  std::vector<Edge> edges;
+  edges.reserve(3 * mesh.F.rows());
+  for (int f = 0; f < mesh.F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const uint64_t a = mesh.F(f, k), b = mesh.F(f, (k + 1) % 3);
+      edges.push_back({std::min(a, b) << 32 | std::max(a, b), f, k});
+    }
+  }
+  std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) { return x.key < y.key; });
+  Eigen::MatrixX3i mid(mesh.F.rows(), 3);  // midpoint vertex of edge k (corner k -> k+1)
+  std::vector<Eigen::RowVector2d> points;
+  for (size_t i = 0; i < edges.size(); ++i) {
+    if (i == 0 || edges[i].key != edges[i - 1].key) {
+      const int a = static_cast<int>(edges[i].key >> 32), b = static_cast<int>(edges[i].key & 0xffffffffu);
+      points.push_back(0.5 * (mesh.V.row(a) + mesh.V.row(b)));
+    }
+    mid(edges[i].face, edges[i].corner) = nv + static_cast<int>(points.size()) - 1;
+  }
+  TriMesh out;
+  out.V.resize(nv + points.size(), 2);
+  out.V.topRows(nv) = mesh.V;
+  for (size_t i = 0; i < points.size(); ++i) out.V.row(nv + i) = points[i];
+  out.F.resize(4 * mesh.F.rows(), 3);
+  for (int f = 0; f < mesh.F.rows(); ++f) {
+    const int a = mesh.F(f, 0), b = mesh.F(f, 1), c = mesh.F(f, 2);
+    const int ab = mid(f, 0), bc = mid(f, 1), ca = mid(f, 2);
+    out.F.row(4 * f) << a, ab, ca;
+    out.F.row(4 * f + 1) << ab, b, bc;
+    out.F.row(4 * f + 2) << ca, bc, c;
+    out.F.row(4 * f + 3) << ab, bc, ca;
+  }
+  return out;
+}
+
+// Above this many vertices, refinement is done at a quarter of the target and finished by one
+// midpoint subdivision: CGAL's insertion order is cache-unfriendly at that size (measured, square
+// frame at 1M vertices: 15.7 s direct, against about 1.5 s for 250k plus the subdivision).
+constexpr int kDirectRefinementLimit = 300000;
+
+}  // namespace
+
+absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& options) {
+  if (options.target_vertices < 16 || options.target_vertices > 20'000'000) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "vertices: ", options.target_vertices, " is outside the supported range 16..20000000"));
+  }
+  if (!(options.min_angle_degrees > 0 && options.min_angle_degrees <= 30)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("min_angle: ", options.min_angle_degrees, " degrees is outside (0, 30]"));
+  }
+  const double area = RegionArea(region);
+  const bool subdivide = options.target_vertices > kDirectRefinementLimit;
+  const double target = subdivide ? options.target_vertices / 4.0 : options.target_vertices;
+  double bound = SizeBound(area, target);
+  TriMesh mesh = Refine(region, options.min_angle_degrees, bound);
+  // One correction when the region's shape made the estimate far off (thin parts, many corners),
+  // unless the boundary alone already needs more vertices than asked for.
+  const double ratio = static_cast<double>(mesh.V.rows()) / target;
+  const int boundary = static_cast<int>(region.outer.rows() + region.hole.rows());
+  if ((ratio < 0.8 || ratio > 1.25) && boundary < 0.5 * target) {
+    bound *= std::sqrt(ratio);
+    mesh = Refine(region, options.min_angle_degrees, bound);
+  }
+  return subdivide ? Subdivide(mesh) : mesh;
+}
+
+}  // namespace covplan

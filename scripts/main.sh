@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# The README's main job at this stage: installs dependencies, builds, and maps the example region
+# (examples/yard.geojson) onto its annulus, printing the summary and writing the mesh, the annulus
+# image and the binary map under out/. Usage: bash scripts/main.sh [REGION] [covplan map options]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh
+bash scripts/build.sh
+region="${1:-examples/yard.geojson}"
+shift || true
+mkdir -p out
+./build/client/covplan map "$region" --export-mesh out/mesh.off --export-map out/annulus.off \
+  --save-map out/map.cvpmap "$@"
+echo "wrote out/mesh.off (mesh), out/annulus.off (its annulus image), out/map.cvpmap (binary map)"

@@ -1,0 +1,28 @@
+include(GoogleTest)
+
+add_library(covplan_testing STATIC testing/regions.cc)
+target_include_directories(covplan_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(covplan_testing PUBLIC covplan::conformal GTest::gtest)
+target_compile_definitions(covplan_testing PUBLIC
+  COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  COVPLAN_SHARED_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/../shared/reference")
+
+function(covplan_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE covplan_testing GTest::gtest_main ${ARG_LIBS})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+covplan_test(geometry_test SOURCES core/geometry/region_test.cc core/geometry/geojson_test.cc
+                                   core/geometry/similarity_test.cc)
+covplan_test(mesh_test SOURCES core/mesh/tri_mesh_test.cc core/mesh/mesh_io_test.cc
+                               core/mesh/mesher_test.cc core/mesh/point_locator_test.cc)
+covplan_test(linalg_test SOURCES core/linalg/sparse_cholesky_test.cc)
+covplan_test(conformal_test SOURCES core/conformal/annulus_map_test.cc
+                                    core/conformal/modulus_test.cc core/conformal/beltrami_test.cc
+                                    core/conformal/map_io_test.cc
+                    LIBS nlohmann_json::nlohmann_json)
+covplan_test(cli_test SOURCES client/cli_test.cc LIBS covplan_cli nlohmann_json::nlohmann_json)
+target_compile_definitions(cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covplan>")
+add_dependencies(cli_test covplan)

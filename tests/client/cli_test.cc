@@ -1,0 +1,134 @@
+#include "cli.h"
+
+#include <cstdlib>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "covplan/conformal/annulus_map.h"
+#include "covplan/mesh/mesh_io.h"
+#include "testing/regions.h"
+
+namespace covplan {
+namespace {
+
+struct CliRun {
+  int code;
+  std::string out, err;
+};
+
+CliRun Cli(std::vector<std::string> args) {
+  args.insert(args.begin(), "covplan");
+  std::ostringstream out, err;
+  const int code = RunCli(args, out, err);
+  return {code, out.str(), err.str()};
+}
+
+std::string Yard() { return std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson"; }
+
+std::string WriteTemp(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  EXPECT_TRUE(WriteFile(path, text).ok());
+  return path;
+}
+
+TEST(CliMap, PrintsTheJsonContract) {
+  const CliRun run = Cli({"map", Yard(), "--vertices", "3000", "--json"});
+  ASSERT_EQ(run.code, kExitOk) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  for (const char* key : {"modulus", "modulus_lower", "modulus_upper", "vertices", "triangles",
+                          "flipped_triangles", "beltrami_mean", "beltrami_p95", "beltrami_max",
+                          "seconds", "stages"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_LE(j["modulus_lower"].get<double>(), j["modulus"].get<double>());
+  EXPECT_LE(j["modulus"].get<double>(), j["modulus_upper"].get<double>());
+  EXPECT_EQ(j["flipped_triangles"], 0);
+  EXPECT_GT(j["vertices"].get<int>(), 2000);
+  EXPECT_TRUE(j["stages"].contains("mesh"));
+  EXPECT_GT(j["seconds"].get<double>(), 0);
+}
+
+TEST(CliMap, PrintsAHumanSummary) {
+  const CliRun run = Cli({"map", Yard(), "--vertices", "2000"});
+  ASSERT_EQ(run.code, kExitOk) << run.err;
+  EXPECT_NE(run.out.find("modulus     L* = "), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("flipped triangles 0"), std::string::npos) << run.out;
+}
+
+TEST(CliMap, BadInputExitsWithTwoAndOneLineNamingTheProblem) {
+  const std::string no_hole = WriteTemp("no_hole.geojson", R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,1]]]})");
+  const std::string garbage = WriteTemp("garbage.geojson", "{]");
+  const std::string quad = WriteTemp("quad.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"map", no_hole}, "polygon has no hole"},
+      {{"map", garbage}, "not valid JSON"},
+      {{"map", quad}, "only triangles are supported"},
+      {{"map", "/nonexistent/region.geojson"}, "cannot open file"},
+      {{"map", Yard(), "--vertices", "5"}, "--vertices"},
+      {{"map"}, "REGION"},
+      {{"frobnicate"}, "frobnicate"},
+  };
+  for (const auto& [args, needle] : cases) {
+    const CliRun run = Cli(args);
+    EXPECT_EQ(run.code, kExitUsage) << args.back();
+    EXPECT_NE(run.err.find(needle), std::string::npos) << run.err;
+    EXPECT_EQ(std::count(run.err.begin(), run.err.end(), '\n'), 1) << run.err;
+    EXPECT_TRUE(run.out.empty());
+  }
+}
+
+TEST(CliMap, ExportedMeshAndMapRoundTripThroughOffImport) {
+  const std::string mesh_path = ::testing::TempDir() + "/yard_mesh.off";
+  const std::string map_path = ::testing::TempDir() + "/yard_map.off";
+  const CliRun run = Cli({"map", Yard(), "--vertices", "3000", "--json", "--export-mesh", mesh_path,
+                       "--export-map", map_path});
+  ASSERT_EQ(run.code, kExitOk) << run.err;
+  const nlohmann::json first = nlohmann::json::parse(run.out);
+
+  absl::StatusOr<TriMesh> mesh = ReadMeshFile(mesh_path);
+  ASSERT_TRUE(mesh.ok()) << mesh.status();
+  EXPECT_EQ(mesh->V.rows(), first["vertices"].get<int>());
+  EXPECT_EQ(mesh->F.rows(), first["triangles"].get<int>());
+  // Mapping the exported mesh as it is reproduces the modulus (same mesh, same equations).
+  const CliRun again = Cli({"map", mesh_path, "--json"});
+  ASSERT_EQ(again.code, kExitOk) << again.err;
+  const nlohmann::json second = nlohmann::json::parse(again.out);
+  EXPECT_EQ(second["vertices"], first["vertices"]);
+  EXPECT_NEAR(second["modulus"].get<double>(), first["modulus"].get<double>(), 1e-10);
+
+  absl::StatusOr<TriMesh> image = ReadMeshFile(map_path);
+  ASSERT_TRUE(image.ok()) << image.status();
+  EXPECT_EQ(image->F, mesh->F);
+  const double r0 = first["inner_radius"].get<double>();
+  for (Eigen::Index v = 0; v < image->V.rows(); ++v) {
+    EXPECT_GE(image->V.row(v).norm(), r0 * (1 - 1e-12));
+    EXPECT_LE(image->V.row(v).norm(), 1 + 1e-12);
+  }
+  // The image is itself an annulus mesh whose modulus is the map's (conformal invariance).
+  const CliRun image_run = Cli({"map", map_path, "--json"});
+  ASSERT_EQ(image_run.code, kExitOk) << image_run.err;
+  EXPECT_NEAR(nlohmann::json::parse(image_run.out)["modulus"].get<double>(), first["modulus"].get<double>(),
+              5e-3 * first["modulus"].get<double>());
+}
+
+TEST(CliMap, SavesTheBinaryMap) {
+  const std::string path = ::testing::TempDir() + "/yard.cvpmap";
+  ASSERT_EQ(Cli({"map", Yard(), "--vertices", "2000", "--save-map", path}).code, kExitOk);
+  absl::StatusOr<AnnulusMap> map = AnnulusMap::Load(path);
+  ASSERT_TRUE(map.ok()) << map.status();
+  EXPECT_GT(map->modulus(), 0);
+}
+
+TEST(CliBinary, ExitCodesFromTheRealExecutable) {
+  const std::string bin = COVPLAN_CLI_PATH;
+  EXPECT_EQ(WEXITSTATUS(std::system((bin + " --help > /dev/null").c_str())), 0);
+  EXPECT_EQ(WEXITSTATUS(std::system((bin + " map --help > /dev/null").c_str())), 0);
+  EXPECT_EQ(WEXITSTATUS(std::system((bin + " map /nonexistent.geojson 2> /dev/null").c_str())), 2);
+  EXPECT_EQ(WEXITSTATUS(std::system((bin + " map " + Yard() + " --vertices 1500 --json > /dev/null").c_str())), 0);
+  EXPECT_EQ(WEXITSTATUS(std::system(("cat " + Yard() + " | " + bin + " map - --vertices 1500 > /dev/null").c_str())), 0);
+}
+
+}  // namespace
+}  // namespace covplan

@@ -1,0 +1,126 @@
+#include "testing/regions.h"
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+#include <stdexcept>
+
+#include "covplan/geometry/geojson.h"
+#include "covplan/mesh/mesh_io.h"
+
+namespace covplan::testing {
+
+Points CirclePoints(const Eigen::Vector2d& c, double r, int n) {
+  Points p;
+  for (int i = 0; i < n; ++i) {
+    const double t = 2 * M_PI * i / n;
+    p.push_back(c + r * Eigen::Vector2d(std::cos(t), std::sin(t)));
+  }
+  return p;
+}
+
+Points SquarePoints(double h) { return {{-h, -h}, {h, -h}, {h, h}, {-h, h}}; }
+
+Region MustRegion(const std::vector<Points>& rings) {
+  absl::StatusOr<Region> region = MakeRegion(rings);
+  if (!region.ok()) throw std::runtime_error(std::string(region.status().message()));
+  return *region;
+}
+
+Region CircleRegion(double R, double r, double d, int n_outer, int n_inner) {
+  return MustRegion({CirclePoints({0, 0}, R, n_outer), CirclePoints({d, 0}, r, n_inner)});
+}
+
+Region SquareFrame(double inner_half) { return MustRegion({SquarePoints(1.0), SquarePoints(inner_half)}); }
+
+double ConcentricModulus(double R, double r) { return std::log(R / r) / (2 * M_PI); }
+
+double EccentricModulus(double R, double r, double d) {
+  return std::acosh((R * R + r * r - d * d) / (2 * R * r)) / (2 * M_PI);
+}
+
+TriMesh StructuredAnnulus(double R, double r, int rings, int sectors) {
+  TriMesh mesh;
+  mesh.V.resize((rings + 1) * sectors, 2);
+  for (int i = 0; i <= rings; ++i) {
+    // Geometric radii keep the cells square-ish, as the conformal image of a grid would be.
+    const double rho = r * std::pow(R / r, static_cast<double>(i) / rings);
+    for (int j = 0; j < sectors; ++j) {
+      const double t = 2 * M_PI * j / sectors;
+      mesh.V.row(i * sectors + j) << rho * std::cos(t), rho * std::sin(t);
+    }
+  }
+  mesh.F.resize(2 * rings * sectors, 3);
+  int f = 0;
+  for (int i = 0; i < rings; ++i) {
+    for (int j = 0; j < sectors; ++j) {
+      const int a = i * sectors + j, b = i * sectors + (j + 1) % sectors;
+      const int c = (i + 1) * sectors + j, d = (i + 1) * sectors + (j + 1) % sectors;
+      mesh.F.row(f++) << a, c, b;
+      mesh.F.row(f++) << b, c, d;
+    }
+  }
+  return mesh;
+}
+
+Region Yard() {
+  absl::StatusOr<std::string> text = ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson");
+  if (!text.ok()) throw std::runtime_error("examples/yard.geojson missing");
+  absl::StatusOr<Region> region = ParseGeoJsonRegion(*text);
+  if (!region.ok()) throw std::runtime_error(std::string(region.status().message()));
+  return *region;
+}
+
+std::vector<std::pair<std::string, Region>> Corpus() {
+  std::vector<std::pair<std::string, Region>> corpus;
+  corpus.emplace_back("yard", Yard());
+  corpus.emplace_back("square-frame", SquareFrame(0.5));
+  corpus.emplace_back("eccentric", CircleRegion(1.0, 0.3, 0.45, 96, 48));
+  // Seeded star-like outer rings with random radii and an offset, rotated triangle as the hole.
+  std::mt19937 rng(20261213);
+  std::uniform_real_distribution<double> radius(0.85, 1.15);
+  for (int k = 0; k < 2; ++k) {
+    Points outer;
+    const int n = 14 + 4 * k;
+    for (int i = 0; i < n; ++i) {
+      const double t = 2 * M_PI * i / n;
+      const double rho = (i % 2 == 0 ? 1.0 : 0.8) * radius(rng) * 10.0;
+      outer.push_back(rho * Eigen::Vector2d(std::cos(t), std::sin(t)));
+    }
+    Points hole = CirclePoints({0.8 * k, -0.5}, 2.5, 3 + 2 * k);
+    corpus.emplace_back("generated-" + std::to_string(k), MustRegion({outer, hole}));
+  }
+  return corpus;
+}
+
+std::string ReferenceDir() {
+  const std::filesystem::path dir(COVPLAN_SHARED_REFERENCE_DIR);
+  return std::filesystem::exists(dir / "moduli.json") ? dir.string() : std::string();
+}
+
+Eigen::MatrixX2d SamplePoints(const Region& region, int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  const Eigen::RowVector2d lo = region.outer.colwise().minCoeff(), hi = region.outer.colwise().maxCoeff();
+  std::uniform_real_distribution<double> ux(lo.x(), hi.x()), uy(lo.y(), hi.y());
+  Eigen::MatrixX2d out(n, 2);
+  for (int i = 0; i < n;) {
+    const Eigen::Vector2d p(ux(rng), uy(rng));
+    if (PointInRing(region.outer, p) && !PointInRing(region.hole, p)) out.row(i++) = p.transpose();
+  }
+  return out;
+}
+
+Region Transformed(const Region& region, double angle, double scale, const Eigen::Vector2d& shift) {
+  auto map = [&](const Ring& ring) {
+    Points p;
+    for (Eigen::Index i = 0; i < ring.rows(); ++i) {
+      const Eigen::Vector2d x = ring.row(i).transpose();
+      p.push_back(shift + scale * Eigen::Vector2d(std::cos(angle) * x.x() - std::sin(angle) * x.y(),
+                                                  std::sin(angle) * x.x() + std::cos(angle) * x.y()));
+    }
+    return p;
+  };
+  return MustRegion({map(region.outer), map(region.hole)});
+}
+
+}  // namespace covplan::testing

@@ -1,0 +1,51 @@
+// Test regions: analytic cases (concentric and eccentric circles as polygons, square frames),
+// the shipped example, a seeded corpus of generated regions, and access to shared/reference.
+#ifndef COVPLAN_TESTS_TESTING_REGIONS_H_
+#define COVPLAN_TESTS_TESTING_REGIONS_H_
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "covplan/geometry/region.h"
+#include "covplan/mesh/tri_mesh.h"
+
+namespace covplan::testing {
+
+using Points = std::vector<Eigen::Vector2d>;
+
+// n-gon inscribed in the circle of radius r about c, counter-clockwise.
+Points CirclePoints(const Eigen::Vector2d& c, double r, int n);
+Points SquarePoints(double half);
+Region MustRegion(const std::vector<Points>& rings);
+
+// Outer circle radius R at the origin, inner circle radius r at (d, 0).
+Region CircleRegion(double R, double r, double d, int n_outer, int n_inner);
+Region SquareFrame(double inner_half);
+
+// Exact moduli (moduli.json conventions).
+double ConcentricModulus(double R, double r);
+double EccentricModulus(double R, double r, double d);
+
+// A structured mesh of the concentric annulus r <= |x| <= R: `rings` + 1 circles of `sectors`
+// vertices each (no ears: every triangle touches two circles).
+TriMesh StructuredAnnulus(double R, double r, int rings, int sectors);
+
+// The example region shipped in examples/yard.geojson.
+Region Yard();
+
+// A few seeded, generated regions: non-convex outer rings, offset holes of varied shape.
+std::vector<std::pair<std::string, Region>> Corpus();
+
+// shared/reference when present, else "" (tests then skip with a message).
+std::string ReferenceDir();
+
+// Points drawn uniformly inside the region (seeded).
+Eigen::MatrixX2d SamplePoints(const Region& region, int n, unsigned seed);
+
+Region Transformed(const Region& region, double angle, double scale, const Eigen::Vector2d& shift);
+
+}  // namespace covplan::testing
+
+#endif  // COVPLAN_TESTS_TESTING_REGIONS_H_
