@@ -22,7 +22,7 @@ covplan_module(mesh
 covplan_module(linalg
   SOURCES src/linalg/sparse_cholesky.cc
   PUBLIC Eigen3::Eigen absl::status absl::statusor
-  PRIVATE covplan_cholmod::cholmod)
+  PRIVATE covplan_cholmod::cholmod ${CMAKE_DL_LIBS})
 
 covplan_module(conformal
   SOURCES src/conformal/cotan_laplacian.cc src/conformal/beltrami.cc src/conformal/annulus_map.cc

@@ -320,7 +320,10 @@ absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity
   const int n_interior = static_cast<int>(K_ii.rows());
   if (absl::Status s = t.Finish("assemble", 0.45); !s.ok()) return s;
 
-  // The conjugate problem runs on a second thread while this one solves the harmonic measure.
+  // The conjugate problem runs on a second thread while this one solves the harmonic measure;
+  // single-threaded BLAS then (measured at 1M vertices: 10.4 s for both solves, 17.1 s with two
+  // BLAS threads per factorisation on two cores).
+  SetBlasThreads(1);
   std::future<ConjugateResult> conjugate = std::async(std::launch::async, [&] {
     return SolveConjugate(K, w, mesh.F, state->cut_shift, path.front());
   });

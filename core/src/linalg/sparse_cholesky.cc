@@ -1,6 +1,7 @@
 #include "covplan/linalg/sparse_cholesky.h"
 
 #include <cholmod.h>
+#include <dlfcn.h>
 
 #include <stdexcept>
 
@@ -110,6 +111,13 @@ Eigen::MatrixXd SparseCholesky::Solve(const Eigen::MatrixXd& B) const {
   DensePtr x(cholmod_solve(CHOLMOD_A, impl_->factor, &b, c), DenseDeleter{c});
   if (!x) throw std::runtime_error("CHOLMOD solve failed");
   return Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(x->x), B.rows(), B.cols());
+}
+
+void SetBlasThreads(int threads) {
+  using SetThreads = void (*)(int);
+  static const SetThreads set =
+      reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+  if (set != nullptr) set(threads);
 }
 
 int SparseCholesky::rows() const { return impl_->n; }

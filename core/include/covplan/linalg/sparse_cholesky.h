@@ -40,6 +40,11 @@ class SparseCholesky {
   std::unique_ptr<Impl> impl_;
 };
 
+// Sets the BLAS thread count when the BLAS in use is OpenBLAS (found at run time; a no-op with
+// other BLAS libraries). Callers that run factorisations on several threads at once set it to 1
+// so that the BLAS threads do not oversubscribe the cores.
+void SetBlasThreads(int threads);
+
 }  // namespace covplan
 
 #endif  // COVPLAN_LINALG_SPARSE_CHOLESKY_H_
