@@ -17,7 +17,7 @@ struct Common {
   Common() {
     cholmod_start(&c);
     // AMD: on 2D cotangent Laplacians METIS saves 15-25 % fill but its ordering costs more than
-    // that saves (measured, 100k and 1M unknowns: AMD 0.31 s / 6.0 s, METIS 0.60 s / 10.1 s).
+    // that saves (measured, 100k and 1M unknowns: AMD 0.31 s / 6.0-6.2 s, METIS 0.60 s / 10.0-10.4 s).
     c.nmethods = 1;
     c.method[0].ordering = CHOLMOD_AMD;
     c.postorder = 1;

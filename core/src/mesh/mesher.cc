@@ -12,7 +12,6 @@
 #include <CGAL/Delaunay_mesh_vertex_base_2.h>
 #include <CGAL/Delaunay_mesher_2.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -134,7 +133,7 @@ TriMesh Subdivide(const TriMesh& mesh) {
 
 // Above this many vertices, refinement is done at a quarter of the target and finished by one
 // midpoint subdivision: CGAL's insertion order is cache-unfriendly at that size (measured, square
-// frame at 1M vertices: 15.7 s direct, against about 1.5 s for 250k plus the subdivision).
+// frame at 1M vertices: 15.7 s direct, 2.4 to 2.9 s by a quarter-size refinement and subdivision).
 constexpr int kDirectRefinementLimit = 300000;
 
 }  // namespace
