@@ -136,9 +136,14 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   map->add_option("--export-map", map_args.export_map, "Write the mesh in annulus coordinates (OFF)");
   map->add_option("--save-map", map_args.save_map, "Write the map in covplan's binary format");
 
-  if (args.size() > 1 && !args[1].empty() && args[1][0] != '-' && args[1] != "map") {
-    err << "covplan: error: unknown command '" << args[1] << "' (commands: map; run with --help)\n";
-    return kExitUsage;
+  // CLI11 would only say "a subcommand is required"; name the unknown one instead.
+  if (args.size() > 1 && !args[1].empty() && args[1][0] != '-') {
+    try {
+      app.get_subcommand(args[1]);
+    } catch (const CLI::OptionNotFound&) {
+      err << "covplan: error: unknown command '" << args[1] << "' (run with --help for the commands)\n";
+      return kExitUsage;
+    }
   }
   std::vector<std::string> reversed(args.rbegin(), args.rend() - (args.empty() ? 0 : 1));
   try {

@@ -55,10 +55,6 @@ struct VertexFaces {
   }
 };
 
-int CornerOf(const Eigen::MatrixX3i& F, int f, int v) {
-  return F(f, 0) == v ? 0 : (F(f, 1) == v ? 1 : 2);
-}
-
 // Shortest mesh path (Dijkstra on edge lengths) from any obstacle vertex to the outer boundary:
 // returns p0 (on the obstacle), ..., pk (on the outer boundary).
 std::vector<int> ShortestCut(const TriMesh& mesh, const std::vector<int>& label,
@@ -323,7 +319,7 @@ absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity
   // The conjugate problem runs on a second thread while this one solves the harmonic measure;
   // single-threaded BLAS then (measured at 1M vertices: 10.4 s for both solves, 17.1 s with two
   // BLAS threads per factorisation on two cores).
-  SetBlasThreads(1);
+  const ScopedBlasThreads single_threaded_blas(1);
   std::future<ConjugateResult> conjugate = std::async(std::launch::async, [&] {
     return SolveConjugate(K, w, mesh.F, state->cut_shift, path.front());
   });

@@ -113,11 +113,31 @@ Eigen::MatrixXd SparseCholesky::Solve(const Eigen::MatrixXd& B) const {
   return Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(x->x), B.rows(), B.cols());
 }
 
-void SetBlasThreads(int threads) {
-  using SetThreads = void (*)(int);
-  static const SetThreads set =
-      reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
-  if (set != nullptr) set(threads);
+namespace {
+
+struct OpenBlasThreads {
+  using Get = int (*)();
+  using Set = void (*)(int);
+  Get get = reinterpret_cast<Get>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+  Set set = reinterpret_cast<Set>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+  bool available() const { return get != nullptr && set != nullptr; }
+};
+
+const OpenBlasThreads& OpenBlas() {
+  static const OpenBlasThreads functions;
+  return functions;
+}
+
+}  // namespace
+
+ScopedBlasThreads::ScopedBlasThreads(int threads) {
+  if (!OpenBlas().available()) return;
+  previous_ = OpenBlas().get();
+  OpenBlas().set(threads);
+}
+
+ScopedBlasThreads::~ScopedBlasThreads() {
+  if (previous_ > 0) OpenBlas().set(previous_);
 }
 
 int SparseCholesky::rows() const { return impl_->n; }

@@ -96,10 +96,6 @@ absl::StatusOr<Eigen::MatrixX3i> FaceNeighbors(const Eigen::MatrixX3i& F) {
   return nbr;
 }
 
-int CornerOf(const Eigen::MatrixX3i& F, int f, int v) {
-  return F(f, 0) == v ? 0 : (F(f, 1) == v ? 1 : 2);
-}
-
 // The edge of face g that joins a and b.
 int EdgeOf(const Eigen::MatrixX3i& F, int g, int a, int b) {
   for (int k = 0; k < 3; ++k) {
@@ -191,6 +187,10 @@ absl::Status CheckVertexFans(const TriMesh& mesh, const Eigen::MatrixX3i& nbr) {
 }
 
 }  // namespace
+
+int CornerOf(const Eigen::MatrixX3i& F, int f, int v) {
+  return F(f, 0) == v ? 0 : (F(f, 1) == v ? 1 : 2);
+}
 
 double TwiceSignedArea(const TriMesh& mesh, int f) {
   const Eigen::RowVector2d a = mesh.V.row(mesh.F(f, 0));

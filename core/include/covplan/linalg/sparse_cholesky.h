@@ -40,10 +40,20 @@ class SparseCholesky {
   std::unique_ptr<Impl> impl_;
 };
 
-// Sets the BLAS thread count when the BLAS in use is OpenBLAS (found at run time; a no-op with
-// other BLAS libraries). Callers that run factorisations on several threads at once set it to 1
-// so that the BLAS threads do not oversubscribe the cores.
-void SetBlasThreads(int threads);
+// Sets the BLAS thread count for its lifetime and restores the previous count after, when the BLAS
+// in use is OpenBLAS (found at run time; a no-op with other BLAS libraries). Callers that run
+// factorisations on several threads at once use 1, so that BLAS threads do not oversubscribe the
+// cores. The count is process-wide: overlapping scopes should ask for the same value.
+class ScopedBlasThreads {
+ public:
+  explicit ScopedBlasThreads(int threads);
+  ~ScopedBlasThreads();
+  ScopedBlasThreads(const ScopedBlasThreads&) = delete;
+  ScopedBlasThreads& operator=(const ScopedBlasThreads&) = delete;
+
+ private:
+  int previous_ = 0;  // 0: nothing to restore
+};
 
 }  // namespace covplan
 

@@ -44,6 +44,9 @@ absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh);
 // vertices. Returns the number of triangles split.
 int SplitBoundaryTriangles(TriMesh& mesh, AnnulusTopology& topology);
 
+// The corner (0, 1 or 2) of face f that holds vertex v, which the face must contain.
+int CornerOf(const Eigen::MatrixX3i& F, int f, int v);
+
 // Twice the signed area of face f (positive when counter-clockwise), square metres.
 double TwiceSignedArea(const TriMesh& mesh, int f);
 
