@@ -1,6 +1,6 @@
-add_library(covplan_cli STATIC cli.cc region_input.cc)
+add_library(covplan_cli STATIC cli.cc region_input.cc plan_command.cc)
 target_include_directories(covplan_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(covplan_cli PUBLIC covplan::conformal PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(covplan_cli PUBLIC covplan::conformal covplan::coverage nlohmann_json::nlohmann_json PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 add_executable(covplan main.cc)
 target_link_libraries(covplan PRIVATE covplan_cli)

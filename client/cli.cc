@@ -8,12 +8,11 @@
 
 #include "absl/strings/str_cat.h"
 #include "covplan/mesh/mesh_io.h"
+#include "plan_command.h"
 #include "region_input.h"
 
 namespace covplan {
-namespace {
 
-// Every status code that means "the input was wrong" exits with 2; the rest with 1.
 int ExitCodeFor(const absl::Status& status) {
   switch (status.code()) {
     case absl::StatusCode::kInvalidArgument:
@@ -29,6 +28,8 @@ int Fail(std::ostream& err, const absl::Status& status) {
   err << "covplan: error: " << status.message() << "\n";
   return ExitCodeFor(status);
 }
+
+namespace {
 
 nlohmann::json DistortionJson(const DistortionStats& d) {
   return {{"mean", d.mean}, {"p95", d.p95}, {"max", d.max}, {"flipped", d.flipped}};
@@ -136,6 +137,25 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   map->add_option("--export-map", map_args.export_map, "Write the mesh in annulus coordinates (OFF)");
   map->add_option("--save-map", map_args.save_map, "Write the map in covplan's binary format");
 
+  PlanArgs plan_args;
+  PlanOptions& po = plan_args.options;
+  CLI::App* plan = app.add_subcommand("plan", "Plan coverage of a region by N agents");
+  plan->add_option("REGION", plan_args.region, "GeoJSON region (- for stdin) or an OFF/OBJ mesh")->required();
+  plan->add_option("--agents", po.agents, "Number of agents N")->required()->check(CLI::Range(1, 1024));
+  plan->add_option("--density", plan_args.density, "Density JSON file (default uniform)");
+  plan->add_option("--strategy", plan_args.strategy, "sectorial, sectorial-cbf, voronoi-mapped or voronoi")
+      ->capture_default_str();
+  plan->add_option("--k-star", po.k_star, "Rotations tried by the search (K*)")->capture_default_str();
+  plan->add_option("--t-eps", po.t_eps, "Time per rotation (T_eps)")->capture_default_str();
+  plan->add_option("--k-psi", po.k_psi, "Bar gain")->capture_default_str();
+  plan->add_option("--k-p", po.k_p, "Agent gain")->capture_default_str();
+  plan->add_option("--dt", po.dt, "Time step (default 0.05, less where the density needs it)");
+  plan->add_option("--max-time", po.max_time, "Longest final run (default K* x T_eps)");
+  plan->add_option("--start", plan_args.start, "JSON file with the agents' start positions [[x, y], ...]");
+  plan->add_option("--vertices", plan_args.vertices, "Target mesh vertex count (GeoJSON input)")
+      ->check(CLI::Range(16, 20000000));
+  plan->add_flag("--json", plan_args.json, "Print one JSON object");
+
   // CLI11 would only say "a subcommand is required"; name the unknown one instead.
   if (args.size() > 1 && !args[1].empty() && args[1][0] != '-') {
     try {
@@ -155,6 +175,7 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
     return kExitUsage;
   }
   if (map->parsed()) return RunMap(map_args, out, err);
+  if (plan->parsed()) return RunPlan(plan_args, out, err);
   return kExitUsage;
 }
 

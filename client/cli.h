@@ -9,11 +9,19 @@
 #include <string>
 #include <vector>
 
+#include "absl/status/status.h"
+
 namespace covplan {
 
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;
 inline constexpr int kExitUsage = 2;
+
+// Every status code that means "the input was wrong" (InvalidArgument, NotFound, OutOfRange)
+// maps to kExitUsage, the rest to kExitFailure: the CLI's one place for status -> exit code.
+int ExitCodeFor(const absl::Status& status);
+// Prints "covplan: error: <message>" as one line and returns ExitCodeFor(status).
+int Fail(std::ostream& err, const absl::Status& status);
 
 int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err);
 

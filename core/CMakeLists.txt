@@ -11,6 +11,7 @@ endfunction()
 
 covplan_module(geometry
   SOURCES src/geometry/region.cc src/geometry/geojson.cc src/geometry/similarity.cc
+          src/geometry/polygon_paths.cc
   PUBLIC Eigen3::Eigen absl::status absl::statusor
   PRIVATE nlohmann_json::nlohmann_json CGAL::CGAL)
 
@@ -29,3 +30,14 @@ covplan_module(conformal
           src/conformal/map_io.cc
   PUBLIC covplan::mesh covplan::geometry covplan::linalg Eigen3::Eigen absl::status absl::statusor
   PRIVATE Threads::Threads)
+
+covplan_module(density
+  SOURCES src/density/density.cc
+  PUBLIC covplan::mesh Eigen3::Eigen absl::status absl::statusor
+  PRIVATE nlohmann_json::nlohmann_json)
+
+covplan_module(coverage
+  SOURCES src/coverage/length_metric.cc src/coverage/pushed_mass.cc src/coverage/sector_dynamics.cc
+          src/coverage/lloyd_dynamics.cc src/coverage/planner.cc
+  PUBLIC covplan::conformal covplan::density covplan::geometry covplan::mesh Eigen3::Eigen
+         absl::status absl::statusor)

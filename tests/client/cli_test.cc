@@ -1,5 +1,6 @@
 #include "cli.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <sstream>
 
@@ -121,12 +122,97 @@ TEST(CliMap, SavesTheBinaryMap) {
   EXPECT_GT(map->modulus(), 0);
 }
 
+TEST(CliPlan, PrintsTheJsonContract) {
+  const std::string density = WriteTemp("mixture.json", R"({"type": "gaussian_mixture", "floor": 0.1,
+      "components": [{"weight": 3000, "mean": [20, 55], "covariance": [[90, 20], [20, 60]]}]})");
+  const CliRun run = Cli({"plan", Yard(), "--agents", "3", "--density", density, "--vertices", "2500",
+                          "--k-star", "6", "--json"});
+  ASSERT_EQ(run.code, kExitOk) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  for (const char* key : {"strategy", "agents", "workloads", "imbalance", "cost_world", "cost_mapped", "bars",
+                          "centroids", "positions", "paths", "path_lengths", "collisions", "converged_at",
+                          "k_best", "seconds", "search", "dt", "total_mass"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["strategy"], "sectorial");
+  EXPECT_EQ(j["agents"], 3);
+  ASSERT_EQ(j["workloads"].size(), 3u);
+  ASSERT_EQ(j["bars"].size(), 3u);
+  EXPECT_TRUE(j["bars"][0].contains("angle"));
+  EXPECT_GE(j["bars"][0]["polyline"].size(), 2u);
+  EXPECT_EQ(j["positions"].size(), 3u);
+  EXPECT_EQ(j["paths"].size(), 3u);
+  EXPECT_EQ(j["search"].size(), 6u);
+  EXPECT_EQ(j["collisions"], 0);
+  EXPECT_LT(j["imbalance"].get<double>(), 1e-4);
+  EXPECT_TRUE(j["converged_at"].is_number());
+  EXPECT_GE(j["k_best"].get<int>(), 1);
+  EXPECT_LE(j["k_best"].get<int>(), 6);
+  double sum = 0;
+  for (const auto& w : j["workloads"]) sum += w.get<double>();
+  EXPECT_NEAR(sum, j["total_mass"].get<double>(), 1e-9 * sum);
+}
+
+TEST(CliPlan, EveryStrategyAndAStartFile) {
+  const std::string start = WriteTemp("start.json", "[[10, 10], [110, 10], [110, 60], [10, 60]]");
+  for (const char* strategy : {"sectorial", "sectorial-cbf", "voronoi-mapped", "voronoi"}) {
+    const CliRun run = Cli({"plan", Yard(), "--agents", "4", "--strategy", strategy, "--start", start,
+                            "--vertices", "2000", "--k-star", "3", "--json"});
+    ASSERT_EQ(run.code, kExitOk) << strategy << ": " << run.err;
+    const nlohmann::json j = nlohmann::json::parse(run.out);
+    EXPECT_EQ(j["strategy"], strategy);
+    EXPECT_EQ(j["paths"][1][0][0].get<double>(), 110);
+    EXPECT_EQ(j["paths"][1][0][1].get<double>(), 10);
+  }
+}
+
+TEST(CliPlan, PrintsAHumanSummary) {
+  const CliRun run = Cli({"plan", Yard(), "--agents", "2", "--vertices", "2000", "--k-star", "4"});
+  ASSERT_EQ(run.code, kExitOk) << run.err;
+  EXPECT_NE(run.out.find("strategy sectorial"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("collisions  0"), std::string::npos) << run.out;
+}
+
+TEST(CliPlan, BadInputExitsWithTwoAndNamesTheField) {
+  const std::string bad_density = WriteTemp("bad_density.json", R"({"type": "gaussian_mixture", "components": [
+      {"weight": 1, "mean": [0, 0], "covariance": [[1, 3], [3, 1]]}]})");
+  const std::string bad_start = WriteTemp("bad_start.json", "[[10, 10], [50, 44]]");
+  const std::string short_start = WriteTemp("short_start.json", "[[10, 10]]");
+  const std::string not_points = WriteTemp("not_points.json", "[[10, 10], [1]]");
+  struct Case {
+    std::vector<std::string> args;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {{"--agents", "0"}, "--agents"},
+      {{"--agents", "2", "--strategy", "lloyd"}, "--strategy: unknown strategy \"lloyd\""},
+      {{"--agents", "2", "--k-star", "0"}, "--k-star: must be 1 to 3600, got 0"},
+      {{"--agents", "2", "--dt", "5"}, "--dt: 5 is above the stability limit"},
+      {{"--agents", "2", "--t-eps", "-1"}, "--t-eps: must be a positive number"},
+      {{"--agents", "2", "--density", bad_density}, bad_density + ": density.components[0].covariance: is not positive definite"},
+      {{"--agents", "2", "--density", "/nonexistent.json"}, "/nonexistent.json"},
+      {{"--agents", "2", "--start", bad_start}, bad_start + ": start[1]"},
+      {{"--agents", "2", "--start", short_start}, short_start + ": start: has 1 positions for 2 agents"},
+      {{"--agents", "2", "--start", not_points}, not_points + ": start[1]: must be [x, y] with two numbers"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> args = {"plan", Yard(), "--vertices", "1500"};
+    args.insert(args.end(), c.args.begin(), c.args.end());
+    const CliRun run = Cli(args);
+    EXPECT_EQ(run.code, kExitUsage) << c.message << "\n" << run.err;
+    EXPECT_NE(run.err.find(c.message), std::string::npos) << "wanted: " << c.message << "\ngot: " << run.err;
+    EXPECT_EQ(std::count(run.err.begin(), run.err.end(), '\n'), 1) << run.err;
+    EXPECT_TRUE(run.out.empty());
+  }
+}
+
 TEST(CliBinary, ExitCodesFromTheRealExecutable) {
   const std::string bin = COVPLAN_CLI_PATH;
   EXPECT_EQ(WEXITSTATUS(std::system((bin + " --help > /dev/null").c_str())), 0);
   EXPECT_EQ(WEXITSTATUS(std::system((bin + " map --help > /dev/null").c_str())), 0);
   EXPECT_EQ(WEXITSTATUS(std::system((bin + " map /nonexistent.geojson 2> /dev/null").c_str())), 2);
   EXPECT_EQ(WEXITSTATUS(std::system((bin + " map " + Yard() + " --vertices 1500 --json > /dev/null").c_str())), 0);
+  EXPECT_EQ(WEXITSTATUS(std::system((bin + " plan " + Yard() + " --agents 0 2> /dev/null").c_str())), 2);
   EXPECT_EQ(WEXITSTATUS(std::system(("cat " + Yard() + " | " + bin + " map - --vertices 1500 > /dev/null").c_str())), 0);
 }
 

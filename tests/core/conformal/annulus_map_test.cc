@@ -95,7 +95,7 @@ TEST(AnnulusMap, IsOrientationPreservingAndBijective) {
 }
 
 TEST(AnnulusMap, RoundTripsPointsBothWays) {
-  for (const Eigen::Vector2d shift : {Eigen::Vector2d(0, 0), Eigen::Vector2d(500000, 5000000)}) {
+  for (const Eigen::Vector2d& shift : {Eigen::Vector2d(0, 0), Eigen::Vector2d(500000, 5000000)}) {
     const Region region = testing::Transformed(testing::Yard(), 0.0, 1.0, shift);
     const AnnulusMap map = MustMap(region, 5000);
     const Eigen::MatrixX2d x = testing::SamplePoints(region, 2000, 42);

@@ -1,0 +1,171 @@
+#include "plan_command.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <memory>
+
+#include "absl/strings/str_cat.h"
+#include "covplan/mesh/mesh_io.h"
+#include "cli.h"
+#include "region_input.h"
+
+namespace covplan {
+namespace {
+
+nlohmann::json Points(const Eigen::MatrixX2d& m) {
+  nlohmann::json out = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < m.rows(); ++i) out.push_back({m(i, 0), m(i, 1)});
+  return out;
+}
+
+nlohmann::json Vector(const Eigen::VectorXd& v) {
+  nlohmann::json out = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(v[i]);
+  return out;
+}
+
+// The same status with "prefix" before its message (the file the problem is in).
+absl::Status Prefixed(const absl::Status& status, const std::string& prefix) {
+  return absl::Status(status.code(), prefix + std::string(status.message()));
+}
+
+// Option errors name PlanOptions fields ("k_star: must be ..."); on the command line those are
+// flags ("--k-star: must be ..."), and a bad start position is in the --start file.
+absl::Status AsFlagError(const absl::Status& status, const PlanArgs& args) {
+  if (status.code() != absl::StatusCode::kInvalidArgument) return status;
+  const std::string message(status.message());
+  std::string field = message.substr(0, message.find(':'));
+  if (field.rfind("start", 0) == 0) {
+    return absl::InvalidArgumentError(args.start.empty() ? message : args.start + ": " + message);
+  }
+  const std::string rest = message.substr(field.size());
+  std::replace(field.begin(), field.end(), '_', '-');
+  return absl::InvalidArgumentError("--" + field + rest);
+}
+
+void PrintSummary(std::ostream& out, const PlanArgs& args, const CoveragePlan& plan) {
+  char line[512];
+  std::snprintf(line, sizeof line, "plan        %s, %d agents, strategy %s\n", args.region.c_str(),
+                plan.agents, StrategyName(plan.strategy));
+  out << line;
+  std::snprintf(line, sizeof line, "workload    total %.6g, imbalance %.3g\n", plan.total_mass, plan.imbalance);
+  out << line;
+  std::snprintf(line, sizeof line, "cost        world %.6g m^2 (mean squared path distance)", plan.cost_world);
+  out << line;
+  if (plan.cost_mapped) {
+    std::snprintf(line, sizeof line, ", annulus %.6g", *plan.cost_mapped);
+    out << line;
+  }
+  out << "\n";
+  if (plan.k_best) {
+    std::snprintf(line, sizeof line, "search      best rotation k = %d of %zu\n", *plan.k_best, plan.search.size());
+    out << line;
+  }
+  if (plan.converged_at) {
+    std::snprintf(line, sizeof line, "converged   at t = %.4g (dt %.3g, %d steps in all)\n", *plan.converged_at, plan.dt, plan.steps);
+  } else {
+    std::snprintf(line, sizeof line, "converged   no (dt %.3g, %d steps in all)\n", plan.dt, plan.steps);
+  }
+  out << line;
+  for (int i = 0; i < plan.agents; ++i) {
+    std::snprintf(line, sizeof line, "agent %-4d  at (%.3f, %.3f)  workload %.6g  path %.3f m\n", i,
+                  plan.positions(i, 0), plan.positions(i, 1), plan.workloads[i], plan.path_lengths[i]);
+    out << line;
+  }
+  std::snprintf(line, sizeof line, "collisions  %d\ntime        %.3f s\n", plan.collisions, plan.seconds);
+  out << line;
+}
+
+}  // namespace
+
+absl::StatusOr<Eigen::MatrixX2d> ParseStartJson(const std::string& text) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return absl::InvalidArgumentError("start: is not valid JSON");
+  if (!j.is_array()) return absl::InvalidArgumentError("start: must be an array of [x, y] positions");
+  Eigen::MatrixX2d out(j.size(), 2);
+  for (size_t i = 0; i < j.size(); ++i) {
+    const nlohmann::json& p = j[i];
+    if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number()) {
+      return absl::InvalidArgumentError(absl::StrCat("start[", i, "]: must be [x, y] with two numbers"));
+    }
+    out.row(i) << p[0].get<double>(), p[1].get<double>();
+  }
+  return out;
+}
+
+nlohmann::json PlanJson(const CoveragePlan& plan) {
+  nlohmann::json bars = nlohmann::json::array();
+  for (const PlanBar& b : plan.bars) bars.push_back({{"angle", b.angle}, {"agent", b.agent}, {"polyline", Points(b.polyline)}});
+  nlohmann::json paths = nlohmann::json::array();
+  for (const Eigen::MatrixX2d& p : plan.paths) paths.push_back(Points(p));
+  nlohmann::json search = nlohmann::json::array();
+  for (const SearchRecord& r : plan.search) {
+    search.push_back({{"k", r.k}, {"angle", r.angle}, {"cost_world", r.cost_world},
+                      {"cost_mapped", r.cost_mapped}, {"imbalance", r.imbalance}});
+  }
+  return {
+      {"strategy", StrategyName(plan.strategy)},
+      {"agents", plan.agents},
+      {"total_mass", plan.total_mass},
+      {"workloads", Vector(plan.workloads)},
+      {"imbalance", plan.imbalance},
+      {"cost_world", plan.cost_world},
+      {"cost_mapped", plan.cost_mapped ? nlohmann::json(*plan.cost_mapped) : nlohmann::json(nullptr)},
+      {"bars", bars},
+      {"centroids", Points(plan.centroids)},
+      {"positions", Points(plan.positions)},
+      {"paths", paths},
+      {"path_lengths", Vector(plan.path_lengths)},
+      {"collisions", plan.collisions},
+      {"converged_at", plan.converged_at ? nlohmann::json(*plan.converged_at) : nlohmann::json(nullptr)},
+      {"k_best", plan.k_best ? nlohmann::json(*plan.k_best) : nlohmann::json(nullptr)},
+      {"search", search},
+      {"dt", plan.dt},
+      {"steps", plan.steps},
+      {"seconds", plan.seconds},
+  };
+}
+
+int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
+  PlanOptions options = args.options;
+  absl::StatusOr<Strategy> strategy = ParseStrategy(args.strategy);
+  if (!strategy.ok()) return Fail(err, AsFlagError(strategy.status(), args));
+  options.strategy = *strategy;
+  DensityModel model = UniformDensity{};
+  if (!args.density.empty()) {
+    absl::StatusOr<std::string> text = ReadFile(args.density);
+    if (!text.ok()) return Fail(err, text.status());
+    absl::StatusOr<DensityModel> parsed = ParseDensityJson(*text);
+    if (!parsed.ok()) return Fail(err, Prefixed(parsed.status(), args.density + ": "));
+    model = *parsed;
+  }
+  absl::StatusOr<Density> density = Density::Create(model);
+  if (!density.ok()) return Fail(err, density.status());
+  if (!args.start.empty()) {
+    absl::StatusOr<std::string> text = ReadFile(args.start);
+    if (!text.ok()) return Fail(err, text.status());
+    absl::StatusOr<Eigen::MatrixX2d> start = ParseStartJson(*text);
+    if (!start.ok()) return Fail(err, Prefixed(start.status(), args.start + ": "));
+    options.start = *start;
+  }
+  absl::StatusOr<RegionInput> input = ReadRegionInput(args.region);
+  if (!input.ok()) return Fail(err, input.status());
+  MapOptions map_options;
+  map_options.mesh.target_vertices = args.vertices;
+  absl::StatusOr<AnnulusMap> map = MapRegionInput(*input, map_options);
+  if (!map.ok()) return Fail(err, map.status());
+  auto shared = std::make_shared<const AnnulusMap>(std::move(*map));
+  absl::StatusOr<CoverageModel> coverage =
+      input->is_mesh ? CoverageModel::Create(shared, *density) : CoverageModel::Create(shared, input->region, *density);
+  if (!coverage.ok()) return Fail(err, Prefixed(coverage.status(), args.density.empty() ? "" : args.density + ": "));
+  absl::StatusOr<CoveragePlan> plan = PlanCoverage(*coverage, options);
+  if (!plan.ok()) return Fail(err, AsFlagError(plan.status(), args));
+  if (args.json) {
+    out << PlanJson(*plan).dump() << "\n";
+  } else {
+    PrintSummary(out, args, *plan);
+  }
+  return 0;
+}
+
+}  // namespace covplan

@@ -1,0 +1,86 @@
+// Exact shortest paths inside a polygonal region with one hole: the real geodesic distance a robot
+// travels, around the obstacle and around re-entrant corners of the outer boundary. Shortest paths
+// bend only at reflex corners of the domain, so the distance is a visibility-graph search over
+// those corners (all pairs precomputed once), and a distance field from one source is a table over
+// the corners.
+//
+//   PolygonPaths paths(region);
+//   PolygonPaths::Field field = paths.FieldFrom(robot);
+//   double metres = field.To(target);
+#ifndef COVPLAN_GEOMETRY_POLYGON_PATHS_H_
+#define COVPLAN_GEOMETRY_POLYGON_PATHS_H_
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "covplan/geometry/region.h"
+
+namespace covplan {
+
+class PolygonPaths {
+ public:
+  // The closed domain outer minus the open hole. Tolerance for "on the boundary": 1e-9 of the
+  // bounding diagonal.
+  explicit PolygonPaths(const Region& region);
+
+  // Whether p lies in the closed domain.
+  bool Contains(const Eigen::Vector2d& p) const;
+  // The nearest point of the closed domain (p itself when inside).
+  Eigen::Vector2d Project(const Eigen::Vector2d& p) const;
+  // Whether the segment ab lies in the closed domain (it may run along the boundary and through
+  // corners). a and b must be in the domain.
+  bool Visible(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;
+
+  // Corners (reflex vertices of the domain) visible from q with their distances: a query point's
+  // share of the work, which callers may cache when q is reused with many sources.
+  struct Sight {
+    int corner;
+    double distance;
+  };
+  std::vector<Sight> VisibleCorners(const Eigen::Vector2d& q) const;
+
+  // A target's share of the work, computed once and reusable with every source: its projection
+  // onto the domain, the projection distance, and the corners it sees.
+  struct Query {
+    Eigen::Vector2d point = Eigen::Vector2d::Zero();
+    double offset = 0;
+    std::vector<Sight> sights;
+  };
+  Query MakeQuery(const Eigen::Vector2d& q) const;
+
+  // Shortest-path distances from one source. A point outside the domain is first projected onto
+  // it and the projection distance added (a robot must come back in first).
+  class Field {
+   public:
+    double To(const Eigen::Vector2d& q) const;
+    double To(const Query& q) const;
+
+   private:
+    friend class PolygonPaths;
+    const PolygonPaths* paths_ = nullptr;
+    Eigen::Vector2d source_ = Eigen::Vector2d::Zero();
+    double offset_ = 0;                 // projection distance of an outside source
+    std::vector<double> via_corner_;    // shortest source -> corner c
+  };
+  Field FieldFrom(const Eigen::Vector2d& source) const;
+
+  double Distance(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;
+
+  const std::vector<Eigen::Vector2d>& corners() const { return corners_; }
+
+ private:
+  struct Edge {
+    Eigen::Vector2d a, b;
+  };
+  std::vector<Edge> edges_;
+  Ring outer_, hole_;
+  std::vector<Eigen::Vector2d> vertices_;  // all ring vertices
+  std::vector<Eigen::Vector2d> corners_;
+  Eigen::MatrixXd corner_distance_;  // all pairs, through the visibility graph
+  double eps_ = 0;
+};
+
+}  // namespace covplan
+
+#endif  // COVPLAN_GEOMETRY_POLYGON_PATHS_H_

@@ -1,0 +1,156 @@
+#include "covplan/geometry/polygon_paths.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace covplan {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+// Whether segments pq and ab cross at a point interior to both (touching does not count).
+bool ProperlyCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& a,
+                   const Eigen::Vector2d& b, double eps) {
+  const double d1 = Cross(q - p, a - p), d2 = Cross(q - p, b - p);
+  const double d3 = Cross(b - a, p - a), d4 = Cross(b - a, q - a);
+  const double s1 = (q - p).norm() * eps, s2 = (b - a).norm() * eps;
+  return ((d1 > s1 && d2 < -s1) || (d1 < -s1 && d2 > s1)) &&
+         ((d3 > s2 && d4 < -s2) || (d3 < -s2 && d4 > s2));
+}
+
+Eigen::Vector2d ClosestOnSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
+                                 const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return a + t * ab;
+}
+
+}  // namespace
+
+PolygonPaths::PolygonPaths(const Region& region) : outer_(region.outer), hole_(region.hole) {
+  eps_ = 1e-9 * BoundingDiagonal(region.outer);
+  for (const Ring* ring : {&outer_, &hole_}) {
+    const Eigen::Index n = ring->rows();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Eigen::Vector2d prev = ring->row((i + n - 1) % n), v = ring->row(i),
+                            next = ring->row((i + 1) % n);
+      edges_.push_back({v, next});
+      vertices_.push_back(v);
+      // Both rings keep the domain on their left (outer CCW, hole CW): a right turn is a reflex
+      // corner of the domain, where shortest paths may bend.
+      if (Cross(v - prev, next - v) < 0) corners_.push_back(v);
+    }
+  }
+  const int k = static_cast<int>(corners_.size());
+  Eigen::MatrixXd graph = Eigen::MatrixXd::Constant(k, k, kInf);
+  for (int i = 0; i < k; ++i) {
+    graph(i, i) = 0;
+    for (int j = i + 1; j < k; ++j) {
+      if (Visible(corners_[i], corners_[j])) graph(i, j) = graph(j, i) = (corners_[i] - corners_[j]).norm();
+    }
+  }
+  // Floyd-Warshall: the corner count of a site is small (tens to a few hundred).
+  for (int m = 0; m < k; ++m)
+    for (int i = 0; i < k; ++i)
+      for (int j = 0; j < k; ++j) graph(i, j) = std::min(graph(i, j), graph(i, m) + graph(m, j));
+  corner_distance_ = graph;
+}
+
+bool PolygonPaths::Contains(const Eigen::Vector2d& p) const {
+  const bool in_outer = PointInRing(outer_, p) || DistanceToRing(outer_, p) <= eps_;
+  if (!in_outer) return false;
+  return !PointInRing(hole_, p) || DistanceToRing(hole_, p) <= eps_;
+}
+
+Eigen::Vector2d PolygonPaths::Project(const Eigen::Vector2d& p) const {
+  if (Contains(p)) return p;
+  Eigen::Vector2d best = p;
+  double best_d = kInf;
+  for (const Edge& e : edges_) {
+    const Eigen::Vector2d c = ClosestOnSegment(p, e.a, e.b);
+    const double d = (c - p).squaredNorm();
+    if (d < best_d) best_d = d, best = c;
+  }
+  return best;
+}
+
+bool PolygonPaths::Visible(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
+  const Eigen::Vector2d ab = b - a;
+  const double len = ab.norm();
+  if (len <= eps_) return true;
+  const double lo_x = std::min(a.x(), b.x()) - eps_, hi_x = std::max(a.x(), b.x()) + eps_;
+  const double lo_y = std::min(a.y(), b.y()) - eps_, hi_y = std::max(a.y(), b.y()) + eps_;
+  for (const Edge& e : edges_) {
+    if (std::max(e.a.x(), e.b.x()) < lo_x || std::min(e.a.x(), e.b.x()) > hi_x ||
+        std::max(e.a.y(), e.b.y()) < lo_y || std::min(e.a.y(), e.b.y()) > hi_y) {
+      continue;
+    }
+    if (ProperlyCross(a, b, e.a, e.b, 1e-12)) return false;
+  }
+  // No crossing: the segment is inside or outside between the boundary vertices it touches. Split
+  // it at those and test the middle of each piece.
+  std::vector<double> cuts = {0.0, 1.0};
+  for (const Eigen::Vector2d& v : vertices_) {
+    const double t = (v - a).dot(ab) / (len * len);
+    if (t <= 0 || t >= 1) continue;
+    if (std::abs(Cross(ab, v - a)) <= eps_ * len) cuts.push_back(t);
+  }
+  std::sort(cuts.begin(), cuts.end());
+  for (size_t i = 0; i + 1 < cuts.size(); ++i) {
+    if (cuts[i + 1] - cuts[i] <= 1e-15) continue;
+    if (!Contains(a + 0.5 * (cuts[i] + cuts[i + 1]) * ab)) return false;
+  }
+  return true;
+}
+
+std::vector<PolygonPaths::Sight> PolygonPaths::VisibleCorners(const Eigen::Vector2d& q) const {
+  std::vector<Sight> out;
+  for (size_t c = 0; c < corners_.size(); ++c) {
+    if (Visible(q, corners_[c])) out.push_back({static_cast<int>(c), (q - corners_[c]).norm()});
+  }
+  return out;
+}
+
+PolygonPaths::Field PolygonPaths::FieldFrom(const Eigen::Vector2d& source) const {
+  Field field;
+  field.paths_ = this;
+  field.source_ = Project(source);
+  field.offset_ = (field.source_ - source).norm();
+  const std::vector<Sight> sights = VisibleCorners(field.source_);
+  const int k = static_cast<int>(corners_.size());
+  field.via_corner_.assign(k, kInf);
+  for (const Sight& s : sights) {
+    for (int c = 0; c < k; ++c) {
+      field.via_corner_[c] = std::min(field.via_corner_[c], s.distance + corner_distance_(s.corner, c));
+    }
+  }
+  return field;
+}
+
+PolygonPaths::Query PolygonPaths::MakeQuery(const Eigen::Vector2d& q) const {
+  Query out;
+  out.point = Project(q);
+  out.offset = (out.point - q).norm();
+  out.sights = VisibleCorners(out.point);
+  return out;
+}
+
+double PolygonPaths::Field::To(const Eigen::Vector2d& q) const { return To(paths_->MakeQuery(q)); }
+
+double PolygonPaths::Field::To(const Query& q) const {
+  const double extra = offset_ + q.offset;
+  if (paths_->Visible(source_, q.point)) return extra + (source_ - q.point).norm();
+  double best = kInf;
+  for (const Sight& s : q.sights) best = std::min(best, via_corner_[s.corner] + s.distance);
+  return extra + best;
+}
+
+double PolygonPaths::Distance(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
+  return FieldFrom(a).To(b);
+}
+
+}  // namespace covplan
