@@ -26,6 +26,7 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 add_subdirectory(core)
 add_subdirectory(client)
+add_subdirectory(server)
 
 if(COVPLAN_BUILD_TESTS)
   enable_testing()

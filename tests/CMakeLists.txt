@@ -30,3 +30,5 @@ covplan_test(coverage_test SOURCES core/coverage/length_metric_test.cc core/cove
 covplan_test(cli_test SOURCES client/cli_test.cc LIBS covplan_cli nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covplan>")
 add_dependencies(cli_test covplan)
+covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc
+                 LIBS covplan::store covplan::map_cache)

@@ -1,0 +1,224 @@
+#include "covplan/server/store.h"
+
+#include <sqlite3.h>
+
+#include <chrono>
+#include <filesystem>
+#include <mutex>
+
+#include "absl/strings/str_cat.h"
+
+namespace covplan {
+namespace {
+
+const char* TableOf(RecordKind kind) {
+  switch (kind) {
+    case RecordKind::kRegion: return "regions";
+    case RecordKind::kDensity: return "densities";
+    case RecordKind::kSession: return "sessions";
+  }
+  return "regions";
+}
+
+const char* NameOf(RecordKind kind) {
+  switch (kind) {
+    case RecordKind::kRegion: return "region";
+    case RecordKind::kDensity: return "density";
+    case RecordKind::kSession: return "session";
+  }
+  return "record";
+}
+
+int64_t NowUnixMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// A prepared statement, finalized on scope exit.
+class Statement {
+ public:
+  Statement(sqlite3* db, const std::string& sql) {
+    rc_ = sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt_, nullptr);
+  }
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  bool ok() const { return rc_ == SQLITE_OK; }
+  void Bind(int i, const std::string& text) {
+    sqlite3_bind_text(stmt_, i, text.data(), static_cast<int>(text.size()), SQLITE_TRANSIENT);
+  }
+  void BindBlob(int i, const std::string& bytes) {
+    sqlite3_bind_blob(stmt_, i, bytes.data(), static_cast<int>(bytes.size()), SQLITE_TRANSIENT);
+  }
+  void Bind(int i, int64_t v) { sqlite3_bind_int64(stmt_, i, v); }
+  int Step() { return sqlite3_step(stmt_); }
+  std::string Text(int col) const {
+    const void* p = sqlite3_column_blob(stmt_, col);
+    const int n = sqlite3_column_bytes(stmt_, col);
+    return p ? std::string(static_cast<const char*>(p), n) : std::string();
+  }
+  int64_t Int(int col) const { return sqlite3_column_int64(stmt_, col); }
+
+ private:
+  sqlite3_stmt* stmt_ = nullptr;
+  int rc_ = SQLITE_ERROR;
+};
+
+absl::Status CheckId(const std::string& id, RecordKind kind) {
+  if (id.empty() || id.size() > 128) {
+    return absl::InvalidArgumentError(absl::StrCat(NameOf(kind), " id: must be 1 to 128 bytes, got ", id.size()));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+struct Store::Db {
+  sqlite3* handle = nullptr;
+  mutable std::mutex mu;
+  ~Db() { sqlite3_close(handle); }
+
+  absl::Status Error(const char* what) const {
+    return absl::InternalError(absl::StrCat("store: ", what, ": ", sqlite3_errmsg(handle)));
+  }
+  absl::Status Exec(const char* sql) {
+    char* message = nullptr;
+    if (sqlite3_exec(handle, sql, nullptr, nullptr, &message) != SQLITE_OK) {
+      const std::string text = message ? message : "unknown error";
+      sqlite3_free(message);
+      return absl::InternalError(absl::StrCat("store: ", text));
+    }
+    return absl::OkStatus();
+  }
+};
+
+Store::Store(std::string path, std::unique_ptr<Db> db) : path_(std::move(path)), db_(std::move(db)) {}
+Store::~Store() = default;
+
+absl::StatusOr<std::unique_ptr<Store>> Store::Open(const std::string& data_dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(data_dir, ec);
+  if (ec) return absl::InvalidArgumentError(absl::StrCat("data_dir: cannot create ", data_dir, ": ", ec.message()));
+  const std::string path = (std::filesystem::path(data_dir) / "covplan.sqlite3").string();
+  auto db = std::make_unique<Db>();
+  if (sqlite3_open_v2(path.c_str(), &db->handle, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
+                      nullptr) != SQLITE_OK) {
+    return absl::InvalidArgumentError(absl::StrCat("data_dir: cannot open ", path, ": ",
+                                                   db->handle ? sqlite3_errmsg(db->handle) : "out of memory"));
+  }
+  sqlite3_busy_timeout(db->handle, 5000);
+  // WAL: readers never block the writer; synchronous=FULL makes every commit durable on return.
+  for (const char* sql : {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL", "PRAGMA foreign_keys=ON",
+                          "CREATE TABLE IF NOT EXISTS regions (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
+                          "CREATE TABLE IF NOT EXISTS densities (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
+                          "CREATE TABLE IF NOT EXISTS sessions (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
+                          "CREATE TABLE IF NOT EXISTS maps (key TEXT PRIMARY KEY, region_id TEXT NOT NULL, "
+                          "bytes BLOB NOT NULL, created INTEGER NOT NULL)",
+                          "CREATE INDEX IF NOT EXISTS maps_by_region ON maps(region_id)"}) {
+    if (absl::Status s = db->Exec(sql); !s.ok()) return s;
+  }
+  return std::unique_ptr<Store>(new Store(path, std::move(db)));
+}
+
+absl::Status Store::Put(RecordKind kind, const std::string& id, const std::string& body) {
+  if (absl::Status s = CheckId(id, kind); !s.ok()) return s;
+  std::lock_guard<std::mutex> lock(db_->mu);
+  Statement st(db_->handle, absl::StrCat("INSERT INTO ", TableOf(kind),
+                                         " (id, body, created) VALUES (?1, ?2, ?3) "
+                                         "ON CONFLICT(id) DO UPDATE SET body = excluded.body"));
+  if (!st.ok()) return db_->Error("prepare put");
+  st.Bind(1, id);
+  st.Bind(2, body);
+  st.Bind(3, NowUnixMs());
+  if (st.Step() != SQLITE_DONE) return db_->Error("put");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<StoredRecord> Store::Get(RecordKind kind, const std::string& id) const {
+  std::lock_guard<std::mutex> lock(db_->mu);
+  Statement st(db_->handle, absl::StrCat("SELECT id, body, created FROM ", TableOf(kind), " WHERE id = ?1"));
+  if (!st.ok()) return db_->Error("prepare get");
+  st.Bind(1, id);
+  const int rc = st.Step();
+  if (rc == SQLITE_DONE) return absl::NotFoundError(absl::StrCat(NameOf(kind), " ", id, " not found"));
+  if (rc != SQLITE_ROW) return db_->Error("get");
+  return StoredRecord{st.Text(0), st.Text(1), st.Int(2)};
+}
+
+absl::StatusOr<StoredPage> Store::List(RecordKind kind, const std::string& after, int limit) const {
+  if (limit < 1 || limit > 1000) {
+    return absl::InvalidArgumentError(absl::StrCat("page_size: must be 1 to 1000, got ", limit));
+  }
+  std::lock_guard<std::mutex> lock(db_->mu);
+  Statement st(db_->handle, absl::StrCat("SELECT id, body, created FROM ", TableOf(kind),
+                                         " WHERE id > ?1 ORDER BY id LIMIT ?2"));
+  if (!st.ok()) return db_->Error("prepare list");
+  st.Bind(1, after);
+  st.Bind(2, static_cast<int64_t>(limit) + 1);  // one more tells whether a next page exists
+  StoredPage page;
+  int rc;
+  while ((rc = st.Step()) == SQLITE_ROW) page.records.push_back({st.Text(0), st.Text(1), st.Int(2)});
+  if (rc != SQLITE_DONE) return db_->Error("list");
+  if (static_cast<int>(page.records.size()) > limit) {
+    page.records.pop_back();
+    page.next_after = page.records.back().id;
+  }
+  return page;
+}
+
+absl::Status Store::Delete(RecordKind kind, const std::string& id) {
+  std::lock_guard<std::mutex> lock(db_->mu);
+  if (absl::Status s = db_->Exec("BEGIN IMMEDIATE"); !s.ok()) return s;
+  Statement st(db_->handle, absl::StrCat("DELETE FROM ", TableOf(kind), " WHERE id = ?1"));
+  if (!st.ok()) return db_->Error("prepare delete");
+  st.Bind(1, id);
+  if (st.Step() != SQLITE_DONE) {
+    (void)db_->Exec("ROLLBACK");
+    return db_->Error("delete");
+  }
+  const int removed = sqlite3_changes(db_->handle);
+  if (kind == RecordKind::kRegion && removed > 0) {
+    Statement maps(db_->handle, "DELETE FROM maps WHERE region_id = ?1");
+    maps.Bind(1, id);
+    if (!maps.ok() || maps.Step() != SQLITE_DONE) {
+      (void)db_->Exec("ROLLBACK");
+      return db_->Error("delete maps");
+    }
+  }
+  if (absl::Status s = db_->Exec("COMMIT"); !s.ok()) return s;
+  if (removed == 0) return absl::NotFoundError(absl::StrCat(NameOf(kind), " ", id, " not found"));
+  return absl::OkStatus();
+}
+
+absl::Status Store::PutMap(const std::string& key, const std::string& region_id, const std::string& bytes) {
+  std::lock_guard<std::mutex> lock(db_->mu);
+  Statement st(db_->handle, "INSERT OR REPLACE INTO maps (key, region_id, bytes, created) VALUES (?1, ?2, ?3, ?4)");
+  if (!st.ok()) return db_->Error("prepare put map");
+  st.Bind(1, key);
+  st.Bind(2, region_id);
+  st.BindBlob(3, bytes);
+  st.Bind(4, NowUnixMs());
+  if (st.Step() != SQLITE_DONE) return db_->Error("put map");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::optional<std::string>> Store::GetMap(const std::string& key) const {
+  std::lock_guard<std::mutex> lock(db_->mu);
+  Statement st(db_->handle, "SELECT bytes FROM maps WHERE key = ?1");
+  if (!st.ok()) return db_->Error("prepare get map");
+  st.Bind(1, key);
+  const int rc = st.Step();
+  if (rc == SQLITE_DONE) return std::optional<std::string>();
+  if (rc != SQLITE_ROW) return db_->Error("get map");
+  return std::optional<std::string>(st.Text(0));
+}
+
+absl::StatusOr<int> Store::CountMaps() const {
+  std::lock_guard<std::mutex> lock(db_->mu);
+  Statement st(db_->handle, "SELECT COUNT(*) FROM maps");
+  if (!st.ok() || st.Step() != SQLITE_ROW) return db_->Error("count maps");
+  return static_cast<int>(st.Int(0));
+}
+
+}  // namespace covplan
