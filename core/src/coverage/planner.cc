@@ -34,8 +34,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
-
 absl::Status FieldError(const std::string& field, absl::string_view problem) {
   return absl::InvalidArgumentError(absl::StrCat(field, ": ", problem));
 }
@@ -541,11 +539,14 @@ absl::StatusOr<CoverageModel> CoverageModel::Create(std::shared_ptr<const Annulu
   }
   std::sort(state->edges.begin(), state->edges.end());
   state->edges.erase(std::unique(state->edges.begin(), state->edges.end()), state->edges.end());
-  for (const MassNodes* nodes : {&state->mass.polar_nodes(), &state->mass.triangle_nodes()}) {
-    auto& queries = nodes == &state->mass.polar_nodes() ? state->polar_queries : state->triangle_queries;
-    queries.reserve(nodes->world.rows());
-    for (Eigen::Index j = 0; j < nodes->world.rows(); ++j) queries.push_back(state->paths.MakeQuery(nodes->world.row(j)));
-  }
+  auto queries_of = [&](const MassNodes& nodes) {
+    std::vector<PolygonPaths::Query> queries;
+    queries.reserve(nodes.world.rows());
+    for (Eigen::Index j = 0; j < nodes.world.rows(); ++j) queries.push_back(state->paths.MakeQuery(nodes.world.row(j)));
+    return queries;
+  };
+  state->polar_queries = queries_of(state->mass.polar_nodes());
+  state->triangle_queries = queries_of(state->mass.triangle_nodes());
   return CoverageModel(std::move(state));
 }
 

@@ -13,8 +13,6 @@ namespace {
 
 constexpr double kTwoPi = 2 * M_PI;
 
-double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
-
 Eigen::Vector2d Direction(double angle) { return {std::cos(angle), std::sin(angle)}; }
 
 // A convex polygon of at most 5 vertices (a triangle clipped by two half-planes).

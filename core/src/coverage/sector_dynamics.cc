@@ -161,6 +161,8 @@ absl::Status SectorDynamics::Reset(const std::vector<double>& bars, const Eigen:
   return absl::OkStatus();
 }
 
+double SectorDynamics::SectorEnd(int i) const { return i + 1 < size() ? bars_[i + 1] : bars_[0] + kTwoPi; }
+
 void SectorDynamics::Normalise() {
   const double shift = kTwoPi * std::floor(bars_[0] / kTwoPi);
   if (shift != 0) {
@@ -189,7 +191,7 @@ Eigen::VectorXd SectorDynamics::Workloads() const {
   const int n = size();
   Eigen::VectorXd m(n);
   for (int i = 0; i < n; ++i) {
-    const double end = i + 1 < n ? bars_[i + 1] : bars_[0] + kTwoPi;
+    const double end = SectorEnd(i);
     m[i] = mass_.Sector(bars_[i], end);
   }
   return m;
@@ -206,7 +208,7 @@ double SectorDynamics::Lyapunov() const {
 }
 
 Eigen::Vector2d SectorDynamics::Centroid(int i) const {
-  const double end = i + 1 < size() ? bars_[i + 1] : bars_[0] + kTwoPi;
+  const double end = SectorEnd(i);
   return SectorCentroid(mass_, bars_[i], end, params_.metric);
 }
 
@@ -214,7 +216,7 @@ double SectorDynamics::Cost() const {
   const int n = size();
   double cost = 0;
   for (int i = 0; i < n; ++i) {
-    const double end = i + 1 < n ? bars_[i + 1] : bars_[0] + kTwoPi;
+    const double end = SectorEnd(i);
     const SectorRange s{bars_[i], end, mass_.Cumulative(WrapAngle(bars_[i])), mass_.Cumulative(WrapAngle(end))};
     cost += Integrate(mass_, s, agents_.row(i).transpose(), false).cost;
   }
@@ -231,7 +233,7 @@ void SectorDynamics::Step(double dt) {
   std::vector<double> m(n);
   for (int i = 0; i < n; ++i) {
     const int next = (i + 1) % n;
-    const double end = next == 0 ? bars_[0] + kTwoPi : bars_[next];
+    const double end = SectorEnd(i);
     // Each multiple of 2 pi the sector passes adds a turn's worth to the wrapped difference.
     const double turns = std::floor(end / kTwoPi) - std::floor(bars_[i] / kTwoPi);
     m[i] = cumulative[next] - cumulative[i] + turns * total;
@@ -268,7 +270,7 @@ void SectorDynamics::Step(double dt) {
   last_speed_ = 0;
   for (int i = 0; i < n; ++i) {
     const int next = (i + 1) % n;
-    const double end = next == 0 ? bars_[0] + kTwoPi : bars_[next];
+    const double end = SectorEnd(i);
     // The sector as it is at the start of the step (the bars move after every agent has).
     const SectorRange s{bars_[i], end, cumulative[i], cumulative[next]};
     Eigen::Vector2d p = agents_.row(i).transpose();

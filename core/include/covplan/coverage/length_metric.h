@@ -12,6 +12,8 @@
 
 #include <Eigen/Core>
 
+#include "covplan/geometry/region.h"
+
 namespace covplan {
 
 // a reduced to [0, 2 pi).
@@ -22,7 +24,7 @@ inline double WrapAngle(double a) {
 
 // The smallest angle between the directions of p and q, in [0, pi].
 inline double AngleBetween(const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
-  return std::atan2(std::abs(p.x() * q.y() - p.y() * q.x()), p.dot(q));
+  return std::atan2(std::abs(Cross(p, q)), p.dot(q));
 }
 
 // p, q  annulus points, |p|, |q| >= r0 > 0. Returns d(p, q); with `grad_p`, also the gradient of d

@@ -18,6 +18,7 @@
 
 #include "absl/status/statusor.h"
 #include "covplan/coverage/length_metric.h"
+#include "covplan/geometry/region.h"
 #include "covplan/mesh/tri_mesh.h"
 
 namespace covplan {

@@ -85,6 +85,7 @@ class SectorDynamics {
 
  private:
   void Normalise();
+  double SectorEnd(int i) const;  // unwrapped angle where sector i ends: the next bar
   const PushedMass& mass_;
   SectorParams params_;
   std::vector<double> bars_;

@@ -30,6 +30,9 @@ struct Region {
 // touches it; or when more than one hole is given (not supported).
 absl::StatusOr<Region> MakeRegion(const std::vector<std::vector<Eigen::Vector2d>>& rings);
 
+// The z component of the cross product a x b: positive when b is counter-clockwise of a.
+inline double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
 // Signed area of a ring (positive when counter-clockwise), square metres.
 double SignedArea(const Ring& ring);
 
