@@ -39,5 +39,6 @@ covplan_module(density
 covplan_module(coverage
   SOURCES src/coverage/length_metric.cc src/coverage/pushed_mass.cc src/coverage/sector_dynamics.cc
           src/coverage/lloyd_dynamics.cc src/coverage/planner.cc
+          src/coverage/live_coverage.cc
   PUBLIC covplan::conformal covplan::density covplan::geometry covplan::mesh Eigen3::Eigen
          absl::status absl::statusor)

@@ -1,4 +1,5 @@
-# Server-side libraries (no gRPC yet): the embedded store and the map cache.
+# The server: the embedded store, the map cache, the transport-free backend and sessions, the
+# gRPC and REST faces, and the covplan-server executable.
 find_package(SQLite3 REQUIRED)
 
 add_library(covplan_store src/store.cc)
@@ -10,3 +11,24 @@ add_library(covplan_map_cache src/map_cache.cc)
 add_library(covplan::map_cache ALIAS covplan_map_cache)
 target_include_directories(covplan_map_cache PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(covplan_map_cache PUBLIC covplan::conformal Threads::Threads)
+
+# Regions, maps, densities, plans and live sessions on proto messages; no transport.
+add_library(covplan_service
+  src/backend.cc src/convert.cc src/config.cc src/errors.cc src/metrics.cc src/session.cc src/thread_pool.cc)
+add_library(covplan::service ALIAS covplan_service)
+target_include_directories(covplan_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(covplan_service
+  PUBLIC covplan::store covplan::map_cache covplan::coverage covplan::proto gRPC::grpc++ absl::statusor
+  PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11 OpenSSL::Crypto absl::strings)
+
+# The transports and the assembled server.
+add_library(covplan_server_lib src/grpc_services.cc src/http_service.cc src/server.cc)
+add_library(covplan::server ALIAS covplan_server_lib)
+target_include_directories(covplan_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(covplan_server_lib
+  PUBLIC covplan::service
+  PRIVATE gRPC::grpc++_reflection PkgConfig::HTTPLIB spdlog::spdlog nlohmann_json::nlohmann_json absl::strings)
+
+add_executable(covplan-server src/main.cc)
+target_link_libraries(covplan-server PRIVATE covplan::server spdlog::spdlog)
+install(TARGETS covplan-server RUNTIME DESTINATION bin)

@@ -32,3 +32,6 @@ target_compile_definitions(cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covp
 add_dependencies(cli_test covplan)
 covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc
                  LIBS covplan::store covplan::map_cache)
+covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
+                 LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+covplan_test(live_coverage_test SOURCES core/coverage/live_coverage_test.cc LIBS covplan::coverage)

@@ -76,6 +76,19 @@ void MapCache::Insert(const std::string& key, MapPtr map) {
   }
 }
 
+void MapCache::ErasePrefix(const std::string& prefix) {
+  std::lock_guard<std::mutex> lock(mu_);
+  for (auto it = entries_.begin(); it != entries_.end();) {
+    if (it->first.rfind(prefix, 0) != 0) {
+      ++it;
+      continue;
+    }
+    stats_.bytes -= it->second.bytes;
+    lru_.erase(it->second.lru);
+    it = entries_.erase(it);
+  }
+}
+
 void MapCache::Erase(const std::string& key) {
   std::lock_guard<std::mutex> lock(mu_);
   auto it = entries_.find(key);

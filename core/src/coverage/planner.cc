@@ -192,6 +192,8 @@ absl::Status ValidateOptions(const PlanOptions& o) {
   return absl::OkStatus();
 }
 
+}  // namespace
+
 // Explicit Euler limits: agents relax at up to 2 k_p x 100 per time unit (faster ones sub-step),
 // bars at up to 4 k_psi omega_max with omega the angular density of the workload in percent per
 // radian. A given dt above the limit is refused; the automatic one is kDefaultDt, or half the
@@ -214,6 +216,19 @@ absl::StatusOr<double> ResolveTimeStep(const PlanOptions& o, const PushedMass& m
   return dt;
 }
 
+Eigen::MatrixX2d DepotPositions(double inner_radius, int n) {
+  const double gap = std::min(0.05, M_PI / n);
+  const double radius = std::sqrt(inner_radius);
+  Eigen::MatrixX2d annulus(n, 2);
+  for (int i = 0; i < n; ++i) {
+    const double angle = (i - 0.5 * (n - 1)) * gap;
+    annulus.row(i) << radius * std::cos(angle), radius * std::sin(angle);
+  }
+  return annulus;
+}
+
+namespace {
+
 struct Start {
   Eigen::MatrixX2d world, annulus;  // in the user's agent order
 };
@@ -231,27 +246,14 @@ absl::StatusOr<Start> StartPositions(const AnnulusMap& map, const PlanOptions& o
     s.annulus = *a;
     return s;
   }
-  const int n = o.agents;
-  const double gap = std::min(0.05, M_PI / n);
-  const double radius = std::sqrt(map.inner_radius());
-  s.annulus.resize(n, 2);
-  for (int i = 0; i < n; ++i) {
-    const double angle = (i - 0.5 * (n - 1)) * gap;
-    s.annulus.row(i) << radius * std::cos(angle), radius * std::sin(angle);
-  }
+  s.annulus = DepotPositions(map.inner_radius(), o.agents);
   absl::StatusOr<Eigen::MatrixX2d> w = ToWorld(map, s.annulus);
   if (!w.ok()) return w.status();
   s.world = *w;
   return s;
 }
 
-// Agents in order of annulus angle, and bars half-way between neighbours: agent i's sector is
-// the one after bar i.
-struct SectorStart {
-  std::vector<int> order;  // sorted position -> user index
-  std::vector<double> bars;
-  Eigen::MatrixX2d agents;
-};
+}  // namespace
 
 SectorStart SortAgents(const Eigen::MatrixX2d& annulus) {
   const int n = static_cast<int>(annulus.rows());
@@ -276,6 +278,8 @@ SectorStart SortAgents(const Eigen::MatrixX2d& annulus) {
   for (int i = 1; i < n; ++i) s.bars[i] = std::max(s.bars[i], s.bars[i - 1] + 1e-9);
   return s;
 }
+
+namespace {
 
 // The reported costs, on the fine (one node per triangle) quadrature.
 void FinalCosts(CoveragePlan& plan, const CoverageModel::State& st, const std::vector<int>& owner,

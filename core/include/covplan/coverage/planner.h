@@ -128,6 +128,22 @@ class CoverageModel {
   friend absl::StatusOr<CoveragePlan> PlanCoverage(const CoverageModel&, const PlanOptions&);
 };
 
+// Pieces of PlanCoverage that a live session (LiveCoverage) shares.
+// The explicit Euler step for `options` on `mass`: options.dt, or the automatic one (see dt).
+// InvalidArgument "dt: ..." when a given dt is above the stability limit.
+absl::StatusOr<double> ResolveTimeStep(const PlanOptions& options, const PushedMass& mass);
+// Where agents without a start position begin: n annulus positions in a short row about the angle
+// 0 at the geometric mid radius sqrt(inner_radius).
+Eigen::MatrixX2d DepotPositions(double inner_radius, int n);
+// Agents in order of annulus angle, and bars half-way between neighbours: agent i's sector is
+// the one after bar i.
+struct SectorStart {
+  std::vector<int> order;  // sorted position -> user index
+  std::vector<double> bars;
+  Eigen::MatrixX2d agents;  // N x 2 annulus positions in sorted order
+};
+SectorStart SortAgents(const Eigen::MatrixX2d& annulus);
+
 // Bad options give InvalidArgument naming the field ("agents", "dt", "start[2]", ...).
 absl::StatusOr<CoveragePlan> PlanCoverage(const CoverageModel& model, const PlanOptions& options);
 

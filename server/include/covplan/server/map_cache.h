@@ -38,6 +38,8 @@ class MapCache {
   absl::StatusOr<MapPtr> GetOrLoad(const std::string& key, const Loader& load, bool* hit = nullptr);
   // Drops `key` (the region was deleted); waiters of a build in flight still get its result.
   void Erase(const std::string& key);
+  // Drops every key that starts with `prefix` (all mesh sizes of one region).
+  void ErasePrefix(const std::string& prefix);
 
   struct Stats {
     int64_t hits = 0, misses = 0, loads = 0, evictions = 0;

@@ -1,0 +1,85 @@
+// The sectorial dynamics of a live coverage session: agents with ids that join, leave, get lost
+// and rejoin, report where they really are, and a density or gains that change while the
+// dynamics run. It owns no thread and no network: a server steps it and publishes snapshots.
+// Agents are kept in sector order (agent i in charge of the sector after bar i); a removed agent's
+// bar goes with it, so its sector falls to its clockwise neighbour and the bar dynamics
+// re-balance the rest; a joining agent splits the sector it stands in at its own angle.
+//
+//   absl::StatusOr<LiveCoverage> live = LiveCoverage::Create(model, params, {"a", "b"}, start);
+//   live->Advance(0.1);
+//   LiveSnapshot now = live->Snapshot();
+#ifndef COVPLAN_COVERAGE_LIVE_COVERAGE_H_
+#define COVPLAN_COVERAGE_LIVE_COVERAGE_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "covplan/coverage/planner.h"
+#include "covplan/coverage/sector_dynamics.h"
+
+namespace covplan {
+
+struct LiveParams {
+  SectorParams sector;  // gains, metric (length or Euclidean with a barrier)
+  double dt = 0;        // Euler step, time units; 0 picks ResolveTimeStep's
+};
+
+// The state at one instant, in sector order; world coordinates in metres.
+struct LiveSnapshot {
+  double time = 0;                 // dynamics time units since Create
+  std::vector<std::string> ids;    // N active agents, sector order
+  std::vector<double> bars;        // N annulus angles, bar i starts ids[i]'s sector
+  Eigen::MatrixX2d agents_annulus; // N x 2
+  Eigen::MatrixX2d agents_world;   // N x 2
+  Eigen::MatrixX2d centroids_world;  // N x 2, each sector's centroid under the metric
+  Eigen::VectorXd workloads;       // N, real units
+  double imbalance = 0;            // (max - min) / mean
+  double cost = 0;                 // J / total mass in the annulus
+  double total_mass = 0;
+};
+
+class LiveCoverage {
+ public:
+  // model   the region's map and density (shared; replaced by SetModel)
+  // ids     N >= 1 distinct agent ids
+  // start   N x 2 annulus positions (see DepotPositions), in the order of `ids`
+  static absl::StatusOr<LiveCoverage> Create(std::shared_ptr<const CoverageModel> model, const LiveParams& params,
+                                             const std::vector<std::string>& ids, const Eigen::MatrixX2d& start);
+  LiveCoverage(LiveCoverage&&) noexcept;
+  LiveCoverage& operator=(LiveCoverage&&) noexcept;
+  ~LiveCoverage();
+
+  // A new density (same map): bars and agents stay where they are; the workloads change.
+  absl::Status SetModel(std::shared_ptr<const CoverageModel> model);
+  // InvalidArgument naming the gain when it is not positive or above the stability limit.
+  absl::Status SetGains(double k_psi, double k_p);
+  // Adds agent `id` at annulus position `p`; AlreadyExists when it is active.
+  absl::Status Join(const std::string& id, const Eigen::Vector2d& p);
+  // Takes agent `id` out; NotFound when it is not active, FailedPrecondition for the last agent.
+  absl::Status Remove(const std::string& id);
+  // Moves agent `id` to its measured annulus position (clamped into the annulus).
+  absl::Status Report(const std::string& id, const Eigen::Vector2d& p);
+  // Runs the dynamics for `time` time units in steps of dt (the last one shorter).
+  void Advance(double time);
+
+  bool Has(const std::string& id) const;
+  int size() const;
+  double dt() const;
+  const CoverageModel& model() const;
+  LiveSnapshot Snapshot() const;
+
+ private:
+  struct State;
+  explicit LiveCoverage(std::unique_ptr<State> state);
+  absl::Status Rebuild(const std::vector<double>& bars, const Eigen::MatrixX2d& agents);
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace covplan
+
+#endif  // COVPLAN_COVERAGE_LIVE_COVERAGE_H_

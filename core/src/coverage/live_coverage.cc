@@ -1,0 +1,205 @@
+#include "covplan/coverage/live_coverage.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "covplan/coverage/length_metric.h"
+
+namespace covplan {
+
+struct LiveCoverage::State {
+  std::shared_ptr<const CoverageModel> model;
+  LiveParams params;
+  double dt = 0;
+  double time = 0;
+  std::vector<std::string> ids;  // sector order
+  std::unique_ptr<SectorDynamics> dynamics;
+};
+
+namespace {
+
+constexpr double kTwoPi = 2 * M_PI;
+
+PlanOptions StepOptions(const SectorParams& sector, double dt) {
+  PlanOptions o;
+  o.k_psi = sector.k_psi;
+  o.k_p = sector.k_p;
+  o.dt = dt;
+  return o;
+}
+
+absl::Status CheckGain(const char* field, double value) {
+  if (!(std::isfinite(value) && value > 0)) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": must be a positive number, got ", value));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+LiveCoverage::LiveCoverage(std::unique_ptr<State> state) : state_(std::move(state)) {}
+LiveCoverage::LiveCoverage(LiveCoverage&&) noexcept = default;
+LiveCoverage& LiveCoverage::operator=(LiveCoverage&&) noexcept = default;
+LiveCoverage::~LiveCoverage() = default;
+
+absl::StatusOr<LiveCoverage> LiveCoverage::Create(std::shared_ptr<const CoverageModel> model, const LiveParams& params,
+                                                  const std::vector<std::string>& ids, const Eigen::MatrixX2d& start) {
+  if (ids.empty()) return absl::InvalidArgumentError("agents: at least one agent is needed");
+  if (start.rows() != static_cast<Eigen::Index>(ids.size())) {
+    return absl::InvalidArgumentError(absl::StrCat("agents: ", start.rows(), " positions for ", ids.size(), " ids"));
+  }
+  std::set<std::string> seen;
+  for (size_t i = 0; i < ids.size(); ++i) {
+    if (!seen.insert(ids[i]).second) {
+      return absl::InvalidArgumentError(absl::StrCat("agents[", i, "].id: \"", ids[i], "\" is repeated"));
+    }
+  }
+  if (absl::Status s = CheckGain("k_psi", params.sector.k_psi); !s.ok()) return s;
+  if (absl::Status s = CheckGain("k_p", params.sector.k_p); !s.ok()) return s;
+  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(params.sector, params.dt), model->mass());
+  if (!dt.ok()) return dt.status();
+
+  auto state = std::make_unique<State>();
+  state->model = std::move(model);
+  state->params = params;
+  state->dt = *dt;
+  const SectorStart sorted = SortAgents(start);
+  for (int user : sorted.order) state->ids.push_back(ids[user]);
+  LiveCoverage live(std::move(state));
+  if (absl::Status s = live.Rebuild(sorted.bars, sorted.agents); !s.ok()) return s;
+  return live;
+}
+
+absl::Status LiveCoverage::Rebuild(const std::vector<double>& bars, const Eigen::MatrixX2d& agents) {
+  auto dynamics = std::make_unique<SectorDynamics>(state_->model->mass(), state_->params.sector);
+  if (absl::Status s = dynamics->Reset(bars, agents); !s.ok()) return s;
+  state_->dynamics = std::move(dynamics);
+  return absl::OkStatus();
+}
+
+absl::Status LiveCoverage::SetModel(std::shared_ptr<const CoverageModel> model) {
+  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(state_->params.sector, state_->params.dt), model->mass());
+  if (!dt.ok()) return dt.status();
+  const std::vector<double> bars = state_->dynamics->bars();
+  const Eigen::MatrixX2d agents = state_->dynamics->agents();
+  std::shared_ptr<const CoverageModel> previous = std::exchange(state_->model, std::move(model));
+  if (absl::Status s = Rebuild(bars, agents); !s.ok()) {
+    state_->model = std::move(previous);
+    return s;
+  }
+  state_->dt = *dt;
+  return absl::OkStatus();
+}
+
+absl::Status LiveCoverage::SetGains(double k_psi, double k_p) {
+  if (absl::Status s = CheckGain("gains.k_psi", k_psi); !s.ok()) return s;
+  if (absl::Status s = CheckGain("gains.k_p", k_p); !s.ok()) return s;
+  SectorParams sector = state_->params.sector;
+  sector.k_psi = k_psi;
+  sector.k_p = k_p;
+  // The step in use must stay stable with the new gains; an automatic one is re-picked.
+  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(sector, state_->params.dt), state_->model->mass());
+  if (!dt.ok()) return absl::InvalidArgumentError(absl::StrCat("gains: ", dt.status().message()));
+  state_->params.sector = sector;
+  state_->dt = *dt;
+  return Rebuild(state_->dynamics->bars(), state_->dynamics->agents());
+}
+
+absl::Status LiveCoverage::Join(const std::string& id, const Eigen::Vector2d& p) {
+  if (Has(id)) return absl::AlreadyExistsError(absl::StrCat("agent ", id, " is already active"));
+  std::vector<double> bars = state_->dynamics->bars();
+  Eigen::MatrixX2d agents = state_->dynamics->agents();
+  const int n = static_cast<int>(bars.size());
+  // The sector the new agent stands in: the last bar at or before its angle, counter-clockwise
+  // from bar 0; the new bar goes at the agent's angle, right after that one.
+  double angle = bars[0] + WrapAngle(std::atan2(p.y(), p.x()) - bars[0]);
+  int j = static_cast<int>(std::upper_bound(bars.begin(), bars.end(), angle) - bars.begin()) - 1;
+  j = std::max(j, 0);
+  const double next = j + 1 < n ? bars[j + 1] : bars[0] + kTwoPi;
+  angle = std::clamp(angle, bars[j] + 1e-9, next - 1e-9);
+  bars.insert(bars.begin() + j + 1, angle);
+  Eigen::MatrixX2d grown(n + 1, 2);
+  grown.topRows(j + 1) = agents.topRows(j + 1);
+  grown.row(j + 1) = ClampToAnnulus(p, state_->model->map().inner_radius()).transpose();
+  grown.bottomRows(n - j - 1) = agents.bottomRows(n - j - 1);
+  if (absl::Status s = Rebuild(bars, grown); !s.ok()) return s;
+  state_->ids.insert(state_->ids.begin() + j + 1, id);
+  return absl::OkStatus();
+}
+
+absl::Status LiveCoverage::Remove(const std::string& id) {
+  auto it = std::find(state_->ids.begin(), state_->ids.end(), id);
+  if (it == state_->ids.end()) return absl::NotFoundError(absl::StrCat("agent ", id, " is not active"));
+  if (state_->ids.size() == 1) {
+    return absl::FailedPreconditionError(absl::StrCat("agent ", id, " is the last one; stop the session instead"));
+  }
+  const int i = static_cast<int>(it - state_->ids.begin());
+  std::vector<double> bars = state_->dynamics->bars();
+  const Eigen::MatrixX2d& agents = state_->dynamics->agents();
+  const int n = static_cast<int>(bars.size());
+  bars.erase(bars.begin() + i);
+  Eigen::MatrixX2d shrunk(n - 1, 2);
+  shrunk.topRows(i) = agents.topRows(i);
+  shrunk.bottomRows(n - 1 - i) = agents.bottomRows(n - 1 - i);
+  if (absl::Status s = Rebuild(bars, shrunk); !s.ok()) return s;
+  state_->ids.erase(it);
+  return absl::OkStatus();
+}
+
+absl::Status LiveCoverage::Report(const std::string& id, const Eigen::Vector2d& p) {
+  auto it = std::find(state_->ids.begin(), state_->ids.end(), id);
+  if (it == state_->ids.end()) return absl::NotFoundError(absl::StrCat("agent ", id, " is not active"));
+  Eigen::MatrixX2d agents = state_->dynamics->agents();
+  agents.row(it - state_->ids.begin()) = ClampToAnnulus(p, state_->model->map().inner_radius()).transpose();
+  return Rebuild(state_->dynamics->bars(), agents);
+}
+
+void LiveCoverage::Advance(double time) {
+  if (!(time > 0)) return;
+  const int steps = static_cast<int>(std::ceil(time / state_->dt - 1e-9));
+  const double h = time / steps;
+  for (int s = 0; s < steps; ++s) state_->dynamics->Step(h);
+  state_->time += time;
+}
+
+bool LiveCoverage::Has(const std::string& id) const {
+  return std::find(state_->ids.begin(), state_->ids.end(), id) != state_->ids.end();
+}
+int LiveCoverage::size() const { return static_cast<int>(state_->ids.size()); }
+double LiveCoverage::dt() const { return state_->dt; }
+const CoverageModel& LiveCoverage::model() const { return *state_->model; }
+
+LiveSnapshot LiveCoverage::Snapshot() const {
+  const SectorDynamics& d = *state_->dynamics;
+  const AnnulusMap& map = state_->model->map();
+  const double r0 = map.inner_radius();
+  LiveSnapshot s;
+  s.time = state_->time;
+  s.ids = state_->ids;
+  s.bars = d.bars();
+  s.agents_annulus = d.agents();
+  const int n = d.size();
+  Eigen::MatrixX2d centroids(n, 2);
+  // A Euclidean centroid may fall in the hole; the setpoint is its nearest point of the annulus.
+  for (int i = 0; i < n; ++i) centroids.row(i) = ClampToAnnulus(d.Centroid(i), r0).transpose();
+  Eigen::MatrixX2d both(2 * n, 2);
+  both << s.agents_annulus, centroids;
+  absl::StatusOr<Eigen::MatrixX2d> world = map.ToWorld(both);
+  if (world.ok()) {
+    s.agents_world = world->topRows(n);
+    s.centroids_world = world->bottomRows(n);
+  } else {  // cannot happen for clamped points; keep the shapes for callers
+    s.agents_world = Eigen::MatrixX2d::Zero(n, 2);
+    s.centroids_world = Eigen::MatrixX2d::Zero(n, 2);
+  }
+  s.workloads = d.Workloads();
+  s.imbalance = d.Imbalance();
+  s.cost = d.Cost();
+  s.total_mass = state_->model->mass().total();
+  return s;
+}
+
+}  // namespace covplan

@@ -1,0 +1,97 @@
+// What the server does, whatever transport asked: regions, maps, densities and plans on the
+// embedded store and the map cache, in the API's messages. gRPC and REST handlers are thin
+// layers over this class; errors are absl::Status with messages naming the request's field.
+// Calls block (a map build takes seconds): run them off gRPC's reaction threads.
+//
+//   Backend backend(store, cache, metrics, config);
+//   absl::StatusOr<v1::Region> region = backend.CreateRegion(ctx, request);
+#ifndef COVPLAN_SERVER_BACKEND_H_
+#define COVPLAN_SERVER_BACKEND_H_
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "covplan/conformal/annulus_map.h"
+#include "covplan/coverage/planner.h"
+#include "covplan/density/density.h"
+#include "covplan/server/config.h"
+#include "covplan/server/map_cache.h"
+#include "covplan/server/metrics.h"
+#include "covplan/server/request_context.h"
+#include "covplan/server/store.h"
+#include "covplan/v1/covplan.pb.h"
+
+namespace covplan {
+
+class Backend {
+ public:
+  using Progress = std::function<void(std::string_view stage, double fraction)>;
+
+  // All must outlive the backend.
+  Backend(Store& store, MapCache& cache, Metrics& metrics, const ServerConfig& config);
+
+  absl::StatusOr<v1::Region> CreateRegion(const RequestContext& ctx, const v1::CreateRegionRequest& request);
+  absl::StatusOr<v1::Region> GetRegion(const RequestContext& ctx, const std::string& id);
+  absl::StatusOr<v1::ListRegionsResponse> ListRegions(const RequestContext& ctx, const v1::ListRequest& request);
+  absl::Status DeleteRegion(const RequestContext& ctx, const std::string& id);
+
+  // The map summary; builds (reporting to `progress`) or loads the map when it is not cached.
+  absl::StatusOr<v1::MapSummary> GetMap(const RequestContext& ctx, const v1::GetMapRequest& request,
+                                        const Progress& progress = {});
+  absl::StatusOr<v1::MapPointsResponse> MapPoints(const RequestContext& ctx, const v1::MapPointsRequest& request);
+
+  absl::StatusOr<v1::Density> CreateDensity(const RequestContext& ctx, const v1::CreateDensityRequest& request);
+  absl::StatusOr<v1::Density> GetDensity(const RequestContext& ctx, const std::string& id);
+  absl::StatusOr<v1::ListDensitiesResponse> ListDensities(const RequestContext& ctx, const v1::ListRequest& request);
+  absl::Status DeleteDensity(const RequestContext& ctx, const std::string& id);
+
+  absl::StatusOr<v1::Plan> CreatePlan(const RequestContext& ctx, const v1::CreatePlanRequest& request);
+
+  // For sessions: a region's geometry and map.
+  struct RegionMap {
+    Region region;
+    std::shared_ptr<const AnnulusMap> map;
+    std::string key;  // MapKey
+    bool cache_hit = false;
+  };
+  absl::StatusOr<RegionMap> LoadMap(const RequestContext& ctx, const std::string& region_id, int target_vertices,
+                                    const Progress& progress = {});
+  // The density named by id, or given inline (when not null and set), or uniform when neither.
+  absl::StatusOr<DensityModel> ResolveDensity(const std::string& density_id, const v1::DensitySpec* inline_spec);
+  // A CoverageModel for (map, density), cached for the sessions and plans that share it.
+  absl::StatusOr<std::shared_ptr<const CoverageModel>> Model(const RegionMap& map, const DensityModel& density);
+
+  const ServerConfig& config() const { return config_; }
+
+ private:
+  struct Listener {
+    const RequestContext* ctx;
+    const Progress* progress;
+  };
+  absl::StatusOr<MapCache::MapPtr> LoadOrBuild(const std::string& key, const std::string& region_id,
+                                               const Region& region, int vertices);
+  bool ReportProgress(const std::string& key, std::string_view stage, double fraction);
+  absl::StatusOr<int> Vertices(int requested) const;
+
+  Store& store_;
+  MapCache& cache_;
+  Metrics& metrics_;
+  const ServerConfig& config_;
+  std::mutex listeners_mu_;
+  std::map<std::string, std::vector<Listener>> listeners_;  // map key -> callers waiting on its build
+  std::mutex models_mu_;
+  std::map<std::string, std::weak_ptr<const CoverageModel>> models_;  // (map key, density id) -> model
+};
+
+// The cache and store key of a region's map at a mesh size.
+std::string MapKey(const std::string& region_id, int target_vertices);
+
+}  // namespace covplan
+
+#endif  // COVPLAN_SERVER_BACKEND_H_

@@ -1,0 +1,41 @@
+// covplan-server's configuration: every setting is a flag with an environment variable of the
+// same name (--grpc-port and COVPLAN_GRPC_PORT); a flag wins over the variable.
+//
+//   absl::StatusOr<ServerConfig> config = ParseServerConfig(argc, argv, std::cout);
+#ifndef COVPLAN_SERVER_CONFIG_H_
+#define COVPLAN_SERVER_CONFIG_H_
+
+#include <optional>
+#include <ostream>
+#include <string>
+
+#include "absl/status/statusor.h"
+
+namespace covplan {
+
+struct ServerConfig {
+  std::string host = "127.0.0.1";  // listen address of both ports
+  int grpc_port = 50051;           // 0 picks a free port
+  int http_port = 8080;            // 0 picks a free port; -1 turns REST off
+  std::string data_dir = "covplan-data";
+  int cache_mb = 1024;             // map cache budget
+  int max_sessions = 64;
+  int max_streams = 4096;          // watch + drive + SSE streams
+  int max_inflight = 64;           // unary requests being served at once
+  int max_message_mb = 16;         // request size, gRPC and HTTP
+  int workers = 4;                 // threads for map builds and plans
+  int http_threads = 64;           // REST connections served at once (each SSE stream holds one)
+  int default_vertices = 20000;    // mesh size when a request leaves it 0
+  double drain_seconds = 5;        // SIGTERM: how long streams and calls get to finish
+  std::string log_level = "info";  // trace, debug, info, warn, error, off
+  std::string load_region;         // a GeoJSON file uploaded (and mapped) at start
+  bool restore_sessions = true;    // restart the stored sessions at start
+};
+
+// nullopt with a message on `out` for --help; InvalidArgument naming the flag for bad values.
+absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const char* const* argv, std::ostream& out);
+absl::Status ValidateServerConfig(const ServerConfig& config);
+
+}  // namespace covplan
+
+#endif  // COVPLAN_SERVER_CONFIG_H_

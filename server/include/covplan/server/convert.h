@@ -1,0 +1,47 @@
+// Between the API's messages (covplan.v1) and the core's types: regions and their content ids,
+// densities, plan options and plans, map summaries. Messages name the API's fields.
+//
+//   absl::StatusOr<Region> region = RegionFromRequest(request);
+//   std::string id = RegionId(*region);
+#ifndef COVPLAN_SERVER_CONVERT_H_
+#define COVPLAN_SERVER_CONVERT_H_
+
+#include <string>
+
+#include <Eigen/Core>
+
+#include "absl/status/statusor.h"
+#include "covplan/conformal/annulus_map.h"
+#include "covplan/coverage/planner.h"
+#include "covplan/density/density.h"
+#include "covplan/geometry/region.h"
+#include "covplan/v1/covplan.pb.h"
+
+namespace covplan {
+
+// The region of a CreateRegionRequest (GeoJSON or rings), validated by MakeRegion.
+absl::StatusOr<Region> RegionFromRequest(const v1::CreateRegionRequest& request);
+// The same region whatever vertex each ring starts from: rings start at their least (x, y) vertex.
+Region CanonicalRegion(const Region& region);
+// "rgn_" and 16 hex digits of the SHA-256 of the canonical region's GeoJSON.
+std::string RegionId(const Region& canonical);
+v1::Region RegionToProto(const std::string& id, const Region& region, int64_t created_unix_ms);
+
+absl::StatusOr<DensityModel> DensityFromProto(const v1::DensitySpec& spec);
+v1::DensitySpec DensityToProto(const DensityModel& model);
+// "dns_" and 16 hex digits of the SHA-256 of DensityToJson(model).
+std::string DensityId(const DensityModel& model);
+
+// The strategy name ("" = sectorial) and the parameters over PlanOptions' defaults.
+absl::StatusOr<PlanOptions> PlanOptionsFromProto(const std::string& strategy, const v1::PlanParameters& parameters);
+v1::Plan PlanToProto(const CoveragePlan& plan);
+
+v1::MapSummary MapSummaryToProto(const std::string& region_id, int target_vertices, const AnnulusMap& map);
+
+v1::Point ToPoint(const Eigen::Vector2d& p);
+Eigen::MatrixX2d FromPoints(const google::protobuf::RepeatedPtrField<v1::Point>& points);
+void SetTimestamp(int64_t unix_ms, google::protobuf::Timestamp* out);
+
+}  // namespace covplan
+
+#endif  // COVPLAN_SERVER_CONVERT_H_

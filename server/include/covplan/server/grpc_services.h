@@ -1,0 +1,37 @@
+// The gRPC face of the server: the covplan.v1 services on the callback API. Unary calls run on
+// the worker pool (never on gRPC's reaction threads); session streams hold a latest-value
+// mailbox with one write in flight, and every call is finished exactly once.
+//
+//   GrpcServices services(backend, sessions, pool, metrics);
+//   services.Register(builder);
+#ifndef COVPLAN_SERVER_GRPC_SERVICES_H_
+#define COVPLAN_SERVER_GRPC_SERVICES_H_
+
+#include <memory>
+
+#include <grpcpp/server_builder.h>
+
+#include "covplan/server/backend.h"
+#include "covplan/server/metrics.h"
+#include "covplan/server/session.h"
+#include "covplan/server/thread_pool.h"
+
+namespace covplan {
+
+class GrpcServices {
+ public:
+  GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& pool, Metrics& metrics);
+  ~GrpcServices();
+  void Register(grpc::ServerBuilder& builder);
+
+  struct Env;
+
+ private:
+  std::unique_ptr<Env> env_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace covplan
+
+#endif  // COVPLAN_SERVER_GRPC_SERVICES_H_

@@ -1,0 +1,312 @@
+#include "covplan/server/backend.h"
+
+#include <algorithm>
+
+#include "absl/strings/str_cat.h"
+#include "covplan/geometry/geojson.h"
+#include "covplan/server/convert.h"
+#include "spdlog/spdlog.h"
+
+namespace covplan {
+namespace {
+
+constexpr int kMaxMapPoints = 100000;
+
+absl::Status CheckId(const std::string& id, const char* field) {
+  if (id.empty()) return absl::InvalidArgumentError(absl::StrCat(field, ": missing"));
+  if (id.size() > 128) return absl::InvalidArgumentError(absl::StrCat(field, ": longer than 128 bytes"));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<int> PageSize(const v1::ListRequest& request) {
+  if (request.page_size() == 0) return 100;
+  if (request.page_size() < 0 || request.page_size() > 1000) {
+    return absl::InvalidArgumentError(absl::StrCat("page_size: must be 1 to 1000, got ", request.page_size()));
+  }
+  return request.page_size();
+}
+
+}  // namespace
+
+std::string MapKey(const std::string& region_id, int target_vertices) {
+  return absl::StrCat(region_id, "/v", target_vertices);
+}
+
+Backend::Backend(Store& store, MapCache& cache, Metrics& metrics, const ServerConfig& config)
+    : store_(store), cache_(cache), metrics_(metrics), config_(config) {}
+
+absl::StatusOr<int> Backend::Vertices(int requested) const {
+  if (requested == 0) return config_.default_vertices;
+  if (requested < 100 || requested > 1000000) {
+    return absl::InvalidArgumentError(absl::StrCat("target_vertices: must be 100 to 1000000, got ", requested));
+  }
+  return requested;
+}
+
+absl::StatusOr<v1::Region> Backend::CreateRegion(const RequestContext& ctx, const v1::CreateRegionRequest& request) {
+  absl::StatusOr<Region> parsed = RegionFromRequest(request);
+  if (!parsed.ok()) return parsed.status();
+  const Region region = CanonicalRegion(*parsed);
+  const std::string id = RegionId(region);
+  absl::StatusOr<StoredRecord> existing = store_.Get(RecordKind::kRegion, id);
+  bool created = false;
+  if (!existing.ok()) {
+    if (!absl::IsNotFound(existing.status())) return existing.status();
+    if (absl::Status s = store_.Put(RecordKind::kRegion, id, RegionToGeoJson(region)); !s.ok()) return s;
+    existing = store_.Get(RecordKind::kRegion, id);
+    if (!existing.ok()) return existing.status();
+    created = true;
+    spdlog::info("[{}] region {} stored ({} + {} vertices)", ctx.request_id, id, region.outer.rows(), region.hole.rows());
+  }
+  v1::Region out = RegionToProto(id, region, existing->created_unix_ms);
+  out.set_created(created);
+  return out;
+}
+
+absl::StatusOr<v1::Region> Backend::GetRegion(const RequestContext& ctx, const std::string& id) {
+  if (absl::Status s = CheckId(id, "id"); !s.ok()) return s;
+  absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kRegion, id);
+  if (!record.ok()) return record.status();
+  absl::StatusOr<Region> region = ParseGeoJsonRegion(record->body);
+  if (!region.ok()) return absl::DataLossError(absl::StrCat("region ", id, " is stored unreadable: ", region.status().message()));
+  return RegionToProto(id, *region, record->created_unix_ms);
+}
+
+absl::StatusOr<v1::ListRegionsResponse> Backend::ListRegions(const RequestContext& ctx, const v1::ListRequest& request) {
+  absl::StatusOr<int> size = PageSize(request);
+  if (!size.ok()) return size.status();
+  absl::StatusOr<StoredPage> page = store_.List(RecordKind::kRegion, request.page_token(), *size);
+  if (!page.ok()) return page.status();
+  v1::ListRegionsResponse out;
+  for (const StoredRecord& r : page->records) {
+    absl::StatusOr<Region> region = ParseGeoJsonRegion(r.body);
+    if (region.ok()) *out.add_regions() = RegionToProto(r.id, *region, r.created_unix_ms);
+  }
+  out.set_next_page_token(page->next_after);
+  return out;
+}
+
+absl::Status Backend::DeleteRegion(const RequestContext& ctx, const std::string& id) {
+  if (absl::Status s = CheckId(id, "id"); !s.ok()) return s;
+  if (absl::Status s = store_.Delete(RecordKind::kRegion, id); !s.ok()) return s;
+  cache_.ErasePrefix(id + "/");
+  spdlog::info("[{}] region {} deleted with its maps", ctx.request_id, id);
+  return absl::OkStatus();
+}
+
+bool Backend::ReportProgress(const std::string& key, std::string_view stage, double fraction) {
+  std::lock_guard<std::mutex> lock(listeners_mu_);
+  auto it = listeners_.find(key);
+  if (it == listeners_.end()) return true;
+  bool anyone_waiting = false;
+  for (const Listener& l : it->second) {
+    if (l.progress && *l.progress) (*l.progress)(stage, fraction);
+    if (!l.ctx->ShouldStop()) anyone_waiting = true;
+  }
+  return anyone_waiting;  // the build stops when every caller waiting on it has gone
+}
+
+absl::StatusOr<MapCache::MapPtr> Backend::LoadOrBuild(const std::string& key, const std::string& region_id,
+                                                      const Region& region, int vertices) {
+  absl::StatusOr<std::optional<std::string>> stored = store_.GetMap(key);
+  if (!stored.ok()) return stored.status();
+  if (*stored) {
+    absl::StatusOr<AnnulusMap> map = AnnulusMap::Deserialize(**stored);
+    if (map.ok()) {
+      ++metrics_.map_loads;
+      return std::make_shared<const AnnulusMap>(std::move(*map));
+    }
+    spdlog::warn("stored map {} is unreadable ({}); rebuilding", key, std::string(map.status().message()));
+  }
+  MapOptions options;
+  options.mesh.target_vertices = vertices;
+  options.progress = [&](std::string_view stage, double fraction) { return ReportProgress(key, stage, fraction); };
+  absl::StatusOr<AnnulusMap> map = AnnulusMap::Build(region, options);
+  if (!map.ok()) {
+    if (absl::IsCancelled(map.status())) return absl::CancelledError("map build cancelled: every caller left");
+    return absl::InvalidArgumentError(absl::StrCat("region ", region_id, " cannot be mapped: ", map.status().message()));
+  }
+  ++metrics_.map_builds;
+  spdlog::info("map {} built: {} vertices, L* = {:.6f}, {:.3f} s", key, map->stats().vertices, map->modulus(),
+               map->stats().seconds);
+  if (absl::Status s = store_.PutMap(key, region_id, map->Serialize()); !s.ok()) return s;
+  return std::make_shared<const AnnulusMap>(std::move(*map));
+}
+
+absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, const std::string& region_id,
+                                                    int target_vertices, const Progress& progress) {
+  if (absl::Status s = CheckId(region_id, "region_id"); !s.ok()) return s;
+  absl::StatusOr<int> vertices = Vertices(target_vertices);
+  if (!vertices.ok()) return vertices.status();
+  absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kRegion, region_id);
+  if (!record.ok()) return record.status();
+  absl::StatusOr<Region> region = ParseGeoJsonRegion(record->body);
+  if (!region.ok()) return absl::DataLossError(absl::StrCat("region ", region_id, " is stored unreadable"));
+  const std::string key = MapKey(region_id, *vertices);
+  {
+    std::lock_guard<std::mutex> lock(listeners_mu_);
+    listeners_[key].push_back({&ctx, &progress});
+  }
+  RegionMap out;
+  absl::StatusOr<MapCache::MapPtr> map = cache_.GetOrLoad(
+      key, [&] { return LoadOrBuild(key, region_id, *region, *vertices); }, &out.cache_hit);
+  {
+    std::lock_guard<std::mutex> lock(listeners_mu_);
+    std::vector<Listener>& list = listeners_[key];
+    list.erase(std::find_if(list.begin(), list.end(), [&](const Listener& l) { return l.ctx == &ctx; }));
+    if (list.empty()) listeners_.erase(key);
+  }
+  if (!map.ok()) return map.status();
+  out.region = std::move(*region);
+  out.map = std::move(*map);
+  out.key = key;
+  return out;
+}
+
+absl::StatusOr<v1::MapSummary> Backend::GetMap(const RequestContext& ctx, const v1::GetMapRequest& request,
+                                               const Progress& progress) {
+  absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices(), progress);
+  if (!map.ok()) return map.status();
+  absl::StatusOr<int> vertices = Vertices(request.target_vertices());
+  v1::MapSummary summary = MapSummaryToProto(request.region_id(), *vertices, *map->map);
+  summary.set_cache_hit(map->cache_hit);
+  return summary;
+}
+
+absl::StatusOr<v1::MapPointsResponse> Backend::MapPoints(const RequestContext& ctx, const v1::MapPointsRequest& request) {
+  if (request.direction() == v1::MapPointsRequest::DIRECTION_UNSPECIFIED) {
+    return absl::InvalidArgumentError("direction: missing (TO_ANNULUS or TO_WORLD)");
+  }
+  if (request.points_size() > kMaxMapPoints) {
+    return absl::InvalidArgumentError(absl::StrCat("points: at most ", kMaxMapPoints, ", got ", request.points_size()));
+  }
+  absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices());
+  if (!map.ok()) return map.status();
+  const Eigen::MatrixX2d points = FromPoints(request.points());
+  absl::StatusOr<Eigen::MatrixX2d> mapped = request.direction() == v1::MapPointsRequest::TO_ANNULUS
+                                                ? map->map->ToAnnulus(points)
+                                                : map->map->ToWorld(points);
+  if (!mapped.ok()) return absl::InvalidArgumentError(mapped.status().message());
+  v1::MapPointsResponse out;
+  for (Eigen::Index i = 0; i < mapped->rows(); ++i) *out.add_points() = ToPoint(mapped->row(i).transpose());
+  out.set_inner_radius(map->map->inner_radius());
+  return out;
+}
+
+absl::StatusOr<v1::Density> Backend::CreateDensity(const RequestContext& ctx, const v1::CreateDensityRequest& request) {
+  absl::StatusOr<DensityModel> model = DensityFromProto(request.density());
+  if (!model.ok()) return model.status();
+  const std::string id = DensityId(*model);
+  absl::StatusOr<StoredRecord> existing = store_.Get(RecordKind::kDensity, id);
+  bool created = false;
+  if (!existing.ok()) {
+    if (!absl::IsNotFound(existing.status())) return existing.status();
+    if (absl::Status s = store_.Put(RecordKind::kDensity, id, DensityToJson(*model)); !s.ok()) return s;
+    existing = store_.Get(RecordKind::kDensity, id);
+    if (!existing.ok()) return existing.status();
+    created = true;
+  }
+  v1::Density out;
+  out.set_id(id);
+  *out.mutable_density() = DensityToProto(*model);
+  SetTimestamp(existing->created_unix_ms, out.mutable_create_time());
+  out.set_created(created);
+  return out;
+}
+
+absl::StatusOr<v1::Density> Backend::GetDensity(const RequestContext& ctx, const std::string& id) {
+  if (absl::Status s = CheckId(id, "id"); !s.ok()) return s;
+  absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kDensity, id);
+  if (!record.ok()) return record.status();
+  absl::StatusOr<DensityModel> model = ParseDensityJson(record->body);
+  if (!model.ok()) return absl::DataLossError(absl::StrCat("density ", id, " is stored unreadable"));
+  v1::Density out;
+  out.set_id(id);
+  *out.mutable_density() = DensityToProto(*model);
+  SetTimestamp(record->created_unix_ms, out.mutable_create_time());
+  return out;
+}
+
+absl::StatusOr<v1::ListDensitiesResponse> Backend::ListDensities(const RequestContext& ctx,
+                                                                 const v1::ListRequest& request) {
+  absl::StatusOr<int> size = PageSize(request);
+  if (!size.ok()) return size.status();
+  absl::StatusOr<StoredPage> page = store_.List(RecordKind::kDensity, request.page_token(), *size);
+  if (!page.ok()) return page.status();
+  v1::ListDensitiesResponse out;
+  for (const StoredRecord& r : page->records) {
+    absl::StatusOr<DensityModel> model = ParseDensityJson(r.body);
+    if (!model.ok()) continue;
+    v1::Density* d = out.add_densities();
+    d->set_id(r.id);
+    *d->mutable_density() = DensityToProto(*model);
+    SetTimestamp(r.created_unix_ms, d->mutable_create_time());
+  }
+  out.set_next_page_token(page->next_after);
+  return out;
+}
+
+absl::Status Backend::DeleteDensity(const RequestContext& ctx, const std::string& id) {
+  if (absl::Status s = CheckId(id, "id"); !s.ok()) return s;
+  return store_.Delete(RecordKind::kDensity, id);
+}
+
+absl::StatusOr<DensityModel> Backend::ResolveDensity(const std::string& density_id, const v1::DensitySpec* inline_spec) {
+  const bool has_inline = inline_spec && inline_spec->model_case() != v1::DensitySpec::MODEL_NOT_SET;
+  if (!density_id.empty() && has_inline) {
+    return absl::InvalidArgumentError("density_id: give density_id or density, not both");
+  }
+  if (!density_id.empty()) {
+    absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kDensity, density_id);
+    if (!record.ok()) return record.status();
+    return ParseDensityJson(record->body);
+  }
+  if (has_inline) return DensityFromProto(*inline_spec);
+  return DensityModel(UniformDensity{});
+}
+
+absl::StatusOr<std::shared_ptr<const CoverageModel>> Backend::Model(const RegionMap& map, const DensityModel& model) {
+  const std::string key = map.key + "|" + DensityId(model);
+  {
+    std::lock_guard<std::mutex> lock(models_mu_);
+    if (auto it = models_.find(key); it != models_.end()) {
+      if (std::shared_ptr<const CoverageModel> held = it->second.lock()) return held;
+    }
+  }
+  absl::StatusOr<Density> density = Density::Create(model);
+  if (!density.ok()) return density.status();
+  absl::StatusOr<CoverageModel> built = CoverageModel::Create(map.map, map.region, *density);
+  if (!built.ok()) return built.status();
+  auto shared = std::make_shared<const CoverageModel>(std::move(*built));
+  std::lock_guard<std::mutex> lock(models_mu_);
+  for (auto it = models_.begin(); it != models_.end();) it = it->second.expired() ? models_.erase(it) : std::next(it);
+  models_[key] = shared;
+  return shared;
+}
+
+absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1::CreatePlanRequest& request) {
+  absl::StatusOr<PlanOptions> options = PlanOptionsFromProto(request.strategy(), request.parameters());
+  if (!options.ok()) return options.status();
+  if (request.start_size() > 0) {
+    if (request.agents() != 0 && request.agents() != request.start_size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("agents: ", request.agents(), " agents but ", request.start_size(), " start positions"));
+    }
+    options->agents = request.start_size();
+    options->start = FromPoints(request.start());
+  } else if (request.agents() != 0) {
+    options->agents = request.agents();
+  }
+  absl::StatusOr<DensityModel> density = ResolveDensity(request.density_id(), &request.density());
+  if (!density.ok()) return density.status();
+  absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices());
+  if (!map.ok()) return map.status();
+  if (ctx.ShouldStop()) return absl::DeadlineExceededError("plan: the deadline passed before planning began");
+  absl::StatusOr<std::shared_ptr<const CoverageModel>> model = Model(*map, *density);
+  if (!model.ok()) return model.status();
+  absl::StatusOr<CoveragePlan> plan = PlanCoverage(**model, *options);
+  if (!plan.ok()) return plan.status();
+  return PlanToProto(*plan);
+}
+
+}  // namespace covplan

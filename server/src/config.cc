@@ -1,0 +1,76 @@
+#include "covplan/server/config.h"
+
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+
+#include "absl/strings/str_cat.h"
+
+namespace covplan {
+namespace {
+
+absl::Status Range(const char* flag, double value, double lo, double hi) {
+  if (value < lo || value > hi) {
+    return absl::InvalidArgumentError(absl::StrCat(flag, ": must be ", lo, " to ", hi, ", got ", value));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status ValidateServerConfig(const ServerConfig& c) {
+  for (absl::Status s : {Range("--grpc-port", c.grpc_port, 0, 65535), Range("--http-port", c.http_port, -1, 65535),
+                         Range("--cache-mb", c.cache_mb, 1, 1 << 20), Range("--max-sessions", c.max_sessions, 1, 100000),
+                         Range("--max-streams", c.max_streams, 1, 1000000),
+                         Range("--max-inflight", c.max_inflight, 1, 100000),
+                         Range("--max-message-mb", c.max_message_mb, 1, 1024), Range("--workers", c.workers, 1, 256),
+                         Range("--http-threads", c.http_threads, 1, 4096),
+                         Range("--default-vertices", c.default_vertices, 100, 1000000),
+                         Range("--drain-seconds", c.drain_seconds, 0, 600)}) {
+    if (!s.ok()) return s;
+  }
+  if (c.data_dir.empty()) return absl::InvalidArgumentError("--data-dir: must not be empty");
+  static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
+  for (const char* level : kLevels) {
+    if (c.log_level == level) return absl::OkStatus();
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("--log-level: must be trace, debug, info, warn, error, critical or off, got \"", c.log_level, "\""));
+}
+
+absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const char* const* argv, std::ostream& out) {
+  ServerConfig c;
+  CLI::App app("covplan-server: coverage planning for robot fleets over gRPC and REST", "covplan-server");
+  app.option_defaults()->always_capture_default();
+  app.add_option("--host", c.host, "Listen address")->envname("COVPLAN_HOST");
+  app.add_option("--grpc-port", c.grpc_port, "gRPC port (0: any free port)")->envname("COVPLAN_GRPC_PORT");
+  app.add_option("--http-port", c.http_port, "REST/JSON port (0: any free port, -1: off)")->envname("COVPLAN_HTTP_PORT");
+  app.add_option("--data-dir", c.data_dir, "Directory of the embedded database")->envname("COVPLAN_DATA_DIR");
+  app.add_option("--cache-mb", c.cache_mb, "Map cache budget, MiB")->envname("COVPLAN_CACHE_MB");
+  app.add_option("--max-sessions", c.max_sessions, "Live sessions at once")->envname("COVPLAN_MAX_SESSIONS");
+  app.add_option("--max-streams", c.max_streams, "Open watch, drive and event streams")->envname("COVPLAN_MAX_STREAMS");
+  app.add_option("--max-inflight", c.max_inflight, "Unary requests served at once")->envname("COVPLAN_MAX_INFLIGHT");
+  app.add_option("--max-message-mb", c.max_message_mb, "Largest request, MiB")->envname("COVPLAN_MAX_MESSAGE_MB");
+  app.add_option("--workers", c.workers, "Threads for map builds and plans")->envname("COVPLAN_WORKERS");
+  app.add_option("--http-threads", c.http_threads, "REST connections served at once")->envname("COVPLAN_HTTP_THREADS");
+  app.add_option("--default-vertices", c.default_vertices, "Mesh size when a request gives none")
+      ->envname("COVPLAN_DEFAULT_VERTICES");
+  app.add_option("--drain-seconds", c.drain_seconds, "Shutdown deadline after SIGTERM")->envname("COVPLAN_DRAIN_SECONDS");
+  app.add_option("--log-level", c.log_level, "trace, debug, info, warn, error, off")->envname("COVPLAN_LOG_LEVEL");
+  app.add_option("--load-region", c.load_region, "GeoJSON region to upload and map at start")
+      ->envname("COVPLAN_LOAD_REGION");
+  app.add_flag("!--no-restore-sessions", c.restore_sessions, "Do not restart stored sessions")
+      ->envname("COVPLAN_RESTORE_SESSIONS");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    out << app.help();
+    return std::optional<ServerConfig>();
+  } catch (const CLI::ParseError& e) {
+    return absl::InvalidArgumentError(e.what());
+  }
+  if (absl::Status s = ValidateServerConfig(c); !s.ok()) return s;
+  return std::optional<ServerConfig>(c);
+}
+
+}  // namespace covplan

@@ -1,0 +1,265 @@
+#include "covplan/server/convert.h"
+
+#include <algorithm>
+#include <cstdio>
+
+#include <openssl/sha.h>
+
+#include "absl/strings/str_cat.h"
+#include "covplan/geometry/geojson.h"
+
+namespace covplan {
+namespace {
+
+std::string Sha256Hex16(const std::string& text) {
+  unsigned char digest[SHA256_DIGEST_LENGTH];
+  SHA256(reinterpret_cast<const unsigned char*>(text.data()), text.size(), digest);
+  char hex[17];
+  for (int i = 0; i < 8; ++i) std::snprintf(hex + 2 * i, 3, "%02x", digest[i]);
+  return std::string(hex, 16);
+}
+
+Ring StartAtLeast(const Ring& ring) {
+  Eigen::Index first = 0;
+  for (Eigen::Index i = 1; i < ring.rows(); ++i) {
+    if (ring(i, 0) < ring(first, 0) || (ring(i, 0) == ring(first, 0) && ring(i, 1) < ring(first, 1))) first = i;
+  }
+  Ring out(ring.rows(), 2);
+  for (Eigen::Index i = 0; i < ring.rows(); ++i) out.row(i) = ring.row((first + i) % ring.rows());
+  return out;
+}
+
+std::vector<Eigen::Vector2d> RingPoints(const v1::Polyline& line) {
+  std::vector<Eigen::Vector2d> points;
+  for (const v1::Point& p : line.points()) points.emplace_back(p.x(), p.y());
+  return points;
+}
+
+template <typename T>
+absl::Status Fixed(const google::protobuf::RepeatedField<T>& values, int n, const std::string& field,
+                   const char* shape) {
+  if (values.size() != n) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": must be ", shape, ", got ", values.size(), " numbers"));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<Region> RegionFromRequest(const v1::CreateRegionRequest& request) {
+  switch (request.geometry_case()) {
+    case v1::CreateRegionRequest::kGeojson: {
+      absl::StatusOr<Region> region = ParseGeoJsonRegion(request.geojson());
+      if (!region.ok()) return absl::InvalidArgumentError(absl::StrCat("geojson: ", region.status().message()));
+      return region;
+    }
+    case v1::CreateRegionRequest::kRings: {
+      absl::StatusOr<Region> region =
+          MakeRegion({RingPoints(request.rings().outer()), RingPoints(request.rings().hole())});
+      if (!region.ok()) return absl::InvalidArgumentError(absl::StrCat("rings: ", region.status().message()));
+      return region;
+    }
+    default:
+      return absl::InvalidArgumentError("geojson: missing (give the region as geojson or rings)");
+  }
+}
+
+Region CanonicalRegion(const Region& region) { return {StartAtLeast(region.outer), StartAtLeast(region.hole)}; }
+
+std::string RegionId(const Region& canonical) { return "rgn_" + Sha256Hex16(RegionToGeoJson(canonical)); }
+
+void SetTimestamp(int64_t unix_ms, google::protobuf::Timestamp* out) {
+  out->set_seconds(unix_ms / 1000);
+  out->set_nanos(static_cast<int32_t>((unix_ms % 1000) * 1000000));
+}
+
+v1::Region RegionToProto(const std::string& id, const Region& region, int64_t created_unix_ms) {
+  v1::Region out;
+  out.set_id(id);
+  out.set_geojson(RegionToGeoJson(region));
+  out.set_area(RegionArea(region));
+  out.set_outer_vertices(static_cast<int32_t>(region.outer.rows()));
+  out.set_hole_vertices(static_cast<int32_t>(region.hole.rows()));
+  SetTimestamp(created_unix_ms, out.mutable_create_time());
+  return out;
+}
+
+absl::StatusOr<DensityModel> DensityFromProto(const v1::DensitySpec& spec) {
+  DensityModel model;
+  switch (spec.model_case()) {
+    case v1::DensitySpec::MODEL_NOT_SET:
+    case v1::DensitySpec::kUniform:
+      model = UniformDensity{};
+      break;
+    case v1::DensitySpec::kGaussianMixture: {
+      GaussianMixtureDensity m;
+      m.floor = spec.gaussian_mixture().floor();
+      for (int i = 0; i < spec.gaussian_mixture().components_size(); ++i) {
+        const v1::GaussianComponent& c = spec.gaussian_mixture().components(i);
+        const std::string at = absl::StrCat("density.components[", i, "]");
+        if (!c.has_mean()) return absl::InvalidArgumentError(at + ".mean: missing");
+        if (absl::Status s = Fixed(c.covariance(), 4, at + ".covariance", "[a, b, b, c]"); !s.ok()) return s;
+        GaussianComponent g;
+        g.weight = c.weight();
+        g.mean = {c.mean().x(), c.mean().y()};
+        g.covariance << c.covariance(0), c.covariance(1), c.covariance(2), c.covariance(3);
+        m.components.push_back(g);
+      }
+      model = m;
+      break;
+    }
+    case v1::DensitySpec::kRaster: {
+      const v1::Raster& r = spec.raster();
+      if (absl::Status s = Fixed(r.bounds(), 4, "density.bounds", "[xmin, ymin, xmax, ymax]"); !s.ok()) return s;
+      RasterDensity d;
+      d.bounds << r.bounds(0), r.bounds(1), r.bounds(2), r.bounds(3);
+      d.width = r.width();
+      d.height = r.height();
+      if (d.width < 2 || d.width > 100000) return absl::InvalidArgumentError(absl::StrCat("density.width: must be 2 to 100000, got ", d.width));
+      if (d.height < 2 || d.height > 100000) return absl::InvalidArgumentError(absl::StrCat("density.height: must be 2 to 100000, got ", d.height));
+      d.values.assign(r.values().begin(), r.values().end());
+      model = std::move(d);
+      break;
+    }
+  }
+  if (absl::Status s = ValidateDensity(model); !s.ok()) return s;
+  return model;
+}
+
+v1::DensitySpec DensityToProto(const DensityModel& model) {
+  v1::DensitySpec spec;
+  if (std::holds_alternative<UniformDensity>(model)) {
+    spec.mutable_uniform();
+  } else if (const auto* m = std::get_if<GaussianMixtureDensity>(&model)) {
+    v1::GaussianMixture* out = spec.mutable_gaussian_mixture();
+    out->set_floor(m->floor);
+    for (const GaussianComponent& g : m->components) {
+      v1::GaussianComponent* c = out->add_components();
+      c->set_weight(g.weight);
+      *c->mutable_mean() = ToPoint(g.mean);
+      for (double v : {g.covariance(0, 0), g.covariance(0, 1), g.covariance(1, 0), g.covariance(1, 1)}) {
+        c->add_covariance(v);
+      }
+    }
+  } else {
+    const auto& r = std::get<RasterDensity>(model);
+    v1::Raster* out = spec.mutable_raster();
+    for (int k = 0; k < 4; ++k) out->add_bounds(r.bounds[k]);
+    out->set_width(r.width);
+    out->set_height(r.height);
+    out->mutable_values()->Add(r.values.begin(), r.values.end());
+  }
+  return spec;
+}
+
+std::string DensityId(const DensityModel& model) { return "dns_" + Sha256Hex16(DensityToJson(model)); }
+
+absl::StatusOr<PlanOptions> PlanOptionsFromProto(const std::string& strategy, const v1::PlanParameters& p) {
+  PlanOptions o;
+  if (!strategy.empty()) {
+    absl::StatusOr<Strategy> s = ParseStrategy(strategy);
+    if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat("strategy: ", s.status().message()));
+    o.strategy = *s;
+  }
+  if (p.has_k_star()) o.k_star = p.k_star();
+  if (p.has_t_eps()) o.t_eps = p.t_eps();
+  if (p.has_k_psi()) o.k_psi = p.k_psi();
+  if (p.has_k_p()) o.k_p = p.k_p();
+  if (p.has_dt()) o.dt = p.dt();
+  if (p.has_max_time()) o.max_time = p.max_time();
+  if (p.has_imbalance_tolerance()) o.imbalance_tolerance = p.imbalance_tolerance();
+  if (p.has_speed_tolerance()) o.speed_tolerance = p.speed_tolerance();
+  if (p.has_barrier_rate()) o.barrier_rate = p.barrier_rate();
+  return o;
+}
+
+v1::Point ToPoint(const Eigen::Vector2d& p) {
+  v1::Point out;
+  out.set_x(p.x());
+  out.set_y(p.y());
+  return out;
+}
+
+Eigen::MatrixX2d FromPoints(const google::protobuf::RepeatedPtrField<v1::Point>& points) {
+  Eigen::MatrixX2d out(points.size(), 2);
+  for (int i = 0; i < points.size(); ++i) out.row(i) << points[i].x(), points[i].y();
+  return out;
+}
+
+namespace {
+
+void AddPoints(const Eigen::MatrixX2d& points, google::protobuf::RepeatedPtrField<v1::Point>* out) {
+  out->Reserve(static_cast<int>(points.rows()));
+  for (Eigen::Index i = 0; i < points.rows(); ++i) *out->Add() = ToPoint(points.row(i).transpose());
+}
+
+}  // namespace
+
+v1::Plan PlanToProto(const CoveragePlan& plan) {
+  v1::Plan out;
+  out.set_strategy(StrategyName(plan.strategy));
+  out.set_agents(plan.agents);
+  out.set_total_mass(plan.total_mass);
+  out.mutable_workloads()->Add(plan.workloads.data(), plan.workloads.data() + plan.workloads.size());
+  out.set_imbalance(plan.imbalance);
+  out.set_cost_world(plan.cost_world);
+  if (plan.cost_mapped) out.set_cost_mapped(*plan.cost_mapped);
+  for (const PlanBar& b : plan.bars) {
+    v1::Bar* bar = out.add_bars();
+    bar->set_angle(b.angle);
+    bar->set_agent(b.agent);
+    AddPoints(b.polyline, bar->mutable_polyline());
+  }
+  AddPoints(plan.centroids, out.mutable_centroids());
+  AddPoints(plan.positions, out.mutable_positions());
+  for (const Eigen::MatrixX2d& path : plan.paths) AddPoints(path, out.add_paths()->mutable_points());
+  out.mutable_path_lengths()->Add(plan.path_lengths.data(), plan.path_lengths.data() + plan.path_lengths.size());
+  out.set_collisions(plan.collisions);
+  if (plan.converged_at) out.set_converged_at(*plan.converged_at);
+  if (plan.k_best) out.set_k_best(*plan.k_best);
+  for (const SearchRecord& r : plan.search) {
+    v1::SearchRecord* s = out.add_search();
+    s->set_k(r.k);
+    s->set_angle(r.angle);
+    s->set_cost_world(r.cost_world);
+    s->set_cost_mapped(r.cost_mapped);
+    s->set_imbalance(r.imbalance);
+  }
+  out.set_dt(plan.dt);
+  out.set_steps(plan.steps);
+  out.set_seconds(plan.seconds);
+  return out;
+}
+
+v1::MapSummary MapSummaryToProto(const std::string& region_id, int target_vertices, const AnnulusMap& map) {
+  const MapStats& s = map.stats();
+  v1::MapSummary out;
+  out.set_region_id(region_id);
+  out.set_modulus(s.modulus.value);
+  out.set_modulus_lower(s.modulus.lower);
+  out.set_modulus_upper(s.modulus.upper);
+  out.set_inner_radius(map.inner_radius());
+  out.set_vertices(s.vertices);
+  out.set_triangles(s.triangles);
+  out.set_split_triangles(s.split_triangles);
+  out.set_cut_edges(s.cut_length);
+  out.set_flipped_triangles(s.distortion.flipped);
+  out.set_beltrami_mean(s.distortion.mean);
+  out.set_beltrami_p95(s.distortion.p95);
+  out.set_beltrami_max(s.distortion.max);
+  v1::Distortion* before = out.mutable_before_correction();
+  before->set_mean(s.before_correction.mean);
+  before->set_p95(s.before_correction.p95);
+  before->set_max(s.before_correction.max);
+  before->set_flipped(s.before_correction.flipped);
+  out.set_seconds(s.seconds);
+  for (const auto& [name, seconds] : s.stages) {
+    v1::Stage* stage = out.add_stages();
+    stage->set_name(name);
+    stage->set_seconds(seconds);
+  }
+  out.set_target_vertices(target_vertices);
+  return out;
+}
+
+}  // namespace covplan

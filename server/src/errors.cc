@@ -1,0 +1,67 @@
+#include "covplan/server/errors.h"
+
+#include <atomic>
+#include <cstdio>
+#include <random>
+
+#include <nlohmann/json.hpp>
+
+#include "covplan/server/request_context.h"
+
+namespace covplan {
+
+grpc::Status ToGrpcStatus(const absl::Status& status) {
+  if (status.ok()) return grpc::Status::OK;
+  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
+}
+
+absl::Status FromGrpcStatus(const grpc::Status& status) {
+  return absl::Status(static_cast<absl::StatusCode>(status.error_code()), status.error_message());
+}
+
+int HttpStatusFor(absl::StatusCode code) {
+  switch (code) {
+    case absl::StatusCode::kOk: return 200;
+    case absl::StatusCode::kInvalidArgument:
+    case absl::StatusCode::kFailedPrecondition:
+    case absl::StatusCode::kOutOfRange: return 400;
+    case absl::StatusCode::kUnauthenticated: return 401;
+    case absl::StatusCode::kPermissionDenied: return 403;
+    case absl::StatusCode::kNotFound: return 404;
+    case absl::StatusCode::kAlreadyExists:
+    case absl::StatusCode::kAborted: return 409;
+    case absl::StatusCode::kResourceExhausted: return 429;
+    case absl::StatusCode::kCancelled: return 499;
+    case absl::StatusCode::kUnimplemented: return 501;
+    case absl::StatusCode::kUnavailable: return 503;
+    case absl::StatusCode::kDeadlineExceeded: return 504;
+    default: return 500;
+  }
+}
+
+std::string StatusCodeName(absl::StatusCode code) {
+  std::string name = absl::StatusCodeToString(code);
+  for (char& c : name) c = c == ' ' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return name;
+}
+
+std::string ErrorJson(const absl::Status& status, const std::string& request_id) {
+  nlohmann::json body = {{"error",
+                          {{"code", HttpStatusFor(status.code())},
+                           {"status", StatusCodeName(status.code())},
+                           {"message", std::string(status.message())},
+                           {"requestId", request_id}}}};
+  return body.dump();
+}
+
+std::string NewRequestId() {
+  static const uint64_t process_salt = std::random_device{}();
+  static std::atomic<uint64_t> counter{0};
+  const uint64_t n = counter.fetch_add(1) + 1;
+  char id[32];
+  std::snprintf(id, sizeof id, "req-%08llx%08llx", static_cast<unsigned long long>(process_salt & 0xffffffffu),
+                static_cast<unsigned long long>(n & 0xffffffffu));
+  return id;
+}
+
+}  // namespace covplan

@@ -1,0 +1,519 @@
+#include "covplan/server/grpc_services.h"
+
+#include <atomic>
+#include <chrono>
+#include <optional>
+
+#include <google/protobuf/empty.pb.h>
+
+#include "covplan/server/errors.h"
+#include "covplan/v1/covplan.grpc.pb.h"
+#include "spdlog/spdlog.h"
+
+namespace covplan {
+
+struct GrpcServices::Env {
+  Backend& backend;
+  SessionManager& sessions;
+  ThreadPool& pool;
+  Metrics& metrics;
+};
+
+namespace {
+
+using Env = GrpcServices::Env;
+using SteadyClock = std::chrono::steady_clock;
+
+RequestContext ContextOf(grpc::CallbackServerContext* ctx) {
+  RequestContext rc;
+  const auto& metadata = ctx->client_metadata();
+  auto it = metadata.find("x-request-id");
+  rc.request_id = it != metadata.end() && !it->second.empty() && it->second.size() <= 64
+                      ? std::string(it->second.data(), it->second.size())
+                      : NewRequestId();
+  rc.deadline = ctx->deadline();
+  rc.cancelled = [ctx] { return ctx->IsCancelled(); };
+  ctx->AddInitialMetadata("x-request-id", rc.request_id);
+  return rc;
+}
+
+void Log(const RequestContext& rc, const char* method, const absl::Status& status, SteadyClock::time_point start) {
+  const double ms = std::chrono::duration<double, std::milli>(SteadyClock::now() - start).count();
+  if (status.ok()) {
+    spdlog::debug("[{}] grpc {} OK {:.2f} ms", rc.request_id, method, ms);
+  } else {
+    spdlog::info("[{}] grpc {} {} {:.2f} ms: {}", rc.request_id, method, StatusCodeName(status.code()), ms,
+                 std::string(status.message()));
+  }
+}
+
+// Runs `work` (returning StatusOr<Response> or Status) on the pool and finishes the call.
+template <typename Response, typename Work>
+grpc::ServerUnaryReactor* Offload(Env& env, grpc::CallbackServerContext* ctx, const char* method, Response* response,
+                                  Work work) {
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  RequestContext rc = ContextOf(ctx);
+  const auto start = SteadyClock::now();
+  auto finish = [&env, reactor, method, start](const RequestContext& rc, const absl::Status& status) {
+    env.metrics.ObserveRequest("grpc", method, StatusCodeName(status.code()),
+                               std::chrono::duration<double>(SteadyClock::now() - start).count());
+    Log(rc, method, status, start);
+    reactor->Finish(ToGrpcStatus(status));
+  };
+  const bool queued = env.pool.TrySubmit([rc, response, work = std::move(work), finish]() mutable {
+    if (rc.Expired()) return finish(rc, absl::DeadlineExceededError("the deadline passed while the call was queued"));
+    auto result = work(rc);
+    if constexpr (std::is_same_v<decltype(result), absl::Status>) {
+      finish(rc, result);
+    } else {
+      if (result.ok()) *response = std::move(*result);
+      finish(rc, result.status());
+    }
+  });
+  if (!queued) {
+    ++env.metrics.rejected;
+    finish(rc, absl::ResourceExhaustedError("server busy: too many requests in flight; retry with backoff"));
+  }
+  return reactor;
+}
+
+// A stream's latest-value mailbox: at most one write in flight, one frame waiting (a newer frame
+// replaces it and counts as skipped), Finish once after the last write.
+template <typename Reactor>
+class StreamSink final : public FrameSink {
+ public:
+  StreamSink(Reactor* reactor, Metrics& metrics) : reactor_(reactor), metrics_(metrics) {}
+
+  void Offer(std::shared_ptr<const v1::Frame> frame) override {
+    std::unique_lock<std::mutex> lock(mu_);
+    if (!reactor_ || closing_) return;
+    if (writing_) {
+      if (pending_) ++metrics_.frames_skipped;
+      pending_ = std::move(frame);
+      return;
+    }
+    writing_ = true;
+    Prepare(*frame);
+    Reactor* reactor = reactor_;
+    lock.unlock();
+    reactor->StartWrite(&out_);
+  }
+
+  void Close(const absl::Status& status) override {
+    std::unique_lock<std::mutex> lock(mu_);
+    if (!reactor_ || closing_) return;
+    closing_ = true;
+    status_ = status;
+    if (writing_) return;  // OnWriteDone finishes after the pending frames
+    Reactor* reactor = reactor_;
+    lock.unlock();
+    reactor->Finish(ToGrpcStatus(status));
+  }
+
+  void OnWriteDone(bool ok) {
+    std::unique_lock<std::mutex> lock(mu_);
+    if (ok) ++metrics_.frames_sent;
+    if (ok && pending_) {
+      std::shared_ptr<const v1::Frame> next = std::move(pending_);
+      Prepare(*next);
+      lock.unlock();
+      reactor_->StartWrite(&out_);
+      return;
+    }
+    writing_ = false;
+    pending_.reset();
+    if (!closing_ && ok) return;
+    if (!closing_) {  // the stream broke under the write: the call is cancelled, finish it
+      closing_ = true;
+      status_ = absl::CancelledError("stream broken");
+    }
+    lock.unlock();
+    reactor_->Finish(ToGrpcStatus(status_));
+  }
+
+  void Detach() {
+    std::lock_guard<std::mutex> lock(mu_);
+    reactor_ = nullptr;
+  }
+
+ private:
+  void Prepare(const v1::Frame& frame) {
+    out_.CopyFrom(frame);
+    out_.set_seq(++seq_);
+  }
+  std::mutex mu_;
+  Reactor* reactor_;
+  Metrics& metrics_;
+  bool writing_ = false;
+  bool closing_ = false;
+  absl::Status status_;
+  std::shared_ptr<const v1::Frame> pending_;
+  v1::Frame out_;
+  int64_t seq_ = 0;
+};
+
+class WatchReactor final : public grpc::ServerWriteReactor<v1::Frame> {
+ public:
+  WatchReactor(Env& env, grpc::CallbackServerContext* ctx, const std::string& session_id) : env_(env) {
+    RequestContext rc = ContextOf(ctx);
+    if (!env_.sessions.TryOpenStream()) {
+      Finish(ToGrpcStatus(absl::ResourceExhaustedError("streams: the server holds its limit of open streams")));
+      return;
+    }
+    opened_ = true;
+    absl::StatusOr<std::shared_ptr<Session>> session = env_.sessions.Find(session_id);
+    if (!session.ok()) {
+      Finish(ToGrpcStatus(session.status()));
+      return;
+    }
+    session_ = *session;
+    sink_ = std::make_shared<StreamSink<WatchReactor>>(this, env_.metrics);
+    spdlog::debug("[{}] watch {}", rc.request_id, session_id);
+    session_->Subscribe(sink_);
+  }
+  void OnWriteDone(bool ok) override { sink_->OnWriteDone(ok); }
+  void OnCancel() override {
+    if (sink_) sink_->Close(absl::CancelledError("cancelled by the client"));
+  }
+  void OnDone() override {
+    if (sink_) {
+      sink_->Detach();
+      session_->Unsubscribe(sink_.get());
+    }
+    if (opened_) env_.sessions.CloseStream();
+    delete this;
+  }
+
+ private:
+  Env& env_;
+  bool opened_ = false;
+  std::shared_ptr<Session> session_;
+  std::shared_ptr<StreamSink<WatchReactor>> sink_;
+};
+
+class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::Frame> {
+ public:
+  DriveReactor(Env& env, grpc::CallbackServerContext* ctx) : env_(env), rc_(ContextOf(ctx)) {
+    if (!env_.sessions.TryOpenStream()) {
+      Finish(ToGrpcStatus(absl::ResourceExhaustedError("streams: the server holds its limit of open streams")));
+      return;
+    }
+    opened_ = true;
+    sink_ = std::make_shared<StreamSink<DriveReactor>>(this, env_.metrics);
+    StartRead(&request_);
+  }
+  void OnReadDone(bool ok) override {
+    if (!ok) {  // the fleet closed its side (or the call broke): end the stream
+      sink_->Close(absl::OkStatus());
+      return;
+    }
+    if (!session_) {
+      absl::StatusOr<std::shared_ptr<Session>> session =
+          request_.session_id().empty() ? absl::InvalidArgumentError("session_id: missing on the first message")
+                                        : env_.sessions.Find(request_.session_id());
+      if (!session.ok()) return sink_->Close(session.status());
+      session_ = *session;
+      session_->Subscribe(sink_);
+    } else if (!request_.session_id().empty() && request_.session_id() != session_->id()) {
+      return sink_->Close(absl::InvalidArgumentError("session_id: a drive stream serves one session"));
+    }
+    if (absl::Status s = session_->Report(request_); !s.ok()) return sink_->Close(s);
+    StartRead(&request_);
+  }
+  void OnWriteDone(bool ok) override { sink_->OnWriteDone(ok); }
+  void OnCancel() override {
+    if (sink_) sink_->Close(absl::CancelledError("cancelled by the client"));
+  }
+  void OnDone() override {
+    if (sink_) {
+      sink_->Detach();
+      if (session_) session_->Unsubscribe(sink_.get());
+    }
+    if (opened_) env_.sessions.CloseStream();
+    delete this;
+  }
+
+ private:
+  Env& env_;
+  RequestContext rc_;
+  bool opened_ = false;
+  v1::DriveRequest request_;
+  std::shared_ptr<Session> session_;
+  std::shared_ptr<StreamSink<DriveReactor>> sink_;
+};
+
+class MapBuildReactor final : public grpc::ServerWriteReactor<v1::MapBuildProgress> {
+ public:
+  MapBuildReactor(Env& env, grpc::CallbackServerContext* ctx, const v1::GetMapRequest& request)
+      : env_(env), ctx_(ctx) {
+    rc_ = ContextOf(ctx);
+    // The build may outlive the call (OnDone); ask the context only while it exists.
+    rc_.cancelled = [this] {
+      std::lock_guard<std::mutex> lock(mu_);
+      return call_done_ || ctx_->IsCancelled();
+    };
+    if (!env_.pool.TrySubmit([this, request] { Run(request); })) {
+      ++env_.metrics.rejected;
+      refs_ = 1;  // no Run to wait for
+      Finish(ToGrpcStatus(absl::ResourceExhaustedError("server busy: too many requests in flight")));
+    }
+  }
+  void OnWriteDone(bool ok) override {
+    std::unique_lock<std::mutex> lock(mu_);
+    writing_ = false;
+    if (ok && pending_) {
+      out_ = std::move(*pending_);
+      pending_.reset();
+      writing_ = true;
+      lock.unlock();
+      StartWrite(&out_);
+      return;
+    }
+    if (final_) {
+      const grpc::Status status = *final_;
+      final_.reset();
+      finished_ = true;
+      lock.unlock();
+      Finish(status);
+    } else if (!ok && !finished_) {  // the call broke: finish it now, Run's last Send is dropped
+      finished_ = true;
+      lock.unlock();
+      Finish(grpc::Status(grpc::StatusCode::CANCELLED, "stream broken"));
+    }
+  }
+  void OnDone() override {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      call_done_ = true;
+    }
+    Unref();
+  }
+
+ private:
+  // Runs on the pool: progress goes out through a one-deep mailbox (stages are few, the last wins).
+  void Run(const v1::GetMapRequest& request) {
+    absl::StatusOr<v1::MapSummary> summary = env_.backend.GetMap(rc_, request, [this](std::string_view stage, double f) {
+      v1::MapBuildProgress p;
+      p.set_stage(std::string(stage));
+      p.set_fraction(f);
+      Send(std::move(p), std::nullopt);
+    });
+    v1::MapBuildProgress last;
+    if (summary.ok()) {
+      last.set_stage("done");
+      last.set_fraction(1);
+      *last.mutable_summary() = std::move(*summary);
+    }
+    Send(std::move(last), ToGrpcStatus(summary.status()));
+    Unref();
+  }
+  void Unref() {
+    if (refs_.fetch_sub(1) == 1) delete this;
+  }
+  void Send(v1::MapBuildProgress message, std::optional<grpc::Status> final_status) {
+    std::unique_lock<std::mutex> lock(mu_);
+    if (call_done_ || finished_) return;
+    const bool has_body = final_status ? final_status->ok() : true;
+    if (final_status) final_ = final_status;
+    if (writing_) {
+      if (has_body) pending_ = std::move(message);
+      return;
+    }
+    if (has_body) {
+      out_ = std::move(message);
+      writing_ = true;
+      lock.unlock();
+      StartWrite(&out_);
+      return;
+    }
+    const grpc::Status status = *final_;
+    final_.reset();
+    finished_ = true;
+    lock.unlock();
+    Finish(status);
+  }
+  Env& env_;
+  RequestContext rc_;
+  std::mutex mu_;
+  grpc::CallbackServerContext* ctx_;
+  std::atomic<int> refs_{2};  // the call (OnDone) and Run
+  bool call_done_ = false;
+  bool finished_ = false;
+  bool writing_ = false;
+  v1::MapBuildProgress out_;
+  std::optional<v1::MapBuildProgress> pending_;
+  std::optional<grpc::Status> final_;
+};
+
+class RegionsService final : public v1::Regions::CallbackService {
+ public:
+  explicit RegionsService(Env& env) : env_(env) {}
+  grpc::ServerUnaryReactor* CreateRegion(grpc::CallbackServerContext* ctx, const v1::CreateRegionRequest* req,
+                                         v1::Region* resp) override {
+    return Offload(env_, ctx, "CreateRegion", resp, [this, req](const RequestContext& rc) {
+      absl::StatusOr<v1::Region> region = env_.backend.CreateRegion(rc, *req);
+      if (region.ok() && req->build_map()) {
+        // Build eagerly, off this call: its own context, so the caller leaving does not cancel it.
+        std::string id = region->id();
+        env_.pool.TrySubmit([this, id] {
+          RequestContext eager{NewRequestId()};
+          env_.backend.LoadMap(eager, id, 0).status().IgnoreError();
+        });
+      }
+      return region;
+    });
+  }
+  grpc::ServerUnaryReactor* GetRegion(grpc::CallbackServerContext* ctx, const v1::GetRegionRequest* req,
+                                      v1::Region* resp) override {
+    return Offload(env_, ctx, "GetRegion", resp, [this, req](const RequestContext& rc) {
+      return env_.backend.GetRegion(rc, req->id());
+    });
+  }
+  grpc::ServerUnaryReactor* ListRegions(grpc::CallbackServerContext* ctx, const v1::ListRequest* req,
+                                        v1::ListRegionsResponse* resp) override {
+    return Offload(env_, ctx, "ListRegions", resp, [this, req](const RequestContext& rc) {
+      return env_.backend.ListRegions(rc, *req);
+    });
+  }
+  grpc::ServerUnaryReactor* DeleteRegion(grpc::CallbackServerContext* ctx, const v1::DeleteRequest* req,
+                                         google::protobuf::Empty* resp) override {
+    return Offload(env_, ctx, "DeleteRegion", resp, [this, req](const RequestContext& rc) {
+      return env_.backend.DeleteRegion(rc, req->id());
+    });
+  }
+  grpc::ServerUnaryReactor* GetMap(grpc::CallbackServerContext* ctx, const v1::GetMapRequest* req,
+                                   v1::MapSummary* resp) override {
+    return Offload(env_, ctx, "GetMap", resp, [this, req](const RequestContext& rc) {
+      return env_.backend.GetMap(rc, *req);
+    });
+  }
+  grpc::ServerWriteReactor<v1::MapBuildProgress>* WatchMapBuild(grpc::CallbackServerContext* ctx,
+                                                                const v1::GetMapRequest* req) override {
+    return new MapBuildReactor(env_, ctx, *req);
+  }
+  grpc::ServerUnaryReactor* MapPoints(grpc::CallbackServerContext* ctx, const v1::MapPointsRequest* req,
+                                      v1::MapPointsResponse* resp) override {
+    return Offload(env_, ctx, "MapPoints", resp, [this, req](const RequestContext& rc) {
+      return env_.backend.MapPoints(rc, *req);
+    });
+  }
+
+ private:
+  Env& env_;
+};
+
+class DensitiesService final : public v1::Densities::CallbackService {
+ public:
+  explicit DensitiesService(Env& env) : env_(env) {}
+  grpc::ServerUnaryReactor* CreateDensity(grpc::CallbackServerContext* ctx, const v1::CreateDensityRequest* req,
+                                          v1::Density* resp) override {
+    return Offload(env_, ctx, "CreateDensity", resp, [this, req](const RequestContext& rc) {
+      return env_.backend.CreateDensity(rc, *req);
+    });
+  }
+  grpc::ServerUnaryReactor* GetDensity(grpc::CallbackServerContext* ctx, const v1::GetDensityRequest* req,
+                                       v1::Density* resp) override {
+    return Offload(env_, ctx, "GetDensity", resp, [this, req](const RequestContext& rc) {
+      return env_.backend.GetDensity(rc, req->id());
+    });
+  }
+  grpc::ServerUnaryReactor* ListDensities(grpc::CallbackServerContext* ctx, const v1::ListRequest* req,
+                                          v1::ListDensitiesResponse* resp) override {
+    return Offload(env_, ctx, "ListDensities", resp, [this, req](const RequestContext& rc) {
+      return env_.backend.ListDensities(rc, *req);
+    });
+  }
+  grpc::ServerUnaryReactor* DeleteDensity(grpc::CallbackServerContext* ctx, const v1::DeleteRequest* req,
+                                          google::protobuf::Empty* resp) override {
+    return Offload(env_, ctx, "DeleteDensity", resp, [this, req](const RequestContext& rc) {
+      return env_.backend.DeleteDensity(rc, req->id());
+    });
+  }
+
+ private:
+  Env& env_;
+};
+
+class PlansService final : public v1::Plans::CallbackService {
+ public:
+  explicit PlansService(Env& env) : env_(env) {}
+  grpc::ServerUnaryReactor* CreatePlan(grpc::CallbackServerContext* ctx, const v1::CreatePlanRequest* req,
+                                       v1::Plan* resp) override {
+    return Offload(env_, ctx, "CreatePlan", resp, [this, req](const RequestContext& rc) {
+      return env_.backend.CreatePlan(rc, *req);
+    });
+  }
+
+ private:
+  Env& env_;
+};
+
+class SessionsService final : public v1::Sessions::CallbackService {
+ public:
+  explicit SessionsService(Env& env) : env_(env) {}
+  grpc::ServerUnaryReactor* CreateSession(grpc::CallbackServerContext* ctx, const v1::CreateSessionRequest* req,
+                                          v1::Session* resp) override {
+    return Offload(env_, ctx, "CreateSession", resp, [this, req](const RequestContext& rc) {
+      return env_.sessions.Create(rc, *req);
+    });
+  }
+  grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* ctx, const v1::GetSessionRequest* req,
+                                       v1::Session* resp) override {
+    return Offload(env_, ctx, "GetSession", resp, [this, req](const RequestContext&) -> absl::StatusOr<v1::Session> {
+      absl::StatusOr<std::shared_ptr<Session>> s = env_.sessions.Find(req->id());
+      if (!s.ok()) return s.status();
+      return (*s)->Describe();
+    });
+  }
+  grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* ctx, const v1::ListRequest* req,
+                                         v1::ListSessionsResponse* resp) override {
+    return Offload(env_, ctx, "ListSessions", resp, [this, req](const RequestContext&) {
+      return env_.sessions.List(*req);
+    });
+  }
+  grpc::ServerUnaryReactor* UpdateSession(grpc::CallbackServerContext* ctx, const v1::UpdateSessionRequest* req,
+                                          v1::Session* resp) override {
+    return Offload(env_, ctx, "UpdateSession", resp, [this, req](const RequestContext& rc) {
+      return env_.sessions.Update(rc, *req);
+    });
+  }
+  grpc::ServerUnaryReactor* DeleteSession(grpc::CallbackServerContext* ctx, const v1::DeleteRequest* req,
+                                          google::protobuf::Empty* resp) override {
+    return Offload(env_, ctx, "DeleteSession", resp, [this, req](const RequestContext&) {
+      return env_.sessions.Delete(req->id());
+    });
+  }
+  grpc::ServerWriteReactor<v1::Frame>* WatchSession(grpc::CallbackServerContext* ctx,
+                                                    const v1::WatchSessionRequest* req) override {
+    return new WatchReactor(env_, ctx, req->id());
+  }
+  grpc::ServerBidiReactor<v1::DriveRequest, v1::Frame>* Drive(grpc::CallbackServerContext* ctx) override {
+    return new DriveReactor(env_, ctx);
+  }
+
+ private:
+  Env& env_;
+};
+
+}  // namespace
+
+struct GrpcServices::Impl {
+  explicit Impl(Env& env) : regions(env), densities(env), plans(env), sessions(env) {}
+  RegionsService regions;
+  DensitiesService densities;
+  PlansService plans;
+  SessionsService sessions;
+};
+
+GrpcServices::GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& pool, Metrics& metrics)
+    : env_(new Env{backend, sessions, pool, metrics}), impl_(std::make_unique<Impl>(*env_)) {}
+GrpcServices::~GrpcServices() = default;
+
+void GrpcServices::Register(grpc::ServerBuilder& builder) {
+  builder.RegisterService(&impl_->regions);
+  builder.RegisterService(&impl_->densities);
+  builder.RegisterService(&impl_->plans);
+  builder.RegisterService(&impl_->sessions);
+}
+
+}  // namespace covplan

@@ -1,0 +1,172 @@
+#include "covplan/server/server.h"
+
+#include <chrono>
+#include <fstream>
+#include <sstream>
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/server.h>
+#include <grpcpp/server_builder.h>
+
+#include "absl/strings/str_cat.h"
+#include "covplan/server/backend.h"
+#include "covplan/server/grpc_services.h"
+#include "covplan/server/http_service.h"
+#include "covplan/server/map_cache.h"
+#include "covplan/server/session.h"
+#include "covplan/server/store.h"
+#include "covplan/server/thread_pool.h"
+#include "spdlog/spdlog.h"
+
+namespace covplan {
+
+struct CovplanServer::Impl {
+  ServerConfig config;
+  Metrics metrics;
+  std::unique_ptr<Store> store;
+  std::unique_ptr<MapCache> cache;
+  std::unique_ptr<Backend> backend;
+  std::unique_ptr<SessionManager> sessions;
+  std::unique_ptr<ThreadPool> pool;
+  std::unique_ptr<GrpcServices> grpc_services;
+  std::unique_ptr<grpc::Server> grpc_server;
+  std::unique_ptr<HttpService> http;
+  int grpc_port = 0;
+  int http_port = -1;
+  bool drained = false;
+};
+
+namespace {
+
+// Keepalive for robots on Wi-Fi: pings find a dead link in about 30 s, clients may ping every
+// 10 s even without calls (a fleet keeps its channel warm), and a roaming gap shorter than the
+// timeout does not drop the connection.
+void SetTransportOptions(grpc::ServerBuilder& builder, const ServerConfig& c) {
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 20000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, 4096);
+  builder.SetMaxReceiveMessageSize(c.max_message_mb << 20);
+  builder.SetMaxSendMessageSize(64 << 20);
+}
+
+void LoadExampleRegion(Backend& backend, const std::string& path) {
+  std::ifstream in(path);
+  if (!in) {
+    spdlog::error("--load-region: cannot read {}", path);
+    return;
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  v1::CreateRegionRequest request;
+  request.set_geojson(text.str());
+  RequestContext ctx{"load-region"};
+  absl::StatusOr<v1::Region> region = backend.CreateRegion(ctx, request);
+  if (!region.ok()) {
+    spdlog::error("--load-region {}: {}", path, std::string(region.status().message()));
+    return;
+  }
+  absl::StatusOr<Backend::RegionMap> map = backend.LoadMap(ctx, region->id(), 0);
+  if (!map.ok()) {
+    spdlog::error("--load-region {}: {}", path, std::string(map.status().message()));
+    return;
+  }
+  spdlog::info("example region {} loaded from {}: L* = {:.6f}", region->id(), path, map->map->modulus());
+}
+
+}  // namespace
+
+CovplanServer::CovplanServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+CovplanServer::~CovplanServer() { Drain(); }
+
+absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const ServerConfig& config) {
+  if (absl::Status s = ValidateServerConfig(config); !s.ok()) return s;
+  auto impl = std::make_unique<Impl>();
+  impl->config = config;
+  const ServerConfig& c = impl->config;
+  absl::StatusOr<std::unique_ptr<Store>> store = Store::Open(c.data_dir);
+  if (!store.ok()) return store.status();
+  impl->store = std::move(*store);
+  impl->cache = std::make_unique<MapCache>(static_cast<size_t>(c.cache_mb) << 20);
+  impl->backend = std::make_unique<Backend>(*impl->store, *impl->cache, impl->metrics, c);
+  impl->sessions = std::make_unique<SessionManager>(*impl->backend, *impl->store, impl->metrics, c);
+  impl->pool = std::make_unique<ThreadPool>(c.workers, c.max_inflight);
+
+  MapCache* cache = impl->cache.get();
+  SessionManager* sessions = impl->sessions.get();
+  impl->metrics.AddGauge("covplan_cache_hits_total", "Map cache hits.", "counter",
+                         [cache] { return static_cast<double>(cache->stats().hits); });
+  impl->metrics.AddGauge("covplan_cache_misses_total", "Map cache misses.", "counter",
+                         [cache] { return static_cast<double>(cache->stats().misses); });
+  impl->metrics.AddGauge("covplan_cache_evictions_total", "Maps evicted for the budget.", "counter",
+                         [cache] { return static_cast<double>(cache->stats().evictions); });
+  impl->metrics.AddGauge("covplan_cache_bytes", "Estimated bytes of cached maps.", "gauge",
+                         [cache] { return static_cast<double>(cache->stats().bytes); });
+  impl->metrics.AddGauge("covplan_cache_entries", "Cached maps.", "gauge",
+                         [cache] { return static_cast<double>(cache->stats().entries); });
+  impl->metrics.AddGauge("covplan_sessions", "Live sessions.", "gauge",
+                         [sessions] { return static_cast<double>(sessions->active()); });
+
+  if (!c.load_region.empty()) LoadExampleRegion(*impl->backend, c.load_region);
+  if (c.restore_sessions) {
+    const int restored = impl->sessions->RestoreAll();
+    if (restored > 0) spdlog::info("{} stored sessions restarted", restored);
+  }
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(absl::StrCat(c.host, ":", c.grpc_port), grpc::InsecureServerCredentials(),
+                           &impl->grpc_port);
+  SetTransportOptions(builder, c);
+  impl->grpc_services = std::make_unique<GrpcServices>(*impl->backend, *impl->sessions, *impl->pool, impl->metrics);
+  impl->grpc_services->Register(builder);
+  impl->grpc_server = builder.BuildAndStart();
+  if (!impl->grpc_server || impl->grpc_port == 0) {
+    return absl::UnavailableError(absl::StrCat("--grpc-port: cannot listen on ", c.host, ":", c.grpc_port));
+  }
+  impl->grpc_server->GetHealthCheckService()->SetServingStatus(true);
+
+  if (c.http_port >= 0) {
+    impl->http = std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c);
+    absl::StatusOr<int> port = impl->http->Start();
+    if (!port.ok()) {
+      impl->grpc_server->Shutdown();
+      return port.status();
+    }
+    impl->http_port = *port;
+  }
+  spdlog::info("covplan-server: gRPC on {}:{}, REST on http://{}:{}, data in {}", c.host, impl->grpc_port, c.host,
+               impl->http_port, impl->store->path());
+  return std::unique_ptr<CovplanServer>(new CovplanServer(std::move(impl)));
+}
+
+void CovplanServer::Drain() {
+  Impl& s = *impl_;
+  if (s.drained) return;
+  s.drained = true;
+  spdlog::info("draining: health NOT_SERVING, finishing streams, {} s for calls in flight", s.config.drain_seconds);
+  s.grpc_server->GetHealthCheckService()->SetServingStatus(false);
+  if (s.http) s.http->SetDraining();
+  s.sessions->Shutdown(absl::UnavailableError("server is shutting down"));
+  const auto deadline = std::chrono::system_clock::now() +
+                        std::chrono::milliseconds(static_cast<int64_t>(s.config.drain_seconds * 1000));
+  s.grpc_server->Shutdown(deadline);
+  if (s.http) s.http->Stop();
+  s.pool.reset();  // finishes queued work (its calls are already cancelled by Shutdown)
+  s.grpc_server->Wait();
+  spdlog::info("drained");
+}
+
+int CovplanServer::grpc_port() const { return impl_->grpc_port; }
+int CovplanServer::http_port() const { return impl_->http_port; }
+std::string CovplanServer::grpc_address() const { return absl::StrCat(impl_->config.host, ":", impl_->grpc_port); }
+Metrics& CovplanServer::metrics() { return impl_->metrics; }
+Backend& CovplanServer::backend() { return *impl_->backend; }
+SessionManager& CovplanServer::sessions() { return *impl_->sessions; }
+MapCache& CovplanServer::cache() { return *impl_->cache; }
+
+}  // namespace covplan

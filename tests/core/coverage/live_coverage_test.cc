@@ -1,0 +1,97 @@
+// LiveCoverage: a live session's dynamics with agents joining, leaving and reporting, and the
+// density replaced while it runs.
+#include "covplan/coverage/live_coverage.h"
+
+#include <gtest/gtest.h>
+
+#include "testing/maps.h"
+#include "testing/regions.h"
+
+namespace covplan {
+namespace {
+
+std::shared_ptr<const CoverageModel> YardModel(const std::string& density_json) {
+  absl::StatusOr<CoverageModel> model =
+      CoverageModel::Create(testing::YardMap(), testing::MustDensity(density_json));
+  EXPECT_TRUE(model.ok()) << model.status();
+  return std::make_shared<const CoverageModel>(std::move(*model));
+}
+
+LiveCoverage MustLive(std::shared_ptr<const CoverageModel> model, const std::vector<std::string>& ids) {
+  absl::StatusOr<LiveCoverage> live =
+      LiveCoverage::Create(model, {}, ids, DepotPositions(model->map().inner_radius(), static_cast<int>(ids.size())));
+  EXPECT_TRUE(live.ok()) << live.status();
+  return std::move(*live);
+}
+
+void Settle(LiveCoverage& live) {
+  for (int k = 0; k < 400 && live.Snapshot().imbalance > 1e-6; ++k) live.Advance(1.0);
+}
+
+TEST(LiveCoverageTest, WorkloadsEqualiseAndStayEqualAfterLeaveAndJoin) {
+  LiveCoverage live = MustLive(YardModel(R"({"type": "uniform"})"), {"a", "b", "c", "d"});
+  Settle(live);
+  LiveSnapshot s = live.Snapshot();
+  EXPECT_LT(s.imbalance, 1e-6);
+  EXPECT_NEAR(s.workloads.sum(), s.total_mass, 1e-9 * s.total_mass);
+
+  ASSERT_TRUE(live.Remove("c").ok());
+  s = live.Snapshot();
+  EXPECT_EQ(s.ids.size(), 3u);
+  EXPECT_EQ(std::count(s.ids.begin(), s.ids.end(), "c"), 0);
+  EXPECT_GT(s.imbalance, 0.5);  // b's sector took c's: twice the others'
+  Settle(live);
+  EXPECT_LT(live.Snapshot().imbalance, 1e-6);
+
+  ASSERT_TRUE(live.Join("c", Eigen::Vector2d(0, -0.8)).ok());
+  s = live.Snapshot();
+  EXPECT_EQ(s.ids.size(), 4u);
+  EXPECT_NEAR(s.workloads.sum(), s.total_mass, 1e-9 * s.total_mass);
+  for (size_t i = 1; i < s.bars.size(); ++i) EXPECT_GT(s.bars[i], s.bars[i - 1]);
+  Settle(live);
+  EXPECT_LT(live.Snapshot().imbalance, 1e-6);
+}
+
+TEST(LiveCoverageTest, RefusesWhatWouldBreakThePartition) {
+  LiveCoverage live = MustLive(YardModel(R"({"type": "uniform"})"), {"a", "b"});
+  EXPECT_EQ(live.Join("a", Eigen::Vector2d(0.7, 0)).code(), absl::StatusCode::kAlreadyExists);
+  EXPECT_EQ(live.Remove("zz").code(), absl::StatusCode::kNotFound);
+  ASSERT_TRUE(live.Remove("a").ok());
+  EXPECT_EQ(live.Remove("b").code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(live.SetGains(-1, 0.1).code(), absl::StatusCode::kInvalidArgument);
+  // With a fixed step, gains that make it unstable are refused (an automatic step is re-picked).
+  LiveParams fixed;
+  fixed.dt = 0.05;
+  absl::StatusOr<LiveCoverage> stepped = LiveCoverage::Create(YardModel(R"({"type": "uniform"})"), fixed, {"a"},
+                                                              DepotPositions(0.5, 1));
+  ASSERT_TRUE(stepped.ok()) << stepped.status();
+  EXPECT_EQ(stepped->SetGains(0.03, 100).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(live.SetGains(0.03, 100).ok());
+  EXPECT_LT(live.dt(), 0.05);
+  absl::StatusOr<LiveCoverage> repeated = LiveCoverage::Create(
+      YardModel(R"({"type": "uniform"})"), {}, {"x", "x"}, DepotPositions(0.5, 2));
+  EXPECT_EQ(repeated.status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(LiveCoverageTest, ReportMovesTheAgentAndTheNewDensityMovesTheBars) {
+  LiveCoverage live = MustLive(YardModel(R"({"type": "uniform"})"), {"a", "b", "c"});
+  Settle(live);
+  const LiveSnapshot before = live.Snapshot();
+  ASSERT_TRUE(live.Report("b", Eigen::Vector2d(-0.9, 0.1)).ok());
+  const LiveSnapshot reported = live.Snapshot();
+  const int b = static_cast<int>(std::find(reported.ids.begin(), reported.ids.end(), "b") - reported.ids.begin());
+  EXPECT_NEAR(reported.agents_annulus(b, 0), -0.9, 1e-12);
+  EXPECT_EQ(reported.bars, before.bars);
+
+  ASSERT_TRUE(live.SetModel(YardModel(testing::YardMixtureJson())).ok());
+  EXPECT_GT(live.Snapshot().imbalance, 0.05);
+  Settle(live);
+  const LiveSnapshot after = live.Snapshot();
+  EXPECT_LT(after.imbalance, 1e-6);
+  double moved = 0;
+  for (size_t i = 0; i < after.bars.size(); ++i) moved = std::max(moved, std::abs(std::remainder(after.bars[i] - before.bars[i], 2 * M_PI)));
+  EXPECT_GT(moved, 0.05);
+}
+
+}  // namespace
+}  // namespace covplan

@@ -1,0 +1,472 @@
+// End-to-end tests of the unary API and the map build stream: a real server in-process on port 0
+// and real gRPC clients.
+#include <future>
+#include <thread>
+#include <vector>
+
+#include <grpcpp/generic/generic_stub.h>
+#include <gtest/gtest.h>
+
+#include "covplan/conformal/annulus_map.h"
+#include "covplan/coverage/planner.h"
+#include "covplan/geometry/geojson.h"
+#include "covplan/server/convert.h"
+#include "covplan/server/map_cache.h"
+#include "server/test_server.h"
+
+namespace covplan::testing {
+namespace {
+
+std::string Rectangle(double w, double h, double hx0, double hy0, double hx1, double hy1) {
+  char text[512];
+  std::snprintf(text, sizeof text,
+                R"({"type":"Polygon","coordinates":[[[0,0],[%g,0],[%g,%g],[0,%g],[0,0]],)"
+                R"([[%g,%g],[%g,%g],[%g,%g],[%g,%g],[%g,%g]]]})",
+                w, w, h, h, hx0, hy0, hx1, hy0, hx1, hy1, hx0, hy1, hx0, hy0);
+  return text;
+}
+
+class GrpcApiTest : public ServerTest {};
+
+TEST_F(GrpcApiTest, SameRegionTwiceIsOneRegionWhateverItsStartVertex) {
+  StartServer("same_region");
+  v1::CreateRegionRequest a;
+  a.set_geojson(Rectangle(40, 20, 15, 8, 25, 12));
+  v1::Region first, second, third;
+  ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), a, &first).ok());
+  EXPECT_TRUE(first.created());
+  EXPECT_EQ(first.id().rfind("rgn_", 0), 0u);
+  EXPECT_EQ(first.id().size(), 20u);
+  ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), a, &second).ok());
+  EXPECT_EQ(second.id(), first.id());
+  EXPECT_FALSE(second.created());
+  // The same rectangle as rings, listed from another corner and clockwise.
+  v1::CreateRegionRequest b;
+  for (auto [x, y] : {std::pair{40.0, 20.0}, {40.0, 0.0}, {0.0, 0.0}, {0.0, 20.0}}) {
+    v1::Point* p = b.mutable_rings()->mutable_outer()->add_points();
+    p->set_x(x), p->set_y(y);
+  }
+  for (auto [x, y] : {std::pair{25.0, 12.0}, {15.0, 12.0}, {15.0, 8.0}, {25.0, 8.0}}) {
+    v1::Point* p = b.mutable_rings()->mutable_hole()->add_points();
+    p->set_x(x), p->set_y(y);
+  }
+  ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), b, &third).ok());
+  EXPECT_EQ(third.id(), first.id());
+  EXPECT_NEAR(third.area(), 40 * 20 - 10 * 4, 1e-9);
+  // A different obstacle is a different region.
+  v1::CreateRegionRequest c;
+  c.set_geojson(Rectangle(40, 20, 15, 8, 26, 12));
+  v1::Region other;
+  ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), c, &other).ok());
+  EXPECT_NE(other.id(), first.id());
+}
+
+TEST_F(GrpcApiTest, RegionsGetListPageAndDelete) {
+  StartServer("regions_crud");
+  std::vector<std::string> ids;
+  for (int k = 0; k < 3; ++k) {
+    v1::CreateRegionRequest r;
+    r.set_geojson(Rectangle(40 + k, 20, 15, 8, 25, 12));
+    v1::Region region;
+    ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), r, &region).ok());
+    ids.push_back(region.id());
+  }
+  std::sort(ids.begin(), ids.end());
+  v1::ListRequest list;
+  list.set_page_size(2);
+  v1::ListRegionsResponse page1, page2;
+  ASSERT_TRUE(client_->regions->ListRegions(Deadline().get(), list, &page1).ok());
+  ASSERT_EQ(page1.regions_size(), 2);
+  EXPECT_EQ(page1.regions(0).id(), ids[0]);
+  ASSERT_FALSE(page1.next_page_token().empty());
+  list.set_page_token(page1.next_page_token());
+  ASSERT_TRUE(client_->regions->ListRegions(Deadline().get(), list, &page2).ok());
+  ASSERT_EQ(page2.regions_size(), 1);
+  EXPECT_EQ(page2.regions(0).id(), ids[2]);
+  EXPECT_TRUE(page2.next_page_token().empty());
+
+  v1::GetRegionRequest get;
+  get.set_id(ids[1]);
+  v1::Region got;
+  ASSERT_TRUE(client_->regions->GetRegion(Deadline().get(), get, &got).ok());
+  EXPECT_TRUE(ParseGeoJsonRegion(got.geojson()).ok());
+  v1::DeleteRequest del;
+  del.set_id(ids[1]);
+  google::protobuf::Empty empty;
+  ASSERT_TRUE(client_->regions->DeleteRegion(Deadline().get(), del, &empty).ok());
+  grpc::Status gone = client_->regions->GetRegion(Deadline().get(), get, &got);
+  EXPECT_EQ(gone.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_NE(gone.error_message().find(ids[1]), std::string::npos) << gone.error_message();
+  EXPECT_EQ(client_->regions->DeleteRegion(Deadline().get(), del, &empty).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+TEST_F(GrpcApiTest, MapSummaryIsCachedAndPointsRoundTrip) {
+  StartServer("map_summary");
+  const std::string id = UploadYard();
+  v1::GetMapRequest request;
+  request.set_region_id(id);
+  v1::MapSummary first, second;
+  ASSERT_TRUE(client_->regions->GetMap(Deadline().get(), request, &first).ok());
+  EXPECT_FALSE(first.cache_hit());
+  EXPECT_GT(first.vertices(), 2000);
+  EXPECT_EQ(first.target_vertices(), 3000);
+  EXPECT_GT(first.modulus(), 0);
+  EXPECT_LE(first.modulus_lower(), first.modulus());
+  EXPECT_GE(first.modulus_upper(), first.modulus());
+  EXPECT_NEAR(first.inner_radius(), std::exp(-2 * M_PI * first.modulus()), 1e-12);
+  EXPECT_EQ(first.flipped_triangles(), 0);
+  EXPECT_FALSE(first.stages().empty());
+  ASSERT_TRUE(client_->regions->GetMap(Deadline().get(), request, &second).ok());
+  EXPECT_TRUE(second.cache_hit());
+  EXPECT_EQ(second.modulus(), first.modulus());
+  EXPECT_EQ(server_->metrics().map_builds.load(), 1);
+
+  v1::MapPointsRequest to_annulus;
+  to_annulus.set_region_id(id);
+  to_annulus.set_direction(v1::MapPointsRequest::TO_ANNULUS);
+  for (auto [x, y] : {std::pair{10.0, 10.0}, {100.0, 60.0}, {20.0, 55.0}}) {
+    v1::Point* p = to_annulus.add_points();
+    p->set_x(x), p->set_y(y);
+  }
+  v1::MapPointsResponse annulus, world;
+  ASSERT_TRUE(client_->regions->MapPoints(Deadline().get(), to_annulus, &annulus).ok());
+  ASSERT_EQ(annulus.points_size(), 3);
+  v1::MapPointsRequest to_world;
+  to_world.set_region_id(id);
+  to_world.set_direction(v1::MapPointsRequest::TO_WORLD);
+  *to_world.mutable_points() = annulus.points();
+  ASSERT_TRUE(client_->regions->MapPoints(Deadline().get(), to_world, &world).ok());
+  for (int i = 0; i < 3; ++i) {
+    const double r = std::hypot(annulus.points(i).x(), annulus.points(i).y());
+    EXPECT_GE(r, annulus.inner_radius() - 1e-12);
+    EXPECT_LE(r, 1 + 1e-12);
+    EXPECT_NEAR(world.points(i).x(), to_annulus.points(i).x(), 1e-6);
+    EXPECT_NEAR(world.points(i).y(), to_annulus.points(i).y(), 1e-6);
+  }
+  // A point in the obstacle is refused by name.
+  to_annulus.mutable_points(1)->set_x(50), to_annulus.mutable_points(1)->set_y(44);
+  grpc::Status inside = client_->regions->MapPoints(Deadline().get(), to_annulus, &annulus);
+  EXPECT_EQ(inside.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(inside.error_message().find("points[1]"), std::string::npos) << inside.error_message();
+}
+
+TEST_F(GrpcApiTest, ConcurrentRequestsBuildOneMap) {
+  StartServer("single_flight");
+  const std::string id = UploadYard();
+  std::vector<std::future<v1::MapSummary>> calls;
+  for (int k = 0; k < 8; ++k) {
+    calls.push_back(std::async(std::launch::async, [&] {
+      v1::GetMapRequest request;
+      request.set_region_id(id);
+      request.set_target_vertices(6000);
+      v1::MapSummary summary;
+      grpc::Status s = client_->regions->GetMap(Deadline().get(), request, &summary);
+      EXPECT_TRUE(s.ok()) << s.error_message();
+      return summary;
+    }));
+  }
+  double modulus = -1;
+  for (auto& c : calls) {
+    const v1::MapSummary s = c.get();
+    if (modulus < 0) modulus = s.modulus();
+    EXPECT_EQ(s.modulus(), modulus);
+  }
+  EXPECT_EQ(server_->metrics().map_builds.load(), 1);
+}
+
+TEST_F(GrpcApiTest, BuildProgressStreamsStagesThenTheSummary) {
+  StartServer("build_progress");
+  const std::string id = UploadYard();
+  v1::GetMapRequest request;
+  request.set_region_id(id);
+  auto ctx = Deadline();
+  std::unique_ptr<grpc::ClientReader<v1::MapBuildProgress>> reader = client_->regions->WatchMapBuild(ctx.get(), request);
+  std::vector<v1::MapBuildProgress> messages;
+  v1::MapBuildProgress m;
+  while (reader->Read(&m)) messages.push_back(m);
+  grpc::Status s = reader->Finish();
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  ASSERT_GE(messages.size(), 2u);
+  double last = -1;
+  for (const auto& p : messages) {
+    EXPECT_GE(p.fraction(), last);
+    last = p.fraction();
+  }
+  EXPECT_EQ(messages.back().stage(), "done");
+  EXPECT_TRUE(messages.back().has_summary());
+  EXPECT_GT(messages.back().summary().vertices(), 0);
+}
+
+TEST_F(GrpcApiTest, DeadlineCancelsAMapBuild) {
+  StartServer("deadline");
+  const std::string id = UploadYard();
+  v1::GetMapRequest request;
+  request.set_region_id(id);
+  request.set_target_vertices(400000);  // seconds of work
+  v1::MapSummary summary;
+  grpc::Status s = client_->regions->GetMap(Deadline(0.3).get(), request, &summary);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  // The build stops at its next stage instead of running to the end and being stored.
+  for (int k = 0; k < 200 && server_->cache().stats().loads == 0; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(server_->metrics().map_builds.load(), 0);
+  EXPECT_EQ(server_->cache().stats().entries, 0);
+}
+
+TEST_F(GrpcApiTest, DensitiesCreateGetListDelete) {
+  StartServer("densities");
+  v1::CreateDensityRequest request;
+  v1::GaussianMixture* m = request.mutable_density()->mutable_gaussian_mixture();
+  m->set_floor(0.2);
+  v1::GaussianComponent* c = m->add_components();
+  c->set_weight(100);
+  c->mutable_mean()->set_x(20), c->mutable_mean()->set_y(30);
+  for (double v : {50.0, 0.0, 0.0, 40.0}) c->add_covariance(v);
+  v1::Density created, again, got;
+  ASSERT_TRUE(client_->densities->CreateDensity(Deadline().get(), request, &created).ok());
+  EXPECT_EQ(created.id().rfind("dns_", 0), 0u);
+  EXPECT_TRUE(created.created());
+  ASSERT_TRUE(client_->densities->CreateDensity(Deadline().get(), request, &again).ok());
+  EXPECT_EQ(again.id(), created.id());
+  EXPECT_FALSE(again.created());
+  v1::GetDensityRequest get;
+  get.set_id(created.id());
+  ASSERT_TRUE(client_->densities->GetDensity(Deadline().get(), get, &got).ok());
+  EXPECT_EQ(got.density().gaussian_mixture().components(0).covariance(3), 40.0);
+  v1::ListDensitiesResponse list;
+  ASSERT_TRUE(client_->densities->ListDensities(Deadline().get(), v1::ListRequest(), &list).ok());
+  EXPECT_EQ(list.densities_size(), 1);
+  v1::DeleteRequest del;
+  del.set_id(created.id());
+  google::protobuf::Empty empty;
+  ASSERT_TRUE(client_->densities->DeleteDensity(Deadline().get(), del, &empty).ok());
+  EXPECT_EQ(client_->densities->GetDensity(Deadline().get(), get, &got).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+TEST_F(GrpcApiTest, PlanIsTheSameAsALocalPlan) {
+  StartServer("plan");
+  const std::string text = ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study.geojson");
+  v1::CreateRegionRequest upload;
+  upload.set_geojson(text);
+  v1::Region region;
+  ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), upload, &region).ok());
+  v1::CreatePlanRequest request;
+  request.set_region_id(region.id());
+  request.set_agents(4);
+  request.mutable_parameters()->set_k_star(4);
+  request.mutable_parameters()->set_t_eps(5);
+  v1::Plan plan;
+  grpc::Status s = client_->plans->CreatePlan(Deadline(120).get(), request, &plan);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+
+  // The same plan computed here from the canonical region, the same mesh size and options.
+  absl::StatusOr<Region> parsed = ParseGeoJsonRegion(text);
+  ASSERT_TRUE(parsed.ok());
+  const Region canonical = CanonicalRegion(*parsed);
+  MapOptions map_options;
+  map_options.mesh.target_vertices = 3000;
+  absl::StatusOr<AnnulusMap> map = AnnulusMap::Build(canonical, map_options);
+  ASSERT_TRUE(map.ok());
+  absl::StatusOr<Density> uniform = Density::Create(UniformDensity{});
+  absl::StatusOr<CoverageModel> model =
+      CoverageModel::Create(std::make_shared<const AnnulusMap>(std::move(*map)), canonical, *uniform);
+  ASSERT_TRUE(model.ok());
+  PlanOptions options;
+  options.agents = 4;
+  options.k_star = 4;
+  options.t_eps = 5;
+  absl::StatusOr<CoveragePlan> local = PlanCoverage(*model, options);
+  ASSERT_TRUE(local.ok());
+  EXPECT_EQ(plan.strategy(), "sectorial");
+  ASSERT_EQ(plan.workloads_size(), 4);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(plan.workloads(i), local->workloads[i], 1e-9);
+  EXPECT_NEAR(plan.cost_world(), local->cost_world, 1e-9);
+  EXPECT_NEAR(plan.imbalance(), local->imbalance, 1e-12);
+  EXPECT_EQ(plan.steps(), local->steps);
+  EXPECT_EQ(plan.k_best(), *local->k_best);
+  ASSERT_EQ(plan.bars_size(), 4);
+  EXPECT_NEAR(plan.bars(2).angle(), local->bars[2].angle, 1e-12);
+  EXPECT_EQ(plan.paths_size(), 4);
+}
+
+// Every error class of the unary API: the code and a message naming the field.
+TEST_F(GrpcApiTest, BadInputIsRefusedByName) {
+  StartServer("errors");
+  const std::string yard = UploadYard();
+  struct Case {
+    const char* what;
+    std::function<grpc::Status()> call;
+    grpc::StatusCode code;
+    const char* names;
+  };
+  v1::Region region;
+  v1::MapSummary summary;
+  v1::Density density;
+  v1::Plan plan;
+  v1::Session session;
+  std::vector<Case> cases = {
+      {"no geometry", [&] { return client_->regions->CreateRegion(Deadline().get(), {}, &region); },
+       grpc::StatusCode::INVALID_ARGUMENT, "geojson: missing"},
+      {"bad geojson", [&] {
+         v1::CreateRegionRequest r;
+         r.set_geojson(R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,0]]]})");
+         return client_->regions->CreateRegion(Deadline().get(), r, &region);
+       }, grpc::StatusCode::INVALID_ARGUMENT, "geojson"},
+      {"unknown region", [&] {
+         v1::GetRegionRequest r;
+         r.set_id("rgn_0000000000000000");
+         return client_->regions->GetRegion(Deadline().get(), r, &region);
+       }, grpc::StatusCode::NOT_FOUND, "rgn_0000000000000000"},
+      {"mesh size", [&] {
+         v1::GetMapRequest r;
+         r.set_region_id(yard);
+         r.set_target_vertices(5);
+         return client_->regions->GetMap(Deadline().get(), r, &summary);
+       }, grpc::StatusCode::INVALID_ARGUMENT, "target_vertices"},
+      {"negative weight", [&] {
+         v1::CreateDensityRequest r;
+         v1::GaussianComponent* c = r.mutable_density()->mutable_gaussian_mixture()->add_components();
+         c->set_weight(-1);
+         c->mutable_mean();
+         for (double v : {1.0, 0.0, 0.0, 1.0}) c->add_covariance(v);
+         return client_->densities->CreateDensity(Deadline().get(), r, &density);
+       }, grpc::StatusCode::INVALID_ARGUMENT, "density.components[0].weight"},
+      {"covariance shape", [&] {
+         v1::CreateDensityRequest r;
+         v1::GaussianComponent* c = r.mutable_density()->mutable_gaussian_mixture()->add_components();
+         c->mutable_mean();
+         c->add_covariance(1);
+         return client_->densities->CreateDensity(Deadline().get(), r, &density);
+       }, grpc::StatusCode::INVALID_ARGUMENT, "density.components[0].covariance"},
+      {"k_star", [&] {
+         v1::CreatePlanRequest r;
+         r.set_region_id(yard);
+         r.mutable_parameters()->set_k_star(0);
+         return client_->plans->CreatePlan(Deadline().get(), r, &plan);
+       }, grpc::StatusCode::INVALID_ARGUMENT, "k_star"},
+      {"strategy", [&] {
+         v1::CreatePlanRequest r;
+         r.set_region_id(yard);
+         r.set_strategy("spiral");
+         return client_->plans->CreatePlan(Deadline().get(), r, &plan);
+       }, grpc::StatusCode::INVALID_ARGUMENT, "strategy"},
+      {"unknown density", [&] {
+         v1::CreatePlanRequest r;
+         r.set_region_id(yard);
+         r.set_density_id("dns_0000000000000000");
+         return client_->plans->CreatePlan(Deadline().get(), r, &plan);
+       }, grpc::StatusCode::NOT_FOUND, "dns_0000000000000000"},
+      {"start in the obstacle", [&] {
+         v1::CreatePlanRequest r;
+         r.set_region_id(yard);
+         v1::Point* p = r.add_start();
+         p->set_x(50), p->set_y(44);
+         return client_->plans->CreatePlan(Deadline().get(), r, &plan);
+       }, grpc::StatusCode::INVALID_ARGUMENT, "start[0]"},
+      {"session without agents", [&] {
+         v1::CreateSessionRequest r;
+         r.set_region_id(yard);
+         return client_->sessions->CreateSession(Deadline().get(), r, &session);
+       }, grpc::StatusCode::INVALID_ARGUMENT, "agents"},
+      {"repeated agent", [&] {
+         v1::CreateSessionRequest r;
+         r.set_region_id(yard);
+         r.add_agents()->set_id("a");
+         r.add_agents()->set_id("a");
+         return client_->sessions->CreateSession(Deadline().get(), r, &session);
+       }, grpc::StatusCode::INVALID_ARGUMENT, "agents[1].id"},
+      {"session rate", [&] {
+         v1::CreateSessionRequest r;
+         r.set_region_id(yard);
+         r.add_agents()->set_id("a");
+         r.set_rate_hz(1000);
+         return client_->sessions->CreateSession(Deadline().get(), r, &session);
+       }, grpc::StatusCode::INVALID_ARGUMENT, "rate_hz"},
+      {"session strategy", [&] {
+         v1::CreateSessionRequest r;
+         r.set_region_id(yard);
+         r.add_agents()->set_id("a");
+         r.set_strategy("voronoi");
+         return client_->sessions->CreateSession(Deadline().get(), r, &session);
+       }, grpc::StatusCode::INVALID_ARGUMENT, "strategy"},
+      {"unknown session", [&] {
+         v1::GetSessionRequest r;
+         r.set_id("ses_0");
+         return client_->sessions->GetSession(Deadline().get(), r, &session);
+       }, grpc::StatusCode::NOT_FOUND, "ses_0"},
+  };
+  for (const Case& c : cases) {
+    const grpc::Status s = c.call();
+    EXPECT_EQ(s.error_code(), c.code) << c.what << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find(c.names), std::string::npos) << c.what << ": " << s.error_message();
+  }
+  // Nothing stored was lost on the way.
+  v1::GetRegionRequest get;
+  get.set_id(yard);
+  EXPECT_TRUE(client_->regions->GetRegion(Deadline().get(), get, &region).ok());
+}
+
+TEST_F(GrpcApiTest, OversizedRequestIsRefused) {
+  ServerConfig config = TestConfig(FreshDataDir("oversized"));
+  config.max_message_mb = 1;
+  StartServer(config);
+  v1::CreateRegionRequest r;
+  r.set_geojson(std::string(2 << 20, ' '));
+  v1::Region region;
+  EXPECT_EQ(client_->regions->CreateRegion(Deadline().get(), r, &region).error_code(),
+            grpc::StatusCode::RESOURCE_EXHAUSTED);
+}
+
+TEST_F(GrpcApiTest, RestartKeepsRegionsAndMapsWithoutRebuilding) {
+  const std::string dir = FreshDataDir("restart");
+  StartServer(TestConfig(dir));
+  const std::string id = UploadYard();
+  v1::GetMapRequest request;
+  request.set_region_id(id);
+  v1::MapSummary before, after;
+  ASSERT_TRUE(client_->regions->GetMap(Deadline().get(), request, &before).ok());
+  EXPECT_EQ(server_->metrics().map_builds.load(), 1);
+  client_.reset();
+  server_->Drain();
+  server_.reset();
+
+  StartServer(TestConfig(dir));
+  v1::GetRegionRequest get;
+  get.set_id(id);
+  v1::Region region;
+  ASSERT_TRUE(client_->regions->GetRegion(Deadline().get(), get, &region).ok());
+  ASSERT_TRUE(client_->regions->GetMap(Deadline().get(), request, &after).ok());
+  EXPECT_EQ(server_->metrics().map_builds.load(), 0);
+  EXPECT_EQ(server_->metrics().map_loads.load(), 1);
+  EXPECT_EQ(after.modulus(), before.modulus());
+  EXPECT_EQ(after.vertices(), before.vertices());
+}
+
+TEST_F(GrpcApiTest, HealthIsServingUntilDrain) {
+  StartServer("health");
+  grpc::GenericStub generic(client_->channel);
+  auto check = [&]() -> std::pair<grpc::Status, std::string> {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    grpc::Slice nothing("");
+    grpc::ByteBuffer request(&nothing, 1), response;  // HealthCheckRequest{service: ""} is empty
+    std::promise<grpc::Status> done;
+    generic.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
+                      [&](grpc::Status s) { done.set_value(s); });
+    grpc::Status s = done.get_future().get();
+    std::vector<grpc::Slice> slices;
+    std::string bytes;
+    if (s.ok() && response.Dump(&slices).ok()) {
+      for (const auto& slice : slices) bytes.append(reinterpret_cast<const char*>(slice.begin()), slice.size());
+    }
+    return {s, bytes};
+  };
+  auto [status, bytes] = check();
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(bytes, std::string("\x08\x01", 2));  // status: SERVING
+}
+
+}  // namespace
+}  // namespace covplan::testing

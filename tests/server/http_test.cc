@@ -1,0 +1,164 @@
+// End-to-end tests of the REST/JSON port with a real HTTP client (cpp-httplib), including the
+// Server-Sent Events stream of a session, the error body, /healthz and /metrics.
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+#include <gtest/gtest.h>
+
+#include "server/test_server.h"
+
+namespace covplan::testing {
+namespace {
+
+using nlohmann::json;
+
+class HttpTest : public ServerTest {
+ protected:
+  void SetUp() override {
+    StartServer(TestConfigFor());
+    http_ = std::make_unique<httplib::Client>("127.0.0.1", server_->http_port());
+    http_->set_read_timeout(60);
+  }
+  virtual ServerConfig TestConfigFor() { return TestConfig(FreshDataDir("http")); }
+
+  json Post(const std::string& path, const std::string& body, int expect = 200) {
+    httplib::Result r = http_->Post(path.c_str(), body, "application/json");
+    EXPECT_TRUE(r) << path;
+    if (!r) return {};
+    EXPECT_EQ(r->status, expect) << path << ": " << r->body;
+    EXPECT_EQ(r->get_header_value("Content-Type"), "application/json");
+    return json::parse(r->body);
+  }
+  json Get(const std::string& path, int expect = 200) {
+    httplib::Result r = http_->Get(path.c_str());
+    EXPECT_TRUE(r) << path;
+    if (!r) return {};
+    EXPECT_EQ(r->status, expect) << path << ": " << r->body;
+    return json::parse(r->body);
+  }
+  static void ExpectError(const json& body, int code, const std::string& status, const std::string& names) {
+    ASSERT_TRUE(body.contains("error")) << body.dump();
+    EXPECT_EQ(body["error"]["code"], code);
+    EXPECT_EQ(body["error"]["status"], status);
+    EXPECT_NE(body["error"]["message"].get<std::string>().find(names), std::string::npos) << body.dump();
+    EXPECT_FALSE(body["error"]["requestId"].get<std::string>().empty());
+  }
+
+  std::unique_ptr<httplib::Client> http_;
+};
+
+TEST_F(HttpTest, RegionMapDensityPlanAndSessionOverRest) {
+  const std::string geojson = ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson");
+  const json region = Post("/v1/regions", geojson);
+  const std::string id = region["id"];
+  EXPECT_EQ(id.rfind("rgn_", 0), 0u);
+  EXPECT_EQ(Post("/v1/regions", geojson)["id"], id);
+  EXPECT_EQ(Get("/v1/regions/" + id)["id"], id);
+  EXPECT_EQ(Get("/v1/regions")["regions"].size(), 1u);
+
+  const json map = Get("/v1/regions/" + id + "/map");
+  EXPECT_GT(map["modulus"].get<double>(), 0);
+  EXPECT_GT(map["vertices"].get<int>(), 2000);
+  EXPECT_TRUE(map.contains("beltramiP95"));
+  EXPECT_TRUE(Get("/v1/regions/" + id + "/map")["cacheHit"].get<bool>());
+
+  const json points = Post("/v1/regions/" + id + "/points",
+                           R"({"direction":"TO_ANNULUS","points":[{"x":10,"y":10}]})");
+  EXPECT_EQ(points["points"].size(), 1u);
+
+  // A density file as `covplan plan --density` reads it.
+  const json density = Post("/v1/densities", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study_density.json"));
+  const std::string density_id = density["id"];
+  EXPECT_EQ(Get("/v1/densities/" + density_id)["density"]["gaussianMixture"]["components"].size(), 3u);
+
+  const json plan = Post("/v1/plans", json({{"regionId", id}, {"agents", 3}, {"densityId", density_id},
+                                            {"parameters", {{"kStar", 2}, {"tEps", 4}}}}).dump());
+  EXPECT_EQ(plan["strategy"], "sectorial");
+  EXPECT_EQ(plan["workloads"].size(), 3u);
+  EXPECT_EQ(plan["bars"].size(), 3u);
+
+  const json session = Post("/v1/sessions", json({{"regionId", id},
+                                                  {"agents", {{{"id", "r1"}, {"position", {{"x", 10}, {"y", 10}}}},
+                                                              {{"id", "r2"}}}},
+                                                  {"rateHz", 20}}).dump());
+  const std::string session_id = session["id"];
+  EXPECT_EQ(session_id.rfind("ses_", 0), 0u);
+  EXPECT_EQ(Get("/v1/sessions/" + session_id)["spec"]["agents"].size(), 2u);
+
+  // Server-Sent Events: one JSON frame per event, numbered from 1.
+  std::string buffer;
+  std::vector<json> frames;
+  httplib::Result events = http_->Get(("/v1/sessions/" + session_id + "/events").c_str(),
+                                      [&](const char* data, size_t length) {
+                                        buffer.append(data, length);
+                                        for (size_t end; (end = buffer.find("\n\n")) != std::string::npos;) {
+                                          const std::string event = buffer.substr(0, end);
+                                          buffer.erase(0, end + 2);
+                                          const size_t at = event.find("data: ");
+                                          if (event.find("event: frame") != std::string::npos && at != std::string::npos) {
+                                            frames.push_back(json::parse(event.substr(at + 6)));
+                                          }
+                                        }
+                                        return frames.size() < 5;  // then hang up
+                                      });
+  ASSERT_EQ(frames.size(), 5u);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    EXPECT_EQ(frames[i]["seq"], std::to_string(i + 1));  // int64 is a string in the JSON mapping
+    EXPECT_EQ(frames[i]["sessionId"], session_id);
+    EXPECT_EQ(frames[i]["bars"].size(), 2u);
+    EXPECT_EQ(frames[i]["agents"].size(), 2u);
+    EXPECT_TRUE(frames[i]["agents"][0].contains("target"));
+  }
+
+  // Fleets on HTTP report positions too.
+  const json reported = Post("/v1/sessions/" + session_id + "/reports",
+                             R"({"reports":[{"agentId":"r1","position":{"x":12,"y":11}}]})");
+  EXPECT_TRUE(reported.is_object());
+
+  httplib::Result deleted = http_->Delete(("/v1/sessions/" + session_id).c_str());
+  ASSERT_TRUE(deleted);
+  EXPECT_EQ(deleted->status, 200);
+  ExpectError(Get("/v1/sessions/" + session_id, 404), 404, "NOT_FOUND", session_id);
+
+  const json health = Get("/healthz");
+  EXPECT_EQ(health["status"], "SERVING");
+  httplib::Result metrics = http_->Get("/metrics");
+  ASSERT_TRUE(metrics);
+  for (const char* name : {"covplan_requests_total{transport=\"http\",method=\"CreateRegion\",code=\"OK\"} 2",
+                           "covplan_request_seconds_bucket", "covplan_cache_hits_total", "covplan_cache_misses_total",
+                           "covplan_sessions 0", "covplan_streams_open", "covplan_frames_sent_total",
+                           "covplan_frames_skipped_total"}) {
+    EXPECT_NE(metrics->body.find(name), std::string::npos) << name;
+  }
+}
+
+TEST_F(HttpTest, ErrorsHaveOneShapeAndNameTheField) {
+  ExpectError(Post("/v1/regions", "{\"type\": \"Polygon\"}", 400), 400, "INVALID_ARGUMENT", "geojson");
+  ExpectError(Post("/v1/sessions", "{\"regionId\": 7", 400), 400, "INVALID_ARGUMENT", "body");
+  ExpectError(Post("/v1/sessions", R"({"regionId": "rgn_x", "agents": [{"id": "a"}], "rateHz": "fast"})", 400), 400,
+              "INVALID_ARGUMENT", "body");
+  ExpectError(Post("/v1/sessions", R"({"regionId": "rgn_x", "agents": [{"id": "a"}]})", 404), 404, "NOT_FOUND", "rgn_x");
+  ExpectError(Post("/v1/densities", R"({"type": "raster", "width": 1})", 400), 400, "INVALID_ARGUMENT", "density.");
+  ExpectError(Get("/v1/regions/rgn_nope", 404), 404, "NOT_FOUND", "rgn_nope");
+  ExpectError(Get("/v1/regions?page_size=abc", 400), 400, "INVALID_ARGUMENT", "page_size");
+  ExpectError(Get("/v1/nothing", 404), 404, "NOT_FOUND", "/v1/nothing");
+  ExpectError(Get("/v1/sessions/ses_nope/events", 404), 404, "NOT_FOUND", "ses_nope");
+}
+
+class HttpLimitsTest : public HttpTest {
+  ServerConfig TestConfigFor() override {
+    ServerConfig c = TestConfig(FreshDataDir("http_limits"));
+    c.max_sessions = 1;
+    return c;
+  }
+};
+
+TEST_F(HttpLimitsTest, TooManySessionsIs429) {
+  const std::string id = Post("/v1/regions", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson"))["id"];
+  const std::string body = json({{"regionId", id}, {"agents", {{{"id", "a"}}}}}).dump();
+  Post("/v1/sessions", body);
+  ExpectError(Post("/v1/sessions", body, 429), 429, "RESOURCE_EXHAUSTED", "sessions");
+}
+
+}  // namespace
+}  // namespace covplan::testing

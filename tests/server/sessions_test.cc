@@ -1,0 +1,363 @@
+// End-to-end tests of live sessions over gRPC: watch and drive streams, reported positions
+// steering the setpoints, agent loss and rejoin, a density update re-balancing the bars, limits,
+// and the drain on shutdown.
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "server/test_server.h"
+
+namespace covplan::testing {
+namespace {
+
+class SessionsTest : public ServerTest {
+ protected:
+  v1::Session StartSession(const std::string& region, int agents, double rate_hz = 20, double time_scale = 1,
+                           double lost_after_s = 0) {
+    v1::CreateSessionRequest request;
+    request.set_region_id(region);
+    for (int i = 0; i < agents; ++i) request.add_agents()->set_id(std::string(1, static_cast<char>('a' + i)));
+    request.set_rate_hz(rate_hz);
+    request.set_time_scale(time_scale);
+    request.set_lost_after_s(lost_after_s);
+    v1::Session session;
+    grpc::Status s = client_->sessions->CreateSession(Deadline().get(), request, &session);
+    EXPECT_TRUE(s.ok()) << s.error_message();
+    return session;
+  }
+
+  // Reads frames until `done` says so (or 200 frames); returns the last one.
+  template <typename Done>
+  v1::Frame WatchUntil(const std::string& id, Done done, std::vector<v1::Frame>* all = nullptr) {
+    auto ctx = Deadline(30);
+    v1::WatchSessionRequest request;
+    request.set_id(id);
+    auto reader = client_->sessions->WatchSession(ctx.get(), request);
+    v1::Frame frame;
+    for (int k = 0; k < 400 && reader->Read(&frame); ++k) {
+      if (all) all->push_back(frame);
+      if (done(frame)) break;
+    }
+    ctx->TryCancel();
+    reader->Finish().IgnoreError();
+    return frame;
+  }
+
+  static const v1::AgentState* Agent(const v1::Frame& f, const std::string& id) {
+    for (const v1::AgentState& a : f.agents()) {
+      if (a.id() == id) return &a;
+    }
+    return nullptr;
+  }
+  static int Active(const v1::Frame& f) {
+    int n = 0;
+    for (const v1::AgentState& a : f.agents()) n += a.mode() == v1::AGENT_ACTIVE;
+    return n;
+  }
+};
+
+TEST_F(SessionsTest, WatchStreamsNumberedFullStateFramesAtTheRate) {
+  StartServer("watch");
+  const v1::Session session = StartSession(UploadYard(), 3, 20);
+  EXPECT_EQ(session.id().rfind("ses_", 0), 0u);
+  std::vector<v1::Frame> frames;
+  const auto start = std::chrono::steady_clock::now();
+  WatchUntil(session.id(), [](const v1::Frame& f) { return f.seq() == 20; }, &frames);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_EQ(frames.size(), 20u);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const v1::Frame& f = frames[i];
+    EXPECT_EQ(f.seq(), static_cast<int64_t>(i + 1));
+    EXPECT_EQ(f.session_id(), session.id());
+    EXPECT_TRUE(f.full_state());
+    EXPECT_EQ(f.bars_size(), 3);
+    EXPECT_EQ(Active(f), 3);
+    EXPECT_GE(f.bars(0).polyline_size(), 2);
+    EXPECT_GT(f.total_mass(), 0);
+    EXPECT_GT(f.time().seconds(), 1700000000);
+    for (const v1::BarState& b : f.bars()) {
+      EXPECT_GE(b.angle(), 0);
+      EXPECT_LT(b.angle(), 2 * M_PI);
+    }
+    if (i > 0) {
+      EXPECT_GT(f.tick(), frames[i - 1].tick());
+      EXPECT_GE(f.sim_time(), frames[i - 1].sim_time());
+    }
+  }
+  // 19 periods of 50 ms, give or take the scheduling of a loaded 2-core machine.
+  EXPECT_GT(seconds, 0.6);
+  EXPECT_LT(seconds, 3.0);
+  // The dynamics run: the workloads move toward equal.
+  EXPECT_LT(frames.back().imbalance(), frames.front().imbalance());
+  // A watcher that comes back gets the full state at once, numbered from 1 again.
+  std::vector<v1::Frame> again;
+  WatchUntil(session.id(), [](const v1::Frame&) { return true; }, &again);
+  ASSERT_EQ(again.size(), 1u);
+  EXPECT_EQ(again[0].seq(), 1);
+  EXPECT_EQ(again[0].bars_size(), 3);
+  EXPECT_GE(again[0].tick(), frames.back().tick());
+}
+
+TEST_F(SessionsTest, ReportedPositionsSteerTheSetpoints) {
+  StartServer("drive");
+  const v1::Session session = StartSession(UploadYard(), 3, 20);
+  auto ctx = Deadline(30);
+  auto stream = client_->sessions->Drive(ctx.get());
+  v1::DriveRequest first;
+  first.set_session_id(session.id());
+  ASSERT_TRUE(stream->Write(first));
+  v1::Frame frame;
+  ASSERT_TRUE(stream->Read(&frame));
+  ASSERT_NE(Agent(frame, "a"), nullptr);
+  const v1::AgentState before = *Agent(frame, "a");
+  // Agent a is really in the far corner of the yard.
+  v1::DriveRequest report;
+  v1::AgentReport* r = report.add_reports();
+  r->set_agent_id("a");
+  r->mutable_position()->set_x(110), r->mutable_position()->set_y(65);
+  ASSERT_TRUE(stream->Write(report));
+  bool steered = false;
+  for (int k = 0; k < 40 && stream->Read(&frame); ++k) {
+    const v1::AgentState* a = Agent(frame, "a");
+    if (a && a->has_reported()) {
+      EXPECT_DOUBLE_EQ(a->reported().x(), 110);
+      // The setpoint starts from where the robot is, not from where the plan had it, and moves
+      // about max_speed (2 m/s) x 50 ms from there.
+      EXPECT_LT(std::hypot(a->position().x() - 110, a->position().y() - 65), 0.105);
+      EXPECT_GT(std::hypot(a->position().x() - before.position().x(), a->position().y() - before.position().y()), 20);
+      EXPECT_LE(std::hypot(a->velocity().x(), a->velocity().y()), 2.1);
+      EXPECT_TRUE(a->has_target());
+      steered = true;
+      break;
+    }
+  }
+  EXPECT_TRUE(steered);
+  // An agent the session does not know ends the stream, naming the field.
+  v1::DriveRequest bad;
+  bad.add_reports()->set_agent_id("zz");
+  bad.mutable_reports(0)->mutable_position();
+  ASSERT_TRUE(stream->Write(bad));
+  while (stream->Read(&frame)) {
+  }
+  grpc::Status s = stream->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("reports[0].agent_id"), std::string::npos) << s.error_message();
+}
+
+TEST_F(SessionsTest, SilentAgentIsLostAndRejoins) {
+  StartServer("lost");
+  const v1::Session session = StartSession(UploadYard(), 4, 20, 1, 0.3);
+  auto ctx = Deadline(30);
+  auto stream = client_->sessions->Drive(ctx.get());
+  v1::DriveRequest report;
+  report.set_session_id(session.id());
+  v1::AgentReport* r = report.add_reports();
+  r->set_agent_id("b");
+  r->mutable_position()->set_x(10), r->mutable_position()->set_y(60);
+  ASSERT_TRUE(stream->Write(report));
+  // b reported once and falls silent: after 0.3 s it is lost, its sector shared by the others.
+  v1::Frame frame;
+  int64_t revision = 0;
+  bool lost = false;
+  for (int k = 0; k < 60 && stream->Read(&frame); ++k) {
+    if (!revision) revision = frame.revision();
+    const v1::AgentState* b = Agent(frame, "b");
+    if (b && b->mode() == v1::AGENT_LOST) {
+      lost = true;
+      break;
+    }
+  }
+  ASSERT_TRUE(lost);
+  EXPECT_EQ(frame.bars_size(), 3);
+  EXPECT_EQ(Active(frame), 3);
+  EXPECT_GT(frame.revision(), revision);
+  for (const v1::BarState& bar : frame.bars()) EXPECT_NE(bar.agent_id(), "b");
+  // The others' workloads still add up to everything.
+  double sum = 0;
+  for (const v1::AgentState& a : frame.agents()) sum += a.workload();
+  EXPECT_NEAR(sum, frame.total_mass(), 1e-6 * frame.total_mass());
+  // b reports again: it is back in the partition.
+  const int64_t lost_revision = frame.revision();
+  ASSERT_TRUE(stream->Write(report));
+  bool back = false;
+  for (int k = 0; k < 20 && stream->Read(&frame); ++k) {
+    const v1::AgentState* b = Agent(frame, "b");
+    if (b && b->mode() == v1::AGENT_ACTIVE) {
+      back = true;
+      break;
+    }
+  }
+  ASSERT_TRUE(back);
+  EXPECT_EQ(frame.bars_size(), 4);
+  EXPECT_GT(frame.revision(), lost_revision);
+  stream->WritesDone();
+  while (stream->Read(&frame)) {
+  }
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+TEST_F(SessionsTest, DensityUpdateRebalancesTheBars) {
+  StartServer("density_update");
+  // Fast dynamics (20 time units a second) so that the partition settles in a few seconds.
+  const v1::Session session = StartSession(UploadYard(), 4, 20, 20);
+  const v1::Frame uniform = WatchUntil(session.id(), [](const v1::Frame& f) { return f.imbalance() < 1e-3; });
+  ASSERT_LT(uniform.imbalance(), 1e-3);
+
+  v1::UpdateSessionRequest update;
+  update.set_id(session.id());
+  v1::GaussianMixture* m = update.mutable_density()->mutable_gaussian_mixture();
+  m->set_floor(0.05);
+  v1::GaussianComponent* c = m->add_components();
+  c->set_weight(5000);
+  c->mutable_mean()->set_x(100), c->mutable_mean()->set_y(55);
+  for (double v : {60.0, 0.0, 0.0, 60.0}) c->add_covariance(v);
+  v1::Session updated;
+  grpc::Status s = client_->sessions->UpdateSession(Deadline().get(), update, &updated);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(updated.revision(), session.revision() + 1);
+  EXPECT_TRUE(updated.spec().density().has_gaussian_mixture());
+
+  // Right after the update the old bars are unbalanced under the new density ...
+  const v1::Frame right_after = WatchUntil(session.id(), [&](const v1::Frame& f) { return f.revision() == updated.revision(); });
+  EXPECT_GT(right_after.imbalance(), 0.1);
+  // ... and the dynamics balance them again, with the bars in new places.
+  const v1::Frame settled = WatchUntil(session.id(), [&](const v1::Frame& f) {
+    return f.revision() == updated.revision() && f.imbalance() < 1e-3;
+  });
+  EXPECT_LT(settled.imbalance(), 1e-3);
+  double moved = 0;
+  for (const v1::BarState& b : settled.bars()) {
+    double nearest = 10;
+    for (const v1::BarState& u : uniform.bars()) nearest = std::min(nearest, std::abs(std::remainder(b.angle() - u.angle(), 2 * M_PI)));
+    moved = std::max(moved, nearest);
+  }
+  EXPECT_GT(moved, 0.1);
+}
+
+TEST_F(SessionsTest, JoinLeaveAndGainsUpdates) {
+  StartServer("join_leave");
+  const v1::Session session = StartSession(UploadYard(), 2, 20);
+  v1::UpdateSessionRequest join;
+  join.set_id(session.id());
+  join.mutable_join()->set_id("c");
+  join.mutable_join()->mutable_position()->set_x(100), join.mutable_join()->mutable_position()->set_y(10);
+  v1::Session s1;
+  ASSERT_TRUE(client_->sessions->UpdateSession(Deadline().get(), join, &s1).ok());
+  EXPECT_EQ(s1.spec().agents_size(), 3);
+  const v1::Frame three = WatchUntil(session.id(), [&](const v1::Frame& f) { return f.revision() == s1.revision(); });
+  EXPECT_EQ(three.bars_size(), 3);
+  EXPECT_EQ(client_->sessions->UpdateSession(Deadline().get(), join, &s1).error_code(), grpc::StatusCode::ALREADY_EXISTS);
+
+  v1::UpdateSessionRequest gains;
+  gains.set_id(session.id());
+  gains.mutable_gains()->set_k_psi(0.05);
+  v1::Session s2;
+  ASSERT_TRUE(client_->sessions->UpdateSession(Deadline().get(), gains, &s2).ok());
+  EXPECT_DOUBLE_EQ(s2.spec().parameters().k_psi(), 0.05);
+  gains.mutable_gains()->set_k_p(-1);
+  grpc::Status bad = client_->sessions->UpdateSession(Deadline().get(), gains, &s2);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(bad.error_message().find("gains.k_p"), std::string::npos) << bad.error_message();
+
+  v1::UpdateSessionRequest leave;
+  leave.set_id(session.id());
+  leave.set_leave("a");
+  v1::Session s3;
+  ASSERT_TRUE(client_->sessions->UpdateSession(Deadline().get(), leave, &s3).ok());
+  EXPECT_EQ(s3.spec().agents_size(), 2);
+  const v1::Frame two = WatchUntil(session.id(), [&](const v1::Frame& f) { return f.revision() == s3.revision(); });
+  EXPECT_EQ(two.bars_size(), 2);
+  EXPECT_EQ(Agent(two, "a"), nullptr);
+}
+
+TEST_F(SessionsTest, SessionAndStreamCapsAnswerResourceExhausted) {
+  ServerConfig config = TestConfig(FreshDataDir("caps"));
+  config.max_sessions = 1;
+  config.max_streams = 1;
+  StartServer(config);
+  const std::string yard = UploadYard();
+  const v1::Session session = StartSession(yard, 2);
+  v1::CreateSessionRequest second;
+  second.set_region_id(yard);
+  second.add_agents()->set_id("x");
+  v1::Session out;
+  grpc::Status s = client_->sessions->CreateSession(Deadline().get(), second, &out);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(s.error_message().find("sessions"), std::string::npos);
+
+  auto ctx1 = Deadline(10);
+  v1::WatchSessionRequest watch;
+  watch.set_id(session.id());
+  auto one = client_->sessions->WatchSession(ctx1.get(), watch);
+  v1::Frame frame;
+  ASSERT_TRUE(one->Read(&frame));
+  auto ctx2 = Deadline(10);
+  auto two = client_->sessions->WatchSession(ctx2.get(), watch);
+  EXPECT_FALSE(two->Read(&frame));
+  EXPECT_EQ(two->Finish().error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  ctx1->TryCancel();
+  one->Finish().IgnoreError();
+}
+
+TEST_F(SessionsTest, StopEndsStreamsWithALastFrameAndDrainEndsThemUnavailable) {
+  StartServer("stop_drain");
+  const std::string yard = UploadYard();
+  const v1::Session stopped = StartSession(yard, 2);
+  const v1::Session running = StartSession(yard, 2);
+
+  auto ctx1 = Deadline(10);
+  v1::WatchSessionRequest watch;
+  watch.set_id(stopped.id());
+  auto reader = client_->sessions->WatchSession(ctx1.get(), watch);
+  v1::Frame frame;
+  ASSERT_TRUE(reader->Read(&frame));
+  v1::DeleteRequest del;
+  del.set_id(stopped.id());
+  google::protobuf::Empty empty;
+  ASSERT_TRUE(client_->sessions->DeleteSession(Deadline().get(), del, &empty).ok());
+  v1::Frame last;
+  while (reader->Read(&frame)) last = frame;
+  EXPECT_TRUE(last.stopped());
+  EXPECT_TRUE(reader->Finish().ok());
+  v1::GetSessionRequest get;
+  get.set_id(stopped.id());
+  v1::Session out;
+  EXPECT_EQ(client_->sessions->GetSession(Deadline().get(), get, &out).error_code(), grpc::StatusCode::NOT_FOUND);
+
+  auto ctx2 = Deadline(10);
+  watch.set_id(running.id());
+  auto live = client_->sessions->WatchSession(ctx2.get(), watch);
+  ASSERT_TRUE(live->Read(&frame));
+  std::thread drain([&] { server_->Drain(); });
+  while (live->Read(&frame)) {
+  }
+  grpc::Status s = live->Finish();
+  drain.join();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAVAILABLE) << s.error_message();
+}
+
+TEST_F(SessionsTest, SessionsSurviveARestart) {
+  const std::string dir = FreshDataDir("session_restart");
+  StartServer(TestConfig(dir));
+  const v1::Session session = StartSession(UploadYard(), 3);
+  v1::UpdateSessionRequest join;
+  join.set_id(session.id());
+  join.mutable_join()->set_id("late");
+  v1::Session updated;
+  ASSERT_TRUE(client_->sessions->UpdateSession(Deadline().get(), join, &updated).ok());
+  client_.reset();
+  server_.reset();
+
+  StartServer(TestConfig(dir));
+  v1::GetSessionRequest get;
+  get.set_id(session.id());
+  v1::Session restored;
+  ASSERT_TRUE(client_->sessions->GetSession(Deadline().get(), get, &restored).ok());
+  EXPECT_EQ(restored.spec().agents_size(), 4);
+  EXPECT_EQ(restored.revision(), updated.revision());
+  const v1::Frame frame = WatchUntil(session.id(), [](const v1::Frame&) { return true; });
+  EXPECT_EQ(frame.bars_size(), 4);
+}
+
+}  // namespace
+}  // namespace covplan::testing

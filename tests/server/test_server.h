@@ -1,0 +1,94 @@
+// A real covplan-server in the test process on port 0 with a fresh data directory, and real
+// gRPC stubs to it.
+#ifndef COVPLAN_TESTS_SERVER_TEST_SERVER_H_
+#define COVPLAN_TESTS_SERVER_TEST_SERVER_H_
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include "covplan/server/server.h"
+#include "covplan/v1/covplan.grpc.pb.h"
+#include "spdlog/spdlog.h"
+
+namespace covplan::testing {
+
+inline std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+inline std::string FreshDataDir(const std::string& name) {
+  const std::string dir = ::testing::TempDir() + "/covplan_e2e_" + name;
+  std::filesystem::remove_all(dir);
+  return dir;
+}
+
+inline ServerConfig TestConfig(const std::string& data_dir) {
+  ServerConfig c;
+  c.grpc_port = 0;
+  c.http_port = 0;
+  c.data_dir = data_dir;
+  c.default_vertices = 3000;
+  c.log_level = "warn";
+  c.drain_seconds = 2;
+  return c;
+}
+
+struct Client {
+  explicit Client(const std::string& address)
+      : channel(grpc::CreateChannel(address, grpc::InsecureChannelCredentials())),
+        regions(v1::Regions::NewStub(channel)),
+        densities(v1::Densities::NewStub(channel)),
+        plans(v1::Plans::NewStub(channel)),
+        sessions(v1::Sessions::NewStub(channel)) {}
+  std::shared_ptr<grpc::Channel> channel;
+  std::unique_ptr<v1::Regions::Stub> regions;
+  std::unique_ptr<v1::Densities::Stub> densities;
+  std::unique_ptr<v1::Plans::Stub> plans;
+  std::unique_ptr<v1::Sessions::Stub> sessions;
+};
+
+// A context with a deadline, so that a broken server fails a test instead of hanging it.
+inline std::unique_ptr<grpc::ClientContext> Deadline(double seconds = 60) {
+  auto ctx = std::make_unique<grpc::ClientContext>();
+  ctx->set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(static_cast<int>(seconds * 1000)));
+  return ctx;
+}
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void StartServer(const ServerConfig& config) {
+    spdlog::set_level(spdlog::level::warn);
+    absl::StatusOr<std::unique_ptr<CovplanServer>> server = CovplanServer::Start(config);
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = std::move(*server);
+    client_ = std::make_unique<Client>(server_->grpc_address());
+  }
+  void StartServer(const std::string& name) { StartServer(TestConfig(FreshDataDir(name))); }
+
+  // Uploads the yard example; returns its id.
+  std::string UploadYard() {
+    v1::CreateRegionRequest request;
+    request.set_geojson(ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson"));
+    v1::Region region;
+    grpc::Status s = client_->regions->CreateRegion(Deadline().get(), request, &region);
+    EXPECT_TRUE(s.ok()) << s.error_message();
+    return region.id();
+  }
+
+  std::unique_ptr<CovplanServer> server_;
+  std::unique_ptr<Client> client_;
+};
+
+}  // namespace covplan::testing
+
+#endif  // COVPLAN_TESTS_SERVER_TEST_SERVER_H_
