@@ -349,6 +349,8 @@ absl::StatusOr<int> HttpService::Start() {
                                     : (impl_->server.bind_to_port(c.host, c.http_port) ? c.http_port : -1);
   if (port <= 0) return absl::UnavailableError(absl::StrCat("--http-port: cannot listen on ", c.host, ":", c.http_port));
   impl_->thread = std::thread([this] { impl_->server.listen_after_bind(); });
+  // stop() before the accept loop runs would be lost and leave the loop running: wait for it.
+  for (int k = 0; k < 5000 && !impl_->server.is_running(); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   return port;
 }
 

@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 
+#include <unistd.h>
+
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
@@ -27,7 +29,8 @@ inline std::string ReadFile(const std::string& path) {
 }
 
 inline std::string FreshDataDir(const std::string& name) {
-  const std::string dir = ::testing::TempDir() + "/covplan_e2e_" + name;
+  // The pid keeps parallel runs of one test (ctest -j, stress loops) apart.
+  const std::string dir = ::testing::TempDir() + "/covplan_e2e_" + name + "_" + std::to_string(::getpid());
   std::filesystem::remove_all(dir);
   return dir;
 }
