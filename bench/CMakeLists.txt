@@ -6,3 +6,9 @@ target_compile_definitions(map_bench PRIVATE
 add_executable(plan_bench plan_bench.cc)
 target_link_libraries(plan_bench PRIVATE covplan::coverage covplan::geometry covplan::mesh)
 target_compile_definitions(plan_bench PRIVATE COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(load_bench load_bench.cc)
+target_link_libraries(load_bench PRIVATE covplan::proto gRPC::grpc++ Threads::Threads)
+target_compile_definitions(load_bench PRIVATE COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                              COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
+add_dependencies(load_bench covplan-server)

@@ -304,7 +304,7 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
   ApplyReports();
   CheckLost();
   LiveCoverage& live = *plan_->live;
-  const LiveSnapshot start = live.Snapshot();
+  const LiveSnapshot start = live.Snapshot(false);
   live.Advance(time_scale_ * period_s_);
   LimitSpeed(start);
   const LiveSnapshot snap = live.Snapshot();
@@ -363,7 +363,7 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
 // annulus coordinates, so the point stays in the region), and the dynamics continue from there.
 void Session::LimitSpeed(const LiveSnapshot& start) {
   LiveCoverage& live = *plan_->live;
-  const LiveSnapshot now = live.Snapshot();
+  const LiveSnapshot now = live.Snapshot(false);
   const double reach = spec_.max_speed() * period_s_;
   for (size_t i = 0; i < now.ids.size(); ++i) {
     auto j = std::find(start.ids.begin(), start.ids.end(), now.ids[i]);

@@ -172,7 +172,7 @@ int LiveCoverage::size() const { return static_cast<int>(state_->ids.size()); }
 double LiveCoverage::dt() const { return state_->dt; }
 const CoverageModel& LiveCoverage::model() const { return *state_->model; }
 
-LiveSnapshot LiveCoverage::Snapshot() const {
+LiveSnapshot LiveCoverage::Snapshot(bool with_targets) const {
   const SectorDynamics& d = *state_->dynamics;
   const AnnulusMap& map = state_->model->map();
   const double r0 = map.inner_radius();
@@ -182,22 +182,19 @@ LiveSnapshot LiveCoverage::Snapshot() const {
   s.bars = d.bars();
   s.agents_annulus = d.agents();
   const int n = d.size();
-  Eigen::MatrixX2d centroids(n, 2);
+  const int targets = with_targets ? n : 0;
+  Eigen::MatrixX2d both(n + targets, 2);
+  both.topRows(n) = s.agents_annulus;
   // A Euclidean centroid may fall in the hole; the setpoint is its nearest point of the annulus.
-  for (int i = 0; i < n; ++i) centroids.row(i) = ClampToAnnulus(d.Centroid(i), r0).transpose();
-  Eigen::MatrixX2d both(2 * n, 2);
-  both << s.agents_annulus, centroids;
+  for (int i = 0; i < targets; ++i) both.row(n + i) = ClampToAnnulus(d.Centroid(i), r0).transpose();
   absl::StatusOr<Eigen::MatrixX2d> world = map.ToWorld(both);
-  if (world.ok()) {
-    s.agents_world = world->topRows(n);
-    s.centroids_world = world->bottomRows(n);
-  } else {  // cannot happen for clamped points; keep the shapes for callers
-    s.agents_world = Eigen::MatrixX2d::Zero(n, 2);
-    s.centroids_world = Eigen::MatrixX2d::Zero(n, 2);
-  }
+  // Clamped points are always in the annulus; zeros keep the shapes should that ever fail.
+  const Eigen::MatrixX2d w = world.ok() ? *world : Eigen::MatrixX2d::Zero(n + targets, 2);
+  s.agents_world = w.topRows(n);
+  s.centroids_world = w.bottomRows(targets);
   s.workloads = d.Workloads();
   s.imbalance = d.Imbalance();
-  s.cost = d.Cost();
+  if (with_targets) s.cost = d.Cost();
   s.total_mass = state_->model->mass().total();
   return s;
 }

@@ -23,6 +23,9 @@ struct CoverageModel::State {
   PushedMass mass;
   Eigen::MatrixX2d world_vertices;
   std::vector<std::pair<int, int>> edges;  // unique mesh edges
+  // edge_bins[k]: the edges whose annulus image spans some angle of bin k (kEdgeBins equal bins
+  // of the turn), so that a bar's preimage visits a few hundred edges instead of all of them.
+  std::vector<std::vector<int>> edge_bins;
   std::vector<PolygonPaths::Query> polar_queries, triangle_queries;
   double diagonal = 0;
 
@@ -291,6 +294,28 @@ void FinalCosts(CoveragePlan& plan, const CoverageModel::State& st, const std::v
 
 // The ray at `angle` crosses mesh edges (and maybe vertices); tau^-1 is linear on each edge, so
 // the crossings' world images, in order of radius, are the exact preimage of the ray.
+constexpr int kEdgeBins = 1024;
+
+int EdgeBin(double angle) {
+  const int k = static_cast<int>(WrapAngle(angle) / kTwoPi * kEdgeBins);
+  return std::clamp(k, 0, kEdgeBins - 1);
+}
+
+// An edge's image never crosses the inner disk, so it spans the shorter arc between its ends.
+void IndexEdgesByAngle(CoverageModel::State& st) {
+  const Eigen::MatrixX2d& image = st.map->AnnulusVertices();
+  st.edge_bins.assign(kEdgeBins, {});
+  for (size_t e = 0; e < st.edges.size(); ++e) {
+    const auto [a, b] = st.edges[e];
+    const double ta = std::atan2(image(a, 1), image(a, 0));
+    const double span = std::remainder(std::atan2(image(b, 1), image(b, 0)) - ta, kTwoPi);
+    const double from = span >= 0 ? ta : ta + span;
+    const int first = EdgeBin(from);
+    const int count = static_cast<int>(std::abs(span) / kTwoPi * kEdgeBins) + 2;  // both end bins
+    for (int k = 0; k < std::min(count, kEdgeBins); ++k) st.edge_bins[(first + k) % kEdgeBins].push_back(static_cast<int>(e));
+  }
+}
+
 Eigen::MatrixX2d BarPolyline(const CoverageModel::State& st, double angle) {
   const Eigen::MatrixX2d& image = st.map->AnnulusVertices();
   const Eigen::Vector2d u(std::cos(angle), std::sin(angle));
@@ -299,7 +324,8 @@ Eigen::MatrixX2d BarPolyline(const CoverageModel::State& st, double angle) {
   auto add_vertex = [&](int v) {
     hits.emplace_back(image.row(v).dot(u), st.world_vertices.row(v).transpose());
   };
-  for (const auto& [a, b] : st.edges) {
+  for (int e : st.edge_bins[EdgeBin(angle)]) {
+    const auto [a, b] = st.edges[e];
     const Eigen::Vector2d pa = image.row(a), pb = image.row(b);
     const double ca = Cross(u, pa), cb = Cross(u, pb);
     if (std::abs(ca) <= eps && pa.dot(u) > 0) add_vertex(a);
@@ -543,6 +569,7 @@ absl::StatusOr<CoverageModel> CoverageModel::Create(std::shared_ptr<const Annulu
   }
   std::sort(state->edges.begin(), state->edges.end());
   state->edges.erase(std::unique(state->edges.begin(), state->edges.end()), state->edges.end());
+  IndexEdgesByAngle(*state);
   auto queries_of = [&](const MassNodes& nodes) {
     std::vector<PolygonPaths::Query> queries;
     queries.reserve(nodes.world.rows());

@@ -1,6 +1,7 @@
 #include "covplan/coverage/planner.h"
 
 #include <cmath>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -29,6 +30,49 @@ PlanOptions With(Strategy strategy) {
 }
 
 // Every recorded point, every final position, inside the real region (closed), off the obstacle.
+// The preimage of the ray at `angle`, crossing by crossing, from every mesh edge: what the
+// planner's angular edge index must reproduce.
+int CrossingsByAllEdges(const AnnulusMap& map, double angle) {
+  const Eigen::MatrixX2d& image = map.AnnulusVertices();
+  const TriMesh mesh = map.WorldMesh();
+  const Eigen::Vector2d u(std::cos(angle), std::sin(angle));
+  std::vector<double> radii;
+  std::set<std::pair<int, int>> seen;
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = std::min(mesh.F(f, k), mesh.F(f, (k + 1) % 3)), b = std::max(mesh.F(f, k), mesh.F(f, (k + 1) % 3));
+      if (!seen.insert({a, b}).second) continue;
+      const Eigen::Vector2d pa = image.row(a), pb = image.row(b);
+      const double ca = Cross(u, pa), cb = Cross(u, pb);
+      if (std::abs(ca) <= 1e-14 && pa.dot(u) > 0) radii.push_back(pa.dot(u));
+      if (std::abs(cb) <= 1e-14 && pb.dot(u) > 0) radii.push_back(pb.dot(u));
+      if ((ca < -1e-14 && cb > 1e-14) || (ca > 1e-14 && cb < -1e-14)) {
+        const Eigen::Vector2d p = pa + ca / (ca - cb) * (pb - pa);
+        if (p.dot(u) > 0) radii.push_back(p.dot(u));
+      }
+    }
+  }
+  std::sort(radii.begin(), radii.end());
+  int distinct = 0;
+  double last = -1;
+  for (double r : radii) {
+    if (r - last > 1e-12) ++distinct;
+    last = r;
+  }
+  return distinct;
+}
+
+TEST(CoverageModelTest, BarPolylinesFromTheEdgeIndexMatchEveryEdge) {
+  const CoverageModel& model = YardModel();
+  std::vector<double> angles;
+  for (int k = 0; k < 1024; k += 37) angles.push_back(2 * M_PI * k / 1024);  // bin boundaries
+  for (int k = 0; k < 40; ++k) angles.push_back(0.1 + 0.157 * k);           // and in between
+  for (double angle : angles) {
+    const Eigen::MatrixX2d line = model.BarPolyline(angle);
+    EXPECT_EQ(line.rows(), CrossingsByAllEdges(model.map(), angle)) << "angle " << angle;
+  }
+}
+
 void ExpectInsideRegion(const CoverageModel& model, const CoveragePlan& plan) {
   const PolygonPaths& domain = model.paths();
   for (size_t i = 0; i < plan.paths.size(); ++i) {

@@ -36,7 +36,7 @@ struct LiveSnapshot {
   std::vector<double> bars;        // N annulus angles, bar i starts ids[i]'s sector
   Eigen::MatrixX2d agents_annulus; // N x 2
   Eigen::MatrixX2d agents_world;   // N x 2
-  Eigen::MatrixX2d centroids_world;  // N x 2, each sector's centroid under the metric
+  Eigen::MatrixX2d centroids_world;  // N x 2, each sector's centroid under the metric (0 x 2 without)
   Eigen::VectorXd workloads;       // N, real units
   double imbalance = 0;            // (max - min) / mean
   double cost = 0;                 // J / total mass in the annulus
@@ -71,7 +71,9 @@ class LiveCoverage {
   int size() const;
   double dt() const;
   const CoverageModel& model() const;
-  LiveSnapshot Snapshot() const;
+  // with_targets false skips the centroids and the cost (the expensive part): the positions,
+  // bars and workloads only.
+  LiveSnapshot Snapshot(bool with_targets = true) const;
 
  private:
   struct State;

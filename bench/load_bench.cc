@@ -1,0 +1,456 @@
+// Load benchmark of covplan-server with a C++ gRPC client: starts the server as a child process
+// (its own RSS and CPU are read from /proc), then
+//   watch   W concurrent watchers spread over M sessions at R Hz: frames per second, p50/p99
+//           frame latency (publish time to client receipt), skipped frames (tick gaps)
+//   drive   M sessions of N agents at R Hz, each driven by one fleet stream that reports all N
+//           positions every frame it receives
+//   cache   GetMap on a cached map: p50/p99 of the unary call
+// and prints one table. Latencies are medians and 99th percentiles over the measured window.
+//
+//   load_bench [--watchers 1000] [--sessions 10] [--agents 8] [--rate 10] [--seconds 10]
+//              [--drive-agents 64] [--drive-rate 20] [--vertices 20000]
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <mutex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <grpcpp/grpcpp.h>
+
+#include "covplan/v1/covplan.grpc.pb.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace v1 = covplan::v1;
+
+struct Options {
+  int watchers = 1000, sessions = 10, agents = 8, seconds = 10, vertices = 20000;
+  double rate = 10;
+  int drive_agents = 64;
+  double drive_rate = 20;
+  int channels = 8;
+};
+
+// --- the server as a child process --------------------------------------------------------------
+
+struct Child {
+  pid_t pid = -1;
+  std::string address;
+};
+
+Child StartServer(const std::string& data_dir, int vertices) {
+  int out[2];
+  if (pipe(out) != 0) std::abort();
+  Child child;
+  child.pid = fork();
+  if (child.pid == 0) {
+    dup2(out[1], STDOUT_FILENO);
+    close(out[0]);
+    const std::string vertices_flag = std::to_string(vertices);
+    execl(COVPLAN_SERVER_PATH, COVPLAN_SERVER_PATH, "--grpc-port", "0", "--http-port", "-1", "--data-dir",
+          data_dir.c_str(), "--log-level", "warn", "--default-vertices", vertices_flag.c_str(), "--max-streams",
+          "20000", "--no-restore-sessions", static_cast<char*>(nullptr));
+    std::perror("exec covplan-server");
+    _exit(127);
+  }
+  close(out[1]);
+  FILE* in = fdopen(out[0], "r");
+  char line[512];
+  while (std::fgets(line, sizeof line, in)) {
+    const char* at = std::strstr(line, "gRPC on ");
+    if (!at) continue;
+    std::string rest(at + 8);
+    child.address = rest.substr(0, rest.find_first_of(",\n"));
+    break;
+  }
+  if (child.address.empty()) {
+    std::fprintf(stderr, "load_bench: the server did not start\n");
+    std::exit(1);
+  }
+  return child;
+}
+
+struct ProcessUsage {
+  double cpu_seconds = 0;  // user + system
+  double rss_mib = 0, peak_rss_mib = 0;
+};
+
+ProcessUsage Usage(pid_t pid) {
+  ProcessUsage u;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(stat)), {});
+  std::istringstream fields(text.substr(text.rfind(')') + 2));
+  std::string f;
+  long long utime = 0, stime = 0;
+  for (int k = 3; k <= 15 && fields >> f; ++k) {
+    if (k == 14) utime = std::stoll(f);
+    if (k == 15) stime = std::stoll(f);
+  }
+  u.cpu_seconds = static_cast<double>(utime + stime) / sysconf(_SC_CLK_TCK);
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) u.rss_mib = std::stod(line.substr(6)) / 1024;
+    if (line.rfind("VmHWM:", 0) == 0) u.peak_rss_mib = std::stod(line.substr(6)) / 1024;
+  }
+  return u;
+}
+
+// --- measurement --------------------------------------------------------------------------------
+
+struct Samples {
+  std::mutex mu;
+  std::vector<double> latency_ms;
+  int64_t frames = 0, skipped = 0;
+  void Add(const std::vector<double>& l, int64_t f, int64_t s) {
+    std::lock_guard<std::mutex> lock(mu);
+    latency_ms.insert(latency_ms.end(), l.begin(), l.end());
+    frames += f;
+    skipped += s;
+  }
+};
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
+}
+
+double LatencyMs(const v1::Frame& f) {
+  const auto now = std::chrono::system_clock::now().time_since_epoch();
+  const double now_ms = std::chrono::duration<double, std::milli>(now).count();
+  return now_ms - (f.time().seconds() * 1e3 + f.time().nanos() * 1e-6);
+}
+
+std::atomic<bool> g_measuring{false};
+
+class Watcher final : public grpc::ClientReadReactor<v1::Frame> {
+ public:
+  Watcher(v1::Sessions::Stub* stub, const std::string& session) {
+    request_.set_id(session);
+    stub->async()->WatchSession(&ctx_, &request_, this);
+    StartRead(&frame_);
+    StartCall();
+  }
+  void OnReadDone(bool ok) override {
+    if (!ok) return;
+    if (g_measuring.load(std::memory_order_relaxed)) {
+      latency_.push_back(LatencyMs(frame_));
+      ++frames_;
+      if (last_tick_ > 0 && frame_.tick() > last_tick_ + 1) skipped_ += frame_.tick() - last_tick_ - 1;
+    }
+    last_tick_ = frame_.tick();
+    StartRead(&frame_);
+  }
+  void OnDone(const grpc::Status& s) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    done_ = true;
+    status_ = s;
+    cv_.notify_all();
+  }
+  void StopAndCollect(Samples& into) {
+    ctx_.TryCancel();
+    std::unique_lock<std::mutex> lock(mu_);
+    cv_.wait(lock, [this] { return done_; });
+    into.Add(latency_, frames_, skipped_);
+  }
+
+ private:
+  grpc::ClientContext ctx_;
+  v1::WatchSessionRequest request_;
+  v1::Frame frame_;
+  std::vector<double> latency_;
+  int64_t frames_ = 0, skipped_ = 0, last_tick_ = 0;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool done_ = false;
+  grpc::Status status_;
+};
+
+// A fleet on one session: every frame it reads, it reports the setpoints back as the measured
+// positions (robots that follow perfectly), one write in flight.
+class Driver final : public grpc::ClientBidiReactor<v1::DriveRequest, v1::Frame> {
+ public:
+  Driver(v1::Sessions::Stub* stub, const std::string& session) : session_(session) {
+    stub->async()->Drive(&ctx_, this);
+    first_.set_session_id(session);
+    writing_ = true;
+    StartWrite(&first_);
+    StartRead(&frame_);
+    StartCall();
+  }
+  void OnReadDone(bool ok) override {
+    if (!ok) return;
+    if (g_measuring.load(std::memory_order_relaxed)) {
+      latency_.push_back(LatencyMs(frame_));
+      ++frames_;
+      if (last_tick_ > 0 && frame_.tick() > last_tick_ + 1) skipped_ += frame_.tick() - last_tick_ - 1;
+    }
+    last_tick_ = frame_.tick();
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (!writing_) {
+        report_.Clear();
+        for (const v1::AgentState& a : frame_.agents()) {
+          if (a.mode() != v1::AGENT_ACTIVE) continue;
+          v1::AgentReport* r = report_.add_reports();
+          r->set_agent_id(a.id());
+          *r->mutable_position() = a.position();
+        }
+        writing_ = true;
+        ++reports_;
+        StartWrite(&report_);
+      }
+    }
+    StartRead(&frame_);
+  }
+  void OnWriteDone(bool ok) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    writing_ = false;
+  }
+  void OnDone(const grpc::Status& s) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    done_ = true;
+    status_ = s;
+    cv_.notify_all();
+  }
+  int64_t StopAndCollect(Samples& into) {
+    ctx_.TryCancel();
+    std::unique_lock<std::mutex> lock(mu_);
+    cv_.wait(lock, [this] { return done_; });
+    into.Add(latency_, frames_, skipped_);
+    return reports_;
+  }
+
+ private:
+  std::string session_;
+  grpc::ClientContext ctx_;
+  v1::DriveRequest first_, report_;
+  v1::Frame frame_;
+  std::vector<double> latency_;
+  int64_t frames_ = 0, skipped_ = 0, last_tick_ = 0, reports_ = 0;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool writing_ = false, done_ = false;
+  grpc::Status status_;
+};
+
+std::vector<std::unique_ptr<v1::Sessions::Stub>> Channels(const std::string& address, int n) {
+  std::vector<std::unique_ptr<v1::Sessions::Stub>> stubs;
+  for (int c = 0; c < n; ++c) {
+    grpc::ChannelArguments args;
+    args.SetInt("covplan.bench.channel", c);  // distinct arguments: distinct connections
+    stubs.push_back(v1::Sessions::NewStub(grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args)));
+  }
+  return stubs;
+}
+
+std::string Must(const grpc::Status& s, const char* what) {
+  if (!s.ok()) {
+    std::fprintf(stderr, "load_bench: %s: %s\n", what, s.error_message().c_str());
+    std::exit(1);
+  }
+  return "";
+}
+
+std::vector<std::string> StartSessions(v1::Sessions::Stub* stub, const std::string& region, int sessions, int agents,
+                                       double rate) {
+  std::vector<std::string> ids;
+  for (int s = 0; s < sessions; ++s) {
+    v1::CreateSessionRequest request;
+    request.set_region_id(region);
+    for (int a = 0; a < agents; ++a) request.add_agents()->set_id("robot-" + std::to_string(a));
+    request.set_rate_hz(rate);
+    v1::Session session;
+    grpc::ClientContext ctx;
+    Must(stub->CreateSession(&ctx, request, &session), "CreateSession");
+    ids.push_back(session.id());
+  }
+  return ids;
+}
+
+void StopSessions(v1::Sessions::Stub* stub, const std::vector<std::string>& ids) {
+  for (const std::string& id : ids) {
+    v1::DeleteRequest del;
+    del.set_id(id);
+    google::protobuf::Empty empty;
+    grpc::ClientContext ctx;
+    stub->DeleteSession(&ctx, del, &empty).ok();
+  }
+}
+
+struct Row {
+  std::string scenario;
+  int streams = 0;
+  double fps = 0, expected_fps = 0, p50 = 0, p99 = 0;
+  int64_t skipped = 0;
+  double rss = 0, cpu = 0;
+};
+
+void PrintRow(const Row& r) {
+  std::printf("| %-34s | %7d | %9.0f | %9.0f | %8.2f | %8.2f | %8lld | %8.0f | %5.2f |\n", r.scenario.c_str(), r.streams,
+              r.fps, r.expected_fps, r.p50, r.p99, static_cast<long long>(r.skipped), r.rss, r.cpu);
+  std::fflush(stdout);
+}
+
+template <typename Run>
+Row Measure(pid_t server, int seconds, Run&& collect) {
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // warm-up: every stream has its first frame
+  const ProcessUsage before = Usage(server);
+  g_measuring = true;
+  const auto start = Clock::now();
+  double rss = 0;
+  for (int s = 0; s < seconds; ++s) {
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    rss = std::max(rss, Usage(server).rss_mib);
+  }
+  g_measuring = false;
+  const double wall = std::chrono::duration<double>(Clock::now() - start).count();
+  const ProcessUsage after = Usage(server);
+  Row row = collect(wall);
+  row.rss = rss;
+  row.cpu = (after.cpu_seconds - before.cpu_seconds) / wall;
+  return row;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i];
+    const double v = std::stod(argv[i + 1]);
+    if (flag == "--watchers") o.watchers = static_cast<int>(v);
+    else if (flag == "--sessions") o.sessions = static_cast<int>(v);
+    else if (flag == "--agents") o.agents = static_cast<int>(v);
+    else if (flag == "--rate") o.rate = v;
+    else if (flag == "--seconds") o.seconds = static_cast<int>(v);
+    else if (flag == "--drive-agents") o.drive_agents = static_cast<int>(v);
+    else if (flag == "--drive-rate") o.drive_rate = v;
+    else if (flag == "--vertices") o.vertices = static_cast<int>(v);
+    else if (flag == "--channels") o.channels = static_cast<int>(v);
+    else {
+      std::fprintf(stderr, "load_bench: unknown flag %s\n", flag.c_str());
+      return 2;
+    }
+  }
+  const std::string data_dir = std::filesystem::temp_directory_path() / ("covplan_load_bench_" + std::to_string(getpid()));
+  std::filesystem::remove_all(data_dir);
+  Child server = StartServer(data_dir, o.vertices);
+  auto channel = grpc::CreateChannel(server.address, grpc::InsecureChannelCredentials());
+  auto regions = v1::Regions::NewStub(channel);
+  auto sessions = v1::Sessions::NewStub(channel);
+
+  std::ifstream in(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson");
+  v1::CreateRegionRequest upload;
+  upload.set_geojson(std::string((std::istreambuf_iterator<char>(in)), {}));
+  v1::Region region;
+  {
+    grpc::ClientContext ctx;
+    Must(regions->CreateRegion(&ctx, upload, &region), "CreateRegion");
+  }
+  // The first GetMap builds the map; the rest are cache hits.
+  std::vector<double> hits;
+  v1::MapSummary summary;
+  for (int k = 0; k < 201; ++k) {
+    v1::GetMapRequest request;
+    request.set_region_id(region.id());
+    grpc::ClientContext ctx;
+    const auto t0 = Clock::now();
+    Must(regions->GetMap(&ctx, request, &summary), "GetMap");
+    if (k > 0) hits.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+  }
+  std::printf("covplan-server load benchmark: yard region, %d-vertex map (%d built), server pid %d\n\n",
+              o.vertices, summary.vertices(), server.pid);
+  std::printf("| %-34s | %7s | %9s | %9s | %8s | %8s | %8s | %8s | %5s |\n", "scenario", "streams", "frames/s",
+              "expected", "p50 ms", "p99 ms", "skipped", "RSS MiB", "CPU");
+  std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(36, '-').c_str(), std::string(9, '-').c_str(),
+              std::string(11, '-').c_str(), std::string(11, '-').c_str(), std::string(10, '-').c_str(),
+              std::string(10, '-').c_str(), std::string(10, '-').c_str(), std::string(10, '-').c_str(),
+              std::string(7, '-').c_str());
+  {
+    Row r;
+    r.scenario = "GetMap, cached (unary)";
+    r.streams = 1;
+    r.p50 = Percentile(hits, 0.5);
+    r.p99 = Percentile(hits, 0.99);
+    const ProcessUsage u = Usage(server.pid);
+    r.rss = u.rss_mib;
+    PrintRow(r);
+  }
+
+  // Watchers of M sessions.
+  {
+    const std::vector<std::string> ids = StartSessions(sessions.get(), region.id(), o.sessions, o.agents, o.rate);
+    auto stubs = Channels(server.address, o.channels);
+    std::vector<std::unique_ptr<Watcher>> watchers;
+    for (int w = 0; w < o.watchers; ++w) {
+      watchers.push_back(std::make_unique<Watcher>(stubs[w % stubs.size()].get(), ids[w % ids.size()]));
+    }
+    Row row = Measure(server.pid, o.seconds, [&](double wall) {
+      Samples all;
+      for (auto& w : watchers) w->StopAndCollect(all);
+      Row r;
+      r.fps = all.frames / wall;
+      r.p50 = Percentile(all.latency_ms, 0.5);
+      r.p99 = Percentile(all.latency_ms, 0.99);
+      r.skipped = all.skipped;
+      return r;
+    });
+    char name[64];
+    std::snprintf(name, sizeof name, "watch: %d sessions x %d agents, %g Hz", o.sessions, o.agents, o.rate);
+    row.scenario = name;
+    row.streams = o.watchers;
+    row.expected_fps = o.watchers * o.rate;
+    PrintRow(row);
+    StopSessions(sessions.get(), ids);
+  }
+
+  // Fleets driving M sessions of N agents.
+  {
+    const std::vector<std::string> ids =
+        StartSessions(sessions.get(), region.id(), o.sessions, o.drive_agents, o.drive_rate);
+    auto stubs = Channels(server.address, std::min<int>(o.channels, o.sessions));
+    std::vector<std::unique_ptr<Driver>> drivers;
+    for (size_t s = 0; s < ids.size(); ++s) drivers.push_back(std::make_unique<Driver>(stubs[s % stubs.size()].get(), ids[s]));
+    int64_t reports = 0;
+    Row row = Measure(server.pid, o.seconds, [&](double wall) {
+      Samples all;
+      for (auto& d : drivers) reports += d->StopAndCollect(all);
+      Row r;
+      r.fps = all.frames / wall;
+      r.p50 = Percentile(all.latency_ms, 0.5);
+      r.p99 = Percentile(all.latency_ms, 0.99);
+      r.skipped = all.skipped;
+      return r;
+    });
+    char name[64];
+    std::snprintf(name, sizeof name, "drive: %d sessions x %d agents, %g Hz", o.sessions, o.drive_agents, o.drive_rate);
+    row.scenario = name;
+    row.streams = o.sessions;
+    row.expected_fps = o.sessions * o.drive_rate;
+    PrintRow(row);
+    std::printf("\ndrive reports sent: %lld (%.0f per second, each with every agent's position)\n",
+                static_cast<long long>(reports), reports / static_cast<double>(o.seconds + 2));
+    StopSessions(sessions.get(), ids);
+  }
+  const ProcessUsage end = Usage(server.pid);
+  std::printf("server peak RSS over the run: %.0f MiB\n", end.peak_rss_mib);
+  kill(server.pid, SIGTERM);
+  int status = 0;
+  waitpid(server.pid, &status, 0);
+  std::filesystem::remove_all(data_dir);
+  return 0;
+}
