@@ -35,3 +35,7 @@ covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc
 covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 covplan_test(live_coverage_test SOURCES core/coverage/live_coverage_test.cc LIBS covplan::coverage)
+covplan_test(server_binary_test SOURCES server/server_binary_test.cc
+                 LIBS covplan::server PkgConfig::HTTPLIB)
+target_compile_definitions(server_binary_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
+add_dependencies(server_binary_test covplan-server)

@@ -32,8 +32,8 @@ std::string MapKey(const std::string& region_id, int target_vertices) {
   return absl::StrCat(region_id, "/v", target_vertices);
 }
 
-Backend::Backend(Store& store, MapCache& cache, Metrics& metrics, const ServerConfig& config)
-    : store_(store), cache_(cache), metrics_(metrics), config_(config) {}
+Backend::Backend(Store& store, MapCache& cache, Metrics& metrics, const ServerConfig& config, ThreadPool* background)
+    : store_(store), cache_(cache), metrics_(metrics), config_(config), background_(background) {}
 
 absl::StatusOr<int> Backend::Vertices(int requested) const {
   if (requested == 0) return config_.default_vertices;
@@ -57,6 +57,15 @@ absl::StatusOr<v1::Region> Backend::CreateRegion(const RequestContext& ctx, cons
     if (!existing.ok()) return existing.status();
     created = true;
     spdlog::info("[{}] region {} stored ({} + {} vertices)", ctx.request_id, id, region.outer.rows(), region.hole.rows());
+  }
+  if (request.build_map()) {
+    // The build gets its own context: the uploader leaving does not cancel it.
+    auto build = [this, id] {
+      RequestContext eager{NewRequestId()};
+      absl::Status s = LoadMap(eager, id, 0).status();
+      if (!s.ok()) spdlog::warn("[{}] eager map build of {} failed: {}", eager.request_id, id, std::string(s.message()));
+    };
+    if (!background_ || !background_->TrySubmit(build)) build();
   }
   v1::Region out = RegionToProto(id, region, existing->created_unix_ms);
   out.set_created(created);

@@ -351,16 +351,7 @@ class RegionsService final : public v1::Regions::CallbackService {
   grpc::ServerUnaryReactor* CreateRegion(grpc::CallbackServerContext* ctx, const v1::CreateRegionRequest* req,
                                          v1::Region* resp) override {
     return Offload(env_, ctx, "CreateRegion", resp, [this, req](const RequestContext& rc) {
-      absl::StatusOr<v1::Region> region = env_.backend.CreateRegion(rc, *req);
-      if (region.ok() && req->build_map()) {
-        // Build eagerly, off this call: its own context, so the caller leaving does not cancel it.
-        std::string id = region->id();
-        env_.pool.TrySubmit([this, id] {
-          RequestContext eager{NewRequestId()};
-          env_.backend.LoadMap(eager, id, 0).status().IgnoreError();
-        });
-      }
-      return region;
+      return env_.backend.CreateRegion(rc, *req);
     });
   }
   grpc::ServerUnaryReactor* GetRegion(grpc::CallbackServerContext* ctx, const v1::GetRegionRequest* req,

@@ -176,14 +176,7 @@ void HttpService::Impl::Routes() {
       request.set_geojson(req.body);
     }
     if (req.get_param_value("build_map") == "true") request.set_build_map(true);
-    absl::StatusOr<v1::Region> region = backend.CreateRegion(rc, request);
-    if (region.ok() && request.build_map()) {
-      std::thread([this, id = region->id()] {
-        RequestContext eager{NewRequestId()};
-        backend.LoadMap(eager, id, 0).status().IgnoreError();
-      }).detach();
-    }
-    return Reply(region);
+    return Reply(backend.CreateRegion(rc, request));
   }));
   server.Get("/v1/regions", Json("ListRegions", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     absl::StatusOr<v1::ListRequest> list = ListOf(req);

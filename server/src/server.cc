@@ -91,9 +91,9 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   if (!store.ok()) return store.status();
   impl->store = std::move(*store);
   impl->cache = std::make_unique<MapCache>(static_cast<size_t>(c.cache_mb) << 20);
-  impl->backend = std::make_unique<Backend>(*impl->store, *impl->cache, impl->metrics, c);
-  impl->sessions = std::make_unique<SessionManager>(*impl->backend, *impl->store, impl->metrics, c);
   impl->pool = std::make_unique<ThreadPool>(c.workers, c.max_inflight);
+  impl->backend = std::make_unique<Backend>(*impl->store, *impl->cache, impl->metrics, c, impl->pool.get());
+  impl->sessions = std::make_unique<SessionManager>(*impl->backend, *impl->store, impl->metrics, c);
 
   MapCache* cache = impl->cache.get();
   SessionManager* sessions = impl->sessions.get();

@@ -174,6 +174,24 @@ TEST_F(GrpcApiTest, ConcurrentRequestsBuildOneMap) {
   EXPECT_EQ(server_->metrics().map_builds.load(), 1);
 }
 
+TEST_F(GrpcApiTest, UploadCanBuildTheMapEagerly) {
+  StartServer("eager");
+  v1::CreateRegionRequest request;
+  request.set_geojson(ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson"));
+  request.set_build_map(true);
+  v1::Region region;
+  ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), request, &region).ok());
+  for (int k = 0; k < 400 && server_->metrics().map_builds.load() == 0; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+  EXPECT_EQ(server_->metrics().map_builds.load(), 1);
+  v1::GetMapRequest get;
+  get.set_region_id(region.id());
+  v1::MapSummary summary;
+  ASSERT_TRUE(client_->regions->GetMap(Deadline().get(), get, &summary).ok());
+  EXPECT_TRUE(summary.cache_hit());
+}
+
 TEST_F(GrpcApiTest, BuildProgressStreamsStagesThenTheSummary) {
   StartServer("build_progress");
   const std::string id = UploadYard();

@@ -152,9 +152,8 @@ absl::Status LiveCoverage::Remove(const std::string& id) {
 absl::Status LiveCoverage::Report(const std::string& id, const Eigen::Vector2d& p) {
   auto it = std::find(state_->ids.begin(), state_->ids.end(), id);
   if (it == state_->ids.end()) return absl::NotFoundError(absl::StrCat("agent ", id, " is not active"));
-  Eigen::MatrixX2d agents = state_->dynamics->agents();
-  agents.row(it - state_->ids.begin()) = ClampToAnnulus(p, state_->model->map().inner_radius()).transpose();
-  return Rebuild(state_->dynamics->bars(), agents);
+  state_->dynamics->MoveAgent(static_cast<int>(it - state_->ids.begin()), p);
+  return absl::OkStatus();
 }
 
 void LiveCoverage::Advance(double time) {
@@ -178,6 +177,7 @@ LiveSnapshot LiveCoverage::Snapshot(bool with_targets) const {
   const double r0 = map.inner_radius();
   LiveSnapshot s;
   s.time = state_->time;
+  s.total_mass = state_->model->mass().total();
   s.ids = state_->ids;
   s.bars = d.bars();
   s.agents_annulus = d.agents();
@@ -192,10 +192,10 @@ LiveSnapshot LiveCoverage::Snapshot(bool with_targets) const {
   const Eigen::MatrixX2d w = world.ok() ? *world : Eigen::MatrixX2d::Zero(n + targets, 2);
   s.agents_world = w.topRows(n);
   s.centroids_world = w.bottomRows(targets);
+  if (!with_targets) return s;
   s.workloads = d.Workloads();
-  s.imbalance = d.Imbalance();
-  if (with_targets) s.cost = d.Cost();
-  s.total_mass = state_->model->mass().total();
+  s.imbalance = (s.workloads.maxCoeff() - s.workloads.minCoeff()) / s.workloads.mean();
+  s.cost = d.Cost();
   return s;
 }
 

@@ -187,12 +187,22 @@ void SectorDynamics::Rotate(double delta, bool agents_too) {
   Normalise();
 }
 
+void SectorDynamics::MoveAgent(int i, const Eigen::Vector2d& p) {
+  agents_.row(i) = ClampToAnnulus(p, mass_.inner_radius()).transpose();
+}
+
 Eigen::VectorXd SectorDynamics::Workloads() const {
   const int n = size();
+  if (n == 1) return Eigen::VectorXd::Constant(1, mass_.Sector(bars_[0], SectorEnd(0)));
+  // One cumulative mass per bar; each sector is the difference to the next (plus the turns it
+  // passes), as in Step.
+  std::vector<double> cumulative(n);
+  for (int i = 0; i < n; ++i) cumulative[i] = mass_.Cumulative(WrapAngle(bars_[i]));
   Eigen::VectorXd m(n);
   for (int i = 0; i < n; ++i) {
     const double end = SectorEnd(i);
-    m[i] = mass_.Sector(bars_[i], end);
+    const double turns = std::floor(end / kTwoPi) - std::floor(bars_[i] / kTwoPi);
+    m[i] = cumulative[(i + 1) % n] - cumulative[i] + turns * mass_.total();
   }
   return m;
 }

@@ -71,8 +71,8 @@ class LiveCoverage {
   int size() const;
   double dt() const;
   const CoverageModel& model() const;
-  // with_targets false skips the centroids and the cost (the expensive part): the positions,
-  // bars and workloads only.
+  // with_targets false skips the centroids, workloads, imbalance and cost (the expensive part):
+  // ids, bars and positions only.
   LiveSnapshot Snapshot(bool with_targets = true) const;
 
  private:

@@ -60,6 +60,8 @@ class SectorDynamics {
   // Turns the bars by delta radians, and the agents with them when `agents_too`.
   void Rotate(double delta, bool agents_too);
   void Step(double dt);
+  // Puts agent i at annulus position p (clamped into the annulus); the bars stay.
+  void MoveAgent(int i, const Eigen::Vector2d& p);
 
   int size() const { return static_cast<int>(bars_.size()); }
   // Bar angles, increasing, bar 0 in [0, 2 pi); the last sector ends at bars()[0] + 2 pi.

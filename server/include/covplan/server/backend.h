@@ -25,6 +25,7 @@
 #include "covplan/server/metrics.h"
 #include "covplan/server/request_context.h"
 #include "covplan/server/store.h"
+#include "covplan/server/thread_pool.h"
 #include "covplan/v1/covplan.pb.h"
 
 namespace covplan {
@@ -33,8 +34,9 @@ class Backend {
  public:
   using Progress = std::function<void(std::string_view stage, double fraction)>;
 
-  // All must outlive the backend.
-  Backend(Store& store, MapCache& cache, Metrics& metrics, const ServerConfig& config);
+  // All must outlive the backend; `background` runs eager map builds (CreateRegion with
+  // build_map) and may be null (then build_map builds before CreateRegion returns).
+  Backend(Store& store, MapCache& cache, Metrics& metrics, const ServerConfig& config, ThreadPool* background);
 
   absl::StatusOr<v1::Region> CreateRegion(const RequestContext& ctx, const v1::CreateRegionRequest& request);
   absl::StatusOr<v1::Region> GetRegion(const RequestContext& ctx, const std::string& id);
@@ -83,6 +85,7 @@ class Backend {
   MapCache& cache_;
   Metrics& metrics_;
   const ServerConfig& config_;
+  ThreadPool* background_;
   std::mutex listeners_mu_;
   std::map<std::string, std::vector<Listener>> listeners_;  // map key -> callers waiting on its build
   std::mutex models_mu_;
