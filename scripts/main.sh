@@ -1,20 +1,11 @@
 #!/usr/bin/env bash
-# The README's main job at this stage: installs dependencies, builds, and maps the example region
-# (examples/yard.geojson) onto its annulus, printing the summary and writing the mesh, the annulus
-# image and the binary map under out/, then plans the case study (examples/case_study*) for 4 agents
-# and writes out/plan.json. Usage: bash scripts/main.sh [REGION] [covplan map options]
+# The README's main job: installs dependencies, builds, and runs covplan-server on localhost with
+# its embedded store in ./covplan-data and the example region (examples/yard.geojson) uploaded and
+# mapped. It prints where to connect (gRPC and REST) and runs until SIGTERM or Ctrl-C, which
+# drain it. Extra arguments go to the server (see `covplan-server --help`), for example
+#   bash scripts/main.sh --grpc-port 50051 --http-port 8080 --data-dir /var/lib/covplan
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh
-region="${1:-examples/yard.geojson}"
-shift || true
-mkdir -p out
-./build/client/covplan map "$region" --export-mesh out/mesh.off --export-map out/annulus.off \
-  --save-map out/map.cvpmap "$@"
-echo "wrote out/mesh.off (mesh), out/annulus.off (its annulus image), out/map.cvpmap (binary map)"
-./build/client/covplan plan examples/case_study.geojson --agents 4 --density examples/case_study_density.json \
-  --start examples/case_study_start.json
-./build/client/covplan plan examples/case_study.geojson --agents 4 --density examples/case_study_density.json \
-  --start examples/case_study_start.json --json > out/plan.json
-echo "wrote out/plan.json (the case study's plan for 4 agents)"
+exec ./build/server/covplan-server --host 127.0.0.1 --data-dir covplan-data --load-region examples/yard.geojson "$@"
