@@ -136,6 +136,21 @@ double LatencyMs(const v1::Frame& f) {
 
 std::atomic<bool> g_measuring{false};
 
+// What one stream saw while measuring: latencies, frames, and skipped frames (tick gaps).
+struct StreamStats {
+  std::vector<double> latency;
+  int64_t frames = 0, skipped = 0, last_tick = 0;
+  void Record(const v1::Frame& frame) {
+    if (g_measuring.load(std::memory_order_relaxed)) {
+      latency.push_back(LatencyMs(frame));
+      ++frames;
+      if (last_tick > 0 && frame.tick() > last_tick + 1) skipped += frame.tick() - last_tick - 1;
+    }
+    last_tick = frame.tick();
+  }
+  void AddTo(Samples& into) const { into.Add(latency, frames, skipped); }
+};
+
 class Watcher final : public grpc::ClientReadReactor<v1::Frame> {
  public:
   Watcher(v1::Sessions::Stub* stub, const std::string& session) {
@@ -146,12 +161,7 @@ class Watcher final : public grpc::ClientReadReactor<v1::Frame> {
   }
   void OnReadDone(bool ok) override {
     if (!ok) return;
-    if (g_measuring.load(std::memory_order_relaxed)) {
-      latency_.push_back(LatencyMs(frame_));
-      ++frames_;
-      if (last_tick_ > 0 && frame_.tick() > last_tick_ + 1) skipped_ += frame_.tick() - last_tick_ - 1;
-    }
-    last_tick_ = frame_.tick();
+    stats_.Record(frame_);
     StartRead(&frame_);
   }
   void OnDone(const grpc::Status& s) override {
@@ -164,15 +174,14 @@ class Watcher final : public grpc::ClientReadReactor<v1::Frame> {
     ctx_.TryCancel();
     std::unique_lock<std::mutex> lock(mu_);
     cv_.wait(lock, [this] { return done_; });
-    into.Add(latency_, frames_, skipped_);
+    stats_.AddTo(into);
   }
 
  private:
   grpc::ClientContext ctx_;
   v1::WatchSessionRequest request_;
   v1::Frame frame_;
-  std::vector<double> latency_;
-  int64_t frames_ = 0, skipped_ = 0, last_tick_ = 0;
+  StreamStats stats_;
   std::mutex mu_;
   std::condition_variable cv_;
   bool done_ = false;
@@ -193,12 +202,7 @@ class Driver final : public grpc::ClientBidiReactor<v1::DriveRequest, v1::Frame>
   }
   void OnReadDone(bool ok) override {
     if (!ok) return;
-    if (g_measuring.load(std::memory_order_relaxed)) {
-      latency_.push_back(LatencyMs(frame_));
-      ++frames_;
-      if (last_tick_ > 0 && frame_.tick() > last_tick_ + 1) skipped_ += frame_.tick() - last_tick_ - 1;
-    }
-    last_tick_ = frame_.tick();
+    stats_.Record(frame_);
     {
       std::lock_guard<std::mutex> lock(mu_);
       if (!writing_) {
@@ -230,7 +234,7 @@ class Driver final : public grpc::ClientBidiReactor<v1::DriveRequest, v1::Frame>
     ctx_.TryCancel();
     std::unique_lock<std::mutex> lock(mu_);
     cv_.wait(lock, [this] { return done_; });
-    into.Add(latency_, frames_, skipped_);
+    stats_.AddTo(into);
     return reports_;
   }
 
@@ -239,8 +243,8 @@ class Driver final : public grpc::ClientBidiReactor<v1::DriveRequest, v1::Frame>
   grpc::ClientContext ctx_;
   v1::DriveRequest first_, report_;
   v1::Frame frame_;
-  std::vector<double> latency_;
-  int64_t frames_ = 0, skipped_ = 0, last_tick_ = 0, reports_ = 0;
+  StreamStats stats_;
+  int64_t reports_ = 0;
   std::mutex mu_;
   std::condition_variable cv_;
   bool writing_ = false, done_ = false;
@@ -298,6 +302,15 @@ struct Row {
   int64_t skipped = 0;
   double rss = 0, cpu = 0;
 };
+
+Row RowOf(const Samples& all, double wall) {
+  Row r;
+  r.fps = all.frames / wall;
+  r.p50 = Percentile(all.latency_ms, 0.5);
+  r.p99 = Percentile(all.latency_ms, 0.99);
+  r.skipped = all.skipped;
+  return r;
+}
 
 void PrintRow(const Row& r) {
   std::printf("| %-34s | %7d | %9.0f | %9.0f | %8.2f | %8.2f | %8lld | %8.0f | %5.2f |\n", r.scenario.c_str(), r.streams,
@@ -402,12 +415,7 @@ int main(int argc, char** argv) {
     Row row = Measure(server.pid, o.seconds, [&](double wall) {
       Samples all;
       for (auto& w : watchers) w->StopAndCollect(all);
-      Row r;
-      r.fps = all.frames / wall;
-      r.p50 = Percentile(all.latency_ms, 0.5);
-      r.p99 = Percentile(all.latency_ms, 0.99);
-      r.skipped = all.skipped;
-      return r;
+      return RowOf(all, wall);
     });
     char name[64];
     std::snprintf(name, sizeof name, "watch: %d sessions x %d agents, %g Hz", o.sessions, o.agents, o.rate);
@@ -429,12 +437,7 @@ int main(int argc, char** argv) {
     Row row = Measure(server.pid, o.seconds, [&](double wall) {
       Samples all;
       for (auto& d : drivers) reports += d->StopAndCollect(all);
-      Row r;
-      r.fps = all.frames / wall;
-      r.p50 = Percentile(all.latency_ms, 0.5);
-      r.p99 = Percentile(all.latency_ms, 0.99);
-      r.skipped = all.skipped;
-      return r;
+      return RowOf(all, wall);
     });
     char name[64];
     std::snprintf(name, sizeof name, "drive: %d sessions x %d agents, %g Hz", o.sessions, o.drive_agents, o.drive_rate);

@@ -35,6 +35,16 @@ std::string MapKey(const std::string& region_id, int target_vertices) {
 Backend::Backend(Store& store, MapCache& cache, Metrics& metrics, const ServerConfig& config, ThreadPool* background)
     : store_(store), cache_(cache), metrics_(metrics), config_(config), background_(background) {}
 
+absl::StatusOr<StoredRecord> Backend::GetOrInsert(RecordKind kind, const std::string& id, const std::string& body,
+                                                  bool* created) {
+  absl::StatusOr<StoredRecord> existing = store_.Get(kind, id);
+  *created = false;
+  if (existing.ok() || !absl::IsNotFound(existing.status())) return existing;
+  if (absl::Status s = store_.Put(kind, id, body); !s.ok()) return s;
+  *created = true;
+  return store_.Get(kind, id);
+}
+
 absl::StatusOr<int> Backend::Vertices(int requested) const {
   if (requested == 0) return config_.default_vertices;
   if (requested < 100 || requested > 1000000) {
@@ -48,14 +58,10 @@ absl::StatusOr<v1::Region> Backend::CreateRegion(const RequestContext& ctx, cons
   if (!parsed.ok()) return parsed.status();
   const Region region = CanonicalRegion(*parsed);
   const std::string id = RegionId(region);
-  absl::StatusOr<StoredRecord> existing = store_.Get(RecordKind::kRegion, id);
   bool created = false;
-  if (!existing.ok()) {
-    if (!absl::IsNotFound(existing.status())) return existing.status();
-    if (absl::Status s = store_.Put(RecordKind::kRegion, id, RegionToGeoJson(region)); !s.ok()) return s;
-    existing = store_.Get(RecordKind::kRegion, id);
-    if (!existing.ok()) return existing.status();
-    created = true;
+  absl::StatusOr<StoredRecord> existing = GetOrInsert(RecordKind::kRegion, id, RegionToGeoJson(region), &created);
+  if (!existing.ok()) return existing.status();
+  if (created) {
     spdlog::info("[{}] region {} stored ({} + {} vertices)", ctx.request_id, id, region.outer.rows(), region.hole.rows());
   }
   if (request.build_map()) {
@@ -206,15 +212,9 @@ absl::StatusOr<v1::Density> Backend::CreateDensity(const RequestContext& ctx, co
   absl::StatusOr<DensityModel> model = DensityFromProto(request.density());
   if (!model.ok()) return model.status();
   const std::string id = DensityId(*model);
-  absl::StatusOr<StoredRecord> existing = store_.Get(RecordKind::kDensity, id);
   bool created = false;
-  if (!existing.ok()) {
-    if (!absl::IsNotFound(existing.status())) return existing.status();
-    if (absl::Status s = store_.Put(RecordKind::kDensity, id, DensityToJson(*model)); !s.ok()) return s;
-    existing = store_.Get(RecordKind::kDensity, id);
-    if (!existing.ok()) return existing.status();
-    created = true;
-  }
+  absl::StatusOr<StoredRecord> existing = GetOrInsert(RecordKind::kDensity, id, DensityToJson(*model), &created);
+  if (!existing.ok()) return existing.status();
   v1::Density out;
   out.set_id(id);
   *out.mutable_density() = DensityToProto(*model);

@@ -80,6 +80,9 @@ class Backend {
                                                const Region& region, int vertices);
   bool ReportProgress(const std::string& key, std::string_view stage, double fraction);
   absl::StatusOr<int> Vertices(int requested) const;
+  // The record stored under a content id, storing `body` there first when there is none.
+  absl::StatusOr<StoredRecord> GetOrInsert(RecordKind kind, const std::string& id, const std::string& body,
+                                           bool* created);
 
   Store& store_;
   MapCache& cache_;
