@@ -5,6 +5,7 @@
 #include <vector>
 
 #include <grpcpp/generic/generic_stub.h>
+#include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
 #include "covplan/conformal/annulus_map.h"
@@ -435,6 +436,70 @@ TEST_F(GrpcApiTest, OversizedRequestIsRefused) {
   v1::Region region;
   EXPECT_EQ(client_->regions->CreateRegion(Deadline().get(), r, &region).error_code(),
             grpc::StatusCode::RESOURCE_EXHAUSTED);
+}
+
+TEST_F(GrpcApiTest, RequestsBeyondTheInFlightLimitAreRefused) {
+  ServerConfig config = TestConfig(FreshDataDir("inflight"));
+  config.workers = 1;
+  config.max_inflight = 1;
+  StartServer(config);
+  const std::string id = UploadYard();
+  // A long build holds the only slot ...
+  std::thread slow([&] {
+    v1::GetMapRequest big;
+    big.set_region_id(id);
+    big.set_target_vertices(400000);
+    v1::MapSummary summary;
+    client_->regions->GetMap(Deadline(1.5).get(), big, &summary).IgnoreError();
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // ... so the next request is refused at once instead of queueing.
+  v1::GetRegionRequest get;
+  get.set_id(id);
+  v1::Region region;
+  grpc::Status s = client_->regions->GetRegion(Deadline().get(), get, &region);
+  slow.join();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+  EXPECT_GE(server_->metrics().rejected.load(), 1);
+}
+
+TEST_F(GrpcApiTest, ReflectionListsTheServices) {
+  StartServer("reflection");
+  grpc::GenericStub generic(client_->channel);
+  grpc::CompletionQueue cq;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  auto call = generic.PrepareCall(&ctx, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
+  void* tag;
+  bool ok = false;
+  auto step = [&](intptr_t expect) {
+    ASSERT_TRUE(cq.Next(&tag, &ok));
+    EXPECT_EQ(reinterpret_cast<intptr_t>(tag), expect);
+  };
+  call->StartCall(reinterpret_cast<void*>(1));
+  step(1);
+  const std::string list_services("\x3a\x00", 2);  // ServerReflectionRequest{list_services: ""}
+  grpc::Slice slice(list_services);
+  grpc::ByteBuffer request(&slice, 1), response;
+  call->Write(request, reinterpret_cast<void*>(2));
+  step(2);
+  call->Read(&response, reinterpret_cast<void*>(3));
+  step(3);
+  ASSERT_TRUE(ok);
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(response.Dump(&slices).ok());
+  std::string bytes;
+  for (const auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  for (const char* service : {"covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions",
+                              "grpc.health.v1.Health"}) {
+    EXPECT_NE(bytes.find(service), std::string::npos) << service;
+  }
+  call->WritesDone(reinterpret_cast<void*>(4));
+  step(4);
+  grpc::Status status;
+  call->Finish(&status, reinterpret_cast<void*>(5));
+  step(5);
+  EXPECT_TRUE(status.ok()) << status.error_message();
 }
 
 TEST_F(GrpcApiTest, RestartKeepsRegionsAndMapsWithoutRebuilding) {

@@ -98,6 +98,35 @@ TEST_F(SessionsTest, WatchStreamsNumberedFullStateFramesAtTheRate) {
   EXPECT_GE(again[0].tick(), frames.back().tick());
 }
 
+TEST_F(SessionsTest, ASlowWatcherSkipsStaleFramesInsteadOfQueueing) {
+  StartServer("slow_watcher");
+  const v1::Session session = StartSession(UploadYard(), 8, 50);
+  // A reader with a small receive window: the server cannot park frames in transport buffers.
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 8192);
+  auto channel = grpc::CreateCustomChannel(server_->grpc_address(), grpc::InsecureChannelCredentials(), args);
+  auto stub = v1::Sessions::NewStub(channel);
+  auto ctx = Deadline(30);
+  v1::WatchSessionRequest request;
+  request.set_id(session.id());
+  auto reader = stub->WatchSession(ctx.get(), request);
+  v1::Frame frame;
+  ASSERT_TRUE(reader->Read(&frame));
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // 100 frames published meanwhile
+  std::vector<v1::Frame> after;
+  for (int k = 0; k < 40 && reader->Read(&frame); ++k) after.push_back(frame);
+  ctx->TryCancel();
+  reader->Finish().IgnoreError();
+  ASSERT_EQ(after.size(), 40u);
+  // The stream's own numbering has no gap; the session's ticks jump over what was skipped, and
+  // the frames read soon after the pause are recent ones, not a backlog of two seconds.
+  for (size_t i = 1; i < after.size(); ++i) EXPECT_EQ(after[i].seq(), after[i - 1].seq() + 1);
+  const int64_t span = after.back().tick() - after.front().tick();
+  EXPECT_GT(span, static_cast<int64_t>(after.size()));
+  EXPECT_GT(server_->metrics().frames_skipped.load(), 0);
+}
+
 TEST_F(SessionsTest, ReportedPositionsSteerTheSetpoints) {
   StartServer("drive");
   const v1::Session session = StartSession(UploadYard(), 3, 20);
