@@ -1,4 +1,6 @@
-# Multi-stage image built from the same scripts CI runs. Build: docker build -f docker/Dockerfile .
+# covplan-server image, built from the same scripts CI runs (scripts/install-deps.sh, scripts/build.sh).
+#   docker build -f docker/Dockerfile -t covplan .
+#   docker run -p 50051:50051 -p 8080:8080 -v covplan-data:/var/lib/covplan covplan
 FROM debian:bookworm AS build
 WORKDIR /src
 COPY . .
@@ -7,11 +9,23 @@ RUN bash scripts/install-deps.sh && bash scripts/build.sh
 FROM debian:bookworm-slim
 RUN apt-get update \
  && apt-get install -y --no-install-recommends libcholmod3 libgmpxx4ldbl libmpfr6 libabsl20220623 \
-      libopenblas0-pthread \
+      libopenblas0-pthread libgrpc++1.51 libprotobuf32 libspdlog1.10 libsqlite3-0 libcpp-httplib0.11 \
+      curl ca-certificates \
  && rm -rf /var/lib/apt/lists/* \
- && useradd --system --uid 10001 --home /var/lib/covplan covplan
+ && useradd --system --uid 10001 --home-dir /var/lib/covplan covplan \
+ && mkdir -p /var/lib/covplan && chown covplan /var/lib/covplan
+COPY --from=build /src/build/server/covplan-server /usr/local/bin/covplan-server
 COPY --from=build /src/build/client/covplan /usr/local/bin/covplan
 COPY examples /opt/covplan/examples
+ENV COVPLAN_HOST=0.0.0.0 \
+    COVPLAN_GRPC_PORT=50051 \
+    COVPLAN_HTTP_PORT=8080 \
+    COVPLAN_DATA_DIR=/var/lib/covplan \
+    COVPLAN_LOAD_REGION=/opt/covplan/examples/yard.geojson
+VOLUME ["/var/lib/covplan"]
+EXPOSE 50051 8080
 USER covplan
-ENTRYPOINT ["covplan"]
-CMD ["map", "/opt/covplan/examples/yard.geojson"]
+HEALTHCHECK --interval=10s --timeout=3s --start-period=20s --retries=3 \
+  CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
+STOPSIGNAL SIGTERM
+ENTRYPOINT ["covplan-server"]

@@ -39,3 +39,5 @@ covplan_test(server_binary_test SOURCES server/server_binary_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB)
 target_compile_definitions(server_binary_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 add_dependencies(server_binary_test covplan-server)
+covplan_test(container_files_test SOURCES docker/container_files_test.cc LIBS covplan::service)
+target_compile_definitions(container_files_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")

@@ -1,0 +1,116 @@
+// What can be checked of the container files without a container engine: the scripts and paths
+// the Dockerfile names exist, and the ports and environment variables it, the compose file and
+// the Kubernetes manifest set are the server's own.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "covplan/server/config.h"
+
+namespace covplan {
+namespace {
+
+const std::string kSource = COVPLAN_SOURCE_DIR;
+
+std::string Read(const std::string& relative) {
+  std::ifstream in(kSource + "/" + relative);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::vector<std::smatch> All(const std::string& text, const std::regex& pattern) {
+  std::vector<std::smatch> out;
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), pattern); it != std::sregex_iterator(); ++it) {
+    out.push_back(*it);
+  }
+  return out;
+}
+
+// The Dockerfile's ENV block as name -> value.
+std::map<std::string, std::string> DockerEnv(const std::string& dockerfile) {
+  std::map<std::string, std::string> env;
+  for (const auto& m : All(dockerfile, std::regex(R"((COVPLAN_[A-Z_]+)=(\S+))"))) env[m[1]] = m[2];
+  return env;
+}
+
+TEST(ContainerFilesTest, TheDockerfileBuildsWithTheScriptsCiRuns) {
+  const std::string dockerfile = Read("docker/Dockerfile");
+  ASSERT_FALSE(dockerfile.empty());
+  const auto scripts = All(dockerfile, std::regex(R"(bash (scripts/[\w.-]+))"));
+  std::set<std::string> named;
+  for (const auto& m : scripts) {
+    named.insert(m[1]);
+    EXPECT_TRUE(std::filesystem::exists(kSource + "/" + m[1].str())) << m[1];
+  }
+  EXPECT_TRUE(named.count("scripts/install-deps.sh"));
+  EXPECT_TRUE(named.count("scripts/build.sh"));
+  // CI runs the same build script (through scripts/test.sh).
+  EXPECT_NE(Read("scripts/test.sh").find("bash scripts/build.sh"), std::string::npos);
+  // What the runtime stage copies out of the build exists where build.sh puts it.
+  for (const auto& m : All(dockerfile, std::regex(R"(COPY --from=build /src/(\S+))"))) {
+    const std::string target = m[1];
+    EXPECT_TRUE(target == "build/server/covplan-server" || target == "build/client/covplan") << target;
+  }
+  EXPECT_NE(std::string(COVPLAN_SERVER_PATH).find("/server/covplan-server"), std::string::npos);
+  for (const auto& m : All(dockerfile, std::regex(R"(\nCOPY (?!--)(\S+) )"))) {
+    if (m[1] == ".") continue;
+    EXPECT_TRUE(std::filesystem::exists(kSource + "/" + m[1].str())) << m[1];
+  }
+  EXPECT_NE(dockerfile.find("USER covplan"), std::string::npos);
+  EXPECT_NE(dockerfile.find("VOLUME [\"/var/lib/covplan\"]"), std::string::npos);
+}
+
+TEST(ContainerFilesTest, PortsAndVariablesAreTheServers) {
+  const std::string dockerfile = Read("docker/Dockerfile");
+  const auto env = DockerEnv(dockerfile);
+  ASSERT_TRUE(env.count("COVPLAN_GRPC_PORT") && env.count("COVPLAN_HTTP_PORT") && env.count("COVPLAN_DATA_DIR"));
+  // The server reads every variable the image sets, with the value the image means.
+  for (const auto& [name, value] : env) setenv(name.c_str(), value.c_str(), 1);
+  const char* argv[] = {"covplan-server"};
+  std::ostringstream out;
+  absl::StatusOr<std::optional<ServerConfig>> config = ParseServerConfig(1, argv, out);
+  for (const auto& [name, value] : env) unsetenv(name.c_str());
+  ASSERT_TRUE(config.ok()) << config.status();
+  ASSERT_TRUE(config->has_value());
+  const ServerConfig& c = **config;
+  EXPECT_EQ(c.host, env.at("COVPLAN_HOST"));
+  EXPECT_EQ(std::to_string(c.grpc_port), env.at("COVPLAN_GRPC_PORT"));
+  EXPECT_EQ(std::to_string(c.http_port), env.at("COVPLAN_HTTP_PORT"));
+  EXPECT_EQ(c.data_dir, env.at("COVPLAN_DATA_DIR"));
+  EXPECT_EQ(c.load_region, env.at("COVPLAN_LOAD_REGION"));
+  EXPECT_EQ(c.grpc_port, ServerConfig().grpc_port) << "the image keeps the server's default ports";
+  EXPECT_EQ(c.http_port, ServerConfig().http_port);
+
+  const std::string exposed = "EXPOSE " + env.at("COVPLAN_GRPC_PORT") + " " + env.at("COVPLAN_HTTP_PORT");
+  EXPECT_NE(dockerfile.find(exposed), std::string::npos) << exposed;
+  EXPECT_NE(dockerfile.find("http://127.0.0.1:" + env.at("COVPLAN_HTTP_PORT") + "/healthz"), std::string::npos);
+
+  const std::string compose = Read("docker/compose.yaml");
+  for (const std::string& port : {env.at("COVPLAN_GRPC_PORT"), env.at("COVPLAN_HTTP_PORT")}) {
+    EXPECT_NE(compose.find("\"" + port + ":" + port + "\""), std::string::npos) << port;
+  }
+  EXPECT_NE(compose.find("covplan-data:" + env.at("COVPLAN_DATA_DIR")), std::string::npos);
+  for (const auto& m : All(compose, std::regex(R"((COVPLAN_[A-Z_]+):)"))) {
+    EXPECT_NE(Read("server/src/config.cc").find("\"" + m[1].str() + "\""), std::string::npos) << m[1];
+  }
+
+  const std::string k8s = Read("docker/kubernetes.yaml");
+  EXPECT_NE(k8s.find("containerPort: " + env.at("COVPLAN_GRPC_PORT")), std::string::npos);
+  EXPECT_NE(k8s.find("containerPort: " + env.at("COVPLAN_HTTP_PORT")), std::string::npos);
+  EXPECT_NE(k8s.find("path: /healthz"), std::string::npos);
+  EXPECT_NE(k8s.find("kind: PersistentVolumeClaim"), std::string::npos);
+  EXPECT_NE(k8s.find("mountPath: " + env.at("COVPLAN_DATA_DIR")), std::string::npos);
+  for (const auto& m : All(k8s, std::regex(R"(name: (COVPLAN_[A-Z_]+))"))) {
+    EXPECT_NE(Read("server/src/config.cc").find("\"" + m[1].str() + "\""), std::string::npos) << m[1];
+  }
+}
+
+}  // namespace
+}  // namespace covplan
