@@ -32,8 +32,8 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 add_subdirectory(core)
 add_subdirectory(proto)
-add_subdirectory(client)
 add_subdirectory(server)
+add_subdirectory(client)
 
 if(COVPLAN_BUILD_TESTS)
   enable_testing()

@@ -1,6 +1,8 @@
-add_library(covplan_cli STATIC cli.cc region_input.cc plan_command.cc)
+add_library(covplan_cli STATIC cli.cc region_input.cc plan_command.cc progress.cc remote_commands.cc)
 target_include_directories(covplan_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(covplan_cli PUBLIC covplan::conformal covplan::coverage nlohmann_json::nlohmann_json PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(covplan_cli
+  PUBLIC covplan::conformal covplan::coverage nlohmann_json::nlohmann_json
+  PRIVATE CLI11::CLI11 covplan::api covplan::proto gRPC::grpc++)
 
 add_executable(covplan main.cc)
 target_link_libraries(covplan PRIVATE covplan_cli)

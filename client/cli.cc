@@ -9,7 +9,9 @@
 #include "absl/strings/str_cat.h"
 #include "covplan/mesh/mesh_io.h"
 #include "plan_command.h"
+#include "progress.h"
 #include "region_input.h"
+#include "remote_commands.h"
 
 namespace covplan {
 
@@ -87,6 +89,7 @@ struct MapArgs {
   std::string region;
   int vertices = 20000;
   bool json = false;
+  bool quiet = false;
   std::string export_mesh, export_map, save_map;
 };
 
@@ -95,7 +98,13 @@ int RunMap(const MapArgs& args, std::ostream& out, std::ostream& err) {
   if (!input.ok()) return Fail(err, input.status());
   MapOptions options;
   options.mesh.target_vertices = args.vertices;
+  ProgressBar bar(err, args.quiet);
+  options.progress = [&bar](std::string_view stage, double fraction) {
+    bar.Update(stage, fraction);
+    return true;
+  };
   absl::StatusOr<AnnulusMap> map = MapRegionInput(*input, options);
+  bar.Finish();
   if (!map.ok()) return Fail(err, map.status());
   if (!args.export_mesh.empty()) {
     const std::string off = FormatOff(map->WorldMesh(), "covplan mesh of " + args.region);
@@ -125,6 +134,7 @@ int RunMap(const MapArgs& args, std::ostream& out, std::ostream& err) {
 int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   CLI::App app{"covplan: coverage plans for robot fleets in regions with an obstacle", "covplan"};
   app.require_subcommand(1);
+  app.fallthrough();  // --server, --quiet also after the subcommand (inherited by every subcommand)
   app.set_version_flag("--version", "covplan 0.1.0");
 
   MapArgs map_args;
@@ -132,7 +142,6 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   map->add_option("REGION", map_args.region, "GeoJSON region (- for stdin) or an OFF/OBJ mesh")->required();
   map->add_option("--vertices", map_args.vertices, "Target mesh vertex count (GeoJSON input)")
       ->check(CLI::Range(16, 20000000));
-  map->add_flag("--json", map_args.json, "Print one JSON object");
   map->add_option("--export-mesh", map_args.export_mesh, "Write the mesh (OFF, world coordinates)");
   map->add_option("--export-map", map_args.export_map, "Write the mesh in annulus coordinates (OFF)");
   map->add_option("--save-map", map_args.save_map, "Write the map in covplan's binary format");
@@ -154,7 +163,66 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   plan->add_option("--start", plan_args.start, "JSON file with the agents' start positions [[x, y], ...]");
   plan->add_option("--vertices", plan_args.vertices, "Target mesh vertex count (GeoJSON input)")
       ->check(CLI::Range(16, 20000000));
-  plan->add_flag("--json", plan_args.json, "Print one JSON object");
+
+  RemoteContext remote;
+  app.add_option("--server", remote.server, "covplan-server address host:port (default: work locally)")
+      ->envname("COVPLAN_SERVER");
+  app.add_flag("--quiet,-q", remote.quiet, "No progress bar");
+  map->add_flag("--json", remote.json, "Print one JSON object");
+  plan->add_flag("--json", remote.json, "Print one JSON object");
+
+  CLI::App* region = app.add_subcommand("region", "Regions on the server: upload, list, show, delete");
+  region->require_subcommand(1);
+  std::string file, id;
+  bool build_map = false;
+  CLI::App* region_upload = region->add_subcommand("upload", "Upload a GeoJSON region; prints its id");
+  region_upload->add_option("FILE", file, "GeoJSON file, - for stdin")->required();
+  region_upload->add_flag("--build-map", build_map, "Build the map now instead of on first use");
+  CLI::App* region_list = region->add_subcommand("list", "List the stored regions");
+  CLI::App* region_show = region->add_subcommand("show", "Print a region's canonical GeoJSON");
+  region_show->add_option("ID", id, "Region id")->required();
+  CLI::App* region_delete = region->add_subcommand("delete", "Delete a region and its maps");
+  region_delete->add_option("ID", id, "Region id")->required();
+
+  CLI::App* density = app.add_subcommand("density", "Densities on the server: upload, list, delete");
+  density->require_subcommand(1);
+  CLI::App* density_upload = density->add_subcommand("upload", "Upload a density file; prints its id");
+  density_upload->add_option("FILE", file, "Density JSON file, - for stdin")->required();
+  CLI::App* density_list = density->add_subcommand("list", "List the stored densities");
+  CLI::App* density_delete = density->add_subcommand("delete", "Delete a density");
+  density_delete->add_option("ID", id, "Density id")->required();
+
+  SessionArgs session_args;
+  CLI::App* session = app.add_subcommand("session", "Live sessions on the server: start, list, stop");
+  session->require_subcommand(1);
+  CLI::App* session_start = session->add_subcommand("start", "Start a live session; prints its id");
+  session_start->add_option("REGION", session_args.region, "Region id or GeoJSON file")->required();
+  session_start->add_option("--agent", session_args.agents, "An agent: ID or ID=X,Y (repeatable)");
+  session_start->add_option("--agents", session_args.count, "N more agents a1..aN at the depot")
+      ->check(CLI::Range(0, 1024));
+  session_start->add_option("--density", session_args.density, "Density file or density id");
+  session_start->add_option("--strategy", session_args.strategy, "sectorial (default) or sectorial-cbf");
+  session_start->add_option("--rate", session_args.rate_hz, "Frames per second (default 10)");
+  session_start->add_option("--time-scale", session_args.time_scale, "Dynamics time per second (default 1)");
+  session_start->add_option("--lost-after", session_args.lost_after_s, "Seconds of silence before an agent is lost");
+  session_start->add_option("--max-speed", session_args.max_speed, "Setpoint speed limit, m/s (default 2)");
+  CLI::App* session_list = session->add_subcommand("list", "List the running sessions");
+  CLI::App* session_stop = session->add_subcommand("stop", "Stop a session");
+  session_stop->add_option("ID", id, "Session id")->required();
+
+  int frames = 0;
+  CLI::App* watch = app.add_subcommand("watch", "Watch a live session (a refreshing view on a terminal)");
+  watch->add_option("SESSION", id, "Session id")->required();
+  watch->add_option("--frames", frames, "Stop after this many frames (default: until the session ends)");
+  std::string positions;
+  CLI::App* drive = app.add_subcommand("drive", "Drive a session from a file of measured positions");
+  drive->add_option("SESSION", id, "Session id")->required();
+  drive->add_option("--positions", positions, "JSON lines of {\"reports\": [...]}, one per frame; - for stdin")
+      ->required();
+  for (CLI::App* sub : {region_upload, region_list, region_show, density_upload, density_list, session_start,
+                        session_list, watch, drive}) {
+    sub->add_flag("--json", remote.json, "Print JSON");
+  }
 
   // CLI11 would only say "a subcommand is required"; name the unknown one instead.
   if (args.size() > 1 && !args[1].empty() && args[1][0] != '-') {
@@ -174,8 +242,30 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
     err << "covplan: error: " << e.what() << " (run with --help for usage)\n";
     return kExitUsage;
   }
-  if (map->parsed()) return RunMap(map_args, out, err);
-  if (plan->parsed()) return RunPlan(plan_args, out, err);
+  map_args.json = plan_args.json = remote.json;
+  map_args.quiet = remote.quiet;
+  const bool local = remote.server.empty();
+  // Against a server, a mesh size not given is the server's default.
+  if (!local && map->count("--vertices") == 0) map_args.vertices = 0;
+  if (!local && plan->count("--vertices") == 0) plan_args.vertices = 0;
+  if (map->parsed()) return local ? RunMap(map_args, out, err) : RunRemoteMap(remote, map_args.region, map_args.vertices, out, err);
+  if (plan->parsed()) return local ? RunPlan(plan_args, out, err) : RunRemotePlan(remote, plan_args, out, err);
+  if (local) {
+    err << "covplan: error: --server: this command needs a server (--server host:port or COVPLAN_SERVER)\n";
+    return kExitUsage;
+  }
+  if (region_upload->parsed()) return RunRegionUpload(remote, file, build_map, out, err);
+  if (region_list->parsed()) return RunRegionList(remote, out, err);
+  if (region_show->parsed()) return RunRegionShow(remote, id, out, err);
+  if (region_delete->parsed()) return RunRegionDelete(remote, id, out, err);
+  if (density_upload->parsed()) return RunDensityUpload(remote, file, out, err);
+  if (density_list->parsed()) return RunDensityList(remote, out, err);
+  if (density_delete->parsed()) return RunDensityDelete(remote, id, out, err);
+  if (session_start->parsed()) return RunSessionStart(remote, session_args, out, err);
+  if (session_list->parsed()) return RunSessionList(remote, out, err);
+  if (session_stop->parsed()) return RunSessionStop(remote, id, out, err);
+  if (watch->parsed()) return RunWatch(remote, id, frames, out, err);
+  if (drive->parsed()) return RunDrive(remote, id, positions, out, err);
   return kExitUsage;
 }
 

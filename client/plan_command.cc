@@ -43,7 +43,9 @@ absl::Status AsFlagError(const absl::Status& status, const PlanArgs& args) {
   return absl::InvalidArgumentError("--" + field + rest);
 }
 
-void PrintSummary(std::ostream& out, const PlanArgs& args, const CoveragePlan& plan) {
+}  // namespace
+
+void PrintPlanSummary(std::ostream& out, const PlanArgs& args, const CoveragePlan& plan) {
   char line[512];
   std::snprintf(line, sizeof line, "plan        %s, %d agents, strategy %s\n", args.region.c_str(),
                 plan.agents, StrategyName(plan.strategy));
@@ -76,7 +78,6 @@ void PrintSummary(std::ostream& out, const PlanArgs& args, const CoveragePlan& p
   out << line;
 }
 
-}  // namespace
 
 absl::StatusOr<Eigen::MatrixX2d> ParseStartJson(const std::string& text) {
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
@@ -163,7 +164,7 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   if (args.json) {
     out << PlanJson(*plan).dump() << "\n";
   } else {
-    PrintSummary(out, args, *plan);
+    PrintPlanSummary(out, args, *plan);
   }
   return 0;
 }

@@ -29,6 +29,8 @@ struct PlanArgs {
 absl::StatusOr<Eigen::MatrixX2d> ParseStartJson(const std::string& text);
 
 nlohmann::json PlanJson(const CoveragePlan& plan);
+// The summary `covplan plan` prints without --json.
+void PrintPlanSummary(std::ostream& out, const PlanArgs& args, const CoveragePlan& plan);
 
 // Exit codes as RunCli: 0, 1 (failure), 2 (bad input).
 int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err);

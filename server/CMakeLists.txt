@@ -12,14 +12,20 @@ add_library(covplan::map_cache ALIAS covplan_map_cache)
 target_include_directories(covplan_map_cache PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(covplan_map_cache PUBLIC covplan::conformal Threads::Threads)
 
+# Between the API's messages and the core's types (shared with the CLI).
+add_library(covplan_api src/convert.cc)
+add_library(covplan::api ALIAS covplan_api)
+target_include_directories(covplan_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(covplan_api PUBLIC covplan::coverage covplan::proto PRIVATE covplan::geometry OpenSSL::Crypto absl::strings)
+
 # Regions, maps, densities, plans and live sessions on proto messages; no transport.
 add_library(covplan_service
-  src/backend.cc src/convert.cc src/config.cc src/errors.cc src/metrics.cc src/session.cc src/thread_pool.cc)
+  src/backend.cc src/config.cc src/errors.cc src/metrics.cc src/session.cc src/thread_pool.cc)
 add_library(covplan::service ALIAS covplan_service)
 target_include_directories(covplan_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(covplan_service
-  PUBLIC covplan::store covplan::map_cache covplan::coverage covplan::proto gRPC::grpc++ absl::statusor
-  PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11 OpenSSL::Crypto absl::strings)
+  PUBLIC covplan::store covplan::map_cache covplan::api covplan::coverage covplan::proto gRPC::grpc++ absl::statusor
+  PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11 absl::strings)
 
 # The transports and the assembled server.
 add_library(covplan_server_lib src/grpc_services.cc src/http_service.cc src/server.cc)

@@ -41,3 +41,7 @@ target_compile_definitions(server_binary_test PRIVATE COVPLAN_SERVER_PATH="$<TAR
 add_dependencies(server_binary_test covplan-server)
 covplan_test(container_files_test SOURCES docker/container_files_test.cc LIBS covplan::service)
 target_compile_definitions(container_files_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
+covplan_test(remote_cli_test SOURCES client/remote_cli_test.cc
+                 LIBS covplan_cli covplan::server nlohmann_json::nlohmann_json util)
+target_compile_definitions(remote_cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covplan>")
+add_dependencies(remote_cli_test covplan)

@@ -231,6 +231,32 @@ v1::Plan PlanToProto(const CoveragePlan& plan) {
   return out;
 }
 
+CoveragePlan PlanFromProto(const v1::Plan& in) {
+  CoveragePlan plan;
+  plan.strategy = ParseStrategy(in.strategy()).value_or(Strategy::kSectorial);
+  plan.agents = in.agents();
+  plan.total_mass = in.total_mass();
+  plan.workloads = Eigen::Map<const Eigen::VectorXd>(in.workloads().data(), in.workloads_size());
+  plan.imbalance = in.imbalance();
+  plan.cost_world = in.cost_world();
+  if (in.has_cost_mapped()) plan.cost_mapped = in.cost_mapped();
+  for (const v1::Bar& b : in.bars()) plan.bars.push_back({b.angle(), b.agent(), FromPoints(b.polyline())});
+  plan.centroids = FromPoints(in.centroids());
+  plan.positions = FromPoints(in.positions());
+  for (const v1::Polyline& path : in.paths()) plan.paths.push_back(FromPoints(path.points()));
+  plan.path_lengths = Eigen::Map<const Eigen::VectorXd>(in.path_lengths().data(), in.path_lengths_size());
+  plan.collisions = in.collisions();
+  if (in.has_converged_at()) plan.converged_at = in.converged_at();
+  if (in.has_k_best()) plan.k_best = in.k_best();
+  for (const v1::SearchRecord& r : in.search()) {
+    plan.search.push_back({r.k(), r.angle(), r.cost_world(), r.cost_mapped(), r.imbalance()});
+  }
+  plan.dt = in.dt();
+  plan.steps = in.steps();
+  plan.seconds = in.seconds();
+  return plan;
+}
+
 v1::MapSummary MapSummaryToProto(const std::string& region_id, int target_vertices, const AnnulusMap& map) {
   const MapStats& s = map.stats();
   v1::MapSummary out;

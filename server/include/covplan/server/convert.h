@@ -35,6 +35,8 @@ std::string DensityId(const DensityModel& model);
 // The strategy name ("" = sectorial) and the parameters over PlanOptions' defaults.
 absl::StatusOr<PlanOptions> PlanOptionsFromProto(const std::string& strategy, const v1::PlanParameters& parameters);
 v1::Plan PlanToProto(const CoveragePlan& plan);
+// The inverse of PlanToProto (an unknown strategy name reads as sectorial).
+CoveragePlan PlanFromProto(const v1::Plan& plan);
 
 v1::MapSummary MapSummaryToProto(const std::string& region_id, int target_vertices, const AnnulusMap& map);
 

@@ -1,0 +1,489 @@
+#include "remote_commands.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include <google/protobuf/util/json_util.h>
+#include <grpcpp/grpcpp.h>
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "cli.h"
+#include "covplan/mesh/mesh_io.h"
+#include "covplan/server/convert.h"
+#include "covplan/v1/covplan.grpc.pb.h"
+#include "progress.h"
+
+namespace covplan {
+namespace {
+
+absl::Status FromGrpc(const grpc::Status& s) {
+  return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
+}
+
+std::string Json(const google::protobuf::Message& m) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions options;
+  options.always_print_primitive_fields = true;
+  (void)google::protobuf::util::MessageToJsonString(m, &out, options);
+  return out;
+}
+
+absl::StatusOr<std::string> ReadInput(const std::string& path) {
+  if (path == "-") return std::string(std::istreambuf_iterator<char>(std::cin), std::istreambuf_iterator<char>());
+  return ReadFile(path);
+}
+
+// Stubs on one channel to the server, and a context factory with the deadline.
+struct Remote {
+  explicit Remote(const RemoteContext& c)
+      : context(c),
+        channel(grpc::CreateChannel(c.server, grpc::InsecureChannelCredentials())),
+        regions(v1::Regions::NewStub(channel)),
+        densities(v1::Densities::NewStub(channel)),
+        plans(v1::Plans::NewStub(channel)),
+        sessions(v1::Sessions::NewStub(channel)) {}
+  std::unique_ptr<grpc::ClientContext> Context(bool streaming = false) const {
+    auto ctx = std::make_unique<grpc::ClientContext>();
+    if (!streaming) {
+      ctx->set_deadline(std::chrono::system_clock::now() +
+                        std::chrono::milliseconds(static_cast<int64_t>(context.deadline_s * 1000)));
+    }
+    return ctx;
+  }
+  // UNAVAILABLE gets the address in its message: the usual cause is a wrong --server.
+  absl::Status Check(const grpc::Status& s) const {
+    if (s.error_code() == grpc::StatusCode::UNAVAILABLE) {
+      return absl::UnavailableError(absl::StrCat("server ", context.server, " unavailable: ", s.error_message()));
+    }
+    return FromGrpc(s);
+  }
+  const RemoteContext& context;
+  std::shared_ptr<grpc::Channel> channel;
+  std::unique_ptr<v1::Regions::Stub> regions;
+  std::unique_ptr<v1::Densities::Stub> densities;
+  std::unique_ptr<v1::Plans::Stub> plans;
+  std::unique_ptr<v1::Sessions::Stub> sessions;
+};
+
+absl::Status Upload(const Remote& remote, const std::string& file, bool build_map, v1::Region* region) {
+  absl::StatusOr<std::string> text = ReadInput(file);
+  if (!text.ok()) return text.status();
+  v1::CreateRegionRequest request;
+  request.set_geojson(*text);
+  request.set_build_map(build_map);
+  absl::Status s = remote.Check(remote.regions->CreateRegion(remote.Context().get(), request, region));
+  if (!s.ok() && s.code() == absl::StatusCode::kInvalidArgument) {
+    return absl::InvalidArgumentError(absl::StrCat(file == "-" ? "<stdin>" : file, ": ", s.message()));
+  }
+  return s;
+}
+
+absl::StatusOr<v1::DensitySpec> ReadDensity(const std::string& file) {
+  absl::StatusOr<std::string> text = ReadInput(file);
+  if (!text.ok()) return text.status();
+  absl::StatusOr<DensityModel> model = ParseDensityJson(*text);
+  if (!model.ok()) return absl::InvalidArgumentError(absl::StrCat(file, ": ", model.status().message()));
+  return DensityToProto(*model);
+}
+
+bool IsId(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0 && s.find('.') == std::string::npos; }
+
+void PrintFrameSummary(std::ostream& out, const v1::Frame& f, double fps, bool terminal) {
+  if (terminal) out << "\x1b[H\x1b[2J";  // home and clear: a refreshing view
+  char line[256];
+  std::snprintf(line, sizeof line, "session %s  revision %lld  tick %lld  t = %.2f  %.1f frames/s\n",
+                f.session_id().c_str(), static_cast<long long>(f.revision()), static_cast<long long>(f.tick()),
+                f.sim_time(), fps);
+  out << line;
+  std::snprintf(line, sizeof line, "imbalance %.3g   cost %.4g   total workload %.6g\n", f.imbalance(), f.cost(),
+                f.total_mass());
+  out << line;
+  std::snprintf(line, sizeof line, "%-16s %-7s %10s %10s %10s %10s %10s\n", "agent", "state", "x", "y", "target x",
+                "target y", "workload %");
+  out << line;
+  for (const v1::AgentState& a : f.agents()) {
+    const bool active = a.mode() == v1::AGENT_ACTIVE;
+    std::snprintf(line, sizeof line, "%-16s %-7s %10.2f %10.2f %10.2f %10.2f %10.2f\n", a.id().c_str(),
+                  active ? "active" : "lost", active ? a.position().x() : a.reported().x(),
+                  active ? a.position().y() : a.reported().y(), a.target().x(), a.target().y(),
+                  f.total_mass() > 0 ? 100 * a.workload() / f.total_mass() : 0.0);
+    out << line;
+  }
+  out << std::flush;
+}
+
+}  // namespace
+
+int ResolveRegion(const RemoteContext& context, const std::string& region, std::string* id, std::ostream& err) {
+  if (IsId(region, "rgn_")) {
+    *id = region;
+    return kExitOk;
+  }
+  Remote remote(context);
+  v1::Region uploaded;
+  if (absl::Status s = Upload(remote, region, false, &uploaded); !s.ok()) return Fail(err, s);
+  *id = uploaded.id();
+  return kExitOk;
+}
+
+int RunRegionUpload(const RemoteContext& context, const std::string& file, bool build_map, std::ostream& out,
+                    std::ostream& err) {
+  Remote remote(context);
+  v1::Region region;
+  if (absl::Status s = Upload(remote, file, build_map, &region); !s.ok()) return Fail(err, s);
+  if (context.json) {
+    out << Json(region) << "\n";
+  } else {
+    out << region.id() << (region.created() ? "" : " (already stored)") << "\n";
+  }
+  return kExitOk;
+}
+
+int RunRegionList(const RemoteContext& context, std::ostream& out, std::ostream& err) {
+  Remote remote(context);
+  v1::ListRequest request;
+  request.set_page_size(1000);
+  nlohmann::json all = nlohmann::json::array();
+  for (;;) {
+    v1::ListRegionsResponse page;
+    if (absl::Status s = remote.Check(remote.regions->ListRegions(remote.Context().get(), request, &page)); !s.ok()) {
+      return Fail(err, s);
+    }
+    for (const v1::Region& r : page.regions()) {
+      if (context.json) {
+        all.push_back(nlohmann::json::parse(Json(r)));
+      } else {
+        char line[160];
+        std::snprintf(line, sizeof line, "%s  %10.1f m^2  %d + %d vertices\n", r.id().c_str(), r.area(),
+                      r.outer_vertices(), r.hole_vertices());
+        out << line;
+      }
+    }
+    if (page.next_page_token().empty()) break;
+    request.set_page_token(page.next_page_token());
+  }
+  if (context.json) out << all.dump() << "\n";
+  return kExitOk;
+}
+
+int RunRegionShow(const RemoteContext& context, const std::string& id, std::ostream& out, std::ostream& err) {
+  Remote remote(context);
+  v1::GetRegionRequest request;
+  request.set_id(id);
+  v1::Region region;
+  if (absl::Status s = remote.Check(remote.regions->GetRegion(remote.Context().get(), request, &region)); !s.ok()) {
+    return Fail(err, s);
+  }
+  out << (context.json ? Json(region) : region.geojson()) << "\n";
+  return kExitOk;
+}
+
+int RunRegionDelete(const RemoteContext& context, const std::string& id, std::ostream& out, std::ostream& err) {
+  Remote remote(context);
+  v1::DeleteRequest request;
+  request.set_id(id);
+  google::protobuf::Empty empty;
+  if (absl::Status s = remote.Check(remote.regions->DeleteRegion(remote.Context().get(), request, &empty)); !s.ok()) {
+    return Fail(err, s);
+  }
+  if (!context.quiet && !context.json) out << "deleted " << id << "\n";
+  return kExitOk;
+}
+
+int RunRemoteMap(const RemoteContext& context, const std::string& region, int vertices, std::ostream& out,
+                 std::ostream& err) {
+  std::string id;
+  if (int code = ResolveRegion(context, region, &id, err); code != kExitOk) return code;
+  Remote remote(context);
+  v1::GetMapRequest request;
+  request.set_region_id(id);
+  request.set_target_vertices(vertices);
+  auto ctx = remote.Context();
+  auto reader = remote.regions->WatchMapBuild(ctx.get(), request);
+  ProgressBar bar(err, context.quiet);
+  v1::MapBuildProgress progress;
+  v1::MapSummary summary;
+  while (reader->Read(&progress)) {
+    bar.Update(progress.stage(), progress.fraction());
+    if (progress.has_summary()) summary = progress.summary();
+  }
+  bar.Finish();
+  if (absl::Status s = remote.Check(reader->Finish()); !s.ok()) return Fail(err, s);
+  if (context.json) {
+    out << Json(summary) << "\n";
+    return kExitOk;
+  }
+  char line[256];
+  std::snprintf(line, sizeof line, "region      %s\nmesh        %d vertices, %d triangles\n", id.c_str(),
+                summary.vertices(), summary.triangles());
+  out << line;
+  std::snprintf(line, sizeof line, "modulus     L* = %.10g   bracket [%.10g, %.10g]\n", summary.modulus(),
+                summary.modulus_lower(), summary.modulus_upper());
+  out << line;
+  std::snprintf(line, sizeof line, "distortion  |mu| mean %.3g, p95 %.3g, max %.3g; flipped triangles %d\n",
+                summary.beltrami_mean(), summary.beltrami_p95(), summary.beltrami_max(), summary.flipped_triangles());
+  out << line;
+  return kExitOk;
+}
+
+int RunDensityUpload(const RemoteContext& context, const std::string& file, std::ostream& out, std::ostream& err) {
+  absl::StatusOr<v1::DensitySpec> spec = ReadDensity(file);
+  if (!spec.ok()) return Fail(err, spec.status());
+  Remote remote(context);
+  v1::CreateDensityRequest request;
+  *request.mutable_density() = *spec;
+  v1::Density density;
+  if (absl::Status s = remote.Check(remote.densities->CreateDensity(remote.Context().get(), request, &density));
+      !s.ok()) {
+    return Fail(err, s);
+  }
+  out << (context.json ? Json(density) : density.id()) << "\n";
+  return kExitOk;
+}
+
+int RunDensityList(const RemoteContext& context, std::ostream& out, std::ostream& err) {
+  Remote remote(context);
+  v1::ListRequest request;
+  request.set_page_size(1000);
+  v1::ListDensitiesResponse page;
+  if (absl::Status s = remote.Check(remote.densities->ListDensities(remote.Context().get(), request, &page)); !s.ok()) {
+    return Fail(err, s);
+  }
+  if (context.json) {
+    out << Json(page) << "\n";
+    return kExitOk;
+  }
+  for (const v1::Density& d : page.densities()) {
+    const char* model = d.density().has_gaussian_mixture() ? "gaussian_mixture"
+                        : d.density().has_raster()         ? "raster"
+                                                           : "uniform";
+    out << d.id() << "  " << model << "\n";
+  }
+  return kExitOk;
+}
+
+int RunDensityDelete(const RemoteContext& context, const std::string& id, std::ostream& out, std::ostream& err) {
+  Remote remote(context);
+  v1::DeleteRequest request;
+  request.set_id(id);
+  google::protobuf::Empty empty;
+  if (absl::Status s = remote.Check(remote.densities->DeleteDensity(remote.Context().get(), request, &empty));
+      !s.ok()) {
+    return Fail(err, s);
+  }
+  if (!context.quiet && !context.json) out << "deleted " << id << "\n";
+  return kExitOk;
+}
+
+int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostream& out, std::ostream& err) {
+  std::string region;
+  if (int code = ResolveRegion(context, args.region, &region, err); code != kExitOk) return code;
+  v1::CreatePlanRequest request;
+  request.set_region_id(region);
+  request.set_agents(args.options.agents);
+  request.set_strategy(args.strategy);
+  request.set_target_vertices(args.vertices);
+  if (!args.density.empty()) {
+    if (IsId(args.density, "dns_")) {
+      request.set_density_id(args.density);
+    } else {
+      absl::StatusOr<v1::DensitySpec> spec = ReadDensity(args.density);
+      if (!spec.ok()) return Fail(err, spec.status());
+      *request.mutable_density() = *spec;
+    }
+  }
+  if (!args.start.empty()) {
+    absl::StatusOr<std::string> text = ReadInput(args.start);
+    if (!text.ok()) return Fail(err, text.status());
+    absl::StatusOr<Eigen::MatrixX2d> start = ParseStartJson(*text);
+    if (!start.ok()) return Fail(err, absl::InvalidArgumentError(absl::StrCat(args.start, ": ", start.status().message())));
+    for (Eigen::Index i = 0; i < start->rows(); ++i) *request.add_start() = ToPoint(start->row(i).transpose());
+  }
+  const PlanOptions defaults;
+  const PlanOptions& o = args.options;
+  v1::PlanParameters* p = request.mutable_parameters();
+  p->set_k_star(o.k_star);
+  p->set_t_eps(o.t_eps);
+  p->set_k_psi(o.k_psi);
+  p->set_k_p(o.k_p);
+  if (o.dt != defaults.dt) p->set_dt(o.dt);
+  if (o.max_time != defaults.max_time) p->set_max_time(o.max_time);
+  Remote remote(context);
+  v1::Plan plan;
+  if (absl::Status s = remote.Check(remote.plans->CreatePlan(remote.Context().get(), request, &plan)); !s.ok()) {
+    return Fail(err, s);
+  }
+  const CoveragePlan local = PlanFromProto(plan);
+  if (context.json) {
+    out << PlanJson(local).dump() << "\n";
+  } else {
+    PrintPlanSummary(out, args, local);
+  }
+  return kExitOk;
+}
+
+int RunSessionStart(const RemoteContext& context, const SessionArgs& args, std::ostream& out, std::ostream& err) {
+  v1::CreateSessionRequest request;
+  if (int code = ResolveRegion(context, args.region, request.mutable_region_id(), err); code != kExitOk) return code;
+  for (size_t i = 0; i < args.agents.size(); ++i) {
+    const std::string& a = args.agents[i];
+    v1::AgentSpec* agent = request.add_agents();
+    const size_t eq = a.find('=');
+    agent->set_id(a.substr(0, eq));
+    if (eq == std::string::npos) continue;
+    double x = 0, y = 0;
+    char tail = 0;
+    if (std::sscanf(a.c_str() + eq + 1, "%lf,%lf%c", &x, &y, &tail) != 2) {
+      return Fail(err, absl::InvalidArgumentError(absl::StrCat("--agent: \"", a, "\" is not ID or ID=X,Y")));
+    }
+    agent->mutable_position()->set_x(x);
+    agent->mutable_position()->set_y(y);
+  }
+  for (int i = 0; i < args.count; ++i) request.add_agents()->set_id(absl::StrCat("a", i + 1));
+  if (!args.density.empty()) {
+    if (IsId(args.density, "dns_")) {
+      request.set_density_id(args.density);
+    } else {
+      absl::StatusOr<v1::DensitySpec> spec = ReadDensity(args.density);
+      if (!spec.ok()) return Fail(err, spec.status());
+      *request.mutable_density() = *spec;
+    }
+  }
+  request.set_strategy(args.strategy);
+  request.set_rate_hz(args.rate_hz);
+  request.set_time_scale(args.time_scale);
+  request.set_lost_after_s(args.lost_after_s);
+  request.set_max_speed(args.max_speed);
+  Remote remote(context);
+  v1::Session session;
+  if (absl::Status s = remote.Check(remote.sessions->CreateSession(remote.Context().get(), request, &session));
+      !s.ok()) {
+    return Fail(err, s);
+  }
+  out << (context.json ? Json(session) : session.id()) << "\n";
+  return kExitOk;
+}
+
+int RunSessionStop(const RemoteContext& context, const std::string& id, std::ostream& out, std::ostream& err) {
+  Remote remote(context);
+  v1::DeleteRequest request;
+  request.set_id(id);
+  google::protobuf::Empty empty;
+  if (absl::Status s = remote.Check(remote.sessions->DeleteSession(remote.Context().get(), request, &empty));
+      !s.ok()) {
+    return Fail(err, s);
+  }
+  if (!context.quiet && !context.json) out << "stopped " << id << "\n";
+  return kExitOk;
+}
+
+int RunSessionList(const RemoteContext& context, std::ostream& out, std::ostream& err) {
+  Remote remote(context);
+  v1::ListRequest request;
+  request.set_page_size(1000);
+  v1::ListSessionsResponse page;
+  if (absl::Status s = remote.Check(remote.sessions->ListSessions(remote.Context().get(), request, &page)); !s.ok()) {
+    return Fail(err, s);
+  }
+  if (context.json) {
+    out << Json(page) << "\n";
+    return kExitOk;
+  }
+  for (const v1::Session& s : page.sessions()) {
+    out << s.id() << "  region " << s.spec().region_id() << "  " << s.spec().agents_size() << " agents  "
+        << s.spec().rate_hz() << " Hz  revision " << s.revision() << "\n";
+  }
+  return kExitOk;
+}
+
+int RunWatch(const RemoteContext& context, const std::string& id, int frames, std::ostream& out, std::ostream& err) {
+  Remote remote(context);
+  v1::WatchSessionRequest request;
+  request.set_id(id);
+  auto ctx = remote.Context(true);
+  auto reader = remote.sessions->WatchSession(ctx.get(), request);
+  const bool terminal = !context.json && &out == &std::cout && isatty(STDOUT_FILENO);
+  v1::Frame frame;
+  int seen = 0;
+  auto window_start = std::chrono::steady_clock::now();
+  int in_window = 0;
+  double fps = 0;
+  while (reader->Read(&frame)) {
+    ++seen;
+    ++in_window;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - window_start).count();
+    if (elapsed >= 1) {
+      fps = in_window / elapsed;
+      in_window = 0;
+      window_start = std::chrono::steady_clock::now();
+    }
+    if (context.json) {
+      out << Json(frame) << "\n" << std::flush;
+    } else {
+      PrintFrameSummary(out, frame, fps, terminal);
+    }
+    if (frames > 0 && seen >= frames) {
+      ctx->TryCancel();
+      break;
+    }
+  }
+  grpc::Status s = reader->Finish();
+  if (frames > 0 && seen >= frames) return kExitOk;
+  if (s.ok()) return kExitOk;  // the session stopped
+  return Fail(err, remote.Check(s));
+}
+
+int RunDrive(const RemoteContext& context, const std::string& id, const std::string& positions, std::ostream& out,
+             std::ostream& err) {
+  absl::StatusOr<std::string> text = ReadInput(positions);
+  if (!text.ok()) return Fail(err, text.status());
+  std::vector<v1::DriveRequest> batches;
+  auto add = [&](const std::string& json, const std::string& where) -> absl::Status {
+    v1::DriveRequest r;
+    auto s = google::protobuf::util::JsonStringToMessage(json, &r);
+    if (!s.ok()) return absl::InvalidArgumentError(absl::StrCat(where, ": ", std::string(s.message())));
+    batches.push_back(std::move(r));
+    return absl::OkStatus();
+  };
+  nlohmann::json whole = nlohmann::json::parse(*text, nullptr, false);
+  if (whole.is_array()) {
+    for (size_t i = 0; i < whole.size(); ++i) {
+      if (absl::Status s = add(whole[i].dump(), absl::StrCat(positions, "[", i, "]")); !s.ok()) return Fail(err, s);
+    }
+  } else {
+    std::istringstream lines(*text);
+    std::string line;
+    for (int n = 1; std::getline(lines, line); ++n) {
+      if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+      if (absl::Status s = add(line, absl::StrCat(positions, ":", n)); !s.ok()) return Fail(err, s);
+    }
+  }
+  Remote remote(context);
+  auto ctx = remote.Context(true);
+  auto stream = remote.sessions->Drive(ctx.get());
+  v1::DriveRequest first;
+  first.set_session_id(id);
+  stream->Write(first);
+  v1::Frame frame;
+  // One batch per frame received: the fleet reports at the session's rate.
+  size_t sent = 0;
+  while (sent < batches.size() && stream->Read(&frame)) {
+    if (!stream->Write(batches[sent++])) break;
+    if (context.json) out << Json(frame) << "\n";
+  }
+  if (stream->Read(&frame) && context.json) out << Json(frame) << "\n";  // the answer to the last batch
+  stream->WritesDone();
+  while (stream->Read(&frame)) {
+  }
+  if (absl::Status s = remote.Check(stream->Finish()); !s.ok()) return Fail(err, s);
+  if (!context.json && !context.quiet) out << "sent " << sent << " position reports to " << id << "\n";
+  return kExitOk;
+}
+
+}  // namespace covplan

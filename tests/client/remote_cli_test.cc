@@ -1,0 +1,198 @@
+// The CLI against a real in-process server: every server subcommand, exit codes, JSON output,
+// and the progress bar on a terminal (a pseudo-terminal) and not otherwise.
+#include <pty.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "cli.h"
+#include "server/test_server.h"
+
+namespace covplan::testing {
+namespace {
+
+using nlohmann::json;
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+class RemoteCliTest : public ServerTest {
+ protected:
+  void SetUp() override { StartServer("remote_cli"); }
+  Result Run(std::vector<std::string> args) {
+    args.insert(args.begin(), {"covplan", "--server", server_->grpc_address()});
+    std::ostringstream out, err;
+    const int code = RunCli(args, out, err);
+    return {code, out.str(), err.str()};
+  }
+  static std::string Example(const char* name) { return std::string(COVPLAN_SOURCE_DIR) + "/examples/" + name; }
+};
+
+TEST_F(RemoteCliTest, RegionsAndDensities) {
+  Result up = Run({"region", "upload", Example("yard.geojson")});
+  ASSERT_EQ(up.code, 0) << up.err;
+  const std::string id = up.out.substr(0, up.out.find('\n'));
+  EXPECT_EQ(id.rfind("rgn_", 0), 0u);
+  Result again = Run({"region", "upload", Example("yard.geojson"), "--json"});
+  ASSERT_EQ(again.code, 0);
+  EXPECT_EQ(json::parse(again.out)["id"], id);
+  EXPECT_FALSE(json::parse(again.out)["created"].get<bool>());
+
+  Result list = Run({"region", "list", "--json"});
+  ASSERT_EQ(list.code, 0) << list.err;
+  ASSERT_EQ(json::parse(list.out).size(), 1u);
+  EXPECT_NE(Run({"region", "list"}).out.find(id), std::string::npos);
+  Result show = Run({"region", "show", id});
+  EXPECT_NE(show.out.find("\"Polygon\""), std::string::npos);
+
+  Result map = Run({"map", id, "--json"});
+  ASSERT_EQ(map.code, 0) << map.err;
+  const json summary = json::parse(map.out);
+  EXPECT_GT(summary["modulus"].get<double>(), 0);
+  EXPECT_EQ(summary["targetVertices"], 3000);  // the server's default, not the local one
+  EXPECT_TRUE(map.err.empty()) << "no progress bar when stderr is not a terminal: " << map.err;
+
+  Result density = Run({"density", "upload", Example("case_study_density.json")});
+  ASSERT_EQ(density.code, 0) << density.err;
+  const std::string density_id = density.out.substr(0, density.out.find('\n'));
+  EXPECT_EQ(density_id.rfind("dns_", 0), 0u);
+  EXPECT_NE(Run({"density", "list"}).out.find(density_id), std::string::npos);
+  EXPECT_EQ(Run({"density", "delete", density_id}).code, 0);
+  EXPECT_EQ(Run({"region", "delete", id}).code, 0);
+
+  Result gone = Run({"region", "show", id});
+  EXPECT_EQ(gone.code, 2);
+  EXPECT_NE(gone.err.find(id + " not found"), std::string::npos) << gone.err;
+  Result bad = Run({"region", "upload", Example("case_study_density.json")});
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("case_study_density.json"), std::string::npos) << bad.err;
+}
+
+TEST_F(RemoteCliTest, PlanMatchesTheLocalPlan) {
+  const std::vector<std::string> plan = {"plan", Example("case_study.geojson"), "--agents", "3", "--k-star", "2",
+                                         "--t-eps", "4", "--vertices", "3000", "--json"};
+  Result remote = Run(plan);
+  ASSERT_EQ(remote.code, 0) << remote.err;
+  std::vector<std::string> local_args = plan;
+  local_args.insert(local_args.begin(), "covplan");
+  std::ostringstream out, err;
+  ASSERT_EQ(RunCli(local_args, out, err), 0) << err.str();
+  const json a = json::parse(remote.out), b = json::parse(out.str());
+  // The same JSON contract, field for field; the same numbers where the mesh is the same.
+  for (const auto& [key, value] : b.items()) EXPECT_TRUE(a.contains(key)) << key;
+  EXPECT_EQ(a["strategy"], b["strategy"]);
+  EXPECT_EQ(a["workloads"].size(), 3u);
+  EXPECT_NEAR(a["total_mass"].get<double>(), b["total_mass"].get<double>(), 1e-6 * b["total_mass"].get<double>());
+  EXPECT_LT(a["imbalance"].get<double>(), 0.01);
+}
+
+TEST_F(RemoteCliTest, SessionStartWatchDriveStop) {
+  const std::string region = Run({"region", "upload", Example("yard.geojson")}).out.substr(0, 20);
+  Result start = Run({"session", "start", region, "--agent", "r1=10,10", "--agents", "2", "--rate", "20"});
+  ASSERT_EQ(start.code, 0) << start.err;
+  const std::string id = start.out.substr(0, start.out.find('\n'));
+  EXPECT_EQ(id.rfind("ses_", 0), 0u);
+  EXPECT_NE(Run({"session", "list"}).out.find(id), std::string::npos);
+
+  Result watch = Run({"watch", id, "--frames", "3", "--json"});
+  ASSERT_EQ(watch.code, 0) << watch.err;
+  std::istringstream lines(watch.out);
+  std::string line;
+  int frames = 0;
+  while (std::getline(lines, line)) {
+    const json frame = json::parse(line);
+    EXPECT_EQ(frame["sessionId"], id);
+    EXPECT_EQ(frame["agents"].size(), 3u);
+    ++frames;
+  }
+  EXPECT_EQ(frames, 3);
+  Result view = Run({"watch", id, "--frames", "1"});
+  EXPECT_NE(view.out.find("imbalance"), std::string::npos);
+  EXPECT_NE(view.out.find("r1"), std::string::npos);
+
+  const std::string positions = ::testing::TempDir() + "/covplan_positions.jsonl";
+  std::ofstream(positions) << R"({"reports":[{"agentId":"r1","position":{"x":12,"y":11}}]})" << "\n"
+                           << R"({"reports":[{"agentId":"r1","position":{"x":13,"y":11}}]})" << "\n";
+  Result drive = Run({"drive", id, "--positions", positions, "--json"});
+  ASSERT_EQ(drive.code, 0) << drive.err;
+  // The session has taken the fleet's measurements: frames carry what r1 reported.
+  EXPECT_NE(drive.out.find("\"reported\":{\"x\":1"), std::string::npos) << drive.out.substr(0, 400);
+  std::ofstream(positions) << R"({"reports":[{"agentId":"nobody","position":{"x":1,"y":1}}]})" << "\n";
+  Result unknown = Run({"drive", id, "--positions", positions});
+  EXPECT_EQ(unknown.code, 2);
+  EXPECT_NE(unknown.err.find("reports[0].agent_id"), std::string::npos) << unknown.err;
+
+  EXPECT_EQ(Run({"session", "stop", id}).code, 0);
+  EXPECT_EQ(Run({"session", "stop", id}).code, 2);
+  Result bad_agent = Run({"session", "start", region, "--agent", "r1=ten,10"});
+  EXPECT_EQ(bad_agent.code, 2);
+  EXPECT_NE(bad_agent.err.find("--agent"), std::string::npos);
+}
+
+TEST(CliServerTest, ServerCommandsNeedAServerAndAnUnreachableOneIsARuntimeFailure) {
+  std::ostringstream out, err;
+  unsetenv("COVPLAN_SERVER");
+  EXPECT_EQ(RunCli({"covplan", "region", "list"}, out, err), 2);
+  EXPECT_NE(err.str().find("--server"), std::string::npos);
+  std::ostringstream out2, err2;
+  EXPECT_EQ(RunCli({"covplan", "--server", "127.0.0.1:1", "region", "list"}, out2, err2), 1);
+  EXPECT_NE(err2.str().find("unavailable"), std::string::npos) << err2.str();
+  for (const char* sub : {"region", "density", "session", "watch", "drive", "map", "plan"}) {
+    std::ostringstream o, e;
+    EXPECT_EQ(RunCli({"covplan", sub, "--help"}, o, e), 0) << sub;
+    EXPECT_NE(o.str().find("Usage"), std::string::npos) << sub << ": " << o.str();
+  }
+}
+
+// Runs the covplan binary with stderr on a pseudo-terminal (or a pipe) and returns what it wrote.
+std::string StderrOf(const std::vector<std::string>& args, bool terminal) {
+  int fds[2] = {-1, -1};
+  if (terminal) {
+    if (openpty(&fds[0], &fds[1], nullptr, nullptr, nullptr) != 0) return "openpty failed";
+  } else if (pipe(fds) != 0) {
+    return "pipe failed";
+  }
+  const pid_t pid = fork();
+  if (pid == 0) {
+    dup2(fds[1], STDERR_FILENO);
+    const int devnull = open("/dev/null", O_WRONLY);
+    dup2(devnull, STDOUT_FILENO);
+    close(fds[0]);
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(COVPLAN_CLI_PATH, argv.data());
+    _exit(127);
+  }
+  close(fds[1]);
+  std::string text;
+  char buffer[4096];
+  for (ssize_t n; (n = read(fds[0], buffer, sizeof buffer)) > 0;) text.append(buffer, n);
+  close(fds[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return text;
+}
+
+TEST(CliProgressTest, ABarOnATerminalAndNothingOtherwise) {
+  const std::vector<std::string> map = {COVPLAN_CLI_PATH, "map", std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson",
+                                        "--vertices", "3000"};
+  const std::string tty = StderrOf(map, true);
+  EXPECT_NE(tty.find("\r["), std::string::npos) << tty;
+  EXPECT_NE(tty.find("100%"), std::string::npos) << tty;
+  EXPECT_EQ(StderrOf(map, false), "");
+  std::vector<std::string> quiet = map;
+  quiet.push_back("--quiet");
+  EXPECT_EQ(StderrOf(quiet, true), "");
+}
+
+}  // namespace
+}  // namespace covplan::testing
