@@ -12,6 +12,7 @@
 #include "progress.h"
 #include "region_input.h"
 #include "remote_commands.h"
+#include "render.h"
 
 namespace covplan {
 
@@ -210,6 +211,18 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   CLI::App* session_stop = session->add_subcommand("stop", "Stop a session");
   session_stop->add_option("ID", id, "Session id")->required();
 
+  RenderArgs render_args;
+  CLI::App* render = app.add_subcommand("render", "Draw a region, its map, a plan's partition or a strategy comparison (SVG or PNG)");
+  render->add_option("REGION", render_args.region, "GeoJSON region (- for stdin)")->required();
+  render->add_option("--what", render_args.what, "region, map, partition or compare")->capture_default_str();
+  render->add_option("--plan", render_args.plan, "A covplan plan --json file (partition; default: plan here)");
+  render->add_option("--density", render_args.density, "Density JSON file (default uniform)");
+  render->add_option("--agents", render_args.agents, "Agents of a plan made here")->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  render->add_option("--vertices", render_args.vertices, "Mesh size of the map drawn")->check(CLI::Range(16, 2000000))
+      ->capture_default_str();
+  render->add_option("-o,--output", render_args.output, "FILE.svg or FILE.png, or - for SVG on stdout")->required();
+
   int frames = 0;
   CLI::App* watch = app.add_subcommand("watch", "Watch a live session (a refreshing view on a terminal)");
   watch->add_option("SESSION", id, "Session id")->required();
@@ -243,13 +256,14 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
     return kExitUsage;
   }
   map_args.json = plan_args.json = remote.json;
-  map_args.quiet = remote.quiet;
+  map_args.quiet = plan_args.quiet = remote.quiet;
   const bool local = remote.server.empty();
   // Against a server, a mesh size not given is the server's default.
   if (!local && map->count("--vertices") == 0) map_args.vertices = 0;
   if (!local && plan->count("--vertices") == 0) plan_args.vertices = 0;
   if (map->parsed()) return local ? RunMap(map_args, out, err) : RunRemoteMap(remote, map_args.region, map_args.vertices, out, err);
   if (plan->parsed()) return local ? RunPlan(plan_args, out, err) : RunRemotePlan(remote, plan_args, out, err);
+  if (render->parsed()) return RunRender(render_args, out, err);
   if (local) {
     err << "covplan: error: --server: this command needs a server (--server host:port or COVPLAN_SERVER)\n";
     return kExitUsage;

@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "covplan/mesh/mesh_io.h"
 #include "cli.h"
+#include "progress.h"
 #include "region_input.h"
 
 namespace covplan {
@@ -159,7 +160,11 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   absl::StatusOr<CoverageModel> coverage =
       input->is_mesh ? CoverageModel::Create(shared, *density) : CoverageModel::Create(shared, input->region, *density);
   if (!coverage.ok()) return Fail(err, Prefixed(coverage.status(), args.density.empty() ? "" : args.density + ": "));
+  ProgressBar bar(err, args.quiet);
+  options.progress = [&bar](std::string_view stage, double fraction) { bar.Update(stage, fraction); };
   absl::StatusOr<CoveragePlan> plan = PlanCoverage(*coverage, options);
+  if (plan.ok()) bar.Update("done", 1);
+  bar.Finish();
   if (!plan.ok()) return Fail(err, AsFlagError(plan.status(), args));
   if (args.json) {
     out << PlanJson(*plan).dump() << "\n";

@@ -22,6 +22,7 @@ struct PlanArgs {
   std::string start;    // JSON file with [[x, y], ...]; empty: the default depot
   int vertices = 20000;
   bool json = false;
+  bool quiet = false;  // no progress bar
   PlanOptions options;
 };
 

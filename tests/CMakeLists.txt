@@ -45,3 +45,4 @@ covplan_test(remote_cli_test SOURCES client/remote_cli_test.cc
                  LIBS covplan_cli covplan::server nlohmann_json::nlohmann_json util)
 target_compile_definitions(remote_cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covplan>")
 add_dependencies(remote_cli_test covplan)
+covplan_test(render_test SOURCES client/render_test.cc LIBS covplan_cli)

@@ -192,6 +192,14 @@ TEST(CliProgressTest, ABarOnATerminalAndNothingOtherwise) {
   std::vector<std::string> quiet = map;
   quiet.push_back("--quiet");
   EXPECT_EQ(StderrOf(quiet, true), "");
+
+  // The plan search reports its rotations.
+  const std::vector<std::string> plan = {COVPLAN_CLI_PATH, "plan", std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson",
+                                         "--agents", "3", "--vertices", "3000", "--k-star", "4", "--t-eps", "3"};
+  const std::string searching = StderrOf(plan, true);
+  EXPECT_NE(searching.find("search"), std::string::npos) << searching;
+  EXPECT_NE(searching.find("100%"), std::string::npos) << searching;
+  EXPECT_EQ(StderrOf(plan, false), "");
 }
 
 }  // namespace

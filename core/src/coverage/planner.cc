@@ -394,6 +394,7 @@ absl::Status PlanSectorial(const CoverageModel::State& st, const PlanOptions& o,
     record.cost_mapped = dynamics.Cost();
     record.imbalance = dynamics.Imbalance();
     plan.search.push_back(record);
+    if (o.progress) o.progress("search", 0.9 * k / o.k_star);
   }
   const auto best = std::min_element(plan.search.begin(), plan.search.end(),
                                      [](const SearchRecord& a, const SearchRecord& b) { return a.cost_world < b.cost_world; });
@@ -417,6 +418,7 @@ absl::Status PlanSectorial(const CoverageModel::State& st, const PlanOptions& o,
     if (!world.ok()) return world.status();
     recorder.Record(*world);
     world_sorted = *world;
+    if (o.progress && s % 200 == 0) o.progress("final run", 0.9 + 0.1 * s / max_steps);
     if (converged()) {
       plan.converged_at = s * o.dt;
       break;
@@ -483,6 +485,7 @@ absl::Status PlanVoronoi(const CoverageModel::State& st, const PlanOptions& o, c
       world = lloyd.agents();
     }
     recorder.Record(world);
+    if (o.progress && s % 200 == 0) o.progress("lloyd", static_cast<double>(s) / max_steps);
     if (lloyd.last_speed() <= speed_tolerance) {
       plan.converged_at = s * o.dt;
       break;

@@ -15,6 +15,7 @@
 #ifndef COVPLAN_COVERAGE_PLANNER_H_
 #define COVPLAN_COVERAGE_PLANNER_H_
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -60,6 +61,9 @@ struct PlanOptions {
   // Longest run of the final dynamics; 0 means k_star * t_eps.
   double max_time = 0;
   double barrier_rate = 1.0;  // sectorial-cbf's alpha
+  // Told the stage ("search", "final run", "lloyd") and the fraction of the plan done, now and
+  // then; null: silent.
+  std::function<void(std::string_view stage, double fraction)> progress;
 };
 
 struct PlanBar {
