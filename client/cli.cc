@@ -213,7 +213,7 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
 
   RenderArgs render_args;
   CLI::App* render = app.add_subcommand("render", "Draw a region, its map, a plan's partition or a strategy comparison (SVG or PNG)");
-  render->add_option("REGION", render_args.region, "GeoJSON region (- for stdin)")->required();
+  render->add_option("REGION", render_args.region, "GeoJSON region (- for stdin); not with --session");
   render->add_option("--what", render_args.what, "region, map, partition or compare")->capture_default_str();
   render->add_option("--plan", render_args.plan, "A covplan plan --json file (partition; default: plan here)");
   render->add_option("--density", render_args.density, "Density JSON file (default uniform)");
@@ -222,6 +222,11 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   render->add_option("--vertices", render_args.vertices, "Mesh size of the map drawn")->check(CLI::Range(16, 2000000))
       ->capture_default_str();
   render->add_option("-o,--output", render_args.output, "FILE.svg or FILE.png, or - for SVG on stdout")->required();
+  std::string render_session;
+  int render_frames = 20;
+  render->add_option("--session", render_session, "Draw a live session's partition (needs --server; REGION is then a label)");
+  render->add_option("--frames", render_frames, "Frames of the session to gather trajectories over")
+      ->capture_default_str();
 
   int frames = 0;
   CLI::App* watch = app.add_subcommand("watch", "Watch a live session (a refreshing view on a terminal)");
@@ -263,7 +268,24 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   if (!local && plan->count("--vertices") == 0) plan_args.vertices = 0;
   if (map->parsed()) return local ? RunMap(map_args, out, err) : RunRemoteMap(remote, map_args.region, map_args.vertices, out, err);
   if (plan->parsed()) return local ? RunPlan(plan_args, out, err) : RunRemotePlan(remote, plan_args, out, err);
-  if (render->parsed()) return RunRender(render_args, out, err);
+  if (render->parsed()) {
+    if (render_session.empty() && render_args.region.empty()) {
+      err << "covplan: error: REGION: missing (a GeoJSON file, or --session ID)\n";
+      return kExitUsage;
+    }
+    if (!render_session.empty()) {
+      if (local) {
+        err << "covplan: error: --session: needs a server (--server host:port or COVPLAN_SERVER)\n";
+        return kExitUsage;
+      }
+      absl::StatusOr<SessionPicture> picture = FetchSessionPicture(remote, render_session, render_frames);
+      if (!picture.ok()) return Fail(err, picture.status());
+      render_args.what = "partition";
+      render_args.given_plan = std::move(picture->plan);
+      render_args.region_geojson = std::move(picture->region_geojson);
+    }
+    return RunRender(render_args, out, err);
+  }
   if (local) {
     err << "covplan: error: --server: this command needs a server (--server host:port or COVPLAN_SERVER)\n";
     return kExitUsage;

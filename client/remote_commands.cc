@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 
 #include <google/protobuf/util/json_util.h>
@@ -484,6 +485,78 @@ int RunDrive(const RemoteContext& context, const std::string& id, const std::str
   if (absl::Status s = remote.Check(stream->Finish()); !s.ok()) return Fail(err, s);
   if (!context.json && !context.quiet) out << "sent " << sent << " position reports to " << id << "\n";
   return kExitOk;
+}
+
+absl::StatusOr<SessionPicture> FetchSessionPicture(const RemoteContext& context, const std::string& id, int frames) {
+  Remote remote(context);
+  v1::GetSessionRequest get;
+  get.set_id(id);
+  v1::Session session;
+  if (absl::Status s = remote.Check(remote.sessions->GetSession(remote.Context().get(), get, &session)); !s.ok()) {
+    return s;
+  }
+  v1::GetRegionRequest region_request;
+  region_request.set_id(session.spec().region_id());
+  v1::Region region;
+  if (absl::Status s = remote.Check(remote.regions->GetRegion(remote.Context().get(), region_request, &region));
+      !s.ok()) {
+    return s;
+  }
+  v1::WatchSessionRequest watch;
+  watch.set_id(id);
+  auto ctx = remote.Context(true);
+  auto reader = remote.sessions->WatchSession(ctx.get(), watch);
+  std::map<std::string, std::vector<Eigen::Vector2d>> tracks;
+  v1::Frame frame, last;
+  int seen = 0;
+  while (seen < std::max(1, frames) && reader->Read(&frame)) {
+    for (const v1::AgentState& a : frame.agents()) {
+      if (a.mode() == v1::AGENT_ACTIVE) tracks[a.id()].emplace_back(a.position().x(), a.position().y());
+    }
+    last = frame;
+    ++seen;
+  }
+  ctx->TryCancel();
+  reader->Finish().ok();
+  if (seen == 0) return absl::UnavailableError(absl::StrCat("session ", id, " sent no frame"));
+  SessionPicture picture;
+  picture.region_geojson = region.geojson();
+  CoveragePlan& plan = picture.plan;
+  const int n = last.bars_size();
+  plan.agents = n;
+  plan.imbalance = last.imbalance();
+  plan.cost_world = last.cost();
+  plan.total_mass = last.total_mass();
+  std::vector<std::string> order;
+  for (const v1::AgentState& a : last.agents()) {
+    if (a.mode() == v1::AGENT_ACTIVE) order.push_back(a.id());
+  }
+  for (const v1::BarState& b : last.bars()) {
+    const int agent = static_cast<int>(std::find(order.begin(), order.end(), b.agent_id()) - order.begin());
+    plan.bars.push_back({b.angle(), agent, FromPoints(b.polyline())});
+  }
+  plan.positions.resize(order.size(), 2);
+  plan.centroids.resize(order.size(), 2);
+  plan.workloads.resize(order.size());
+  plan.path_lengths.resize(order.size());
+  int i = 0;
+  for (const v1::AgentState& a : last.agents()) {
+    if (a.mode() != v1::AGENT_ACTIVE) continue;
+    plan.positions.row(i) << a.position().x(), a.position().y();
+    plan.centroids.row(i) << a.target().x(), a.target().y();
+    plan.workloads[i] = a.workload();
+    const std::vector<Eigen::Vector2d>& track = tracks[a.id()];
+    Eigen::MatrixX2d path(track.size(), 2);
+    double length = 0;
+    for (size_t k = 0; k < track.size(); ++k) {
+      path.row(k) = track[k].transpose();
+      if (k > 0) length += (track[k] - track[k - 1]).norm();
+    }
+    plan.paths.push_back(path);
+    plan.path_lengths[i] = length;
+    ++i;
+  }
+  return picture;
 }
 
 }  // namespace covplan

@@ -61,6 +61,15 @@ int RunWatch(const RemoteContext& remote, const std::string& id, int frames, std
 int RunDrive(const RemoteContext& remote, const std::string& id, const std::string& positions, std::ostream& out,
              std::ostream& err);
 
+// What `covplan render --session` draws: the session's region (GeoJSON) and its partition as a
+// plan, with trajectories gathered over `frames` frames (bars, setpoints, centroids, workloads of
+// the last one; cost_world holds the frame's annulus cost J / total mass).
+struct SessionPicture {
+  std::string region_geojson;
+  CoveragePlan plan;
+};
+absl::StatusOr<SessionPicture> FetchSessionPicture(const RemoteContext& remote, const std::string& id, int frames);
+
 }  // namespace covplan
 
 #endif  // COVPLAN_CLIENT_REMOTE_COMMANDS_H_

@@ -18,6 +18,7 @@
 #include "cli.h"
 #include "covplan/conformal/beltrami.h"
 #include "covplan/coverage/planner.h"
+#include "covplan/geometry/geojson.h"
 #include "covplan/mesh/mesh_io.h"
 #include "plan_command.h"
 #include "region_input.h"
@@ -482,7 +483,15 @@ int RunRender(const RenderArgs& args, std::ostream& out, std::ostream& err) {
     return Fail(err, absl::InvalidArgumentError(
                          absl::StrCat("-o: \"", args.output, "\" must end in .svg or .png (or be - for SVG on stdout)")));
   }
-  absl::StatusOr<RegionInput> input = ReadRegionInput(args.region);
+  absl::StatusOr<RegionInput> input = RegionInput{};
+  if (args.region_geojson.empty()) {
+    input = ReadRegionInput(args.region);
+  } else if (absl::StatusOr<Region> region = ParseGeoJsonRegion(args.region_geojson); region.ok()) {
+    input->path = args.region;
+    input->region = *std::move(region);
+  } else {
+    input = region.status();
+  }
   if (!input.ok()) return Fail(err, input.status());
   if (input->is_mesh) return Fail(err, absl::InvalidArgumentError("REGION: render needs a GeoJSON region"));
   absl::StatusOr<Density> density = LoadDensity(args.density);
@@ -504,7 +513,9 @@ int RunRender(const RenderArgs& args, std::ostream& out, std::ostream& err) {
       PlanOptions options;
       options.agents = args.agents;
       if (args.what == "partition") {
-        absl::StatusOr<CoveragePlan> plan = args.plan.empty() ? PlanCoverage(*model, options) : PlanFromJson(args.plan);
+        absl::StatusOr<CoveragePlan> plan = args.given_plan ? *args.given_plan
+                                            : args.plan.empty() ? PlanCoverage(*model, options)
+                                                                : PlanFromJson(args.plan);
         if (!plan.ok()) return Fail(err, plan.status());
         svg = PartitionFigure(*map, input->region, *plan);
       } else {

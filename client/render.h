@@ -12,8 +12,11 @@
 #ifndef COVPLAN_CLIENT_RENDER_H_
 #define COVPLAN_CLIENT_RENDER_H_
 
+#include <optional>
 #include <ostream>
 #include <string>
+
+#include "covplan/coverage/planner.h"
 
 namespace covplan {
 
@@ -25,6 +28,10 @@ struct RenderArgs {
   std::string output;   // FILE.svg, FILE.png, or - for SVG on stdout
   int vertices = 3000;  // mesh of the map drawn (and of plans made here)
   int agents = 4;       // for plans made here
+  // A partition taken from elsewhere (a live session's frames), and the region as GeoJSON text
+  // (used instead of reading `region` when set).
+  std::optional<CoveragePlan> given_plan;
+  std::string region_geojson;
 };
 
 // Exit codes as RunCli.

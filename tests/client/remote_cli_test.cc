@@ -130,6 +130,21 @@ TEST_F(RemoteCliTest, SessionStartWatchDriveStop) {
   EXPECT_EQ(unknown.code, 2);
   EXPECT_NE(unknown.err.find("reports[0].agent_id"), std::string::npos) << unknown.err;
 
+  // A picture of the live partition, with trajectories over 5 frames.
+  const std::string svg = ::testing::TempDir() + "/covplan_session.svg";
+  Result render = Run({"render", "--session", id, "--frames", "5", "-o", svg});
+  ASSERT_EQ(render.code, 0) << render.err;
+  std::ifstream in(svg);
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  auto count = [&](const std::string& what) {
+    int n = 0;
+    for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+    return n;
+  };
+  EXPECT_EQ(count("class=\"trajectory\""), 3);
+  EXPECT_EQ(count("class=\"bar\""), 6);  // polylines in the region and rays in the annulus
+  EXPECT_EQ(Run({"render", "--session", "ses_nope", "-o", svg}).code, 2);
+
   EXPECT_EQ(Run({"session", "stop", id}).code, 0);
   EXPECT_EQ(Run({"session", "stop", id}).code, 2);
   Result bad_agent = Run({"session", "start", region, "--agent", "r1=ten,10"});
@@ -145,10 +160,16 @@ TEST(CliServerTest, ServerCommandsNeedAServerAndAnUnreachableOneIsARuntimeFailur
   std::ostringstream out2, err2;
   EXPECT_EQ(RunCli({"covplan", "--server", "127.0.0.1:1", "region", "list"}, out2, err2), 1);
   EXPECT_NE(err2.str().find("unavailable"), std::string::npos) << err2.str();
-  for (const char* sub : {"region", "density", "session", "watch", "drive", "map", "plan"}) {
+  const std::vector<std::vector<std::string>> commands = {
+      {"map"}, {"plan"}, {"render"}, {"watch"}, {"drive"}, {"region"}, {"region", "upload"}, {"region", "list"},
+      {"region", "show"}, {"region", "delete"}, {"density"}, {"density", "upload"}, {"density", "list"},
+      {"density", "delete"}, {"session"}, {"session", "start"}, {"session", "list"}, {"session", "stop"}};
+  for (std::vector<std::string> command : commands) {
+    command.insert(command.begin(), "covplan");
+    command.push_back("--help");
     std::ostringstream o, e;
-    EXPECT_EQ(RunCli({"covplan", sub, "--help"}, o, e), 0) << sub;
-    EXPECT_NE(o.str().find("Usage"), std::string::npos) << sub << ": " << o.str();
+    EXPECT_EQ(RunCli(command, o, e), 0) << command[1];
+    EXPECT_NE(o.str().find("Usage"), std::string::npos) << command[1] << ": " << o.str();
   }
 }
 
