@@ -316,10 +316,17 @@ int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostre
   if (o.dt != defaults.dt) p->set_dt(o.dt);
   if (o.max_time != defaults.max_time) p->set_max_time(o.max_time);
   Remote remote(context);
+  auto ctx = remote.Context();
+  auto reader = remote.plans->StreamPlan(ctx.get(), request);
+  ProgressBar bar(err, context.quiet);
+  v1::PlanProgress progress;
   v1::Plan plan;
-  if (absl::Status s = remote.Check(remote.plans->CreatePlan(remote.Context().get(), request, &plan)); !s.ok()) {
-    return Fail(err, s);
+  while (reader->Read(&progress)) {
+    bar.Update(progress.stage(), progress.fraction());
+    if (progress.has_plan()) plan = progress.plan();
   }
+  bar.Finish();
+  if (absl::Status s = remote.Check(reader->Finish()); !s.ok()) return Fail(err, s);
   const CoveragePlan local = PlanFromProto(plan);
   if (context.json) {
     out << PlanJson(local).dump() << "\n";

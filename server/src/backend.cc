@@ -293,7 +293,8 @@ absl::StatusOr<std::shared_ptr<const CoverageModel>> Backend::Model(const Region
   return shared;
 }
 
-absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1::CreatePlanRequest& request) {
+absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1::CreatePlanRequest& request,
+                                             const Progress& progress) {
   absl::StatusOr<PlanOptions> options = PlanOptionsFromProto(request.strategy(), request.parameters());
   if (!options.ok()) return options.status();
   if (request.start_size() > 0) {
@@ -308,8 +309,9 @@ absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1
   }
   absl::StatusOr<DensityModel> density = ResolveDensity(request.density_id(), &request.density());
   if (!density.ok()) return density.status();
-  absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices());
+  absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices(), progress);
   if (!map.ok()) return map.status();
+  if (progress) options->progress = progress;
   if (ctx.ShouldStop()) return absl::DeadlineExceededError("plan: the deadline passed before planning began");
   absl::StatusOr<std::shared_ptr<const CoverageModel>> model = Model(*map, *density);
   if (!model.ok()) return model.status();

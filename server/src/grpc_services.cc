@@ -242,20 +242,26 @@ class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::
   std::shared_ptr<StreamSink<DriveReactor>> sink_;
 };
 
-class MapBuildReactor final : public grpc::ServerWriteReactor<v1::MapBuildProgress> {
+// A long call that streams its progress, then its result in a last message: the work runs on
+// the pool with a one-deep mailbox for progress (the newest wins), and may outlive the call.
+// Progress is a message with stage and fraction; `work` returns the last message.
+template <typename Progress>
+class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
  public:
-  MapBuildReactor(Env& env, grpc::CallbackServerContext* ctx, const v1::GetMapRequest& request)
-      : env_(env), ctx_(ctx) {
+  using Report = std::function<void(std::string_view stage, double fraction)>;
+  using Work = std::function<absl::StatusOr<Progress>(const RequestContext&, const Report&)>;
+
+  ProgressReactor(Env& env, grpc::CallbackServerContext* ctx, Work work) : env_(env), ctx_(ctx) {
     rc_ = ContextOf(ctx);
     // The build may outlive the call (OnDone); ask the context only while it exists.
     rc_.cancelled = [this] {
       std::lock_guard<std::mutex> lock(mu_);
       return call_done_ || ctx_->IsCancelled();
     };
-    if (!env_.pool.TrySubmit([this, request] { Run(request); })) {
+    if (!env_.pool.TrySubmit([this, work = std::move(work)] { Run(work); })) {
       ++env_.metrics.rejected;
       refs_ = 1;  // no Run to wait for
-      Finish(ToGrpcStatus(absl::ResourceExhaustedError("server busy: too many requests in flight")));
+      this->Finish(ToGrpcStatus(absl::ResourceExhaustedError("server busy: too many requests in flight")));
     }
   }
   void OnWriteDone(bool ok) override {
@@ -266,7 +272,7 @@ class MapBuildReactor final : public grpc::ServerWriteReactor<v1::MapBuildProgre
       pending_.reset();
       writing_ = true;
       lock.unlock();
-      StartWrite(&out_);
+      this->StartWrite(&out_);
       return;
     }
     if (final_) {
@@ -274,11 +280,11 @@ class MapBuildReactor final : public grpc::ServerWriteReactor<v1::MapBuildProgre
       final_.reset();
       finished_ = true;
       lock.unlock();
-      Finish(status);
+      this->Finish(status);
     } else if (!ok && !finished_) {  // the call broke: finish it now, Run's last Send is dropped
       finished_ = true;
       lock.unlock();
-      Finish(grpc::Status(grpc::StatusCode::CANCELLED, "stream broken"));
+      this->Finish(grpc::Status(grpc::StatusCode::CANCELLED, "stream broken"));
     }
   }
   void OnDone() override {
@@ -291,26 +297,20 @@ class MapBuildReactor final : public grpc::ServerWriteReactor<v1::MapBuildProgre
 
  private:
   // Runs on the pool: progress goes out through a one-deep mailbox (stages are few, the last wins).
-  void Run(const v1::GetMapRequest& request) {
-    absl::StatusOr<v1::MapSummary> summary = env_.backend.GetMap(rc_, request, [this](std::string_view stage, double f) {
-      v1::MapBuildProgress p;
+  void Run(const Work& work) {
+    absl::StatusOr<Progress> last = work(rc_, [this](std::string_view stage, double f) {
+      Progress p;
       p.set_stage(std::string(stage));
       p.set_fraction(f);
       Send(std::move(p), std::nullopt);
     });
-    v1::MapBuildProgress last;
-    if (summary.ok()) {
-      last.set_stage("done");
-      last.set_fraction(1);
-      *last.mutable_summary() = std::move(*summary);
-    }
-    Send(std::move(last), ToGrpcStatus(summary.status()));
+    Send(last.ok() ? std::move(*last) : Progress(), ToGrpcStatus(last.status()));
     Unref();
   }
   void Unref() {
     if (refs_.fetch_sub(1) == 1) delete this;
   }
-  void Send(v1::MapBuildProgress message, std::optional<grpc::Status> final_status) {
+  void Send(Progress message, std::optional<grpc::Status> final_status) {
     std::unique_lock<std::mutex> lock(mu_);
     if (call_done_ || finished_) return;
     const bool has_body = final_status ? final_status->ok() : true;
@@ -323,14 +323,14 @@ class MapBuildReactor final : public grpc::ServerWriteReactor<v1::MapBuildProgre
       out_ = std::move(message);
       writing_ = true;
       lock.unlock();
-      StartWrite(&out_);
+      this->StartWrite(&out_);
       return;
     }
     const grpc::Status status = *final_;
     final_.reset();
     finished_ = true;
     lock.unlock();
-    Finish(status);
+    this->Finish(status);
   }
   Env& env_;
   RequestContext rc_;
@@ -340,8 +340,8 @@ class MapBuildReactor final : public grpc::ServerWriteReactor<v1::MapBuildProgre
   bool call_done_ = false;
   bool finished_ = false;
   bool writing_ = false;
-  v1::MapBuildProgress out_;
-  std::optional<v1::MapBuildProgress> pending_;
+  Progress out_;
+  std::optional<Progress> pending_;
   std::optional<grpc::Status> final_;
 };
 
@@ -380,7 +380,16 @@ class RegionsService final : public v1::Regions::CallbackService {
   }
   grpc::ServerWriteReactor<v1::MapBuildProgress>* WatchMapBuild(grpc::CallbackServerContext* ctx,
                                                                 const v1::GetMapRequest* req) override {
-    return new MapBuildReactor(env_, ctx, *req);
+    return new ProgressReactor<v1::MapBuildProgress>(
+        env_, ctx, [this, request = *req](const RequestContext& rc, const auto& report) -> absl::StatusOr<v1::MapBuildProgress> {
+          absl::StatusOr<v1::MapSummary> summary = env_.backend.GetMap(rc, request, report);
+          if (!summary.ok()) return summary.status();
+          v1::MapBuildProgress last;
+          last.set_stage("done");
+          last.set_fraction(1);
+          *last.mutable_summary() = std::move(*summary);
+          return last;
+        });
   }
   grpc::ServerUnaryReactor* MapPoints(grpc::CallbackServerContext* ctx, const v1::MapPointsRequest* req,
                                       v1::MapPointsResponse* resp) override {
@@ -433,6 +442,19 @@ class PlansService final : public v1::Plans::CallbackService {
     return Offload(env_, ctx, "CreatePlan", resp, [this, req](const RequestContext& rc) {
       return env_.backend.CreatePlan(rc, *req);
     });
+  }
+  grpc::ServerWriteReactor<v1::PlanProgress>* StreamPlan(grpc::CallbackServerContext* ctx,
+                                                         const v1::CreatePlanRequest* req) override {
+    return new ProgressReactor<v1::PlanProgress>(
+        env_, ctx, [this, request = *req](const RequestContext& rc, const auto& report) -> absl::StatusOr<v1::PlanProgress> {
+          absl::StatusOr<v1::Plan> plan = env_.backend.CreatePlan(rc, request, report);
+          if (!plan.ok()) return plan.status();
+          v1::PlanProgress last;
+          last.set_stage("done");
+          last.set_fraction(1);
+          *last.mutable_plan() = std::move(*plan);
+          return last;
+        });
   }
 
  private:

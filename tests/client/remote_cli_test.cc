@@ -152,6 +152,21 @@ TEST_F(RemoteCliTest, SessionStartWatchDriveStop) {
   EXPECT_NE(bad_agent.err.find("--agent"), std::string::npos);
 }
 
+std::string StderrOf(const std::vector<std::string>& args, bool terminal);
+
+TEST_F(RemoteCliTest, RemoteMapAndPlanShowTheServersProgressOnATerminal) {
+  const std::vector<std::string> plan = {COVPLAN_CLI_PATH, "--server", server_->grpc_address(), "plan",
+                                         Example("yard.geojson"), "--agents", "3", "--k-star", "3", "--t-eps", "3"};
+  const std::string shown = StderrOf(plan, true);
+  EXPECT_NE(shown.find("search"), std::string::npos) << shown;
+  EXPECT_NE(shown.find("100%"), std::string::npos) << shown;
+  EXPECT_EQ(StderrOf(plan, false), "");
+  const std::vector<std::string> map = {COVPLAN_CLI_PATH, "--server", server_->grpc_address(), "map",
+                                        Example("case_study.geojson"), "--vertices", "4000"};
+  const std::string building = StderrOf(map, true);
+  EXPECT_NE(building.find("\r["), std::string::npos) << building;
+}
+
 TEST(CliServerTest, ServerCommandsNeedAServerAndAnUnreachableOneIsARuntimeFailure) {
   std::ostringstream out, err;
   unsetenv("COVPLAN_SERVER");

@@ -216,6 +216,31 @@ TEST_F(GrpcApiTest, BuildProgressStreamsStagesThenTheSummary) {
   EXPECT_GT(messages.back().summary().vertices(), 0);
 }
 
+TEST_F(GrpcApiTest, StreamedPlanReportsTheBuildAndTheSearchThenThePlan) {
+  StartServer("stream_plan");
+  v1::CreatePlanRequest request;
+  request.set_region_id(UploadYard());
+  request.set_agents(3);
+  request.mutable_parameters()->set_k_star(3);
+  request.mutable_parameters()->set_t_eps(3);
+  auto ctx = Deadline(120);
+  auto reader = client_->plans->StreamPlan(ctx.get(), request);
+  std::vector<std::string> stages;
+  v1::PlanProgress p;
+  v1::Plan plan;
+  while (reader->Read(&p)) {
+    stages.push_back(p.stage());
+    if (p.has_plan()) plan = p.plan();
+  }
+  grpc::Status s = reader->Finish();
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(std::count(stages.begin(), stages.end(), "search"), 3);  // one per rotation
+  EXPECT_GT(stages.size(), 4u);                                       // the map build's stages first
+  EXPECT_EQ(stages.back(), "done");
+  EXPECT_EQ(plan.workloads_size(), 3);
+  EXPECT_EQ(plan.search_size(), 3);
+}
+
 TEST_F(GrpcApiTest, DeadlineCancelsAMapBuild) {
   StartServer("deadline");
   const std::string id = UploadYard();

@@ -53,7 +53,8 @@ class Backend {
   absl::StatusOr<v1::ListDensitiesResponse> ListDensities(const RequestContext& ctx, const v1::ListRequest& request);
   absl::Status DeleteDensity(const RequestContext& ctx, const std::string& id);
 
-  absl::StatusOr<v1::Plan> CreatePlan(const RequestContext& ctx, const v1::CreatePlanRequest& request);
+  absl::StatusOr<v1::Plan> CreatePlan(const RequestContext& ctx, const v1::CreatePlanRequest& request,
+                                      const Progress& progress = {});
 
   // For sessions: a region's geometry and map.
   struct RegionMap {
