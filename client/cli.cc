@@ -184,6 +184,13 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   region_show->add_option("ID", id, "Region id")->required();
   CLI::App* region_delete = region->add_subcommand("delete", "Delete a region and its maps");
   region_delete->add_option("ID", id, "Region id")->required();
+  bool to_world = false;
+  int points_vertices = 0;
+  CLI::App* region_points = region->add_subcommand("points", "Map points through tau (or tau^-1 with --to-world)");
+  region_points->add_option("ID", id, "Region id")->required();
+  region_points->add_option("FILE", file, "JSON array [[x, y], ...], - for stdin")->required();
+  region_points->add_flag("--to-world", to_world, "Annulus points to the world (default: world to the annulus)");
+  region_points->add_option("--vertices", points_vertices, "Mesh size of the map (default: the server's)");
 
   CLI::App* density = app.add_subcommand("density", "Densities on the server: upload, list, delete");
   density->require_subcommand(1);
@@ -207,6 +214,14 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   session_start->add_option("--time-scale", session_args.time_scale, "Dynamics time per second (default 1)");
   session_start->add_option("--lost-after", session_args.lost_after_s, "Seconds of silence before an agent is lost");
   session_start->add_option("--max-speed", session_args.max_speed, "Setpoint speed limit, m/s (default 2)");
+  SessionUpdateArgs update_args;
+  CLI::App* session_update = session->add_subcommand("update", "Change a running session: one of the options");
+  session_update->add_option("ID", id, "Session id")->required();
+  session_update->add_option("--join", update_args.join, "An agent joins: ID or ID=X,Y");
+  session_update->add_option("--leave", update_args.leave, "An agent leaves: its id");
+  session_update->add_option("--density", update_args.density, "A new density: file or density id");
+  session_update->add_option("--k-psi", update_args.k_psi, "New bar gain");
+  session_update->add_option("--k-p", update_args.k_p, "New agent gain");
   CLI::App* session_list = session->add_subcommand("list", "List the running sessions");
   CLI::App* session_stop = session->add_subcommand("stop", "Stop a session");
   session_stop->add_option("ID", id, "Session id")->required();
@@ -238,7 +253,7 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   drive->add_option("--positions", positions, "JSON lines of {\"reports\": [...]}, one per frame; - for stdin")
       ->required();
   for (CLI::App* sub : {region_upload, region_list, region_show, density_upload, density_list, session_start,
-                        session_list, watch, drive}) {
+                        session_update, session_list, watch, drive}) {
     sub->add_flag("--json", remote.json, "Print JSON");
   }
 
@@ -299,6 +314,8 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   if (density_delete->parsed()) return RunDensityDelete(remote, id, out, err);
   if (session_start->parsed()) return RunSessionStart(remote, session_args, out, err);
   if (session_list->parsed()) return RunSessionList(remote, out, err);
+  if (session_update->parsed()) return RunSessionUpdate(remote, id, update_args, out, err);
+  if (region_points->parsed()) return RunRegionPoints(remote, id, file, to_world, points_vertices, out, err);
   if (session_stop->parsed()) return RunSessionStop(remote, id, out, err);
   if (watch->parsed()) return RunWatch(remote, id, frames, out, err);
   if (drive->parsed()) return RunDrive(remote, id, positions, out, err);

@@ -93,6 +93,21 @@ absl::StatusOr<v1::DensitySpec> ReadDensity(const std::string& file) {
   return DensityToProto(*model);
 }
 
+// "id" or "id=x,y" (a world start position).
+absl::Status ParseAgent(const std::string& text, const char* flag, v1::AgentSpec* agent) {
+  const size_t eq = text.find('=');
+  agent->set_id(text.substr(0, eq));
+  if (eq == std::string::npos) return absl::OkStatus();
+  double x = 0, y = 0;
+  char tail = 0;
+  if (std::sscanf(text.c_str() + eq + 1, "%lf,%lf%c", &x, &y, &tail) != 2) {
+    return absl::InvalidArgumentError(absl::StrCat(flag, ": \"", text, "\" is not ID or ID=X,Y"));
+  }
+  agent->mutable_position()->set_x(x);
+  agent->mutable_position()->set_y(y);
+  return absl::OkStatus();
+}
+
 bool IsId(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0 && s.find('.') == std::string::npos; }
 
 void PrintFrameSummary(std::ostream& out, const v1::Frame& f, double fps, bool terminal) {
@@ -339,19 +354,8 @@ int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostre
 int RunSessionStart(const RemoteContext& context, const SessionArgs& args, std::ostream& out, std::ostream& err) {
   v1::CreateSessionRequest request;
   if (int code = ResolveRegion(context, args.region, request.mutable_region_id(), err); code != kExitOk) return code;
-  for (size_t i = 0; i < args.agents.size(); ++i) {
-    const std::string& a = args.agents[i];
-    v1::AgentSpec* agent = request.add_agents();
-    const size_t eq = a.find('=');
-    agent->set_id(a.substr(0, eq));
-    if (eq == std::string::npos) continue;
-    double x = 0, y = 0;
-    char tail = 0;
-    if (std::sscanf(a.c_str() + eq + 1, "%lf,%lf%c", &x, &y, &tail) != 2) {
-      return Fail(err, absl::InvalidArgumentError(absl::StrCat("--agent: \"", a, "\" is not ID or ID=X,Y")));
-    }
-    agent->mutable_position()->set_x(x);
-    agent->mutable_position()->set_y(y);
+  for (const std::string& a : args.agents) {
+    if (absl::Status s = ParseAgent(a, "--agent", request.add_agents()); !s.ok()) return Fail(err, s);
   }
   for (int i = 0; i < args.count; ++i) request.add_agents()->set_id(absl::StrCat("a", i + 1));
   if (!args.density.empty()) {
@@ -375,6 +379,68 @@ int RunSessionStart(const RemoteContext& context, const SessionArgs& args, std::
     return Fail(err, s);
   }
   out << (context.json ? Json(session) : session.id()) << "\n";
+  return kExitOk;
+}
+
+int RunSessionUpdate(const RemoteContext& context, const std::string& id, const SessionUpdateArgs& args,
+                     std::ostream& out, std::ostream& err) {
+  v1::UpdateSessionRequest request;
+  request.set_id(id);
+  const int given = !args.join.empty() + !args.leave.empty() + !args.density.empty() + (args.k_psi || args.k_p);
+  if (given != 1) {
+    return Fail(err, absl::InvalidArgumentError("update: give exactly one of --join, --leave, --density, --k-psi/--k-p"));
+  }
+  if (!args.join.empty()) {
+    if (absl::Status s = ParseAgent(args.join, "--join", request.mutable_join()); !s.ok()) return Fail(err, s);
+  } else if (!args.leave.empty()) {
+    request.set_leave(args.leave);
+  } else if (!args.density.empty()) {
+    if (IsId(args.density, "dns_")) {
+      request.set_density_id(args.density);
+    } else {
+      absl::StatusOr<v1::DensitySpec> spec = ReadDensity(args.density);
+      if (!spec.ok()) return Fail(err, spec.status());
+      *request.mutable_density() = *spec;
+    }
+  } else {
+    if (args.k_psi) request.mutable_gains()->set_k_psi(*args.k_psi);
+    if (args.k_p) request.mutable_gains()->set_k_p(*args.k_p);
+  }
+  Remote remote(context);
+  v1::Session session;
+  if (absl::Status s = remote.Check(remote.sessions->UpdateSession(remote.Context().get(), request, &session));
+      !s.ok()) {
+    return Fail(err, s);
+  }
+  if (context.json) {
+    out << Json(session) << "\n";
+  } else {
+    out << session.id() << " revision " << session.revision() << "\n";
+  }
+  return kExitOk;
+}
+
+int RunRegionPoints(const RemoteContext& context, const std::string& id, const std::string& file, bool to_world,
+                    int vertices, std::ostream& out, std::ostream& err) {
+  absl::StatusOr<std::string> text = ReadInput(file);
+  if (!text.ok()) return Fail(err, text.status());
+  absl::StatusOr<Eigen::MatrixX2d> points = ParseStartJson(*text);
+  if (!points.ok()) {
+    return Fail(err, absl::InvalidArgumentError(absl::StrCat(file, ": ", points.status().message())));
+  }
+  v1::MapPointsRequest request;
+  request.set_region_id(id);
+  request.set_target_vertices(vertices);
+  request.set_direction(to_world ? v1::MapPointsRequest::TO_WORLD : v1::MapPointsRequest::TO_ANNULUS);
+  for (Eigen::Index i = 0; i < points->rows(); ++i) *request.add_points() = ToPoint(points->row(i).transpose());
+  Remote remote(context);
+  v1::MapPointsResponse response;
+  if (absl::Status s = remote.Check(remote.regions->MapPoints(remote.Context().get(), request, &response)); !s.ok()) {
+    return Fail(err, s);
+  }
+  nlohmann::json mapped = nlohmann::json::array();
+  for (const v1::Point& p : response.points()) mapped.push_back({p.x(), p.y()});
+  out << mapped.dump() << "\n";
   return kExitOk;
 }
 

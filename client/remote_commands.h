@@ -8,6 +8,7 @@
 #ifndef COVPLAN_CLIENT_REMOTE_COMMANDS_H_
 #define COVPLAN_CLIENT_REMOTE_COMMANDS_H_
 
+#include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -52,6 +53,18 @@ struct SessionArgs {
   double rate_hz = 0, time_scale = 0, lost_after_s = 0, max_speed = 0;
 };
 int RunSessionStart(const RemoteContext& remote, const SessionArgs& args, std::ostream& out, std::ostream& err);
+struct SessionUpdateArgs {
+  std::string join;     // "id" or "id=x,y"
+  std::string leave;    // agent id
+  std::string density;  // density file or density id
+  std::optional<double> k_psi, k_p;
+};
+// Exactly one of join, leave, density, gains.
+int RunSessionUpdate(const RemoteContext& remote, const std::string& id, const SessionUpdateArgs& args,
+                     std::ostream& out, std::ostream& err);
+// tau (to_annulus) or tau^-1 of the points in `file` (a JSON array [[x, y], ...]), as JSON.
+int RunRegionPoints(const RemoteContext& remote, const std::string& id, const std::string& file, bool to_world,
+                    int vertices, std::ostream& out, std::ostream& err);
 int RunSessionStop(const RemoteContext& remote, const std::string& id, std::ostream& out, std::ostream& err);
 int RunSessionList(const RemoteContext& remote, std::ostream& out, std::ostream& err);
 // frames: stop after this many (0: until the session ends or Ctrl-C).

@@ -60,6 +60,18 @@ TEST_F(RemoteCliTest, RegionsAndDensities) {
   EXPECT_EQ(summary["targetVertices"], 3000);  // the server's default, not the local one
   EXPECT_TRUE(map.err.empty()) << "no progress bar when stderr is not a terminal: " << map.err;
 
+  const std::string points = ::testing::TempDir() + "/covplan_points.json";
+  std::ofstream(points) << "[[10, 10], [100, 60]]";
+  Result annulus = Run({"region", "points", id, points});
+  ASSERT_EQ(annulus.code, 0) << annulus.err;
+  const json w = json::parse(annulus.out);
+  ASSERT_EQ(w.size(), 2u);
+  EXPECT_LE(std::hypot(w[0][0].get<double>(), w[0][1].get<double>()), 1 + 1e-12);
+  std::ofstream(points) << w.dump();
+  Result back = Run({"region", "points", id, points, "--to-world"});
+  ASSERT_EQ(back.code, 0) << back.err;
+  EXPECT_NEAR(json::parse(back.out)[1][0].get<double>(), 100, 1e-6);
+
   Result density = Run({"density", "upload", Example("case_study_density.json")});
   ASSERT_EQ(density.code, 0) << density.err;
   const std::string density_id = density.out.substr(0, density.out.find('\n'));
@@ -130,6 +142,18 @@ TEST_F(RemoteCliTest, SessionStartWatchDriveStop) {
   EXPECT_EQ(unknown.code, 2);
   EXPECT_NE(unknown.err.find("reports[0].agent_id"), std::string::npos) << unknown.err;
 
+  Result joined = Run({"session", "update", id, "--join", "r9=100,10", "--json"});
+  ASSERT_EQ(joined.code, 0) << joined.err;
+  EXPECT_EQ(json::parse(joined.out)["spec"]["agents"].size(), 4u);
+  EXPECT_EQ(Run({"session", "update", id, "--leave", "r9"}).code, 0);
+  Result gains = Run({"session", "update", id, "--k-psi", "0.05", "--json"});
+  ASSERT_EQ(gains.code, 0) << gains.err;
+  EXPECT_DOUBLE_EQ(json::parse(gains.out)["spec"]["parameters"]["kPsi"].get<double>(), 0.05);
+  EXPECT_EQ(Run({"session", "update", id, "--density", Example("case_study_density.json")}).code, 0);
+  Result two = Run({"session", "update", id, "--leave", "a1", "--k-p", "0.2"});
+  EXPECT_EQ(two.code, 2);
+  EXPECT_NE(two.err.find("exactly one"), std::string::npos);
+
   // A picture of the live partition, with trajectories over 5 frames.
   const std::string svg = ::testing::TempDir() + "/covplan_session.svg";
   Result render = Run({"render", "--session", id, "--frames", "5", "-o", svg});
@@ -178,7 +202,8 @@ TEST(CliServerTest, ServerCommandsNeedAServerAndAnUnreachableOneIsARuntimeFailur
   const std::vector<std::vector<std::string>> commands = {
       {"map"}, {"plan"}, {"render"}, {"watch"}, {"drive"}, {"region"}, {"region", "upload"}, {"region", "list"},
       {"region", "show"}, {"region", "delete"}, {"density"}, {"density", "upload"}, {"density", "list"},
-      {"density", "delete"}, {"session"}, {"session", "start"}, {"session", "list"}, {"session", "stop"}};
+      {"density", "delete"}, {"session"}, {"session", "start"}, {"session", "list"}, {"session", "stop"},
+      {"session", "update"}, {"region", "points"}};
   for (std::vector<std::string> command : commands) {
     command.insert(command.begin(), "covplan");
     command.push_back("--help");
