@@ -72,17 +72,37 @@ struct Remote {
   std::unique_ptr<v1::Sessions::Stub> sessions;
 };
 
-absl::Status Upload(const Remote& remote, const std::string& file, bool build_map, v1::Region* region) {
-  absl::StatusOr<std::string> text = ReadInput(file);
-  if (!text.ok()) return text.status();
-  v1::CreateRegionRequest request;
-  request.set_geojson(*text);
-  request.set_build_map(build_map);
-  absl::Status s = remote.Check(remote.regions->CreateRegion(remote.Context().get(), request, region));
+// Streams `text` in parts on an upload call, with the bytes sent on the progress bar.
+template <typename Response, typename Open>
+absl::Status StreamFile(const Remote& remote, const std::string& file, const std::string& text, bool build_map,
+                        Open open, Response* response, std::ostream& err) {
+  constexpr size_t kPart = 64 << 10;
+  auto ctx = remote.Context();
+  std::unique_ptr<grpc::ClientWriter<v1::UploadChunk>> writer = open(ctx.get(), response);
+  ProgressBar bar(err, remote.context.quiet);
+  for (size_t at = 0; at < text.size() || at == 0; at += kPart) {
+    v1::UploadChunk chunk;
+    chunk.set_data(text.substr(at, kPart));
+    chunk.set_build_map(build_map && at == 0);
+    if (!writer->Write(chunk)) break;  // the server ended the call: Finish says why
+    bar.Update("upload", text.empty() ? 1.0 : std::min(1.0, static_cast<double>(at + kPart) / text.size()));
+  }
+  writer->WritesDone();
+  bar.Finish();
+  absl::Status s = remote.Check(writer->Finish());
   if (!s.ok() && s.code() == absl::StatusCode::kInvalidArgument) {
     return absl::InvalidArgumentError(absl::StrCat(file == "-" ? "<stdin>" : file, ": ", s.message()));
   }
   return s;
+}
+
+absl::Status Upload(const Remote& remote, const std::string& file, bool build_map, v1::Region* region,
+                    std::ostream& err) {
+  absl::StatusOr<std::string> text = ReadInput(file);
+  if (!text.ok()) return text.status();
+  return StreamFile(remote, file, *text, build_map,
+                    [&](grpc::ClientContext* ctx, v1::Region* r) { return remote.regions->UploadRegion(ctx, r); }, region,
+                    err);
 }
 
 absl::StatusOr<v1::DensitySpec> ReadDensity(const std::string& file) {
@@ -143,7 +163,7 @@ int ResolveRegion(const RemoteContext& context, const std::string& region, std::
   }
   Remote remote(context);
   v1::Region uploaded;
-  if (absl::Status s = Upload(remote, region, false, &uploaded); !s.ok()) return Fail(err, s);
+  if (absl::Status s = Upload(remote, region, false, &uploaded, err); !s.ok()) return Fail(err, s);
   *id = uploaded.id();
   return kExitOk;
 }
@@ -152,7 +172,7 @@ int RunRegionUpload(const RemoteContext& context, const std::string& file, bool 
                     std::ostream& err) {
   Remote remote(context);
   v1::Region region;
-  if (absl::Status s = Upload(remote, file, build_map, &region); !s.ok()) return Fail(err, s);
+  if (absl::Status s = Upload(remote, file, build_map, &region, err); !s.ok()) return Fail(err, s);
   if (context.json) {
     out << Json(region) << "\n";
   } else {
@@ -249,16 +269,14 @@ int RunRemoteMap(const RemoteContext& context, const std::string& region, int ve
 }
 
 int RunDensityUpload(const RemoteContext& context, const std::string& file, std::ostream& out, std::ostream& err) {
-  absl::StatusOr<v1::DensitySpec> spec = ReadDensity(file);
-  if (!spec.ok()) return Fail(err, spec.status());
+  absl::StatusOr<std::string> text = ReadInput(file);
+  if (!text.ok()) return Fail(err, text.status());
   Remote remote(context);
-  v1::CreateDensityRequest request;
-  *request.mutable_density() = *spec;
   v1::Density density;
-  if (absl::Status s = remote.Check(remote.densities->CreateDensity(remote.Context().get(), request, &density));
-      !s.ok()) {
-    return Fail(err, s);
-  }
+  absl::Status s = StreamFile(
+      remote, file, *text, false,
+      [&](grpc::ClientContext* ctx, v1::Density* d) { return remote.densities->UploadDensity(ctx, d); }, &density, err);
+  if (!s.ok()) return Fail(err, s);
   out << (context.json ? Json(density) : density.id()) << "\n";
   return kExitOk;
 }

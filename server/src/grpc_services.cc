@@ -6,6 +6,8 @@
 
 #include <google/protobuf/empty.pb.h>
 
+#include "absl/strings/str_cat.h"
+#include "covplan/server/convert.h"
 #include "covplan/server/errors.h"
 #include "covplan/v1/covplan.grpc.pb.h"
 #include "spdlog/spdlog.h"
@@ -345,6 +347,62 @@ class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
   std::optional<grpc::Status> final_;
 };
 
+// A file streamed in parts, then handled whole on the pool: the parts are gathered up to the
+// request size limit (RESOURCE_EXHAUSTED beyond it).
+template <typename Response>
+class UploadReactor final : public grpc::ServerReadReactor<v1::UploadChunk> {
+ public:
+  using Work = std::function<absl::StatusOr<Response>(const RequestContext&, const std::string& body, bool build_map)>;
+  UploadReactor(Env& env, grpc::CallbackServerContext* ctx, Response* response, const char* method, Work work)
+      : env_(env), ctx_(ctx), response_(response), method_(method), work_(std::move(work)), rc_(ContextOf(ctx)),
+        start_(SteadyClock::now()) {
+    StartRead(&chunk_);
+  }
+  void OnReadDone(bool ok) override {
+    if (ok) {
+      if (parts_++ == 0) build_map_ = chunk_.build_map();
+      const size_t limit = static_cast<size_t>(env_.backend.config().max_message_mb) << 20;
+      if (body_.size() + chunk_.data().size() > limit) {
+        return Done(absl::ResourceExhaustedError(
+            absl::StrCat("data: the upload exceeds ", env_.backend.config().max_message_mb, " MiB")));
+      }
+      body_ += chunk_.data();
+      StartRead(&chunk_);
+      return;
+    }
+    if (ctx_->IsCancelled()) return Done(absl::CancelledError("upload cancelled"));
+    const bool queued = env_.pool.TrySubmit([this] {
+      absl::StatusOr<Response> result = work_(rc_, body_, build_map_);
+      if (result.ok()) *response_ = std::move(*result);
+      Done(result.status());
+    });
+    if (!queued) {
+      ++env_.metrics.rejected;
+      Done(absl::ResourceExhaustedError("server busy: too many requests in flight; retry with backoff"));
+    }
+  }
+  void OnDone() override { delete this; }
+
+ private:
+  void Done(const absl::Status& status) {
+    env_.metrics.ObserveRequest("grpc", method_, StatusCodeName(status.code()),
+                                std::chrono::duration<double>(SteadyClock::now() - start_).count());
+    Log(rc_, method_, status, start_);
+    Finish(ToGrpcStatus(status));
+  }
+  Env& env_;
+  grpc::CallbackServerContext* ctx_;
+  Response* response_;
+  const char* method_;
+  Work work_;
+  RequestContext rc_;
+  SteadyClock::time_point start_;
+  v1::UploadChunk chunk_;
+  std::string body_;
+  int parts_ = 0;
+  bool build_map_ = false;
+};
+
 class RegionsService final : public v1::Regions::CallbackService {
  public:
   explicit RegionsService(Env& env) : env_(env) {}
@@ -353,6 +411,15 @@ class RegionsService final : public v1::Regions::CallbackService {
     return Offload(env_, ctx, "CreateRegion", resp, [this, req](const RequestContext& rc) {
       return env_.backend.CreateRegion(rc, *req);
     });
+  }
+  grpc::ServerReadReactor<v1::UploadChunk>* UploadRegion(grpc::CallbackServerContext* ctx, v1::Region* resp) override {
+    return new UploadReactor<v1::Region>(env_, ctx, resp, "UploadRegion",
+                                         [this](const RequestContext& rc, const std::string& body, bool build_map) {
+                                           v1::CreateRegionRequest request;
+                                           request.set_geojson(body);
+                                           request.set_build_map(build_map);
+                                           return env_.backend.CreateRegion(rc, request);
+                                         });
   }
   grpc::ServerUnaryReactor* GetRegion(grpc::CallbackServerContext* ctx, const v1::GetRegionRequest* req,
                                       v1::Region* resp) override {
@@ -410,6 +477,17 @@ class DensitiesService final : public v1::Densities::CallbackService {
     return Offload(env_, ctx, "CreateDensity", resp, [this, req](const RequestContext& rc) {
       return env_.backend.CreateDensity(rc, *req);
     });
+  }
+  grpc::ServerReadReactor<v1::UploadChunk>* UploadDensity(grpc::CallbackServerContext* ctx, v1::Density* resp) override {
+    return new UploadReactor<v1::Density>(
+        env_, ctx, resp, "UploadDensity",
+        [this](const RequestContext& rc, const std::string& body, bool) -> absl::StatusOr<v1::Density> {
+          absl::StatusOr<DensityModel> model = ParseDensityJson(body);
+          if (!model.ok()) return model.status();
+          v1::CreateDensityRequest request;
+          *request.mutable_density() = DensityToProto(*model);
+          return env_.backend.CreateDensity(rc, request);
+        });
   }
   grpc::ServerUnaryReactor* GetDensity(grpc::CallbackServerContext* ctx, const v1::GetDensityRequest* req,
                                        v1::Density* resp) override {

@@ -185,6 +185,18 @@ TEST_F(RemoteCliTest, RemoteMapAndPlanShowTheServersProgressOnATerminal) {
   EXPECT_NE(shown.find("search"), std::string::npos) << shown;
   EXPECT_NE(shown.find("100%"), std::string::npos) << shown;
   EXPECT_EQ(StderrOf(plan, false), "");
+  // A large upload (a 400 x 400 raster, about 1.5 MB) shows its bytes going out.
+  const std::string raster = ::testing::TempDir() + "/covplan_raster.json";
+  {
+    std::ofstream file(raster);
+    file << R"({"type": "raster", "bounds": [0, 0, 120, 70], "width": 400, "height": 400, "values": [)";
+    for (int k = 0; k < 400 * 400; ++k) file << (k ? "," : "") << 1.0 + (k % 97) * 0.01;
+    file << "]}";
+  }
+  const std::string uploading =
+      StderrOf({COVPLAN_CLI_PATH, "--server", server_->grpc_address(), "density", "upload", raster}, true);
+  EXPECT_NE(uploading.find("upload"), std::string::npos) << uploading;
+  EXPECT_NE(uploading.find("100%"), std::string::npos) << uploading;
   const std::vector<std::string> map = {COVPLAN_CLI_PATH, "--server", server_->grpc_address(), "map",
                                         Example("case_study.geojson"), "--vertices", "4000"};
   const std::string building = StderrOf(map, true);

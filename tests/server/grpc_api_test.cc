@@ -259,6 +259,49 @@ TEST_F(GrpcApiTest, DeadlineCancelsAMapBuild) {
   EXPECT_EQ(server_->cache().stats().entries, 0);
 }
 
+TEST_F(GrpcApiTest, UploadsStreamedInPartsAreTheSameRecords) {
+  ServerConfig config = TestConfig(FreshDataDir("uploads"));
+  config.max_message_mb = 1;
+  StartServer(config);
+  const std::string yard = ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson");
+  v1::Region streamed;
+  {
+    auto ctx = Deadline();
+    auto writer = client_->regions->UploadRegion(ctx.get(), &streamed);
+    const size_t third = yard.size() / 3 + 1;
+    for (size_t at = 0; at < yard.size(); at += third) {
+      v1::UploadChunk chunk;
+      chunk.set_data(yard.substr(at, third));
+      ASSERT_TRUE(writer->Write(chunk));
+    }
+    writer->WritesDone();
+    grpc::Status s = writer->Finish();
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  EXPECT_EQ(streamed.id(), UploadYard());
+
+  auto upload_density = [&](const std::string& body, v1::Density* out) {
+    auto ctx = Deadline();
+    auto writer = client_->densities->UploadDensity(ctx.get(), out);
+    for (size_t at = 0; at < body.size(); at += 300000) {
+      v1::UploadChunk chunk;
+      chunk.set_data(body.substr(at, 300000));
+      if (!writer->Write(chunk)) break;
+    }
+    writer->WritesDone();
+    return writer->Finish();
+  };
+  v1::Density density;
+  grpc::Status ok = upload_density(ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study_density.json"), &density);
+  ASSERT_TRUE(ok.ok()) << ok.error_message();
+  EXPECT_EQ(density.density().gaussian_mixture().components_size(), 3);
+  grpc::Status bad = upload_density(R"({"type": "gaussian_mixture", "components": []})", &density);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(bad.error_message().find("density.components"), std::string::npos) << bad.error_message();
+  grpc::Status big = upload_density(std::string(1200000, ' '), &density);  // parts of 300 kB, 1 MiB allowed
+  EXPECT_EQ(big.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << big.error_message();
+}
+
 TEST_F(GrpcApiTest, DensitiesCreateGetListDelete) {
   StartServer("densities");
   v1::CreateDensityRequest request;
