@@ -128,6 +128,41 @@ absl::Status ParseAgent(const std::string& text, const char* flag, v1::AgentSpec
   return absl::OkStatus();
 }
 
+// Every page of a list call: one line per item, or (--json) one JSON array of them.
+template <typename Page, typename Call, typename Items, typename Line>
+int ListAll(const Remote& remote, Call call, Items items_of, Line line_of, std::ostream& out, std::ostream& err) {
+  v1::ListRequest request;
+  request.set_page_size(1000);
+  nlohmann::json all = nlohmann::json::array();
+  for (;;) {
+    Page page;
+    if (absl::Status s = remote.Check(call(remote.Context().get(), request, &page)); !s.ok()) return Fail(err, s);
+    for (const auto& item : items_of(page)) {
+      if (remote.context.json) {
+        all.push_back(nlohmann::json::parse(Json(item)));
+      } else {
+        out << line_of(item) << "\n";
+      }
+    }
+    if (page.next_page_token().empty()) break;
+    request.set_page_token(page.next_page_token());
+  }
+  if (remote.context.json) out << all.dump() << "\n";
+  return kExitOk;
+}
+
+// A delete call by id; prints "<done> <id>" unless --quiet or --json.
+template <typename Call>
+int DeleteById(const Remote& remote, const std::string& id, const char* done, std::ostream& out, std::ostream& err,
+               Call call) {
+  v1::DeleteRequest request;
+  request.set_id(id);
+  google::protobuf::Empty empty;
+  if (absl::Status s = remote.Check(call(remote.Context().get(), request, &empty)); !s.ok()) return Fail(err, s);
+  if (!remote.context.quiet && !remote.context.json) out << done << " " << id << "\n";
+  return kExitOk;
+}
+
 bool IsId(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0 && s.find('.') == std::string::npos; }
 
 void PrintFrameSummary(std::ostream& out, const v1::Frame& f, double fps, bool terminal) {
@@ -183,29 +218,18 @@ int RunRegionUpload(const RemoteContext& context, const std::string& file, bool 
 
 int RunRegionList(const RemoteContext& context, std::ostream& out, std::ostream& err) {
   Remote remote(context);
-  v1::ListRequest request;
-  request.set_page_size(1000);
-  nlohmann::json all = nlohmann::json::array();
-  for (;;) {
-    v1::ListRegionsResponse page;
-    if (absl::Status s = remote.Check(remote.regions->ListRegions(remote.Context().get(), request, &page)); !s.ok()) {
-      return Fail(err, s);
-    }
-    for (const v1::Region& r : page.regions()) {
-      if (context.json) {
-        all.push_back(nlohmann::json::parse(Json(r)));
-      } else {
+  return ListAll<v1::ListRegionsResponse>(
+      remote, [&](grpc::ClientContext* c, const v1::ListRequest& r, v1::ListRegionsResponse* p) {
+        return remote.regions->ListRegions(c, r, p);
+      },
+      [](const v1::ListRegionsResponse& page) { return page.regions(); },
+      [](const v1::Region& r) {
         char line[160];
-        std::snprintf(line, sizeof line, "%s  %10.1f m^2  %d + %d vertices\n", r.id().c_str(), r.area(),
-                      r.outer_vertices(), r.hole_vertices());
-        out << line;
-      }
-    }
-    if (page.next_page_token().empty()) break;
-    request.set_page_token(page.next_page_token());
-  }
-  if (context.json) out << all.dump() << "\n";
-  return kExitOk;
+        std::snprintf(line, sizeof line, "%s  %10.1f m^2  %d + %d vertices", r.id().c_str(), r.area(), r.outer_vertices(),
+                      r.hole_vertices());
+        return std::string(line);
+      },
+      out, err);
 }
 
 int RunRegionShow(const RemoteContext& context, const std::string& id, std::ostream& out, std::ostream& err) {
@@ -222,14 +246,9 @@ int RunRegionShow(const RemoteContext& context, const std::string& id, std::ostr
 
 int RunRegionDelete(const RemoteContext& context, const std::string& id, std::ostream& out, std::ostream& err) {
   Remote remote(context);
-  v1::DeleteRequest request;
-  request.set_id(id);
-  google::protobuf::Empty empty;
-  if (absl::Status s = remote.Check(remote.regions->DeleteRegion(remote.Context().get(), request, &empty)); !s.ok()) {
-    return Fail(err, s);
-  }
-  if (!context.quiet && !context.json) out << "deleted " << id << "\n";
-  return kExitOk;
+  return DeleteById(remote, id, "deleted", out, err, [&](grpc::ClientContext* c, const v1::DeleteRequest& r, google::protobuf::Empty* e) {
+    return remote.regions->DeleteRegion(c, r, e);
+  });
 }
 
 int RunRemoteMap(const RemoteContext& context, const std::string& region, int vertices, std::ostream& out,
@@ -283,36 +302,25 @@ int RunDensityUpload(const RemoteContext& context, const std::string& file, std:
 
 int RunDensityList(const RemoteContext& context, std::ostream& out, std::ostream& err) {
   Remote remote(context);
-  v1::ListRequest request;
-  request.set_page_size(1000);
-  v1::ListDensitiesResponse page;
-  if (absl::Status s = remote.Check(remote.densities->ListDensities(remote.Context().get(), request, &page)); !s.ok()) {
-    return Fail(err, s);
-  }
-  if (context.json) {
-    out << Json(page) << "\n";
-    return kExitOk;
-  }
-  for (const v1::Density& d : page.densities()) {
-    const char* model = d.density().has_gaussian_mixture() ? "gaussian_mixture"
-                        : d.density().has_raster()         ? "raster"
-                                                           : "uniform";
-    out << d.id() << "  " << model << "\n";
-  }
-  return kExitOk;
+  return ListAll<v1::ListDensitiesResponse>(
+      remote, [&](grpc::ClientContext* c, const v1::ListRequest& r, v1::ListDensitiesResponse* p) {
+        return remote.densities->ListDensities(c, r, p);
+      },
+      [](const v1::ListDensitiesResponse& page) { return page.densities(); },
+      [](const v1::Density& d) {
+        const char* model = d.density().has_gaussian_mixture() ? "gaussian_mixture"
+                            : d.density().has_raster()         ? "raster"
+                                                               : "uniform";
+        return d.id() + "  " + model;
+      },
+      out, err);
 }
 
 int RunDensityDelete(const RemoteContext& context, const std::string& id, std::ostream& out, std::ostream& err) {
   Remote remote(context);
-  v1::DeleteRequest request;
-  request.set_id(id);
-  google::protobuf::Empty empty;
-  if (absl::Status s = remote.Check(remote.densities->DeleteDensity(remote.Context().get(), request, &empty));
-      !s.ok()) {
-    return Fail(err, s);
-  }
-  if (!context.quiet && !context.json) out << "deleted " << id << "\n";
-  return kExitOk;
+  return DeleteById(remote, id, "deleted", out, err, [&](grpc::ClientContext* c, const v1::DeleteRequest& r, google::protobuf::Empty* e) {
+    return remote.densities->DeleteDensity(c, r, e);
+  });
 }
 
 int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostream& out, std::ostream& err) {
@@ -464,34 +472,23 @@ int RunRegionPoints(const RemoteContext& context, const std::string& id, const s
 
 int RunSessionStop(const RemoteContext& context, const std::string& id, std::ostream& out, std::ostream& err) {
   Remote remote(context);
-  v1::DeleteRequest request;
-  request.set_id(id);
-  google::protobuf::Empty empty;
-  if (absl::Status s = remote.Check(remote.sessions->DeleteSession(remote.Context().get(), request, &empty));
-      !s.ok()) {
-    return Fail(err, s);
-  }
-  if (!context.quiet && !context.json) out << "stopped " << id << "\n";
-  return kExitOk;
+  return DeleteById(remote, id, "stopped", out, err, [&](grpc::ClientContext* c, const v1::DeleteRequest& r, google::protobuf::Empty* e) {
+    return remote.sessions->DeleteSession(c, r, e);
+  });
 }
 
 int RunSessionList(const RemoteContext& context, std::ostream& out, std::ostream& err) {
   Remote remote(context);
-  v1::ListRequest request;
-  request.set_page_size(1000);
-  v1::ListSessionsResponse page;
-  if (absl::Status s = remote.Check(remote.sessions->ListSessions(remote.Context().get(), request, &page)); !s.ok()) {
-    return Fail(err, s);
-  }
-  if (context.json) {
-    out << Json(page) << "\n";
-    return kExitOk;
-  }
-  for (const v1::Session& s : page.sessions()) {
-    out << s.id() << "  region " << s.spec().region_id() << "  " << s.spec().agents_size() << " agents  "
-        << s.spec().rate_hz() << " Hz  revision " << s.revision() << "\n";
-  }
-  return kExitOk;
+  return ListAll<v1::ListSessionsResponse>(
+      remote, [&](grpc::ClientContext* c, const v1::ListRequest& r, v1::ListSessionsResponse* p) {
+        return remote.sessions->ListSessions(c, r, p);
+      },
+      [](const v1::ListSessionsResponse& page) { return page.sessions(); },
+      [](const v1::Session& s) {
+        return absl::StrCat(s.id(), "  region ", s.spec().region_id(), "  ", s.spec().agents_size(), " agents  ",
+                            s.spec().rate_hz(), " Hz  revision ", s.revision());
+      },
+      out, err);
 }
 
 int RunWatch(const RemoteContext& context, const std::string& id, int frames, std::ostream& out, std::ostream& err) {
