@@ -211,6 +211,8 @@ void Session::Stop(const absl::Status& reason) {
   {
     std::lock_guard<std::mutex> lock(frame_mu_);
     sinks.swap(sinks_);
+    sinks_closed_ = true;
+    closed_with_ = reason;
     if (latest_) last = std::make_shared<v1::Frame>(*latest_);
   }
   for (const auto& sink : sinks) {
@@ -224,11 +226,17 @@ void Session::Stop(const absl::Status& reason) {
 
 void Session::Subscribe(std::shared_ptr<FrameSink> sink) {
   std::shared_ptr<const v1::Frame> first;
+  absl::Status closed;
   {
     std::lock_guard<std::mutex> lock(frame_mu_);
-    sinks_.push_back(sink);
-    first = latest_;
+    if (sinks_closed_) {
+      closed = closed_with_.ok() ? absl::NotFoundError(absl::StrCat("session ", id_, " stopped")) : closed_with_;
+    } else {
+      sinks_.push_back(sink);
+      first = latest_;
+    }
   }
+  if (!closed.ok()) return sink->Close(closed);  // stopped between the lookup and now
   if (first) sink->Offer(first);
 }
 
@@ -567,19 +575,26 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (shut_down_) return absl::UnavailableError("server is shutting down");
-    if (static_cast<int>(sessions_.size()) >= config_.max_sessions) {
+    // Sessions being started count too, so concurrent creations cannot pass the cap.
+    if (static_cast<int>(sessions_.size()) + starting_ >= config_.max_sessions) {
       ++metrics_.rejected;
       return absl::ResourceExhaustedError(
           absl::StrCat("sessions: the server runs its limit of ", config_.max_sessions, " sessions"));
     }
     id = NewId();
+    ++starting_;
   }
   const auto now = std::chrono::system_clock::now().time_since_epoch();
   const int64_t created = std::chrono::duration_cast<std::chrono::milliseconds>(now).count();
   absl::StatusOr<std::shared_ptr<Session>> session =
       Session::Start({&backend_, &store_, &metrics_}, ctx, id, request, created, 1);
-  if (!session.ok()) return session.status();
   std::lock_guard<std::mutex> lock(mu_);
+  --starting_;
+  if (!session.ok()) return session.status();
+  if (shut_down_) {
+    (*session)->Stop(absl::UnavailableError("server is shutting down"));
+    return absl::UnavailableError("server is shutting down");
+  }
   sessions_[id] = *session;
   return (*session)->Describe();
 }

@@ -116,10 +116,12 @@ class Session {
   std::unique_ptr<Plan> plan_;
   std::map<std::string, BarCache> bar_cache_;
 
-  std::mutex frame_mu_;  // latest_, sinks_, tick_
+  std::mutex frame_mu_;  // latest_, planned_, sinks_, sinks_closed_, closed_with_, tick_
   std::shared_ptr<const v1::Frame> latest_;  // stamped, what a new subscriber gets first
   std::shared_ptr<v1::Frame> planned_;       // the planner's newest, not yet stamped
   std::vector<std::shared_ptr<FrameSink>> sinks_;
+  bool sinks_closed_ = false;  // Stop has closed the sinks: later subscribers are closed at once
+  absl::Status closed_with_;
   int64_t tick_ = 0;
 
   std::mutex reports_mu_;  // pending_, known_ids_: what Report (on a stream's thread) touches
@@ -166,6 +168,7 @@ class SessionManager {
   const ServerConfig& config_;
   mutable std::mutex mu_;
   std::map<std::string, std::shared_ptr<Session>> sessions_;
+  int starting_ = 0;  // Creates past the cap check, not yet in sessions_
   std::mt19937_64 ids_;
   std::atomic<int> streams_{0};
   bool shut_down_ = false;
