@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -613,7 +614,9 @@ absl::StatusOr<SessionPicture> FetchSessionPicture(const RemoteContext& context,
   const int n = last.bars_size();
   plan.agents = n;
   plan.imbalance = last.imbalance();
-  plan.cost_world = last.cost();
+  plan.strategy = ParseStrategy(session.spec().strategy()).value_or(Strategy::kSectorial);
+  plan.cost_world = std::nan("");  // a frame has the annulus cost only
+  plan.cost_mapped = last.cost();
   plan.total_mass = last.total_mass();
   std::vector<std::string> order;
   for (const v1::AgentState& a : last.agents()) {

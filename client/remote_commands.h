@@ -76,7 +76,7 @@ int RunDrive(const RemoteContext& remote, const std::string& id, const std::stri
 
 // What `covplan render --session` draws: the session's region (GeoJSON) and its partition as a
 // plan, with trajectories gathered over `frames` frames (bars, setpoints, centroids, workloads of
-// the last one; cost_world holds the frame's annulus cost J / total mass).
+// the last one; cost_mapped is the frame's annulus cost J / total mass, cost_world NaN).
 struct SessionPicture {
   std::string region_geojson;
   CoveragePlan plan;

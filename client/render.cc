@@ -293,8 +293,12 @@ std::string MapFigure(const AnnulusMap& map) {
   std::snprintf(title, sizeof title, "Mesh coloured by |mu| and its annulus image (L* = %.6f, inner radius %.4f)",
                 map.modulus(), map.inner_radius());
   svg.Text(70, 30, title, 15);
-  svg.Text(70, 590, absl::StrCat(world.V.rows(), " vertices, ", world.F.rows(), " triangles; mean |mu| ",
-                                 map.stats().distortion.mean), 11);
+  char counts[160];
+  std::snprintf(counts, sizeof counts, "colour: |mu| of each triangle (0 = conformal); %d vertices, %d triangles, mean |mu| %.3g",
+                static_cast<int>(world.V.rows()), static_cast<int>(world.F.rows()), map.stats().distortion.mean);
+  Legend(svg, 76, 590,
+         {{"", counts},
+          {"", "left: the mesh in the region; right: the same triangles in the annulus"}});
   return svg.str();
 }
 
@@ -365,9 +369,15 @@ std::string PartitionFigure(const AnnulusMap& map, const Region& region, const C
   DrawPlanWorld(svg, right, plan);
   Axes(svg, right, "m");
   ScaleBar(svg, right, "m");
-  char title[200];
-  std::snprintf(title, sizeof title, "Partition of %d agents (%s): imbalance %.2g, cost %.4g m^2, total path %.1f m",
-                plan.agents, StrategyName(plan.strategy), plan.imbalance, plan.cost_world, plan.path_lengths.sum());
+  char cost[64];
+  if (std::isnan(plan.cost_world) && plan.cost_mapped) {
+    std::snprintf(cost, sizeof cost, "annulus cost %.4g", *plan.cost_mapped);
+  } else {
+    std::snprintf(cost, sizeof cost, "cost %.4g m^2", plan.cost_world);
+  }
+  char title[240];
+  std::snprintf(title, sizeof title, "Partition of %d agents (%s): imbalance %.2g, %s, total path %.1f m", plan.agents,
+                StrategyName(plan.strategy), plan.imbalance, cost, plan.path_lengths.sum());
   svg.Text(60, 30, title, 15);
   Legend(svg, 80, 585, {{"<line x1=\"74\" y1=\"581\" x2=\"94\" y2=\"581\" stroke=\"#222\" stroke-width=\"2\"/>", "partition bar"},
                         {Marker(84, 599, 0, "legend", "white"), "agent (final position; shape per agent)"},

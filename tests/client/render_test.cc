@@ -93,6 +93,8 @@ TEST(RenderTest, RegionMapAndCompareFigures) {
   n = Render(args);
   EXPECT_EQ(n.at("g.mesh"), 1);
   EXPECT_EQ(n.at("g.annulus-mesh"), 1);
+  EXPECT_EQ(n.at("g.legend"), 1);
+  EXPECT_GE(n.at("g.scale-bar"), 1);
   EXPECT_GT(n.at("path"), 2 * 5000);  // every triangle on both sides
   EXPECT_EQ(n.at("g.colorbar"), 1);
 
