@@ -166,6 +166,19 @@ int DeleteById(const Remote& remote, const std::string& id, const char* done, st
 
 bool IsId(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0 && s.find('.') == std::string::npos; }
 
+// A --density argument on a request: a stored density's id, or a density file sent inline.
+template <typename Request>
+absl::Status SetDensity(const std::string& density, Request* request) {
+  if (IsId(density, "dns_")) {
+    request->set_density_id(density);
+    return absl::OkStatus();
+  }
+  absl::StatusOr<v1::DensitySpec> spec = ReadDensity(density);
+  if (!spec.ok()) return spec.status();
+  *request->mutable_density() = *spec;
+  return absl::OkStatus();
+}
+
 void PrintFrameSummary(std::ostream& out, const v1::Frame& f, double fps, bool terminal) {
   if (terminal) out << "\x1b[H\x1b[2J";  // home and clear: a refreshing view
   char line[256];
@@ -333,13 +346,7 @@ int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostre
   request.set_strategy(args.strategy);
   request.set_target_vertices(args.vertices);
   if (!args.density.empty()) {
-    if (IsId(args.density, "dns_")) {
-      request.set_density_id(args.density);
-    } else {
-      absl::StatusOr<v1::DensitySpec> spec = ReadDensity(args.density);
-      if (!spec.ok()) return Fail(err, spec.status());
-      *request.mutable_density() = *spec;
-    }
+    if (absl::Status s = SetDensity(args.density, &request); !s.ok()) return Fail(err, s);
   }
   if (!args.start.empty()) {
     absl::StatusOr<std::string> text = ReadInput(args.start);
@@ -386,13 +393,7 @@ int RunSessionStart(const RemoteContext& context, const SessionArgs& args, std::
   }
   for (int i = 0; i < args.count; ++i) request.add_agents()->set_id(absl::StrCat("a", i + 1));
   if (!args.density.empty()) {
-    if (IsId(args.density, "dns_")) {
-      request.set_density_id(args.density);
-    } else {
-      absl::StatusOr<v1::DensitySpec> spec = ReadDensity(args.density);
-      if (!spec.ok()) return Fail(err, spec.status());
-      *request.mutable_density() = *spec;
-    }
+    if (absl::Status s = SetDensity(args.density, &request); !s.ok()) return Fail(err, s);
   }
   request.set_strategy(args.strategy);
   request.set_rate_hz(args.rate_hz);
@@ -422,13 +423,7 @@ int RunSessionUpdate(const RemoteContext& context, const std::string& id, const 
   } else if (!args.leave.empty()) {
     request.set_leave(args.leave);
   } else if (!args.density.empty()) {
-    if (IsId(args.density, "dns_")) {
-      request.set_density_id(args.density);
-    } else {
-      absl::StatusOr<v1::DensitySpec> spec = ReadDensity(args.density);
-      if (!spec.ok()) return Fail(err, spec.status());
-      *request.mutable_density() = *spec;
-    }
+    if (absl::Status s = SetDensity(args.density, &request); !s.ok()) return Fail(err, s);
   } else {
     if (args.k_psi) request.mutable_gains()->set_k_psi(*args.k_psi);
     if (args.k_p) request.mutable_gains()->set_k_p(*args.k_p);

@@ -175,6 +175,7 @@ absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, c
   out.region = std::move(*region);
   out.map = std::move(*map);
   out.key = key;
+  out.vertices = *vertices;
   return out;
 }
 
@@ -182,8 +183,7 @@ absl::StatusOr<v1::MapSummary> Backend::GetMap(const RequestContext& ctx, const 
                                                const Progress& progress) {
   absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices(), progress);
   if (!map.ok()) return map.status();
-  absl::StatusOr<int> vertices = Vertices(request.target_vertices());
-  v1::MapSummary summary = MapSummaryToProto(request.region_id(), *vertices, *map->map);
+  v1::MapSummary summary = MapSummaryToProto(request.region_id(), map->vertices, *map->map);
   summary.set_cache_hit(map->cache_hit);
   return summary;
 }
@@ -221,6 +221,14 @@ absl::StatusOr<v1::Density> Backend::CreateDensity(const RequestContext& ctx, co
   SetTimestamp(existing->created_unix_ms, out.mutable_create_time());
   out.set_created(created);
   return out;
+}
+
+absl::StatusOr<v1::Density> Backend::CreateDensityFromFile(const RequestContext& ctx, const std::string& text) {
+  absl::StatusOr<DensityModel> model = ParseDensityJson(text);
+  if (!model.ok()) return model.status();
+  v1::CreateDensityRequest request;
+  *request.mutable_density() = DensityToProto(*model);
+  return CreateDensity(ctx, request);
 }
 
 absl::StatusOr<v1::Density> Backend::GetDensity(const RequestContext& ctx, const std::string& id) {

@@ -481,12 +481,8 @@ class DensitiesService final : public v1::Densities::CallbackService {
   grpc::ServerReadReactor<v1::UploadChunk>* UploadDensity(grpc::CallbackServerContext* ctx, v1::Density* resp) override {
     return new UploadReactor<v1::Density>(
         env_, ctx, resp, "UploadDensity",
-        [this](const RequestContext& rc, const std::string& body, bool) -> absl::StatusOr<v1::Density> {
-          absl::StatusOr<DensityModel> model = ParseDensityJson(body);
-          if (!model.ok()) return model.status();
-          v1::CreateDensityRequest request;
-          *request.mutable_density() = DensityToProto(*model);
-          return env_.backend.CreateDensity(rc, request);
+        [this](const RequestContext& rc, const std::string& body, bool) {
+          return env_.backend.CreateDensityFromFile(rc, body);
         });
   }
   grpc::ServerUnaryReactor* GetDensity(grpc::CallbackServerContext* ctx, const v1::GetDensityRequest* req,

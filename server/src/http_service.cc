@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <condition_variable>
-#include <regex>
 
 #include <google/protobuf/util/json_util.h>
 #include <httplib.h>
@@ -205,15 +204,10 @@ void HttpService::Impl::Routes() {
   }));
   server.Post("/v1/densities", Json("CreateDensity", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     // The body is a CreateDensityRequest, or a density file as `covplan plan --density` reads it.
-    v1::CreateDensityRequest request;
     nlohmann::json j = nlohmann::json::parse(req.body, nullptr, false);
-    if (j.is_object() && j.contains("type")) {
-      absl::StatusOr<DensityModel> model = ParseDensityJson(req.body);
-      if (!model.ok()) return model.status();
-      *request.mutable_density() = DensityToProto(*model);
-    } else if (absl::Status s = ParseJson(req.body, &request); !s.ok()) {
-      return s;
-    }
+    if (j.is_object() && j.contains("type")) return Reply(backend.CreateDensityFromFile(rc, req.body));
+    v1::CreateDensityRequest request;
+    if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
     return Reply(backend.CreateDensity(rc, request));
   }));
   server.Get("/v1/densities", Json("ListDensities", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {

@@ -49,6 +49,8 @@ class Backend {
   absl::StatusOr<v1::MapPointsResponse> MapPoints(const RequestContext& ctx, const v1::MapPointsRequest& request);
 
   absl::StatusOr<v1::Density> CreateDensity(const RequestContext& ctx, const v1::CreateDensityRequest& request);
+  // The same from a density file's text, as `covplan plan --density` reads it.
+  absl::StatusOr<v1::Density> CreateDensityFromFile(const RequestContext& ctx, const std::string& text);
   absl::StatusOr<v1::Density> GetDensity(const RequestContext& ctx, const std::string& id);
   absl::StatusOr<v1::ListDensitiesResponse> ListDensities(const RequestContext& ctx, const v1::ListRequest& request);
   absl::Status DeleteDensity(const RequestContext& ctx, const std::string& id);
@@ -61,6 +63,7 @@ class Backend {
     Region region;
     std::shared_ptr<const AnnulusMap> map;
     std::string key;  // MapKey
+    int vertices = 0;  // the mesh size asked for (the default resolved)
     bool cache_hit = false;
   };
   absl::StatusOr<RegionMap> LoadMap(const RequestContext& ctx, const std::string& region_id, int target_vertices,

@@ -16,7 +16,6 @@
 namespace covplan {
 
 grpc::Status ToGrpcStatus(const absl::Status& status);
-absl::Status FromGrpcStatus(const grpc::Status& status);
 int HttpStatusFor(absl::StatusCode code);
 // The canonical upper-case name ("INVALID_ARGUMENT").
 std::string StatusCodeName(absl::StatusCode code);

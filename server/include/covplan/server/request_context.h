@@ -2,7 +2,7 @@
 // an id for the logs and the reply, the tenant (empty until API keys arrive), the deadline and a
 // way to ask whether the caller has gone.
 //
-//   RequestContext ctx = RequestContext::Make("req-1");
+//   RequestContext ctx("req-1");
 //   if (ctx.Expired()) return absl::DeadlineExceededError("...");
 #ifndef COVPLAN_SERVER_REQUEST_CONTEXT_H_
 #define COVPLAN_SERVER_REQUEST_CONTEXT_H_
@@ -10,11 +10,15 @@
 #include <chrono>
 #include <functional>
 #include <string>
+#include <utility>
 
 namespace covplan {
 
 struct RequestContext {
   using Clock = std::chrono::system_clock;
+  RequestContext() = default;
+  explicit RequestContext(std::string id) : request_id(std::move(id)) {}
+
   std::string request_id;
   std::string tenant;                            // "" = the default tenant
   Clock::time_point deadline = Clock::time_point::max();

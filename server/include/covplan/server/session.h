@@ -82,7 +82,7 @@ class Session {
     std::string id;
     bool active = true;
     bool driven = false;  // has reported at least once
-    std::chrono::steady_clock::time_point last_report;
+    std::chrono::steady_clock::time_point last_report{};
     Eigen::Vector2d reported = Eigen::Vector2d::Zero();  // world
   };
   struct Plan;  // LiveCoverage and the model it runs on
