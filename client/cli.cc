@@ -38,6 +38,18 @@ nlohmann::json DistortionJson(const DistortionStats& d) {
   return {{"mean", d.mean}, {"p95", d.p95}, {"max", d.max}, {"flipped", d.flipped}};
 }
 
+nlohmann::json NarrowPartsJson(const AnnulusMap& map) {
+  nlohmann::json parts = nlohmann::json::array();
+  for (const NarrowPart& p : map.narrow_parts()) {
+    parts.push_back({{"location", {p.location.x(), p.location.y()}},
+                     {"ring", p.ring == kOuter ? "fence" : "obstacle"},
+                     {"width", p.width},
+                     {"depth", p.depth},
+                     {"triangles", p.triangles}});
+  }
+  return parts;
+}
+
 nlohmann::json MapSummaryJson(const std::string& input, const AnnulusMap& map) {
   const MapStats& s = map.stats();
   nlohmann::json stages = nlohmann::json::object();
@@ -57,6 +69,7 @@ nlohmann::json MapSummaryJson(const std::string& input, const AnnulusMap& map) {
       {"beltrami_p95", s.distortion.p95},
       {"beltrami_max", s.distortion.max},
       {"before_correction", DistortionJson(s.before_correction)},
+      {"narrow_parts", NarrowPartsJson(map)},
       {"seconds", s.seconds},
       {"stages", stages},
   };
@@ -77,6 +90,11 @@ void PrintMapSummary(std::ostream& out, const std::string& input, const AnnulusM
   std::snprintf(line, sizeof line, "distortion  |mu| mean %.3g, p95 %.3g, max %.3g; flipped triangles %d\n",
                 s.distortion.mean, s.distortion.p95, s.distortion.max, s.distortion.flipped);
   out << line;
+  for (const NarrowPart& p : map.narrow_parts()) {
+    std::snprintf(line, sizeof line, "narrow part of the %s at (%.2f, %.2f): %.2f m wide, %.2f m deep, swept lengthwise\n",
+                  p.ring == kOuter ? "fence" : "obstacle", p.location.x(), p.location.y(), p.width, p.depth);
+    out << line;
+  }
   std::snprintf(line, sizeof line, "time        %.3f s:", s.seconds);
   out << line;
   for (const auto& [name, seconds] : s.stages) {
@@ -155,12 +173,17 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   plan->add_option("--density", plan_args.density, "Density JSON file (default uniform)");
   plan->add_option("--strategy", plan_args.strategy, "sectorial, sectorial-cbf, voronoi-mapped or voronoi")
       ->capture_default_str();
-  plan->add_option("--k-star", po.k_star, "Rotations tried by the search (K*)")->capture_default_str();
-  plan->add_option("--t-eps", po.t_eps, "Time per rotation (T_eps)")->capture_default_str();
+  plan->add_option("--search", plan_args.search, "computed (balanced partitions computed) or literal (the paper's)")
+      ->capture_default_str();
+  plan->add_option("--k-star", po.k_star, "Samples (computed) or rotations (literal) of the search (K*)")
+      ->capture_default_str();
+  plan->add_option("--t-eps", po.t_eps, "Time per rotation of the literal search (T_eps)")->capture_default_str();
   plan->add_option("--k-psi", po.k_psi, "Bar gain")->capture_default_str();
   plan->add_option("--k-p", po.k_p, "Agent gain")->capture_default_str();
-  plan->add_option("--dt", po.dt, "Time step (default 0.05, less where the density needs it)");
+  plan->add_option("--dt", po.dt, "Time step (default 0.05; steps are implicit, any is stable)");
   plan->add_option("--max-time", po.max_time, "Longest final run (default K* x T_eps)");
+  plan->add_option("--max-speed", po.max_speed, "Fastest an agent moves, metres per time unit (0: no limit)")
+      ->capture_default_str();
   plan->add_option("--start", plan_args.start, "JSON file with the agents' start positions [[x, y], ...]");
   plan->add_option("--vertices", plan_args.vertices, "Target mesh vertex count (GeoJSON input)")
       ->check(CLI::Range(16, 20000000));

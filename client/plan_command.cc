@@ -51,7 +51,8 @@ void PrintPlanSummary(std::ostream& out, const PlanArgs& args, const CoveragePla
   std::snprintf(line, sizeof line, "plan        %s, %d agents, strategy %s\n", args.region.c_str(),
                 plan.agents, StrategyName(plan.strategy));
   out << line;
-  std::snprintf(line, sizeof line, "workload    total %.6g, imbalance %.3g\n", plan.total_mass, plan.imbalance);
+  std::snprintf(line, sizeof line, "workload    total %.6g, imbalance %.3g%s\n", plan.total_mass, plan.imbalance,
+                plan.balanced ? "" : " (NOT balanced to the tolerance)");
   out << line;
   std::snprintf(line, sizeof line, "cost        world %.6g m^2 (mean squared path distance)", plan.cost_world);
   out << line;
@@ -61,7 +62,8 @@ void PrintPlanSummary(std::ostream& out, const PlanArgs& args, const CoveragePla
   }
   out << "\n";
   if (plan.k_best) {
-    std::snprintf(line, sizeof line, "search      best rotation k = %d of %zu\n", *plan.k_best, plan.search.size());
+    std::snprintf(line, sizeof line, "search      %s: best of %zu partitions measured, record %d\n",
+                  SearchModeName(plan.search_mode), plan.search.size(), *plan.k_best);
     out << line;
   }
   if (plan.converged_at) {
@@ -79,6 +81,11 @@ void PrintPlanSummary(std::ostream& out, const PlanArgs& args, const CoveragePla
   out << line;
 }
 
+
+void WarnIfMissed(std::ostream& err, const CoveragePlan& plan) {
+  if (!plan.balanced) err << "covplan: warning: not balanced: imbalance " << plan.imbalance << " is above the tolerance\n";
+  if (!plan.converged_at) err << "covplan: warning: the fleet had not settled when the run ended (--max-time)\n";
+}
 
 absl::StatusOr<Eigen::MatrixX2d> ParseStartJson(const std::string& text) {
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
@@ -107,10 +114,13 @@ nlohmann::json PlanJson(const CoveragePlan& plan) {
   }
   return {
       {"strategy", StrategyName(plan.strategy)},
+      {"search_mode", SearchModeName(plan.search_mode)},
       {"agents", plan.agents},
       {"total_mass", plan.total_mass},
+      {"mass_error", plan.mass_error},
       {"workloads", Vector(plan.workloads)},
       {"imbalance", plan.imbalance},
+      {"balanced", plan.balanced},
       {"cost_world", plan.cost_world},
       {"cost_mapped", plan.cost_mapped ? nlohmann::json(*plan.cost_mapped) : nlohmann::json(nullptr)},
       {"bars", bars},
@@ -133,6 +143,9 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   absl::StatusOr<Strategy> strategy = ParseStrategy(args.strategy);
   if (!strategy.ok()) return Fail(err, AsFlagError(strategy.status(), args));
   options.strategy = *strategy;
+  absl::StatusOr<SearchMode> search = ParseSearchMode(args.search);
+  if (!search.ok()) return Fail(err, AsFlagError(search.status(), args));
+  options.search = *search;
   DensityModel model = UniformDensity{};
   if (!args.density.empty()) {
     absl::StatusOr<std::string> text = ReadFile(args.density);
@@ -159,7 +172,12 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   auto shared = std::make_shared<const AnnulusMap>(std::move(*map));
   absl::StatusOr<CoverageModel> coverage =
       input->is_mesh ? CoverageModel::Create(shared, *density) : CoverageModel::Create(shared, input->region, *density);
-  if (!coverage.ok()) return Fail(err, Prefixed(coverage.status(), args.density.empty() ? "" : args.density + ": "));
+  if (!coverage.ok()) {
+    // A problem of the region names the region's file; one of the density, the density's.
+    const bool of_density = coverage.status().message().rfind("density", 0) == 0;
+    const std::string& file = of_density ? args.density : args.region;
+    return Fail(err, Prefixed(coverage.status(), file.empty() ? "" : file + ": "));
+  }
   ProgressBar bar(err, args.quiet);
   options.progress = [&bar](std::string_view stage, double fraction) { bar.Update(stage, fraction); };
   absl::StatusOr<CoveragePlan> plan = PlanCoverage(*coverage, options);
@@ -171,6 +189,7 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   } else {
     PrintPlanSummary(out, args, *plan);
   }
+  WarnIfMissed(err, *plan);
   return 0;
 }
 

@@ -19,12 +19,16 @@ struct PlanArgs {
   std::string region;
   std::string density;  // JSON file; empty: uniform
   std::string strategy = "sectorial";
+  std::string search = "computed";
   std::string start;    // JSON file with [[x, y], ...]; empty: the default depot
   int vertices = 20000;
   bool json = false;
   bool quiet = false;  // no progress bar
   PlanOptions options;
 };
+
+// A plan that missed its targets says so on stderr, one line each: not balanced, not settled.
+void WarnIfMissed(std::ostream& err, const CoveragePlan& plan);
 
 // Reads `--start`: a JSON array of [x, y] world positions. Errors name "start[i]".
 absl::StatusOr<Eigen::MatrixX2d> ParseStartJson(const std::string& text);

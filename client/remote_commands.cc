@@ -364,6 +364,8 @@ int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostre
   p->set_k_p(o.k_p);
   if (o.dt != defaults.dt) p->set_dt(o.dt);
   if (o.max_time != defaults.max_time) p->set_max_time(o.max_time);
+  if (o.max_speed != defaults.max_speed) p->set_max_speed(o.max_speed);
+  if (args.search != "computed") p->set_search(args.search);
   Remote remote(context);
   auto ctx = remote.Context();
   auto reader = remote.plans->StreamPlan(ctx.get(), request);
@@ -382,6 +384,7 @@ int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostre
   } else {
     PrintPlanSummary(out, args, local);
   }
+  WarnIfMissed(err, local);
   return kExitOk;
 }
 

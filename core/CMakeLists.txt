@@ -11,7 +11,7 @@ endfunction()
 
 covplan_module(geometry
   SOURCES src/geometry/region.cc src/geometry/geojson.cc src/geometry/similarity.cc
-          src/geometry/polygon_paths.cc
+          src/geometry/polygon_paths.cc src/geometry/visibility.cc
   PUBLIC Eigen3::Eigen absl::status absl::statusor
   PRIVATE nlohmann_json::nlohmann_json CGAL::CGAL)
 
@@ -27,18 +27,22 @@ covplan_module(linalg
 
 covplan_module(conformal
   SOURCES src/conformal/cotan_laplacian.cc src/conformal/beltrami.cc src/conformal/annulus_map.cc
-          src/conformal/map_io.cc
+          src/conformal/map_io.cc src/conformal/narrow_parts.cc
   PUBLIC covplan::mesh covplan::geometry covplan::linalg Eigen3::Eigen absl::status absl::statusor
   PRIVATE Threads::Threads)
 
 covplan_module(density
-  SOURCES src/density/density.cc
+  SOURCES src/density/density.cc src/density/mass_elements.cc
   PUBLIC covplan::mesh Eigen3::Eigen absl::status absl::statusor
   PRIVATE nlohmann_json::nlohmann_json)
 
 covplan_module(coverage
-  SOURCES src/coverage/length_metric.cc src/coverage/pushed_mass.cc src/coverage/sector_dynamics.cc
-          src/coverage/lloyd_dynamics.cc src/coverage/planner.cc
-          src/coverage/live_coverage.cc
+  SOURCES src/coverage/length_metric.cc src/coverage/pushed_mass.cc src/coverage/sector_quadrature.cc
+          src/coverage/sector_cost.cc src/coverage/bar_dynamics.cc src/coverage/balanced_partition.cc
+          src/coverage/sector_dynamics.cc src/coverage/fleet_start.cc src/coverage/lloyd_dynamics.cc
+          src/coverage/bar_preimage.cc src/coverage/coverage_model.cc src/coverage/coverage_cost.cc
+          src/coverage/plan_setup.cc src/coverage/path_recorder.cc src/coverage/computed_search.cc
+          src/coverage/literal_search.cc src/coverage/sectorial_plan.cc src/coverage/voronoi_plan.cc
+          src/coverage/planner.cc src/coverage/live_coverage.cc
   PUBLIC covplan::conformal covplan::density covplan::geometry covplan::mesh Eigen3::Eigen
          absl::status absl::statusor)

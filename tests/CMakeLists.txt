@@ -1,8 +1,8 @@
 include(GoogleTest)
 
-add_library(covplan_testing STATIC testing/regions.cc testing/maps.cc)
+add_library(covplan_testing STATIC testing/regions.cc testing/maps.cc testing/world_integration.cc)
 target_include_directories(covplan_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(covplan_testing PUBLIC covplan::conformal covplan::density GTest::gtest)
+target_link_libraries(covplan_testing PUBLIC covplan::conformal covplan::density covplan::coverage GTest::gtest)
 target_compile_definitions(covplan_testing PUBLIC
   COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   COVPLAN_SHARED_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/../shared/reference")
@@ -15,17 +15,20 @@ function(covplan_test name)
 endfunction()
 
 covplan_test(geometry_test SOURCES core/geometry/region_test.cc core/geometry/geojson_test.cc
-                                   core/geometry/similarity_test.cc core/geometry/polygon_paths_test.cc)
+                                   core/geometry/similarity_test.cc core/geometry/polygon_paths_test.cc
+                                   core/geometry/visibility_test.cc)
 covplan_test(mesh_test SOURCES core/mesh/tri_mesh_test.cc core/mesh/mesh_io_test.cc
                                core/mesh/mesher_test.cc core/mesh/point_locator_test.cc)
 covplan_test(linalg_test SOURCES core/linalg/sparse_cholesky_test.cc)
 covplan_test(conformal_test SOURCES core/conformal/annulus_map_test.cc
                                     core/conformal/modulus_test.cc core/conformal/beltrami_test.cc
-                                    core/conformal/map_io_test.cc
+                                    core/conformal/map_io_test.cc core/conformal/narrow_parts_test.cc
                     LIBS nlohmann_json::nlohmann_json)
-covplan_test(density_test SOURCES core/density/density_test.cc)
+covplan_test(density_test SOURCES core/density/density_test.cc core/density/mass_elements_test.cc)
 covplan_test(coverage_test SOURCES core/coverage/length_metric_test.cc core/coverage/pushed_mass_test.cc
-                                   core/coverage/sector_dynamics_test.cc core/coverage/planner_test.cc
+                                   core/coverage/bar_dynamics_test.cc core/coverage/balanced_partition_test.cc
+                                   core/coverage/sector_cost_test.cc core/coverage/sector_dynamics_test.cc
+                                   core/coverage/planner_test.cc
                   LIBS covplan::coverage)
 covplan_test(cli_test SOURCES client/cli_test.cc LIBS covplan_cli nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covplan>")

@@ -170,6 +170,12 @@ absl::StatusOr<PlanOptions> PlanOptionsFromProto(const std::string& strategy, co
   if (p.has_imbalance_tolerance()) o.imbalance_tolerance = p.imbalance_tolerance();
   if (p.has_speed_tolerance()) o.speed_tolerance = p.speed_tolerance();
   if (p.has_barrier_rate()) o.barrier_rate = p.barrier_rate();
+  if (p.has_search()) {
+    absl::StatusOr<SearchMode> m = ParseSearchMode(p.search());
+    if (!m.ok()) return absl::InvalidArgumentError(absl::StrCat("parameters.", m.status().message()));
+    o.search = *m;
+  }
+  if (p.has_max_speed()) o.max_speed = p.max_speed();
   return o;
 }
 
@@ -228,6 +234,9 @@ v1::Plan PlanToProto(const CoveragePlan& plan) {
   out.set_dt(plan.dt);
   out.set_steps(plan.steps);
   out.set_seconds(plan.seconds);
+  out.set_search_mode(SearchModeName(plan.search_mode));
+  out.set_balanced(plan.balanced);
+  out.set_mass_error(plan.mass_error);
   return out;
 }
 
@@ -254,6 +263,9 @@ CoveragePlan PlanFromProto(const v1::Plan& in) {
   plan.dt = in.dt();
   plan.steps = in.steps();
   plan.seconds = in.seconds();
+  plan.search_mode = ParseSearchMode(in.search_mode()).value_or(SearchMode::kComputed);
+  plan.balanced = in.balanced();
+  plan.mass_error = in.mass_error();
   return plan;
 }
 
@@ -285,6 +297,14 @@ v1::MapSummary MapSummaryToProto(const std::string& region_id, int target_vertic
     stage->set_seconds(seconds);
   }
   out.set_target_vertices(target_vertices);
+  for (const NarrowPart& p : map.narrow_parts()) {
+    v1::NarrowPart* part = out.add_narrow_parts();
+    *part->mutable_location() = ToPoint(p.location);
+    part->set_ring(p.ring == kOuter ? "fence" : "obstacle");
+    part->set_width(p.width);
+    part->set_depth(p.depth);
+    part->set_triangles(p.triangles);
+  }
   return out;
 }
 

@@ -8,6 +8,7 @@
 #include <google/protobuf/util/json_util.h>
 
 #include "absl/strings/str_cat.h"
+#include "covplan/coverage/fleet_start.h"
 #include "covplan/coverage/length_metric.h"
 #include "covplan/coverage/live_coverage.h"
 #include "covplan/server/convert.h"

@@ -129,7 +129,8 @@ TEST(CliPlan, PrintsTheJsonContract) {
                           "--k-star", "6", "--json"});
   ASSERT_EQ(run.code, kExitOk) << run.err;
   const nlohmann::json j = nlohmann::json::parse(run.out);
-  for (const char* key : {"strategy", "agents", "workloads", "imbalance", "cost_world", "cost_mapped", "bars",
+  for (const char* key : {"strategy", "search_mode", "balanced", "mass_error", "agents", "workloads", "imbalance",
+                          "cost_world", "cost_mapped", "bars",
                           "centroids", "positions", "paths", "path_lengths", "collisions", "converged_at",
                           "k_best", "seconds", "search", "dt", "total_mass"}) {
     EXPECT_TRUE(j.contains(key)) << key;
@@ -142,12 +143,15 @@ TEST(CliPlan, PrintsTheJsonContract) {
   EXPECT_GE(j["bars"][0]["polyline"].size(), 2u);
   EXPECT_EQ(j["positions"].size(), 3u);
   EXPECT_EQ(j["paths"].size(), 3u);
-  EXPECT_EQ(j["search"].size(), 6u);
+  EXPECT_GT(j["search"].size(), 6u);  // 6 samples, then the refinement
   EXPECT_EQ(j["collisions"], 0);
-  EXPECT_LT(j["imbalance"].get<double>(), 1e-4);
+  EXPECT_LT(j["imbalance"].get<double>(), 1e-12);
+  EXPECT_EQ(j["balanced"], true);
+  EXPECT_EQ(j["search_mode"], "computed");
   EXPECT_TRUE(j["converged_at"].is_number());
   EXPECT_GE(j["k_best"].get<int>(), 1);
-  EXPECT_LE(j["k_best"].get<int>(), 6);
+  EXPECT_LE(j["k_best"].get<int>(), static_cast<int>(j["search"].size()));
+  EXPECT_EQ(j["search"][j["k_best"].get<int>() - 1]["cost_world"], j["cost_world"]);
   double sum = 0;
   for (const auto& w : j["workloads"]) sum += w.get<double>();
   EXPECT_NEAR(sum, j["total_mass"].get<double>(), 1e-9 * sum);
@@ -187,7 +191,8 @@ TEST(CliPlan, BadInputExitsWithTwoAndNamesTheField) {
       {{"--agents", "0"}, "--agents"},
       {{"--agents", "2", "--strategy", "lloyd"}, "--strategy: unknown strategy \"lloyd\""},
       {{"--agents", "2", "--k-star", "0"}, "--k-star: must be 1 to 3600, got 0"},
-      {{"--agents", "2", "--dt", "5"}, "--dt: 5 is above the stability limit"},
+      {{"--agents", "2", "--search", "fast"}, "--search: unknown search \"fast\""},
+      {{"--agents", "2", "--max-speed", "-1"}, "--max-speed: must be 0 (no limit) or a positive number"},
       {{"--agents", "2", "--t-eps", "-1"}, "--t-eps: must be a positive number"},
       {{"--agents", "2", "--density", bad_density}, bad_density + ": density.components[0].covariance: is not positive definite"},
       {{"--agents", "2", "--density", "/nonexistent.json"}, "/nonexistent.json"},

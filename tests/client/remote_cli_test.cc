@@ -180,7 +180,8 @@ std::string StderrOf(const std::vector<std::string>& args, bool terminal);
 
 TEST_F(RemoteCliTest, RemoteMapAndPlanShowTheServersProgressOnATerminal) {
   const std::vector<std::string> plan = {COVPLAN_CLI_PATH, "--server", server_->grpc_address(), "plan",
-                                         Example("yard.geojson"), "--agents", "3", "--k-star", "3", "--t-eps", "3"};
+                                         Example("yard.geojson"), "--agents", "3", "--k-star", "3", "--t-eps", "3",
+                                         "--max-time", "300"};
   const std::string shown = StderrOf(plan, true);
   EXPECT_NE(shown.find("search"), std::string::npos) << shown;
   EXPECT_NE(shown.find("100%"), std::string::npos) << shown;
@@ -268,7 +269,8 @@ TEST(CliProgressTest, ABarOnATerminalAndNothingOtherwise) {
 
   // The plan search reports its rotations.
   const std::vector<std::string> plan = {COVPLAN_CLI_PATH, "plan", std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson",
-                                         "--agents", "3", "--vertices", "3000", "--k-star", "4", "--t-eps", "3"};
+                                         "--agents", "3", "--vertices", "3000", "--k-star", "4", "--t-eps", "3",
+                                         "--max-time", "300"};
   const std::string searching = StderrOf(plan, true);
   EXPECT_NE(searching.find("search"), std::string::npos) << searching;
   EXPECT_NE(searching.find("100%"), std::string::npos) << searching;

@@ -234,11 +234,14 @@ TEST_F(GrpcApiTest, StreamedPlanReportsTheBuildAndTheSearchThenThePlan) {
   }
   grpc::Status s = reader->Finish();
   ASSERT_TRUE(s.ok()) << s.error_message();
-  EXPECT_EQ(std::count(stages.begin(), stages.end(), "search"), 3);  // one per rotation
+  EXPECT_GE(std::count(stages.begin(), stages.end(), "search"), 3);  // one per sample at least
   EXPECT_GT(stages.size(), 4u);                                       // the map build's stages first
   EXPECT_EQ(stages.back(), "done");
   EXPECT_EQ(plan.workloads_size(), 3);
-  EXPECT_EQ(plan.search_size(), 3);
+  EXPECT_GT(plan.search_size(), 3);  // 3 samples, then the refinement
+  EXPECT_EQ(plan.search_mode(), "computed");
+  EXPECT_TRUE(plan.balanced());
+  EXPECT_EQ(plan.search(plan.k_best() - 1).cost_world(), plan.cost_world());
 }
 
 TEST_F(GrpcApiTest, DeadlineCancelsAMapBuild) {

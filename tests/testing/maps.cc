@@ -2,6 +2,7 @@
 
 #include <stdexcept>
 
+#include "covplan/mesh/mesh_io.h"
 #include "testing/regions.h"
 
 namespace covplan::testing {
@@ -42,6 +43,24 @@ std::string YardMixtureJson() {
   return R"({"type": "gaussian_mixture", "floor": 0.1, "components": [
       {"weight": 4000, "mean": [20, 55], "covariance": [[90, 20], [20, 60]]},
       {"weight": 2500, "mean": [100, 15], "covariance": [[50, 0], [0, 120]]}]})";
+}
+
+std::string CaseStudyDensityJson() {
+  absl::StatusOr<std::string> text = ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study_density.json");
+  if (!text.ok()) throw std::runtime_error("examples/case_study_density.json missing");
+  return *text;
+}
+
+std::shared_ptr<const AnnulusMap> CaseStudyMap() {
+  static const std::shared_ptr<const AnnulusMap> map = MustMap(CaseStudy(), 20000);
+  return map;
+}
+
+std::shared_ptr<const CoverageModel> MustModel(std::shared_ptr<const AnnulusMap> map, const Region& region,
+                                               const std::string& density_json) {
+  absl::StatusOr<CoverageModel> model = CoverageModel::Create(std::move(map), region, MustDensity(density_json));
+  if (!model.ok()) throw std::runtime_error(std::string(model.status().message()));
+  return std::make_shared<const CoverageModel>(std::move(*model));
 }
 
 }  // namespace covplan::testing

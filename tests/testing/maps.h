@@ -7,6 +7,7 @@
 #include <string>
 
 #include "covplan/conformal/annulus_map.h"
+#include "covplan/coverage/coverage_model.h"
 #include "covplan/density/density.h"
 #include "covplan/geometry/region.h"
 #include "covplan/mesh/tri_mesh.h"
@@ -24,6 +25,13 @@ std::shared_ptr<const AnnulusMap> ConcentricMap();
 std::shared_ptr<const AnnulusMap> YardMap();
 // A two-bump Gaussian mixture over the yard, with a floor.
 std::string YardMixtureJson();
+// examples/case_study_density.json.
+std::string CaseStudyDensityJson();
+// The case study mapped at 20,000 vertices (as the README's tables).
+std::shared_ptr<const AnnulusMap> CaseStudyMap();
+
+std::shared_ptr<const CoverageModel> MustModel(std::shared_ptr<const AnnulusMap> map, const Region& region,
+                                               const std::string& density_json);
 
 }  // namespace covplan::testing
 

@@ -71,6 +71,36 @@ Region Yard() {
   return *region;
 }
 
+Region CaseStudy() {
+  absl::StatusOr<std::string> text = ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study.geojson");
+  if (!text.ok()) throw std::runtime_error("examples/case_study.geojson missing");
+  absl::StatusOr<Region> region = ParseGeoJsonRegion(*text);
+  if (!region.ok()) throw std::runtime_error(std::string(region.status().message()));
+  return *region;
+}
+
+namespace {
+
+Region Placed(const std::vector<Points>& rings, double angle, const Eigen::Vector2d& shift) {
+  return Transformed(MustRegion(rings), angle, 1.0, shift);
+}
+
+}  // namespace
+
+Region DrivewaySite(double width, double ratio, double angle, const Eigen::Vector2d& shift) {
+  const double depth = width * ratio, x0 = 50 - width / 2, x1 = 50 + width / 2;
+  return Placed({{{0, 0}, {x0, 0}, {x0, -depth}, {x1, -depth}, {x1, 0}, {100, 0}, {100, 60}, {0, 60}},
+                 {{35, 20}, {65, 20}, {65, 40}, {35, 40}}},
+                angle, shift);
+}
+
+Region CourtyardSite(double width, double ratio, double angle, const Eigen::Vector2d& shift) {
+  const double top = 14 + width * ratio, x0 = 50 - width / 2, x1 = 50 + width / 2;
+  return Placed({{{0, 0}, {100, 0}, {100, top + 20}, {0, top + 20}},
+                 {{30, 10}, {70, 10}, {70, top}, {x1, top}, {x1, 14}, {x0, 14}, {x0, top}, {30, top}}},
+                angle, shift);
+}
+
 std::vector<std::pair<std::string, Region>> Corpus() {
   std::vector<std::pair<std::string, Region>> corpus;
   corpus.emplace_back("yard", Yard());

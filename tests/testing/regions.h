@@ -35,6 +35,16 @@ TriMesh StructuredAnnulus(double R, double r, int rings, int sectors);
 // The example region shipped in examples/yard.geojson.
 Region Yard();
 
+// The case study of examples/case_study.geojson (100 m x 60 m, two notches, a serpentine block).
+Region CaseStudy();
+
+// Real-site shapes with a narrow part: a yard of 100 m x 60 m around a 30 m x 20 m building with a
+// driveway `width` metres wide and `ratio` times as deep leaving the fence's bottom side; and a
+// U-shaped building whose courtyard, `width` wide and `ratio` times as deep, opens upwards. The
+// whole site turned by `angle` and moved by `shift` (metres).
+Region DrivewaySite(double width, double ratio, double angle = 0, const Eigen::Vector2d& shift = {0, 0});
+Region CourtyardSite(double width, double ratio, double angle = 0, const Eigen::Vector2d& shift = {0, 0});
+
 // A few seeded, generated regions: non-convex outer rings, offset holes of varied shape.
 std::vector<std::pair<std::string, Region>> Corpus();
 

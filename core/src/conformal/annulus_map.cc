@@ -1,5 +1,6 @@
 #include "covplan/conformal/annulus_map.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <future>
@@ -9,6 +10,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "conformal/map_state.h"
+#include "conformal/narrow_parts.h"
 #include "covplan/conformal/cotan_laplacian.h"
 
 namespace covplan {
@@ -20,17 +22,26 @@ double SecondsSince(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
-// Records the wall time of each stage and reports progress, which may cancel the build.
+// Records the wall time of each stage (a stage run twice, as for a region with narrow parts,
+// adds up) and reports progress, which may cancel the build. Fractions are of the current range.
 class StageTimer {
  public:
   StageTimer(MapStats& stats, const MapOptions& options)
       : stats_(stats), progress_(options.progress), start_(Clock::now()), last_(start_) {}
 
+  void SetRange(double lo, double hi) { lo_ = lo, hi_ = hi; }
+
   absl::Status Finish(const std::string& stage, double fraction) {
-    stats_.stages.emplace_back(stage, SecondsSince(last_));
+    const double seconds = SecondsSince(last_);
+    auto it = std::find_if(stats_.stages.begin(), stats_.stages.end(), [&](const auto& e) { return e.first == stage; });
+    if (it == stats_.stages.end()) {
+      stats_.stages.emplace_back(stage, seconds);
+    } else {
+      it->second += seconds;
+    }
     last_ = Clock::now();
     stats_.seconds = SecondsSince(start_);
-    if (progress_ && !progress_(stage, fraction)) {
+    if (progress_ && !progress_(stage, lo_ + (hi_ - lo_) * fraction)) {
       return absl::CancelledError(absl::StrCat("map build cancelled after stage ", stage));
     }
     return absl::OkStatus();
@@ -40,6 +51,7 @@ class StageTimer {
   MapStats& stats_;
   std::function<bool(std::string_view, double)> progress_;
   Clock::time_point start_, last_;
+  double lo_ = 0, hi_ = 1;
 };
 
 // Vertex -> incident faces, in CSR form.
@@ -138,24 +150,6 @@ Eigen::Matrix<int8_t, Eigen::Dynamic, 3> CutShifts(const TriMesh& mesh, const st
   return shift;
 }
 
-// Right-hand side -K_IB g_B of the Dirichlet problem on interior vertices, for each column of
-// the boundary data g (#V x c, read at boundary vertices only).
-Eigen::MatrixXd DirichletRhs(const CotanWeights& w, const Eigen::MatrixX3i& F,
-                             const std::vector<int>& interior_index, int n_interior,
-                             const Eigen::MatrixXd& g) {
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n_interior, g.cols());
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    for (int k = 0; k < 3; ++k) {
-      const int a = F(f, (k + 1) % 3), b = F(f, (k + 2) % 3);
-      const int ia = interior_index[a], ib = interior_index[b];
-      // K_ab = -w: an interior row a gains +w g_b for each boundary neighbour b.
-      if (ia >= 0 && ib < 0) rhs.row(ia) += w(f, k) * g.row(b);
-      if (ib >= 0 && ia < 0) rhs.row(ib) += w(f, k) * g.row(a);
-    }
-  }
-  return rhs;
-}
-
 struct ConjugateResult {
   Eigen::VectorXd y;  // per vertex, right side of the cut
   double energy = 0;  // E2
@@ -232,11 +226,12 @@ absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity
 void AnnulusMap::State::BuildIndexes() {
   inner_radius = std::exp(-2 * M_PI * stats.modulus.value);
   source_locator = PointLocator(mesh.V, mesh.F);
-  annulus_locator = PointLocator(annulus, mesh.F);
+  // Only the chart's faces: a narrow part's images are slivers along its mouth's arc.
+  annulus_locator = PointLocator(annulus, mesh.F.topRows(main_faces));
   // Boundary edges of the image are chords of the circles: points of Xi between a chord and its
   // arc are snapped onto the chord's triangle. The gap is at most the largest sagitta.
   double sagitta = 0;
-  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+  for (Eigen::Index f = 0; f < main_faces; ++f) {
     for (int k = 0; k < 3; ++k) {
       const int a = mesh.F(f, k), b = mesh.F(f, (k + 1) % 3);
       if (boundary_label[a] == kInterior || boundary_label[a] != boundary_label[b]) continue;
@@ -289,30 +284,78 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Build(const TriMesh& mesh, const MapOptio
 
 namespace {
 
-absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity& frame,
-                                                  StageTimer& t,
-                                                  std::unique_ptr<AnnulusMap::State> state) {
-  MapStats& stats = state->stats;
+// x reduced to [0, 1).
+double WrapTurn(double x) { return x - std::floor(x); }
+
+// The longest shortest path (mesh edges) from `sources` to a vertex of `faces`.
+double FarthestFrom(const TriMesh& mesh, const std::vector<int>& faces, const std::vector<int>& sources) {
+  std::vector<std::vector<std::pair<int, double>>> adjacent(mesh.V.rows());
+  for (int f : faces) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = mesh.F(f, k), b = mesh.F(f, (k + 1) % 3);
+      const double d = (mesh.V.row(a) - mesh.V.row(b)).norm();
+      adjacent[a].emplace_back(b, d);
+      adjacent[b].emplace_back(a, d);
+    }
+  }
+  std::vector<double> dist(mesh.V.rows(), std::numeric_limits<double>::infinity());
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  for (int v : sources) {
+    dist[v] = 0;
+    queue.emplace(0.0, v);
+  }
+  double farthest = 0;
+  while (!queue.empty()) {
+    const auto [d, v] = queue.top();
+    queue.pop();
+    if (d > dist[v]) continue;
+    farthest = std::max(farthest, d);
+    for (const auto& [w, len] : adjacent[v]) {
+      if (d + len < dist[w]) {
+        dist[w] = d + len;
+        queue.emplace(dist[w], w);
+      }
+    }
+  }
+  return farthest;
+}
+
+// One conformal chart: the pipeline of the header on a mesh of annulus topology, in canonical
+// coordinates.
+struct Chart {
+  TriMesh mesh;  // after ear splitting
+  AnnulusTopology topology;
+  int split_triangles = 0, cut_length = 0;
+  Eigen::MatrixX2d annulus;
+  Eigen::VectorXd rect_x, rect_y;
+  Eigen::Matrix<int8_t, Eigen::Dynamic, 3> cut_shift;
+  ModulusEstimate modulus;
+  DistortionStats before_correction, distortion;
+  std::unique_ptr<SparseCholesky> harmonic;
+};
+
+absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t) {
+  Chart chart;
   absl::StatusOr<AnnulusTopology> topo = AnalyzeAnnulus(mesh);
   if (!topo.ok()) return topo.status();
-  stats.split_triangles = SplitBoundaryTriangles(mesh, *topo);
+  chart.split_triangles = SplitBoundaryTriangles(mesh, *topo);
   const int nv = static_cast<int>(mesh.V.rows());
-  stats.vertices = nv;
-  stats.triangles = static_cast<int>(mesh.F.rows());
   if (absl::Status s = t.Finish("topology", 0.35); !s.ok()) return s;
 
   const VertexFaces vf(mesh.F, nv);
   const std::vector<int> path = ShortestCut(mesh, topo->boundary_label, vf);
   if (path.size() < 2) return absl::InternalError("no path from the obstacle to the outer boundary");
-  stats.cut_length = static_cast<int>(path.size()) - 1;
-  state->cut_shift = CutShifts(mesh, path, vf);
+  chart.cut_length = static_cast<int>(path.size()) - 1;
+  chart.cut_shift = CutShifts(mesh, path, vf);
   if (absl::Status s = t.Finish("cut", 0.4); !s.ok()) return s;
 
   const CotanWeights w = ComputeCotanWeights(mesh.V, mesh.F);
   const Eigen::SparseMatrix<double> K = StiffnessMatrix(w, mesh.F, nv);
   std::vector<char> interior(nv);
   for (int v = 0; v < nv; ++v) interior[v] = topo->boundary_label[v] == kInterior;
-  const Eigen::SparseMatrix<double> K_ii = Restrict(K, interior, state->interior_index);
+  std::vector<int> interior_index;
+  const Eigen::SparseMatrix<double> K_ii = Restrict(K, interior, interior_index);
   const int n_interior = static_cast<int>(K_ii.rows());
   if (absl::Status s = t.Finish("assemble", 0.45); !s.ok()) return s;
 
@@ -321,60 +364,249 @@ absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity
   // BLAS threads per factorisation on two cores).
   const ScopedBlasThreads single_threaded_blas(1);
   std::future<ConjugateResult> conjugate = std::async(std::launch::async, [&] {
-    return SolveConjugate(K, w, mesh.F, state->cut_shift, path.front());
+    return SolveConjugate(K, w, mesh.F, chart.cut_shift, path.front());
   });
   absl::StatusOr<SparseCholesky> chol = SparseCholesky::Factorize(K_ii);
   Eigen::VectorXd u = Eigen::VectorXd::Zero(nv);
   if (chol.ok()) {
     Eigen::MatrixXd g(nv, 1);
     for (int v = 0; v < nv; ++v) g(v, 0) = topo->boundary_label[v] == kOuter ? 1.0 : 0.0;
-    const Eigen::VectorXd u_i = chol->Solve(DirichletRhs(w, mesh.F, state->interior_index, n_interior, g));
-    for (int v = 0; v < nv; ++v) {
-      u[v] = state->interior_index[v] >= 0 ? u_i[state->interior_index[v]] : g(v, 0);
-    }
+    const Eigen::VectorXd u_i = chol->Solve(DirichletRhs(w, mesh.F, interior_index, n_interior, g));
+    for (int v = 0; v < nv; ++v) u[v] = interior_index[v] >= 0 ? u_i[interior_index[v]] : g(v, 0);
   }
   ConjugateResult conj = conjugate.get();
   if (!chol.ok()) return absl::InternalError(absl::StrCat("harmonic solve: ", chol.status().message()));
   if (!conj.status.ok()) return absl::InternalError(absl::StrCat("conjugate solve: ", conj.status.message()));
   const double e1 = DirichletEnergy(w, mesh.F, u);
-  stats.modulus.lower = 1.0 / e1;
-  stats.modulus.upper = conj.energy;
-  stats.modulus.value = std::sqrt(stats.modulus.lower * stats.modulus.upper);
-  const double L = stats.modulus.value;
+  chart.modulus.lower = 1.0 / e1;
+  chart.modulus.upper = conj.energy;
+  chart.modulus.value = std::sqrt(chart.modulus.lower * chart.modulus.upper);
+  const double L = chart.modulus.value;
   if (absl::Status s = t.Finish("harmonic_and_conjugate", 0.8); !s.ok()) return s;
 
   // theta*: x in [0, L*]; the cut's obstacle end p0 at y = 1 on the right side, 0 on the left.
-  state->rect_x = L * u;
-  state->rect_y = conj.y.array() + (1.0 - conj.y[path.front()]);
-  const Eigen::MatrixX2d rolled = RollIntoAnnulus(state->rect_x, state->rect_y, L);
+  chart.rect_x = L * u;
+  chart.rect_y = conj.y.array() + (1.0 - conj.y[path.front()]);
+  const Eigen::MatrixX2d rolled = RollIntoAnnulus(chart.rect_x, chart.rect_y, L);
   if (!(TotalSignedArea(rolled, mesh.F) > 0)) {
     return absl::InternalError("annulus image has the wrong orientation");
   }
-  stats.before_correction = SummarizeDistortion(mesh.V, rolled, mesh.F);
+  chart.before_correction = SummarizeDistortion(mesh.V, rolled, mesh.F);
 
   // varpi: boundary circles held, interior by the cotangent Laplace equation (see header).
   Eigen::MatrixX2d corrected = rolled;
   if (n_interior > 0) {
-    const Eigen::MatrixXd W_i = chol->Solve(DirichletRhs(w, mesh.F, state->interior_index, n_interior, rolled));
+    const Eigen::MatrixXd W_i = chol->Solve(DirichletRhs(w, mesh.F, interior_index, n_interior, rolled));
     for (int v = 0; v < nv; ++v) {
-      if (state->interior_index[v] >= 0) corrected.row(v) = W_i.row(state->interior_index[v]);
+      if (interior_index[v] >= 0) corrected.row(v) = W_i.row(interior_index[v]);
     }
   }
   const DistortionStats after = SummarizeDistortion(mesh.V, corrected, mesh.F);
   // The correction can only be kept where it does not fold a triangle the rolled map did not.
-  if (after.flipped <= stats.before_correction.flipped) {
-    state->annulus = std::move(corrected);
-    stats.distortion = after;
+  if (after.flipped <= chart.before_correction.flipped) {
+    chart.annulus = std::move(corrected);
+    chart.distortion = after;
   } else {
-    state->annulus = rolled;
-    stats.distortion = stats.before_correction;
+    chart.annulus = rolled;
+    chart.distortion = chart.before_correction;
   }
   if (absl::Status s = t.Finish("correction", 0.9); !s.ok()) return s;
+  chart.mesh = std::move(mesh);
+  chart.topology = *std::move(topo);
+  chart.harmonic = std::make_unique<SparseCholesky>(*std::move(chol));
+  return chart;
+}
 
+void FillFromChart(AnnulusMap::State& state, Chart& chart) {
+  MapStats& stats = state.stats;
+  stats.modulus = chart.modulus;
+  stats.before_correction = chart.before_correction;
+  stats.distortion = chart.distortion;
+  stats.split_triangles += chart.split_triangles;
+  stats.cut_length = chart.cut_length;
+  state.boundary_label = chart.topology.boundary_label;
+  state.annulus = std::move(chart.annulus);
+  state.rect_x = std::move(chart.rect_x);
+  state.rect_y = std::move(chart.rect_y);
+  state.cut_shift = std::move(chart.cut_shift);
+  state.harmonic = std::move(chart.harmonic);
+  state.mesh = std::move(chart.mesh);
+  state.main_faces = static_cast<int>(state.mesh.F.rows());
+  state.face_part.assign(state.main_faces, -1);
+  state.sweep = Eigen::VectorXd::Constant(state.mesh.V.rows(), std::numeric_limits<double>::quiet_NaN());
+}
+
+// The narrow parts `cuts` of the first chart's mesh cut off: the rest mapped again (`main`), each
+// part swept, and both put together in `state` (the chart's faces first).
+absl::Status AssembleWithParts(AnnulusMap::State& state, const TriMesh& full, std::vector<NarrowCut>& cuts,
+                               const Similarity& frame, StageTimer& t) {
+  const int nv = static_cast<int>(full.V.rows()), nf = static_cast<int>(full.F.rows());
+  std::vector<int> part_of(nf, -1);
+  for (size_t k = 0; k < cuts.size(); ++k) {
+    for (int f : cuts[k].faces) part_of[f] = static_cast<int>(k);
+  }
+  // The chart's submesh, its vertices renumbered in order.
+  std::vector<int> to_main(nv, -1);
+  int n_main = 0, f_main = 0;
+  for (int f = 0; f < nf; ++f) {
+    if (part_of[f] >= 0) continue;
+    ++f_main;
+    for (int k = 0; k < 3; ++k) to_main[full.F(f, k)] = 0;
+  }
+  for (int v = 0; v < nv; ++v) {
+    if (to_main[v] == 0) to_main[v] = n_main++;
+  }
+  TriMesh sub;
+  sub.V.resize(n_main, 2);
+  sub.F.resize(f_main, 3);
+  for (int v = 0; v < nv; ++v) {
+    if (to_main[v] >= 0) sub.V.row(to_main[v]) = full.V.row(v);
+  }
+  for (int f = 0, i = 0; f < nf; ++f) {
+    if (part_of[f] < 0) sub.F.row(i++) << to_main[full.F(f, 0)], to_main[full.F(f, 1)], to_main[full.F(f, 2)];
+  }
+  t.SetRange(0.9, 0.98);
+  absl::StatusOr<Chart> chart = MapChart(std::move(sub), t);
+  if (!chart.ok()) return chart.status();
+  t.SetRange(0, 1);
+  const double r0 = std::exp(-2 * M_PI * chart->modulus.value);
+  const int n_chart = static_cast<int>(chart->mesh.V.rows());
+
+  // Every vertex of the full mesh gets its final number: the chart's first, then the parts' own.
+  std::vector<int> final_id(nv, -1);
+  int next = n_chart;
+  for (int v = 0; v < nv; ++v) final_id[v] = to_main[v];
+  for (const NarrowCut& cut : cuts) {
+    for (int f : cut.faces) {
+      for (int k = 0; k < 3; ++k) {
+        if (final_id[full.F(f, k)] < 0) final_id[full.F(f, k)] = next++;
+      }
+    }
+  }
+  const int n_all = next;
+  const int f_parts = nf - f_main;
+  const int f_chart = static_cast<int>(chart->mesh.F.rows());
+  TriMesh mesh;
+  mesh.V.resize(n_all, 2);
+  mesh.V.topRows(n_chart) = chart->mesh.V;
+  for (int v = 0; v < nv; ++v) {
+    if (final_id[v] >= n_chart) mesh.V.row(final_id[v]) = full.V.row(v);
+  }
+  mesh.F.resize(chart->mesh.F.rows() + f_parts, 3);
+  mesh.F.topRows(chart->mesh.F.rows()) = chart->mesh.F;
+  std::vector<int> face_part(mesh.F.rows(), -1);
+  int row = static_cast<int>(chart->mesh.F.rows());
+  for (size_t k = 0; k < cuts.size(); ++k) {
+    for (int f : cuts[k].faces) {
+      mesh.F.row(row) << final_id[full.F(f, 0)], final_id[full.F(f, 1)], final_id[full.F(f, 2)];
+      face_part[row++] = static_cast<int>(k);
+    }
+  }
+
+  Eigen::MatrixX2d annulus(n_all, 2);
+  annulus.topRows(n_chart) = chart->annulus;
+  Eigen::VectorXd sweep = Eigen::VectorXd::Constant(n_all, std::numeric_limits<double>::quiet_NaN());
+  std::vector<int> label(n_all, kInterior);
+  std::copy(chart->topology.boundary_label.begin(), chart->topology.boundary_label.end(), label.begin());
+  Eigen::VectorXd rect_x(n_all), rect_y(n_all);
+  rect_x.head(n_chart) = chart->rect_x;
+  rect_y.head(n_chart) = chart->rect_y;
+  std::vector<NarrowPart> parts;
+  for (size_t k = 0; k < cuts.size(); ++k) {
+    NarrowCut& cut = cuts[k];
+    for (int& v : cut.mouth) v = final_id[v];
+    for (int& v : cut.chain) v = final_id[v];
+    std::vector<int> faces;
+    for (int f = 0; f < static_cast<int>(face_part.size()); ++f) {
+      if (face_part[f] == static_cast<int>(k)) faces.push_back(f);
+    }
+    // The mouth's image angles, unwrapped along it: a boundary arc of the chart, so monotone.
+    auto angle_of = [&](int v) { return std::atan2(annulus(v, 1), annulus(v, 0)); };
+    std::vector<double> angle(cut.mouth.size());
+    angle[0] = angle_of(cut.mouth[0]);
+    for (size_t i = 1; i < cut.mouth.size(); ++i) {
+      angle[i] = angle[i - 1] + std::remainder(angle_of(cut.mouth[i]) - angle[i - 1], 2 * M_PI);
+    }
+    NarrowPart part;
+    part.ring = cut.ring;
+    part.angle_start = angle.front();
+    part.angle_end = angle.back();
+    const double span = part.angle_end - part.angle_start;
+    if (!(std::abs(span) > 0)) {
+      return absl::InternalError(absl::StrCat("map: the mouth of a narrow part has no width in the annulus"));
+    }
+    Eigen::VectorXd boundary = Eigen::VectorXd::Constant(n_all, std::numeric_limits<double>::quiet_NaN());
+    double reached = 0;
+    for (size_t i = 0; i < cut.mouth.size(); ++i) {
+      // Monotone by construction; the running maximum only irons out rounding.
+      reached = std::clamp((angle[i] - part.angle_start) / span, reached, 1.0);
+      boundary[cut.mouth[i]] = i + 1 == cut.mouth.size() ? 1.0 : reached;
+    }
+    double chain_length = 0;
+    std::vector<double> along(cut.chain.size(), 0.0);
+    for (size_t i = 1; i < cut.chain.size(); ++i) {
+      chain_length += (mesh.V.row(cut.chain[i]) - mesh.V.row(cut.chain[i - 1])).norm();
+      along[i] = chain_length;
+    }
+    for (size_t i = 0; i < cut.chain.size(); ++i) boundary[cut.chain[i]] = along[i] / chain_length;
+    absl::StatusOr<Eigen::VectorXd> s = SolveSweep(mesh, faces, boundary);
+    if (!s.ok()) return s.status();
+    const double radius = cut.ring == kOuter ? 1.0 : r0;
+    for (int f : faces) {
+      for (int c = 0; c < 3; ++c) {
+        const int v = mesh.F(f, c);
+        const double sv = std::clamp((*s)[v], 0.0, 1.0);
+        sweep[v] = sv;
+        if (v < n_chart) continue;  // the mouth keeps its chart image
+        const double theta = part.angle_start + sv * span;
+        annulus.row(v) << radius * std::cos(theta), radius * std::sin(theta);
+        rect_x[v] = cut.ring == kOuter ? chart->modulus.value : 0.0;
+        rect_y[v] = WrapTurn(theta / (2 * M_PI));
+      }
+    }
+    for (int v : cut.chain) label[v] = cut.ring;
+    // Where it is and how deep: the mouth's middle, its width, and the farthest point from it.
+    const Eigen::Vector2d a = mesh.V.row(cut.mouth.front()), b = mesh.V.row(cut.mouth.back());
+    part.location = frame.ApplyInverse(0.5 * (a + b));
+    part.width = (a - b).norm() / frame.scale;
+    part.depth = FarthestFrom(mesh, faces, cut.mouth) / frame.scale;
+    part.triangles = static_cast<int>(faces.size());
+    parts.push_back(part);
+  }
+  FillFromChart(state, *chart);
+  state.mesh = std::move(mesh);
+  state.annulus = std::move(annulus);
+  state.rect_x = std::move(rect_x);
+  state.rect_y = std::move(rect_y);
+  state.boundary_label = std::move(label);
+  state.cut_shift.conservativeResize(state.mesh.F.rows(), 3);
+  state.cut_shift.bottomRows(f_parts).setZero();
+  state.main_faces = f_chart;
+  state.face_part = std::move(face_part);
+  state.sweep = std::move(sweep);
+  state.parts = std::move(parts);
+  state.stats.narrow_parts = static_cast<int>(state.parts.size());
+  return t.Finish("narrow_parts", 1.0);
+}
+
+absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity& frame,
+                                                  StageTimer& t,
+                                                  std::unique_ptr<AnnulusMap::State> state) {
+  absl::StatusOr<Chart> chart = MapChart(std::move(mesh), t);
+  if (!chart.ok()) return chart.status();
+  absl::StatusOr<std::vector<NarrowCut>> cuts =
+      FindNarrowParts(chart->mesh, chart->topology, chart->annulus, kNarrowScale, frame);
+  if (!cuts.ok()) return cuts.status();
   state->frame = frame;
-  state->boundary_label = topo->boundary_label;
-  state->mesh = std::move(mesh);
-  state->harmonic = std::make_unique<SparseCholesky>(*std::move(chol));
+  if (cuts->empty()) {
+    FillFromChart(*state, *chart);
+  } else {
+    const TriMesh full = chart->mesh;
+    state->stats.split_triangles = chart->split_triangles;
+    if (absl::Status s = AssembleWithParts(*state, full, *cuts, frame, t); !s.ok()) return s;
+  }
+  state->stats.vertices = static_cast<int>(state->mesh.V.rows());
+  state->stats.triangles = static_cast<int>(state->mesh.F.rows());
   state->BuildIndexes();
   if (absl::Status s = t.Finish("index", 1.0); !s.ok()) return s;
   return AnnulusMap::FromState(std::move(state));
@@ -391,6 +623,16 @@ absl::StatusOr<Eigen::MatrixX2d> AnnulusMap::ToAnnulus(const Eigen::MatrixX2d& p
     if (!hit) {
       return absl::InvalidArgumentError(absl::StrCat("points[", i, "]: (", p.x(), ", ", p.y(),
                                                      ") is outside the region"));
+    }
+    if (hit->face >= s.main_faces) {
+      // A narrow part: the point of its mouth's arc at the sweep coordinate's angle.
+      const NarrowPart& part = s.parts[s.face_part[hit->face]];
+      double sweep = 0;
+      for (int k = 0; k < 3; ++k) sweep += hit->barycentric[k] * s.sweep[s.mesh.F(hit->face, k)];
+      const double theta = part.angle_start + std::clamp(sweep, 0.0, 1.0) * (part.angle_end - part.angle_start);
+      const double radius = part.ring == kOuter ? 1.0 : s.inner_radius;
+      out.row(i) << radius * std::cos(theta), radius * std::sin(theta);
+      continue;
     }
     Eigen::Vector2d w = Eigen::Vector2d::Zero();
     for (int k = 0; k < 3; ++k) w += hit->barycentric[k] * s.annulus.row(s.mesh.F(hit->face, k)).transpose();
@@ -432,6 +674,10 @@ TriMesh AnnulusMap::WorldMesh() const {
 }
 
 TriMesh AnnulusMap::AnnulusMesh() const { return TriMesh{state_->annulus, state_->mesh.F}; }
+int AnnulusMap::main_faces() const { return state_->main_faces; }
+const std::vector<NarrowPart>& AnnulusMap::narrow_parts() const { return state_->parts; }
+int AnnulusMap::FacePart(int f) const { return state_->face_part[f]; }
+const Eigen::VectorXd& AnnulusMap::SweepCoordinates() const { return state_->sweep; }
 
 Eigen::MatrixXd AnnulusMap::RectangleCorners() const {
   const State& s = *state_;
@@ -440,6 +686,8 @@ Eigen::MatrixXd AnnulusMap::RectangleCorners() const {
     for (int k = 0; k < 3; ++k) {
       out(f, 2 * k) = s.rect_x[s.mesh.F(f, k)];
       out(f, 2 * k + 1) = s.rect_y[s.mesh.F(f, k)] + s.cut_shift(f, k);
+      // A narrow part's face holds its mouth's angles, unwrapped across the turn.
+      if (f >= s.main_faces && k > 0) out(f, 2 * k + 1) = out(f, 1) + std::remainder(out(f, 2 * k + 1) - out(f, 1), 1.0);
     }
   }
   return out;

@@ -47,6 +47,22 @@ double DirichletEnergy(const CotanWeights& w, const Eigen::MatrixX3i& F, const E
   return energy;
 }
 
+Eigen::MatrixXd DirichletRhs(const CotanWeights& w, const Eigen::MatrixX3i& F,
+                             const std::vector<int>& interior_index, int n_interior,
+                             const Eigen::MatrixXd& g) {
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n_interior, g.cols());
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, (k + 1) % 3), b = F(f, (k + 2) % 3);
+      const int ia = interior_index[a], ib = interior_index[b];
+      // K_ab = -w: an interior row a gains +w g_b for each boundary neighbour b.
+      if (ia >= 0 && ib < 0) rhs.row(ia) += w(f, k) * g.row(b);
+      if (ib >= 0 && ia < 0) rhs.row(ib) += w(f, k) * g.row(a);
+    }
+  }
+  return rhs;
+}
+
 Eigen::SparseMatrix<double> Restrict(const Eigen::SparseMatrix<double>& K,
                                      const std::vector<char>& keep, std::vector<int>& index) {
   index.assign(keep.size(), -1);

@@ -2,9 +2,11 @@
 //   "COVPLMAP" | u32 version | u64 payload size | payload | u64 FNV-1a of the payload
 // Payload (little-endian, as written by this machine): frame, modulus, distortion, counts, stage
 // timings, then the arrays V (canonical), F, boundary labels, annulus image, rectangle x and y,
-// cut shifts.
+// cut shifts; from version 2 the chart's face count, the face parts, the sweep coordinates and
+// the narrow parts. Version 1 files (no narrow parts) are read too.
 #include <cstdint>
 #include <cstring>
+#include <limits>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -15,7 +17,7 @@ namespace covplan {
 namespace {
 
 constexpr char kMagic[8] = {'C', 'O', 'V', 'P', 'L', 'M', 'A', 'P'};
-constexpr uint32_t kVersion = 1;
+constexpr uint32_t kVersion = 2;
 
 uint64_t Fnv1a(std::string_view bytes) {
   uint64_t h = 1469598103934665603ull;
@@ -125,6 +127,20 @@ std::string AnnulusMap::Serialize() const {
   w.PutArray(s.rect_x.data(), nv);
   w.PutArray(s.rect_y.data(), nv);
   w.PutArray(s.cut_shift.data(), 3 * nf);
+  w.Put<int64_t>(s.main_faces);
+  w.PutArray(s.face_part.data(), nf);
+  w.PutArray(s.sweep.data(), nv);
+  w.Put<uint64_t>(s.parts.size());
+  for (const NarrowPart& p : s.parts) {
+    w.Put<int32_t>(p.ring);
+    w.Put(p.angle_start);
+    w.Put(p.angle_end);
+    w.Put(p.location.x());
+    w.Put(p.location.y());
+    w.Put(p.width);
+    w.Put(p.depth);
+    w.Put<int64_t>(p.triangles);
+  }
 
   std::string out(kMagic, sizeof kMagic);
   out.append(reinterpret_cast<const char*>(&kVersion), sizeof kVersion);
@@ -145,7 +161,7 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Deserialize(std::string_view bytes) {
   uint64_t size = 0;
   std::memcpy(&version, bytes.data() + sizeof kMagic, sizeof version);
   std::memcpy(&size, bytes.data() + sizeof kMagic + sizeof version, sizeof size);
-  if (version != kVersion) {
+  if (version != kVersion && version != 1) {
     return absl::InvalidArgumentError(absl::StrCat("map file: version ", version,
                                                    " is not supported (this build reads ", kVersion, ")"));
   }
@@ -186,7 +202,33 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Deserialize(std::string_view bytes) {
   ok = r.GetArray(s.mesh.V.data(), 2 * nv) && r.GetArray(s.mesh.F.data(), 3 * nf) &&
        r.GetArray(s.boundary_label.data(), nv) && r.GetArray(s.annulus.data(), 2 * nv) &&
        r.GetArray(s.rect_x.data(), nv) && r.GetArray(s.rect_y.data(), nv) &&
-       r.GetArray(s.cut_shift.data(), 3 * nf) && r.done();
+       r.GetArray(s.cut_shift.data(), 3 * nf);
+  s.main_faces = static_cast<int>(nf);
+  s.face_part.assign(nf, -1);
+  s.sweep = Eigen::VectorXd::Constant(nv, std::numeric_limits<double>::quiet_NaN());
+  if (ok && version >= 2) {
+    int64_t main_faces = 0;
+    uint64_t n_parts = 0;
+    ok = r.Get(main_faces) && main_faces >= 1 && main_faces <= nf && r.GetArray(s.face_part.data(), nf) &&
+         r.GetArray(s.sweep.data(), nv) && r.Get(n_parts) && n_parts <= static_cast<uint64_t>(nf);
+    s.main_faces = static_cast<int>(main_faces);
+    for (uint64_t i = 0; ok && i < n_parts; ++i) {
+      NarrowPart p;
+      int32_t ring = 0;
+      int64_t triangles = 0;
+      ok = r.Get(ring) && r.Get(p.angle_start) && r.Get(p.angle_end) && r.Get(p.location.x()) &&
+           r.Get(p.location.y()) && r.Get(p.width) && r.Get(p.depth) && r.Get(triangles) &&
+           (ring == kInner || ring == kOuter);
+      p.ring = ring;
+      p.triangles = static_cast<int>(triangles);
+      s.parts.push_back(p);
+    }
+    for (int64_t f = 0; ok && f < nf; ++f) {
+      const int part = s.face_part[f];
+      ok = (f < main_faces) ? part == -1 : part >= 0 && part < static_cast<int>(n_parts);
+    }
+  }
+  ok = ok && r.done();
   if (!ok) return absl::InvalidArgumentError("map file: malformed arrays");
   if (s.mesh.F.minCoeff() < 0 || s.mesh.F.maxCoeff() >= nv) {
     return absl::InvalidArgumentError("map file: face index out of range");
@@ -195,6 +237,7 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Deserialize(std::string_view bytes) {
   s.stats.cut_length = static_cast<int>(cut);
   s.stats.vertices = static_cast<int>(nv);
   s.stats.triangles = static_cast<int>(nf);
+  s.stats.narrow_parts = static_cast<int>(s.parts.size());
   s.BuildIndexes();
   return AnnulusMap(std::move(state));
 }

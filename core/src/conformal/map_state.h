@@ -23,6 +23,12 @@ struct AnnulusMap::State {
   Eigen::VectorXd rect_y;          // #V: y in [0, 1] on the right side of the cut
   Eigen::Matrix<int8_t, Eigen::Dynamic, 3> cut_shift;  // #F x 3: -1 where a corner is left of the cut
   MapStats stats;
+  // Faces [0, main_faces) form the conformal chart; face_part (#F) names the narrow part of each
+  // other face (-1 in the chart); sweep (#V) is s on narrow parts' vertices, NaN elsewhere.
+  int main_faces = 0;
+  std::vector<int> face_part;
+  Eigen::VectorXd sweep;
+  std::vector<NarrowPart> parts;
 
   // Rebuilt from the above after Build or Deserialize.
   double inner_radius = 0;

@@ -31,6 +31,45 @@ Eigen::Vector2d TangentToAnnulus(const Eigen::Vector2d& p, const Eigen::Vector2d
   return u;
 }
 
+AnnulusGeodesic Geodesic(const Eigen::Vector2d& p, const Eigen::Vector2d& q, double r0) {
+  AnnulusGeodesic g;
+  g.from = ClampToAnnulus(p, r0);
+  g.to = ClampToAnnulus(q, r0);
+  const double rp = g.from.norm(), rq = g.to.norm();
+  const double hp = std::acos(std::min(1.0, r0 / rp)), hq = std::acos(std::min(1.0, r0 / rq));
+  const double delta = AngleBetween(g.from, g.to);
+  if (delta <= hp + hq) {
+    g.first = (g.to - g.from).norm();
+    return g;
+  }
+  // Round the disk on the side q lies to: counter-clockwise when q is counter-clockwise of p.
+  const double side = Cross(g.from, g.to) >= 0 ? 1.0 : -1.0;
+  const double ap = std::atan2(g.from.y(), g.from.x());
+  g.around = true;
+  g.arc_from = ap + side * hp;
+  g.arc_to = ap + side * (delta - hq);
+  g.enter = r0 * Eigen::Vector2d(std::cos(g.arc_from), std::sin(g.arc_from));
+  g.leave = r0 * Eigen::Vector2d(std::cos(g.arc_to), std::sin(g.arc_to));
+  g.first = std::sqrt(std::max(0.0, rp * rp - r0 * r0));
+  g.arc = r0 * (delta - hp - hq);
+  g.last = std::sqrt(std::max(0.0, rq * rq - r0 * r0));
+  return g;
+}
+
+Eigen::Vector2d AnnulusGeodesic::At(double s) const {
+  s = std::clamp(s, 0.0, length());
+  if (!around) return first > 0 ? Eigen::Vector2d(from + (s / first) * (to - from)) : from;
+  if (s <= first) return first > 0 ? Eigen::Vector2d(from + (s / first) * (enter - from)) : enter;
+  s -= first;
+  if (s <= arc) {
+    const double r0 = enter.norm();
+    const double angle = arc_from + (arc > 0 ? s / arc : 0.0) * (arc_to - arc_from);
+    return r0 * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+  }
+  s -= arc;
+  return last > 0 ? Eigen::Vector2d(leave + (s / last) * (to - leave)) : to;
+}
+
 double AnnulusDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& q, double r0,
                        Eigen::Vector2d* grad_p) {
   const double rp = std::max(p.norm(), r0), rq = std::max(q.norm(), r0);

@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "covplan/coverage/fleet_start.h"
 #include "covplan/coverage/length_metric.h"
 
 namespace covplan {
@@ -59,7 +60,7 @@ absl::StatusOr<LiveCoverage> LiveCoverage::Create(std::shared_ptr<const Coverage
   }
   if (absl::Status s = CheckGain("k_psi", params.sector.k_psi); !s.ok()) return s;
   if (absl::Status s = CheckGain("k_p", params.sector.k_p); !s.ok()) return s;
-  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(params.sector, params.dt), model->mass());
+  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(params.sector, params.dt));
   if (!dt.ok()) return dt.status();
 
   auto state = std::make_unique<State>();
@@ -81,7 +82,7 @@ absl::Status LiveCoverage::Rebuild(const std::vector<double>& bars, const Eigen:
 }
 
 absl::Status LiveCoverage::SetModel(std::shared_ptr<const CoverageModel> model) {
-  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(state_->params.sector, state_->params.dt), model->mass());
+  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(state_->params.sector, state_->params.dt));
   if (!dt.ok()) return dt.status();
   const std::vector<double> bars = state_->dynamics->bars();
   const Eigen::MatrixX2d agents = state_->dynamics->agents();
@@ -101,7 +102,7 @@ absl::Status LiveCoverage::SetGains(double k_psi, double k_p) {
   sector.k_psi = k_psi;
   sector.k_p = k_p;
   // The step in use must stay stable with the new gains; an automatic one is re-picked.
-  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(sector, state_->params.dt), state_->model->mass());
+  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(sector, state_->params.dt));
   if (!dt.ok()) return absl::InvalidArgumentError(absl::StrCat("gains: ", dt.status().message()));
   state_->params.sector = sector;
   state_->dt = *dt;

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "covplan/density/triangle_quadrature.h"
 
 namespace covplan {
 namespace {
@@ -147,18 +148,6 @@ absl::StatusOr<DensityModel> ParseRaster(const json& j) {
   }
   return raster;
 }
-
-// Strang-Fix / Dunavant degree-5 rule: barycentric points and weights (sum 1).
-struct QuadraturePoint {
-  double a, b, c, w;
-};
-constexpr double kA1 = 0.059715871789770, kB1 = 0.470142064105115;
-constexpr double kA2 = 0.797426985353087, kB2 = 0.101286507323456;
-constexpr double kW1 = 0.132394152788506, kW2 = 0.125939180544827;
-constexpr QuadraturePoint kRule[7] = {
-    {1.0 / 3, 1.0 / 3, 1.0 / 3, 0.225}, {kA1, kB1, kB1, kW1}, {kB1, kA1, kB1, kW1},
-    {kB1, kB1, kA1, kW1},               {kA2, kB2, kB2, kW2}, {kB2, kA2, kB2, kW2},
-    {kB2, kB2, kA2, kW2}};
 
 double RasterValue(const RasterDensity& r, const Eigen::Vector2d& p) {
   const double fx = (p.x() - r.bounds[0]) / (r.bounds[2] - r.bounds[0]) * (r.width - 1);
@@ -318,7 +307,7 @@ absl::StatusOr<Eigen::VectorXd> Density::TriangleMasses(const TriMesh& mesh) con
     if (std::holds_alternative<UniformDensity>(model_)) {
       integral = area;
     } else {
-      for (const QuadraturePoint& q : kRule) integral += q.w * Evaluate(q.a * a + q.b * b + q.c * c);
+      for (const TrianglePoint& q : kDegree5Rule) integral += q.w * Evaluate(q.l0 * a + q.l1 * b + q.l2 * c);
       integral *= area;
     }
     mass[f] = integral;

@@ -9,7 +9,8 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Whether segments pq and ab cross at a point interior to both (touching does not count).
+// Whether segments pq and ab cross at a point interior to both: each one's ends more than eps
+// (a distance) either side of the other's line (touching, or crossing by less, does not count).
 bool ProperlyCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& a,
                    const Eigen::Vector2d& b, double eps) {
   const double d1 = Cross(q - p, a - p), d2 = Cross(q - p, b - p);
@@ -43,12 +44,14 @@ PolygonPaths::PolygonPaths(const Region& region) : outer_(region.outer), hole_(r
       if (Cross(v - prev, next - v) < 0) corners_.push_back(v);
     }
   }
+  for (const Edge& e : edges_) segments_.emplace_back(e.a, e.b);
   const int k = static_cast<int>(corners_.size());
+  for (const Eigen::Vector2d& c : corners_) corner_seen_.emplace_back(segments_, c, eps_);
   Eigen::MatrixXd graph = Eigen::MatrixXd::Constant(k, k, kInf);
   for (int i = 0; i < k; ++i) {
     graph(i, i) = 0;
     for (int j = i + 1; j < k; ++j) {
-      if (Visible(corners_[i], corners_[j])) graph(i, j) = graph(j, i) = (corners_[i] - corners_[j]).norm();
+      if (corner_seen_[i].Sees(corners_[j])) graph(i, j) = graph(j, i) = (corners_[i] - corners_[j]).norm();
     }
   }
   // Floyd-Warshall: the corner count of a site is small (tens to a few hundred).
@@ -87,7 +90,8 @@ bool PolygonPaths::Visible(const Eigen::Vector2d& a, const Eigen::Vector2d& b) c
         std::max(e.a.y(), e.b.y()) < lo_y || std::min(e.a.y(), e.b.y()) > hi_y) {
       continue;
     }
-    if (ProperlyCross(a, b, e.a, e.b, 1e-12)) return false;
+    // Crossing by less than eps (a point on the boundary, in rounding) is touching.
+    if (ProperlyCross(a, b, e.a, e.b, eps_)) return false;
   }
   // No crossing: the segment is inside or outside between the boundary vertices it touches. Split
   // it at those and test the middle of each piece.
@@ -108,7 +112,7 @@ bool PolygonPaths::Visible(const Eigen::Vector2d& a, const Eigen::Vector2d& b) c
 std::vector<PolygonPaths::Sight> PolygonPaths::VisibleCorners(const Eigen::Vector2d& q) const {
   std::vector<Sight> out;
   for (size_t c = 0; c < corners_.size(); ++c) {
-    if (Visible(q, corners_[c])) out.push_back({static_cast<int>(c), (q - corners_[c]).norm()});
+    if (corner_seen_[c].Sees(q)) out.push_back({static_cast<int>(c), (q - corners_[c]).norm()});
   }
   return out;
 }
@@ -118,6 +122,7 @@ PolygonPaths::Field PolygonPaths::FieldFrom(const Eigen::Vector2d& source) const
   field.paths_ = this;
   field.source_ = Project(source);
   field.offset_ = (field.source_ - source).norm();
+  field.seen_ = VisibilityPolygon(segments_, field.source_, eps_);
   const std::vector<Sight> sights = VisibleCorners(field.source_);
   const int k = static_cast<int>(corners_.size());
   field.via_corner_.assign(k, kInf);
@@ -139,9 +144,32 @@ PolygonPaths::Query PolygonPaths::MakeQuery(const Eigen::Vector2d& q) const {
 
 double PolygonPaths::Field::To(const Eigen::Vector2d& q) const { return To(paths_->MakeQuery(q)); }
 
+PolygonPaths::Field::Route PolygonPaths::Field::RouteTo(const Query& q) const {
+  return RouteTo(q.point, q.offset, q.sights);
+}
+
+PolygonPaths::Field::Route PolygonPaths::Field::RouteTo(const Eigen::Vector2d& point, double offset,
+                                                         const std::vector<Sight>& sights) const {
+  Route route;
+  route.offset = offset_ + offset;
+  route.from = source_;
+  if (seen_.Sees(point)) return route;
+  double best = kInf;
+  for (const Sight& s : sights) {
+    const double d = via_corner_[s.corner] + (point - paths_->corners_[s.corner]).norm();
+    if (d < best) {
+      best = d;
+      route.before = via_corner_[s.corner];
+      route.from = paths_->corners_[s.corner];
+    }
+  }
+  if (!(best < kInf)) route.before = kInf;
+  return route;
+}
+
 double PolygonPaths::Field::To(const Query& q) const {
   const double extra = offset_ + q.offset;
-  if (paths_->Visible(source_, q.point)) return extra + (source_ - q.point).norm();
+  if (seen_.Sees(q.point)) return extra + (source_ - q.point).norm();
   double best = kInf;
   for (const Sight& s : q.sights) best = std::min(best, via_corner_[s.corner] + s.distance);
   return extra + best;

@@ -61,8 +61,9 @@ absl::Status CheckElements(const TriMesh& mesh) {
   return absl::OkStatus();
 }
 
-// Edge k of face f runs from corner k to corner k+1. Returns #F x 3: the face across each edge,
-// -1 on the boundary; fails when an edge has more than two faces. Sort-based, no hashing.
+}  // namespace
+
+// Sort-based, no hashing.
 absl::StatusOr<Eigen::MatrixX3i> FaceNeighbors(const Eigen::MatrixX3i& F) {
   struct Entry {
     uint64_t key;
@@ -95,6 +96,8 @@ absl::StatusOr<Eigen::MatrixX3i> FaceNeighbors(const Eigen::MatrixX3i& F) {
   }
   return nbr;
 }
+
+namespace {
 
 // The edge of face g that joins a and b.
 int EdgeOf(const Eigen::MatrixX3i& F, int g, int a, int b) {

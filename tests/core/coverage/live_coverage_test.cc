@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "covplan/coverage/fleet_start.h"
+
 #include "testing/maps.h"
 #include "testing/regions.h"
 
@@ -59,15 +61,9 @@ TEST(LiveCoverageTest, RefusesWhatWouldBreakThePartition) {
   ASSERT_TRUE(live.Remove("a").ok());
   EXPECT_EQ(live.Remove("b").code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_EQ(live.SetGains(-1, 0.1).code(), absl::StatusCode::kInvalidArgument);
-  // With a fixed step, gains that make it unstable are refused (an automatic step is re-picked).
-  LiveParams fixed;
-  fixed.dt = 0.05;
-  absl::StatusOr<LiveCoverage> stepped = LiveCoverage::Create(YardModel(R"({"type": "uniform"})"), fixed, {"a"},
-                                                              DepotPositions(0.5, 1));
-  ASSERT_TRUE(stepped.ok()) << stepped.status();
-  EXPECT_EQ(stepped->SetGains(0.03, 100).code(), absl::StatusCode::kInvalidArgument);
+  // Every step is implicit: large gains are stable at the default step.
   EXPECT_TRUE(live.SetGains(0.03, 100).ok());
-  EXPECT_LT(live.dt(), 0.05);
+  EXPECT_EQ(live.dt(), kDefaultDt);
   absl::StatusOr<LiveCoverage> repeated = LiveCoverage::Create(
       YardModel(R"({"type": "uniform"})"), {}, {"x", "x"}, DepotPositions(0.5, 2));
   EXPECT_EQ(repeated.status().code(), absl::StatusCode::kInvalidArgument);
@@ -91,6 +87,37 @@ TEST(LiveCoverageTest, ReportMovesTheAgentAndTheNewDensityMovesTheBars) {
   double moved = 0;
   for (size_t i = 0; i < after.bars.size(); ++i) moved = std::max(moved, std::abs(std::remainder(after.bars[i] - before.bars[i], 2 * M_PI)));
   EXPECT_GT(moved, 0.05);
+}
+
+// Back under imbalance 1e-3 after a loss, a rejoin or a density change, for 64 agents, within a
+// bound that does not grow with the fleet (BarLaw::kNormalized): the README states it.
+double TimeToRebalance(LiveCoverage& live) {
+  double t = 0;
+  while (live.Snapshot(true).imbalance > 1e-3 && t < 200) {
+    live.Advance(0.1);
+    t += 0.1;
+  }
+  return t;
+}
+
+TEST(LiveCoverageTest, SixtyFourAgentsRebalanceInBoundedTime) {
+  std::vector<std::string> ids;
+  for (int i = 0; i < 64; ++i) ids.push_back("r" + std::to_string(i));
+  LiveCoverage live = MustLive(YardModel(testing::YardMixtureJson()), ids);
+  const double start = TimeToRebalance(live);
+  EXPECT_LT(start, 15);
+  ASSERT_TRUE(live.Remove("r17").ok());
+  EXPECT_GT(live.Snapshot().imbalance, 0.5);
+  const double loss = TimeToRebalance(live);
+  ASSERT_TRUE(live.Join("r17", Eigen::Vector2d(0.1, -0.8)).ok());
+  const double join = TimeToRebalance(live);
+  ASSERT_TRUE(live.SetModel(YardModel(R"({"type": "gaussian_mixture", "floor": 0.05, "components": [
+      {"weight": 5000, "mean": [110, 10], "covariance": [[40, 0], [0, 40]]}]})")).ok());
+  const double density = TimeToRebalance(live);
+  EXPECT_LT(loss, 12);
+  EXPECT_LT(join, 12);
+  EXPECT_LT(density, 15);
+  EXPECT_LT(live.Snapshot().imbalance, 1e-3);
 }
 
 }  // namespace

@@ -5,16 +5,20 @@
 
 #include <gtest/gtest.h>
 
+#include "covplan/coverage/length_metric.h"
+#include "covplan/coverage/sector_cost.h"
+#include "covplan/coverage/sector_quadrature.h"
 #include "testing/maps.h"
 #include "testing/regions.h"
+#include "testing/world_integration.h"
 
 namespace covplan {
 namespace {
 
 const CoverageModel& YardModel() {
-  static const CoverageModel model = *CoverageModel::Create(
-      testing::YardMap(), testing::Yard(), testing::MustDensity(testing::YardMixtureJson()));
-  return model;
+  static const std::shared_ptr<const CoverageModel> model =
+      testing::MustModel(testing::YardMap(), testing::Yard(), testing::YardMixtureJson());
+  return *model;
 }
 
 CoveragePlan MustPlan(const CoverageModel& model, const PlanOptions& options) {
@@ -88,7 +92,8 @@ TEST(Planner, SectorialWithThePaperParametersBalancesAndStaysInside) {
   const CoverageModel& model = YardModel();
   const CoveragePlan plan = MustPlan(model, {});
   EXPECT_EQ(plan.agents, 4);
-  EXPECT_LT(plan.imbalance, 1e-4);
+  EXPECT_LT(plan.imbalance, 1e-12);
+  EXPECT_TRUE(plan.balanced);
   ASSERT_EQ(plan.workloads.size(), 4);
   EXPECT_NEAR(plan.workloads.sum(), plan.total_mass, 1e-12 * plan.total_mass);
   EXPECT_NEAR(plan.total_mass, model.mass().total(), 0);
@@ -96,10 +101,12 @@ TEST(Planner, SectorialWithThePaperParametersBalancesAndStaysInside) {
   ASSERT_TRUE(plan.converged_at.has_value());
   EXPECT_GT(*plan.converged_at, 0);
   ASSERT_TRUE(plan.k_best.has_value());
-  ASSERT_EQ(plan.search.size(), 30u);
+  ASSERT_GT(plan.search.size(), 30u);  // K* samples, then the refinement
   double best = 1e300;
   for (const SearchRecord& r : plan.search) best = std::min(best, r.cost_world);
+  // The search's J' of the partition it chose is the reported cost, to the last bit.
   EXPECT_EQ(plan.search[*plan.k_best - 1].cost_world, best);
+  EXPECT_EQ(plan.cost_world, best);
   EXPECT_EQ(plan.collisions, 0);
   ASSERT_TRUE(plan.cost_mapped.has_value());
   EXPECT_GT(plan.cost_world, 0);
@@ -152,7 +159,7 @@ TEST(Planner, SectorialCbfBalancesWithoutCollisions) {
   const CoverageModel& model = YardModel();
   const CoveragePlan plan = MustPlan(model, With(Strategy::kSectorialCbf));
   EXPECT_EQ(plan.strategy, Strategy::kSectorialCbf);
-  EXPECT_LT(plan.imbalance, 1e-4);
+  EXPECT_LT(plan.imbalance, 1e-12);
   EXPECT_EQ(plan.collisions, 0);
   ExpectInsideRegion(model, plan);
 }
@@ -226,26 +233,35 @@ TEST(Planner, BadOptionsAreNamed) {
   EXPECT_EQ(message([](PlanOptions& o) { o.k_star = 0; }).rfind("k_star: ", 0), 0u);
   EXPECT_EQ(message([](PlanOptions& o) { o.t_eps = -1; }).rfind("t_eps: ", 0), 0u);
   EXPECT_EQ(message([](PlanOptions& o) { o.k_psi = NAN; }).rfind("k_psi: ", 0), 0u);
-  EXPECT_EQ(message([](PlanOptions& o) { o.dt = 0.5; }).rfind("dt: 0.5 is above the stability limit", 0), 0u);
+  EXPECT_EQ(message([](PlanOptions& o) { o.max_speed = -1; }).rfind("max_speed: ", 0), 0u);
   EXPECT_EQ(message([](PlanOptions& o) { o.dt = 1e-9; }).rfind("dt: the run would take", 0), 0u);
   EXPECT_EQ(message([](PlanOptions& o) { o.dt = -1; }).rfind("dt: must be 0 (automatic) or a positive number", 0), 0u);
   EXPECT_EQ(ParseStrategy("lloyd").status().message().rfind("strategy: unknown strategy \"lloyd\"", 0), 0u);
+  EXPECT_EQ(ParseSearchMode("fast").status().message().rfind("search: unknown search \"fast\"", 0), 0u);
 }
 
-TEST(Planner, AutomaticTimeStepFollowsAConcentratedDensity) {
-  // One narrow bump: its angular density in Xi is too steep for dt = 0.05 with k_psi = 0.03.
-  const CoverageModel model = *CoverageModel::Create(
-      testing::YardMap(), testing::Yard(),
-      testing::MustDensity(R"({"type": "gaussian_mixture", "floor": 0.01, "components": [
-          {"weight": 3000, "mean": [20, 55], "covariance": [[9, 0], [0, 6]]}]})"));
-  PlanOptions o;
-  o.k_star = 4;
-  const CoveragePlan plan = MustPlan(model, o);
-  EXPECT_LT(plan.dt, kDefaultDt);
-  EXPECT_GT(plan.dt, 0);
-  EXPECT_LT(plan.imbalance, 1e-4);
-  o.dt = kDefaultDt;  // asked for explicitly: refused, with the limit
-  EXPECT_EQ(PlanCoverage(model, o).status().message().rfind("dt: 0.05 is above the stability limit", 0), 0u);
+TEST(Planner, ANarrowPeakIsBalancedWithBarsInCyclicOrder) {
+  // All the work within a few centimetres (covariance 0.004 m^2, no floor): every bar must cut
+  // through the peak, in order, and no sector may come out negative, at any step.
+  const std::shared_ptr<const CoverageModel> model = testing::MustModel(
+      testing::CaseStudyMap(), testing::CaseStudy(),
+      R"({"type": "gaussian_mixture", "components": [{"weight": 1, "mean": [30, 30], "covariance": [[0.004, 0], [0, 0.004]]}]})");
+  for (SearchMode mode : {SearchMode::kComputed, SearchMode::kLiteral}) {
+    PlanOptions o;
+    o.search = mode;
+    o.dt = 0.5;  // large steps: the implicit ones stay stable
+    const CoveragePlan plan = MustPlan(*model, o);
+    for (int i = 0; i < 4; ++i) EXPECT_GT(plan.workloads[i], 0) << SearchModeName(mode);
+    // In cyclic order: counter-clockwise from the first bar, each after the one before.
+    double previous = 0;
+    for (size_t i = 1; i < plan.bars.size(); ++i) {
+      const double from_first = WrapAngle(plan.bars[i].angle - plan.bars[0].angle);
+      EXPECT_GT(from_first, previous) << SearchModeName(mode);
+      previous = from_first;
+    }
+    EXPECT_NEAR(plan.workloads.sum(), plan.total_mass, 1e-12 * plan.total_mass);
+    if (mode == SearchMode::kComputed) EXPECT_LT(plan.imbalance, 1e-9);
+  }
 }
 
 TEST(Planner, InvariantUnderRotationScaleAndTranslationOfTheSite) {
@@ -261,6 +277,159 @@ TEST(Planner, InvariantUnderRotationScaleAndTranslationOfTheSite) {
   EXPECT_NEAR(pb.total_mass, 100 * pa.total_mass, 1e-9 * pb.total_mass);
   EXPECT_NEAR(pb.cost_world, 100 * pa.cost_world, 2e-3 * pb.cost_world);
   EXPECT_LT(pb.imbalance, 1e-4);
+}
+
+}  // namespace
+}  // namespace covplan
+
+namespace covplan {
+namespace {
+
+// Every segment of every path lies in the site, and no path is longer than the speed allows.
+void ExpectFollowablePaths(const CoverageModel& model, const CoveragePlan& plan, double max_speed) {
+  for (size_t i = 0; i < plan.paths.size(); ++i) {
+    const Eigen::MatrixX2d& path = plan.paths[i];
+    for (Eigen::Index k = 0; k + 1 < path.rows(); ++k) {
+      ASSERT_TRUE(model.paths().Visible(path.row(k).transpose(), path.row(k + 1).transpose()))
+          << "agent " << i << " segment " << k << " leaves the site";
+    }
+    if (max_speed > 0) EXPECT_LE(plan.path_lengths[i], max_speed * plan.steps * plan.dt * (1 + 1e-9)) << i;
+  }
+}
+
+TEST(Planner, SectorialPathsStayInTheFreeSpaceAtTheSpeedLimit) {
+  const std::shared_ptr<const CoverageModel> model =
+      testing::MustModel(testing::CaseStudyMap(), testing::CaseStudy(), testing::CaseStudyDensityJson());
+  for (Strategy strategy : {Strategy::kSectorial, Strategy::kSectorialCbf}) {
+    for (SearchMode mode : {SearchMode::kComputed, SearchMode::kLiteral}) {
+      PlanOptions o;
+      o.strategy = strategy;
+      o.search = mode;
+      o.k_star = mode == SearchMode::kLiteral ? 6 : 30;
+      o.start = Eigen::MatrixX2d(4, 2);
+      *o.start << 5, 5, 10, 5, 15, 5, 20, 5;
+      o.max_speed = 1.5;
+      const CoveragePlan plan = MustPlan(*model, o);
+      SCOPED_TRACE(std::string(StrategyName(strategy)) + " " + SearchModeName(mode));
+      EXPECT_EQ(plan.collisions, 0);
+      ExpectFollowablePaths(*model, plan, o.max_speed);
+      ExpectInsideRegion(*model, plan);
+    }
+  }
+}
+
+TEST(Planner, CollisionsAreCountedOnSegments) {
+  // A thin wall in a square: the agent below it is pulled straight through to its cell's centre of
+  // mass above, and ends outside the wall. Only the segment shows the collision.
+  const Region site = testing::MustRegion({{{0, 0}, {10, 0}, {10, 10}, {0, 10}}, {{1, 4.9}, {9, 4.9}, {9, 5.1}, {1, 5.1}}});
+  const std::shared_ptr<const CoverageModel> model = testing::MustModel(
+      testing::MustMap(site, 3000), site,
+      R"({"type": "gaussian_mixture", "floor": 0.0001, "components": [{"weight": 10, "mean": [5, 8], "covariance": [[0.5, 0], [0, 0.5]]}]})");
+  PlanOptions o;
+  o.strategy = Strategy::kVoronoi;
+  o.agents = 1;
+  o.start = Eigen::MatrixX2d(1, 2);
+  *o.start << 5, 3;
+  o.max_speed = 0;
+  o.dt = 1;  // one long step per time unit
+  const CoveragePlan plan = MustPlan(*model, o);
+  EXPECT_TRUE(model->paths().Contains(plan.positions.row(0).transpose()));
+  EXPECT_GT(plan.positions(0, 1), 5.1);
+  EXPECT_EQ(plan.collisions, 1);
+}
+
+TEST(Planner, TheSearchAgreesWithOneTenTimesLonger) {
+  const std::shared_ptr<const CoverageModel> model =
+      testing::MustModel(testing::CaseStudyMap(), testing::CaseStudy(), testing::CaseStudyDensityJson());
+  for (int n : {4, 16}) {
+    PlanOptions o;
+    o.agents = n;
+    const CoveragePlan quick = MustPlan(*model, o);
+    o.k_star = 300;
+    const CoveragePlan thorough = MustPlan(*model, o);
+    EXPECT_LE(quick.cost_world, thorough.cost_world * (1 + 1e-6)) << "N = " << n;
+    EXPECT_LT(quick.imbalance, 1e-12);
+  }
+}
+
+TEST(Planner, OneAgentEndsAtTheGlobalMinimumOfItsCost) {
+  const std::shared_ptr<const CoverageModel> model =
+      testing::MustModel(testing::CaseStudyMap(), testing::CaseStudy(), testing::CaseStudyDensityJson());
+  PlanOptions o;
+  o.agents = 1;
+  o.k_star = 8;
+  const CoveragePlan plan = MustPlan(*model, o);
+  ASSERT_EQ(plan.bars.size(), 1u);
+  EXPECT_NEAR(plan.workloads[0], plan.total_mass, 1e-12 * plan.total_mass);
+  const double diagonal = model->diagonal();
+  EXPECT_LT((plan.positions.row(0) - plan.centroids.row(0)).norm(), 1e-3 * diagonal);
+  // Against every point of a polar grid over the annulus: none has a lower cost.
+  SectorQuadrature q(model->mass());
+  q.Update({plan.bars[0].angle});
+  const Eigen::Vector2d target = model->map().ToAnnulus(plan.centroids).value().row(0).transpose();
+  const double best = EvaluateSectorCost(q, 0, target, SectorMetric::kLength, false).value;
+  const double r0 = model->map().inner_radius();
+  for (int a = 0; a < 180; ++a) {
+    for (int r = 0; r <= 10; ++r) {
+      const double radius = r0 + (1 - r0) * r / 10, angle = 2 * M_PI * a / 180;
+      const Eigen::Vector2d p(radius * std::cos(angle), radius * std::sin(angle));
+      EXPECT_GE(EvaluateSectorCost(q, 0, p, SectorMetric::kLength, false).value, best * (1 - 1e-9)) << a << " " << r;
+    }
+  }
+}
+
+TEST(Planner, WorkloadsAreTheWorldMassBetweenThePlansBars) {
+  const std::string json = testing::CaseStudyDensityJson();
+  const std::shared_ptr<const CoverageModel> model = testing::MustModel(testing::CaseStudyMap(), testing::CaseStudy(), json);
+  const Density density = testing::MustDensity(json);
+  for (int n : {3, 8}) {
+    PlanOptions o;
+    o.agents = n;
+    o.k_star = 6;
+    const CoveragePlan plan = MustPlan(*model, o);
+    for (int k = 0; k < n; ++k) {
+      const PlanBar& bar = plan.bars[k];
+      const PlanBar& next = plan.bars[(k + 1) % n];
+      const double world = testing::IntegrateOverPolygon(density, testing::SectorPolygon(testing::CaseStudy(), bar.polyline, next.polyline), 0.25);
+      EXPECT_NEAR(world, plan.workloads[bar.agent], 1e-5 * plan.workloads[bar.agent]) << "N = " << n << ", sector " << k;
+    }
+  }
+}
+
+// Sites with a driveway or a courtyard of depth / width 2 to 10: planned, balanced, the work of
+// the narrow part shared, every path in the site.
+TEST(Planner, SitesWithNarrowPartsArePlannedAndBalanced) {
+  const std::string json = R"({"type": "gaussian_mixture", "floor": 0.05, "components": [
+      {"weight": 200, "mean": [50, -15], "covariance": [[4, 0], [0, 4]]},
+      {"weight": 400, "mean": [20, 50], "covariance": [[60, 0], [0, 40]]}]})";
+  const std::string courtyard_json = R"({"type": "gaussian_mixture", "floor": 0.05, "components": [
+      {"weight": 200, "mean": [50, 20], "covariance": [[2, 0], [0, 6]]},
+      {"weight": 400, "mean": [80, 30], "covariance": [[60, 0], [0, 40]]}]})";
+  const Density driveway_density = testing::MustDensity(json), courtyard_density = testing::MustDensity(courtyard_json);
+  for (int ratio : {2, 4, 6, 8, 10}) {
+    for (bool driveway : {true, false}) {
+      const Region site = driveway ? testing::DrivewaySite(6, ratio, 0.4, {300, 200}) : testing::CourtyardSite(4, ratio);
+      const std::shared_ptr<const CoverageModel> model =
+          testing::MustModel(testing::MustMap(site, 12000), site, driveway ? json : courtyard_json);
+      SCOPED_TRACE((driveway ? "driveway " : "courtyard ") + std::to_string(ratio));
+      EXPECT_EQ(model->map().stats().distortion.flipped, 0);
+      PlanOptions o;
+      o.agents = 5;
+      o.k_star = 12;
+      const CoveragePlan plan = MustPlan(*model, o);
+      EXPECT_LT(plan.imbalance, 1e-6);
+      EXPECT_EQ(plan.collisions, 0);
+      ExpectFollowablePaths(*model, plan, o.max_speed);
+      ExpectInsideRegion(*model, plan);
+      const Density& density = driveway ? driveway_density : courtyard_density;
+      for (int k = 0; k < o.agents; ++k) {
+        const PlanBar& bar = plan.bars[k];
+        const PlanBar& next = plan.bars[(k + 1) % o.agents];
+        const double world = testing::IntegrateOverPolygon(density, testing::SectorPolygon(site, bar.polyline, next.polyline), 0.25);
+        EXPECT_NEAR(world, plan.workloads[bar.agent], 1e-5 * plan.workloads[bar.agent]) << "sector " << k;
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -1,50 +1,49 @@
 #include "covplan/coverage/pushed_mass.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
 
+#include "covplan/coverage/coverage_model.h"
+#include "covplan/coverage/length_metric.h"
 #include "testing/maps.h"
+#include "testing/regions.h"
+#include "testing/world_integration.h"
 
 namespace covplan {
 namespace {
-
-PushedMass MustPush(const AnnulusMap& map, const Density& density, const PushedMassOptions& options = {}) {
-  const TriMesh world = map.WorldMesh();
-  absl::StatusOr<Eigen::VectorXd> masses = density.TriangleMasses(world);
-  EXPECT_TRUE(masses.ok()) << masses.status();
-  absl::StatusOr<PushedMass> mass = PushedMass::Build(map.AnnulusMesh(), world.V, *masses, map.inner_radius(), options);
-  EXPECT_TRUE(mass.ok()) << mass.status();
-  return std::move(*mass);
-}
 
 double Angle(const Eigen::Vector2d& v) {
   const double a = std::atan2(v.y(), v.x());
   return a < 0 ? a + 2 * M_PI : a;
 }
 
+const CoverageModel& YardModel() {
+  static const std::shared_ptr<const CoverageModel> model =
+      testing::MustModel(testing::YardMap(), testing::Yard(), testing::YardMixtureJson());
+  return *model;
+}
+
 TEST(PushedMass, ConservesTheTotalMass) {
-  const AnnulusMap& map = *testing::YardMap();
+  const CoverageModel& model = YardModel();
+  const PushedMass& mass = model.mass();
   const Density density = testing::MustDensity(testing::YardMixtureJson());
-  const Eigen::VectorXd masses = *density.TriangleMasses(map.WorldMesh());
-  const PushedMass mass = MustPush(map, density);
-  const double total = masses.sum();
+  const MassElements elements = *MassElements::Build(density, model.map().WorldMesh());
+  const double total = elements.total();
   EXPECT_NEAR(mass.total(), total, 1e-12 * total);
   EXPECT_NEAR(mass.Cumulative(2 * M_PI), total, 1e-12 * total);
-  EXPECT_NEAR(mass.polar_nodes().mass.sum(), total, 1e-12 * total);
-  EXPECT_NEAR(mass.triangle_nodes().mass.sum(), total, 1e-12 * total);
-  double bins = 0;
-  for (int k = 0; k < mass.polar_bins(); ++k) bins += mass.bin_mass(k);
-  EXPECT_NEAR(bins, total, 1e-12 * total);
+  double cells = 0;
+  for (const MassNode& n : mass.cells()) cells += n.mass;
+  EXPECT_NEAR(cells, total, 1e-12 * total);
   // Any partition into sectors, wrapping through angle 0 or not, adds up to the total.
   std::mt19937 rng(42);
   std::uniform_real_distribution<double> u(-10, 10);
   for (int trial = 0; trial < 20; ++trial) {
     std::vector<double> bars(7);
     for (double& b : bars) b = u(rng);
-    std::sort(bars.begin(), bars.end());
-    const double base = bars[0];
+    const double base = *std::min_element(bars.begin(), bars.end());
     for (double& b : bars) b = base + std::fmod(b - base, 2 * M_PI);
     std::sort(bars.begin(), bars.end());
     double sum = 0;
@@ -55,40 +54,54 @@ TEST(PushedMass, ConservesTheTotalMass) {
   }
 }
 
-TEST(PushedMass, CumulativeIsMonotoneAndContinuous) {
-  const PushedMass mass = MustPush(*testing::YardMap(), testing::MustDensity(testing::YardMixtureJson()));
-  // The angular density is bounded, so C moves by at most omega_max * h over an interval h.
-  double omega = 0;
-  for (int k = 0; k < mass.polar_bins(); ++k) omega = std::max(omega, mass.bin_mass(k) / mass.polar_bin_width());
+TEST(PushedMass, CumulativeIsMonotoneAndItsInverseExact) {
+  const PushedMass& mass = YardModel().mass();
   double previous = 0;
   for (int i = 1; i <= 20000; ++i) {
-    const double theta = 2 * M_PI * i / 20000;
-    const double c = mass.Cumulative(theta);
-    EXPECT_GE(c, previous - 1e-12 * mass.total());
+    const double c = mass.Cumulative(2 * M_PI * i / 20000);
+    EXPECT_GE(c, previous - 1e-14 * mass.total());
     previous = c;
-    const double h = 1e-9;
-    // Twice the bin maximum bounds the density at a point for these meshes.
-    EXPECT_LE(std::abs(mass.Cumulative(theta + h) - mass.Cumulative(theta - h)), 2 * h * 2 * omega + 1e-12 * mass.total());
+  }
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int i = 0; i < 500; ++i) {
+    const double c = u(rng) * mass.total();
+    const double theta = mass.InverseCumulative(c);
+    // The least angle reaching c: C there is c to the angle's last place.
+    EXPECT_NEAR(mass.Cumulative(theta), c, 4e-15 * mass.total());
+    EXPECT_LT(mass.Cumulative(std::nextafter(std::nextafter(theta, 0.0), 0.0)), c + 1e-15 * mass.total());
   }
 }
 
-TEST(PushedMass, SectorsAreAdditiveAndPeriodic) {
-  const PushedMass mass = MustPush(*testing::YardMap(), testing::MustDensity(testing::YardMixtureJson()));
-  const double t = mass.total();
-  EXPECT_NEAR(mass.Sector(1.0, 1.0 + 2 * M_PI), t, 1e-12 * t);
-  EXPECT_NEAR(mass.Sector(-3.0, -3.0 + 4 * M_PI), 2 * t, 1e-12 * t);
-  EXPECT_EQ(mass.Sector(2.0, 2.0), 0.0);
-  EXPECT_NEAR(mass.Sector(5.5, 7.0) + mass.Sector(7.0, 9.0), mass.Sector(5.5, 9.0), 1e-12 * t);
-  EXPECT_NEAR(mass.Sector(5.5, 7.0), mass.Sector(5.5 - 2 * M_PI, 7.0 - 2 * M_PI), 1e-12 * t);
+TEST(PushedMass, SlicesOfABinCarryExactlyItsMassOnEitherSide) {
+  const PushedMass& mass = YardModel().mass();
+  const double width = mass.cell_bin_width(), total = mass.total();
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int k = 0; k < mass.cell_bins(); k += 37) {
+    const double theta = (k + u(rng)) * width;
+    const auto [below, above] = mass.Split(k, theta);
+    double mb = 0, ma = 0;
+    for (const MassNode& n : below) mb += n.mass;
+    for (const MassNode& n : above) ma += n.mass;
+    EXPECT_NEAR(mb, mass.Cumulative(theta) - mass.Cumulative(k * width), 1e-13 * total) << k;
+    EXPECT_NEAR(ma, mass.Cumulative(std::min((k + 1) * width, 2 * M_PI)) - mass.Cumulative(theta), 1e-13 * total) << k;
+    // The same slices one turn on.
+    const std::vector<MassNode> turned = mass.Slice(k + mass.cell_bins(), theta + 2 * M_PI, (k + 1) * width + 2 * M_PI);
+    double mt = 0;
+    for (const MassNode& n : turned) mt += n.mass;
+    EXPECT_NEAR(mt, ma, 1e-13 * total);
+  }
 }
 
 TEST(PushedMass, AUniformDensityOnConcentricCirclesIsUniformInAngle) {
   // The structured annulus's map is rotation-equivariant: vertex j of the inner ring lands at an
   // angle offset +- 2 pi j / 840, so the sector between the images of vertices j and k holds
   // exactly (k - j) / 840 of the mass.
-  const AnnulusMap& map = *testing::ConcentricMap();
-  const PushedMass mass = MustPush(map, testing::MustDensity(R"({"type": "uniform"})"));
-  const Eigen::MatrixX2d& image = map.AnnulusVertices();
+  const std::shared_ptr<const AnnulusMap> map = testing::ConcentricMap();
+  const CoverageModel model = *CoverageModel::Create(map, testing::MustDensity(R"({"type": "uniform"})"));
+  const PushedMass& mass = model.mass();
+  const Eigen::MatrixX2d& image = map->AnnulusVertices();
   const double a0 = Angle(image.row(0)), a1 = Angle(image.row(1));
   const double orientation = std::remainder(a1 - a0, 2 * M_PI) > 0 ? 1 : -1;
   for (int k : {1, 7, 105, 210, 419, 600}) {
@@ -98,42 +111,50 @@ TEST(PushedMass, AUniformDensityOnConcentricCirclesIsUniformInAngle) {
   }
 }
 
-TEST(PushedMass, WorkloadsFollowTheWorldDensity) {
-  // A sector's workload is the world mass of its preimage: the mass of the triangles whose image
-  // lies in the sector, up to the triangles the bars cut.
-  const AnnulusMap& map = *testing::YardMap();
-  const Density density = testing::MustDensity(testing::YardMixtureJson());
-  const PushedMass mass = MustPush(map, density);
-  const MassNodes& tri = mass.triangle_nodes();
-  for (const auto& [a, b] : {std::pair{0.3, 1.9}, std::pair{4.0, 7.5}}) {
-    double inside = 0, cut = 0;
-    for (Eigen::Index t = 0; t < tri.mass.size(); ++t) {
-      double angle = tri.polar[t].angle;
-      if (angle < a) angle += 2 * M_PI;
-      const double margin = 0.15;  // wider than any triangle's angular span on this mesh
-      if (angle > a + margin && angle < b - margin) inside += tri.mass[t];
-      if (std::abs(angle - a) <= margin || std::abs(angle - b) <= margin ||
-          std::abs(angle - 2 * M_PI - a) <= margin) {
-        cut += tri.mass[t];
-      }
-    }
-    const double sector = mass.Sector(a, b);
-    EXPECT_GE(sector, inside - 1e-9);
-    EXPECT_LE(sector, inside + cut + 1e-9);
+// The workloads against an integration that knows nothing of the engine: the density over the
+// world piece between two bar polylines, closed along the fence and the obstacle, on a 0.25 m grid.
+void ExpectWorkloadsMatchTheWorld(const CoverageModel& model, const Region& region, const std::string& density_json,
+                                  const std::vector<double>& bars, double tolerance) {
+  const Density density = testing::MustDensity(density_json);
+  std::vector<Eigen::MatrixX2d> lines;
+  for (double b : bars) lines.push_back(model.BarPolyline(b));
+  for (size_t i = 0; i < bars.size(); ++i) {
+    const size_t j = (i + 1) % bars.size();
+    const double end = j == 0 ? bars[0] + 2 * M_PI : bars[j];
+    const double engine = model.mass().Sector(bars[i], end);
+    const double world = testing::IntegrateOverPolygon(density, testing::SectorPolygon(region, lines[i], lines[j]), 0.25);
+    EXPECT_NEAR(world, engine, tolerance * engine) << "sector " << i << " of " << bars.size();
   }
 }
 
+TEST(PushedMass, SectorWorkloadsAreTheWorldMassBetweenTheBarPolylines) {
+  const std::string json = testing::CaseStudyDensityJson();
+  const std::shared_ptr<const CoverageModel> model = testing::MustModel(testing::CaseStudyMap(), testing::CaseStudy(), json);
+  ExpectWorkloadsMatchTheWorld(*model, testing::CaseStudy(), json, {0.3, 1.7, 2.2, 4.0, 5.9}, 1e-6);
+}
+
+TEST(PushedMass, WorkloadsFollowTheDensityThroughANarrowPart) {
+  // A driveway 6 m wide and 60 m deep, cut off from the chart and swept lengthwise, with work at
+  // its far end: bars through its mouth split it between sectors exactly.
+  const Region site = testing::DrivewaySite(6, 10);
+  const std::shared_ptr<const AnnulusMap> map = testing::MustMap(site, 20000);
+  ASSERT_EQ(map->narrow_parts().size(), 1u);
+  const std::string json = R"({"type": "gaussian_mixture", "floor": 0.2, "components": [
+      {"weight": 300, "mean": [50, -50], "covariance": [[4, 0], [0, 4]]}]})";
+  const std::shared_ptr<const CoverageModel> model = testing::MustModel(map, site, json);
+  const NarrowPart& part = map->narrow_parts()[0];
+  const double mouth = 0.5 * (part.angle_start + part.angle_end), span = part.angle_end - part.angle_start;
+  std::vector<double> bars = {WrapAngle(mouth - 0.3 * span), WrapAngle(mouth + 0.2 * span), WrapAngle(mouth + 2.5)};
+  std::sort(bars.begin(), bars.end());
+  ExpectWorkloadsMatchTheWorld(*model, site, json, bars, 1e-6);
+}
+
 TEST(PushedMass, RefusesBadInput) {
-  const AnnulusMap& map = *testing::YardMap();
-  const TriMesh world = map.WorldMesh();
-  Eigen::VectorXd masses = Eigen::VectorXd::Ones(world.F.rows());
   PushedMassOptions options;
-  options.polar_bins = 500;  // does not divide 2048
-  EXPECT_FALSE(PushedMass::Build(map.AnnulusMesh(), world.V, masses, map.inner_radius(), options).ok());
-  masses[3] = -1;
-  EXPECT_FALSE(PushedMass::Build(map.AnnulusMesh(), world.V, masses, map.inner_radius()).ok());
-  EXPECT_FALSE(PushedMass::Build(map.AnnulusMesh(), world.V, Eigen::VectorXd::Zero(world.F.rows()),
-                                 map.inner_radius()).ok());
+  options.cell_bins = 4;
+  const Density density = testing::MustDensity(testing::YardMixtureJson());
+  const MassElements elements = *MassElements::Build(density, testing::YardMap()->WorldMesh());
+  EXPECT_FALSE(PushedMass::Build(*testing::YardMap(), elements, options).ok());
 }
 
 }  // namespace

@@ -14,6 +14,9 @@
 //           boundary circles held; pulled back to the source mesh this is the cotangent Laplace
 //           equation for the Cartesian image coordinates, so it reuses the harmonic factorisation.
 // L* is the geometric mean of the certified bracket 1/E1 <= L* <= E2 from the two energies.
+// Narrow parts (deep bays of the fence or the obstacle: driveways, courtyards, sharp corners) that
+// tau would crowd past what double precision separates are cut off at a mouth and swept lengthwise
+// instead (NarrowPart); the conformal chart covers the rest.
 //
 //   absl::StatusOr<AnnulusMap> map = BuildAnnulusMap(region, {});
 //   absl::StatusOr<Eigen::MatrixX2d> w = map->ToAnnulus(world_points);
@@ -52,6 +55,30 @@ struct ModulusEstimate {
   double upper = 0;  // E2, the energy of the discrete conjugate problem
 };
 
+// A narrow part of the region: a bay of the fence or of the obstacle (a driveway, a courtyard, a
+// sharp corner) where tau's scale factor falls below kNarrowScale of the region's, so deep that the
+// conformal image would crowd it toward one point past what double precision separates (a bay of
+// depth D and width W is compressed by about exp(-pi D / W)). The map cuts it off along a mouth (a
+// path of mesh edges across it), maps the rest conformally, and sweeps the part lengthwise: a
+// harmonic coordinate s in [0, 1] on it (0 and 1 at the mouth's two ends; along its boundary by
+// arclength, along the mouth by the mouth's image angle) sends each point of the part to the point
+// of the mouth's arc of Xi at angle angle_start + s (angle_end - angle_start). So a ray of Xi that
+// meets the arc continues into the part along the level curve of s, and the part's work falls to
+// the sector at its mouth, split lengthwise between sectors when a bar crosses the mouth.
+struct NarrowPart {
+  int ring = 2;                // BoundaryLabel of the ring it opens from: 2 the fence, 1 the obstacle
+  double angle_start = 0;      // the mouth's arc on that circle of Xi, unwrapped radians (s = 0)
+  double angle_end = 0;        // s = 1; |angle_end - angle_start| < pi, either sign
+  Eigen::Vector2d location = Eigen::Vector2d::Zero();  // the middle of its mouth, world metres
+  double width = 0;            // distance between the mouth's two ends, metres
+  double depth = 0;            // longest shortest path inside the part from its mouth, metres
+  int triangles = 0;
+};
+
+// Scale factor of tau, relative to the region's (outer perimeter / 2 pi), below which a triangle
+// is crowded and the bay it lies in becomes a narrow part.
+inline constexpr double kNarrowScale = 1e-6;
+
 struct MapStats {
   ModulusEstimate modulus;
   DistortionStats distortion;         // of the final map tau
@@ -60,6 +87,7 @@ struct MapStats {
   int triangles = 0;
   int split_triangles = 0;  // boundary ears split before mapping
   int cut_length = 0;       // edges on the cut path
+  int narrow_parts = 0;     // cut off and swept (AnnulusMap::narrow_parts)
   std::vector<std::pair<std::string, double>> stages;  // seconds per stage, in order
   double seconds = 0;                                  // wall time of the whole build
 };
@@ -75,24 +103,34 @@ class AnnulusMap {
   AnnulusMap& operator=(AnnulusMap&&) noexcept;
   ~AnnulusMap();
 
-  // points  #P x 2 world positions, metres -> #P x 2 annulus positions (outer radius 1).
-  // InvalidArgument naming the first point outside the region.
+  // points  #P x 2 world positions, metres -> #P x 2 annulus positions (outer radius 1); a point
+  // of a narrow part goes to its sweep coordinate's point of the mouth's arc. InvalidArgument
+  // naming the first point outside the region.
   absl::StatusOr<Eigen::MatrixX2d> ToAnnulus(const Eigen::MatrixX2d& points) const;
-  // points  #P x 2 annulus positions -> #P x 2 world positions. InvalidArgument naming the first
-  // point outside the annulus.
+  // points  #P x 2 annulus positions -> #P x 2 world positions, in the conformal chart (never in a
+  // narrow part). InvalidArgument naming the first point outside the annulus.
   absl::StatusOr<Eigen::MatrixX2d> ToWorld(const Eigen::MatrixX2d& points) const;
 
   double modulus() const;
   double inner_radius() const;  // e^(-2 pi L*)
   const MapStats& stats() const;
-  // The mesh the map is built on (after ear splitting), world coordinates.
+  // The mesh the map is built on (after ear splitting), world coordinates. Faces 0 .. main_faces()
+  // - 1 form the conformal chart; the others belong to narrow parts.
   TriMesh WorldMesh() const;
-  // #V x 2 annulus image of every mesh vertex.
+  // #V x 2 annulus image of every mesh vertex (a narrow part's vertices lie on its mouth's arc).
   const Eigen::MatrixX2d& AnnulusVertices() const;
-  // The mesh in the annulus: the same faces on the annulus vertices.
+  // The mesh in the annulus: the same faces on the annulus vertices (a narrow part's faces are
+  // slivers along its mouth's arc).
   TriMesh AnnulusMesh() const;
+  int main_faces() const;
+  const std::vector<NarrowPart>& narrow_parts() const;
+  // The narrow part face f belongs to, or -1 for the conformal chart.
+  int FacePart(int f) const;
+  // #V sweep coordinate s of the vertices of narrow parts (their mouths included), NaN elsewhere.
+  const Eigen::VectorXd& SweepCoordinates() const;
   // Rectangle coordinates theta* per face corner (#F x 6: x0 y0 x1 y1 x2 y2), continuous on each
   // face; corners on the left of the cut get y - 1. The cut's obstacle end is at (0, 0) and (0, 1).
+  // A narrow part's face has its mouth's x (0 or L*) and image angles / 2 pi.
   Eigen::MatrixXd RectangleCorners() const;
   // Whether the harmonic factorisation is held (true after Build, false after Deserialize).
   bool has_factorization() const;

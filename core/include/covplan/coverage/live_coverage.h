@@ -3,7 +3,9 @@
 // dynamics run. It owns no thread and no network: a server steps it and publishes snapshots.
 // Agents are kept in sector order (agent i in charge of the sector after bar i); a removed agent's
 // bar goes with it, so its sector falls to its clockwise neighbour and the bar dynamics
-// re-balance the rest; a joining agent splits the sector it stands in at its own angle.
+// re-balance the rest; a joining agent splits the sector it stands in at its own angle. The bars
+// follow the normalised law (BarLaw::kNormalized) unless the parameters say otherwise, so a
+// fleet of any size re-balances in the same time.
 //
 //   absl::StatusOr<LiveCoverage> live = LiveCoverage::Create(model, params, {"a", "b"}, start);
 //   live->Advance(0.1);
@@ -19,14 +21,15 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "covplan/coverage/coverage_model.h"
 #include "covplan/coverage/planner.h"
 #include "covplan/coverage/sector_dynamics.h"
 
 namespace covplan {
 
 struct LiveParams {
-  SectorParams sector;  // gains, metric (length or Euclidean with a barrier)
-  double dt = 0;        // Euler step, time units; 0 picks ResolveTimeStep's
+  SectorParams sector;  // gains, metric (length or Euclidean with a barrier), bar law
+  double dt = 0;        // step of the dynamics, time units; 0 picks kDefaultDt
 };
 
 // The state at one instant, in sector order; world coordinates in metres.

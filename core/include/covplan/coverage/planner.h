@@ -1,14 +1,16 @@
 // Coverage plans: the method of Feng & Zhai end to end on a mapped region, and the baselines of
 // the paper's case study, all with the same outputs in world coordinates.
 //   sectorial      equitable sectors in Xi, agents to geodesic centroids (length metric), the
-//                  K* rotation search of Algorithm 2; the default.
+//                  rotation search of Algorithm 2; the default.
 //   sectorial-cbf  the same partition, Euclidean metric in Xi with a control barrier function
 //                  keeping agents off the inner circle.
 //   voronoi-mapped Lloyd on the Euclidean Voronoi partition of Xi, mapped back.
 //   voronoi        Lloyd on the Euclidean Voronoi partition of the real region, no map; agents
 //                  may be driven into the obstacle (reported as collisions).
-// A CoverageModel holds what every plan on one (map, density) pair shares (pushed-forward mass,
-// shortest-path tables, visibility caches), so a server builds it once and plans many times.
+// The sectorial search is either computed (the default: the balanced partitions are one family,
+// each computed exactly; K* of them sampled, the best refined, agents at their sectors' global
+// centroids) or the paper's literal procedure (the bar dynamics run for T_eps per rotation). The
+// fleet's run from its start follows the control law at a world speed of at most max_speed.
 //
 //   absl::StatusOr<CoverageModel> model = CoverageModel::Create(map, region, density);
 //   absl::StatusOr<CoveragePlan> plan = PlanCoverage(*model, options);
@@ -16,7 +18,6 @@
 #define COVPLAN_COVERAGE_PLANNER_H_
 
 #include <functional>
-#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -25,31 +26,35 @@
 #include <Eigen/Core>
 
 #include "absl/status/statusor.h"
-#include "covplan/conformal/annulus_map.h"
-#include "covplan/coverage/pushed_mass.h"
-#include "covplan/density/density.h"
-#include "covplan/geometry/polygon_paths.h"
-#include "covplan/geometry/region.h"
+#include "covplan/coverage/coverage_model.h"
 
 namespace covplan {
 
 enum class Strategy { kSectorial, kSectorialCbf, kVoronoiMapped, kVoronoi };
+enum class SearchMode {
+  kComputed,  // balanced partitions computed, K* samples of the family then a 1-D refinement
+  kLiteral,   // the paper's Algorithm 2: the dynamics for T_eps per rotation
+};
 
 const char* StrategyName(Strategy strategy);
 // InvalidArgument "strategy: ..." for an unknown name.
 absl::StatusOr<Strategy> ParseStrategy(std::string_view name);
+const char* SearchModeName(SearchMode mode);
+// InvalidArgument "search: ..." for an unknown name.
+absl::StatusOr<SearchMode> ParseSearchMode(std::string_view name);
 
 inline constexpr double kDefaultDt = 0.05;
 
 struct PlanOptions {
   Strategy strategy = Strategy::kSectorial;
+  SearchMode search = SearchMode::kComputed;
   int agents = 4;       // N, 1 to 1024
-  int k_star = 30;      // rotations tried by Algorithm 2
-  double t_eps = 10;    // time units per rotation
+  int k_star = 30;      // samples (computed) or rotations (literal) of the search
+  double t_eps = 10;    // literal: time units per rotation
   double k_psi = 0.03;  // bar gain
   double k_p = 0.1;     // agent gain
-  // Explicit Euler step, time units; 0 picks kDefaultDt, or half the stability limit where a
-  // concentrated density needs less. The plan reports the step it used.
+  // Step of the dynamics, time units; 0 picks kDefaultDt. The steps are implicit, so any step
+  // is stable; smaller ones follow the continuous dynamics more closely.
   double dt = 0;
   // N x 2 initial world positions, metres. Without: a depot of agents in a short row about the
   // annulus angle 0 at the geometric mid radius, mapped to the world.
@@ -58,9 +63,11 @@ struct PlanOptions {
   // or for `voronoi` half bounding diagonals, per time unit) both under these.
   double imbalance_tolerance = 1e-7;
   double speed_tolerance = 1e-5;
-  // Longest run of the final dynamics; 0 means k_star * t_eps.
+  // Longest run of the fleet from its start; 0 means k_star * t_eps.
   double max_time = 0;
   double barrier_rate = 1.0;  // sectorial-cbf's alpha
+  // Fastest an agent moves in the world, metres per time unit (a robot's top speed); 0: no limit.
+  double max_speed = 2.0;
   // Told the stage ("search", "final run", "lloyd") and the fraction of the plan done, now and
   // then; null: silent.
   std::function<void(std::string_view stage, double fraction)> progress;
@@ -73,80 +80,43 @@ struct PlanBar {
 };
 
 struct SearchRecord {
-  int k = 0;               // 1-based rotation
-  double angle = 0;        // where the pinned bar was held
-  double cost_world = 0;   // J' / total mass at the end of the rotation, m^2
+  int k = 0;               // 1-based: samples 1..K*, then the refinement's evaluations
+  double angle = 0;        // the first bar's angle (computed) or where the pinned bar was held
+  double cost_world = 0;   // J' / total mass, m^2
   double cost_mapped = 0;  // J / total mass in Xi
   double imbalance = 0;
 };
 
 struct CoveragePlan {
   Strategy strategy = Strategy::kSectorial;
+  SearchMode search_mode = SearchMode::kComputed;
   int agents = 0;
   double total_mass = 0;        // integral of the density over the region
+  double mass_error = 0;        // bound on the relative error of the workloads (MassElements)
   Eigen::VectorXd workloads;    // per agent, real units, sum = total_mass
   double imbalance = 0;         // (max - min) / mean
-  double cost_world = 0;        // J' / total mass: mean squared shortest-path distance, m^2
+  bool balanced = false;        // imbalance <= imbalance_tolerance
+  // J' / total mass: the mean squared shortest-path distance of the plan's partition with every
+  // agent at its target (centroids), m^2.
+  double cost_world = 0;
   std::optional<double> cost_mapped;  // J / total mass in Xi (length metric); none if an agent is off the region
   std::vector<PlanBar> bars;    // sectorial strategies: bar i starts agent i's sector
   Eigen::MatrixX2d centroids;   // N x 2 world, what each agent is driven to
   Eigen::MatrixX2d positions;   // N x 2 world, final
   std::vector<Eigen::MatrixX2d> paths;  // per agent, world polylines from the start
-  Eigen::VectorXd path_lengths;         // metres, measured over every step
-  int collisions = 0;           // agents that left the region or entered the obstacle
+  Eigen::VectorXd path_lengths;         // metres, along the paths
+  int collisions = 0;           // agents whose path left the region or crossed the obstacle
   std::optional<double> converged_at;   // time of the final run when the tolerances were met
-  std::optional<int> k_best;            // 1-based rotation chosen by Algorithm 2
-  std::vector<SearchRecord> search;     // one per rotation
+  std::optional<int> k_best;            // 1-based record the search chose
+  std::vector<SearchRecord> search;
   double dt = 0;
-  int steps = 0;                // Euler steps taken in all (search and final run)
+  int steps = 0;                // steps of the dynamics in all (search and final run)
   double seconds = 0;           // wall time of PlanCoverage
 };
 
-class CoverageModel {
- public:
-  // map     the region's annulus map (shared: a cache may hold it too)
-  // domain  the region's polygon (the world geodesic runs around its corners)
-  static absl::StatusOr<CoverageModel> Create(std::shared_ptr<const AnnulusMap> map, const Region& domain,
-                                              const Density& density, const PushedMassOptions& options = {});
-  // The domain taken from the map's mesh boundary (for maps of mesh files).
-  static absl::StatusOr<CoverageModel> Create(std::shared_ptr<const AnnulusMap> map, const Density& density,
-                                              const PushedMassOptions& options = {});
-
-  CoverageModel(CoverageModel&&) noexcept;
-  CoverageModel& operator=(CoverageModel&&) noexcept;
-  ~CoverageModel();
-
-  const AnnulusMap& map() const;
-  const PushedMass& mass() const;
-  const PolygonPaths& paths() const;
-  const Region& domain() const;
-  // World preimage of the ray at annulus angle `angle`, inner to outer boundary: the polyline
-  // through the ray's crossings with the mesh edges (exact for the piecewise-linear map).
-  Eigen::MatrixX2d BarPolyline(double angle) const;
-
-  struct State;
-
- private:
-  explicit CoverageModel(std::unique_ptr<State> state);
-  std::unique_ptr<State> state_;
-  friend absl::StatusOr<CoveragePlan> PlanCoverage(const CoverageModel&, const PlanOptions&);
-};
-
-// Pieces of PlanCoverage that a live session (LiveCoverage) shares.
-// The explicit Euler step for `options` on `mass`: options.dt, or the automatic one (see dt).
-// InvalidArgument "dt: ..." when a given dt is above the stability limit.
-absl::StatusOr<double> ResolveTimeStep(const PlanOptions& options, const PushedMass& mass);
-// Where agents without a start position begin: n annulus positions in a short row about the angle
-// 0 at the geometric mid radius sqrt(inner_radius).
-Eigen::MatrixX2d DepotPositions(double inner_radius, int n);
-// Agents in order of annulus angle, and bars half-way between neighbours: agent i's sector is
-// the one after bar i.
-struct SectorStart {
-  std::vector<int> order;  // sorted position -> user index
-  std::vector<double> bars;
-  Eigen::MatrixX2d agents;  // N x 2 annulus positions in sorted order
-};
-SectorStart SortAgents(const Eigen::MatrixX2d& annulus);
+// The step for `options`: options.dt or kDefaultDt. InvalidArgument "dt: ..." when the run would
+// take more than 2e7 steps.
+absl::StatusOr<double> ResolveTimeStep(const PlanOptions& options);
 
 // Bad options give InvalidArgument naming the field ("agents", "dt", "start[2]", ...).
 absl::StatusOr<CoveragePlan> PlanCoverage(const CoverageModel& model, const PlanOptions& options);

@@ -1,97 +1,107 @@
-// The real workload pushed forward into the annulus (PAPER-NOTES section 3): every mesh triangle
-// carries its real mass, spread uniformly over its image in Xi, so the mass of any sector of Xi is
-// the real workload of its preimage. PushedMass answers the two questions the dynamics ask:
-//   - Cumulative(theta): the mass at annulus angles in [0, theta), exact per triangle (each
-//     triangle clipped by the ray), so sector workloads are continuous in the bar angles;
-//   - quadrature nodes for integrals over sectors: one node per (angular bin, radial shell) cell
-//     with the cell's exact mass and its centres of mass in Xi and in the world, and one node per
-//     triangle for the reported costs.
+// The real workload pushed forward into the annulus (PAPER-NOTES section 3). Each mass element of
+// the density (MassElements: quadratics on an adaptive refinement of the mesh) keeps its real
+// mass, spread over its image in Xi as the density is spread over it in the world: tau is affine
+// on every mesh triangle, so the piece of an element below a ray of Xi is the element cut by one
+// straight line, in the world as in Xi, and its mass is the quadratic's integral over that piece.
+// A narrow part's elements go onto their mouth's arc by the sweep coordinate (NarrowPart), cut
+// along its level lines. So the mass of any sector of Xi is the real workload of its preimage, to
+// the elements' tolerance, however small an element's image is.
 //
-//   absl::StatusOr<PushedMass> mass = PushedMass::Build(annulus_mesh, world_V, masses, r0, {});
+// What the coverage engine asks of it:
+//   - Cumulative(theta), the mass at angles in [0, theta): continuous and non-decreasing, exact
+//     per element; Sector(a, b); InverseCumulative(c), the angle where it reaches c;
+//   - quadrature cells for integrals over sectors: per (angular bin, radial shell, narrow part) the
+//     mass, its centres in Xi and in the world and its world covariance; Slice(k, lo, hi) gives
+//     the same cells, exactly, for the part of bin k between two angles (a bin a bar cuts).
+//
+//   absl::StatusOr<PushedMass> mass = PushedMass::Build(map, elements, {});
 //   double workload = mass->Sector(psi_i, psi_next);
 #ifndef COVPLAN_COVERAGE_PUSHED_MASS_H_
 #define COVPLAN_COVERAGE_PUSHED_MASS_H_
 
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "absl/status/statusor.h"
+#include "covplan/conformal/annulus_map.h"
 #include "covplan/coverage/length_metric.h"
-#include "covplan/geometry/region.h"
-#include "covplan/mesh/tri_mesh.h"
+#include "covplan/density/mass_elements.h"
 
 namespace covplan {
 
 struct PushedMassOptions {
-  int cdf_bins = 2048;   // angular bins of the cumulative function (lookup only, no accuracy loss)
-  int polar_bins = 512;  // angular bins of the quadrature; must divide cdf_bins
-  int radial_shells = 8; // shells of the quadrature, equal steps of log |w| from r0 to 1
+  int cdf_bins = 2048;   // angular bins of the cumulative table, split further where crowded
+  int cell_bins = 1024;  // angular bins of the quadrature cells
+  int radial_shells = 16;  // shells of the cells, equal steps of log |w| from r0 to 1
 };
 
-// Weighted points: mass (real units), position in Xi and in the world.
-struct MassNodes {
-  Eigen::VectorXd mass;      // #Q
-  Eigen::MatrixX2d annulus;  // #Q x 2
-  Eigen::MatrixX2d world;    // #Q x 2, metres
-  std::vector<PolarPoint> polar;  // #Q, the annulus positions in polar form
+// A weighted point of a quadrature: a cell or a slice of one. What the annulus integrals read
+// comes first and fills one cache line; the world's part follows.
+struct MassNode {
+  double mass = 0;                                    // real units
+  Eigen::Vector2d annulus = Eigen::Vector2d::Zero();  // centre of mass in Xi
+  double annulus_spread = 0;                          // E |w - annulus|^2 in Xi
+  PolarPoint polar;                                   // `annulus` in polar form
+  Eigen::Vector2d world = Eigen::Vector2d::Zero();        // centre of mass in the world, metres
+  Eigen::Matrix2d covariance = Eigen::Matrix2d::Zero();  // of the world positions, m^2
+  // Index in cells() of the whole cell this node is (or, for a slice, is part of); -1 if none.
+  int cell = -1;
 };
 
 class PushedMass {
  public:
-  // annulus         the mesh in Xi: V = tau(world vertices) (#V x 2), F (#F x 3)
-  // world_vertices  #V x 2 world positions of the same vertices, metres
-  // mass            #F real masses of the triangles (> 0 in total)
-  // r0              inner radius of Xi
-  static absl::StatusOr<PushedMass> Build(const TriMesh& annulus, const Eigen::MatrixX2d& world_vertices,
-                                          const Eigen::VectorXd& mass, double r0,
+  // map       the region's annulus map (its narrow parts included)
+  // elements  the density over map.WorldMesh()
+  static absl::StatusOr<PushedMass> Build(const AnnulusMap& map, const MassElements& elements,
                                           const PushedMassOptions& options = {});
 
-  double total() const { return total_; }
-  double inner_radius() const { return r0_; }
+  PushedMass(PushedMass&&) noexcept;
+  PushedMass& operator=(PushedMass&&) noexcept;
+  ~PushedMass();
+
+  double total() const;
+  double inner_radius() const;
+  // The elements' own error bound, relative to the total (MassElements::error_bound).
+  double error_bound() const;
+  // Elements whose image has no area in double precision (their mass spread along their angular
+  // interval instead); none once the map has cut off its narrow parts.
+  int flat_elements() const;
 
   // Mass at angles in [0, theta), theta in [0, 2 pi] (clamped).
   double Cumulative(double theta) const;
   // Mass of the sector swept counter-clockwise from angle a to angle b (any reals; a full turn
   // when b - a is a positive multiple of 2 pi, empty when a == b).
   double Sector(double a, double b) const;
+  // The theta in [0, 2 pi] where Cumulative(theta) = c (c clamped into [0, total]), to the last
+  // place of theta: of the two neighbouring doubles, the one whose cumulative is nearer c. Where
+  // the cumulative is flat at c (no mass), the first angle of the flat stretch.
+  double InverseCumulative(double c) const;
+  // Cumulative(theta) for any real theta, counting whole turns: Sector(a, b) = Unwrapped(b) -
+  // Unwrapped(a).
+  double Unwrapped(double theta) const;
+  // d Cumulative / d theta near theta (the bin's mean there), mass per radian.
+  double AngularDensity(double theta) const;
 
-  int polar_bins() const { return polar_bins_; }
-  double polar_bin_width() const { return 2 * M_PI / polar_bins_; }
-  // Nodes of polar bin k are polar_nodes() rows bin_start()[k] .. bin_start()[k+1].
-  const MassNodes& polar_nodes() const { return polar_; }
-  const std::vector<int>& bin_start() const { return bin_start_; }
-  // Exact mass of polar bin k and the cumulative mass at its lower edge.
-  double bin_mass(int k) const { return bin_cumulative_[k + 1] - bin_cumulative_[k]; }
-  double bin_cumulative(int k) const { return bin_cumulative_[k]; }
-
-  // One node per triangle: image centroid, world centroid, mass.
-  const MassNodes& triangle_nodes() const { return triangles_; }
+  int cell_bins() const;
+  double cell_bin_width() const;
+  // The cells of bin k are cells()[bin_start()[k] .. bin_start()[k + 1]).
+  const std::vector<MassNode>& cells() const;
+  const std::vector<int>& bin_start() const;
+  // Each bin's cells merged into one node (its shells and parts together): a coarse quadrature for
+  // a first look.
+  const std::vector<MassNode>& bin_summaries() const;
+  // The same cells for the part of bin k at (unwrapped) angles in [lo, hi], k * width <= lo <= hi
+  // <= (k + 1) * width; k may exceed the bin count by whole turns.
+  std::vector<MassNode> Slice(long k, double lo, double hi) const;
+  // Slice(k, k width, angle) and Slice(k, angle, (k + 1) width) in one pass.
+  std::pair<std::vector<MassNode>, std::vector<MassNode>> Split(long k, double angle) const;
 
  private:
-  struct Span {
-    double start = 0, width = 0;  // unwrapped angular extent [start, start + width], width < pi
-    double wrap_base = 1;         // P(2 pi): the share below angle 2 pi of a span that wraps
-  };
-  struct Entry {
-    int triangle;
-    double at_edge;  // G_T at the bin's lower edge
-  };
-  double ShareBelow(int t, double x) const;  // P_T(x), x unwrapped
-  double G(int t, double theta) const;       // share of T at angles in [0, theta)
-
-  double r0_ = 0, total_ = 0;
-  Eigen::MatrixX2d corners_;  // #F*3 x 2 annulus triangle corners
-  Eigen::VectorXd mass_, area_;
-  std::vector<Span> span_;
-  int cdf_bins_ = 0;
-  std::vector<int> entry_start_;
-  std::vector<Entry> entries_;
-  std::vector<double> cdf_;  // cdf_bins_ + 1 values at the bin edges
-  int polar_bins_ = 0;
-  std::vector<double> bin_cumulative_;  // polar_bins_ + 1
-  std::vector<int> bin_start_;
-  MassNodes polar_, triangles_;
+  struct State;
+  explicit PushedMass(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
 };
 
 }  // namespace covplan

@@ -2,7 +2,8 @@
 // travels, around the obstacle and around re-entrant corners of the outer boundary. Shortest paths
 // bend only at reflex corners of the domain, so the distance is a visibility-graph search over
 // those corners (all pairs precomputed once), and a distance field from one source is a table over
-// the corners.
+// the corners with the source's visibility polygon. Each corner's visibility polygon is kept too,
+// so a point's visible corners cost O(corners log edges).
 //
 //   PolygonPaths paths(region);
 //   PolygonPaths::Field field = paths.FieldFrom(robot);
@@ -15,6 +16,7 @@
 #include <Eigen/Core>
 
 #include "covplan/geometry/region.h"
+#include "covplan/geometry/visibility.h"
 
 namespace covplan {
 
@@ -55,11 +57,22 @@ class PolygonPaths {
    public:
     double To(const Eigen::Vector2d& q) const;
     double To(const Query& q) const;
+    // The shortest route to q as its last straight leg: distance = offset + before + |q - from|,
+    // `from` the source (before 0) when q is in sight, else the last corner passed.
+    struct Route {
+      double offset = 0;  // projection distances of source and target
+      double before = 0;  // length of the route up to `from`
+      Eigen::Vector2d from = Eigen::Vector2d::Zero();
+    };
+    Route RouteTo(const Query& q) const;
+    // The same for the point `point` with the corners `sights` sees (another point's, nearby).
+    Route RouteTo(const Eigen::Vector2d& point, double offset, const std::vector<Sight>& sights) const;
 
    private:
     friend class PolygonPaths;
     const PolygonPaths* paths_ = nullptr;
     Eigen::Vector2d source_ = Eigen::Vector2d::Zero();
+    VisibilityPolygon seen_;
     double offset_ = 0;                 // projection distance of an outside source
     std::vector<double> via_corner_;    // shortest source -> corner c
   };
@@ -77,6 +90,8 @@ class PolygonPaths {
   Ring outer_, hole_;
   std::vector<Eigen::Vector2d> vertices_;  // all ring vertices
   std::vector<Eigen::Vector2d> corners_;
+  std::vector<VisibilityPolygon> corner_seen_;
+  std::vector<VisibilityPolygon::Segment> segments_;
   Eigen::MatrixXd corner_distance_;  // all pairs, through the visibility graph
   double eps_ = 0;
 };

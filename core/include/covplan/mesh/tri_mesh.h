@@ -44,6 +44,10 @@ absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh);
 // vertices. Returns the number of triangles split.
 int SplitBoundaryTriangles(TriMesh& mesh, AnnulusTopology& topology);
 
+// #F x 3: entry (f, k) is the face across edge k of face f (from corner k to corner k + 1), -1 on
+// the boundary. InvalidArgument when an edge has more than two faces.
+absl::StatusOr<Eigen::MatrixX3i> FaceNeighbors(const Eigen::MatrixX3i& F);
+
 // The corner (0, 1 or 2) of face f that holds vertex v, which the face must contain.
 int CornerOf(const Eigen::MatrixX3i& F, int f, int v);
 

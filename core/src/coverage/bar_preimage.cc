@@ -1,0 +1,226 @@
+#include "coverage/bar_preimage.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "covplan/coverage/length_metric.h"
+#include "covplan/geometry/region.h"
+
+namespace covplan {
+namespace {
+
+constexpr double kTwoPi = 2 * M_PI;
+constexpr int kEdgeBins = 1024;
+
+}  // namespace
+
+int BarPreimage::EdgeBin(double angle) const {
+  return std::clamp(static_cast<int>(WrapAngle(angle) / kTwoPi * kEdgeBins), 0, kEdgeBins - 1);
+}
+
+BarPreimage::BarPreimage(const AnnulusMap& map) {
+  const TriMesh mesh = map.WorldMesh();
+  world_ = mesh.V;
+  image_ = map.AnnulusVertices();
+  faces_ = mesh.F;
+  sweep_ = map.SweepCoordinates();
+  face_part_.resize(faces_.rows());
+  for (Eigen::Index f = 0; f < faces_.rows(); ++f) face_part_[f] = map.FacePart(static_cast<int>(f));
+  neighbours_ = *FaceNeighbors(faces_);  // the map's mesh is a manifold
+  for (int f = 0; f < map.main_faces(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = faces_(f, k), b = faces_(f, (k + 1) % 3);
+      edges_.emplace_back(std::min(a, b), std::max(a, b));
+    }
+  }
+  std::sort(edges_.begin(), edges_.end());
+  edges_.erase(std::unique(edges_.begin(), edges_.end()), edges_.end());
+  // An edge's image never crosses the inner disk, so it spans the shorter arc between its ends.
+  edge_bins_.assign(kEdgeBins, {});
+  for (size_t e = 0; e < edges_.size(); ++e) {
+    const auto [a, b] = edges_[e];
+    const double ta = std::atan2(image_(a, 1), image_(a, 0));
+    const double span = std::remainder(std::atan2(image_(b, 1), image_(b, 0)) - ta, kTwoPi);
+    const int first = EdgeBin(span >= 0 ? ta : ta + span);
+    const int count = static_cast<int>(std::abs(span) / kTwoPi * kEdgeBins) + 2;  // both end bins
+    for (int k = 0; k < std::min(count, kEdgeBins); ++k) edge_bins_[(first + k) % kEdgeBins].push_back(static_cast<int>(e));
+  }
+  // The grid: about two edges per cell.
+  grid_n_ = std::max(1, static_cast<int>(std::sqrt(edges_.size() / 2.0)));
+  grid_cell_ = 2.0 / grid_n_;
+  auto cell_of = [&](double x) { return std::clamp(static_cast<int>((x + 1) / grid_cell_), 0, grid_n_ - 1); };
+  std::vector<std::vector<int>> cells(static_cast<size_t>(grid_n_) * grid_n_);
+  for (size_t e = 0; e < edges_.size(); ++e) {
+    const Eigen::Vector2d a = image_.row(edges_[e].first), b = image_.row(edges_[e].second);
+    for (int iy = cell_of(std::min(a.y(), b.y())); iy <= cell_of(std::max(a.y(), b.y())); ++iy) {
+      for (int ix = cell_of(std::min(a.x(), b.x())); ix <= cell_of(std::max(a.x(), b.x())); ++ix) {
+        cells[static_cast<size_t>(iy) * grid_n_ + ix].push_back(static_cast<int>(e));
+      }
+    }
+  }
+  grid_start_.assign(cells.size() + 1, 0);
+  for (size_t c = 0; c < cells.size(); ++c) {
+    grid_start_[c + 1] = grid_start_[c] + static_cast<int>(cells[c].size());
+    grid_edges_.insert(grid_edges_.end(), cells[c].begin(), cells[c].end());
+  }
+  const double r0 = map.inner_radius();
+  std::vector<char> seen(image_.rows(), 0);
+  for (int f = 0; f < map.main_faces(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int v = faces_(f, k);
+      if (seen[v]) continue;
+      seen[v] = 1;
+      if (std::abs(image_.row(v).norm() - r0) <= 1e-9 * r0) inner_.emplace_back(WrapAngle(std::atan2(image_(v, 1), image_(v, 0))), v);
+    }
+  }
+  std::sort(inner_.begin(), inner_.end());
+  for (const NarrowPart& p : map.narrow_parts()) {
+    Part part;
+    part.ring = p.ring;
+    part.start = p.angle_start;
+    part.span = p.angle_end - p.angle_start;
+    parts_.push_back(part);
+  }
+  for (Eigen::Index f = map.main_faces(); f < faces_.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int g = neighbours_(f, k);
+      if (g >= 0 && g < map.main_faces()) parts_[face_part_[f]].mouth.push_back({static_cast<int>(f), k});
+    }
+  }
+}
+
+std::vector<Eigen::Vector2d> BarPreimage::LevelLine(int k, double level) const {
+  std::vector<Eigen::Vector2d> out;
+  const Part& part = parts_[k];
+  // A vertex at the level counts as above it, so every face the line passes has two crossed edges.
+  auto above = [&](int v) { return sweep_[v] >= level; };
+  auto crossing = [&](int a, int b) {
+    const double t = (level - sweep_[a]) / (sweep_[b] - sweep_[a]);
+    return Eigen::Vector2d((world_.row(a) + t * (world_.row(b) - world_.row(a))).transpose());
+  };
+  int face = -1, entry = -1;
+  for (const Part::MouthEdge& m : part.mouth) {
+    const int a = faces_(m.face, m.edge), b = faces_(m.face, (m.edge + 1) % 3);
+    if (above(a) == above(b)) continue;
+    out.push_back(crossing(a, b));
+    face = m.face;
+    entry = m.edge;
+    break;
+  }
+  for (size_t steps = 0; face >= 0 && steps < static_cast<size_t>(faces_.rows()); ++steps) {
+    int exit = -1;
+    for (int e = 0; e < 3; ++e) {
+      if (e != entry && above(faces_(face, e)) != above(faces_(face, (e + 1) % 3))) exit = e;
+    }
+    if (exit < 0) break;
+    const int a = faces_(face, exit), b = faces_(face, (exit + 1) % 3);
+    out.push_back(crossing(a, b));
+    const int next = neighbours_(face, exit);
+    if (next < 0 || face_part_[next] != k) break;  // the far boundary (or, in rounding, the mouth)
+    entry = -1;
+    for (int e = 0; e < 3; ++e) {
+      if (neighbours_(next, e) == face) entry = e;
+    }
+    face = next;
+  }
+  return out;
+}
+
+Eigen::MatrixX2d BarPreimage::Ray(double angle) const {
+  const Eigen::Vector2d u(std::cos(angle), std::sin(angle));
+  std::vector<std::pair<double, Eigen::Vector2d>> hits;
+  const double eps = 1e-14;
+  auto add_vertex = [&](int v) { hits.emplace_back(image_.row(v).dot(u), world_.row(v).transpose()); };
+  for (int e : edge_bins_[EdgeBin(angle)]) {
+    const auto [a, b] = edges_[e];
+    const Eigen::Vector2d pa = image_.row(a), pb = image_.row(b);
+    const double ca = Cross(u, pa), cb = Cross(u, pb);
+    if (std::abs(ca) <= eps && pa.dot(u) > 0) add_vertex(a);
+    if (std::abs(cb) <= eps && pb.dot(u) > 0) add_vertex(b);
+    if ((ca < -eps && cb > eps) || (ca > eps && cb < -eps)) {
+      const double t = ca / (ca - cb);
+      const Eigen::Vector2d p = pa + t * (pb - pa);
+      if (p.dot(u) <= 0) continue;
+      hits.emplace_back(p.dot(u), ((1 - t) * world_.row(a) + t * world_.row(b)).transpose());
+    }
+  }
+  std::sort(hits.begin(), hits.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::vector<Eigen::Vector2d> points;
+  double last = -1;
+  for (const auto& [r, w] : hits) {
+    if (r - last > 1e-12) points.push_back(w);
+    last = r;
+  }
+  // Through a narrow part whose mouth's arc holds the angle: its level line, from the mouth on.
+  for (size_t k = 0; k < parts_.size(); ++k) {
+    const Part& part = parts_[k];
+    const double level = std::remainder(angle - part.start, kTwoPi) / part.span;
+    if (!(level > 0 && level < 1)) continue;
+    std::vector<Eigen::Vector2d> line = LevelLine(static_cast<int>(k), level);
+    if (line.empty()) continue;
+    if (part.ring == kOuter) {
+      if (!points.empty() && (points.back() - line.front()).norm() <= 1e-9 * (1 + line.front().norm())) points.pop_back();
+      points.insert(points.end(), line.begin(), line.end());
+    } else {
+      std::reverse(line.begin(), line.end());
+      if (!points.empty() && (points.front() - line.back()).norm() <= 1e-9 * (1 + line.back().norm())) line.pop_back();
+      points.insert(points.begin(), line.begin(), line.end());
+    }
+  }
+  Eigen::MatrixX2d out(points.size(), 2);
+  for (size_t i = 0; i < points.size(); ++i) out.row(i) = points[i].transpose();
+  return out;
+}
+
+std::vector<Eigen::Vector2d> BarPreimage::InnerArc(double from, double to) const {
+  std::vector<Eigen::Vector2d> out;
+  if (inner_.empty() || from == to) return out;
+  const bool forward = to > from;
+  const double lo = forward ? from : to, span = std::abs(to - from);
+  // Vertices at angle lo + t, 0 < t < span, taken round the turn as often as the arc goes.
+  std::vector<std::pair<double, int>> hits;
+  for (const auto& [angle, v] : inner_) {
+    for (double t = WrapAngle(angle - lo); t < span; t += kTwoPi) {
+      if (t > 0) hits.emplace_back(t, v);
+    }
+  }
+  std::sort(hits.begin(), hits.end());
+  if (!forward) std::reverse(hits.begin(), hits.end());
+  for (const auto& [t, v] : hits) out.push_back(world_.row(v).transpose());
+  return out;
+}
+
+std::vector<Eigen::Vector2d> BarPreimage::Crossings(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
+  std::vector<std::pair<double, Eigen::Vector2d>> hits;
+  const Eigen::Vector2d ab = b - a;
+  if (!(ab.norm() > 0)) return {};
+  auto cell_of = [&](double x) { return std::clamp(static_cast<int>((x + 1) / grid_cell_), 0, grid_n_ - 1); };
+  // The edges of the grid cells the segment's bounding box covers; an edge in several cells is
+  // found more than once, its crossings coincide and go below.
+  for (int iy = cell_of(std::min(a.y(), b.y())); iy <= cell_of(std::max(a.y(), b.y())); ++iy) {
+    for (int ix = cell_of(std::min(a.x(), b.x())); ix <= cell_of(std::max(a.x(), b.x())); ++ix) {
+      const size_t c = static_cast<size_t>(iy) * grid_n_ + ix;
+      for (int k = grid_start_[c]; k < grid_start_[c + 1]; ++k) {
+        const auto [p, q] = edges_[grid_edges_[k]];
+        const Eigen::Vector2d pa = image_.row(p), pq = image_.row(q).transpose() - pa;
+        const double denom = Cross(ab, pq);
+        if (denom == 0) continue;
+        const Eigen::Vector2d d = pa - a;
+        const double s = Cross(d, pq) / denom;  // along a -> b
+        const double t = Cross(d, ab) / denom;  // along the edge
+        if (!(s > 0 && s < 1 && t >= 0 && t <= 1)) continue;
+        hits.emplace_back(s, ((1 - t) * world_.row(p) + t * world_.row(q)).transpose());
+      }
+    }
+  }
+  std::sort(hits.begin(), hits.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::vector<Eigen::Vector2d> out;
+  double last = -1;
+  for (const auto& [s, w] : hits) {
+    if (s - last > 1e-12) out.push_back(w);
+    last = s;
+  }
+  return out;
+}
+
+}  // namespace covplan

@@ -1,0 +1,70 @@
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
+#include "absl/strings/str_cat.h"
+#include "coverage/path_recorder.h"
+#include "coverage/strategy_plans.h"
+#include "covplan/coverage/coverage_cost.h"
+#include "covplan/coverage/length_metric.h"
+#include "covplan/coverage/lloyd_dynamics.h"
+
+namespace covplan {
+
+absl::Status PlanVoronoi(const CoverageModel& model, const PlanOptions& o, const PlanStart& start, CoveragePlan& plan) {
+  const AnnulusMap& map = model.map();
+  const bool mapped = o.strategy == Strategy::kVoronoiMapped;
+  const double r0 = map.inner_radius();
+  const std::vector<MassNode>& cells = model.mass().cells();
+  LloydDynamics lloyd(cells, mapped ? LloydSpace::kAnnulus : LloydSpace::kWorld, o.k_p, r0);
+  lloyd.Reset(mapped ? start.annulus : start.world);
+  PathRecorder recorder(model, start.world, o.max_speed);
+  lloyd.SetStepLimiter(mapped ? recorder.MappedLimiter(o.dt) : recorder.WorldLimiter(o.dt));
+  // Speeds in the world are measured in half bounding diagonals, the annulus radius's analogue.
+  const double speed_tolerance = mapped ? o.speed_tolerance : o.speed_tolerance * 0.5 * model.diagonal();
+  const double max_time = o.max_time > 0 ? o.max_time : o.k_star * o.t_eps;
+  const long max_steps = std::max(1L, std::lround(max_time / o.dt));
+  for (long s = 1; s <= max_steps; ++s) {
+    lloyd.Step(o.dt);
+    ++plan.steps;
+    if (mapped) {
+      recorder.AppendMapped();
+    } else {
+      recorder.AppendWorld(lloyd.agents());
+    }
+    if (o.progress && s % 200 == 0) o.progress("lloyd", static_cast<double>(s) / max_steps);
+    if (lloyd.last_speed() <= speed_tolerance) {
+      plan.converged_at = s * o.dt;
+      break;
+    }
+  }
+  const Eigen::MatrixX2d world = recorder.world();
+  plan.workloads = lloyd.Workloads();
+  plan.imbalance = (plan.workloads.maxCoeff() - plan.workloads.minCoeff()) / plan.workloads.mean();
+  plan.positions = world;
+  if (mapped) {
+    Eigen::MatrixX2d c = lloyd.Centroids();
+    for (Eigen::Index i = 0; i < c.rows(); ++i) c.row(i) = ClampToAnnulus(c.row(i).transpose(), r0).transpose();
+    absl::StatusOr<Eigen::MatrixX2d> cw = map.ToWorld(c);
+    if (!cw.ok()) return absl::InternalError(absl::StrCat("centroid left the annulus: ", cw.status().message()));
+    plan.centroids = *cw;
+  } else {
+    plan.centroids = lloyd.Centroids();
+  }
+  plan.paths = recorder.Finish();
+  plan.path_lengths = recorder.lengths();
+  plan.collisions = recorder.collisions();
+  // The costs of the Voronoi cells the agents ended with, on the one quadrature.
+  const std::vector<int> owner = lloyd.Assignment();
+  plan.cost_world = WorldCost(model, owner, world);
+  std::optional<Eigen::MatrixX2d> annulus;
+  if (mapped) {
+    annulus = lloyd.agents();
+  } else if (absl::StatusOr<Eigen::MatrixX2d> a = map.ToAnnulus(world); a.ok()) {
+    annulus = *a;  // agents that ended in the obstacle have no image in Xi: no mapped cost then
+  }
+  if (annulus) plan.cost_mapped = MappedCost(model.mass(), owner, *annulus);
+  return absl::OkStatus();
+}
+
+}  // namespace covplan
