@@ -1,12 +1,16 @@
 // Benchmark of the coverage engine on the case study shipped in examples/ (a site like the
 // paper's: notched, non-star-shaped fence, serpentine rack block, a three-bump Gaussian-mixture
-// density), mapped at 20k vertices. Prints three tables, medians over --repeat runs:
-//   1. the paper's comparison as numbers: for each strategy, N = 4 agents from the corner depot
-//      (examples/case_study_start.json): final imbalance, costs, time to converge, total path
-//      length, collisions, seconds;
-//   2. one dynamics step (bars + agents, length metric) for N = 4, 16, 64, 256;
-//   3. the whole Algorithm 2 with the paper's parameters (K* = 30, T_eps = 10, k_psi = 0.03,
-//      k_p = 0.1, N = 4, dt = 0.05) from the default start, and the one-off model build.
+// density), mapped at 20k vertices. Prints four tables, medians over --repeat runs:
+//   1. the paper's comparison as numbers: each strategy (the sectorial ones with the computed and
+//      the literal search), N = 4 agents from the corner depot (examples/case_study_start.json):
+//      final imbalance, costs, time to converge, total path length, collisions, seconds;
+//   2. the computed-balance search against the paper's literal one, and against itself ten times
+//      longer (K* = 300), for N = 4, 16, 64, 256 from the default depot: the search's seconds,
+//      final imbalance, cost_world;
+//   3. live dynamics (the normalised bar law, agents to their centroids): one step, and the time
+//      back under imbalance 1e-3 from the depot, after a loss and after a density change, for
+//      N = 4, 16, 64, 256;
+//   4. the one-off model build (mass elements, push-forward, shortest-path tables).
 //
 //   plan_bench                   # 20000 vertices, 5 repeats
 //   plan_bench --vertices 50000 --repeat 3
@@ -17,13 +21,14 @@
 #include <cstdlib>
 #include <cstring>
 #include <memory>
-#include <random>
 #include <string>
 #include <vector>
 
 #include "covplan/conformal/annulus_map.h"
+#include "covplan/coverage/coverage_model.h"
+#include "covplan/coverage/fleet_start.h"
+#include "covplan/coverage/live_coverage.h"
 #include "covplan/coverage/planner.h"
-#include "covplan/coverage/sector_dynamics.h"
 #include "covplan/density/density.h"
 #include "covplan/geometry/geojson.h"
 #include "covplan/mesh/mesh_io.h"
@@ -53,6 +58,10 @@ std::string Example(const char* name) {
   return OrDie(covplan::ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/" + name), name);
 }
 
+covplan::Density DensityOf(const std::string& json) {
+  return OrDie(covplan::Density::Create(OrDie(covplan::ParseDensityJson(json), "density")), "density");
+}
+
 Eigen::MatrixX2d DepotStart() {
   // examples/case_study_start.json: [[5, 5], [10, 5], [15, 5], [20, 5]]
   Eigen::MatrixX2d start(4, 2);
@@ -62,74 +71,106 @@ Eigen::MatrixX2d DepotStart() {
 
 void CaseStudyTable(const covplan::CoverageModel& model, int repeat) {
   std::printf("\nCase study, N = 4 from the corner depot (medians of %d runs)\n", repeat);
-  std::printf("%-15s %11s %11s %11s %11s %11s %10s %9s\n", "strategy", "imbalance", "cost_world", "cost_mapped",
-              "converged", "path_total", "collisions", "seconds");
-  for (covplan::Strategy s : {covplan::Strategy::kSectorial, covplan::Strategy::kSectorialCbf,
-                              covplan::Strategy::kVoronoiMapped, covplan::Strategy::kVoronoi}) {
+  std::printf("%-24s %11s %11s %11s %11s %11s %10s %9s %9s\n", "strategy", "imbalance", "cost_world", "cost_mapped",
+              "converged", "path_total", "collisions", "search_s", "total_s");
+  struct Row {
+    covplan::Strategy strategy;
+    covplan::SearchMode search;
+  };
+  for (const Row& row : {Row{covplan::Strategy::kSectorial, covplan::SearchMode::kComputed},
+                         Row{covplan::Strategy::kSectorial, covplan::SearchMode::kLiteral},
+                         Row{covplan::Strategy::kSectorialCbf, covplan::SearchMode::kComputed},
+                         Row{covplan::Strategy::kVoronoiMapped, covplan::SearchMode::kComputed},
+                         Row{covplan::Strategy::kVoronoi, covplan::SearchMode::kComputed}}) {
     covplan::PlanOptions o;
-    o.strategy = s;
+    o.strategy = row.strategy;
+    o.search = row.search;
     o.start = DepotStart();
-    std::vector<double> seconds;
+    std::vector<double> seconds, search;
     covplan::CoveragePlan plan;
     for (int r = 0; r < repeat; ++r) {
       plan = OrDie(covplan::PlanCoverage(model, o), "plan");
       seconds.push_back(plan.seconds);
+      search.push_back(plan.search_seconds);
     }
-    char mapped[32] = "-", converged[32] = "no";
+    char mapped[32] = "-", converged[32] = "no", name[64];
     if (plan.cost_mapped) std::snprintf(mapped, sizeof mapped, "%.4f", *plan.cost_mapped);
     if (plan.converged_at) std::snprintf(converged, sizeof converged, "t=%.2f", *plan.converged_at);
-    std::printf("%-15s %11.2e %11.2f %11s %11s %11.1f %10d %9.3f\n", covplan::StrategyName(s), plan.imbalance,
-                plan.cost_world, mapped, converged, plan.path_lengths.sum(), plan.collisions, Median(seconds));
+    const bool sectorial = row.strategy == covplan::Strategy::kSectorial || row.strategy == covplan::Strategy::kSectorialCbf;
+    std::snprintf(name, sizeof name, "%s%s%s", covplan::StrategyName(row.strategy), sectorial ? ", " : "",
+                  sectorial ? covplan::SearchModeName(row.search) : "");
+    std::printf("%-24s %11.2e %11.2f %11s %11s %11.1f %10d %9.3f %9.3f\n", name, plan.imbalance, plan.cost_world,
+                mapped, converged, plan.path_lengths.sum(), plan.collisions, Median(search), Median(seconds));
   }
-  std::printf("imbalance (max - min) / mean workload; cost_world J'/mass in m^2 (shortest paths in the site);\n"
-              "cost_mapped J/mass in Xi (length metric); converged: time of the final run; path_total metres\n");
+  std::printf("imbalance (max - min) / mean workload; cost_world J'/mass in m^2 (shortest paths in the site, every\n"
+              "agent at its target); cost_mapped J/mass in Xi (length metric); converged: time of the fleet's run\n"
+              "(agents at most 2 m per time unit); path_total metres\n");
 }
 
-void StepTable(const covplan::PushedMass& mass, int repeat) {
-  std::printf("\nOne dynamics step (bars + agents, length metric), median of %d x 200 steps\n", repeat);
-  std::printf("%6s %12s %12s\n", "N", "us/step", "us/agent");
+void SearchTable(const covplan::CoverageModel& model, int repeat) {
+  std::printf("\nThe search: computed balance against the paper's literal Algorithm 2 (K* = 30, T_eps = 10) and\n"
+              "against itself ten times longer (K* = 300), default depot, medians of %d runs\n", repeat);
+  std::printf("%6s | %10s %10s %11s | %10s %10s %11s | %11s\n", "N", "computed s", "imbalance", "cost_world",
+              "literal s", "imbalance", "cost_world", "K*=300 cost");
   for (int n : {4, 16, 64, 256}) {
-    std::mt19937 rng(n);
-    std::uniform_real_distribution<double> jitter(-0.3, 0.3);
-    std::vector<double> bars(n);
-    Eigen::MatrixX2d agents(n, 2);
-    const double r = std::sqrt(mass.inner_radius());
-    for (int i = 0; i < n; ++i) {
-      bars[i] = 2 * M_PI * (i + 0.5 + jitter(rng)) / n;
-      const double mid = 2 * M_PI * (i + 1) / n;
-      agents.row(i) << r * std::cos(mid), r * std::sin(mid);
+    covplan::PlanOptions o;
+    o.agents = n;
+    o.max_speed = 0;  // the search is what is timed; the fleet's run is not
+    std::vector<double> computed_s, literal_s;
+    covplan::CoveragePlan computed, literal, longer;
+    for (int r = 0; r < repeat; ++r) {
+      computed = OrDie(covplan::PlanCoverage(model, o), "plan");
+      computed_s.push_back(computed.search_seconds);
     }
-    std::vector<double> per_step;
-    for (int rep = 0; rep < repeat; ++rep) {
-      covplan::SectorDynamics dynamics(mass, {});
-      if (!dynamics.Reset(bars, agents).ok()) std::exit(1);
-      for (int s = 0; s < 50; ++s) dynamics.Step(0.01);  // warm up: off the exact start
-      const Clock::time_point t = Clock::now();
-      for (int s = 0; s < 200; ++s) dynamics.Step(0.01);
-      per_step.push_back(Seconds(t) / 200);
+    covplan::PlanOptions lo = o;
+    lo.search = covplan::SearchMode::kLiteral;
+    const int literal_repeat = n >= 64 ? 1 : repeat;
+    for (int r = 0; r < literal_repeat; ++r) {
+      literal = OrDie(covplan::PlanCoverage(model, lo), "plan");
+      literal_s.push_back(literal.search_seconds);
     }
-    const double us = 1e6 * Median(per_step);
-    std::printf("%6d %12.1f %12.2f\n", n, us, us / n);
+    covplan::PlanOptions ten = o;
+    ten.k_star = 300;
+    longer = OrDie(covplan::PlanCoverage(model, ten), "plan");
+    std::printf("%6d | %10.3f %10.1e %11.3f | %10.3f %10.1e %11.3f | %11.3f\n", n, Median(computed_s), computed.imbalance,
+                computed.cost_world, Median(literal_s), literal.imbalance, literal.cost_world, longer.cost_world);
   }
+  std::printf("computed s: the search's wall time (K* samples of the balanced family, a finer sampling and Brent's\n"
+              "refinement of J'); literal s: K* rotations of the dynamics for T_eps each (one run for N >= 64);\n"
+              "imbalance and cost_world of the final partition\n");
 }
 
-void AlgorithmTable(const std::shared_ptr<const covplan::AnnulusMap>& map, const covplan::Region& region,
-                    const covplan::Density& density, int repeat) {
-  std::vector<double> build, plan_seconds;
-  covplan::CoveragePlan plan;
-  for (int r = 0; r < repeat; ++r) {
-    const Clock::time_point t = Clock::now();
-    const covplan::CoverageModel model = OrDie(covplan::CoverageModel::Create(map, region, density), "model");
-    build.push_back(Seconds(t));
-    plan = OrDie(covplan::PlanCoverage(model, {}), "plan");
-    plan_seconds.push_back(plan.seconds);
+void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
+               const std::shared_ptr<const covplan::CoverageModel>& other, int repeat) {
+  std::printf("\nLive dynamics (normalised bar law, agents to their centroids), dt = 0.05: one step, and time units\n"
+              "to imbalance < 1e-3 from the depot, after an agent is lost, and after the density changes (medians)\n");
+  std::printf("%6s %12s %12s %12s %12s\n", "N", "us/step", "from depot", "after loss", "density");
+  for (int n : {4, 16, 64, 256}) {
+    std::vector<double> step, depot, loss, density;
+    for (int r = 0; r < repeat; ++r) {
+      std::vector<std::string> ids;
+      for (int i = 0; i < n; ++i) ids.push_back("a" + std::to_string(i));
+      covplan::LiveCoverage live = OrDie(
+          covplan::LiveCoverage::Create(model, {}, ids, covplan::DepotPositions(model->map().inner_radius(), n)), "live");
+      auto settle = [&] {
+        double t = 0;
+        while (live.Snapshot().imbalance > 1e-3 && t < 500) {
+          live.Advance(0.05);
+          t += 0.05;
+        }
+        return t;
+      };
+      depot.push_back(settle());
+      const Clock::time_point t = Clock::now();
+      for (int s = 0; s < 40; ++s) live.Advance(0.05);
+      step.push_back(Seconds(t) / 40);
+      if (!live.Remove(ids[n / 2]).ok()) std::exit(1);
+      loss.push_back(settle());
+      if (!live.SetModel(other).ok()) std::exit(1);
+      density.push_back(settle());
+    }
+    std::printf("%6d %12.1f %12.2f %12.2f %12.2f\n", n, 1e6 * Median(step), Median(depot), Median(loss), Median(density));
   }
-  std::printf("\nAlgorithm 2, paper parameters (K* = 30, T_eps = 10, k_psi = 0.03, k_p = 0.1, N = 4, dt = %.2f),"
-              " default start, median of %d runs\n", plan.dt, repeat);
-  std::printf("%-34s %10.3f s\n", "model build (mass, paths, caches)", Median(build));
-  std::printf("%-34s %10.3f s  (%d steps, k* = %d, imbalance %.1e, converged at t = %.2f)\n",
-              "search + final run", Median(plan_seconds), plan.steps, plan.k_best.value_or(0), plan.imbalance,
-              plan.converged_at.value_or(-1));
 }
 
 }  // namespace
@@ -141,17 +182,27 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--repeat")) repeat = std::max(1, std::atoi(argv[i + 1]));
   }
   const covplan::Region region = OrDie(covplan::ParseGeoJsonRegion(Example("case_study.geojson")), "region");
-  const covplan::Density density = OrDie(
-      covplan::Density::Create(OrDie(covplan::ParseDensityJson(Example("case_study_density.json")), "density")),
-      "density");
+  const covplan::Density density = DensityOf(Example("case_study_density.json"));
   covplan::MapOptions options;
   options.mesh.target_vertices = vertices;
   auto map = std::make_shared<const covplan::AnnulusMap>(OrDie(covplan::AnnulusMap::Build(region, options), "map"));
   std::printf("examples/case_study.geojson: %d vertices, %d triangles, L* = %.6f, map built in %.3f s\n",
               map->stats().vertices, map->stats().triangles, map->modulus(), map->stats().seconds);
-  const covplan::CoverageModel model = OrDie(covplan::CoverageModel::Create(map, region, density), "model");
-  CaseStudyTable(model, repeat);
-  StepTable(model.mass(), repeat);
-  AlgorithmTable(map, region, density, repeat);
+  std::vector<double> build;
+  std::shared_ptr<const covplan::CoverageModel> model;
+  for (int r = 0; r < repeat; ++r) {
+    const Clock::time_point t = Clock::now();
+    model = std::make_shared<const covplan::CoverageModel>(OrDie(covplan::CoverageModel::Create(map, region, density), "model"));
+    build.push_back(Seconds(t));
+  }
+  std::printf("coverage model built in %.3f s (median of %d): %zu quadrature cells, mass error bound %.1e\n",
+              Median(build), repeat, model->mass().cells().size(), model->mass().error_bound());
+  CaseStudyTable(*model, repeat);
+  SearchTable(*model, repeat);
+  const auto moved = std::make_shared<const covplan::CoverageModel>(OrDie(
+      covplan::CoverageModel::Create(map, region, DensityOf(R"({"type": "gaussian_mixture", "floor": 0.2, "components": [
+          {"weight": 4000, "mean": [85, 15], "covariance": [[60, 0], [0, 60]]}]})")),
+      "model"));
+  LiveTable(model, moved, std::max(1, repeat / 2));
   return 0;
 }

@@ -134,6 +134,7 @@ nlohmann::json PlanJson(const CoveragePlan& plan) {
       {"search", search},
       {"dt", plan.dt},
       {"steps", plan.steps},
+      {"search_seconds", plan.search_seconds},
       {"seconds", plan.seconds},
   };
 }

@@ -237,6 +237,7 @@ v1::Plan PlanToProto(const CoveragePlan& plan) {
   out.set_search_mode(SearchModeName(plan.search_mode));
   out.set_balanced(plan.balanced);
   out.set_mass_error(plan.mass_error);
+  out.set_search_seconds(plan.search_seconds);
   return out;
 }
 
@@ -266,6 +267,7 @@ CoveragePlan PlanFromProto(const v1::Plan& in) {
   plan.search_mode = ParseSearchMode(in.search_mode()).value_or(SearchMode::kComputed);
   plan.balanced = in.balanced();
   plan.mass_error = in.mass_error();
+  plan.search_seconds = in.search_seconds();
   return plan;
 }
 

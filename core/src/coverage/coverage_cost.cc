@@ -12,7 +12,7 @@ double NodeSquaredDistance(const PolygonPaths::Field& field, const PolygonPaths:
   // A slice keeps its own centre; its whole cell's query lends it the corners in sight.
   const bool own = (query.point - node.world).squaredNorm() == 0;
   const Eigen::Vector2d point = own ? query.point : node.world;
-  const PolygonPaths::Field::Route route = field.RouteTo(point, own ? query.offset : 0.0, query.sights);
+  const PolygonPaths::Field::Route route = field.RouteTo(point, own ? query.offset : 0.0, query.sights, own);
   const Eigen::Vector2d d = point - route.from;
   const double r = d.norm(), spread = node.covariance.trace();
   const double lead = route.offset + route.before;

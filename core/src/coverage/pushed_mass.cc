@@ -68,6 +68,9 @@ enum class SweepKind : uint8_t {
 struct SweepElement {
   SweepKind kind = SweepKind::kImage;
   int part = -1;                  // narrow part, or -1 in the conformal chart
+  // Radial shell of the cells its pieces go to: one per element, never per piece, so that a
+  // bin's cells cut by a bar are the whole cells' sub-populations key by key (Split subtracts).
+  int shell = 0;
   double lo = 0, width = 0;       // unwrapped angular span [lo, lo + width], lo in [0, 2 pi)
   double wrap_base = 0;           // mass below 2 pi (the whole mass unless the span passes it)
   Eigen::Vector2d o, e1, e2;      // kImage: image corners o, o + e1, o + e2
@@ -120,6 +123,26 @@ struct CellStats {
     annulus += b * dw;
     world += b * dx;
     weight = total;
+  }
+
+  // This population with `part` (a sub-population of it) taken out.
+  CellStats Without(const CellStats& part) const {
+    CellStats rest;
+    rest.mass = mass - part.mass;
+    rest.weight = weight - part.weight;
+    if (!(rest.weight > 1e-12 * weight)) {
+      rest.weight = 0;
+      if (std::abs(rest.mass) <= 1e-12 * std::abs(mass)) rest.mass = 0;
+      return rest;
+    }
+    const double a = part.weight / weight, b = rest.weight / weight;
+    rest.annulus = annulus + (a / b) * (annulus - part.annulus);
+    rest.world = world + (a / b) * (world - part.world);
+    const Eigen::Vector2d dpw = part.annulus - annulus, drw = rest.annulus - annulus;
+    const Eigen::Vector2d dpx = part.world - world, drx = rest.world - world;
+    rest.spread = std::max(0.0, (spread - a * (part.spread + dpw.squaredNorm())) / b - drw.squaredNorm());
+    rest.covariance = (covariance - a * (part.covariance + dpx * dpx.transpose())) / b - drx * drx.transpose();
+    return rest;
   }
 };
 
@@ -199,22 +222,18 @@ struct PushedMass::State {
     const Eigen::Matrix2d cov = jx * pm.covariance * jx.transpose();
     Eigen::Vector2d w;
     double spread = 0;
-    int shell = 0;
     if (s.kind == SweepKind::kImage) {
       Eigen::Matrix2d jw;
       jw << s.e1, s.e2;
       w = s.o + jw * pm.mean;
       spread = (jw * pm.covariance * jw.transpose()).trace();
-      const double level = std::log(std::max(w.norm(), r0) / r0) / -std::log(r0);
-      shell = std::clamp(static_cast<int>(level * shells), 0, shells - 1);
     } else {
       const double angle = s.a0 + shift + s.a1 * pm.mean.x() + s.a2 * pm.mean.y();
       const Eigen::Vector2d grad(s.a1, s.a2);
       w = s.radius * Direction(angle);
       spread = s.radius * s.radius * grad.dot(pm.covariance * grad);
-      shell = s.radius >= 1 ? shells - 1 : 0;
     }
-    out.at(shell, s.part).Add(pm.mass, w, spread, world, cov);
+    out.at(s.shell, s.part).Add(pm.mass, w, spread, world, cov);
   }
   // The piece of element i in the unwrapped wedge [a, b] (its span shifted by `shift`) to `out`.
   void AddPiece(int i, double shift, double a, double b, Cells& out) const {
@@ -319,6 +338,12 @@ absl::StatusOr<PushedMass> PushedMass::Build(const AnnulusMap& map, const MassEl
     s.lo = WrapAngle(lo);
     s.width = hi - lo;
     s.a0 += s.lo - lo;  // kLinear: the same unwrapping as lo
+    if (s.kind == SweepKind::kImage) {
+      const double level = std::log(std::max((s.o + (s.e1 + s.e2) / 3).norm(), st.r0) / st.r0) / -std::log(st.r0);
+      s.shell = std::clamp(static_cast<int>(level * st.shells), 0, st.shells - 1);
+    } else {
+      s.shell = s.radius >= 1 ? st.shells - 1 : 0;
+    }
   }
   for (int i = 0; i < ne; ++i) {
     SweepElement& s = st.sweep[i];
@@ -561,32 +586,56 @@ std::pair<std::vector<MassNode>, std::vector<MassNode>> PushedMass::Split(long k
   const double width = kTwoPi / st.cell_bins;
   const double a = bin * width, b = (bin + 1) * width, x = angle - turn;
   const Eigen::Vector2d u = Direction(x);
-  State::Cells below = st.NewCells(), above = st.NewCells();
+  // Only one side is integrated, the one fewer elements reach; the other is the whole cells
+  // without it.
+  int reach_below = 0, reach_above = 0;
+  for (int j = st.bin_elements_start[bin]; j < st.bin_elements_start[bin + 1]; ++j) {
+    const SweepElement& s = st.sweep[st.bin_elements[j]];
+    for (double shift : {0.0, -kTwoPi}) {
+      const double lo = s.lo + shift, hi = lo + s.width;
+      if (!(b > lo) || !(a < hi)) continue;
+      reach_below += lo < x;
+      reach_above += hi > x;
+    }
+  }
+  const bool integrate_below = reach_below <= reach_above;
+  State::Cells side = st.NewCells();
   for (int j = st.bin_elements_start[bin]; j < st.bin_elements_start[bin + 1]; ++j) {
     const int i = st.bin_elements[j];
     const SweepElement& s = st.sweep[i];
     for (double shift : {0.0, -kTwoPi}) {
       const double lo = s.lo + shift, hi = lo + s.width;
       if (!(b > lo) || !(a < hi)) continue;
-      // The element's part of the bin, then one cut by the bar's line into the two sides.
+      if (integrate_below ? lo >= x : hi <= x) continue;  // wholly on the other side
+      // The element's part of the bin, cut by the bar's line where it crosses it.
       const Piece p = Wedge(s, shift, a, b);
       if (p.n < 3) continue;
-      if (hi <= x) {
-        st.AddPiece(i, shift, p, below);
-      } else if (lo >= x) {
-        st.AddPiece(i, shift, p, above);
+      if (integrate_below ? hi <= x : lo >= x) {
+        st.AddPiece(i, shift, p, side);
       } else {
         SweepElement t = s;
         t.a0 += shift;
         const std::array<double, 3> c = SideOf(t, x, u);
-        st.AddPiece(i, shift, Clip(p, c[0], c[1], c[2], 1.0), below);
-        st.AddPiece(i, shift, Clip(p, c[0], c[1], c[2], -1.0), above);
+        st.AddPiece(i, shift, Clip(p, c[0], c[1], c[2], integrate_below ? 1.0 : -1.0), side);
       }
     }
   }
+  State::Cells other = st.NewCells();
+  const int* whole = &st.key_cell[bin * side.stats.size()];
+  for (size_t key = 0; key < side.stats.size(); ++key) {
+    if (whole[key] < 0) continue;
+    const MassNode& n = st.cells[whole[key]];
+    CellStats all;
+    all.mass = all.weight = n.mass;
+    all.annulus = n.annulus;
+    all.world = n.world;
+    all.covariance = n.covariance;
+    all.spread = n.annulus_spread;
+    other.stats[key] = all.Without(side.stats[key]);
+  }
   std::pair<std::vector<MassNode>, std::vector<MassNode>> out;
-  State::Emit(below.stats, st.r0, out.first, &st.key_cell[bin * below.stats.size()]);
-  State::Emit(above.stats, st.r0, out.second, &st.key_cell[bin * above.stats.size()]);
+  State::Emit((integrate_below ? side : other).stats, st.r0, out.first, whole);
+  State::Emit((integrate_below ? other : side).stats, st.r0, out.second, whole);
   return out;
 }
 

@@ -25,7 +25,8 @@ Eigen::Vector2d Descend(const SectorQuadrature& q, int i, Eigen::Vector2d p, dou
     const Eigen::Matrix2d h = PositivePart(c.hessian, 1e-9 * std::max(c.mass, 1e-300));
     const Eigen::Vector2d step = TangentToAnnulus(p, -h.ldlt().solve(c.gradient), r0);
     const double slope = c.gradient.dot(step);
-    if (!(slope < 0) || step.norm() < 1e-14) break;
+    // Newton's decrement: what the step would still gain, against the cost itself.
+    if (!(slope < 0) || step.norm() < 1e-14 || -0.5 * slope <= 1e-14 * c.value) break;
     // The full step first, evaluated with its derivatives (kept when accepted); halved while F
     // does not decrease enough.
     double alpha = 1;

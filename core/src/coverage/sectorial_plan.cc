@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 
@@ -37,6 +38,7 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
   Eigen::MatrixX2d agents = initial.agents;       // their starts, sector order
   ChosenPartition chosen;
   double pinned_angle = 0;
+  const auto search_begin = std::chrono::steady_clock::now();
   if (o.search == SearchMode::kComputed) {
     absl::StatusOr<ChosenPartition> c = ComputedSearch(model, o, params.metric, plan.search);
     if (!c.ok()) return c.status();
@@ -58,6 +60,7 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
                                        [](const SearchRecord& a, const SearchRecord& b) { return a.cost_world < b.cost_world; });
     plan.k_best = best->k;
   }
+  plan.search_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - search_begin).count();
 
   // The fleet's run from its real start.
   SectorDynamics dynamics(model.mass(), params);

@@ -145,18 +145,18 @@ PolygonPaths::Query PolygonPaths::MakeQuery(const Eigen::Vector2d& q) const {
 double PolygonPaths::Field::To(const Eigen::Vector2d& q) const { return To(paths_->MakeQuery(q)); }
 
 PolygonPaths::Field::Route PolygonPaths::Field::RouteTo(const Query& q) const {
-  return RouteTo(q.point, q.offset, q.sights);
+  return RouteTo(q.point, q.offset, q.sights, true);
 }
 
 PolygonPaths::Field::Route PolygonPaths::Field::RouteTo(const Eigen::Vector2d& point, double offset,
-                                                         const std::vector<Sight>& sights) const {
+                                                         const std::vector<Sight>& sights, bool own) const {
   Route route;
   route.offset = offset_ + offset;
   route.from = source_;
   if (seen_.Sees(point)) return route;
   double best = kInf;
   for (const Sight& s : sights) {
-    const double d = via_corner_[s.corner] + (point - paths_->corners_[s.corner]).norm();
+    const double d = via_corner_[s.corner] + (own ? s.distance : (point - paths_->corners_[s.corner]).norm());
     if (d < best) {
       best = d;
       route.before = via_corner_[s.corner];

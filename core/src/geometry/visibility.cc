@@ -13,7 +13,21 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kBlocked = -2;
 constexpr double kAngleTolerance = 1e-12;  // an interval of directions that leave the region at once
 
-double AngleOf(const Eigen::Vector2d& d) { return std::atan2(d.y(), d.x()); }
+// A pseudo-angle: strictly increasing with the angle of d over (-pi, pi], without atan2 (the
+// diamond angle, in (-2, 2]). Intervals between vertices and lookups only need the order.
+double AngleOf(const Eigen::Vector2d& d) {
+  const double s = std::abs(d.x()) + std::abs(d.y());
+  const double t = d.y() / s;  // in [-1, 1]
+  return d.x() >= 0 ? t : (d.y() >= 0 ? 2 - t : -2 - t);
+}
+
+// The direction whose pseudo-angle is p (any vector along it).
+Eigen::Vector2d Direction(double p) {
+  if (p >= 0 && p <= 1) return {1 - p, p};
+  if (p > 1) return {1 - p, 2 - p};
+  if (p >= -1) return {1 + p, p};
+  return {1 + p, -2 - p};
+}
 
 }  // namespace
 
@@ -48,22 +62,24 @@ VisibilityPolygon::VisibilityPolygon(const std::vector<Segment>& edges, const Ei
     const double alpha = AngleOf(a), beta = AngleOf(b);
     angles_.push_back(alpha);
     angles_.push_back(beta);
-    double lo = std::min(alpha, beta), hi = std::max(alpha, beta);
-    if (hi - lo <= M_PI) {
+    const double lo = std::min(alpha, beta), hi = std::max(alpha, beta);
+    // The short way round (an edge not through the source subtends less than pi) passes the
+    // direction (-1, 0) exactly when the pseudo-angles' gap exceeds half the turn.
+    if (Cross(a, b) * (alpha < beta ? 1 : -1) > 0) {
       extents.push_back({lo, hi, static_cast<int>(e)});
-    } else {  // the short way round passes +-pi
-      extents.push_back({-M_PI, lo, static_cast<int>(e)});
-      extents.push_back({hi, M_PI, static_cast<int>(e)});
+    } else {
+      extents.push_back({-2.0, lo, static_cast<int>(e)});
+      extents.push_back({hi, 2.0, static_cast<int>(e)});
     }
   }
-  angles_.push_back(-M_PI);
-  angles_.push_back(M_PI);
+  angles_.push_back(-2.0);
+  angles_.push_back(2.0);
   // Vertices in one direction (collinear corners) make one critical angle, not slivers between
   // rounded copies of it.
   std::sort(angles_.begin(), angles_.end());
   angles_.erase(std::unique(angles_.begin(), angles_.end(), [](double a, double b) { return b - a <= kAngleTolerance; }),
                 angles_.end());
-  angles_.back() = M_PI;
+  angles_.back() = 2.0;
   // A source on the boundary: the directions that leave the region right there see nothing. The
   // region lies left of every edge (outer ring counter-clockwise, hole clockwise).
   int incoming = -1, outgoing = -1, through = -1;
@@ -98,7 +114,7 @@ VisibilityPolygon::VisibilityPolygon(const std::vector<Segment>& edges, const Ei
     while (next < extents.size() && extents[next].lo <= mid) active.push_back(extents[next++]);
     active.erase(std::remove_if(active.begin(), active.end(), [&](const Extent& x) { return x.hi < mid; }),
                  active.end());
-    const Eigen::Vector2d d(std::cos(mid), std::sin(mid));
+    const Eigen::Vector2d d = Direction(mid);
     if (!inside(d)) {
       nearest_[k] = kBlocked;
       continue;
@@ -122,7 +138,8 @@ bool VisibilityPolygon::Sees(const Eigen::Vector2d& q) const {
   const int k = std::clamp(static_cast<int>(std::upper_bound(angles_.begin(), angles_.end(), angle) - angles_.begin()) - 1,
                            0, intervals - 1);
   if (r <= Reach(nearest_[k], u) + eps_) return true;
-  // On a ray through a vertex: the neighbouring interval may see past it (a grazed corner).
+  // On a ray through a vertex: the neighbouring interval may see past it (a grazed corner). The
+  // pseudo-angle moves at most as fast as the angle.
   const double tolerance = kAngleTolerance + eps_ / r;
   if (angle - angles_[k] <= tolerance) {
     const int j = k > 0 ? k - 1 : intervals - 1;

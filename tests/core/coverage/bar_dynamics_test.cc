@@ -85,7 +85,7 @@ TEST(BarDynamics, HugeStepsCannotBreakTheOrderOrMakeANegativeWorkload) {
         ExpectOrderedAndPositive(d, model->mass().total());
       }
     }
-    if (law == BarLaw::kNormalized) EXPECT_LT(d.Imbalance(), 1e-9);
+    if (law == BarLaw::kNormalized) { EXPECT_LT(d.Imbalance(), 1e-9); }
   }
 }
 

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_cat.h"
 #include "covplan/coverage/fleet_start.h"
 
 #include "testing/maps.h"
@@ -102,7 +103,7 @@ double TimeToRebalance(LiveCoverage& live) {
 
 TEST(LiveCoverageTest, SixtyFourAgentsRebalanceInBoundedTime) {
   std::vector<std::string> ids;
-  for (int i = 0; i < 64; ++i) ids.push_back("r" + std::to_string(i));
+  for (int i = 0; i < 64; ++i) ids.push_back(absl::StrCat("r", i));
   LiveCoverage live = MustLive(YardModel(testing::YardMixtureJson()), ids);
   const double start = TimeToRebalance(live);
   EXPECT_LT(start, 15);

@@ -260,7 +260,7 @@ TEST(Planner, ANarrowPeakIsBalancedWithBarsInCyclicOrder) {
       previous = from_first;
     }
     EXPECT_NEAR(plan.workloads.sum(), plan.total_mass, 1e-12 * plan.total_mass);
-    if (mode == SearchMode::kComputed) EXPECT_LT(plan.imbalance, 1e-9);
+    if (mode == SearchMode::kComputed) { EXPECT_LT(plan.imbalance, 1e-9); }
   }
 }
 
@@ -293,7 +293,7 @@ void ExpectFollowablePaths(const CoverageModel& model, const CoveragePlan& plan,
       ASSERT_TRUE(model.paths().Visible(path.row(k).transpose(), path.row(k + 1).transpose()))
           << "agent " << i << " segment " << k << " leaves the site";
     }
-    if (max_speed > 0) EXPECT_LE(plan.path_lengths[i], max_speed * plan.steps * plan.dt * (1 + 1e-9)) << i;
+    if (max_speed > 0) { EXPECT_LE(plan.path_lengths[i], max_speed * plan.steps * plan.dt * (1 + 1e-9)) << i; }
   }
 }
 

@@ -94,6 +94,40 @@ TEST(PushedMass, SlicesOfABinCarryExactlyItsMassOnEitherSide) {
   }
 }
 
+// Split integrates one side and takes the other as the whole cells without it; that holds only
+// if every cell of a cut bin is the same population of pieces as its whole cell. Each side must
+// equal the slice integrated directly, cell by cell, moments included (a piece filed under another
+// radial shell than its element's whole piece once gave a negative cell at the origin and made the
+// sectors' costs jump as a bar moved).
+TEST(PushedMass, SplitCellsAreTheDirectlyIntegratedSlicesCellByCell) {
+  const std::shared_ptr<const CoverageModel> model =
+      testing::MustModel(testing::CaseStudyMap(), testing::CaseStudy(), testing::CaseStudyDensityJson());
+  const PushedMass& mass = model->mass();
+  const double width = mass.cell_bin_width();
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(0, 1);
+  auto expect_same = [&](const std::vector<MassNode>& split, const std::vector<MassNode>& slice, long k) {
+    ASSERT_EQ(split.size(), slice.size()) << "bin " << k;
+    for (size_t j = 0; j < split.size(); ++j) {
+      const MassNode &a = split[j], &b = slice[j];
+      ASSERT_EQ(a.cell, b.cell) << "bin " << k;
+      const double scale = std::max(std::abs(b.mass), 1e-9 * mass.total() / mass.cells().size());
+      EXPECT_NEAR(a.mass, b.mass, 1e-9 * scale) << "bin " << k << " cell " << b.cell;
+      if (b.mass < 1e-6 * mass.total() / mass.cells().size()) continue;  // too light to place
+      EXPECT_LT((a.annulus - b.annulus).norm(), 1e-6 * std::sqrt(width)) << "bin " << k << " cell " << b.cell;
+      EXPECT_LT((a.world - b.world).norm(), 1e-6 * model->diagonal()) << "bin " << k << " cell " << b.cell;
+    }
+  };
+  for (long k = 0; k < mass.cell_bins(); k += 7) {
+    const double theta = (k + u(rng)) * width;
+    const auto [below, above] = mass.Split(k, theta);
+    expect_same(below, mass.Slice(k, k * width, theta), k);
+    expect_same(above, mass.Slice(k, theta, (k + 1) * width), k);
+    for (const MassNode& n : below) EXPECT_GE(n.mass, -1e-12 * mass.total()) << "bin " << k;
+    for (const MassNode& n : above) EXPECT_GE(n.mass, -1e-12 * mass.total()) << "bin " << k;
+  }
+}
+
 TEST(PushedMass, AUniformDensityOnConcentricCirclesIsUniformInAngle) {
   // The structured annulus's map is rotation-equivariant: vertex j of the inner ring lands at an
   // angle offset +- 2 pi j / 840, so the sector between the images of vertices j and k holds

@@ -111,7 +111,8 @@ struct CoveragePlan {
   std::vector<SearchRecord> search;
   double dt = 0;
   int steps = 0;                // steps of the dynamics in all (search and final run)
-  double seconds = 0;           // wall time of PlanCoverage
+  double search_seconds = 0;    // wall time of the sectorial search (the partition's choice)
+  double seconds = 0;           // wall time of PlanCoverage (search and the fleet's run)
 };
 
 // The step for `options`: options.dt or kDefaultDt. InvalidArgument "dt: ..." when the run would

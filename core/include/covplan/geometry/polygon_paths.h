@@ -65,8 +65,9 @@ class PolygonPaths {
       Eigen::Vector2d from = Eigen::Vector2d::Zero();
     };
     Route RouteTo(const Query& q) const;
-    // The same for the point `point` with the corners `sights` sees (another point's, nearby).
-    Route RouteTo(const Eigen::Vector2d& point, double offset, const std::vector<Sight>& sights) const;
+    // The same for the point `point` with the corners `sights` sees (another point's, nearby;
+    // `own` when they are point's own, whose distances the sights hold).
+    Route RouteTo(const Eigen::Vector2d& point, double offset, const std::vector<Sight>& sights, bool own) const;
 
    private:
     friend class PolygonPaths;
