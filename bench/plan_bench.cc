@@ -8,7 +8,7 @@
 //      longer (K* = 300), for N = 4, 16, 64, 256 from the default depot: the search's seconds,
 //      final imbalance, cost_world;
 //   3. live dynamics (the normalised bar law, agents to their centroids): one step, and the time
-//      back under imbalance 1e-3 from the depot, after a loss and after a density change, for
+//      back under imbalance 1e-3 from the depot, after a loss, a rejoin and a density change, for
 //      N = 4, 16, 64, 256;
 //   4. the one-off model build (mass elements, push-forward, shortest-path tables).
 //
@@ -143,10 +143,11 @@ void SearchTable(const covplan::CoverageModel& model, int repeat) {
 void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
                const std::shared_ptr<const covplan::CoverageModel>& other, int repeat) {
   std::printf("\nLive dynamics (normalised bar law, agents to their centroids), dt = 0.05: one step, and time units\n"
-              "to imbalance < 1e-3 from the depot, after an agent is lost, and after the density changes (medians)\n");
-  std::printf("%6s %12s %12s %12s %12s\n", "N", "us/step", "from depot", "after loss", "density");
+              "to imbalance < 1e-3 from the depot, after an agent is lost, after it rejoins at the depot, and after\n"
+              "the density changes (medians)\n");
+  std::printf("%6s %12s %12s %12s %12s %12s\n", "N", "us/step", "from depot", "after loss", "rejoin", "density");
   for (int n : {4, 16, 64, 256}) {
-    std::vector<double> step, depot, loss, density;
+    std::vector<double> step, depot, loss, rejoin, density;
     for (int r = 0; r < repeat; ++r) {
       std::vector<std::string> ids;
       for (int i = 0; i < n; ++i) ids.push_back("a" + std::to_string(i));
@@ -166,10 +167,14 @@ void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
       step.push_back(Seconds(t) / 40);
       if (!live.Remove(ids[n / 2]).ok()) std::exit(1);
       loss.push_back(settle());
+      const Eigen::MatrixX2d depot_row = covplan::DepotPositions(model->map().inner_radius(), 1);
+      if (!live.Join(ids[n / 2], depot_row.row(0).transpose()).ok()) std::exit(1);
+      rejoin.push_back(settle());
       if (!live.SetModel(other).ok()) std::exit(1);
       density.push_back(settle());
     }
-    std::printf("%6d %12.1f %12.2f %12.2f %12.2f\n", n, 1e6 * Median(step), Median(depot), Median(loss), Median(density));
+    std::printf("%6d %12.1f %12.2f %12.2f %12.2f %12.2f\n", n, 1e6 * Median(step), Median(depot), Median(loss),
+                Median(rejoin), Median(density));
   }
 }
 

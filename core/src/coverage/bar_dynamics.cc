@@ -145,11 +145,48 @@ void BarDynamics::StepNormalized(double dt) {
   for (int i = 0; i < n; ++i) target[i] = cumulative_[i] + delta[i];
   for (int i = 1; i < n; ++i) target[i] = std::max(target[i], target[i - 1]);  // rounding only
   target[n - 1] = std::min(target[n - 1], target[0] + total);
-  for (int i = 0; i < n; ++i) {
-    if (i == pinned_ || std::abs(target[i] - cumulative_[i]) <= 1e-15 * total) continue;
+  auto exact = [&](int i) {
     const double turns = std::floor(target[i] / total);
     bars_[i] = mass_.InverseCumulative(target[i] - turns * total) + turns * kTwoPi;
     Refresh(i);
+  };
+  // A settling bar moves little: one Newton step on the cumulative from where it is (the bin's
+  // mean density as slope) lands close, and the cumulative there is the one evaluation a bar's
+  // move needs anyway. Kept when it lands within a quarter of the move from the target (the step
+  // is then 0.75 to 1.25 of the implicit one, still a contraction); else the exact inverse.
+  bool newton = false;
+  for (int i = 0; i < n; ++i) {
+    const double move = target[i] - cumulative_[i];
+    if (i == pinned_ || std::abs(move) <= 1e-15 * total) continue;
+    const double slope = mass_.AngularDensity(bars_[i]);
+    const double from = bars_[i], from_c = cumulative_[i];
+    if (slope > 0 && std::abs(move / slope) < 0.5 * mass_.cell_bin_width()) {
+      bars_[i] += move / slope;
+      Refresh(i);
+      if (std::abs(cumulative_[i] - target[i]) <= 0.25 * std::abs(move)) {
+        newton = true;
+        continue;
+      }
+      bars_[i] = from, cumulative_[i] = from_c;
+    }
+    exact(i);
+  }
+  // Newton's landings are not exact: where two came out of order, both go to their exact place
+  // (exact places keep the targets' order), until none is out of order.
+  std::vector<bool> placed(n, false);
+  for (bool again = newton; again;) {
+    again = false;
+    for (int i = 0; i < n; ++i) {
+      const int j = (i + 1) % n;
+      const double next_bar = j ? bars_[j] : bars_[0] + kTwoPi, next_c = j ? cumulative_[j] : cumulative_[0] + total;
+      if (next_bar > bars_[i] && next_c >= cumulative_[i]) continue;
+      for (int k : {i, j}) {
+        if (k == pinned_ || placed[k]) continue;
+        exact(k);
+        placed[k] = true;
+        again = true;
+      }
+    }
   }
   // Bars that met on a plateau of the cumulative (no mass between them) keep a strict order.
   for (int i = 1; i < n; ++i) bars_[i] = std::max(bars_[i], std::nextafter(bars_[i - 1], 1e300));

@@ -24,14 +24,6 @@ namespace {
 
 constexpr double kTwoPi = 2 * M_PI;
 
-PlanOptions StepOptions(const SectorParams& sector, double dt) {
-  PlanOptions o;
-  o.k_psi = sector.k_psi;
-  o.k_p = sector.k_p;
-  o.dt = dt;
-  return o;
-}
-
 absl::Status CheckGain(const char* field, double value) {
   if (!(std::isfinite(value) && value > 0)) {
     return absl::InvalidArgumentError(absl::StrCat(field, ": must be a positive number, got ", value));
@@ -60,13 +52,14 @@ absl::StatusOr<LiveCoverage> LiveCoverage::Create(std::shared_ptr<const Coverage
   }
   if (absl::Status s = CheckGain("k_psi", params.sector.k_psi); !s.ok()) return s;
   if (absl::Status s = CheckGain("k_p", params.sector.k_p); !s.ok()) return s;
-  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(params.sector, params.dt));
-  if (!dt.ok()) return dt.status();
+  if (!std::isfinite(params.dt) || params.dt < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("dt: must be 0 (automatic) or a positive number, got ", params.dt));
+  }
 
   auto state = std::make_unique<State>();
   state->model = std::move(model);
   state->params = params;
-  state->dt = *dt;
+  state->dt = params.dt > 0 ? params.dt : kDefaultDt;  // implicit steps: any is stable
   const SectorStart sorted = SortAgents(start);
   for (int user : sorted.order) state->ids.push_back(ids[user]);
   LiveCoverage live(std::move(state));
@@ -82,8 +75,6 @@ absl::Status LiveCoverage::Rebuild(const std::vector<double>& bars, const Eigen:
 }
 
 absl::Status LiveCoverage::SetModel(std::shared_ptr<const CoverageModel> model) {
-  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(state_->params.sector, state_->params.dt));
-  if (!dt.ok()) return dt.status();
   const std::vector<double> bars = state_->dynamics->bars();
   const Eigen::MatrixX2d agents = state_->dynamics->agents();
   std::shared_ptr<const CoverageModel> previous = std::exchange(state_->model, std::move(model));
@@ -91,7 +82,6 @@ absl::Status LiveCoverage::SetModel(std::shared_ptr<const CoverageModel> model) 
     state_->model = std::move(previous);
     return s;
   }
-  state_->dt = *dt;
   return absl::OkStatus();
 }
 
@@ -101,11 +91,7 @@ absl::Status LiveCoverage::SetGains(double k_psi, double k_p) {
   SectorParams sector = state_->params.sector;
   sector.k_psi = k_psi;
   sector.k_p = k_p;
-  // The step in use must stay stable with the new gains; an automatic one is re-picked.
-  absl::StatusOr<double> dt = ResolveTimeStep(StepOptions(sector, state_->params.dt));
-  if (!dt.ok()) return absl::InvalidArgumentError(absl::StrCat("gains: ", dt.status().message()));
   state_->params.sector = sector;
-  state_->dt = *dt;
   return Rebuild(state_->dynamics->bars(), state_->dynamics->agents());
 }
 

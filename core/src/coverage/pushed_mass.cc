@@ -85,23 +85,26 @@ std::array<double, 3> SideOf(const SweepElement& s, double x, const Eigen::Vecto
   if (s.kind == SweepKind::kLinear) return {s.a0 - x, s.a1, s.a2};
   return {Cross(u, s.o), Cross(u, s.e1), Cross(u, s.e2)};
 }
-std::array<double, 3> SideOf(const SweepElement& s, double x) { return SideOf(s, x, Direction(x)); }
 
-// The element's piece at unwrapped angles in [a, b] (its span shifted by `shift`).
-Piece Wedge(const SweepElement& s, double shift, double a, double b) {
+// The element's piece at unwrapped angles in [a, b] (its span shifted by `shift`); ua and ub are
+// the directions of a and b (callers cutting many elements at the same angles compute them once).
+Piece Wedge(const SweepElement& s, double shift, double a, double b, const Eigen::Vector2d& ua, const Eigen::Vector2d& ub) {
   Piece p = ReferenceTriangle();
   SweepElement t = s;
   t.a0 += shift;
   const double lo = s.lo + shift, hi = lo + s.width;
   if (a > lo) {
-    const std::array<double, 3> c = SideOf(t, a);
+    const std::array<double, 3> c = SideOf(t, a, ua);
     p = Clip(p, c[0], c[1], c[2], -1.0);
   }
   if (b < hi && p.n >= 3) {
-    const std::array<double, 3> c = SideOf(t, b);
+    const std::array<double, 3> c = SideOf(t, b, ub);
     p = Clip(p, c[0], c[1], c[2], 1.0);
   }
   return p;
+}
+Piece Wedge(const SweepElement& s, double shift, double a, double b) {
+  return Wedge(s, shift, a, b, Direction(a), Direction(b));
 }
 
 // Running weighted statistics of a cell: mass, centres and spreads (merged by the parallel axis
@@ -585,7 +588,7 @@ std::pair<std::vector<MassNode>, std::vector<MassNode>> PushedMass::Split(long k
   const double turn = kTwoPi * static_cast<double>((k - bin) / st.cell_bins);
   const double width = kTwoPi / st.cell_bins;
   const double a = bin * width, b = (bin + 1) * width, x = angle - turn;
-  const Eigen::Vector2d u = Direction(x);
+  const Eigen::Vector2d u = Direction(x), ua = Direction(a), ub = Direction(b);
   // Only one side is integrated, the one fewer elements reach; the other is the whole cells
   // without it.
   int reach_below = 0, reach_above = 0;
@@ -608,7 +611,7 @@ std::pair<std::vector<MassNode>, std::vector<MassNode>> PushedMass::Split(long k
       if (!(b > lo) || !(a < hi)) continue;
       if (integrate_below ? lo >= x : hi <= x) continue;  // wholly on the other side
       // The element's part of the bin, cut by the bar's line where it crosses it.
-      const Piece p = Wedge(s, shift, a, b);
+      const Piece p = Wedge(s, shift, a, b, ua, ub);
       if (p.n < 3) continue;
       if (integrate_below ? hi <= x : lo >= x) {
         st.AddPiece(i, shift, p, side);

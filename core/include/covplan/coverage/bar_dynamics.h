@@ -11,7 +11,9 @@
 //                like N = 4 under the paper's law at a uniform density, the slowest mode at rate
 //                4 g sin^2(pi/N) = 0.95 per time unit for the paper's k_psi. Backward Euler steps:
 //                the matrix is an M-matrix with unit column sums, so the workloads stay positive
-//                and sum to the total exactly; the bars follow by the inverse cumulative.
+//                and sum to the total exactly; the bars follow by the inverse cumulative (one
+//                Newton step from where a bar is, kept if it lands within a quarter of its move;
+//                the workloads are always the cumulative where the bars are).
 // A pinned bar holds still (Algorithm 2).
 //
 //   BarDynamics bars(mass, BarLaw::kNormalized, 0.03);

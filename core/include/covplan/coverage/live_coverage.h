@@ -59,7 +59,7 @@ class LiveCoverage {
 
   // A new density (same map): bars and agents stay where they are; the workloads change.
   absl::Status SetModel(std::shared_ptr<const CoverageModel> model);
-  // InvalidArgument naming the gain when it is not positive or above the stability limit.
+  // InvalidArgument naming the gain when it is not a positive number.
   absl::Status SetGains(double k_psi, double k_p);
   // Adds agent `id` at annulus position `p`; AlreadyExists when it is active.
   absl::Status Join(const std::string& id, const Eigen::Vector2d& p);
