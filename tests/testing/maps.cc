@@ -63,4 +63,9 @@ std::shared_ptr<const CoverageModel> MustModel(std::shared_ptr<const AnnulusMap>
   return std::make_shared<const CoverageModel>(std::move(*model));
 }
 
+const CoverageModel& YardMixtureModel() {
+  static const std::shared_ptr<const CoverageModel> model = MustModel(YardMap(), Yard(), YardMixtureJson());
+  return *model;
+}
+
 }  // namespace covplan::testing

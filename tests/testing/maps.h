@@ -32,6 +32,8 @@ std::shared_ptr<const AnnulusMap> CaseStudyMap();
 
 std::shared_ptr<const CoverageModel> MustModel(std::shared_ptr<const AnnulusMap> map, const Region& region,
                                                const std::string& density_json);
+// The yard's map with YardMixtureJson(), built once.
+const CoverageModel& YardMixtureModel();
 
 }  // namespace covplan::testing
 

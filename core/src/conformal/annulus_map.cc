@@ -54,19 +54,6 @@ class StageTimer {
   double lo_ = 0, hi_ = 1;
 };
 
-// Vertex -> incident faces, in CSR form.
-struct VertexFaces {
-  std::vector<int> start, faces;
-  VertexFaces(const Eigen::MatrixX3i& F, int nv) : start(nv + 1, 0), faces(3 * F.rows()) {
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) ++start[F(f, k) + 1];
-    for (int v = 0; v < nv; ++v) start[v + 1] += start[v];
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) faces[fill[F(f, k)]++] = static_cast<int>(f);
-  }
-};
-
 // Shortest mesh path (Dijkstra on edge lengths) from any obstacle vertex to the outer boundary:
 // returns p0 (on the obstacle), ..., pk (on the outer boundary).
 std::vector<int> ShortestCut(const TriMesh& mesh, const std::vector<int>& label,

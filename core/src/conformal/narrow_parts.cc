@@ -31,19 +31,6 @@ std::string Place(const Similarity& frame, const Eigen::Vector2d& canonical) {
   return absl::StrCat("(", std::round(p.x() * 100) / 100, ", ", std::round(p.y() * 100) / 100, ")");
 }
 
-// Vertex -> incident faces, in CSR form.
-struct VertexFaces {
-  std::vector<int> start, faces;
-  VertexFaces(const Eigen::MatrixX3i& F, int nv) : start(nv + 1, 0), faces(3 * F.rows()) {
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) ++start[F(f, k) + 1];
-    for (int v = 0; v < nv; ++v) start[v + 1] += start[v];
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) faces[fill[F(f, k)]++] = static_cast<int>(f);
-  }
-};
-
 // Vertex -> neighbouring vertices, in CSR form.
 struct VertexGraph {
   std::vector<int> start, next;

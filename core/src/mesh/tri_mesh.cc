@@ -63,6 +63,15 @@ absl::Status CheckElements(const TriMesh& mesh) {
 
 }  // namespace
 
+VertexFaces::VertexFaces(const Eigen::MatrixX3i& F, int nv) : start(nv + 1, 0), faces(3 * F.rows()) {
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) ++start[F(f, k) + 1];
+  for (int v = 0; v < nv; ++v) start[v + 1] += start[v];
+  std::vector<int> fill(start.begin(), start.end() - 1);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) faces[fill[F(f, k)]++] = static_cast<int>(f);
+}
+
 // Sort-based, no hashing.
 absl::StatusOr<Eigen::MatrixX3i> FaceNeighbors(const Eigen::MatrixX3i& F) {
   struct Entry {

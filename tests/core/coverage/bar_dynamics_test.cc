@@ -14,12 +14,6 @@
 namespace covplan {
 namespace {
 
-const CoverageModel& YardModel() {
-  static const std::shared_ptr<const CoverageModel> model =
-      testing::MustModel(testing::YardMap(), testing::Yard(), testing::YardMixtureJson());
-  return *model;
-}
-
 // Bars half-way between agents of a depot in a short row: nearly all the work in one sector.
 std::vector<double> DepotBars(int n) {
   std::vector<double> bars(n);
@@ -53,7 +47,7 @@ TEST(CyclicTridiagonal, MatchesADenseSolve) {
 }
 
 TEST(BarDynamics, NormalisedLawSettlesInTheSameTimeForEveryFleetSize) {
-  const PushedMass& mass = YardModel().mass();
+  const PushedMass& mass = testing::YardMixtureModel().mass();
   std::vector<double> settled;
   for (int n : {4, 16, 64, 256}) {
     BarDynamics d(mass, BarLaw::kNormalized, 0.03);
@@ -90,7 +84,7 @@ TEST(BarDynamics, HugeStepsCannotBreakTheOrderOrMakeANegativeWorkload) {
 }
 
 TEST(BarDynamics, APinnedBarHolds) {
-  const PushedMass& mass = YardModel().mass();
+  const PushedMass& mass = testing::YardMixtureModel().mass();
   for (BarLaw law : {BarLaw::kNormalized, BarLaw::kPaper}) {
     BarDynamics d(mass, law, 0.03);
     ASSERT_TRUE(d.Reset({0.1, 1.0, 2.0, 4.0}).ok());
@@ -103,7 +97,7 @@ TEST(BarDynamics, APinnedBarHolds) {
 }
 
 TEST(BarDynamics, RefusesBarsOutOfOrder) {
-  BarDynamics d(YardModel().mass(), BarLaw::kNormalized, 0.03);
+  BarDynamics d(testing::YardMixtureModel().mass(), BarLaw::kNormalized, 0.03);
   EXPECT_EQ(d.Reset({0.0, 2.0, 1.0}).message(), "bars[2]: not increasing");
   EXPECT_EQ(d.Reset({0.0, 1.0, 7.0}).message(), "bars: span more than one turn");
   EXPECT_FALSE(d.Reset({}).ok());

@@ -15,12 +15,6 @@
 namespace covplan {
 namespace {
 
-const CoverageModel& YardModel() {
-  static const std::shared_ptr<const CoverageModel> model =
-      testing::MustModel(testing::YardMap(), testing::Yard(), testing::YardMixtureJson());
-  return *model;
-}
-
 CoveragePlan MustPlan(const CoverageModel& model, const PlanOptions& options) {
   absl::StatusOr<CoveragePlan> plan = PlanCoverage(model, options);
   EXPECT_TRUE(plan.ok()) << plan.status();
@@ -67,7 +61,7 @@ int CrossingsByAllEdges(const AnnulusMap& map, double angle) {
 }
 
 TEST(CoverageModelTest, BarPolylinesFromTheEdgeIndexMatchEveryEdge) {
-  const CoverageModel& model = YardModel();
+  const CoverageModel& model = testing::YardMixtureModel();
   std::vector<double> angles;
   for (int k = 0; k < 1024; k += 37) angles.push_back(2 * M_PI * k / 1024);  // bin boundaries
   for (int k = 0; k < 40; ++k) angles.push_back(0.1 + 0.157 * k);           // and in between
@@ -89,7 +83,7 @@ void ExpectInsideRegion(const CoverageModel& model, const CoveragePlan& plan) {
 }
 
 TEST(Planner, SectorialWithThePaperParametersBalancesAndStaysInside) {
-  const CoverageModel& model = YardModel();
+  const CoverageModel& model = testing::YardMixtureModel();
   const CoveragePlan plan = MustPlan(model, {});
   EXPECT_EQ(plan.agents, 4);
   EXPECT_LT(plan.imbalance, 1e-12);
@@ -120,7 +114,7 @@ TEST(Planner, SectorialWithThePaperParametersBalancesAndStaysInside) {
 }
 
 TEST(Planner, BarsRunFromTheObstacleToTheOuterBoundary) {
-  const CoverageModel& model = YardModel();
+  const CoverageModel& model = testing::YardMixtureModel();
   const CoveragePlan plan = MustPlan(model, {});
   ASSERT_EQ(plan.bars.size(), 4u);
   const Region& region = model.domain();
@@ -138,16 +132,16 @@ TEST(Planner, BarsRunFromTheObstacleToTheOuterBoundary) {
 }
 
 TEST(Planner, AgentsEndAtTheirCentroids) {
-  const CoveragePlan plan = MustPlan(YardModel(), {});
-  const double diagonal = BoundingDiagonal(YardModel().domain().outer);
+  const CoveragePlan plan = MustPlan(testing::YardMixtureModel(), {});
+  const double diagonal = BoundingDiagonal(testing::YardMixtureModel().domain().outer);
   for (int i = 0; i < 4; ++i) {
     EXPECT_LT((plan.positions.row(i) - plan.centroids.row(i)).norm(), 1e-3 * diagonal) << i;
   }
 }
 
 TEST(Planner, IsDeterministic) {
-  const CoveragePlan a = MustPlan(YardModel(), {});
-  const CoveragePlan b = MustPlan(YardModel(), {});
+  const CoveragePlan a = MustPlan(testing::YardMixtureModel(), {});
+  const CoveragePlan b = MustPlan(testing::YardMixtureModel(), {});
   EXPECT_EQ(a.workloads, b.workloads);
   EXPECT_EQ(a.positions, b.positions);
   EXPECT_EQ(a.cost_world, b.cost_world);
@@ -156,7 +150,7 @@ TEST(Planner, IsDeterministic) {
 }
 
 TEST(Planner, SectorialCbfBalancesWithoutCollisions) {
-  const CoverageModel& model = YardModel();
+  const CoverageModel& model = testing::YardMixtureModel();
   const CoveragePlan plan = MustPlan(model, With(Strategy::kSectorialCbf));
   EXPECT_EQ(plan.strategy, Strategy::kSectorialCbf);
   EXPECT_LT(plan.imbalance, 1e-12);
@@ -165,7 +159,7 @@ TEST(Planner, SectorialCbfBalancesWithoutCollisions) {
 }
 
 TEST(Planner, VoronoiMappedStaysInsideButDoesNotBalance) {
-  const CoverageModel& model = YardModel();
+  const CoverageModel& model = testing::YardMixtureModel();
   const CoveragePlan plan = MustPlan(model, With(Strategy::kVoronoiMapped));
   EXPECT_EQ(plan.collisions, 0);
   EXPECT_TRUE(plan.bars.empty());
@@ -200,7 +194,7 @@ TEST(Planner, PlainVoronoiDrivesAgentsIntoTheObstacleAndSaysSo) {
 }
 
 TEST(Planner, StartPositionsAreTheUsersAndBadOnesAreNamed) {
-  const CoverageModel& model = YardModel();
+  const CoverageModel& model = testing::YardMixtureModel();
   PlanOptions o;
   o.k_star = 3;
   Eigen::MatrixX2d start(4, 2);
@@ -221,7 +215,7 @@ TEST(Planner, StartPositionsAreTheUsersAndBadOnesAreNamed) {
 }
 
 TEST(Planner, BadOptionsAreNamed) {
-  const CoverageModel& model = YardModel();
+  const CoverageModel& model = testing::YardMixtureModel();
   auto message = [&](auto&& change) {
     PlanOptions o;
     change(o);

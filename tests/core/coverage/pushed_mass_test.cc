@@ -20,14 +20,8 @@ double Angle(const Eigen::Vector2d& v) {
   return a < 0 ? a + 2 * M_PI : a;
 }
 
-const CoverageModel& YardModel() {
-  static const std::shared_ptr<const CoverageModel> model =
-      testing::MustModel(testing::YardMap(), testing::Yard(), testing::YardMixtureJson());
-  return *model;
-}
-
 TEST(PushedMass, ConservesTheTotalMass) {
-  const CoverageModel& model = YardModel();
+  const CoverageModel& model = testing::YardMixtureModel();
   const PushedMass& mass = model.mass();
   const Density density = testing::MustDensity(testing::YardMixtureJson());
   const MassElements elements = *MassElements::Build(density, model.map().WorldMesh());
@@ -55,7 +49,7 @@ TEST(PushedMass, ConservesTheTotalMass) {
 }
 
 TEST(PushedMass, CumulativeIsMonotoneAndItsInverseExact) {
-  const PushedMass& mass = YardModel().mass();
+  const PushedMass& mass = testing::YardMixtureModel().mass();
   double previous = 0;
   for (int i = 1; i <= 20000; ++i) {
     const double c = mass.Cumulative(2 * M_PI * i / 20000);
@@ -74,7 +68,7 @@ TEST(PushedMass, CumulativeIsMonotoneAndItsInverseExact) {
 }
 
 TEST(PushedMass, SlicesOfABinCarryExactlyItsMassOnEitherSide) {
-  const PushedMass& mass = YardModel().mass();
+  const PushedMass& mass = testing::YardMixtureModel().mass();
   const double width = mass.cell_bin_width(), total = mass.total();
   std::mt19937 rng(9);
   std::uniform_real_distribution<double> u(0, 1);

@@ -14,14 +14,8 @@
 namespace covplan {
 namespace {
 
-const CoverageModel& YardModel() {
-  static const std::shared_ptr<const CoverageModel> model =
-      testing::MustModel(testing::YardMap(), testing::Yard(), testing::YardMixtureJson());
-  return *model;
-}
-
 TEST(SectorCost, GradientAndHessianMatchFiniteDifferences) {
-  const PushedMass& mass = YardModel().mass();
+  const PushedMass& mass = testing::YardMixtureModel().mass();
   SectorQuadrature q(mass);
   q.Update({0.2, 1.5, 3.0, 5.0});
   const double r0 = mass.inner_radius(), h = 1e-6;
@@ -53,7 +47,7 @@ TEST(SectorCost, GradientAndHessianMatchFiniteDifferences) {
 // The centroid is the lowest point of the sector's cost: no point of a dense polar grid over the
 // whole annulus is lower, for sectors from narrow to the whole turn.
 TEST(SectorCentroid, IsTheGlobalMinimiser) {
-  const PushedMass& mass = YardModel().mass();
+  const PushedMass& mass = testing::YardMixtureModel().mass();
   const double r0 = mass.inner_radius();
   for (int n : {1, 2, 3, 5}) {
     for (double c0 : {0.1, 0.55}) {

@@ -14,12 +14,6 @@
 namespace covplan {
 namespace {
 
-const CoverageModel& YardModel() {
-  static const std::shared_ptr<const CoverageModel> model =
-      testing::MustModel(testing::YardMap(), testing::Yard(), testing::YardMixtureJson());
-  return *model;
-}
-
 TEST(SectorDynamics, UniformDensityOnConcentricCirclesGivesEquallySpacedBars) {
   const CoverageModel model = *CoverageModel::Create(testing::ConcentricMap(), testing::MustDensity(R"({"type": "uniform"})"));
   for (int n = 1; n <= 8; ++n) {
@@ -35,7 +29,7 @@ TEST(SectorDynamics, UniformDensityOnConcentricCirclesGivesEquallySpacedBars) {
 }
 
 TEST(SectorDynamics, AgentsReachTheirCentroidsAndStayInTheAnnulus) {
-  const PushedMass& mass = YardModel().mass();
+  const PushedMass& mass = testing::YardMixtureModel().mass();
   const double r0 = mass.inner_radius();
   for (AgentLaw law : {AgentLaw::kToCentroid, AgentLaw::kGradient}) {
     SectorParams params;
@@ -61,7 +55,7 @@ TEST(SectorDynamics, AgentsReachTheirCentroidsAndStayInTheAnnulus) {
 TEST(SectorDynamics, NoOvershootNextToTheInnerCircleAtAnyStep) {
   // A sector whose centroid is pressed against the inner circle, an agent on the far side of it:
   // with huge steps the distance to the centroid never grows (implicit steps, exact geodesics).
-  const PushedMass& mass = YardModel().mass();
+  const PushedMass& mass = testing::YardMixtureModel().mass();
   const double r0 = mass.inner_radius();
   for (AgentLaw law : {AgentLaw::kToCentroid, AgentLaw::kGradient}) {
     for (double dt : {0.05, 1.0, 100.0}) {
@@ -102,7 +96,7 @@ TEST(SectorDynamics, BarrierKeepsEuclideanAgentsOffTheInnerDisk) {
 }
 
 TEST(SectorDynamics, IsDeterministic) {
-  const PushedMass& mass = YardModel().mass();
+  const PushedMass& mass = testing::YardMixtureModel().mass();
   auto run = [&] {
     SectorDynamics d(mass, {});
     const SectorStart start = SortAgents(DepotPositions(mass.inner_radius(), 6));

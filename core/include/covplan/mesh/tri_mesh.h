@@ -48,6 +48,13 @@ int SplitBoundaryTriangles(TriMesh& mesh, AnnulusTopology& topology);
 // the boundary. InvalidArgument when an edge has more than two faces.
 absl::StatusOr<Eigen::MatrixX3i> FaceNeighbors(const Eigen::MatrixX3i& F);
 
+// Vertex -> incident faces in CSR form: the faces of vertex v are faces[start[v] .. start[v + 1]).
+struct VertexFaces {
+  std::vector<int> start, faces;
+  // F  #F x 3 vertex indices into nv vertices
+  VertexFaces(const Eigen::MatrixX3i& F, int nv);
+};
+
 // The corner (0, 1 or 2) of face f that holds vertex v, which the face must contain.
 int CornerOf(const Eigen::MatrixX3i& F, int f, int v);
 
