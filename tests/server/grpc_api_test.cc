@@ -182,7 +182,9 @@ TEST_F(GrpcApiTest, UploadCanBuildTheMapEagerly) {
   request.set_build_map(true);
   v1::Region region;
   ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), request, &region).ok());
-  for (int k = 0; k < 400 && server_->metrics().map_builds.load() == 0; ++k) {
+  // The build is counted before the map is stored and cached: wait for the cache to hold it, or
+  // the GetMap below could join the build still in flight and rightly report a miss.
+  for (int k = 0; k < 400 && server_->cache().stats().entries == 0; ++k) {
     std::this_thread::sleep_for(std::chrono::milliseconds(25));
   }
   EXPECT_EQ(server_->metrics().map_builds.load(), 1);

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "covplan/coverage/coverage_cost.h"
 #include "covplan/coverage/length_metric.h"
 #include "covplan/coverage/sector_cost.h"
 #include "covplan/coverage/sector_quadrature.h"
@@ -101,6 +102,17 @@ TEST(Planner, SectorialWithThePaperParametersBalancesAndStaysInside) {
   // The search's J' of the partition it chose is the reported cost, to the last bit.
   EXPECT_EQ(plan.search[*plan.k_best - 1].cost_world, best);
   EXPECT_EQ(plan.cost_world, best);
+  // And it is J' of what the plan reports: its bars and its centroids, measured afresh.
+  std::vector<double> bars;
+  Eigen::MatrixX2d targets(4, 2);
+  for (int k = 0; k < 4; ++k) {
+    const double a = plan.bars[k].angle;
+    bars.push_back(k == 0 ? a : bars[0] + std::fmod(a - bars[0] + 4 * M_PI, 2 * M_PI));
+    targets.row(k) = plan.centroids.row(plan.bars[k].agent);
+  }
+  SectorQuadrature q(model.mass());
+  q.Update(bars);
+  EXPECT_NEAR(WorldCost(model, q, targets), plan.cost_world, 1e-12 * plan.cost_world);
   EXPECT_EQ(plan.collisions, 0);
   ASSERT_TRUE(plan.cost_mapped.has_value());
   EXPECT_GT(plan.cost_world, 0);
