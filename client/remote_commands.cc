@@ -559,17 +559,40 @@ int RunDrive(const RemoteContext& context, const std::string& id, const std::str
   first.set_session_id(id);
   stream->Write(first);
   v1::Frame frame;
+  // Message 1 names the session; batch i goes as message i + 2. Results come with later frames.
+  std::vector<std::string> rejected;
+  int projected = 0;
+  int64_t answered = 1;
+  auto take = [&](const v1::Frame& f) {
+    for (const v1::ReportResult& r : f.report_results()) {
+      answered = std::max(answered, r.message());
+      const size_t batch = static_cast<size_t>(r.message() - 2);
+      const std::string where = batch < batches.size() ? absl::StrCat(positions, " batch ", batch + 1, ": ") : "";
+      if (r.outcome() == v1::REPORT_REJECTED) rejected.push_back(where + r.error());
+      if (r.outcome() == v1::REPORT_PROJECTED) ++projected;
+    }
+    if (context.json) out << Json(f) << "\n";
+  };
   // One batch per frame received: the fleet reports at the session's rate.
   size_t sent = 0;
   while (sent < batches.size() && stream->Read(&frame)) {
     if (!stream->Write(batches[sent++])) break;
-    if (context.json) out << Json(frame) << "\n";
+    take(frame);
   }
-  if (stream->Read(&frame) && context.json) out << Json(frame) << "\n";  // the answer to the last batch
+  // The results of the last batches ride on the next frames.
+  const int64_t last = static_cast<int64_t>(sent) + 1;
+  for (int k = 0; k < 100 && answered < last && stream->Read(&frame); ++k) take(frame);
   stream->WritesDone();
   while (stream->Read(&frame)) {
   }
   if (absl::Status s = remote.Check(stream->Finish()); !s.ok()) return Fail(err, s);
+  for (const std::string& r : rejected) err << "covplan: report refused: " << r << "\n";
+  if (!rejected.empty()) {
+    return Fail(err, absl::InvalidArgumentError(absl::StrCat(rejected.size(), " of the reports were refused")));
+  }
+  if (projected > 0 && !context.quiet) {
+    err << "covplan: " << projected << " reports were outside the region and moved to the nearest point inside\n";
+  }
   if (!context.json && !context.quiet) out << "sent " << sent << " position reports to " << id << "\n";
   return kExitOk;
 }

@@ -12,6 +12,7 @@ endfunction()
 covplan_module(geometry
   SOURCES src/geometry/region.cc src/geometry/geojson.cc src/geometry/similarity.cc
           src/geometry/polygon_paths.cc src/geometry/visibility.cc
+          src/geometry/polyline_simplify.cc src/geometry/nearest_free_point.cc
   PUBLIC Eigen3::Eigen absl::status absl::statusor
   PRIVATE nlohmann_json::nlohmann_json CGAL::CGAL)
 
@@ -43,6 +44,6 @@ covplan_module(coverage
           src/coverage/bar_preimage.cc src/coverage/coverage_model.cc src/coverage/coverage_cost.cc
           src/coverage/plan_setup.cc src/coverage/path_recorder.cc src/coverage/computed_search.cc
           src/coverage/literal_search.cc src/coverage/sectorial_plan.cc src/coverage/voronoi_plan.cc
-          src/coverage/planner.cc src/coverage/live_coverage.cc
+          src/coverage/planner.cc src/coverage/live_coverage.cc src/coverage/setpoint_tracker.cc
   PUBLIC covplan::conformal covplan::density covplan::geometry covplan::mesh Eigen3::Eigen
          absl::status absl::statusor)

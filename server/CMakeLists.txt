@@ -20,7 +20,8 @@ target_link_libraries(covplan_api PUBLIC covplan::coverage covplan::proto PRIVAT
 
 # Regions, maps, densities, plans and live sessions on proto messages; no transport.
 add_library(covplan_service
-  src/backend.cc src/config.cc src/errors.cc src/metrics.cc src/session.cc src/thread_pool.cc)
+  src/backend.cc src/config.cc src/errors.cc src/metrics.cc src/session.cc src/thread_pool.cc
+  src/session_spec.cc src/session_frame.cc src/session_manager.cc src/report_inbox.cc)
 add_library(covplan::service ALIAS covplan_service)
 target_include_directories(covplan_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(covplan_service

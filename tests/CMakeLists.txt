@@ -16,7 +16,8 @@ endfunction()
 
 covplan_test(geometry_test SOURCES core/geometry/region_test.cc core/geometry/geojson_test.cc
                                    core/geometry/similarity_test.cc core/geometry/polygon_paths_test.cc
-                                   core/geometry/visibility_test.cc)
+                                   core/geometry/visibility_test.cc
+                                   core/geometry/polyline_simplify_test.cc core/geometry/nearest_free_point_test.cc)
 covplan_test(mesh_test SOURCES core/mesh/tri_mesh_test.cc core/mesh/mesh_io_test.cc
                                core/mesh/mesher_test.cc core/mesh/point_locator_test.cc)
 covplan_test(linalg_test SOURCES core/linalg/sparse_cholesky_test.cc)
@@ -36,8 +37,10 @@ add_dependencies(cli_test covplan)
 covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc
                  LIBS covplan::store covplan::map_cache)
 covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
+                                       server/fleet_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
-covplan_test(live_coverage_test SOURCES core/coverage/live_coverage_test.cc LIBS covplan::coverage)
+covplan_test(live_coverage_test SOURCES core/coverage/live_coverage_test.cc core/coverage/setpoint_tracker_test.cc
+                 LIBS covplan::coverage)
 covplan_test(server_binary_test SOURCES server/server_binary_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB)
 target_compile_definitions(server_binary_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")

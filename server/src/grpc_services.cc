@@ -138,10 +138,18 @@ class StreamSink final : public FrameSink {
     reactor_ = nullptr;
   }
 
+  // Drive streams: report results that go out with this stream's next frame.
+  void AddResults(std::vector<v1::ReportResult> results) {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (v1::ReportResult& r : results) results_.push_back(std::move(r));
+  }
+
  private:
-  void Prepare(const v1::Frame& frame) {
+  void Prepare(const v1::Frame& frame) {  // mu_ held
     out_.CopyFrom(frame);
     out_.set_seq(++seq_);
+    for (v1::ReportResult& r : results_) *out_.add_report_results() = std::move(r);
+    results_.clear();
   }
   std::mutex mu_;
   Reactor* reactor_;
@@ -150,6 +158,7 @@ class StreamSink final : public FrameSink {
   bool closing_ = false;
   absl::Status status_;
   std::shared_ptr<const v1::Frame> pending_;
+  std::vector<v1::ReportResult> results_;
   v1::Frame out_;
   int64_t seq_ = 0;
 };
@@ -215,11 +224,28 @@ class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::
                                         : env_.sessions.Find(request_.session_id());
       if (!session.ok()) return sink_->Close(session.status());
       session_ = *session;
+      session_->TakeDriving(sink_);
       session_->Subscribe(sink_);
-    } else if (!request_.session_id().empty() && request_.session_id() != session_->id()) {
-      return sink_->Close(absl::InvalidArgumentError("session_id: a drive stream serves one session"));
     }
-    if (absl::Status s = session_->Report(request_); !s.ok()) return sink_->Close(s);
+    // A stream taken over by a newer one was closed with ABORTED: read no more.
+    if (!session_->Drives(sink_.get())) return;
+    ++messages_;
+    if (!request_.session_id().empty() && request_.session_id() != session_->id()) {
+      // A stream-level slip costs this message's reports, not the stream.
+      std::vector<v1::ReportResult> refused;
+      for (int i = 0; i < request_.reports_size(); ++i) {
+        v1::ReportResult r;
+        r.set_message(messages_);
+        r.set_index(i);
+        r.set_agent_id(request_.reports(i).agent_id());
+        r.set_outcome(v1::REPORT_REJECTED);
+        r.set_error(absl::StrCat("session_id: this stream drives ", session_->id(), ", not ", request_.session_id()));
+        refused.push_back(std::move(r));
+      }
+      sink_->AddResults(std::move(refused));
+    } else if (request_.reports_size() > 0) {
+      sink_->AddResults(session_->Report(request_, messages_));
+    }
     StartRead(&request_);
   }
   void OnWriteDone(bool ok) override { sink_->OnWriteDone(ok); }
@@ -239,6 +265,7 @@ class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::
   Env& env_;
   RequestContext rc_;
   bool opened_ = false;
+  int64_t messages_ = 0;
   v1::DriveRequest request_;
   std::shared_ptr<Session> session_;
   std::shared_ptr<StreamSink<DriveReactor>> sink_;
@@ -576,6 +603,17 @@ class SessionsService final : public v1::Sessions::CallbackService {
   }
   grpc::ServerBidiReactor<v1::DriveRequest, v1::Frame>* Drive(grpc::CallbackServerContext* ctx) override {
     return new DriveReactor(env_, ctx);
+  }
+  grpc::ServerUnaryReactor* Report(grpc::CallbackServerContext* ctx, const v1::DriveRequest* req,
+                                   v1::ReportResponse* resp) override {
+    return Offload(env_, ctx, "Report", resp, [this, req](const RequestContext&) -> absl::StatusOr<v1::ReportResponse> {
+      if (req->session_id().empty()) return absl::InvalidArgumentError("session_id: missing");
+      absl::StatusOr<std::shared_ptr<Session>> s = env_.sessions.Find(req->session_id());
+      if (!s.ok()) return s.status();
+      v1::ReportResponse out;
+      for (v1::ReportResult& r : (*s)->Report(*req, 1)) *out.add_results() = std::move(r);
+      return out;
+    });
   }
 
  private:

@@ -255,7 +255,9 @@ void HttpService::Impl::Routes() {
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
     absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(req.matches[1]);
     if (!s.ok()) return s.status();
-    return Reply((*s)->Report(request));
+    v1::ReportResponse out;
+    for (v1::ReportResult& r : (*s)->Report(request, 1)) *out.add_results() = std::move(r);
+    return ToJson(out);
   }));
   server.Get(R"(/v1/sessions/([^/]+)/events)", [this](const Req& req, httplib::Response& res) { Events(req, res); });
   server.Get("/healthz", [this](const Req&, httplib::Response& res) {

@@ -14,7 +14,7 @@
 #include "covplan/server/grpc_services.h"
 #include "covplan/server/http_service.h"
 #include "covplan/server/map_cache.h"
-#include "covplan/server/session.h"
+#include "covplan/server/session_manager.h"
 #include "covplan/server/store.h"
 #include "covplan/server/thread_pool.h"
 #include "spdlog/spdlog.h"

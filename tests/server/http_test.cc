@@ -112,8 +112,15 @@ TEST_F(HttpTest, RegionMapDensityPlanAndSessionOverRest) {
 
   // Fleets on HTTP report positions too.
   const json reported = Post("/v1/sessions/" + session_id + "/reports",
-                             R"({"reports":[{"agentId":"r1","position":{"x":12,"y":11}}]})");
-  EXPECT_TRUE(reported.is_object());
+                             R"({"reports":[{"agentId":"r1","position":{"x":12,"y":11}},)"
+                             R"({"agentId":"r1","position":{"x":12,"y":-0.1}},)"
+                             R"({"agentId":"nobody","position":{"x":12,"y":11}}]})");
+  ASSERT_EQ(reported["results"].size(), 3u) << reported.dump();
+  EXPECT_EQ(reported["results"][0]["outcome"], "REPORT_ACCEPTED");
+  EXPECT_EQ(reported["results"][1]["outcome"], "REPORT_PROJECTED");
+  EXPECT_NEAR(reported["results"][1]["distance"].get<double>(), 0.1, 1e-9);
+  EXPECT_EQ(reported["results"][2]["outcome"], "REPORT_REJECTED");
+  EXPECT_NE(reported["results"][2]["error"].get<std::string>().find("reports[2].agent_id"), std::string::npos);
 
   httplib::Result deleted = http_->Delete(("/v1/sessions/" + session_id).c_str());
   ASSERT_TRUE(deleted);

@@ -1,7 +1,12 @@
 // End-to-end tests of live sessions over gRPC: watch and drive streams, reported positions
 // steering the setpoints, agent loss and rejoin, a density update re-balancing the bars, limits,
 // and the drain on shutdown.
+#include <cmath>
 #include <thread>
+#include <tuple>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include <gtest/gtest.h>
 
@@ -127,50 +132,122 @@ TEST_F(SessionsTest, ASlowWatcherSkipsStaleFramesInsteadOfQueueing) {
   EXPECT_GT(server_->metrics().frames_skipped.load(), 0);
 }
 
-TEST_F(SessionsTest, ReportedPositionsSteerTheSetpoints) {
-  StartServer("drive");
-  const v1::Session session = StartSession(UploadYard(), 3, 20);
+// Writes a report of each (id, x, y) in one message.
+void Report(grpc::ClientReaderWriter<v1::DriveRequest, v1::Frame>& stream,
+            const std::vector<std::tuple<std::string, double, double>>& reports, const std::string& session = "") {
+  v1::DriveRequest request;
+  if (!session.empty()) request.set_session_id(session);
+  for (const auto& [id, x, y] : reports) {
+    v1::AgentReport* r = request.add_reports();
+    r->set_agent_id(id);
+    r->mutable_position()->set_x(x);
+    r->mutable_position()->set_y(y);
+  }
+  ASSERT_TRUE(stream.Write(request));
+}
+
+TEST_F(SessionsTest, ReportsAreCheckedOneByOneAndTheStreamGoesOn) {
+  StartServer("reports");
+  const v1::Session session = StartSession(UploadYard(), 4, 20);
   auto ctx = Deadline(30);
   auto stream = client_->sessions->Drive(ctx.get());
-  v1::DriveRequest first;
-  first.set_session_id(session.id());
-  ASSERT_TRUE(stream->Write(first));
+  Report(*stream, {}, session.id());
   v1::Frame frame;
   ASSERT_TRUE(stream->Read(&frame));
-  ASSERT_NE(Agent(frame, "a"), nullptr);
-  const v1::AgentState before = *Agent(frame, "a");
-  // Agent a is really in the far corner of the yard.
-  v1::DriveRequest report;
-  v1::AgentReport* r = report.add_reports();
-  r->set_agent_id("a");
-  r->mutable_position()->set_x(110), r->mutable_position()->set_y(65);
-  ASSERT_TRUE(stream->Write(report));
-  bool steered = false;
-  for (int k = 0; k < 40 && stream->Read(&frame); ++k) {
-    const v1::AgentState* a = Agent(frame, "a");
-    if (a && a->has_reported()) {
-      EXPECT_DOUBLE_EQ(a->reported().x(), 110);
-      // The setpoint starts from where the robot is, not from where the plan had it, and moves
-      // about max_speed (2 m/s) x 50 ms a period from there (the planner may have run twice).
-      EXPECT_LT(std::hypot(a->position().x() - 110, a->position().y() - 65), 0.31);
-      EXPECT_GT(std::hypot(a->position().x() - before.position().x(), a->position().y() - before.position().y()), 20);
-      EXPECT_LE(std::hypot(a->velocity().x(), a->velocity().y()), 2.1);
-      EXPECT_TRUE(a->has_target());
-      steered = true;
-      break;
-    }
+  const v1::AgentState a = *Agent(frame, "a");
+  // a where its setpoint is; b 5 cm outside the fence; c 5 cm inside the building's wall (x = 35);
+  // an agent the session does not know; d 400 m away.
+  Report(*stream, {{"a", a.position().x(), a.position().y()},
+                   {"b", 60, -0.05},
+                   {"c", 35.05, 30},
+                   {"zz", 10, 10},
+                   {"d", 500, 300}});
+  std::vector<v1::ReportResult> results;
+  for (int k = 0; k < 20 && results.empty() && stream->Read(&frame); ++k) {
+    results.assign(frame.report_results().begin(), frame.report_results().end());
   }
-  EXPECT_TRUE(steered);
-  // An agent the session does not know ends the stream, naming the field.
-  v1::DriveRequest bad;
-  bad.add_reports()->set_agent_id("zz");
-  bad.mutable_reports(0)->mutable_position();
-  ASSERT_TRUE(stream->Write(bad));
+  ASSERT_EQ(results.size(), 5u);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(results[i].message(), 2);
+    EXPECT_EQ(results[i].index(), i);
+  }
+  EXPECT_EQ(results[0].outcome(), v1::REPORT_ACCEPTED) << results[0].error();
+  EXPECT_EQ(results[1].outcome(), v1::REPORT_PROJECTED) << results[1].error();
+  EXPECT_NEAR(results[1].distance(), 0.05, 1e-9);
+  EXPECT_NEAR(results[1].position().x(), 60, 1e-9);
+  EXPECT_GT(results[1].position().y(), 0);
+  EXPECT_LT(results[1].position().y(), 1e-3);
+  EXPECT_EQ(results[2].outcome(), v1::REPORT_PROJECTED) << results[2].error();
+  EXPECT_NEAR(results[2].distance(), 0.05, 1e-9);
+  EXPECT_LT(results[2].position().x(), 35);
+  EXPECT_EQ(results[3].outcome(), v1::REPORT_REJECTED);
+  EXPECT_NE(results[3].error().find("reports[3].agent_id"), std::string::npos) << results[3].error();
+  EXPECT_EQ(results[4].outcome(), v1::REPORT_REJECTED);
+  EXPECT_NE(results[4].error().find("reports[4].position"), std::string::npos) << results[4].error();
+  EXPECT_NE(results[4].error().find("outside the region"), std::string::npos) << results[4].error();
+  // The stream goes on, and the next frames mark b's report as projected.
+  bool marked = false;
+  for (int k = 0; k < 20 && !marked && stream->Read(&frame); ++k) {
+    const v1::AgentState* b = Agent(frame, "b");
+    marked = b && b->last_report() == v1::REPORT_PROJECTED && std::abs(b->report_offset() - 0.05) < 1e-9;
+  }
+  EXPECT_TRUE(marked);
+  // A robot far from its setpoint: the setpoint comes back to it, never faster than max_speed.
+  const v1::AgentState now = *Agent(frame, "a");
+  const double far_x = now.position().x() > 60 ? now.position().x() - 8 : now.position().x() + 8;
+  Eigen::Vector2d previous(now.position().x(), now.position().y());
+  bool returning = false;
+  for (int k = 0; k < 30 && stream->Read(&frame); ++k) {
+    Report(*stream, {{"a", far_x, now.position().y()}});
+    const v1::AgentState* x = Agent(frame, "a");
+    ASSERT_NE(x, nullptr);
+    const Eigen::Vector2d p(x->position().x(), x->position().y());
+    EXPECT_LE((p - previous).norm(), 2.0 / 20 + 1e-12);
+    previous = p;
+    returning = returning || x->setpoint_mode() == v1::SETPOINT_RETURNING;
+  }
+  EXPECT_TRUE(returning);
+  EXPECT_LT(std::abs(previous.x() - far_x), 8 - 0.5);
+  stream->WritesDone();
   while (stream->Read(&frame)) {
   }
-  grpc::Status s = stream->Finish();
-  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(s.error_message().find("reports[0].agent_id"), std::string::npos) << s.error_message();
+  EXPECT_TRUE(stream->Finish().ok());
+  // The same checks without a stream, over gRPC's unary Report.
+  v1::DriveRequest unary;
+  unary.set_session_id(session.id());
+  unary.add_reports()->set_agent_id("nobody");
+  v1::ReportResponse response;
+  ASSERT_TRUE(client_->sessions->Report(Deadline().get(), unary, &response).ok());
+  ASSERT_EQ(response.results_size(), 1);
+  EXPECT_EQ(response.results(0).outcome(), v1::REPORT_REJECTED);
+}
+
+TEST_F(SessionsTest, ANewerDriveStreamTakesOver) {
+  StartServer("takeover");
+  const v1::Session session = StartSession(UploadYard(), 2, 20);
+  auto first_ctx = Deadline(30);
+  auto first = client_->sessions->Drive(first_ctx.get());
+  Report(*first, {}, session.id());
+  v1::Frame frame;
+  ASSERT_TRUE(first->Read(&frame));
+  auto second_ctx = Deadline(30);
+  auto second = client_->sessions->Drive(second_ctx.get());
+  Report(*second, {}, session.id());
+  ASSERT_TRUE(second->Read(&frame));
+  while (first->Read(&frame)) {
+  }
+  grpc::Status s = first->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::ABORTED);
+  EXPECT_NE(s.error_message().find("newer Drive stream"), std::string::npos) << s.error_message();
+  // The newer one drives: its reports are answered.
+  Report(*second, {{"a", 10, 10}});
+  bool answered = false;
+  for (int k = 0; k < 20 && !answered && second->Read(&frame); ++k) answered = frame.report_results_size() == 1;
+  EXPECT_TRUE(answered);
+  second->WritesDone();
+  while (second->Read(&frame)) {
+  }
+  EXPECT_TRUE(second->Finish().ok());
 }
 
 TEST_F(SessionsTest, SilentAgentIsLostAndRejoins) {
@@ -178,18 +255,22 @@ TEST_F(SessionsTest, SilentAgentIsLostAndRejoins) {
   const v1::Session session = StartSession(UploadYard(), 4, 20, 1, 0.3);
   auto ctx = Deadline(30);
   auto stream = client_->sessions->Drive(ctx.get());
-  v1::DriveRequest report;
-  report.set_session_id(session.id());
-  v1::AgentReport* r = report.add_reports();
-  r->set_agent_id("b");
-  r->mutable_position()->set_x(10), r->mutable_position()->set_y(60);
-  ASSERT_TRUE(stream->Write(report));
-  // b reported once and falls silent: after 0.3 s it is lost, its sector shared by the others.
+  Report(*stream, {{"b", 10, 60}}, session.id());
+  // b reported once and falls silent: after 0.3 s it is lost, its sector shared by the others,
+  // which report where their setpoints are every frame.
   v1::Frame frame;
   int64_t revision = 0;
   bool lost = false;
+  auto report_others = [&](const v1::Frame& f) {
+    std::vector<std::tuple<std::string, double, double>> r;
+    for (const v1::AgentState& a : f.agents()) {
+      if (a.id() != "b" && a.mode() == v1::AGENT_ACTIVE) r.emplace_back(a.id(), a.position().x(), a.position().y());
+    }
+    Report(*stream, r);
+  };
   for (int k = 0; k < 60 && stream->Read(&frame); ++k) {
     if (!revision) revision = frame.revision();
+    report_others(frame);
     const v1::AgentState* b = Agent(frame, "b");
     if (b && b->mode() == v1::AGENT_LOST) {
       lost = true;
@@ -205,20 +286,54 @@ TEST_F(SessionsTest, SilentAgentIsLostAndRejoins) {
   double sum = 0;
   for (const v1::AgentState& a : frame.agents()) sum += a.workload();
   EXPECT_NEAR(sum, frame.total_mass(), 1e-6 * frame.total_mass());
-  // b reports again: it is back in the partition.
+  // b reports again: it is back in the partition, its setpoint where it is.
   const int64_t lost_revision = frame.revision();
-  ASSERT_TRUE(stream->Write(report));
+  Report(*stream, {{"b", 10, 60}});
   bool back = false;
   for (int k = 0; k < 20 && stream->Read(&frame); ++k) {
+    report_others(frame);
     const v1::AgentState* b = Agent(frame, "b");
     if (b && b->mode() == v1::AGENT_ACTIVE) {
       back = true;
+      EXPECT_LT(std::hypot(b->position().x() - 10, b->position().y() - 60), 2.0 / 20 + 1e-9);
       break;
     }
   }
   ASSERT_TRUE(back);
   EXPECT_EQ(frame.bars_size(), 4);
   EXPECT_GT(frame.revision(), lost_revision);
+  stream->WritesDone();
+  while (stream->Read(&frame)) {
+  }
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+TEST_F(SessionsTest, EveryAgentCanBeLostIncludingOneThatNeverReported) {
+  StartServer("all_lost");
+  const v1::Session session = StartSession(UploadYard(), 2, 20, 1, 0.3);
+  // Before any report the session simulates its agents: nobody is lost however long it runs.
+  const v1::Frame simulated = WatchUntil(session.id(), [](const v1::Frame& f) { return f.seq() == 12; });
+  EXPECT_EQ(Active(simulated), 2);
+  EXPECT_EQ(Agent(simulated, "a")->setpoint_mode(), v1::SETPOINT_SIMULATED);
+  auto ctx = Deadline(30);
+  auto stream = client_->sessions->Drive(ctx.get());
+  Report(*stream, {{"a", 10, 10}}, session.id());
+  // a falls silent, b never reported: both are lost, the last one too.
+  v1::Frame frame;
+  bool none = false;
+  for (int k = 0; k < 60 && !none && stream->Read(&frame); ++k) none = Active(frame) == 0;
+  ASSERT_TRUE(none);
+  EXPECT_EQ(frame.bars_size(), 0);
+  EXPECT_EQ(frame.agents_size(), 2);
+  // b reports for the first time: it takes the whole region.
+  Report(*stream, {{"b", 100, 60}});
+  bool back = false;
+  for (int k = 0; k < 20 && !back && stream->Read(&frame); ++k) back = Active(frame) == 1;
+  ASSERT_TRUE(back);
+  EXPECT_EQ(frame.bars_size(), 1);
+  EXPECT_EQ(frame.bars(0).agent_id(), "b");
+  EXPECT_NEAR(Agent(frame, "b")->workload(), frame.total_mass(), 1e-9 * frame.total_mass());
+  EXPECT_EQ(Agent(frame, "a")->mode(), v1::AGENT_LOST);
   stream->WritesDone();
   while (stream->Read(&frame)) {
   }

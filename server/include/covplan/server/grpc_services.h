@@ -13,7 +13,7 @@
 
 #include "covplan/server/backend.h"
 #include "covplan/server/metrics.h"
-#include "covplan/server/session.h"
+#include "covplan/server/session_manager.h"
 #include "covplan/server/thread_pool.h"
 
 namespace covplan {

@@ -17,7 +17,7 @@
 #include "covplan/server/backend.h"
 #include "covplan/server/config.h"
 #include "covplan/server/metrics.h"
-#include "covplan/server/session.h"
+#include "covplan/server/session_manager.h"
 
 namespace covplan {
 

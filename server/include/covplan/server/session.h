@@ -1,27 +1,26 @@
-// Live coverage sessions: a session runs LiveCoverage on its own threads and publishes a frame
-// (bars, centroids, per-agent setpoints, workloads, imbalance, cost) to every subscribed stream at
-// its fixed rate. Two threads per session keep the rate whatever a planning step costs: the
-// planner steps the dynamics and leaves its newest frame, the publisher stamps and hands the
-// newest one out every period (holding the last value when the planner is late). Each stream has
-// a latest-value mailbox (FrameSink): a slow stream skips stale frames, nothing queues up.
-// Fleets report measured positions (Report); an agent that has reported and then falls silent
-// for lost_after_s is taken out of the partition (its sector re-partitioned among the others)
-// and put back when it reports again.
+// A live coverage session: LiveCoverage stepped on the session's own thread, its agents'
+// setpoints made followable by a SetpointTracker, and a frame (bars, centroids, setpoints,
+// workloads, imbalance, cost) published to every subscribed stream once per period. The loop
+// publishes the frame planned in the previous period on the period's tick, then plans the next,
+// so every frame is exactly one step after the one before it (a late step delays a frame, it
+// never repeats or skips one).
+// Fleets report measured positions (Report), checked one by one (ReportInbox). Once a session
+// is driven (its first accepted report), every agent must report: one silent for lost_after_s
+// (counted from its last report, or from when the session became driven or the agent joined,
+// whichever is later) is lost and its sector re-partitioned among the others; the last active
+// one too, which leaves a frame without a partition until an agent reports again. A lost agent
+// that reports rejoins where it is. One Drive stream drives a session at a time.
 //
-//   SessionManager sessions(backend, store, metrics, config);
-//   absl::StatusOr<v1::Session> s = sessions.Create(ctx, request);
-//   sessions.Find(s->id()).value()->Subscribe(sink);
+//   absl::StatusOr<std::shared_ptr<Session>> s = Session::Start(deps, ctx, id, spec, created, 1);
+//   (*s)->Subscribe(sink);
 #ifndef COVPLAN_SERVER_SESSION_H_
 #define COVPLAN_SERVER_SESSION_H_
 
-#include <atomic>
 #include <chrono>
 #include <condition_variable>
-#include <map>
 #include <memory>
 #include <mutex>
-#include <random>
-#include <set>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -30,24 +29,17 @@
 
 #include "absl/status/statusor.h"
 #include "covplan/coverage/live_coverage.h"
+#include "covplan/coverage/setpoint_tracker.h"
 #include "covplan/server/backend.h"
+#include "covplan/server/frame_sink.h"
 #include "covplan/server/metrics.h"
+#include "covplan/server/report_inbox.h"
 #include "covplan/server/request_context.h"
+#include "covplan/server/session_frame.h"
 #include "covplan/server/store.h"
 #include "covplan/v1/covplan.pb.h"
 
 namespace covplan {
-
-// A stream's end of a session: where the publisher leaves frames. Both calls come from session
-// threads and must not block.
-class FrameSink {
- public:
-  virtual ~FrameSink() = default;
-  // The newest frame; replaces one not yet taken (a skipped frame).
-  virtual void Offer(std::shared_ptr<const v1::Frame> frame) = 0;
-  // No more frames: the session stopped (OK) or the server is draining (UNAVAILABLE).
-  virtual void Close(const absl::Status& status) = 0;
-};
 
 class Session {
  public:
@@ -56,122 +48,88 @@ class Session {
     Store* store;
     Metrics* metrics;
   };
-  // Validates `spec`, loads the map and the density, and starts the threads.
+  // Validates `spec`, loads the map and the density, and starts the loop.
   static absl::StatusOr<std::shared_ptr<Session>> Start(const Deps& deps, const RequestContext& ctx,
                                                         const std::string& id, const v1::CreateSessionRequest& spec,
                                                         int64_t created_unix_ms, int64_t revision);
   ~Session();
 
-  // Stops the threads and closes every sink with `reason` (after a last frame marked stopped
-  // when the reason is OK). Idempotent.
+  // Stops the loop and closes every sink with `reason` (after a last frame marked stopped when
+  // the reason is OK). Idempotent.
   void Stop(const absl::Status& reason);
 
   // Adds a sink and offers it the newest frame at once (a reconnecting watcher starts from the
   // full state).
   void Subscribe(std::shared_ptr<FrameSink> sink);
   void Unsubscribe(const FrameSink* sink);
-  // Measured world positions; InvalidArgument naming reports[i] for unknown agents or bad numbers.
-  absl::Status Report(const v1::DriveRequest& request);
+  // Makes `sink` the stream that drives the session; the one before it is closed with ABORTED.
+  void TakeDriving(const std::shared_ptr<FrameSink>& sink);
+  // Whether `sink` still drives the session (false once a newer stream took over).
+  bool Drives(const FrameSink* sink) const;
+
+  // Measured world positions: one result per report (an unknown agent, a bad number or a
+  // position beyond the tolerance is rejected for that report only). `message` numbers the
+  // request on its stream.
+  std::vector<v1::ReportResult> Report(const v1::DriveRequest& request, int64_t message);
   absl::StatusOr<v1::Session> Update(const v1::UpdateSessionRequest& request);
 
   v1::Session Describe() const;
   const std::string& id() const { return id_; }
 
  private:
+  using Clock = std::chrono::steady_clock;
   struct Agent {
-    std::string id;
-    bool active = true;
-    bool driven = false;  // has reported at least once
-    std::chrono::steady_clock::time_point last_report{};
-    Eigen::Vector2d reported = Eigen::Vector2d::Zero();  // world
+    AgentView view;                 // what frames show
+    Clock::time_point joined{};     // creation, join or rejoin
+    Clock::time_point last_report{};
   };
-  struct Plan;  // LiveCoverage and the model it runs on
-  struct BarCache {
-    double angle = 0;
-    std::vector<v1::Point> polyline;
-  };
+  struct Plan;  // the map, the model, the dynamics and the setpoints
 
   Session(const Deps& deps, std::string id, v1::CreateSessionRequest spec, int64_t created_unix_ms, int64_t revision);
-  void PlannerLoop();
-  void PublisherLoop();
+  void Loop();
   std::shared_ptr<v1::Frame> PlanStep();  // state_mu_ held
-  void CheckLost();                       // state_mu_ held
-  void LimitSpeed(const LiveSnapshot& start);  // state_mu_ held
   void ApplyReports();                    // state_mu_ held
+  void CheckLost();                       // state_mu_ held
+  void Lose(Agent& agent);                // state_mu_ held
+  absl::Status Rejoin(Agent& agent, const Eigen::Vector2d& annulus);  // state_mu_ held
   void Persist();                         // state_mu_ held
   v1::Session DescribeLocked() const;     // state_mu_ held
-  void Publish(const std::shared_ptr<v1::Frame>& frame);
+  double Seconds(Clock::time_point t) const { return std::chrono::duration<double>(t - epoch_).count(); }
+  Agent* Find(const std::string& agent_id);  // state_mu_ held
 
   const Deps deps_;
   const std::string id_;
   const int64_t created_unix_ms_;
+  const Clock::time_point epoch_ = Clock::now();
   double period_s_ = 0.1;
-  double time_scale_ = 1;
-  double lost_after_s_ = 2;
 
-  mutable std::mutex state_mu_;  // spec_, agents_, plan_, revision_, bar_cache_
+  mutable std::mutex state_mu_;  // spec_, agents_, plan_, revision_, frames_, driven_since_, dormant_
   v1::CreateSessionRequest spec_;
   int64_t revision_ = 0;
   std::vector<Agent> agents_;
   std::unique_ptr<Plan> plan_;
-  std::map<std::string, BarCache> bar_cache_;
+  std::unique_ptr<FrameAssembler> frames_;
+  std::optional<Clock::time_point> driven_since_;  // the first accepted report
+  // When every agent is lost the dynamics keep the last one (they need one agent); it is marked
+  // lost in frames and rejoins, or hands over to the first agent that reports.
+  std::string dormant_;
 
-  std::mutex frame_mu_;  // latest_, planned_, sinks_, sinks_closed_, closed_with_, tick_
+  std::unique_ptr<ReportInbox> inbox_;  // thread-safe; set before the loop starts
+
+  mutable std::mutex frame_mu_;  // latest_, planned_, sinks_, sinks_closed_, closed_with_, tick_, driver_
   std::shared_ptr<const v1::Frame> latest_;  // stamped, what a new subscriber gets first
-  std::shared_ptr<v1::Frame> planned_;       // the planner's newest, not yet stamped
+  std::shared_ptr<v1::Frame> planned_;       // the next frame, planned, not yet stamped
   std::vector<std::shared_ptr<FrameSink>> sinks_;
   bool sinks_closed_ = false;  // Stop has closed the sinks: later subscribers are closed at once
   absl::Status closed_with_;
   int64_t tick_ = 0;
-
-  std::mutex reports_mu_;  // pending_, known_ids_: what Report (on a stream's thread) touches
-  struct Pending {
-    Eigen::Vector2d world;
-    std::chrono::steady_clock::time_point at;
-  };
-  std::map<std::string, Pending> pending_;
-  std::set<std::string> known_ids_;
+  std::weak_ptr<FrameSink> driver_;
 
   std::mutex run_mu_;
   std::condition_variable run_cv_;
   bool stopping_ = false;
   bool stopped_ = false;
-  std::thread planner_, publisher_;
-};
-
-class SessionManager {
- public:
-  SessionManager(Backend& backend, Store& store, Metrics& metrics, const ServerConfig& config);
-  ~SessionManager();
-
-  absl::StatusOr<v1::Session> Create(const RequestContext& ctx, const v1::CreateSessionRequest& request);
-  absl::StatusOr<std::shared_ptr<Session>> Find(const std::string& id) const;
-  absl::StatusOr<v1::ListSessionsResponse> List(const v1::ListRequest& request) const;
-  absl::StatusOr<v1::Session> Update(const RequestContext& ctx, const v1::UpdateSessionRequest& request);
-  // Stops the session and deletes its definition.
-  absl::Status Delete(const std::string& id);
-  // Starts every stored session again (after a restart); returns how many started.
-  int RestoreAll();
-  // Stops every session, closing their streams with `reason`; definitions stay stored.
-  void Shutdown(const absl::Status& reason);
-
-  // Stream admission: false when --max-streams are open.
-  bool TryOpenStream();
-  void CloseStream();
-  int active() const;
-
- private:
-  std::string NewId();
-  Backend& backend_;
-  Store& store_;
-  Metrics& metrics_;
-  const ServerConfig& config_;
-  mutable std::mutex mu_;
-  std::map<std::string, std::shared_ptr<Session>> sessions_;
-  int starting_ = 0;  // Creates past the cap check, not yet in sessions_
-  std::mt19937_64 ids_;
-  std::atomic<int> streams_{0};
-  bool shut_down_ = false;
+  std::thread loop_;
 };
 
 }  // namespace covplan

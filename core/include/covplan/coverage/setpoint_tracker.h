@@ -1,0 +1,111 @@
+// Setpoints a robot's controller can follow, made from where the live dynamics want each agent
+// and where the robot really is. The dynamics (LiveCoverage) move agents as fast as their gains
+// say and reports carry GNSS/odometry noise; a robot needs a reference that moves at most at its
+// speed limit, does not twitch with every report, and waits for it when it stops.
+//
+// Each period an agent's setpoint moves from where it was towards a goal, at most
+// max_speed x period in the world (exactly, measured as the chord between consecutive setpoints),
+// along the polar interpolation in the annulus (so it stays in the region). The goal is:
+//   - the dynamics' new position, while the robot tracks its setpoint (kFollowing), or for an
+//     agent of a session that nobody drives (kSimulated);
+//   - the robot's filtered position, once it strays more than track_tolerance from the setpoint
+//     (kReturning): the setpoint comes back to the robot instead of running away from it;
+//   - the setpoint itself, in a driven session, for an agent silent longer than hold_after
+//     (kHolding), or that has never reported.
+// Reports are smoothed by an exponential filter of time constant filter_time (the estimate moves
+// by 1 - exp(-dt / filter_time) of the way to each report, dt the time since the previous one);
+// the first report of an agent is taken as it is. Headings are the direction of the last step
+// (radians, counter-clockwise from +x); an agent that has not moved yet faces its first goal.
+//
+//   SetpointTracker tracker(map, rules);
+//   tracker.Add("a", start_annulus, 0);
+//   tracker.Observe("a", reported_world, now_s);
+//   Setpoint s = tracker.Next("a", dynamics_annulus, now_s);
+#ifndef COVPLAN_COVERAGE_SETPOINT_TRACKER_H_
+#define COVPLAN_COVERAGE_SETPOINT_TRACKER_H_
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "absl/status/status.h"
+#include "covplan/conformal/annulus_map.h"
+
+namespace covplan {
+
+struct SetpointRules {
+  double period = 0.1;           // seconds between setpoints
+  double max_speed = 2;          // m/s, for agents without their own limit
+  double filter_time = 0.25;     // seconds, the reports' filter time constant (0: no smoothing)
+  double track_tolerance = 1.5;  // metres between the filtered position and the setpoint
+  double hold_after = 0.5;       // seconds without a report before a driven agent's setpoint holds
+};
+
+enum class TrackMode { kSimulated, kFollowing, kReturning, kHolding };
+
+struct Setpoint {
+  Eigen::Vector2d world = Eigen::Vector2d::Zero();    // metres
+  Eigen::Vector2d annulus = Eigen::Vector2d::Zero();  // annulus position of `world`
+  Eigen::Vector2d velocity = Eigen::Vector2d::Zero(); // m/s: the last step / period
+  double heading = 0;                                 // radians
+  TrackMode mode = TrackMode::kSimulated;
+};
+
+class SetpointTracker {
+ public:
+  // map    the session's map (shared with its coverage model)
+  // rules  InvalidArgument naming the field when one is not a positive finite number
+  //        (filter_time may be 0)
+  static absl::StatusOr<SetpointTracker> Create(std::shared_ptr<const AnnulusMap> map, const SetpointRules& rules);
+
+  absl::Status SetRules(const SetpointRules& rules);
+  const SetpointRules& rules() const { return rules_; }
+
+  // Starts agent `id`'s setpoint at annulus position `p`, at rest; max_speed 0 takes the rules'.
+  // InvalidArgument when p is outside the annulus or max_speed is negative or not finite.
+  absl::Status Add(const std::string& id, const Eigen::Vector2d& p, double max_speed);
+  void Remove(const std::string& id);
+  bool Has(const std::string& id) const { return agents_.count(id) > 0; }
+  // InvalidArgument for a negative or non-finite limit; 0 takes the rules' again.
+  absl::Status SetMaxSpeed(const std::string& id, double max_speed);
+  double MaxSpeed(const std::string& id) const;
+
+  // A measured position of agent `id` (world metres, inside the region) at `time_s` (seconds on a
+  // monotonic clock). The first report anywhere makes the session driven.
+  void Observe(const std::string& id, const Eigen::Vector2d& world, double time_s);
+  bool driven() const { return driven_; }
+  // The filtered position, once the agent has reported.
+  bool Estimate(const std::string& id, Eigen::Vector2d* world) const;
+
+  // The next setpoint of agent `id`, given the dynamics' new annulus position for it.
+  Setpoint Next(const std::string& id, const Eigen::Vector2d& dynamics_annulus, double now_s);
+  // The current setpoint (the last Next, or the start).
+  const Setpoint& Current(const std::string& id) const;
+
+ private:
+  struct Agent {
+    Setpoint setpoint;
+    double max_speed = 0;  // 0: the rules'
+    bool moved = false;    // heading set by a step
+    bool reported = false;
+    double last_report_s = 0;
+    Eigen::Vector2d estimate = Eigen::Vector2d::Zero();
+  };
+  SetpointTracker(std::shared_ptr<const AnnulusMap> map, const SetpointRules& rules)
+      : map_(std::move(map)), rules_(rules) {}
+  // The farthest point towards `goal` (annulus) whose world chord from `from` is within `reach`.
+  Setpoint Towards(const Setpoint& from, const Eigen::Vector2d& goal, double reach) const;
+
+  std::shared_ptr<const AnnulusMap> map_;
+  SetpointRules rules_;
+  std::map<std::string, Agent> agents_;
+  bool driven_ = false;
+};
+
+const char* TrackModeName(TrackMode mode);
+
+}  // namespace covplan
+
+#endif  // COVPLAN_COVERAGE_SETPOINT_TRACKER_H_

@@ -1,0 +1,198 @@
+#include "covplan/coverage/setpoint_tracker.h"
+
+#include <cmath>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+
+namespace covplan {
+namespace {
+
+absl::Status CheckPositive(double value, const char* field, bool zero_ok) {
+  if (!std::isfinite(value) || value < 0 || (!zero_ok && value == 0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": must be a ", zero_ok ? "non-negative" : "positive", " number, got ", value));
+  }
+  return absl::OkStatus();
+}
+
+// Setpoints are compared with the limit by a controller downstream; leave it a relative margin
+// that no rounding of the published coordinates can eat.
+constexpr double kReachMargin = 1 - 1e-9;
+
+}  // namespace
+
+const char* TrackModeName(TrackMode mode) {
+  switch (mode) {
+    case TrackMode::kSimulated: return "simulated";
+    case TrackMode::kFollowing: return "following";
+    case TrackMode::kReturning: return "returning";
+    case TrackMode::kHolding: return "holding";
+  }
+  return "unknown";
+}
+
+absl::StatusOr<SetpointTracker> SetpointTracker::Create(std::shared_ptr<const AnnulusMap> map,
+                                                        const SetpointRules& rules) {
+  if (!map) return absl::InvalidArgumentError("map: missing");
+  SetpointTracker tracker(std::move(map), SetpointRules{});
+  if (absl::Status s = tracker.SetRules(rules); !s.ok()) return s;
+  return tracker;
+}
+
+absl::Status SetpointTracker::SetRules(const SetpointRules& rules) {
+  if (absl::Status s = CheckPositive(rules.period, "period", false); !s.ok()) return s;
+  if (absl::Status s = CheckPositive(rules.max_speed, "max_speed", false); !s.ok()) return s;
+  if (absl::Status s = CheckPositive(rules.filter_time, "filter_time", true); !s.ok()) return s;
+  if (absl::Status s = CheckPositive(rules.track_tolerance, "track_tolerance", false); !s.ok()) return s;
+  if (absl::Status s = CheckPositive(rules.hold_after, "hold_after", false); !s.ok()) return s;
+  rules_ = rules;
+  return absl::OkStatus();
+}
+
+absl::Status SetpointTracker::Add(const std::string& id, const Eigen::Vector2d& p, double max_speed) {
+  if (absl::Status s = CheckPositive(max_speed, "max_speed", true); !s.ok()) return s;
+  Eigen::MatrixX2d q(1, 2);
+  q.row(0) = p.transpose();
+  absl::StatusOr<Eigen::MatrixX2d> world = map_->ToWorld(q);
+  if (!world.ok()) return world.status();
+  Agent agent;
+  agent.setpoint.annulus = p;
+  agent.setpoint.world = world->row(0).transpose();
+  agent.max_speed = max_speed;
+  agents_[id] = agent;
+  return absl::OkStatus();
+}
+
+void SetpointTracker::Remove(const std::string& id) { agents_.erase(id); }
+
+absl::Status SetpointTracker::SetMaxSpeed(const std::string& id, double max_speed) {
+  if (absl::Status s = CheckPositive(max_speed, "max_speed", true); !s.ok()) return s;
+  auto it = agents_.find(id);
+  if (it == agents_.end()) return absl::NotFoundError(absl::StrCat("agent ", id, " has no setpoint"));
+  it->second.max_speed = max_speed;
+  return absl::OkStatus();
+}
+
+double SetpointTracker::MaxSpeed(const std::string& id) const {
+  auto it = agents_.find(id);
+  const double own = it == agents_.end() ? 0 : it->second.max_speed;
+  return own > 0 ? own : rules_.max_speed;
+}
+
+void SetpointTracker::Observe(const std::string& id, const Eigen::Vector2d& world, double time_s) {
+  auto it = agents_.find(id);
+  if (it == agents_.end()) return;
+  Agent& a = it->second;
+  if (!a.reported || rules_.filter_time == 0) {
+    a.estimate = world;
+  } else {
+    const double dt = std::max(0.0, time_s - a.last_report_s);
+    const double alpha = 1 - std::exp(-dt / rules_.filter_time);
+    a.estimate += alpha * (world - a.estimate);
+  }
+  a.reported = true;
+  a.last_report_s = time_s;
+  driven_ = true;
+}
+
+bool SetpointTracker::Estimate(const std::string& id, Eigen::Vector2d* world) const {
+  auto it = agents_.find(id);
+  if (it == agents_.end() || !it->second.reported) return false;
+  *world = it->second.estimate;
+  return true;
+}
+
+const Setpoint& SetpointTracker::Current(const std::string& id) const { return agents_.at(id).setpoint; }
+
+Setpoint SetpointTracker::Towards(const Setpoint& from, const Eigen::Vector2d& goal, double reach) const {
+  const Eigen::Vector2d a = from.annulus;
+  const double ra = a.norm(), rb = goal.norm();
+  const double ta = std::atan2(a.y(), a.x());
+  const double turn = std::remainder(std::atan2(goal.y(), goal.x()) - ta, 2 * M_PI);
+  auto along = [&](double t) {
+    const double r = ra + t * (rb - ra), angle = ta + t * turn;
+    return Eigen::Vector2d(r * std::cos(angle), r * std::sin(angle));
+  };
+  // World position of along(t), or nothing when the map cannot place it.
+  auto world_at = [&](double t, Eigen::Vector2d* w) {
+    Eigen::MatrixX2d q(1, 2);
+    q.row(0) = along(t).transpose();
+    absl::StatusOr<Eigen::MatrixX2d> out = map_->ToWorld(q);
+    if (!out.ok()) return false;
+    *w = out->row(0).transpose();
+    return true;
+  };
+  Setpoint out = from;
+  Eigen::Vector2d w;
+  if (world_at(1, &w) && (w - from.world).norm() <= reach) {
+    out.annulus = goal;
+    out.world = w;
+    return out;
+  }
+  // Bisection keeps `lo` within reach (t = 0 is the setpoint itself), so the step never exceeds
+  // it however the map stretches the path; 40 halvings leave less than 1e-12 of the path.
+  double lo = 0, hi = 1;
+  Eigen::Vector2d best = from.world;
+  for (int i = 0; i < 40; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    if (world_at(mid, &w) && (w - from.world).norm() <= reach) {
+      lo = mid;
+      best = w;
+    } else {
+      hi = mid;
+    }
+  }
+  if (lo > 0) {
+    out.annulus = along(lo);
+    out.world = best;
+  }
+  return out;
+}
+
+Setpoint SetpointTracker::Next(const std::string& id, const Eigen::Vector2d& dynamics_annulus, double now_s) {
+  Agent& a = agents_.at(id);
+  const Setpoint previous = a.setpoint;
+  Eigen::Vector2d goal = dynamics_annulus;
+  TrackMode mode = TrackMode::kFollowing;
+  if (!driven_) {
+    mode = TrackMode::kSimulated;
+  } else if (!a.reported || now_s - a.last_report_s > rules_.hold_after) {
+    mode = TrackMode::kHolding;
+    goal = previous.annulus;
+  } else {
+    const double off = (a.estimate - previous.world).norm();
+    // Hysteresis: a setpoint that came back follows again once the robot is within half the
+    // tolerance, so it does not flip between the two at the threshold.
+    const bool returning =
+        off > rules_.track_tolerance || (previous.mode == TrackMode::kReturning && off > 0.5 * rules_.track_tolerance);
+    if (returning) {
+      Eigen::MatrixX2d q(1, 2);
+      q.row(0) = a.estimate.transpose();
+      absl::StatusOr<Eigen::MatrixX2d> w = map_->ToAnnulus(q);
+      mode = TrackMode::kReturning;
+      goal = w.ok() ? Eigen::Vector2d(w->row(0).transpose()) : previous.annulus;
+    }
+  }
+  const double reach = MaxSpeed(id) * rules_.period * kReachMargin;
+  Setpoint next = mode == TrackMode::kHolding ? previous : Towards(previous, goal, reach);
+  next.mode = mode;
+  const Eigen::Vector2d step = next.world - previous.world;
+  next.velocity = step / rules_.period;
+  if (step.norm() > 1e-9) {
+    next.heading = std::atan2(step.y(), step.x());
+    a.moved = true;
+  } else if (!a.moved) {
+    Eigen::MatrixX2d q(1, 2);
+    q.row(0) = dynamics_annulus.transpose();
+    absl::StatusOr<Eigen::MatrixX2d> w = map_->ToWorld(q);
+    if (w.ok()) {
+      const Eigen::Vector2d to = w->row(0).transpose() - previous.world;
+      if (to.norm() > 1e-9) next.heading = std::atan2(to.y(), to.x());
+    }
+  }
+  a.setpoint = next;
+  return next;
+}
+
+}  // namespace covplan

@@ -1,0 +1,66 @@
+// The server's live sessions by id: creation under the session cap, lookup, paging, updates,
+// deletion (stopping the session and its stored definition), restore after a restart, shutdown,
+// and the admission of streams under the stream cap.
+//
+//   SessionManager sessions(backend, store, metrics, config);
+//   absl::StatusOr<v1::Session> s = sessions.Create(ctx, request);
+//   sessions.Find(s->id()).value()->Subscribe(sink);
+#ifndef COVPLAN_SERVER_SESSION_MANAGER_H_
+#define COVPLAN_SERVER_SESSION_MANAGER_H_
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "covplan/server/backend.h"
+#include "covplan/server/config.h"
+#include "covplan/server/metrics.h"
+#include "covplan/server/request_context.h"
+#include "covplan/server/session.h"
+#include "covplan/server/store.h"
+#include "covplan/v1/covplan.pb.h"
+
+namespace covplan {
+
+class SessionManager {
+ public:
+  SessionManager(Backend& backend, Store& store, Metrics& metrics, const ServerConfig& config);
+  ~SessionManager();
+
+  absl::StatusOr<v1::Session> Create(const RequestContext& ctx, const v1::CreateSessionRequest& request);
+  absl::StatusOr<std::shared_ptr<Session>> Find(const std::string& id) const;
+  absl::StatusOr<v1::ListSessionsResponse> List(const v1::ListRequest& request) const;
+  absl::StatusOr<v1::Session> Update(const RequestContext& ctx, const v1::UpdateSessionRequest& request);
+  // Stops the session and deletes its definition.
+  absl::Status Delete(const std::string& id);
+  // Starts every stored session again (after a restart); returns how many started.
+  int RestoreAll();
+  // Stops every session, closing their streams with `reason`; definitions stay stored.
+  void Shutdown(const absl::Status& reason);
+
+  // Stream admission: false when --max-streams are open.
+  bool TryOpenStream();
+  void CloseStream();
+  int active() const;
+
+ private:
+  std::string NewId();
+  Backend& backend_;
+  Store& store_;
+  Metrics& metrics_;
+  const ServerConfig& config_;
+  mutable std::mutex mu_;
+  std::map<std::string, std::shared_ptr<Session>> sessions_;
+  int starting_ = 0;  // Creates past the cap check, not yet in sessions_
+  std::mt19937_64 ids_;
+  std::atomic<int> streams_{0};
+  bool shut_down_ = false;
+};
+
+}  // namespace covplan
+
+#endif  // COVPLAN_SERVER_SESSION_MANAGER_H_

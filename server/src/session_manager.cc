@@ -1,0 +1,160 @@
+#include "covplan/server/session_manager.h"
+
+#include <chrono>
+#include <cstdio>
+
+#include <google/protobuf/util/json_util.h>
+
+#include "absl/strings/str_cat.h"
+#include "spdlog/spdlog.h"
+
+namespace covplan {
+
+SessionManager::SessionManager(Backend& backend, Store& store, Metrics& metrics, const ServerConfig& config)
+    : backend_(backend), store_(store), metrics_(metrics), config_(config), ids_(std::random_device{}()) {}
+
+SessionManager::~SessionManager() { Shutdown(absl::UnavailableError("server is shutting down")); }
+
+std::string SessionManager::NewId() {
+  char id[32];
+  std::snprintf(id, sizeof id, "ses_%016llx", static_cast<unsigned long long>(ids_()));
+  return id;
+}
+
+absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, const v1::CreateSessionRequest& request) {
+  std::string id;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (shut_down_) return absl::UnavailableError("server is shutting down");
+    // Sessions being started count too, so concurrent creations cannot pass the cap.
+    if (static_cast<int>(sessions_.size()) + starting_ >= config_.max_sessions) {
+      ++metrics_.rejected;
+      return absl::ResourceExhaustedError(
+          absl::StrCat("sessions: the server runs its limit of ", config_.max_sessions, " sessions"));
+    }
+    id = NewId();
+    ++starting_;
+  }
+  const auto now = std::chrono::system_clock::now().time_since_epoch();
+  const int64_t created = std::chrono::duration_cast<std::chrono::milliseconds>(now).count();
+  absl::StatusOr<std::shared_ptr<Session>> session =
+      Session::Start({&backend_, &store_, &metrics_}, ctx, id, request, created, 1);
+  std::lock_guard<std::mutex> lock(mu_);
+  --starting_;
+  if (!session.ok()) return session.status();
+  if (shut_down_) {
+    (*session)->Stop(absl::UnavailableError("server is shutting down"));
+    return absl::UnavailableError("server is shutting down");
+  }
+  sessions_[id] = *session;
+  return (*session)->Describe();
+}
+
+absl::StatusOr<std::shared_ptr<Session>> SessionManager::Find(const std::string& id) const {
+  if (id.empty()) return absl::InvalidArgumentError("id: missing");
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = sessions_.find(id);
+  if (it == sessions_.end()) return absl::NotFoundError(absl::StrCat("session ", id, " not found"));
+  return it->second;
+}
+
+absl::StatusOr<v1::ListSessionsResponse> SessionManager::List(const v1::ListRequest& request) const {
+  const int size = request.page_size() == 0 ? 100 : request.page_size();
+  if (size < 1 || size > 1000) {
+    return absl::InvalidArgumentError(absl::StrCat("page_size: must be 1 to 1000, got ", request.page_size()));
+  }
+  v1::ListSessionsResponse out;
+  std::lock_guard<std::mutex> lock(mu_);
+  for (auto it = sessions_.upper_bound(request.page_token()); it != sessions_.end(); ++it) {
+    if (out.sessions_size() == size) {
+      out.set_next_page_token(out.sessions(size - 1).id());
+      break;
+    }
+    *out.add_sessions() = it->second->Describe();
+  }
+  return out;
+}
+
+absl::StatusOr<v1::Session> SessionManager::Update(const RequestContext& ctx, const v1::UpdateSessionRequest& request) {
+  absl::StatusOr<std::shared_ptr<Session>> session = Find(request.id());
+  if (!session.ok()) return session.status();
+  return (*session)->Update(request);
+}
+
+absl::Status SessionManager::Delete(const std::string& id) {
+  std::shared_ptr<Session> session;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = sessions_.find(id);
+    if (it == sessions_.end()) return absl::NotFoundError(absl::StrCat("session ", id, " not found"));
+    session = std::move(it->second);
+    sessions_.erase(it);
+  }
+  session->Stop(absl::OkStatus());
+  absl::Status s = store_.Delete(RecordKind::kSession, id);
+  return absl::IsNotFound(s) ? absl::OkStatus() : s;
+}
+
+int SessionManager::RestoreAll() {
+  int started = 0;
+  std::string after;
+  for (;;) {
+    absl::StatusOr<StoredPage> page = store_.List(RecordKind::kSession, after, 1000);
+    if (!page.ok()) {
+      spdlog::error("sessions not restored: {}", std::string(page.status().message()));
+      return started;
+    }
+    for (const StoredRecord& r : page->records) {
+      v1::Session stored;
+      if (!google::protobuf::util::JsonStringToMessage(r.body, &stored).ok()) {
+        spdlog::warn("session {}: stored definition unreadable; skipped", r.id);
+        continue;
+      }
+      RequestContext ctx{"restore-" + r.id};
+      const int64_t created = stored.create_time().seconds() * 1000 + stored.create_time().nanos() / 1000000;
+      absl::StatusOr<std::shared_ptr<Session>> session = Session::Start(
+          {&backend_, &store_, &metrics_}, ctx, r.id, stored.spec(), created, stored.revision());
+      if (!session.ok()) {
+        spdlog::warn("session {} not restored: {}", r.id, std::string(session.status().message()));
+        continue;
+      }
+      std::lock_guard<std::mutex> lock(mu_);
+      sessions_[r.id] = *session;
+      ++started;
+    }
+    if (page->next_after.empty()) return started;
+    after = page->next_after;
+  }
+}
+
+void SessionManager::Shutdown(const absl::Status& reason) {
+  std::map<std::string, std::shared_ptr<Session>> sessions;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    shut_down_ = true;
+    sessions.swap(sessions_);
+  }
+  for (auto& [id, session] : sessions) session->Stop(reason);
+}
+
+bool SessionManager::TryOpenStream() {
+  if (streams_.fetch_add(1) + 1 > config_.max_streams) {
+    streams_.fetch_sub(1);
+    ++metrics_.rejected;
+    return false;
+  }
+  ++metrics_.streams_open;
+  return true;
+}
+
+void SessionManager::CloseStream() {
+  streams_.fetch_sub(1);
+  --metrics_.streams_open;
+}
+
+int SessionManager::active() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return static_cast<int>(sessions_.size());
+}
+
+}  // namespace covplan

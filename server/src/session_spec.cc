@@ -1,0 +1,103 @@
+#include "covplan/server/session_spec.h"
+
+#include <cmath>
+#include <set>
+
+#include "absl/strings/str_cat.h"
+#include "covplan/server/convert.h"
+
+namespace covplan {
+namespace {
+
+absl::Status Invalid(const std::string& field, const std::string& problem) {
+  return absl::InvalidArgumentError(absl::StrCat(field, ": ", problem));
+}
+
+// `value` in [lo, hi] (lo excluded when open); NaN fails every comparison and is refused.
+absl::Status InRange(double value, double lo, double hi, bool open, const std::string& field, const char* unit) {
+  const bool ok = (open ? value > lo : value >= lo) && value <= hi;
+  if (ok) return absl::OkStatus();
+  return Invalid(field, absl::StrCat("must be ", open ? "above " : "", lo, open ? " and at most " : " to ", hi, unit,
+                                     ", got ", value));
+}
+
+}  // namespace
+
+absl::Status CheckAgentId(const std::string& id, const std::string& field) {
+  if (id.empty()) return Invalid(field, "missing");
+  if (id.size() > 64) return Invalid(field, "longer than 64 characters");
+  return absl::OkStatus();
+}
+
+absl::Status CheckAgentSpec(const v1::AgentSpec& agent, const std::string& field) {
+  if (absl::Status s = CheckAgentId(agent.id(), field + ".id"); !s.ok()) return s;
+  if (agent.has_position() && !(std::isfinite(agent.position().x()) && std::isfinite(agent.position().y()))) {
+    return Invalid(field + ".position", "has a NaN or infinite coordinate");
+  }
+  if (agent.max_speed() != 0) {
+    if (absl::Status s = InRange(agent.max_speed(), 0, 100, true, field + ".max_speed", " m/s"); !s.ok()) return s;
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ResolveSessionSpec(v1::CreateSessionRequest& spec) {
+  if (spec.rate_hz() == 0) spec.set_rate_hz(10);
+  if (spec.time_scale() == 0) spec.set_time_scale(1);
+  if (spec.lost_after_s() == 0) spec.set_lost_after_s(2);
+  if (spec.max_speed() == 0) spec.set_max_speed(2);
+  if (spec.report_tolerance() == 0) spec.set_report_tolerance(0.5);
+  if (spec.hold_after_s() == 0) spec.set_hold_after_s(std::min(0.5, spec.lost_after_s()));
+  if (spec.track_tolerance() == 0) spec.set_track_tolerance(1.5);
+  if (spec.filter_time_s() == 0) spec.set_filter_time_s(0.25);
+  if (absl::Status s = InRange(spec.rate_hz(), 0.5, 100, false, "rate_hz", ""); !s.ok()) return s;
+  if (absl::Status s = InRange(spec.time_scale(), 0, 1000, true, "time_scale", ""); !s.ok()) return s;
+  if (absl::Status s = InRange(spec.max_speed(), 0, 100, true, "max_speed", " m/s"); !s.ok()) return s;
+  if (absl::Status s = InRange(spec.lost_after_s(), 0.1, 3600, false, "lost_after_s", " s"); !s.ok()) return s;
+  if (absl::Status s = InRange(spec.report_tolerance(), 0, 10, true, "report_tolerance", " m"); !s.ok()) return s;
+  if (absl::Status s = InRange(spec.hold_after_s(), 0, spec.lost_after_s(), true, "hold_after_s", " s (lost_after_s)");
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = InRange(spec.track_tolerance(), 0, 1000, true, "track_tolerance", " m"); !s.ok()) return s;
+  if (absl::Status s = InRange(spec.filter_time_s(), 0, 60, true, "filter_time_s", " s"); !s.ok()) return s;
+  if (spec.agents_size() == 0) return Invalid("agents", "at least one agent is needed");
+  if (spec.agents_size() > kMaxSessionAgents) {
+    return Invalid("agents", absl::StrCat("at most ", kMaxSessionAgents, " agents"));
+  }
+  std::set<std::string> ids;
+  for (int i = 0; i < spec.agents_size(); ++i) {
+    const std::string at = absl::StrCat("agents[", i, "]");
+    if (absl::Status s = CheckAgentSpec(spec.agents(i), at); !s.ok()) return s;
+    if (!ids.insert(spec.agents(i).id()).second) {
+      return Invalid(at + ".id", absl::StrCat("\"", spec.agents(i).id(), "\" is repeated"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<LiveParams> LiveParamsOf(const v1::CreateSessionRequest& spec) {
+  absl::StatusOr<PlanOptions> o = PlanOptionsFromProto(spec.strategy(), spec.parameters());
+  if (!o.ok()) return o.status();
+  if (o->strategy != Strategy::kSectorial && o->strategy != Strategy::kSectorialCbf) {
+    return Invalid("strategy", absl::StrCat("live sessions run sectorial or sectorial-cbf, not ", spec.strategy()));
+  }
+  LiveParams p;
+  p.sector.k_psi = o->k_psi;
+  p.sector.k_p = o->k_p;
+  p.sector.barrier_rate = o->barrier_rate;
+  p.sector.metric = o->strategy == Strategy::kSectorialCbf ? SectorMetric::kEuclideanBarrier : SectorMetric::kLength;
+  p.dt = o->dt;
+  return p;
+}
+
+SetpointRules SetpointRulesOf(const v1::CreateSessionRequest& spec) {
+  SetpointRules r;
+  r.period = 1.0 / spec.rate_hz();
+  r.max_speed = spec.max_speed();
+  r.filter_time = spec.filter_time_s();
+  r.track_tolerance = spec.track_tolerance();
+  r.hold_after = spec.hold_after_s();
+  return r;
+}
+
+}  // namespace covplan

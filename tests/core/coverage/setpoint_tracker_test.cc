@@ -1,0 +1,167 @@
+// SetpointTracker: setpoints within the speed limit on every step, exactly, whatever the goal;
+// simulated, following, returning and holding as the reports say; the reports' filter.
+#include "covplan/coverage/setpoint_tracker.h"
+
+#include <cmath>
+#include <optional>
+#include <tuple>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "testing/maps.h"
+
+namespace covplan {
+namespace {
+
+Eigen::Vector2d ToAnnulus(const AnnulusMap& map, const Eigen::Vector2d& world) {
+  Eigen::MatrixX2d q(1, 2);
+  q.row(0) = world.transpose();
+  return map.ToAnnulus(q).value().row(0).transpose();
+}
+
+SetpointTracker MustTracker(const SetpointRules& rules) {
+  absl::StatusOr<SetpointTracker> t = SetpointTracker::Create(testing::YardMap(), rules);
+  EXPECT_TRUE(t.ok()) << t.status();
+  return std::move(*t);
+}
+
+TEST(SetpointTracker, EveryStepIsWithinTheSpeedLimitAndFarGoalsAreReachedAtIt) {
+  SetpointRules rules;
+  rules.period = 0.1;
+  rules.max_speed = 2;
+  SetpointTracker tracker = MustTracker(rules);
+  const double r_in = testing::YardMap()->inner_radius();
+  ASSERT_TRUE(tracker.Add("a", Eigen::Vector2d(0.9, 0), 0).ok());
+  ASSERT_TRUE(tracker.Add("slow", Eigen::Vector2d(-0.9, 0), 0.5).ok());
+  EXPECT_EQ(tracker.MaxSpeed("a"), 2);
+  EXPECT_EQ(tracker.MaxSpeed("slow"), 0.5);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> radius(r_in * 1.001, 0.999), angle(-M_PI, M_PI);
+  int at_limit = 0;
+  Eigen::Vector2d goal_a, goal_slow;
+  for (int k = 0; k < 400; ++k) {
+    // A new random goal every 20 steps, anywhere in the annulus (so most are far).
+    if (k % 20 == 0) {
+      const double ra = radius(rng), ta = angle(rng), rs = radius(rng), ts = angle(rng);
+      goal_a = Eigen::Vector2d(ra * std::cos(ta), ra * std::sin(ta));
+      goal_slow = Eigen::Vector2d(rs * std::cos(ts), rs * std::sin(ts));
+    }
+    for (const auto& [id, goal, speed] : {std::tuple{"a", goal_a, 2.0}, std::tuple{"slow", goal_slow, 0.5}}) {
+      const Eigen::Vector2d before = tracker.Current(id).world;
+      const Setpoint s = tracker.Next(id, goal, 0.1 * k);
+      EXPECT_EQ(s.mode, TrackMode::kSimulated);
+      const double step = (s.world - before).norm();
+      ASSERT_LE(step, speed * rules.period) << id << " step " << k;
+      EXPECT_NEAR(s.velocity.norm(), step / rules.period, 1e-12);
+      if (step > 1e-9) EXPECT_NEAR(s.heading, std::atan2(s.world.y() - before.y(), s.world.x() - before.x()), 1e-12);
+      if (step > speed * rules.period * (1 - 1e-6)) ++at_limit;
+    }
+  }
+  // The limit is used, not undercut: most steps towards far goals go exactly that far.
+  EXPECT_GT(at_limit, 400);
+}
+
+TEST(SetpointTracker, ModesFollowTheReports) {
+  SetpointRules rules;
+  rules.period = 0.1;
+  rules.hold_after = 0.5;
+  rules.track_tolerance = 1.5;
+  SetpointTracker tracker = MustTracker(rules);
+  const AnnulusMap& map = *testing::YardMap();
+  const Eigen::Vector2d start = ToAnnulus(map, {10, 10});
+  ASSERT_TRUE(tracker.Add("a", start, 0).ok());
+  ASSERT_TRUE(tracker.Add("b", ToAnnulus(map, {110, 60}), 0).ok());
+  const Eigen::Vector2d goal = ToAnnulus(map, {10, 60});
+  EXPECT_EQ(tracker.Next("a", goal, 0).mode, TrackMode::kSimulated);
+  // a reports where its setpoint is: the session is driven; a follows, b (never reported) holds.
+  tracker.Observe("a", tracker.Current("a").world, 0.1);
+  EXPECT_TRUE(tracker.driven());
+  const Eigen::Vector2d b_before = tracker.Current("b").world;
+  double t = 0.1;
+  for (int k = 0; k < 5; ++k, t += 0.1) {
+    tracker.Observe("a", tracker.Current("a").world, t);
+    EXPECT_EQ(tracker.Next("a", goal, t).mode, TrackMode::kFollowing);
+    const Setpoint b = tracker.Next("b", goal, t);
+    EXPECT_EQ(b.mode, TrackMode::kHolding);
+    EXPECT_EQ(b.world, b_before);
+    EXPECT_EQ(b.velocity.norm(), 0);
+  }
+  // a falls silent: after hold_after its setpoint holds.
+  const double silent_from = t;
+  std::optional<Eigen::Vector2d> held;
+  for (; t < silent_from + 1.0; t += 0.1) {
+    const Setpoint s = tracker.Next("a", goal, t);
+    if (t - (silent_from - 0.1) > rules.hold_after + 1e-9) {
+      EXPECT_EQ(s.mode, TrackMode::kHolding) << t;
+      if (held) EXPECT_EQ(s.world, *held);
+      held = s.world;
+    }
+  }
+  // a is really 10 m away: its setpoint comes back to it at the speed limit, then follows again.
+  const Eigen::Vector2d robot = tracker.Current("a").world + Eigen::Vector2d(10, 0);
+  bool returned = false, followed_again = false;
+  for (int k = 0; k < 200 && !followed_again; ++k, t += 0.1) {
+    tracker.Observe("a", robot, t);
+    const Setpoint s = tracker.Next("a", goal, t);
+    if (s.mode == TrackMode::kReturning) returned = true;
+    if (returned && s.mode == TrackMode::kFollowing) {
+      followed_again = true;
+      Eigen::Vector2d estimate;
+      ASSERT_TRUE(tracker.Estimate("a", &estimate));
+      EXPECT_LE((estimate - s.world).norm(), 0.5 * rules.track_tolerance + 2 * rules.max_speed * rules.period);
+    }
+  }
+  EXPECT_TRUE(returned);
+  EXPECT_TRUE(followed_again);
+}
+
+TEST(SetpointTracker, TheFilterSmoothsNoisyReports) {
+  SetpointRules rules;
+  rules.filter_time = 0.25;
+  SetpointTracker tracker = MustTracker(rules);
+  const AnnulusMap& map = *testing::YardMap();
+  ASSERT_TRUE(tracker.Add("a", ToAnnulus(map, {10, 10}), 0).ok());
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0, 0.1);
+  const Eigen::Vector2d truth(20, 10);
+  tracker.Observe("a", truth + Eigen::Vector2d(0.3, 0), 0);
+  Eigen::Vector2d first;
+  ASSERT_TRUE(tracker.Estimate("a", &first));
+  EXPECT_EQ(first, truth + Eigen::Vector2d(0.3, 0));  // the first report as it is
+  double raw = 0, filtered = 0;
+  const int n = 2000;
+  for (int k = 1; k <= n; ++k) {
+    const Eigen::Vector2d z = truth + Eigen::Vector2d(noise(rng), noise(rng));
+    tracker.Observe("a", z, 0.05 * k);
+    Eigen::Vector2d e;
+    ASSERT_TRUE(tracker.Estimate("a", &e));
+    if (k > 100) {
+      raw += (z - truth).squaredNorm();
+      filtered += (e - truth).squaredNorm();
+    }
+  }
+  // An exponential filter of gain 1 - exp(-0.05 / 0.25) = 0.18 keeps a variance ratio of
+  // a / (2 - a) = 0.10 of the noise's; allow sampling scatter.
+  EXPECT_LT(filtered / raw, 0.15);
+  EXPECT_GT(filtered / raw, 0.06);
+}
+
+TEST(SetpointTracker, BadRulesAndSpeedsNameTheField) {
+  SetpointRules rules;
+  rules.max_speed = -1;
+  absl::StatusOr<SetpointTracker> bad = SetpointTracker::Create(testing::YardMap(), rules);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("max_speed"), std::string::npos);
+  rules = SetpointRules{};
+  rules.hold_after = std::nan("");
+  bad = SetpointTracker::Create(testing::YardMap(), rules);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("hold_after"), std::string::npos);
+  SetpointTracker tracker = MustTracker(SetpointRules{});
+  EXPECT_EQ(tracker.Add("a", Eigen::Vector2d(0.9, 0), -2).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(tracker.Add("a", Eigen::Vector2d(3, 0), 0).code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace covplan

@@ -1,0 +1,143 @@
+// A simulated fleet on a live session over gRPC: six robots that follow their setpoints a little
+// slower than allowed and report with GNSS-like noise, one with its own speed limit, one that
+// falls silent (its setpoint holds, then it is lost) and comes back, and a density change. Every
+// frame's setpoints are checked against the speed limits.
+#include <cmath>
+#include <map>
+#include <random>
+#include <string>
+
+#include <Eigen/Core>
+#include <gtest/gtest.h>
+
+#include "server/test_server.h"
+
+namespace covplan::testing {
+namespace {
+
+class FleetTest : public ServerTest {};
+
+TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
+  StartServer("fleet");
+  const double rate = 20, period = 1 / rate;
+  v1::CreateSessionRequest request;
+  request.set_region_id(UploadYard());
+  for (const char* id : {"a", "b", "c", "d", "e", "f"}) request.add_agents()->set_id(id);
+  request.mutable_agents(5)->set_max_speed(0.5);
+  request.set_rate_hz(rate);
+  request.set_time_scale(5);
+  request.set_max_speed(1.5);
+  request.set_lost_after_s(1.0);
+  v1::Session session;
+  ASSERT_TRUE(client_->sessions->CreateSession(Deadline().get(), request, &session).ok());
+
+  auto ctx = Deadline(60);
+  auto stream = client_->sessions->Drive(ctx.get());
+  v1::DriveRequest hello;
+  hello.set_session_id(session.id());
+  ASSERT_TRUE(stream->Write(hello));
+
+  std::mt19937 rng(2026);
+  std::normal_distribution<double> noise(0, 0.05);
+  std::map<std::string, Eigen::Vector2d> robot;        // where each robot really is
+  std::map<std::string, Eigen::Vector2d> last_setpoint;  // per agent, from the previous frame
+  int64_t last_tick = 0;
+  int frames = 0, checked_steps = 0, at_limit = 0, projected = 0;
+  bool e_held = false, e_lost = false, e_back = false, density_changed = false;
+  std::optional<Eigen::Vector2d> e_hold_at;
+  double worst_ratio = 0;
+  v1::Frame frame;
+  while (frames < 160 && stream->Read(&frame)) {
+    ++frames;
+    ASSERT_GT(frame.tick(), last_tick) << "a repeated frame";
+    const int64_t steps = last_tick ? frame.tick() - last_tick : 1;
+    last_tick = frame.tick();
+    for (const v1::ReportResult& r : frame.report_results()) {
+      ASSERT_NE(r.outcome(), v1::REPORT_REJECTED) << r.error();
+      projected += r.outcome() == v1::REPORT_PROJECTED;
+    }
+    v1::DriveRequest reports;
+    for (const v1::AgentState& a : frame.agents()) {
+      const Eigen::Vector2d p(a.position().x(), a.position().y());
+      const double limit = a.id() == "f" ? 0.5 : 1.5;
+      EXPECT_EQ(a.max_speed(), limit);
+      if (a.mode() == v1::AGENT_ACTIVE) {
+        auto prev = last_setpoint.find(a.id());
+        if (prev != last_setpoint.end()) {
+          const double step = (p - prev->second).norm();
+          ASSERT_LE(step, limit * period * steps) << a.id() << " tick " << frame.tick();
+          worst_ratio = std::max(worst_ratio, step / (limit * period * steps));
+          if (steps == 1) {
+            ++checked_steps;
+            at_limit += step > 0.999 * limit * period;
+            EXPECT_NEAR(a.velocity().x() * period, p.x() - prev->second.x(), 1e-9);
+            EXPECT_NEAR(a.velocity().y() * period, p.y() - prev->second.y(), 1e-9);
+            if (step > 1e-6) {
+              EXPECT_NEAR(std::remainder(a.heading() - std::atan2(p.y() - prev->second.y(), p.x() - prev->second.x()),
+                                         2 * M_PI),
+                          0, 1e-9);
+            }
+          }
+        }
+        last_setpoint[a.id()] = p;
+        if (!robot.count(a.id())) robot[a.id()] = p;
+      } else {
+        last_setpoint.erase(a.id());
+      }
+      // e is silent from frame 40 to frame 100: its setpoint holds, then it is lost.
+      if (a.id() == "e" && frames > 40 && frames < 100) {
+        if (a.mode() == v1::AGENT_ACTIVE && a.setpoint_mode() == v1::SETPOINT_HOLDING) {
+          if (e_hold_at) EXPECT_EQ(p, *e_hold_at);
+          e_hold_at = p;
+          e_held = true;
+        }
+        if (a.mode() == v1::AGENT_LOST) e_lost = true;
+        continue;
+      }
+      if (a.id() == "e" && frames >= 100 && a.mode() == v1::AGENT_ACTIVE && e_lost) e_back = true;
+      // The robot drives towards its setpoint at 90 % of its limit and reports with noise.
+      if (a.mode() == v1::AGENT_ACTIVE) {
+        Eigen::Vector2d& r = robot[a.id()];
+        const Eigen::Vector2d to = p - r;
+        const double reach = 0.9 * limit * period;
+        r += to.norm() <= reach ? to : Eigen::Vector2d(to.normalized() * reach);
+      }
+      auto r = robot.find(a.id());
+      if (r == robot.end()) continue;
+      v1::AgentReport* report = reports.add_reports();
+      report->set_agent_id(a.id());
+      report->mutable_position()->set_x(r->second.x() + noise(rng));
+      report->mutable_position()->set_y(r->second.y() + noise(rng));
+    }
+    ASSERT_TRUE(stream->Write(reports));
+    if (frames == 60) {
+      v1::UpdateSessionRequest update;
+      update.set_id(session.id());
+      v1::GaussianComponent* c = update.mutable_density()->mutable_gaussian_mixture()->add_components();
+      c->set_weight(1);
+      c->mutable_mean()->set_x(100), c->mutable_mean()->set_y(55);
+      for (double v : {80.0, 0.0, 0.0, 80.0}) c->add_covariance(v);
+      update.mutable_density()->mutable_gaussian_mixture()->set_floor(0.01);
+      v1::Session updated;
+      ASSERT_TRUE(client_->sessions->UpdateSession(Deadline().get(), update, &updated).ok());
+      density_changed = true;
+    }
+  }
+  EXPECT_EQ(frames, 160);
+  EXPECT_TRUE(density_changed);
+  EXPECT_TRUE(e_held);
+  EXPECT_TRUE(e_lost);
+  EXPECT_TRUE(e_back);
+  EXPECT_GT(checked_steps, 600);
+  EXPECT_GT(at_limit, 50);  // the limits bind, so the check above is not vacuous
+  EXPECT_LE(worst_ratio, 1.0);
+  std::printf("fleet: %d frames, %d steps checked, %d at the limit, worst step / limit %.12f, %d reports projected\n",
+              frames, checked_steps, at_limit, worst_ratio, projected);
+  stream->WritesDone();
+  while (stream->Read(&frame)) {
+  }
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+}  // namespace
+}  // namespace covplan::testing
