@@ -41,10 +41,10 @@ spec:
             - {name: COVPLAN_DATA_DIR, value: /var/lib/covplan}
             - {name: COVPLAN_DRAIN_SECONDS, value: "10"}
           readinessProbe:
-            httpGet: {path: /healthz, port: http}
+            httpGet: {path: /readyz, port: http}
             periodSeconds: 5
           livenessProbe:
-            grpc: {port: 50051}
+            httpGet: {path: /healthz, port: http}
             initialDelaySeconds: 20
             periodSeconds: 10
           resources:

@@ -1,3 +1,4 @@
+find_package(SQLite3 REQUIRED)  # a test edits the store's file as a crash or an operator would
 include(GoogleTest)
 
 add_library(covplan_testing STATIC testing/regions.cc testing/maps.cc testing/world_integration.cc)
@@ -37,12 +38,12 @@ add_dependencies(cli_test covplan)
 covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc
                  LIBS covplan::store covplan::map_cache)
 covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
-                                       server/fleet_test.cc
-                 LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+                                       server/fleet_test.cc server/resume_test.cc
+                 LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
 covplan_test(live_coverage_test SOURCES core/coverage/live_coverage_test.cc core/coverage/setpoint_tracker_test.cc
                  LIBS covplan::coverage)
 covplan_test(server_binary_test SOURCES server/server_binary_test.cc
-                 LIBS covplan::server PkgConfig::HTTPLIB)
+                 LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(server_binary_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 add_dependencies(server_binary_test covplan-server)
 covplan_test(container_files_test SOURCES docker/container_files_test.cc LIBS covplan::service)

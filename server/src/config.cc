@@ -10,7 +10,7 @@ namespace covplan {
 namespace {
 
 absl::Status Range(const char* flag, double value, double lo, double hi) {
-  if (value < lo || value > hi) {
+  if (!(value >= lo && value <= hi)) {  // NaN too
     return absl::InvalidArgumentError(absl::StrCat(flag, ": must be ", lo, " to ", hi, ", got ", value));
   }
   return absl::OkStatus();
@@ -26,7 +26,8 @@ absl::Status ValidateServerConfig(const ServerConfig& c) {
                          Range("--max-message-mb", c.max_message_mb, 1, 1024), Range("--workers", c.workers, 1, 256),
                          Range("--http-threads", c.http_threads, 1, 4096),
                          Range("--default-vertices", c.default_vertices, 100, 1000000),
-                         Range("--drain-seconds", c.drain_seconds, 0, 600)}) {
+                         Range("--drain-seconds", c.drain_seconds, 0, 600),
+                         Range("--session-save-seconds", c.session_save_seconds, 0.1, 3600)}) {
     if (!s.ok()) return s;
   }
   if (c.data_dir.empty()) return absl::InvalidArgumentError("--data-dir: must not be empty");
@@ -59,6 +60,9 @@ absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const ch
   app.add_option("--log-level", c.log_level, "trace, debug, info, warn, error, off")->envname("COVPLAN_LOG_LEVEL");
   app.add_option("--load-region", c.load_region, "GeoJSON region to upload and map at start")
       ->envname("COVPLAN_LOAD_REGION");
+  app.add_option("--session-save-seconds", c.session_save_seconds,
+                 "How often a live session's state is saved, so a restart resumes it")
+      ->envname("COVPLAN_SESSION_SAVE_SECONDS");
   app.add_flag("!--no-restore-sessions", c.restore_sessions, "Do not restart stored sessions")
       ->envname("COVPLAN_RESTORE_SESSIONS");
   try {

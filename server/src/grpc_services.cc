@@ -463,7 +463,7 @@ class RegionsService final : public v1::Regions::CallbackService {
   grpc::ServerUnaryReactor* DeleteRegion(grpc::CallbackServerContext* ctx, const v1::DeleteRequest* req,
                                          google::protobuf::Empty* resp) override {
     return Offload(env_, ctx, "DeleteRegion", resp, [this, req](const RequestContext& rc) {
-      return env_.backend.DeleteRegion(rc, req->id());
+      return env_.sessions.DeleteRegion(rc, req->id(), req->force());
     });
   }
   grpc::ServerUnaryReactor* GetMap(grpc::CallbackServerContext* ctx, const v1::GetMapRequest* req,

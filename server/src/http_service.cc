@@ -105,6 +105,7 @@ struct HttpService::Impl {
   httplib::Server server;
   std::thread thread;
   std::atomic<bool> draining{false};
+  std::atomic<bool> ready{false};  // the example region and the stored sessions are loaded
   std::atomic<int> inflight{0};
 
   using Handler = std::function<absl::StatusOr<std::string>(const httplib::Request&, const RequestContext&)>;
@@ -185,8 +186,12 @@ void HttpService::Impl::Routes() {
   server.Get(R"(/v1/regions/([^/]+))", Json("GetRegion", [this](const Req& req, const Ctx& rc) {
     return Reply(backend.GetRegion(rc, req.matches[1]));
   }));
-  server.Delete(R"(/v1/regions/([^/]+))", Json("DeleteRegion", [this](const Req& req, const Ctx& rc) {
-    return Reply(backend.DeleteRegion(rc, req.matches[1]));
+  server.Delete(R"(/v1/regions/([^/]+))", Json("DeleteRegion", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+    const std::string force = req.get_param_value("force");
+    if (!force.empty() && force != "true" && force != "false") {
+      return absl::InvalidArgumentError(absl::StrCat("force: must be true or false, got \"", force, "\""));
+    }
+    return Reply(sessions.DeleteRegion(rc, req.matches[1], force == "true"));
   }));
   server.Get(R"(/v1/regions/([^/]+)/map)", Json("GetMap", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     v1::GetMapRequest request;
@@ -260,10 +265,19 @@ void HttpService::Impl::Routes() {
     return ToJson(out);
   }));
   server.Get(R"(/v1/sessions/([^/]+)/events)", [this](const Req& req, httplib::Response& res) { Events(req, res); });
+  // Liveness: the process serves. Readiness (/readyz): the startup work behind the open ports is
+  // done (the example region mapped, the stored sessions resumed) and the server is not draining.
   server.Get("/healthz", [this](const Req&, httplib::Response& res) {
     const bool serving = !draining.load();
     res.status = serving ? 200 : 503;
-    res.set_content(serving ? R"({"status":"SERVING"})" : R"({"status":"NOT_SERVING"})", "application/json");
+    res.set_content(absl::StrCat(R"({"status":")", serving ? "SERVING" : "NOT_SERVING", R"(","ready":)",
+                                 serving && ready.load() ? "true" : "false", "}"),
+                    "application/json");
+  });
+  server.Get("/readyz", [this](const Req&, httplib::Response& res) {
+    const char* status = draining.load() ? "NOT_SERVING" : ready.load() ? "SERVING" : "STARTING";
+    res.status = std::string(status) == "SERVING" ? 200 : 503;
+    res.set_content(absl::StrCat(R"({"status":")", status, R"("})"), "application/json");
   });
   server.Get("/metrics", [this](const Req&, httplib::Response& res) {
     res.set_content(metrics.Render(), "text/plain; version=0.0.4");
@@ -344,6 +358,7 @@ absl::StatusOr<int> HttpService::Start() {
 }
 
 void HttpService::SetDraining() { impl_->draining = true; }
+void HttpService::SetReady() { impl_->ready = true; }
 
 void HttpService::Stop() {
   impl_->draining = true;

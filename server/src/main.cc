@@ -1,7 +1,10 @@
 // covplan-server: parses the configuration, starts the server, waits for SIGTERM or SIGINT on
 // this thread (blocked in every other one) and drains.
+#include <atomic>
 #include <csignal>
 #include <iostream>
+#include <string>
+#include <thread>
 
 #include "covplan/server/server.h"
 #include "spdlog/spdlog.h"
@@ -29,14 +32,23 @@ int main(int argc, char** argv) {
     std::cerr << "covplan-server: error: " << server.status().message() << "\n";
     return 1;
   }
-  std::cout << "covplan-server ready: gRPC on " << (*server)->grpc_address();
+  std::string where = "gRPC on " + (*server)->grpc_address();
   if ((*server)->http_port() > 0) {
-    std::cout << ", REST on http://" << (*config)->host << ":" << (*server)->http_port()
-              << " (try /healthz, /v1/regions, /metrics)";
+    where += ", REST on http://" + (*config)->host + ":" + std::to_string((*server)->http_port()) +
+             " (try /healthz, /v1/regions, /metrics)";
   }
-  std::cout << std::endl;
+  // The ports serve at once; the example region and the stored sessions load behind them.
+  std::cout << "covplan-server listening: " << where << std::endl;
+  std::atomic<bool> stop{false};
+  std::thread announce([&] {
+    while (!stop.load() && !(*server)->WaitUntilReady(0.2)) {
+    }
+    if (!stop.load()) std::cout << "covplan-server ready: " << where << std::endl;
+  });
   int received = 0;
   sigwait(&signals, &received);
+  stop = true;
+  announce.join();
   spdlog::info("signal {} received", received);
   (*server)->Drain();
   return 0;

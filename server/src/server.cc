@@ -1,6 +1,10 @@
 #include "covplan/server/server.h"
 
+#include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
 #include <fstream>
 #include <sstream>
 
@@ -35,6 +39,11 @@ struct CovplanServer::Impl {
   int grpc_port = 0;
   int http_port = -1;
   bool drained = false;
+  std::thread startup;  // --load-region and the sessions' restore, behind the open ports
+  std::atomic<bool> stopping{false};
+  std::mutex ready_mu;
+  std::condition_variable ready_cv;
+  bool ready = false;  // ready_mu
 };
 
 namespace {
@@ -110,12 +119,6 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   impl->metrics.AddGauge("covplan_sessions", "Live sessions.", "gauge",
                          [sessions] { return static_cast<double>(sessions->active()); });
 
-  if (!c.load_region.empty()) LoadExampleRegion(*impl->backend, c.load_region);
-  if (c.restore_sessions) {
-    const int restored = impl->sessions->RestoreAll();
-    if (restored > 0) spdlog::info("{} stored sessions restarted", restored);
-  }
-
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
@@ -128,7 +131,7 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   if (!impl->grpc_server || impl->grpc_port == 0) {
     return absl::UnavailableError(absl::StrCat("--grpc-port: cannot listen on ", c.host, ":", c.grpc_port));
   }
-  impl->grpc_server->GetHealthCheckService()->SetServingStatus(true);
+  impl->grpc_server->GetHealthCheckService()->SetServingStatus(false);  // until the startup work is done
 
   if (c.http_port >= 0) {
     impl->http = std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c);
@@ -141,6 +144,27 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   }
   spdlog::info("covplan-server: gRPC on {}:{}, REST on http://{}:{}, data in {}", c.host, impl->grpc_port, c.host,
                impl->http_port, impl->store->path());
+  Impl* s = impl.get();
+  s->startup = std::thread([s] {
+    try {
+      if (!s->config.load_region.empty()) LoadExampleRegion(*s->backend, s->config.load_region);
+      if (s->config.restore_sessions) {
+        const int restored = s->sessions->RestoreAll([s] { return s->stopping.load(); });
+        if (restored > 0) spdlog::info("{} stored sessions resumed", restored);
+      }
+    } catch (const std::exception& e) {
+      spdlog::error("startup: {}", e.what());
+    }
+    if (s->stopping.load()) return;
+    s->grpc_server->GetHealthCheckService()->SetServingStatus(true);
+    if (s->http) s->http->SetReady();
+    {
+      std::lock_guard<std::mutex> lock(s->ready_mu);
+      s->ready = true;
+    }
+    s->ready_cv.notify_all();
+    spdlog::info("ready");
+  });
   return std::unique_ptr<CovplanServer>(new CovplanServer(std::move(impl)));
 }
 
@@ -149,8 +173,10 @@ void CovplanServer::Drain() {
   if (s.drained) return;
   s.drained = true;
   spdlog::info("draining: health NOT_SERVING, finishing streams, {} s for calls in flight", s.config.drain_seconds);
+  s.stopping = true;
   s.grpc_server->GetHealthCheckService()->SetServingStatus(false);
   if (s.http) s.http->SetDraining();
+  if (s.startup.joinable()) s.startup.join();  // a restore in progress stops between sessions
   s.sessions->Shutdown(absl::UnavailableError("server is shutting down"));
   const auto deadline = std::chrono::system_clock::now() +
                         std::chrono::milliseconds(static_cast<int64_t>(s.config.drain_seconds * 1000));
@@ -159,6 +185,17 @@ void CovplanServer::Drain() {
   s.pool.reset();  // finishes queued work (its calls are already cancelled by Shutdown)
   s.grpc_server->Wait();
   spdlog::info("drained");
+}
+
+bool CovplanServer::ready() const {
+  std::lock_guard<std::mutex> lock(impl_->ready_mu);
+  return impl_->ready;
+}
+
+bool CovplanServer::WaitUntilReady(double seconds) {
+  std::unique_lock<std::mutex> lock(impl_->ready_mu);
+  impl_->ready_cv.wait_for(lock, std::chrono::duration<double>(seconds), [this] { return impl_->ready; });
+  return impl_->ready;
 }
 
 int CovplanServer::grpc_port() const { return impl_->grpc_port; }

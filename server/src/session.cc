@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include <google/protobuf/util/json_util.h>
 
 #include "absl/strings/str_cat.h"
 #include "covplan/coverage/fleet_start.h"
+#include "covplan/coverage/length_metric.h"
 #include "covplan/server/convert.h"
 #include "covplan/server/session_spec.h"
 #include "spdlog/spdlog.h"
@@ -50,7 +52,8 @@ Session::Session(const Deps& deps, std::string id, v1::CreateSessionRequest spec
 
 absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const RequestContext& ctx,
                                                         const std::string& id, const v1::CreateSessionRequest& request,
-                                                        int64_t created_unix_ms, int64_t revision) {
+                                                        int64_t created_unix_ms, int64_t revision,
+                                                        const v1::SessionState* resume, bool stored) {
   v1::CreateSessionRequest spec = request;
   if (absl::Status s = ResolveSessionSpec(spec); !s.ok()) return s;
   absl::StatusOr<LiveParams> params = LiveParamsOf(spec);
@@ -108,7 +111,16 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
   }
   {
     std::lock_guard<std::mutex> lock(session->state_mu_);
-    session->Persist();
+    if (resume) {
+      if (absl::Status s = session->ResumeFrom(*resume, *params); !s.ok()) {
+        spdlog::warn("[{}] session {}: saved state not resumed ({}); starting afresh", ctx.request_id, id,
+                     std::string(s.message()));
+      } else {
+        spdlog::info("[{}] session {} resumed at tick {}, time {:.3f}", ctx.request_id, id, resume->tick(),
+                     resume->sim_time());
+      }
+    }
+    if (!stored) session->Persist();
     session->planned_ = session->PlanStep();
   }
   session->loop_ = std::thread([s = session.get()] { s->Loop(); });
@@ -119,6 +131,82 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
 
 Session::~Session() { Stop(absl::CancelledError("session destroyed")); }
 
+absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams& params) {
+  const AnnulusMap& map = *plan_->map.map;
+  LiveSnapshot resumed;
+  resumed.time = state.sim_time();
+  // Bars are saved wrapped to [0, 2 pi); the dynamics want them increasing from the first.
+  for (const v1::BarState& bar : state.bars()) {
+    const double angle = resumed.bars.empty() ? bar.angle() : resumed.bars.back() + WrapAngle(bar.angle() - resumed.bars.back());
+    resumed.bars.push_back(angle);
+    resumed.ids.push_back(bar.agent_id());
+  }
+  std::map<std::string, const v1::AgentState*> saved;
+  for (const v1::AgentState& a : state.agents()) saved[a.id()] = &a;
+  resumed.agents_annulus.resize(static_cast<Eigen::Index>(resumed.ids.size()), 2);
+  for (size_t i = 0; i < resumed.ids.size(); ++i) {
+    auto it = saved.find(resumed.ids[i]);
+    if (it == saved.end() || !Find(resumed.ids[i]) || it->second->mode() != v1::AGENT_ACTIVE) {
+      return absl::InvalidArgumentError(absl::StrCat("state: bar ", i, "'s agent \"", resumed.ids[i], "\" is not active"));
+    }
+    absl::StatusOr<Eigen::Vector2d> p = StartOf(map, it->second->position(), absl::StrCat("state.agents.", resumed.ids[i]));
+    if (!p.ok()) return p.status();
+    resumed.agents_annulus.row(static_cast<Eigen::Index>(i)) = p->transpose();
+  }
+  for (const Agent& a : agents_) {
+    auto it = saved.find(a.view.id);
+    if (it == saved.end()) return absl::InvalidArgumentError(absl::StrCat("state: no agent \"", a.view.id, "\""));
+  }
+  SetpointTracker& setpoints = *plan_->setpoints;
+  if (resumed.ids.empty()) {
+    // Every agent was lost: the first one holds the partition, dormant, where the dynamics put it.
+    dormant_ = agents_.front().view.id;
+  } else {
+    absl::StatusOr<LiveCoverage> live = LiveCoverage::Resume(plan_->model, params, resumed);
+    if (!live.ok()) return live.status();
+    plan_->live.emplace(std::move(*live));
+  }
+  for (Agent& a : agents_) {
+    const v1::AgentState& s = *saved[a.view.id];
+    const bool active = std::find(resumed.ids.begin(), resumed.ids.end(), a.view.id) != resumed.ids.end();
+    if (!active) {
+      setpoints.Remove(a.view.id);
+      if (dormant_.empty() || dormant_ != a.view.id) {
+        if (plan_->live->Has(a.view.id)) plan_->live->Remove(a.view.id).IgnoreError();
+      }
+    } else {
+      const Eigen::RowVector2d p = resumed.agents_annulus.row(std::find(resumed.ids.begin(), resumed.ids.end(), a.view.id) - resumed.ids.begin());
+      if (absl::Status st = setpoints.Add(a.view.id, p.transpose(), OwnSpeed(a.view.id)); !st.ok()) return st;
+      setpoints.SetHeading(a.view.id, s.heading());
+      a.view.setpoint = setpoints.Current(a.view.id);
+    }
+    a.view.active = active;
+    if (s.has_reported()) {
+      a.view.has_report = true;
+      a.view.reported = Eigen::Vector2d(s.reported().x(), s.reported().y());
+      a.view.last_report = s.last_report();
+      a.view.report_offset = s.report_offset();
+    }
+  }
+  if (state.driven()) {
+    // The fleet drove it before the restart: its agents hold until they report again, and are
+    // lost lost_after_s from now if they do not.
+    driven_since_ = Clock::now();
+    setpoints.MarkDriven();
+  }
+  tick_ = state.tick();
+  return absl::OkStatus();
+}
+
+void Session::SaveNow() {
+  Record record;
+  {
+    std::lock_guard<std::mutex> lock(state_mu_);
+    record = RecordLocked();
+  }
+  Save(record);
+}
+
 void Session::Stop(const absl::Status& reason) {
   {
     std::lock_guard<std::mutex> lock(run_mu_);
@@ -127,6 +215,10 @@ void Session::Stop(const absl::Status& reason) {
   }
   run_cv_.notify_all();
   if (loop_.joinable()) loop_.join();
+  {
+    std::lock_guard<std::mutex> lock(save_mu_);
+    save_closed_ = true;  // the manager may delete the record now: no save may bring it back
+  }
   std::vector<std::shared_ptr<FrameSink>> sinks;
   std::shared_ptr<v1::Frame> last;
   {
@@ -190,6 +282,13 @@ std::vector<v1::ReportResult> Session::Report(const v1::DriveRequest& request, i
   return inbox_->Post(request, message, Clock::now());
 }
 
+double Session::OwnSpeed(const std::string& agent_id) const {
+  for (const v1::AgentSpec& a : spec_.agents()) {
+    if (a.id() == agent_id) return a.max_speed();
+  }
+  return 0;
+}
+
 Session::Agent* Session::Find(const std::string& agent_id) {
   auto it = std::find_if(agents_.begin(), agents_.end(), [&](const Agent& a) { return a.view.id == agent_id; });
   return it == agents_.end() ? nullptr : &*it;
@@ -211,11 +310,7 @@ absl::Status Session::Rejoin(Agent& agent, const Eigen::Vector2d& annulus) {
     return s;
   }
   SetpointTracker& setpoints = *plan_->setpoints;
-  double own_speed = 0;
-  for (const v1::AgentSpec& a : spec_.agents()) {
-    if (a.id() == agent.view.id) own_speed = a.max_speed();
-  }
-  if (absl::Status s = setpoints.Add(agent.view.id, annulus, own_speed); !s.ok()) return s;
+  if (absl::Status s = setpoints.Add(agent.view.id, annulus, OwnSpeed(agent.view.id)); !s.ok()) return s;
   agent.view.active = true;
   agent.joined = Clock::now();
   ++revision_;
@@ -291,12 +386,17 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
   std::vector<AgentView> views;
   views.reserve(agents_.size());
   for (const Agent& a : agents_) views.push_back(a.view);
-  return frames_->Assemble(id_, revision_, live.Snapshot(), views, *plan_->model, partition);
+  std::shared_ptr<v1::Frame> frame = frames_->Assemble(id_, revision_, live.Snapshot(), views, *plan_->model, partition);
+  frame->set_tick(++tick_);
+  return frame;
 }
 
 void Session::Loop() {
   const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period_s_));
   auto next = Clock::now() + period;
+  const auto save_every = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(deps_.backend->config().session_save_seconds));
+  auto next_save = Clock::now() + save_every;
   for (;;) {
     {
       std::unique_lock<std::mutex> lock(run_mu_);
@@ -307,7 +407,6 @@ void Session::Loop() {
     {
       std::lock_guard<std::mutex> lock(frame_mu_);
       if (planned_) {
-        planned_->set_tick(++tick_);
         Now(planned_->mutable_time());
         latest_ = frame = std::move(planned_);
         sinks = sinks_;
@@ -315,9 +414,14 @@ void Session::Loop() {
     }
     for (const auto& sink : sinks) sink->Offer(frame);
     std::shared_ptr<v1::Frame> planned;
+    std::optional<Record> record;
     try {
       std::lock_guard<std::mutex> lock(state_mu_);
       planned = PlanStep();
+      if (Clock::now() >= next_save) {
+        record = RecordLocked();
+        next_save = Clock::now() + save_every;
+      }
     } catch (const std::exception& e) {
       // A programmer's error in a step must not take the server down: the session stops.
       spdlog::error("session {}: planning step failed: {}; the session stops", id_, e.what());
@@ -329,6 +433,7 @@ void Session::Loop() {
       std::lock_guard<std::mutex> lock(frame_mu_);
       planned_ = std::move(planned);
     }
+    if (record) Save(*record);  // outside the state lock: reports and updates go on meanwhile
     next += period;
     if (Clock::now() > next) next = Clock::now();  // late: the next frame as soon as it is planned
   }
@@ -434,6 +539,7 @@ v1::Session Session::DescribeLocked() const {
   out.set_revision(revision_);
   SetTimestamp(created_unix_ms_, out.mutable_create_time());
   out.set_running(true);
+  *out.mutable_state() = StateLocked();
   return out;
 }
 
@@ -442,12 +548,54 @@ v1::Session Session::Describe() const {
   return DescribeLocked();
 }
 
-void Session::Persist() {
-  std::string json;
-  (void)google::protobuf::util::MessageToJsonString(DescribeLocked(), &json);
-  if (absl::Status s = deps_.store->Put(RecordKind::kSession, id_, json); !s.ok()) {
-    spdlog::error("session {}: definition not stored: {}", id_, std::string(s.message()));
+v1::SessionState Session::StateLocked() const {
+  v1::SessionState out;
+  out.set_tick(tick_);  // the step the dynamics stand at: a resumed session's next frame is tick_ + 1
+  Now(out.mutable_save_time());
+  out.set_driven(driven_since_.has_value());
+  const LiveSnapshot snap = plan_->live->Snapshot(false);
+  out.set_sim_time(snap.time);
+  if (dormant_.empty()) {
+    for (size_t i = 0; i < snap.ids.size(); ++i) {
+      v1::BarState* bar = out.add_bars();
+      bar->set_angle(WrapAngle(snap.bars[i]));
+      bar->set_agent_id(snap.ids[i]);
+    }
   }
+  for (const Agent& a : agents_) {
+    v1::AgentState* s = out.add_agents();
+    s->set_id(a.view.id);
+    s->set_mode(a.view.active ? v1::AGENT_ACTIVE : v1::AGENT_LOST);
+    if (a.view.active) {
+      *s->mutable_position() = ToPoint(a.view.setpoint.world);
+      s->set_heading(a.view.setpoint.heading);
+    }
+    s->set_max_speed(a.view.max_speed);
+    if (a.view.has_report) {
+      *s->mutable_reported() = ToPoint(a.view.reported);
+      s->set_last_report(a.view.last_report);
+      s->set_report_offset(a.view.report_offset);
+    }
+  }
+  return out;
+}
+
+Session::Record Session::RecordLocked() {
+  v1::Session session = DescribeLocked();
+  Record out;
+  out.seq = ++records_built_;
+  (void)google::protobuf::util::MessageToJsonString(session, &out.json);
+  return out;
+}
+
+void Session::Save(const Record& record) {
+  std::lock_guard<std::mutex> lock(save_mu_);
+  if (save_closed_ || record.seq <= saved_seq_) return;
+  if (absl::Status s = deps_.store->Put(RecordKind::kSession, id_, record.json); !s.ok()) {
+    spdlog::error("session {}: state not stored: {}", id_, std::string(s.message()));
+    return;
+  }
+  saved_seq_ = record.seq;
 }
 
 }  // namespace covplan

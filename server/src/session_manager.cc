@@ -52,10 +52,15 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
 
 absl::StatusOr<std::shared_ptr<Session>> SessionManager::Find(const std::string& id) const {
   if (id.empty()) return absl::InvalidArgumentError("id: missing");
-  std::lock_guard<std::mutex> lock(mu_);
-  auto it = sessions_.find(id);
-  if (it == sessions_.end()) return absl::NotFoundError(absl::StrCat("session ", id, " not found"));
-  return it->second;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = sessions_.find(id);
+    if (it != sessions_.end()) return it->second;
+  }
+  if (restoring_.load() && store_.Get(RecordKind::kSession, id).ok()) {
+    return absl::UnavailableError(absl::StrCat("session ", id, " is being resumed after a restart; retry shortly"));
+  }
+  return absl::NotFoundError(absl::StrCat("session ", id, " not found"));
 }
 
 absl::StatusOr<v1::ListSessionsResponse> SessionManager::List(const v1::ListRequest& request) const {
@@ -82,20 +87,63 @@ absl::StatusOr<v1::Session> SessionManager::Update(const RequestContext& ctx, co
 }
 
 absl::Status SessionManager::Delete(const std::string& id) {
+  if (id.empty()) return absl::InvalidArgumentError("id: missing");
   std::shared_ptr<Session> session;
   {
     std::lock_guard<std::mutex> lock(mu_);
     auto it = sessions_.find(id);
-    if (it == sessions_.end()) return absl::NotFoundError(absl::StrCat("session ", id, " not found"));
-    session = std::move(it->second);
-    sessions_.erase(it);
+    if (it != sessions_.end()) {
+      session = std::move(it->second);
+      sessions_.erase(it);
+    }
+  }
+  if (!session) {
+    // Stored but not running (not resumed yet, or its region could not be loaded): the record goes.
+    absl::Status s = store_.Delete(RecordKind::kSession, id);
+    return absl::IsNotFound(s) ? absl::NotFoundError(absl::StrCat("session ", id, " not found")) : s;
   }
   session->Stop(absl::OkStatus());
   absl::Status s = store_.Delete(RecordKind::kSession, id);
   return absl::IsNotFound(s) ? absl::OkStatus() : s;
 }
 
-int SessionManager::RestoreAll() {
+absl::Status SessionManager::DeleteRegion(const RequestContext& ctx, const std::string& region_id, bool force) {
+  // The stored definitions name every session, running or not.
+  std::vector<std::string> users;
+  std::string after;
+  for (;;) {
+    absl::StatusOr<StoredPage> page = store_.List(RecordKind::kSession, after, 1000);
+    if (!page.ok()) return page.status();
+    for (const StoredRecord& r : page->records) {
+      v1::Session stored;
+      if (google::protobuf::util::JsonStringToMessage(r.body, &stored).ok() && stored.spec().region_id() == region_id) {
+        users.push_back(r.id);
+      }
+    }
+    if (page->next_after.empty()) break;
+    after = page->next_after;
+  }
+  if (!users.empty() && !force) {
+    std::string names;
+    for (size_t i = 0; i < users.size() && i < 5; ++i) absl::StrAppend(&names, i ? ", " : "", users[i]);
+    if (users.size() > 5) absl::StrAppend(&names, " and ", users.size() - 5, " more");
+    return absl::FailedPreconditionError(absl::StrCat("region ", region_id, " is used by ", users.size(),
+                                                      " session(s): ", names,
+                                                      "; delete them first, or delete the region with force"));
+  }
+  for (const std::string& id : users) {
+    if (absl::Status s = Delete(id); !s.ok() && !absl::IsNotFound(s)) return s;
+    spdlog::info("[{}] session {} deleted with its region {}", ctx.request_id, id, region_id);
+  }
+  return backend_.DeleteRegion(ctx, region_id);
+}
+
+int SessionManager::RestoreAll(const std::function<bool()>& stop) {
+  restoring_ = true;
+  struct Done {
+    std::atomic<bool>& flag;
+    ~Done() { flag = false; }
+  } done{restoring_};
   int started = 0;
   std::string after;
   for (;;) {
@@ -105,21 +153,38 @@ int SessionManager::RestoreAll() {
       return started;
     }
     for (const StoredRecord& r : page->records) {
+      if (stop()) return started;
       v1::Session stored;
       if (!google::protobuf::util::JsonStringToMessage(r.body, &stored).ok()) {
         spdlog::warn("session {}: stored definition unreadable; skipped", r.id);
         continue;
       }
       RequestContext ctx{"restore-" + r.id};
+      ctx.cancelled = stop;  // a drain cancels a map build in progress
       const int64_t created = stored.create_time().seconds() * 1000 + stored.create_time().nanos() / 1000000;
-      absl::StatusOr<std::shared_ptr<Session>> session = Session::Start(
-          {&backend_, &store_, &metrics_}, ctx, r.id, stored.spec(), created, stored.revision());
+      absl::StatusOr<std::shared_ptr<Session>> session =
+          Session::Start({&backend_, &store_, &metrics_}, ctx, r.id, stored.spec(), created, stored.revision(),
+                         stored.has_state() ? &stored.state() : nullptr, /*stored=*/true);
       if (!session.ok()) {
         spdlog::warn("session {} not restored: {}", r.id, std::string(session.status().message()));
         continue;
       }
-      std::lock_guard<std::mutex> lock(mu_);
-      sessions_[r.id] = *session;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        if (shut_down_) {
+          (*session)->Stop(absl::UnavailableError("server is shutting down"));
+          return started;
+        }
+        sessions_[r.id] = *session;
+      }
+      // Deleted while it was being started: the DELETE found no running session and removed the
+      // record; this one must not run on.
+      if (absl::IsNotFound(store_.Get(RecordKind::kSession, r.id).status())) {
+        std::lock_guard<std::mutex> lock(mu_);
+        sessions_.erase(r.id);
+        (*session)->Stop(absl::OkStatus());
+        continue;
+      }
       ++started;
     }
     if (page->next_after.empty()) return started;
@@ -134,7 +199,10 @@ void SessionManager::Shutdown(const absl::Status& reason) {
     shut_down_ = true;
     sessions.swap(sessions_);
   }
-  for (auto& [id, session] : sessions) session->Stop(reason);
+  for (auto& [id, session] : sessions) {
+    session->SaveNow();  // the definition stays stored with its newest state: a restart resumes it
+    session->Stop(reason);
+  }
 }
 
 bool SessionManager::TryOpenStream() {

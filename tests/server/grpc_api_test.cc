@@ -602,26 +602,7 @@ TEST_F(GrpcApiTest, RestartKeepsRegionsAndMapsWithoutRebuilding) {
 
 TEST_F(GrpcApiTest, HealthIsServingUntilDrain) {
   StartServer("health");
-  grpc::GenericStub generic(client_->channel);
-  auto check = [&]() -> std::pair<grpc::Status, std::string> {
-    grpc::ClientContext ctx;
-    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-    grpc::Slice nothing("");
-    grpc::ByteBuffer request(&nothing, 1), response;  // HealthCheckRequest{service: ""} is empty
-    std::promise<grpc::Status> done;
-    generic.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
-                      [&](grpc::Status s) { done.set_value(s); });
-    grpc::Status s = done.get_future().get();
-    std::vector<grpc::Slice> slices;
-    std::string bytes;
-    if (s.ok() && response.Dump(&slices).ok()) {
-      for (const auto& slice : slices) bytes.append(reinterpret_cast<const char*>(slice.begin()), slice.size());
-    }
-    return {s, bytes};
-  };
-  auto [status, bytes] = check();
-  ASSERT_TRUE(status.ok()) << status.error_message();
-  EXPECT_EQ(bytes, std::string("\x08\x01", 2));  // status: SERVING
+  EXPECT_EQ(HealthOf(client_->channel), "SERVING");
 }
 
 }  // namespace

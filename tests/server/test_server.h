@@ -6,12 +6,15 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <memory>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <unistd.h>
 
+#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
@@ -67,6 +70,29 @@ inline std::unique_ptr<grpc::ClientContext> Deadline(double seconds = 60) {
   return ctx;
 }
 
+// grpc.health.v1 Check of the server's overall health (service ""): "SERVING", "NOT_SERVING",
+// or the call's error message.
+inline std::string HealthOf(const std::shared_ptr<grpc::Channel>& channel) {
+  grpc::GenericStub generic(channel);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  grpc::Slice nothing("");
+  grpc::ByteBuffer request(&nothing, 1), response;  // HealthCheckRequest{service: ""} is empty
+  std::promise<grpc::Status> done;
+  generic.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
+                    [&](grpc::Status s) { done.set_value(s); });
+  grpc::Status s = done.get_future().get();
+  if (!s.ok()) return s.error_message();
+  std::vector<grpc::Slice> slices;
+  std::string bytes;
+  if (response.Dump(&slices).ok()) {
+    for (const auto& slice : slices) bytes.append(reinterpret_cast<const char*>(slice.begin()), slice.size());
+  }
+  if (bytes == std::string("\x08\x01", 2)) return "SERVING";
+  if (bytes == std::string("\x08\x02", 2)) return "NOT_SERVING";
+  return bytes;
+}
+
 class ServerTest : public ::testing::Test {
  protected:
   void StartServer(const ServerConfig& config) {
@@ -74,6 +100,8 @@ class ServerTest : public ::testing::Test {
     absl::StatusOr<std::unique_ptr<CovplanServer>> server = CovplanServer::Start(config);
     ASSERT_TRUE(server.ok()) << server.status();
     server_ = std::move(*server);
+    // The ports are open; the startup work (stored sessions) runs behind them.
+    ASSERT_TRUE(server_->WaitUntilReady(60));
     client_ = std::make_unique<Client>(server_->grpc_address());
   }
   void StartServer(const std::string& name) { StartServer(TestConfig(FreshDataDir(name))); }

@@ -67,6 +67,36 @@ absl::StatusOr<LiveCoverage> LiveCoverage::Create(std::shared_ptr<const Coverage
   return live;
 }
 
+absl::StatusOr<LiveCoverage> LiveCoverage::Resume(std::shared_ptr<const CoverageModel> model,
+                                                  const LiveParams& params, const LiveSnapshot& resumed) {
+  const size_t n = resumed.ids.size();
+  if (n == 0 || resumed.bars.size() != n || resumed.agents_annulus.rows() != static_cast<Eigen::Index>(n)) {
+    return absl::InvalidArgumentError(absl::StrCat("state: ", n, " agents, ", resumed.bars.size(), " bars and ",
+                                                   resumed.agents_annulus.rows(), " positions do not fit together"));
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(resumed.bars[i]) || (i > 0 && !(resumed.bars[i] > resumed.bars[i - 1]))) {
+      return absl::InvalidArgumentError(absl::StrCat("state.bars[", i, "]: not increasing"));
+    }
+  }
+  if (!(resumed.bars.back() - resumed.bars.front() < kTwoPi)) {
+    return absl::InvalidArgumentError("state.bars: span a turn or more");
+  }
+  if (!std::isfinite(resumed.time) || resumed.time < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("state.time: must be a non-negative number, got ", resumed.time));
+  }
+  // Create checks the ids and the parameters; the state replaces its start.
+  absl::StatusOr<LiveCoverage> live = Create(model, params, resumed.ids, resumed.agents_annulus);
+  if (!live.ok()) return live.status();
+  const double r_in = live->state_->model->map().inner_radius();
+  Eigen::MatrixX2d agents = resumed.agents_annulus;
+  for (Eigen::Index i = 0; i < agents.rows(); ++i) agents.row(i) = ClampToAnnulus(agents.row(i).transpose(), r_in);
+  live->state_->ids = resumed.ids;
+  live->state_->time = resumed.time;
+  if (absl::Status s = live->Rebuild(resumed.bars, agents); !s.ok()) return s;
+  return live;
+}
+
 absl::Status LiveCoverage::Rebuild(const std::vector<double>& bars, const Eigen::MatrixX2d& agents) {
   auto dynamics = std::make_unique<SectorDynamics>(state_->model->mass(), state_->params.sector);
   if (absl::Status s = dynamics->Reset(bars, agents); !s.ok()) return s;

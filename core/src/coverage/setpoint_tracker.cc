@@ -96,6 +96,13 @@ void SetpointTracker::Observe(const std::string& id, const Eigen::Vector2d& worl
   driven_ = true;
 }
 
+void SetpointTracker::SetHeading(const std::string& id, double heading) {
+  auto it = agents_.find(id);
+  if (it == agents_.end() || !std::isfinite(heading)) return;
+  it->second.setpoint.heading = heading;
+  it->second.moved = true;
+}
+
 bool SetpointTracker::Estimate(const std::string& id, Eigen::Vector2d* world) const {
   auto it = agents_.find(id);
   if (it == agents_.end() || !it->second.reported) return false;

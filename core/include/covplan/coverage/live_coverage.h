@@ -53,6 +53,11 @@ class LiveCoverage {
   // start   N x 2 annulus positions (see DepotPositions), in the order of `ids`
   static absl::StatusOr<LiveCoverage> Create(std::shared_ptr<const CoverageModel> model, const LiveParams& params,
                                              const std::vector<std::string>& ids, const Eigen::MatrixX2d& start);
+  // The dynamics as a snapshot left them (a session resumed after a restart): `resumed`'s ids,
+  // bars (sector order, increasing, spanning less than a turn) and agents_annulus, and its time.
+  // InvalidArgument when they do not fit together.
+  static absl::StatusOr<LiveCoverage> Resume(std::shared_ptr<const CoverageModel> model, const LiveParams& params,
+                                             const LiveSnapshot& resumed);
   LiveCoverage(LiveCoverage&&) noexcept;
   LiveCoverage& operator=(LiveCoverage&&) noexcept;
   ~LiveCoverage();

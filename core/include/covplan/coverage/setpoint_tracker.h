@@ -76,6 +76,10 @@ class SetpointTracker {
   // monotonic clock). The first report anywhere makes the session driven.
   void Observe(const std::string& id, const Eigen::Vector2d& world, double time_s);
   bool driven() const { return driven_; }
+  // A resumed session that was driven: its agents hold until they report again.
+  void MarkDriven() { driven_ = true; }
+  // A resumed agent faces where it faced (radians).
+  void SetHeading(const std::string& id, double heading);
   // The filtered position, once the agent has reported.
   bool Estimate(const std::string& id, Eigen::Vector2d* world) const;
 

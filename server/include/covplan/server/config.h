@@ -29,7 +29,8 @@ struct ServerConfig {
   double drain_seconds = 5;        // SIGTERM: how long streams and calls get to finish
   std::string log_level = "info";  // trace, debug, info, warn, error, off
   std::string load_region;         // a GeoJSON file uploaded (and mapped) at start
-  bool restore_sessions = true;    // restart the stored sessions at start
+  bool restore_sessions = true;    // restart the stored sessions at start (behind the open ports)
+  double session_save_seconds = 1; // how often a live session's state is saved for a restart to resume
 };
 
 // nullopt with a message on `out` for --help; InvalidArgument naming the flag for bad values.

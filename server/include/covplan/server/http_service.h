@@ -29,6 +29,8 @@ class HttpService {
   absl::StatusOr<int> Start();
   // /healthz answers 503 from now on; open event streams end.
   void SetDraining();
+  // /readyz answers 200 from now on (until draining).
+  void SetReady();
   void Stop();
 
  private:

@@ -29,6 +29,11 @@ class CovplanServer {
   // SIGTERM's work: health NOT_SERVING, every stream finished with UNAVAILABLE, then the gRPC
   // server shut down with config.drain_seconds for calls in flight. Idempotent.
   void Drain();
+  // The ports open first; the example region (--load-region) and the stored sessions are loaded
+  // behind them, and health (gRPC and /readyz) says SERVING once that is done.
+  bool ready() const;
+  // Waits until ready (or `seconds` pass); returns ready().
+  bool WaitUntilReady(double seconds);
 
   int grpc_port() const;
   int http_port() const;  // -1 when REST is off

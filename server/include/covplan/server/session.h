@@ -48,15 +48,22 @@ class Session {
     Store* store;
     Metrics* metrics;
   };
-  // Validates `spec`, loads the map and the density, and starts the loop.
+  // Validates `spec`, loads the map and the density, and starts the loop: from the agents' start
+  // positions, or from `resume` (a saved state) when given. A saved state that no longer fits the
+  // definition is logged and the session starts afresh. `stored`: the record exists already (a
+  // restore), so the start writes none (a DELETE meanwhile must not be undone).
   static absl::StatusOr<std::shared_ptr<Session>> Start(const Deps& deps, const RequestContext& ctx,
                                                         const std::string& id, const v1::CreateSessionRequest& spec,
-                                                        int64_t created_unix_ms, int64_t revision);
+                                                        int64_t created_unix_ms, int64_t revision,
+                                                        const v1::SessionState* resume = nullptr,
+                                                        bool stored = false);
   ~Session();
 
   // Stops the loop and closes every sink with `reason` (after a last frame marked stopped when
   // the reason is OK). Idempotent.
   void Stop(const absl::Status& reason);
+  // Saves the state now (a drain's last save, so a restart resumes from the last frame).
+  void SaveNow();
 
   // Adds a sink and offers it the newest frame at once (a reconnecting watcher starts from the
   // full state).
@@ -92,10 +99,20 @@ class Session {
   void CheckLost();                       // state_mu_ held
   void Lose(Agent& agent);                // state_mu_ held
   absl::Status Rejoin(Agent& agent, const Eigen::Vector2d& annulus);  // state_mu_ held
-  void Persist();                         // state_mu_ held
+  // The stored record: the definition with the state. Saving happens outside the lock.
+  struct Record {
+    int64_t seq = 0;  // in the order built: a record older than the last saved is dropped
+    std::string json;
+  };
+  Record RecordLocked();                  // state_mu_ held
+  void Save(const Record& record);        // the store's write; nothing once the session stopped
+  void Persist() { Save(RecordLocked()); }  // state_mu_ held (updates: acknowledged means stored)
   v1::Session DescribeLocked() const;     // state_mu_ held
+  v1::SessionState StateLocked() const;   // state_mu_ held
+  absl::Status ResumeFrom(const v1::SessionState& state, const LiveParams& params);  // state_mu_ held
   double Seconds(Clock::time_point t) const { return std::chrono::duration<double>(t - epoch_).count(); }
   Agent* Find(const std::string& agent_id);  // state_mu_ held
+  double OwnSpeed(const std::string& agent_id) const;  // state_mu_ held; 0: the session's
 
   const Deps deps_;
   const std::string id_;
@@ -116,13 +133,19 @@ class Session {
 
   std::unique_ptr<ReportInbox> inbox_;  // thread-safe; set before the loop starts
 
-  mutable std::mutex frame_mu_;  // latest_, planned_, sinks_, sinks_closed_, closed_with_, tick_, driver_
+  int64_t records_built_ = 0;  // state_mu_
+  int64_t tick_ = 0;           // state_mu_: the step of the newest planned frame
+
+  std::mutex save_mu_;  // save_closed_, saved_seq_: serialises saves, so an older record never lands last
+  bool save_closed_ = false;  // Stop has run: the record may be deleted, write nothing more
+  int64_t saved_seq_ = 0;
+
+  mutable std::mutex frame_mu_;  // latest_, planned_, sinks_, sinks_closed_, closed_with_, driver_
   std::shared_ptr<const v1::Frame> latest_;  // stamped, what a new subscriber gets first
   std::shared_ptr<v1::Frame> planned_;       // the next frame, planned, not yet stamped
   std::vector<std::shared_ptr<FrameSink>> sinks_;
   bool sinks_closed_ = false;  // Stop has closed the sinks: later subscribers are closed at once
   absl::Status closed_with_;
-  int64_t tick_ = 0;
   std::weak_ptr<FrameSink> driver_;
 
   std::mutex run_mu_;

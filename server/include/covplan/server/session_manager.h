@@ -9,6 +9,7 @@
 #define COVPLAN_SERVER_SESSION_MANAGER_H_
 
 #include <atomic>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -35,10 +36,16 @@ class SessionManager {
   absl::StatusOr<std::shared_ptr<Session>> Find(const std::string& id) const;
   absl::StatusOr<v1::ListSessionsResponse> List(const v1::ListRequest& request) const;
   absl::StatusOr<v1::Session> Update(const RequestContext& ctx, const v1::UpdateSessionRequest& request);
-  // Stops the session and deletes its definition.
+  // Stops the session and deletes its definition (a stored one not running too).
   absl::Status Delete(const std::string& id);
-  // Starts every stored session again (after a restart); returns how many started.
-  int RestoreAll();
+  // Deletes a region and its maps; FailedPrecondition naming the sessions that use it, unless
+  // `force`, which deletes those sessions first.
+  absl::Status DeleteRegion(const RequestContext& ctx, const std::string& region_id, bool force);
+  // Starts every stored session again (after a restart), each from its saved state; returns how
+  // many started. Meanwhile a stored session not started yet is UNAVAILABLE, not NOT_FOUND.
+  // `stop` is polled between sessions (the server drains).
+  int RestoreAll(const std::function<bool()>& stop = [] { return false; });
+  bool restoring() const { return restoring_.load(); }
   // Stops every session, closing their streams with `reason`; definitions stay stored.
   void Shutdown(const absl::Status& reason);
 
@@ -58,6 +65,7 @@ class SessionManager {
   int starting_ = 0;  // Creates past the cap check, not yet in sessions_
   std::mt19937_64 ids_;
   std::atomic<int> streams_{0};
+  std::atomic<bool> restoring_{false};
   bool shut_down_ = false;
 };
 
