@@ -187,6 +187,8 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   plan->add_option("--start", plan_args.start, "JSON file with the agents' start positions [[x, y], ...]");
   plan->add_option("--vertices", plan_args.vertices, "Target mesh vertex count (GeoJSON input)")
       ->check(CLI::Range(16, 20000000));
+  plan->add_option("--robot-radius", plan_args.robot_radius,
+                   "Robots' radius, metres: plan in the region shrunk by it (default 0)");
 
   RemoteContext remote;
   app.add_option("--server", remote.server, "covplan-server address host:port (default: work locally)")
@@ -237,6 +239,8 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   session_start->add_option("--time-scale", session_args.time_scale, "Dynamics time per second (default 1)");
   session_start->add_option("--lost-after", session_args.lost_after_s, "Seconds of silence before an agent is lost");
   session_start->add_option("--max-speed", session_args.max_speed, "Setpoint speed limit, m/s (default 2)");
+  session_start->add_option("--robot-radius", session_args.robot_radius,
+                            "Robots' radius, metres: the session runs in the region shrunk by it");
   SessionUpdateArgs update_args;
   CLI::App* session_update = session->add_subcommand("update", "Change a running session: one of the options");
   session_update->add_option("ID", id, "Session id")->required();

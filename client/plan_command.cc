@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "absl/strings/str_cat.h"
+#include "covplan/geometry/free_space.h"
 #include "covplan/mesh/mesh_io.h"
 #include "cli.h"
 #include "progress.h"
@@ -166,6 +167,14 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   }
   absl::StatusOr<RegionInput> input = ReadRegionInput(args.region);
   if (!input.ok()) return Fail(err, input.status());
+  if (args.robot_radius != 0) {
+    if (input->is_mesh) {
+      return Fail(err, absl::InvalidArgumentError("--robot-radius: needs a GeoJSON region, not a mesh"));
+    }
+    absl::StatusOr<Region> free = FreeSpace(input->region, args.robot_radius, "--robot-radius");
+    if (!free.ok()) return Fail(err, Prefixed(free.status(), args.region + ": "));
+    input->region = *std::move(free);
+  }
   MapOptions map_options;
   map_options.mesh.target_vertices = args.vertices;
   absl::StatusOr<AnnulusMap> map = MapRegionInput(*input, map_options);

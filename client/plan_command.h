@@ -22,6 +22,7 @@ struct PlanArgs {
   std::string search = "computed";
   std::string start;    // JSON file with [[x, y], ...]; empty: the default depot
   int vertices = 20000;
+  double robot_radius = 0;  // metres: plan in the region shrunk by it
   bool json = false;
   bool quiet = false;  // no progress bar
   PlanOptions options;

@@ -366,6 +366,7 @@ int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostre
   if (o.max_time != defaults.max_time) p->set_max_time(o.max_time);
   if (o.max_speed != defaults.max_speed) p->set_max_speed(o.max_speed);
   if (args.search != "computed") p->set_search(args.search);
+  request.set_robot_radius(args.robot_radius);
   Remote remote(context);
   auto ctx = remote.Context();
   auto reader = remote.plans->StreamPlan(ctx.get(), request);
@@ -403,6 +404,7 @@ int RunSessionStart(const RemoteContext& context, const SessionArgs& args, std::
   request.set_time_scale(args.time_scale);
   request.set_lost_after_s(args.lost_after_s);
   request.set_max_speed(args.max_speed);
+  request.set_robot_radius(args.robot_radius);
   Remote remote(context);
   v1::Session session;
   if (absl::Status s = remote.Check(remote.sessions->CreateSession(remote.Context().get(), request, &session));

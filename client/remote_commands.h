@@ -51,6 +51,7 @@ struct SessionArgs {
   std::string density;              // density file, or a density id ("dns_...")
   std::string strategy;
   double rate_hz = 0, time_scale = 0, lost_after_s = 0, max_speed = 0;
+  double robot_radius = 0;  // metres
 };
 int RunSessionStart(const RemoteContext& remote, const SessionArgs& args, std::ostream& out, std::ostream& err);
 struct SessionUpdateArgs {

@@ -12,7 +12,7 @@ endfunction()
 covplan_module(geometry
   SOURCES src/geometry/region.cc src/geometry/geojson.cc src/geometry/similarity.cc
           src/geometry/polygon_paths.cc src/geometry/visibility.cc
-          src/geometry/polyline_simplify.cc src/geometry/nearest_free_point.cc
+          src/geometry/polyline_simplify.cc src/geometry/nearest_free_point.cc src/geometry/free_space.cc
   PUBLIC Eigen3::Eigen absl::status absl::statusor
   PRIVATE nlohmann_json::nlohmann_json CGAL::CGAL)
 

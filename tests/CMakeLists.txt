@@ -18,7 +18,8 @@ endfunction()
 covplan_test(geometry_test SOURCES core/geometry/region_test.cc core/geometry/geojson_test.cc
                                    core/geometry/similarity_test.cc core/geometry/polygon_paths_test.cc
                                    core/geometry/visibility_test.cc
-                                   core/geometry/polyline_simplify_test.cc core/geometry/nearest_free_point_test.cc)
+                                   core/geometry/polyline_simplify_test.cc core/geometry/nearest_free_point_test.cc
+                                   core/geometry/free_space_test.cc)
 covplan_test(mesh_test SOURCES core/mesh/tri_mesh_test.cc core/mesh/mesh_io_test.cc
                                core/mesh/mesher_test.cc core/mesh/point_locator_test.cc)
 covplan_test(linalg_test SOURCES core/linalg/sparse_cholesky_test.cc)

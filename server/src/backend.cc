@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
+#include "covplan/geometry/free_space.h"
 #include "covplan/geometry/geojson.h"
 #include "covplan/server/convert.h"
 #include "spdlog/spdlog.h"
@@ -28,7 +29,8 @@ absl::StatusOr<int> PageSize(const v1::ListRequest& request) {
 
 }  // namespace
 
-std::string MapKey(const std::string& region_id, int target_vertices) {
+std::string MapKey(const std::string& region_id, int target_vertices, double robot_radius) {
+  if (robot_radius > 0) return absl::StrCat(region_id, "/v", target_vertices, "/r", robot_radius);
   return absl::StrCat(region_id, "/v", target_vertices);
 }
 
@@ -149,7 +151,8 @@ absl::StatusOr<MapCache::MapPtr> Backend::LoadOrBuild(const std::string& key, co
 }
 
 absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, const std::string& region_id,
-                                                    int target_vertices, const Progress& progress) {
+                                                    int target_vertices, const Progress& progress,
+                                                    double robot_radius) {
   if (absl::Status s = CheckId(region_id, "region_id"); !s.ok()) return s;
   absl::StatusOr<int> vertices = Vertices(target_vertices);
   if (!vertices.ok()) return vertices.status();
@@ -157,7 +160,12 @@ absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, c
   if (!record.ok()) return record.status();
   absl::StatusOr<Region> region = ParseGeoJsonRegion(record->body);
   if (!region.ok()) return absl::DataLossError(absl::StrCat("region ", region_id, " is stored unreadable"));
-  const std::string key = MapKey(region_id, *vertices);
+  if (robot_radius != 0) {
+    absl::StatusOr<Region> free = FreeSpace(*region, robot_radius);
+    if (!free.ok()) return absl::InvalidArgumentError(absl::StrCat(free.status().message(), " (region ", region_id, ")"));
+    region = std::move(free);
+  }
+  const std::string key = MapKey(region_id, *vertices, robot_radius);
   {
     std::lock_guard<std::mutex> lock(listeners_mu_);
     listeners_[key].push_back({&ctx, &progress});
@@ -317,7 +325,8 @@ absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1
   }
   absl::StatusOr<DensityModel> density = ResolveDensity(request.density_id(), &request.density());
   if (!density.ok()) return density.status();
-  absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices(), progress);
+  absl::StatusOr<RegionMap> map =
+      LoadMap(ctx, request.region_id(), request.target_vertices(), progress, request.robot_radius());
   if (!map.ok()) return map.status();
   if (progress) options->progress = progress;
   if (ctx.ShouldStop()) return absl::DeadlineExceededError("plan: the deadline passed before planning began");

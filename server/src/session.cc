@@ -60,7 +60,8 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
   if (!params.ok()) return params.status();
   absl::StatusOr<DensityModel> density = deps.backend->ResolveDensity(spec.density_id(), &spec.density());
   if (!density.ok()) return density.status();
-  absl::StatusOr<Backend::RegionMap> map = deps.backend->LoadMap(ctx, spec.region_id(), spec.target_vertices());
+  absl::StatusOr<Backend::RegionMap> map =
+      deps.backend->LoadMap(ctx, spec.region_id(), spec.target_vertices(), {}, FreeSpaceRadius(spec));
   if (!map.ok()) return map.status();
   absl::StatusOr<std::shared_ptr<const CoverageModel>> model = deps.backend->Model(*map, *density);
   if (!model.ok()) return model.status();
@@ -468,6 +469,12 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
       if (absl::Status s = CheckAgentSpec(a, "join"); !s.ok()) return s;
       if (Find(a.id())) {
         return absl::AlreadyExistsError(absl::StrCat("join.id: agent \"", a.id(), "\" is already in the session"));
+      }
+      if (a.robot_radius() > FreeSpaceRadius(spec_)) {
+        return Invalid("join.robot_radius",
+                       absl::StrCat(a.robot_radius(), " m is larger than the robots this session plans for (",
+                                    FreeSpaceRadius(spec_), " m): start a session with robot_radius ",
+                                    a.robot_radius()));
       }
       if (static_cast<int>(agents_.size()) >= kMaxSessionAgents) {
         return Invalid("join", absl::StrCat("the session has ", kMaxSessionAgents, " agents"));

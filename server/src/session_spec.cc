@@ -1,5 +1,6 @@
 #include "covplan/server/session_spec.h"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 
@@ -37,6 +38,7 @@ absl::Status CheckAgentSpec(const v1::AgentSpec& agent, const std::string& field
   if (agent.max_speed() != 0) {
     if (absl::Status s = InRange(agent.max_speed(), 0, 100, true, field + ".max_speed", " m/s"); !s.ok()) return s;
   }
+  if (absl::Status s = InRange(agent.robot_radius(), 0, 50, false, field + ".robot_radius", " m"); !s.ok()) return s;
   return absl::OkStatus();
 }
 
@@ -60,6 +62,7 @@ absl::Status ResolveSessionSpec(v1::CreateSessionRequest& spec) {
   }
   if (absl::Status s = InRange(spec.track_tolerance(), 0, 1000, true, "track_tolerance", " m"); !s.ok()) return s;
   if (absl::Status s = InRange(spec.filter_time_s(), 0, 60, true, "filter_time_s", " s"); !s.ok()) return s;
+  if (absl::Status s = InRange(spec.robot_radius(), 0, 50, false, "robot_radius", " m"); !s.ok()) return s;
   if (spec.agents_size() == 0) return Invalid("agents", "at least one agent is needed");
   if (spec.agents_size() > kMaxSessionAgents) {
     return Invalid("agents", absl::StrCat("at most ", kMaxSessionAgents, " agents"));
@@ -88,6 +91,12 @@ absl::StatusOr<LiveParams> LiveParamsOf(const v1::CreateSessionRequest& spec) {
   p.sector.metric = o->strategy == Strategy::kSectorialCbf ? SectorMetric::kEuclideanBarrier : SectorMetric::kLength;
   p.dt = o->dt;
   return p;
+}
+
+double FreeSpaceRadius(const v1::CreateSessionRequest& spec) {
+  double r = spec.robot_radius();
+  for (const v1::AgentSpec& a : spec.agents()) r = std::max(r, a.robot_radius());
+  return r;
 }
 
 SetpointRules SetpointRulesOf(const v1::CreateSessionRequest& spec) {

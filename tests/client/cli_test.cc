@@ -199,6 +199,9 @@ TEST(CliPlan, BadInputExitsWithTwoAndNamesTheField) {
       {{"--agents", "2", "--start", bad_start}, bad_start + ": start[1]"},
       {{"--agents", "2", "--start", short_start}, short_start + ": start: has 1 positions for 2 agents"},
       {{"--agents", "2", "--start", not_points}, not_points + ": start[1]: must be [x, y] with two numbers"},
+      {{"--agents", "2", "--robot-radius", "-0.5"}, "--robot-radius: must be a non-negative number of metres"},
+      // The 120 x 70 yard's narrowest passage is 10 m (its notches): a 6 m robot cannot go round.
+      {{"--agents", "2", "--robot-radius", "6"}, "--robot-radius: a robot of radius 6 m"},
   };
   for (const Case& c : cases) {
     std::vector<std::string> args = {"plan", Yard(), "--vertices", "1500"};

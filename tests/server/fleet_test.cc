@@ -10,12 +10,23 @@
 #include <Eigen/Core>
 #include <gtest/gtest.h>
 
+#include "covplan/geometry/geojson.h"
+#include "covplan/geometry/region.h"
 #include "server/test_server.h"
 
 namespace covplan::testing {
 namespace {
 
 class FleetTest : public ServerTest {};
+
+// Metres from p to the nearer of the yard's fence and building.
+double Clearance(const Region& yard, const Eigen::Vector2d& p) {
+  return std::min(DistanceToRing(yard.outer, p), DistanceToRing(yard.hole, p));
+}
+
+Region YardRegion() {
+  return ParseGeoJsonRegion(ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson")).value();
+}
 
 TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
   StartServer("fleet");
@@ -28,6 +39,10 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
   request.set_time_scale(5);
   request.set_max_speed(1.5);
   request.set_lost_after_s(1.0);
+  request.set_robot_radius(0.3);
+  request.mutable_agents(2)->set_robot_radius(0.4);  // the session keeps the largest robot's clearance
+  const Region yard = YardRegion();
+  double closest = 1e9;
   v1::Session session;
   ASSERT_TRUE(client_->sessions->CreateSession(Deadline().get(), request, &session).ok());
 
@@ -56,12 +71,16 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
       ASSERT_NE(r.outcome(), v1::REPORT_REJECTED) << r.error();
       projected += r.outcome() == v1::REPORT_PROJECTED;
     }
+    for (const v1::BarState& b : frame.bars()) {
+      for (const v1::Point& q : b.polyline()) closest = std::min(closest, Clearance(yard, {q.x(), q.y()}));
+    }
     v1::DriveRequest reports;
     for (const v1::AgentState& a : frame.agents()) {
       const Eigen::Vector2d p(a.position().x(), a.position().y());
       const double limit = a.id() == "f" ? 0.5 : 1.5;
       EXPECT_EQ(a.max_speed(), limit);
       if (a.mode() == v1::AGENT_ACTIVE) {
+        closest = std::min(closest, Clearance(yard, p));
         auto prev = last_setpoint.find(a.id());
         if (prev != last_setpoint.end()) {
           const double step = (p - prev->second).norm();
@@ -131,12 +150,56 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
   EXPECT_GT(checked_steps, 600);
   EXPECT_GT(at_limit, 50);  // the limits bind, so the check above is not vacuous
   EXPECT_LE(worst_ratio, 1.0);
-  std::printf("fleet: %d frames, %d steps checked, %d at the limit, worst step / limit %.12f, %d reports projected\n",
-              frames, checked_steps, at_limit, worst_ratio, projected);
+  // No setpoint and no point of a bar comes closer to the fence or the building than 0.4 m.
+  EXPECT_GE(closest, 0.4);
+  EXPECT_LT(closest, 0.45);  // and the bars do reach the free space's edge
+  std::printf("fleet: %d frames, %d steps checked, %d at the limit, worst step / limit %.12f, %d reports projected, "
+              "closest setpoint or bar point %.12f m from a wall\n",
+              frames, checked_steps, at_limit, worst_ratio, projected, closest);
   stream->WritesDone();
   while (stream->Read(&frame)) {
   }
   EXPECT_TRUE(stream->Finish().ok());
+}
+
+TEST_F(FleetTest, PlansKeepTheRobotRadiusFromEveryWall) {
+  StartServer("plan_radius");
+  const Region yard = YardRegion();
+  for (const char* strategy : {"sectorial", "voronoi-mapped"}) {
+    v1::CreatePlanRequest request;
+    request.set_region_id(UploadYard());
+    request.set_agents(6);
+    request.set_strategy(strategy);
+    request.set_robot_radius(0.5);
+    v1::Plan plan;
+    grpc::Status s = client_->plans->CreatePlan(Deadline(120).get(), request, &plan);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    double closest = 1e9;
+    int points = 0;
+    for (const v1::Polyline& path : plan.paths()) {
+      for (int i = 0; i + 1 < path.points_size(); ++i) {
+        const Eigen::Vector2d a(path.points(i).x(), path.points(i).y()), b(path.points(i + 1).x(), path.points(i + 1).y());
+        for (int k = 0; k <= 8; ++k, ++points) closest = std::min(closest, Clearance(yard, a + (b - a) * (k / 8.0)));
+      }
+    }
+    for (const v1::Point& c : plan.centroids()) closest = std::min(closest, Clearance(yard, {c.x(), c.y()}));
+    for (const v1::Bar& bar : plan.bars()) {
+      for (const v1::Point& q : bar.polyline()) closest = std::min(closest, Clearance(yard, {q.x(), q.y()}));
+    }
+    EXPECT_GT(points, 100) << strategy;
+    EXPECT_GE(closest, 0.5) << strategy;
+    std::printf("%s plan, robot radius 0.5 m: closest path, centroid or bar point %.12f m from a wall (%d path points)\n",
+                strategy, closest, points);
+  }
+  // A robot too large to go around the building is refused, naming the field.
+  v1::CreatePlanRequest big;
+  big.set_region_id(UploadYard());
+  big.set_agents(2);
+  big.set_robot_radius(6);
+  v1::Plan plan;
+  grpc::Status s = client_->plans->CreatePlan(Deadline(60).get(), big, &plan);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("robot_radius"), std::string::npos) << s.error_message();
 }
 
 }  // namespace

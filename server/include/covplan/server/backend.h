@@ -66,8 +66,10 @@ class Backend {
     int vertices = 0;  // the mesh size asked for (the default resolved)
     bool cache_hit = false;
   };
+  // robot_radius > 0: the map of the region's free space for a round robot of that radius
+  // (FreeSpace); RegionMap.region is then the free space.
   absl::StatusOr<RegionMap> LoadMap(const RequestContext& ctx, const std::string& region_id, int target_vertices,
-                                    const Progress& progress = {});
+                                    const Progress& progress = {}, double robot_radius = 0);
   // The density named by id, or given inline (when not null and set), or uniform when neither.
   absl::StatusOr<DensityModel> ResolveDensity(const std::string& density_id, const v1::DensitySpec* inline_spec);
   // A CoverageModel for (map, density), cached for the sessions and plans that share it.
@@ -100,7 +102,7 @@ class Backend {
 };
 
 // The cache and store key of a region's map at a mesh size.
-std::string MapKey(const std::string& region_id, int target_vertices);
+std::string MapKey(const std::string& region_id, int target_vertices, double robot_radius = 0);
 
 }  // namespace covplan
 

@@ -33,6 +33,8 @@ absl::Status CheckAgentId(const std::string& id, const std::string& field);
 // The strategy and gains (sectorial or sectorial-cbf only).
 absl::StatusOr<LiveParams> LiveParamsOf(const v1::CreateSessionRequest& spec);
 SetpointRules SetpointRulesOf(const v1::CreateSessionRequest& spec);
+// Metres: the session's free space is the region shrunk by its largest robot.
+double FreeSpaceRadius(const v1::CreateSessionRequest& spec);
 
 }  // namespace covplan
 
