@@ -3,7 +3,7 @@ target_include_directories(covplan_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # PNG output: librsvg rasterises the SVG figures (real SVG rendering, text included).
 pkg_check_modules(RSVG REQUIRED IMPORTED_TARGET librsvg-2.0 cairo)
 target_link_libraries(covplan_cli
-  PUBLIC covplan::conformal covplan::coverage nlohmann_json::nlohmann_json
+  PUBLIC covplan::conformal covplan::coverage covplan::crs nlohmann_json::nlohmann_json
   PRIVATE CLI11::CLI11 covplan::api covplan::proto gRPC::grpc++ PkgConfig::RSVG)
 
 add_executable(covplan main.cc)

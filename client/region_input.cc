@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "covplan/geometry/geojson.h"
 #include "covplan/mesh/mesh_io.h"
+#include "covplan/server/region_record.h"
 
 namespace covplan {
 namespace {
@@ -44,9 +45,18 @@ absl::StatusOr<RegionInput> ReadRegionInput(const std::string& path) {
     text = ReadFile(path);
   }
   if (!text.ok()) return text.status();
-  absl::StatusOr<Region> region = ParseGeoJsonRegion(*text);
-  if (!region.ok()) return WithPath(path == "-" ? "<stdin>" : path, region.status());
-  input.region = *std::move(region);
+  // The server's reading: the CRS decided the same way (longitude/latitude placed in the local
+  // metric frame) and the same canonical rings, so a file meshes and plans here as it does there.
+  v1::CreateRegionRequest request;
+  request.set_geojson(*text);
+  absl::StatusOr<RegionRecord> record = RegionFromRequest(request);
+  if (!record.ok()) {
+    std::string message(record.status().message());
+    if (message.rfind("geojson: ", 0) == 0) message.erase(0, 9);
+    return WithPath(path == "-" ? "<stdin>" : path, absl::Status(record.status().code(), message));
+  }
+  input.region = std::move(record->region);
+  input.frame = std::move(record->frame);
   return input;
 }
 

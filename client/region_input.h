@@ -9,6 +9,7 @@
 
 #include "absl/status/statusor.h"
 #include "covplan/conformal/annulus_map.h"
+#include "covplan/crs/site_frame.h"
 
 namespace covplan {
 
@@ -16,8 +17,9 @@ namespace covplan {
 struct RegionInput {
   std::string path;
   bool is_mesh = false;
-  Region region;  // when !is_mesh
-  TriMesh mesh;   // when is_mesh
+  Region region;   // when !is_mesh: local metres, canonical rings (as the server stores it)
+  FrameSpec frame;  // when !is_mesh: the file's CRS and the local frame
+  TriMesh mesh;    // when is_mesh
 };
 
 // InvalidArgument (with the path in the message) for unreadable or invalid input; NotFound when

@@ -16,6 +16,12 @@ covplan_module(geometry
   PUBLIC Eigen3::Eigen absl::status absl::statusor
   PRIVATE nlohmann_json::nlohmann_json CGAL::CGAL)
 
+# Input coordinate systems and the local metric frame (PROJ stays in the .cc).
+covplan_module(crs
+  SOURCES src/crs/site_frame.cc
+  PUBLIC Eigen3::Eigen absl::status absl::statusor
+  PRIVATE PROJ::proj absl::strings)
+
 covplan_module(mesh
   SOURCES src/mesh/tri_mesh.cc src/mesh/mesh_io.cc src/mesh/mesher.cc src/mesh/point_locator.cc
   PUBLIC covplan::geometry Eigen3::Eigen absl::status absl::statusor

@@ -13,10 +13,11 @@ target_include_directories(covplan_map_cache PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_libraries(covplan_map_cache PUBLIC covplan::conformal Threads::Threads)
 
 # Between the API's messages and the core's types (shared with the CLI).
-add_library(covplan_api src/convert.cc)
+add_library(covplan_api src/convert.cc src/region_record.cc src/input_coordinates.cc)
 add_library(covplan::api ALIAS covplan_api)
 target_include_directories(covplan_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(covplan_api PUBLIC covplan::coverage covplan::proto PRIVATE covplan::geometry OpenSSL::Crypto absl::strings)
+target_link_libraries(covplan_api PUBLIC covplan::coverage covplan::crs covplan::proto
+                                  PRIVATE covplan::geometry OpenSSL::Crypto absl::strings nlohmann_json::nlohmann_json)
 
 # Regions, maps, densities, plans and live sessions on proto messages; no transport.
 add_library(covplan_service

@@ -20,6 +20,7 @@ covplan_test(geometry_test SOURCES core/geometry/region_test.cc core/geometry/ge
                                    core/geometry/visibility_test.cc
                                    core/geometry/polyline_simplify_test.cc core/geometry/nearest_free_point_test.cc
                                    core/geometry/free_space_test.cc)
+covplan_test(crs_test SOURCES core/crs/site_frame_test.cc LIBS covplan::crs)
 covplan_test(mesh_test SOURCES core/mesh/tri_mesh_test.cc core/mesh/mesh_io_test.cc
                                core/mesh/mesher_test.cc core/mesh/point_locator_test.cc)
 covplan_test(linalg_test SOURCES core/linalg/sparse_cholesky_test.cc)
@@ -39,7 +40,7 @@ add_dependencies(cli_test covplan)
 covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc
                  LIBS covplan::store covplan::map_cache)
 covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
-                                       server/fleet_test.cc server/resume_test.cc
+                                       server/fleet_test.cc server/resume_test.cc server/lonlat_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
 covplan_test(live_coverage_test SOURCES core/coverage/live_coverage_test.cc core/coverage/setpoint_tracker_test.cc
                  LIBS covplan::coverage)

@@ -6,6 +6,7 @@
 #include "covplan/geometry/free_space.h"
 #include "covplan/geometry/geojson.h"
 #include "covplan/server/convert.h"
+#include "covplan/server/input_coordinates.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan {
@@ -56,15 +57,16 @@ absl::StatusOr<int> Backend::Vertices(int requested) const {
 }
 
 absl::StatusOr<v1::Region> Backend::CreateRegion(const RequestContext& ctx, const v1::CreateRegionRequest& request) {
-  absl::StatusOr<Region> parsed = RegionFromRequest(request);
-  if (!parsed.ok()) return parsed.status();
-  const Region region = CanonicalRegion(*parsed);
-  const std::string id = RegionId(region);
+  absl::StatusOr<RegionRecord> record = RegionFromRequest(request);
+  if (!record.ok()) return record.status();
+  const Region& region = record->region;
+  const std::string id = RegionRecordId(*record);
   bool created = false;
-  absl::StatusOr<StoredRecord> existing = GetOrInsert(RecordKind::kRegion, id, RegionToGeoJson(region), &created);
+  absl::StatusOr<StoredRecord> existing = GetOrInsert(RecordKind::kRegion, id, RegionRecordBody(*record), &created);
   if (!existing.ok()) return existing.status();
   if (created) {
-    spdlog::info("[{}] region {} stored ({} + {} vertices)", ctx.request_id, id, region.outer.rows(), region.hole.rows());
+    spdlog::info("[{}] region {} stored ({} + {} vertices, {})", ctx.request_id, id, region.outer.rows(),
+                 region.hole.rows(), record->frame.crs);
   }
   if (request.build_map()) {
     // The build gets its own context: the uploader leaving does not cancel it.
@@ -75,7 +77,7 @@ absl::StatusOr<v1::Region> Backend::CreateRegion(const RequestContext& ctx, cons
     };
     if (!background_ || !background_->TrySubmit(build)) build();
   }
-  v1::Region out = RegionToProto(id, region, existing->created_unix_ms);
+  v1::Region out = RegionRecordToProto(id, *record, existing->created_unix_ms);
   out.set_created(created);
   return out;
 }
@@ -84,9 +86,9 @@ absl::StatusOr<v1::Region> Backend::GetRegion(const RequestContext& ctx, const s
   if (absl::Status s = CheckId(id, "id"); !s.ok()) return s;
   absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kRegion, id);
   if (!record.ok()) return record.status();
-  absl::StatusOr<Region> region = ParseGeoJsonRegion(record->body);
-  if (!region.ok()) return absl::DataLossError(absl::StrCat("region ", id, " is stored unreadable: ", region.status().message()));
-  return RegionToProto(id, *region, record->created_unix_ms);
+  absl::StatusOr<RegionRecord> region = ParseRegionRecord(record->body);
+  if (!region.ok()) return absl::DataLossError(absl::StrCat("region ", id, ": ", region.status().message()));
+  return RegionRecordToProto(id, *region, record->created_unix_ms);
 }
 
 absl::StatusOr<v1::ListRegionsResponse> Backend::ListRegions(const RequestContext& ctx, const v1::ListRequest& request) {
@@ -96,8 +98,8 @@ absl::StatusOr<v1::ListRegionsResponse> Backend::ListRegions(const RequestContex
   if (!page.ok()) return page.status();
   v1::ListRegionsResponse out;
   for (const StoredRecord& r : page->records) {
-    absl::StatusOr<Region> region = ParseGeoJsonRegion(r.body);
-    if (region.ok()) *out.add_regions() = RegionToProto(r.id, *region, r.created_unix_ms);
+    absl::StatusOr<RegionRecord> region = ParseRegionRecord(r.body);
+    if (region.ok()) *out.add_regions() = RegionRecordToProto(r.id, *region, r.created_unix_ms);
   }
   out.set_next_page_token(page->next_after);
   return out;
@@ -158,8 +160,9 @@ absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, c
   if (!vertices.ok()) return vertices.status();
   absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kRegion, region_id);
   if (!record.ok()) return record.status();
-  absl::StatusOr<Region> region = ParseGeoJsonRegion(record->body);
-  if (!region.ok()) return absl::DataLossError(absl::StrCat("region ", region_id, " is stored unreadable"));
+  absl::StatusOr<RegionRecord> stored = ParseRegionRecord(record->body);
+  if (!stored.ok()) return absl::DataLossError(absl::StrCat("region ", region_id, ": ", stored.status().message()));
+  absl::StatusOr<Region> region = stored->region;
   if (robot_radius != 0) {
     absl::StatusOr<Region> free = FreeSpace(*region, robot_radius);
     if (!free.ok()) return absl::InvalidArgumentError(absl::StrCat(free.status().message(), " (region ", region_id, ")"));
@@ -181,6 +184,7 @@ absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, c
   }
   if (!map.ok()) return map.status();
   out.region = std::move(*region);
+  out.frame = stored->frame;
   out.map = std::move(*map);
   out.key = key;
   out.vertices = *vertices;
@@ -197,8 +201,12 @@ absl::StatusOr<v1::MapSummary> Backend::GetMap(const RequestContext& ctx, const 
 }
 
 absl::StatusOr<v1::MapPointsResponse> Backend::MapPoints(const RequestContext& ctx, const v1::MapPointsRequest& request) {
-  if (request.direction() == v1::MapPointsRequest::DIRECTION_UNSPECIFIED) {
-    return absl::InvalidArgumentError("direction: missing (TO_ANNULUS or TO_WORLD)");
+  using D = v1::MapPointsRequest;
+  if (request.direction() == D::DIRECTION_UNSPECIFIED) {
+    return absl::InvalidArgumentError("direction: missing (TO_ANNULUS, TO_WORLD, TO_INPUT or FROM_INPUT)");
+  }
+  if (!D::Direction_IsValid(request.direction())) {
+    return absl::InvalidArgumentError(absl::StrCat("direction: unknown value ", request.direction()));
   }
   if (request.points_size() > kMaxMapPoints) {
     return absl::InvalidArgumentError(absl::StrCat("points: at most ", kMaxMapPoints, ", got ", request.points_size()));
@@ -206,9 +214,14 @@ absl::StatusOr<v1::MapPointsResponse> Backend::MapPoints(const RequestContext& c
   absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices());
   if (!map.ok()) return map.status();
   const Eigen::MatrixX2d points = FromPoints(request.points());
-  absl::StatusOr<Eigen::MatrixX2d> mapped = request.direction() == v1::MapPointsRequest::TO_ANNULUS
-                                                ? map->map->ToAnnulus(points)
-                                                : map->map->ToWorld(points);
+  absl::StatusOr<Eigen::MatrixX2d> mapped;
+  if (request.direction() == D::TO_INPUT || request.direction() == D::FROM_INPUT) {
+    absl::StatusOr<std::shared_ptr<const SiteFrame>> frame = MakeSiteFrame(map->frame);
+    if (!frame.ok()) return frame.status();
+    mapped = request.direction() == D::TO_INPUT ? (*frame)->ToInput(points) : (*frame)->ToLocal(points);
+  } else {
+    mapped = request.direction() == D::TO_ANNULUS ? map->map->ToAnnulus(points) : map->map->ToWorld(points);
+  }
   if (!mapped.ok()) return absl::InvalidArgumentError(mapped.status().message());
   v1::MapPointsResponse out;
   for (Eigen::Index i = 0; i < mapped->rows(); ++i) *out.add_points() = ToPoint(mapped->row(i).transpose());
@@ -334,7 +347,13 @@ absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1
   if (!model.ok()) return model.status();
   absl::StatusOr<CoveragePlan> plan = PlanCoverage(**model, *options);
   if (!plan.ok()) return plan.status();
-  return PlanToProto(*plan);
+  v1::Plan out = PlanToProto(*plan);
+  if (request.input_coordinates()) {
+    absl::StatusOr<std::shared_ptr<const SiteFrame>> frame = MakeSiteFrame(map->frame);
+    if (!frame.ok()) return frame.status();
+    if (absl::Status s = PlanToInput(**frame, &out); !s.ok()) return s;
+  }
+  return out;
 }
 
 }  // namespace covplan

@@ -9,7 +9,6 @@
 #include "covplan/geometry/geojson.h"
 
 namespace covplan {
-namespace {
 
 std::string Sha256Hex16(const std::string& text) {
   unsigned char digest[SHA256_DIGEST_LENGTH];
@@ -18,6 +17,8 @@ std::string Sha256Hex16(const std::string& text) {
   for (int i = 0; i < 8; ++i) std::snprintf(hex + 2 * i, 3, "%02x", digest[i]);
   return std::string(hex, 16);
 }
+
+namespace {
 
 Ring StartAtLeast(const Ring& ring) {
   Eigen::Index first = 0;
@@ -29,11 +30,6 @@ Ring StartAtLeast(const Ring& ring) {
   return out;
 }
 
-std::vector<Eigen::Vector2d> RingPoints(const v1::Polyline& line) {
-  std::vector<Eigen::Vector2d> points;
-  for (const v1::Point& p : line.points()) points.emplace_back(p.x(), p.y());
-  return points;
-}
 
 template <typename T>
 absl::Status Fixed(const google::protobuf::RepeatedField<T>& values, int n, const std::string& field,
@@ -46,43 +42,14 @@ absl::Status Fixed(const google::protobuf::RepeatedField<T>& values, int n, cons
 
 }  // namespace
 
-absl::StatusOr<Region> RegionFromRequest(const v1::CreateRegionRequest& request) {
-  switch (request.geometry_case()) {
-    case v1::CreateRegionRequest::kGeojson: {
-      absl::StatusOr<Region> region = ParseGeoJsonRegion(request.geojson());
-      if (!region.ok()) return absl::InvalidArgumentError(absl::StrCat("geojson: ", region.status().message()));
-      return region;
-    }
-    case v1::CreateRegionRequest::kRings: {
-      absl::StatusOr<Region> region =
-          MakeRegion({RingPoints(request.rings().outer()), RingPoints(request.rings().hole())});
-      if (!region.ok()) return absl::InvalidArgumentError(absl::StrCat("rings: ", region.status().message()));
-      return region;
-    }
-    default:
-      return absl::InvalidArgumentError("geojson: missing (give the region as geojson or rings)");
-  }
-}
-
 Region CanonicalRegion(const Region& region) { return {StartAtLeast(region.outer), StartAtLeast(region.hole)}; }
 
-std::string RegionId(const Region& canonical) { return "rgn_" + Sha256Hex16(RegionToGeoJson(canonical)); }
 
 void SetTimestamp(int64_t unix_ms, google::protobuf::Timestamp* out) {
   out->set_seconds(unix_ms / 1000);
   out->set_nanos(static_cast<int32_t>((unix_ms % 1000) * 1000000));
 }
 
-v1::Region RegionToProto(const std::string& id, const Region& region, int64_t created_unix_ms) {
-  v1::Region out;
-  out.set_id(id);
-  out.set_geojson(RegionToGeoJson(region));
-  out.set_area(RegionArea(region));
-  out.set_outer_vertices(static_cast<int32_t>(region.outer.rows()));
-  out.set_hole_vertices(static_cast<int32_t>(region.hole.rows()));
-  SetTimestamp(created_unix_ms, out.mutable_create_time());
-  return out;
-}
 
 absl::StatusOr<DensityModel> DensityFromProto(const v1::DensitySpec& spec) {
   DensityModel model;

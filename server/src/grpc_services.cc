@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "covplan/server/convert.h"
 #include "covplan/server/errors.h"
+#include "covplan/server/input_coordinates.h"
 #include "covplan/v1/covplan.grpc.pb.h"
 #include "spdlog/spdlog.h"
 
@@ -138,6 +139,12 @@ class StreamSink final : public FrameSink {
     reactor_ = nullptr;
   }
 
+  // Frames in the region's input CRS from now on (input_coordinates).
+  void SetInputFrame(std::shared_ptr<const SiteFrame> frame) {
+    std::lock_guard<std::mutex> lock(mu_);
+    input_frame_ = std::move(frame);
+  }
+
   // Drive streams: report results that go out with this stream's next frame.
   void AddResults(std::vector<v1::ReportResult> results) {
     std::lock_guard<std::mutex> lock(mu_);
@@ -150,6 +157,11 @@ class StreamSink final : public FrameSink {
     out_.set_seq(++seq_);
     for (v1::ReportResult& r : results_) *out_.add_report_results() = std::move(r);
     results_.clear();
+    if (input_frame_) {
+      if (absl::Status s = FrameToInput(*input_frame_, &out_); !s.ok()) {
+        spdlog::warn("frame {} not converted to input coordinates: {}", out_.tick(), std::string(s.message()));
+      }
+    }
   }
   std::mutex mu_;
   Reactor* reactor_;
@@ -159,13 +171,15 @@ class StreamSink final : public FrameSink {
   absl::Status status_;
   std::shared_ptr<const v1::Frame> pending_;
   std::vector<v1::ReportResult> results_;
+  std::shared_ptr<const SiteFrame> input_frame_;
   v1::Frame out_;
   int64_t seq_ = 0;
 };
 
 class WatchReactor final : public grpc::ServerWriteReactor<v1::Frame> {
  public:
-  WatchReactor(Env& env, grpc::CallbackServerContext* ctx, const std::string& session_id) : env_(env) {
+  WatchReactor(Env& env, grpc::CallbackServerContext* ctx, const v1::WatchSessionRequest& request) : env_(env) {
+    const std::string& session_id = request.id();
     RequestContext rc = ContextOf(ctx);
     if (!env_.sessions.TryOpenStream()) {
       Finish(ToGrpcStatus(absl::ResourceExhaustedError("streams: the server holds its limit of open streams")));
@@ -179,6 +193,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::Frame> {
     }
     session_ = *session;
     sink_ = std::make_shared<StreamSink<WatchReactor>>(this, env_.metrics);
+    if (request.input_coordinates()) sink_->SetInputFrame(session_->site_frame());
     spdlog::debug("[{}] watch {}", rc.request_id, session_id);
     session_->Subscribe(sink_);
   }
@@ -224,6 +239,10 @@ class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::
                                         : env_.sessions.Find(request_.session_id());
       if (!session.ok()) return sink_->Close(session.status());
       session_ = *session;
+      if (request_.input_coordinates()) {
+        input_frame_ = session_->site_frame();
+        sink_->SetInputFrame(input_frame_);
+      }
       session_->TakeDriving(sink_);
       session_->Subscribe(sink_);
     }
@@ -244,6 +263,7 @@ class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::
       }
       sink_->AddResults(std::move(refused));
     } else if (request_.reports_size() > 0) {
+      if (input_frame_) ReportsFromInput(*input_frame_, &request_);
       sink_->AddResults(session_->Report(request_, messages_));
     }
     StartRead(&request_);
@@ -266,6 +286,7 @@ class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::
   RequestContext rc_;
   bool opened_ = false;
   int64_t messages_ = 0;
+  std::shared_ptr<const SiteFrame> input_frame_;  // the fleet speaks the region's input CRS
   v1::DriveRequest request_;
   std::shared_ptr<Session> session_;
   std::shared_ptr<StreamSink<DriveReactor>> sink_;
@@ -599,7 +620,7 @@ class SessionsService final : public v1::Sessions::CallbackService {
   }
   grpc::ServerWriteReactor<v1::Frame>* WatchSession(grpc::CallbackServerContext* ctx,
                                                     const v1::WatchSessionRequest* req) override {
-    return new WatchReactor(env_, ctx, req->id());
+    return new WatchReactor(env_, ctx, *req);
   }
   grpc::ServerBidiReactor<v1::DriveRequest, v1::Frame>* Drive(grpc::CallbackServerContext* ctx) override {
     return new DriveReactor(env_, ctx);

@@ -1,6 +1,8 @@
 #include "covplan/server/http_service.h"
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <condition_variable>
 
 #include <google/protobuf/util/json_util.h>
@@ -10,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "covplan/server/convert.h"
 #include "covplan/server/errors.h"
+#include "covplan/server/input_coordinates.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan {
@@ -48,7 +51,9 @@ absl::StatusOr<int> IntParam(const httplib::Request& req, const char* name) {
 // A stream of frames to one SSE client: the latest-value mailbox, drained by the HTTP thread.
 class SseSink final : public FrameSink {
  public:
-  explicit SseSink(Metrics& metrics) : metrics_(metrics) {}
+  // input_frame: frames in the region's input CRS (?input_coordinates=true); null: local metres.
+  SseSink(Metrics& metrics, std::shared_ptr<const SiteFrame> input_frame)
+      : metrics_(metrics), input_frame_(std::move(input_frame)) {}
   void Offer(std::shared_ptr<const v1::Frame> frame) override {
     std::lock_guard<std::mutex> lock(mu_);
     if (closed_) return;
@@ -73,6 +78,7 @@ class SseSink final : public FrameSink {
       pending_.reset();
       lock.unlock();
       frame.set_seq(++seq_);
+      if (input_frame_) FrameToInput(*input_frame_, &frame).IgnoreError();
       ++metrics_.frames_sent;
       return absl::StrCat("id: ", seq_, "\nevent: frame\ndata: ", ToJson(frame), "\n\n");
     }
@@ -86,6 +92,7 @@ class SseSink final : public FrameSink {
 
  private:
   Metrics& metrics_;
+  const std::shared_ptr<const SiteFrame> input_frame_;
   std::mutex mu_;
   std::condition_variable cv_;
   std::shared_ptr<const v1::Frame> pending_;
@@ -176,6 +183,25 @@ void HttpService::Impl::Routes() {
       request.set_geojson(req.body);
     }
     if (req.get_param_value("build_map") == "true") request.set_build_map(true);
+    // The frame may come as query parameters with a bare GeoJSON body: ?crs=EPSG:4326&origin=lon,lat&rotation_deg=..
+    if (req.has_param("crs")) request.mutable_frame()->set_crs(req.get_param_value("crs"));
+    if (req.has_param("rotation_deg")) {
+      char* end = nullptr;
+      const std::string v = req.get_param_value("rotation_deg");
+      const double r = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end) return absl::InvalidArgumentError(absl::StrCat("rotation_deg: not a number: \"", v, "\""));
+      request.mutable_frame()->set_rotation_deg(r);
+    }
+    if (req.has_param("origin")) {
+      const std::string v = req.get_param_value("origin");
+      double x = 0, y = 0;
+      char tail = 0;
+      if (std::sscanf(v.c_str(), "%lf,%lf%c", &x, &y, &tail) != 2) {
+        return absl::InvalidArgumentError(absl::StrCat("origin: must be X,Y, got \"", v, "\""));
+      }
+      request.mutable_frame()->mutable_origin()->set_x(x);
+      request.mutable_frame()->mutable_origin()->set_y(y);
+    }
     return Reply(backend.CreateRegion(rc, request));
   }));
   server.Get("/v1/regions", Json("ListRegions", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
@@ -310,7 +336,8 @@ void HttpService::Impl::Events(const httplib::Request& req, httplib::Response& r
     res.set_content(ErrorJson(refused, request_id), "application/json");
     return;
   }
-  auto sink = std::make_shared<SseSink>(metrics);
+  auto sink = std::make_shared<SseSink>(
+      metrics, req.get_param_value("input_coordinates") == "true" ? (*session)->site_frame() : nullptr);
   (*session)->Subscribe(sink);
   res.set_header("Cache-Control", "no-cache");
   auto last_write = std::make_shared<SteadyClock::time_point>(SteadyClock::now());

@@ -91,7 +91,10 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
     }
   }
 
+  absl::StatusOr<std::shared_ptr<const SiteFrame>> site_frame = MakeSiteFrame(map->frame);
+  if (!site_frame.ok()) return site_frame.status();
   std::shared_ptr<Session> session(new Session(deps, id, spec, created_unix_ms, revision));
+  session->site_frame_ = std::move(*site_frame);
   session->period_s_ = 1.0 / spec.rate_hz();
   session->inbox_ = std::make_unique<ReportInbox>(map->region, map->map, spec.report_tolerance());
   session->frames_ = std::make_unique<FrameAssembler>(1e-3 * BoundingDiagonal(map->region.outer));

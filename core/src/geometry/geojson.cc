@@ -42,7 +42,9 @@ absl::StatusOr<std::vector<Eigen::Vector2d>> ParseRing(const json& ring, const s
   return points;
 }
 
-absl::StatusOr<Region> ParsePolygon(const json& geometry, const std::string& path) {
+using Rings = std::vector<std::vector<Eigen::Vector2d>>;
+
+absl::StatusOr<Rings> ParsePolygon(const json& geometry, const std::string& path) {
   if (!geometry.is_object()) return FieldError(path, "geometry must be an object");
   const auto type = geometry.find("type");
   if (type == geometry.end() || !type->is_string()) {
@@ -67,17 +69,43 @@ absl::StatusOr<Region> ParsePolygon(const json& geometry, const std::string& pat
     if (!ring.ok()) return ring.status();
     rings.push_back(*std::move(ring));
   }
-  absl::StatusOr<Region> region = MakeRegion(rings);
-  if (!region.ok()) return FieldError(path + ".coordinates", region.status().message());
-  return region;
+  return rings;
 }
 
-absl::StatusOr<Region> ParseFeature(const json& feature, const std::string& path) {
+// A declared CRS: GeoJSON 2008's named "crs" member, or a "crs" string in the properties.
+absl::StatusOr<std::string> DeclaredCrs(const json& object, const std::string& path) {
+  if (const auto crs = object.find("crs"); crs != object.end() && !crs->is_null()) {
+    const auto properties = crs->is_object() ? crs->find("properties") : crs->end();
+    if (crs->is_string()) return crs->get<std::string>();
+    if (properties == crs->end() || !properties->is_object() || !properties->contains("name") ||
+        !(*properties)["name"].is_string()) {
+      return FieldError(path + "crs", "must be {\"type\": \"name\", \"properties\": {\"name\": \"EPSG:...\"}}");
+    }
+    return (*properties)["name"].get<std::string>();
+  }
+  if (const auto properties = object.find("properties"); properties != object.end() && properties->is_object()) {
+    if (const auto crs = properties->find("crs"); crs != properties->end()) {
+      if (!crs->is_string()) return FieldError(path + "properties.crs", "must be a string such as \"EPSG:4326\"");
+      return crs->get<std::string>();
+    }
+  }
+  return std::string();
+}
+
+absl::StatusOr<GeoJsonPolygon> ParseFeature(const json& feature, const std::string& path) {
   const auto geometry = feature.find("geometry");
   if (geometry == feature.end() || geometry->is_null()) {
     return FieldError(path + ".geometry", "missing: the feature has no geometry");
   }
-  return ParsePolygon(*geometry, path + ".geometry");
+  GeoJsonPolygon out;
+  out.path = path + ".geometry";
+  absl::StatusOr<Rings> rings = ParsePolygon(*geometry, out.path);
+  if (!rings.ok()) return rings.status();
+  out.rings = *std::move(rings);
+  absl::StatusOr<std::string> crs = DeclaredCrs(feature, path + ".");
+  if (!crs.ok()) return crs.status();
+  out.crs = *crs;
+  return out;
 }
 
 void AppendRing(std::string& out, const Ring& ring) {
@@ -93,7 +121,7 @@ void AppendRing(std::string& out, const Ring& ring) {
 
 }  // namespace
 
-absl::StatusOr<Region> ParseGeoJsonRegion(std::string_view text) {
+absl::StatusOr<GeoJsonPolygon> ParseGeoJsonPolygon(std::string_view text) {
   json doc = json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded()) return absl::InvalidArgumentError("GeoJSON: not valid JSON");
   if (!doc.is_object()) return absl::InvalidArgumentError("GeoJSON: the document must be an object");
@@ -110,9 +138,30 @@ absl::StatusOr<Region> ParseGeoJsonRegion(std::string_view text) {
       return FieldError("features", absl::StrCat("expected exactly one Polygon feature, got ",
                                                  features->size()));
     }
-    return ParseFeature((*features)[0], "features[0]");
+    absl::StatusOr<GeoJsonPolygon> out = ParseFeature((*features)[0], "features[0]");
+    if (!out.ok() || !out->crs.empty()) return out;
+    absl::StatusOr<std::string> crs = DeclaredCrs(doc, "");  // the collection's own "crs"
+    if (!crs.ok()) return crs.status();
+    out->crs = *crs;
+    return out;
   }
-  return ParsePolygon(doc, "geometry");
+  GeoJsonPolygon out;
+  out.path = "geometry";
+  absl::StatusOr<Rings> rings = ParsePolygon(doc, out.path);
+  if (!rings.ok()) return rings.status();
+  out.rings = *std::move(rings);
+  absl::StatusOr<std::string> crs = DeclaredCrs(doc, "");
+  if (!crs.ok()) return crs.status();
+  out.crs = *crs;
+  return out;
+}
+
+absl::StatusOr<Region> ParseGeoJsonRegion(std::string_view text) {
+  absl::StatusOr<GeoJsonPolygon> polygon = ParseGeoJsonPolygon(text);
+  if (!polygon.ok()) return polygon.status();
+  absl::StatusOr<Region> region = MakeRegion(polygon->rings);
+  if (!region.ok()) return FieldError(polygon->path + ".coordinates", region.status().message());
+  return region;
 }
 
 std::string RegionToGeoJson(const Region& region) {

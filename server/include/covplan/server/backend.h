@@ -21,6 +21,7 @@
 #include "covplan/coverage/planner.h"
 #include "covplan/density/density.h"
 #include "covplan/server/config.h"
+#include "covplan/server/region_record.h"
 #include "covplan/server/map_cache.h"
 #include "covplan/server/metrics.h"
 #include "covplan/server/request_context.h"
@@ -60,7 +61,8 @@ class Backend {
 
   // For sessions: a region's geometry and map.
   struct RegionMap {
-    Region region;
+    Region region;     // local metres (the free space when a robot radius was given)
+    FrameSpec frame;   // the region's input CRS and local frame
     std::shared_ptr<const AnnulusMap> map;
     std::string key;  // MapKey
     int vertices = 0;  // the mesh size asked for (the default resolved)

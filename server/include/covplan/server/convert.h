@@ -19,13 +19,10 @@
 
 namespace covplan {
 
-// The region of a CreateRegionRequest (GeoJSON or rings), validated by MakeRegion.
-absl::StatusOr<Region> RegionFromRequest(const v1::CreateRegionRequest& request);
 // The same region whatever vertex each ring starts from: rings start at their least (x, y) vertex.
 Region CanonicalRegion(const Region& region);
-// "rgn_" and 16 hex digits of the SHA-256 of the canonical region's GeoJSON.
-std::string RegionId(const Region& canonical);
-v1::Region RegionToProto(const std::string& id, const Region& region, int64_t created_unix_ms);
+// 16 hex digits of the SHA-256 of `text` (content ids).
+std::string Sha256Hex16(const std::string& text);
 
 absl::StatusOr<DensityModel> DensityFromProto(const v1::DensitySpec& spec);
 v1::DensitySpec DensityToProto(const DensityModel& model);

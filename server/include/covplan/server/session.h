@@ -30,6 +30,7 @@
 #include "absl/status/statusor.h"
 #include "covplan/coverage/live_coverage.h"
 #include "covplan/coverage/setpoint_tracker.h"
+#include "covplan/crs/site_frame.h"
 #include "covplan/server/backend.h"
 #include "covplan/server/frame_sink.h"
 #include "covplan/server/metrics.h"
@@ -82,6 +83,8 @@ class Session {
 
   v1::Session Describe() const;
   const std::string& id() const { return id_; }
+  // The region's input CRS and local frame, for streams that want input coordinates.
+  const std::shared_ptr<const SiteFrame>& site_frame() const { return site_frame_; }
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -132,6 +135,7 @@ class Session {
   std::string dormant_;
 
   std::unique_ptr<ReportInbox> inbox_;  // thread-safe; set before the loop starts
+  std::shared_ptr<const SiteFrame> site_frame_;  // immutable; set before the loop starts
 
   int64_t records_built_ = 0;  // state_mu_
   int64_t tick_ = 0;           // state_mu_: the step of the newest planned frame

@@ -1,0 +1,140 @@
+#include "covplan/server/region_record.h"
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "covplan/geometry/geojson.h"
+#include "covplan/server/convert.h"
+
+namespace covplan {
+namespace {
+
+using nlohmann::json;
+
+std::vector<Eigen::Vector2d> RingPoints(const v1::Polyline& line) {
+  std::vector<Eigen::Vector2d> points;
+  for (const v1::Point& p : line.points()) points.emplace_back(p.x(), p.y());
+  return points;
+}
+
+bool Identity(const FrameSpec& f) {
+  return f.crs == "local" && f.rotation_deg == 0 && (!f.origin || f.origin->isZero(0));
+}
+
+absl::StatusOr<Ring> RingToInput(const SiteFrame& frame, const Ring& ring) {
+  absl::StatusOr<Eigen::MatrixX2d> out = frame.ToInput(ring);
+  if (!out.ok()) return out.status();
+  return Ring(*out);
+}
+
+}  // namespace
+
+absl::StatusOr<std::shared_ptr<const SiteFrame>> MakeSiteFrame(const FrameSpec& spec) {
+  absl::StatusOr<SiteFrame> frame = SiteFrame::Create(spec);
+  if (!frame.ok()) return frame.status();
+  return std::make_shared<const SiteFrame>(std::move(*frame));
+}
+
+absl::StatusOr<RegionRecord> RegionFromRequest(const v1::CreateRegionRequest& request) {
+  std::vector<std::vector<Eigen::Vector2d>> rings;
+  std::string declared, field;
+  switch (request.geometry_case()) {
+    case v1::CreateRegionRequest::kGeojson: {
+      absl::StatusOr<GeoJsonPolygon> polygon = ParseGeoJsonPolygon(request.geojson());
+      if (!polygon.ok()) return absl::InvalidArgumentError(absl::StrCat("geojson: ", polygon.status().message()));
+      rings = std::move(polygon->rings);
+      declared = polygon->crs;
+      field = absl::StrCat("geojson: ", polygon->path, ".coordinates");
+      break;
+    }
+    case v1::CreateRegionRequest::kRings:
+      rings = {RingPoints(request.rings().outer()), RingPoints(request.rings().hole())};
+      field = "rings";
+      break;
+    default:
+      return absl::InvalidArgumentError("geojson: missing (give the region as geojson or rings)");
+  }
+  FrameSpec requested;
+  requested.crs = request.frame().crs();
+  if (request.frame().has_origin()) requested.origin = Eigen::Vector2d(request.frame().origin().x(), request.frame().origin().y());
+  requested.rotation_deg = request.frame().rotation_deg();
+  RegionRecord out;
+  absl::StatusOr<FrameSpec> frame = ResolveFrame(rings, requested, declared, &out.detected_by);
+  if (!frame.ok()) return frame.status();
+  out.frame = *frame;
+  if (!Identity(out.frame)) {
+    absl::StatusOr<std::shared_ptr<const SiteFrame>> site = MakeSiteFrame(out.frame);
+    if (!site.ok()) return site.status();
+    for (auto& ring : rings) {
+      Eigen::MatrixX2d points(static_cast<Eigen::Index>(ring.size()), 2);
+      for (size_t i = 0; i < ring.size(); ++i) points.row(static_cast<Eigen::Index>(i)) = ring[i].transpose();
+      absl::StatusOr<Eigen::MatrixX2d> local = (*site)->ToLocal(points);
+      if (!local.ok()) return absl::InvalidArgumentError(absl::StrCat(field, ": ", local.status().message()));
+      for (size_t i = 0; i < ring.size(); ++i) ring[i] = local->row(static_cast<Eigen::Index>(i)).transpose();
+    }
+  }
+  absl::StatusOr<Region> region = MakeRegion(rings);
+  if (!region.ok()) return absl::InvalidArgumentError(absl::StrCat(field, ": ", region.status().message()));
+  out.region = CanonicalRegion(*region);
+  return out;
+}
+
+std::string RegionRecordBody(const RegionRecord& record) {
+  const std::string geometry = RegionToGeoJson(record.region);
+  if (Identity(record.frame)) return geometry;  // as before frames existed: the same text, the same id
+  json doc = json::parse(geometry);
+  doc["properties"]["covplan_frame"] = {{"crs", record.frame.crs},
+                                        {"origin", {record.frame.origin->x(), record.frame.origin->y()}},
+                                        {"rotation_deg", record.frame.rotation_deg}};
+  return doc.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+absl::StatusOr<RegionRecord> ParseRegionRecord(const std::string& body) {
+  RegionRecord out;
+  absl::StatusOr<Region> region = ParseGeoJsonRegion(body);
+  if (!region.ok()) return absl::DataLossError(absl::StrCat("stored region unreadable: ", region.status().message()));
+  out.region = *region;
+  out.frame.crs = "local";
+  out.frame.origin = Eigen::Vector2d::Zero();
+  const json doc = json::parse(body, nullptr, false);
+  if (doc.is_object() && doc.contains("properties") && doc["properties"].is_object() &&
+      doc["properties"].contains("covplan_frame")) {
+    const json& f = doc["properties"]["covplan_frame"];
+    if (!f.is_object() || !f.value("crs", json()).is_string() || !f.value("origin", json()).is_array() ||
+        f["origin"].size() != 2 || !f["origin"][0].is_number() || !f["origin"][1].is_number()) {
+      return absl::DataLossError("stored region: covplan_frame unreadable");
+    }
+    out.frame.crs = f["crs"].get<std::string>();
+    out.frame.origin = Eigen::Vector2d(f["origin"][0].get<double>(), f["origin"][1].get<double>());
+    out.frame.rotation_deg = f.value("rotation_deg", 0.0);
+  }
+  return out;
+}
+
+std::string RegionRecordId(const RegionRecord& record) { return "rgn_" + Sha256Hex16(RegionRecordBody(record)); }
+
+v1::Region RegionRecordToProto(const std::string& id, const RegionRecord& record, int64_t created_unix_ms) {
+  v1::Region out;
+  out.set_id(id);
+  out.set_geojson(RegionToGeoJson(record.region));
+  out.set_area(RegionArea(record.region));
+  out.set_outer_vertices(static_cast<int32_t>(record.region.outer.rows()));
+  out.set_hole_vertices(static_cast<int32_t>(record.region.hole.rows()));
+  SetTimestamp(created_unix_ms, out.mutable_create_time());
+  v1::RegionFrame* frame = out.mutable_frame();
+  frame->set_crs(record.frame.crs);
+  if (record.frame.origin) *frame->mutable_origin() = ToPoint(*record.frame.origin);
+  frame->set_rotation_deg(record.frame.rotation_deg);
+  frame->set_detected_by(record.detected_by);
+  if (!Identity(record.frame)) {
+    absl::StatusOr<std::shared_ptr<const SiteFrame>> site = MakeSiteFrame(record.frame);
+    if (site.ok()) {
+      absl::StatusOr<Ring> outer = RingToInput(**site, record.region.outer);
+      absl::StatusOr<Ring> hole = RingToInput(**site, record.region.hole);
+      if (outer.ok() && hole.ok()) out.set_input_geojson(RegionToGeoJson(Region{*outer, *hole}));
+    }
+  }
+  return out;
+}
+
+}  // namespace covplan
