@@ -214,7 +214,10 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   CLI::App* region_points = region->add_subcommand("points", "Map points through tau (or tau^-1 with --to-world)");
   region_points->add_option("ID", id, "Region id")->required();
   region_points->add_option("FILE", file, "JSON array [[x, y], ...], - for stdin")->required();
+  bool to_input = false, from_input = false;
   region_points->add_flag("--to-world", to_world, "Annulus points to the world (default: world to the annulus)");
+  region_points->add_flag("--to-input", to_input, "Local metres to the region's input CRS (longitude/latitude, ...)");
+  region_points->add_flag("--from-input", from_input, "The region's input CRS to local metres");
   region_points->add_option("--vertices", points_vertices, "Mesh size of the map (default: the server's)");
 
   CLI::App* density = app.add_subcommand("density", "Densities on the server: upload, list, delete");
@@ -279,8 +282,8 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   drive->add_option("SESSION", id, "Session id")->required();
   drive->add_option("--positions", positions, "JSON lines of {\"reports\": [...]}, one per frame; - for stdin")
       ->required();
-  for (CLI::App* sub : {region_upload, region_list, region_show, density_upload, density_list, session_start,
-                        session_update, session_list, watch, drive}) {
+  for (CLI::App* sub : {region_upload, region_list, region_show, region_points, density_upload, density_list,
+                        session_start, session_update, session_list, watch, drive}) {
     sub->add_flag("--json", remote.json, "Print JSON");
   }
 
@@ -342,7 +345,16 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   if (session_start->parsed()) return RunSessionStart(remote, session_args, out, err);
   if (session_list->parsed()) return RunSessionList(remote, out, err);
   if (session_update->parsed()) return RunSessionUpdate(remote, id, update_args, out, err);
-  if (region_points->parsed()) return RunRegionPoints(remote, id, file, to_world, points_vertices, out, err);
+  if (region_points->parsed()) {
+    if (to_world + to_input + from_input > 1) {
+      return Fail(err, absl::InvalidArgumentError("region points: give at most one of --to-world, --to-input, --from-input"));
+    }
+    const v1::MapPointsRequest::Direction direction = to_world     ? v1::MapPointsRequest::TO_WORLD
+                                                      : to_input   ? v1::MapPointsRequest::TO_INPUT
+                                                      : from_input ? v1::MapPointsRequest::FROM_INPUT
+                                                                   : v1::MapPointsRequest::TO_ANNULUS;
+    return RunRegionPoints(remote, id, file, direction, points_vertices, out, err);
+  }
   if (session_stop->parsed()) return RunSessionStop(remote, id, out, err);
   if (watch->parsed()) return RunWatch(remote, id, frames, out, err);
   if (drive->parsed()) return RunDrive(remote, id, positions, out, err);

@@ -447,8 +447,8 @@ int RunSessionUpdate(const RemoteContext& context, const std::string& id, const 
   return kExitOk;
 }
 
-int RunRegionPoints(const RemoteContext& context, const std::string& id, const std::string& file, bool to_world,
-                    int vertices, std::ostream& out, std::ostream& err) {
+int RunRegionPoints(const RemoteContext& context, const std::string& id, const std::string& file,
+                    v1::MapPointsRequest::Direction direction, int vertices, std::ostream& out, std::ostream& err) {
   absl::StatusOr<std::string> text = ReadInput(file);
   if (!text.ok()) return Fail(err, text.status());
   absl::StatusOr<Eigen::MatrixX2d> points = ParseStartJson(*text);
@@ -458,12 +458,16 @@ int RunRegionPoints(const RemoteContext& context, const std::string& id, const s
   v1::MapPointsRequest request;
   request.set_region_id(id);
   request.set_target_vertices(vertices);
-  request.set_direction(to_world ? v1::MapPointsRequest::TO_WORLD : v1::MapPointsRequest::TO_ANNULUS);
+  request.set_direction(direction);
   for (Eigen::Index i = 0; i < points->rows(); ++i) *request.add_points() = ToPoint(points->row(i).transpose());
   Remote remote(context);
   v1::MapPointsResponse response;
   if (absl::Status s = remote.Check(remote.regions->MapPoints(remote.Context().get(), request, &response)); !s.ok()) {
     return Fail(err, s);
+  }
+  if (context.json) {
+    out << Json(response) << "\n";
+    return kExitOk;
   }
   nlohmann::json mapped = nlohmann::json::array();
   for (const v1::Point& p : response.points()) mapped.push_back({p.x(), p.y()});

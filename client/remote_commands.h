@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "covplan/v1/covplan.pb.h"
 #include "plan_command.h"
 
 namespace covplan {
@@ -63,9 +64,11 @@ struct SessionUpdateArgs {
 // Exactly one of join, leave, density, gains.
 int RunSessionUpdate(const RemoteContext& remote, const std::string& id, const SessionUpdateArgs& args,
                      std::ostream& out, std::ostream& err);
-// tau (to_annulus) or tau^-1 of the points in `file` (a JSON array [[x, y], ...]), as JSON.
-int RunRegionPoints(const RemoteContext& remote, const std::string& id, const std::string& file, bool to_world,
-                    int vertices, std::ostream& out, std::ostream& err);
+// The points in `file` (a JSON array [[x, y], ...]) through `direction` (TO_ANNULUS: tau,
+// TO_WORLD: tau^-1, TO_INPUT / FROM_INPUT: local metres and the region's input CRS): a JSON array
+// of [x, y], or with --json the MapPointsResponse in the API's JSON.
+int RunRegionPoints(const RemoteContext& remote, const std::string& id, const std::string& file,
+                    v1::MapPointsRequest::Direction direction, int vertices, std::ostream& out, std::ostream& err);
 int RunSessionStop(const RemoteContext& remote, const std::string& id, std::ostream& out, std::ostream& err);
 int RunSessionList(const RemoteContext& remote, std::ostream& out, std::ostream& err);
 // frames: stop after this many (0: until the session ends or Ctrl-C).

@@ -94,6 +94,7 @@ absl::StatusOr<v1::Region> Backend::GetRegion(const RequestContext& ctx, const s
 absl::StatusOr<v1::ListRegionsResponse> Backend::ListRegions(const RequestContext& ctx, const v1::ListRequest& request) {
   absl::StatusOr<int> size = PageSize(request);
   if (!size.ok()) return size.status();
+  if (absl::Status s = CheckPageToken(request.page_token(), "rgn_"); !s.ok()) return s;
   absl::StatusOr<StoredPage> page = store_.List(RecordKind::kRegion, request.page_token(), *size);
   if (!page.ok()) return page.status();
   v1::ListRegionsResponse out;
@@ -269,6 +270,7 @@ absl::StatusOr<v1::ListDensitiesResponse> Backend::ListDensities(const RequestCo
                                                                  const v1::ListRequest& request) {
   absl::StatusOr<int> size = PageSize(request);
   if (!size.ok()) return size.status();
+  if (absl::Status s = CheckPageToken(request.page_token(), "dns_"); !s.ok()) return s;
   absl::StatusOr<StoredPage> page = store_.List(RecordKind::kDensity, request.page_token(), *size);
   if (!page.ok()) return page.status();
   v1::ListDensitiesResponse out;

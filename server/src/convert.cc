@@ -1,6 +1,7 @@
 #include "covplan/server/convert.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 
 #include <openssl/sha.h>
@@ -16,6 +17,17 @@ std::string Sha256Hex16(const std::string& text) {
   char hex[17];
   for (int i = 0; i < 8; ++i) std::snprintf(hex + 2 * i, 3, "%02x", digest[i]);
   return std::string(hex, 16);
+}
+
+absl::Status CheckPageToken(const std::string& token, const std::string& prefix) {
+  if (token.empty()) return absl::OkStatus();
+  bool ok = token.size() == prefix.size() + 16 && token.compare(0, prefix.size(), prefix) == 0;
+  for (size_t i = prefix.size(); ok && i < token.size(); ++i) {
+    ok = std::isdigit(static_cast<unsigned char>(token[i])) || (token[i] >= 'a' && token[i] <= 'f');
+  }
+  if (ok) return absl::OkStatus();
+  return absl::InvalidArgumentError(
+      absl::StrCat("page_token: \"", token.substr(0, 64), "\" is not a token of this list (", prefix, "...)"));
 }
 
 namespace {

@@ -1,5 +1,6 @@
 #include "covplan/server/http_service.h"
 
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -36,9 +37,29 @@ absl::Status ParseJson(const std::string& body, google::protobuf::Message* messa
   return absl::OkStatus();
 }
 
+// The query parameter `snake` (page_size) or its lowerCamelCase spelling (pageSize), as the
+// protobuf JSON mapping accepts both in bodies.
+std::string CamelCase(const std::string& snake) {
+  std::string out;
+  for (size_t i = 0; i < snake.size(); ++i) {
+    if (snake[i] == '_' && i + 1 < snake.size()) {
+      out += static_cast<char>(std::toupper(static_cast<unsigned char>(snake[++i])));
+    } else {
+      out += snake[i];
+    }
+  }
+  return out;
+}
+bool HasParam(const httplib::Request& req, const std::string& snake) {
+  return req.has_param(snake) || req.has_param(CamelCase(snake));
+}
+std::string Param(const httplib::Request& req, const std::string& snake) {
+  return req.has_param(snake) ? req.get_param_value(snake) : req.get_param_value(CamelCase(snake));
+}
+
 absl::StatusOr<int> IntParam(const httplib::Request& req, const char* name) {
-  if (!req.has_param(name)) return 0;
-  const std::string v = req.get_param_value(name);
+  if (!HasParam(req, name)) return 0;
+  const std::string v = Param(req, name);
   try {
     size_t used = 0;
     const int n = std::stoi(v, &used);
@@ -162,7 +183,7 @@ struct HttpService::Impl {
     absl::StatusOr<int> size = IntParam(req, "page_size");
     if (!size.ok()) return size.status();
     list.set_page_size(*size);
-    list.set_page_token(req.get_param_value("page_token"));
+    list.set_page_token(Param(req, "page_token"));
     return list;
   }
 
@@ -182,18 +203,18 @@ void HttpService::Impl::Routes() {
     } else {
       request.set_geojson(req.body);
     }
-    if (req.get_param_value("build_map") == "true") request.set_build_map(true);
+    if (Param(req, "build_map") == "true") request.set_build_map(true);
     // The frame may come as query parameters with a bare GeoJSON body: ?crs=EPSG:4326&origin=lon,lat&rotation_deg=..
-    if (req.has_param("crs")) request.mutable_frame()->set_crs(req.get_param_value("crs"));
-    if (req.has_param("rotation_deg")) {
+    if (HasParam(req, "crs")) request.mutable_frame()->set_crs(Param(req, "crs"));
+    if (HasParam(req, "rotation_deg")) {
       char* end = nullptr;
-      const std::string v = req.get_param_value("rotation_deg");
+      const std::string v = Param(req, "rotation_deg");
       const double r = std::strtod(v.c_str(), &end);
       if (v.empty() || *end) return absl::InvalidArgumentError(absl::StrCat("rotation_deg: not a number: \"", v, "\""));
       request.mutable_frame()->set_rotation_deg(r);
     }
-    if (req.has_param("origin")) {
-      const std::string v = req.get_param_value("origin");
+    if (HasParam(req, "origin")) {
+      const std::string v = Param(req, "origin");
       double x = 0, y = 0;
       char tail = 0;
       if (std::sscanf(v.c_str(), "%lf,%lf%c", &x, &y, &tail) != 2) {
@@ -213,7 +234,7 @@ void HttpService::Impl::Routes() {
     return Reply(backend.GetRegion(rc, req.matches[1]));
   }));
   server.Delete(R"(/v1/regions/([^/]+))", Json("DeleteRegion", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    const std::string force = req.get_param_value("force");
+    const std::string force = Param(req, "force");
     if (!force.empty() && force != "true" && force != "false") {
       return absl::InvalidArgumentError(absl::StrCat("force: must be true or false, got \"", force, "\""));
     }
@@ -337,7 +358,7 @@ void HttpService::Impl::Events(const httplib::Request& req, httplib::Response& r
     return;
   }
   auto sink = std::make_shared<SseSink>(
-      metrics, req.get_param_value("input_coordinates") == "true" ? (*session)->site_frame() : nullptr);
+      metrics, Param(req, "input_coordinates") == "true" ? (*session)->site_frame() : nullptr);
   (*session)->Subscribe(sink);
   res.set_header("Cache-Control", "no-cache");
   auto last_write = std::make_shared<SteadyClock::time_point>(SteadyClock::now());

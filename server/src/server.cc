@@ -131,6 +131,11 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   if (!impl->grpc_server || impl->grpc_port == 0) {
     return absl::UnavailableError(absl::StrCat("--grpc-port: cannot listen on ", c.host, ":", c.grpc_port));
   }
+  // Health per service too ("covplan.v1.Sessions", ...): every one NOT_SERVING until the startup
+  // work is done, then all SERVING together, and NOT_SERVING again from the drain on.
+  for (const char* service : {"covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions"}) {
+    impl->grpc_server->GetHealthCheckService()->SetServingStatus(service, false);
+  }
   impl->grpc_server->GetHealthCheckService()->SetServingStatus(false);  // until the startup work is done
 
   if (c.http_port >= 0) {

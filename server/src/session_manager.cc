@@ -6,6 +6,7 @@
 #include <google/protobuf/util/json_util.h>
 
 #include "absl/strings/str_cat.h"
+#include "covplan/server/convert.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan {
@@ -68,6 +69,7 @@ absl::StatusOr<v1::ListSessionsResponse> SessionManager::List(const v1::ListRequ
   if (size < 1 || size > 1000) {
     return absl::InvalidArgumentError(absl::StrCat("page_size: must be 1 to 1000, got ", request.page_size()));
   }
+  if (absl::Status s = CheckPageToken(request.page_token(), "ses_"); !s.ok()) return s;
   v1::ListSessionsResponse out;
   std::lock_guard<std::mutex> lock(mu_);
   for (auto it = sessions_.upper_bound(request.page_token()); it != sessions_.end(); ++it) {

@@ -71,6 +71,12 @@ TEST_F(RemoteCliTest, RegionsAndDensities) {
   Result back = Run({"region", "points", id, points, "--to-world"});
   ASSERT_EQ(back.code, 0) << back.err;
   EXPECT_NEAR(json::parse(back.out)[1][0].get<double>(), 100, 1e-6);
+  Result full = Run({"region", "points", id, points, "--to-world", "--json"});
+  ASSERT_EQ(full.code, 0) << full.err;
+  const json response = json::parse(full.out);
+  EXPECT_NEAR(response["points"][1]["x"].get<double>(), 100, 1e-6);
+  EXPECT_GT(response["innerRadius"].get<double>(), 0);
+  EXPECT_EQ(Run({"region", "points", id, points, "--to-world", "--to-input"}).code, 2);
 
   Result density = Run({"density", "upload", Example("case_study_density.json")});
   ASSERT_EQ(density.code, 0) << density.err;

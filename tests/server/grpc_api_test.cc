@@ -85,6 +85,13 @@ TEST_F(GrpcApiTest, RegionsGetListPageAndDelete) {
   ASSERT_EQ(page2.regions_size(), 1);
   EXPECT_EQ(page2.regions(0).id(), ids[2]);
   EXPECT_TRUE(page2.next_page_token().empty());
+  // A token this list never gave is an error, not page 1 again.
+  for (const char* bad : {"garbage", "dns_0123456789abcdef", "rgn_0123"}) {
+    list.set_page_token(bad);
+    grpc::Status refused = client_->regions->ListRegions(Deadline().get(), list, &page2);
+    EXPECT_EQ(refused.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << bad;
+    EXPECT_NE(refused.error_message().find("page_token"), std::string::npos) << refused.error_message();
+  }
 
   v1::GetRegionRequest get;
   get.set_id(ids[1]);
@@ -603,6 +610,10 @@ TEST_F(GrpcApiTest, RestartKeepsRegionsAndMapsWithoutRebuilding) {
 TEST_F(GrpcApiTest, HealthIsServingUntilDrain) {
   StartServer("health");
   EXPECT_EQ(HealthOf(client_->channel), "SERVING");
+  for (const char* service : {"covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions"}) {
+    EXPECT_EQ(HealthOf(client_->channel, service), "SERVING") << service;
+  }
+  EXPECT_EQ(HealthOf(client_->channel, "covplan.v1.Nothing"), "error 5");  // NOT_FOUND
 }
 
 }  // namespace

@@ -148,6 +148,9 @@ TEST_F(HttpTest, ErrorsHaveOneShapeAndNameTheField) {
   ExpectError(Post("/v1/densities", R"({"type": "raster", "width": 1})", 400), 400, "INVALID_ARGUMENT", "density.");
   ExpectError(Get("/v1/regions/rgn_nope", 404), 404, "NOT_FOUND", "rgn_nope");
   ExpectError(Get("/v1/regions?page_size=abc", 400), 400, "INVALID_ARGUMENT", "page_size");
+  ExpectError(Get("/v1/regions?pageSize=abc", 400), 400, "INVALID_ARGUMENT", "page_size");  // camelCase too
+  ExpectError(Get("/v1/regions?pageToken=nope", 400), 400, "INVALID_ARGUMENT", "page_token");
+  ExpectError(Get("/v1/sessions?page_token=nope", 400), 400, "INVALID_ARGUMENT", "page_token");
   ExpectError(Get("/v1/nothing", 404), 404, "NOT_FOUND", "/v1/nothing");
   ExpectError(Get("/v1/sessions/ses_nope/events", 404), 404, "NOT_FOUND", "ses_nope");
 }

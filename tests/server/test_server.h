@@ -70,19 +70,22 @@ inline std::unique_ptr<grpc::ClientContext> Deadline(double seconds = 60) {
   return ctx;
 }
 
-// grpc.health.v1 Check of the server's overall health (service ""): "SERVING", "NOT_SERVING",
-// or the call's error message.
-inline std::string HealthOf(const std::shared_ptr<grpc::Channel>& channel) {
+// grpc.health.v1 Check of a service's health ("" for the server's): "SERVING", "NOT_SERVING",
+// or "error N" with the call's status code.
+inline std::string HealthOf(const std::shared_ptr<grpc::Channel>& channel, const std::string& service = "") {
   grpc::GenericStub generic(channel);
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-  grpc::Slice nothing("");
-  grpc::ByteBuffer request(&nothing, 1), response;  // HealthCheckRequest{service: ""} is empty
+  // HealthCheckRequest{service}: field 1, length-delimited (names here are under 128 bytes).
+  std::string encoded;
+  if (!service.empty()) encoded = std::string("\x0a", 1) + static_cast<char>(service.size()) + service;
+  grpc::Slice bytes_in(encoded);
+  grpc::ByteBuffer request(&bytes_in, 1), response;
   std::promise<grpc::Status> done;
   generic.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
                     [&](grpc::Status s) { done.set_value(s); });
   grpc::Status s = done.get_future().get();
-  if (!s.ok()) return s.error_message();
+  if (!s.ok()) return "error " + std::to_string(s.error_code());
   std::vector<grpc::Slice> slices;
   std::string bytes;
   if (response.Dump(&slices).ok()) {

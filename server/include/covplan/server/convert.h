@@ -23,6 +23,9 @@ namespace covplan {
 Region CanonicalRegion(const Region& region);
 // 16 hex digits of the SHA-256 of `text` (content ids).
 std::string Sha256Hex16(const std::string& text);
+// A list's page token is the last id of the previous page: `prefix` and 16 hex digits, or empty.
+// InvalidArgument naming page_token otherwise (a mistyped token must not restart at page 1).
+absl::Status CheckPageToken(const std::string& token, const std::string& prefix);
 
 absl::StatusOr<DensityModel> DensityFromProto(const v1::DensitySpec& spec);
 v1::DensitySpec DensityToProto(const DensityModel& model);
