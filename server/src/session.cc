@@ -396,7 +396,12 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
 }
 
 void Session::Loop() {
-  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period_s_));
+  auto to_duration = [](double s) { return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s)); };
+  Clock::duration period;
+  {
+    std::lock_guard<std::mutex> lock(state_mu_);
+    period = to_duration(period_s_);
+  }
   auto next = Clock::now() + period;
   const auto save_every = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(deps_.backend->config().session_save_seconds));
@@ -422,6 +427,7 @@ void Session::Loop() {
     try {
       std::lock_guard<std::mutex> lock(state_mu_);
       planned = PlanStep();
+      period = to_duration(period_s_);  // an update may have changed the rate
       if (Clock::now() >= next_save) {
         record = RecordLocked();
         next_save = Clock::now() + save_every;
@@ -534,8 +540,43 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
       p->set_k_p(k_p);
       break;
     }
+    case U::kSettings: {
+      const v1::SessionSettings& u = request.settings();
+      v1::CreateSessionRequest next = spec_;
+      if (u.rate_hz() != 0) next.set_rate_hz(u.rate_hz());
+      if (u.time_scale() != 0) next.set_time_scale(u.time_scale());
+      if (u.lost_after_s() != 0) next.set_lost_after_s(u.lost_after_s());
+      if (u.max_speed() != 0) next.set_max_speed(u.max_speed());
+      if (u.report_tolerance() != 0) next.set_report_tolerance(u.report_tolerance());
+      if (u.hold_after_s() != 0) next.set_hold_after_s(u.hold_after_s());
+      if (u.track_tolerance() != 0) next.set_track_tolerance(u.track_tolerance());
+      if (u.filter_time_s() != 0) next.set_filter_time_s(u.filter_time_s());
+      for (int i = 0; i < u.agent_speeds_size(); ++i) {
+        const v1::AgentSpeed& s = u.agent_speeds(i);
+        auto* agents = next.mutable_agents();
+        auto it = std::find_if(agents->begin(), agents->end(), [&](const v1::AgentSpec& a) { return a.id() == s.agent_id(); });
+        if (it == agents->end()) {
+          return absl::NotFoundError(
+              absl::StrCat("settings.agent_speeds[", i, "].agent_id: no agent \"", s.agent_id(), "\" in session ", id_));
+        }
+        it->set_max_speed(s.max_speed());
+      }
+      if (absl::Status s = ResolveSessionSpec(next); !s.ok()) {
+        return absl::Status(s.code(), absl::StrCat("settings.", s.message()));
+      }
+      SetpointTracker& setpoints = *plan_->setpoints;
+      if (absl::Status s = setpoints.SetRules(SetpointRulesOf(next)); !s.ok()) return s;
+      spec_ = std::move(next);
+      for (Agent& a : agents_) {
+        if (setpoints.Has(a.view.id)) setpoints.SetMaxSpeed(a.view.id, OwnSpeed(a.view.id)).IgnoreError();
+        a.view.max_speed = setpoints.MaxSpeed(a.view.id);
+      }
+      inbox_->SetTolerance(spec_.report_tolerance());
+      period_s_ = 1.0 / spec_.rate_hz();
+      break;
+    }
     default:
-      return Invalid("update", "missing (density, density_id, join, leave or gains)");
+      return Invalid("update", "missing (density, density_id, join, leave, gains or settings)");
   }
   ++revision_;
   Persist();

@@ -24,9 +24,22 @@ std::string SessionManager::NewId() {
 
 absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, const v1::CreateSessionRequest& request) {
   std::string id;
+  const std::string& key = request.request_id();
+  if (key.size() > 128) return absl::InvalidArgumentError("request_id: longer than 128 characters");
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (shut_down_) return absl::UnavailableError("server is shutting down");
+    if (!key.empty()) {
+      auto it = by_request_.find(key);
+      if (it != by_request_.end() && it->second.empty()) {
+        return absl::AbortedError("request_id: a CreateSession with this request_id is in progress; retry");
+      }
+      if (it != by_request_.end()) {
+        auto existing = sessions_.find(it->second);
+        if (existing != sessions_.end()) return existing->second->Describe();  // the retry of a creation
+        by_request_.erase(it);
+      }
+    }
     // Sessions being started count too, so concurrent creations cannot pass the cap.
     if (static_cast<int>(sessions_.size()) + starting_ >= config_.max_sessions) {
       ++metrics_.rejected;
@@ -35,6 +48,7 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
     }
     id = NewId();
     ++starting_;
+    if (!key.empty()) by_request_[key] = "";  // reserved while it starts
   }
   const auto now = std::chrono::system_clock::now().time_since_epoch();
   const int64_t created = std::chrono::duration_cast<std::chrono::milliseconds>(now).count();
@@ -42,12 +56,14 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
       Session::Start({&backend_, &store_, &metrics_}, ctx, id, request, created, 1);
   std::lock_guard<std::mutex> lock(mu_);
   --starting_;
+  if (!key.empty()) by_request_.erase(key);
   if (!session.ok()) return session.status();
   if (shut_down_) {
     (*session)->Stop(absl::UnavailableError("server is shutting down"));
     return absl::UnavailableError("server is shutting down");
   }
   sessions_[id] = *session;
+  if (!key.empty()) by_request_[key] = id;
   return (*session)->Describe();
 }
 
@@ -97,6 +113,15 @@ absl::Status SessionManager::Delete(const std::string& id) {
     if (it != sessions_.end()) {
       session = std::move(it->second);
       sessions_.erase(it);
+    }
+  }
+  if (session) {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (auto it = by_request_.begin(); it != by_request_.end(); ++it) {
+      if (it->second == id) {
+        by_request_.erase(it);
+        break;
+      }
     }
   }
   if (!session) {
@@ -178,6 +203,7 @@ int SessionManager::RestoreAll(const std::function<bool()>& stop) {
           return started;
         }
         sessions_[r.id] = *session;
+        if (!stored.spec().request_id().empty()) by_request_[stored.spec().request_id()] = r.id;
       }
       // Deleted while it was being started: the DELETE found no running session and removed the
       // record; this one must not run on.

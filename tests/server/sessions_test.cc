@@ -340,6 +340,90 @@ TEST_F(SessionsTest, EveryAgentCanBeLostIncludingOneThatNeverReported) {
   EXPECT_TRUE(stream->Finish().ok());
 }
 
+TEST_F(SessionsTest, SettingsUpdatesChangeTheMutableFields) {
+  StartServer("settings");
+  const v1::Session session = StartSession(UploadYard(), 3, 20);
+  v1::UpdateSessionRequest update;
+  update.set_id(session.id());
+  v1::SessionSettings* s = update.mutable_settings();
+  s->set_rate_hz(10);
+  s->set_max_speed(0.8);
+  s->set_lost_after_s(5);
+  s->set_report_tolerance(1.5);
+  s->set_hold_after_s(1);
+  s->set_track_tolerance(3);
+  s->set_filter_time_s(0.5);
+  s->set_time_scale(2);
+  v1::AgentSpeed* speed = s->add_agent_speeds();
+  speed->set_agent_id("b");
+  speed->set_max_speed(0.3);
+  v1::Session updated;
+  grpc::Status status = client_->sessions->UpdateSession(Deadline().get(), update, &updated);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(updated.spec().rate_hz(), 10);
+  EXPECT_EQ(updated.spec().max_speed(), 0.8);
+  EXPECT_EQ(updated.spec().lost_after_s(), 5);
+  EXPECT_EQ(updated.spec().report_tolerance(), 1.5);
+  EXPECT_EQ(updated.spec().agents(1).max_speed(), 0.3);
+  EXPECT_EQ(updated.revision(), session.revision() + 1);
+  // The frames follow: 10 Hz, the new limits on every step.
+  std::vector<v1::Frame> frames;
+  const auto start = std::chrono::steady_clock::now();
+  WatchUntil(session.id(), [](const v1::Frame& f) { return f.seq() == 11; }, &frames);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_GT(seconds, 0.8);  // 10 periods of 100 ms
+  for (size_t i = 1; i < frames.size(); ++i) {
+    for (const v1::AgentState& a : frames[i].agents()) {
+      const v1::AgentState* before = Agent(frames[i - 1], a.id());
+      const double limit = a.id() == "b" ? 0.3 : 0.8;
+      EXPECT_EQ(a.max_speed(), limit);
+      const double steps = static_cast<double>(frames[i].tick() - frames[i - 1].tick());
+      EXPECT_LE(std::hypot(a.position().x() - before->position().x(), a.position().y() - before->position().y()),
+                limit / 10 * steps) << a.id();
+    }
+  }
+  // Out of range and unknown agents name the field.
+  v1::UpdateSessionRequest bad;
+  bad.set_id(session.id());
+  bad.mutable_settings()->set_rate_hz(500);
+  status = client_->sessions->UpdateSession(Deadline().get(), bad, &updated);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find("settings.rate_hz"), std::string::npos) << status.error_message();
+  bad.mutable_settings()->clear_rate_hz();
+  bad.mutable_settings()->add_agent_speeds()->set_agent_id("zz");
+  status = client_->sessions->UpdateSession(Deadline().get(), bad, &updated);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_NE(status.error_message().find("settings.agent_speeds[0].agent_id"), std::string::npos);
+}
+
+TEST_F(SessionsTest, ACreationRetriedWithItsRequestIdIsOneSession) {
+  const std::string dir = FreshDataDir("idempotent");
+  StartServer(TestConfig(dir));
+  v1::CreateSessionRequest request;
+  request.set_region_id(UploadYard());
+  request.add_agents()->set_id("a");
+  request.set_request_id("fleet-7-start-0001");
+  v1::Session first, second;
+  ASSERT_TRUE(client_->sessions->CreateSession(Deadline().get(), request, &first).ok());
+  ASSERT_TRUE(client_->sessions->CreateSession(Deadline().get(), request, &second).ok());
+  EXPECT_EQ(second.id(), first.id());
+  v1::ListRequest list;
+  v1::ListSessionsResponse all;
+  ASSERT_TRUE(client_->sessions->ListSessions(Deadline().get(), list, &all).ok());
+  EXPECT_EQ(all.sessions_size(), 1);
+  // After a restart too.
+  client_.reset();
+  server_.reset();
+  StartServer(TestConfig(dir));
+  v1::Session third;
+  ASSERT_TRUE(client_->sessions->CreateSession(Deadline().get(), request, &third).ok());
+  EXPECT_EQ(third.id(), first.id());
+  // Another key is another session.
+  request.set_request_id("fleet-7-start-0002");
+  ASSERT_TRUE(client_->sessions->CreateSession(Deadline().get(), request, &third).ok());
+  EXPECT_NE(third.id(), first.id());
+}
+
 TEST_F(SessionsTest, DensityUpdateRebalancesTheBars) {
   StartServer("density_update");
   // Fast dynamics (20 time units a second) so that the partition settles in a few seconds.

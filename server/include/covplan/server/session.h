@@ -121,7 +121,6 @@ class Session {
   const std::string id_;
   const int64_t created_unix_ms_;
   const Clock::time_point epoch_ = Clock::now();
-  double period_s_ = 0.1;
 
   mutable std::mutex state_mu_;  // spec_, agents_, plan_, revision_, frames_, driven_since_, dormant_
   v1::CreateSessionRequest spec_;
@@ -139,6 +138,7 @@ class Session {
 
   int64_t records_built_ = 0;  // state_mu_
   int64_t tick_ = 0;           // state_mu_: the step of the newest planned frame
+  double period_s_ = 0.1;      // state_mu_: 1 / rate_hz
 
   std::mutex save_mu_;  // save_closed_, saved_seq_: serialises saves, so an older record never lands last
   bool save_closed_ = false;  // Stop has run: the record may be deleted, write nothing more

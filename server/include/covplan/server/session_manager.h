@@ -63,6 +63,7 @@ class SessionManager {
   mutable std::mutex mu_;
   std::map<std::string, std::shared_ptr<Session>> sessions_;
   int starting_ = 0;  // Creates past the cap check, not yet in sessions_
+  std::map<std::string, std::string> by_request_;  // request_id -> session id ("" while starting)
   std::mt19937_64 ids_;
   std::atomic<int> streams_{0};
   std::atomic<bool> restoring_{false};
