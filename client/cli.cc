@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "covplan/mesh/mesh_io.h"
+#include "covplan/server/convert.h"
 #include "plan_command.h"
 #include "progress.h"
 #include "region_input.h"
@@ -33,47 +34,6 @@ int Fail(std::ostream& err, const absl::Status& status) {
 }
 
 namespace {
-
-nlohmann::json DistortionJson(const DistortionStats& d) {
-  return {{"mean", d.mean}, {"p95", d.p95}, {"max", d.max}, {"flipped", d.flipped}};
-}
-
-nlohmann::json NarrowPartsJson(const AnnulusMap& map) {
-  nlohmann::json parts = nlohmann::json::array();
-  for (const NarrowPart& p : map.narrow_parts()) {
-    parts.push_back({{"location", {p.location.x(), p.location.y()}},
-                     {"ring", p.ring == kOuter ? "fence" : "obstacle"},
-                     {"width", p.width},
-                     {"depth", p.depth},
-                     {"triangles", p.triangles}});
-  }
-  return parts;
-}
-
-nlohmann::json MapSummaryJson(const std::string& input, const AnnulusMap& map) {
-  const MapStats& s = map.stats();
-  nlohmann::json stages = nlohmann::json::object();
-  for (const auto& [name, seconds] : s.stages) stages[name] = seconds;
-  return {
-      {"input", input},
-      {"modulus", s.modulus.value},
-      {"modulus_lower", s.modulus.lower},
-      {"modulus_upper", s.modulus.upper},
-      {"inner_radius", map.inner_radius()},
-      {"vertices", s.vertices},
-      {"triangles", s.triangles},
-      {"split_triangles", s.split_triangles},
-      {"cut_edges", s.cut_length},
-      {"flipped_triangles", s.distortion.flipped},
-      {"beltrami_mean", s.distortion.mean},
-      {"beltrami_p95", s.distortion.p95},
-      {"beltrami_max", s.distortion.max},
-      {"before_correction", DistortionJson(s.before_correction)},
-      {"narrow_parts", NarrowPartsJson(map)},
-      {"seconds", s.seconds},
-      {"stages", stages},
-  };
-}
 
 void PrintMapSummary(std::ostream& out, const std::string& input, const AnnulusMap& map) {
   const MapStats& s = map.stats();
@@ -141,7 +101,7 @@ int RunMap(const MapArgs& args, std::ostream& out, std::ostream& err) {
     if (absl::Status s = map->Save(args.save_map); !s.ok()) return Fail(err, s);
   }
   if (args.json) {
-    out << MapSummaryJson(args.region, *map).dump(2) << "\n";
+    out << MessageToJson(MapSummaryToProto("", args.vertices, *map)) << "\n";  // as the server's
   } else {
     PrintMapSummary(out, args.region, *map);
   }

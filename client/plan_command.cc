@@ -7,24 +7,13 @@
 #include "absl/strings/str_cat.h"
 #include "covplan/geometry/free_space.h"
 #include "covplan/mesh/mesh_io.h"
+#include "covplan/server/convert.h"
 #include "cli.h"
 #include "progress.h"
 #include "region_input.h"
 
 namespace covplan {
 namespace {
-
-nlohmann::json Points(const Eigen::MatrixX2d& m) {
-  nlohmann::json out = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < m.rows(); ++i) out.push_back({m(i, 0), m(i, 1)});
-  return out;
-}
-
-nlohmann::json Vector(const Eigen::VectorXd& v) {
-  nlohmann::json out = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(v[i]);
-  return out;
-}
 
 // The same status with "prefix" before its message (the file the problem is in).
 absl::Status Prefixed(const absl::Status& status, const std::string& prefix) {
@@ -103,42 +92,6 @@ absl::StatusOr<Eigen::MatrixX2d> ParseStartJson(const std::string& text) {
   return out;
 }
 
-nlohmann::json PlanJson(const CoveragePlan& plan) {
-  nlohmann::json bars = nlohmann::json::array();
-  for (const PlanBar& b : plan.bars) bars.push_back({{"angle", b.angle}, {"agent", b.agent}, {"polyline", Points(b.polyline)}});
-  nlohmann::json paths = nlohmann::json::array();
-  for (const Eigen::MatrixX2d& p : plan.paths) paths.push_back(Points(p));
-  nlohmann::json search = nlohmann::json::array();
-  for (const SearchRecord& r : plan.search) {
-    search.push_back({{"k", r.k}, {"angle", r.angle}, {"cost_world", r.cost_world},
-                      {"cost_mapped", r.cost_mapped}, {"imbalance", r.imbalance}});
-  }
-  return {
-      {"strategy", StrategyName(plan.strategy)},
-      {"search_mode", SearchModeName(plan.search_mode)},
-      {"agents", plan.agents},
-      {"total_mass", plan.total_mass},
-      {"mass_error", plan.mass_error},
-      {"workloads", Vector(plan.workloads)},
-      {"imbalance", plan.imbalance},
-      {"balanced", plan.balanced},
-      {"cost_world", plan.cost_world},
-      {"cost_mapped", plan.cost_mapped ? nlohmann::json(*plan.cost_mapped) : nlohmann::json(nullptr)},
-      {"bars", bars},
-      {"centroids", Points(plan.centroids)},
-      {"positions", Points(plan.positions)},
-      {"paths", paths},
-      {"path_lengths", Vector(plan.path_lengths)},
-      {"collisions", plan.collisions},
-      {"converged_at", plan.converged_at ? nlohmann::json(*plan.converged_at) : nlohmann::json(nullptr)},
-      {"k_best", plan.k_best ? nlohmann::json(*plan.k_best) : nlohmann::json(nullptr)},
-      {"search", search},
-      {"dt", plan.dt},
-      {"steps", plan.steps},
-      {"search_seconds", plan.search_seconds},
-      {"seconds", plan.seconds},
-  };
-}
 
 int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   PlanOptions options = args.options;
@@ -195,7 +148,7 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   bar.Finish();
   if (!plan.ok()) return Fail(err, AsFlagError(plan.status(), args));
   if (args.json) {
-    out << PlanJson(*plan).dump() << "\n";
+    out << MessageToJson(PlanToProto(*plan)) << "\n";  // the server's JSON, field for field
   } else {
     PrintPlanSummary(out, args, *plan);
   }

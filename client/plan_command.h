@@ -34,7 +34,6 @@ void WarnIfMissed(std::ostream& err, const CoveragePlan& plan);
 // Reads `--start`: a JSON array of [x, y] world positions. Errors name "start[i]".
 absl::StatusOr<Eigen::MatrixX2d> ParseStartJson(const std::string& text);
 
-nlohmann::json PlanJson(const CoveragePlan& plan);
 // The summary `covplan plan` prints without --json.
 void PrintPlanSummary(std::ostream& out, const PlanArgs& args, const CoveragePlan& plan);
 

@@ -28,13 +28,7 @@ absl::Status FromGrpc(const grpc::Status& s) {
   return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
 }
 
-std::string Json(const google::protobuf::Message& m) {
-  std::string out;
-  google::protobuf::util::JsonPrintOptions options;
-  options.always_print_primitive_fields = true;
-  (void)google::protobuf::util::MessageToJsonString(m, &out, options);
-  return out;
-}
+std::string Json(const google::protobuf::Message& m) { return MessageToJson(m); }
 
 absl::StatusOr<std::string> ReadInput(const std::string& path) {
   if (path == "-") return std::string(std::istreambuf_iterator<char>(std::cin), std::istreambuf_iterator<char>());
@@ -381,7 +375,7 @@ int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostre
   if (absl::Status s = remote.Check(reader->Finish()); !s.ok()) return Fail(err, s);
   const CoveragePlan local = PlanFromProto(plan);
   if (context.json) {
-    out << PlanJson(local).dump() << "\n";
+    out << Json(plan) << "\n";
   } else {
     PrintPlanSummary(out, args, local);
   }

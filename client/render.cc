@@ -12,9 +12,11 @@
 
 #include <cairo.h>
 #include <librsvg/rsvg.h>
+#include <google/protobuf/util/json_util.h>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "covplan/server/convert.h"
 #include "cli.h"
 #include "covplan/conformal/beltrami.h"
 #include "covplan/coverage/planner.h"
@@ -408,32 +410,14 @@ std::string CompareFigure(const Region& region, const std::vector<CoveragePlan>&
 absl::StatusOr<CoveragePlan> PlanFromJson(const std::string& file) {
   absl::StatusOr<std::string> text = ReadFile(file);
   if (!text.ok()) return text.status();
-  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-  if (!j.is_object() || !j.contains("bars") || !j.contains("paths")) {
+  // The API's JSON (what covplan plan --json prints, locally or from a server, and REST returns).
+  v1::Plan plan;
+  google::protobuf::util::JsonParseOptions options;
+  options.ignore_unknown_fields = true;
+  if (!google::protobuf::util::JsonStringToMessage(*text, &plan, options).ok() || plan.bars_size() == 0) {
     return absl::InvalidArgumentError(absl::StrCat(file, ": not the output of covplan plan --json"));
   }
-  auto points = [](const nlohmann::json& a) {
-    Eigen::MatrixX2d m(a.size(), 2);
-    for (size_t i = 0; i < a.size(); ++i) m.row(i) << a[i][0].get<double>(), a[i][1].get<double>();
-    return m;
-  };
-  try {
-    CoveragePlan plan;
-    plan.strategy = ParseStrategy(j["strategy"].get<std::string>()).value_or(Strategy::kSectorial);
-    plan.agents = j["agents"];
-    plan.imbalance = j["imbalance"];
-    plan.cost_world = j["cost_world"];
-    for (const auto& b : j["bars"]) plan.bars.push_back({b["angle"], b["agent"], points(b["polyline"])});
-    plan.centroids = points(j["centroids"]);
-    plan.positions = points(j["positions"]);
-    for (const auto& p : j["paths"]) plan.paths.push_back(points(p));
-    plan.path_lengths.resize(j["path_lengths"].size());
-    for (size_t i = 0; i < j["path_lengths"].size(); ++i) plan.path_lengths[i] = j["path_lengths"][i];
-    plan.collisions = j["collisions"];
-    return plan;
-  } catch (const nlohmann::json::exception& e) {
-    return absl::InvalidArgumentError(absl::StrCat(file, ": ", e.what()));
-  }
+  return PlanFromProto(plan);
 }
 
 bool EndsWith(const std::string& s, const char* tail) {

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cstdio>
 
+#include <google/protobuf/util/json_util.h>
 #include <openssl/sha.h>
 
 #include "absl/strings/str_cat.h"
@@ -17,6 +18,14 @@ std::string Sha256Hex16(const std::string& text) {
   char hex[17];
   for (int i = 0; i < 8; ++i) std::snprintf(hex + 2 * i, 3, "%02x", digest[i]);
   return std::string(hex, 16);
+}
+
+std::string MessageToJson(const google::protobuf::Message& message) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions options;
+  options.always_print_primitive_fields = true;
+  (void)google::protobuf::util::MessageToJsonString(message, &out, options);
+  return out;
 }
 
 absl::Status CheckPageToken(const std::string& token, const std::string& prefix) {

@@ -22,13 +22,7 @@ namespace {
 using SteadyClock = std::chrono::steady_clock;
 namespace pbu = google::protobuf::util;
 
-std::string ToJson(const google::protobuf::Message& message) {
-  std::string out;
-  pbu::JsonPrintOptions options;
-  options.always_print_primitive_fields = true;
-  (void)pbu::MessageToJsonString(message, &out, options);
-  return out;
-}
+std::string ToJson(const google::protobuf::Message& message) { return MessageToJson(message); }
 
 absl::Status ParseJson(const std::string& body, google::protobuf::Message* message) {
   if (body.empty()) return absl::OkStatus();

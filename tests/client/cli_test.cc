@@ -38,16 +38,18 @@ TEST(CliMap, PrintsTheJsonContract) {
   const CliRun run = Cli({"map", Yard(), "--vertices", "3000", "--json"});
   ASSERT_EQ(run.code, kExitOk) << run.err;
   const nlohmann::json j = nlohmann::json::parse(run.out);
-  for (const char* key : {"modulus", "modulus_lower", "modulus_upper", "vertices", "triangles",
-                          "flipped_triangles", "beltrami_mean", "beltrami_p95", "beltrami_max",
+  for (const char* key : {"modulus", "modulusLower", "modulusUpper", "vertices", "triangles",
+                          "flippedTriangles", "beltramiMean", "beltramiP95", "beltramiMax",
                           "seconds", "stages"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
-  EXPECT_LE(j["modulus_lower"].get<double>(), j["modulus"].get<double>());
-  EXPECT_LE(j["modulus"].get<double>(), j["modulus_upper"].get<double>());
-  EXPECT_EQ(j["flipped_triangles"], 0);
+  EXPECT_LE(j["modulusLower"].get<double>(), j["modulus"].get<double>());
+  EXPECT_LE(j["modulus"].get<double>(), j["modulusUpper"].get<double>());
+  EXPECT_EQ(j["flippedTriangles"], 0);
   EXPECT_GT(j["vertices"].get<int>(), 2000);
-  EXPECT_TRUE(j["stages"].contains("mesh"));
+  bool has_mesh_stage = false;  // stages: a list of {name, seconds}, as the server's
+  for (const auto& stage : j["stages"]) has_mesh_stage = has_mesh_stage || stage["name"] == "mesh";
+  EXPECT_TRUE(has_mesh_stage);
   EXPECT_GT(j["seconds"].get<double>(), 0);
 }
 
@@ -102,7 +104,7 @@ TEST(CliMap, ExportedMeshAndMapRoundTripThroughOffImport) {
   absl::StatusOr<TriMesh> image = ReadMeshFile(map_path);
   ASSERT_TRUE(image.ok()) << image.status();
   EXPECT_EQ(image->F, mesh->F);
-  const double r0 = first["inner_radius"].get<double>();
+  const double r0 = first["innerRadius"].get<double>();
   for (Eigen::Index v = 0; v < image->V.rows(); ++v) {
     EXPECT_GE(image->V.row(v).norm(), r0 * (1 - 1e-12));
     EXPECT_LE(image->V.row(v).norm(), 1 + 1e-12);
@@ -129,10 +131,10 @@ TEST(CliPlan, PrintsTheJsonContract) {
                           "--k-star", "6", "--json"});
   ASSERT_EQ(run.code, kExitOk) << run.err;
   const nlohmann::json j = nlohmann::json::parse(run.out);
-  for (const char* key : {"strategy", "search_mode", "balanced", "mass_error", "agents", "workloads", "imbalance",
-                          "cost_world", "cost_mapped", "bars",
-                          "centroids", "positions", "paths", "path_lengths", "collisions", "converged_at",
-                          "k_best", "seconds", "search", "dt", "total_mass"}) {
+  for (const char* key : {"strategy", "searchMode", "balanced", "massError", "agents", "workloads", "imbalance",
+                          "costWorld", "costMapped", "bars",
+                          "centroids", "positions", "paths", "pathLengths", "collisions", "convergedAt",
+                          "kBest", "seconds", "search", "dt", "totalMass"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["strategy"], "sectorial");
@@ -147,14 +149,14 @@ TEST(CliPlan, PrintsTheJsonContract) {
   EXPECT_EQ(j["collisions"], 0);
   EXPECT_LT(j["imbalance"].get<double>(), 1e-12);
   EXPECT_EQ(j["balanced"], true);
-  EXPECT_EQ(j["search_mode"], "computed");
-  EXPECT_TRUE(j["converged_at"].is_number());
-  EXPECT_GE(j["k_best"].get<int>(), 1);
-  EXPECT_LE(j["k_best"].get<int>(), static_cast<int>(j["search"].size()));
-  EXPECT_EQ(j["search"][j["k_best"].get<int>() - 1]["cost_world"], j["cost_world"]);
+  EXPECT_EQ(j["searchMode"], "computed");
+  EXPECT_TRUE(j["convergedAt"].is_number());
+  EXPECT_GE(j["kBest"].get<int>(), 1);
+  EXPECT_LE(j["kBest"].get<int>(), static_cast<int>(j["search"].size()));
+  EXPECT_EQ(j["search"][j["kBest"].get<int>() - 1]["costWorld"], j["costWorld"]);
   double sum = 0;
   for (const auto& w : j["workloads"]) sum += w.get<double>();
-  EXPECT_NEAR(sum, j["total_mass"].get<double>(), 1e-9 * sum);
+  EXPECT_NEAR(sum, j["totalMass"].get<double>(), 1e-9 * sum);
 }
 
 TEST(CliPlan, EveryStrategyAndAStartFile) {
@@ -165,8 +167,8 @@ TEST(CliPlan, EveryStrategyAndAStartFile) {
     ASSERT_EQ(run.code, kExitOk) << strategy << ": " << run.err;
     const nlohmann::json j = nlohmann::json::parse(run.out);
     EXPECT_EQ(j["strategy"], strategy);
-    EXPECT_EQ(j["paths"][1][0][0].get<double>(), 110);
-    EXPECT_EQ(j["paths"][1][0][1].get<double>(), 10);
+    EXPECT_EQ(j["paths"][1]["points"][0]["x"].get<double>(), 110);  // the API JSON: paths are Polylines
+    EXPECT_EQ(j["paths"][1]["points"][0]["y"].get<double>(), 10);
   }
 }
 

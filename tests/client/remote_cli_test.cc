@@ -106,9 +106,10 @@ TEST_F(RemoteCliTest, PlanMatchesTheLocalPlan) {
   const json a = json::parse(remote.out), b = json::parse(out.str());
   // The same JSON contract, field for field; the same numbers where the mesh is the same.
   for (const auto& [key, value] : b.items()) EXPECT_TRUE(a.contains(key)) << key;
+  for (const auto& [key, value] : a.items()) EXPECT_TRUE(b.contains(key)) << key;
   EXPECT_EQ(a["strategy"], b["strategy"]);
   EXPECT_EQ(a["workloads"].size(), 3u);
-  EXPECT_NEAR(a["total_mass"].get<double>(), b["total_mass"].get<double>(), 1e-6 * b["total_mass"].get<double>());
+  EXPECT_NEAR(a["totalMass"].get<double>(), b["totalMass"].get<double>(), 1e-6 * b["totalMass"].get<double>());
   EXPECT_LT(a["imbalance"].get<double>(), 0.01);
 }
 

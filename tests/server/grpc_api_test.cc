@@ -530,9 +530,13 @@ TEST_F(GrpcApiTest, RequestsBeyondTheInFlightLimitAreRefused) {
     big.set_region_id(id);
     big.set_target_vertices(400000);
     v1::MapSummary summary;
-    client_->regions->GetMap(Deadline(1.5).get(), big, &summary).IgnoreError();
+    client_->regions->GetMap(Deadline(4).get(), big, &summary).IgnoreError();
   });
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // The build holds the slot once it has asked the cache (a loaded machine may take a while).
+  for (int k = 0; k < 300 && server_->cache().stats().misses == 0; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_GT(server_->cache().stats().misses, 0);
   // ... so the next request is refused at once instead of queueing.
   v1::GetRegionRequest get;
   get.set_id(id);

@@ -40,6 +40,10 @@ CoveragePlan PlanFromProto(const v1::Plan& plan);
 
 v1::MapSummary MapSummaryToProto(const std::string& region_id, int target_vertices, const AnnulusMap& map);
 
+// The one JSON printer of the API's messages (REST bodies, SSE events, every CLI --json): the
+// protobuf JSON mapping, lowerCamelCase names, fields at their defaults printed too.
+std::string MessageToJson(const google::protobuf::Message& message);
+
 v1::Point ToPoint(const Eigen::Vector2d& p);
 Eigen::MatrixX2d FromPoints(const google::protobuf::RepeatedPtrField<v1::Point>& points);
 void SetTimestamp(int64_t unix_ms, google::protobuf::Timestamp* out);
