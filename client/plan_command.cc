@@ -105,7 +105,7 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.density.empty()) {
     absl::StatusOr<std::string> text = ReadFile(args.density);
     if (!text.ok()) return Fail(err, text.status());
-    absl::StatusOr<DensityModel> parsed = ParseDensityJson(*text);
+    absl::StatusOr<DensityModel> parsed = ReadDensityJson(*text);
     if (!parsed.ok()) return Fail(err, Prefixed(parsed.status(), args.density + ": "));
     model = *parsed;
   }

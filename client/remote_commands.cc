@@ -103,7 +103,7 @@ absl::Status Upload(const Remote& remote, const std::string& file, bool build_ma
 absl::StatusOr<v1::DensitySpec> ReadDensity(const std::string& file) {
   absl::StatusOr<std::string> text = ReadInput(file);
   if (!text.ok()) return text.status();
-  absl::StatusOr<DensityModel> model = ParseDensityJson(*text);
+  absl::StatusOr<DensityModel> model = ReadDensityJson(*text);
   if (!model.ok()) return absl::InvalidArgumentError(absl::StrCat(file, ": ", model.status().message()));
   return DensityToProto(*model);
 }

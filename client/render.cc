@@ -223,7 +223,7 @@ absl::StatusOr<Density> LoadDensity(const std::string& file) {
   if (file.empty()) return Density::Create(UniformDensity{});
   absl::StatusOr<std::string> text = ReadFile(file);
   if (!text.ok()) return text.status();
-  absl::StatusOr<DensityModel> model = ParseDensityJson(*text);
+  absl::StatusOr<DensityModel> model = ReadDensityJson(*text);
   if (!model.ok()) return absl::InvalidArgumentError(absl::StrCat(file, ": ", model.status().message()));
   return Density::Create(*model);
 }

@@ -246,7 +246,7 @@ absl::StatusOr<v1::Density> Backend::CreateDensity(const RequestContext& ctx, co
 }
 
 absl::StatusOr<v1::Density> Backend::CreateDensityFromFile(const RequestContext& ctx, const std::string& text) {
-  absl::StatusOr<DensityModel> model = ParseDensityJson(text);
+  absl::StatusOr<DensityModel> model = ReadDensityJson(text);
   if (!model.ok()) return model.status();
   v1::CreateDensityRequest request;
   *request.mutable_density() = DensityToProto(*model);

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include <google/protobuf/util/json_util.h>
+#include <nlohmann/json.hpp>
 #include <openssl/sha.h>
 
 #include "absl/strings/str_cat.h"
@@ -26,6 +27,26 @@ std::string MessageToJson(const google::protobuf::Message& message) {
   options.always_print_primitive_fields = true;
   (void)google::protobuf::util::MessageToJsonString(message, &out, options);
   return out;
+}
+
+absl::StatusOr<DensityModel> ReadDensityJson(const std::string& text) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (!j.is_object() || j.contains("type")) return ParseDensityJson(text);  // the file format (and its errors)
+  google::protobuf::util::JsonParseOptions options;
+  if (j.contains("density")) {
+    v1::CreateDensityRequest request;
+    auto status = google::protobuf::util::JsonStringToMessage(text, &request, options);
+    if (!status.ok()) return absl::InvalidArgumentError(absl::StrCat("density: ", std::string(status.message())));
+    return DensityFromProto(request.density());
+  }
+  v1::DensitySpec spec;
+  auto status = google::protobuf::util::JsonStringToMessage(text, &spec, options);
+  if (!status.ok()) return absl::InvalidArgumentError(absl::StrCat("density: ", std::string(status.message())));
+  if (spec.model_case() == v1::DensitySpec::MODEL_NOT_SET) {
+    return absl::InvalidArgumentError(
+        "density: give uniform, gaussianMixture or raster (or a file with \"type\")");
+  }
+  return DensityFromProto(spec);
 }
 
 absl::Status CheckPageToken(const std::string& token, const std::string& prefix) {

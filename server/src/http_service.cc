@@ -249,9 +249,9 @@ void HttpService::Impl::Routes() {
     return Reply(backend.MapPoints(rc, request));
   }));
   server.Post("/v1/densities", Json("CreateDensity", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    // The body is a CreateDensityRequest, or a density file as `covplan plan --density` reads it.
+    // The body is a CreateDensityRequest, a DensitySpec, or a density file ("type": ...).
     nlohmann::json j = nlohmann::json::parse(req.body, nullptr, false);
-    if (j.is_object() && j.contains("type")) return Reply(backend.CreateDensityFromFile(rc, req.body));
+    if (!j.is_object() || !j.contains("density")) return Reply(backend.CreateDensityFromFile(rc, req.body));
     v1::CreateDensityRequest request;
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
     return Reply(backend.CreateDensity(rc, request));

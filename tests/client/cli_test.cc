@@ -159,6 +159,26 @@ TEST(CliPlan, PrintsTheJsonContract) {
   EXPECT_NEAR(sum, j["totalMass"].get<double>(), 1e-9 * sum);
 }
 
+TEST(CliPlan, ADensityFileInTheApisJsonIsTheSameDensity) {
+  const std::string file_format = WriteTemp("mixture_file.json", R"({"type": "gaussian_mixture", "floor": 0.1,
+      "components": [{"weight": 3000, "mean": [20, 55], "covariance": [[90, 20], [20, 60]]}]})");
+  const std::string api_format = WriteTemp("mixture_api.json", R"({"gaussianMixture": {"floor": 0.1,
+      "components": [{"weight": 3000, "mean": {"x": 20, "y": 55}, "covariance": [90, 20, 20, 60]}]}})");
+  std::vector<nlohmann::json> plans;
+  for (const std::string& density : {file_format, api_format}) {
+    const CliRun run = Cli({"plan", Yard(), "--agents", "3", "--density", density, "--vertices", "1500",
+                            "--k-star", "3", "--json"});
+    ASSERT_EQ(run.code, kExitOk) << run.err;
+    plans.push_back(nlohmann::json::parse(run.out));
+  }
+  EXPECT_EQ(plans[0]["totalMass"], plans[1]["totalMass"]);
+  EXPECT_EQ(plans[0]["workloads"], plans[1]["workloads"]);
+  const std::string bad = WriteTemp("bad_api.json", R"({"gaussianMixture": {"components": [{"weight": "x"}]}})");
+  const CliRun run = Cli({"plan", Yard(), "--agents", "2", "--density", bad, "--vertices", "1500"});
+  EXPECT_EQ(run.code, kExitUsage);
+  EXPECT_NE(run.err.find("density"), std::string::npos) << run.err;
+}
+
 TEST(CliPlan, EveryStrategyAndAStartFile) {
   const std::string start = WriteTemp("start.json", "[[10, 10], [110, 10], [110, 60], [10, 60]]");
   for (const char* strategy : {"sectorial", "sectorial-cbf", "voronoi-mapped", "voronoi"}) {

@@ -69,7 +69,13 @@ TEST_F(HttpTest, RegionMapDensityPlanAndSessionOverRest) {
   // A density file as `covplan plan --density` reads it.
   const json density = Post("/v1/densities", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study_density.json"));
   const std::string density_id = density["id"];
-  EXPECT_EQ(Get("/v1/densities/" + density_id)["density"]["gaussianMixture"]["components"].size(), 3u);
+  const json stored = Get("/v1/densities/" + density_id);
+  EXPECT_EQ(stored["density"]["gaussianMixture"]["components"].size(), 3u);
+  // The API's own JSON of the same density, posted as it is (a top-level DensitySpec) or wrapped:
+  // the same density, the same id.
+  const std::string spec = stored["density"].dump();
+  EXPECT_EQ(Post("/v1/densities", spec)["id"], density_id);
+  EXPECT_EQ(Post("/v1/densities", R"({"density": )" + spec + "}")["id"], density_id);
 
   const json plan = Post("/v1/plans", json({{"regionId", id}, {"agents", 3}, {"densityId", density_id},
                                             {"parameters", {{"kStar", 2}, {"tEps", 4}}}}).dump());

@@ -28,6 +28,11 @@ std::string Sha256Hex16(const std::string& text);
 absl::Status CheckPageToken(const std::string& token, const std::string& prefix);
 
 absl::StatusOr<DensityModel> DensityFromProto(const v1::DensitySpec& spec);
+// A density from JSON text in any of its spellings: the API's DensitySpec (`{"gaussianMixture":
+// {...}}`, protobuf JSON mapping), a CreateDensityRequest (`{"density": {...}}`), or the file
+// format with "type" (`{"type": "gaussian_mixture", ...}`). Files, uploads and the CLI all read
+// densities through this.
+absl::StatusOr<DensityModel> ReadDensityJson(const std::string& text);
 v1::DensitySpec DensityToProto(const DensityModel& model);
 // "dns_" and 16 hex digits of the SHA-256 of DensityToJson(model).
 std::string DensityId(const DensityModel& model);
