@@ -9,3 +9,7 @@ target_link_libraries(covplan_cli
 add_executable(covplan main.cc)
 target_link_libraries(covplan PRIVATE covplan_cli)
 install(TARGETS covplan RUNTIME DESTINATION bin)
+
+# Client examples written from the proto alone (tested in tests/client/examples_test.cc).
+add_executable(covplan_watch_example examples/cpp/watch_session.cc)
+target_link_libraries(covplan_watch_example PRIVATE covplan::proto gRPC::grpc++)

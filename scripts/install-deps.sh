@@ -11,6 +11,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libsqlite3-dev libcpp-httplib-dev libssl-dev librsvg2-dev
   libproj-dev proj-data
+  python3-grpcio python3-protobuf
 )
 
 missing=()
