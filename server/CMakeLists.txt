@@ -30,7 +30,7 @@ target_link_libraries(covplan_service
   PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11 absl::strings)
 
 # The transports and the assembled server.
-add_library(covplan_server_lib src/grpc_services.cc src/http_service.cc src/server.cc)
+add_library(covplan_server_lib src/grpc_services.cc src/http_service.cc src/server.cc src/reflection_v1.cc)
 add_library(covplan::server ALIAS covplan_server_lib)
 target_include_directories(covplan_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(covplan_server_lib

@@ -31,9 +31,8 @@ RequestContext ContextOf(grpc::CallbackServerContext* ctx) {
   RequestContext rc;
   const auto& metadata = ctx->client_metadata();
   auto it = metadata.find("x-request-id");
-  rc.request_id = it != metadata.end() && !it->second.empty() && it->second.size() <= 64
-                      ? std::string(it->second.data(), it->second.size())
-                      : NewRequestId();
+  rc.client_request_id = it != metadata.end() && !it->second.empty() && it->second.size() <= 64;
+  rc.request_id = rc.client_request_id ? std::string(it->second.data(), it->second.size()) : NewRequestId();
   rc.deadline = ctx->deadline();
   rc.cancelled = [ctx] { return ctx->IsCancelled(); };
   ctx->AddInitialMetadata("x-request-id", rc.request_id);
@@ -631,9 +630,7 @@ class SessionsService final : public v1::Sessions::CallbackService {
       if (req->session_id().empty()) return absl::InvalidArgumentError("session_id: missing");
       absl::StatusOr<std::shared_ptr<Session>> s = env_.sessions.Find(req->session_id());
       if (!s.ok()) return s.status();
-      v1::ReportResponse out;
-      for (v1::ReportResult& r : (*s)->Report(*req, 1)) *out.add_results() = std::move(r);
-      return out;
+      return (*s)->ReportOnce(*req);
     });
   }
 

@@ -137,8 +137,9 @@ struct HttpService::Impl {
     return [this, method, handler = std::move(handler), limited](const httplib::Request& req, httplib::Response& res) {
       const auto start = SteadyClock::now();
       RequestContext rc;
-      rc.request_id = req.has_header("X-Request-Id") ? req.get_header_value("X-Request-Id") : NewRequestId();
-      if (rc.request_id.size() > 64) rc.request_id = NewRequestId();
+      rc.client_request_id = req.has_header("X-Request-Id") && !req.get_header_value("X-Request-Id").empty() &&
+                             req.get_header_value("X-Request-Id").size() <= 64;
+      rc.request_id = rc.client_request_id ? req.get_header_value("X-Request-Id") : NewRequestId();
       res.set_header("X-Request-Id", rc.request_id);
       absl::StatusOr<std::string> body;
       if (limited && inflight.fetch_add(1) >= config.max_inflight) {
@@ -301,9 +302,7 @@ void HttpService::Impl::Routes() {
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
     absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(req.matches[1]);
     if (!s.ok()) return s.status();
-    v1::ReportResponse out;
-    for (v1::ReportResult& r : (*s)->Report(request, 1)) *out.add_results() = std::move(r);
-    return ToJson(out);
+    return ToJson((*s)->ReportOnce(request));
   }));
   server.Get(R"(/v1/sessions/([^/]+)/events)", [this](const Req& req, httplib::Response& res) { Events(req, res); });
   // Liveness: the process serves. Readiness (/readyz): the startup work behind the open ports is

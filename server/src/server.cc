@@ -18,6 +18,7 @@
 #include "covplan/server/grpc_services.h"
 #include "covplan/server/http_service.h"
 #include "covplan/server/map_cache.h"
+#include "covplan/server/reflection_v1.h"
 #include "covplan/server/session_manager.h"
 #include "covplan/server/store.h"
 #include "covplan/server/thread_pool.h"
@@ -34,6 +35,7 @@ struct CovplanServer::Impl {
   std::unique_ptr<SessionManager> sessions;
   std::unique_ptr<ThreadPool> pool;
   std::unique_ptr<GrpcServices> grpc_services;
+  std::unique_ptr<ReflectionV1Service> reflection_v1;
   std::unique_ptr<grpc::Server> grpc_server;
   std::unique_ptr<HttpService> http;
   int grpc_port = 0;
@@ -127,6 +129,10 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   SetTransportOptions(builder, c);
   impl->grpc_services = std::make_unique<GrpcServices>(*impl->backend, *impl->sessions, *impl->pool, impl->metrics);
   impl->grpc_services->Register(builder);
+  impl->reflection_v1 = std::make_unique<ReflectionV1Service>(std::vector<std::string>{
+      "covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions",
+      "grpc.health.v1.Health", "grpc.reflection.v1alpha.ServerReflection", "grpc.reflection.v1.ServerReflection"});
+  builder.RegisterService(impl->reflection_v1.get());
   impl->grpc_server = builder.BuildAndStart();
   if (!impl->grpc_server || impl->grpc_port == 0) {
     return absl::UnavailableError(absl::StrCat("--grpc-port: cannot listen on ", c.host, ":", c.grpc_port));

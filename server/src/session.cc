@@ -10,6 +10,7 @@
 #include "covplan/coverage/fleet_start.h"
 #include "covplan/coverage/length_metric.h"
 #include "covplan/server/convert.h"
+#include "covplan/server/input_coordinates.h"
 #include "covplan/server/session_spec.h"
 #include "spdlog/spdlog.h"
 
@@ -291,6 +292,22 @@ double Session::OwnSpeed(const std::string& agent_id) const {
     if (a.id() == agent_id) return a.max_speed();
   }
   return 0;
+}
+
+v1::ReportResponse Session::ReportOnce(v1::DriveRequest request) {
+  if (request.input_coordinates()) ReportsFromInput(*site_frame_, &request);
+  v1::ReportResponse out;
+  for (v1::ReportResult& r : Report(request, 1)) *out.add_results() = std::move(r);
+  if (request.input_coordinates()) {
+    for (v1::ReportResult& r : *out.mutable_results()) {
+      if (!r.has_position()) continue;
+      Eigen::MatrixX2d p(1, 2);
+      p << r.position().x(), r.position().y();
+      absl::StatusOr<Eigen::MatrixX2d> input = site_frame_->ToInput(p);
+      if (input.ok()) *r.mutable_position() = ToPoint(input->row(0).transpose());
+    }
+  }
+  return out;
 }
 
 Session::Agent* Session::Find(const std::string& agent_id) {

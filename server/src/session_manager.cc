@@ -24,7 +24,10 @@ std::string SessionManager::NewId() {
 
 absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, const v1::CreateSessionRequest& request) {
   std::string id;
-  const std::string& key = request.request_id();
+  // The idempotency key: the request's request_id, or else the x-request-id the client chose.
+  v1::CreateSessionRequest keyed = request;
+  if (keyed.request_id().empty() && ctx.client_request_id) keyed.set_request_id(ctx.request_id);
+  const std::string& key = keyed.request_id();
   if (key.size() > 128) return absl::InvalidArgumentError("request_id: longer than 128 characters");
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -53,7 +56,7 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
   const auto now = std::chrono::system_clock::now().time_since_epoch();
   const int64_t created = std::chrono::duration_cast<std::chrono::milliseconds>(now).count();
   absl::StatusOr<std::shared_ptr<Session>> session =
-      Session::Start({&backend_, &store_, &metrics_}, ctx, id, request, created, 1);
+      Session::Start({&backend_, &store_, &metrics_}, ctx, id, keyed, created, 1);
   std::lock_guard<std::mutex> lock(mu_);
   --starting_;
   if (!key.empty()) by_request_.erase(key);

@@ -1,7 +1,8 @@
-// A simulated fleet on a live session over gRPC: six robots that follow their setpoints a little
-// slower than allowed and report with GNSS-like noise, one with its own speed limit, one that
-// falls silent (its setpoint holds, then it is lost) and comes back, and a density change. Every
-// frame's setpoints are checked against the speed limits.
+// A simulated fleet on a live session over gRPC, on a site surveyed in longitude/latitude: six
+// round robots that follow their setpoints a little slower than allowed and report with GNSS-like
+// noise, one with its own speed limit, one that falls silent (its setpoint holds, then it is
+// lost) and comes back, bad reports, a density change, and a server restart the session resumes
+// from. Every frame's setpoints are checked against the speed limits and the walls' clearance.
 #include <cmath>
 #include <map>
 #include <random>
@@ -12,6 +13,7 @@
 
 #include "covplan/geometry/geojson.h"
 #include "covplan/geometry/region.h"
+#include "server/lonlat_site.h"
 #include "server/test_server.h"
 
 namespace covplan::testing {
@@ -29,10 +31,18 @@ Region YardRegion() {
 }
 
 TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
-  StartServer("fleet");
+  ServerConfig config = TestConfig(FreshDataDir("fleet"));
+  config.session_save_seconds = 0.2;
+  StartServer(config);
   const double rate = 20, period = 1 / rate;
+  const Site site{11.5820, 48.1351};  // Munich
+  v1::CreateRegionRequest upload;
+  upload.set_geojson(LonLatGeoJson(site));
+  v1::Region surveyed;
+  ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), upload, &surveyed).ok());
+  ASSERT_EQ(surveyed.frame().crs(), "EPSG:4326");
   v1::CreateSessionRequest request;
-  request.set_region_id(UploadYard());
+  request.set_region_id(surveyed.id());
   for (const char* id : {"a", "b", "c", "d", "e", "f"}) request.add_agents()->set_id(id);
   request.mutable_agents(5)->set_max_speed(0.5);
   request.set_rate_hz(rate);
@@ -41,7 +51,8 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
   request.set_lost_after_s(1.0);
   request.set_robot_radius(0.3);
   request.mutable_agents(2)->set_robot_radius(0.4);  // the session keeps the largest robot's clearance
-  const Region yard = YardRegion();
+  // The walls in the local frame, as the server placed them (clearance is measured against these).
+  const Region yard = ParseGeoJsonRegion(surveyed.geojson()).value();
   double closest = 1e9;
   v1::Session session;
   ASSERT_TRUE(client_->sessions->CreateSession(Deadline().get(), request, &session).ok());
@@ -58,7 +69,7 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
   std::map<std::string, Eigen::Vector2d> last_setpoint;  // per agent, from the previous frame
   int64_t last_tick = 0;
   int frames = 0, checked_steps = 0, at_limit = 0, projected = 0;
-  bool e_held = false, e_lost = false, e_back = false, density_changed = false;
+  bool e_held = false, e_lost = false, e_back = false, density_changed = false, bad_answered = false;
   std::optional<Eigen::Vector2d> e_hold_at;
   double worst_ratio = 0;
   v1::Frame frame;
@@ -68,6 +79,18 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
     const int64_t steps = last_tick ? frame.tick() - last_tick : 1;
     last_tick = frame.tick();
     for (const v1::ReportResult& r : frame.report_results()) {
+      if (r.message() == 82) {  // the bad message below: its two bad reports refused, by name
+        if (r.agent_id() == "zz") {
+          EXPECT_EQ(r.outcome(), v1::REPORT_REJECTED);
+          EXPECT_NE(r.error().find(".agent_id"), std::string::npos) << r.error();
+          bad_answered = true;
+          continue;
+        }
+        if (r.outcome() == v1::REPORT_REJECTED) {
+          EXPECT_NE(r.error().find("outside the region"), std::string::npos) << r.error();
+          continue;
+        }
+      }
       ASSERT_NE(r.outcome(), v1::REPORT_REJECTED) << r.error();
       projected += r.outcome() == v1::REPORT_PROJECTED;
     }
@@ -128,6 +151,16 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
       report->mutable_position()->set_x(r->second.x() + noise(rng));
       report->mutable_position()->set_y(r->second.y() + noise(rng));
     }
+    if (frames == 81) {  // message 82 of the stream (message 1 named the session)
+      v1::AgentReport* unknown = reports.add_reports();
+      unknown->set_agent_id("zz");
+      unknown->mutable_position()->set_x(10);
+      unknown->mutable_position()->set_y(10);
+      v1::AgentReport* far = reports.add_reports();
+      far->set_agent_id("a");
+      far->mutable_position()->set_x(500);
+      far->mutable_position()->set_y(500);
+    }
     ASSERT_TRUE(stream->Write(reports));
     if (frames == 60) {
       v1::UpdateSessionRequest update;
@@ -144,6 +177,7 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
   }
   EXPECT_EQ(frames, 160);
   EXPECT_TRUE(density_changed);
+  EXPECT_TRUE(bad_answered);
   EXPECT_TRUE(e_held);
   EXPECT_TRUE(e_lost);
   EXPECT_TRUE(e_back);
@@ -160,6 +194,61 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
   while (stream->Read(&frame)) {
   }
   EXPECT_TRUE(stream->Finish().ok());
+
+  // The last frame's setpoints in longitude/latitude and back: within a millimetre.
+  v1::MapPointsRequest to_input;
+  to_input.set_region_id(surveyed.id());
+  to_input.set_direction(v1::MapPointsRequest::TO_INPUT);
+  for (const v1::AgentState& a : frame.agents()) {
+    if (a.mode() == v1::AGENT_ACTIVE) *to_input.add_points() = a.position();
+  }
+  v1::MapPointsResponse degrees, metres;
+  ASSERT_TRUE(client_->regions->MapPoints(Deadline().get(), to_input, &degrees).ok());
+  v1::MapPointsRequest back = to_input;
+  back.set_direction(v1::MapPointsRequest::FROM_INPUT);
+  *back.mutable_points() = degrees.points();
+  ASSERT_TRUE(client_->regions->MapPoints(Deadline().get(), back, &metres).ok());
+  for (int i = 0; i < to_input.points_size(); ++i) {
+    EXPECT_NEAR(degrees.points(i).x(), site.lon0, 0.01);
+    EXPECT_LT(std::hypot(metres.points(i).x() - to_input.points(i).x(), metres.points(i).y() - to_input.points(i).y()),
+              1e-3);
+  }
+
+  // The server restarts: the session goes on from its last save, tick and setpoints continued.
+  const v1::Frame before = frame;
+  client_.reset();
+  server_.reset();
+  StartServer(config);
+  auto resumed_ctx = Deadline(30);
+  auto resumed = client_->sessions->Drive(resumed_ctx.get());
+  ASSERT_TRUE(resumed->Write(hello));
+  v1::Frame after;
+  ASSERT_TRUE(resumed->Read(&after));
+  EXPECT_GT(after.tick(), before.tick());
+  EXPECT_LT(after.tick(), before.tick() + 60);
+  EXPECT_GT(after.sim_time(), before.sim_time());
+  int continued = 0;
+  for (const v1::AgentState& a : after.agents()) {
+    if (a.mode() != v1::AGENT_ACTIVE) continue;
+    for (const v1::AgentState& b : before.agents()) {
+      if (b.id() != a.id() || b.mode() != v1::AGENT_ACTIVE) continue;
+      const double limit = a.id() == "f" ? 0.5 : 1.5;
+      EXPECT_LE(std::hypot(a.position().x() - b.position().x(), a.position().y() - b.position().y()),
+                limit * period * static_cast<double>(after.tick() - before.tick()))
+          << a.id();
+      // A driven session resumes holding: the robots must report before their setpoints move on.
+      EXPECT_EQ(a.setpoint_mode(), v1::SETPOINT_HOLDING) << a.id();
+      ++continued;
+    }
+  }
+  EXPECT_GE(continued, 5);
+  std::printf("restart: tick %lld -> %lld, sim time %.3f -> %.3f, %d setpoints continued\n",
+              static_cast<long long>(before.tick()), static_cast<long long>(after.tick()), before.sim_time(),
+              after.sim_time(), continued);
+  resumed->WritesDone();
+  while (resumed->Read(&after)) {
+  }
+  EXPECT_TRUE(resumed->Finish().ok());
 }
 
 TEST_F(FleetTest, PlansKeepTheRobotRadiusFromEveryWall) {

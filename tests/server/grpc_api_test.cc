@@ -549,41 +549,53 @@ TEST_F(GrpcApiTest, RequestsBeyondTheInFlightLimitAreRefused) {
 
 TEST_F(GrpcApiTest, ReflectionListsTheServices) {
   StartServer("reflection");
-  grpc::GenericStub generic(client_->channel);
-  grpc::CompletionQueue cq;
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-  auto call = generic.PrepareCall(&ctx, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
-  void* tag;
-  bool ok = false;
-  auto step = [&](intptr_t expect) {
-    ASSERT_TRUE(cq.Next(&tag, &ok));
-    EXPECT_EQ(reinterpret_cast<intptr_t>(tag), expect);
-  };
-  call->StartCall(reinterpret_cast<void*>(1));
-  step(1);
-  const std::string list_services("\x3a\x00", 2);  // ServerReflectionRequest{list_services: ""}
-  grpc::Slice slice(list_services);
-  grpc::ByteBuffer request(&slice, 1), response;
-  call->Write(request, reinterpret_cast<void*>(2));
-  step(2);
-  call->Read(&response, reinterpret_cast<void*>(3));
-  step(3);
-  ASSERT_TRUE(ok);
-  std::vector<grpc::Slice> slices;
-  ASSERT_TRUE(response.Dump(&slices).ok());
-  std::string bytes;
-  for (const auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
-  for (const char* service : {"covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions",
-                              "grpc.health.v1.Health"}) {
-    EXPECT_NE(bytes.find(service), std::string::npos) << service;
+  // v1alpha (gRPC's plugin) and v1 (ours) speak the same messages.
+  for (const char* version : {"v1alpha", "v1"}) {
+    grpc::GenericStub generic(client_->channel);
+    grpc::CompletionQueue cq;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    auto call = generic.PrepareCall(
+        &ctx, std::string("/grpc.reflection.") + version + ".ServerReflection/ServerReflectionInfo", &cq);
+    void* tag;
+    bool ok = false;
+    auto step = [&](intptr_t expect) {
+      ASSERT_TRUE(cq.Next(&tag, &ok));
+      EXPECT_EQ(reinterpret_cast<intptr_t>(tag), expect);
+    };
+    auto exchange = [&](const std::string& request_bytes, intptr_t first) -> std::string {
+      grpc::Slice slice(request_bytes);
+      grpc::ByteBuffer request(&slice, 1), response;
+      call->Write(request, reinterpret_cast<void*>(first));
+      step(first);
+      call->Read(&response, reinterpret_cast<void*>(first + 1));
+      step(first + 1);
+      EXPECT_TRUE(ok);
+      std::vector<grpc::Slice> slices;
+      EXPECT_TRUE(response.Dump(&slices).ok());
+      std::string bytes;
+      for (const auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+      return bytes;
+    };
+    call->StartCall(reinterpret_cast<void*>(1));
+    step(1);
+    const std::string listed = exchange(std::string("\x3a\x00", 2), 2);  // {list_services: ""}
+    for (const char* service : {"covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions",
+                                "grpc.health.v1.Health"}) {
+      EXPECT_NE(listed.find(service), std::string::npos) << version << " " << service;
+    }
+    // {file_containing_symbol: "covplan.v1.Sessions"}: the file, as a FileDescriptorProto.
+    const std::string symbol = "covplan.v1.Sessions";
+    const std::string described = exchange(std::string("\x22") + static_cast<char>(symbol.size()) + symbol, 4);
+    EXPECT_NE(described.find("covplan/v1/covplan.proto"), std::string::npos) << version;
+    EXPECT_NE(described.find("WatchSession"), std::string::npos) << version;
+    call->WritesDone(reinterpret_cast<void*>(6));
+    step(6);
+    grpc::Status status;
+    call->Finish(&status, reinterpret_cast<void*>(7));
+    step(7);
+    EXPECT_TRUE(status.ok()) << version << " " << status.error_message();
   }
-  call->WritesDone(reinterpret_cast<void*>(4));
-  step(4);
-  grpc::Status status;
-  call->Finish(&status, reinterpret_cast<void*>(5));
-  step(5);
-  EXPECT_TRUE(status.ok()) << status.error_message();
 }
 
 TEST_F(GrpcApiTest, RestartKeepsRegionsAndMapsWithoutRebuilding) {

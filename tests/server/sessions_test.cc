@@ -422,6 +422,16 @@ TEST_F(SessionsTest, ACreationRetriedWithItsRequestIdIsOneSession) {
   request.set_request_id("fleet-7-start-0002");
   ASSERT_TRUE(client_->sessions->CreateSession(Deadline().get(), request, &third).ok());
   EXPECT_NE(third.id(), first.id());
+  // Without the field, the x-request-id the client chose is the key.
+  request.clear_request_id();
+  v1::Session by_header[2];
+  for (v1::Session& out : by_header) {
+    auto ctx = Deadline();
+    ctx->AddMetadata("x-request-id", "retry-of-create-42");
+    ASSERT_TRUE(client_->sessions->CreateSession(ctx.get(), request, &out).ok());
+  }
+  EXPECT_EQ(by_header[0].id(), by_header[1].id());
+  EXPECT_NE(by_header[0].id(), first.id());
 }
 
 TEST_F(SessionsTest, DensityUpdateRebalancesTheBars) {

@@ -20,6 +20,7 @@ struct RequestContext {
   explicit RequestContext(std::string id) : request_id(std::move(id)) {}
 
   std::string request_id;
+  bool client_request_id = false;  // the client chose request_id (x-request-id), not the server
   std::string tenant;                            // "" = the default tenant
   Clock::time_point deadline = Clock::time_point::max();
   std::function<bool()> cancelled;               // null: never cancelled

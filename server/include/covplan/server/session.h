@@ -79,6 +79,9 @@ class Session {
   // position beyond the tolerance is rejected for that report only). `message` numbers the
   // request on its stream.
   std::vector<v1::ReportResult> Report(const v1::DriveRequest& request, int64_t message);
+  // The same for a unary call (REST, gRPC Report): in the region's input CRS when the request
+  // says input_coordinates, positions of the results too.
+  v1::ReportResponse ReportOnce(v1::DriveRequest request);
   absl::StatusOr<v1::Session> Update(const v1::UpdateSessionRequest& request);
 
   v1::Session Describe() const;
