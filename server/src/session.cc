@@ -578,8 +578,23 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
         }
         it->set_max_speed(s.max_speed());
       }
+      if (u.has_parameters()) {
+        v1::PlanParameters* p = next.mutable_parameters();
+        const v1::PlanParameters& given = u.parameters();
+        if (given.has_k_psi()) p->set_k_psi(given.k_psi());
+        if (given.has_k_p()) p->set_k_p(given.k_p());
+        if (given.has_dt()) p->set_dt(given.dt());
+        if (given.has_barrier_rate()) p->set_barrier_rate(given.barrier_rate());
+      }
       if (absl::Status s = ResolveSessionSpec(next); !s.ok()) {
         return absl::Status(s.code(), absl::StrCat("settings.", s.message()));
+      }
+      absl::StatusOr<LiveParams> params = LiveParamsOf(next);
+      if (!params.ok()) return absl::Status(params.status().code(), absl::StrCat("settings.parameters.", params.status().message()));
+      if (u.has_parameters()) {
+        if (absl::Status s = live.SetParams(*params); !s.ok()) {
+          return absl::Status(s.code(), absl::StrCat("settings.parameters.", s.message()));
+        }
       }
       SetpointTracker& setpoints = *plan_->setpoints;
       if (absl::Status s = setpoints.SetRules(SetpointRulesOf(next)); !s.ok()) return s;

@@ -357,6 +357,8 @@ TEST_F(SessionsTest, SettingsUpdatesChangeTheMutableFields) {
   v1::AgentSpeed* speed = s->add_agent_speeds();
   speed->set_agent_id("b");
   speed->set_max_speed(0.3);
+  s->mutable_parameters()->set_k_psi(0.02);
+  s->mutable_parameters()->set_dt(0.1);
   v1::Session updated;
   grpc::Status status = client_->sessions->UpdateSession(Deadline().get(), update, &updated);
   ASSERT_TRUE(status.ok()) << status.error_message();
@@ -365,6 +367,8 @@ TEST_F(SessionsTest, SettingsUpdatesChangeTheMutableFields) {
   EXPECT_EQ(updated.spec().lost_after_s(), 5);
   EXPECT_EQ(updated.spec().report_tolerance(), 1.5);
   EXPECT_EQ(updated.spec().agents(1).max_speed(), 0.3);
+  EXPECT_EQ(updated.spec().parameters().k_psi(), 0.02);
+  EXPECT_EQ(updated.spec().parameters().dt(), 0.1);
   EXPECT_EQ(updated.revision(), session.revision() + 1);
   // The frames follow: 10 Hz, the new limits on every step.
   std::vector<v1::Frame> frames;
@@ -390,6 +394,11 @@ TEST_F(SessionsTest, SettingsUpdatesChangeTheMutableFields) {
   EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(status.error_message().find("settings.rate_hz"), std::string::npos) << status.error_message();
   bad.mutable_settings()->clear_rate_hz();
+  bad.mutable_settings()->mutable_parameters()->set_dt(-1);
+  status = client_->sessions->UpdateSession(Deadline().get(), bad, &updated);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find("settings.parameters.dt"), std::string::npos) << status.error_message();
+  bad.mutable_settings()->clear_parameters();
   bad.mutable_settings()->add_agent_speeds()->set_agent_id("zz");
   status = client_->sessions->UpdateSession(Deadline().get(), bad, &updated);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::NOT_FOUND);

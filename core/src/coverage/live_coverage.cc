@@ -125,6 +125,22 @@ absl::Status LiveCoverage::SetGains(double k_psi, double k_p) {
   return Rebuild(state_->dynamics->bars(), state_->dynamics->agents());
 }
 
+absl::Status LiveCoverage::SetParams(const LiveParams& params) {
+  if (absl::Status s = CheckGain("k_psi", params.sector.k_psi); !s.ok()) return s;
+  if (absl::Status s = CheckGain("k_p", params.sector.k_p); !s.ok()) return s;
+  if (!std::isfinite(params.dt) || params.dt < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("dt: must be 0 (automatic) or a positive number, got ", params.dt));
+  }
+  const LiveParams previous = std::exchange(state_->params, params);
+  const double previous_dt = std::exchange(state_->dt, params.dt > 0 ? params.dt : kDefaultDt);
+  if (absl::Status s = Rebuild(state_->dynamics->bars(), state_->dynamics->agents()); !s.ok()) {
+    state_->params = previous;
+    state_->dt = previous_dt;
+    return s;
+  }
+  return absl::OkStatus();
+}
+
 absl::Status LiveCoverage::Join(const std::string& id, const Eigen::Vector2d& p) {
   if (Has(id)) return absl::AlreadyExistsError(absl::StrCat("agent ", id, " is already active"));
   std::vector<double> bars = state_->dynamics->bars();

@@ -66,6 +66,9 @@ class LiveCoverage {
   absl::Status SetModel(std::shared_ptr<const CoverageModel> model);
   // InvalidArgument naming the gain when it is not a positive number.
   absl::Status SetGains(double k_psi, double k_p);
+  // New parameters (gains, barrier rate, dt; the metric and the bar law as given): the bars and
+  // agents stay where they are. InvalidArgument naming the field; nothing changes then.
+  absl::Status SetParams(const LiveParams& params);
   // Adds agent `id` at annulus position `p`; AlreadyExists when it is active.
   absl::Status Join(const std::string& id, const Eigen::Vector2d& p);
   // Takes agent `id` out; NotFound when it is not active, FailedPrecondition for the last agent.
