@@ -334,8 +334,6 @@ absl::Status Session::Rejoin(Agent& agent, const Eigen::Vector2d& annulus) {
   if (absl::Status s = setpoints.Add(agent.view.id, annulus, OwnSpeed(agent.view.id)); !s.ok()) return s;
   agent.view.active = true;
   agent.joined = Clock::now();
-  ++revision_;
-  spdlog::info("session {}: agent {} rejoined (revision {})", id_, agent.view.id, revision_);
   return absl::OkStatus();
 }
 
@@ -354,6 +352,8 @@ void Session::ApplyReports() {
         spdlog::warn("session {}: agent {} could not rejoin: {}", id_, agent_id, std::string(s.message()));
         continue;
       }
+      ++revision_;
+      spdlog::info("session {}: agent {} rejoined (revision {})", id_, agent_id, revision_);
     }
     plan_->setpoints->Observe(agent_id, report.world, Seconds(report.at));
   }
@@ -523,7 +523,6 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
       }
       agents_.back().view.setpoint = plan_->setpoints->Current(a.id());
       agents_.back().view.max_speed = plan_->setpoints->MaxSpeed(a.id());
-      --revision_;  // Rejoin counted one; the update counts it below
       inbox_->AddAgent(a.id());
       break;
     }

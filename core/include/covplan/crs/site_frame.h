@@ -2,7 +2,8 @@
 // uploaded in its input CRS: WGS 84 longitude/latitude (RFC 7946 GeoJSON, "EPSG:4326"), another
 // CRS PROJ knows ("EPSG:32633", UTM metres), or "local" planar metres. covplan maps, plans and
 // streams in the local frame: metres east and north of an origin (a transverse Mercator centred
-// on it, scale 1, WGS 84 ellipsoid; under 1e-8 of scale error across a few kilometres), its x axis
+// on it, scale 1, WGS 84 ellipsoid; its scale is off by about x^2 / 2R^2 at x metres east or west
+// of the origin, 1.2e-8 at 1 km), its x axis
 // turned by a rotation (degrees counter-clockwise from east), so a fleet's own frame can be
 // stated. For "local" input the frame is the input shifted to the origin and turned.
 //

@@ -104,6 +104,7 @@ class Session {
   void ApplyReports();                    // state_mu_ held
   void CheckLost();                       // state_mu_ held
   void Lose(Agent& agent);                // state_mu_ held
+  // Puts a lost or new agent into the partition at `annulus`; the caller bumps the revision.
   absl::Status Rejoin(Agent& agent, const Eigen::Vector2d& annulus);  // state_mu_ held
   // The stored record: the definition with the state. Saving happens outside the lock.
   struct Record {
