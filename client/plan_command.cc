@@ -142,7 +142,10 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
     return Fail(err, Prefixed(coverage.status(), file.empty() ? "" : file + ": "));
   }
   ProgressBar bar(err, args.quiet);
-  options.progress = [&bar](std::string_view stage, double fraction) { bar.Update(stage, fraction); };
+  options.progress = [&bar](std::string_view stage, double fraction) {
+    bar.Update(stage, fraction);
+    return true;
+  };
   absl::StatusOr<CoveragePlan> plan = PlanCoverage(*coverage, options);
   if (plan.ok()) bar.Update("done", 1);
   bar.Finish();

@@ -343,12 +343,23 @@ absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1
   absl::StatusOr<RegionMap> map =
       LoadMap(ctx, request.region_id(), request.target_vertices(), progress, request.robot_radius());
   if (!map.ok()) return map.status();
-  if (progress) options->progress = progress;
+  // The plan stops when its caller has gone or its deadline passed: a worker is never held by
+  // a call nobody waits for.
+  options->progress = [&](std::string_view stage, double fraction) {
+    if (progress) progress(stage, fraction);
+    return !ctx.ShouldStop();
+  };
   if (ctx.ShouldStop()) return absl::DeadlineExceededError("plan: the deadline passed before planning began");
   absl::StatusOr<std::shared_ptr<const CoverageModel>> model = Model(*map, *density);
   if (!model.ok()) return model.status();
   absl::StatusOr<CoveragePlan> plan = PlanCoverage(**model, *options);
-  if (!plan.ok()) return plan.status();
+  if (!plan.ok()) {
+    if (absl::IsCancelled(plan.status()) && ctx.Expired()) {
+      return absl::DeadlineExceededError("plan: the deadline passed; the plan was stopped");
+    }
+    if (absl::IsCancelled(plan.status())) return absl::CancelledError("plan: the caller left; the plan was stopped");
+    return plan.status();
+  }
   v1::Plan out = PlanToProto(*plan);
   if (request.input_coordinates()) {
     absl::StatusOr<std::shared_ptr<const SiteFrame>> frame = MakeSiteFrame(map->frame);

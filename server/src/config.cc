@@ -25,10 +25,18 @@ absl::Status ValidateServerConfig(const ServerConfig& c) {
                          Range("--max-inflight", c.max_inflight, 1, 100000),
                          Range("--max-message-mb", c.max_message_mb, 1, 1024), Range("--workers", c.workers, 1, 256),
                          Range("--http-threads", c.http_threads, 1, 4096),
+                         Range("--http-io-threads", c.http_io_threads, 1, 64),
+                         Range("--max-http-connections", c.max_http_connections, 1, 1000000),
                          Range("--default-vertices", c.default_vertices, 100, 1000000),
                          Range("--drain-seconds", c.drain_seconds, 0, 600),
                          Range("--session-save-seconds", c.session_save_seconds, 0.1, 3600)}) {
     if (!s.ok()) return s;
+  }
+  if (c.tls_cert.empty() != c.tls_key.empty()) {
+    return absl::InvalidArgumentError("--tls-cert, --tls-key: give both or neither");
+  }
+  if (!c.tls_client_ca.empty() && c.tls_cert.empty()) {
+    return absl::InvalidArgumentError("--tls-client-ca: needs --tls-cert and --tls-key");
   }
   if (c.data_dir.empty()) return absl::InvalidArgumentError("--data-dir: must not be empty");
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
@@ -53,7 +61,17 @@ absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const ch
   app.add_option("--max-inflight", c.max_inflight, "Unary requests served at once")->envname("COVPLAN_MAX_INFLIGHT");
   app.add_option("--max-message-mb", c.max_message_mb, "Largest request, MiB")->envname("COVPLAN_MAX_MESSAGE_MB");
   app.add_option("--workers", c.workers, "Threads for map builds and plans")->envname("COVPLAN_WORKERS");
-  app.add_option("--http-threads", c.http_threads, "REST connections served at once")->envname("COVPLAN_HTTP_THREADS");
+  app.add_option("--http-threads", c.http_threads, "REST handler threads (store reads and writes)")
+      ->envname("COVPLAN_HTTP_THREADS");
+  app.add_option("--http-io-threads", c.http_io_threads, "REST event-loop threads (connections, event streams)")
+      ->envname("COVPLAN_HTTP_IO_THREADS");
+  app.add_option("--max-http-connections", c.max_http_connections, "REST connections open at once")
+      ->envname("COVPLAN_MAX_HTTP_CONNECTIONS");
+  app.add_option("--tls-cert", c.tls_cert, "PEM certificate chain; TLS on both ports (with --tls-key)")
+      ->envname("COVPLAN_TLS_CERT");
+  app.add_option("--tls-key", c.tls_key, "PEM private key of --tls-cert")->envname("COVPLAN_TLS_KEY");
+  app.add_option("--tls-client-ca", c.tls_client_ca, "PEM CA; clients must present a certificate it signed")
+      ->envname("COVPLAN_TLS_CLIENT_CA");
   app.add_option("--default-vertices", c.default_vertices, "Mesh size when a request gives none")
       ->envname("COVPLAN_DEFAULT_VERTICES");
   app.add_option("--drain-seconds", c.drain_seconds, "Shutdown deadline after SIGTERM")->envname("COVPLAN_DRAIN_SECONDS");

@@ -10,11 +10,6 @@
 
 namespace covplan {
 
-grpc::Status ToGrpcStatus(const absl::Status& status) {
-  if (status.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
-}
-
 int HttpStatusFor(absl::StatusCode code) {
   switch (code) {
     case absl::StatusCode::kOk: return 200;
@@ -41,13 +36,36 @@ std::string StatusCodeName(absl::StatusCode code) {
   return name;
 }
 
-std::string ErrorJson(const absl::Status& status, const std::string& request_id) {
+absl::StatusCode StatusCodeForHttp(int http_status) {
+  switch (http_status) {
+    case 200: return absl::StatusCode::kOk;
+    case 401: return absl::StatusCode::kUnauthenticated;
+    case 403: return absl::StatusCode::kPermissionDenied;
+    case 404: return absl::StatusCode::kNotFound;
+    case 405: return absl::StatusCode::kUnimplemented;
+    case 409: return absl::StatusCode::kAborted;
+    case 413:
+    case 429: return absl::StatusCode::kResourceExhausted;
+    case 499: return absl::StatusCode::kCancelled;
+    case 501: return absl::StatusCode::kUnimplemented;
+    case 503: return absl::StatusCode::kUnavailable;
+    case 504: return absl::StatusCode::kDeadlineExceeded;
+    default: return http_status >= 500 ? absl::StatusCode::kInternal : absl::StatusCode::kInvalidArgument;
+  }
+}
+
+std::string ErrorJson(const absl::Status& status, const std::string& request_id, int http_status) {
   nlohmann::json body = {{"error",
-                          {{"code", HttpStatusFor(status.code())},
+                          {{"code", http_status},
                            {"status", StatusCodeName(status.code())},
                            {"message", std::string(status.message())},
                            {"requestId", request_id}}}};
-  return body.dump();
+  // Messages quote what clients sent; bytes that are not UTF-8 become U+FFFD, never an exception.
+  return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+std::string ErrorJson(const absl::Status& status, const std::string& request_id) {
+  return ErrorJson(status, request_id, HttpStatusFor(status.code()));
 }
 
 std::string NewRequestId() {

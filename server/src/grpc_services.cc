@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "covplan/server/convert.h"
 #include "covplan/server/errors.h"
+#include "covplan/server/grpc_status.h"
 #include "covplan/server/input_coordinates.h"
 #include "covplan/v1/covplan.grpc.pb.h"
 #include "spdlog/spdlog.h"

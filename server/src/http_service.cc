@@ -4,16 +4,17 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <condition_variable>
+#include <set>
 
 #include <google/protobuf/util/json_util.h>
-#include <httplib.h>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "covplan/server/convert.h"
 #include "covplan/server/errors.h"
+#include "covplan/server/http_server.h"
 #include "covplan/server/input_coordinates.h"
+#include "covplan/server/untrusted_text.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan {
@@ -44,14 +45,14 @@ std::string CamelCase(const std::string& snake) {
   }
   return out;
 }
-bool HasParam(const httplib::Request& req, const std::string& snake) {
-  return req.has_param(snake) || req.has_param(CamelCase(snake));
+bool HasParam(const HttpRequest& req, const std::string& snake) {
+  return req.HasQuery(snake) || req.HasQuery(CamelCase(snake));
 }
-std::string Param(const httplib::Request& req, const std::string& snake) {
-  return req.has_param(snake) ? req.get_param_value(snake) : req.get_param_value(CamelCase(snake));
+std::string Param(const HttpRequest& req, const std::string& snake) {
+  return req.HasQuery(snake) ? req.Query(snake) : req.Query(CamelCase(snake));
 }
 
-absl::StatusOr<int> IntParam(const httplib::Request& req, const char* name) {
+absl::StatusOr<int> IntParam(const HttpRequest& req, const char* name) {
   if (!HasParam(req, name)) return 0;
   const std::string v = Param(req, name);
   try {
@@ -60,34 +61,57 @@ absl::StatusOr<int> IntParam(const httplib::Request& req, const char* name) {
     if (used == v.size()) return n;
   } catch (const std::exception&) {
   }
-  return absl::InvalidArgumentError(absl::StrCat(name, ": must be an integer, got \"", v, "\""));
+  return absl::InvalidArgumentError(absl::StrCat(name, ": must be an integer, got \"", LogSafe(v, 64), "\""));
 }
 
-// A stream of frames to one SSE client: the latest-value mailbox, drained by the HTTP thread.
-class SseSink final : public FrameSink {
+// Everything a client put in the request that the handlers read as text: UTF-8 or a 400 naming
+// the part (`id`, a query parameter's name, `body`).
+absl::Status CheckText(const HttpRequest& req, const std::vector<std::string>& param_names) {
+  for (size_t i = 0; i < req.path_params.size(); ++i) {
+    if (!IsValidUtf8(req.path_params[i])) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(i < param_names.size() ? param_names[i] : "path", ": not valid UTF-8"));
+    }
+  }
+  for (const auto& [name, value] : req.query) {
+    if (!IsValidUtf8(name)) return absl::InvalidArgumentError("query: a parameter's name is not valid UTF-8");
+    if (!IsValidUtf8(value)) return absl::InvalidArgumentError(absl::StrCat(LogSafe(name, 64), ": not valid UTF-8"));
+  }
+  if (!IsValidUtf8(req.body)) return absl::InvalidArgumentError("body: not valid UTF-8");
+  return absl::OkStatus();
+}
+
+// A stream of frames to one SSE client: the latest-value mailbox that the session's loop fills
+// and the HTTP event loop drains (waking it on every offer).
+class SseSink final : public FrameSink, public HttpEventSource {
  public:
   // input_frame: frames in the region's input CRS (?input_coordinates=true); null: local metres.
-  SseSink(Metrics& metrics, std::shared_ptr<const SiteFrame> input_frame)
-      : metrics_(metrics), input_frame_(std::move(input_frame)) {}
+  // on_cancel runs once when the client has gone.
+  SseSink(Metrics& metrics, std::shared_ptr<const SiteFrame> input_frame, std::function<void()> on_cancel)
+      : metrics_(metrics), input_frame_(std::move(input_frame)), on_cancel_(std::move(on_cancel)) {}
+
   void Offer(std::shared_ptr<const v1::Frame> frame) override {
     std::lock_guard<std::mutex> lock(mu_);
-    if (closed_) return;
+    if (closed_ || cancelled_) return;
     if (pending_) ++metrics_.frames_skipped;
     pending_ = std::move(frame);
-    cv_.notify_one();
+    if (wake_) wake_();  // under the lock: none after Cancel returns
   }
   void Close(const absl::Status& status) override {
     std::lock_guard<std::mutex> lock(mu_);
-    if (closed_) return;
+    if (closed_ || cancelled_) return;
     closed_ = true;
     status_ = status;
-    cv_.notify_one();
+    if (wake_) wake_();
   }
-  // Waits up to `wait` for the next event; "" on timeout. `more` turns false after the end event.
-  std::string Next(std::chrono::milliseconds wait, bool& more) {
+
+  void SetWake(std::function<void()> wake) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    wake_ = std::move(wake);
+    if (pending_ || closed_) wake_();
+  }
+  std::string Next(bool* last) override {
     std::unique_lock<std::mutex> lock(mu_);
-    more = true;
-    cv_.wait_for(lock, wait, [this] { return pending_ || closed_; });
     if (pending_) {
       v1::Frame frame = *pending_;
       pending_.reset();
@@ -97,70 +121,124 @@ class SseSink final : public FrameSink {
       ++metrics_.frames_sent;
       return absl::StrCat("id: ", seq_, "\nevent: frame\ndata: ", ToJson(frame), "\n\n");
     }
-    if (closed_) {
-      more = false;
+    if (closed_ && !end_sent_) {
+      end_sent_ = true;
+      *last = true;
       nlohmann::json end = {{"status", StatusCodeName(status_.code())}, {"message", std::string(status_.message())}};
-      return absl::StrCat("event: end\ndata: ", end.dump(), "\n\n");
+      return absl::StrCat("event: end\ndata: ", end.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
+                          "\n\n");
     }
     return "";
+  }
+  void Cancel() override {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (cancelled_) return;
+      cancelled_ = true;
+      wake_ = nullptr;
+      pending_.reset();
+    }
+    on_cancel_();
   }
 
  private:
   Metrics& metrics_;
   const std::shared_ptr<const SiteFrame> input_frame_;
+  const std::function<void()> on_cancel_;
   std::mutex mu_;
-  std::condition_variable cv_;
+  std::function<void()> wake_;
   std::shared_ptr<const v1::Frame> pending_;
   bool closed_ = false;
+  bool cancelled_ = false;
+  bool end_sent_ = false;
   absl::Status status_;
   int64_t seq_ = 0;
 };
 
+HttpResponse JsonResponse(int status, std::string body) {
+  HttpResponse r;
+  r.status = status;
+  r.body = std::move(body);
+  return r;
+}
+
 }  // namespace
 
 struct HttpService::Impl {
-  Impl(Backend& b, SessionManager& s, Metrics& m, const ServerConfig& c) : backend(b), sessions(s), metrics(m), config(c) {}
+  Impl(Backend& b, SessionManager& s, Metrics& m, const ServerConfig& c, ThreadPool& w)
+      : backend(b), sessions(s), metrics(m), config(c), workers(w),
+        light(std::max(1, c.http_threads), std::max(c.http_threads, c.max_inflight)) {}
   Backend& backend;
   SessionManager& sessions;
   Metrics& metrics;
   const ServerConfig& config;
-  httplib::Server server;
-  std::thread thread;
+  ThreadPool& workers;  // heavy routes: map builds, plans, sessions' starts (shared with gRPC)
+  ThreadPool light;     // every other handler: store reads and writes
+  std::unique_ptr<HttpServer> server;
   std::atomic<bool> draining{false};
   std::atomic<bool> ready{false};  // the example region and the stored sessions are loaded
   std::atomic<int> inflight{0};
+  std::mutex sinks_mu;
+  std::set<std::shared_ptr<SseSink>> sinks;  // open event streams, closed on drain
 
-  using Handler = std::function<absl::StatusOr<std::string>(const httplib::Request&, const RequestContext&)>;
+  using Handler = std::function<absl::StatusOr<std::string>(const HttpRequest&, const RequestContext&)>;
 
-  // Wraps a JSON handler: request id, the in-flight limit, the error body, metrics and logs.
-  httplib::Server::Handler Json(const char* method, Handler handler, bool limited = true) {
-    return [this, method, handler = std::move(handler), limited](const httplib::Request& req, httplib::Response& res) {
+  // A JSON route: request id, UTF-8 checks, the in-flight limit, the error body, metrics and logs.
+  // param_names name the pattern's {} segments in errors.
+  HttpRoute Json(const char* http_method, const char* pattern, const char* method, Handler handler,
+                 std::vector<std::string> param_names = {"id"},
+                 HttpRoute::Executor executor = HttpRoute::Executor::kLight) {
+    HttpRoute route;
+    route.method = http_method;
+    route.pattern = pattern;
+    route.executor = executor;
+    route.handle = [this, method, handler = std::move(handler), names = std::move(param_names)](HttpRequest& req) {
       const auto start = SteadyClock::now();
       RequestContext rc;
-      rc.client_request_id = req.has_header("X-Request-Id") && !req.get_header_value("X-Request-Id").empty() &&
-                             req.get_header_value("X-Request-Id").size() <= 64;
-      rc.request_id = rc.client_request_id ? req.get_header_value("X-Request-Id") : NewRequestId();
-      res.set_header("X-Request-Id", rc.request_id);
+      const std::string client_id = req.Header("x-request-id");
+      rc.client_request_id = IsValidRequestId(client_id);
+      rc.request_id = rc.client_request_id ? client_id : NewRequestId();
+      rc.cancelled = [this] { return draining.load(); };
       absl::StatusOr<std::string> body;
-      if (limited && inflight.fetch_add(1) >= config.max_inflight) {
+      if (inflight.fetch_add(1) >= config.max_inflight) {
         ++metrics.rejected;
         body = absl::ResourceExhaustedError("server busy: too many requests in flight; retry with backoff");
+      } else if (absl::Status text = CheckText(req, names); !text.ok()) {
+        body = text;
       } else {
-        body = handler(req, rc);
+        try {
+          body = handler(req, rc);
+        } catch (const std::exception& e) {
+          spdlog::error("[{}] http {} {}: exception: {}", rc.request_id, req.method, LogSafe(req.path), LogSafe(e.what()));
+          body = absl::InternalError("internal error; the server logged it under this request id");
+        }
       }
-      if (limited) inflight.fetch_sub(1);
+      inflight.fetch_sub(1);
       const absl::Status status = body.status();
-      res.status = HttpStatusFor(status.code());
-      res.set_content(status.ok() ? *body : ErrorJson(status, rc.request_id), "application/json");
+      HttpResponse res = JsonResponse(HttpStatusFor(status.code()), status.ok() ? *body : ErrorJson(status, rc.request_id));
+      res.headers.emplace_back("X-Request-Id", rc.request_id);
       const double seconds = std::chrono::duration<double>(SteadyClock::now() - start).count();
       metrics.ObserveRequest("http", method, StatusCodeName(status.code()), seconds);
       if (status.ok()) {
-        spdlog::debug("[{}] http {} {} {} {:.2f} ms", rc.request_id, req.method, req.path, res.status, seconds * 1e3);
+        spdlog::debug("[{}] http {} {} {} {:.2f} ms", rc.request_id, req.method, LogSafe(req.path), res.status,
+                      seconds * 1e3);
       } else {
-        spdlog::info("[{}] http {} {} {} {:.2f} ms: {}", rc.request_id, req.method, req.path, res.status,
-                     seconds * 1e3, std::string(status.message()));
+        spdlog::info("[{}] http {} {} {} {:.2f} ms: {}", rc.request_id, req.method, LogSafe(req.path), res.status,
+                     seconds * 1e3, LogSafe(std::string(status.message())));
       }
+      return res;
     };
+    return route;
+  }
+
+  // A route answered on the event loop itself; must not block.
+  static HttpRoute Inline(const char* http_method, const char* pattern, std::function<HttpResponse(HttpRequest&)> fn) {
+    HttpRoute route;
+    route.method = http_method;
+    route.pattern = pattern;
+    route.executor = HttpRoute::Executor::kInline;
+    route.handle = std::move(fn);
+    return route;
   }
 
   template <typename T>
@@ -173,7 +251,7 @@ struct HttpService::Impl {
     return std::string("{}");
   }
 
-  absl::StatusOr<v1::ListRequest> ListOf(const httplib::Request& req) {
+  absl::StatusOr<v1::ListRequest> ListOf(const HttpRequest& req) {
     v1::ListRequest list;
     absl::StatusOr<int> size = IntParam(req, "page_size");
     if (!size.ok()) return size.status();
@@ -182,14 +260,26 @@ struct HttpService::Impl {
     return list;
   }
 
-  void Routes();
-  void Events(const httplib::Request& req, httplib::Response& res);
+  HttpResponse RenderError(int http_status, const std::string& message) {
+    const std::string id = NewRequestId();
+    metrics.ObserveRequest("http", "Unrouted", StatusCodeName(StatusCodeForHttp(http_status)), 0);
+    spdlog::info("[{}] http {}: {}", id, http_status, LogSafe(message));
+    HttpResponse res =
+        JsonResponse(http_status, ErrorJson(absl::Status(StatusCodeForHttp(http_status), message), id, http_status));
+    res.headers.emplace_back("X-Request-Id", id);
+    return res;
+  }
+
+  std::vector<HttpRoute> Routes();
+  std::shared_ptr<HttpEventSource> Events(HttpRequest& req, HttpResponse* head);
 };
 
-void HttpService::Impl::Routes() {
-  using Req = httplib::Request;
+std::vector<HttpRoute> HttpService::Impl::Routes() {
+  using Req = HttpRequest;
   using Ctx = RequestContext;
-  server.Post("/v1/regions", Json("CreateRegion", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+  constexpr auto kHeavy = HttpRoute::Executor::kHeavy;
+  std::vector<HttpRoute> r;
+  r.push_back(Json("POST", "/v1/regions", "CreateRegion", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     // The body is GeoJSON, or a CreateRegionRequest ({"geojson": ...} or {"rings": ...}).
     v1::CreateRegionRequest request;
     nlohmann::json j = nlohmann::json::parse(req.body, nullptr, false);
@@ -204,207 +294,213 @@ void HttpService::Impl::Routes() {
     if (HasParam(req, "rotation_deg")) {
       char* end = nullptr;
       const std::string v = Param(req, "rotation_deg");
-      const double r = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end) return absl::InvalidArgumentError(absl::StrCat("rotation_deg: not a number: \"", v, "\""));
-      request.mutable_frame()->set_rotation_deg(r);
+      const double rot = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end) return absl::InvalidArgumentError(absl::StrCat("rotation_deg: not a number: \"", LogSafe(v, 64), "\""));
+      request.mutable_frame()->set_rotation_deg(rot);
     }
     if (HasParam(req, "origin")) {
       const std::string v = Param(req, "origin");
       double x = 0, y = 0;
       char tail = 0;
       if (std::sscanf(v.c_str(), "%lf,%lf%c", &x, &y, &tail) != 2) {
-        return absl::InvalidArgumentError(absl::StrCat("origin: must be X,Y, got \"", v, "\""));
+        return absl::InvalidArgumentError(absl::StrCat("origin: must be X,Y, got \"", LogSafe(v, 64), "\""));
       }
       request.mutable_frame()->mutable_origin()->set_x(x);
       request.mutable_frame()->mutable_origin()->set_y(y);
     }
     return Reply(backend.CreateRegion(rc, request));
-  }));
-  server.Get("/v1/regions", Json("ListRegions", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+  }, {}, kHeavy));
+  r.push_back(Json("GET", "/v1/regions", "ListRegions", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     absl::StatusOr<v1::ListRequest> list = ListOf(req);
     if (!list.ok()) return list.status();
     return Reply(backend.ListRegions(rc, *list));
   }));
-  server.Get(R"(/v1/regions/([^/]+))", Json("GetRegion", [this](const Req& req, const Ctx& rc) {
-    return Reply(backend.GetRegion(rc, req.matches[1]));
+  r.push_back(Json("GET", "/v1/regions/{}", "GetRegion", [this](const Req& req, const Ctx& rc) {
+    return Reply(backend.GetRegion(rc, req.path_params[0]));
   }));
-  server.Delete(R"(/v1/regions/([^/]+))", Json("DeleteRegion", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+  r.push_back(Json("DELETE", "/v1/regions/{}", "DeleteRegion", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     const std::string force = Param(req, "force");
     if (!force.empty() && force != "true" && force != "false") {
-      return absl::InvalidArgumentError(absl::StrCat("force: must be true or false, got \"", force, "\""));
+      return absl::InvalidArgumentError(absl::StrCat("force: must be true or false, got \"", LogSafe(force, 64), "\""));
     }
-    return Reply(sessions.DeleteRegion(rc, req.matches[1], force == "true"));
+    return Reply(sessions.DeleteRegion(rc, req.path_params[0], force == "true"));
   }));
-  server.Get(R"(/v1/regions/([^/]+)/map)", Json("GetMap", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+  r.push_back(Json("GET", "/v1/regions/{}/map", "GetMap", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     v1::GetMapRequest request;
-    request.set_region_id(req.matches[1]);
+    request.set_region_id(req.path_params[0]);
     absl::StatusOr<int> vertices = IntParam(req, "target_vertices");
     if (!vertices.ok()) return vertices.status();
     request.set_target_vertices(*vertices);
     return Reply(backend.GetMap(rc, request));
-  }));
-  server.Post(R"(/v1/regions/([^/]+)/points)", Json("MapPoints", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+  }, {"region_id"}, kHeavy));
+  r.push_back(Json("POST", "/v1/regions/{}/points", "MapPoints", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     v1::MapPointsRequest request;
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    request.set_region_id(req.matches[1]);
+    request.set_region_id(req.path_params[0]);
     return Reply(backend.MapPoints(rc, request));
-  }));
-  server.Post("/v1/densities", Json("CreateDensity", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+  }, {"region_id"}, kHeavy));
+  r.push_back(Json("POST", "/v1/densities", "CreateDensity", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     // The body is a CreateDensityRequest, a DensitySpec, or a density file ("type": ...).
     nlohmann::json j = nlohmann::json::parse(req.body, nullptr, false);
     if (!j.is_object() || !j.contains("density")) return Reply(backend.CreateDensityFromFile(rc, req.body));
     v1::CreateDensityRequest request;
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
     return Reply(backend.CreateDensity(rc, request));
-  }));
-  server.Get("/v1/densities", Json("ListDensities", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+  }, {}, kHeavy));
+  r.push_back(Json("GET", "/v1/densities", "ListDensities", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     absl::StatusOr<v1::ListRequest> list = ListOf(req);
     if (!list.ok()) return list.status();
     return Reply(backend.ListDensities(rc, *list));
   }));
-  server.Get(R"(/v1/densities/([^/]+))", Json("GetDensity", [this](const Req& req, const Ctx& rc) {
-    return Reply(backend.GetDensity(rc, req.matches[1]));
+  r.push_back(Json("GET", "/v1/densities/{}", "GetDensity", [this](const Req& req, const Ctx& rc) {
+    return Reply(backend.GetDensity(rc, req.path_params[0]));
   }));
-  server.Delete(R"(/v1/densities/([^/]+))", Json("DeleteDensity", [this](const Req& req, const Ctx& rc) {
-    return Reply(backend.DeleteDensity(rc, req.matches[1]));
+  r.push_back(Json("DELETE", "/v1/densities/{}", "DeleteDensity", [this](const Req& req, const Ctx& rc) {
+    return Reply(backend.DeleteDensity(rc, req.path_params[0]));
   }));
-  server.Post("/v1/plans", Json("CreatePlan", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+  r.push_back(Json("POST", "/v1/plans", "CreatePlan", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     v1::CreatePlanRequest request;
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
     return Reply(backend.CreatePlan(rc, request));
-  }));
-  server.Post("/v1/sessions", Json("CreateSession", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+  }, {}, kHeavy));
+  r.push_back(Json("POST", "/v1/sessions", "CreateSession", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     v1::CreateSessionRequest request;
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
     return Reply(sessions.Create(rc, request));
-  }));
-  server.Get("/v1/sessions", Json("ListSessions", [this](const Req& req, const Ctx&) -> absl::StatusOr<std::string> {
+  }, {}, kHeavy));
+  r.push_back(Json("GET", "/v1/sessions", "ListSessions", [this](const Req& req, const Ctx&) -> absl::StatusOr<std::string> {
     absl::StatusOr<v1::ListRequest> list = ListOf(req);
     if (!list.ok()) return list.status();
     return Reply(sessions.List(*list));
   }));
-  server.Get(R"(/v1/sessions/([^/]+))", Json("GetSession", [this](const Req& req, const Ctx&) -> absl::StatusOr<std::string> {
-    absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(req.matches[1]);
+  r.push_back(Json("GET", "/v1/sessions/{}", "GetSession", [this](const Req& req, const Ctx&) -> absl::StatusOr<std::string> {
+    absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(req.path_params[0]);
     if (!s.ok()) return s.status();
     return ToJson((*s)->Describe());
   }));
-  server.Patch(R"(/v1/sessions/([^/]+))", Json("UpdateSession", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+  r.push_back(Json("PATCH", "/v1/sessions/{}", "UpdateSession", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     v1::UpdateSessionRequest request;
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    request.set_id(req.matches[1]);
+    request.set_id(req.path_params[0]);
     return Reply(sessions.Update(rc, request));
+  }, {"id"}, kHeavy));
+  r.push_back(Json("DELETE", "/v1/sessions/{}", "DeleteSession", [this](const Req& req, const Ctx&) {
+    return Reply(sessions.Delete(req.path_params[0]));
   }));
-  server.Delete(R"(/v1/sessions/([^/]+))", Json("DeleteSession", [this](const Req& req, const Ctx&) {
-    return Reply(sessions.Delete(req.matches[1]));
-  }));
-  server.Post(R"(/v1/sessions/([^/]+)/reports)", Json("Report", [this](const Req& req, const Ctx&) -> absl::StatusOr<std::string> {
+  r.push_back(Json("POST", "/v1/sessions/{}/reports", "Report", [this](const Req& req, const Ctx&) -> absl::StatusOr<std::string> {
     v1::DriveRequest request;
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(req.matches[1]);
+    absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(req.path_params[0]);
     if (!s.ok()) return s.status();
     return ToJson((*s)->ReportOnce(request));
   }));
-  server.Get(R"(/v1/sessions/([^/]+)/events)", [this](const Req& req, httplib::Response& res) { Events(req, res); });
+  HttpRoute events;
+  events.method = "GET";
+  events.pattern = "/v1/sessions/{}/events";
+  events.stream = [this](HttpRequest& req, HttpResponse* head) { return Events(req, head); };
+  r.push_back(std::move(events));
   // Liveness: the process serves. Readiness (/readyz): the startup work behind the open ports is
   // done (the example region mapped, the stored sessions resumed) and the server is not draining.
-  server.Get("/healthz", [this](const Req&, httplib::Response& res) {
+  // Both answer on the event loop, so a pool full of slow work does not fail the probes.
+  r.push_back(Inline("GET", "/healthz", [this](HttpRequest&) {
     const bool serving = !draining.load();
-    res.status = serving ? 200 : 503;
-    res.set_content(absl::StrCat(R"({"status":")", serving ? "SERVING" : "NOT_SERVING", R"(","ready":)",
-                                 serving && ready.load() ? "true" : "false", "}"),
-                    "application/json");
-  });
-  server.Get("/readyz", [this](const Req&, httplib::Response& res) {
+    return JsonResponse(serving ? 200 : 503, absl::StrCat(R"({"status":")", serving ? "SERVING" : "NOT_SERVING",
+                                                          R"(","ready":)", serving && ready.load() ? "true" : "false", "}"));
+  }));
+  r.push_back(Inline("GET", "/readyz", [this](HttpRequest&) {
     const char* status = draining.load() ? "NOT_SERVING" : ready.load() ? "SERVING" : "STARTING";
-    res.status = std::string(status) == "SERVING" ? 200 : 503;
-    res.set_content(absl::StrCat(R"({"status":")", status, R"("})"), "application/json");
-  });
-  server.Get("/metrics", [this](const Req&, httplib::Response& res) {
-    res.set_content(metrics.Render(), "text/plain; version=0.0.4");
-  });
-  server.set_error_handler([](const Req& req, httplib::Response& res) {
-    if (!res.body.empty()) return;
-    const absl::Status status = res.status == 404
-                                    ? absl::NotFoundError(absl::StrCat("no route for ", req.method, " ", req.path))
-                                    : absl::Status(absl::StatusCode::kInvalidArgument,
-                                                   absl::StrCat("HTTP ", res.status, " for ", req.method, " ", req.path));
-    res.set_content(ErrorJson(status, NewRequestId()), "application/json");
-  });
-  server.set_exception_handler([](const Req&, httplib::Response& res, std::exception_ptr) {
-    res.status = 500;
-    res.set_content(ErrorJson(absl::InternalError("unexpected error"), NewRequestId()), "application/json");
-  });
+    return JsonResponse(std::string(status) == "SERVING" ? 200 : 503, absl::StrCat(R"({"status":")", status, R"("})"));
+  }));
+  HttpRoute metrics_route;
+  metrics_route.method = "GET";
+  metrics_route.pattern = "/metrics";
+  metrics_route.handle = [this](HttpRequest&) {
+    HttpResponse res;
+    res.content_type = "text/plain; version=0.0.4";
+    res.body = metrics.Render();
+    return res;
+  };
+  r.push_back(std::move(metrics_route));
+  return r;
 }
 
-void HttpService::Impl::Events(const httplib::Request& req, httplib::Response& res) {
+std::shared_ptr<HttpEventSource> HttpService::Impl::Events(HttpRequest& req, HttpResponse* head) {
   const std::string request_id = NewRequestId();
-  res.set_header("X-Request-Id", request_id);
-  absl::StatusOr<std::shared_ptr<Session>> session = sessions.Find(req.matches[1]);
-  absl::Status refused = session.status();
+  absl::Status refused = CheckText(req, {"id"});
+  absl::StatusOr<std::shared_ptr<Session>> session = absl::UnknownError("");
+  if (refused.ok()) {
+    session = sessions.Find(req.path_params[0]);
+    refused = session.status();
+  }
+  if (refused.ok() && draining.load()) refused = absl::UnavailableError("server is shutting down");
   if (refused.ok() && !sessions.TryOpenStream()) {
     refused = absl::ResourceExhaustedError("streams: the server holds its limit of open streams");
   }
   metrics.ObserveRequest("http", "SessionEvents", StatusCodeName(refused.code()), 0);
   if (!refused.ok()) {
-    res.status = HttpStatusFor(refused.code());
-    res.set_content(ErrorJson(refused, request_id), "application/json");
-    return;
+    *head = JsonResponse(HttpStatusFor(refused.code()), ErrorJson(refused, request_id));
+    head->headers.emplace_back("X-Request-Id", request_id);
+    return nullptr;
   }
+  head->headers.emplace_back("X-Request-Id", request_id);
+  auto holder = std::make_shared<std::weak_ptr<SseSink>>();
   auto sink = std::make_shared<SseSink>(
-      metrics, Param(req, "input_coordinates") == "true" ? (*session)->site_frame() : nullptr);
-  (*session)->Subscribe(sink);
-  res.set_header("Cache-Control", "no-cache");
-  auto last_write = std::make_shared<SteadyClock::time_point>(SteadyClock::now());
-  res.set_chunked_content_provider(
-      "text/event-stream",
-      [this, sink, last_write](size_t, httplib::DataSink& out) {
-        if (draining.load()) sink->Close(absl::UnavailableError("server is shutting down"));
-        bool more = true;
-        std::string event = sink->Next(std::chrono::milliseconds(250), more);
-        if (event.empty() && SteadyClock::now() - *last_write > std::chrono::seconds(15)) event = ": keepalive\n\n";
-        if (!event.empty()) {
-          if (!out.write(event.data(), event.size())) return false;
-          *last_write = SteadyClock::now();
-        }
-        if (!more) out.done();
-        return true;
-      },
-      [this, sink, session = *session](bool) {
-        session->Unsubscribe(sink.get());
+      metrics, Param(req, "input_coordinates") == "true" ? (*session)->site_frame() : nullptr,
+      [this, holder, session = *session] {
+        std::shared_ptr<SseSink> self = holder->lock();
+        if (self) session->Unsubscribe(self.get());
         sessions.CloseStream();
+        std::lock_guard<std::mutex> lock(sinks_mu);
+        if (self) sinks.erase(self);
       });
+  *holder = sink;
+  {
+    std::lock_guard<std::mutex> lock(sinks_mu);
+    sinks.insert(sink);
+  }
+  (*session)->Subscribe(sink);
+  return sink;
 }
 
-HttpService::HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config)
-    : impl_(std::make_unique<Impl>(backend, sessions, metrics, config)) {
-  impl_->Routes();
-  const int threads = config.http_threads;
-  impl_->server.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
-  impl_->server.set_payload_max_length(static_cast<size_t>(config.max_message_mb) << 20);
-  impl_->server.set_read_timeout(30);
-  impl_->server.set_write_timeout(30);
+HttpService::HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config,
+                         ThreadPool& workers)
+    : impl_(std::make_unique<Impl>(backend, sessions, metrics, config, workers)) {
+  HttpServerOptions o;
+  o.host = config.host;
+  o.port = config.http_port;
+  o.io_threads = config.http_io_threads;
+  o.max_connections = config.max_http_connections;
+  o.max_body_bytes = static_cast<size_t>(config.max_message_mb) << 20;
+  o.tls_cert_file = config.tls_cert;
+  o.tls_key_file = config.tls_key;
+  o.tls_client_ca_file = config.tls_client_ca;
+  Impl* impl = impl_.get();
+  impl_->server = std::make_unique<HttpServer>(
+      o, impl_->Routes(), [impl](std::function<void()> task) { return impl->light.TrySubmit(std::move(task)); },
+      [impl](std::function<void()> task) { return impl->workers.TrySubmit(std::move(task)); },
+      [impl](int status, const std::string& message) { return impl->RenderError(status, message); });
 }
 
 HttpService::~HttpService() { Stop(); }
 
-absl::StatusOr<int> HttpService::Start() {
-  const ServerConfig& c = impl_->config;
-  const int port = c.http_port == 0 ? impl_->server.bind_to_any_port(c.host)
-                                    : (impl_->server.bind_to_port(c.host, c.http_port) ? c.http_port : -1);
-  if (port <= 0) return absl::UnavailableError(absl::StrCat("--http-port: cannot listen on ", c.host, ":", c.http_port));
-  impl_->thread = std::thread([this] { impl_->server.listen_after_bind(); });
-  // stop() before the accept loop runs would be lost and leave the loop running: wait for it.
-  for (int k = 0; k < 5000 && !impl_->server.is_running(); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  return port;
+absl::StatusOr<int> HttpService::Start() { return impl_->server->Start(); }
+
+void HttpService::SetDraining() {
+  impl_->draining = true;
+  std::set<std::shared_ptr<SseSink>> open;
+  {
+    std::lock_guard<std::mutex> lock(impl_->sinks_mu);
+    open = impl_->sinks;
+  }
+  for (const auto& sink : open) sink->Close(absl::UnavailableError("server is shutting down"));
 }
 
-void HttpService::SetDraining() { impl_->draining = true; }
 void HttpService::SetReady() { impl_->ready = true; }
 
 void HttpService::Stop() {
-  impl_->draining = true;
-  impl_->server.stop();
-  if (impl_->thread.joinable()) impl_->thread.join();
+  if (!impl_->server) return;
+  SetDraining();
+  impl_->server->Stop();
 }
 
 }  // namespace covplan

@@ -145,7 +145,7 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   impl->grpc_server->GetHealthCheckService()->SetServingStatus(false);  // until the startup work is done
 
   if (c.http_port >= 0) {
-    impl->http = std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c);
+    impl->http = std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c, *impl->pool);
     absl::StatusOr<int> port = impl->http->Start();
     if (!port.ok()) {
       impl->grpc_server->Shutdown();

@@ -90,6 +90,18 @@ absl::StatusOr<LiveParams> LiveParamsOf(const v1::CreateSessionRequest& spec) {
   p.sector.barrier_rate = o->barrier_rate;
   p.sector.metric = o->strategy == Strategy::kSectorialCbf ? SectorMetric::kEuclideanBarrier : SectorMetric::kLength;
   p.dt = o->dt;
+  // A frame's steps run in one go on the session's thread, under its lock: bound them, so one
+  // definition cannot hold the session (and a restart that resumes it) for hours.
+  const double dt = p.dt > 0 ? p.dt : kDefaultDt;
+  const double steps = std::ceil(spec.time_scale() / spec.rate_hz() / dt - 1e-9);
+  const double work = steps * std::max(1, spec.agents_size());
+  if (!(steps <= kMaxStepsPerFrame && work <= kMaxAgentStepsPerFrame)) {
+    return Invalid("dt", absl::StrCat(dt, " gives ", steps, " steps of the dynamics per frame (time_scale ",
+                                      spec.time_scale(), " / rate_hz ", spec.rate_hz(), " / dt) for ",
+                                      spec.agents_size(), " agents; at most ", kMaxStepsPerFrame,
+                                      " steps and ", kMaxAgentStepsPerFrame,
+                                      " agent-steps a frame: raise dt or rate_hz, or lower time_scale"));
+  }
   return p;
 }
 

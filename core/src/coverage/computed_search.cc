@@ -69,7 +69,7 @@ absl::StatusOr<ChosenPartition> ComputedSearch(const CoverageModel& model, const
     absl::StatusOr<double> cost = measure(period * k / samples);
     if (!cost.ok()) return cost.status();
     if (k == 0 || *cost < best_sampled) best_sampled = *cost, best_sample = k;
-    if (o.progress) o.progress("search", 0.6 * (k + 1) / samples);
+    if (o.progress && !o.progress("search", 0.6 * (k + 1) / samples)) return absl::CancelledError("plan cancelled");
   }
   // J'(c0) is piecewise smooth with kinks (where a shortest route switches corner), so it can
   // have several local minima between two samples: a second, finer sampling between the best
@@ -86,7 +86,7 @@ absl::StatusOr<ChosenPartition> ComputedSearch(const CoverageModel& model, const
       if (!cost.ok()) return cost.status();
       if (*cost < centre_cost) centre_cost = *cost, best_sample = -1, centre = c0;
     }
-    if (o.progress) o.progress("search", 0.7);
+    if (o.progress && !o.progress("search", 0.7)) return absl::CancelledError("plan cancelled");
   }
   const double fine = 2 * step / 10;
   double a = centre - fine, b = centre + fine;
@@ -127,7 +127,7 @@ absl::StatusOr<ChosenPartition> ComputedSearch(const CoverageModel& model, const
         v = u, fv = *fu;
       }
     }
-    if (o.progress) o.progress("search", 0.7 + 0.2 * (it + 1) / 30);
+    if (o.progress && !o.progress("search", 0.7 + 0.2 * (it + 1) / 30)) return absl::CancelledError("plan cancelled");
   }
   return best;
 }

@@ -48,7 +48,7 @@ absl::StatusOr<double> LiteralSearch(const CoverageModel& model, const PlanOptio
     record.cost_mapped = dynamics.Cost();
     record.imbalance = dynamics.Imbalance();
     records.push_back(record);
-    if (o.progress) o.progress("search", 0.9 * k / o.k_star);
+    if (o.progress && !o.progress("search", 0.9 * k / o.k_star)) return absl::CancelledError("plan cancelled");
   }
   const auto best = std::min_element(records.begin() + first, records.end(),
                                      [](const SearchRecord& a, const SearchRecord& b) { return a.cost_world < b.cost_world; });

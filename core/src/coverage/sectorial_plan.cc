@@ -87,7 +87,7 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
     dynamics.Step(o.dt);
     ++plan.steps;
     recorder.AppendMapped();
-    if (o.progress && s % 200 == 0) o.progress("final run", 0.9 + 0.1 * s / max_steps);
+    if (o.progress && s % 200 == 0 && !o.progress("final run", 0.9 + 0.1 * s / max_steps)) return absl::CancelledError("plan cancelled");
     if (dynamics.last_imbalance() <= o.imbalance_tolerance && dynamics.last_speed() <= o.speed_tolerance) {
       plan.converged_at = s * o.dt;
       break;

@@ -32,7 +32,7 @@ absl::Status PlanVoronoi(const CoverageModel& model, const PlanOptions& o, const
     } else {
       recorder.AppendWorld(lloyd.agents());
     }
-    if (o.progress && s % 200 == 0) o.progress("lloyd", static_cast<double>(s) / max_steps);
+    if (o.progress && s % 200 == 0 && !o.progress("lloyd", static_cast<double>(s) / max_steps)) return absl::CancelledError("plan cancelled");
     if (lloyd.last_speed() <= speed_tolerance) {
       plan.converged_at = s * o.dt;
       break;

@@ -69,8 +69,9 @@ struct PlanOptions {
   // Fastest an agent moves in the world, metres per time unit (a robot's top speed); 0: no limit.
   double max_speed = 2.0;
   // Told the stage ("search", "final run", "lloyd") and the fraction of the plan done, now and
-  // then; null: silent.
-  std::function<void(std::string_view stage, double fraction)> progress;
+  // then (at least every 200 steps of the dynamics); returning false cancels the plan
+  // (PlanCoverage returns CANCELLED). Null: silent, never cancelled.
+  std::function<bool(std::string_view stage, double fraction)> progress;
 };
 
 struct PlanBar {

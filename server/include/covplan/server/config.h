@@ -24,7 +24,12 @@ struct ServerConfig {
   int max_inflight = 64;           // unary requests being served at once
   int max_message_mb = 16;         // request size, gRPC and HTTP
   int workers = 4;                 // threads for map builds and plans
-  int http_threads = 64;           // REST connections served at once (each SSE stream holds one)
+  int http_threads = 8;            // REST handler threads (store reads and writes)
+  int http_io_threads = 2;         // REST event-loop threads (every connection and SSE stream)
+  int max_http_connections = 20000;  // REST connections open at once; beyond: 503
+  std::string tls_cert;            // PEM certificate chain: TLS on both ports (with tls_key)
+  std::string tls_key;             // PEM private key
+  std::string tls_client_ca;       // PEM CA: clients must present a certificate it signed
   int default_vertices = 20000;    // mesh size when a request leaves it 0
   double drain_seconds = 5;        // SIGTERM: how long streams and calls get to finish
   std::string log_level = "info";  // trace, debug, info, warn, error, off

@@ -1,9 +1,11 @@
 // The REST/JSON face of the server on its own port: the same messages as gRPC in the protobuf
 // JSON mapping, Server-Sent Events for session frames, /healthz and /metrics (Prometheus text).
-// Errors use ErrorJson's stable body. Handlers run on cpp-httplib's thread pool, where blocking
-// is allowed (an SSE stream holds one thread while it is open).
+// Errors use ErrorJson's stable body. Connections live on HttpServer's event loop (an SSE stream
+// or a slow client holds no thread); store reads and writes run on the service's own handler
+// threads (--http-threads), map builds, plans and session starts on the server's workers (shared
+// with gRPC); the probes answer on the event loop.
 //
-//   HttpService http(backend, sessions, metrics, config);
+//   HttpService http(backend, sessions, metrics, config, workers);
 //   absl::StatusOr<int> port = http.Start();   // serves on its own thread
 //   http.Stop();
 #ifndef COVPLAN_SERVER_HTTP_SERVICE_H_
@@ -18,12 +20,15 @@
 #include "covplan/server/config.h"
 #include "covplan/server/metrics.h"
 #include "covplan/server/session_manager.h"
+#include "covplan/server/thread_pool.h"
 
 namespace covplan {
 
 class HttpService {
  public:
-  HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config);
+  // All must outlive the service; `workers` runs the heavy routes.
+  HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config,
+              ThreadPool& workers);
   ~HttpService();
   // Binds config.host:config.http_port (0: any free port) and serves; returns the port.
   absl::StatusOr<int> Start();

@@ -19,6 +19,9 @@
 
 namespace covplan {
 
+// The dynamics' steps one frame may take (time_scale / rate_hz / dt), and those times the agents.
+inline constexpr double kMaxStepsPerFrame = 10000;
+inline constexpr double kMaxAgentStepsPerFrame = 200000;
 inline constexpr int kMaxSessionAgents = 1024;
 
 // Fills the defaults in place (rate_hz 10, time_scale 1, lost_after_s 2, max_speed 2 m/s,

@@ -1,0 +1,129 @@
+// An event-driven HTTP/1.1 server (Boost.Beast on asio, behind this header): a few event-loop
+// threads hold every connection, so an open Server-Sent Events stream or a slow client costs a
+// socket and a buffer, not a thread. Requests are read under deadlines that do not restart per
+// byte (the header within header_timeout_s of the connection's last response, the body within
+// body_timeout_s), bounded in size (431 for headers, 414 for the target, 413 for the body), and
+// routed by method and path (404 for an unknown path, 405 with `Allow` for a known one with another
+// method). Handlers never run on the event loop: each is handed to the executor its route names,
+// which may refuse (then the client gets the route's busy answer). Optional TLS from PEM files,
+// with optional client certificates.
+//
+//   HttpServer server(options, routes, render_error);
+//   absl::StatusOr<int> port = server.Start();
+//   server.Stop();   // closes the listener and every connection, waits for running handlers
+#ifndef COVPLAN_SERVER_HTTP_SERVER_H_
+#define COVPLAN_SERVER_HTTP_SERVER_H_
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace covplan {
+
+struct HttpRequest {
+  std::string method;                            // "GET"
+  std::string path;                              // percent-decoded, without the query
+  std::vector<std::string> path_params;          // the route's {} segments, decoded
+  std::multimap<std::string, std::string> query; // decoded names and values
+  std::map<std::string, std::string> headers;    // names lower-cased
+  std::string body;
+  std::string peer;                              // "address:port"
+
+  bool HasQuery(const std::string& name) const { return query.count(name) > 0; }
+  std::string Query(const std::string& name) const;
+  std::string Header(const std::string& lower_name) const;
+};
+
+struct HttpResponse {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+  std::vector<std::pair<std::string, std::string>> headers;
+};
+
+// A response of events (text/event-stream): written chunk by chunk as the source has them.
+class HttpEventSource {
+ public:
+  virtual ~HttpEventSource() = default;
+  // Called once before the first Next; `wake` may be called from any thread, any number of
+  // times, whenever Next may have something new. It must not be called after Cancel returns.
+  virtual void SetWake(std::function<void()> wake) = 0;
+  // Never blocks: the next event's text, or "" when there is none yet. *last turns true with the
+  // final event (the stream ends after it).
+  virtual std::string Next(bool* last) = 0;
+  // The client went away or the server stops: no more Next; release what the source holds.
+  virtual void Cancel() = 0;
+};
+
+struct HttpRoute {
+  // kInline: on the event loop itself, for handlers that never block (probes);
+  // kLight / kHeavy: the executors given to the server.
+  enum class Executor { kInline, kLight, kHeavy };
+  std::string method;   // "GET", "POST", ...
+  std::string pattern;  // "/v1/regions/{}/map": {} matches one non-empty segment
+  Executor executor = Executor::kLight;
+  // A plain response; runs on the route's executor.
+  std::function<HttpResponse(HttpRequest&)> handle;
+  // Or an event stream: a source (head's headers go on the stream's header), or null with *head
+  // set to the error response. Runs on the light executor.
+  std::function<std::shared_ptr<HttpEventSource>(HttpRequest&, HttpResponse* head)> stream;
+};
+
+struct HttpServerOptions {
+  std::string host = "127.0.0.1";
+  int port = 0;                     // 0 picks a free port
+  int io_threads = 2;               // event-loop threads
+  int max_connections = 20000;      // beyond: 503 and close
+  double header_timeout_s = 15;     // from accept or the previous response to the header's end
+  double body_timeout_s = 60;       // from the header's end to the body's end
+  double write_timeout_s = 60;      // one response, or one event's chunk
+  double keepalive_event_s = 15;    // an SSE comment line after this long without events
+  size_t max_header_bytes = 16 << 10;
+  size_t max_target_bytes = 8 << 10;
+  size_t max_body_bytes = 16 << 20;
+  // TLS: both set turns it on (PEM files); client_ca_file set asks for and verifies client
+  // certificates signed by it.
+  std::string tls_cert_file;
+  std::string tls_key_file;
+  std::string tls_client_ca_file;
+};
+
+class HttpServer {
+ public:
+  // Runs `task` on an executor; false when it is full (the request is answered as busy).
+  using Submit = std::function<bool(std::function<void()> task)>;
+  // The body of an error the server itself answers (no route, too large, bad request, busy).
+  // http_status is the status line's code; message names the problem.
+  using RenderError = std::function<HttpResponse(int http_status, const std::string& message)>;
+
+  HttpServer(HttpServerOptions options, std::vector<HttpRoute> routes, Submit light, Submit heavy,
+             RenderError render_error);
+  ~HttpServer();
+  HttpServer(const HttpServer&) = delete;
+  HttpServer& operator=(const HttpServer&) = delete;
+
+  // Binds and starts the event loop; the bound port. UNAVAILABLE when it cannot listen,
+  // INVALID_ARGUMENT for unreadable TLS files (naming the option).
+  absl::StatusOr<int> Start();
+  // Stops accepting, closes every connection, and waits for the handlers still running.
+  void Stop();
+  // Connections open now.
+  int connections() const;
+
+  struct Impl;  // the event loop and its connections (http_server.cc)
+
+ private:
+  std::shared_ptr<Impl> impl_;
+};
+
+// Percent-decodes `in`; false on a malformed escape. plus_is_space: '+' decodes to ' ' (queries).
+bool PercentDecode(const std::string& in, bool plus_is_space, std::string* out);
+
+}  // namespace covplan
+
+#endif  // COVPLAN_SERVER_HTTP_SERVER_H_
