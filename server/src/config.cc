@@ -27,6 +27,8 @@ absl::Status ValidateServerConfig(const ServerConfig& c) {
                          Range("--http-threads", c.http_threads, 1, 4096),
                          Range("--http-io-threads", c.http_io_threads, 1, 64),
                          Range("--max-http-connections", c.max_http_connections, 1, 1000000),
+                         Range("--http-header-timeout-s", c.http_header_timeout_s, 0.1, 3600),
+                         Range("--http-body-timeout-s", c.http_body_timeout_s, 0.1, 3600),
                          Range("--default-vertices", c.default_vertices, 100, 1000000),
                          Range("--drain-seconds", c.drain_seconds, 0, 600),
                          Range("--session-save-seconds", c.session_save_seconds, 0.1, 3600)}) {
@@ -67,6 +69,11 @@ absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const ch
       ->envname("COVPLAN_HTTP_IO_THREADS");
   app.add_option("--max-http-connections", c.max_http_connections, "REST connections open at once")
       ->envname("COVPLAN_MAX_HTTP_CONNECTIONS");
+  app.add_option("--http-header-timeout-s", c.http_header_timeout_s,
+                 "Deadline of a request's header (not restarted per byte)")
+      ->envname("COVPLAN_HTTP_HEADER_TIMEOUT_S");
+  app.add_option("--http-body-timeout-s", c.http_body_timeout_s, "Deadline of a request's body after its header")
+      ->envname("COVPLAN_HTTP_BODY_TIMEOUT_S");
   app.add_option("--tls-cert", c.tls_cert, "PEM certificate chain; TLS on both ports (with --tls-key)")
       ->envname("COVPLAN_TLS_CERT");
   app.add_option("--tls-key", c.tls_key, "PEM private key of --tls-cert")->envname("COVPLAN_TLS_KEY");

@@ -81,14 +81,51 @@ absl::Status CheckText(const HttpRequest& req, const std::vector<std::string>& p
   return absl::OkStatus();
 }
 
+// Frames as JSON without their per-stream `seq`, made once per frame (and coordinate choice)
+// however many streams send it: the event loop splices each stream's seq in.
+class FrameJsonCache {
+ public:
+  std::shared_ptr<const std::string> Get(const std::shared_ptr<const v1::Frame>& frame, const SiteFrame* input) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      for (const Entry& e : entries_) {
+        if (e.input == input && e.frame.lock() == frame) return e.json;
+      }
+    }
+    v1::Frame copy = *frame;
+    copy.clear_seq();
+    if (input) FrameToInput(*input, &copy).IgnoreError();
+    std::string text = MessageToJson(copy);
+    // seq is field 1, printed first (as "0": primitive fields are always printed); each stream
+    // writes its own in its place.
+    static constexpr std::string_view kSeq = "{\"seq\":\"0\",";
+    if (text.compare(0, kSeq.size(), kSeq) == 0) text.erase(1, kSeq.size() - 1);
+    auto json = std::make_shared<const std::string>(std::move(text));
+    std::lock_guard<std::mutex> lock(mu_);
+    entries_.push_back({frame, input, json});
+    if (entries_.size() > 64) entries_.erase(entries_.begin());
+    return json;
+  }
+
+ private:
+  struct Entry {
+    std::weak_ptr<const v1::Frame> frame;
+    const SiteFrame* input;
+    std::shared_ptr<const std::string> json;
+  };
+  std::mutex mu_;
+  std::vector<Entry> entries_;  // the newest last
+};
+
 // A stream of frames to one SSE client: the latest-value mailbox that the session's loop fills
 // and the HTTP event loop drains (waking it on every offer).
 class SseSink final : public FrameSink, public HttpEventSource {
  public:
   // input_frame: frames in the region's input CRS (?input_coordinates=true); null: local metres.
   // on_cancel runs once when the client has gone.
-  SseSink(Metrics& metrics, std::shared_ptr<const SiteFrame> input_frame, std::function<void()> on_cancel)
-      : metrics_(metrics), input_frame_(std::move(input_frame)), on_cancel_(std::move(on_cancel)) {}
+  SseSink(Metrics& metrics, FrameJsonCache& json, std::shared_ptr<const SiteFrame> input_frame,
+          std::function<void()> on_cancel)
+      : metrics_(metrics), json_(json), input_frame_(std::move(input_frame)), on_cancel_(std::move(on_cancel)) {}
 
   void Offer(std::shared_ptr<const v1::Frame> frame) override {
     std::lock_guard<std::mutex> lock(mu_);
@@ -113,13 +150,15 @@ class SseSink final : public FrameSink, public HttpEventSource {
   std::string Next(bool* last) override {
     std::unique_lock<std::mutex> lock(mu_);
     if (pending_) {
-      v1::Frame frame = *pending_;
+      std::shared_ptr<const v1::Frame> frame = std::move(pending_);
       pending_.reset();
       lock.unlock();
-      frame.set_seq(++seq_);
-      if (input_frame_) FrameToInput(*input_frame_, &frame).IgnoreError();
+      const std::shared_ptr<const std::string> json = json_.Get(frame, input_frame_.get());
+      ++seq_;
       ++metrics_.frames_sent;
-      return absl::StrCat("id: ", seq_, "\nevent: frame\ndata: ", ToJson(frame), "\n\n");
+      // The JSON mapping writes int64 as a string; the frame's other fields follow.
+      return absl::StrCat("id: ", seq_, "\nevent: frame\ndata: {\"seq\":\"", seq_, "\",",
+                          absl::string_view(*json).substr(1), "\n\n");
     }
     if (closed_ && !end_sent_) {
       end_sent_ = true;
@@ -143,6 +182,7 @@ class SseSink final : public FrameSink, public HttpEventSource {
 
  private:
   Metrics& metrics_;
+  FrameJsonCache& json_;
   const std::shared_ptr<const SiteFrame> input_frame_;
   const std::function<void()> on_cancel_;
   std::mutex mu_;
@@ -180,6 +220,7 @@ struct HttpService::Impl {
   std::atomic<int> inflight{0};
   std::mutex sinks_mu;
   std::set<std::shared_ptr<SseSink>> sinks;  // open event streams, closed on drain
+  FrameJsonCache frame_json;
 
   using Handler = std::function<absl::StatusOr<std::string>(const HttpRequest&, const RequestContext&)>;
 
@@ -445,7 +486,7 @@ std::shared_ptr<HttpEventSource> HttpService::Impl::Events(HttpRequest& req, Htt
   head->headers.emplace_back("X-Request-Id", request_id);
   auto holder = std::make_shared<std::weak_ptr<SseSink>>();
   auto sink = std::make_shared<SseSink>(
-      metrics, Param(req, "input_coordinates") == "true" ? (*session)->site_frame() : nullptr,
+      metrics, frame_json, Param(req, "input_coordinates") == "true" ? (*session)->site_frame() : nullptr,
       [this, holder, session = *session] {
         std::shared_ptr<SseSink> self = holder->lock();
         if (self) session->Unsubscribe(self.get());
@@ -470,6 +511,8 @@ HttpService::HttpService(Backend& backend, SessionManager& sessions, Metrics& me
   o.port = config.http_port;
   o.io_threads = config.http_io_threads;
   o.max_connections = config.max_http_connections;
+  o.header_timeout_s = config.http_header_timeout_s;
+  o.body_timeout_s = config.http_body_timeout_s;
   o.max_body_bytes = static_cast<size_t>(config.max_message_mb) << 20;
   o.tls_cert_file = config.tls_cert;
   o.tls_key_file = config.tls_key;
@@ -494,6 +537,8 @@ void HttpService::SetDraining() {
   }
   for (const auto& sink : open) sink->Close(absl::UnavailableError("server is shutting down"));
 }
+
+int HttpService::connections() const { return impl_->server ? impl_->server->connections() : 0; }
 
 void HttpService::SetReady() { impl_->ready = true; }
 

@@ -211,6 +211,7 @@ bool CovplanServer::WaitUntilReady(double seconds) {
 
 int CovplanServer::grpc_port() const { return impl_->grpc_port; }
 int CovplanServer::http_port() const { return impl_->http_port; }
+int CovplanServer::http_connections() const { return impl_->http ? impl_->http->connections() : 0; }
 std::string CovplanServer::grpc_address() const { return absl::StrCat(impl_->config.host, ":", impl_->grpc_port); }
 Metrics& CovplanServer::metrics() { return impl_->metrics; }
 Backend& CovplanServer::backend() { return *impl_->backend; }

@@ -96,7 +96,8 @@ absl::StatusOr<LiveParams> LiveParamsOf(const v1::CreateSessionRequest& spec) {
   const double steps = std::ceil(spec.time_scale() / spec.rate_hz() / dt - 1e-9);
   const double work = steps * std::max(1, spec.agents_size());
   if (!(steps <= kMaxStepsPerFrame && work <= kMaxAgentStepsPerFrame)) {
-    return Invalid("dt", absl::StrCat(dt, " gives ", steps, " steps of the dynamics per frame (time_scale ",
+    const std::string count = steps < 1e15 ? absl::StrCat(static_cast<int64_t>(steps)) : absl::StrCat(steps);
+    return Invalid("dt", absl::StrCat(dt, " gives ", count, " steps of the dynamics per frame (time_scale ",
                                       spec.time_scale(), " / rate_hz ", spec.rate_hz(), " / dt) for ",
                                       spec.agents_size(), " agents; at most ", kMaxStepsPerFrame,
                                       " steps and ", kMaxAgentStepsPerFrame,

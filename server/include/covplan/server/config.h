@@ -27,6 +27,8 @@ struct ServerConfig {
   int http_threads = 8;            // REST handler threads (store reads and writes)
   int http_io_threads = 2;         // REST event-loop threads (every connection and SSE stream)
   int max_http_connections = 20000;  // REST connections open at once; beyond: 503
+  double http_header_timeout_s = 15;  // a request's header, from the connection's last answer
+  double http_body_timeout_s = 60;    // a request's body, from the end of its header
   std::string tls_cert;            // PEM certificate chain: TLS on both ports (with tls_key)
   std::string tls_key;             // PEM private key
   std::string tls_client_ca;       // PEM CA: clients must present a certificate it signed

@@ -37,6 +37,7 @@ class HttpService {
   // /readyz answers 200 from now on (until draining).
   void SetReady();
   void Stop();
+  int connections() const;
 
  private:
   struct Impl;

@@ -36,7 +36,8 @@ class CovplanServer {
   bool WaitUntilReady(double seconds);
 
   int grpc_port() const;
-  int http_port() const;  // -1 when REST is off
+  int http_port() const;
+  int http_connections() const;  // REST connections open now (0 when REST is off)
   std::string grpc_address() const;  // host:port
   Metrics& metrics();
   Backend& backend();
