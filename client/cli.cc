@@ -153,6 +153,13 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   RemoteContext remote;
   app.add_option("--server", remote.server, "covplan-server address host:port (default: work locally)")
       ->envname("COVPLAN_SERVER");
+  app.add_flag("--tls", remote.tls, "TLS to the server (verified with the system's CAs, or --ca)")
+      ->envname("COVPLAN_TLS");
+  app.add_option("--ca", remote.ca, "PEM file of the CA that signed the server's certificate (implies --tls)")
+      ->envname("COVPLAN_CA")
+      ->check(CLI::ExistingFile);
+  app.add_option("--api-key", remote.api_key, "API key sent on every call (better: COVPLAN_API_KEY)")
+      ->envname("COVPLAN_API_KEY");
   app.add_flag("--quiet,-q", remote.quiet, "No progress bar");
   map->add_flag("--json", remote.json, "Print one JSON object");
   plan->add_flag("--json", remote.json, "Print one JSON object");

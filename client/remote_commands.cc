@@ -35,17 +35,30 @@ absl::StatusOr<std::string> ReadInput(const std::string& path) {
   return ReadFile(path);
 }
 
-// Stubs on one channel to the server, and a context factory with the deadline.
+std::shared_ptr<grpc::ChannelCredentials> CredentialsFor(const RemoteContext& c) {
+  if (!c.tls && c.ca.empty()) return grpc::InsecureChannelCredentials();
+  grpc::SslCredentialsOptions options;
+  if (!c.ca.empty()) {
+    std::ifstream in(c.ca);
+    std::stringstream pem;
+    pem << in.rdbuf();
+    options.pem_root_certs = pem.str();
+  }
+  return grpc::SslCredentials(options);
+}
+
+// Stubs on one channel to the server, and a context factory with the deadline and the API key.
 struct Remote {
   explicit Remote(const RemoteContext& c)
       : context(c),
-        channel(grpc::CreateChannel(c.server, grpc::InsecureChannelCredentials())),
+        channel(grpc::CreateChannel(c.server, CredentialsFor(c))),
         regions(v1::Regions::NewStub(channel)),
         densities(v1::Densities::NewStub(channel)),
         plans(v1::Plans::NewStub(channel)),
         sessions(v1::Sessions::NewStub(channel)) {}
   std::unique_ptr<grpc::ClientContext> Context(bool streaming = false) const {
     auto ctx = std::make_unique<grpc::ClientContext>();
+    if (!context.api_key.empty()) ctx->AddMetadata("authorization", "Bearer " + context.api_key);
     if (!streaming) {
       ctx->set_deadline(std::chrono::system_clock::now() +
                         std::chrono::milliseconds(static_cast<int64_t>(context.deadline_s * 1000)));

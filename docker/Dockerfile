@@ -18,7 +18,11 @@ RUN apt-get update \
 COPY --from=build /src/build/server/covplan-server /usr/local/bin/covplan-server
 COPY --from=build /src/build/client/covplan /usr/local/bin/covplan
 COPY examples /opt/covplan/examples
+# The image listens on every address. Without API keys that needs COVPLAN_INSECURE (a container on
+# a private network); mount a keys file and set COVPLAN_API_KEYS=/path/to/keys (and
+# COVPLAN_INSECURE=false) to require keys, as docker/kubernetes.yaml does.
 ENV COVPLAN_HOST=0.0.0.0 \
+    COVPLAN_INSECURE=true \
     COVPLAN_GRPC_PORT=50051 \
     COVPLAN_HTTP_PORT=8080 \
     COVPLAN_DATA_DIR=/var/lib/covplan \

@@ -40,6 +40,9 @@ spec:
             - {name: COVPLAN_HTTP_PORT, value: "8080"}
             - {name: COVPLAN_DATA_DIR, value: /var/lib/covplan}
             - {name: COVPLAN_DRAIN_SECONDS, value: "10"}
+            # Keys from the Secret covplan-api-keys (a file "keys": <tenant> <role> sha256:<hex>).
+            - {name: COVPLAN_API_KEYS, value: /etc/covplan/keys/keys}
+            - {name: COVPLAN_INSECURE, value: "false"}
           readinessProbe:
             httpGet: {path: /readyz, port: http}
             periodSeconds: 5
@@ -52,9 +55,12 @@ spec:
             limits: {memory: 2Gi}
           volumeMounts:
             - {name: data, mountPath: /var/lib/covplan}
+            - {name: api-keys, mountPath: /etc/covplan/keys, readOnly: true}
       volumes:
         - name: data
           persistentVolumeClaim: {claimName: covplan-data}
+        - name: api-keys
+          secret: {secretName: covplan-api-keys}
 ---
 apiVersion: v1
 kind: Service

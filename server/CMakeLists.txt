@@ -22,12 +22,12 @@ target_link_libraries(covplan_api PUBLIC covplan::coverage covplan::crs covplan:
 # Regions, maps, densities, plans and live sessions on proto messages; no transport.
 add_library(covplan_service
   src/backend.cc src/config.cc src/errors.cc src/metrics.cc src/session.cc src/thread_pool.cc
-  src/session_spec.cc src/session_frame.cc src/session_manager.cc src/report_inbox.cc src/untrusted_text.cc)
+  src/session_spec.cc src/session_frame.cc src/session_manager.cc src/report_inbox.cc src/untrusted_text.cc src/api_keys.cc)
 add_library(covplan::service ALIAS covplan_service)
 target_include_directories(covplan_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(covplan_service
   PUBLIC covplan::store covplan::map_cache covplan::api covplan::coverage covplan::proto absl::statusor
-  PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11 absl::strings)
+  PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11 absl::strings OpenSSL::Crypto)
 
 # HTTP/1.1 on Boost.Beast (header-only, Debian's libboost-dev), optionally over OpenSSL.
 find_package(Boost 1.74 REQUIRED)

@@ -28,6 +28,14 @@ absl::StatusOr<int> PageSize(const v1::ListRequest& request) {
   return request.page_size();
 }
 
+// A record of the caller's tenant; NotFound naming the id as the caller gave it.
+absl::StatusOr<StoredRecord> GetScoped(const Store& store, RecordKind kind, const RequestContext& ctx,
+                                       const std::string& id, const char* what) {
+  absl::StatusOr<StoredRecord> record = store.Get(kind, ctx.Scoped(id));
+  if (absl::IsNotFound(record.status())) return absl::NotFoundError(absl::StrCat(what, " ", id, " not found"));
+  return record;
+}
+
 }  // namespace
 
 std::string MapKey(const std::string& region_id, int target_vertices, double robot_radius) {
@@ -62,7 +70,8 @@ absl::StatusOr<v1::Region> Backend::CreateRegion(const RequestContext& ctx, cons
   const Region& region = record->region;
   const std::string id = RegionRecordId(*record);
   bool created = false;
-  absl::StatusOr<StoredRecord> existing = GetOrInsert(RecordKind::kRegion, id, RegionRecordBody(*record), &created);
+  absl::StatusOr<StoredRecord> existing =
+      GetOrInsert(RecordKind::kRegion, ctx.Scoped(id), RegionRecordBody(*record), &created);
   if (!existing.ok()) return existing.status();
   if (created) {
     spdlog::info("[{}] region {} stored ({} + {} vertices, {})", ctx.request_id, id, region.outer.rows(),
@@ -70,8 +79,9 @@ absl::StatusOr<v1::Region> Backend::CreateRegion(const RequestContext& ctx, cons
   }
   if (request.build_map()) {
     // The build gets its own context: the uploader leaving does not cancel it.
-    auto build = [this, id] {
+    auto build = [this, id, tenant = ctx.tenant] {
       RequestContext eager{NewRequestId()};
+      eager.tenant = tenant;
       absl::Status s = LoadMap(eager, id, 0).status();
       if (!s.ok()) spdlog::warn("[{}] eager map build of {} failed: {}", eager.request_id, id, std::string(s.message()));
     };
@@ -84,7 +94,7 @@ absl::StatusOr<v1::Region> Backend::CreateRegion(const RequestContext& ctx, cons
 
 absl::StatusOr<v1::Region> Backend::GetRegion(const RequestContext& ctx, const std::string& id) {
   if (absl::Status s = CheckId(id, "id"); !s.ok()) return s;
-  absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kRegion, id);
+  absl::StatusOr<StoredRecord> record = GetScoped(store_, RecordKind::kRegion, ctx, id, "region");
   if (!record.ok()) return record.status();
   absl::StatusOr<RegionRecord> region = ParseRegionRecord(record->body);
   if (!region.ok()) return absl::DataLossError(absl::StrCat("region ", id, ": ", region.status().message()));
@@ -95,21 +105,24 @@ absl::StatusOr<v1::ListRegionsResponse> Backend::ListRegions(const RequestContex
   absl::StatusOr<int> size = PageSize(request);
   if (!size.ok()) return size.status();
   if (absl::Status s = CheckPageToken(request.page_token(), "rgn_"); !s.ok()) return s;
-  absl::StatusOr<StoredPage> page = store_.List(RecordKind::kRegion, request.page_token(), *size);
+  absl::StatusOr<StoredPage> page =
+      store_.List(RecordKind::kRegion, ctx.Scoped(request.page_token()), *size, ctx.Namespace());
   if (!page.ok()) return page.status();
   v1::ListRegionsResponse out;
   for (const StoredRecord& r : page->records) {
     absl::StatusOr<RegionRecord> region = ParseRegionRecord(r.body);
-    if (region.ok()) *out.add_regions() = RegionRecordToProto(r.id, *region, r.created_unix_ms);
+    if (region.ok()) *out.add_regions() = RegionRecordToProto(ctx.Unscoped(r.id), *region, r.created_unix_ms);
   }
-  out.set_next_page_token(page->next_after);
+  if (!page->next_after.empty()) out.set_next_page_token(ctx.Unscoped(page->next_after));
   return out;
 }
 
 absl::Status Backend::DeleteRegion(const RequestContext& ctx, const std::string& id) {
   if (absl::Status s = CheckId(id, "id"); !s.ok()) return s;
-  if (absl::Status s = store_.Delete(RecordKind::kRegion, id); !s.ok()) return s;
-  cache_.ErasePrefix(id + "/");
+  if (absl::Status s = store_.Delete(RecordKind::kRegion, ctx.Scoped(id)); !s.ok()) {
+    return absl::IsNotFound(s) ? absl::NotFoundError(absl::StrCat("region ", id, " not found")) : s;
+  }
+  cache_.ErasePrefix(ctx.Scoped(id) + "/");
   spdlog::info("[{}] region {} deleted with its maps", ctx.request_id, id);
   return absl::OkStatus();
 }
@@ -159,7 +172,7 @@ absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, c
   if (absl::Status s = CheckId(region_id, "region_id"); !s.ok()) return s;
   absl::StatusOr<int> vertices = Vertices(target_vertices);
   if (!vertices.ok()) return vertices.status();
-  absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kRegion, region_id);
+  absl::StatusOr<StoredRecord> record = GetScoped(store_, RecordKind::kRegion, ctx, region_id, "region");
   if (!record.ok()) return record.status();
   absl::StatusOr<RegionRecord> stored = ParseRegionRecord(record->body);
   if (!stored.ok()) return absl::DataLossError(absl::StrCat("region ", region_id, ": ", stored.status().message()));
@@ -169,14 +182,14 @@ absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, c
     if (!free.ok()) return absl::InvalidArgumentError(absl::StrCat(free.status().message(), " (region ", region_id, ")"));
     region = std::move(free);
   }
-  const std::string key = MapKey(region_id, *vertices, robot_radius);
+  const std::string key = MapKey(ctx.Scoped(region_id), *vertices, robot_radius);
   {
     std::lock_guard<std::mutex> lock(listeners_mu_);
     listeners_[key].push_back({&ctx, &progress});
   }
   RegionMap out;
   absl::StatusOr<MapCache::MapPtr> map = cache_.GetOrLoad(
-      key, [&] { return LoadOrBuild(key, region_id, *region, *vertices); }, &out.cache_hit);
+      key, [&] { return LoadOrBuild(key, ctx.Scoped(region_id), *region, *vertices); }, &out.cache_hit);
   {
     std::lock_guard<std::mutex> lock(listeners_mu_);
     std::vector<Listener>& list = listeners_[key];
@@ -235,7 +248,8 @@ absl::StatusOr<v1::Density> Backend::CreateDensity(const RequestContext& ctx, co
   if (!model.ok()) return model.status();
   const std::string id = DensityId(*model);
   bool created = false;
-  absl::StatusOr<StoredRecord> existing = GetOrInsert(RecordKind::kDensity, id, DensityToJson(*model), &created);
+  absl::StatusOr<StoredRecord> existing =
+      GetOrInsert(RecordKind::kDensity, ctx.Scoped(id), DensityToJson(*model), &created);
   if (!existing.ok()) return existing.status();
   v1::Density out;
   out.set_id(id);
@@ -255,7 +269,7 @@ absl::StatusOr<v1::Density> Backend::CreateDensityFromFile(const RequestContext&
 
 absl::StatusOr<v1::Density> Backend::GetDensity(const RequestContext& ctx, const std::string& id) {
   if (absl::Status s = CheckId(id, "id"); !s.ok()) return s;
-  absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kDensity, id);
+  absl::StatusOr<StoredRecord> record = GetScoped(store_, RecordKind::kDensity, ctx, id, "density");
   if (!record.ok()) return record.status();
   absl::StatusOr<DensityModel> model = ParseDensityJson(record->body);
   if (!model.ok()) return absl::DataLossError(absl::StrCat("density ", id, " is stored unreadable"));
@@ -271,33 +285,36 @@ absl::StatusOr<v1::ListDensitiesResponse> Backend::ListDensities(const RequestCo
   absl::StatusOr<int> size = PageSize(request);
   if (!size.ok()) return size.status();
   if (absl::Status s = CheckPageToken(request.page_token(), "dns_"); !s.ok()) return s;
-  absl::StatusOr<StoredPage> page = store_.List(RecordKind::kDensity, request.page_token(), *size);
+  absl::StatusOr<StoredPage> page =
+      store_.List(RecordKind::kDensity, ctx.Scoped(request.page_token()), *size, ctx.Namespace());
   if (!page.ok()) return page.status();
   v1::ListDensitiesResponse out;
   for (const StoredRecord& r : page->records) {
     absl::StatusOr<DensityModel> model = ParseDensityJson(r.body);
     if (!model.ok()) continue;
     v1::Density* d = out.add_densities();
-    d->set_id(r.id);
+    d->set_id(ctx.Unscoped(r.id));
     *d->mutable_density() = DensityToProto(*model);
     SetTimestamp(r.created_unix_ms, d->mutable_create_time());
   }
-  out.set_next_page_token(page->next_after);
+  if (!page->next_after.empty()) out.set_next_page_token(ctx.Unscoped(page->next_after));
   return out;
 }
 
 absl::Status Backend::DeleteDensity(const RequestContext& ctx, const std::string& id) {
   if (absl::Status s = CheckId(id, "id"); !s.ok()) return s;
-  return store_.Delete(RecordKind::kDensity, id);
+  absl::Status s = store_.Delete(RecordKind::kDensity, ctx.Scoped(id));
+  return absl::IsNotFound(s) ? absl::NotFoundError(absl::StrCat("density ", id, " not found")) : s;
 }
 
-absl::StatusOr<DensityModel> Backend::ResolveDensity(const std::string& density_id, const v1::DensitySpec* inline_spec) {
+absl::StatusOr<DensityModel> Backend::ResolveDensity(const RequestContext& ctx, const std::string& density_id,
+                                                     const v1::DensitySpec* inline_spec) {
   const bool has_inline = inline_spec && inline_spec->model_case() != v1::DensitySpec::MODEL_NOT_SET;
   if (!density_id.empty() && has_inline) {
     return absl::InvalidArgumentError("density_id: give density_id or density, not both");
   }
   if (!density_id.empty()) {
-    absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kDensity, density_id);
+    absl::StatusOr<StoredRecord> record = GetScoped(store_, RecordKind::kDensity, ctx, density_id, "density");
     if (!record.ok()) return record.status();
     return ParseDensityJson(record->body);
   }
@@ -338,7 +355,7 @@ absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1
   } else if (request.agents() != 0) {
     options->agents = request.agents();
   }
-  absl::StatusOr<DensityModel> density = ResolveDensity(request.density_id(), &request.density());
+  absl::StatusOr<DensityModel> density = ResolveDensity(ctx, request.density_id(), &request.density());
   if (!density.ok()) return density.status();
   absl::StatusOr<RegionMap> map =
       LoadMap(ctx, request.region_id(), request.target_vertices(), progress, request.robot_radius());

@@ -34,6 +34,13 @@ absl::Status ValidateServerConfig(const ServerConfig& c) {
                          Range("--session-save-seconds", c.session_save_seconds, 0.1, 3600)}) {
     if (!s.ok()) return s;
   }
+  const bool loopback = c.host == "127.0.0.1" || c.host == "::1" || c.host == "localhost" ||
+                        c.host.rfind("127.", 0) == 0;
+  if (!loopback && c.api_keys.empty() && !c.insecure) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--host: ", c.host, " is not a loopback address; a server reachable from other machines needs "
+        "--api-keys (and --tls-cert/--tls-key), or --insecure to serve anyone without keys"));
+  }
   if (c.tls_cert.empty() != c.tls_key.empty()) {
     return absl::InvalidArgumentError("--tls-cert, --tls-key: give both or neither");
   }
@@ -74,6 +81,9 @@ absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const ch
       ->envname("COVPLAN_HTTP_HEADER_TIMEOUT_S");
   app.add_option("--http-body-timeout-s", c.http_body_timeout_s, "Deadline of a request's body after its header")
       ->envname("COVPLAN_HTTP_BODY_TIMEOUT_S");
+  app.add_option("--api-keys", c.api_keys, "API keys file: <tenant> <role> sha256:<hex> [<rate>] a line")
+      ->envname("COVPLAN_API_KEYS");
+  app.add_flag("--insecure", c.insecure, "Serve a non-loopback --host without API keys")->envname("COVPLAN_INSECURE");
   app.add_option("--tls-cert", c.tls_cert, "PEM certificate chain; TLS on both ports (with --tls-key)")
       ->envname("COVPLAN_TLS_CERT");
   app.add_option("--tls-key", c.tls_key, "PEM private key of --tls-cert")->envname("COVPLAN_TLS_KEY");

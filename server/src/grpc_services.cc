@@ -10,6 +10,7 @@
 #include "covplan/server/convert.h"
 #include "covplan/server/errors.h"
 #include "covplan/server/grpc_status.h"
+#include "covplan/server/untrusted_text.h"
 #include "covplan/server/input_coordinates.h"
 #include "covplan/v1/covplan.grpc.pb.h"
 #include "spdlog/spdlog.h"
@@ -21,6 +22,7 @@ struct GrpcServices::Env {
   SessionManager& sessions;
   ThreadPool& pool;
   Metrics& metrics;
+  ApiKeys* keys;  // null: no keys, every caller is the default tenant's
 };
 
 namespace {
@@ -28,15 +30,27 @@ namespace {
 using Env = GrpcServices::Env;
 using SteadyClock = std::chrono::steady_clock;
 
-RequestContext ContextOf(grpc::CallbackServerContext* ctx) {
+// The call's context: its request id, deadline, cancellation, and its caller (*auth is not OK
+// when the caller may not call `method`; the call must then finish with it).
+RequestContext ContextOf(Env& env, grpc::CallbackServerContext* ctx, const char* method, absl::Status* auth) {
   RequestContext rc;
   const auto& metadata = ctx->client_metadata();
   auto it = metadata.find("x-request-id");
-  rc.client_request_id = it != metadata.end() && !it->second.empty() && it->second.size() <= 64;
-  rc.request_id = rc.client_request_id ? std::string(it->second.data(), it->second.size()) : NewRequestId();
+  const std::string client_id = it == metadata.end() ? "" : std::string(it->second.data(), it->second.size());
+  rc.client_request_id = IsValidRequestId(client_id);
+  rc.request_id = rc.client_request_id ? client_id : NewRequestId();
   rc.deadline = ctx->deadline();
   rc.cancelled = [ctx] { return ctx->IsCancelled(); };
   ctx->AddInitialMetadata("x-request-id", rc.request_id);
+  auto auth_it = metadata.find("authorization");
+  const std::string authorization =
+      auth_it == metadata.end() ? "" : std::string(auth_it->second.data(), auth_it->second.size());
+  *auth = AuthorizeRequest(env.keys, authorization, method, &rc);
+  if (!auth->ok()) {
+    ++env.metrics.rejected;
+    spdlog::info("[{}] grpc {} {}: {}", rc.request_id, method, StatusCodeName(auth->code()),
+                 LogSafe(std::string(auth->message())));
+  }
   return rc;
 }
 
@@ -46,7 +60,7 @@ void Log(const RequestContext& rc, const char* method, const absl::Status& statu
     spdlog::debug("[{}] grpc {} OK {:.2f} ms", rc.request_id, method, ms);
   } else {
     spdlog::info("[{}] grpc {} {} {:.2f} ms: {}", rc.request_id, method, StatusCodeName(status.code()), ms,
-                 std::string(status.message()));
+                 LogSafe(std::string(status.message())));
   }
 }
 
@@ -55,7 +69,8 @@ template <typename Response, typename Work>
 grpc::ServerUnaryReactor* Offload(Env& env, grpc::CallbackServerContext* ctx, const char* method, Response* response,
                                   Work work) {
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  RequestContext rc = ContextOf(ctx);
+  absl::Status auth;
+  RequestContext rc = ContextOf(env, ctx, method, &auth);
   const auto start = SteadyClock::now();
   auto finish = [&env, reactor, method, start](const RequestContext& rc, const absl::Status& status) {
     env.metrics.ObserveRequest("grpc", method, StatusCodeName(status.code()),
@@ -63,6 +78,10 @@ grpc::ServerUnaryReactor* Offload(Env& env, grpc::CallbackServerContext* ctx, co
     Log(rc, method, status, start);
     reactor->Finish(ToGrpcStatus(status));
   };
+  if (!auth.ok()) {
+    finish(rc, auth);
+    return reactor;
+  }
   const bool queued = env.pool.TrySubmit([rc, response, work = std::move(work), finish]() mutable {
     if (rc.Expired()) return finish(rc, absl::DeadlineExceededError("the deadline passed while the call was queued"));
     auto result = work(rc);
@@ -180,13 +199,18 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::Frame> {
  public:
   WatchReactor(Env& env, grpc::CallbackServerContext* ctx, const v1::WatchSessionRequest& request) : env_(env) {
     const std::string& session_id = request.id();
-    RequestContext rc = ContextOf(ctx);
+    absl::Status auth;
+    RequestContext rc = ContextOf(env_, ctx, "WatchSession", &auth);
+    if (!auth.ok()) {
+      Finish(ToGrpcStatus(auth));
+      return;
+    }
     if (!env_.sessions.TryOpenStream()) {
       Finish(ToGrpcStatus(absl::ResourceExhaustedError("streams: the server holds its limit of open streams")));
       return;
     }
     opened_ = true;
-    absl::StatusOr<std::shared_ptr<Session>> session = env_.sessions.Find(session_id);
+    absl::StatusOr<std::shared_ptr<Session>> session = env_.sessions.Find(rc, session_id);
     if (!session.ok()) {
       Finish(ToGrpcStatus(session.status()));
       return;
@@ -219,7 +243,13 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::Frame> {
 
 class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::Frame> {
  public:
-  DriveReactor(Env& env, grpc::CallbackServerContext* ctx) : env_(env), rc_(ContextOf(ctx)) {
+  DriveReactor(Env& env, grpc::CallbackServerContext* ctx) : env_(env) {
+    absl::Status auth;
+    rc_ = ContextOf(env_, ctx, "Drive", &auth);
+    if (!auth.ok()) {
+      Finish(ToGrpcStatus(auth));
+      return;
+    }
     if (!env_.sessions.TryOpenStream()) {
       Finish(ToGrpcStatus(absl::ResourceExhaustedError("streams: the server holds its limit of open streams")));
       return;
@@ -236,7 +266,7 @@ class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::
     if (!session_) {
       absl::StatusOr<std::shared_ptr<Session>> session =
           request_.session_id().empty() ? absl::InvalidArgumentError("session_id: missing on the first message")
-                                        : env_.sessions.Find(request_.session_id());
+                                        : env_.sessions.Find(rc_, request_.session_id());
       if (!session.ok()) return sink_->Close(session.status());
       session_ = *session;
       if (request_.input_coordinates()) {
@@ -301,8 +331,14 @@ class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
   using Report = std::function<void(std::string_view stage, double fraction)>;
   using Work = std::function<absl::StatusOr<Progress>(const RequestContext&, const Report&)>;
 
-  ProgressReactor(Env& env, grpc::CallbackServerContext* ctx, Work work) : env_(env), ctx_(ctx) {
-    rc_ = ContextOf(ctx);
+  ProgressReactor(Env& env, grpc::CallbackServerContext* ctx, const char* method, Work work) : env_(env), ctx_(ctx) {
+    absl::Status auth;
+    rc_ = ContextOf(env_, ctx, method, &auth);
+    if (!auth.ok()) {
+      refs_ = 1;  // no Run to wait for
+      this->Finish(ToGrpcStatus(auth));
+      return;
+    }
     // The build may outlive the call (OnDone); ask the context only while it exists.
     rc_.cancelled = [this] {
       std::lock_guard<std::mutex> lock(mu_);
@@ -402,8 +438,14 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadChunk> {
  public:
   using Work = std::function<absl::StatusOr<Response>(const RequestContext&, const std::string& body, bool build_map)>;
   UploadReactor(Env& env, grpc::CallbackServerContext* ctx, Response* response, const char* method, Work work)
-      : env_(env), ctx_(ctx), response_(response), method_(method), work_(std::move(work)), rc_(ContextOf(ctx)),
+      : env_(env), ctx_(ctx), response_(response), method_(method), work_(std::move(work)),
         start_(SteadyClock::now()) {
+    absl::Status auth;
+    rc_ = ContextOf(env_, ctx, method, &auth);
+    if (!auth.ok()) {
+      Done(auth);
+      return;
+    }
     StartRead(&chunk_);
   }
   void OnReadDone(bool ok) override {
@@ -496,7 +538,7 @@ class RegionsService final : public v1::Regions::CallbackService {
   grpc::ServerWriteReactor<v1::MapBuildProgress>* WatchMapBuild(grpc::CallbackServerContext* ctx,
                                                                 const v1::GetMapRequest* req) override {
     return new ProgressReactor<v1::MapBuildProgress>(
-        env_, ctx, [this, request = *req](const RequestContext& rc, const auto& report) -> absl::StatusOr<v1::MapBuildProgress> {
+        env_, ctx, "BuildMap", [this, request = *req](const RequestContext& rc, const auto& report) -> absl::StatusOr<v1::MapBuildProgress> {
           absl::StatusOr<v1::MapSummary> summary = env_.backend.GetMap(rc, request, report);
           if (!summary.ok()) return summary.status();
           v1::MapBuildProgress last;
@@ -568,7 +610,7 @@ class PlansService final : public v1::Plans::CallbackService {
   grpc::ServerWriteReactor<v1::PlanProgress>* StreamPlan(grpc::CallbackServerContext* ctx,
                                                          const v1::CreatePlanRequest* req) override {
     return new ProgressReactor<v1::PlanProgress>(
-        env_, ctx, [this, request = *req](const RequestContext& rc, const auto& report) -> absl::StatusOr<v1::PlanProgress> {
+        env_, ctx, "StreamPlan", [this, request = *req](const RequestContext& rc, const auto& report) -> absl::StatusOr<v1::PlanProgress> {
           absl::StatusOr<v1::Plan> plan = env_.backend.CreatePlan(rc, request, report);
           if (!plan.ok()) return plan.status();
           v1::PlanProgress last;
@@ -594,16 +636,16 @@ class SessionsService final : public v1::Sessions::CallbackService {
   }
   grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* ctx, const v1::GetSessionRequest* req,
                                        v1::Session* resp) override {
-    return Offload(env_, ctx, "GetSession", resp, [this, req](const RequestContext&) -> absl::StatusOr<v1::Session> {
-      absl::StatusOr<std::shared_ptr<Session>> s = env_.sessions.Find(req->id());
+    return Offload(env_, ctx, "GetSession", resp, [this, req](const RequestContext& rc) -> absl::StatusOr<v1::Session> {
+      absl::StatusOr<std::shared_ptr<Session>> s = env_.sessions.Find(rc, req->id());
       if (!s.ok()) return s.status();
       return (*s)->Describe();
     });
   }
   grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* ctx, const v1::ListRequest* req,
                                          v1::ListSessionsResponse* resp) override {
-    return Offload(env_, ctx, "ListSessions", resp, [this, req](const RequestContext&) {
-      return env_.sessions.List(*req);
+    return Offload(env_, ctx, "ListSessions", resp, [this, req](const RequestContext& rc) {
+      return env_.sessions.List(rc, *req);
     });
   }
   grpc::ServerUnaryReactor* UpdateSession(grpc::CallbackServerContext* ctx, const v1::UpdateSessionRequest* req,
@@ -614,8 +656,8 @@ class SessionsService final : public v1::Sessions::CallbackService {
   }
   grpc::ServerUnaryReactor* DeleteSession(grpc::CallbackServerContext* ctx, const v1::DeleteRequest* req,
                                           google::protobuf::Empty* resp) override {
-    return Offload(env_, ctx, "DeleteSession", resp, [this, req](const RequestContext&) {
-      return env_.sessions.Delete(req->id());
+    return Offload(env_, ctx, "DeleteSession", resp, [this, req](const RequestContext& rc) {
+      return env_.sessions.Delete(rc, req->id());
     });
   }
   grpc::ServerWriteReactor<v1::Frame>* WatchSession(grpc::CallbackServerContext* ctx,
@@ -627,9 +669,9 @@ class SessionsService final : public v1::Sessions::CallbackService {
   }
   grpc::ServerUnaryReactor* Report(grpc::CallbackServerContext* ctx, const v1::DriveRequest* req,
                                    v1::ReportResponse* resp) override {
-    return Offload(env_, ctx, "Report", resp, [this, req](const RequestContext&) -> absl::StatusOr<v1::ReportResponse> {
+    return Offload(env_, ctx, "Report", resp, [this, req](const RequestContext& rc) -> absl::StatusOr<v1::ReportResponse> {
       if (req->session_id().empty()) return absl::InvalidArgumentError("session_id: missing");
-      absl::StatusOr<std::shared_ptr<Session>> s = env_.sessions.Find(req->session_id());
+      absl::StatusOr<std::shared_ptr<Session>> s = env_.sessions.Find(rc, req->session_id());
       if (!s.ok()) return s.status();
       return (*s)->ReportOnce(*req);
     });
@@ -649,8 +691,9 @@ struct GrpcServices::Impl {
   SessionsService sessions;
 };
 
-GrpcServices::GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& pool, Metrics& metrics)
-    : env_(new Env{backend, sessions, pool, metrics}), impl_(std::make_unique<Impl>(*env_)) {}
+GrpcServices::GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& pool, Metrics& metrics,
+                           ApiKeys* keys)
+    : env_(new Env{backend, sessions, pool, metrics, keys}), impl_(std::make_unique<Impl>(*env_)) {}
 GrpcServices::~GrpcServices() = default;
 
 void GrpcServices::Register(grpc::ServerBuilder& builder) {

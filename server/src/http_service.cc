@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "covplan/server/api_keys.h"
 #include "covplan/server/convert.h"
 #include "covplan/server/errors.h"
 #include "covplan/server/http_server.h"
@@ -205,14 +206,15 @@ HttpResponse JsonResponse(int status, std::string body) {
 }  // namespace
 
 struct HttpService::Impl {
-  Impl(Backend& b, SessionManager& s, Metrics& m, const ServerConfig& c, ThreadPool& w)
-      : backend(b), sessions(s), metrics(m), config(c), workers(w),
+  Impl(Backend& b, SessionManager& s, Metrics& m, const ServerConfig& c, ThreadPool& w, ApiKeys* k)
+      : backend(b), sessions(s), metrics(m), config(c), workers(w), keys(k),
         light(std::max(1, c.http_threads), std::max(c.http_threads, c.max_inflight)) {}
   Backend& backend;
   SessionManager& sessions;
   Metrics& metrics;
   const ServerConfig& config;
   ThreadPool& workers;  // heavy routes: map builds, plans, sessions' starts (shared with gRPC)
+  ApiKeys* keys;        // null: no keys
   ThreadPool light;     // every other handler: store reads and writes
   std::unique_ptr<HttpServer> server;
   std::atomic<bool> draining{false};
@@ -246,6 +248,9 @@ struct HttpService::Impl {
         body = absl::ResourceExhaustedError("server busy: too many requests in flight; retry with backoff");
       } else if (absl::Status text = CheckText(req, names); !text.ok()) {
         body = text;
+      } else if (absl::Status auth = AuthorizeRequest(keys, req.Header("authorization"), method, &rc); !auth.ok()) {
+        ++metrics.rejected;
+        body = auth;
       } else {
         try {
           body = handler(req, rc);
@@ -258,6 +263,7 @@ struct HttpService::Impl {
       const absl::Status status = body.status();
       HttpResponse res = JsonResponse(HttpStatusFor(status.code()), status.ok() ? *body : ErrorJson(status, rc.request_id));
       res.headers.emplace_back("X-Request-Id", rc.request_id);
+      if (absl::IsUnauthenticated(status)) res.headers.emplace_back("WWW-Authenticate", "Bearer");
       const double seconds = std::chrono::duration<double>(SteadyClock::now() - start).count();
       metrics.ObserveRequest("http", method, StatusCodeName(status.code()), seconds);
       if (status.ok()) {
@@ -409,13 +415,13 @@ std::vector<HttpRoute> HttpService::Impl::Routes() {
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
     return Reply(sessions.Create(rc, request));
   }, {}, kHeavy));
-  r.push_back(Json("GET", "/v1/sessions", "ListSessions", [this](const Req& req, const Ctx&) -> absl::StatusOr<std::string> {
+  r.push_back(Json("GET", "/v1/sessions", "ListSessions", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     absl::StatusOr<v1::ListRequest> list = ListOf(req);
     if (!list.ok()) return list.status();
-    return Reply(sessions.List(*list));
+    return Reply(sessions.List(rc, *list));
   }));
-  r.push_back(Json("GET", "/v1/sessions/{}", "GetSession", [this](const Req& req, const Ctx&) -> absl::StatusOr<std::string> {
-    absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(req.path_params[0]);
+  r.push_back(Json("GET", "/v1/sessions/{}", "GetSession", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+    absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(rc, req.path_params[0]);
     if (!s.ok()) return s.status();
     return ToJson((*s)->Describe());
   }));
@@ -425,13 +431,13 @@ std::vector<HttpRoute> HttpService::Impl::Routes() {
     request.set_id(req.path_params[0]);
     return Reply(sessions.Update(rc, request));
   }, {"id"}, kHeavy));
-  r.push_back(Json("DELETE", "/v1/sessions/{}", "DeleteSession", [this](const Req& req, const Ctx&) {
-    return Reply(sessions.Delete(req.path_params[0]));
+  r.push_back(Json("DELETE", "/v1/sessions/{}", "DeleteSession", [this](const Req& req, const Ctx& rc) {
+    return Reply(sessions.Delete(rc, req.path_params[0]));
   }));
-  r.push_back(Json("POST", "/v1/sessions/{}/reports", "Report", [this](const Req& req, const Ctx&) -> absl::StatusOr<std::string> {
+  r.push_back(Json("POST", "/v1/sessions/{}/reports", "Report", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     v1::DriveRequest request;
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(req.path_params[0]);
+    absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(rc, req.path_params[0]);
     if (!s.ok()) return s.status();
     return ToJson((*s)->ReportOnce(request));
   }));
@@ -467,10 +473,12 @@ std::vector<HttpRoute> HttpService::Impl::Routes() {
 
 std::shared_ptr<HttpEventSource> HttpService::Impl::Events(HttpRequest& req, HttpResponse* head) {
   const std::string request_id = NewRequestId();
+  RequestContext rc(request_id);
   absl::Status refused = CheckText(req, {"id"});
+  if (refused.ok()) refused = AuthorizeRequest(keys, req.Header("authorization"), "SessionEvents", &rc);
   absl::StatusOr<std::shared_ptr<Session>> session = absl::UnknownError("");
   if (refused.ok()) {
-    session = sessions.Find(req.path_params[0]);
+    session = sessions.Find(rc, req.path_params[0]);
     refused = session.status();
   }
   if (refused.ok() && draining.load()) refused = absl::UnavailableError("server is shutting down");
@@ -504,8 +512,8 @@ std::shared_ptr<HttpEventSource> HttpService::Impl::Events(HttpRequest& req, Htt
 }
 
 HttpService::HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config,
-                         ThreadPool& workers)
-    : impl_(std::make_unique<Impl>(backend, sessions, metrics, config, workers)) {
+                         ThreadPool& workers, ApiKeys* keys)
+    : impl_(std::make_unique<Impl>(backend, sessions, metrics, config, workers, keys)) {
   HttpServerOptions o;
   o.host = config.host;
   o.port = config.http_port;

@@ -14,6 +14,7 @@
 #include <grpcpp/server_builder.h>
 
 #include "absl/strings/str_cat.h"
+#include "covplan/server/api_keys.h"
 #include "covplan/server/backend.h"
 #include "covplan/server/grpc_services.h"
 #include "covplan/server/http_service.h"
@@ -38,6 +39,7 @@ struct CovplanServer::Impl {
   std::unique_ptr<ReflectionV1Service> reflection_v1;
   std::unique_ptr<grpc::Server> grpc_server;
   std::unique_ptr<HttpService> http;
+  std::shared_ptr<ApiKeys> keys;  // null: no keys
   int grpc_port = 0;
   int http_port = -1;
   bool drained = false;
@@ -62,6 +64,35 @@ void SetTransportOptions(grpc::ServerBuilder& builder, const ServerConfig& c) {
   builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, 4096);
   builder.SetMaxReceiveMessageSize(c.max_message_mb << 20);
   builder.SetMaxSendMessageSize(64 << 20);
+}
+
+absl::StatusOr<std::string> ReadPem(const std::string& path, const char* flag) {
+  std::ifstream in(path);
+  if (!in) return absl::InvalidArgumentError(absl::StrCat(flag, ": cannot read ", path));
+  std::stringstream text;
+  text << in.rdbuf();
+  if (text.str().find("-----BEGIN") == std::string::npos) {
+    return absl::InvalidArgumentError(absl::StrCat(flag, ": ", path, " is not a PEM file"));
+  }
+  return text.str();
+}
+
+// gRPC's TLS from the same PEM files as REST's; with --tls-client-ca, client certificates it
+// signed are required.
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> TlsCredentials(const ServerConfig& c) {
+  absl::StatusOr<std::string> cert = ReadPem(c.tls_cert, "--tls-cert");
+  if (!cert.ok()) return cert.status();
+  absl::StatusOr<std::string> key = ReadPem(c.tls_key, "--tls-key");
+  if (!key.ok()) return key.status();
+  grpc::SslServerCredentialsOptions options;
+  options.pem_key_cert_pairs.push_back({*key, *cert});
+  if (!c.tls_client_ca.empty()) {
+    absl::StatusOr<std::string> ca = ReadPem(c.tls_client_ca, "--tls-client-ca");
+    if (!ca.ok()) return ca.status();
+    options.pem_root_certs = *ca;
+    options.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+  }
+  return grpc::SslServerCredentials(options);
 }
 
 void LoadExampleRegion(Backend& backend, const std::string& path) {
@@ -98,6 +129,22 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   auto impl = std::make_unique<Impl>();
   impl->config = config;
   const ServerConfig& c = impl->config;
+  if (!c.api_keys.empty()) {
+    absl::StatusOr<std::shared_ptr<ApiKeys>> keys = ApiKeys::Load(c.api_keys);
+    if (!keys.ok()) return keys.status();
+    impl->keys = std::move(*keys);
+    spdlog::info("API keys: {} from {}", impl->keys->size(), c.api_keys);
+  } else {
+    spdlog::warn("no API keys (--api-keys): every caller is trusted as the default tenant's admin; {}",
+                 c.insecure ? absl::StrCat("--insecure: serving ", c.host, " to anyone who reaches it")
+                            : absl::StrCat("serving loopback ", c.host, " only"));
+  }
+  std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
+  if (!c.tls_cert.empty()) {
+    absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> tls = TlsCredentials(c);
+    if (!tls.ok()) return tls.status();
+    credentials = std::move(*tls);
+  }
   absl::StatusOr<std::unique_ptr<Store>> store = Store::Open(c.data_dir);
   if (!store.ok()) return store.status();
   impl->store = std::move(*store);
@@ -124,10 +171,10 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(absl::StrCat(c.host, ":", c.grpc_port), grpc::InsecureServerCredentials(),
-                           &impl->grpc_port);
+  builder.AddListeningPort(absl::StrCat(c.host, ":", c.grpc_port), credentials, &impl->grpc_port);
   SetTransportOptions(builder, c);
-  impl->grpc_services = std::make_unique<GrpcServices>(*impl->backend, *impl->sessions, *impl->pool, impl->metrics);
+  impl->grpc_services = std::make_unique<GrpcServices>(*impl->backend, *impl->sessions, *impl->pool, impl->metrics,
+                                                       impl->keys.get());
   impl->grpc_services->Register(builder);
   impl->reflection_v1 = std::make_unique<ReflectionV1Service>(std::vector<std::string>{
       "covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions",
@@ -145,7 +192,8 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   impl->grpc_server->GetHealthCheckService()->SetServingStatus(false);  // until the startup work is done
 
   if (c.http_port >= 0) {
-    impl->http = std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c, *impl->pool);
+    impl->http = std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c, *impl->pool,
+                                               impl->keys.get());
     absl::StatusOr<int> port = impl->http->Start();
     if (!port.ok()) {
       impl->grpc_server->Shutdown();
@@ -153,7 +201,8 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
     }
     impl->http_port = *port;
   }
-  spdlog::info("covplan-server: gRPC on {}:{}, REST on http://{}:{}, data in {}", c.host, impl->grpc_port, c.host,
+  spdlog::info("covplan-server: gRPC{} on {}:{}, REST on http{}://{}:{}, data in {}", c.tls_cert.empty() ? "" : " (TLS)",
+               c.host, impl->grpc_port, c.tls_cert.empty() ? "" : "s", c.host,
                impl->http_port, impl->store->path());
   Impl* s = impl.get();
   s->startup = std::thread([s] {

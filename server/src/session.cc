@@ -59,7 +59,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
   if (absl::Status s = ResolveSessionSpec(spec); !s.ok()) return s;
   absl::StatusOr<LiveParams> params = LiveParamsOf(spec);
   if (!params.ok()) return params.status();
-  absl::StatusOr<DensityModel> density = deps.backend->ResolveDensity(spec.density_id(), &spec.density());
+  absl::StatusOr<DensityModel> density = deps.backend->ResolveDensity(ctx, spec.density_id(), &spec.density());
   if (!density.ok()) return density.status();
   absl::StatusOr<Backend::RegionMap> map =
       deps.backend->LoadMap(ctx, spec.region_id(), spec.target_vertices(), {}, FreeSpaceRadius(spec));
@@ -95,6 +95,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
   absl::StatusOr<std::shared_ptr<const SiteFrame>> site_frame = MakeSiteFrame(map->frame);
   if (!site_frame.ok()) return site_frame.status();
   std::shared_ptr<Session> session(new Session(deps, id, spec, created_unix_ms, revision));
+  session->tenant_ = ctx.tenant;
   session->site_frame_ = std::move(*site_frame);
   session->period_s_ = 1.0 / spec.rate_hz();
   session->inbox_ = std::make_unique<ReportInbox>(map->region, map->map, spec.report_tolerance());
@@ -475,7 +476,7 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
     case U::kDensityId: {
       absl::StatusOr<DensityModel> density = request.update_case() == U::kDensity
                                                  ? DensityFromProto(request.density())
-                                                 : deps_.backend->ResolveDensity(request.density_id(), nullptr);
+                                                 : deps_.backend->ResolveDensity(TenantContext(), request.density_id(), nullptr);
       if (!density.ok()) return density.status();
       absl::StatusOr<std::shared_ptr<const CoverageModel>> model = deps_.backend->Model(plan_->map, *density);
       if (!model.ok()) return model.status();
@@ -673,7 +674,7 @@ Session::Record Session::RecordLocked() {
 void Session::Save(const Record& record) {
   std::lock_guard<std::mutex> lock(save_mu_);
   if (save_closed_ || record.seq <= saved_seq_) return;
-  if (absl::Status s = deps_.store->Put(RecordKind::kSession, id_, record.json); !s.ok()) {
+  if (absl::Status s = deps_.store->Put(RecordKind::kSession, TenantContext().Scoped(id_), record.json); !s.ok()) {
     spdlog::error("session {}: state not stored: {}", id_, std::string(s.message()));
     return;
   }

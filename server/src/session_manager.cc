@@ -27,8 +27,8 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
   // The idempotency key: the request's request_id, or else the x-request-id the client chose.
   v1::CreateSessionRequest keyed = request;
   if (keyed.request_id().empty() && ctx.client_request_id) keyed.set_request_id(ctx.request_id);
-  const std::string& key = keyed.request_id();
-  if (key.size() > 128) return absl::InvalidArgumentError("request_id: longer than 128 characters");
+  const std::string key = keyed.request_id().empty() ? "" : ctx.Scoped(keyed.request_id());
+  if (keyed.request_id().size() > 128) return absl::InvalidArgumentError("request_id: longer than 128 characters");
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (shut_down_) return absl::UnavailableError("server is shutting down");
@@ -65,25 +65,26 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
     (*session)->Stop(absl::UnavailableError("server is shutting down"));
     return absl::UnavailableError("server is shutting down");
   }
-  sessions_[id] = *session;
-  if (!key.empty()) by_request_[key] = id;
+  sessions_[ctx.Scoped(id)] = *session;
+  if (!key.empty()) by_request_[key] = ctx.Scoped(id);
   return (*session)->Describe();
 }
 
-absl::StatusOr<std::shared_ptr<Session>> SessionManager::Find(const std::string& id) const {
+absl::StatusOr<std::shared_ptr<Session>> SessionManager::Find(const RequestContext& ctx, const std::string& id) const {
   if (id.empty()) return absl::InvalidArgumentError("id: missing");
   {
     std::lock_guard<std::mutex> lock(mu_);
-    auto it = sessions_.find(id);
+    auto it = sessions_.find(ctx.Scoped(id));
     if (it != sessions_.end()) return it->second;
   }
-  if (restoring_.load() && store_.Get(RecordKind::kSession, id).ok()) {
+  if (restoring_.load() && store_.Get(RecordKind::kSession, ctx.Scoped(id)).ok()) {
     return absl::UnavailableError(absl::StrCat("session ", id, " is being resumed after a restart; retry shortly"));
   }
   return absl::NotFoundError(absl::StrCat("session ", id, " not found"));
 }
 
-absl::StatusOr<v1::ListSessionsResponse> SessionManager::List(const v1::ListRequest& request) const {
+absl::StatusOr<v1::ListSessionsResponse> SessionManager::List(const RequestContext& ctx,
+                                                              const v1::ListRequest& request) const {
   const int size = request.page_size() == 0 ? 100 : request.page_size();
   if (size < 1 || size > 1000) {
     return absl::InvalidArgumentError(absl::StrCat("page_size: must be 1 to 1000, got ", request.page_size()));
@@ -91,7 +92,11 @@ absl::StatusOr<v1::ListSessionsResponse> SessionManager::List(const v1::ListRequ
   if (absl::Status s = CheckPageToken(request.page_token(), "ses_"); !s.ok()) return s;
   v1::ListSessionsResponse out;
   std::lock_guard<std::mutex> lock(mu_);
-  for (auto it = sessions_.upper_bound(request.page_token()); it != sessions_.end(); ++it) {
+  const std::string ns = ctx.Namespace();
+  for (auto it = sessions_.upper_bound(ctx.Scoped(request.page_token())); it != sessions_.end(); ++it) {
+    // Only this tenant's: keys of its namespace with no further ':'.
+    if (it->first.compare(0, ns.size(), ns) != 0) break;
+    if (it->first.find(':', ns.size()) != std::string::npos) continue;
     if (out.sessions_size() == size) {
       out.set_next_page_token(out.sessions(size - 1).id());
       break;
@@ -102,13 +107,14 @@ absl::StatusOr<v1::ListSessionsResponse> SessionManager::List(const v1::ListRequ
 }
 
 absl::StatusOr<v1::Session> SessionManager::Update(const RequestContext& ctx, const v1::UpdateSessionRequest& request) {
-  absl::StatusOr<std::shared_ptr<Session>> session = Find(request.id());
+  absl::StatusOr<std::shared_ptr<Session>> session = Find(ctx, request.id());
   if (!session.ok()) return session.status();
   return (*session)->Update(request);
 }
 
-absl::Status SessionManager::Delete(const std::string& id) {
-  if (id.empty()) return absl::InvalidArgumentError("id: missing");
+absl::Status SessionManager::Delete(const RequestContext& ctx, const std::string& public_id) {
+  if (public_id.empty()) return absl::InvalidArgumentError("id: missing");
+  const std::string id = ctx.Scoped(public_id);
   std::shared_ptr<Session> session;
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -130,7 +136,7 @@ absl::Status SessionManager::Delete(const std::string& id) {
   if (!session) {
     // Stored but not running (not resumed yet, or its region could not be loaded): the record goes.
     absl::Status s = store_.Delete(RecordKind::kSession, id);
-    return absl::IsNotFound(s) ? absl::NotFoundError(absl::StrCat("session ", id, " not found")) : s;
+    return absl::IsNotFound(s) ? absl::NotFoundError(absl::StrCat("session ", public_id, " not found")) : s;
   }
   session->Stop(absl::OkStatus());
   absl::Status s = store_.Delete(RecordKind::kSession, id);
@@ -142,12 +148,12 @@ absl::Status SessionManager::DeleteRegion(const RequestContext& ctx, const std::
   std::vector<std::string> users;
   std::string after;
   for (;;) {
-    absl::StatusOr<StoredPage> page = store_.List(RecordKind::kSession, after, 1000);
+    absl::StatusOr<StoredPage> page = store_.List(RecordKind::kSession, after, 1000, ctx.Namespace());
     if (!page.ok()) return page.status();
     for (const StoredRecord& r : page->records) {
       v1::Session stored;
       if (google::protobuf::util::JsonStringToMessage(r.body, &stored).ok() && stored.spec().region_id() == region_id) {
-        users.push_back(r.id);
+        users.push_back(ctx.Unscoped(r.id));
       }
     }
     if (page->next_after.empty()) break;
@@ -162,7 +168,7 @@ absl::Status SessionManager::DeleteRegion(const RequestContext& ctx, const std::
                                                       "; delete them first, or delete the region with force"));
   }
   for (const std::string& id : users) {
-    if (absl::Status s = Delete(id); !s.ok() && !absl::IsNotFound(s)) return s;
+    if (absl::Status s = Delete(ctx, id); !s.ok() && !absl::IsNotFound(s)) return s;
     spdlog::info("[{}] session {} deleted with its region {}", ctx.request_id, id, region_id);
   }
   return backend_.DeleteRegion(ctx, region_id);
@@ -190,10 +196,14 @@ int SessionManager::RestoreAll(const std::function<bool()>& stop) {
         continue;
       }
       RequestContext ctx{"restore-" + r.id};
+      // The store key names the tenant: "<tenant>:ses_..." (none for the default tenant).
+      const size_t colon = r.id.rfind(':');
+      if (colon != std::string::npos) ctx.tenant = r.id.substr(0, colon);
+      const std::string public_id = ctx.Unscoped(r.id);
       ctx.cancelled = stop;  // a drain cancels a map build in progress
       const int64_t created = stored.create_time().seconds() * 1000 + stored.create_time().nanos() / 1000000;
       absl::StatusOr<std::shared_ptr<Session>> session =
-          Session::Start({&backend_, &store_, &metrics_}, ctx, r.id, stored.spec(), created, stored.revision(),
+          Session::Start({&backend_, &store_, &metrics_}, ctx, public_id, stored.spec(), created, stored.revision(),
                          stored.has_state() ? &stored.state() : nullptr, /*stored=*/true);
       if (!session.ok()) {
         spdlog::warn("session {} not restored: {}", r.id, std::string(session.status().message()));
@@ -206,7 +216,7 @@ int SessionManager::RestoreAll(const std::function<bool()>& stop) {
           return started;
         }
         sessions_[r.id] = *session;
-        if (!stored.spec().request_id().empty()) by_request_[stored.spec().request_id()] = r.id;
+        if (!stored.spec().request_id().empty()) by_request_[ctx.Scoped(stored.spec().request_id())] = r.id;
       }
       // Deleted while it was being started: the DELETE found no running session and removed the
       // record; this one must not run on.

@@ -146,16 +146,23 @@ absl::StatusOr<StoredRecord> Store::Get(RecordKind kind, const std::string& id) 
   return StoredRecord{st.Text(0), st.Text(1), st.Int(2)};
 }
 
-absl::StatusOr<StoredPage> Store::List(RecordKind kind, const std::string& after, int limit) const {
+absl::StatusOr<StoredPage> Store::List(RecordKind kind, const std::string& after, int limit,
+                                       const std::optional<std::string>& ns) const {
   if (limit < 1 || limit > 1000) {
     return absl::InvalidArgumentError(absl::StrCat("page_size: must be 1 to 1000, got ", limit));
   }
   std::lock_guard<std::mutex> lock(db_->mu);
-  Statement st(db_->handle, absl::StrCat("SELECT id, body, created FROM ", TableOf(kind),
-                                         " WHERE id > ?1 ORDER BY id LIMIT ?2"));
+  Statement st(db_->handle,
+               absl::StrCat("SELECT id, body, created FROM ", TableOf(kind), " WHERE id > ?1",
+                            ns ? " AND substr(id, 1, ?3) = ?4 AND instr(substr(id, ?3 + 1), ':') = 0" : "",
+                            " ORDER BY id LIMIT ?2"));
   if (!st.ok()) return db_->Error("prepare list");
   st.Bind(1, after);
   st.Bind(2, static_cast<int64_t>(limit) + 1);  // one more tells whether a next page exists
+  if (ns) {
+    st.Bind(3, static_cast<int64_t>(ns->size()));
+    st.Bind(4, *ns);
+  }
   StoredPage page;
   int rc;
   while ((rc = st.Step()) == SQLITE_ROW) page.records.push_back({st.Text(0), st.Text(1), st.Int(2)});

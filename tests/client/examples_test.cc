@@ -38,6 +38,27 @@ TEST_F(ExamplesTest, PythonFleetFromGeneratedStubs) {
   EXPECT_NE(out.find("\"refusedReports\": 0"), std::string::npos) << out;
 }
 
+TEST_F(ExamplesTest, PythonFleetOverTlsWithAnApiKey) {
+  const std::string src = COVPLAN_SOURCE_DIR;
+  const std::string tls = src + "/tests/data/tls/";
+  const ServerConfig c = TlsConfigWithKey("python_tls", "py-key-42", "fleet");
+  absl::StatusOr<std::unique_ptr<CovplanServer>> server = CovplanServer::Start(c);
+  ASSERT_TRUE(server.ok()) << server.status();
+  ASSERT_TRUE((*server)->WaitUntilReady(60));
+  const std::string stubs = FreshDataDir("python_tls_stubs");
+  auto [gen, gen_out] = Shell("bash " + src + "/client/examples/python/gen_stubs.sh " + stubs + " 2>&1");
+  ASSERT_EQ(gen, 0) << gen_out;
+  const std::string run = "PYTHONPATH=" + stubs + " /usr/bin/python3 " + src + "/client/examples/python/fleet.py --server localhost:" +
+                          std::to_string((*server)->grpc_port()) + " --ca " + tls + "ca.pem --region " + src +
+                          "/examples/yard.geojson --frames 10";
+  auto [code, out] = Shell("COVPLAN_API_KEY=py-key-42 " + run + " 2>&1");
+  EXPECT_EQ(code, 0) << out;
+  EXPECT_NE(out.find("\"frames\": 10"), std::string::npos) << out;
+  auto [denied, denied_out] = Shell(run + " --api-key wrong 2>&1");
+  EXPECT_NE(denied, 0);
+  EXPECT_NE(denied_out.find("UNAUTHENTICATED"), std::string::npos) << denied_out;
+}
+
 TEST_F(ExamplesTest, CppWatcherFromGeneratedStubs) {
   StartServer("cpp_example");
   auto [code, out] = Shell(std::string(COVPLAN_WATCH_EXAMPLE) + " " + server_->grpc_address() + " " +

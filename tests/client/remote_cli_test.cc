@@ -286,3 +286,40 @@ TEST(CliProgressTest, ABarOnATerminalAndNothingOtherwise) {
 
 }  // namespace
 }  // namespace covplan::testing
+
+namespace covplan::testing {
+namespace {
+
+// The CLI over TLS with an API key: --ca and --api-key (or COVPLAN_API_KEY), and the errors a
+// user sees without them.
+TEST(RemoteCliTls, TlsAndApiKeys) {
+  const std::string tls = std::string(COVPLAN_SOURCE_DIR) + "/tests/data/tls/";
+  const ServerConfig c = TlsConfigWithKey("cli_tls", "cli-key-123", "fleet");
+  absl::StatusOr<std::unique_ptr<CovplanServer>> server = CovplanServer::Start(c);
+  ASSERT_TRUE(server.ok()) << server.status();
+  ASSERT_TRUE((*server)->WaitUntilReady(60));
+  const std::string address = "localhost:" + std::to_string((*server)->grpc_port());
+  auto run = [&](std::vector<std::string> args) {
+    std::ostringstream out, err;
+    const int code = RunCli(args, out, err);
+    return Result{code, out.str(), err.str()};
+  };
+  const std::string yard = std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson";
+  Result ok = run({"covplan", "--server", address, "--ca", tls + "ca.pem", "--api-key", "cli-key-123", "region",
+                   "upload", yard});
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  EXPECT_NE(ok.out.find("rgn_"), std::string::npos) << ok.out;
+  setenv("COVPLAN_API_KEY", "cli-key-123", 1);
+  Result env = run({"covplan", "--server", address, "--ca", tls + "ca.pem", "region", "list"});
+  unsetenv("COVPLAN_API_KEY");
+  EXPECT_EQ(env.code, 0) << env.err;
+  Result no_key = run({"covplan", "--server", address, "--ca", tls + "ca.pem", "region", "list"});
+  EXPECT_NE(no_key.code, 0);
+  EXPECT_NE(no_key.err.find("authorization"), std::string::npos) << no_key.err;
+  Result plaintext = run({"covplan", "--server", address, "--api-key", "cli-key-123", "region", "list"});
+  EXPECT_NE(plaintext.code, 0);
+  EXPECT_NE(plaintext.err.find("unavailable"), std::string::npos) << plaintext.err;
+}
+
+}  // namespace
+}  // namespace covplan::testing

@@ -18,6 +18,7 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include "covplan/server/api_keys.h"
 #include "covplan/server/server.h"
 #include "covplan/v1/covplan.grpc.pb.h"
 #include "spdlog/spdlog.h"
@@ -94,6 +95,19 @@ inline std::string HealthOf(const std::shared_ptr<grpc::Channel>& channel, const
   if (bytes == std::string("\x08\x01", 2)) return "SERVING";
   if (bytes == std::string("\x08\x02", 2)) return "NOT_SERVING";
   return bytes;
+}
+
+// A server on the test certificates (tests/data/tls) that takes one API key, `key`, as the given
+// tenant's operator.
+inline ServerConfig TlsConfigWithKey(const std::string& name, const std::string& key, const std::string& tenant) {
+  const std::string tls = std::string(COVPLAN_SOURCE_DIR) + "/tests/data/tls/";
+  ServerConfig c = TestConfig(FreshDataDir(name));
+  c.tls_cert = tls + "server.pem";
+  c.tls_key = tls + "server.key";
+  std::filesystem::create_directories(c.data_dir);
+  c.api_keys = c.data_dir + "/keys";
+  std::ofstream(c.api_keys) << tenant << " operator sha256:" << Sha256Hex(key) << "\n";
+  return c;
 }
 
 class ServerTest : public ::testing::Test {

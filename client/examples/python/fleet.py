@@ -10,6 +10,7 @@ no setpoint step exceeds the session's speed limit and prints a JSON summary.
       --server 127.0.0.1:50051 --region examples/yard.geojson --frames 40
 """
 import argparse
+import os
 import json
 import math
 import queue
@@ -28,10 +29,18 @@ def main():
     ap.add_argument("--server", default="127.0.0.1:50051")
     ap.add_argument("--region", required=True, help="GeoJSON file")
     ap.add_argument("--frames", type=int, default=40)
+    ap.add_argument("--ca", help="PEM file of the CA that signed the server's certificate (TLS)")
+    ap.add_argument("--api-key", default=os.environ.get("COVPLAN_API_KEY"), help="or COVPLAN_API_KEY")
     args = ap.parse_args()
     random.seed(7)
 
-    channel = grpc.insecure_channel(args.server)
+    if args.ca:
+        with open(args.ca, "rb") as f:
+            channel = grpc.secure_channel(args.server, grpc.ssl_channel_credentials(root_certificates=f.read()))
+    else:
+        channel = grpc.insecure_channel(args.server)
+    # The key goes on every covplan call as "authorization: Bearer <key>" (health checks need none).
+    md = [("authorization", "Bearer " + args.api_key)] if args.api_key else None
     health = health_pb2_grpc.HealthStub(channel).Check(
         health_pb2.HealthCheckRequest(service="covplan.v1.Sessions"), timeout=10)
     if health.status != health_pb2.HealthCheckResponse.SERVING:
@@ -40,11 +49,11 @@ def main():
     regions = rpc.RegionsStub(channel)
     sessions = rpc.SessionsStub(channel)
     with open(args.region) as f:
-        region = regions.CreateRegion(pb.CreateRegionRequest(geojson=f.read()), timeout=60)
+        region = regions.CreateRegion(pb.CreateRegionRequest(geojson=f.read()), timeout=60, metadata=md)
     rate, speed = 20.0, 1.5
     session = sessions.CreateSession(
         pb.CreateSessionRequest(region_id=region.id, agents=[pb.AgentSpec(id=i) for i in ("r1", "r2", "r3")],
-                                rate_hz=rate, max_speed=speed), timeout=60)
+                                rate_hz=rate, max_speed=speed), timeout=60, metadata=md)
 
     outbox = queue.Queue()
     outbox.put(pb.DriveRequest(session_id=session.id))
@@ -57,7 +66,7 @@ def main():
             yield item
 
     robots, last, frames, worst, refused = {}, {}, 0, 0.0, 0
-    stream = sessions.Drive(requests(), timeout=60)
+    stream = sessions.Drive(requests(), timeout=60, metadata=md)
     for frame in stream:
         frames += 1
         refused += sum(1 for r in frame.report_results if r.outcome == pb.REPORT_REJECTED)
@@ -81,7 +90,7 @@ def main():
             break
     outbox.put(None)
     stream.cancel()
-    sessions.DeleteSession(pb.DeleteRequest(id=session.id), timeout=10)
+    sessions.DeleteSession(pb.DeleteRequest(id=session.id), timeout=10, metadata=md)
     print(json.dumps({"frames": frames, "worstStepOverLimit": worst, "refusedReports": refused}))
     return 0 if frames == args.frames and worst <= 1.0 and refused == 0 else 1
 

@@ -73,7 +73,8 @@ class Backend {
   absl::StatusOr<RegionMap> LoadMap(const RequestContext& ctx, const std::string& region_id, int target_vertices,
                                     const Progress& progress = {}, double robot_radius = 0);
   // The density named by id, or given inline (when not null and set), or uniform when neither.
-  absl::StatusOr<DensityModel> ResolveDensity(const std::string& density_id, const v1::DensitySpec* inline_spec);
+  absl::StatusOr<DensityModel> ResolveDensity(const RequestContext& ctx, const std::string& density_id,
+                                              const v1::DensitySpec* inline_spec);
   // A CoverageModel for (map, density), cached for the sessions and plans that share it.
   absl::StatusOr<std::shared_ptr<const CoverageModel>> Model(const RegionMap& map, const DensityModel& density);
 
@@ -103,7 +104,7 @@ class Backend {
   std::map<std::string, std::weak_ptr<const CoverageModel>> models_;  // (map key, density id) -> model
 };
 
-// The cache and store key of a region's map at a mesh size.
+// The cache and store key of a region's map at a mesh size (region_id in its tenant's namespace).
 std::string MapKey(const std::string& region_id, int target_vertices, double robot_radius = 0);
 
 }  // namespace covplan

@@ -32,6 +32,8 @@ struct ServerConfig {
   std::string tls_cert;            // PEM certificate chain: TLS on both ports (with tls_key)
   std::string tls_key;             // PEM private key
   std::string tls_client_ca;       // PEM CA: clients must present a certificate it signed
+  std::string api_keys;            // the API keys file (api_keys.h); empty: no keys, loopback only
+  bool insecure = false;           // allow a non-loopback --host without API keys
   int default_vertices = 20000;    // mesh size when a request leaves it 0
   double drain_seconds = 5;        // SIGTERM: how long streams and calls get to finish
   std::string log_level = "info";  // trace, debug, info, warn, error, off

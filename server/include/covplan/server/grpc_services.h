@@ -11,6 +11,7 @@
 
 #include <grpcpp/server_builder.h>
 
+#include "covplan/server/api_keys.h"
 #include "covplan/server/backend.h"
 #include "covplan/server/metrics.h"
 #include "covplan/server/session_manager.h"
@@ -20,7 +21,8 @@ namespace covplan {
 
 class GrpcServices {
  public:
-  GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& pool, Metrics& metrics);
+  // keys null: no API keys (every caller is the default tenant's admin).
+  GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& pool, Metrics& metrics, ApiKeys* keys);
   ~GrpcServices();
   void Register(grpc::ServerBuilder& builder);
 

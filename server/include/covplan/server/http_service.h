@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "absl/status/statusor.h"
+#include "covplan/server/api_keys.h"
 #include "covplan/server/backend.h"
 #include "covplan/server/config.h"
 #include "covplan/server/metrics.h"
@@ -28,7 +29,7 @@ class HttpService {
  public:
   // All must outlive the service; `workers` runs the heavy routes.
   HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config,
-              ThreadPool& workers);
+              ThreadPool& workers, ApiKeys* keys);
   ~HttpService();
   // Binds config.host:config.http_port (0: any free port) and serves; returns the port.
   absl::StatusOr<int> Start();

@@ -123,6 +123,12 @@ class Session {
 
   const Deps deps_;
   const std::string id_;
+  RequestContext TenantContext() const {
+    RequestContext ctx("session-" + id_);
+    ctx.tenant = tenant_;
+    return ctx;
+  }
+  std::string tenant_;  // the creator's (RequestContext::tenant); its records live in that namespace
   const int64_t created_unix_ms_;
   const Clock::time_point epoch_ = Clock::now();
 

@@ -33,11 +33,12 @@ class SessionManager {
   ~SessionManager();
 
   absl::StatusOr<v1::Session> Create(const RequestContext& ctx, const v1::CreateSessionRequest& request);
-  absl::StatusOr<std::shared_ptr<Session>> Find(const std::string& id) const;
-  absl::StatusOr<v1::ListSessionsResponse> List(const v1::ListRequest& request) const;
+  // Sessions are the caller's tenant's: another tenant's id is NOT_FOUND.
+  absl::StatusOr<std::shared_ptr<Session>> Find(const RequestContext& ctx, const std::string& id) const;
+  absl::StatusOr<v1::ListSessionsResponse> List(const RequestContext& ctx, const v1::ListRequest& request) const;
   absl::StatusOr<v1::Session> Update(const RequestContext& ctx, const v1::UpdateSessionRequest& request);
   // Stops the session and deletes its definition (a stored one not running too).
-  absl::Status Delete(const std::string& id);
+  absl::Status Delete(const RequestContext& ctx, const std::string& id);
   // Deletes a region and its maps; FailedPrecondition naming the sessions that use it, unless
   // `force`, which deletes those sessions first.
   absl::Status DeleteRegion(const RequestContext& ctx, const std::string& region_id, bool force);
@@ -61,9 +62,9 @@ class SessionManager {
   Metrics& metrics_;
   const ServerConfig& config_;
   mutable std::mutex mu_;
-  std::map<std::string, std::shared_ptr<Session>> sessions_;
+  std::map<std::string, std::shared_ptr<Session>> sessions_;  // by store key (RequestContext::Scoped)
   int starting_ = 0;  // Creates past the cap check, not yet in sessions_
-  std::map<std::string, std::string> by_request_;  // request_id -> session id ("" while starting)
+  std::map<std::string, std::string> by_request_;  // scoped request_id -> store key ("" while starting)
   std::mt19937_64 ids_;
   std::atomic<int> streams_{0};
   std::atomic<bool> restoring_{false};

@@ -46,8 +46,11 @@ class Store {
   absl::Status Put(RecordKind kind, const std::string& id, const std::string& body);
   // NotFound "<kind> <id> not found".
   absl::StatusOr<StoredRecord> Get(RecordKind kind, const std::string& id) const;
-  // Records with id > after, at most `limit` (1 to 1000), in id order.
-  absl::StatusOr<StoredPage> List(RecordKind kind, const std::string& after, int limit) const;
+  // Records with id > after, at most `limit` (1 to 1000), in id order. With `ns`, only the ids of
+  // that namespace: "<ns>" followed by no further ':' ("" for the default tenant's plain ids,
+  // "acme:" for tenant acme's); without, every record.
+  absl::StatusOr<StoredPage> List(RecordKind kind, const std::string& after, int limit,
+                                  const std::optional<std::string>& ns = std::nullopt) const;
   // NotFound when absent. Deleting a region deletes its maps too.
   absl::Status Delete(RecordKind kind, const std::string& id);
 
