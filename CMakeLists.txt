@@ -30,6 +30,18 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# GCC 12 reports -Wrestrict inside libstdc++'s std::string on correct code (GCC PR 105329).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-restrict)
+endif()
+# Lock discipline the compiler checks: ABSL_GUARDED_BY and friends (clang only).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  add_compile_options(-Wthread-safety)
+endif()
+option(COVPLAN_WERROR "Treat warnings as errors (CI)" OFF)
+if(COVPLAN_WERROR)
+  add_compile_options(-Werror)
+endif()
 
 add_subdirectory(core)
 add_subdirectory(proto)

@@ -170,8 +170,10 @@ class Watcher final : public grpc::ClientReadReactor<v1::Frame> {
     status_ = s;
     cv_.notify_all();
   }
-  void StopAndCollect(Samples& into) {
-    ctx_.TryCancel();
+  void Cancel() { ctx_.TryCancel(); }
+  // After Cancel: waits for the stream's end. Cancelling every watcher first and then waiting
+  // keeps the stop O(1) in their number (one by one, 10,000 busy streams took minutes).
+  void WaitAndCollect(Samples& into) {
     std::unique_lock<std::mutex> lock(mu_);
     cv_.wait(lock, [this] { return done_; });
     stats_.AddTo(into);
@@ -414,7 +416,8 @@ int main(int argc, char** argv) {
     }
     Row row = Measure(server.pid, o.seconds, [&](double wall) {
       Samples all;
-      for (auto& w : watchers) w->StopAndCollect(all);
+      for (auto& w : watchers) w->Cancel();
+      for (auto& w : watchers) w->WaitAndCollect(all);
       return RowOf(all, wall);
     });
     char name[64];

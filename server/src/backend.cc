@@ -1,5 +1,7 @@
 #include "covplan/server/backend.h"
 
+#include <malloc.h>
+
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
@@ -27,6 +29,16 @@ absl::StatusOr<int> PageSize(const v1::ListRequest& request) {
   }
   return request.page_size();
 }
+
+// After a large request or a map build: glibc keeps freed memory in its arenas (six 7.6 MiB
+// raster uploads left 6.6 GiB resident); give it back to the system.
+constexpr size_t kLargeRequestBytes = 1 << 20;
+struct TrimAfter {
+  bool large;
+  ~TrimAfter() {
+    if (large) malloc_trim(0);
+  }
+};
 
 // A record of the caller's tenant; NotFound naming the id as the caller gave it.
 absl::StatusOr<StoredRecord> GetScoped(const Store& store, RecordKind kind, const RequestContext& ctx,
@@ -65,6 +77,7 @@ absl::StatusOr<int> Backend::Vertices(int requested) const {
 }
 
 absl::StatusOr<v1::Region> Backend::CreateRegion(const RequestContext& ctx, const v1::CreateRegionRequest& request) {
+  TrimAfter trim{request.geojson().size() > kLargeRequestBytes};
   absl::StatusOr<RegionRecord> record = RegionFromRequest(request);
   if (!record.ok()) return record.status();
   const Region& region = record->region;
@@ -151,13 +164,20 @@ absl::StatusOr<MapCache::MapPtr> Backend::LoadOrBuild(const std::string& key, co
     }
     spdlog::warn("stored map {} is unreadable ({}); rebuilding", key, std::string(map.status().message()));
   }
+  TrimAfter trim{true};  // a build's temporaries (the mesher, the factorisations) are large
   MapOptions options;
   options.mesh.target_vertices = vertices;
   options.progress = [&](std::string_view stage, double fraction) { return ReportProgress(key, stage, fraction); };
   absl::StatusOr<AnnulusMap> map = AnnulusMap::Build(region, options);
   if (!map.ok()) {
-    if (absl::IsCancelled(map.status())) return absl::CancelledError("map build cancelled: every caller left");
-    return absl::InvalidArgumentError(absl::StrCat("region ", region_id, " cannot be mapped: ", map.status().message()));
+    const absl::StatusCode code = map.status().code();
+    if (code == absl::StatusCode::kCancelled) return absl::CancelledError("map build cancelled: every caller left");
+    // The region's fault (a gap too narrow, a mesh past its bound) is the caller's to fix; a
+    // solver's failure or a lack of memory is the server's, with its own code.
+    const bool regions_fault = code == absl::StatusCode::kInvalidArgument || code == absl::StatusCode::kFailedPrecondition ||
+                               code == absl::StatusCode::kOutOfRange;
+    return absl::Status(regions_fault ? absl::StatusCode::kInvalidArgument : code,
+                        absl::StrCat("region ", region_id, " cannot be mapped: ", map.status().message()));
   }
   ++metrics_.map_builds;
   spdlog::info("map {} built: {} vertices, L* = {:.6f}, {:.3f} s", key, map->stats().vertices, map->modulus(),
@@ -244,6 +264,7 @@ absl::StatusOr<v1::MapPointsResponse> Backend::MapPoints(const RequestContext& c
 }
 
 absl::StatusOr<v1::Density> Backend::CreateDensity(const RequestContext& ctx, const v1::CreateDensityRequest& request) {
+  TrimAfter trim{request.ByteSizeLong() > kLargeRequestBytes};
   absl::StatusOr<DensityModel> model = DensityFromProto(request.density());
   if (!model.ok()) return model.status();
   const std::string id = DensityId(*model);
@@ -260,6 +281,7 @@ absl::StatusOr<v1::Density> Backend::CreateDensity(const RequestContext& ctx, co
 }
 
 absl::StatusOr<v1::Density> Backend::CreateDensityFromFile(const RequestContext& ctx, const std::string& text) {
+  TrimAfter trim{text.size() > kLargeRequestBytes};
   absl::StatusOr<DensityModel> model = ReadDensityJson(text);
   if (!model.ok()) return model.status();
   v1::CreateDensityRequest request;

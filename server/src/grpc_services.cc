@@ -10,6 +10,7 @@
 #include "covplan/server/convert.h"
 #include "covplan/server/errors.h"
 #include "covplan/server/grpc_status.h"
+#include "covplan/server/guarded_call.h"
 #include "covplan/server/untrusted_text.h"
 #include "covplan/server/input_coordinates.h"
 #include "covplan/v1/covplan.grpc.pb.h"
@@ -82,10 +83,11 @@ grpc::ServerUnaryReactor* Offload(Env& env, grpc::CallbackServerContext* ctx, co
     finish(rc, auth);
     return reactor;
   }
-  const bool queued = env.pool.TrySubmit([rc, response, work = std::move(work), finish]() mutable {
+  const bool queued = env.pool.TrySubmit([rc, method, response, work = std::move(work), finish]() mutable {
     if (rc.Expired()) return finish(rc, absl::DeadlineExceededError("the deadline passed while the call was queued"));
-    auto result = work(rc);
+    auto result = GuardedCall(rc, method, [&] { return work(rc); });
     if constexpr (std::is_same_v<decltype(result), absl::Status>) {
+      (void)response;  // an Empty reply
       finish(rc, result);
     } else {
       if (result.ok()) *response = std::move(*result);
@@ -331,7 +333,8 @@ class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
   using Report = std::function<void(std::string_view stage, double fraction)>;
   using Work = std::function<absl::StatusOr<Progress>(const RequestContext&, const Report&)>;
 
-  ProgressReactor(Env& env, grpc::CallbackServerContext* ctx, const char* method, Work work) : env_(env), ctx_(ctx) {
+  ProgressReactor(Env& env, grpc::CallbackServerContext* ctx, const char* method, Work work)
+      : env_(env), ctx_(ctx), method_(method) {
     absl::Status auth;
     rc_ = ContextOf(env_, ctx, method, &auth);
     if (!auth.ok()) {
@@ -384,11 +387,13 @@ class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
  private:
   // Runs on the pool: progress goes out through a one-deep mailbox (stages are few, the last wins).
   void Run(const Work& work) {
-    absl::StatusOr<Progress> last = work(rc_, [this](std::string_view stage, double f) {
-      Progress p;
-      p.set_stage(std::string(stage));
-      p.set_fraction(f);
-      Send(std::move(p), std::nullopt);
+    absl::StatusOr<Progress> last = GuardedCall(rc_, method_, [&] {
+      return work(rc_, [this](std::string_view stage, double f) {
+        Progress p;
+        p.set_stage(std::string(stage));
+        p.set_fraction(f);
+        Send(std::move(p), std::nullopt);
+      });
     });
     Send(last.ok() ? std::move(*last) : Progress(), ToGrpcStatus(last.status()));
     Unref();
@@ -422,6 +427,7 @@ class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
   RequestContext rc_;
   std::mutex mu_;
   grpc::CallbackServerContext* ctx_;
+  const char* method_;
   std::atomic<int> refs_{2};  // the call (OnDone) and Run
   bool call_done_ = false;
   bool finished_ = false;
@@ -462,7 +468,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadChunk> {
     }
     if (ctx_->IsCancelled()) return Done(absl::CancelledError("upload cancelled"));
     const bool queued = env_.pool.TrySubmit([this] {
-      absl::StatusOr<Response> result = work_(rc_, body_, build_map_);
+      absl::StatusOr<Response> result = GuardedCall(rc_, method_, [&] { return work_(rc_, body_, build_map_); });
       if (result.ok()) *response_ = std::move(*result);
       Done(result.status());
     });

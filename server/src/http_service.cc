@@ -13,6 +13,7 @@
 #include "covplan/server/api_keys.h"
 #include "covplan/server/convert.h"
 #include "covplan/server/errors.h"
+#include "covplan/server/guarded_call.h"
 #include "covplan/server/http_server.h"
 #include "covplan/server/input_coordinates.h"
 #include "covplan/server/untrusted_text.h"
@@ -252,12 +253,7 @@ struct HttpService::Impl {
         ++metrics.rejected;
         body = auth;
       } else {
-        try {
-          body = handler(req, rc);
-        } catch (const std::exception& e) {
-          spdlog::error("[{}] http {} {}: exception: {}", rc.request_id, req.method, LogSafe(req.path), LogSafe(e.what()));
-          body = absl::InternalError("internal error; the server logged it under this request id");
-        }
+        body = GuardedCall(rc, method, [&] { return handler(req, rc); });
       }
       inflight.fetch_sub(1);
       const absl::Status status = body.status();

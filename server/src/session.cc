@@ -126,7 +126,12 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
                      resume->sim_time());
       }
     }
-    if (!stored) session->Persist();
+    if (!stored) {
+      if (absl::Status s = session->Persist(); !s.ok()) {
+        return absl::UnavailableError(absl::StrCat("session not created: its definition could not be stored: ",
+                                                   s.message()));
+      }
+    }
     session->planned_ = session->PlanStep();
   }
   session->loop_ = std::thread([s = session.get()] { s->Loop(); });
@@ -210,7 +215,7 @@ void Session::SaveNow() {
     std::lock_guard<std::mutex> lock(state_mu_);
     record = RecordLocked();
   }
-  Save(record);
+  Save(record).IgnoreError();  // logged; a drain goes on
 }
 
 void Session::Stop(const absl::Status& reason) {
@@ -461,7 +466,7 @@ void Session::Loop() {
       std::lock_guard<std::mutex> lock(frame_mu_);
       planned_ = std::move(planned);
     }
-    if (record) Save(*record);  // outside the state lock: reports and updates go on meanwhile
+    if (record) Save(*record).IgnoreError();  // logged; outside the state lock: reports and updates go on meanwhile
     next += period;
     if (Clock::now() > next) next = Clock::now();  // late: the next frame as soon as it is planned
   }
@@ -547,14 +552,16 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
       break;
     }
     case U::kGains: {
-      v1::PlanParameters* p = spec_.mutable_parameters();
-      absl::StatusOr<PlanOptions> current = PlanOptionsFromProto("", *p);
+      // On a copy: a refused update leaves the spec as it was (not even an empty parameters).
+      v1::PlanParameters p = spec_.parameters();
+      absl::StatusOr<PlanOptions> current = PlanOptionsFromProto("", p);
       if (!current.ok()) return current.status();
       const double k_psi = request.gains().has_k_psi() ? request.gains().k_psi() : current->k_psi;
       const double k_p = request.gains().has_k_p() ? request.gains().k_p() : current->k_p;
       if (absl::Status s = live.SetGains(k_psi, k_p); !s.ok()) return s;
-      p->set_k_psi(k_psi);
-      p->set_k_p(k_p);
+      p.set_k_psi(k_psi);
+      p.set_k_p(k_p);
+      *spec_.mutable_parameters() = std::move(p);
       break;
     }
     case U::kSettings: {
@@ -611,7 +618,10 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
       return Invalid("update", "missing (density, density_id, join, leave, gains or settings)");
   }
   ++revision_;
-  Persist();
+  if (absl::Status s = Persist(); !s.ok()) {
+    return absl::UnavailableError(absl::StrCat("the update runs but could not be stored (", s.message(),
+                                               "): a restart would lose it"));
+  }
   return DescribeLocked();
 }
 
@@ -671,14 +681,15 @@ Session::Record Session::RecordLocked() {
   return out;
 }
 
-void Session::Save(const Record& record) {
+absl::Status Session::Save(const Record& record) {
   std::lock_guard<std::mutex> lock(save_mu_);
-  if (save_closed_ || record.seq <= saved_seq_) return;
+  if (save_closed_ || record.seq <= saved_seq_) return absl::OkStatus();
   if (absl::Status s = deps_.store->Put(RecordKind::kSession, TenantContext().Scoped(id_), record.json); !s.ok()) {
     spdlog::error("session {}: state not stored: {}", id_, std::string(s.message()));
-    return;
+    return s;
   }
   saved_seq_ = record.seq;
+  return absl::OkStatus();
 }
 
 }  // namespace covplan

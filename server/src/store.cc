@@ -200,13 +200,28 @@ absl::Status Store::Delete(RecordKind kind, const std::string& id) {
 
 absl::Status Store::PutMap(const std::string& key, const std::string& region_id, const std::string& bytes) {
   std::lock_guard<std::mutex> lock(db_->mu);
-  Statement st(db_->handle, "INSERT OR REPLACE INTO maps (key, region_id, bytes, created) VALUES (?1, ?2, ?3, ?4)");
+  // Only while its region exists: a region deleted during the build leaves no orphan map row.
+  Statement st(db_->handle,
+               "INSERT OR REPLACE INTO maps (key, region_id, bytes, created) SELECT ?1, ?2, ?3, ?4 "
+               "WHERE EXISTS (SELECT 1 FROM regions WHERE id = ?2)");
   if (!st.ok()) return db_->Error("prepare put map");
   st.Bind(1, key);
   st.Bind(2, region_id);
   st.BindBlob(3, bytes);
   st.Bind(4, NowUnixMs());
   if (st.Step() != SQLITE_DONE) return db_->Error("put map");
+  if (sqlite3_changes(db_->handle) == 0) {
+    return absl::NotFoundError(absl::StrCat("region ", region_id, " was deleted while its map was built"));
+  }
+  // Eviction: a region keeps its kMapsPerRegion newest maps (other mesh sizes and robot radii
+  // are rebuilt when asked for again).
+  Statement evict(db_->handle,
+                  "DELETE FROM maps WHERE region_id = ?1 AND key NOT IN "
+                  "(SELECT key FROM maps WHERE region_id = ?1 ORDER BY created DESC, key LIMIT ?2)");
+  if (!evict.ok()) return db_->Error("prepare evict maps");
+  evict.Bind(1, region_id);
+  evict.Bind(2, static_cast<int64_t>(kMapsPerRegion));
+  if (evict.Step() != SQLITE_DONE) return db_->Error("evict maps");
   return absl::OkStatus();
 }
 

@@ -39,7 +39,11 @@ void ThreadPool::Run() {
     queue_.pop_front();
     ++running_;
     lock.unlock();
-    task();
+    try {
+      task();
+    } catch (...) {
+      // The tasks catch their own (GuardedCall); this keeps the worker alive if one did not.
+    }
     lock.lock();
     --running_;
   }

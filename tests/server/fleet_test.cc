@@ -129,7 +129,9 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
       // e is silent from frame 40 to frame 100: its setpoint holds, then it is lost.
       if (a.id() == "e" && frames > 40 && frames < 100) {
         if (a.mode() == v1::AGENT_ACTIVE && a.setpoint_mode() == v1::SETPOINT_HOLDING) {
-          if (e_hold_at) EXPECT_EQ(p, *e_hold_at);
+          if (e_hold_at) {
+            EXPECT_EQ(p, *e_hold_at);
+          }
           e_hold_at = p;
           e_held = true;
         }

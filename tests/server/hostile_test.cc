@@ -327,6 +327,14 @@ TEST_F(HostileTest, ASessionWhoseFramesWouldNeverEndIsRefusedAtOnce) {
   httplib::Result after = http_->Get(("/v1/sessions/" + id).c_str());
   ASSERT_TRUE(after);
   EXPECT_EQ(json::parse(after->body)["spec"]["timeScale"], 1) << after->body;
+  // A failed gains update changes nothing either: the spec and the revision stay.
+  const json before = json::parse(after->body);
+  httplib::Result gains = http_->Patch(("/v1/sessions/" + id).c_str(), R"({"gains": {"kPsi": -1}})", "application/json");
+  ASSERT_TRUE(gains);
+  EXPECT_EQ(gains->status, 400) << gains->body;
+  const json unchanged = json::parse(http_->Get(("/v1/sessions/" + id).c_str())->body);
+  EXPECT_EQ(unchanged["spec"], before["spec"]);
+  EXPECT_EQ(unchanged["revision"], before["revision"]);
   ExpectIntact("session bounds");
 }
 

@@ -2,7 +2,9 @@
 // tenant's records are NOT_FOUND to another, a role below a method's is PERMISSION_DENIED, a key
 // past its rate is RESOURCE_EXHAUSTED, and the same holds after a restart; TLS from the test
 // certificates in tests/data/tls for gRPC (with and without client certificates) and HTTPS.
+#ifndef CPPHTTPLIB_OPENSSL_SUPPORT  // Debian's cpp-httplib.pc defines it
 #define CPPHTTPLIB_OPENSSL_SUPPORT
+#endif
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 

@@ -1,8 +1,10 @@
 #include "covplan/server/store.h"
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -80,6 +82,26 @@ TEST(Store, DeletingARegionDeletesItsMapsOnly) {
   EXPECT_TRUE(store->GetMap("rg_b/1")->has_value());
   EXPECT_EQ(*store->CountMaps(), 1);
   EXPECT_EQ(store->Delete(RecordKind::kRegion, "rg_a").code(), absl::StatusCode::kNotFound);
+  // A map whose region went during its build is not stored (no orphan row).
+  absl::Status orphan = store->PutMap("rg_a/2", "rg_a", "z");
+  EXPECT_EQ(orphan.code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(orphan.message(), "region rg_a was deleted while its map was built");
+  EXPECT_EQ(*store->CountMaps(), 1);
+}
+
+TEST(Store, ARegionKeepsItsNewestMaps) {
+  std::unique_ptr<Store> store = MustOpen(FreshDir("evict"));
+  ASSERT_TRUE(store->Put(RecordKind::kRegion, "rg_a", "{}").ok());
+  ASSERT_TRUE(store->Put(RecordKind::kRegion, "rg_b", "{}").ok());
+  ASSERT_TRUE(store->PutMap("rg_b/1", "rg_b", "b").ok());
+  for (int i = 0; i < Store::kMapsPerRegion + 3; ++i) {
+    ASSERT_TRUE(store->PutMap("rg_a/" + std::to_string(i), "rg_a", "x").ok());
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));  // distinct creation times
+  }
+  EXPECT_EQ(*store->CountMaps(), Store::kMapsPerRegion + 1);
+  EXPECT_FALSE(store->GetMap("rg_a/0")->has_value());  // the oldest went
+  EXPECT_TRUE(store->GetMap("rg_a/" + std::to_string(Store::kMapsPerRegion + 2))->has_value());
+  EXPECT_TRUE(store->GetMap("rg_b/1")->has_value());   // other regions' maps stay
 }
 
 TEST(Store, RefusesBadIdsAndUnusableDirectories) {

@@ -37,6 +37,10 @@ absl::StatusOr<double> LiteralSearch(const CoverageModel& model, const PlanOptio
     for (int s = 0; s < per_rotation; ++s) {
       dynamics.Step(o.dt);
       ++steps;
+      // Within a rotation too: a rotation of many agents is seconds of work.
+      if (s % 20 == 19 && o.progress && !o.progress("search", 0.9 * (k - 1 + static_cast<double>(s) / per_rotation) / o.k_star)) {
+        return absl::CancelledError("plan cancelled");
+      }
       if (dynamics.last_imbalance() <= o.imbalance_tolerance && dynamics.last_speed() <= o.speed_tolerance) break;
     }
     absl::StatusOr<Eigen::MatrixX2d> world = EngineToWorld(model.map(), dynamics.agents());

@@ -6,6 +6,7 @@
 #include <string>
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/box_intersection_d.h>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -71,53 +72,71 @@ bool Adjacent(const Segment& s, const Segment& t, int n) {
   return d == 1 || d == n - 1;
 }
 
-// Checks every pair of edges whose x-extents overlap (a sweep over edges sorted by xmin): the
-// rings must be simple and must not meet each other.
+// Checks every pair of edges whose bounding boxes meet (CGAL's box intersection, O(n log^2 n +
+// k) for k such pairs, so a long zigzag costs about as much as a square): the rings must be
+// simple and must not meet each other. Of several faults the one the x-ordered scan meets first
+// is reported, so the message does not depend on the box algorithm's order.
 absl::Status CheckIntersections(const Ring& outer, const Ring& hole) {
   std::vector<Segment> segments = RingSegments(outer, 0);
   const std::vector<Segment> hole_segments = RingSegments(hole, 1);
   segments.insert(segments.end(), hole_segments.begin(), hole_segments.end());
-  std::sort(segments.begin(), segments.end(),
-            [](const Segment& s, const Segment& t) { return s.xmin() < t.xmin(); });
+  std::stable_sort(segments.begin(), segments.end(),
+                   [](const Segment& s, const Segment& t) { return s.xmin() < t.xmin(); });
   const int n_outer = static_cast<int>(outer.rows());
   const int n_hole = static_cast<int>(hole.rows());
+  // The fault of the pair (s, t), s before t in x order; OK when they may meet as they do.
+  auto check = [&](const Segment& s, const Segment& t) -> absl::Status {
+    const int n = s.ring == 0 ? n_outer : n_hole;
+    if (Adjacent(s, t, n)) {
+      // Sharing one vertex is expected; a fold back (spike) is a self-touch.
+      const Eigen::Vector2d& shared = (s.b == t.a) ? s.b : s.a;
+      const Eigen::Vector2d& s_other = (shared == s.a) ? s.b : s.a;
+      const Eigen::Vector2d& t_other = (shared == t.a) ? t.b : t.a;
+      if (Orientation(s_other, shared, t_other) == 0 && (s_other - shared).dot(t_other - shared) > 0) {
+        return absl::InvalidArgumentError(absl::StrCat(RingName(s.ring), " touches itself: edges ",
+                                                       std::min(s.index, t.index), " and ",
+                                                       std::max(s.index, t.index), " fold back onto each other"));
+      }
+      return absl::OkStatus();
+    }
+    const Contact contact = SegmentContact(s.a, s.b, t.a, t.b);
+    if (contact == Contact::kNone) return absl::OkStatus();
+    if (s.ring == t.ring) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          RingName(s.ring), (contact == Contact::kCross ? " intersects itself" : " touches itself"), ": edges ",
+          std::min(s.index, t.index), " and ", std::max(s.index, t.index)));
+    }
+    const Segment& h = s.ring == 1 ? s : t;
+    const Segment& o = s.ring == 1 ? t : s;
+    if (contact == Contact::kCross) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "interior ring is not strictly inside the exterior ring: its edge ", h.index, " crosses exterior edge ",
+          o.index));
+    }
+    return absl::InvalidArgumentError(
+        absl::StrCat("interior ring touches the exterior ring: its edge ", h.index, " meets exterior edge ", o.index));
+  };
+  using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 2, size_t>;
+  std::vector<Box> boxes;
+  boxes.reserve(segments.size());
   for (size_t i = 0; i < segments.size(); ++i) {
     const Segment& s = segments[i];
-    for (size_t j = i + 1; j < segments.size() && segments[j].xmin() <= s.xmax(); ++j) {
-      const Segment& t = segments[j];
-      const int n = s.ring == 0 ? n_outer : n_hole;
-      if (Adjacent(s, t, n)) {
-        // Sharing one vertex is expected; a fold back (spike) is a self-touch.
-        const Eigen::Vector2d& shared = (s.b == t.a) ? s.b : s.a;
-        const Eigen::Vector2d& s_other = (shared == s.a) ? s.b : s.a;
-        const Eigen::Vector2d& t_other = (shared == t.a) ? t.b : t.a;
-        if (Orientation(s_other, shared, t_other) == 0 &&
-            (s_other - shared).dot(t_other - shared) > 0) {
-          return absl::InvalidArgumentError(absl::StrCat(
-              RingName(s.ring), " touches itself: edges ", std::min(s.index, t.index), " and ",
-              std::max(s.index, t.index), " fold back onto each other"));
-        }
-        continue;
-      }
-      const Contact contact = SegmentContact(s.a, s.b, t.a, t.b);
-      if (contact == Contact::kNone) continue;
-      if (s.ring == t.ring) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            RingName(s.ring), (contact == Contact::kCross ? " intersects itself" : " touches itself"),
-            ": edges ", std::min(s.index, t.index), " and ", std::max(s.index, t.index)));
-      }
-      const Segment& h = s.ring == 1 ? s : t;
-      const Segment& o = s.ring == 1 ? t : s;
-      if (contact == Contact::kCross) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("interior ring is not strictly inside the exterior ring: its edge ",
-                         h.index, " crosses exterior edge ", o.index));
-      }
-      return absl::InvalidArgumentError(absl::StrCat("interior ring touches the exterior ring: its edge ",
-                                                     h.index, " meets exterior edge ", o.index));
-    }
+    boxes.emplace_back(CGAL::Bbox_2(std::min(s.a.x(), s.b.x()), std::min(s.a.y(), s.b.y()), std::max(s.a.x(), s.b.x()),
+                                    std::max(s.a.y(), s.b.y())),
+                       i);
   }
-  return absl::OkStatus();
+  std::pair<size_t, size_t> first(segments.size(), segments.size());
+  absl::Status fault;
+  CGAL::box_self_intersection_d(boxes.begin(), boxes.end(), [&](const Box& a, const Box& b) {
+    const size_t i = std::min(a.info(), b.info()), j = std::max(a.info(), b.info());
+    if (std::make_pair(i, j) >= first) return;
+    absl::Status s = check(segments[i], segments[j]);
+    if (!s.ok()) {
+      first = {i, j};
+      fault = std::move(s);
+    }
+  });
+  return fault;
 }
 
 // Drops the closing point and repeated consecutive points, checks finiteness and size.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <list>
 #include <unordered_map>
 
@@ -76,7 +77,31 @@ TriMesh Extract(const Cdt& cdt) {
   return mesh;
 }
 
-TriMesh Refine(const Region& region, double min_angle_degrees, double size_bound) {
+// The narrowest gap between the two rings (a vertex of one to an edge of the other), metres, and
+// where it is. For the error of a region whose geometry forces a mesh past its bound.
+double NarrowestGap(const Region& region, Eigen::Vector2d* where) {
+  double best = std::numeric_limits<double>::infinity();
+  auto scan = [&](const Eigen::MatrixX2d& points, const Eigen::MatrixX2d& ring) {
+    const Eigen::Index n = ring.rows();
+    for (Eigen::Index i = 0; i < points.rows(); ++i) {
+      const Eigen::Vector2d p = points.row(i).transpose();
+      for (Eigen::Index k = 0; k < n; ++k) {
+        const Eigen::Vector2d a = ring.row(k).transpose(), b = ring.row((k + 1) % n).transpose();
+        const Eigen::Vector2d ab = b - a;
+        const double t = std::clamp((p - a).dot(ab) / std::max(ab.squaredNorm(), 1e-300), 0.0, 1.0);
+        const Eigen::Vector2d q = a + t * ab;
+        const double d = (p - q).norm();
+        if (d < best) best = d, *where = 0.5 * (p + q);
+      }
+    }
+  };
+  scan(region.hole, region.outer);
+  scan(region.outer, region.hole);
+  return best;
+}
+
+absl::StatusOr<TriMesh> Refine(const Region& region, double min_angle_degrees, double size_bound, int64_t cap,
+                               int target_vertices) {
   Cdt cdt;
   InsertRing(cdt, region.outer);
   InsertRing(cdt, region.hole);
@@ -84,8 +109,21 @@ TriMesh Refine(const Region& region, double min_angle_degrees, double size_bound
   Mesher mesher(cdt);
   mesher.set_seeds(seeds.begin(), seeds.end(), /*mark=*/false);
   const double s = std::sin(min_angle_degrees * M_PI / 180.0);
-  mesher.set_criteria(Criteria(s * s, size_bound));
-  mesher.refine_mesh();
+  mesher.set_criteria(Criteria(s * s, size_bound), /*recalculate_bad_faces=*/false);
+  mesher.init();
+  // Point by point, so a region whose geometry forces far more vertices than asked for (a gap
+  // much narrower than the mesh's edges) stops at the bound instead of exhausting the machine.
+  for (int64_t step = 1; !mesher.is_refinement_done(); ++step) {
+    mesher.try_one_step_refine_mesh();
+    if (step % 1024 == 0 && static_cast<int64_t>(cdt.number_of_vertices()) > cap) {
+      Eigen::Vector2d where = Eigen::Vector2d::Zero();
+      const double gap = NarrowestGap(region, &where);
+      return absl::InvalidArgumentError(absl::StrCat(
+          "region: meshing it for target_vertices ", target_vertices, " needs more than ", cap,
+          " vertices; its narrowest gap is ", gap, " m, between the hole and the outer boundary near (", where.x(),
+          ", ", where.y(), "): widen the gap or simplify the rings"));
+    }
+  }
   return Extract(cdt);
 }
 
@@ -136,6 +174,12 @@ TriMesh Subdivide(const TriMesh& mesh) {
 // frame at 1M vertices: 15.7 s direct, 2.4 to 2.9 s by a quarter-size refinement and subdivision).
 constexpr int kDirectRefinementLimit = 300000;
 
+// The most vertices a refinement may reach for a target: the boundary and awkward shapes make
+// refinement overshoot (the retry below corrects that), but not by a factor of 8.
+int64_t VertexCap(double target, int boundary) {
+  return std::max<int64_t>(static_cast<int64_t>(8 * target) + 4 * boundary, 20000);
+}
+
 }  // namespace
 
 absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& options) {
@@ -151,16 +195,19 @@ absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& opti
   const bool subdivide = options.target_vertices > kDirectRefinementLimit;
   const double target = subdivide ? options.target_vertices / 4.0 : options.target_vertices;
   double bound = SizeBound(area, target);
-  TriMesh mesh = Refine(region, options.min_angle_degrees, bound);
+  const int boundary = static_cast<int>(region.outer.rows() + region.hole.rows());
+  const int64_t cap = VertexCap(target, boundary);
+  absl::StatusOr<TriMesh> mesh = Refine(region, options.min_angle_degrees, bound, cap, options.target_vertices);
+  if (!mesh.ok()) return mesh.status();
   // One correction when the region's shape made the estimate far off (thin parts, many corners),
   // unless the boundary alone already needs more vertices than asked for.
-  const double ratio = static_cast<double>(mesh.V.rows()) / target;
-  const int boundary = static_cast<int>(region.outer.rows() + region.hole.rows());
+  const double ratio = static_cast<double>(mesh->V.rows()) / target;
   if ((ratio < 0.8 || ratio > 1.25) && boundary < 0.5 * target) {
     bound *= std::sqrt(ratio);
-    mesh = Refine(region, options.min_angle_degrees, bound);
+    mesh = Refine(region, options.min_angle_degrees, bound, cap, options.target_vertices);
+    if (!mesh.ok()) return mesh.status();
   }
-  return subdivide ? Subdivide(mesh) : mesh;
+  return subdivide ? Subdivide(*mesh) : *std::move(mesh);
 }
 
 }  // namespace covplan

@@ -54,7 +54,9 @@ TEST(SetpointTracker, EveryStepIsWithinTheSpeedLimitAndFarGoalsAreReachedAtIt) {
       const double step = (s.world - before).norm();
       ASSERT_LE(step, speed * rules.period) << id << " step " << k;
       EXPECT_NEAR(s.velocity.norm(), step / rules.period, 1e-12);
-      if (step > 1e-9) EXPECT_NEAR(s.heading, std::atan2(s.world.y() - before.y(), s.world.x() - before.x()), 1e-12);
+      if (step > 1e-9) {
+        EXPECT_NEAR(s.heading, std::atan2(s.world.y() - before.y(), s.world.x() - before.x()), 1e-12);
+      }
       if (step > speed * rules.period * (1 - 1e-6)) ++at_limit;
     }
   }
@@ -94,7 +96,9 @@ TEST(SetpointTracker, ModesFollowTheReports) {
     const Setpoint s = tracker.Next("a", goal, t);
     if (t - (silent_from - 0.1) > rules.hold_after + 1e-9) {
       EXPECT_EQ(s.mode, TrackMode::kHolding) << t;
-      if (held) EXPECT_EQ(s.world, *held);
+      if (held) {
+        EXPECT_EQ(s.world, *held);
+      }
       held = s.world;
     }
   }

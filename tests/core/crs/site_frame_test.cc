@@ -46,7 +46,7 @@ double GeodesicMetres(Eigen::Vector2d a, Eigen::Vector2d b) {
 TEST(SiteFrame, LonLatRoundTripsToAMillimetreAndKeepsDistancesAtEveryLatitude) {
   std::mt19937 rng(42);
   std::uniform_real_distribution<double> offset(-0.01, 0.01);  // about +-1 km around the origin
-  for (const Eigen::Vector2d origin : {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(13.4050, 52.5200),
+  for (const Eigen::Vector2d& origin : {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(13.4050, 52.5200),
                                        Eigen::Vector2d(-70.6483, -33.4569), Eigen::Vector2d(18.9553, 69.6492),
                                        Eigen::Vector2d(179.995, 64.8)}) {
     for (double rotation : {0.0, 37.5}) {

@@ -114,3 +114,35 @@ TEST(PointInRing, InsideAndOutside) {
 
 }  // namespace
 }  // namespace covplan
+
+namespace covplan {
+namespace {
+
+// Issue 12: a 40,000-point zigzag took 10 s in an all-pairs-in-x-range check. Every edge here
+// spans the whole width, so a scan by x extent alone is quadratic; boxes meet only their
+// neighbours. Valid, then with one tooth pushed through its neighbour.
+std::vector<Eigen::Vector2d> Zigzag(int teeth) {
+  std::vector<Eigen::Vector2d> ring;
+  for (int i = 0; i < teeth; ++i) {
+    ring.emplace_back(0, 2.0 * i);
+    ring.emplace_back(1000, 2.0 * i + 1);
+  }
+  ring.emplace_back(1000, 2.0 * teeth + 10);
+  ring.emplace_back(-10, 2.0 * teeth + 10);
+  ring.emplace_back(-10, -10);
+  return ring;
+}
+
+TEST(MakeRegion, LongZigzagRingsAreCheckedAndFaultsStillFound) {
+  const std::vector<Eigen::Vector2d> hole = {{-8, 10}, {-8, 20}, {-2, 20}, {-2, 10}};
+  std::vector<Eigen::Vector2d> outer = Zigzag(20000);
+  absl::StatusOr<Region> ok = MakeRegion({outer, hole});
+  EXPECT_TRUE(ok.ok()) << ok.status();
+  outer[2 * 7000 + 1].y() += 5;  // tooth 7000 now crosses the next ones
+  absl::StatusOr<Region> bad = MakeRegion({outer, hole});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("exterior ring intersects itself"), std::string::npos) << bad.status();
+}
+
+}  // namespace
+}  // namespace covplan

@@ -19,7 +19,9 @@ struct MeshOptions {
 };
 
 // Fails with InvalidArgument when target_vertices is below 16 or above 20,000,000, or the angle is
-// outside (0, 30].
+// outside (0, 30], or when the region's geometry would need more than max(8 x target, 20000)
+// vertices (a gap far narrower than the mesh's edges; the error names the narrowest gap and where
+// it is): the cost of one mesh is bounded by its target whatever the geometry.
 absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& options);
 
 }  // namespace covplan

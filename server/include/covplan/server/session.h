@@ -112,8 +112,9 @@ class Session {
     std::string json;
   };
   Record RecordLocked();                  // state_mu_ held
-  void Save(const Record& record);        // the store's write; nothing once the session stopped
-  void Persist() { Save(RecordLocked()); }  // state_mu_ held (updates: acknowledged means stored)
+  // The store's write (OK and nothing once the session stopped, or for an older record).
+  absl::Status Save(const Record& record);
+  absl::Status Persist() { return Save(RecordLocked()); }  // state_mu_ held (acknowledged means stored)
   v1::Session DescribeLocked() const;     // state_mu_ held
   v1::SessionState StateLocked() const;   // state_mu_ held
   absl::Status ResumeFrom(const v1::SessionState& state, const LiveParams& params);  // state_mu_ held

@@ -55,6 +55,9 @@ class Store {
   absl::Status Delete(RecordKind kind, const std::string& id);
 
   // Serialized maps (AnnulusMap::Serialize), keyed by the cache key (region + mesh options).
+  // NotFound when the region (its store key) is gone: no map outlives its region. A region keeps
+  // its kMapsPerRegion newest maps; storing another evicts its oldest.
+  static constexpr int kMapsPerRegion = 4;
   absl::Status PutMap(const std::string& key, const std::string& region_id, const std::string& bytes);
   // nullopt when absent.
   absl::StatusOr<std::optional<std::string>> GetMap(const std::string& key) const;

@@ -1,0 +1,78 @@
+// One covplan-server for a fuzz target's whole run: in the process, on free ports, with a fresh
+// data directory, the yard example uploaded and one session on it; logs off.
+//
+//   static covplan::fuzz::FuzzServer& s = covplan::fuzz::FuzzServer::Get();
+#ifndef COVPLAN_TESTS_FUZZ_FUZZ_SERVER_H_
+#define COVPLAN_TESTS_FUZZ_FUZZ_SERVER_H_
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+
+#include "covplan/server/server.h"
+#include "covplan/v1/covplan.grpc.pb.h"
+#include "spdlog/spdlog.h"
+
+namespace covplan::fuzz {
+
+class FuzzServer {
+ public:
+  static FuzzServer& Get() {
+    static FuzzServer* server = new FuzzServer();  // lives to the process's end
+    return *server;
+  }
+  CovplanServer& server() { return *server_; }
+  v1::Sessions::Stub& sessions() { return *sessions_; }
+  const std::string& session_id() const { return session_id_; }
+  const std::string& region_id() const { return region_id_; }
+
+ private:
+  FuzzServer() {
+    spdlog::set_level(spdlog::level::off);
+    ServerConfig c;
+    c.grpc_port = 0;
+    c.http_port = 0;
+    c.data_dir = std::filesystem::temp_directory_path() / ("covplan_fuzz_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(c.data_dir);
+    c.default_vertices = 1000;
+    c.log_level = "off";
+    c.http_header_timeout_s = 1;
+    c.http_body_timeout_s = 1;
+    server_ = std::move(CovplanServer::Start(c).value());
+    server_->WaitUntilReady(60);
+    auto channel = grpc::CreateChannel(server_->grpc_address(), grpc::InsecureChannelCredentials());
+    sessions_ = v1::Sessions::NewStub(channel);
+    auto regions = v1::Regions::NewStub(channel);
+    std::ifstream in(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson");
+    std::stringstream text;
+    text << in.rdbuf();
+    v1::CreateRegionRequest upload;
+    upload.set_geojson(text.str());
+    v1::Region region;
+    grpc::ClientContext ctx;
+    if (!regions->CreateRegion(&ctx, upload, &region).ok()) std::abort();
+    region_id_ = region.id();
+    v1::CreateSessionRequest create;
+    create.set_region_id(region_id_);
+    create.add_agents()->set_id("a");
+    create.add_agents()->set_id("b");
+    v1::Session session;
+    grpc::ClientContext ctx2;
+    if (!sessions_->CreateSession(&ctx2, create, &session).ok()) std::abort();
+    session_id_ = session.id();
+  }
+  std::unique_ptr<CovplanServer> server_;
+  std::unique_ptr<v1::Sessions::Stub> sessions_;
+  std::string region_id_, session_id_;
+};
+
+}  // namespace covplan::fuzz
+
+#endif  // COVPLAN_TESTS_FUZZ_FUZZ_SERVER_H_
