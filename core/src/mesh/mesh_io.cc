@@ -26,7 +26,8 @@ std::vector<std::pair<int, std::string>> ContentLines(std::string_view text) {
     ++number;
     std::string line(text.substr(pos, end - pos));
     if (const size_t hash = line.find('#'); hash != std::string::npos) line.resize(hash);
-    if (line.find_first_not_of(" \t\r") != std::string::npos) lines.emplace_back(number, line);
+    // The tokenizer's whitespace (isspace): a line of only \v or \f is blank too.
+    if (line.find_first_not_of(" \t\r\v\f") != std::string::npos) lines.emplace_back(number, line);
     pos = end + 1;
   }
   return lines;
@@ -129,6 +130,7 @@ absl::StatusOr<TriMesh> ParseObj(std::string_view text) {
   std::vector<std::pair<int, std::vector<long>>> raw_faces;
   for (const auto& [number, line] : ContentLines(text)) {
     const std::vector<std::string> t = Tokens(line);
+    if (t.empty()) continue;  // only characters the tokenizer skips (a vertical tab): found by fuzzing
     if (t[0] == "v") {
       if (absl::Status s = ParseVertex("OBJ", number, t, 1, one, 0); !s.ok()) return s;
       vertices.push_back(one.row(0));
