@@ -10,7 +10,7 @@ packages=(
   libeigen3-dev libcgal-dev libgmp-dev libmpfr-dev libsuitesparse-dev libopenblas0-pthread libspdlog-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libsqlite3-dev libcpp-httplib-dev libssl-dev librsvg2-dev
-  libproj-dev proj-data
+  libproj-dev proj-data libboost-dev clang
   python3-grpcio python3-protobuf
 )
 
