@@ -8,7 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "covplan/mesh/mesh_io.h"
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 #include "plan_command.h"
 #include "progress.h"
 #include "region_input.h"

@@ -7,7 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "covplan/geometry/free_space.h"
 #include "covplan/mesh/mesh_io.h"
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 #include "cli.h"
 #include "progress.h"
 #include "region_input.h"

@@ -7,7 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "covplan/geometry/geojson.h"
 #include "covplan/mesh/mesh_io.h"
-#include "covplan/server/region_record.h"
+#include "covplan/api/region_record.h"
 
 namespace covplan {
 namespace {

@@ -17,7 +17,7 @@
 #include "absl/strings/str_cat.h"
 #include "cli.h"
 #include "covplan/mesh/mesh_io.h"
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 #include "covplan/v1/covplan.grpc.pb.h"
 #include "progress.h"
 

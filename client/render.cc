@@ -16,7 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 #include "cli.h"
 #include "covplan/conformal/beltrami.h"
 #include "covplan/coverage/planner.h"

@@ -4,8 +4,15 @@ function(covplan_module name)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
   add_library(covplan_${name} ${ARG_SOURCES})
   add_library(covplan::${name} ALIAS covplan_${name})
-  target_include_directories(covplan_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-                                             PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  # Its own public headers only, and its own private ones (core/src/<name>/*.h as "<name>/x.h").
+  covplan_public_header_dir(covplan_${name} covplan/${name} ${CMAKE_CURRENT_SOURCE_DIR}/include/covplan/${name})
+  set(private ${CMAKE_BINARY_DIR}/private/covplan_${name})
+  file(REMOVE_RECURSE ${private})
+  file(MAKE_DIRECTORY ${private})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${name})
+    file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/src/${name} ${private}/${name} SYMBOLIC)
+  endif()
+  target_include_directories(covplan_${name} PRIVATE ${private})
   target_link_libraries(covplan_${name} PUBLIC ${ARG_PUBLIC} PRIVATE ${ARG_PRIVATE})
 endfunction()
 
@@ -20,7 +27,7 @@ covplan_module(geometry
 covplan_module(crs
   SOURCES src/crs/site_frame.cc
   PUBLIC Eigen3::Eigen absl::status absl::statusor
-  PRIVATE PROJ::proj absl::strings)
+  PRIVATE PROJ::proj absl::strings absl::synchronization)
 
 covplan_module(mesh
   SOURCES src/mesh/tri_mesh.cc src/mesh/mesh_io.cc src/mesh/mesher.cc src/mesh/point_locator.cc

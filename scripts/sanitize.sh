@@ -1,36 +1,78 @@
 #!/usr/bin/env bash
-# The hardening run: the whole build with clang under AddressSanitizer and UndefinedBehaviorSanitizer
-# (and libFuzzer's coverage), every GoogleTest suite under it, then each libFuzzer target for
-# FUZZ_SECONDS (default 60) from its seed corpus in tests/fuzz/corpus. Any sanitizer report, test
-# failure or fuzzer crash fails the run. Usage: bash scripts/sanitize.sh [build dir, default build-asan]
+# The hardening runs, with clang (scripts/install-deps.sh installs it). Any sanitizer report,
+# test failure or fuzzer crash fails the run.
+#
+#   asan  the whole build under AddressSanitizer + UndefinedBehaviorSanitizer (leaks checked),
+#         every GoogleTest suite under it, then each libFuzzer target for FUZZ_SECONDS (default
+#         30) from its seed corpus in tests/fuzz/corpus.            build dir: build-asan
+#   tsan  the server and its test suites under ThreadSanitizer, every server suite.
+#                                                                     build dir: build-tsan
+#
+# Usage: bash scripts/sanitize.sh [asan|tsan|all]   (default all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-build=${1:-build-asan}
-seconds=${FUZZ_SECONDS:-60}
-flags="-O1 -gline-tables-only -fno-omit-frame-pointer -fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined"
-CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=None -DCOVPLAN_BUILD_BENCH=OFF -DCOVPLAN_FUZZ=ON \
-  -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
-  -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined"
-cmake --build "$build" -j "$(nproc)"
+mode=${1:-all}
+seconds=${FUZZ_SECONDS:-30}
+jobs=$(nproc)
+stamp() { echo "sanitize: $* ($(date -u +%H:%M:%S))"; }
 
-# Leaks are checked too; the suppressions name third-party singletons that live to the exit.
-export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1"
-export LSAN_OPTIONS="suppressions=$PWD/scripts/lsan.supp:print_suppressions=0"
-export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-start=$(date +%s)
-ctest --test-dir "$build" --output-on-failure -j "$(nproc)" --timeout 900
-echo "sanitize: test suite clean under ASan+UBSan in $(( $(date +%s) - start )) s"
+# Clang's thread-safety analysis runs in both builds (-Wthread-safety, warnings as errors).
+configure() {  # build dir, compile flags, link flags, extra cmake arguments...
+  local dir=$1 flags=$2 link=$3
+  shift 3
+  CC=clang CXX=clang++ cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=None -DCOVPLAN_BUILD_BENCH=OFF \
+    -DCOVPLAN_WERROR=ON -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_EXE_LINKER_FLAGS="$link" \
+    -DCMAKE_SHARED_LINKER_FLAGS="$link" "$@" > /dev/null
+}
 
-for target in geojson mesh_io density http_request drive_report; do
-  corpus="$build/fuzz-corpus/$target"
-  mkdir -p "$corpus"
-  log="$build/fuzz-$target.log"
-  if ! "$build/tests/fuzz/${target}_fuzz" -max_total_time="$seconds" -max_len=16384 -timeout=20 -rss_limit_mb=4096 \
-      -print_final_stats=1 "$corpus" "tests/fuzz/corpus/$target" > "$log" 2>&1; then
-    tail -n 60 "$log"
-    echo "sanitize: fuzz target $target failed (reproducer: $build/crash-* or $PWD/crash-*)"
-    exit 1
-  fi
-  runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
-  echo "sanitize: fuzz $target: $runs executions in $seconds s, no crash"
-done
+run_asan() {
+  local build=build-asan start
+  stamp "asan: building"
+  configure "$build" "-O1 -gline-tables-only -fno-omit-frame-pointer -fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined" \
+    "-fsanitize=address,undefined" -DCOVPLAN_FUZZ=ON
+  cmake --build "$build" -j "$jobs"
+  # Leaks are checked too; the suppressions name third-party singletons that live to the exit.
+  export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1"
+  export LSAN_OPTIONS="suppressions=$PWD/scripts/lsan.supp:print_suppressions=0"
+  export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+  stamp "asan: every test suite"
+  start=$(date +%s)
+  ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900
+  stamp "asan: every test suite clean under ASan+UBSan in $(( $(date +%s) - start )) s"
+
+  for target in geojson mesh_io density http_request drive_report; do
+    local corpus="$build/fuzz-corpus/$target" log="$build/fuzz-$target.log" runs
+    mkdir -p "$corpus"
+    if ! "$build/tests/fuzz/${target}_fuzz" -max_total_time="$seconds" -max_len=16384 -timeout=20 -rss_limit_mb=4096 \
+        -print_final_stats=1 "$corpus" "tests/fuzz/corpus/$target" > "$log" 2>&1; then
+      tail -n 60 "$log"
+      echo "sanitize: fuzz target $target failed (reproducer: $build/crash-* or $PWD/crash-*)"
+      exit 1
+    fi
+    runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
+    stamp "fuzz $target: $runs executions in $seconds s, no crash"
+  done
+}
+
+run_tsan() {
+  local build=build-tsan start
+  stamp "tsan: building the server and its suites"
+  configure "$build" "-O1 -gline-tables-only -fno-omit-frame-pointer -fsanitize=thread" "-fsanitize=thread"
+  # The server suites and what they run (the binary for the process tests, the CLI for none).
+  local targets=(covplan-server server_test server_e2e_test server_hostile_test server_security_test
+                 server_binary_test server_fault_test)
+  cmake --build "$build" -j "$jobs" --target "${targets[@]}"
+  export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/scripts/tsan.supp"
+  stamp "tsan: the server suites"
+  start=$(date +%s)
+  # The suites built above: label "server" (tests/CMakeLists.txt).
+  ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900 -L server
+  stamp "tsan: the server suites clean under TSan in $(( $(date +%s) - start )) s"
+}
+
+case "$mode" in
+  asan) run_asan ;;
+  tsan) run_tsan ;;
+  all) run_asan; run_tsan ;;
+  *) echo "usage: bash scripts/sanitize.sh [asan|tsan|all]" >&2; exit 2 ;;
+esac

@@ -4,42 +4,42 @@ find_package(SQLite3 REQUIRED)
 
 add_library(covplan_store src/store.cc)
 add_library(covplan::store ALIAS covplan_store)
-target_include_directories(covplan_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(covplan_store PUBLIC absl::status absl::statusor PRIVATE absl::strings SQLite::SQLite3)
+covplan_public_headers(covplan_store covplan/server include/covplan/server/store.h)
+target_link_libraries(covplan_store PUBLIC absl::status absl::statusor absl::synchronization PRIVATE absl::strings SQLite::SQLite3)
 
 add_library(covplan_map_cache src/map_cache.cc)
 add_library(covplan::map_cache ALIAS covplan_map_cache)
-target_include_directories(covplan_map_cache PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(covplan_map_cache PUBLIC covplan::conformal Threads::Threads)
-
-# Between the API's messages and the core's types (shared with the CLI).
-add_library(covplan_api src/convert.cc src/region_record.cc src/input_coordinates.cc)
-add_library(covplan::api ALIAS covplan_api)
-target_include_directories(covplan_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(covplan_api PUBLIC covplan::coverage covplan::crs covplan::proto
-                                  PRIVATE covplan::geometry OpenSSL::Crypto absl::strings nlohmann_json::nlohmann_json)
+covplan_public_headers(covplan_map_cache covplan/server include/covplan/server/map_cache.h)
+target_link_libraries(covplan_map_cache PUBLIC covplan::conformal absl::synchronization Threads::Threads)
 
 # Regions, maps, densities, plans and live sessions on proto messages; no transport.
 add_library(covplan_service
   src/backend.cc src/config.cc src/errors.cc src/metrics.cc src/session.cc src/thread_pool.cc
   src/session_spec.cc src/session_frame.cc src/session_manager.cc src/report_inbox.cc src/untrusted_text.cc src/api_keys.cc)
 add_library(covplan::service ALIAS covplan_service)
-target_include_directories(covplan_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+covplan_public_headers(covplan_service covplan/server
+  include/covplan/server/api_keys.h include/covplan/server/backend.h include/covplan/server/config.h
+  include/covplan/server/errors.h include/covplan/server/frame_sink.h include/covplan/server/guarded_call.h include/covplan/server/latest_value_mailbox.h
+  include/covplan/server/metrics.h include/covplan/server/report_inbox.h include/covplan/server/request_context.h
+  include/covplan/server/session.h include/covplan/server/session_frame.h include/covplan/server/session_manager.h
+  include/covplan/server/session_spec.h include/covplan/server/thread_pool.h include/covplan/server/untrusted_text.h)
 target_link_libraries(covplan_service
-  PUBLIC covplan::store covplan::map_cache covplan::api covplan::coverage covplan::proto absl::statusor
+  PUBLIC covplan::store covplan::map_cache covplan::api covplan::coverage covplan::proto absl::statusor absl::synchronization
   PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11 absl::strings OpenSSL::Crypto)
 
 # HTTP/1.1 on Boost.Beast (header-only, Debian's libboost-dev), optionally over OpenSSL.
 find_package(Boost 1.74 REQUIRED)
 add_library(covplan_http_server src/http_server.cc)
 add_library(covplan::http_server ALIAS covplan_http_server)
-target_include_directories(covplan_http_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(covplan_http_server PUBLIC absl::statusor PRIVATE Boost::boost OpenSSL::SSL absl::strings Threads::Threads)
+covplan_public_headers(covplan_http_server covplan/server include/covplan/server/http_server.h)
+target_link_libraries(covplan_http_server PUBLIC absl::statusor absl::synchronization PRIVATE Boost::boost OpenSSL::SSL absl::strings Threads::Threads)
 
 # The transports and the assembled server.
 add_library(covplan_server_lib src/grpc_services.cc src/grpc_status.cc src/http_service.cc src/server.cc src/reflection_v1.cc)
 add_library(covplan::server ALIAS covplan_server_lib)
-target_include_directories(covplan_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+covplan_public_headers(covplan_server_lib covplan/server
+  include/covplan/server/grpc_services.h include/covplan/server/grpc_status.h include/covplan/server/http_service.h
+  include/covplan/server/reflection_v1.h include/covplan/server/server.h)
 target_link_libraries(covplan_server_lib
   PUBLIC covplan::service gRPC::grpc++
   PRIVATE covplan::http_server gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json absl::strings)

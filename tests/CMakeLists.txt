@@ -8,11 +8,16 @@ target_compile_definitions(covplan_testing PUBLIC
   COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   COVPLAN_SHARED_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/../shared/reference")
 
+# The server's suites carry the label "server" (scripts/sanitize.sh runs them under TSan).
 function(covplan_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE covplan_testing GTest::gtest_main ${ARG_LIBS})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  set(labels other)
+  if(name MATCHES "^server_")
+    set(labels server)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS ${labels})
 endfunction()
 
 covplan_test(geometry_test SOURCES core/geometry/region_test.cc core/geometry/geojson_test.cc
@@ -52,6 +57,10 @@ covplan_test(server_binary_test SOURCES server/server_binary_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(server_binary_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 add_dependencies(server_binary_test covplan-server)
+covplan_test(server_fault_test SOURCES server/fault_test.cc
+                 LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
+target_compile_definitions(server_fault_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
+add_dependencies(server_fault_test covplan-server)
 covplan_test(container_files_test SOURCES docker/container_files_test.cc LIBS covplan::service)
 target_compile_definitions(container_files_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 covplan_test(remote_cli_test SOURCES client/remote_cli_test.cc

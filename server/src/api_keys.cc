@@ -128,11 +128,13 @@ absl::StatusOr<std::shared_ptr<ApiKeys>> ApiKeys::Parse(const std::string& text,
       }
     }
     if (fields >> extra) return absl::InvalidArgumentError(absl::StrCat(at, "unexpected \"", extra, "\""));
-    e.tokens = 2 * e.rate;
-    e.refilled = std::chrono::steady_clock::now();
     keys->entries_.push_back(e);
   }
   if (keys->entries_.empty()) return absl::InvalidArgumentError(absl::StrCat("--api-keys: ", source, ": no keys"));
+  {
+    absl::MutexLock lock(&keys->mu_);
+    for (const Entry& e : keys->entries_) keys->buckets_.push_back({2 * e.rate, std::chrono::steady_clock::now()});
+  }
   return keys;
 }
 
@@ -164,21 +166,22 @@ absl::StatusOr<Principal> ApiKeys::Authenticate(std::string_view authorization, 
     found = equal && found < 0 ? static_cast<int>(i) : found;
   }
   if (found < 0) return absl::UnauthenticatedError("authorization: unknown API key");
-  Entry& e = entries_[found];
+  const Entry& e = entries_[found];
   Principal who{e.tenant, e.role, Hex(hash, 4)};
   if (static_cast<int>(e.role) < static_cast<int>(RequiredRole(method))) {
     return absl::PermissionDeniedError(absl::StrCat(std::string(method), ": needs the ", RoleName(RequiredRole(method)),
                                                     " role; key ", who.key_id, " is ", RoleName(e.role)));
   }
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
+  Bucket& b = buckets_[found];
   const auto now = std::chrono::steady_clock::now();
-  e.tokens = std::min(2 * e.rate, e.tokens + e.rate * std::chrono::duration<double>(now - e.refilled).count());
-  e.refilled = now;
-  if (e.tokens < 1) {
+  b.tokens = std::min(2 * e.rate, b.tokens + e.rate * std::chrono::duration<double>(now - b.refilled).count());
+  b.refilled = now;
+  if (b.tokens < 1) {
     return absl::ResourceExhaustedError(
         absl::StrCat("rate limit: key ", who.key_id, " allows ", e.rate, " requests a second; retry with backoff"));
   }
-  e.tokens -= 1;
+  b.tokens -= 1;
   return who;
 }
 

@@ -7,13 +7,17 @@
 #include <google/protobuf/empty.pb.h>
 
 #include "absl/strings/str_cat.h"
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 #include "covplan/server/errors.h"
 #include "covplan/server/grpc_status.h"
 #include "covplan/server/guarded_call.h"
+#include "covplan/server/latest_value_mailbox.h"
 #include "covplan/server/untrusted_text.h"
-#include "covplan/server/input_coordinates.h"
+#include "covplan/api/input_coordinates.h"
 #include "covplan/v1/covplan.grpc.pb.h"
+#include "grpcpp/support/proto_buffer_reader.h"
+#include "grpcpp/support/proto_buffer_writer.h"
+#include "grpcpp/support/server_interceptor.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan {
@@ -101,99 +105,103 @@ grpc::ServerUnaryReactor* Offload(Env& env, grpc::CallbackServerContext* ctx, co
   return reactor;
 }
 
-// A stream's latest-value mailbox: at most one write in flight, one frame waiting (a newer frame
-// replaces it and counts as skipped), Finish once after the last write.
-template <typename Reactor>
+// Wire forms of messages for the methods served raw (Drive, the uploads): covplan parses what
+// arrives itself, so an undecodable message is INVALID_ARGUMENT naming it rather than a read
+// that looks like the end of the stream.
+template <typename Message>
+bool ParseWire(grpc::ByteBuffer* wire, Message* message) {
+  return grpc::SerializationTraits<Message>::Deserialize(wire, message).ok();
+}
+template <typename Message>
+void ToWire(const Message& message, grpc::ByteBuffer* wire) {
+  wire->Clear();  // the serialiser writes into an empty buffer only
+  bool own = false;
+  const grpc::Status s = grpc::SerializationTraits<Message>::Serialize(message, wire, &own);
+  if (!s.ok()) throw std::runtime_error("a message did not serialise: " + s.error_message());
+}
+
+// One stream of frames: the session's loop offers frames to a latest-value mailbox and the
+// reactor writes one at a time (a frame offered during a write waits; a newer one replaces it
+// and counts as skipped), then finishes once after the last write. `Wire` is the stream's write
+// type: v1::Frame, or grpc::ByteBuffer for a raw method.
+template <typename Reactor, typename Wire>
 class StreamSink final : public FrameSink {
  public:
   StreamSink(Reactor* reactor, Metrics& metrics) : reactor_(reactor), metrics_(metrics) {}
 
   void Offer(std::shared_ptr<const v1::Frame> frame) override {
-    std::unique_lock<std::mutex> lock(mu_);
-    if (!reactor_ || closing_) return;
-    if (writing_) {
-      if (pending_) ++metrics_.frames_skipped;
-      pending_ = std::move(frame);
-      return;
-    }
-    writing_ = true;
-    Prepare(*frame);
-    Reactor* reactor = reactor_;
-    lock.unlock();
-    reactor->StartWrite(&out_);
+    if (box_.Put(std::move(frame))) ++metrics_.frames_skipped;
+    Start(box_.Claim());
   }
-
   void Close(const absl::Status& status) override {
-    std::unique_lock<std::mutex> lock(mu_);
-    if (!reactor_ || closing_) return;
-    closing_ = true;
-    status_ = status;
-    if (writing_) return;  // OnWriteDone finishes after the pending frames
-    Reactor* reactor = reactor_;
-    lock.unlock();
-    reactor->Finish(ToGrpcStatus(status));
+    box_.Close(status);
+    Start(box_.Claim());
   }
-
   void OnWriteDone(bool ok) {
-    std::unique_lock<std::mutex> lock(mu_);
-    if (ok) ++metrics_.frames_sent;
-    if (ok && pending_) {
-      std::shared_ptr<const v1::Frame> next = std::move(pending_);
-      Prepare(*next);
-      lock.unlock();
-      reactor_->StartWrite(&out_);
+    if (ok) {
+      ++metrics_.frames_sent;
+      Start(box_.Release());
       return;
     }
-    writing_ = false;
-    pending_.reset();
-    if (!closing_ && ok) return;
-    if (!closing_) {  // the stream broke under the write: the call is cancelled, finish it
-      closing_ = true;
-      status_ = absl::CancelledError("stream broken");
-    }
-    lock.unlock();
-    reactor_->Finish(ToGrpcStatus(status_));
-  }
-
-  void Detach() {
-    std::lock_guard<std::mutex> lock(mu_);
-    reactor_ = nullptr;
+    // The stream broke under the write: the call is cancelled; finish it (the mailbox takes no
+    // more, so this is the only finish).
+    box_.Cancel();
+    reactor_->Finish(ToGrpcStatus(absl::CancelledError("stream broken")));
   }
 
   // Frames in the region's input CRS from now on (input_coordinates).
-  void SetInputFrame(std::shared_ptr<const SiteFrame> frame) {
-    std::lock_guard<std::mutex> lock(mu_);
+  void SetInputFrame(std::shared_ptr<const SiteFrame> frame) ABSL_LOCKS_EXCLUDED(mu_) {
+    absl::MutexLock lock(&mu_);
     input_frame_ = std::move(frame);
   }
-
   // Drive streams: report results that go out with this stream's next frame.
-  void AddResults(std::vector<v1::ReportResult> results) {
-    std::lock_guard<std::mutex> lock(mu_);
+  void AddResults(std::vector<v1::ReportResult> results) ABSL_LOCKS_EXCLUDED(mu_) {
+    absl::MutexLock lock(&mu_);
     for (v1::ReportResult& r : results) results_.push_back(std::move(r));
   }
 
  private:
-  void Prepare(const v1::Frame& frame) {  // mu_ held
-    out_.CopyFrom(frame);
-    out_.set_seq(++seq_);
-    for (v1::ReportResult& r : results_) *out_.add_report_results() = std::move(r);
-    results_.clear();
-    if (input_frame_) {
-      if (absl::Status s = FrameToInput(*input_frame_, &out_); !s.ok()) {
-        spdlog::warn("frame {} not converted to input coordinates: {}", out_.tick(), std::string(s.message()));
+  using Taken = LatestValueMailbox<std::shared_ptr<const v1::Frame>>::Taken;
+  // Starts the write or the finish the mailbox handed out. The reactor outlives both: gRPC
+  // calls OnDone only after Finish, and Finish is called once, after the last write.
+  void Start(Taken taken) {
+    if (taken.value) {
+      Prepare(**taken.value);
+      if constexpr (std::is_same_v<Wire, grpc::ByteBuffer>) {
+        ToWire(frame_, &wire_);
+        reactor_->StartWrite(&wire_);
+      } else {
+        reactor_->StartWrite(&frame_);
+      }
+    } else if (taken.end) {
+      reactor_->Finish(ToGrpcStatus(*taken.end));
+    }
+  }
+  // Only the one write in flight touches frame_, wire_ and seq_.
+  void Prepare(const v1::Frame& frame) ABSL_LOCKS_EXCLUDED(mu_) {
+    frame_.CopyFrom(frame);
+    frame_.set_seq(++seq_);
+    std::shared_ptr<const SiteFrame> input;
+    {
+      absl::MutexLock lock(&mu_);
+      for (v1::ReportResult& r : results_) *frame_.add_report_results() = std::move(r);
+      results_.clear();
+      input = input_frame_;
+    }
+    if (input) {
+      if (absl::Status s = FrameToInput(*input, &frame_); !s.ok()) {
+        spdlog::warn("frame {} not converted to input coordinates: {}", frame_.tick(), std::string(s.message()));
       }
     }
   }
-  std::mutex mu_;
-  Reactor* reactor_;
+  Reactor* const reactor_;
   Metrics& metrics_;
-  bool writing_ = false;
-  bool closing_ = false;
-  absl::Status status_;
-  std::shared_ptr<const v1::Frame> pending_;
-  std::vector<v1::ReportResult> results_;
-  std::shared_ptr<const SiteFrame> input_frame_;
-  v1::Frame out_;
+  LatestValueMailbox<std::shared_ptr<const v1::Frame>> box_;
+  absl::Mutex mu_;
+  std::vector<v1::ReportResult> results_ ABSL_GUARDED_BY(mu_);
+  std::shared_ptr<const SiteFrame> input_frame_ ABSL_GUARDED_BY(mu_);
+  v1::Frame frame_;
+  Wire wire_;
   int64_t seq_ = 0;
 };
 
@@ -218,7 +226,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::Frame> {
       return;
     }
     session_ = *session;
-    sink_ = std::make_shared<StreamSink<WatchReactor>>(this, env_.metrics);
+    sink_ = std::make_shared<StreamSink<WatchReactor, v1::Frame>>(this, env_.metrics);
     if (request.input_coordinates()) sink_->SetInputFrame(session_->site_frame());
     spdlog::debug("[{}] watch {}", rc.request_id, session_id);
     session_->Subscribe(sink_);
@@ -228,10 +236,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::Frame> {
     if (sink_) sink_->Close(absl::CancelledError("cancelled by the client"));
   }
   void OnDone() override {
-    if (sink_) {
-      sink_->Detach();
-      session_->Unsubscribe(sink_.get());
-    }
+    if (sink_) session_->Unsubscribe(sink_.get());
     if (opened_) env_.sessions.CloseStream();
     delete this;
   }
@@ -240,10 +245,12 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::Frame> {
   Env& env_;
   bool opened_ = false;
   std::shared_ptr<Session> session_;
-  std::shared_ptr<StreamSink<WatchReactor>> sink_;
+  std::shared_ptr<StreamSink<WatchReactor, v1::Frame>> sink_;
 };
 
-class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::Frame> {
+// Served raw: each message is parsed here, so garbage ends the stream with INVALID_ARGUMENT
+// naming the message (gRPC's own parsing would make it look like the fleet's end of stream).
+class DriveReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
  public:
   DriveReactor(Env& env, grpc::CallbackServerContext* ctx) : env_(env) {
     absl::Status auth;
@@ -257,12 +264,19 @@ class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::
       return;
     }
     opened_ = true;
-    sink_ = std::make_shared<StreamSink<DriveReactor>>(this, env_.metrics);
-    StartRead(&request_);
+    sink_ = std::make_shared<StreamSink<DriveReactor, grpc::ByteBuffer>>(this, env_.metrics);
+    StartRead(&wire_);
   }
   void OnReadDone(bool ok) override {
     if (!ok) {  // the fleet closed its side (or the call broke): end the stream
       sink_->Close(absl::OkStatus());
+      return;
+    }
+    request_.Clear();
+    if (!ParseWire(&wire_, &request_)) {
+      ++env_.metrics.rejected;
+      sink_->Close(absl::InvalidArgumentError(
+          absl::StrCat("message ", messages_ + 1, ": not a covplan.v1.DriveRequest (the bytes do not decode)")));
       return;
     }
     if (!session_) {
@@ -298,17 +312,14 @@ class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::
       if (input_frame_) ReportsFromInput(*input_frame_, &request_);
       sink_->AddResults(session_->Report(request_, messages_));
     }
-    StartRead(&request_);
+    StartRead(&wire_);
   }
   void OnWriteDone(bool ok) override { sink_->OnWriteDone(ok); }
   void OnCancel() override {
     if (sink_) sink_->Close(absl::CancelledError("cancelled by the client"));
   }
   void OnDone() override {
-    if (sink_) {
-      sink_->Detach();
-      if (session_) session_->Unsubscribe(sink_.get());
-    }
+    if (sink_ && session_) session_->Unsubscribe(sink_.get());
     if (opened_) env_.sessions.CloseStream();
     delete this;
   }
@@ -319,9 +330,10 @@ class DriveReactor final : public grpc::ServerBidiReactor<v1::DriveRequest, v1::
   bool opened_ = false;
   int64_t messages_ = 0;
   std::shared_ptr<const SiteFrame> input_frame_;  // the fleet speaks the region's input CRS
+  grpc::ByteBuffer wire_;
   v1::DriveRequest request_;
   std::shared_ptr<Session> session_;
-  std::shared_ptr<StreamSink<DriveReactor>> sink_;
+  std::shared_ptr<StreamSink<DriveReactor, grpc::ByteBuffer>> sink_;
 };
 
 // A long call that streams its progress, then its result in a last message: the work runs on
@@ -344,7 +356,7 @@ class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
     }
     // The build may outlive the call (OnDone); ask the context only while it exists.
     rc_.cancelled = [this] {
-      std::lock_guard<std::mutex> lock(mu_);
+      absl::MutexLock lock(&mu_);
       return call_done_ || ctx_->IsCancelled();
     };
     if (!env_.pool.TrySubmit([this, work = std::move(work)] { Run(work); })) {
@@ -354,96 +366,67 @@ class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
     }
   }
   void OnWriteDone(bool ok) override {
-    std::unique_lock<std::mutex> lock(mu_);
-    writing_ = false;
-    if (ok && pending_) {
-      out_ = std::move(*pending_);
-      pending_.reset();
-      writing_ = true;
-      lock.unlock();
-      this->StartWrite(&out_);
-      return;
-    }
-    if (final_) {
-      const grpc::Status status = *final_;
-      final_.reset();
-      finished_ = true;
-      lock.unlock();
-      this->Finish(status);
-    } else if (!ok && !finished_) {  // the call broke: finish it now, Run's last Send is dropped
-      finished_ = true;
-      lock.unlock();
-      this->Finish(grpc::Status(grpc::StatusCode::CANCELLED, "stream broken"));
-    }
+    if (ok) return Start(box_.Release());
+    box_.Cancel();  // the call broke: finish it now; Run's last messages are dropped
+    this->Finish(grpc::Status(grpc::StatusCode::CANCELLED, "stream broken"));
   }
   void OnDone() override {
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      absl::MutexLock lock(&mu_);
       call_done_ = true;
     }
+    box_.Cancel();
     Unref();
   }
 
  private:
-  // Runs on the pool: progress goes out through a one-deep mailbox (stages are few, the last wins).
+  // Runs on the pool: progress goes out through the latest-value mailbox (the newest wins; the
+  // last message, then the status, always go out while the call lasts).
   void Run(const Work& work) {
     absl::StatusOr<Progress> last = GuardedCall(rc_, method_, [&] {
       return work(rc_, [this](std::string_view stage, double f) {
         Progress p;
         p.set_stage(std::string(stage));
         p.set_fraction(f);
-        Send(std::move(p), std::nullopt);
+        box_.Put(std::move(p));
+        Start(box_.Claim());
       });
     });
-    Send(last.ok() ? std::move(*last) : Progress(), ToGrpcStatus(last.status()));
+    if (last.ok()) box_.Put(std::move(*last));
+    box_.Close(last.status());
+    Start(box_.Claim());
     Unref();
+  }
+  void Start(typename LatestValueMailbox<Progress>::Taken taken) {
+    if (taken.value) {
+      out_ = std::move(*taken.value);  // only the one write in flight touches out_
+      this->StartWrite(&out_);
+    } else if (taken.end) {
+      this->Finish(ToGrpcStatus(*taken.end));
+    }
   }
   void Unref() {
     if (refs_.fetch_sub(1) == 1) delete this;
   }
-  void Send(Progress message, std::optional<grpc::Status> final_status) {
-    std::unique_lock<std::mutex> lock(mu_);
-    if (call_done_ || finished_) return;
-    const bool has_body = final_status ? final_status->ok() : true;
-    if (final_status) final_ = final_status;
-    if (writing_) {
-      if (has_body) pending_ = std::move(message);
-      return;
-    }
-    if (has_body) {
-      out_ = std::move(message);
-      writing_ = true;
-      lock.unlock();
-      this->StartWrite(&out_);
-      return;
-    }
-    const grpc::Status status = *final_;
-    final_.reset();
-    finished_ = true;
-    lock.unlock();
-    this->Finish(status);
-  }
   Env& env_;
   RequestContext rc_;
-  std::mutex mu_;
+  absl::Mutex mu_;
   grpc::CallbackServerContext* ctx_;
   const char* method_;
   std::atomic<int> refs_{2};  // the call (OnDone) and Run
-  bool call_done_ = false;
-  bool finished_ = false;
-  bool writing_ = false;
+  bool call_done_ ABSL_GUARDED_BY(mu_) = false;
+  LatestValueMailbox<Progress> box_;
   Progress out_;
-  std::optional<Progress> pending_;
-  std::optional<grpc::Status> final_;
 };
 
 // A file streamed in parts, then handled whole on the pool: the parts are gathered up to the
-// request size limit (RESOURCE_EXHAUSTED beyond it).
+// request size limit (RESOURCE_EXHAUSTED beyond it). Served raw: a part that does not decode is
+// INVALID_ARGUMENT naming it, never the end of a shorter file.
 template <typename Response>
-class UploadReactor final : public grpc::ServerReadReactor<v1::UploadChunk> {
+class UploadReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
  public:
   using Work = std::function<absl::StatusOr<Response>(const RequestContext&, const std::string& body, bool build_map)>;
-  UploadReactor(Env& env, grpc::CallbackServerContext* ctx, Response* response, const char* method, Work work)
+  UploadReactor(Env& env, grpc::CallbackServerContext* ctx, grpc::ByteBuffer* response, const char* method, Work work)
       : env_(env), ctx_(ctx), response_(response), method_(method), work_(std::move(work)),
         start_(SteadyClock::now()) {
     absl::Status auth;
@@ -452,10 +435,16 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadChunk> {
       Done(auth);
       return;
     }
-    StartRead(&chunk_);
+    StartRead(&wire_);
   }
   void OnReadDone(bool ok) override {
     if (ok) {
+      chunk_.Clear();
+      if (!ParseWire(&wire_, &chunk_)) {
+        ++env_.metrics.rejected;
+        return Done(absl::InvalidArgumentError(
+            absl::StrCat("part ", parts_ + 1, ": not a covplan.v1.UploadChunk (the bytes do not decode)")));
+      }
       if (parts_++ == 0) build_map_ = chunk_.build_map();
       const size_t limit = static_cast<size_t>(env_.backend.config().max_message_mb) << 20;
       if (body_.size() + chunk_.data().size() > limit) {
@@ -463,13 +452,13 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadChunk> {
             absl::StrCat("data: the upload exceeds ", env_.backend.config().max_message_mb, " MiB")));
       }
       body_ += chunk_.data();
-      StartRead(&chunk_);
+      StartRead(&wire_);
       return;
     }
     if (ctx_->IsCancelled()) return Done(absl::CancelledError("upload cancelled"));
     const bool queued = env_.pool.TrySubmit([this] {
       absl::StatusOr<Response> result = GuardedCall(rc_, method_, [&] { return work_(rc_, body_, build_map_); });
-      if (result.ok()) *response_ = std::move(*result);
+      if (result.ok()) ToWire(*result, response_);
       Done(result.status());
     });
     if (!queued) {
@@ -488,18 +477,33 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadChunk> {
   }
   Env& env_;
   grpc::CallbackServerContext* ctx_;
-  Response* response_;
+  grpc::ByteBuffer* response_;
   const char* method_;
   Work work_;
   RequestContext rc_;
   SteadyClock::time_point start_;
+  grpc::ByteBuffer wire_;
   v1::UploadChunk chunk_;
   std::string body_;
   int parts_ = 0;
   bool build_map_ = false;
 };
 
-class RegionsService final : public v1::Regions::CallbackService {
+// The generated CallbackService with the upload served raw (see UploadReactor).
+using RegionsBase = v1::Regions::WithCallbackMethod_CreateRegion<v1::Regions::WithRawCallbackMethod_UploadRegion<
+    v1::Regions::WithCallbackMethod_GetRegion<v1::Regions::WithCallbackMethod_ListRegions<
+        v1::Regions::WithCallbackMethod_DeleteRegion<v1::Regions::WithCallbackMethod_GetMap<
+            v1::Regions::WithCallbackMethod_WatchMapBuild<v1::Regions::WithCallbackMethod_MapPoints<v1::Regions::Service>>>>>>>>;
+using DensitiesBase = v1::Densities::WithCallbackMethod_CreateDensity<v1::Densities::WithRawCallbackMethod_UploadDensity<
+    v1::Densities::WithCallbackMethod_GetDensity<v1::Densities::WithCallbackMethod_ListDensities<
+        v1::Densities::WithCallbackMethod_DeleteDensity<v1::Densities::Service>>>>>;
+// Drive served raw (see DriveReactor).
+using SessionsBase = v1::Sessions::WithCallbackMethod_CreateSession<v1::Sessions::WithCallbackMethod_GetSession<
+    v1::Sessions::WithCallbackMethod_ListSessions<v1::Sessions::WithCallbackMethod_UpdateSession<
+        v1::Sessions::WithCallbackMethod_DeleteSession<v1::Sessions::WithCallbackMethod_WatchSession<
+            v1::Sessions::WithRawCallbackMethod_Drive<v1::Sessions::WithCallbackMethod_Report<v1::Sessions::Service>>>>>>>>;
+
+class RegionsService final : public RegionsBase {
  public:
   explicit RegionsService(Env& env) : env_(env) {}
   grpc::ServerUnaryReactor* CreateRegion(grpc::CallbackServerContext* ctx, const v1::CreateRegionRequest* req,
@@ -508,7 +512,8 @@ class RegionsService final : public v1::Regions::CallbackService {
       return env_.backend.CreateRegion(rc, *req);
     });
   }
-  grpc::ServerReadReactor<v1::UploadChunk>* UploadRegion(grpc::CallbackServerContext* ctx, v1::Region* resp) override {
+  grpc::ServerReadReactor<grpc::ByteBuffer>* UploadRegion(grpc::CallbackServerContext* ctx,
+                                                         grpc::ByteBuffer* resp) override {
     return new UploadReactor<v1::Region>(env_, ctx, resp, "UploadRegion",
                                          [this](const RequestContext& rc, const std::string& body, bool build_map) {
                                            v1::CreateRegionRequest request;
@@ -565,7 +570,7 @@ class RegionsService final : public v1::Regions::CallbackService {
   Env& env_;
 };
 
-class DensitiesService final : public v1::Densities::CallbackService {
+class DensitiesService final : public DensitiesBase {
  public:
   explicit DensitiesService(Env& env) : env_(env) {}
   grpc::ServerUnaryReactor* CreateDensity(grpc::CallbackServerContext* ctx, const v1::CreateDensityRequest* req,
@@ -574,7 +579,8 @@ class DensitiesService final : public v1::Densities::CallbackService {
       return env_.backend.CreateDensity(rc, *req);
     });
   }
-  grpc::ServerReadReactor<v1::UploadChunk>* UploadDensity(grpc::CallbackServerContext* ctx, v1::Density* resp) override {
+  grpc::ServerReadReactor<grpc::ByteBuffer>* UploadDensity(grpc::CallbackServerContext* ctx,
+                                                          grpc::ByteBuffer* resp) override {
     return new UploadReactor<v1::Density>(
         env_, ctx, resp, "UploadDensity",
         [this](const RequestContext& rc, const std::string& body, bool) {
@@ -631,7 +637,7 @@ class PlansService final : public v1::Plans::CallbackService {
   Env& env_;
 };
 
-class SessionsService final : public v1::Sessions::CallbackService {
+class SessionsService final : public SessionsBase {
  public:
   explicit SessionsService(Env& env) : env_(env) {}
   grpc::ServerUnaryReactor* CreateSession(grpc::CallbackServerContext* ctx, const v1::CreateSessionRequest* req,
@@ -670,7 +676,7 @@ class SessionsService final : public v1::Sessions::CallbackService {
                                                     const v1::WatchSessionRequest* req) override {
     return new WatchReactor(env_, ctx, *req);
   }
-  grpc::ServerBidiReactor<v1::DriveRequest, v1::Frame>* Drive(grpc::CallbackServerContext* ctx) override {
+  grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* Drive(grpc::CallbackServerContext* ctx) override {
     return new DriveReactor(env_, ctx);
   }
   grpc::ServerUnaryReactor* Report(grpc::CallbackServerContext* ctx, const v1::DriveRequest* req,
@@ -685,6 +691,43 @@ class SessionsService final : public v1::Sessions::CallbackService {
 
  private:
   Env& env_;
+};
+
+// gRPC's callback handlers refuse a unary or server-streaming request whose bytes do not decode
+// before any covplan code runs, with a bare UNIMPLEMENTED; the request is the caller's mistake,
+// so the status becomes INVALID_ARGUMENT naming the message. (The streams that read several
+// messages, Drive and the uploads, are served raw and parse their messages themselves.)
+class UndecodableRequestInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  explicit UndecodableRequestInterceptor(grpc::experimental::ServerRpcInfo* info) : method_(info->method()) {}
+  void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
+    using Hook = grpc::experimental::InterceptionHookPoints;
+    if (methods->QueryInterceptionHookPoint(Hook::POST_RECV_MESSAGE) && methods->GetRecvMessage() == nullptr) {
+      undecodable_ = true;
+    }
+    if (undecodable_ && methods->QueryInterceptionHookPoint(Hook::PRE_SEND_STATUS)) {
+      const grpc::Status status = methods->GetSendStatus();
+      if (status.error_code() == grpc::StatusCode::UNIMPLEMENTED && status.error_message().empty()) {
+        methods->ModifySendStatus(grpc::Status(
+            grpc::StatusCode::INVALID_ARGUMENT,
+            absl::StrCat("request: the bytes do not decode as the request message of ", method_)));
+      }
+    }
+    methods->Proceed();
+  }
+
+ private:
+  const std::string method_;
+  bool undecodable_ = false;
+};
+
+class UndecodableRequestInterceptorFactory final : public grpc::experimental::ServerInterceptorFactoryInterface {
+ public:
+  grpc::experimental::Interceptor* CreateServerInterceptor(grpc::experimental::ServerRpcInfo* info) override {
+    using Type = grpc::experimental::ServerRpcInfo::Type;
+    if (info->type() != Type::UNARY && info->type() != Type::SERVER_STREAMING) return nullptr;
+    return new UndecodableRequestInterceptor(info);
+  }
 };
 
 }  // namespace
@@ -703,6 +746,9 @@ GrpcServices::GrpcServices(Backend& backend, SessionManager& sessions, ThreadPoo
 GrpcServices::~GrpcServices() = default;
 
 void GrpcServices::Register(grpc::ServerBuilder& builder) {
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(std::make_unique<UndecodableRequestInterceptorFactory>());
+  builder.experimental().SetInterceptorCreators(std::move(interceptors));
   builder.RegisterService(&impl_->regions);
   builder.RegisterService(&impl_->densities);
   builder.RegisterService(&impl_->plans);

@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <condition_variable>
-#include <mutex>
 #include <optional>
 #include <thread>
 
@@ -16,6 +14,7 @@
 #include <boost/beast/ssl.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
 
 namespace covplan {
 namespace {
@@ -92,9 +91,8 @@ struct HttpServer::Impl {
 
   // Declared before the io_context: connections destroyed with its pending handlers count down.
   std::atomic<int> connections{0};
-  std::mutex mu;
-  std::condition_variable cv;
-  int running = 0;  // handlers submitted and not yet finished (mu)
+  absl::Mutex mu;
+  int running ABSL_GUARDED_BY(mu) = 0;  // handlers submitted and not yet finished
   std::atomic<bool> stopping{false};
 
   net::io_context ioc;
@@ -136,18 +134,18 @@ struct HttpServer::Impl {
   // Runs `task` on an executor, counted so Stop can wait for it; false when refused.
   bool Run(const Submit& submit, std::function<void()> task) {
     {
-      std::lock_guard<std::mutex> lock(mu);
+      absl::MutexLock lock(&mu);
       if (stopping) return false;
       ++running;
     }
     const bool queued = submit([this, task = std::move(task)] {
       task();
-      std::lock_guard<std::mutex> lock(mu);
-      if (--running == 0) cv.notify_all();
+      absl::MutexLock lock(&mu);
+      --running;
     });
     if (!queued) {
-      std::lock_guard<std::mutex> lock(mu);
-      if (--running == 0) cv.notify_all();
+      absl::MutexLock lock(&mu);
+      --running;
     }
     return queued;
   }
@@ -313,20 +311,19 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
     auto post = [self](auto fn) { net::post(self->stream_.get_executor(), std::move(fn)); };
     bool queued = false;
     if (route->stream) {
-      queued = server_.Run(server_.light, [self, route, request, post] {
-        HttpResponse head;
-        std::shared_ptr<HttpEventSource> source;
-        try {
-          source = route->stream(*request, &head);
-        } catch (const std::exception& e) {
-          source.reset();
-          head = self->server_.render(500, "internal error while opening the event stream");
-        }
-        post([self, source, head = std::move(head)]() mutable {
-          if (source) return self->StartEvents(std::move(source), std::move(head.headers));
-          self->Write(std::move(head));
-        });
-      });
+      // Opening a stream is lookups under short locks, bounded by the stream limit, not by the
+      // request queue: it runs here, so a burst of watchers reconnecting after a restart is
+      // served rather than refused with 429.
+      HttpResponse head;
+      std::shared_ptr<HttpEventSource> source;
+      try {
+        source = route->stream(*request, &head);
+      } catch (const std::exception& e) {
+        source.reset();
+        head = server_.render(500, "internal error while opening the event stream");
+      }
+      if (source) return StartEvents(std::move(source), std::move(head.headers));
+      return Write(std::move(head));
     } else if (route->executor == HttpRoute::Executor::kInline) {
       HttpResponse response;
       try {
@@ -563,7 +560,7 @@ absl::StatusOr<int> HttpServer::Start() {
 void HttpServer::Stop() {
   Impl& s = *impl_;
   {
-    std::lock_guard<std::mutex> lock(s.mu);
+    absl::MutexLock lock(&s.mu);
     if (s.stopping && s.threads.empty()) return;
     s.stopping = true;
   }
@@ -574,8 +571,9 @@ void HttpServer::Stop() {
     });
   }
   {
-    std::unique_lock<std::mutex> lock(s.mu);
-    s.cv.wait(lock, [&s] { return s.running == 0; });
+    absl::MutexLock lock(&s.mu);
+    auto idle = [&s]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(s.mu) { return s.running == 0; };
+    s.mu.Await(absl::Condition(&idle));
   }
   s.ioc.stop();
   for (std::thread& t : s.threads) t.join();

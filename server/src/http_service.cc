@@ -11,11 +11,12 @@
 
 #include "absl/strings/str_cat.h"
 #include "covplan/server/api_keys.h"
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 #include "covplan/server/errors.h"
 #include "covplan/server/guarded_call.h"
 #include "covplan/server/http_server.h"
-#include "covplan/server/input_coordinates.h"
+#include "covplan/server/latest_value_mailbox.h"
+#include "covplan/api/input_coordinates.h"
 #include "covplan/server/untrusted_text.h"
 #include "spdlog/spdlog.h"
 
@@ -89,7 +90,7 @@ class FrameJsonCache {
  public:
   std::shared_ptr<const std::string> Get(const std::shared_ptr<const v1::Frame>& frame, const SiteFrame* input) {
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      absl::MutexLock lock(&mu_);
       for (const Entry& e : entries_) {
         if (e.input == input && e.frame.lock() == frame) return e.json;
       }
@@ -103,7 +104,7 @@ class FrameJsonCache {
     static constexpr std::string_view kSeq = "{\"seq\":\"0\",";
     if (text.compare(0, kSeq.size(), kSeq) == 0) text.erase(1, kSeq.size() - 1);
     auto json = std::make_shared<const std::string>(std::move(text));
-    std::lock_guard<std::mutex> lock(mu_);
+    absl::MutexLock lock(&mu_);
     entries_.push_back({frame, input, json});
     if (entries_.size() > 64) entries_.erase(entries_.begin());
     return json;
@@ -115,8 +116,8 @@ class FrameJsonCache {
     const SiteFrame* input;
     std::shared_ptr<const std::string> json;
   };
-  std::mutex mu_;
-  std::vector<Entry> entries_;  // the newest last
+  absl::Mutex mu_;
+  std::vector<Entry> entries_ ABSL_GUARDED_BY(mu_);  // the newest last
 };
 
 // A stream of frames to one SSE client: the latest-value mailbox that the session's loop fills
@@ -130,70 +131,61 @@ class SseSink final : public FrameSink, public HttpEventSource {
       : metrics_(metrics), json_(json), input_frame_(std::move(input_frame)), on_cancel_(std::move(on_cancel)) {}
 
   void Offer(std::shared_ptr<const v1::Frame> frame) override {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (closed_ || cancelled_) return;
-    if (pending_) ++metrics_.frames_skipped;
-    pending_ = std::move(frame);
-    if (wake_) wake_();  // under the lock: none after Cancel returns
+    if (box_.Put(std::move(frame))) ++metrics_.frames_skipped;
+    Wake();
   }
   void Close(const absl::Status& status) override {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (closed_ || cancelled_) return;
-    closed_ = true;
-    status_ = status;
-    if (wake_) wake_();
+    if (box_.Close(status)) Wake();
   }
 
-  void SetWake(std::function<void()> wake) override {
-    std::lock_guard<std::mutex> lock(mu_);
+  void SetWake(std::function<void()> wake) override ABSL_LOCKS_EXCLUDED(mu_) {
+    absl::MutexLock lock(&mu_);
     wake_ = std::move(wake);
-    if (pending_ || closed_) wake_();
+    if (box_.has_pending()) wake_();
   }
+  // On the event loop: the newest frame (or the end) as SSE text.
   std::string Next(bool* last) override {
-    std::unique_lock<std::mutex> lock(mu_);
-    if (pending_) {
-      std::shared_ptr<const v1::Frame> frame = std::move(pending_);
-      pending_.reset();
-      lock.unlock();
-      const std::shared_ptr<const std::string> json = json_.Get(frame, input_frame_.get());
-      ++seq_;
+    LatestValueMailbox<std::shared_ptr<const v1::Frame>>::Taken taken = box_.Take();
+    if (taken.value) {
+      const std::shared_ptr<const std::string> json = json_.Get(*taken.value, input_frame_.get());
+      ++seq_;  // only the event loop touches seq_
       ++metrics_.frames_sent;
       // The JSON mapping writes int64 as a string; the frame's other fields follow.
       return absl::StrCat("id: ", seq_, "\nevent: frame\ndata: {\"seq\":\"", seq_, "\",",
                           absl::string_view(*json).substr(1), "\n\n");
     }
-    if (closed_ && !end_sent_) {
-      end_sent_ = true;
+    if (taken.end) {
       *last = true;
-      nlohmann::json end = {{"status", StatusCodeName(status_.code())}, {"message", std::string(status_.message())}};
+      nlohmann::json end = {{"status", StatusCodeName(taken.end->code())}, {"message", std::string(taken.end->message())}};
       return absl::StrCat("event: end\ndata: ", end.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
                           "\n\n");
     }
     return "";
   }
-  void Cancel() override {
+  void Cancel() override ABSL_LOCKS_EXCLUDED(mu_) {
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      absl::MutexLock lock(&mu_);
       if (cancelled_) return;
       cancelled_ = true;
       wake_ = nullptr;
-      pending_.reset();
     }
+    box_.Cancel();
     on_cancel_();
   }
 
  private:
+  void Wake() ABSL_LOCKS_EXCLUDED(mu_) {
+    absl::MutexLock lock(&mu_);
+    if (wake_) wake_();  // under the lock: none after Cancel returns
+  }
   Metrics& metrics_;
   FrameJsonCache& json_;
   const std::shared_ptr<const SiteFrame> input_frame_;
   const std::function<void()> on_cancel_;
-  std::mutex mu_;
-  std::function<void()> wake_;
-  std::shared_ptr<const v1::Frame> pending_;
-  bool closed_ = false;
-  bool cancelled_ = false;
-  bool end_sent_ = false;
-  absl::Status status_;
+  LatestValueMailbox<std::shared_ptr<const v1::Frame>> box_;
+  absl::Mutex mu_;
+  std::function<void()> wake_ ABSL_GUARDED_BY(mu_);
+  bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
   int64_t seq_ = 0;
 };
 
@@ -221,8 +213,8 @@ struct HttpService::Impl {
   std::atomic<bool> draining{false};
   std::atomic<bool> ready{false};  // the example region and the stored sessions are loaded
   std::atomic<int> inflight{0};
-  std::mutex sinks_mu;
-  std::set<std::shared_ptr<SseSink>> sinks;  // open event streams, closed on drain
+  absl::Mutex sinks_mu;
+  std::set<std::shared_ptr<SseSink>> sinks ABSL_GUARDED_BY(sinks_mu);  // open event streams, closed on drain
   FrameJsonCache frame_json;
 
   using Handler = std::function<absl::StatusOr<std::string>(const HttpRequest&, const RequestContext&)>;
@@ -495,12 +487,12 @@ std::shared_ptr<HttpEventSource> HttpService::Impl::Events(HttpRequest& req, Htt
         std::shared_ptr<SseSink> self = holder->lock();
         if (self) session->Unsubscribe(self.get());
         sessions.CloseStream();
-        std::lock_guard<std::mutex> lock(sinks_mu);
+        absl::MutexLock lock(&sinks_mu);
         if (self) sinks.erase(self);
       });
   *holder = sink;
   {
-    std::lock_guard<std::mutex> lock(sinks_mu);
+    absl::MutexLock lock(&sinks_mu);
     sinks.insert(sink);
   }
   (*session)->Subscribe(sink);
@@ -536,7 +528,7 @@ void HttpService::SetDraining() {
   impl_->draining = true;
   std::set<std::shared_ptr<SseSink>> open;
   {
-    std::lock_guard<std::mutex> lock(impl_->sinks_mu);
+    absl::MutexLock lock(&impl_->sinks_mu);
     open = impl_->sinks;
   }
   for (const auto& sink : open) sink->Close(absl::UnavailableError("server is shutting down"));

@@ -1,12 +1,12 @@
 #include "covplan/server/map_cache.h"
 
-#include <condition_variable>
 #include <optional>
 
 namespace covplan {
 
+// One load in flight for a key; the callers that want the same key wait for its result. Its
+// fields are guarded by the cache's mu_.
 struct MapCache::Flight {
-  std::condition_variable done_cv;
   bool done = false;
   std::optional<absl::StatusOr<MapPtr>> result;
 };
@@ -26,7 +26,7 @@ absl::StatusOr<MapCache::MapPtr> MapCache::GetOrLoad(const std::string& key, con
   std::shared_ptr<Flight> flight;
   bool leader = false;
   {
-    std::unique_lock<std::mutex> lock(mu_);
+    absl::MutexLock lock(&mu_);
     if (auto it = entries_.find(key); it != entries_.end()) {
       lru_.splice(lru_.begin(), lru_, it->second.lru);
       ++stats_.hits;
@@ -40,19 +40,19 @@ absl::StatusOr<MapCache::MapPtr> MapCache::GetOrLoad(const std::string& key, con
     flight = it->second;
     leader = inserted;
     if (!leader) {
-      flight->done_cv.wait(lock, [&] { return flight->done; });
+      // Waits for the leader (mu_ is released while waiting).
+      mu_.Await(absl::Condition(&flight->done));
       return *flight->result;
     }
   }
   // The leader loads outside the lock: other keys proceed meanwhile.
   absl::StatusOr<MapPtr> result = load();
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   ++stats_.loads;
   if (result.ok() && *result) Insert(key, *result);
   flight->result = result;
   flight->done = true;
   flights_.erase(key);
-  flight->done_cv.notify_all();
   return result;
 }
 
@@ -77,7 +77,7 @@ void MapCache::Insert(const std::string& key, MapPtr map) {
 }
 
 void MapCache::ErasePrefix(const std::string& prefix) {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   for (auto it = entries_.begin(); it != entries_.end();) {
     if (it->first.rfind(prefix, 0) != 0) {
       ++it;
@@ -90,7 +90,7 @@ void MapCache::ErasePrefix(const std::string& prefix) {
 }
 
 void MapCache::Erase(const std::string& key) {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   auto it = entries_.find(key);
   if (it == entries_.end()) return;
   stats_.bytes -= it->second.bytes;
@@ -99,7 +99,7 @@ void MapCache::Erase(const std::string& key) {
 }
 
 MapCache::Stats MapCache::stats() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   Stats s = stats_;
   s.entries = static_cast<int>(entries_.size());
   return s;

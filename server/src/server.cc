@@ -2,8 +2,6 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
-#include <mutex>
 #include <thread>
 #include <fstream>
 #include <sstream>
@@ -14,6 +12,7 @@
 #include <grpcpp/server_builder.h>
 
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
 #include "covplan/server/api_keys.h"
 #include "covplan/server/backend.h"
 #include "covplan/server/grpc_services.h"
@@ -45,9 +44,8 @@ struct CovplanServer::Impl {
   bool drained = false;
   std::thread startup;  // --load-region and the sessions' restore, behind the open ports
   std::atomic<bool> stopping{false};
-  std::mutex ready_mu;
-  std::condition_variable ready_cv;
-  bool ready = false;  // ready_mu
+  absl::Mutex ready_mu;
+  bool ready ABSL_GUARDED_BY(ready_mu) = false;
 };
 
 namespace {
@@ -219,10 +217,9 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
     s->grpc_server->GetHealthCheckService()->SetServingStatus(true);
     if (s->http) s->http->SetReady();
     {
-      std::lock_guard<std::mutex> lock(s->ready_mu);
+      absl::MutexLock lock(&s->ready_mu);
       s->ready = true;
     }
-    s->ready_cv.notify_all();
     spdlog::info("ready");
   });
   return std::unique_ptr<CovplanServer>(new CovplanServer(std::move(impl)));
@@ -248,13 +245,13 @@ void CovplanServer::Drain() {
 }
 
 bool CovplanServer::ready() const {
-  std::lock_guard<std::mutex> lock(impl_->ready_mu);
+  absl::MutexLock lock(&impl_->ready_mu);
   return impl_->ready;
 }
 
 bool CovplanServer::WaitUntilReady(double seconds) {
-  std::unique_lock<std::mutex> lock(impl_->ready_mu);
-  impl_->ready_cv.wait_for(lock, std::chrono::duration<double>(seconds), [this] { return impl_->ready; });
+  absl::MutexLock lock(&impl_->ready_mu);
+  impl_->ready_mu.AwaitWithTimeout(absl::Condition(&impl_->ready), absl::Seconds(seconds));
   return impl_->ready;
 }
 

@@ -9,8 +9,8 @@
 #include "absl/strings/str_cat.h"
 #include "covplan/coverage/fleet_start.h"
 #include "covplan/coverage/length_metric.h"
-#include "covplan/server/convert.h"
-#include "covplan/server/input_coordinates.h"
+#include "covplan/api/convert.h"
+#include "covplan/api/input_coordinates.h"
 #include "covplan/server/session_spec.h"
 #include "spdlog/spdlog.h"
 
@@ -95,6 +95,9 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
   absl::StatusOr<std::shared_ptr<const SiteFrame>> site_frame = MakeSiteFrame(map->frame);
   if (!site_frame.ok()) return site_frame.status();
   std::shared_ptr<Session> session(new Session(deps, id, spec, created_unix_ms, revision));
+  // No other thread sees the session yet; the locks are taken for the checker's sake (and cost
+  // nothing uncontended).
+  absl::MutexLock lock(&session->state_mu_);
   session->tenant_ = ctx.tenant;
   session->site_frame_ = std::move(*site_frame);
   session->period_s_ = 1.0 / spec.rate_hz();
@@ -116,7 +119,6 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
     session->inbox_->AddAgent(order[i]);
   }
   {
-    std::lock_guard<std::mutex> lock(session->state_mu_);
     if (resume) {
       if (absl::Status s = session->ResumeFrom(*resume, *params); !s.ok()) {
         spdlog::warn("[{}] session {}: saved state not resumed ({}); starting afresh", ctx.request_id, id,
@@ -132,7 +134,9 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
                                                    s.message()));
       }
     }
-    session->planned_ = session->PlanStep();
+    std::shared_ptr<v1::Frame> first = session->PlanStep();
+    absl::MutexLock frame_lock(&session->frame_mu_);
+    session->planned_ = std::move(first);
   }
   session->loop_ = std::thread([s = session.get()] { s->Loop(); });
   spdlog::info("[{}] session {} started: region {}, {} agents, {} Hz", ctx.request_id, id, spec.region_id(), n,
@@ -212,7 +216,7 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
 void Session::SaveNow() {
   Record record;
   {
-    std::lock_guard<std::mutex> lock(state_mu_);
+    absl::MutexLock lock(&state_mu_);
     record = RecordLocked();
   }
   Save(record).IgnoreError();  // logged; a drain goes on
@@ -220,20 +224,19 @@ void Session::SaveNow() {
 
 void Session::Stop(const absl::Status& reason) {
   {
-    std::lock_guard<std::mutex> lock(run_mu_);
+    absl::MutexLock lock(&run_mu_);
     if (stopped_) return;
-    stopped_ = stopping_ = true;
+    stopped_ = stopping_ = true;  // wakes the loop's Await
   }
-  run_cv_.notify_all();
   if (loop_.joinable()) loop_.join();
   {
-    std::lock_guard<std::mutex> lock(save_mu_);
+    absl::MutexLock lock(&save_mu_);
     save_closed_ = true;  // the manager may delete the record now: no save may bring it back
   }
   std::vector<std::shared_ptr<FrameSink>> sinks;
   std::shared_ptr<v1::Frame> last;
   {
-    std::lock_guard<std::mutex> lock(frame_mu_);
+    absl::MutexLock lock(&frame_mu_);
     sinks.swap(sinks_);
     sinks_closed_ = true;
     closed_with_ = reason;
@@ -252,7 +255,7 @@ void Session::Subscribe(std::shared_ptr<FrameSink> sink) {
   std::shared_ptr<const v1::Frame> first;
   absl::Status closed;
   {
-    std::lock_guard<std::mutex> lock(frame_mu_);
+    absl::MutexLock lock(&frame_mu_);
     if (sinks_closed_) {
       closed = closed_with_.ok() ? absl::NotFoundError(absl::StrCat("session ", id_, " stopped")) : closed_with_;
     } else {
@@ -265,7 +268,7 @@ void Session::Subscribe(std::shared_ptr<FrameSink> sink) {
 }
 
 void Session::Unsubscribe(const FrameSink* sink) {
-  std::lock_guard<std::mutex> lock(frame_mu_);
+  absl::MutexLock lock(&frame_mu_);
   sinks_.erase(std::remove_if(sinks_.begin(), sinks_.end(), [&](const auto& s) { return s.get() == sink; }),
                sinks_.end());
 }
@@ -273,7 +276,7 @@ void Session::Unsubscribe(const FrameSink* sink) {
 void Session::TakeDriving(const std::shared_ptr<FrameSink>& sink) {
   std::shared_ptr<FrameSink> previous;
   {
-    std::lock_guard<std::mutex> lock(frame_mu_);
+    absl::MutexLock lock(&frame_mu_);
     previous = driver_.lock();
     driver_ = sink;
   }
@@ -285,7 +288,7 @@ void Session::TakeDriving(const std::shared_ptr<FrameSink>& sink) {
 }
 
 bool Session::Drives(const FrameSink* sink) const {
-  std::lock_guard<std::mutex> lock(frame_mu_);
+  absl::MutexLock lock(&frame_mu_);
   return driver_.lock().get() == sink;
 }
 
@@ -422,7 +425,7 @@ void Session::Loop() {
   auto to_duration = [](double s) { return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s)); };
   Clock::duration period;
   {
-    std::lock_guard<std::mutex> lock(state_mu_);
+    absl::MutexLock lock(&state_mu_);
     period = to_duration(period_s_);
   }
   auto next = Clock::now() + period;
@@ -431,13 +434,13 @@ void Session::Loop() {
   auto next_save = Clock::now() + save_every;
   for (;;) {
     {
-      std::unique_lock<std::mutex> lock(run_mu_);
-      if (run_cv_.wait_until(lock, next, [this] { return stopping_; })) return;
+      absl::MutexLock lock(&run_mu_);
+      if (run_mu_.AwaitWithTimeout(absl::Condition(&stopping_), absl::FromChrono(next - Clock::now()))) return;
     }
     std::vector<std::shared_ptr<FrameSink>> sinks;
     std::shared_ptr<const v1::Frame> frame;
     {
-      std::lock_guard<std::mutex> lock(frame_mu_);
+      absl::MutexLock lock(&frame_mu_);
       if (planned_) {
         Now(planned_->mutable_time());
         latest_ = frame = std::move(planned_);
@@ -448,7 +451,7 @@ void Session::Loop() {
     std::shared_ptr<v1::Frame> planned;
     std::optional<Record> record;
     try {
-      std::lock_guard<std::mutex> lock(state_mu_);
+      absl::MutexLock lock(&state_mu_);
       planned = PlanStep();
       period = to_duration(period_s_);  // an update may have changed the rate
       if (Clock::now() >= next_save) {
@@ -458,12 +461,12 @@ void Session::Loop() {
     } catch (const std::exception& e) {
       // A programmer's error in a step must not take the server down: the session stops.
       spdlog::error("session {}: planning step failed: {}; the session stops", id_, e.what());
-      std::lock_guard<std::mutex> lock(run_mu_);
+      absl::MutexLock lock(&run_mu_);
       stopping_ = true;
       return;
     }
     {
-      std::lock_guard<std::mutex> lock(frame_mu_);
+      absl::MutexLock lock(&frame_mu_);
       planned_ = std::move(planned);
     }
     if (record) Save(*record).IgnoreError();  // logged; outside the state lock: reports and updates go on meanwhile
@@ -474,7 +477,7 @@ void Session::Loop() {
 
 absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& request) {
   using U = v1::UpdateSessionRequest;
-  std::lock_guard<std::mutex> lock(state_mu_);
+  absl::MutexLock lock(&state_mu_);
   LiveCoverage& live = *plan_->live;
   switch (request.update_case()) {
     case U::kDensity:
@@ -637,7 +640,7 @@ v1::Session Session::DescribeLocked() const {
 }
 
 v1::Session Session::Describe() const {
-  std::lock_guard<std::mutex> lock(state_mu_);
+  absl::MutexLock lock(&state_mu_);
   return DescribeLocked();
 }
 
@@ -682,7 +685,7 @@ Session::Record Session::RecordLocked() {
 }
 
 absl::Status Session::Save(const Record& record) {
-  std::lock_guard<std::mutex> lock(save_mu_);
+  absl::MutexLock lock(&save_mu_);
   if (save_closed_ || record.seq <= saved_seq_) return absl::OkStatus();
   if (absl::Status s = deps_.store->Put(RecordKind::kSession, TenantContext().Scoped(id_), record.json); !s.ok()) {
     spdlog::error("session {}: state not stored: {}", id_, std::string(s.message()));

@@ -5,7 +5,7 @@
 
 #include "covplan/coverage/length_metric.h"
 #include "covplan/geometry/polyline_simplify.h"
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 
 namespace covplan {
 

@@ -5,7 +5,7 @@
 #include <set>
 
 #include "absl/strings/str_cat.h"
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 
 namespace covplan {
 namespace {

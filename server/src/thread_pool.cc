@@ -8,43 +8,45 @@ ThreadPool::ThreadPool(int threads, int max_pending) : max_pending_(max_pending)
 
 ThreadPool::~ThreadPool() {
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    absl::MutexLock lock(&mu_);
     stopping_ = true;
   }
-  cv_.notify_all();
   for (std::thread& t : threads_) t.join();
 }
 
 bool ThreadPool::TrySubmit(std::function<void()> task) {
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    absl::MutexLock lock(&mu_);
     if (stopping_ || static_cast<int>(queue_.size()) + running_ >= max_pending_) return false;
     queue_.push_back(std::move(task));
   }
-  cv_.notify_one();
   return true;
 }
 
 int ThreadPool::pending() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   return static_cast<int>(queue_.size()) + running_;
 }
 
 void ThreadPool::Run() {
-  std::unique_lock<std::mutex> lock(mu_);
+  // absl::Mutex wakes a waiter when its condition turns true as the lock is released: no
+  // condition variable to notify.
+  auto ready = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return stopping_ || !queue_.empty(); };
   for (;;) {
-    cv_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
-    if (queue_.empty()) return;  // stopping, nothing left
-    std::function<void()> task = std::move(queue_.front());
-    queue_.pop_front();
-    ++running_;
-    lock.unlock();
+    std::function<void()> task;
+    {
+      absl::MutexLock lock(&mu_, absl::Condition(&ready));
+      if (queue_.empty()) return;  // stopping, nothing left
+      task = std::move(queue_.front());
+      queue_.pop_front();
+      ++running_;
+    }
     try {
       task();
     } catch (...) {
       // The tasks catch their own (GuardedCall); this keeps the worker alive if one did not.
     }
-    lock.lock();
+    absl::MutexLock lock(&mu_);
     --running_;
   }
 }

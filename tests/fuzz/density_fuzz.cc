@@ -5,7 +5,7 @@
 #include <string>
 
 #include "covplan/density/density.h"
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <string>
 
-#include "covplan/server/region_record.h"
+#include "covplan/api/region_record.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   covplan::v1::CreateRegionRequest request;

@@ -11,7 +11,7 @@
 #include "covplan/conformal/annulus_map.h"
 #include "covplan/coverage/planner.h"
 #include "covplan/geometry/geojson.h"
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 #include "covplan/server/map_cache.h"
 #include "server/test_server.h"
 

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <future>
 #include <thread>
 
 #include <httplib.h>
@@ -371,22 +372,87 @@ TEST_F(HostileTest, PlansStopWhenTheirDeadlinePassesAndFreeTheWorkers) {
   ExpectIntact("plan deadlines");
 }
 
-TEST_F(HostileTest, UndecodableGrpcMessagesAreRefusedAndTheServerGoesOn) {
-  // gRPC's callback handlers answer a message that does not decode before any covplan code runs,
-  // with UNIMPLEMENTED (issue 12 asks for INVALID_ARGUMENT: still open, see README's table).
+// Bytes that are no protobuf message: a field key 0xff.. with a varint that never ends.
+const std::string kGarbage("\xff\xff\xff\xff\x0f\x0a\x80", 7);
+
+grpc::ByteBuffer Bytes(const std::string& bytes) {
+  grpc::Slice slice(bytes);
+  return grpc::ByteBuffer(&slice, 1);
+}
+template <typename Message>
+grpc::ByteBuffer Encoded(const Message& m) {
+  return Bytes(m.SerializeAsString());
+}
+
+// A generic streaming call: writes `messages` in order, closes its side, and returns the status.
+grpc::Status StreamRaw(const std::shared_ptr<grpc::Channel>& channel, const std::string& method,
+                       const std::vector<grpc::ByteBuffer>& messages) {
+  grpc::GenericStub generic(channel);
+  grpc::CompletionQueue cq;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+  auto wait = [&cq] {
+    void* tag = nullptr;
+    bool ok = false;
+    return cq.Next(&tag, &ok) && ok;
+  };
+  std::unique_ptr<grpc::GenericClientAsyncReaderWriter> call = generic.PrepareCall(&ctx, method, &cq);
+  call->StartCall(reinterpret_cast<void*>(1));
+  bool open = wait();
+  for (const grpc::ByteBuffer& m : messages) {
+    if (!open) break;
+    call->Write(m, reinterpret_cast<void*>(2));
+    open = wait();
+  }
+  if (open) {
+    call->WritesDone(reinterpret_cast<void*>(3));
+    wait();
+  }
+  // The status comes after the messages: read them all (frames, or an upload's answer).
+  for (grpc::ByteBuffer in;;) {
+    call->Read(&in, reinterpret_cast<void*>(5));
+    if (!wait()) break;
+  }
+  grpc::Status status;
+  call->Finish(&status, reinterpret_cast<void*>(4));
+  wait();
+  cq.Shutdown();
+  void* tag;
+  bool ok;
+  while (cq.Next(&tag, &ok)) {
+  }
+  return status;
+}
+
+TEST_F(HostileTest, UndecodableGrpcMessagesAreInvalidArgumentAndTheServerGoesOn) {
+  // gRPC's callback handlers answered a request that does not decode, before any covplan code
+  // runs, with a bare UNIMPLEMENTED; the server's interceptor makes it INVALID_ARGUMENT.
   grpc::GenericStub generic(client_->channel);
-  const std::string garbage("\xff\xff\xff\xff\x0f\x0a\x80", 7);
   for (const char* method : {"/covplan.v1.Regions/GetRegion", "/covplan.v1.Plans/CreatePlan",
-                             "/covplan.v1.Regions/MapPoints"}) {
+                             "/covplan.v1.Regions/MapPoints", "/covplan.v1.Sessions/WatchSession"}) {
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-    grpc::Slice slice(garbage);
-    grpc::ByteBuffer in(&slice, 1), out;
+    grpc::ByteBuffer in = Bytes(kGarbage), out;
+    grpc::Status st;
+    if (std::string(method).find("Watch") != std::string::npos) {
+      st = StreamRaw(client_->channel, method, {Bytes(kGarbage)});
+    } else {
+      std::promise<grpc::Status> done;
+      generic.UnaryCall(&ctx, method, grpc::StubOptions(), &in, &out, [&](grpc::Status s) { done.set_value(s); });
+      st = done.get_future().get();
+    }
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << method << ": " << st.error_message();
+    EXPECT_NE(st.error_message().find("do not decode"), std::string::npos) << method << ": " << st.error_message();
+  }
+  // A method that does not exist is still UNIMPLEMENTED.
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    grpc::ByteBuffer in = Bytes(""), out;
     std::promise<grpc::Status> done;
-    generic.UnaryCall(&ctx, method, grpc::StubOptions(), &in, &out, [&](grpc::Status st) { done.set_value(st); });
-    const grpc::Status st = done.get_future().get();
-    EXPECT_FALSE(st.ok()) << method;
-    EXPECT_NE(st.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << method;
+    generic.UnaryCall(&ctx, "/covplan.v1.Regions/Nope", grpc::StubOptions(), &in, &out,
+                      [&](grpc::Status s) { done.set_value(s); });
+    EXPECT_EQ(done.get_future().get().error_code(), grpc::StatusCode::UNIMPLEMENTED);
   }
   v1::MapPointsRequest points;
   points.set_region_id(region_);
@@ -396,6 +462,77 @@ TEST_F(HostileTest, UndecodableGrpcMessagesAreRefusedAndTheServerGoesOn) {
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(st.error_message().find("direction"), std::string::npos);
   ExpectIntact("gRPC garbage");
+}
+
+TEST_F(HostileTest, AGarbageDriveStreamEndsInvalidArgumentNamingTheMessage) {
+  // Before, gRPC's parser turned an undecodable message into a read that failed like the fleet's
+  // end of stream, and the stream finished OK.
+  v1::CreateSessionRequest create;
+  create.set_region_id(region_);
+  create.add_agents()->set_id("a");
+  v1::Session session;
+  ASSERT_TRUE(client_->sessions->CreateSession(Deadline().get(), create, &session).ok());
+
+  grpc::Status st = StreamRaw(client_->channel, "/covplan.v1.Sessions/Drive", {Bytes(kGarbage)});
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  EXPECT_NE(st.error_message().find("message 1: not a covplan.v1.DriveRequest"), std::string::npos)
+      << st.error_message();
+
+  v1::DriveRequest first;
+  first.set_session_id(session.id());
+  v1::AgentReport* report = first.add_reports();
+  report->set_agent_id("a");
+  report->mutable_position()->set_x(10);
+  report->mutable_position()->set_y(10);
+  st = StreamRaw(client_->channel, "/covplan.v1.Sessions/Drive", {Encoded(first), Encoded(first), Bytes(kGarbage)});
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  EXPECT_NE(st.error_message().find("message 3: "), std::string::npos) << st.error_message();
+
+  // A well-formed stream that the fleet closes still ends OK.
+  st = StreamRaw(client_->channel, "/covplan.v1.Sessions/Drive", {Encoded(first)});
+  EXPECT_TRUE(st.ok()) << st.error_message();
+
+  v1::GetSessionRequest get;
+  get.set_id(session.id());
+  v1::Session got;
+  EXPECT_TRUE(client_->sessions->GetSession(Deadline().get(), get, &got).ok());
+  ExpectIntact("garbage Drive streams");
+}
+
+TEST_F(HostileTest, AnUndecodableUploadPartIsRefusedNotStoredAsAShorterFile) {
+  // Before, a part that did not decode ended the upload as if the client had finished, and the
+  // parts before it were taken for the whole file.
+  const std::string geojson = ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson");
+  v1::UploadChunk head;
+  head.set_data(geojson.substr(0, geojson.size() / 2));
+  v1::UploadChunk tail;
+  tail.set_data(geojson.substr(geojson.size() / 2));
+  grpc::Status st = StreamRaw(client_->channel, "/covplan.v1.Regions/UploadRegion", {Encoded(head), Bytes(kGarbage)});
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  EXPECT_NE(st.error_message().find("part 2: not a covplan.v1.UploadChunk"), std::string::npos) << st.error_message();
+  st = StreamRaw(client_->channel, "/covplan.v1.Densities/UploadDensity", {Bytes(kGarbage)});
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  EXPECT_NE(st.error_message().find("part 1: "), std::string::npos) << st.error_message();
+  // The same parts, well formed, make the region (served raw, the answer is still a Region).
+  st = StreamRaw(client_->channel, "/covplan.v1.Regions/UploadRegion", {Encoded(head), Encoded(tail)});
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  auto writer = [&] {
+    v1::Region region;
+    auto ctx = Deadline();
+    std::unique_ptr<grpc::ClientWriter<v1::UploadChunk>> w = client_->regions->UploadRegion(ctx.get(), &region);
+    w->Write(head);
+    w->Write(tail);
+    w->WritesDone();
+    const grpc::Status s = w->Finish();
+    EXPECT_TRUE(s.ok()) << s.error_message();
+    return region.id();
+  };
+  EXPECT_EQ(writer(), region_);
+  v1::ListRequest list;
+  v1::ListRegionsResponse regions;
+  ASSERT_TRUE(client_->regions->ListRegions(Deadline().get(), list, &regions).ok());
+  EXPECT_EQ(regions.regions_size(), 1);  // nothing stored from the refused uploads
+  ExpectIntact("garbage uploads");
 }
 
 TEST(UntrustedText, LogLinesStayOneLine) {

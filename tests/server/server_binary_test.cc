@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "covplan/server/config.h"
+#include "server/server_process.h"
 #include "server/test_server.h"
 
 namespace covplan::testing {
@@ -105,56 +106,11 @@ TEST(ServerBinaryTest, SigtermDrainsToACleanExit) {
   EXPECT_NE(log.find("drained"), std::string::npos) << log;
 }
 
-// A covplan-server child process on `dir`, its log read up to the line that says it is ready.
-struct Child {
-  pid_t pid = -1;
-  FILE* out = nullptr;
-  int http_port = 0;
-  std::string log;
-};
-
-Child Spawn(const std::string& dir, std::vector<std::string> args) {
-  Child c;
-  int out[2];
-  if (pipe(out) != 0) return c;
-  c.pid = fork();
-  if (c.pid == 0) {
-    dup2(out[1], STDOUT_FILENO);
-    dup2(out[1], STDERR_FILENO);
-    setenv("COVPLAN_DATA_DIR", dir.c_str(), 1);
-    setenv("COVPLAN_GRPC_PORT", "0", 1);
-    setenv("COVPLAN_HTTP_PORT", "0", 1);
-    std::vector<char*> argv = {const_cast<char*>(COVPLAN_SERVER_PATH)};
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(COVPLAN_SERVER_PATH, argv.data());
-    _exit(127);
-  }
-  close(out[1]);
-  c.out = fdopen(out[0], "r");
-  char line[1024];
-  while (std::fgets(line, sizeof line, c.out)) {
-    c.log += line;
-    if (std::strstr(line, "covplan-server ready")) {
-      const char* at = std::strstr(line, "http://127.0.0.1:");
-      if (at) c.http_port = std::atoi(at + std::strlen("http://127.0.0.1:"));
-      break;
-    }
-  }
-  return c;
-}
-
-nlohmann::json GetJson(httplib::Client& http, const std::string& path) {
-  httplib::Result r = http.Get(path.c_str());
-  if (!r || r->status != 200) return nlohmann::json();
-  return nlohmann::json::parse(r->body, nullptr, false);
-}
-
 TEST(ServerBinaryTest, KillNineResumesSessionsFromTheirLastSave) {
   const std::string dir = FreshDataDir("kill9");
   const std::string region = std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson";
-  Child first = Spawn(dir, {"--load-region", region, "--default-vertices", "3000", "--session-save-seconds", "0.2"});
-  ASSERT_GT(first.http_port, 0) << first.log;
+  ServerProcess first = SpawnServer(dir, {"--load-region", region, "--default-vertices", "3000", "--session-save-seconds", "0.2"});
+  ASSERT_GT(first.http_port, 0) << first.Log();
   httplib::Client http("127.0.0.1", first.http_port);
   const nlohmann::json regions = GetJson(http, "/v1/regions");
   ASSERT_EQ(regions["regions"].size(), 1u) << regions.dump();
@@ -171,24 +127,20 @@ TEST(ServerBinaryTest, KillNineResumesSessionsFromTheirLastSave) {
   const int64_t tick_before = std::stoll(before["state"]["tick"].get<std::string>());
   ASSERT_GT(tick_before, 15) << before.dump();
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  ASSERT_EQ(kill(first.pid, SIGKILL), 0);
-  int status = 0;
-  ASSERT_EQ(waitpid(first.pid, &status, 0), first.pid);
-  fclose(first.out);
+  const int status = first.Kill(SIGKILL);
+  ASSERT_TRUE(WIFSIGNALED(status)) << first.Log();
 
-  Child second = Spawn(dir, {"--default-vertices", "3000"});
-  ASSERT_GT(second.http_port, 0) << second.log;
+  ServerProcess second = SpawnServer(dir, {"--default-vertices", "3000"}, "second.log");
+  ASSERT_GT(second.http_port, 0) << second.Log();
   httplib::Client again("127.0.0.1", second.http_port);
   const nlohmann::json after = GetJson(again, "/v1/sessions/" + id);
-  ASSERT_TRUE(after.contains("state")) << after.dump() << second.log;
+  ASSERT_TRUE(after.contains("state")) << after.dump() << second.Log();
   // Resumed from a save at most 0.2 s before the kill, not from tick 0.
   const int64_t tick_after = std::stoll(after["state"]["tick"].get<std::string>());
-  EXPECT_GE(tick_after, tick_before) << second.log;
+  EXPECT_GE(tick_after, tick_before) << second.Log();
   EXPECT_GT(after["state"]["simTime"].get<double>(), before["state"]["simTime"].get<double>());
   EXPECT_EQ(after["revision"], before["revision"]);
-  ASSERT_EQ(kill(second.pid, SIGTERM), 0);
-  ASSERT_EQ(waitpid(second.pid, &status, 0), second.pid);
-  fclose(second.out);
+  EXPECT_TRUE(WIFEXITED(second.Kill(SIGTERM)));
 }
 
 }  // namespace

@@ -57,8 +57,9 @@ TEST(NarrowParts, PointsOfAPartGoToItsMouthsArc) {
   const Eigen::MatrixX2d ends = *map->ToAnnulus(across);
   EXPECT_GT(std::abs(std::atan2(ends(0, 1), ends(0, 0)) - std::atan2(ends(1, 1), ends(1, 0))), 0.3 * (hi - lo));
   // The chart maps back exactly; the parts' faces are not in the chart.
-  EXPECT_LT(map->main_faces(), map->WorldMesh().F.rows());
-  for (int f = 0; f < map->WorldMesh().F.rows(); ++f) EXPECT_EQ(map->FacePart(f) >= 0, f >= map->main_faces());
+  const int faces = static_cast<int>(map->WorldMesh().F.rows());
+  EXPECT_LT(map->main_faces(), faces);
+  for (int f = 0; f < faces; ++f) EXPECT_EQ(map->FacePart(f) >= 0, f >= map->main_faces());
 }
 
 TEST(NarrowParts, SurviveSerialisation) {

@@ -15,12 +15,13 @@
 
 #include <chrono>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "covplan/server/request_context.h"
 
 namespace covplan {
@@ -58,14 +59,16 @@ class ApiKeys {
     Role role;
     unsigned char hash[32];
     double rate;  // requests per second
-    // The token bucket (mu_).
-    double tokens;
-    std::chrono::steady_clock::time_point refilled;
+  };
+  struct Bucket {  // the token bucket of entries_[i]
+    double tokens = 0;
+    std::chrono::steady_clock::time_point refilled{};
   };
 
  private:
-  std::mutex mu_;
-  std::vector<Entry> entries_;
+  std::vector<Entry> entries_;  // fixed once loaded
+  absl::Mutex mu_;
+  std::vector<Bucket> buckets_ ABSL_GUARDED_BY(mu_);
 };
 
 // Checks the caller of `method` and puts its tenant on `ctx`. keys null: a server without keys,

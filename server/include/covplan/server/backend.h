@@ -11,17 +11,18 @@
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "covplan/conformal/annulus_map.h"
 #include "covplan/coverage/planner.h"
 #include "covplan/density/density.h"
 #include "covplan/server/config.h"
-#include "covplan/server/region_record.h"
+#include "covplan/api/region_record.h"
 #include "covplan/server/map_cache.h"
 #include "covplan/server/metrics.h"
 #include "covplan/server/request_context.h"
@@ -98,10 +99,10 @@ class Backend {
   Metrics& metrics_;
   const ServerConfig& config_;
   ThreadPool* background_;
-  std::mutex listeners_mu_;
-  std::map<std::string, std::vector<Listener>> listeners_;  // map key -> callers waiting on its build
-  std::mutex models_mu_;
-  std::map<std::string, std::weak_ptr<const CoverageModel>> models_;  // (map key, density id) -> model
+  absl::Mutex listeners_mu_;
+  std::map<std::string, std::vector<Listener>> listeners_ ABSL_GUARDED_BY(listeners_mu_);  // map key -> callers waiting on its build
+  absl::Mutex models_mu_;
+  std::map<std::string, std::weak_ptr<const CoverageModel>> models_ ABSL_GUARDED_BY(models_mu_);  // (map key, density id) -> model
 };
 
 // The cache and store key of a region's map at a mesh size (region_id in its tenant's namespace).

@@ -70,7 +70,8 @@ struct HttpRoute {
   // A plain response; runs on the route's executor.
   std::function<HttpResponse(HttpRequest&)> handle;
   // Or an event stream: a source (head's headers go on the stream's header), or null with *head
-  // set to the error response. Runs on the light executor.
+  // set to the error response. Runs on the event loop: it must only look things up under short
+  // locks (its cost is bounded by the stream limit, not by the request queue).
   std::function<std::shared_ptr<HttpEventSource>(HttpRequest&, HttpResponse* head)> stream;
 };
 

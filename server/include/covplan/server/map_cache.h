@@ -14,11 +14,12 @@
 #include <functional>
 #include <list>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <unordered_map>
 
 #include "absl/status/statusor.h"
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 #include "covplan/conformal/annulus_map.h"
 
 namespace covplan {
@@ -59,14 +60,14 @@ class MapCache {
     size_t bytes = 0;
     std::list<std::string>::iterator lru;
   };
-  void Insert(const std::string& key, MapPtr map);  // mu_ held
+  void Insert(const std::string& key, MapPtr map) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const size_t budget_;
-  mutable std::mutex mu_;
-  std::list<std::string> lru_;  // most recently used first
-  std::unordered_map<std::string, Entry> entries_;
-  std::unordered_map<std::string, std::shared_ptr<Flight>> flights_;
-  Stats stats_;
+  mutable absl::Mutex mu_;
+  std::list<std::string> lru_ ABSL_GUARDED_BY(mu_);  // most recently used first
+  std::unordered_map<std::string, Entry> entries_ ABSL_GUARDED_BY(mu_);
+  std::unordered_map<std::string, std::shared_ptr<Flight>> flights_ ABSL_GUARDED_BY(mu_);
+  Stats stats_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace covplan

@@ -13,10 +13,12 @@
 #include <cstdint>
 #include <functional>
 #include <map>
-#include <mutex>
 #include <string>
 #include <tuple>
 #include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 
 namespace covplan {
 
@@ -51,9 +53,9 @@ class Metrics {
     std::string name, help, type;
     std::function<double()> read;
   };
-  mutable std::mutex mu_;
-  std::map<std::tuple<std::string, std::string, std::string>, Series> requests_;
-  std::vector<Gauge> gauges_;
+  mutable absl::Mutex mu_;
+  std::map<std::tuple<std::string, std::string, std::string>, Series> requests_ ABSL_GUARDED_BY(mu_);
+  std::vector<Gauge> gauges_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace covplan

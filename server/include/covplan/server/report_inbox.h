@@ -13,13 +13,14 @@
 #include <chrono>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <set>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 #include "covplan/conformal/annulus_map.h"
 #include "covplan/geometry/region.h"
 #include "covplan/v1/covplan.pb.h"
@@ -51,15 +52,16 @@ class ReportInbox {
   std::map<std::string, Report> TakeAll();
 
  private:
-  v1::ReportResult Check(const v1::AgentReport& report, int index, int64_t message, Report* taken) const;
+  v1::ReportResult Check(const v1::AgentReport& report, int index, int64_t message, Report* taken) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const Region region_;
   const std::shared_ptr<const AnnulusMap> map_;
   const double inset_;  // metres a projected report goes inside the boundary
-  mutable std::mutex mu_;
-  double tolerance_;  // mu_
-  std::set<std::string> known_;  // mu_
-  std::map<std::string, Report> pending_;  // mu_
+  mutable absl::Mutex mu_;
+  double tolerance_ ABSL_GUARDED_BY(mu_);
+  std::set<std::string> known_ ABSL_GUARDED_BY(mu_);
+  std::map<std::string, Report> pending_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace covplan

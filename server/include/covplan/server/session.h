@@ -17,9 +17,7 @@
 #define COVPLAN_SERVER_SESSION_H_
 
 #include <chrono>
-#include <condition_variable>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
@@ -27,7 +25,9 @@
 
 #include <Eigen/Core>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "covplan/coverage/live_coverage.h"
 #include "covplan/coverage/setpoint_tracker.h"
 #include "covplan/crs/site_frame.h"
@@ -100,27 +100,30 @@ class Session {
 
   Session(const Deps& deps, std::string id, v1::CreateSessionRequest spec, int64_t created_unix_ms, int64_t revision);
   void Loop();
-  std::shared_ptr<v1::Frame> PlanStep();  // state_mu_ held
-  void ApplyReports();                    // state_mu_ held
-  void CheckLost();                       // state_mu_ held
-  void Lose(Agent& agent);                // state_mu_ held
+  std::shared_ptr<v1::Frame> PlanStep() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  void ApplyReports() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  void CheckLost() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  void Lose(Agent& agent) ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   // Puts a lost or new agent into the partition at `annulus`; the caller bumps the revision.
-  absl::Status Rejoin(Agent& agent, const Eigen::Vector2d& annulus);  // state_mu_ held
+  absl::Status Rejoin(Agent& agent, const Eigen::Vector2d& annulus) ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   // The stored record: the definition with the state. Saving happens outside the lock.
   struct Record {
     int64_t seq = 0;  // in the order built: a record older than the last saved is dropped
     std::string json;
   };
-  Record RecordLocked();                  // state_mu_ held
+  Record RecordLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   // The store's write (OK and nothing once the session stopped, or for an older record).
-  absl::Status Save(const Record& record);
-  absl::Status Persist() { return Save(RecordLocked()); }  // state_mu_ held (acknowledged means stored)
-  v1::Session DescribeLocked() const;     // state_mu_ held
-  v1::SessionState StateLocked() const;   // state_mu_ held
-  absl::Status ResumeFrom(const v1::SessionState& state, const LiveParams& params);  // state_mu_ held
+  absl::Status Save(const Record& record) ABSL_LOCKS_EXCLUDED(save_mu_);
+  // Acknowledged means stored: an update saves under the state lock.
+  absl::Status Persist() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_) { return Save(RecordLocked()); }
+  v1::Session DescribeLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  v1::SessionState StateLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  absl::Status ResumeFrom(const v1::SessionState& state, const LiveParams& params)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   double Seconds(Clock::time_point t) const { return std::chrono::duration<double>(t - epoch_).count(); }
-  Agent* Find(const std::string& agent_id);  // state_mu_ held
-  double OwnSpeed(const std::string& agent_id) const;  // state_mu_ held; 0: the session's
+  Agent* Find(const std::string& agent_id) ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  // 0: the session's.
+  double OwnSpeed(const std::string& agent_id) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
 
   const Deps deps_;
   const std::string id_;
@@ -133,40 +136,40 @@ class Session {
   const int64_t created_unix_ms_;
   const Clock::time_point epoch_ = Clock::now();
 
-  mutable std::mutex state_mu_;  // spec_, agents_, plan_, revision_, frames_, driven_since_, dormant_
-  v1::CreateSessionRequest spec_;
-  int64_t revision_ = 0;
-  std::vector<Agent> agents_;
-  std::unique_ptr<Plan> plan_;
-  std::unique_ptr<FrameAssembler> frames_;
-  std::optional<Clock::time_point> driven_since_;  // the first accepted report
+  mutable absl::Mutex state_mu_;
+  v1::CreateSessionRequest spec_ ABSL_GUARDED_BY(state_mu_);
+  int64_t revision_ ABSL_GUARDED_BY(state_mu_) = 0;
+  std::vector<Agent> agents_ ABSL_GUARDED_BY(state_mu_);
+  std::unique_ptr<Plan> plan_ ABSL_GUARDED_BY(state_mu_);
+  std::unique_ptr<FrameAssembler> frames_ ABSL_GUARDED_BY(state_mu_);
+  std::optional<Clock::time_point> driven_since_ ABSL_GUARDED_BY(state_mu_);  // the first accepted report
   // When every agent is lost the dynamics keep the last one (they need one agent); it is marked
   // lost in frames and rejoins, or hands over to the first agent that reports.
-  std::string dormant_;
+  std::string dormant_ ABSL_GUARDED_BY(state_mu_);
 
   std::unique_ptr<ReportInbox> inbox_;  // thread-safe; set before the loop starts
   std::shared_ptr<const SiteFrame> site_frame_;  // immutable; set before the loop starts
 
-  int64_t records_built_ = 0;  // state_mu_
-  int64_t tick_ = 0;           // state_mu_: the step of the newest planned frame
-  double period_s_ = 0.1;      // state_mu_: 1 / rate_hz
+  int64_t records_built_ ABSL_GUARDED_BY(state_mu_) = 0;
+  int64_t tick_ ABSL_GUARDED_BY(state_mu_) = 0;        // the step of the newest planned frame
+  double period_s_ ABSL_GUARDED_BY(state_mu_) = 0.1;   // 1 / rate_hz
 
-  std::mutex save_mu_;  // save_closed_, saved_seq_: serialises saves, so an older record never lands last
-  bool save_closed_ = false;  // Stop has run: the record may be deleted, write nothing more
-  int64_t saved_seq_ = 0;
+  absl::Mutex save_mu_;  // serialises saves, so an older record never lands last
+  bool save_closed_ ABSL_GUARDED_BY(save_mu_) = false;  // Stop has run: the record may be deleted, write nothing more
+  int64_t saved_seq_ ABSL_GUARDED_BY(save_mu_) = 0;
 
-  mutable std::mutex frame_mu_;  // latest_, planned_, sinks_, sinks_closed_, closed_with_, driver_
-  std::shared_ptr<const v1::Frame> latest_;  // stamped, what a new subscriber gets first
-  std::shared_ptr<v1::Frame> planned_;       // the next frame, planned, not yet stamped
-  std::vector<std::shared_ptr<FrameSink>> sinks_;
-  bool sinks_closed_ = false;  // Stop has closed the sinks: later subscribers are closed at once
-  absl::Status closed_with_;
-  std::weak_ptr<FrameSink> driver_;
+  mutable absl::Mutex frame_mu_;
+  std::shared_ptr<const v1::Frame> latest_ ABSL_GUARDED_BY(frame_mu_);  // stamped, what a new subscriber gets first
+  std::shared_ptr<v1::Frame> planned_ ABSL_GUARDED_BY(frame_mu_);       // the next frame, planned, not yet stamped
+  std::vector<std::shared_ptr<FrameSink>> sinks_ ABSL_GUARDED_BY(frame_mu_);
+  // Stop has closed the sinks: later subscribers are closed at once.
+  bool sinks_closed_ ABSL_GUARDED_BY(frame_mu_) = false;
+  absl::Status closed_with_ ABSL_GUARDED_BY(frame_mu_);
+  std::weak_ptr<FrameSink> driver_ ABSL_GUARDED_BY(frame_mu_);
 
-  std::mutex run_mu_;
-  std::condition_variable run_cv_;
-  bool stopping_ = false;
-  bool stopped_ = false;
+  absl::Mutex run_mu_;
+  bool stopping_ ABSL_GUARDED_BY(run_mu_) = false;
+  bool stopped_ ABSL_GUARDED_BY(run_mu_) = false;
   std::thread loop_;
 };
 

@@ -12,10 +12,11 @@
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <random>
 #include <string>
 
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 #include "absl/status/statusor.h"
 #include "covplan/server/backend.h"
 #include "covplan/server/config.h"
@@ -56,16 +57,18 @@ class SessionManager {
   int active() const;
 
  private:
-  std::string NewId();
+  std::string NewId() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   Backend& backend_;
   Store& store_;
   Metrics& metrics_;
   const ServerConfig& config_;
-  mutable std::mutex mu_;
-  std::map<std::string, std::shared_ptr<Session>> sessions_;  // by store key (RequestContext::Scoped)
-  int starting_ = 0;  // Creates past the cap check, not yet in sessions_
-  std::map<std::string, std::string> by_request_;  // scoped request_id -> store key ("" while starting)
-  std::mt19937_64 ids_;
+  mutable absl::Mutex mu_;
+  // By store key (RequestContext::Scoped).
+  std::map<std::string, std::shared_ptr<Session>> sessions_ ABSL_GUARDED_BY(mu_);
+  int starting_ ABSL_GUARDED_BY(mu_) = 0;  // Creates past the cap check, not yet in sessions_
+  // Scoped request_id -> store key ("" while starting).
+  std::map<std::string, std::string> by_request_ ABSL_GUARDED_BY(mu_);
+  std::mt19937_64 ids_ ABSL_GUARDED_BY(mu_);
   std::atomic<int> streams_{0};
   std::atomic<bool> restoring_{false};
   bool shut_down_ = false;

@@ -1,4 +1,4 @@
-#include "covplan/server/input_coordinates.h"
+#include "covplan/api/input_coordinates.h"
 
 #include <limits>
 #include <vector>

@@ -6,8 +6,8 @@
 //
 //   absl::StatusOr<RegionRecord> r = RegionFromRequest(request);
 //   store.Put(RecordKind::kRegion, RegionRecordId(*r), RegionRecordBody(*r));
-#ifndef COVPLAN_SERVER_REGION_RECORD_H_
-#define COVPLAN_SERVER_REGION_RECORD_H_
+#ifndef COVPLAN_API_REGION_RECORD_H_
+#define COVPLAN_API_REGION_RECORD_H_
 
 #include <memory>
 #include <string>
@@ -41,4 +41,4 @@ absl::StatusOr<std::shared_ptr<const SiteFrame>> MakeSiteFrame(const FrameSpec& 
 
 }  // namespace covplan
 
-#endif  // COVPLAN_SERVER_REGION_RECORD_H_
+#endif  // COVPLAN_API_REGION_RECORD_H_

@@ -3,8 +3,8 @@
 //
 //   absl::StatusOr<Region> region = RegionFromRequest(request);
 //   std::string id = RegionId(*region);
-#ifndef COVPLAN_SERVER_CONVERT_H_
-#define COVPLAN_SERVER_CONVERT_H_
+#ifndef COVPLAN_API_CONVERT_H_
+#define COVPLAN_API_CONVERT_H_
 
 #include <string>
 
@@ -55,4 +55,4 @@ void SetTimestamp(int64_t unix_ms, google::protobuf::Timestamp* out);
 
 }  // namespace covplan
 
-#endif  // COVPLAN_SERVER_CONVERT_H_
+#endif  // COVPLAN_API_CONVERT_H_

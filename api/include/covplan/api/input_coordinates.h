@@ -4,8 +4,8 @@
 // headings stay metric in the local frame.
 //
 //   if (request.input_coordinates()) PlanToInput(*frame, &plan);
-#ifndef COVPLAN_SERVER_INPUT_COORDINATES_H_
-#define COVPLAN_SERVER_INPUT_COORDINATES_H_
+#ifndef COVPLAN_API_INPUT_COORDINATES_H_
+#define COVPLAN_API_INPUT_COORDINATES_H_
 
 #include "absl/status/status.h"
 #include "covplan/crs/site_frame.h"
@@ -23,4 +23,4 @@ void ReportsFromInput(const SiteFrame& frame, v1::DriveRequest* request);
 
 }  // namespace covplan
 
-#endif  // COVPLAN_SERVER_INPUT_COORDINATES_H_
+#endif  // COVPLAN_API_INPUT_COORDINATES_H_

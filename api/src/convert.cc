@@ -1,4 +1,4 @@
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 
 #include <algorithm>
 #include <cctype>

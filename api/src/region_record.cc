@@ -1,10 +1,10 @@
-#include "covplan/server/region_record.h"
+#include "covplan/api/region_record.h"
 
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "covplan/geometry/geojson.h"
-#include "covplan/server/convert.h"
+#include "covplan/api/convert.h"
 
 namespace covplan {
 namespace {
