@@ -16,7 +16,12 @@ function(covplan_public_header_dir target prefix source_dir)
   get_filename_component(parent ${root}/${prefix} DIRECTORY)
   file(MAKE_DIRECTORY ${parent})
   file(CREATE_LINK ${source_dir} ${root}/${prefix} SYMBOLIC)
-  target_include_directories(${target} PUBLIC ${root})
+  get_target_property(type ${target} TYPE)
+  if(type STREQUAL "INTERFACE_LIBRARY")
+    target_include_directories(${target} INTERFACE ${root})
+  else()
+    target_include_directories(${target} PUBLIC ${root})
+  endif()
 endfunction()
 
 # Links each header (paths relative to the current source directory) as <prefix>/<name> in

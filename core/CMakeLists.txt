@@ -16,6 +16,12 @@ function(covplan_module name)
   target_link_libraries(covplan_${name} PUBLIC ${ARG_PUBLIC} PRIVATE ${ARG_PRIVATE})
 endfunction()
 
+# The project's annotated mutex (header only; see covplan/sync/mutex.h).
+add_library(covplan_sync INTERFACE)
+add_library(covplan::sync ALIAS covplan_sync)
+covplan_public_header_dir(covplan_sync covplan/sync ${CMAKE_CURRENT_SOURCE_DIR}/include/covplan/sync)
+target_link_libraries(covplan_sync INTERFACE absl::base Threads::Threads)
+
 covplan_module(geometry
   SOURCES src/geometry/region.cc src/geometry/geojson.cc src/geometry/similarity.cc
           src/geometry/polygon_paths.cc src/geometry/visibility.cc
@@ -27,7 +33,7 @@ covplan_module(geometry
 covplan_module(crs
   SOURCES src/crs/site_frame.cc
   PUBLIC Eigen3::Eigen absl::status absl::statusor
-  PRIVATE PROJ::proj absl::strings absl::synchronization)
+  PRIVATE PROJ::proj absl::strings covplan::sync)
 
 covplan_module(mesh
   SOURCES src/mesh/tri_mesh.cc src/mesh/mesh_io.cc src/mesh/mesher.cc src/mesh/point_locator.cc

@@ -2,13 +2,19 @@
 # The hardening runs, with clang (scripts/install-deps.sh installs it). Any sanitizer report,
 # test failure or fuzzer crash fails the run.
 #
-#   asan  the whole build under AddressSanitizer + UndefinedBehaviorSanitizer (leaks checked),
-#         every GoogleTest suite under it, then each libFuzzer target for FUZZ_SECONDS (default
-#         30) from its seed corpus in tests/fuzz/corpus.            build dir: build-asan
-#   tsan  the server and its test suites under ThreadSanitizer, every server suite.
-#                                                                     build dir: build-tsan
+#   asan         the whole build under AddressSanitizer + UndefinedBehaviorSanitizer (leaks
+#                checked), every GoogleTest suite under it, then each libFuzzer target for
+#                FUZZ_SECONDS (default 30) from its seed corpus in tests/fuzz/corpus.
+#   asan-server  the same for the server's suites (label "server") and the fuzz targets only:
+#                the numerical suites run 15 to 40 times slower under ASan+UBSan, about 20
+#                minutes on two cores, so CI runs this one.            build dir: build-asan
+#   tsan         the server and its suites under ThreadSanitizer.    build dir: build-tsan
+#                Debian's Abseil and gRPC are not built with TSan: scripts/tsan.supp names
+#                their frames; hand-offs inside libgrpc++ still show (see README, Security).
+#   ci           asan-server (what .ci/run runs after the tests)
+#   all          asan, then tsan
 #
-# Usage: bash scripts/sanitize.sh [asan|tsan|all]   (default all)
+# Usage: bash scripts/sanitize.sh [asan|asan-server|tsan|ci|all]   (default all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mode=${1:-all}
@@ -25,22 +31,35 @@ configure() {  # build dir, compile flags, link flags, extra cmake arguments...
     -DCMAKE_SHARED_LINKER_FLAGS="$link" "$@" > /dev/null
 }
 
-run_asan() {
-  local build=build-asan start
-  stamp "asan: building"
+# The server's suites and what they run (the binary for the process and fault tests).
+server_targets=(covplan-server server_test server_e2e_test server_hostile_test server_security_test
+                server_binary_test server_fault_test)
+fuzz_targets=(geojson mesh_io density http_request drive_report)
+
+run_asan() {  # "all" or "server"
+  local build=build-asan start scope=$1
+  stamp "asan: building ($scope)"
   configure "$build" "-O1 -gline-tables-only -fno-omit-frame-pointer -fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined" \
     "-fsanitize=address,undefined" -DCOVPLAN_FUZZ=ON
-  cmake --build "$build" -j "$jobs"
+  if [[ $scope == all ]]; then
+    cmake --build "$build" -j "$jobs"
+  else
+    cmake --build "$build" -j "$jobs" --target "${server_targets[@]}" "${fuzz_targets[@]/%/_fuzz}"
+  fi
   # Leaks are checked too; the suppressions name third-party singletons that live to the exit.
   export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1"
   export LSAN_OPTIONS="suppressions=$PWD/scripts/lsan.supp:print_suppressions=0"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-  stamp "asan: every test suite"
+  stamp "asan: the $scope test suites"
   start=$(date +%s)
-  ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900
-  stamp "asan: every test suite clean under ASan+UBSan in $(( $(date +%s) - start )) s"
+  if [[ $scope == all ]]; then
+    ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900
+  else
+    ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900 -L server
+  fi
+  stamp "asan: the $scope test suites clean under ASan+UBSan in $(( $(date +%s) - start )) s"
 
-  for target in geojson mesh_io density http_request drive_report; do
+  for target in "${fuzz_targets[@]}"; do
     local corpus="$build/fuzz-corpus/$target" log="$build/fuzz-$target.log" runs
     mkdir -p "$corpus"
     if ! "$build/tests/fuzz/${target}_fuzz" -max_total_time="$seconds" -max_len=16384 -timeout=20 -rss_limit_mb=4096 \
@@ -58,10 +77,7 @@ run_tsan() {
   local build=build-tsan start
   stamp "tsan: building the server and its suites"
   configure "$build" "-O1 -gline-tables-only -fno-omit-frame-pointer -fsanitize=thread" "-fsanitize=thread"
-  # The server suites and what they run (the binary for the process tests, the CLI for none).
-  local targets=(covplan-server server_test server_e2e_test server_hostile_test server_security_test
-                 server_binary_test server_fault_test)
-  cmake --build "$build" -j "$jobs" --target "${targets[@]}"
+  cmake --build "$build" -j "$jobs" --target "${server_targets[@]}"
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/scripts/tsan.supp"
   stamp "tsan: the server suites"
   start=$(date +%s)
@@ -71,8 +87,10 @@ run_tsan() {
 }
 
 case "$mode" in
-  asan) run_asan ;;
+  asan) run_asan all ;;
+  asan-server) run_asan server ;;
   tsan) run_tsan ;;
-  all) run_asan; run_tsan ;;
-  *) echo "usage: bash scripts/sanitize.sh [asan|tsan|all]" >&2; exit 2 ;;
+  ci) run_asan server ;;
+  all) run_asan all; run_tsan ;;
+  *) echo "usage: bash scripts/sanitize.sh [asan|asan-server|tsan|ci|all]" >&2; exit 2 ;;
 esac

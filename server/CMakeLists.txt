@@ -5,12 +5,12 @@ find_package(SQLite3 REQUIRED)
 add_library(covplan_store src/store.cc)
 add_library(covplan::store ALIAS covplan_store)
 covplan_public_headers(covplan_store covplan/server include/covplan/server/store.h)
-target_link_libraries(covplan_store PUBLIC absl::status absl::statusor absl::synchronization PRIVATE absl::strings SQLite::SQLite3)
+target_link_libraries(covplan_store PUBLIC absl::status absl::statusor covplan::sync PRIVATE absl::strings SQLite::SQLite3)
 
 add_library(covplan_map_cache src/map_cache.cc)
 add_library(covplan::map_cache ALIAS covplan_map_cache)
 covplan_public_headers(covplan_map_cache covplan/server include/covplan/server/map_cache.h)
-target_link_libraries(covplan_map_cache PUBLIC covplan::conformal absl::synchronization Threads::Threads)
+target_link_libraries(covplan_map_cache PUBLIC covplan::conformal covplan::sync Threads::Threads)
 
 # Regions, maps, densities, plans and live sessions on proto messages; no transport.
 add_library(covplan_service
@@ -24,7 +24,7 @@ covplan_public_headers(covplan_service covplan/server
   include/covplan/server/session.h include/covplan/server/session_frame.h include/covplan/server/session_manager.h
   include/covplan/server/session_spec.h include/covplan/server/thread_pool.h include/covplan/server/untrusted_text.h)
 target_link_libraries(covplan_service
-  PUBLIC covplan::store covplan::map_cache covplan::api covplan::coverage covplan::proto absl::statusor absl::synchronization
+  PUBLIC covplan::store covplan::map_cache covplan::api covplan::coverage covplan::proto absl::statusor covplan::sync
   PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11 absl::strings OpenSSL::Crypto)
 
 # HTTP/1.1 on Boost.Beast (header-only, Debian's libboost-dev), optionally over OpenSSL.
@@ -32,7 +32,7 @@ find_package(Boost 1.74 REQUIRED)
 add_library(covplan_http_server src/http_server.cc)
 add_library(covplan::http_server ALIAS covplan_http_server)
 covplan_public_headers(covplan_http_server covplan/server include/covplan/server/http_server.h)
-target_link_libraries(covplan_http_server PUBLIC absl::statusor absl::synchronization PRIVATE Boost::boost OpenSSL::SSL absl::strings Threads::Threads)
+target_link_libraries(covplan_http_server PUBLIC absl::statusor covplan::sync PRIVATE Boost::boost OpenSSL::SSL absl::strings Threads::Threads)
 
 # The transports and the assembled server.
 add_library(covplan_server_lib src/grpc_services.cc src/grpc_status.cc src/http_service.cc src/server.cc src/reflection_v1.cc)

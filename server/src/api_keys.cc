@@ -132,7 +132,7 @@ absl::StatusOr<std::shared_ptr<ApiKeys>> ApiKeys::Parse(const std::string& text,
   }
   if (keys->entries_.empty()) return absl::InvalidArgumentError(absl::StrCat("--api-keys: ", source, ": no keys"));
   {
-    absl::MutexLock lock(&keys->mu_);
+    MutexLock lock(&keys->mu_);
     for (const Entry& e : keys->entries_) keys->buckets_.push_back({2 * e.rate, std::chrono::steady_clock::now()});
   }
   return keys;
@@ -172,7 +172,7 @@ absl::StatusOr<Principal> ApiKeys::Authenticate(std::string_view authorization, 
     return absl::PermissionDeniedError(absl::StrCat(std::string(method), ": needs the ", RoleName(RequiredRole(method)),
                                                     " role; key ", who.key_id, " is ", RoleName(e.role)));
   }
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   Bucket& b = buckets_[found];
   const auto now = std::chrono::steady_clock::now();
   b.tokens = std::min(2 * e.rate, b.tokens + e.rate * std::chrono::duration<double>(now - b.refilled).count());

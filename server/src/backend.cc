@@ -141,7 +141,7 @@ absl::Status Backend::DeleteRegion(const RequestContext& ctx, const std::string&
 }
 
 bool Backend::ReportProgress(const std::string& key, std::string_view stage, double fraction) {
-  absl::MutexLock lock(&listeners_mu_);
+  MutexLock lock(&listeners_mu_);
   auto it = listeners_.find(key);
   if (it == listeners_.end()) return true;
   bool anyone_waiting = false;
@@ -204,14 +204,14 @@ absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, c
   }
   const std::string key = MapKey(ctx.Scoped(region_id), *vertices, robot_radius);
   {
-    absl::MutexLock lock(&listeners_mu_);
+    MutexLock lock(&listeners_mu_);
     listeners_[key].push_back({&ctx, &progress});
   }
   RegionMap out;
   absl::StatusOr<MapCache::MapPtr> map = cache_.GetOrLoad(
       key, [&] { return LoadOrBuild(key, ctx.Scoped(region_id), *region, *vertices); }, &out.cache_hit);
   {
-    absl::MutexLock lock(&listeners_mu_);
+    MutexLock lock(&listeners_mu_);
     std::vector<Listener>& list = listeners_[key];
     list.erase(std::find_if(list.begin(), list.end(), [&](const Listener& l) { return l.ctx == &ctx; }));
     if (list.empty()) listeners_.erase(key);
@@ -347,7 +347,7 @@ absl::StatusOr<DensityModel> Backend::ResolveDensity(const RequestContext& ctx, 
 absl::StatusOr<std::shared_ptr<const CoverageModel>> Backend::Model(const RegionMap& map, const DensityModel& model) {
   const std::string key = map.key + "|" + DensityId(model);
   {
-    absl::MutexLock lock(&models_mu_);
+    MutexLock lock(&models_mu_);
     if (auto it = models_.find(key); it != models_.end()) {
       if (std::shared_ptr<const CoverageModel> held = it->second.lock()) return held;
     }
@@ -357,7 +357,7 @@ absl::StatusOr<std::shared_ptr<const CoverageModel>> Backend::Model(const Region
   absl::StatusOr<CoverageModel> built = CoverageModel::Create(map.map, map.region, *density);
   if (!built.ok()) return built.status();
   auto shared = std::make_shared<const CoverageModel>(std::move(*built));
-  absl::MutexLock lock(&models_mu_);
+  MutexLock lock(&models_mu_);
   for (auto it = models_.begin(); it != models_.end();) it = it->second.expired() ? models_.erase(it) : std::next(it);
   models_[key] = shared;
   return shared;

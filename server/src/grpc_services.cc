@@ -151,12 +151,12 @@ class StreamSink final : public FrameSink {
 
   // Frames in the region's input CRS from now on (input_coordinates).
   void SetInputFrame(std::shared_ptr<const SiteFrame> frame) ABSL_LOCKS_EXCLUDED(mu_) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     input_frame_ = std::move(frame);
   }
   // Drive streams: report results that go out with this stream's next frame.
   void AddResults(std::vector<v1::ReportResult> results) ABSL_LOCKS_EXCLUDED(mu_) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     for (v1::ReportResult& r : results) results_.push_back(std::move(r));
   }
 
@@ -183,7 +183,7 @@ class StreamSink final : public FrameSink {
     frame_.set_seq(++seq_);
     std::shared_ptr<const SiteFrame> input;
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       for (v1::ReportResult& r : results_) *frame_.add_report_results() = std::move(r);
       results_.clear();
       input = input_frame_;
@@ -197,7 +197,7 @@ class StreamSink final : public FrameSink {
   Reactor* const reactor_;
   Metrics& metrics_;
   LatestValueMailbox<std::shared_ptr<const v1::Frame>> box_;
-  absl::Mutex mu_;
+  Mutex mu_;
   std::vector<v1::ReportResult> results_ ABSL_GUARDED_BY(mu_);
   std::shared_ptr<const SiteFrame> input_frame_ ABSL_GUARDED_BY(mu_);
   v1::Frame frame_;
@@ -356,7 +356,7 @@ class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
     }
     // The build may outlive the call (OnDone); ask the context only while it exists.
     rc_.cancelled = [this] {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       return call_done_ || ctx_->IsCancelled();
     };
     if (!env_.pool.TrySubmit([this, work = std::move(work)] { Run(work); })) {
@@ -372,7 +372,7 @@ class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
   }
   void OnDone() override {
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       call_done_ = true;
     }
     box_.Cancel();
@@ -410,7 +410,7 @@ class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
   }
   Env& env_;
   RequestContext rc_;
-  absl::Mutex mu_;
+  Mutex mu_;
   grpc::CallbackServerContext* ctx_;
   const char* method_;
   std::atomic<int> refs_{2};  // the call (OnDone) and Run

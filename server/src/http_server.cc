@@ -14,7 +14,7 @@
 #include <boost/beast/ssl.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 
 namespace covplan {
 namespace {
@@ -91,7 +91,7 @@ struct HttpServer::Impl {
 
   // Declared before the io_context: connections destroyed with its pending handlers count down.
   std::atomic<int> connections{0};
-  absl::Mutex mu;
+  Mutex mu;
   int running ABSL_GUARDED_BY(mu) = 0;  // handlers submitted and not yet finished
   std::atomic<bool> stopping{false};
 
@@ -134,17 +134,17 @@ struct HttpServer::Impl {
   // Runs `task` on an executor, counted so Stop can wait for it; false when refused.
   bool Run(const Submit& submit, std::function<void()> task) {
     {
-      absl::MutexLock lock(&mu);
+      MutexLock lock(&mu);
       if (stopping) return false;
       ++running;
     }
     const bool queued = submit([this, task = std::move(task)] {
       task();
-      absl::MutexLock lock(&mu);
+      MutexLock lock(&mu);
       --running;
     });
     if (!queued) {
-      absl::MutexLock lock(&mu);
+      MutexLock lock(&mu);
       --running;
     }
     return queued;
@@ -560,7 +560,7 @@ absl::StatusOr<int> HttpServer::Start() {
 void HttpServer::Stop() {
   Impl& s = *impl_;
   {
-    absl::MutexLock lock(&s.mu);
+    MutexLock lock(&s.mu);
     if (s.stopping && s.threads.empty()) return;
     s.stopping = true;
   }
@@ -571,9 +571,9 @@ void HttpServer::Stop() {
     });
   }
   {
-    absl::MutexLock lock(&s.mu);
+    MutexLock lock(&s.mu);
     auto idle = [&s]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(s.mu) { return s.running == 0; };
-    s.mu.Await(absl::Condition(&idle));
+    s.mu.Await(idle);
   }
   s.ioc.stop();
   for (std::thread& t : s.threads) t.join();

@@ -90,7 +90,7 @@ class FrameJsonCache {
  public:
   std::shared_ptr<const std::string> Get(const std::shared_ptr<const v1::Frame>& frame, const SiteFrame* input) {
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       for (const Entry& e : entries_) {
         if (e.input == input && e.frame.lock() == frame) return e.json;
       }
@@ -104,7 +104,7 @@ class FrameJsonCache {
     static constexpr std::string_view kSeq = "{\"seq\":\"0\",";
     if (text.compare(0, kSeq.size(), kSeq) == 0) text.erase(1, kSeq.size() - 1);
     auto json = std::make_shared<const std::string>(std::move(text));
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     entries_.push_back({frame, input, json});
     if (entries_.size() > 64) entries_.erase(entries_.begin());
     return json;
@@ -116,7 +116,7 @@ class FrameJsonCache {
     const SiteFrame* input;
     std::shared_ptr<const std::string> json;
   };
-  absl::Mutex mu_;
+  Mutex mu_;
   std::vector<Entry> entries_ ABSL_GUARDED_BY(mu_);  // the newest last
 };
 
@@ -139,7 +139,7 @@ class SseSink final : public FrameSink, public HttpEventSource {
   }
 
   void SetWake(std::function<void()> wake) override ABSL_LOCKS_EXCLUDED(mu_) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     wake_ = std::move(wake);
     if (box_.has_pending()) wake_();
   }
@@ -164,7 +164,7 @@ class SseSink final : public FrameSink, public HttpEventSource {
   }
   void Cancel() override ABSL_LOCKS_EXCLUDED(mu_) {
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       if (cancelled_) return;
       cancelled_ = true;
       wake_ = nullptr;
@@ -175,7 +175,7 @@ class SseSink final : public FrameSink, public HttpEventSource {
 
  private:
   void Wake() ABSL_LOCKS_EXCLUDED(mu_) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (wake_) wake_();  // under the lock: none after Cancel returns
   }
   Metrics& metrics_;
@@ -183,7 +183,7 @@ class SseSink final : public FrameSink, public HttpEventSource {
   const std::shared_ptr<const SiteFrame> input_frame_;
   const std::function<void()> on_cancel_;
   LatestValueMailbox<std::shared_ptr<const v1::Frame>> box_;
-  absl::Mutex mu_;
+  Mutex mu_;
   std::function<void()> wake_ ABSL_GUARDED_BY(mu_);
   bool cancelled_ ABSL_GUARDED_BY(mu_) = false;
   int64_t seq_ = 0;
@@ -213,7 +213,7 @@ struct HttpService::Impl {
   std::atomic<bool> draining{false};
   std::atomic<bool> ready{false};  // the example region and the stored sessions are loaded
   std::atomic<int> inflight{0};
-  absl::Mutex sinks_mu;
+  Mutex sinks_mu;
   std::set<std::shared_ptr<SseSink>> sinks ABSL_GUARDED_BY(sinks_mu);  // open event streams, closed on drain
   FrameJsonCache frame_json;
 
@@ -487,12 +487,12 @@ std::shared_ptr<HttpEventSource> HttpService::Impl::Events(HttpRequest& req, Htt
         std::shared_ptr<SseSink> self = holder->lock();
         if (self) session->Unsubscribe(self.get());
         sessions.CloseStream();
-        absl::MutexLock lock(&sinks_mu);
+        MutexLock lock(&sinks_mu);
         if (self) sinks.erase(self);
       });
   *holder = sink;
   {
-    absl::MutexLock lock(&sinks_mu);
+    MutexLock lock(&sinks_mu);
     sinks.insert(sink);
   }
   (*session)->Subscribe(sink);
@@ -528,7 +528,7 @@ void HttpService::SetDraining() {
   impl_->draining = true;
   std::set<std::shared_ptr<SseSink>> open;
   {
-    absl::MutexLock lock(&impl_->sinks_mu);
+    MutexLock lock(&impl_->sinks_mu);
     open = impl_->sinks;
   }
   for (const auto& sink : open) sink->Close(absl::UnavailableError("server is shutting down"));

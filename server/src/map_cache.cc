@@ -26,7 +26,7 @@ absl::StatusOr<MapCache::MapPtr> MapCache::GetOrLoad(const std::string& key, con
   std::shared_ptr<Flight> flight;
   bool leader = false;
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (auto it = entries_.find(key); it != entries_.end()) {
       lru_.splice(lru_.begin(), lru_, it->second.lru);
       ++stats_.hits;
@@ -41,13 +41,13 @@ absl::StatusOr<MapCache::MapPtr> MapCache::GetOrLoad(const std::string& key, con
     leader = inserted;
     if (!leader) {
       // Waits for the leader (mu_ is released while waiting).
-      mu_.Await(absl::Condition(&flight->done));
+      mu_.Await([&flight]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return flight->done; });
       return *flight->result;
     }
   }
   // The leader loads outside the lock: other keys proceed meanwhile.
   absl::StatusOr<MapPtr> result = load();
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   ++stats_.loads;
   if (result.ok() && *result) Insert(key, *result);
   flight->result = result;
@@ -77,7 +77,7 @@ void MapCache::Insert(const std::string& key, MapPtr map) {
 }
 
 void MapCache::ErasePrefix(const std::string& prefix) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   for (auto it = entries_.begin(); it != entries_.end();) {
     if (it->first.rfind(prefix, 0) != 0) {
       ++it;
@@ -90,7 +90,7 @@ void MapCache::ErasePrefix(const std::string& prefix) {
 }
 
 void MapCache::Erase(const std::string& key) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   auto it = entries_.find(key);
   if (it == entries_.end()) return;
   stats_.bytes -= it->second.bytes;
@@ -99,7 +99,7 @@ void MapCache::Erase(const std::string& key) {
 }
 
 MapCache::Stats MapCache::stats() const {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   Stats s = stats_;
   s.entries = static_cast<int>(entries_.size());
   return s;

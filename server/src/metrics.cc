@@ -6,7 +6,7 @@ namespace covplan {
 
 void Metrics::ObserveRequest(const std::string& transport, const std::string& method, const std::string& code,
                              double seconds) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   Series& s = requests_[{transport, method, code}];
   ++s.count;
   s.sum += seconds;
@@ -17,7 +17,7 @@ void Metrics::ObserveRequest(const std::string& transport, const std::string& me
 
 void Metrics::AddGauge(const std::string& name, const std::string& help, const std::string& type,
                        std::function<double()> read) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   gauges_.push_back({name, help, type, std::move(read)});
 }
 
@@ -28,7 +28,7 @@ std::string Metrics::Render() const {
     out << "# HELP " << name << " " << help << "\n# TYPE " << name << " " << type << "\n"
         << name << " " << value << "\n";
   };
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   out << "# HELP covplan_requests_total Requests served, by transport, method and status.\n"
       << "# TYPE covplan_requests_total counter\n";
   for (const auto& [key, s] : requests_) {

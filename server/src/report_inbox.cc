@@ -18,17 +18,17 @@ ReportInbox::ReportInbox(Region region, std::shared_ptr<const AnnulusMap> map, d
       tolerance_(tolerance) {}
 
 void ReportInbox::SetTolerance(double tolerance) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   tolerance_ = tolerance;
 }
 
 void ReportInbox::AddAgent(const std::string& id) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   known_.insert(id);
 }
 
 void ReportInbox::RemoveAgent(const std::string& id) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   known_.erase(id);
   pending_.erase(id);
 }
@@ -81,7 +81,7 @@ std::vector<v1::ReportResult> ReportInbox::Post(const v1::DriveRequest& request,
                                                 Clock::time_point at) {
   std::vector<v1::ReportResult> results;
   results.reserve(request.reports_size());
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   for (int i = 0; i < request.reports_size(); ++i) {
     Report taken;
     taken.at = at;
@@ -93,7 +93,7 @@ std::vector<v1::ReportResult> ReportInbox::Post(const v1::DriveRequest& request,
 
 std::map<std::string, ReportInbox::Report> ReportInbox::TakeAll() {
   std::map<std::string, Report> out;
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   out.swap(pending_);
   return out;
 }

@@ -12,7 +12,7 @@
 #include <grpcpp/server_builder.h>
 
 #include "absl/strings/str_cat.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 #include "covplan/server/api_keys.h"
 #include "covplan/server/backend.h"
 #include "covplan/server/grpc_services.h"
@@ -44,7 +44,7 @@ struct CovplanServer::Impl {
   bool drained = false;
   std::thread startup;  // --load-region and the sessions' restore, behind the open ports
   std::atomic<bool> stopping{false};
-  absl::Mutex ready_mu;
+  Mutex ready_mu;
   bool ready ABSL_GUARDED_BY(ready_mu) = false;
 };
 
@@ -217,7 +217,7 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
     s->grpc_server->GetHealthCheckService()->SetServingStatus(true);
     if (s->http) s->http->SetReady();
     {
-      absl::MutexLock lock(&s->ready_mu);
+      MutexLock lock(&s->ready_mu);
       s->ready = true;
     }
     spdlog::info("ready");
@@ -245,13 +245,14 @@ void CovplanServer::Drain() {
 }
 
 bool CovplanServer::ready() const {
-  absl::MutexLock lock(&impl_->ready_mu);
+  MutexLock lock(&impl_->ready_mu);
   return impl_->ready;
 }
 
 bool CovplanServer::WaitUntilReady(double seconds) {
-  absl::MutexLock lock(&impl_->ready_mu);
-  impl_->ready_mu.AwaitWithTimeout(absl::Condition(&impl_->ready), absl::Seconds(seconds));
+  MutexLock lock(&impl_->ready_mu);
+  impl_->ready_mu.AwaitFor([this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(impl_->ready_mu) { return impl_->ready; },
+                           std::chrono::duration<double>(seconds));
   return impl_->ready;
 }
 

@@ -97,7 +97,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
   std::shared_ptr<Session> session(new Session(deps, id, spec, created_unix_ms, revision));
   // No other thread sees the session yet; the locks are taken for the checker's sake (and cost
   // nothing uncontended).
-  absl::MutexLock lock(&session->state_mu_);
+  MutexLock lock(&session->state_mu_);
   session->tenant_ = ctx.tenant;
   session->site_frame_ = std::move(*site_frame);
   session->period_s_ = 1.0 / spec.rate_hz();
@@ -135,7 +135,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
       }
     }
     std::shared_ptr<v1::Frame> first = session->PlanStep();
-    absl::MutexLock frame_lock(&session->frame_mu_);
+    MutexLock frame_lock(&session->frame_mu_);
     session->planned_ = std::move(first);
   }
   session->loop_ = std::thread([s = session.get()] { s->Loop(); });
@@ -216,7 +216,7 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
 void Session::SaveNow() {
   Record record;
   {
-    absl::MutexLock lock(&state_mu_);
+    MutexLock lock(&state_mu_);
     record = RecordLocked();
   }
   Save(record).IgnoreError();  // logged; a drain goes on
@@ -224,19 +224,19 @@ void Session::SaveNow() {
 
 void Session::Stop(const absl::Status& reason) {
   {
-    absl::MutexLock lock(&run_mu_);
+    MutexLock lock(&run_mu_);
     if (stopped_) return;
     stopped_ = stopping_ = true;  // wakes the loop's Await
   }
   if (loop_.joinable()) loop_.join();
   {
-    absl::MutexLock lock(&save_mu_);
+    MutexLock lock(&save_mu_);
     save_closed_ = true;  // the manager may delete the record now: no save may bring it back
   }
   std::vector<std::shared_ptr<FrameSink>> sinks;
   std::shared_ptr<v1::Frame> last;
   {
-    absl::MutexLock lock(&frame_mu_);
+    MutexLock lock(&frame_mu_);
     sinks.swap(sinks_);
     sinks_closed_ = true;
     closed_with_ = reason;
@@ -255,7 +255,7 @@ void Session::Subscribe(std::shared_ptr<FrameSink> sink) {
   std::shared_ptr<const v1::Frame> first;
   absl::Status closed;
   {
-    absl::MutexLock lock(&frame_mu_);
+    MutexLock lock(&frame_mu_);
     if (sinks_closed_) {
       closed = closed_with_.ok() ? absl::NotFoundError(absl::StrCat("session ", id_, " stopped")) : closed_with_;
     } else {
@@ -268,7 +268,7 @@ void Session::Subscribe(std::shared_ptr<FrameSink> sink) {
 }
 
 void Session::Unsubscribe(const FrameSink* sink) {
-  absl::MutexLock lock(&frame_mu_);
+  MutexLock lock(&frame_mu_);
   sinks_.erase(std::remove_if(sinks_.begin(), sinks_.end(), [&](const auto& s) { return s.get() == sink; }),
                sinks_.end());
 }
@@ -276,7 +276,7 @@ void Session::Unsubscribe(const FrameSink* sink) {
 void Session::TakeDriving(const std::shared_ptr<FrameSink>& sink) {
   std::shared_ptr<FrameSink> previous;
   {
-    absl::MutexLock lock(&frame_mu_);
+    MutexLock lock(&frame_mu_);
     previous = driver_.lock();
     driver_ = sink;
   }
@@ -288,7 +288,7 @@ void Session::TakeDriving(const std::shared_ptr<FrameSink>& sink) {
 }
 
 bool Session::Drives(const FrameSink* sink) const {
-  absl::MutexLock lock(&frame_mu_);
+  MutexLock lock(&frame_mu_);
   return driver_.lock().get() == sink;
 }
 
@@ -425,7 +425,7 @@ void Session::Loop() {
   auto to_duration = [](double s) { return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s)); };
   Clock::duration period;
   {
-    absl::MutexLock lock(&state_mu_);
+    MutexLock lock(&state_mu_);
     period = to_duration(period_s_);
   }
   auto next = Clock::now() + period;
@@ -434,13 +434,15 @@ void Session::Loop() {
   auto next_save = Clock::now() + save_every;
   for (;;) {
     {
-      absl::MutexLock lock(&run_mu_);
-      if (run_mu_.AwaitWithTimeout(absl::Condition(&stopping_), absl::FromChrono(next - Clock::now()))) return;
+      MutexLock lock(&run_mu_);
+      if (run_mu_.AwaitFor([this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(run_mu_) { return stopping_; }, next - Clock::now())) {
+        return;
+      }
     }
     std::vector<std::shared_ptr<FrameSink>> sinks;
     std::shared_ptr<const v1::Frame> frame;
     {
-      absl::MutexLock lock(&frame_mu_);
+      MutexLock lock(&frame_mu_);
       if (planned_) {
         Now(planned_->mutable_time());
         latest_ = frame = std::move(planned_);
@@ -451,7 +453,7 @@ void Session::Loop() {
     std::shared_ptr<v1::Frame> planned;
     std::optional<Record> record;
     try {
-      absl::MutexLock lock(&state_mu_);
+      MutexLock lock(&state_mu_);
       planned = PlanStep();
       period = to_duration(period_s_);  // an update may have changed the rate
       if (Clock::now() >= next_save) {
@@ -461,12 +463,12 @@ void Session::Loop() {
     } catch (const std::exception& e) {
       // A programmer's error in a step must not take the server down: the session stops.
       spdlog::error("session {}: planning step failed: {}; the session stops", id_, e.what());
-      absl::MutexLock lock(&run_mu_);
+      MutexLock lock(&run_mu_);
       stopping_ = true;
       return;
     }
     {
-      absl::MutexLock lock(&frame_mu_);
+      MutexLock lock(&frame_mu_);
       planned_ = std::move(planned);
     }
     if (record) Save(*record).IgnoreError();  // logged; outside the state lock: reports and updates go on meanwhile
@@ -477,7 +479,7 @@ void Session::Loop() {
 
 absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& request) {
   using U = v1::UpdateSessionRequest;
-  absl::MutexLock lock(&state_mu_);
+  MutexLock lock(&state_mu_);
   LiveCoverage& live = *plan_->live;
   switch (request.update_case()) {
     case U::kDensity:
@@ -640,7 +642,7 @@ v1::Session Session::DescribeLocked() const {
 }
 
 v1::Session Session::Describe() const {
-  absl::MutexLock lock(&state_mu_);
+  MutexLock lock(&state_mu_);
   return DescribeLocked();
 }
 
@@ -685,7 +687,7 @@ Session::Record Session::RecordLocked() {
 }
 
 absl::Status Session::Save(const Record& record) {
-  absl::MutexLock lock(&save_mu_);
+  MutexLock lock(&save_mu_);
   if (save_closed_ || record.seq <= saved_seq_) return absl::OkStatus();
   if (absl::Status s = deps_.store->Put(RecordKind::kSession, TenantContext().Scoped(id_), record.json); !s.ok()) {
     spdlog::error("session {}: state not stored: {}", id_, std::string(s.message()));

@@ -30,7 +30,7 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
   const std::string key = keyed.request_id().empty() ? "" : ctx.Scoped(keyed.request_id());
   if (keyed.request_id().size() > 128) return absl::InvalidArgumentError("request_id: longer than 128 characters");
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (shut_down_) return absl::UnavailableError("server is shutting down");
     if (!key.empty()) {
       auto it = by_request_.find(key);
@@ -57,7 +57,7 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
   const int64_t created = std::chrono::duration_cast<std::chrono::milliseconds>(now).count();
   absl::StatusOr<std::shared_ptr<Session>> session =
       Session::Start({&backend_, &store_, &metrics_}, ctx, id, keyed, created, 1);
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   --starting_;
   if (!key.empty()) by_request_.erase(key);
   if (!session.ok()) return session.status();
@@ -73,7 +73,7 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
 absl::StatusOr<std::shared_ptr<Session>> SessionManager::Find(const RequestContext& ctx, const std::string& id) const {
   if (id.empty()) return absl::InvalidArgumentError("id: missing");
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     auto it = sessions_.find(ctx.Scoped(id));
     if (it != sessions_.end()) return it->second;
   }
@@ -91,7 +91,7 @@ absl::StatusOr<v1::ListSessionsResponse> SessionManager::List(const RequestConte
   }
   if (absl::Status s = CheckPageToken(request.page_token(), "ses_"); !s.ok()) return s;
   v1::ListSessionsResponse out;
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   const std::string ns = ctx.Namespace();
   for (auto it = sessions_.upper_bound(ctx.Scoped(request.page_token())); it != sessions_.end(); ++it) {
     // Only this tenant's: keys of its namespace with no further ':'.
@@ -117,7 +117,7 @@ absl::Status SessionManager::Delete(const RequestContext& ctx, const std::string
   const std::string id = ctx.Scoped(public_id);
   std::shared_ptr<Session> session;
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     auto it = sessions_.find(id);
     if (it != sessions_.end()) {
       session = std::move(it->second);
@@ -125,7 +125,7 @@ absl::Status SessionManager::Delete(const RequestContext& ctx, const std::string
     }
   }
   if (session) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     for (auto it = by_request_.begin(); it != by_request_.end(); ++it) {
       if (it->second == id) {
         by_request_.erase(it);
@@ -210,7 +210,7 @@ int SessionManager::RestoreAll(const std::function<bool()>& stop) {
         continue;
       }
       {
-        absl::MutexLock lock(&mu_);
+        MutexLock lock(&mu_);
         if (shut_down_) {
           (*session)->Stop(absl::UnavailableError("server is shutting down"));
           return started;
@@ -221,7 +221,7 @@ int SessionManager::RestoreAll(const std::function<bool()>& stop) {
       // Deleted while it was being started: the DELETE found no running session and removed the
       // record; this one must not run on.
       if (absl::IsNotFound(store_.Get(RecordKind::kSession, r.id).status())) {
-        absl::MutexLock lock(&mu_);
+        MutexLock lock(&mu_);
         sessions_.erase(r.id);
         (*session)->Stop(absl::OkStatus());
         continue;
@@ -236,7 +236,7 @@ int SessionManager::RestoreAll(const std::function<bool()>& stop) {
 void SessionManager::Shutdown(const absl::Status& reason) {
   std::map<std::string, std::shared_ptr<Session>> sessions;
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     shut_down_ = true;
     sessions.swap(sessions_);
   }
@@ -262,7 +262,7 @@ void SessionManager::CloseStream() {
 }
 
 int SessionManager::active() const {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   return static_cast<int>(sessions_.size());
 }
 

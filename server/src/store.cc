@@ -6,7 +6,7 @@
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 
 namespace covplan {
 namespace {
@@ -76,7 +76,7 @@ absl::Status CheckId(const std::string& id, RecordKind kind) {
 
 struct Store::Db {
   sqlite3* handle = nullptr;
-  mutable absl::Mutex mu;
+  mutable Mutex mu;
   ~Db() { sqlite3_close(handle); }
 
   absl::Status Error(const char* what) const {
@@ -123,7 +123,7 @@ absl::StatusOr<std::unique_ptr<Store>> Store::Open(const std::string& data_dir) 
 
 absl::Status Store::Put(RecordKind kind, const std::string& id, const std::string& body) {
   if (absl::Status s = CheckId(id, kind); !s.ok()) return s;
-  absl::MutexLock lock(&db_->mu);
+  MutexLock lock(&db_->mu);
   Statement st(db_->handle, absl::StrCat("INSERT INTO ", TableOf(kind),
                                          " (id, body, created) VALUES (?1, ?2, ?3) "
                                          "ON CONFLICT(id) DO UPDATE SET body = excluded.body"));
@@ -136,7 +136,7 @@ absl::Status Store::Put(RecordKind kind, const std::string& id, const std::strin
 }
 
 absl::StatusOr<StoredRecord> Store::Get(RecordKind kind, const std::string& id) const {
-  absl::MutexLock lock(&db_->mu);
+  MutexLock lock(&db_->mu);
   Statement st(db_->handle, absl::StrCat("SELECT id, body, created FROM ", TableOf(kind), " WHERE id = ?1"));
   if (!st.ok()) return db_->Error("prepare get");
   st.Bind(1, id);
@@ -151,7 +151,7 @@ absl::StatusOr<StoredPage> Store::List(RecordKind kind, const std::string& after
   if (limit < 1 || limit > 1000) {
     return absl::InvalidArgumentError(absl::StrCat("page_size: must be 1 to 1000, got ", limit));
   }
-  absl::MutexLock lock(&db_->mu);
+  MutexLock lock(&db_->mu);
   Statement st(db_->handle,
                absl::StrCat("SELECT id, body, created FROM ", TableOf(kind), " WHERE id > ?1",
                             ns ? " AND substr(id, 1, ?3) = ?4 AND instr(substr(id, ?3 + 1), ':') = 0" : "",
@@ -175,7 +175,7 @@ absl::StatusOr<StoredPage> Store::List(RecordKind kind, const std::string& after
 }
 
 absl::Status Store::Delete(RecordKind kind, const std::string& id) {
-  absl::MutexLock lock(&db_->mu);
+  MutexLock lock(&db_->mu);
   if (absl::Status s = db_->Exec("BEGIN IMMEDIATE"); !s.ok()) return s;
   Statement st(db_->handle, absl::StrCat("DELETE FROM ", TableOf(kind), " WHERE id = ?1"));
   if (!st.ok()) return db_->Error("prepare delete");
@@ -199,7 +199,7 @@ absl::Status Store::Delete(RecordKind kind, const std::string& id) {
 }
 
 absl::Status Store::PutMap(const std::string& key, const std::string& region_id, const std::string& bytes) {
-  absl::MutexLock lock(&db_->mu);
+  MutexLock lock(&db_->mu);
   // Only while its region exists: a region deleted during the build leaves no orphan map row.
   Statement st(db_->handle,
                "INSERT OR REPLACE INTO maps (key, region_id, bytes, created) SELECT ?1, ?2, ?3, ?4 "
@@ -226,7 +226,7 @@ absl::Status Store::PutMap(const std::string& key, const std::string& region_id,
 }
 
 absl::StatusOr<std::optional<std::string>> Store::GetMap(const std::string& key) const {
-  absl::MutexLock lock(&db_->mu);
+  MutexLock lock(&db_->mu);
   Statement st(db_->handle, "SELECT bytes FROM maps WHERE key = ?1");
   if (!st.ok()) return db_->Error("prepare get map");
   st.Bind(1, key);
@@ -237,7 +237,7 @@ absl::StatusOr<std::optional<std::string>> Store::GetMap(const std::string& key)
 }
 
 absl::StatusOr<int> Store::CountMaps() const {
-  absl::MutexLock lock(&db_->mu);
+  MutexLock lock(&db_->mu);
   Statement st(db_->handle, "SELECT COUNT(*) FROM maps");
   if (!st.ok() || st.Step() != SQLITE_ROW) return db_->Error("count maps");
   return static_cast<int>(st.Int(0));

@@ -8,7 +8,7 @@ ThreadPool::ThreadPool(int threads, int max_pending) : max_pending_(max_pending)
 
 ThreadPool::~ThreadPool() {
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     stopping_ = true;
   }
   for (std::thread& t : threads_) t.join();
@@ -16,7 +16,7 @@ ThreadPool::~ThreadPool() {
 
 bool ThreadPool::TrySubmit(std::function<void()> task) {
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (stopping_ || static_cast<int>(queue_.size()) + running_ >= max_pending_) return false;
     queue_.push_back(std::move(task));
   }
@@ -24,18 +24,18 @@ bool ThreadPool::TrySubmit(std::function<void()> task) {
 }
 
 int ThreadPool::pending() const {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   return static_cast<int>(queue_.size()) + running_;
 }
 
 void ThreadPool::Run() {
-  // absl::Mutex wakes a waiter when its condition turns true as the lock is released: no
-  // condition variable to notify.
+  // Mutex wakes its waiters to re-check as the lock is released: no condition variable to notify.
   auto ready = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return stopping_ || !queue_.empty(); };
   for (;;) {
     std::function<void()> task;
     {
-      absl::MutexLock lock(&mu_, absl::Condition(&ready));
+      MutexLock lock(&mu_);
+      mu_.Await(ready);
       if (queue_.empty()) return;  // stopping, nothing left
       task = std::move(queue_.front());
       queue_.pop_front();
@@ -46,7 +46,7 @@ void ThreadPool::Run() {
     } catch (...) {
       // The tasks catch their own (GuardedCall); this keeps the worker alive if one did not.
     }
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     --running_;
   }
 }

@@ -7,7 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 
 namespace covplan {
 namespace {
@@ -46,7 +46,7 @@ struct SiteFrame::Impl {
   double cos_r = 1, sin_r = 0;
   Context ctx;
   Pj to_tmerc;            // input -> transverse Mercator centred on the origin (not for "local")
-  mutable absl::Mutex mu;  // PROJ objects are not for concurrent use
+  mutable Mutex mu;  // PROJ objects are not for concurrent use
 };
 
 SiteFrame::SiteFrame(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -101,7 +101,7 @@ bool SiteFrame::identity() const {
 absl::StatusOr<Eigen::MatrixX2d> SiteFrame::ToLocal(const Eigen::MatrixX2d& points) const {
   const Impl& f = *impl_;
   Eigen::MatrixX2d out(points.rows(), 2);
-  absl::MutexLock lock(&f.mu);
+  MutexLock lock(&f.mu);
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
     Eigen::Vector2d p;
     if (f.local) {
@@ -123,7 +123,7 @@ absl::StatusOr<Eigen::MatrixX2d> SiteFrame::ToLocal(const Eigen::MatrixX2d& poin
 absl::StatusOr<Eigen::MatrixX2d> SiteFrame::ToInput(const Eigen::MatrixX2d& points) const {
   const Impl& f = *impl_;
   Eigen::MatrixX2d out(points.rows(), 2);
-  absl::MutexLock lock(&f.mu);
+  MutexLock lock(&f.mu);
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
     if (!points.row(i).allFinite()) return absl::InvalidArgumentError(absl::StrFormat("points[%d]: not finite", i));
     const Eigen::Vector2d q = points.row(i).transpose();

@@ -21,7 +21,7 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 #include "covplan/server/request_context.h"
 
 namespace covplan {
@@ -67,7 +67,7 @@ class ApiKeys {
 
  private:
   std::vector<Entry> entries_;  // fixed once loaded
-  absl::Mutex mu_;
+  Mutex mu_;
   std::vector<Bucket> buckets_ ABSL_GUARDED_BY(mu_);
 };
 

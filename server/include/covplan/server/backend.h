@@ -17,7 +17,7 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 #include "covplan/conformal/annulus_map.h"
 #include "covplan/coverage/planner.h"
 #include "covplan/density/density.h"
@@ -99,9 +99,9 @@ class Backend {
   Metrics& metrics_;
   const ServerConfig& config_;
   ThreadPool* background_;
-  absl::Mutex listeners_mu_;
+  Mutex listeners_mu_;
   std::map<std::string, std::vector<Listener>> listeners_ ABSL_GUARDED_BY(listeners_mu_);  // map key -> callers waiting on its build
-  absl::Mutex models_mu_;
+  Mutex models_mu_;
   std::map<std::string, std::weak_ptr<const CoverageModel>> models_ ABSL_GUARDED_BY(models_mu_);  // (map key, density id) -> model
 };
 

@@ -21,7 +21,7 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 
 namespace covplan {
 
@@ -37,7 +37,7 @@ class LatestValueMailbox {
   // Leaves `value` for the consumer. Returns true when it replaced one not yet taken (a skipped
   // value). Dropped after Close or Cancel.
   bool Put(T value) ABSL_LOCKS_EXCLUDED(mu_) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (closed_ || cancelled_) return false;
     const bool replaced = pending_.has_value();
     pending_ = std::move(value);
@@ -46,7 +46,7 @@ class LatestValueMailbox {
   // No more values: the consumer gets the one waiting, then `status`. Returns false when the
   // mailbox was already closed or cancelled (the first status stays).
   bool Close(absl::Status status) ABSL_LOCKS_EXCLUDED(mu_) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (closed_ || cancelled_) return false;
     closed_ = true;
     status_ = std::move(status);
@@ -54,19 +54,19 @@ class LatestValueMailbox {
   }
   // The consumer is gone: the waiting value is dropped, nothing more is taken.
   void Cancel() ABSL_LOCKS_EXCLUDED(mu_) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     cancelled_ = true;
     pending_.reset();
   }
 
   // Pull: the waiting value, else the end once after Close, else nothing.
   Taken Take() ABSL_LOCKS_EXCLUDED(mu_) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     return TakeLocked();
   }
   // Push: as Take, but only while no write is in flight; a value taken marks one in flight.
   Taken Claim() ABSL_LOCKS_EXCLUDED(mu_) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (in_flight_) return {};
     Taken taken = TakeLocked();
     in_flight_ = taken.value.has_value();
@@ -74,7 +74,7 @@ class LatestValueMailbox {
   }
   // Push: the write in flight is done; returns what to do next (as Claim).
   Taken Release() ABSL_LOCKS_EXCLUDED(mu_) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     in_flight_ = false;
     Taken taken = TakeLocked();
     in_flight_ = taken.value.has_value();
@@ -82,7 +82,7 @@ class LatestValueMailbox {
   }
 
   bool has_pending() const ABSL_LOCKS_EXCLUDED(mu_) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     return pending_.has_value() || (closed_ && !end_taken_ && !cancelled_);
   }
 
@@ -100,7 +100,7 @@ class LatestValueMailbox {
     return taken;
   }
 
-  mutable absl::Mutex mu_;
+  mutable Mutex mu_;
   std::optional<T> pending_ ABSL_GUARDED_BY(mu_);
   absl::Status status_ ABSL_GUARDED_BY(mu_);
   bool closed_ ABSL_GUARDED_BY(mu_) = false;

@@ -19,7 +19,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/base/thread_annotations.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 #include "covplan/conformal/annulus_map.h"
 
 namespace covplan {
@@ -63,7 +63,7 @@ class MapCache {
   void Insert(const std::string& key, MapPtr map) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const size_t budget_;
-  mutable absl::Mutex mu_;
+  mutable Mutex mu_;
   std::list<std::string> lru_ ABSL_GUARDED_BY(mu_);  // most recently used first
   std::unordered_map<std::string, Entry> entries_ ABSL_GUARDED_BY(mu_);
   std::unordered_map<std::string, std::shared_ptr<Flight>> flights_ ABSL_GUARDED_BY(mu_);

@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 
 namespace covplan {
 
@@ -53,7 +53,7 @@ class Metrics {
     std::string name, help, type;
     std::function<double()> read;
   };
-  mutable absl::Mutex mu_;
+  mutable Mutex mu_;
   std::map<std::tuple<std::string, std::string, std::string>, Series> requests_ ABSL_GUARDED_BY(mu_);
   std::vector<Gauge> gauges_ ABSL_GUARDED_BY(mu_);
 };

@@ -20,7 +20,7 @@
 #include <Eigen/Core>
 
 #include "absl/base/thread_annotations.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 #include "covplan/conformal/annulus_map.h"
 #include "covplan/geometry/region.h"
 #include "covplan/v1/covplan.pb.h"
@@ -58,7 +58,7 @@ class ReportInbox {
   const Region region_;
   const std::shared_ptr<const AnnulusMap> map_;
   const double inset_;  // metres a projected report goes inside the boundary
-  mutable absl::Mutex mu_;
+  mutable Mutex mu_;
   double tolerance_ ABSL_GUARDED_BY(mu_);
   std::set<std::string> known_ ABSL_GUARDED_BY(mu_);
   std::map<std::string, Report> pending_ ABSL_GUARDED_BY(mu_);

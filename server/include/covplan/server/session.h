@@ -27,7 +27,7 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 #include "covplan/coverage/live_coverage.h"
 #include "covplan/coverage/setpoint_tracker.h"
 #include "covplan/crs/site_frame.h"
@@ -136,7 +136,7 @@ class Session {
   const int64_t created_unix_ms_;
   const Clock::time_point epoch_ = Clock::now();
 
-  mutable absl::Mutex state_mu_;
+  mutable Mutex state_mu_;
   v1::CreateSessionRequest spec_ ABSL_GUARDED_BY(state_mu_);
   int64_t revision_ ABSL_GUARDED_BY(state_mu_) = 0;
   std::vector<Agent> agents_ ABSL_GUARDED_BY(state_mu_);
@@ -154,11 +154,11 @@ class Session {
   int64_t tick_ ABSL_GUARDED_BY(state_mu_) = 0;        // the step of the newest planned frame
   double period_s_ ABSL_GUARDED_BY(state_mu_) = 0.1;   // 1 / rate_hz
 
-  absl::Mutex save_mu_;  // serialises saves, so an older record never lands last
+  Mutex save_mu_;  // serialises saves, so an older record never lands last
   bool save_closed_ ABSL_GUARDED_BY(save_mu_) = false;  // Stop has run: the record may be deleted, write nothing more
   int64_t saved_seq_ ABSL_GUARDED_BY(save_mu_) = 0;
 
-  mutable absl::Mutex frame_mu_;
+  mutable Mutex frame_mu_;
   std::shared_ptr<const v1::Frame> latest_ ABSL_GUARDED_BY(frame_mu_);  // stamped, what a new subscriber gets first
   std::shared_ptr<v1::Frame> planned_ ABSL_GUARDED_BY(frame_mu_);       // the next frame, planned, not yet stamped
   std::vector<std::shared_ptr<FrameSink>> sinks_ ABSL_GUARDED_BY(frame_mu_);
@@ -167,7 +167,7 @@ class Session {
   absl::Status closed_with_ ABSL_GUARDED_BY(frame_mu_);
   std::weak_ptr<FrameSink> driver_ ABSL_GUARDED_BY(frame_mu_);
 
-  absl::Mutex run_mu_;
+  Mutex run_mu_;
   bool stopping_ ABSL_GUARDED_BY(run_mu_) = false;
   bool stopped_ ABSL_GUARDED_BY(run_mu_) = false;
   std::thread loop_;

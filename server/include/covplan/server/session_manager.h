@@ -16,7 +16,7 @@
 #include <string>
 
 #include "absl/base/thread_annotations.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 #include "absl/status/statusor.h"
 #include "covplan/server/backend.h"
 #include "covplan/server/config.h"
@@ -62,7 +62,7 @@ class SessionManager {
   Store& store_;
   Metrics& metrics_;
   const ServerConfig& config_;
-  mutable absl::Mutex mu_;
+  mutable Mutex mu_;
   // By store key (RequestContext::Scoped).
   std::map<std::string, std::shared_ptr<Session>> sessions_ ABSL_GUARDED_BY(mu_);
   int starting_ ABSL_GUARDED_BY(mu_) = 0;  // Creates past the cap check, not yet in sessions_

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
-#include "absl/synchronization/mutex.h"
+#include "covplan/sync/mutex.h"
 
 namespace covplan {
 
@@ -31,7 +31,7 @@ class ThreadPool {
  private:
   void Run() ABSL_LOCKS_EXCLUDED(mu_);
   const int max_pending_;
-  mutable absl::Mutex mu_;
+  mutable Mutex mu_;
   std::deque<std::function<void()>> queue_ ABSL_GUARDED_BY(mu_);
   int running_ ABSL_GUARDED_BY(mu_) = 0;
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
