@@ -81,8 +81,11 @@ run_tsan() {
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/scripts/tsan.supp"
   stamp "tsan: the server suites"
   start=$(date +%s)
-  # The suites built above: label "server" (tests/CMakeLists.txt).
-  ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900 -L server
+  # The suites built above: label "server" (tests/CMakeLists.txt), one at a time (their time
+  # limits are for a machine not also running a second TSan process). The 1,000-stream load test
+  # is left out: TSan's slowdown, not the server, decides whether 1,000 streams open in 10 s.
+  ctest --test-dir "$build" --output-on-failure -j 1 --timeout 900 -L server \
+    -E 'HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes'
   stamp "tsan: the server suites clean under TSan in $(( $(date +%s) - start )) s"
 }
 

@@ -230,7 +230,34 @@ TEST_F(FaultTest, KillNineDuringUploadsBuildsAndUpdatesLosesNothingAcknowledged)
         }
       }
     });
-    std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(300, 1500)(rng)));
+    // The kill comes at a seeded random moment after this trial's clients got their first
+    // answers (a region with its map, a density, a settings update), so each trial kills a server that is
+    // busy, however slow the build (under ASan a request takes tens of times longer).
+    size_t regions_before, maps_before, densities_before;
+    int updates_before;
+    {
+      std::lock_guard<std::mutex> lock(acks.mu);
+      regions_before = acks.regions.size();
+      maps_before = acks.maps.size();
+      densities_before = acks.densities.size();
+      updates_before = acks.updates;
+    }
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    for (;;) {
+      {
+        std::lock_guard<std::mutex> lock(acks.mu);
+        if (acks.regions.size() > regions_before && acks.maps.size() > maps_before &&
+            acks.densities.size() > densities_before && acks.updates > updates_before) {
+          break;
+        }
+      }
+      if (std::chrono::steady_clock::now() > give_up) {
+        ADD_FAILURE() << "trial " << trial << ": not every client got an answer in 120 s";
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(0, 1200)(rng)));
     if (in_flight > 0) ++kills_with_work_in_flight;
     const int status = server.Kill(SIGKILL);
     EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << server.Log();
@@ -243,10 +270,10 @@ TEST_F(FaultTest, KillNineDuringUploadsBuildsAndUpdatesLosesNothingAcknowledged)
               "deletions acknowledged, every one found as acknowledged after every restart; integrity ok\n",
               kTrials, kills_with_work_in_flight, acks.regions.size(), acks.maps.size(), acks.densities.size(),
               acks.updates, acks.deleted.size());
-  EXPECT_GT(acks.regions.size(), static_cast<size_t>(kTrials));
-  EXPECT_GT(acks.maps.size(), 0u);
-  EXPECT_GT(acks.densities.size(), static_cast<size_t>(kTrials));
-  EXPECT_GT(acks.updates, kTrials);
+  EXPECT_GE(acks.regions.size(), static_cast<size_t>(kTrials));
+  EXPECT_GE(acks.maps.size(), static_cast<size_t>(kTrials));
+  EXPECT_GE(acks.densities.size(), static_cast<size_t>(kTrials));
+  EXPECT_GE(acks.updates, kTrials);
   EXPECT_GT(kills_with_work_in_flight, kTrials / 2);
 }
 
