@@ -55,7 +55,9 @@ run_asan() {  # "all" or "server"
   if [[ $scope == all ]]; then
     ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900
   else
-    ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900 -L server
+    # One at a time: several server suites build large maps, slow under ASan, and their hang
+    # guards are for a machine not also running a second sanitized server.
+    ctest --test-dir "$build" --output-on-failure -j 1 --timeout 900 -L server
   fi
   stamp "asan: the $scope test suites clean under ASan+UBSan in $(( $(date +%s) - start )) s"
 

@@ -27,7 +27,9 @@ class ResumeTest : public ServerTest {
     request.set_time_scale(time_scale);
     request.set_target_vertices(target_vertices);
     v1::Session session;
-    grpc::Status s = client_->sessions->CreateSession(Deadline(60).get(), request, &session);
+    // A hang guard, not a time limit: the 80,000-vertex map some tests start with takes about a
+    // minute to build under ASan on a loaded 2-core machine.
+    grpc::Status s = client_->sessions->CreateSession(Deadline(300).get(), request, &session);
     EXPECT_TRUE(s.ok()) << s.error_message();
     return session;
   }
