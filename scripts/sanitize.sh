@@ -5,14 +5,17 @@
 #   asan         the whole build under AddressSanitizer + UndefinedBehaviorSanitizer (leaks
 #                checked), every GoogleTest suite under it, then each libFuzzer target for
 #                FUZZ_SECONDS (default 30) from its seed corpus in tests/fuzz/corpus.
-#   asan-server  the same for the server's suites (label "server") and the fuzz targets only:
-#                the numerical suites run 15 to 40 times slower under ASan+UBSan, about 20
-#                minutes on two cores, so CI runs this one.            build dir: build-asan
+#                                                                    build dir: build-asan
+#   asan-server  the same for the server's suites (label "server") and the fuzz targets only.
 #   tsan         the server and its suites under ThreadSanitizer.    build dir: build-tsan
 #                Debian's Abseil and gRPC are not built with TSan: scripts/tsan.supp names
-#                their frames; hand-offs inside libgrpc++ still show (see README, Security).
-#   ci           asan-server (what .ci/run runs after the tests)
-#   all          asan, then tsan
+#                their frames (see README, Security).
+#   ci, all      asan, then tsan (what .ci/run runs after the tests)
+#
+# The ASan build is -O2 with Eigen's and CGAL's own assertions off (EIGEN_NO_DEBUG, CGAL_NDEBUG,
+# as in the release build): at -O1 with them on, Eigen's bounds-checked coefficient access was
+# two thirds of a numerical test's time and the suite ran 15 to 40 times slower than release.
+# ASan still checks every access against its allocation.
 #
 # Usage: bash scripts/sanitize.sh [asan|asan-server|tsan|ci|all]   (default all)
 set -euo pipefail
@@ -39,7 +42,7 @@ fuzz_targets=(geojson mesh_io density http_request drive_report)
 run_asan() {  # "all" or "server"
   local build=build-asan start scope=$1
   stamp "asan: building ($scope)"
-  configure "$build" "-O1 -gline-tables-only -fno-omit-frame-pointer -fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined" \
+  configure "$build" "-O2 -DEIGEN_NO_DEBUG -DCGAL_NDEBUG -gline-tables-only -fno-omit-frame-pointer -fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined" \
     "-fsanitize=address,undefined" -DCOVPLAN_FUZZ=ON
   if [[ $scope == all ]]; then
     cmake --build "$build" -j "$jobs"
@@ -95,7 +98,6 @@ case "$mode" in
   asan) run_asan all ;;
   asan-server) run_asan server ;;
   tsan) run_tsan ;;
-  ci) run_asan server ;;
-  all) run_asan all; run_tsan ;;
+  ci|all) run_asan all; run_tsan ;;
   *) echo "usage: bash scripts/sanitize.sh [asan|asan-server|tsan|ci|all]" >&2; exit 2 ;;
 esac

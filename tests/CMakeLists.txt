@@ -6,7 +6,7 @@ target_include_directories(covplan_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(covplan_testing PUBLIC covplan::conformal covplan::density covplan::coverage GTest::gtest)
 target_compile_definitions(covplan_testing PUBLIC
   COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  COVPLAN_SHARED_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/../shared/reference")
+  COVPLAN_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/tests/data/reference")
 
 # The server's suites carry the label "server" (scripts/sanitize.sh runs them under TSan).
 function(covplan_test name)

@@ -23,6 +23,23 @@ struct Session::Plan {
   std::optional<SetpointTracker> setpoints;
 };
 
+struct Session::Undo {
+  v1::CreateSessionRequest spec;
+  std::vector<Agent> agents;
+  std::shared_ptr<const CoverageModel> model;
+  SetpointTracker setpoints;
+  LiveSnapshot live;  // ids, bars, agents and time: LiveCoverage::Resume puts the dynamics back
+  double period_s;
+  int64_t revision;
+  std::string dormant;
+  std::optional<Clock::time_point> driven_since;
+};
+
+struct Session::Pending {
+  std::vector<std::string> joined, left;  // for the report inbox (and the trails of those who left)
+  std::optional<double> report_tolerance;
+};
+
 namespace {
 
 absl::Status Invalid(const std::string& field, const std::string& problem) {
@@ -138,6 +155,11 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
     MutexLock frame_lock(&session->frame_mu_);
     session->planned_ = std::move(first);
   }
+  session->saver_ = std::thread([s = session.get()] {
+    for (LatestValueMailbox<Record>::Taken t = s->saves_.Wait(); t.value; t = s->saves_.Wait()) {
+      s->Save(*t.value).IgnoreError();  // logged; the next record tries again
+    }
+  });
   session->loop_ = std::thread([s = session.get()] { s->Loop(); });
   spdlog::info("[{}] session {} started: region {}, {} agents, {} Hz", ctx.request_id, id, spec.region_id(), n,
                spec.rate_hz());
@@ -229,6 +251,8 @@ void Session::Stop(const absl::Status& reason) {
     stopped_ = stopping_ = true;  // wakes the loop's Await
   }
   if (loop_.joinable()) loop_.join();
+  saves_.Close(absl::OkStatus());  // the record waiting, if any, is saved before the saver ends
+  if (saver_.joinable()) saver_.join();
   {
     MutexLock lock(&save_mu_);
     save_closed_ = true;  // the manager may delete the record now: no save may bring it back
@@ -471,15 +495,62 @@ void Session::Loop() {
       MutexLock lock(&frame_mu_);
       planned_ = std::move(planned);
     }
-    if (record) Save(*record).IgnoreError();  // logged; outside the state lock: reports and updates go on meanwhile
+    if (record) saves_.Put(std::move(*record));  // the saver thread writes it: a slow store delays no frame
     next += period;
     if (Clock::now() > next) next = Clock::now();  // late: the next frame as soon as it is planned
   }
 }
 
 absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& request) {
-  using U = v1::UpdateSessionRequest;
   MutexLock lock(&state_mu_);
+  // Acknowledged means stored, and an update that is not stored changes nothing: what it changes
+  // is kept here and put back if the store refuses the record. The report inbox and the trails,
+  // which the Drive threads and the frames see at once, change only once the record is stored.
+  Undo undo{spec_,     agents_,   plan_->model, *plan_->setpoints, plan_->live->Snapshot(false),
+            period_s_, revision_, dormant_,     driven_since_};
+  Pending once_stored;
+  if (absl::Status s = ApplyLocked(request, once_stored); !s.ok()) return s;
+  ++revision_;
+  if (absl::Status s = Persist(); !s.ok()) {
+    absl::Status back = RollBackLocked(std::move(undo));
+    if (!back.ok()) {
+      spdlog::error("session {}: an update that was not stored could not be undone: {}", id_,
+                    std::string(back.message()));
+      return absl::UnavailableError(absl::StrCat("the update could not be stored (", s.message(),
+                                                 ") and runs, but could not be undone (", back.message(),
+                                                 "): a restart would lose it"));
+    }
+    return absl::UnavailableError(
+        absl::StrCat("the update could not be stored (", s.message(), "): nothing changed; try again"));
+  }
+  for (const std::string& id : once_stored.joined) inbox_->AddAgent(id);
+  for (const std::string& id : once_stored.left) {
+    frames_->Forget(id);
+    inbox_->RemoveAgent(id);
+  }
+  if (once_stored.report_tolerance) inbox_->SetTolerance(*once_stored.report_tolerance);
+  return DescribeLocked();
+}
+
+absl::Status Session::RollBackLocked(Undo&& undo) {
+  absl::StatusOr<LiveParams> params = LiveParamsOf(undo.spec);
+  if (!params.ok()) return params.status();
+  absl::StatusOr<LiveCoverage> live = LiveCoverage::Resume(undo.model, *params, undo.live);
+  if (!live.ok()) return live.status();
+  plan_->live = std::move(*live);
+  plan_->model = std::move(undo.model);
+  plan_->setpoints = std::move(undo.setpoints);
+  spec_ = std::move(undo.spec);
+  agents_ = std::move(undo.agents);
+  period_s_ = undo.period_s;
+  revision_ = undo.revision;
+  dormant_ = std::move(undo.dormant);
+  driven_since_ = undo.driven_since;
+  return absl::OkStatus();
+}
+
+absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pending& once_stored) {
+  using U = v1::UpdateSessionRequest;
   LiveCoverage& live = *plan_->live;
   switch (request.update_case()) {
     case U::kDensity:
@@ -534,7 +605,7 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
       }
       agents_.back().view.setpoint = plan_->setpoints->Current(a.id());
       agents_.back().view.max_speed = plan_->setpoints->MaxSpeed(a.id());
-      inbox_->AddAgent(a.id());
+      once_stored.joined.push_back(a.id());
       break;
     }
     case U::kLeave: {
@@ -547,8 +618,7 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
             absl::StrCat("leave: every agent is lost and \"", dormant_, "\" holds the partition; it can leave once another agent reports"));
       }
       plan_->setpoints->Remove(agent->view.id);
-      frames_->Forget(agent->view.id);
-      inbox_->RemoveAgent(agent->view.id);
+      once_stored.left.push_back(agent->view.id);
       agents_.erase(agents_.begin() + (agent - agents_.data()));
       auto* specs = spec_.mutable_agents();
       specs->erase(std::remove_if(specs->begin(), specs->end(),
@@ -603,31 +673,29 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
       }
       absl::StatusOr<LiveParams> params = LiveParamsOf(next);
       if (!params.ok()) return absl::Status(params.status().code(), absl::StrCat("settings.parameters.", params.status().message()));
+      // The rules on a copy first: a refused update leaves the dynamics as they were.
+      SetpointTracker ruled = *plan_->setpoints;
+      if (absl::Status s = ruled.SetRules(SetpointRulesOf(next)); !s.ok()) return s;
       if (u.has_parameters()) {
         if (absl::Status s = live.SetParams(*params); !s.ok()) {
           return absl::Status(s.code(), absl::StrCat("settings.parameters.", s.message()));
         }
       }
+      plan_->setpoints = std::move(ruled);
       SetpointTracker& setpoints = *plan_->setpoints;
-      if (absl::Status s = setpoints.SetRules(SetpointRulesOf(next)); !s.ok()) return s;
       spec_ = std::move(next);
       for (Agent& a : agents_) {
         if (setpoints.Has(a.view.id)) setpoints.SetMaxSpeed(a.view.id, OwnSpeed(a.view.id)).IgnoreError();
         a.view.max_speed = setpoints.MaxSpeed(a.view.id);
       }
-      inbox_->SetTolerance(spec_.report_tolerance());
+      once_stored.report_tolerance = spec_.report_tolerance();
       period_s_ = 1.0 / spec_.rate_hz();
       break;
     }
     default:
       return Invalid("update", "missing (density, density_id, join, leave, gains or settings)");
   }
-  ++revision_;
-  if (absl::Status s = Persist(); !s.ok()) {
-    return absl::UnavailableError(absl::StrCat("the update runs but could not be stored (", s.message(),
-                                               "): a restart would lose it"));
-  }
-  return DescribeLocked();
+  return absl::OkStatus();
 }
 
 v1::Session Session::DescribeLocked() const {

@@ -79,15 +79,22 @@ struct Store::Db {
   mutable Mutex mu;
   ~Db() { sqlite3_close(handle); }
 
+  // A database another writer held past the busy timeout is UNAVAILABLE (try again); anything
+  // else (I/O, a full disk, corruption) is INTERNAL.
+  static absl::Status Coded(int rc, const std::string& text) {
+    const int primary = rc & 0xff;
+    if (primary == SQLITE_BUSY || primary == SQLITE_LOCKED) return absl::UnavailableError(text);
+    return absl::InternalError(text);
+  }
   absl::Status Error(const char* what) const {
-    return absl::InternalError(absl::StrCat("store: ", what, ": ", sqlite3_errmsg(handle)));
+    return Coded(sqlite3_extended_errcode(handle), absl::StrCat("store: ", what, ": ", sqlite3_errmsg(handle)));
   }
   absl::Status Exec(const char* sql) {
     char* message = nullptr;
-    if (sqlite3_exec(handle, sql, nullptr, nullptr, &message) != SQLITE_OK) {
+    if (const int rc = sqlite3_exec(handle, sql, nullptr, nullptr, &message); rc != SQLITE_OK) {
       const std::string text = message ? message : "unknown error";
       sqlite3_free(message);
-      return absl::InternalError(absl::StrCat("store: ", text));
+      return Coded(rc, absl::StrCat("store: ", text));
     }
     return absl::OkStatus();
   }

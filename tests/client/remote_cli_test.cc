@@ -115,7 +115,11 @@ TEST_F(RemoteCliTest, PlanMatchesTheLocalPlan) {
 
 TEST_F(RemoteCliTest, SessionStartWatchDriveStop) {
   const std::string region = Run({"region", "upload", Example("yard.geojson")}).out.substr(0, 20);
-  Result start = Run({"session", "start", region, "--agent", "r1=10,10", "--agents", "2", "--rate", "20"});
+  // Agents driven below are lost after --lost-after seconds of silence, and the render at the end
+  // draws the trajectories of active agents: 60 s, not the default 2 s, so that a slow build
+  // (ASan, a loaded machine) between the drive and the render loses nobody.
+  Result start =
+      Run({"session", "start", region, "--agent", "r1=10,10", "--agents", "2", "--rate", "20", "--lost-after", "60"});
   ASSERT_EQ(start.code, 0) << start.err;
   const std::string id = start.out.substr(0, start.out.find('\n'));
   EXPECT_EQ(id.rfind("ses_", 0), 0u);

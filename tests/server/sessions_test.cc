@@ -1,6 +1,7 @@
 // End-to-end tests of live sessions over gRPC: watch and drive streams, reported positions
 // steering the setpoints, agent loss and rejoin, a density update re-balancing the bars, limits,
 // and the drain on shutdown.
+#include <chrono>
 #include <cmath>
 #include <thread>
 #include <tuple>
@@ -9,6 +10,7 @@
 #include <Eigen/Core>
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include "server/test_server.h"
 
@@ -604,6 +606,74 @@ TEST_F(SessionsTest, SessionsSurviveARestart) {
   EXPECT_EQ(restored.revision(), updated.revision());
   const v1::Frame frame = WatchUntil(session.id(), [](const v1::Frame&) { return true; });
   EXPECT_EQ(frame.bars_size(), 4);
+}
+
+// Acknowledged means stored, and an update the store refuses changes nothing: while another
+// writer holds the database (an operator's sqlite3 shell, a backup), a join and a leave answer
+// UNAVAILABLE, the session keeps its agents, bars and revision, the stored definition is the old
+// one; once the database is free the same join is applied.
+TEST_F(SessionsTest, AnUpdateTheStoreRefusesChangesNothing) {
+  const std::string dir = FreshDataDir("store_refuses");
+  StartServer(TestConfig(dir));
+  const v1::Session session = StartSession(UploadYard(), 3);
+  const v1::Frame before = WatchUntil(session.id(), [](const v1::Frame&) { return true; });
+  ASSERT_EQ(before.bars_size(), 3);
+
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((dir + "/covplan.sqlite3").c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "BEGIN EXCLUSIVE", nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  // The state saved every second cannot be stored now (each try waits out the store's 5 s busy
+  // timeout), and no frame waits for it: 20 frames at 20 Hz come in well under one timeout.
+  const auto t0 = std::chrono::steady_clock::now();
+  const v1::Frame locked = WatchUntil(session.id(), [](const v1::Frame& f) { return f.seq() == 20; });
+  EXPECT_EQ(locked.seq(), 20);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 4.5);
+
+  v1::UpdateSessionRequest join;
+  join.set_id(session.id());
+  join.mutable_join()->set_id("late");
+  v1::UpdateSessionRequest leave;
+  leave.set_id(session.id());
+  leave.set_leave("a");
+  for (const v1::UpdateSessionRequest* update : {&join, &leave}) {
+    v1::Session ignored;
+    const grpc::Status s = client_->sessions->UpdateSession(Deadline().get(), *update, &ignored);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAVAILABLE) << s.error_message();
+    EXPECT_NE(s.error_message().find("nothing changed"), std::string::npos) << s.error_message();
+  }
+  v1::GetSessionRequest get;
+  get.set_id(session.id());
+  v1::Session now;
+  ASSERT_TRUE(client_->sessions->GetSession(Deadline().get(), get, &now).ok());
+  EXPECT_EQ(now.revision(), session.revision());
+  ASSERT_EQ(now.spec().agents_size(), 3);
+  EXPECT_EQ(now.spec().agents(0).id(), "a");
+  // The fifth frame of a new stream, planned after both refusals: still a, b and c, three bars.
+  const v1::Frame during = WatchUntil(session.id(), [](const v1::Frame& f) { return f.seq() >= 5; });
+  EXPECT_EQ(during.bars_size(), 3);
+  EXPECT_NE(Agent(during, "a"), nullptr);
+  EXPECT_EQ(Agent(during, "late"), nullptr);
+  EXPECT_EQ(during.revision(), session.revision());
+
+  ASSERT_EQ(sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  v1::Session joined;
+  const grpc::Status s = client_->sessions->UpdateSession(Deadline().get(), join, &joined);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(joined.revision(), session.revision() + 1);
+  EXPECT_EQ(joined.spec().agents_size(), 4);
+  const v1::Frame after =
+      WatchUntil(session.id(), [&](const v1::Frame& f) { return f.revision() == joined.revision(); });
+  EXPECT_EQ(after.bars_size(), 4);
+
+  // What a restart finds is what was acknowledged.
+  client_.reset();
+  server_.reset();
+  StartServer(TestConfig(dir));
+  v1::Session restored;
+  ASSERT_TRUE(client_->sessions->GetSession(Deadline().get(), get, &restored).ok());
+  EXPECT_EQ(restored.revision(), joined.revision());
+  EXPECT_EQ(restored.spec().agents_size(), 4);
 }
 
 }  // namespace

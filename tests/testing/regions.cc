@@ -123,10 +123,7 @@ std::vector<std::pair<std::string, Region>> Corpus() {
   return corpus;
 }
 
-std::string ReferenceDir() {
-  const std::filesystem::path dir(COVPLAN_SHARED_REFERENCE_DIR);
-  return std::filesystem::exists(dir / "moduli.json") ? dir.string() : std::string();
-}
+std::string ReferenceDir() { return COVPLAN_REFERENCE_DIR; }
 
 Eigen::MatrixX2d SamplePoints(const Region& region, int n, unsigned seed) {
   std::mt19937 rng(seed);

@@ -48,7 +48,7 @@ Region CourtyardSite(double width, double ratio, double angle = 0, const Eigen::
 // A few seeded, generated regions: non-convex outer rings, offset holes of varied shape.
 std::vector<std::pair<std::string, Region>> Corpus();
 
-// shared/reference when present, else "" (tests then skip with a message).
+// tests/data/reference: the published moduli (moduli.json) and their polygonal cases.
 std::string ReferenceDir();
 
 // Points drawn uniformly inside the region (seeded).

@@ -1,4 +1,5 @@
-// The certified modulus bracket on the published polygonal cases of shared/reference, and its
+// The certified modulus bracket on the published polygonal cases of tests/data/reference (a copy
+// of the project's shared/reference), and its
 // convergence under refinement.
 #include <fstream>
 
@@ -35,7 +36,6 @@ std::vector<ReferenceCase> PolygonCases(const std::string& dir) {
 
 TEST(Modulus, BracketContainsThePublishedValues) {
   const std::string dir = testing::ReferenceDir();
-  if (dir.empty()) GTEST_SKIP() << "shared/reference is not present: no published moduli to compare with";
   const std::vector<ReferenceCase> cases = PolygonCases(dir);
   ASSERT_GE(cases.size(), 2u);
   for (const ReferenceCase& c : cases) {
@@ -56,7 +56,6 @@ TEST(Modulus, BoundsConvergeAtTheReentrantCornerRate) {
   // With re-entrant corners (interior angle 3pi/2) the energies converge like h^(4/3): each
   // halving of h (4x the vertices) divides the error by 2^(4/3) = 2.52. Allow down to 2.0.
   const std::string dir = testing::ReferenceDir();
-  if (dir.empty()) GTEST_SKIP() << "shared/reference is not present: no published moduli to compare with";
   const ReferenceCase c = PolygonCases(dir)[0];
   double last_lower = 0, last_upper = 0;
   for (int vertices : {2500, 10000, 40000}) {

@@ -3,7 +3,8 @@
 // after the last value. Every stream of the server goes through it: a gRPC stream of frames or
 // of progress, an SSE response.
 //
-// Two ways to consume. A pull consumer (an event loop that is woken and asks) calls Take(). A
+// Ways to consume. A pull consumer (an event loop that is woken and asks) calls Take(), a thread
+// of its own Wait(). A
 // push consumer (a gRPC reactor that can have one write in flight) calls Claim() after each
 // Put() or Close() and Release() after each finished write: the mailbox remembers whether a
 // write is in flight, so exactly one caller starts the next write or the finish.
@@ -62,6 +63,13 @@ class LatestValueMailbox {
   // Pull: the waiting value, else the end once after Close, else nothing.
   Taken Take() ABSL_LOCKS_EXCLUDED(mu_) {
     MutexLock lock(&mu_);
+    return TakeLocked();
+  }
+  // Pull, blocking (a consumer thread of its own): as Take, but waits until there is a value, the
+  // end or a Cancel. Empty once the end was taken or after Cancel: the consumer stops.
+  Taken Wait() ABSL_LOCKS_EXCLUDED(mu_) {
+    MutexLock lock(&mu_);
+    mu_.Await([this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return cancelled_ || pending_.has_value() || closed_; });
     return TakeLocked();
   }
   // Push: as Take, but only while no write is in flight; a value taken marks one in flight.

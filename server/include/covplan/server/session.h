@@ -27,17 +27,18 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
-#include "covplan/sync/mutex.h"
 #include "covplan/coverage/live_coverage.h"
 #include "covplan/coverage/setpoint_tracker.h"
 #include "covplan/crs/site_frame.h"
 #include "covplan/server/backend.h"
 #include "covplan/server/frame_sink.h"
+#include "covplan/server/latest_value_mailbox.h"
 #include "covplan/server/metrics.h"
 #include "covplan/server/report_inbox.h"
 #include "covplan/server/request_context.h"
 #include "covplan/server/session_frame.h"
 #include "covplan/server/store.h"
+#include "covplan/sync/mutex.h"
 #include "covplan/v1/covplan.pb.h"
 
 namespace covplan {
@@ -97,6 +98,8 @@ class Session {
     Clock::time_point last_report{};
   };
   struct Plan;  // the map, the model, the dynamics and the setpoints
+  struct Undo;  // what an update changes, put back when its record is not stored
+  struct Pending;  // what an update changes outside the state lock's members, done once stored
 
   Session(const Deps& deps, std::string id, v1::CreateSessionRequest spec, int64_t created_unix_ms, int64_t revision);
   void Loop();
@@ -118,6 +121,10 @@ class Session {
   absl::Status Persist() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_) { return Save(RecordLocked()); }
   v1::Session DescribeLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   v1::SessionState StateLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  // One update's change, checked: on an error nothing changed.
+  absl::Status ApplyLocked(const v1::UpdateSessionRequest& request, Pending& once_stored)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  absl::Status RollBackLocked(Undo&& undo) ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   absl::Status ResumeFrom(const v1::SessionState& state, const LiveParams& params)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   double Seconds(Clock::time_point t) const { return std::chrono::duration<double>(t - epoch_).count(); }
@@ -171,6 +178,10 @@ class Session {
   bool stopping_ ABSL_GUARDED_BY(run_mu_) = false;
   bool stopped_ ABSL_GUARDED_BY(run_mu_) = false;
   std::thread loop_;
+  // The loop's periodic records, saved by a thread of their own: a store that is slow or held by
+  // another writer delays the saves (the newest waiting record replaces an older one), never a frame.
+  LatestValueMailbox<Record> saves_;
+  std::thread saver_;
 };
 
 }  // namespace covplan
