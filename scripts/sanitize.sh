@@ -13,9 +13,10 @@
 #   ci, all      asan, then tsan (what .ci/run runs after the tests)
 #
 # The ASan build is -O2 with Eigen's and CGAL's own assertions off (EIGEN_NO_DEBUG, CGAL_NDEBUG,
-# as in the release build): at -O1 with them on, Eigen's bounds-checked coefficient access was
-# two thirds of a numerical test's time and the suite ran 15 to 40 times slower than release.
-# ASan still checks every access against its allocation.
+# as in the release build): at -O1 with them on the numerical suites ran 15 to 40 times slower
+# than release; at -O2 with Eigen's on, perf put two thirds of one test's time in its
+# bounds-checked coefficient access (that test: 107 s, 40 s without). ASan still checks every
+# access against its allocation.
 #
 # Usage: bash scripts/sanitize.sh [asan|asan-server|tsan|ci|all]   (default all)
 set -euo pipefail

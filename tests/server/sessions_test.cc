@@ -1,6 +1,7 @@
 // End-to-end tests of live sessions over gRPC: watch and drive streams, reported positions
 // steering the setpoints, agent loss and rejoin, a density update re-balancing the bars, limits,
 // and the drain on shutdown.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -623,11 +624,16 @@ TEST_F(SessionsTest, AnUpdateTheStoreRefusesChangesNothing) {
   ASSERT_EQ(sqlite3_open((dir + "/covplan.sqlite3").c_str(), &db), SQLITE_OK);
   ASSERT_EQ(sqlite3_exec(db, "BEGIN EXCLUSIVE", nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
   // The state saved every second cannot be stored now (each try waits out the store's 5 s busy
-  // timeout), and no frame waits for it: 20 frames at 20 Hz come in well under one timeout.
-  const auto t0 = std::chrono::steady_clock::now();
-  const v1::Frame locked = WatchUntil(session.id(), [](const v1::Frame& f) { return f.seq() == 20; });
-  EXPECT_EQ(locked.seq(), 20);
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 4.5);
+  // timeout), and no frame waits for it: over 60 frames at 20 Hz (3 s, at least two saves tried)
+  // no two frames are published 2 s or more apart. (With the save on the frame loop, 20 frames
+  // could slip in before the first save; 60 cannot.)
+  std::vector<v1::Frame> locked;
+  WatchUntil(session.id(), [](const v1::Frame& f) { return f.seq() == 60; }, &locked);
+  ASSERT_EQ(locked.size(), 60u);
+  auto seconds = [](const v1::Frame& f) { return f.time().seconds() + 1e-9 * f.time().nanos(); };
+  double gap = 0;
+  for (size_t i = 1; i < locked.size(); ++i) gap = std::max(gap, seconds(locked[i]) - seconds(locked[i - 1]));
+  EXPECT_LT(gap, 2.0);
 
   v1::UpdateSessionRequest join;
   join.set_id(session.id());
