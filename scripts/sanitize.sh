@@ -56,13 +56,13 @@ run_asan() {  # "all" or "server"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
   stamp "asan: the $scope test suites"
   start=$(date +%s)
+  # The server's suites one at a time, after the rest: their latency bounds (the 1,000-stream
+  # probe test) and hang guards are for a machine not also running a second sanitized process
+  # (beside a numerical suite under ASan, /healthz's median was 68 ms against its 50).
   if [[ $scope == all ]]; then
-    ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900
-  else
-    # One at a time: several server suites build large maps, slow under ASan, and their hang
-    # guards are for a machine not also running a second sanitized server.
-    ctest --test-dir "$build" --output-on-failure -j 1 --timeout 900 -L server
+    ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900 -LE server
   fi
+  ctest --test-dir "$build" --output-on-failure -j 1 --timeout 900 -L server
   stamp "asan: the $scope test suites clean under ASan+UBSan in $(( $(date +%s) - start )) s"
 
   for target in "${fuzz_targets[@]}"; do
