@@ -1,11 +1,16 @@
 # The server: the embedded store, the map cache, the transport-free backend and sessions, the
 # gRPC and REST faces, and the covplan-server executable.
 find_package(SQLite3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 
-add_library(covplan_store src/store.cc)
+# The store: one interface, the embedded SQLite backend and the PostgreSQL one (libpq).
+add_library(covplan_store src/store/store.cc src/store/sqlite_store.cc src/store/postgres_store.cc)
 add_library(covplan::store ALIAS covplan_store)
 covplan_public_headers(covplan_store covplan/server include/covplan/server/store.h)
-target_link_libraries(covplan_store PUBLIC absl::status absl::statusor covplan::sync PRIVATE absl::strings SQLite::SQLite3)
+target_include_directories(covplan_store PRIVATE src/store)
+target_link_libraries(covplan_store PUBLIC absl::status absl::statusor covplan::sync
+                                    PRIVATE absl::strings SQLite::SQLite3 PkgConfig::LIBPQ)
 
 add_library(covplan_map_cache src/map_cache.cc)
 add_library(covplan::map_cache ALIAS covplan_map_cache)

@@ -1,9 +1,13 @@
 find_package(SQLite3 REQUIRED)  # a test edits the store's file as a crash or an operator would
 include(GoogleTest)
 
-add_library(covplan_testing STATIC testing/regions.cc testing/maps.cc testing/world_integration.cc)
+pkg_check_modules(TEST_LIBPQ REQUIRED IMPORTED_TARGET libpq)  # the tests' PostgreSQL server (postgres_server.h)
+
+add_library(covplan_testing STATIC testing/regions.cc testing/maps.cc testing/world_integration.cc
+                                   testing/postgres_server.cc testing/store_sql.cc)
 target_include_directories(covplan_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(covplan_testing PUBLIC covplan::conformal covplan::density covplan::coverage GTest::gtest)
+target_link_libraries(covplan_testing PUBLIC covplan::conformal covplan::density covplan::coverage GTest::gtest
+                                      absl::statusor PRIVATE PkgConfig::TEST_LIBPQ SQLite::SQLite3 absl::strings)
 target_compile_definitions(covplan_testing PUBLIC
   COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   COVPLAN_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/tests/data/reference")
@@ -46,7 +50,14 @@ covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc
                  LIBS covplan::store covplan::map_cache)
 covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
                                        server/fleet_test.cc server/resume_test.cc server/lonlat_test.cc
+                                       server/shared_store_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
+# The same end-to-end suite with every test server's store in PostgreSQL (a real server the
+# test process starts, testing/postgres_server.h). Left out: the test that holds the SQLite
+# file's write lock from a second connection, and the replicas' test (on PostgreSQL already).
+gtest_discover_tests(server_e2e_test TEST_SUFFIX .postgresql DISCOVERY_TIMEOUT 60
+                     TEST_FILTER "-SessionsTest.AnUpdateTheStoreRefusesChangesNothing:SharedStoreTest.*"
+                     PROPERTIES ENVIRONMENT COVPLAN_TEST_STORE=postgresql TIMEOUT 300 LABELS server)
 covplan_test(server_hostile_test SOURCES server/hostile_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 covplan_test(server_security_test SOURCES server/security_test.cc

@@ -140,6 +140,16 @@ absl::Status Backend::DeleteRegion(const RequestContext& ctx, const std::string&
   return absl::OkStatus();
 }
 
+bool Backend::AnyoneWaiting(const std::string& key) const {
+  MutexLock lock(&listeners_mu_);
+  auto it = listeners_.find(key);
+  if (it == listeners_.end()) return true;  // nobody registered: a startup load, not a request
+  for (const Listener& l : it->second) {
+    if (!l.ctx->ShouldStop()) return true;
+  }
+  return false;
+}
+
 bool Backend::ReportProgress(const std::string& key, std::string_view stage, double fraction) {
   MutexLock lock(&listeners_mu_);
   auto it = listeners_.find(key);
@@ -154,15 +164,31 @@ bool Backend::ReportProgress(const std::string& key, std::string_view stage, dou
 
 absl::StatusOr<MapCache::MapPtr> Backend::LoadOrBuild(const std::string& key, const std::string& region_id,
                                                       const Region& region, int vertices) {
-  absl::StatusOr<std::optional<std::string>> stored = store_.GetMap(key);
-  if (!stored.ok()) return stored.status();
-  if (*stored) {
+  bool unreadable = false;
+  auto load_stored = [&]() -> absl::StatusOr<MapCache::MapPtr> {
+    absl::StatusOr<std::optional<std::string>> stored = store_.GetMap(key);
+    if (!stored.ok()) return stored.status();
+    if (!*stored || unreadable) return MapCache::MapPtr();
     absl::StatusOr<AnnulusMap> map = AnnulusMap::Deserialize(**stored);
-    if (map.ok()) {
-      ++metrics_.map_loads;
-      return std::make_shared<const AnnulusMap>(std::move(*map));
+    if (!map.ok()) {
+      spdlog::warn("stored map {} is unreadable ({}); rebuilding", key, std::string(map.status().message()));
+      unreadable = true;
+      return MapCache::MapPtr();
     }
-    spdlog::warn("stored map {} is unreadable ({}); rebuilding", key, std::string(map.status().message()));
+    ++metrics_.map_loads;
+    return std::make_shared<const AnnulusMap>(std::move(*map));
+  };
+  absl::StatusOr<MapCache::MapPtr> loaded = load_stored();
+  if (!loaded.ok() || *loaded) return loaded;
+  // Servers sharing the store build each map once: the others wait here, then load its result.
+  absl::StatusOr<std::unique_ptr<StoreLock>> build_lock = store_.LockMapBuild(key, [&] { return !AnyoneWaiting(key); });
+  if (!build_lock.ok()) {
+    if (build_lock.status().code() == absl::StatusCode::kCancelled) return build_lock.status();
+    // Without the lock another server may build the same map too: wasted work, not a wrong map.
+    spdlog::warn("map {}: no build lock ({}); building anyway", key, std::string(build_lock.status().message()));
+  } else {
+    loaded = load_stored();
+    if (!loaded.ok() || *loaded) return loaded;
   }
   TrimAfter trim{true};  // a build's temporaries (the mesher, the factorisations) are large
   MapOptions options;

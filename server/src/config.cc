@@ -48,6 +48,10 @@ absl::Status ValidateServerConfig(const ServerConfig& c) {
     return absl::InvalidArgumentError("--tls-client-ca: needs --tls-cert and --tls-key");
   }
   if (c.data_dir.empty()) return absl::InvalidArgumentError("--data-dir: must not be empty");
+  if (!c.store.empty() && c.store.rfind("postgresql://", 0) != 0 && c.store.rfind("postgres://", 0) != 0) {
+    return absl::InvalidArgumentError(
+        "--store: must be a postgresql:// URL (leave it out for the embedded store in --data-dir)");
+  }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   for (const char* level : kLevels) {
     if (c.log_level == level) return absl::OkStatus();
@@ -64,6 +68,8 @@ absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const ch
   app.add_option("--grpc-port", c.grpc_port, "gRPC port (0: any free port)")->envname("COVPLAN_GRPC_PORT");
   app.add_option("--http-port", c.http_port, "REST/JSON port (0: any free port, -1: off)")->envname("COVPLAN_HTTP_PORT");
   app.add_option("--data-dir", c.data_dir, "Directory of the embedded database")->envname("COVPLAN_DATA_DIR");
+  app.add_option("--store", c.store, "A postgresql:// URL: the database several servers share (default: embedded)")
+      ->envname("COVPLAN_STORE");
   app.add_option("--cache-mb", c.cache_mb, "Map cache budget, MiB")->envname("COVPLAN_CACHE_MB");
   app.add_option("--max-sessions", c.max_sessions, "Live sessions at once")->envname("COVPLAN_MAX_SESSIONS");
   app.add_option("--max-streams", c.max_streams, "Open watch, drive and event streams")->envname("COVPLAN_MAX_STREAMS");

@@ -143,7 +143,7 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
     if (!tls.ok()) return tls.status();
     credentials = std::move(*tls);
   }
-  absl::StatusOr<std::unique_ptr<Store>> store = Store::Open(c.data_dir);
+  absl::StatusOr<std::unique_ptr<Store>> store = Store::Open(c.store.empty() ? c.data_dir : c.store);
   if (!store.ok()) return store.status();
   impl->store = std::move(*store);
   impl->cache = std::make_unique<MapCache>(static_cast<size_t>(c.cache_mb) << 20);
@@ -199,9 +199,9 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
     }
     impl->http_port = *port;
   }
-  spdlog::info("covplan-server: gRPC{} on {}:{}, REST on http{}://{}:{}, data in {}", c.tls_cert.empty() ? "" : " (TLS)",
-               c.host, impl->grpc_port, c.tls_cert.empty() ? "" : "s", c.host,
-               impl->http_port, impl->store->path());
+  spdlog::info("covplan-server: gRPC{} on {}:{}, REST on http{}://{}:{}, store {}", c.tls_cert.empty() ? "" : " (TLS)",
+               c.host, impl->grpc_port, c.tls_cert.empty() ? "" : "s", c.host, impl->http_port,
+               impl->store->Describe());
   Impl* s = impl.get();
   s->startup = std::thread([s] {
     try {

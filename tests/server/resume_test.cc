@@ -1,7 +1,6 @@
 // Sessions that resume: a restart continues a session from its saved state (tick, time, bars,
 // setpoints); the ports open before the startup work (stored sessions, their maps) is done and
 // health says when it is; a region that live sessions use is deleted only with force.
-#include <sqlite3.h>
 
 #include <cmath>
 #include <algorithm>
@@ -96,10 +95,7 @@ TEST_F(ResumeTest, StartupWorkRunsBehindOpenPorts) {
   client_.reset();
   server_.reset();
   // The stored map goes: the restart must rebuild it (80,000 vertices, about a second and a half).
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open((dir + "/covplan.sqlite3").c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "DELETE FROM maps", nullptr, nullptr, nullptr), SQLITE_OK);
-  sqlite3_close(db);
+  StoreSql(dir, "DELETE FROM maps");
 
   absl::StatusOr<std::unique_ptr<CovplanServer>> server = CovplanServer::Start(TestConfig(dir));
   ASSERT_TRUE(server.ok()) << server.status();

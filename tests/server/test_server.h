@@ -22,6 +22,7 @@
 #include "covplan/server/server.h"
 #include "covplan/v1/covplan.grpc.pb.h"
 #include "spdlog/spdlog.h"
+#include "testing/store_sql.h"
 
 namespace covplan::testing {
 
@@ -36,14 +37,18 @@ inline std::string FreshDataDir(const std::string& name) {
   // The pid keeps parallel runs of one test (ctest -j, stress loops) apart.
   const std::string dir = ::testing::TempDir() + "/covplan_e2e_" + name + "_" + std::to_string(::getpid());
   std::filesystem::remove_all(dir);
+  ResetTestStore(dir);
   return dir;
 }
 
+// The store is the data directory's SQLite file, or (COVPLAN_TEST_STORE=postgresql) a database
+// named after the directory: the same directory finds the same records after a restart.
 inline ServerConfig TestConfig(const std::string& data_dir) {
   ServerConfig c;
   c.grpc_port = 0;
   c.http_port = 0;
   c.data_dir = data_dir;
+  if (TestStoreIsPostgres()) c.store = TestStoreLocation(data_dir);
   c.default_vertices = 3000;
   c.log_level = "warn";
   c.drain_seconds = 2;

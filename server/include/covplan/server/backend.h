@@ -89,6 +89,8 @@ class Backend {
   absl::StatusOr<MapCache::MapPtr> LoadOrBuild(const std::string& key, const std::string& region_id,
                                                const Region& region, int vertices);
   bool ReportProgress(const std::string& key, std::string_view stage, double fraction);
+  // Whether some caller still waits for map `key` (a build with none left stops).
+  bool AnyoneWaiting(const std::string& key) const;
   absl::StatusOr<int> Vertices(int requested) const;
   // The record stored under a content id, storing `body` there first when there is none.
   absl::StatusOr<StoredRecord> GetOrInsert(RecordKind kind, const std::string& id, const std::string& body,
@@ -99,7 +101,7 @@ class Backend {
   Metrics& metrics_;
   const ServerConfig& config_;
   ThreadPool* background_;
-  Mutex listeners_mu_;
+  mutable Mutex listeners_mu_;
   std::map<std::string, std::vector<Listener>> listeners_ ABSL_GUARDED_BY(listeners_mu_);  // map key -> callers waiting on its build
   Mutex models_mu_;
   std::map<std::string, std::weak_ptr<const CoverageModel>> models_ ABSL_GUARDED_BY(models_mu_);  // (map key, density id) -> model

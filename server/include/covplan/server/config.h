@@ -17,7 +17,8 @@ struct ServerConfig {
   std::string host = "127.0.0.1";  // listen address of both ports
   int grpc_port = 50051;           // 0 picks a free port
   int http_port = 8080;            // 0 picks a free port; -1 turns REST off
-  std::string data_dir = "covplan-data";
+  std::string data_dir = "covplan-data";  // the embedded store's directory (when `store` is empty)
+  std::string store;                      // a postgresql:// URL: the store several servers share
   int cache_mb = 1024;             // map cache budget
   int max_sessions = 64;
   int max_streams = 4096;          // watch + drive + SSE streams

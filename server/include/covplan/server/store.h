@@ -1,14 +1,18 @@
-// The server's embedded database: regions, densities, built maps and session definitions in one
-// SQLite file (WAL journal) under the data directory, so a restart rebuilds nothing and loses
-// nothing that was acknowledged. Every Put is durable when it returns OK. Thread-safe: one
-// connection behind a mutex (SQLite serialises writers anyway; reads are short).
+// The server's database: regions, densities, built maps and session definitions, so a restart
+// rebuilds nothing and loses nothing that was acknowledged. Two backends behind one interface:
+// the embedded SQLite file under the data directory (the default, one server), and PostgreSQL
+// (several servers sharing one store). Every Put is durable when it returns OK. Thread-safe.
+// The schema is versioned: Open applies the migrations the database lacks, once, whichever
+// servers start at the same time, and refuses a database newer than this build.
 //
 //   absl::StatusOr<std::unique_ptr<Store>> store = Store::Open("/var/lib/covplan");
-//   absl::Status s = (*store)->PutRegion({id, geojson});
+//   absl::StatusOr<std::unique_ptr<Store>> shared = Store::Open("postgresql://covplan@db/covplan");
+//   absl::Status s = (*store)->Put(RecordKind::kRegion, id, geojson);
 #ifndef COVPLAN_SERVER_STORE_H_
 #define COVPLAN_SERVER_STORE_H_
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -25,7 +29,7 @@ struct StoredRecord {
   int64_t created_unix_ms = 0;  // set by the store on first insertion
 };
 
-// A page of records in id order, and the id to continue after ("" on the last page).
+// A page of records in id order (bytewise), and the id to continue after ("" on the last page).
 struct StoredPage {
   std::vector<StoredRecord> records;
   std::string next_after;
@@ -34,42 +38,57 @@ struct StoredPage {
 // The record kinds, one table each.
 enum class RecordKind { kRegion, kDensity, kSession };
 
+// Held while this server builds one map: other servers on the same store wait for it (and then
+// load the map this one stored). Released when destroyed.
+class StoreLock {
+ public:
+  virtual ~StoreLock() = default;
+};
+
 class Store {
  public:
-  // Creates the directory and the database file (data_dir/covplan.sqlite3) when missing.
-  static absl::StatusOr<std::unique_ptr<Store>> Open(const std::string& data_dir);
-  ~Store();
-  Store(const Store&) = delete;
-  Store& operator=(const Store&) = delete;
+  // location  a postgresql:// (or postgres://) URL, or else a data directory: the embedded store,
+  //           data_dir/covplan.sqlite3, created with the directory when missing.
+  // InvalidArgument for an unusable directory or URL, Unavailable when the database cannot be
+  // reached, FailedPrecondition for a schema newer than this build's.
+  static absl::StatusOr<std::unique_ptr<Store>> Open(const std::string& location);
+  // Whether `location` names a PostgreSQL database rather than a data directory.
+  static bool IsPostgresUrl(const std::string& location);
+  virtual ~Store() = default;
 
-  // Inserts or replaces (keeping the first created time). Ids are non-empty, at most 128 bytes.
-  absl::Status Put(RecordKind kind, const std::string& id, const std::string& body);
+  // Inserts or replaces (keeping the first created time). Ids are 1 to 128 bytes without NUL.
+  virtual absl::Status Put(RecordKind kind, const std::string& id, const std::string& body) = 0;
   // NotFound "<kind> <id> not found".
-  absl::StatusOr<StoredRecord> Get(RecordKind kind, const std::string& id) const;
+  virtual absl::StatusOr<StoredRecord> Get(RecordKind kind, const std::string& id) const = 0;
   // Records with id > after, at most `limit` (1 to 1000), in id order. With `ns`, only the ids of
   // that namespace: "<ns>" followed by no further ':' ("" for the default tenant's plain ids,
   // "acme:" for tenant acme's); without, every record.
-  absl::StatusOr<StoredPage> List(RecordKind kind, const std::string& after, int limit,
-                                  const std::optional<std::string>& ns = std::nullopt) const;
+  virtual absl::StatusOr<StoredPage> List(RecordKind kind, const std::string& after, int limit,
+                                          const std::optional<std::string>& ns = std::nullopt) const = 0;
   // NotFound when absent. Deleting a region deletes its maps too.
-  absl::Status Delete(RecordKind kind, const std::string& id);
+  virtual absl::Status Delete(RecordKind kind, const std::string& id) = 0;
 
   // Serialized maps (AnnulusMap::Serialize), keyed by the cache key (region + mesh options).
   // NotFound when the region (its store key) is gone: no map outlives its region. A region keeps
   // its kMapsPerRegion newest maps; storing another evicts its oldest.
   static constexpr int kMapsPerRegion = 4;
-  absl::Status PutMap(const std::string& key, const std::string& region_id, const std::string& bytes);
+  virtual absl::Status PutMap(const std::string& key, const std::string& region_id, const std::string& bytes) = 0;
   // nullopt when absent.
-  absl::StatusOr<std::optional<std::string>> GetMap(const std::string& key) const;
-  absl::StatusOr<int> CountMaps() const;
+  virtual absl::StatusOr<std::optional<std::string>> GetMap(const std::string& key) const = 0;
+  virtual absl::StatusOr<int> CountMaps() const = 0;
 
-  const std::string& path() const { return path_; }
+  // The right to build map `key` among every server sharing this store: waits while another
+  // server holds it, asking `should_stop` (Cancelled when it says so) about every 50 ms. One
+  // process must not ask twice for one key at once (the map cache builds each key once). The
+  // embedded store has one server, so its lock is immediate.
+  virtual absl::StatusOr<std::unique_ptr<StoreLock>> LockMapBuild(const std::string& key,
+                                                                  const std::function<bool()>& should_stop) = 0;
 
- private:
-  struct Db;
-  Store(std::string path, std::unique_ptr<Db> db);
-  std::string path_;
-  std::unique_ptr<Db> db_;
+  // The newest schema migration applied (kSchemaVersion once Open returned).
+  static constexpr int kSchemaVersion = 1;
+  virtual absl::StatusOr<int> SchemaVersion() const = 0;
+  // Where the data is, for logs: the SQLite file's path, or the URL without its password.
+  virtual std::string Describe() const = 0;
 };
 
 }  // namespace covplan

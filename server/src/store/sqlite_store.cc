@@ -1,45 +1,21 @@
-#include "covplan/server/store.h"
-
+// The embedded backend: one SQLite file (WAL journal, synchronous=FULL) under the data directory,
+// one connection behind a mutex (SQLite serialises writers anyway; reads are short).
 #include <sqlite3.h>
 
-#include <chrono>
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
+#include "covplan/server/store.h"
 #include "covplan/sync/mutex.h"
+#include "store_internal.h"
 
-namespace covplan {
+namespace covplan::store_internal {
 namespace {
-
-const char* TableOf(RecordKind kind) {
-  switch (kind) {
-    case RecordKind::kRegion: return "regions";
-    case RecordKind::kDensity: return "densities";
-    case RecordKind::kSession: return "sessions";
-  }
-  return "regions";
-}
-
-const char* NameOf(RecordKind kind) {
-  switch (kind) {
-    case RecordKind::kRegion: return "region";
-    case RecordKind::kDensity: return "density";
-    case RecordKind::kSession: return "session";
-  }
-  return "record";
-}
-
-int64_t NowUnixMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 // A prepared statement, finalized on scope exit.
 class Statement {
  public:
-  Statement(sqlite3* db, const std::string& sql) {
-    rc_ = sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt_, nullptr);
-  }
+  Statement(sqlite3* db, const std::string& sql) { rc_ = sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt_, nullptr); }
   ~Statement() { sqlite3_finalize(stmt_); }
   Statement(const Statement&) = delete;
   Statement& operator=(const Statement&) = delete;
@@ -65,18 +41,13 @@ class Statement {
   int rc_ = SQLITE_ERROR;
 };
 
-absl::Status CheckId(const std::string& id, RecordKind kind) {
-  if (id.empty() || id.size() > 128) {
-    return absl::InvalidArgumentError(absl::StrCat(NameOf(kind), " id: must be 1 to 128 bytes, got ", id.size()));
-  }
-  return absl::OkStatus();
-}
-
-}  // namespace
-
-struct Store::Db {
+// The connection, closed on scope exit, with the error helpers.
+struct Db {
   sqlite3* handle = nullptr;
   mutable Mutex mu;
+  Db() = default;
+  Db(const Db&) = delete;
+  Db& operator=(const Db&) = delete;
   ~Db() { sqlite3_close(handle); }
 
   // A database another writer held past the busy timeout is UNAVAILABLE (try again); anything
@@ -100,10 +71,95 @@ struct Store::Db {
   }
 };
 
-Store::Store(std::string path, std::unique_ptr<Db> db) : path_(std::move(path)), db_(std::move(db)) {}
-Store::~Store() = default;
+// The embedded schema. Version 1 is the layout of the first releases, which had no
+// schema_migrations table: CREATE ... IF NOT EXISTS adopts such a file with its records.
+const std::vector<Migration>& Migrations() {
+  static const std::vector<Migration> migrations = {
+      {1,
+       "records and maps",
+       {"CREATE TABLE IF NOT EXISTS regions (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
+        "CREATE TABLE IF NOT EXISTS densities (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
+        "CREATE TABLE IF NOT EXISTS sessions (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
+        "CREATE TABLE IF NOT EXISTS maps (key TEXT PRIMARY KEY, region_id TEXT NOT NULL, "
+        "bytes BLOB NOT NULL, created INTEGER NOT NULL)",
+        "CREATE INDEX IF NOT EXISTS maps_by_region ON maps(region_id)"}},
+  };
+  return migrations;
+}
 
-absl::StatusOr<std::unique_ptr<Store>> Store::Open(const std::string& data_dir) {
+// One server owns the file, so the map build lock has nobody to wait for.
+class NoLock final : public StoreLock {};
+
+class SqliteStore final : public Store {
+ public:
+  SqliteStore(std::string path, std::unique_ptr<Db> db) : path_(std::move(path)), db_(std::move(db)) {}
+
+  absl::Status Migrate();
+  absl::Status Put(RecordKind kind, const std::string& id, const std::string& body) override;
+  absl::StatusOr<StoredRecord> Get(RecordKind kind, const std::string& id) const override;
+  absl::StatusOr<StoredPage> List(RecordKind kind, const std::string& after, int limit,
+                                  const std::optional<std::string>& ns) const override;
+  absl::Status Delete(RecordKind kind, const std::string& id) override;
+  absl::Status PutMap(const std::string& key, const std::string& region_id, const std::string& bytes) override;
+  absl::StatusOr<std::optional<std::string>> GetMap(const std::string& key) const override;
+  absl::StatusOr<int> CountMaps() const override;
+  absl::StatusOr<std::unique_ptr<StoreLock>> LockMapBuild(const std::string&, const std::function<bool()>&) override {
+    return std::unique_ptr<StoreLock>(new NoLock());
+  }
+  absl::StatusOr<int> SchemaVersion() const override;
+  std::string Describe() const override { return path_; }
+
+ private:
+  const std::string path_;
+  const std::unique_ptr<Db> db_;
+};
+
+absl::StatusOr<int> SqliteStore::SchemaVersion() const {
+  MutexLock lock(&db_->mu);
+  Statement st(db_->handle, "SELECT COALESCE(MAX(version), 0) FROM schema_migrations");
+  if (!st.ok() || st.Step() != SQLITE_ROW) return db_->Error("schema version");
+  return static_cast<int>(st.Int(0));
+}
+
+// Every missing step in one IMMEDIATE transaction (the write lock: a second process opening the
+// file at the same time waits, then finds the steps applied).
+absl::Status SqliteStore::Migrate() {
+  MutexLock lock(&db_->mu);
+  if (absl::Status s = db_->Exec("BEGIN IMMEDIATE"); !s.ok()) return s;
+  auto fail = [&](absl::Status s) {
+    (void)db_->Exec("ROLLBACK");
+    return s;
+  };
+  if (absl::Status s = db_->Exec("CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY, "
+                                 "name TEXT NOT NULL, applied INTEGER NOT NULL)");
+      !s.ok()) {
+    return fail(s);
+  }
+  int found = 0;
+  {
+    Statement st(db_->handle, "SELECT COALESCE(MAX(version), 0) FROM schema_migrations");
+    if (!st.ok() || st.Step() != SQLITE_ROW) return fail(db_->Error("schema version"));
+    found = static_cast<int>(st.Int(0));
+  }
+  if (found > kSchemaVersion) return fail(NewerSchema(found));
+  for (const Migration& m : Migrations()) {
+    if (m.version <= found) continue;
+    for (const char* sql : m.statements) {
+      if (absl::Status s = db_->Exec(sql); !s.ok()) return fail(s);
+    }
+    Statement row(db_->handle, "INSERT INTO schema_migrations (version, name, applied) VALUES (?1, ?2, ?3)");
+    if (!row.ok()) return fail(db_->Error("prepare migration"));
+    row.Bind(1, static_cast<int64_t>(m.version));
+    row.Bind(2, std::string(m.name));
+    row.Bind(3, NowUnixMs());
+    if (row.Step() != SQLITE_DONE) return fail(db_->Error("record migration"));
+  }
+  return db_->Exec("COMMIT");
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(const std::string& data_dir) {
   std::error_code ec;
   std::filesystem::create_directories(data_dir, ec);
   if (ec) return absl::InvalidArgumentError(absl::StrCat("data_dir: cannot create ", data_dir, ": ", ec.message()));
@@ -111,24 +167,22 @@ absl::StatusOr<std::unique_ptr<Store>> Store::Open(const std::string& data_dir) 
   auto db = std::make_unique<Db>();
   if (sqlite3_open_v2(path.c_str(), &db->handle, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
                       nullptr) != SQLITE_OK) {
-    return absl::InvalidArgumentError(absl::StrCat("data_dir: cannot open ", path, ": ",
-                                                   db->handle ? sqlite3_errmsg(db->handle) : "out of memory"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("data_dir: cannot open ", path, ": ", db->handle ? sqlite3_errmsg(db->handle) : "out of memory"));
   }
   sqlite3_busy_timeout(db->handle, 5000);
   // WAL: readers never block the writer; synchronous=FULL makes every commit durable on return.
-  for (const char* sql : {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL", "PRAGMA foreign_keys=ON",
-                          "CREATE TABLE IF NOT EXISTS regions (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
-                          "CREATE TABLE IF NOT EXISTS densities (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
-                          "CREATE TABLE IF NOT EXISTS sessions (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
-                          "CREATE TABLE IF NOT EXISTS maps (key TEXT PRIMARY KEY, region_id TEXT NOT NULL, "
-                          "bytes BLOB NOT NULL, created INTEGER NOT NULL)",
-                          "CREATE INDEX IF NOT EXISTS maps_by_region ON maps(region_id)"}) {
+  for (const char* sql : {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL", "PRAGMA foreign_keys=ON"}) {
     if (absl::Status s = db->Exec(sql); !s.ok()) return s;
   }
-  return std::unique_ptr<Store>(new Store(path, std::move(db)));
+  auto store = std::make_unique<SqliteStore>(path, std::move(db));
+  if (absl::Status s = store->Migrate(); !s.ok()) return s;
+  return std::unique_ptr<Store>(std::move(store));
 }
 
-absl::Status Store::Put(RecordKind kind, const std::string& id, const std::string& body) {
+namespace {
+
+absl::Status SqliteStore::Put(RecordKind kind, const std::string& id, const std::string& body) {
   if (absl::Status s = CheckId(id, kind); !s.ok()) return s;
   MutexLock lock(&db_->mu);
   Statement st(db_->handle, absl::StrCat("INSERT INTO ", TableOf(kind),
@@ -142,7 +196,7 @@ absl::Status Store::Put(RecordKind kind, const std::string& id, const std::strin
   return absl::OkStatus();
 }
 
-absl::StatusOr<StoredRecord> Store::Get(RecordKind kind, const std::string& id) const {
+absl::StatusOr<StoredRecord> SqliteStore::Get(RecordKind kind, const std::string& id) const {
   MutexLock lock(&db_->mu);
   Statement st(db_->handle, absl::StrCat("SELECT id, body, created FROM ", TableOf(kind), " WHERE id = ?1"));
   if (!st.ok()) return db_->Error("prepare get");
@@ -153,16 +207,15 @@ absl::StatusOr<StoredRecord> Store::Get(RecordKind kind, const std::string& id) 
   return StoredRecord{st.Text(0), st.Text(1), st.Int(2)};
 }
 
-absl::StatusOr<StoredPage> Store::List(RecordKind kind, const std::string& after, int limit,
-                                       const std::optional<std::string>& ns) const {
+absl::StatusOr<StoredPage> SqliteStore::List(RecordKind kind, const std::string& after, int limit,
+                                             const std::optional<std::string>& ns) const {
   if (limit < 1 || limit > 1000) {
     return absl::InvalidArgumentError(absl::StrCat("page_size: must be 1 to 1000, got ", limit));
   }
   MutexLock lock(&db_->mu);
-  Statement st(db_->handle,
-               absl::StrCat("SELECT id, body, created FROM ", TableOf(kind), " WHERE id > ?1",
-                            ns ? " AND substr(id, 1, ?3) = ?4 AND instr(substr(id, ?3 + 1), ':') = 0" : "",
-                            " ORDER BY id LIMIT ?2"));
+  Statement st(db_->handle, absl::StrCat("SELECT id, body, created FROM ", TableOf(kind), " WHERE id > ?1",
+                                         ns ? " AND substr(id, 1, ?3) = ?4 AND instr(substr(id, ?3 + 1), ':') = 0" : "",
+                                         " ORDER BY id LIMIT ?2"));
   if (!st.ok()) return db_->Error("prepare list");
   st.Bind(1, after);
   st.Bind(2, static_cast<int64_t>(limit) + 1);  // one more tells whether a next page exists
@@ -181,7 +234,7 @@ absl::StatusOr<StoredPage> Store::List(RecordKind kind, const std::string& after
   return page;
 }
 
-absl::Status Store::Delete(RecordKind kind, const std::string& id) {
+absl::Status SqliteStore::Delete(RecordKind kind, const std::string& id) {
   MutexLock lock(&db_->mu);
   if (absl::Status s = db_->Exec("BEGIN IMMEDIATE"); !s.ok()) return s;
   Statement st(db_->handle, absl::StrCat("DELETE FROM ", TableOf(kind), " WHERE id = ?1"));
@@ -205,7 +258,7 @@ absl::Status Store::Delete(RecordKind kind, const std::string& id) {
   return absl::OkStatus();
 }
 
-absl::Status Store::PutMap(const std::string& key, const std::string& region_id, const std::string& bytes) {
+absl::Status SqliteStore::PutMap(const std::string& key, const std::string& region_id, const std::string& bytes) {
   MutexLock lock(&db_->mu);
   // Only while its region exists: a region deleted during the build leaves no orphan map row.
   Statement st(db_->handle,
@@ -232,7 +285,7 @@ absl::Status Store::PutMap(const std::string& key, const std::string& region_id,
   return absl::OkStatus();
 }
 
-absl::StatusOr<std::optional<std::string>> Store::GetMap(const std::string& key) const {
+absl::StatusOr<std::optional<std::string>> SqliteStore::GetMap(const std::string& key) const {
   MutexLock lock(&db_->mu);
   Statement st(db_->handle, "SELECT bytes FROM maps WHERE key = ?1");
   if (!st.ok()) return db_->Error("prepare get map");
@@ -243,11 +296,12 @@ absl::StatusOr<std::optional<std::string>> Store::GetMap(const std::string& key)
   return std::optional<std::string>(st.Text(0));
 }
 
-absl::StatusOr<int> Store::CountMaps() const {
+absl::StatusOr<int> SqliteStore::CountMaps() const {
   MutexLock lock(&db_->mu);
   Statement st(db_->handle, "SELECT COUNT(*) FROM maps");
   if (!st.ok() || st.Step() != SQLITE_ROW) return db_->Error("count maps");
   return static_cast<int>(st.Int(0));
 }
 
-}  // namespace covplan
+}  // namespace
+}  // namespace covplan::store_internal
