@@ -68,7 +68,7 @@ covplan_test(server_binary_test SOURCES server/server_binary_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(server_binary_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 add_dependencies(server_binary_test covplan-server)
-covplan_test(server_fault_test SOURCES server/fault_test.cc
+covplan_test(server_fault_test SOURCES server/fault_test.cc server/replicas_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
 target_compile_definitions(server_fault_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 add_dependencies(server_fault_test covplan-server)

@@ -210,6 +210,7 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
         const int restored = s->sessions->RestoreAll([s] { return s->stopping.load(); });
         if (restored > 0) spdlog::info("{} stored sessions resumed", restored);
       }
+      if (!s->stopping.load()) s->sessions->StartLeases(s->config.restore_sessions);
     } catch (const std::exception& e) {
       spdlog::error("startup: {}", e.what());
     }

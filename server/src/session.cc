@@ -757,7 +757,10 @@ Session::Record Session::RecordLocked() {
 absl::Status Session::Save(const Record& record) {
   MutexLock lock(&save_mu_);
   if (save_closed_ || record.seq <= saved_seq_) return absl::OkStatus();
-  if (absl::Status s = deps_.store->Put(RecordKind::kSession, TenantContext().Scoped(id_), record.json); !s.ok()) {
+  const std::string key = TenantContext().Scoped(id_);
+  absl::Status stored = deps_.lease_owner.empty() ? deps_.store->Put(RecordKind::kSession, key, record.json)
+                                                  : deps_.store->PutLeased(key, record.json, deps_.lease_owner);
+  if (absl::Status s = stored; !s.ok()) {
     spdlog::error("session {}: state not stored: {}", id_, std::string(s.message()));
     return s;
   }

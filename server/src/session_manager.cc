@@ -1,7 +1,10 @@
 #include "covplan/server/session_manager.h"
 
+#include <unistd.h>
+
 #include <chrono>
 #include <cstdio>
+#include <set>
 
 #include <google/protobuf/util/json_util.h>
 
@@ -11,8 +14,26 @@
 
 namespace covplan {
 
+namespace {
+
+std::string NewOwner() {
+  char host[256] = "host";
+  ::gethostname(host, sizeof host - 1);
+  char owner[320];
+  std::snprintf(owner, sizeof owner, "%s/%d/%08x", host, static_cast<int>(::getpid()),
+                static_cast<unsigned>(std::random_device{}()));
+  return owner;
+}
+
+}  // namespace
+
 SessionManager::SessionManager(Backend& backend, Store& store, Metrics& metrics, const ServerConfig& config)
-    : backend_(backend), store_(store), metrics_(metrics), config_(config), ids_(std::random_device{}()) {}
+    : backend_(backend),
+      store_(store),
+      metrics_(metrics),
+      config_(config),
+      ids_(std::random_device{}()),
+      owner_(NewOwner()) {}
 
 SessionManager::~SessionManager() { Shutdown(absl::UnavailableError("server is shutting down")); }
 
@@ -55,8 +76,15 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
   }
   const auto now = std::chrono::system_clock::now().time_since_epoch();
   const int64_t created = std::chrono::duration_cast<std::chrono::milliseconds>(now).count();
+  // The lease first: once the definition is stored, another server looking for sessions nobody
+  // holds must find this one held.
+  absl::StatusOr<bool> leased = store_.Shared() ? store_.ClaimLease(ctx.Scoped(id), owner_, kLeaseTtlMs) : true;
   absl::StatusOr<std::shared_ptr<Session>> session =
-      Session::Start({&backend_, &store_, &metrics_}, ctx, id, keyed, created, 1);
+      leased.ok() && *leased
+          ? Session::Start(SessionDeps(), ctx, id, keyed, created, 1)
+          : absl::StatusOr<std::shared_ptr<Session>>(leased.ok() ? absl::InternalError("a new session's lease is held")
+                                                                 : leased.status());
+  if (!session.ok() && store_.Shared()) (void)store_.ReleaseLease(ctx.Scoped(id), owner_);
   MutexLock lock(&mu_);
   --starting_;
   if (!key.empty()) by_request_.erase(key);
@@ -79,6 +107,11 @@ absl::StatusOr<std::shared_ptr<Session>> SessionManager::Find(const RequestConte
   }
   if (restoring_.load() && store_.Get(RecordKind::kSession, ctx.Scoped(id)).ok()) {
     return absl::UnavailableError(absl::StrCat("session ", id, " is being resumed after a restart; retry shortly"));
+  }
+  if (store_.Shared() && store_.Get(RecordKind::kSession, ctx.Scoped(id)).ok()) {
+    return absl::UnavailableError(absl::StrCat("session ", id,
+                                               " runs on another server of this store (or is moving to one); "
+                                               "ask that server, or retry"));
   }
   return absl::NotFoundError(absl::StrCat("session ", id, " not found"));
 }
@@ -174,6 +207,60 @@ absl::Status SessionManager::DeleteRegion(const RequestContext& ctx, const std::
   return backend_.DeleteRegion(ctx, region_id);
 }
 
+Session::Deps SessionManager::SessionDeps() {
+  return {&backend_, &store_, &metrics_, store_.Shared() ? owner_ : std::string()};
+}
+
+bool SessionManager::RestoreOne(const StoredRecord& r, const std::function<bool()>& stop) {
+  v1::Session stored;
+  if (!google::protobuf::util::JsonStringToMessage(r.body, &stored).ok()) {
+    spdlog::warn("session {}: stored definition unreadable; skipped", r.id);
+    return false;
+  }
+  if (store_.Shared()) {
+    absl::StatusOr<bool> leased = store_.ClaimLease(r.id, owner_, kLeaseTtlMs);
+    if (!leased.ok()) {
+      spdlog::warn("session {} not resumed: {}", r.id, std::string(leased.status().message()));
+      return false;
+    }
+    if (!*leased) return false;  // another server runs it
+  }
+  auto give_up = [&] {
+    if (store_.Shared()) (void)store_.ReleaseLease(r.id, owner_);
+    return false;
+  };
+  RequestContext ctx{"restore-" + r.id};
+  // The store key names the tenant: "<tenant>:ses_..." (none for the default tenant).
+  const size_t colon = r.id.rfind(':');
+  if (colon != std::string::npos) ctx.tenant = r.id.substr(0, colon);
+  const std::string public_id = ctx.Unscoped(r.id);
+  ctx.cancelled = stop;  // a drain cancels a map build in progress
+  const int64_t created = stored.create_time().seconds() * 1000 + stored.create_time().nanos() / 1000000;
+  absl::StatusOr<std::shared_ptr<Session>> session =
+      Session::Start(SessionDeps(), ctx, public_id, stored.spec(), created, stored.revision(),
+                     stored.has_state() ? &stored.state() : nullptr, /*stored=*/true);
+  if (!session.ok()) {
+    spdlog::warn("session {} not restored: {}", r.id, std::string(session.status().message()));
+    return give_up();
+  }
+  {
+    MutexLock lock(&mu_);
+    if (shut_down_) {
+      (*session)->Stop(absl::UnavailableError("server is shutting down"));
+      return give_up();
+    }
+    sessions_[r.id] = *session;
+    if (!stored.spec().request_id().empty()) by_request_[ctx.Scoped(stored.spec().request_id())] = r.id;
+  }
+  // Deleted while it was being started: the DELETE found no running session and removed the
+  // record; this one must not run on.
+  if (absl::IsNotFound(store_.Get(RecordKind::kSession, r.id).status())) {
+    Drop(r.id, absl::OkStatus());
+    return false;
+  }
+  return true;
+}
+
 int SessionManager::RestoreAll(const std::function<bool()>& stop) {
   restoring_ = true;
   struct Done {
@@ -190,50 +277,129 @@ int SessionManager::RestoreAll(const std::function<bool()>& stop) {
     }
     for (const StoredRecord& r : page->records) {
       if (stop()) return started;
-      v1::Session stored;
-      if (!google::protobuf::util::JsonStringToMessage(r.body, &stored).ok()) {
-        spdlog::warn("session {}: stored definition unreadable; skipped", r.id);
-        continue;
-      }
-      RequestContext ctx{"restore-" + r.id};
-      // The store key names the tenant: "<tenant>:ses_..." (none for the default tenant).
-      const size_t colon = r.id.rfind(':');
-      if (colon != std::string::npos) ctx.tenant = r.id.substr(0, colon);
-      const std::string public_id = ctx.Unscoped(r.id);
-      ctx.cancelled = stop;  // a drain cancels a map build in progress
-      const int64_t created = stored.create_time().seconds() * 1000 + stored.create_time().nanos() / 1000000;
-      absl::StatusOr<std::shared_ptr<Session>> session =
-          Session::Start({&backend_, &store_, &metrics_}, ctx, public_id, stored.spec(), created, stored.revision(),
-                         stored.has_state() ? &stored.state() : nullptr, /*stored=*/true);
-      if (!session.ok()) {
-        spdlog::warn("session {} not restored: {}", r.id, std::string(session.status().message()));
-        continue;
-      }
-      {
-        MutexLock lock(&mu_);
-        if (shut_down_) {
-          (*session)->Stop(absl::UnavailableError("server is shutting down"));
-          return started;
-        }
-        sessions_[r.id] = *session;
-        if (!stored.spec().request_id().empty()) by_request_[ctx.Scoped(stored.spec().request_id())] = r.id;
-      }
-      // Deleted while it was being started: the DELETE found no running session and removed the
-      // record; this one must not run on.
-      if (absl::IsNotFound(store_.Get(RecordKind::kSession, r.id).status())) {
-        MutexLock lock(&mu_);
-        sessions_.erase(r.id);
-        (*session)->Stop(absl::OkStatus());
-        continue;
-      }
-      ++started;
+      if (RestoreOne(r, stop)) ++started;
     }
     if (page->next_after.empty()) return started;
     after = page->next_after;
   }
 }
 
+void SessionManager::Drop(const std::string& id, const absl::Status& reason) {
+  std::shared_ptr<Session> session;
+  {
+    MutexLock lock(&mu_);
+    auto it = sessions_.find(id);
+    if (it == sessions_.end()) return;
+    session = std::move(it->second);
+    sessions_.erase(it);
+    for (auto r = by_request_.begin(); r != by_request_.end(); ++r) {
+      if (r->second == id) {
+        by_request_.erase(r);
+        break;
+      }
+    }
+  }
+  session->Stop(reason);
+}
+
+void SessionManager::StartLeases(bool take_over) {
+  if (!store_.Shared()) return;
+  {
+    MutexLock lock(&lease_mu_);
+    if (leases_stopping_ || renewer_.joinable()) return;
+  }
+  renewer_ = std::thread([this] { RenewLoop(); });
+  if (take_over) taker_ = std::thread([this] { TakeOverLoop(); });
+}
+
+bool SessionManager::SleepUnlessStopped(std::chrono::milliseconds period) {
+  MutexLock lock(&lease_mu_);
+  return !lease_mu_.AwaitFor([this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(lease_mu_) { return leases_stopping_; }, period);
+}
+
+void SessionManager::RenewLoop() {
+  auto renewed = std::chrono::steady_clock::now();
+  while (SleepUnlessStopped(kLeaseRenew)) {
+    try {
+      // The sessions running before the renewal: each claimed its lease before it ran, so one of
+      // them missing from the renewed leases was really lost (a session started after the
+      // snapshot may have claimed its lease after the renewal's query).
+      std::vector<std::string> running;
+      {
+        MutexLock lock(&mu_);
+        for (const auto& [id, session] : sessions_) running.push_back(id);
+      }
+      absl::StatusOr<std::vector<std::string>> held = store_.RenewLeases(owner_, kLeaseTtlMs);
+      std::vector<std::string> lost;
+      const auto now = std::chrono::steady_clock::now();
+      if (held.ok()) {
+        renewed = now;
+        const std::set<std::string> mine(held->begin(), held->end());
+        for (const std::string& id : running) {
+          if (mine.count(id) == 0) lost.push_back(id);
+        }
+      } else if (now - renewed > std::chrono::milliseconds(kLeaseTtlMs)) {
+        // Not renewed within the lease: another server may run these sessions by now. Two servers
+        // driving one fleet is worse than a pause; a server reaching the store resumes them.
+        spdlog::error("leases not renewed for {} ms ({}): stopping this server's sessions",
+                      std::chrono::duration_cast<std::chrono::milliseconds>(now - renewed).count(),
+                      std::string(held.status().message()));
+        lost = running;
+      }
+      for (const std::string& id : lost) {
+        spdlog::warn("session {}: its lease went (taken over or deleted); stopped here", id);
+        Drop(id, absl::UnavailableError("the session moved to another server; reconnect"));
+      }
+    } catch (const std::exception& e) {
+      spdlog::error("lease renewal: {}", e.what());
+    }
+  }
+}
+
+void SessionManager::TakeOverLoop() {
+  // Sessions that failed to start here wait before this server tries them again (another server
+  // may succeed meanwhile); only this thread reads or writes it.
+  std::map<std::string, std::chrono::steady_clock::time_point> retry_after;
+  auto stop = [this] {
+    MutexLock lock(&lease_mu_);
+    return leases_stopping_;
+  };
+  while (SleepUnlessStopped(kTakeOverPoll)) {
+    try {
+      if (active() >= config_.max_sessions) continue;
+      absl::StatusOr<std::vector<std::string>> unowned = store_.UnownedSessions(32);
+      if (!unowned.ok()) continue;
+      const auto now = std::chrono::steady_clock::now();
+      for (const std::string& id : *unowned) {
+        if (stop() || active() >= config_.max_sessions) break;
+        {
+          MutexLock lock(&mu_);
+          if (sessions_.count(id) > 0) continue;
+        }
+        auto wait = retry_after.find(id);
+        if (wait != retry_after.end() && wait->second > now) continue;
+        absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kSession, id);
+        if (!record.ok()) continue;
+        if (RestoreOne(*record, stop)) {
+          spdlog::info("session {} taken over", id);
+          retry_after.erase(id);
+        } else {
+          retry_after[id] = now + std::chrono::seconds(30);
+        }
+      }
+    } catch (const std::exception& e) {
+      spdlog::error("session take-over: {}", e.what());
+    }
+  }
+}
+
 void SessionManager::Shutdown(const absl::Status& reason) {
+  {
+    MutexLock lock(&lease_mu_);
+    leases_stopping_ = true;
+  }
+  if (renewer_.joinable()) renewer_.join();
+  if (taker_.joinable()) taker_.join();
   std::map<std::string, std::shared_ptr<Session>> sessions;
   {
     MutexLock lock(&mu_);
@@ -243,6 +409,8 @@ void SessionManager::Shutdown(const absl::Status& reason) {
   for (auto& [id, session] : sessions) {
     session->SaveNow();  // the definition stays stored with its newest state: a restart resumes it
     session->Stop(reason);
+    // Handed over at once: another server of the store resumes it from the state just saved.
+    if (store_.Shared()) (void)store_.ReleaseLease(id, owner_);
   }
 }
 

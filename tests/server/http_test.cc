@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "server/sse_frames.h"
 #include "server/test_server.h"
 
 namespace covplan::testing {
@@ -97,14 +98,7 @@ TEST_F(HttpTest, RegionMapDensityPlanAndSessionOverRest) {
   httplib::Result events = http_->Get(("/v1/sessions/" + session_id + "/events").c_str(),
                                       [&](const char* data, size_t length) {
                                         buffer.append(data, length);
-                                        for (size_t end; (end = buffer.find("\n\n")) != std::string::npos;) {
-                                          const std::string event = buffer.substr(0, end);
-                                          buffer.erase(0, end + 2);
-                                          const size_t at = event.find("data: ");
-                                          if (event.find("event: frame") != std::string::npos && at != std::string::npos) {
-                                            frames.push_back(json::parse(event.substr(at + 6)));
-                                          }
-                                        }
+                                        TakeSseFrames(buffer, [&](json frame) { frames.push_back(std::move(frame)); });
                                         return frames.size() < 5;  // then hang up
                                       });
   ASSERT_EQ(frames.size(), 5u);

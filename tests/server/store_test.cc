@@ -240,12 +240,47 @@ TEST_P(StoreTest, AppliesItsMigrationsOnceAndRefusesANewerSchema) {
   absl::StatusOr<std::unique_ptr<Store>> older = Store::Open(location_);
   ASSERT_FALSE(older.ok());
   EXPECT_EQ(older.status().code(), absl::StatusCode::kFailedPrecondition);
-  EXPECT_EQ(older.status().message(),
-            "store: the database's schema is version 999, newer than this server's 1; run a newer covplan-server");
+  EXPECT_EQ(older.status().message(), "store: the database's schema is version 999, newer than this server's " +
+                                          std::to_string(Store::kSchemaVersion) + "; run a newer covplan-server");
   QueryBeside(GetParam(), location_, "DELETE FROM schema_migrations WHERE version = 999");
   std::unique_ptr<Store> store = Reopen();
   ASSERT_NE(store, nullptr);
   EXPECT_TRUE(store->Get(RecordKind::kRegion, "rg_kept").ok());  // nothing was lost on the way
+}
+
+TEST_P(StoreTest, ALeaseHasOneOwnerUntilItExpiresOrIsReleased) {
+  std::unique_ptr<Store> store = Fresh("leases");
+  using Ids = std::vector<std::string>;
+  ASSERT_TRUE(store->Put(RecordKind::kSession, "ss_a", "{}").ok());
+  ASSERT_TRUE(store->Put(RecordKind::kSession, "ss_b", "{}").ok());
+  EXPECT_EQ(*store->UnownedSessions(10), (Ids{"ss_a", "ss_b"}));
+  EXPECT_TRUE(*store->ClaimLease("ss_a", "one", 500));
+  EXPECT_FALSE(*store->ClaimLease("ss_a", "two", 500));
+  EXPECT_TRUE(*store->ClaimLease("ss_a", "one", 500));  // its own again: extended
+  EXPECT_EQ(*store->UnownedSessions(10), (Ids{"ss_b"}));
+  EXPECT_EQ(*store->RenewLeases("one", 500), (Ids{"ss_a"}));
+  EXPECT_EQ(*store->RenewLeases("two", 500), Ids{});
+  // The owner stops renewing (it died): the lease runs out and another server takes it.
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  EXPECT_EQ(*store->UnownedSessions(10), (Ids{"ss_a", "ss_b"}));
+  EXPECT_TRUE(*store->ClaimLease("ss_a", "two", 60000));
+  EXPECT_EQ(*store->RenewLeases("one", 500), Ids{});     // the old owner learns it lost the session
+  EXPECT_TRUE(store->ReleaseLease("ss_a", "one").ok());  // not its lease: nothing changes
+  EXPECT_FALSE(*store->ClaimLease("ss_a", "three", 60000));
+  EXPECT_TRUE(store->ReleaseLease("ss_a", "two").ok());  // a drain hands it over at once
+  EXPECT_TRUE(*store->ClaimLease("ss_a", "three", 60000));
+  EXPECT_EQ(*store->UnownedSessions(10), (Ids{"ss_b"}));
+  // Only the holder's records are stored.
+  EXPECT_TRUE(store->PutLeased("ss_a", "three's", "three").ok());
+  absl::Status stale = store->PutLeased("ss_a", "two's", "two");
+  EXPECT_EQ(stale.code(), absl::StatusCode::kFailedPrecondition) << stale;
+  EXPECT_EQ(store->Get(RecordKind::kSession, "ss_a")->body, "three's");
+  ASSERT_TRUE(store->Delete(RecordKind::kSession, "ss_a").ok());  // its lease goes with it
+  EXPECT_EQ(*store->RenewLeases("three", 60000), Ids{});
+  // The old holder saving late (its saver had not heard yet) does not bring it back.
+  EXPECT_EQ(store->PutLeased("ss_a", "late", "three").code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(store->Get(RecordKind::kSession, "ss_a").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(*store->UnownedSessions(10), (Ids{"ss_b"}));
 }
 
 TEST(SqliteStore, RefusesAnUnusableDirectory) {

@@ -83,6 +83,9 @@ const std::vector<Migration>& Migrations() {
         "CREATE TABLE IF NOT EXISTS maps (key TEXT PRIMARY KEY, region_id TEXT NOT NULL, "
         "bytes BLOB NOT NULL, created INTEGER NOT NULL)",
         "CREATE INDEX IF NOT EXISTS maps_by_region ON maps(region_id)"}},
+      {2,
+       "session leases",
+       {"CREATE TABLE session_leases (session_id TEXT PRIMARY KEY, owner TEXT NOT NULL, expires INTEGER NOT NULL)"}},
   };
   return migrations;
 }
@@ -106,6 +109,12 @@ class SqliteStore final : public Store {
   absl::StatusOr<std::unique_ptr<StoreLock>> LockMapBuild(const std::string&, const std::function<bool()>&) override {
     return std::unique_ptr<StoreLock>(new NoLock());
   }
+  bool Shared() const override { return false; }
+  absl::StatusOr<bool> ClaimLease(const std::string& id, const std::string& owner, int ttl_ms) override;
+  absl::StatusOr<std::vector<std::string>> RenewLeases(const std::string& owner, int ttl_ms) override;
+  absl::Status PutLeased(const std::string& id, const std::string& body, const std::string& owner) override;
+  absl::Status ReleaseLease(const std::string& id, const std::string& owner) override;
+  absl::StatusOr<std::vector<std::string>> UnownedSessions(int limit) const override;
   absl::StatusOr<int> SchemaVersion() const override;
   std::string Describe() const override { return path_; }
 
@@ -245,6 +254,14 @@ absl::Status SqliteStore::Delete(RecordKind kind, const std::string& id) {
     return db_->Error("delete");
   }
   const int removed = sqlite3_changes(db_->handle);
+  if (kind == RecordKind::kSession && removed > 0) {
+    Statement lease(db_->handle, "DELETE FROM session_leases WHERE session_id = ?1");
+    lease.Bind(1, id);
+    if (!lease.ok() || lease.Step() != SQLITE_DONE) {
+      (void)db_->Exec("ROLLBACK");
+      return db_->Error("delete lease");
+    }
+  }
   if (kind == RecordKind::kRegion && removed > 0) {
     Statement maps(db_->handle, "DELETE FROM maps WHERE region_id = ?1");
     maps.Bind(1, id);
@@ -301,6 +318,77 @@ absl::StatusOr<int> SqliteStore::CountMaps() const {
   Statement st(db_->handle, "SELECT COUNT(*) FROM maps");
   if (!st.ok() || st.Step() != SQLITE_ROW) return db_->Error("count maps");
   return static_cast<int>(st.Int(0));
+}
+
+absl::StatusOr<bool> SqliteStore::ClaimLease(const std::string& id, const std::string& owner, int ttl_ms) {
+  MutexLock lock(&db_->mu);
+  Statement st(db_->handle,
+               "INSERT INTO session_leases (session_id, owner, expires) VALUES (?1, ?2, ?3 + ?4) "
+               "ON CONFLICT(session_id) DO UPDATE SET owner = excluded.owner, expires = excluded.expires "
+               "WHERE session_leases.owner = excluded.owner OR session_leases.expires < ?3");
+  if (!st.ok()) return db_->Error("prepare claim lease");
+  st.Bind(1, id);
+  st.Bind(2, owner);
+  st.Bind(3, NowUnixMs());
+  st.Bind(4, static_cast<int64_t>(ttl_ms));
+  if (st.Step() != SQLITE_DONE) return db_->Error("claim lease");
+  return sqlite3_changes(db_->handle) == 1;
+}
+
+absl::StatusOr<std::vector<std::string>> SqliteStore::RenewLeases(const std::string& owner, int ttl_ms) {
+  MutexLock lock(&db_->mu);
+  Statement st(db_->handle, "UPDATE session_leases SET expires = ?2 WHERE owner = ?1 RETURNING session_id");
+  if (!st.ok()) return db_->Error("prepare renew leases");
+  st.Bind(1, owner);
+  st.Bind(2, NowUnixMs() + ttl_ms);
+  std::vector<std::string> ids;
+  int rc;
+  while ((rc = st.Step()) == SQLITE_ROW) ids.push_back(st.Text(0));
+  if (rc != SQLITE_DONE) return db_->Error("renew leases");
+  return ids;
+}
+
+absl::Status SqliteStore::PutLeased(const std::string& id, const std::string& body, const std::string& owner) {
+  if (absl::Status s = CheckId(id, RecordKind::kSession); !s.ok()) return s;
+  MutexLock lock(&db_->mu);
+  // One statement, under SQLite's one writer: a delete (which takes the lease) cannot come between.
+  Statement st(db_->handle,
+               "INSERT INTO sessions (id, body, created) SELECT ?1, ?2, ?3 WHERE EXISTS "
+               "(SELECT 1 FROM session_leases WHERE session_id = ?1 AND owner = ?4) "
+               "ON CONFLICT(id) DO UPDATE SET body = excluded.body");
+  if (!st.ok()) return db_->Error("prepare put leased");
+  st.Bind(1, id);
+  st.Bind(2, body);
+  st.Bind(3, NowUnixMs());
+  st.Bind(4, owner);
+  if (st.Step() != SQLITE_DONE) return db_->Error("put leased");
+  if (sqlite3_changes(db_->handle) == 0) return NotLeased(id);
+  return absl::OkStatus();
+}
+
+absl::Status SqliteStore::ReleaseLease(const std::string& id, const std::string& owner) {
+  MutexLock lock(&db_->mu);
+  Statement st(db_->handle, "DELETE FROM session_leases WHERE session_id = ?1 AND owner = ?2");
+  if (!st.ok()) return db_->Error("prepare release lease");
+  st.Bind(1, id);
+  st.Bind(2, owner);
+  if (st.Step() != SQLITE_DONE) return db_->Error("release lease");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<std::string>> SqliteStore::UnownedSessions(int limit) const {
+  MutexLock lock(&db_->mu);
+  Statement st(db_->handle,
+               "SELECT s.id FROM sessions s LEFT JOIN session_leases l ON l.session_id = s.id "
+               "WHERE l.session_id IS NULL OR l.expires < ?1 ORDER BY s.id LIMIT ?2");
+  if (!st.ok()) return db_->Error("prepare unowned sessions");
+  st.Bind(1, NowUnixMs());
+  st.Bind(2, static_cast<int64_t>(limit));
+  std::vector<std::string> ids;
+  int rc;
+  while ((rc = st.Step()) == SQLITE_ROW) ids.push_back(st.Text(0));
+  if (rc != SQLITE_DONE) return db_->Error("unowned sessions");
+  return ids;
 }
 
 }  // namespace

@@ -64,6 +64,11 @@ struct Migration {
   std::vector<const char*> statements;
 };
 
+inline absl::Status NotLeased(const std::string& id) {
+  return absl::FailedPreconditionError(
+      absl::StrCat("session ", id, ": this server no longer holds its lease (deleted, or taken over)"));
+}
+
 // The "newer than this build" refusal, worded the same for both backends.
 inline absl::Status NewerSchema(int found) {
   return absl::FailedPreconditionError(absl::StrCat("store: the database's schema is version ", found,

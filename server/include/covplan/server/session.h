@@ -49,6 +49,10 @@ class Session {
     Backend* backend;
     Store* store;
     Metrics* metrics;
+    // On a shared store, the server holding the session's lease: its records are stored only
+    // while it holds it (Store::PutLeased), so a server that lost the session (deleted, or taken
+    // over) cannot write it back. Empty on the embedded store.
+    std::string lease_owner;
   };
   // Validates `spec`, loads the map and the density, and starts the loop: from the agents' start
   // positions, or from `resume` (a saved state) when given. A saved state that no longer fits the

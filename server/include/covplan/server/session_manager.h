@@ -1,6 +1,10 @@
 // The server's live sessions by id: creation under the session cap, lookup, paging, updates,
 // deletion (stopping the session and its stored definition), restore after a restart, shutdown,
-// and the admission of streams under the stream cap.
+// and the admission of streams under the stream cap. On a store several servers share, each
+// session runs on the one server that holds its lease (Store::ClaimLease): this one renews its
+// leases every kLeaseRenew, stops a session whose lease it lost, and takes over (looking every
+// kTakeOverPoll) the sessions of a server that died (its leases ran out, kLeaseTtlMs) or drained
+// (it gave them up).
 //
 //   SessionManager sessions(backend, store, metrics, config);
 //   absl::StatusOr<v1::Session> s = sessions.Create(ctx, request);
@@ -9,11 +13,13 @@
 #define COVPLAN_SERVER_SESSION_MANAGER_H_
 
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <map>
 #include <memory>
 #include <random>
 #include <string>
+#include <thread>
 
 #include "absl/base/thread_annotations.h"
 #include "covplan/sync/mutex.h"
@@ -47,6 +53,13 @@ class SessionManager {
   // many started. Meanwhile a stored session not started yet is UNAVAILABLE, not NOT_FOUND.
   // `stop` is polled between sessions (the server drains).
   int RestoreAll(const std::function<bool()>& stop = [] { return false; });
+  // On a shared store: starts renewing this server's leases, and with `take_over`, taking over
+  // the sessions nobody holds. Nothing on the embedded store (one server runs every session).
+  void StartLeases(bool take_over);
+  static constexpr int kLeaseTtlMs = 2000;
+  static constexpr std::chrono::milliseconds kLeaseRenew{500};
+  static constexpr std::chrono::milliseconds kTakeOverPoll{250};  // how often unheld sessions are looked for
+  const std::string& owner() const { return owner_; }
   bool restoring() const { return restoring_.load(); }
   // Stops every session, closing their streams with `reason`; definitions stay stored.
   void Shutdown(const absl::Status& reason);
@@ -58,6 +71,16 @@ class SessionManager {
 
  private:
   std::string NewId() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  Session::Deps SessionDeps();
+  // Starts one stored session from its record (holding its lease on a shared store); whether it
+  // runs here now.
+  bool RestoreOne(const StoredRecord& record, const std::function<bool()>& stop);
+  // The lease threads' loops, and their interruptible wait (false once they must stop).
+  void RenewLoop();
+  void TakeOverLoop();
+  bool SleepUnlessStopped(std::chrono::milliseconds period);
+  // Stops the session with store key `id` here, without saving (it runs elsewhere now).
+  void Drop(const std::string& id, const absl::Status& reason);
   Backend& backend_;
   Store& store_;
   Metrics& metrics_;
@@ -72,6 +95,10 @@ class SessionManager {
   std::atomic<int> streams_{0};
   std::atomic<bool> restoring_{false};
   bool shut_down_ = false;
+  const std::string owner_;  // this server in the leases: host, pid and a random part
+  Mutex lease_mu_;
+  bool leases_stopping_ ABSL_GUARDED_BY(lease_mu_) = false;
+  std::thread renewer_, taker_;
 };
 
 }  // namespace covplan

@@ -65,7 +65,7 @@ class Store {
   // "acme:" for tenant acme's); without, every record.
   virtual absl::StatusOr<StoredPage> List(RecordKind kind, const std::string& after, int limit,
                                           const std::optional<std::string>& ns = std::nullopt) const = 0;
-  // NotFound when absent. Deleting a region deletes its maps too.
+  // NotFound when absent. Deleting a region deletes its maps too, a session its lease.
   virtual absl::Status Delete(RecordKind kind, const std::string& id) = 0;
 
   // Serialized maps (AnnulusMap::Serialize), keyed by the cache key (region + mesh options).
@@ -84,8 +84,27 @@ class Store {
   virtual absl::StatusOr<std::unique_ptr<StoreLock>> LockMapBuild(const std::string& key,
                                                                   const std::function<bool()>& should_stop) = 0;
 
+  // Session ownership among the servers of one store: a lease names its owner (a server) and
+  // expires unless the owner renews it, so that another server takes over the session of one that
+  // died or drained. Times are the database's clock (PostgreSQL) or this machine's (SQLite).
+  // Whether several servers may use this store (PostgreSQL); the embedded file has one server.
+  virtual bool Shared() const = 0;
+  // Takes session `id` for `owner` for ttl_ms when nobody holds it, its lease expired, or `owner`
+  // holds it already; whether `owner` holds it now.
+  virtual absl::StatusOr<bool> ClaimLease(const std::string& id, const std::string& owner, int ttl_ms) = 0;
+  // Extends every lease `owner` holds by ttl_ms from now; the ids of those sessions (one taken
+  // over by another server, or deleted, is no longer among them).
+  virtual absl::StatusOr<std::vector<std::string>> RenewLeases(const std::string& owner, int ttl_ms) = 0;
+  // Put of session `id`'s record only while `owner` holds its lease; FailedPrecondition when it
+  // does not (the session was deleted, or another server took it over).
+  virtual absl::Status PutLeased(const std::string& id, const std::string& body, const std::string& owner) = 0;
+  // Gives the lease up, when `owner` holds it (a drain hands its sessions over at once).
+  virtual absl::Status ReleaseLease(const std::string& id, const std::string& owner) = 0;
+  // Stored sessions nobody holds (no lease, or an expired one), in id order, at most `limit`.
+  virtual absl::StatusOr<std::vector<std::string>> UnownedSessions(int limit) const = 0;
+
   // The newest schema migration applied (kSchemaVersion once Open returned).
-  static constexpr int kSchemaVersion = 1;
+  static constexpr int kSchemaVersion = 2;
   virtual absl::StatusOr<int> SchemaVersion() const = 0;
   // Where the data is, for logs: the SQLite file's path, or the URL without its password.
   virtual std::string Describe() const = 0;
