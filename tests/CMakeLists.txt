@@ -74,6 +74,7 @@ target_compile_definitions(server_fault_test PRIVATE COVPLAN_SERVER_PATH="$<TARG
 add_dependencies(server_fault_test covplan-server)
 covplan_test(container_files_test SOURCES docker/container_files_test.cc LIBS covplan::service)
 target_compile_definitions(container_files_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
+add_dependencies(container_files_test covplan-server)
 covplan_test(remote_cli_test SOURCES client/remote_cli_test.cc
                  LIBS covplan_cli covplan::server nlohmann_json::nlohmann_json util)
 target_compile_definitions(remote_cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covplan>")

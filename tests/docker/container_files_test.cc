@@ -1,9 +1,11 @@
 // What can be checked of the container files without a container engine: the scripts and paths
 // the Dockerfile names exist, and the ports and environment variables it, the compose file and
 // the Kubernetes manifest set are the server's own.
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -30,6 +32,25 @@ std::vector<std::smatch> All(const std::string& text, const std::regex& pattern)
   for (auto it = std::sregex_iterator(text.begin(), text.end(), pattern); it != std::sregex_iterator(); ++it) {
     out.push_back(*it);
   }
+  return out;
+}
+
+// A shell command's output.
+std::string Output(const std::string& command) {
+  std::string out;
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (pipe == nullptr) return out;
+  char buffer[4096];
+  for (size_t n; (n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0;) out.append(buffer, n);
+  ::pclose(pipe);
+  return out;
+}
+
+// The Debian packages an installed package depends on (names only, alternatives included).
+std::set<std::string> Depends(const std::string& package) {
+  std::set<std::string> out;
+  const std::string line = Output("dpkg-query -W -f='${Depends},${Pre-Depends}' " + package + " 2>/dev/null");
+  for (const auto& m : All(line, std::regex(R"(([a-z0-9][a-z0-9.+-]+)(:any)?( \([^)]*\))?)"))) out.insert(m[1]);
   return out;
 }
 
@@ -65,6 +86,62 @@ TEST(ContainerFilesTest, TheDockerfileBuildsWithTheScriptsCiRuns) {
   }
   EXPECT_NE(dockerfile.find("USER covplan"), std::string::npos);
   EXPECT_NE(dockerfile.find("VOLUME [\"/var/lib/covplan\"]"), std::string::npos);
+}
+
+// The runtime stage installs every library the server binary needs: the package of each of its
+// DT_NEEDED libraries is named there, or is a dependency (to three levels) of one named there.
+// (Caught: libpq5, when the PostgreSQL store came, and the image would not have started.)
+TEST(ContainerFilesTest, TheRuntimeImageHasEveryLibraryTheServerLinks) {
+  const std::string dockerfile = Read("docker/Dockerfile");
+  const size_t runtime = dockerfile.find("FROM debian:bookworm-slim");
+  ASSERT_NE(runtime, std::string::npos);
+  const size_t install = dockerfile.find("apt-get install", runtime);
+  ASSERT_NE(install, std::string::npos);
+  const std::string list = dockerfile.substr(install, dockerfile.find("rm -rf", install) - install);
+  std::set<std::string> provided = {"libc6", "libgcc-s1", "libstdc++6"};  // in every Debian image
+  for (const auto& m : All(list, std::regex(R"(\b(lib[a-z0-9.+-]+|proj-data))"))) provided.insert(m[1]);
+  std::set<std::string> frontier = provided;
+  for (int level = 0; level < 3; ++level) {
+    std::set<std::string> next;
+    for (const std::string& p : frontier) {
+      for (const std::string& d : Depends(p)) {
+        if (provided.insert(d).second) next.insert(d);
+      }
+    }
+    frontier = next;
+  }
+  // Each library as "<name> <resolved path>", then one dpkg -S for all of them (with and without
+  // the /usr prefix: dpkg names a merged-/usr system's /lib files without it).
+  const std::string resolved =
+      Output(std::string("objdump -p ") + COVPLAN_SERVER_PATH +
+             " | awk '/NEEDED/{print $2}' | while read l; do p=$(ldconfig -p | awk -v l=$l '$1==l{print $NF; exit}'); "
+             "echo \"$l $(readlink -f \"$p\")\"; done");
+  std::map<std::string, std::string> path_of;
+  std::string query = "dpkg -S";
+  std::istringstream lines(resolved);
+  for (std::string lib, path; lines >> lib >> path;) {
+    path_of[lib] = path;
+    query += " " + path + (path.rfind("/usr/", 0) == 0 ? " " + path.substr(4) : "");
+  }
+  std::map<std::string, std::string> owner_of;  // path -> package
+  std::istringstream owners(Output(query + " 2>/dev/null"));
+  for (std::string line; std::getline(owners, line);) {
+    const size_t colon = line.find(':'), sep = line.find(": ");
+    if (colon == std::string::npos || sep == std::string::npos) continue;
+    std::string path = line.substr(sep + 2);
+    if (path.rfind("/usr/", 0) != 0) path = "/usr" + path;
+    owner_of[path] = line.substr(0, colon);
+  }
+  int checked = 0;
+  for (const auto& [lib, path] : path_of) {
+    const std::string usr_path = path.rfind("/usr/", 0) == 0 ? path : "/usr" + path;
+    ASSERT_TRUE(owner_of.count(usr_path)) << lib << " (" << path << ") belongs to no package";
+    const std::string& owner = owner_of[usr_path];
+    EXPECT_TRUE(provided.count(owner)) << lib << " needs package " << owner
+                                       << ", which the Dockerfile's runtime stage does not install";
+    ++checked;
+  }
+  EXPECT_GT(checked, 10);
 }
 
 TEST(ContainerFilesTest, PortsAndVariablesAreTheServers) {
