@@ -442,8 +442,13 @@ std::vector<HttpRoute> HttpService::Impl::Routes() {
     return JsonResponse(serving ? 200 : 503, absl::StrCat(R"({"status":")", serving ? "SERVING" : "NOT_SERVING",
                                                           R"(","ready":)", serving && ready.load() ? "true" : "false", "}"));
   }));
+  // On a shared store, readiness also needs the database (the last lease renewal reached it): a
+  // replica that cannot store anything takes no traffic, while the others serve.
   r.push_back(Inline("GET", "/readyz", [this](HttpRequest&) {
-    const char* status = draining.load() ? "NOT_SERVING" : ready.load() ? "SERVING" : "STARTING";
+    const char* status = draining.load()               ? "NOT_SERVING"
+                         : !ready.load()               ? "STARTING"
+                         : !sessions.store_reachable() ? "STORE_UNAVAILABLE"
+                                                       : "SERVING";
     return JsonResponse(std::string(status) == "SERVING" ? 200 : 503, absl::StrCat(R"({"status":")", status, R"("})"));
   }));
   HttpRoute metrics_route;

@@ -332,6 +332,7 @@ void SessionManager::RenewLoop() {
       absl::StatusOr<std::vector<std::string>> held = store_.RenewLeases(owner_, kLeaseTtlMs);
       std::vector<std::string> lost;
       const auto now = std::chrono::steady_clock::now();
+      store_reachable_ = held.ok();
       if (held.ok()) {
         renewed = now;
         const std::set<std::string> mine(held->begin(), held->end());

@@ -4,6 +4,8 @@
 #include <array>
 #include <thread>
 
+#include <httplib.h>
+
 #include "test_server.h"
 #include "testing/postgres_server.h"
 
@@ -80,6 +82,31 @@ TEST_F(SharedStoreTest, ThreeReplicasServeOneAnothersRecordsAndBuildAMapOnce) {
   get.set_id(region.id());
   v1::Region gone;
   EXPECT_EQ(clients_[0]->regions->GetRegion(Deadline().get(), get, &gone).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+// A replica whose database went away says so on /readyz (Kubernetes stops sending it traffic) and
+// is ready again once the database is back.
+TEST_F(SharedStoreTest, ReadinessFollowsTheDatabase) {
+  StartReplicas("ready");
+  httplib::Client http("127.0.0.1", replicas_[0]->http_port());
+  auto readiness = [&] {
+    httplib::Result r = http.Get("/readyz");
+    return r ? std::to_string(r->status) + " " + r->body : std::string("no answer");
+  };
+  auto wait_for = [&](const std::string& expected) {
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    std::string now = readiness();
+    while (now != expected && std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      now = readiness();
+    }
+    return now;
+  };
+  EXPECT_EQ(wait_for(R"(200 {"status":"SERVING"})"), R"(200 {"status":"SERVING"})");
+  ASSERT_TRUE(SharedPostgres().Stop().ok());
+  EXPECT_EQ(wait_for(R"(503 {"status":"STORE_UNAVAILABLE"})"), R"(503 {"status":"STORE_UNAVAILABLE"})");
+  ASSERT_TRUE(SharedPostgres().Restart().ok());
+  EXPECT_EQ(wait_for(R"(200 {"status":"SERVING"})"), R"(200 {"status":"SERVING"})");
 }
 
 }  // namespace

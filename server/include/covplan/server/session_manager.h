@@ -60,6 +60,8 @@ class SessionManager {
   static constexpr std::chrono::milliseconds kLeaseRenew{500};
   static constexpr std::chrono::milliseconds kTakeOverPoll{250};  // how often unheld sessions are looked for
   const std::string& owner() const { return owner_; }
+  // Whether the last lease renewal reached the store (always true on the embedded store).
+  bool store_reachable() const { return store_reachable_.load(); }
   bool restoring() const { return restoring_.load(); }
   // Stops every session, closing their streams with `reason`; definitions stay stored.
   void Shutdown(const absl::Status& reason);
@@ -99,6 +101,7 @@ class SessionManager {
   Mutex lease_mu_;
   bool leases_stopping_ ABSL_GUARDED_BY(lease_mu_) = false;
   std::thread renewer_, taker_;
+  std::atomic<bool> store_reachable_{true};
 };
 
 }  // namespace covplan
