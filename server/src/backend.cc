@@ -151,15 +151,16 @@ bool Backend::AnyoneWaiting(const std::string& key) const {
 }
 
 bool Backend::ReportProgress(const std::string& key, std::string_view stage, double fraction) {
-  MutexLock lock(&listeners_mu_);
-  auto it = listeners_.find(key);
-  if (it == listeners_.end()) return true;
-  bool anyone_waiting = false;
-  for (const Listener& l : it->second) {
-    if (l.progress && *l.progress) (*l.progress)(stage, fraction);
-    if (!l.ctx->ShouldStop()) anyone_waiting = true;
+  {
+    MutexLock lock(&listeners_mu_);
+    auto it = listeners_.find(key);
+    if (it != listeners_.end()) {
+      for (const Listener& l : it->second) {
+        if (l.progress && *l.progress) (*l.progress)(stage, fraction);
+      }
+    }
   }
-  return anyone_waiting;  // the build stops when every caller waiting on it has gone
+  return AnyoneWaiting(key);  // the build stops when every caller waiting on it has gone
 }
 
 absl::StatusOr<MapCache::MapPtr> Backend::LoadOrBuild(const std::string& key, const std::string& region_id,

@@ -178,6 +178,12 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
       "covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions",
       "grpc.health.v1.Health", "grpc.reflection.v1alpha.ServerReflection", "grpc.reflection.v1.ServerReflection"});
   builder.RegisterService(impl->reflection_v1.get());
+  // Everything above is built before gRPC starts and reaches the workers through it: gRPC's
+  // threads queue the calls on the pool. That start is invisible to ThreadSanitizer (Debian's
+  // gRPC is not built with it), the pool's lock is not: taking it once here orders the
+  // construction before every queued call for TSan too (without it, 4 of 25 runs of
+  // SharedStoreTest reported the first reads of Backend and the services as races).
+  (void)impl->pool->pending();
   impl->grpc_server = builder.BuildAndStart();
   if (!impl->grpc_server || impl->grpc_port == 0) {
     return absl::UnavailableError(absl::StrCat("--grpc-port: cannot listen on ", c.host, ":", c.grpc_port));

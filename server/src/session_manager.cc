@@ -78,12 +78,10 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
   const int64_t created = std::chrono::duration_cast<std::chrono::milliseconds>(now).count();
   // The lease first: once the definition is stored, another server looking for sessions nobody
   // holds must find this one held.
-  absl::StatusOr<bool> leased = store_.Shared() ? store_.ClaimLease(ctx.Scoped(id), owner_, kLeaseTtlMs) : true;
-  absl::StatusOr<std::shared_ptr<Session>> session =
-      leased.ok() && *leased
-          ? Session::Start(SessionDeps(), ctx, id, keyed, created, 1)
-          : absl::StatusOr<std::shared_ptr<Session>>(leased.ok() ? absl::InternalError("a new session's lease is held")
-                                                                 : leased.status());
+  const absl::Status leased = ClaimNewLease(ctx.Scoped(id));
+  absl::StatusOr<std::shared_ptr<Session>> session = leased.ok()
+                                                         ? Session::Start(SessionDeps(), ctx, id, keyed, created, 1)
+                                                         : absl::StatusOr<std::shared_ptr<Session>>(leased);
   if (!session.ok() && store_.Shared()) (void)store_.ReleaseLease(ctx.Scoped(id), owner_);
   MutexLock lock(&mu_);
   --starting_;
@@ -105,10 +103,12 @@ absl::StatusOr<std::shared_ptr<Session>> SessionManager::Find(const RequestConte
     auto it = sessions_.find(ctx.Scoped(id));
     if (it != sessions_.end()) return it->second;
   }
-  if (restoring_.load() && store_.Get(RecordKind::kSession, ctx.Scoped(id)).ok()) {
-    return absl::UnavailableError(absl::StrCat("session ", id, " is being resumed after a restart; retry shortly"));
-  }
-  if (store_.Shared() && store_.Get(RecordKind::kSession, ctx.Scoped(id)).ok()) {
+  // Stored but not running here: not resumed yet, or (on a shared store) run by another server.
+  const bool restoring = restoring_.load();
+  if ((restoring || store_.Shared()) && store_.Get(RecordKind::kSession, ctx.Scoped(id)).ok()) {
+    if (restoring) {
+      return absl::UnavailableError(absl::StrCat("session ", id, " is being resumed after a restart; retry shortly"));
+    }
     return absl::UnavailableError(absl::StrCat("session ", id,
                                                " runs on another server of this store (or is moving to one); "
                                                "ask that server, or retry"));
@@ -205,6 +205,14 @@ absl::Status SessionManager::DeleteRegion(const RequestContext& ctx, const std::
     spdlog::info("[{}] session {} deleted with its region {}", ctx.request_id, id, region_id);
   }
   return backend_.DeleteRegion(ctx, region_id);
+}
+
+absl::Status SessionManager::ClaimNewLease(const std::string& key) {
+  if (!store_.Shared()) return absl::OkStatus();
+  absl::StatusOr<bool> claimed = store_.ClaimLease(key, owner_, kLeaseTtlMs);
+  if (!claimed.ok()) return claimed.status();
+  if (!*claimed) return absl::InternalError(absl::StrCat("the new session ", key, "'s lease is held already"));
+  return absl::OkStatus();
 }
 
 Session::Deps SessionManager::SessionDeps() {

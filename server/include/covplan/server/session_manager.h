@@ -74,6 +74,8 @@ class SessionManager {
  private:
   std::string NewId() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   Session::Deps SessionDeps();
+  // On a shared store, the lease of a session about to be created (a fresh id: nobody holds it).
+  absl::Status ClaimNewLease(const std::string& key);
   // Starts one stored session from its record (holding its lease on a shared store); whether it
   // runs here now.
   bool RestoreOne(const StoredRecord& record, const std::function<bool()>& stop);
