@@ -12,3 +12,8 @@ target_link_libraries(load_bench PRIVATE covplan::proto gRPC::grpc++ Threads::Th
 target_compile_definitions(load_bench PRIVATE COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                               COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 add_dependencies(load_bench covplan-server)
+if(COVPLAN_BUILD_TESTS)
+  # The replicas' scenario starts PostgreSQL and Redis as the tests do (tests/testing).
+  target_link_libraries(load_bench PRIVATE covplan_testing)
+  target_compile_definitions(load_bench PRIVATE COVPLAN_BENCH_REPLICAS=1)
+endif()

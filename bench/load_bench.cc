@@ -5,10 +5,17 @@
 //   drive   M sessions of N agents at R Hz, each driven by one fleet stream that reports all N
 //           positions every frame it receives
 //   cache   GetMap on a cached map: p50/p99 of the unary call
+//   replicas  the watch scenario again on K replicas sharing a real PostgreSQL and a real Redis
+//           (started here, as the tests start them): sessions created round-robin over the
+//           replicas (each runs a share), watchers spread round-robin too, so most watch a
+//           session another replica runs and receive its frames relayed over Redis. Rows for
+//           the watchers on the session's own replica, for the relayed ones, and for all; CPU
+//           and RSS are the replicas' and Redis's together. The relay's overhead is the relayed
+//           row's latency beside the local one's, and the CPU beside the one-server watch row.
 // and prints one table. Latencies are medians and 99th percentiles over the measured window.
 //
 //   load_bench [--watchers 1000] [--sessions 10] [--agents 8] [--rate 10] [--seconds 10]
-//              [--drive-agents 64] [--drive-rate 20] [--vertices 20000]
+//              [--drive-agents 64] [--drive-rate 20] [--vertices 20000] [--replicas 3]
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -30,6 +37,10 @@
 #include <grpcpp/grpcpp.h>
 
 #include "covplan/v1/covplan.grpc.pb.h"
+#ifdef COVPLAN_BENCH_REPLICAS
+#include "testing/postgres_server.h"
+#include "testing/redis_server.h"
+#endif
 
 namespace {
 
@@ -42,6 +53,7 @@ struct Options {
   int drive_agents = 64;
   double drive_rate = 20;
   int channels = 8;
+  int replicas = 3;
 };
 
 // --- the server as a child process --------------------------------------------------------------
@@ -51,7 +63,7 @@ struct Child {
   std::string address;
 };
 
-Child StartServer(const std::string& data_dir, int vertices) {
+Child StartServer(const std::string& data_dir, int vertices, std::vector<std::string> extra = {}) {
   int out[2];
   if (pipe(out) != 0) std::abort();
   Child child;
@@ -59,10 +71,25 @@ Child StartServer(const std::string& data_dir, int vertices) {
   if (child.pid == 0) {
     dup2(out[1], STDOUT_FILENO);
     close(out[0]);
-    const std::string vertices_flag = std::to_string(vertices);
-    execl(COVPLAN_SERVER_PATH, COVPLAN_SERVER_PATH, "--grpc-port", "0", "--http-port", "-1", "--data-dir",
-          data_dir.c_str(), "--log-level", "warn", "--default-vertices", vertices_flag.c_str(), "--max-streams",
-          "20000", "--no-restore-sessions", static_cast<char*>(nullptr));
+    std::vector<std::string> args = {COVPLAN_SERVER_PATH,
+                                     "--grpc-port",
+                                     "0",
+                                     "--http-port",
+                                     "-1",
+                                     "--data-dir",
+                                     data_dir,
+                                     "--log-level",
+                                     "warn",
+                                     "--default-vertices",
+                                     std::to_string(vertices),
+                                     "--max-streams",
+                                     "20000",
+                                     "--no-restore-sessions"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(COVPLAN_SERVER_PATH, argv.data());
     std::perror("exec covplan-server");
     _exit(127);
   }
@@ -314,31 +341,146 @@ Row RowOf(const Samples& all, double wall) {
   return r;
 }
 
+void PrintHeader() {
+  std::printf("| %-34s | %7s | %9s | %9s | %8s | %8s | %8s | %8s | %5s |\n", "scenario", "streams", "frames/s",
+              "expected", "p50 ms", "p99 ms", "skipped", "RSS MiB", "CPU");
+  std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(36, '-').c_str(), std::string(9, '-').c_str(),
+              std::string(11, '-').c_str(), std::string(11, '-').c_str(), std::string(10, '-').c_str(),
+              std::string(10, '-').c_str(), std::string(10, '-').c_str(), std::string(10, '-').c_str(),
+              std::string(7, '-').c_str());
+}
+
 void PrintRow(const Row& r) {
   std::printf("| %-34s | %7d | %9.0f | %9.0f | %8.2f | %8.2f | %8lld | %8.0f | %5.2f |\n", r.scenario.c_str(), r.streams,
               r.fps, r.expected_fps, r.p50, r.p99, static_cast<long long>(r.skipped), r.rss, r.cpu);
   std::fflush(stdout);
 }
 
+// The processes' usage together.
+ProcessUsage Usage(const std::vector<pid_t>& pids) {
+  ProcessUsage all;
+  for (pid_t p : pids) {
+    const ProcessUsage u = Usage(p);
+    all.cpu_seconds += u.cpu_seconds;
+    all.rss_mib += u.rss_mib;
+    all.peak_rss_mib += u.peak_rss_mib;
+  }
+  return all;
+}
+
+// CPU is that of `servers` together over the window, RSS their largest sum.
 template <typename Run>
-Row Measure(pid_t server, int seconds, Run&& collect) {
+Row Measure(const std::vector<pid_t>& servers, int seconds, Run&& collect) {
   std::this_thread::sleep_for(std::chrono::seconds(2));  // warm-up: every stream has its first frame
-  const ProcessUsage before = Usage(server);
+  const ProcessUsage before = Usage(servers);
   g_measuring = true;
   const auto start = Clock::now();
   double rss = 0;
   for (int s = 0; s < seconds; ++s) {
     std::this_thread::sleep_for(std::chrono::seconds(1));
-    rss = std::max(rss, Usage(server).rss_mib);
+    rss = std::max(rss, Usage(servers).rss_mib);
   }
   g_measuring = false;
   const double wall = std::chrono::duration<double>(Clock::now() - start).count();
-  const ProcessUsage after = Usage(server);
+  const ProcessUsage after = Usage(servers);
   Row row = collect(wall);
   row.rss = rss;
   row.cpu = (after.cpu_seconds - before.cpu_seconds) / wall;
   return row;
 }
+
+void StopServer(pid_t pid) {
+  kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+}
+
+#ifdef COVPLAN_BENCH_REPLICAS
+// The watch scenario on `k` replicas of one PostgreSQL store relaying over one Redis.
+void RunReplicas(const Options& o, const std::string& geojson, const std::string& data_dir) {
+  absl::StatusOr<std::unique_ptr<covplan::testing::PostgresServer>> pg = covplan::testing::PostgresServer::Start();
+  absl::StatusOr<std::unique_ptr<covplan::testing::RedisServer>> redis = covplan::testing::RedisServer::Start();
+  if (!pg.ok() || !redis.ok()) {
+    std::fprintf(stderr, "load_bench: replicas: %s %s\n", std::string(pg.status().message()).c_str(),
+                 std::string(redis.status().message()).c_str());
+    return;
+  }
+  absl::StatusOr<std::string> url = (*pg)->Database("load_bench");
+  if (!url.ok()) return;
+  std::vector<Child> replicas;
+  std::vector<pid_t> pids;
+  std::vector<std::unique_ptr<v1::Sessions::Stub>> control;
+  for (int i = 0; i < o.replicas; ++i) {
+    replicas.push_back(StartServer(data_dir + "_r" + std::to_string(i), o.vertices,
+                                   {"--store", *url, "--redis", (*redis)->address()}));
+    pids.push_back(replicas.back().pid);
+    control.push_back(
+        v1::Sessions::NewStub(grpc::CreateChannel(replicas.back().address, grpc::InsecureChannelCredentials())));
+  }
+  pids.push_back((*redis)->pid());
+  auto regions = v1::Regions::NewStub(grpc::CreateChannel(replicas[0].address, grpc::InsecureChannelCredentials()));
+  v1::CreateRegionRequest upload;
+  upload.set_geojson(geojson);
+  v1::Region region;
+  {
+    grpc::ClientContext ctx;
+    Must(regions->CreateRegion(&ctx, upload, &region), "CreateRegion (replicas)");
+  }
+  {
+    v1::GetMapRequest request;
+    request.set_region_id(region.id());
+    v1::MapSummary summary;
+    grpc::ClientContext ctx;
+    Must(regions->GetMap(&ctx, request, &summary), "GetMap (replicas)");
+  }
+  // Session s is created through (and run by) replica s % k.
+  std::vector<std::string> ids;
+  for (int s = 0; s < o.sessions; ++s) {
+    ids.push_back(StartSessions(control[s % o.replicas].get(), region.id(), 1, o.agents, o.rate)[0]);
+  }
+  std::vector<std::vector<std::unique_ptr<v1::Sessions::Stub>>> stubs;
+  for (const Child& r : replicas) stubs.push_back(Channels(r.address, std::max(1, o.channels / o.replicas)));
+  std::vector<std::unique_ptr<Watcher>> watchers;
+  std::vector<bool> relayed;
+  for (int w = 0; w < o.watchers; ++w) {
+    // Replica and session independent of each other: about (k-1)/k of the watchers are relayed.
+    const int at = w % o.replicas, session = (w / o.replicas) % o.sessions;
+    auto& pool = stubs[at];
+    watchers.push_back(std::make_unique<Watcher>(pool[(w / o.replicas) % pool.size()].get(), ids[session]));
+    relayed.push_back(session % o.replicas != at);
+  }
+  Samples local, relay;
+  double wall = 1;
+  Row all = Measure(pids, o.seconds, [&](double measured) {
+    wall = measured;
+    Samples every;
+    for (auto& w : watchers) w->Cancel();
+    for (size_t w = 0; w < watchers.size(); ++w) {
+      watchers[w]->WaitAndCollect(relayed[w] ? relay : local);
+    }
+    for (Samples* s : {&local, &relay}) every.Add(s->latency_ms, s->frames, s->skipped);
+    return RowOf(every, wall);
+  });
+  const int n_relayed = static_cast<int>(std::count(relayed.begin(), relayed.end(), true));
+  for (auto [samples, name, streams] : {std::tuple{&local, "on the session's replica", o.watchers - n_relayed},
+                                        std::tuple{&relay, "relayed over Redis", n_relayed}}) {
+    Row r = RowOf(*samples, wall);
+    r.scenario = std::string("  ") + name;
+    r.streams = streams;
+    r.expected_fps = streams * o.rate;
+    PrintRow(r);
+  }
+  char name[80];
+  std::snprintf(name, sizeof name, "watch, %d replicas + Redis: all", o.replicas);
+  all.scenario = name;
+  all.streams = o.watchers;
+  all.expected_fps = o.watchers * o.rate;
+  PrintRow(all);
+  for (int s = 0; s < o.sessions; ++s) StopSessions(control[s % o.replicas].get(), {ids[s]});
+  for (const Child& r : replicas) StopServer(r.pid);
+  for (int i = 0; i < o.replicas; ++i) std::filesystem::remove_all(data_dir + "_r" + std::to_string(i));
+}
+#endif
 
 }  // namespace
 
@@ -356,6 +498,8 @@ int main(int argc, char** argv) {
     else if (flag == "--drive-rate") o.drive_rate = v;
     else if (flag == "--vertices") o.vertices = static_cast<int>(v);
     else if (flag == "--channels") o.channels = static_cast<int>(v);
+    else if (flag == "--replicas")
+      o.replicas = static_cast<int>(v);
     else {
       std::fprintf(stderr, "load_bench: unknown flag %s\n", flag.c_str());
       return 2;
@@ -369,8 +513,9 @@ int main(int argc, char** argv) {
   auto sessions = v1::Sessions::NewStub(channel);
 
   std::ifstream in(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson");
+  const std::string geojson((std::istreambuf_iterator<char>(in)), {});
   v1::CreateRegionRequest upload;
-  upload.set_geojson(std::string((std::istreambuf_iterator<char>(in)), {}));
+  upload.set_geojson(geojson);
   v1::Region region;
   {
     grpc::ClientContext ctx;
@@ -389,12 +534,7 @@ int main(int argc, char** argv) {
   }
   std::printf("covplan-server load benchmark: yard region, %d-vertex map (%d built), server pid %d\n\n",
               o.vertices, summary.vertices(), server.pid);
-  std::printf("| %-34s | %7s | %9s | %9s | %8s | %8s | %8s | %8s | %5s |\n", "scenario", "streams", "frames/s",
-              "expected", "p50 ms", "p99 ms", "skipped", "RSS MiB", "CPU");
-  std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(36, '-').c_str(), std::string(9, '-').c_str(),
-              std::string(11, '-').c_str(), std::string(11, '-').c_str(), std::string(10, '-').c_str(),
-              std::string(10, '-').c_str(), std::string(10, '-').c_str(), std::string(10, '-').c_str(),
-              std::string(7, '-').c_str());
+  PrintHeader();
   {
     Row r;
     r.scenario = "GetMap, cached (unary)";
@@ -414,7 +554,7 @@ int main(int argc, char** argv) {
     for (int w = 0; w < o.watchers; ++w) {
       watchers.push_back(std::make_unique<Watcher>(stubs[w % stubs.size()].get(), ids[w % ids.size()]));
     }
-    Row row = Measure(server.pid, o.seconds, [&](double wall) {
+    Row row = Measure({server.pid}, o.seconds, [&](double wall) {
       Samples all;
       for (auto& w : watchers) w->Cancel();
       for (auto& w : watchers) w->WaitAndCollect(all);
@@ -437,7 +577,7 @@ int main(int argc, char** argv) {
     std::vector<std::unique_ptr<Driver>> drivers;
     for (size_t s = 0; s < ids.size(); ++s) drivers.push_back(std::make_unique<Driver>(stubs[s % stubs.size()].get(), ids[s]));
     int64_t reports = 0;
-    Row row = Measure(server.pid, o.seconds, [&](double wall) {
+    Row row = Measure({server.pid}, o.seconds, [&](double wall) {
       Samples all;
       for (auto& d : drivers) reports += d->StopAndCollect(all);
       return RowOf(all, wall);
@@ -454,9 +594,17 @@ int main(int argc, char** argv) {
   }
   const ProcessUsage end = Usage(server.pid);
   std::printf("server peak RSS over the run: %.0f MiB\n", end.peak_rss_mib);
-  kill(server.pid, SIGTERM);
-  int status = 0;
-  waitpid(server.pid, &status, 0);
+  StopServer(server.pid);
   std::filesystem::remove_all(data_dir);
+#ifdef COVPLAN_BENCH_REPLICAS
+  if (o.replicas > 0) {
+    std::printf(
+        "\nthe watch scenario again on %d replicas of one PostgreSQL store, relaying over Redis "
+        "(CPU and RSS: the replicas' and Redis's together)\n\n",
+        o.replicas);
+    PrintHeader();
+    RunReplicas(o, geojson, data_dir);
+  }
+#endif
   return 0;
 }

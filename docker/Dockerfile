@@ -9,7 +9,7 @@ RUN bash scripts/install-deps.sh && bash scripts/build.sh
 FROM debian:bookworm-slim
 RUN apt-get update \
  && apt-get install -y --no-install-recommends libcholmod3 libgmpxx4ldbl libmpfr6 libabsl20220623 \
-      libopenblas0-pthread libgrpc++1.51 libprotobuf32 libspdlog1.10 libsqlite3-0 libpq5 libcpp-httplib0.11 \
+      libopenblas0-pthread libgrpc++1.51 libprotobuf32 libspdlog1.10 libsqlite3-0 libpq5 libhiredis0.14 libcpp-httplib0.11 \
       librsvg2-2 libcairo2 libproj25 proj-data \
       curl ca-certificates \
  && rm -rf /var/lib/apt/lists/* \

@@ -21,6 +21,8 @@ endfunction()
 set(COVPLAN_PROTO_SRCS)
 covplan_protoc(COVPLAN_PROTO_SRCS covplan/v1/covplan)
 covplan_protoc(COVPLAN_PROTO_SRCS grpc/reflection/v1/reflection)
+# Internal: what the replicas of one store say to each other over Redis.
+covplan_protoc(COVPLAN_PROTO_SRCS covplan/relay/relay)
 
 add_library(covplan_proto ${COVPLAN_PROTO_SRCS})
 add_library(covplan::proto ALIAS covplan_proto)

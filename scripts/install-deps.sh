@@ -9,7 +9,7 @@ packages=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libeigen3-dev libcgal-dev libgmp-dev libmpfr-dev libsuitesparse-dev libopenblas0-pthread libspdlog-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  postgresql libpq-dev
+  postgresql libpq-dev redis-server libhiredis-dev
   nlohmann-json3-dev libcli11-dev libsqlite3-dev libcpp-httplib-dev libssl-dev librsvg2-dev
   libproj-dev proj-data libboost-dev clang
   python3-grpcio python3-protobuf

@@ -12,6 +12,14 @@ target_include_directories(covplan_store PRIVATE src/store)
 target_link_libraries(covplan_store PUBLIC absl::status absl::statusor covplan::sync
                                     PRIVATE absl::strings SQLite::SQLite3 PkgConfig::LIBPQ)
 
+# Publish/subscribe between replicas over Redis (hiredis, Debian's libhiredis-dev).
+pkg_check_modules(HIREDIS REQUIRED IMPORTED_TARGET hiredis)
+add_library(covplan_redis_bus src/relay/redis_bus.cc)
+add_library(covplan::redis_bus ALIAS covplan_redis_bus)
+covplan_public_headers(covplan_redis_bus covplan/server include/covplan/server/redis_bus.h)
+target_link_libraries(covplan_redis_bus PUBLIC absl::statusor covplan::sync Threads::Threads
+                                        PRIVATE absl::strings spdlog::spdlog PkgConfig::HIREDIS)
+
 add_library(covplan_map_cache src/map_cache.cc)
 add_library(covplan::map_cache ALIAS covplan_map_cache)
 covplan_public_headers(covplan_map_cache covplan/server include/covplan/server/map_cache.h)
@@ -20,16 +28,18 @@ target_link_libraries(covplan_map_cache PUBLIC covplan::conformal covplan::sync 
 # Regions, maps, densities, plans and live sessions on proto messages; no transport.
 add_library(covplan_service
   src/backend.cc src/config.cc src/errors.cc src/metrics.cc src/session.cc src/thread_pool.cc
-  src/session_spec.cc src/session_frame.cc src/session_manager.cc src/report_inbox.cc src/untrusted_text.cc src/api_keys.cc)
+  src/session_spec.cc src/session_frame.cc src/session_manager.cc src/report_inbox.cc src/untrusted_text.cc src/api_keys.cc
+  src/relay/session_relay.cc src/relay/relayed_session.cc)
 add_library(covplan::service ALIAS covplan_service)
 covplan_public_headers(covplan_service covplan/server
   include/covplan/server/api_keys.h include/covplan/server/backend.h include/covplan/server/config.h
   include/covplan/server/errors.h include/covplan/server/frame_sink.h include/covplan/server/guarded_call.h include/covplan/server/latest_value_mailbox.h
   include/covplan/server/metrics.h include/covplan/server/report_inbox.h include/covplan/server/request_context.h
+  include/covplan/server/live_session.h include/covplan/server/relayed_session.h include/covplan/server/session_relay.h
   include/covplan/server/session.h include/covplan/server/session_frame.h include/covplan/server/session_manager.h
   include/covplan/server/session_spec.h include/covplan/server/thread_pool.h include/covplan/server/untrusted_text.h)
 target_link_libraries(covplan_service
-  PUBLIC covplan::store covplan::map_cache covplan::api covplan::coverage covplan::proto absl::statusor covplan::sync
+  PUBLIC covplan::store covplan::map_cache covplan::redis_bus covplan::api covplan::coverage covplan::proto absl::statusor covplan::sync
   PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11 absl::strings OpenSSL::Crypto)
 
 # HTTP/1.1 on Boost.Beast (header-only, Debian's libboost-dev), optionally over OpenSSL.

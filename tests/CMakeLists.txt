@@ -4,7 +4,8 @@ include(GoogleTest)
 pkg_check_modules(TEST_LIBPQ REQUIRED IMPORTED_TARGET libpq)  # the tests' PostgreSQL server (postgres_server.h)
 
 add_library(covplan_testing STATIC testing/regions.cc testing/maps.cc testing/world_integration.cc
-                                   testing/postgres_server.cc testing/store_sql.cc)
+                                   testing/postgres_server.cc testing/store_sql.cc testing/child_process.cc
+                                   testing/redis_server.cc)
 target_include_directories(covplan_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(covplan_testing PUBLIC covplan::conformal covplan::density covplan::coverage GTest::gtest
                                       absl::statusor PRIVATE PkgConfig::TEST_LIBPQ SQLite::SQLite3 absl::strings)
@@ -46,8 +47,8 @@ covplan_test(coverage_test SOURCES core/coverage/length_metric_test.cc core/cove
 covplan_test(cli_test SOURCES client/cli_test.cc LIBS covplan_cli nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covplan>")
 add_dependencies(cli_test covplan)
-covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc
-                 LIBS covplan::store covplan::map_cache)
+covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc server/redis_bus_test.cc
+                 LIBS covplan::store covplan::map_cache covplan::redis_bus)
 covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
                                        server/fleet_test.cc server/resume_test.cc server/lonlat_test.cc
                                        server/shared_store_test.cc

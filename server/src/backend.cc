@@ -213,6 +213,15 @@ absl::StatusOr<MapCache::MapPtr> Backend::LoadOrBuild(const std::string& key, co
   return std::make_shared<const AnnulusMap>(std::move(*map));
 }
 
+absl::StatusOr<std::shared_ptr<const SiteFrame>> Backend::RegionFrame(const RequestContext& ctx,
+                                                                      const std::string& region_id) {
+  absl::StatusOr<StoredRecord> record = GetScoped(store_, RecordKind::kRegion, ctx, region_id, "region");
+  if (!record.ok()) return record.status();
+  absl::StatusOr<RegionRecord> stored = ParseRegionRecord(record->body);
+  if (!stored.ok()) return absl::DataLossError(absl::StrCat("region ", region_id, ": ", stored.status().message()));
+  return MakeSiteFrame(stored->frame);
+}
+
 absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, const std::string& region_id,
                                                     int target_vertices, const Progress& progress,
                                                     double robot_radius) {

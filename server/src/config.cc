@@ -52,6 +52,10 @@ absl::Status ValidateServerConfig(const ServerConfig& c) {
     return absl::InvalidArgumentError(
         "--store: must be a postgresql:// URL (leave it out for the embedded store in --data-dir)");
   }
+  if (!c.redis.empty() && c.store.empty()) {
+    return absl::InvalidArgumentError(
+        "--redis: relays sessions between servers of a shared store; it needs --store postgresql://...");
+  }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   for (const char* level : kLevels) {
     if (c.log_level == level) return absl::OkStatus();
@@ -70,6 +74,9 @@ absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const ch
   app.add_option("--data-dir", c.data_dir, "Directory of the embedded database")->envname("COVPLAN_DATA_DIR");
   app.add_option("--store", c.store, "A postgresql:// URL: the database several servers share (default: embedded)")
       ->envname("COVPLAN_STORE");
+  app.add_option("--redis", c.redis,
+                 "host:port of Redis: with --store, any server serves any session (frames and calls relayed)")
+      ->envname("COVPLAN_REDIS");
   app.add_option("--cache-mb", c.cache_mb, "Map cache budget, MiB")->envname("COVPLAN_CACHE_MB");
   app.add_option("--max-sessions", c.max_sessions, "Live sessions at once")->envname("COVPLAN_MAX_SESSIONS");
   app.add_option("--max-streams", c.max_streams, "Open watch, drive and event streams")->envname("COVPLAN_MAX_STREAMS");

@@ -1,4 +1,5 @@
 #include "covplan/server/grpc_services.h"
+#include "covplan/server/report_inbox.h"
 
 #include <atomic>
 #include <chrono>
@@ -220,7 +221,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::Frame> {
       return;
     }
     opened_ = true;
-    absl::StatusOr<std::shared_ptr<Session>> session = env_.sessions.Find(rc, session_id);
+    absl::StatusOr<std::shared_ptr<LiveSession>> session = env_.sessions.Find(rc, session_id);
     if (!session.ok()) {
       Finish(ToGrpcStatus(session.status()));
       return;
@@ -244,7 +245,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::Frame> {
  private:
   Env& env_;
   bool opened_ = false;
-  std::shared_ptr<Session> session_;
+  std::shared_ptr<LiveSession> session_;
   std::shared_ptr<StreamSink<WatchReactor, v1::Frame>> sink_;
 };
 
@@ -280,7 +281,7 @@ class DriveReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc
       return;
     }
     if (!session_) {
-      absl::StatusOr<std::shared_ptr<Session>> session =
+      absl::StatusOr<std::shared_ptr<LiveSession>> session =
           request_.session_id().empty() ? absl::InvalidArgumentError("session_id: missing on the first message")
                                         : env_.sessions.Find(rc_, request_.session_id());
       if (!session.ok()) return sink_->Close(session.status());
@@ -297,20 +298,14 @@ class DriveReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc
     ++messages_;
     if (!request_.session_id().empty() && request_.session_id() != session_->id()) {
       // A stream-level slip costs this message's reports, not the stream.
-      std::vector<v1::ReportResult> refused;
-      for (int i = 0; i < request_.reports_size(); ++i) {
-        v1::ReportResult r;
-        r.set_message(messages_);
-        r.set_index(i);
-        r.set_agent_id(request_.reports(i).agent_id());
-        r.set_outcome(v1::REPORT_REJECTED);
-        r.set_error(absl::StrCat("session_id: this stream drives ", session_->id(), ", not ", request_.session_id()));
-        refused.push_back(std::move(r));
-      }
-      sink_->AddResults(std::move(refused));
+      sink_->AddResults(
+          RejectAll(request_, messages_,
+                    absl::StrCat("session_id: this stream drives ", session_->id(), ", not ", request_.session_id())));
     } else if (request_.reports_size() > 0) {
       if (input_frame_) ReportsFromInput(*input_frame_, &request_);
-      sink_->AddResults(session_->Report(request_, messages_));
+      // Added to the stream's next frame: at once here, once the owner answered when relayed.
+      session_->Report(request_, messages_,
+                       [sink = sink_](std::vector<v1::ReportResult> results) { sink->AddResults(std::move(results)); });
     }
     StartRead(&wire_);
   }
@@ -332,7 +327,7 @@ class DriveReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc
   std::shared_ptr<const SiteFrame> input_frame_;  // the fleet speaks the region's input CRS
   grpc::ByteBuffer wire_;
   v1::DriveRequest request_;
-  std::shared_ptr<Session> session_;
+  std::shared_ptr<LiveSession> session_;
   std::shared_ptr<StreamSink<DriveReactor, grpc::ByteBuffer>> sink_;
 };
 
@@ -649,9 +644,9 @@ class SessionsService final : public SessionsBase {
   grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* ctx, const v1::GetSessionRequest* req,
                                        v1::Session* resp) override {
     return Offload(env_, ctx, "GetSession", resp, [this, req](const RequestContext& rc) -> absl::StatusOr<v1::Session> {
-      absl::StatusOr<std::shared_ptr<Session>> s = env_.sessions.Find(rc, req->id());
+      absl::StatusOr<std::shared_ptr<LiveSession>> s = env_.sessions.Find(rc, req->id());
       if (!s.ok()) return s.status();
-      return (*s)->Describe();
+      return (*s)->Get();
     });
   }
   grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* ctx, const v1::ListRequest* req,
@@ -683,7 +678,7 @@ class SessionsService final : public SessionsBase {
                                    v1::ReportResponse* resp) override {
     return Offload(env_, ctx, "Report", resp, [this, req](const RequestContext& rc) -> absl::StatusOr<v1::ReportResponse> {
       if (req->session_id().empty()) return absl::InvalidArgumentError("session_id: missing");
-      absl::StatusOr<std::shared_ptr<Session>> s = env_.sessions.Find(rc, req->session_id());
+      absl::StatusOr<std::shared_ptr<LiveSession>> s = env_.sessions.Find(rc, req->session_id());
       if (!s.ok()) return s.status();
       return (*s)->ReportOnce(*req);
     });

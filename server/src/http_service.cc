@@ -408,11 +408,12 @@ std::vector<HttpRoute> HttpService::Impl::Routes() {
     if (!list.ok()) return list.status();
     return Reply(sessions.List(rc, *list));
   }));
-  r.push_back(Json("GET", "/v1/sessions/{}", "GetSession", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(rc, req.path_params[0]);
-    if (!s.ok()) return s.status();
-    return ToJson((*s)->Describe());
-  }));
+  r.push_back(Json("GET", "/v1/sessions/{}", "GetSession",
+                   [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                     absl::StatusOr<std::shared_ptr<LiveSession>> s = sessions.Find(rc, req.path_params[0]);
+                     if (!s.ok()) return s.status();
+                     return Reply((*s)->Get());
+                   }));
   r.push_back(Json("PATCH", "/v1/sessions/{}", "UpdateSession", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     v1::UpdateSessionRequest request;
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
@@ -425,9 +426,9 @@ std::vector<HttpRoute> HttpService::Impl::Routes() {
   r.push_back(Json("POST", "/v1/sessions/{}/reports", "Report", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     v1::DriveRequest request;
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    absl::StatusOr<std::shared_ptr<Session>> s = sessions.Find(rc, req.path_params[0]);
+    absl::StatusOr<std::shared_ptr<LiveSession>> s = sessions.Find(rc, req.path_params[0]);
     if (!s.ok()) return s.status();
-    return ToJson((*s)->ReportOnce(request));
+    return Reply((*s)->ReportOnce(request));
   }));
   HttpRoute events;
   events.method = "GET";
@@ -469,7 +470,7 @@ std::shared_ptr<HttpEventSource> HttpService::Impl::Events(HttpRequest& req, Htt
   RequestContext rc(request_id);
   absl::Status refused = CheckText(req, {"id"});
   if (refused.ok()) refused = AuthorizeRequest(keys, req.Header("authorization"), "SessionEvents", &rc);
-  absl::StatusOr<std::shared_ptr<Session>> session = absl::UnknownError("");
+  absl::StatusOr<std::shared_ptr<LiveSession>> session = absl::UnknownError("");
   if (refused.ok()) {
     session = sessions.Find(rc, req.path_params[0]);
     refused = session.status();

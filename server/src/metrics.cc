@@ -55,6 +55,12 @@ std::string Metrics::Render() const {
   scalar("covplan_map_loads_total", "Annulus maps read back from the store.", "counter", map_loads.load());
   scalar("covplan_rejected_total", "Requests refused by a limit (RESOURCE_EXHAUSTED / 429).", "counter",
          rejected.load());
+  scalar("covplan_relay_frames_in_total", "Frames received over Redis for sessions other replicas run.", "counter",
+         relay_frames_in.load());
+  scalar("covplan_relay_frames_repeated_total", "Relayed frames skipped as already shown (after a take-over).",
+         "counter", relay_frames_repeated.load());
+  scalar("covplan_relay_calls_failed_total", "Calls forwarded to another replica that got no answer.", "counter",
+         relay_calls_failed.load());
   for (const Gauge& g : gauges_) scalar(g.name.c_str(), g.help.c_str(), g.type.c_str(), g.read());
   return out.str();
 }

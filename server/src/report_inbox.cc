@@ -98,4 +98,18 @@ std::map<std::string, ReportInbox::Report> ReportInbox::TakeAll() {
   return out;
 }
 
+std::vector<v1::ReportResult> RejectAll(const v1::DriveRequest& request, int64_t message, const std::string& error) {
+  std::vector<v1::ReportResult> out;
+  for (int i = 0; i < request.reports_size(); ++i) {
+    v1::ReportResult r;
+    r.set_message(message);
+    r.set_index(i);
+    r.set_agent_id(request.reports(i).agent_id());
+    r.set_outcome(v1::REPORT_REJECTED);
+    r.set_error(error);
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
 }  // namespace covplan

@@ -12,16 +12,17 @@
 #include <grpcpp/server_builder.h>
 
 #include "absl/strings/str_cat.h"
-#include "covplan/sync/mutex.h"
 #include "covplan/server/api_keys.h"
 #include "covplan/server/backend.h"
 #include "covplan/server/grpc_services.h"
 #include "covplan/server/http_service.h"
 #include "covplan/server/map_cache.h"
+#include "covplan/server/redis_bus.h"
 #include "covplan/server/reflection_v1.h"
 #include "covplan/server/session_manager.h"
 #include "covplan/server/store.h"
 #include "covplan/server/thread_pool.h"
+#include "covplan/sync/mutex.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan {
@@ -30,6 +31,7 @@ struct CovplanServer::Impl {
   ServerConfig config;
   Metrics metrics;
   std::unique_ptr<Store> store;
+  std::unique_ptr<RedisBus> bus;  // --redis; outlives the sessions that publish on it
   std::unique_ptr<MapCache> cache;
   std::unique_ptr<Backend> backend;
   std::unique_ptr<SessionManager> sessions;
@@ -149,7 +151,12 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   impl->cache = std::make_unique<MapCache>(static_cast<size_t>(c.cache_mb) << 20);
   impl->pool = std::make_unique<ThreadPool>(c.workers, c.max_inflight);
   impl->backend = std::make_unique<Backend>(*impl->store, *impl->cache, impl->metrics, c, impl->pool.get());
-  impl->sessions = std::make_unique<SessionManager>(*impl->backend, *impl->store, impl->metrics, c);
+  if (!c.redis.empty()) {
+    absl::StatusOr<std::unique_ptr<RedisBus>> bus = RedisBus::Connect(c.redis);
+    if (!bus.ok()) return bus.status();
+    impl->bus = std::move(*bus);
+  }
+  impl->sessions = std::make_unique<SessionManager>(*impl->backend, *impl->store, impl->metrics, c, impl->bus.get());
 
   MapCache* cache = impl->cache.get();
   SessionManager* sessions = impl->sessions.get();
@@ -165,6 +172,12 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
                          [cache] { return static_cast<double>(cache->stats().entries); });
   impl->metrics.AddGauge("covplan_sessions", "Live sessions.", "gauge",
                          [sessions] { return static_cast<double>(sessions->active()); });
+  if (RedisBus* bus = impl->bus.get()) {
+    impl->metrics.AddGauge("covplan_relay_connected", "1 while both Redis connections of the relay are up.", "gauge",
+                           [bus] { return bus->connected() ? 1.0 : 0.0; });
+    impl->metrics.AddGauge("covplan_relay_dropped_total", "Messages for Redis dropped (queue full, connection lost).",
+                           "counter", [bus] { return static_cast<double>(bus->dropped()); });
+  }
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -205,9 +218,10 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
     }
     impl->http_port = *port;
   }
-  spdlog::info("covplan-server: gRPC{} on {}:{}, REST on http{}://{}:{}, store {}", c.tls_cert.empty() ? "" : " (TLS)",
-               c.host, impl->grpc_port, c.tls_cert.empty() ? "" : "s", c.host, impl->http_port,
-               impl->store->Describe());
+  spdlog::info("covplan-server: gRPC{} on {}:{}, REST on http{}://{}:{}, store {}{}",
+               c.tls_cert.empty() ? "" : " (TLS)", c.host, impl->grpc_port, c.tls_cert.empty() ? "" : "s", c.host,
+               impl->http_port, impl->store->Describe(),
+               impl->bus ? absl::StrCat(", relay redis ", impl->bus->address()) : "");
   Impl* s = impl.get();
   s->startup = std::thread([s] {
     try {

@@ -327,7 +327,7 @@ double Session::OwnSpeed(const std::string& agent_id) const {
   return 0;
 }
 
-v1::ReportResponse Session::ReportOnce(v1::DriveRequest request) {
+absl::StatusOr<v1::ReportResponse> Session::ReportOnce(v1::DriveRequest request) {
   if (request.input_coordinates()) ReportsFromInput(*site_frame_, &request);
   v1::ReportResponse out;
   for (v1::ReportResult& r : Report(request, 1)) *out.add_results() = std::move(r);
@@ -529,7 +529,9 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
     inbox_->RemoveAgent(id);
   }
   if (once_stored.report_tolerance) inbox_->SetTolerance(*once_stored.report_tolerance);
-  return DescribeLocked();
+  v1::Session out = DescribeLocked();
+  out.set_runner(deps_.lease_owner);
+  return out;
 }
 
 absl::Status Session::RollBackLocked(Undo&& undo) {
@@ -710,8 +712,13 @@ v1::Session Session::DescribeLocked() const {
 }
 
 v1::Session Session::Describe() const {
-  MutexLock lock(&state_mu_);
-  return DescribeLocked();
+  v1::Session out;
+  {
+    MutexLock lock(&state_mu_);
+    out = DescribeLocked();
+  }
+  out.set_runner(deps_.lease_owner);  // not in the stored record: it changes with the lease
+  return out;
 }
 
 v1::SessionState Session::StateLocked() const {

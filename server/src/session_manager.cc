@@ -27,13 +27,16 @@ std::string NewOwner() {
 
 }  // namespace
 
-SessionManager::SessionManager(Backend& backend, Store& store, Metrics& metrics, const ServerConfig& config)
+SessionManager::SessionManager(Backend& backend, Store& store, Metrics& metrics, const ServerConfig& config,
+                               RedisBus* bus)
     : backend_(backend),
       store_(store),
       metrics_(metrics),
       config_(config),
       ids_(std::random_device{}()),
-      owner_(NewOwner()) {}
+      owner_(NewOwner()) {
+  if (bus && store_.Shared()) relay_ = std::make_unique<SessionRelay>(*bus, store_, backend_, metrics_, owner_);
+}
 
 SessionManager::~SessionManager() { Shutdown(absl::UnavailableError("server is shutting down")); }
 
@@ -92,11 +95,13 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
     return absl::UnavailableError("server is shutting down");
   }
   sessions_[ctx.Scoped(id)] = *session;
+  if (relay_) relay_->Serve(ctx.Scoped(id), *session);
   if (!key.empty()) by_request_[key] = ctx.Scoped(id);
   return (*session)->Describe();
 }
 
-absl::StatusOr<std::shared_ptr<Session>> SessionManager::Find(const RequestContext& ctx, const std::string& id) const {
+absl::StatusOr<std::shared_ptr<LiveSession>> SessionManager::Find(const RequestContext& ctx,
+                                                                  const std::string& id) const {
   if (id.empty()) return absl::InvalidArgumentError("id: missing");
   {
     MutexLock lock(&mu_);
@@ -109,6 +114,7 @@ absl::StatusOr<std::shared_ptr<Session>> SessionManager::Find(const RequestConte
     if (restoring) {
       return absl::UnavailableError(absl::StrCat("session ", id, " is being resumed after a restart; retry shortly"));
     }
+    if (relay_) return relay_->Relayed(ctx, ctx.Scoped(id), id);
     return absl::UnavailableError(absl::StrCat("session ", id,
                                                " runs on another server of this store (or is moving to one); "
                                                "ask that server, or retry"));
@@ -124,8 +130,33 @@ absl::StatusOr<v1::ListSessionsResponse> SessionManager::List(const RequestConte
   }
   if (absl::Status s = CheckPageToken(request.page_token(), "ses_"); !s.ok()) return s;
   v1::ListSessionsResponse out;
-  MutexLock lock(&mu_);
   const std::string ns = ctx.Namespace();
+  if (store_.Shared()) {
+    // Every server's sessions are in the store; those running here as they stand now, the
+    // others as last saved.
+    absl::StatusOr<StoredPage> page = store_.List(RecordKind::kSession, ctx.Scoped(request.page_token()), size + 1, ns);
+    if (!page.ok()) return page.status();
+    for (const StoredRecord& r : page->records) {
+      if (out.sessions_size() == size) {
+        out.set_next_page_token(out.sessions(size - 1).id());
+        break;
+      }
+      std::shared_ptr<Session> here;
+      {
+        MutexLock lock(&mu_);
+        auto it = sessions_.find(r.id);
+        if (it != sessions_.end()) here = it->second;
+      }
+      v1::Session* listed = out.add_sessions();
+      if (here) {
+        *listed = here->Describe();
+      } else if (!google::protobuf::util::JsonStringToMessage(r.body, listed).ok()) {
+        return absl::DataLossError(absl::StrCat("session ", ctx.Unscoped(r.id), ": stored definition unreadable"));
+      }
+    }
+    return out;
+  }
+  MutexLock lock(&mu_);
   for (auto it = sessions_.upper_bound(ctx.Scoped(request.page_token())); it != sessions_.end(); ++it) {
     // Only this tenant's: keys of its namespace with no further ':'.
     if (it->first.compare(0, ns.size(), ns) != 0) break;
@@ -140,7 +171,7 @@ absl::StatusOr<v1::ListSessionsResponse> SessionManager::List(const RequestConte
 }
 
 absl::StatusOr<v1::Session> SessionManager::Update(const RequestContext& ctx, const v1::UpdateSessionRequest& request) {
-  absl::StatusOr<std::shared_ptr<Session>> session = Find(ctx, request.id());
+  absl::StatusOr<std::shared_ptr<LiveSession>> session = Find(ctx, request.id());
   if (!session.ok()) return session.status();
   return (*session)->Update(request);
 }
@@ -169,9 +200,12 @@ absl::Status SessionManager::Delete(const RequestContext& ctx, const std::string
   if (!session) {
     // Stored but not running (not resumed yet, or its region could not be loaded): the record goes.
     absl::Status s = store_.Delete(RecordKind::kSession, id);
+    // Its streams relayed by every server end now (its owner, losing the lease, stops it).
+    if (s.ok() && relay_) relay_->PublishEnded(id, absl::OkStatus());
     return absl::IsNotFound(s) ? absl::NotFoundError(absl::StrCat("session ", public_id, " not found")) : s;
   }
   session->Stop(absl::OkStatus());
+  if (relay_) relay_->Unserve(id);
   absl::Status s = store_.Delete(RecordKind::kSession, id);
   return absl::IsNotFound(s) ? absl::OkStatus() : s;
 }
@@ -258,6 +292,7 @@ bool SessionManager::RestoreOne(const StoredRecord& r, const std::function<bool(
       return give_up();
     }
     sessions_[r.id] = *session;
+    if (relay_) relay_->Serve(r.id, *session);
     if (!stored.spec().request_id().empty()) by_request_[ctx.Scoped(stored.spec().request_id())] = r.id;
   }
   // Deleted while it was being started: the DELETE found no running session and removed the
@@ -308,6 +343,7 @@ void SessionManager::Drop(const std::string& id, const absl::Status& reason) {
     }
   }
   session->Stop(reason);
+  if (relay_) relay_->Unserve(id);
 }
 
 void SessionManager::StartLeases(bool take_over) {
@@ -379,21 +415,43 @@ void SessionManager::TakeOverLoop() {
       absl::StatusOr<std::vector<std::string>> unowned = store_.UnownedSessions(32);
       if (!unowned.ok()) continue;
       const auto now = std::chrono::steady_clock::now();
+      std::vector<std::string> ids;
       for (const std::string& id : *unowned) {
-        if (stop() || active() >= config_.max_sessions) break;
         {
           MutexLock lock(&mu_);
           if (sessions_.count(id) > 0) continue;
         }
         auto wait = retry_after.find(id);
         if (wait != retry_after.end() && wait->second > now) continue;
-        absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kSession, id);
-        if (!record.ok()) continue;
-        if (RestoreOne(*record, stop)) {
-          spdlog::info("session {} taken over", id);
-          retry_after.erase(id);
-        } else {
-          retry_after[id] = now + std::chrono::seconds(30);
+        ids.push_back(id);
+      }
+      // Resumed kTakeOverThreads at a time: a dead server's sessions come back together, not one
+      // after another (a session's start is mostly waiting on the store and the map's load).
+      std::vector<char> started(ids.size(), 0);
+      std::atomic<size_t> next{0};
+      auto work = [&] {
+        for (size_t k = next++; k < ids.size(); k = next++) {
+          if (stop() || active() >= config_.max_sessions) return;
+          absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kSession, ids[k]);
+          if (!record.ok()) continue;
+          try {
+            started[k] = RestoreOne(*record, stop) ? 1 : 2;
+          } catch (const std::exception& e) {
+            spdlog::error("session {}: take-over failed: {}", ids[k], e.what());
+            started[k] = 2;
+          }
+        }
+      };
+      std::vector<std::thread> workers;
+      for (size_t t = 1; t < std::min(ids.size(), kTakeOverThreads); ++t) workers.emplace_back(work);
+      work();
+      for (std::thread& t : workers) t.join();
+      for (size_t k = 0; k < ids.size(); ++k) {
+        if (started[k] == 1) {
+          spdlog::info("session {} taken over", ids[k]);
+          retry_after.erase(ids[k]);
+        } else if (started[k] == 2) {
+          retry_after[ids[k]] = now + std::chrono::seconds(30);
         }
       }
     } catch (const std::exception& e) {
@@ -418,6 +476,7 @@ void SessionManager::Shutdown(const absl::Status& reason) {
   for (auto& [id, session] : sessions) {
     session->SaveNow();  // the definition stays stored with its newest state: a restart resumes it
     session->Stop(reason);
+    if (relay_) relay_->Unserve(id);
     // Handed over at once: another server of the store resumes it from the state just saved.
     if (store_.Shared()) (void)store_.ReleaseLease(id, owner_);
   }

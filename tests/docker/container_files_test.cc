@@ -178,15 +178,34 @@ TEST(ContainerFilesTest, PortsAndVariablesAreTheServers) {
     EXPECT_NE(Read("server/src/config.cc").find("\"" + m[1].str() + "\""), std::string::npos) << m[1];
   }
 
-  const std::string k8s = Read("docker/kubernetes.yaml");
-  EXPECT_NE(k8s.find("containerPort: " + env.at("COVPLAN_GRPC_PORT")), std::string::npos);
-  EXPECT_NE(k8s.find("containerPort: " + env.at("COVPLAN_HTTP_PORT")), std::string::npos);
-  EXPECT_NE(k8s.find("path: /healthz"), std::string::npos);
-  EXPECT_NE(k8s.find("kind: PersistentVolumeClaim"), std::string::npos);
-  EXPECT_NE(k8s.find("mountPath: " + env.at("COVPLAN_DATA_DIR")), std::string::npos);
-  for (const auto& m : All(k8s, std::regex(R"(name: (COVPLAN_[A-Z_]+))"))) {
-    EXPECT_NE(Read("server/src/config.cc").find("\"" + m[1].str() + "\""), std::string::npos) << m[1];
+  // One replica on the embedded store (a volume), and three on PostgreSQL and Redis.
+  const std::string embedded = Read("docker/kubernetes-embedded.yaml");
+  const std::string replicas = Read("docker/kubernetes.yaml");
+  for (const std::string* k8s : {&embedded, &replicas}) {
+    EXPECT_NE(k8s->find("containerPort: " + env.at("COVPLAN_GRPC_PORT")), std::string::npos);
+    EXPECT_NE(k8s->find("containerPort: " + env.at("COVPLAN_HTTP_PORT")), std::string::npos);
+    EXPECT_NE(k8s->find("path: /healthz"), std::string::npos);
+    EXPECT_NE(k8s->find("path: /readyz"), std::string::npos);
+    EXPECT_NE(k8s->find("mountPath: " + env.at("COVPLAN_DATA_DIR")), std::string::npos);
+    for (const auto& m : All(*k8s, std::regex(R"(name: (COVPLAN_[A-Z_]+))"))) {
+      EXPECT_NE(Read("server/src/config.cc").find("\"" + m[1].str() + "\""), std::string::npos) << m[1];
+    }
   }
+  EXPECT_NE(embedded.find("kind: PersistentVolumeClaim"), std::string::npos);
+  EXPECT_NE(embedded.find("replicas: 1"), std::string::npos);
+  EXPECT_NE(replicas.find("replicas: 3"), std::string::npos);
+  // The store's URL (with its password) from a Secret, Redis's address from a ConfigMap.
+  EXPECT_NE(replicas.find("- name: COVPLAN_STORE\n              valueFrom:\n                secretKeyRef:"),
+            std::string::npos);
+  EXPECT_NE(replicas.find("- name: COVPLAN_REDIS\n              valueFrom:\n                configMapKeyRef:"),
+            std::string::npos);
+  // compose: the replicas' profile has the database, Redis and three servers using both.
+  for (const char* service : {"\n  postgres:", "\n  redis:", "\n  covplan-1:", "\n  covplan-2:", "\n  covplan-3:"}) {
+    EXPECT_NE(compose.find(service), std::string::npos) << service;
+  }
+  EXPECT_NE(compose.find("COVPLAN_STORE: postgresql://"), std::string::npos);
+  EXPECT_NE(compose.find("COVPLAN_REDIS: redis:6379"), std::string::npos);
+  EXPECT_NE(compose.find("profiles: [replicas]"), std::string::npos);
 }
 
 }  // namespace

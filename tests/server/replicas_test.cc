@@ -1,23 +1,29 @@
 // Replicas of covplan-server (the binary, as deployed) on one PostgreSQL store: a live session runs
 // on the one replica that holds its lease. When that replica is killed (-9) another one resumes the
 // session from its stored state within 3 s; when it drains (SIGTERM) it hands the session over, and
-// the frames pause for less than a second.
+// the frames pause for less than a second. With Redis (--redis) every replica serves the session:
+// watchers on each receive the same frames, reports and updates sent to any reach the owner, and
+// watchers on the survivors of a kill -9 go on receiving without reconnecting.
 #include <signal.h>
 
 #include <atomic>
 #include <chrono>
+#include <map>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include <grpcpp/create_channel.h>
 #include <gtest/gtest.h>
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
+#include "covplan/v1/covplan.grpc.pb.h"
 #include "server/server_process.h"
 #include "server/sse_frames.h"
 #include "server/test_server.h"
 #include "testing/postgres_server.h"
+#include "testing/redis_server.h"
 
 namespace covplan::testing {
 namespace {
@@ -30,15 +36,18 @@ double SecondsSince(Clock::time_point t) { return std::chrono::duration<double>(
 class ReplicasTest : public ::testing::Test {
  protected:
   // `n` replicas of one database, each with its own data directory (unused by the store).
-  void StartReplicas(const std::string& name, int n) {
+  void StartReplicas(const std::string& name, int n, bool relay = false) {
     const std::string db = "replicas_" + name;
     ASSERT_TRUE(SharedPostgres().DropDatabase(db).ok());
     absl::StatusOr<std::string> url = SharedPostgres().Database(db);
     ASSERT_TRUE(url.ok()) << url.status();
     for (int i = 0; i < n; ++i) {
       const std::string dir = FreshDataDir(name + "_" + std::to_string(i));
-      replicas_.push_back(SpawnServer(dir, {"--store", *url, "--default-vertices", "1500", "--session-save-seconds",
-                                            "0.2", "--drain-seconds", "1", "--log-level", "info"}));
+      std::vector<std::string> args = {
+          "--store",         *url, "--default-vertices", "1500", "--session-save-seconds", "0.2",
+          "--drain-seconds", "1",  "--log-level",        "info"};
+      if (relay) args.insert(args.end(), {"--redis", SharedRedis().address()});
+      replicas_.push_back(SpawnServer(dir, args));
       ASSERT_GT(replicas_.back().http_port, 0) << replicas_.back().Log();
       http_.push_back(std::make_unique<httplib::Client>("127.0.0.1", replicas_.back().http_port));
       http_.back()->set_connection_timeout(2);
@@ -75,6 +84,20 @@ class ReplicasTest : public ::testing::Test {
     return -1;
   }
 
+  // With the relay, where any replica answers: the replica its `runner` names (by pid), or -1.
+  int Runner(const std::string& id, int ask) {
+    httplib::Result r = http_[ask]->Get(("/v1/sessions/" + id).c_str());
+    if (!r || r->status != 200) return -1;
+    const std::string runner = json::parse(r->body).value("runner", "");
+    const size_t a = runner.find('/'), b = runner.rfind('/');
+    if (a == std::string::npos || b <= a) return -1;
+    const int pid = std::stoi(runner.substr(a + 1, b - a - 1));
+    for (size_t i = 0; i < replicas_.size(); ++i) {
+      if (replicas_[i].pid == pid) return static_cast<int>(i);
+    }
+    return -1;
+  }
+
   // Frames of the session's event stream on replica `i`, with their arrival times, until `enough`
   // says so or the stream ends.
   struct Arrival {
@@ -82,24 +105,41 @@ class ReplicasTest : public ::testing::Test {
     Clock::time_point at;
   };
   std::vector<Arrival> Watch(int i, const std::string& id,
-                             const std::function<bool(const std::vector<Arrival>&)>& enough) {
+                             const std::function<bool(const std::vector<Arrival>&)>& enough, bool* ended = nullptr) {
     std::vector<Arrival> frames;
     std::string buffer;
     httplib::Client client("127.0.0.1", replicas_[i].http_port);
     client.set_read_timeout(5);
+    bool stopped_by_us = false;
     client.Get(("/v1/sessions/" + id + "/events").c_str(), [&](const char* data, size_t length) {
       buffer.append(data, length);
       TakeSseFrames(buffer, [&](json frame) { frames.push_back({std::move(frame), Clock::now()}); });
-      return !enough(frames);
+      stopped_by_us = enough(frames);
+      return !stopped_by_us;
     });
+    if (ended) *ended = !stopped_by_us;
     return frames;
   }
 
   std::vector<ServerProcess> replicas_;
   std::vector<std::unique_ptr<httplib::Client>> http_;
+
+ public:
+  using ArrivalList = std::vector<Arrival>;
 };
 
 int64_t TickOf(const json& frame) { return std::stoll(frame.value("tick", std::string("0"))); }
+int64_t SeqOf(const json& frame) { return std::stoll(frame.value("seq", std::string("0"))); }
+
+// A stream's frames are numbered 1, 2, 3, ... and their ticks only grow.
+void ExpectContinuous(const ReplicasTest::ArrivalList& frames, const std::string& what) {
+  for (size_t k = 0; k < frames.size(); ++k) {
+    EXPECT_EQ(SeqOf(frames[k].frame), static_cast<int64_t>(k + 1)) << what << " frame " << k;
+    if (k > 0) {
+      EXPECT_GT(TickOf(frames[k].frame), TickOf(frames[k - 1].frame)) << what << " frame " << k;
+    }
+  }
+}
 
 TEST_F(ReplicasTest, AKilledOwnersSessionGoesOnOnAnotherReplicaWithinThreeSeconds) {
   StartReplicas("kill", 3);
@@ -185,6 +225,208 @@ TEST_F(ReplicasTest, ADrainedReplicaHandsItsSessionOverWithinASecond) {
   std::printf("[ figures  ] drain: %.2f s from the drained replica's last frame to the next one's first\n", gap);
   EXPECT_LT(gap, 1.0);
   EXPECT_GE(TickOf(after.front().frame), TickOf(before.back().frame));  // saved at the drain: nothing lost
+}
+
+TEST_F(ReplicasTest, WithRedisEveryReplicaServesTheSessionWithTheSameFrames) {
+  StartReplicas("relay", 3, /*relay=*/true);
+  const std::string id = CreateSession(1);
+  ASSERT_FALSE(id.empty());
+  // Every replica answers for it, and names the one that runs it.
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(Runner(id, i), 1) << "asked replica " << i;
+
+  // A watcher on each replica at once, 40 frames each (2 s at 20 Hz).
+  std::vector<ArrivalList> seen(3);
+  {
+    std::vector<std::thread> watchers;
+    for (int i = 0; i < 3; ++i) {
+      watchers.emplace_back([&, i] { seen[i] = Watch(i, id, [](const auto& f) { return f.size() >= 40; }); });
+    }
+    for (std::thread& t : watchers) t.join();
+  }
+  // The same frames: each tick that two streams show is the same frame but for its stream's seq.
+  std::map<int64_t, json> by_tick;
+  for (const Arrival& a : seen[1]) {
+    json f = a.frame;
+    f.erase("seq");
+    by_tick[TickOf(a.frame)] = f;
+  }
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_EQ(seen[i].size(), 40u) << "replica " << i;
+    ExpectContinuous(seen[i], "replica " + std::to_string(i));
+    if (i == 1) continue;
+    int shared = 0;
+    for (const Arrival& a : seen[i]) {
+      auto it = by_tick.find(TickOf(a.frame));
+      if (it == by_tick.end()) continue;
+      json f = a.frame;
+      f.erase("seq");
+      EXPECT_EQ(f, it->second) << "replica " << i << " tick " << TickOf(a.frame);
+      ++shared;
+    }
+    EXPECT_GE(shared, 30) << "replica " << i << ": its stream and the owner's overlap in " << shared << " ticks";
+  }
+
+  // A report sent to a replica that does not run the session reaches the one that does.
+  httplib::Result reported = http_[0]->Post(("/v1/sessions/" + id + "/reports").c_str(),
+                                            R"({"reports":[{"agentId":"r1","position":{"x":12,"y":11}},)"
+                                            R"({"agentId":"nobody","position":{"x":12,"y":11}}]})",
+                                            "application/json");
+  ASSERT_TRUE(reported);
+  ASSERT_EQ(reported->status, 200) << reported->body;
+  const json results = json::parse(reported->body)["results"];
+  ASSERT_EQ(results.size(), 2u) << reported->body;
+  EXPECT_EQ(results[0]["outcome"], "REPORT_ACCEPTED");
+  EXPECT_EQ(results[1]["outcome"], "REPORT_REJECTED");
+  // So does an update, stored and seen by all.
+  httplib::Result left = http_[2]->Patch(("/v1/sessions/" + id).c_str(), R"({"leave":"r3"})", "application/json");
+  ASSERT_TRUE(left);
+  ASSERT_EQ(left->status, 200) << left->body;
+  EXPECT_EQ(json::parse(left->body).value("revision", std::string()), "2") << left->body;
+  for (int i = 0; i < 3; ++i) {
+    httplib::Result got = http_[i]->Get(("/v1/sessions/" + id).c_str());
+    ASSERT_TRUE(got && got->status == 200);
+    EXPECT_EQ(json::parse(got->body)["spec"]["agents"].size(), 2u) << "replica " << i;
+  }
+  // A bad update through the relay is the owner's clear error, not the relay's.
+  httplib::Result bad = http_[0]->Patch(("/v1/sessions/" + id).c_str(), R"({"leave":"nobody"})", "application/json");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 404) << bad->body;  // the owner's NOT_FOUND, passed on
+  EXPECT_NE(bad->body.find("nobody"), std::string::npos) << bad->body;
+  // The relayed frames show the change: r1 reported, r3 gone.
+  const ArrivalList after = Watch(0, id, [](const auto& f) { return f.size() >= 2; });
+  ASSERT_EQ(after.size(), 2u);
+  EXPECT_EQ(after.back().frame["agents"].size(), 2u) << after.back().frame.dump();
+
+  // Deleted through a replica that does not run it: the relayed streams end.
+  std::thread deleter([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    httplib::Client c("127.0.0.1", replicas_[2].http_port);
+    httplib::Result d = c.Delete(("/v1/sessions/" + id).c_str());
+    EXPECT_TRUE(d && d->status == 200);
+  });
+  bool ended = false;
+  const Clock::time_point watching = Clock::now();
+  Watch(
+      0, id, [&](const auto&) { return SecondsSince(watching) > 10; }, &ended);
+  deleter.join();
+  EXPECT_TRUE(ended);
+  EXPECT_LT(SecondsSince(watching), 3.0);
+}
+
+TEST_F(ReplicasTest, WithRedisWatchersOnTheOtherReplicasKeepReceivingWhenTheOwnerIsKilled) {
+  StartReplicas("relay_kill", 3, /*relay=*/true);
+  const std::string id = CreateSession(1);
+  ASSERT_FALSE(id.empty());
+  ASSERT_EQ(Runner(id, 0), 1);
+  // Watchers on replicas 0 and 2; replica 1 (the owner) is killed once they have 10 frames each,
+  // and they watch on until 20 frames came after the kill.
+  std::atomic<int> ready{0};
+  std::atomic<bool> killed{false};
+  Clock::time_point killed_at;
+  std::vector<ArrivalList> seen(3);
+  std::vector<char> ended(3, 0);  // not vector<bool>: its bits share words between the threads
+  std::vector<std::thread> watchers;
+  for (int i : {0, 2}) {
+    watchers.emplace_back([&, i] {
+      bool counted = false;
+      size_t at_kill = 0;
+      bool e = false;
+      seen[i] = Watch(
+          i, id,
+          [&](const ArrivalList& f) {
+            if (!counted && f.size() >= 10) {
+              counted = true;
+              ++ready;
+            }
+            if (killed.load() && at_kill == 0) at_kill = f.size();
+            return at_kill > 0 && f.size() >= at_kill + 20;
+          },
+          &e);
+      ended[i] = e;
+    });
+  }
+  while (ready.load() < 2) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  killed_at = Clock::now();
+  replicas_[1].Kill(SIGKILL);
+  killed = true;
+  for (std::thread& t : watchers) t.join();
+  for (int i : {0, 2}) {
+    EXPECT_FALSE(ended[i]) << "replica " << i << "'s stream ended: its watcher would have had to reconnect";
+    ASSERT_GE(seen[i].size(), 30u) << "replica " << i;
+    ExpectContinuous(seen[i], "replica " + std::to_string(i));
+    // The pause: from the last frame before the kill to the first after it.
+    double gap = 0;
+    for (size_t k = 1; k < seen[i].size(); ++k) {
+      gap = std::max(gap, std::chrono::duration<double>(seen[i][k].at - seen[i][k - 1].at).count());
+    }
+    std::printf("[ figures  ] kill -9 of the owner: replica %d's relayed watcher paused %.2f s at most\n", i, gap);
+    EXPECT_LT(gap, 3.0) << "replica " << i;
+    EXPECT_GT(seen[i].back().at, killed_at);
+  }
+  const int owner = Runner(id, 0);
+  EXPECT_TRUE(owner == 0 || owner == 2) << owner;
+}
+
+TEST_F(ReplicasTest, WithRedisAFleetDrivesTheSessionThroughAnyReplica) {
+  StartReplicas("relay_drive", 3, /*relay=*/true);
+  const std::string id = CreateSession(1);
+  ASSERT_FALSE(id.empty());
+  auto stub = [&](int i) {
+    return v1::Sessions::NewStub(
+        grpc::CreateChannel("127.0.0.1:" + std::to_string(replicas_[i].grpc_port), grpc::InsecureChannelCredentials()));
+  };
+  // The fleet drives through replica 0, which does not run the session: each frame's setpoints
+  // go back as reports, and their results come back with later frames.
+  auto via0 = stub(0);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  auto stream = via0->Drive(&ctx);
+  v1::DriveRequest hello;
+  hello.set_session_id(id);
+  ASSERT_TRUE(stream->Write(hello));
+  v1::Frame frame;
+  int frames = 0, accepted = 0;
+  int64_t last_message_answered = 0;
+  while (frames < 40 && stream->Read(&frame)) {
+    ++frames;
+    EXPECT_EQ(frame.seq(), frames);
+    for (const v1::ReportResult& r : frame.report_results()) {
+      EXPECT_NE(r.outcome(), v1::REPORT_REJECTED) << r.error();
+      accepted += r.outcome() == v1::REPORT_ACCEPTED;
+      EXPECT_GE(r.message(), last_message_answered);  // in the order sent
+      last_message_answered = r.message();
+    }
+    v1::DriveRequest reports;
+    for (const v1::AgentState& a : frame.agents()) {
+      v1::AgentReport* r = reports.add_reports();
+      r->set_agent_id(a.id());
+      *r->mutable_position() = a.position();
+    }
+    ASSERT_TRUE(stream->Write(reports));
+  }
+  ASSERT_EQ(frames, 40);
+  EXPECT_GE(accepted, 3 * 30);  // three agents, nearly every message answered within the run
+  // The owner took them: the session is driven, and its agents stand where the fleet said.
+  httplib::Result got = http_[1]->Get(("/v1/sessions/" + id).c_str());
+  ASSERT_TRUE(got && got->status == 200);
+  EXPECT_TRUE(json::parse(got->body)["state"].value("driven", false)) << got->body;
+
+  // A second fleet through replica 2 takes the session over: the first stream ends ABORTED.
+  auto via2 = stub(2);
+  grpc::ClientContext ctx2;
+  ctx2.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  auto second = via2->Drive(&ctx2);
+  ASSERT_TRUE(second->Write(hello));
+  v1::Frame first_of_second;
+  ASSERT_TRUE(second->Read(&first_of_second));
+  const Clock::time_point asked = Clock::now();
+  while (stream->Read(&frame)) {
+  }
+  const grpc::Status ended = stream->Finish();
+  EXPECT_EQ(ended.error_code(), grpc::StatusCode::ABORTED) << ended.error_message();
+  EXPECT_LT(SecondsSince(asked), 2.0);
+  second->WritesDone();
+  ctx2.TryCancel();
 }
 
 }  // namespace

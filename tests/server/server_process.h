@@ -30,6 +30,7 @@ namespace covplan::testing {
 struct ServerProcess {
   pid_t pid = -1;
   int http_port = 0;
+  int grpc_port = 0;
   std::string log_path;
 
   std::string Log() const {
@@ -78,6 +79,9 @@ inline ServerProcess SpawnServer(const std::string& dir, std::vector<std::string
       const std::string marker = "http://127.0.0.1:";
       const size_t at = log.find(marker, ready);
       if (at != std::string::npos) p.http_port = std::atoi(log.c_str() + at + marker.size());
+      const std::string grpc = "gRPC on 127.0.0.1:";
+      const size_t g = log.find(grpc, ready);
+      if (g != std::string::npos) p.grpc_port = std::atoi(log.c_str() + g + grpc.size());
       break;
     }
     int status = 0;

@@ -1,5 +1,7 @@
 #include "testing/postgres_server.h"
 
+#include "testing/child_process.h"
+
 #include <fcntl.h>
 #include <libpq-fe.h>
 #include <netinet/in.h>
@@ -40,54 +42,6 @@ std::string FindBinaries() {
     }
   }
   return best;
-}
-
-int FreePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  addr.sin_port = 0;
-  socklen_t len = sizeof(addr);
-  int port = 0;
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0 &&
-      ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) == 0) {
-    port = ntohs(addr.sin_port);
-  }
-  ::close(fd);
-  return port;
-}
-
-std::string Tail(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  const std::string s = text.str();
-  return s.size() > 2000 ? s.substr(s.size() - 2000) : s;
-}
-
-// fork + exec of argv as (uid, gid), output to `log`. With `die_with_parent`, the child gets
-// SIGQUIT (PostgreSQL's immediate shutdown) when the test process dies. Everything the child
-// does before exec is async-signal-safe: the test process has threads.
-pid_t Spawn(const std::vector<std::string>& argv, uid_t uid, gid_t gid, const std::string& log, bool die_with_parent) {
-  std::vector<char*> args;
-  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  const pid_t parent = ::getpid();
-  const pid_t pid = ::fork();
-  if (pid != 0) return pid;
-  const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-  if (fd >= 0) {
-    ::dup2(fd, 1);
-    ::dup2(fd, 2);
-  }
-  if (::getuid() == 0) {
-    if (::setgid(gid) != 0 || ::setuid(uid) != 0) ::_exit(126);
-  }
-  // After setuid, which clears a parent-death signal set before it.
-  if (die_with_parent && (::prctl(PR_SET_PDEATHSIG, SIGQUIT) != 0 || ::getppid() != parent)) ::_exit(125);
-  ::execv(args[0], args.data());
-  ::_exit(127);
 }
 
 struct ConnDeleter {
@@ -147,17 +101,17 @@ absl::StatusOr<std::unique_ptr<PostgresServer>> PostgresServer::Start() {
   pg->dir_ = pattern;
   if (::chown(pg->dir_.c_str(), pg->uid_, pg->gid_) != 0) return absl::InternalError("chown of the cluster failed");
   const std::string data = pg->dir_ + "/data";
-  const pid_t initdb =
-      Spawn({pg->bin_ + "/initdb", "-D", data, "-A", "trust", "-U", "covplan", "-E", "UTF8", "--locale=C", "--no-sync"},
-            pg->uid_, pg->gid_, pg->dir_ + "/initdb.log", true);
+  const pid_t initdb = SpawnChild(
+      {pg->bin_ + "/initdb", "-D", data, "-A", "trust", "-U", "covplan", "-E", "UTF8", "--locale=C", "--no-sync"},
+      pg->uid_, pg->gid_, pg->dir_ + "/initdb.log", SIGQUIT);
   int status = 0;
   if (::waitpid(initdb, &status, 0) != initdb || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    return absl::InternalError(absl::StrCat("initdb failed: ", Tail(pg->dir_ + "/initdb.log")));
+    return absl::InternalError(absl::StrCat("initdb failed: ", FileTail(pg->dir_ + "/initdb.log")));
   }
   // A free port can be taken between the probe and the server's bind: try a few.
   absl::Status launched;
   for (int attempt = 0; attempt < 3; ++attempt) {
-    pg->port_ = FreePort();
+    pg->port_ = FreeLoopbackPort();
     launched = pg->Launch();
     if (launched.ok()) return pg;
   }
@@ -168,10 +122,10 @@ absl::Status PostgresServer::Launch() {
   const std::string log = dir_ + "/server.log";
   // fsync off: a test's cluster is thrown away, and durability against a machine crash is not
   // what the tests measure (a killed server process loses nothing either way).
-  pid_ = Spawn({bin_ + "/postgres", "-D", dir_ + "/data", "-p", std::to_string(port_), "-k", dir_, "-c",
-                "listen_addresses=127.0.0.1", "-c", "fsync=off", "-c", "full_page_writes=off", "-c",
-                "max_connections=200", "-c", "shared_buffers=32MB"},
-               uid_, gid_, log, true);
+  pid_ = SpawnChild({bin_ + "/postgres", "-D", dir_ + "/data", "-p", std::to_string(port_), "-k", dir_, "-c",
+                     "listen_addresses=127.0.0.1", "-c", "fsync=off", "-c", "full_page_writes=off", "-c",
+                     "max_connections=200", "-c", "shared_buffers=32MB"},
+                    uid_, gid_, log, SIGQUIT);  // SIGQUIT: PostgreSQL's immediate shutdown
   const std::string conninfo = absl::StrCat("host=127.0.0.1 port=", port_, " user=covplan dbname=postgres");
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   while (std::chrono::steady_clock::now() < deadline) {
@@ -179,14 +133,14 @@ absl::Status PostgresServer::Launch() {
     int status = 0;
     if (::waitpid(pid_, &status, WNOHANG) == pid_) {
       pid_ = -1;
-      return absl::UnavailableError(absl::StrCat("postgres exited: ", Tail(log)));
+      return absl::UnavailableError(absl::StrCat("postgres exited: ", FileTail(log)));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   ::kill(pid_, SIGQUIT);
   ::waitpid(pid_, nullptr, 0);
   pid_ = -1;
-  return absl::UnavailableError(absl::StrCat("postgres did not come up within 30 s: ", Tail(log)));
+  return absl::UnavailableError(absl::StrCat("postgres did not come up within 30 s: ", FileTail(log)));
 }
 
 absl::Status PostgresServer::Stop() {
@@ -233,21 +187,6 @@ absl::StatusOr<std::string> PostgresServer::Query(const std::string& name, const
   return RunSql(port_, name, sql);
 }
 
-PostgresServer& SharedPostgres() {
-  static PostgresServer* shared = [] {
-    absl::StatusOr<std::unique_ptr<PostgresServer>> pg = PostgresServer::Start();
-    if (!pg.ok()) {
-      ADD_FAILURE() << "PostgreSQL for the tests: " << pg.status();
-      std::abort();  // every later step of the test needs it
-    }
-    return pg->release();
-  }();
-  static const bool stop_at_exit = [] {
-    std::atexit([] { delete shared; });
-    return true;
-  }();
-  (void)stop_at_exit;
-  return *shared;
-}
+PostgresServer& SharedPostgres() { return SharedServer<PostgresServer>("PostgreSQL"); }
 
 }  // namespace covplan::testing

@@ -426,17 +426,20 @@ absl::Status PostgresStore::Delete(RecordKind kind, const std::string& id) {
   if (!lease.ok()) return lease.status();
   PGconn* c = lease->get();
   if (absl::StatusOr<Result> r = Run(c, "BEGIN", "begin"); !r.ok()) return r.status();
-  const std::string sql = absl::StrCat("DELETE FROM ", TableOf(kind), " WHERE id = $1");
-  absl::StatusOr<Result> removed = Run(c, sql.c_str(), Params().Text(id), "delete");
-  if (!removed.ok()) return removed.status();
-  const int64_t count = Affected(removed->get());
-  if (kind == RecordKind::kSession && count > 0) {
+  // A session's lease row first, as PutLeased locks it before the session's row: in the other
+  // order a save of the session in flight and its deletion deadlock (PostgreSQL then aborts one,
+  // found by ReplicasTest: a DELETE through another replica answered 503 now and then).
+  if (kind == RecordKind::kSession) {
     if (absl::StatusOr<Result> r =
             Run(c, "DELETE FROM session_leases WHERE session_id = $1", Params().Text(id), "delete lease");
         !r.ok()) {
       return r.status();
     }
   }
+  const std::string sql = absl::StrCat("DELETE FROM ", TableOf(kind), " WHERE id = $1");
+  absl::StatusOr<Result> removed = Run(c, sql.c_str(), Params().Text(id), "delete");
+  if (!removed.ok()) return removed.status();
+  const int64_t count = Affected(removed->get());
   if (kind == RecordKind::kRegion && count > 0) {
     if (absl::StatusOr<Result> r = Run(c, "DELETE FROM maps WHERE region_id = $1", Params().Text(id), "delete maps");
         !r.ok()) {

@@ -17,17 +17,18 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
-#include "covplan/sync/mutex.h"
+#include "covplan/api/region_record.h"
 #include "covplan/conformal/annulus_map.h"
 #include "covplan/coverage/planner.h"
+#include "covplan/crs/site_frame.h"
 #include "covplan/density/density.h"
 #include "covplan/server/config.h"
-#include "covplan/api/region_record.h"
 #include "covplan/server/map_cache.h"
 #include "covplan/server/metrics.h"
 #include "covplan/server/request_context.h"
 #include "covplan/server/store.h"
 #include "covplan/server/thread_pool.h"
+#include "covplan/sync/mutex.h"
 #include "covplan/v1/covplan.pb.h"
 
 namespace covplan {
@@ -73,6 +74,9 @@ class Backend {
   // (FreeSpace); RegionMap.region is then the free space.
   absl::StatusOr<RegionMap> LoadMap(const RequestContext& ctx, const std::string& region_id, int target_vertices,
                                     const Progress& progress = {}, double robot_radius = 0);
+  // The input CRS and local frame of a region, without its map (a relayed stream's input
+  // coordinates).
+  absl::StatusOr<std::shared_ptr<const SiteFrame>> RegionFrame(const RequestContext& ctx, const std::string& region_id);
   // The density named by id, or given inline (when not null and set), or uniform when neither.
   absl::StatusOr<DensityModel> ResolveDensity(const RequestContext& ctx, const std::string& density_id,
                                               const v1::DensitySpec* inline_spec);

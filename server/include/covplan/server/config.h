@@ -19,6 +19,7 @@ struct ServerConfig {
   int http_port = 8080;            // 0 picks a free port; -1 turns REST off
   std::string data_dir = "covplan-data";  // the embedded store's directory (when `store` is empty)
   std::string store;                      // a postgresql:// URL: the store several servers share
+  std::string redis;                      // host:port: relays sessions between those servers
   int cache_mb = 1024;             // map cache budget
   int max_sessions = 64;
   int max_streams = 4096;          // watch + drive + SSE streams

@@ -40,6 +40,11 @@ class Metrics {
   std::atomic<int64_t> map_builds{0};      // maps computed (not loaded)
   std::atomic<int64_t> map_loads{0};       // maps read back from the store
   std::atomic<int64_t> rejected{0};        // requests refused by a limit
+  // The relay between replicas (SessionRelay): frames this replica received for sessions run
+  // elsewhere, those skipped as already shown (after a take-over), and forwarded calls that failed.
+  std::atomic<int64_t> relay_frames_in{0};
+  std::atomic<int64_t> relay_frames_repeated{0};
+  std::atomic<int64_t> relay_calls_failed{0};
 
   std::string Render() const;
 

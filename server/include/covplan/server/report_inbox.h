@@ -64,6 +64,9 @@ class ReportInbox {
   std::map<std::string, Report> pending_ ABSL_GUARDED_BY(mu_);
 };
 
+// Every report of message `message` rejected with `error` (a message refused as a whole).
+std::vector<v1::ReportResult> RejectAll(const v1::DriveRequest& request, int64_t message, const std::string& error);
+
 }  // namespace covplan
 
 #endif  // COVPLAN_SERVER_REPORT_INBOX_H_

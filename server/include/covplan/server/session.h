@@ -33,6 +33,7 @@
 #include "covplan/server/backend.h"
 #include "covplan/server/frame_sink.h"
 #include "covplan/server/latest_value_mailbox.h"
+#include "covplan/server/live_session.h"
 #include "covplan/server/metrics.h"
 #include "covplan/server/report_inbox.h"
 #include "covplan/server/request_context.h"
@@ -43,7 +44,7 @@
 
 namespace covplan {
 
-class Session {
+class Session final : public LiveSession {
  public:
   struct Deps {
     Backend* backend;
@@ -63,7 +64,7 @@ class Session {
                                                         int64_t created_unix_ms, int64_t revision,
                                                         const v1::SessionState* resume = nullptr,
                                                         bool stored = false);
-  ~Session();
+  ~Session() override;
 
   // Stops the loop and closes every sink with `reason` (after a last frame marked stopped when
   // the reason is OK). Idempotent.
@@ -73,26 +74,31 @@ class Session {
 
   // Adds a sink and offers it the newest frame at once (a reconnecting watcher starts from the
   // full state).
-  void Subscribe(std::shared_ptr<FrameSink> sink);
-  void Unsubscribe(const FrameSink* sink);
+  void Subscribe(std::shared_ptr<FrameSink> sink) override;
+  void Unsubscribe(const FrameSink* sink) override;
   // Makes `sink` the stream that drives the session; the one before it is closed with ABORTED.
-  void TakeDriving(const std::shared_ptr<FrameSink>& sink);
-  // Whether `sink` still drives the session (false once a newer stream took over).
-  bool Drives(const FrameSink* sink) const;
+  void TakeDriving(const std::shared_ptr<FrameSink>& sink) override;
+  // Whether `sink` still drives the session (false once a newer stream took over; true of null
+  // while no stream drives it).
+  bool Drives(const FrameSink* sink) const override;
 
   // Measured world positions: one result per report (an unknown agent, a bad number or a
   // position beyond the tolerance is rejected for that report only). `message` numbers the
   // request on its stream.
   std::vector<v1::ReportResult> Report(const v1::DriveRequest& request, int64_t message);
+  void Report(const v1::DriveRequest& request, int64_t message, ReportDone done) override {
+    done(Report(request, message));
+  }
   // The same for a unary call (REST, gRPC Report): in the region's input CRS when the request
   // says input_coordinates, positions of the results too.
-  v1::ReportResponse ReportOnce(v1::DriveRequest request);
-  absl::StatusOr<v1::Session> Update(const v1::UpdateSessionRequest& request);
+  absl::StatusOr<v1::ReportResponse> ReportOnce(v1::DriveRequest request) override;
+  absl::StatusOr<v1::Session> Update(const v1::UpdateSessionRequest& request) override;
 
   v1::Session Describe() const;
-  const std::string& id() const { return id_; }
+  absl::StatusOr<v1::Session> Get() const override { return Describe(); }
+  const std::string& id() const override { return id_; }
   // The region's input CRS and local frame, for streams that want input coordinates.
-  const std::shared_ptr<const SiteFrame>& site_frame() const { return site_frame_; }
+  std::shared_ptr<const SiteFrame> site_frame() const override { return site_frame_; }
 
  private:
   using Clock = std::chrono::steady_clock;

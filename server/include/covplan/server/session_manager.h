@@ -4,7 +4,8 @@
 // session runs on the one server that holds its lease (Store::ClaimLease): this one renews its
 // leases every kLeaseRenew, stops a session whose lease it lost, and takes over (looking every
 // kTakeOverPoll) the sessions of a server that died (its leases ran out, kLeaseTtlMs) or drained
-// (it gave them up).
+// (it gave them up). With a Redis bus (SessionRelay), any server serves any session: Find gives
+// a session run elsewhere as a RelayedSession.
 //
 //   SessionManager sessions(backend, store, metrics, config);
 //   absl::StatusOr<v1::Session> s = sessions.Create(ctx, request);
@@ -22,26 +23,33 @@
 #include <thread>
 
 #include "absl/base/thread_annotations.h"
-#include "covplan/sync/mutex.h"
 #include "absl/status/statusor.h"
 #include "covplan/server/backend.h"
 #include "covplan/server/config.h"
+#include "covplan/server/live_session.h"
 #include "covplan/server/metrics.h"
+#include "covplan/server/redis_bus.h"
 #include "covplan/server/request_context.h"
 #include "covplan/server/session.h"
+#include "covplan/server/session_relay.h"
 #include "covplan/server/store.h"
+#include "covplan/sync/mutex.h"
 #include "covplan/v1/covplan.pb.h"
 
 namespace covplan {
 
 class SessionManager {
  public:
-  SessionManager(Backend& backend, Store& store, Metrics& metrics, const ServerConfig& config);
+  // bus  with a shared store: relays sessions between the servers (may be null: then a session
+  //      run elsewhere is UNAVAILABLE here)
+  SessionManager(Backend& backend, Store& store, Metrics& metrics, const ServerConfig& config, RedisBus* bus = nullptr);
   ~SessionManager();
 
   absl::StatusOr<v1::Session> Create(const RequestContext& ctx, const v1::CreateSessionRequest& request);
-  // Sessions are the caller's tenant's: another tenant's id is NOT_FOUND.
-  absl::StatusOr<std::shared_ptr<Session>> Find(const RequestContext& ctx, const std::string& id) const;
+  // Sessions are the caller's tenant's: another tenant's id is NOT_FOUND. One run by another
+  // server of a shared store: relayed with a bus, UNAVAILABLE without.
+  absl::StatusOr<std::shared_ptr<LiveSession>> Find(const RequestContext& ctx, const std::string& id) const;
+  // On a shared store: every stored session, those running elsewhere as their records say.
   absl::StatusOr<v1::ListSessionsResponse> List(const RequestContext& ctx, const v1::ListRequest& request) const;
   absl::StatusOr<v1::Session> Update(const RequestContext& ctx, const v1::UpdateSessionRequest& request);
   // Stops the session and deletes its definition (a stored one not running too).
@@ -59,6 +67,7 @@ class SessionManager {
   static constexpr int kLeaseTtlMs = 2000;
   static constexpr std::chrono::milliseconds kLeaseRenew{500};
   static constexpr std::chrono::milliseconds kTakeOverPoll{250};  // how often unheld sessions are looked for
+  static constexpr size_t kTakeOverThreads = 4;                   // sessions resumed at once in a take-over
   const std::string& owner() const { return owner_; }
   // Whether the last lease renewal reached the store (always true on the embedded store).
   bool store_reachable() const { return store_reachable_.load(); }
@@ -100,6 +109,7 @@ class SessionManager {
   std::atomic<bool> restoring_{false};
   bool shut_down_ = false;
   const std::string owner_;  // this server in the leases: host, pid and a random part
+  std::unique_ptr<SessionRelay> relay_;  // with a bus on a shared store
   Mutex lease_mu_;
   bool leases_stopping_ ABSL_GUARDED_BY(lease_mu_) = false;
   std::thread renewer_, taker_;
