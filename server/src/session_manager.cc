@@ -467,6 +467,7 @@ void SessionManager::Shutdown(const absl::Status& reason) {
   }
   if (renewer_.joinable()) renewer_.join();
   if (taker_.joinable()) taker_.join();
+  if (relay_) relay_->CloseRelayed(reason);  // their clients go on through another replica
   std::map<std::string, std::shared_ptr<Session>> sessions;
   {
     MutexLock lock(&mu_);

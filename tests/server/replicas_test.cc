@@ -231,8 +231,15 @@ TEST_F(ReplicasTest, WithRedisEveryReplicaServesTheSessionWithTheSameFrames) {
   StartReplicas("relay", 3, /*relay=*/true);
   const std::string id = CreateSession(1);
   ASSERT_FALSE(id.empty());
-  // Every replica answers for it, and names the one that runs it.
-  for (int i = 0; i < 3; ++i) EXPECT_EQ(Runner(id, i), 1) << "asked replica " << i;
+  // Every replica answers for it, and names the one that runs it; every replica lists it.
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(Runner(id, i), 1) << "asked replica " << i;
+    httplib::Result listed = http_[i]->Get("/v1/sessions");
+    ASSERT_TRUE(listed && listed->status == 200);
+    const json sessions = json::parse(listed->body)["sessions"];
+    ASSERT_EQ(sessions.size(), 1u) << "replica " << i << ": " << listed->body;
+    EXPECT_EQ(sessions[0]["id"], id);
+  }
 
   // A watcher on each replica at once, 40 frames each (2 s at 20 Hz).
   std::vector<ArrivalList> seen(3);
@@ -427,6 +434,32 @@ TEST_F(ReplicasTest, WithRedisAFleetDrivesTheSessionThroughAnyReplica) {
   EXPECT_LT(SecondsSince(asked), 2.0);
   second->WritesDone();
   ctx2.TryCancel();
+}
+
+TEST_F(ReplicasTest, WithRedisADrainingReplicaEndsTheStreamsItRelaysAtOnce) {
+  StartReplicas("relay_drain", 2, /*relay=*/true);
+  const std::string id = CreateSession(0);
+  ASSERT_FALSE(id.empty());
+  // A gRPC watcher on replica 1, which relays the session; replica 1 drains (SIGTERM).
+  auto stub = v1::Sessions::NewStub(
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(replicas_[1].grpc_port), grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  v1::WatchSessionRequest watch;
+  watch.set_id(id);
+  auto stream = stub->WatchSession(&ctx, watch);
+  v1::Frame frame;
+  for (int k = 0; k < 5; ++k) ASSERT_TRUE(stream->Read(&frame));
+  const Clock::time_point drained = Clock::now();
+  ::kill(replicas_[1].pid, SIGTERM);
+  while (stream->Read(&frame)) {
+  }
+  const grpc::Status ended = stream->Finish();
+  // UNAVAILABLE at once, as a session this replica ran would end: the client watches again
+  // through another replica (not CANCELLED at the end of the drain time).
+  EXPECT_EQ(ended.error_code(), grpc::StatusCode::UNAVAILABLE) << ended.error_message();
+  EXPECT_LT(SecondsSince(drained), 0.5);
+  // The session itself runs on, on replica 0.
+  EXPECT_EQ(Runner(id, 0), 0);
 }
 
 }  // namespace

@@ -146,14 +146,32 @@ void SessionRelay::PublishEnded(const std::string& key, const absl::Status& stat
 
 std::shared_ptr<LiveSession> SessionRelay::Relayed(const RequestContext& ctx, const std::string& key,
                                                    const std::string& id) {
-  MutexLock lock(&mu_);
-  std::weak_ptr<RelayedSession>& slot = relayed_[key];
-  std::shared_ptr<RelayedSession> s = slot.lock();
-  if (!s) {
-    s = std::make_shared<RelayedSession>(*this, ctx, key, id);
-    slot = s;
+  std::shared_ptr<RelayedSession> s;
+  std::optional<absl::Status> closed;
+  {
+    MutexLock lock(&mu_);
+    std::weak_ptr<RelayedSession>& slot = relayed_[key];
+    s = slot.lock();
+    if (!s) {
+      s = std::make_shared<RelayedSession>(*this, ctx, key, id);
+      slot = s;
+    }
+    closed = closed_;
   }
+  if (closed) s->CloseAll(*closed);
   return s;
+}
+
+void SessionRelay::CloseRelayed(const absl::Status& reason) {
+  std::vector<std::shared_ptr<RelayedSession>> open;
+  {
+    MutexLock lock(&mu_);
+    closed_ = reason;
+    for (const auto& [key, weak] : relayed_) {
+      if (std::shared_ptr<RelayedSession> s = weak.lock()) open.push_back(std::move(s));
+    }
+  }
+  for (const auto& s : open) s->CloseAll(reason);
 }
 
 std::string SessionRelay::NewToken() {

@@ -46,10 +46,11 @@ class RelayedSession final : public LiveSession, public std::enable_shared_from_
   // From the relay's timer: with streams open and no frame for SessionRelay::kQuietCheck, asks
   // the store whether the session still exists and ends the streams if not. May block.
   void CheckQuiet();
+  // Ends every stream with `status`, and those subscribed later at once.
+  void CloseAll(const absl::Status& status);
 
  private:
   void OnFrameEvent(std::string_view payload);
-  void CloseAll(const absl::Status& status);
 
   SessionRelay& relay_;
   const RequestContext ctx_;

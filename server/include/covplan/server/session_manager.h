@@ -66,7 +66,9 @@ class SessionManager {
   void StartLeases(bool take_over);
   static constexpr int kLeaseTtlMs = 2000;
   static constexpr std::chrono::milliseconds kLeaseRenew{500};
-  static constexpr std::chrono::milliseconds kTakeOverPoll{250};  // how often unheld sessions are looked for
+  // How often unheld sessions are looked for: a drained server's sessions wait for it (one query
+  // per server each time, the sessions joined with their leases).
+  static constexpr std::chrono::milliseconds kTakeOverPoll{100};
   static constexpr size_t kTakeOverThreads = 4;                   // sessions resumed at once in a take-over
   const std::string& owner() const { return owner_; }
   // Whether the last lease renewal reached the store (always true on the embedded store).

@@ -19,6 +19,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -59,6 +60,9 @@ class SessionRelay {
   // The session was deleted where it does not run: relayed streams everywhere end with `status`.
   void PublishEnded(const std::string& key, const absl::Status& status);
 
+  // The server drains: the streams relayed here end with `reason` (their clients reconnect to
+  // another replica), and the sessions relayed from now on end at once.
+  void CloseRelayed(const absl::Status& reason);
   // Relay side: session `key` (public id `id`) as another replica runs it. Streams of one
   // session on this replica share one subscription.
   std::shared_ptr<LiveSession> Relayed(const RequestContext& ctx, const std::string& key, const std::string& id);
@@ -107,6 +111,7 @@ class SessionRelay {
   std::map<uint64_t, Pending> pending_ ABSL_GUARDED_BY(mu_);
   uint64_t next_call_ ABSL_GUARDED_BY(mu_) = 1;
   uint64_t next_token_ ABSL_GUARDED_BY(mu_) = 1;
+  std::optional<absl::Status> closed_ ABSL_GUARDED_BY(mu_);  // CloseRelayed's reason
   std::map<std::string, std::function<void(const absl::Status&)>> drivers_ ABSL_GUARDED_BY(mu_);
 
   Mutex control_mu_;  // the owner side's queue of forwarded calls, answered in order
