@@ -244,6 +244,12 @@ void Session::SaveNow() {
   Save(record).IgnoreError();  // logged; a drain goes on
 }
 
+void Session::HandOver() {
+  SaveNow();
+  MutexLock lock(&save_mu_);
+  handed_over_ = true;
+}
+
 void Session::Stop(const absl::Status& reason) {
   {
     MutexLock lock(&run_mu_);
@@ -764,6 +770,9 @@ Session::Record Session::RecordLocked() {
 absl::Status Session::Save(const Record& record) {
   MutexLock lock(&save_mu_);
   if (save_closed_ || record.seq <= saved_seq_) return absl::OkStatus();
+  if (handed_over_) {
+    return absl::UnavailableError("the server is handing this session over to another one; retry");
+  }
   const std::string key = TenantContext().Scoped(id_);
   absl::Status stored = deps_.lease_owner.empty() ? deps_.store->Put(RecordKind::kSession, key, record.json)
                                                   : deps_.store->PutLeased(key, record.json, deps_.lease_owner);

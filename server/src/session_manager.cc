@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "covplan/api/convert.h"
+#include "covplan/server/session_spec.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan {
@@ -253,11 +254,24 @@ Session::Deps SessionManager::SessionDeps() {
   return {&backend_, &store_, &metrics_, store_.Shared() ? owner_ : std::string()};
 }
 
-bool SessionManager::RestoreOne(const StoredRecord& r, const std::function<bool()>& stop) {
+bool SessionManager::RestoreOne(const StoredRecord& r, const std::function<bool()>& stop, bool unheld) {
   v1::Session stored;
   if (!google::protobuf::util::JsonStringToMessage(r.body, &stored).ok()) {
     spdlog::warn("session {}: stored definition unreadable; skipped", r.id);
     return false;
+  }
+  RequestContext ctx{"restore-" + r.id};
+  // The store key names the tenant: "<tenant>:ses_..." (none for the default tenant).
+  const size_t colon = r.id.rfind(':');
+  if (colon != std::string::npos) ctx.tenant = r.id.substr(0, colon);
+  const std::string public_id = ctx.Unscoped(r.id);
+  ctx.cancelled = stop;  // a drain cancels a map build in progress
+  if (store_.Shared() && unheld) {
+    // The map first, the lease after: a draining server runs the session on until another holds
+    // its lease (HandOver), so the slow part of resuming comes before the claim. Should another
+    // server claim it first, the map stays cached here for a later take-over.
+    (void)backend_.LoadMap(ctx, stored.spec().region_id(), stored.spec().target_vertices(), {},
+                           FreeSpaceRadius(stored.spec()));
   }
   if (store_.Shared()) {
     absl::StatusOr<bool> leased = store_.ClaimLease(r.id, owner_, kLeaseTtlMs);
@@ -271,12 +285,6 @@ bool SessionManager::RestoreOne(const StoredRecord& r, const std::function<bool(
     if (store_.Shared()) (void)store_.ReleaseLease(r.id, owner_);
     return false;
   };
-  RequestContext ctx{"restore-" + r.id};
-  // The store key names the tenant: "<tenant>:ses_..." (none for the default tenant).
-  const size_t colon = r.id.rfind(':');
-  if (colon != std::string::npos) ctx.tenant = r.id.substr(0, colon);
-  const std::string public_id = ctx.Unscoped(r.id);
-  ctx.cancelled = stop;  // a drain cancels a map build in progress
   const int64_t created = stored.create_time().seconds() * 1000 + stored.create_time().nanos() / 1000000;
   absl::StatusOr<std::shared_ptr<Session>> session =
       Session::Start(SessionDeps(), ctx, public_id, stored.spec(), created, stored.revision(),
@@ -435,7 +443,7 @@ void SessionManager::TakeOverLoop() {
           absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kSession, ids[k]);
           if (!record.ok()) continue;
           try {
-            started[k] = RestoreOne(*record, stop) ? 1 : 2;
+            started[k] = RestoreOne(*record, stop, /*unheld=*/true) ? 1 : 2;
           } catch (const std::exception& e) {
             spdlog::error("session {}: take-over failed: {}", ids[k], e.what());
             started[k] = 2;
@@ -474,12 +482,36 @@ void SessionManager::Shutdown(const absl::Status& reason) {
     shut_down_ = true;
     sessions.swap(sessions_);
   }
+  if (store_.Shared()) HandOver(sessions);
   for (auto& [id, session] : sessions) {
-    session->SaveNow();  // the definition stays stored with its newest state: a restart resumes it
+    // On the embedded store: the definition stays stored with its newest state, and a restart
+    // resumes it.
+    if (!store_.Shared()) session->SaveNow();
     session->Stop(reason);
     if (relay_) relay_->Unserve(id);
-    // Handed over at once: another server of the store resumes it from the state just saved.
-    if (store_.Shared()) (void)store_.ReleaseLease(id, owner_);
+  }
+}
+
+void SessionManager::HandOver(const std::map<std::string, std::shared_ptr<Session>>& sessions) {
+  // Each session's state saved and its lease given up at once, so another server of the store
+  // resumes it from there; meanwhile it runs on here (resuming takes the other server a few
+  // hundred ms: the map's load, the model), until that server holds its lease or the wait ends.
+  std::set<std::string> waiting;
+  for (const auto& [id, session] : sessions) {
+    if (relay_) relay_->StopAnswering(id);
+    session->HandOver();
+    if (store_.ReleaseLease(id, owner_).ok()) waiting.insert(id);
+  }
+  const auto deadline =
+      std::chrono::steady_clock::now() +
+      std::min<std::chrono::milliseconds>(kHandOverWait,
+                                          std::chrono::milliseconds(static_cast<int64_t>(config_.drain_seconds * 500)));
+  while (!waiting.empty() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    absl::StatusOr<std::vector<std::string>> unowned = store_.UnownedSessions(1000);
+    if (!unowned.ok()) return;
+    const std::set<std::string> still(unowned->begin(), unowned->end());
+    for (auto it = waiting.begin(); it != waiting.end();) it = still.count(*it) ? std::next(it) : waiting.erase(it);
   }
 }
 

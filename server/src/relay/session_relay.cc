@@ -137,6 +137,17 @@ void SessionRelay::Unserve(const std::string& key) {
   served->session->Unsubscribe(served->publisher.get());
 }
 
+void SessionRelay::StopAnswering(const std::string& key) {
+  std::unique_ptr<RedisBus::Subscription> control;
+  {
+    MutexLock lock(&mu_);
+    auto it = served_.find(key);
+    if (it == served_.end()) return;
+    control = std::move(it->second->control);  // (only this and Unserve touch it, under the lock)
+  }
+  control.reset();  // outside the lock: its handler may be running
+}
+
 void SessionRelay::PublishEnded(const std::string& key, const absl::Status& status) {
   relay::FrameEvent event;
   event.set_publisher(owner_);

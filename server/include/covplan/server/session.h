@@ -71,6 +71,10 @@ class Session final : public LiveSession {
   void Stop(const absl::Status& reason);
   // Saves the state now (a drain's last save, so a restart resumes from the last frame).
   void SaveNow();
+  // A drain on a shared store: saves the state now and stores nothing more, while the session
+  // runs on until another server has taken it over (an update meanwhile is refused UNAVAILABLE,
+  // not acknowledged and lost).
+  void HandOver();
 
   // Adds a sink and offers it the newest frame at once (a reconnecting watcher starts from the
   // full state).
@@ -173,6 +177,7 @@ class Session final : public LiveSession {
 
   Mutex save_mu_;  // serialises saves, so an older record never lands last
   bool save_closed_ ABSL_GUARDED_BY(save_mu_) = false;  // Stop has run: the record may be deleted, write nothing more
+  bool handed_over_ ABSL_GUARDED_BY(save_mu_) = false;  // HandOver has run: another server stores it
   int64_t saved_seq_ ABSL_GUARDED_BY(save_mu_) = 0;
 
   mutable Mutex frame_mu_;

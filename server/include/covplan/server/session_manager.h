@@ -69,7 +69,10 @@ class SessionManager {
   // How often unheld sessions are looked for: a drained server's sessions wait for it (one query
   // per server each time, the sessions joined with their leases).
   static constexpr std::chrono::milliseconds kTakeOverPoll{100};
-  static constexpr size_t kTakeOverThreads = 4;                   // sessions resumed at once in a take-over
+  static constexpr size_t kTakeOverThreads = 4;  // sessions resumed at once in a take-over
+  // A drain runs its sessions on until other servers hold them, for at most this (and half the
+  // drain time).
+  static constexpr std::chrono::milliseconds kHandOverWait{2000};
   const std::string& owner() const { return owner_; }
   // Whether the last lease renewal reached the store (always true on the embedded store).
   bool store_reachable() const { return store_reachable_.load(); }
@@ -89,13 +92,17 @@ class SessionManager {
   absl::Status ClaimNewLease(const std::string& key);
   // Starts one stored session from its record (holding its lease on a shared store); whether it
   // runs here now.
-  bool RestoreOne(const StoredRecord& record, const std::function<bool()>& stop);
+  // `unheld`: nobody held its lease a moment ago (a take-over), so its map is loaded before the
+  // lease is claimed.
+  bool RestoreOne(const StoredRecord& record, const std::function<bool()>& stop, bool unheld = false);
   // The lease threads' loops, and their interruptible wait (false once they must stop).
   void RenewLoop();
   void TakeOverLoop();
   bool SleepUnlessStopped(std::chrono::milliseconds period);
   // Stops the session with store key `id` here, without saving (it runs elsewhere now).
   void Drop(const std::string& id, const absl::Status& reason);
+  // A drain's hand-over of `sessions` to the other servers of a shared store (Shutdown).
+  void HandOver(const std::map<std::string, std::shared_ptr<Session>>& sessions);
   Backend& backend_;
   Store& store_;
   Metrics& metrics_;

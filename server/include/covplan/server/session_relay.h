@@ -57,6 +57,9 @@ class SessionRelay {
   // last frame and end go out).
   void Serve(const std::string& key, const std::shared_ptr<Session>& session);
   void Unserve(const std::string& key);
+  // A hand-over: calls forwarded from now on are not answered here (they find the next owner),
+  // while the session's frames still go out until Unserve.
+  void StopAnswering(const std::string& key);
   // The session was deleted where it does not run: relayed streams everywhere end with `status`.
   void PublishEnded(const std::string& key, const absl::Status& status);
 
