@@ -10,7 +10,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "covplan/api/convert.h"
-#include "covplan/server/session_spec.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan {
@@ -266,32 +265,43 @@ bool SessionManager::RestoreOne(const StoredRecord& r, const std::function<bool(
   if (colon != std::string::npos) ctx.tenant = r.id.substr(0, colon);
   const std::string public_id = ctx.Unscoped(r.id);
   ctx.cancelled = stop;  // a drain cancels a map build in progress
-  if (store_.Shared() && unheld) {
-    // The map first, the lease after: a draining server runs the session on until another holds
-    // its lease (HandOver), so the slow part of resuming comes before the claim. Should another
-    // server claim it first, the map stays cached here for a later take-over.
-    (void)backend_.LoadMap(ctx, stored.spec().region_id(), stored.spec().target_vertices(), {},
-                           FreeSpaceRadius(stored.spec()));
-  }
-  if (store_.Shared()) {
+  const int64_t created = stored.create_time().seconds() * 1000 + stored.create_time().nanos() / 1000000;
+  auto start = [&] {
+    return Session::Start(SessionDeps(), ctx, public_id, stored.spec(), created, stored.revision(),
+                          stored.has_state() ? &stored.state() : nullptr, /*stored=*/true);
+  };
+  auto claim = [&]() -> bool {
+    if (!store_.Shared()) return true;
     absl::StatusOr<bool> leased = store_.ClaimLease(r.id, owner_, kLeaseTtlMs);
-    if (!leased.ok()) {
-      spdlog::warn("session {} not resumed: {}", r.id, std::string(leased.status().message()));
-      return false;
-    }
-    if (!*leased) return false;  // another server runs it
-  }
+    if (!leased.ok()) spdlog::warn("session {} not resumed: {}", r.id, std::string(leased.status().message()));
+    return leased.ok() && *leased;  // false: another server runs it
+  };
   auto give_up = [&] {
     if (store_.Shared()) (void)store_.ReleaseLease(r.id, owner_);
     return false;
   };
-  const int64_t created = stored.create_time().seconds() * 1000 + stored.create_time().nanos() / 1000000;
-  absl::StatusOr<std::shared_ptr<Session>> session =
-      Session::Start(SessionDeps(), ctx, public_id, stored.spec(), created, stored.revision(),
-                     stored.has_state() ? &stored.state() : nullptr, /*stored=*/true);
-  if (!session.ok()) {
-    spdlog::warn("session {} not restored: {}", r.id, std::string(session.status().message()));
-    return give_up();
+  absl::StatusOr<std::shared_ptr<Session>> session = absl::UnknownError("not started");
+  if (store_.Shared() && unheld) {
+    // Started first, the lease claimed after: a draining server runs the session on until
+    // another holds its lease (HandOver), so it covers the slow part of resuming (the map, the
+    // model, the dynamics). The session has no stream and stores nothing before the claim; when
+    // another server claims it first, it stops unseen.
+    session = start();
+    if (!session.ok()) {
+      spdlog::warn("session {} not restored: {}", r.id, std::string(session.status().message()));
+      return false;
+    }
+    if (!claim()) {
+      (*session)->Stop(absl::AbortedError("another server took the session over"));
+      return false;
+    }
+  } else {
+    if (!claim()) return false;
+    session = start();
+    if (!session.ok()) {
+      spdlog::warn("session {} not restored: {}", r.id, std::string(session.status().message()));
+      return give_up();
+    }
   }
   {
     MutexLock lock(&mu_);

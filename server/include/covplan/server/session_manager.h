@@ -92,8 +92,8 @@ class SessionManager {
   absl::Status ClaimNewLease(const std::string& key);
   // Starts one stored session from its record (holding its lease on a shared store); whether it
   // runs here now.
-  // `unheld`: nobody held its lease a moment ago (a take-over), so its map is loaded before the
-  // lease is claimed.
+  // `unheld`: nobody held its lease a moment ago (a take-over): the session is started before
+  // its lease is claimed, and stopped again if another server claimed it first.
   bool RestoreOne(const StoredRecord& record, const std::function<bool()>& stop, bool unheld = false);
   // The lease threads' loops, and their interruptible wait (false once they must stop).
   void RenewLoop();
