@@ -280,12 +280,21 @@ bool SessionManager::RestoreOne(const StoredRecord& r, const std::function<bool(
     if (store_.Shared()) (void)store_.ReleaseLease(r.id, owner_);
     return false;
   };
+  // Handed over by a drain, not left by a server that died: saved a moment ago (a dead server's
+  // lease runs out kLeaseTtlMs after its last renewal, so its last save is older than that).
+  // Clocks of different machines only decide which of the two orders below is taken.
+  const auto saved =
+      std::chrono::system_clock::time_point(std::chrono::seconds(stored.state().save_time().seconds()) +
+                                            std::chrono::nanoseconds(stored.state().save_time().nanos()));
+  const bool handed_over = unheld && stored.has_state() &&
+                           std::chrono::system_clock::now() - saved < std::chrono::milliseconds(kLeaseTtlMs / 2);
   absl::StatusOr<std::shared_ptr<Session>> session = absl::UnknownError("not started");
-  if (store_.Shared() && unheld) {
-    // Started first, the lease claimed after: a draining server runs the session on until
+  if (store_.Shared() && handed_over) {
+    // Started first, the lease claimed after: the draining server runs the session on until
     // another holds its lease (HandOver), so it covers the slow part of resuming (the map, the
     // model, the dynamics). The session has no stream and stores nothing before the claim; when
-    // another server claims it first, it stops unseen.
+    // another server claims it first, it stops unseen. (A dead server's sessions are claimed
+    // first: nothing runs them meanwhile, and the survivors would all start each one.)
     session = start();
     if (!session.ok()) {
       spdlog::warn("session {} not restored: {}", r.id, std::string(session.status().message()));
@@ -512,10 +521,7 @@ void SessionManager::HandOver(const std::map<std::string, std::shared_ptr<Sessio
     session->HandOver();
     if (store_.ReleaseLease(id, owner_).ok()) waiting.insert(id);
   }
-  const auto deadline =
-      std::chrono::steady_clock::now() +
-      std::min<std::chrono::milliseconds>(kHandOverWait,
-                                          std::chrono::milliseconds(static_cast<int64_t>(config_.drain_seconds * 500)));
+  const auto deadline = std::chrono::steady_clock::now() + kHandOverWait;
   while (!waiting.empty() && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     absl::StatusOr<std::vector<std::string>> unowned = store_.UnownedSessions(1000);

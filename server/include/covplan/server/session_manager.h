@@ -70,8 +70,8 @@ class SessionManager {
   // per server each time, the sessions joined with their leases).
   static constexpr std::chrono::milliseconds kTakeOverPoll{100};
   static constexpr size_t kTakeOverThreads = 4;  // sessions resumed at once in a take-over
-  // A drain runs its sessions on until other servers hold them, for at most this (and half the
-  // drain time).
+  // A drain runs its sessions on until other servers hold them, for at most this (before the
+  // drain time for calls in flight).
   static constexpr std::chrono::milliseconds kHandOverWait{2000};
   const std::string& owner() const { return owner_; }
   // Whether the last lease renewal reached the store (always true on the embedded store).
@@ -92,8 +92,9 @@ class SessionManager {
   absl::Status ClaimNewLease(const std::string& key);
   // Starts one stored session from its record (holding its lease on a shared store); whether it
   // runs here now.
-  // `unheld`: nobody held its lease a moment ago (a take-over): the session is started before
-  // its lease is claimed, and stopped again if another server claimed it first.
+  // `unheld`: nobody held its lease a moment ago (a take-over). When a drain handed it over, the
+  // session is started before its lease is claimed, and stopped again if another server claimed
+  // it first.
   bool RestoreOne(const StoredRecord& record, const std::function<bool()>& stop, bool unheld = false);
   // The lease threads' loops, and their interruptible wait (false once they must stop).
   void RenewLoop();
