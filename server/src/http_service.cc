@@ -531,7 +531,12 @@ HttpService::~HttpService() { Stop(); }
 absl::StatusOr<int> HttpService::Start() { return impl_->server->Start(); }
 
 void HttpService::SetDraining() {
+  // Open event streams go on: each ends with its session's stop, which on a shared store comes
+  // once another server runs the session (SessionManager::HandOver), so a watcher sees no gap.
   impl_->draining = true;
+}
+
+void HttpService::CloseStreams() {
   std::set<std::shared_ptr<SseSink>> open;
   {
     MutexLock lock(&impl_->sinks_mu);
@@ -547,6 +552,7 @@ void HttpService::SetReady() { impl_->ready = true; }
 void HttpService::Stop() {
   if (!impl_->server) return;
   SetDraining();
+  CloseStreams();
   impl_->server->Stop();
 }
 

@@ -202,8 +202,10 @@ TEST_F(ReplicasTest, ADrainedReplicaHandsItsSessionOverWithinASecond) {
   ASSERT_EQ(Owner(id), 0);
   // Watch on the owner until its drain closes the stream; the last frame's arrival is the start
   // of the gap.
+  Clock::time_point signalled;
   std::thread drain([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    signalled = Clock::now();
     ::kill(replicas_[0].pid, SIGTERM);
   });
   const std::vector<Arrival> before = Watch(0, id, [](const auto&) { return false; });
@@ -224,7 +226,15 @@ TEST_F(ReplicasTest, ADrainedReplicaHandsItsSessionOverWithinASecond) {
   const double gap = std::chrono::duration<double>(after.front().at - last).count();
   std::printf("[ figures  ] drain: %.2f s from the drained replica's last frame to the next one's first\n", gap);
   EXPECT_LT(gap, 1.0);
-  EXPECT_GE(TickOf(after.front().frame), TickOf(before.back().frame));  // saved at the drain: nothing lost
+  // Saved at the drain: the next replica goes on from where the session stood when the drain
+  // began. (The drained replica ran it on until the next one had resumed it, and the ticks it
+  // showed meanwhile are planned again there.)
+  int64_t at_signal = 0;
+  for (const Arrival& a : before) {
+    if (a.at < signalled) at_signal = TickOf(a.frame);
+  }
+  EXPECT_GE(TickOf(after.front().frame), at_signal);
+  EXPECT_GT(before.back().at, signalled);  // frames went on after the drain began
 }
 
 TEST_F(ReplicasTest, WithRedisEveryReplicaServesTheSessionWithTheSameFrames) {

@@ -33,7 +33,8 @@ class HttpService {
   ~HttpService();
   // Binds config.host:config.http_port (0: any free port) and serves; returns the port.
   absl::StatusOr<int> Start();
-  // /healthz answers 503 from now on; open event streams end.
+  // /healthz answers 503 from now on; open event streams end with their sessions (Stop ends
+  // the rest).
   void SetDraining();
   // /readyz answers 200 from now on (until draining).
   void SetReady();
@@ -41,6 +42,7 @@ class HttpService {
   int connections() const;
 
  private:
+  void CloseStreams();  // ends every open event stream
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
