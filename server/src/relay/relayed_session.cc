@@ -9,10 +9,6 @@
 namespace covplan {
 namespace {
 
-absl::Status StatusOf(const relay::Status& s) {
-  return absl::Status(static_cast<absl::StatusCode>(s.code()), s.message());
-}
-
 // The reply's own status, or the call's failure.
 absl::Status Outcome(const absl::StatusOr<relay::ControlReply>& reply) {
   return reply.ok() ? StatusOf(reply->status()) : reply.status();
@@ -198,7 +194,6 @@ void RelayedSession::OnFrameEvent(std::string_view payload) {
     }
     ++relay_.metrics().relay_frames_in;
     latest_ = frame;
-    publisher_ = event.publisher();
     sinks = sinks_;
   }
   for (const auto& s : sinks) s->Offer(frame);

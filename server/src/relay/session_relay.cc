@@ -11,8 +11,6 @@ namespace covplan {
 std::string FramesChannel(const std::string& key) { return "covplan:frames:" + key; }
 std::string ControlChannel(const std::string& key) { return "covplan:control:" + key; }
 
-namespace {
-
 absl::Status StatusOf(const relay::Status& s) {
   return absl::Status(static_cast<absl::StatusCode>(s.code()), s.message());
 }
@@ -20,6 +18,8 @@ void SetStatus(const absl::Status& from, relay::Status* to) {
   to->set_code(static_cast<int>(from.code()));
   to->set_message(std::string(from.message()));
 }
+
+namespace {
 
 // Publishes a session's frames for the replicas that relay them. A stop with OK (a deletion)
 // ends their streams; a drain or a lost lease does not: another replica goes on with the session

@@ -62,7 +62,6 @@ class RelayedSession final : public LiveSession, public std::enable_shared_from_
   mutable Mutex mu_;
   std::vector<std::shared_ptr<FrameSink>> sinks_ ABSL_GUARDED_BY(mu_);
   std::shared_ptr<const v1::Frame> latest_ ABSL_GUARDED_BY(mu_);
-  std::string publisher_ ABSL_GUARDED_BY(mu_);  // who planned latest_
   SessionRelay::Clock::time_point last_frame_ ABSL_GUARDED_BY(mu_);
   SessionRelay::Clock::time_point last_check_ ABSL_GUARDED_BY(mu_);
   bool ended_ ABSL_GUARDED_BY(mu_) = false;

@@ -128,6 +128,9 @@ class SessionRelay {
 // Channels of session `key`.
 std::string FramesChannel(const std::string& key);
 std::string ControlChannel(const std::string& key);
+// A status as the relay's messages carry it, and back.
+absl::Status StatusOf(const relay::Status& s);
+void SetStatus(const absl::Status& from, relay::Status* to);
 
 }  // namespace covplan
 
