@@ -13,7 +13,11 @@ packages=(
   nlohmann-json3-dev libcli11-dev libsqlite3-dev libcpp-httplib-dev libssl-dev librsvg2-dev
   libproj-dev proj-data libboost-dev clang
   python3-grpcio python3-protobuf
+  chromium fonts-dejavu-core
 )
+
+# The web view's browser tests run on Node and npm: Debian's when the machine has none of its own.
+if ! command -v node > /dev/null || ! command -v npm > /dev/null; then packages+=(nodejs npm); fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -60,7 +60,7 @@ run_asan() {  # "all" or "server"
   # probe test) and hang guards are for a machine not also running a second sanitized process
   # (beside a numerical suite under ASan, /healthz's median was 68 ms against its 50).
   if [[ $scope == all ]]; then
-    ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900 -LE server
+    ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900 -LE 'server|browser'
   fi
   ctest --test-dir "$build" --output-on-failure -j 1 --timeout 900 -L server
   stamp "asan: the $scope test suites clean under ASan+UBSan in $(( $(date +%s) - start )) s"

@@ -49,6 +49,23 @@ add_library(covplan::http_server ALIAS covplan_http_server)
 covplan_public_headers(covplan_http_server covplan/server include/covplan/server/http_server.h)
 target_link_libraries(covplan_http_server PUBLIC absl::statusor covplan::sync PRIVATE Boost::boost OpenSSL::SSL absl::strings Threads::Threads)
 
+# The web view (web/): its files built into the binary as byte arrays.
+file(GLOB COVPLAN_WEB_FILES RELATIVE ${PROJECT_SOURCE_DIR}/web CONFIGURE_DEPENDS
+     ${PROJECT_SOURCE_DIR}/web/*.html ${PROJECT_SOURCE_DIR}/web/*.js ${PROJECT_SOURCE_DIR}/web/*.css
+     ${PROJECT_SOURCE_DIR}/web/*.svg)
+list(SORT COVPLAN_WEB_FILES)
+list(TRANSFORM COVPLAN_WEB_FILES PREPEND ${PROJECT_SOURCE_DIR}/web/ OUTPUT_VARIABLE covplan_web_paths)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}/web "-DFILES=${COVPLAN_WEB_FILES}"
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc -P ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
+  DEPENDS ${covplan_web_paths} ${PROJECT_SOURCE_DIR}/cmake/EmbedFiles.cmake
+  COMMENT "Embedding the web view (${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc)"
+  VERBATIM)
+add_library(covplan_web_assets ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc)
+add_library(covplan::web_assets ALIAS covplan_web_assets)
+covplan_public_headers(covplan_web_assets covplan/server include/covplan/server/web_assets.h)
+
 # The transports and the assembled server.
 add_library(covplan_server_lib src/grpc_services.cc src/grpc_status.cc src/http_service.cc src/server.cc src/reflection_v1.cc)
 add_library(covplan::server ALIAS covplan_server_lib)
@@ -57,7 +74,7 @@ covplan_public_headers(covplan_server_lib covplan/server
   include/covplan/server/reflection_v1.h include/covplan/server/server.h)
 target_link_libraries(covplan_server_lib
   PUBLIC covplan::service gRPC::grpc++
-  PRIVATE covplan::http_server gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json absl::strings)
+  PRIVATE covplan::http_server covplan::web_assets gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json absl::strings)
 
 add_executable(covplan-server src/main.cc)
 target_link_libraries(covplan-server PRIVATE covplan::server spdlog::spdlog)

@@ -86,3 +86,13 @@ covplan_test(examples_test SOURCES client/examples_test.cc LIBS covplan::server)
 target_compile_definitions(examples_test PRIVATE COVPLAN_WATCH_EXAMPLE="$<TARGET_FILE:covplan_watch_example>")
 add_dependencies(examples_test covplan_watch_example)
 add_subdirectory(fuzz)
+
+# The web view in a real browser: Debian's chromium driven by playwright-core (tests/browser,
+# installed from npm by scripts/install-browser-deps.sh) against the covplan-server built here.
+# Label "browser": the sanitizer runs leave it out (it tests the page, and the server's suites
+# run there already).
+find_program(COVPLAN_NODE node REQUIRED)
+add_test(NAME web_view_browser_test
+         COMMAND ${COVPLAN_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/browser/web_view_test.mjs)
+set_tests_properties(web_view_browser_test PROPERTIES
+  ENVIRONMENT "COVPLAN_SERVER=$<TARGET_FILE:covplan-server>" TIMEOUT 600 LABELS browser)

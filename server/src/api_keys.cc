@@ -51,14 +51,15 @@ const char* RoleName(Role role) {
 
 Role RequiredRole(std::string_view method) {
   static const std::map<std::string_view, Role> kRoles = {
-      {"GetRegion", Role::kReader},       {"ListRegions", Role::kReader},    {"GetMap", Role::kReader},
-      {"BuildMap", Role::kReader},        {"MapPoints", Role::kReader},      {"GetDensity", Role::kReader},
-      {"ListDensities", Role::kReader},   {"GetSession", Role::kReader},     {"ListSessions", Role::kReader},
-      {"WatchSession", Role::kReader},    {"SessionEvents", Role::kReader},  {"CreateRegion", Role::kOperator},
-      {"UploadRegion", Role::kOperator},  {"CreateDensity", Role::kOperator}, {"UploadDensity", Role::kOperator},
-      {"CreatePlan", Role::kOperator},    {"StreamPlan", Role::kOperator},   {"CreateSession", Role::kOperator},
-      {"UpdateSession", Role::kOperator}, {"DeleteSession", Role::kOperator}, {"Drive", Role::kOperator},
-      {"Report", Role::kOperator},        {"DeleteRegion", Role::kAdmin},    {"DeleteDensity", Role::kAdmin},
+      {"GetRegion", Role::kReader},       {"ListRegions", Role::kReader},     {"GetMap", Role::kReader},
+      {"BuildMap", Role::kReader},        {"MapPoints", Role::kReader},       {"GetMapMesh", Role::kReader},
+      {"GetDensity", Role::kReader},      {"ListDensities", Role::kReader},   {"GetSession", Role::kReader},
+      {"ListSessions", Role::kReader},    {"WatchSession", Role::kReader},    {"SessionEvents", Role::kReader},
+      {"CreateRegion", Role::kOperator},  {"UploadRegion", Role::kOperator},  {"CreateDensity", Role::kOperator},
+      {"UploadDensity", Role::kOperator}, {"CreatePlan", Role::kOperator},    {"StreamPlan", Role::kOperator},
+      {"CreateSession", Role::kOperator}, {"UpdateSession", Role::kOperator}, {"DeleteSession", Role::kOperator},
+      {"Drive", Role::kOperator},         {"Report", Role::kOperator},        {"DeleteRegion", Role::kAdmin},
+      {"DeleteDensity", Role::kAdmin},
   };
   auto it = kRoles.find(method);
   return it == kRoles.end() ? Role::kAdmin : it->second;

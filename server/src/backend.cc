@@ -3,12 +3,14 @@
 #include <malloc.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "absl/strings/str_cat.h"
-#include "covplan/geometry/free_space.h"
-#include "covplan/geometry/geojson.h"
 #include "covplan/api/convert.h"
 #include "covplan/api/input_coordinates.h"
+#include "covplan/conformal/beltrami.h"
+#include "covplan/geometry/free_space.h"
+#include "covplan/geometry/geojson.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan {
@@ -268,6 +270,35 @@ absl::StatusOr<v1::MapSummary> Backend::GetMap(const RequestContext& ctx, const 
   v1::MapSummary summary = MapSummaryToProto(request.region_id(), map->vertices, *map->map);
   summary.set_cache_hit(map->cache_hit);
   return summary;
+}
+
+absl::StatusOr<v1::MapMesh> Backend::GetMapMesh(const RequestContext& ctx, const v1::GetMapRequest& request) {
+  absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices());
+  if (!map.ok()) return map.status();
+  const TriMesh world = map->map->WorldMesh();
+  const Eigen::MatrixX2d& annulus = map->map->AnnulusVertices();
+  const Eigen::VectorXcd mu = BeltramiCoefficients(world.V, annulus, world.F);
+  v1::MapMesh mesh;
+  mesh.set_region_id(request.region_id());
+  mesh.mutable_world()->Reserve(static_cast<int>(2 * world.V.rows()));
+  mesh.mutable_annulus()->Reserve(static_cast<int>(2 * world.V.rows()));
+  for (Eigen::Index v = 0; v < world.V.rows(); ++v) {
+    mesh.add_world(world.V(v, 0));
+    mesh.add_world(world.V(v, 1));
+    mesh.add_annulus(annulus(v, 0));
+    mesh.add_annulus(annulus(v, 1));
+  }
+  mesh.mutable_triangles()->Reserve(static_cast<int>(3 * world.F.rows()));
+  for (Eigen::Index f = 0; f < world.F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) mesh.add_triangles(world.F(f, k));
+    // A collapsed triangle's |mu| is infinite, which JSON cannot carry: report it as flipped.
+    const double m = std::abs(mu(f));
+    mesh.add_mu(std::isfinite(m) ? m : 1.0);
+  }
+  mesh.set_main_faces(map->map->main_faces());
+  mesh.set_inner_radius(map->map->inner_radius());
+  mesh.set_modulus(map->map->modulus());
+  return mesh;
 }
 
 absl::StatusOr<v1::MapPointsResponse> Backend::MapPoints(const RequestContext& ctx, const v1::MapPointsRequest& request) {

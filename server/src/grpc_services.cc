@@ -488,7 +488,8 @@ class UploadReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
 using RegionsBase = v1::Regions::WithCallbackMethod_CreateRegion<v1::Regions::WithRawCallbackMethod_UploadRegion<
     v1::Regions::WithCallbackMethod_GetRegion<v1::Regions::WithCallbackMethod_ListRegions<
         v1::Regions::WithCallbackMethod_DeleteRegion<v1::Regions::WithCallbackMethod_GetMap<
-            v1::Regions::WithCallbackMethod_WatchMapBuild<v1::Regions::WithCallbackMethod_MapPoints<v1::Regions::Service>>>>>>>>;
+            v1::Regions::WithCallbackMethod_WatchMapBuild<v1::Regions::WithCallbackMethod_MapPoints<
+                v1::Regions::WithCallbackMethod_GetMapMesh<v1::Regions::Service>>>>>>>>>;
 using DensitiesBase = v1::Densities::WithCallbackMethod_CreateDensity<v1::Densities::WithRawCallbackMethod_UploadDensity<
     v1::Densities::WithCallbackMethod_GetDensity<v1::Densities::WithCallbackMethod_ListDensities<
         v1::Densities::WithCallbackMethod_DeleteDensity<v1::Densities::Service>>>>>;
@@ -553,6 +554,11 @@ class RegionsService final : public RegionsBase {
           *last.mutable_summary() = std::move(*summary);
           return last;
         });
+  }
+  grpc::ServerUnaryReactor* GetMapMesh(grpc::CallbackServerContext* ctx, const v1::GetMapRequest* req,
+                                       v1::MapMesh* resp) override {
+    return Offload(env_, ctx, "GetMapMesh", resp,
+                   [this, req](const RequestContext& rc) { return env_.backend.GetMapMesh(rc, *req); });
   }
   grpc::ServerUnaryReactor* MapPoints(grpc::CallbackServerContext* ctx, const v1::MapPointsRequest* req,
                                       v1::MapPointsResponse* resp) override {

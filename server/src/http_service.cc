@@ -10,14 +10,15 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "covplan/server/api_keys.h"
 #include "covplan/api/convert.h"
+#include "covplan/api/input_coordinates.h"
+#include "covplan/server/api_keys.h"
 #include "covplan/server/errors.h"
 #include "covplan/server/guarded_call.h"
 #include "covplan/server/http_server.h"
 #include "covplan/server/latest_value_mailbox.h"
-#include "covplan/api/input_coordinates.h"
 #include "covplan/server/untrusted_text.h"
+#include "covplan/server/web_assets.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan {
@@ -295,6 +296,16 @@ struct HttpService::Impl {
     return list;
   }
 
+  // GET /v1/regions/{id}/map and .../mesh: the region and ?target_vertices=.
+  static absl::StatusOr<v1::GetMapRequest> MapRequestOf(const HttpRequest& req) {
+    v1::GetMapRequest request;
+    request.set_region_id(req.path_params[0]);
+    absl::StatusOr<int> vertices = IntParam(req, "target_vertices");
+    if (!vertices.ok()) return vertices.status();
+    request.set_target_vertices(*vertices);
+    return request;
+  }
+
   HttpResponse RenderError(int http_status, const std::string& message) {
     const std::string id = NewRequestId();
     metrics.ObserveRequest("http", "Unrouted", StatusCodeName(StatusCodeForHttp(http_status)), 0);
@@ -360,14 +371,22 @@ std::vector<HttpRoute> HttpService::Impl::Routes() {
     }
     return Reply(sessions.DeleteRegion(rc, req.path_params[0], force == "true"));
   }));
-  r.push_back(Json("GET", "/v1/regions/{}/map", "GetMap", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    v1::GetMapRequest request;
-    request.set_region_id(req.path_params[0]);
-    absl::StatusOr<int> vertices = IntParam(req, "target_vertices");
-    if (!vertices.ok()) return vertices.status();
-    request.set_target_vertices(*vertices);
-    return Reply(backend.GetMap(rc, request));
-  }, {"region_id"}, kHeavy));
+  r.push_back(Json(
+      "GET", "/v1/regions/{}/map", "GetMap",
+      [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+        absl::StatusOr<v1::GetMapRequest> request = MapRequestOf(req);
+        if (!request.ok()) return request.status();
+        return Reply(backend.GetMap(rc, *request));
+      },
+      {"region_id"}, kHeavy));
+  r.push_back(Json(
+      "GET", "/v1/regions/{}/mesh", "GetMapMesh",
+      [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+        absl::StatusOr<v1::GetMapRequest> request = MapRequestOf(req);
+        if (!request.ok()) return request.status();
+        return Reply(backend.GetMapMesh(rc, *request));
+      },
+      {"region_id"}, kHeavy));
   r.push_back(Json("POST", "/v1/regions/{}/points", "MapPoints", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
     v1::MapPointsRequest request;
     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
@@ -462,6 +481,31 @@ std::vector<HttpRoute> HttpService::Impl::Routes() {
     return res;
   };
   r.push_back(std::move(metrics_route));
+  // The web view (web/, built in). Its files hold no data, so they need no key: the page sends the
+  // key its operator gives it with each API call, like any other client.
+  for (const WebAsset& asset : WebAssets()) {
+    HttpResponse file;
+    file.content_type = std::string(asset.content_type);
+    file.body = std::string(asset.body);
+    // Nothing but this server: the page works with no other network, and injected markup could
+    // not load or send anything elsewhere.
+    file.headers = {{"Content-Security-Policy",
+                     "default-src 'self'; img-src 'self' data: blob:; style-src 'self'; frame-ancestors 'none'"},
+                    {"X-Content-Type-Options", "nosniff"},
+                    {"Cache-Control", "no-cache"}};
+    const auto serve = [file](HttpRequest&) { return file; };
+    r.push_back(Inline("GET", ("/ui/" + std::string(asset.name)).c_str(), serve));
+    if (asset.name == "index.html") r.push_back(Inline("GET", "/ui/", serve));
+  }
+  for (const char* bare : {"/", "/ui"}) {
+    r.push_back(Inline("GET", bare, [](HttpRequest&) {
+      HttpResponse moved;
+      moved.status = 302;
+      moved.content_type = "text/plain";
+      moved.headers.emplace_back("Location", "/ui/");
+      return moved;
+    }));
+  }
   return r;
 }
 

@@ -34,8 +34,8 @@ int main(int argc, char** argv) {
   }
   std::string where = "gRPC on " + (*server)->grpc_address();
   if ((*server)->http_port() > 0) {
-    where += ", REST on http://" + (*config)->host + ":" + std::to_string((*server)->http_port()) +
-             " (try /healthz, /v1/regions, /metrics)";
+    const std::string base = "http://" + (*config)->host + ":" + std::to_string((*server)->http_port());
+    where += ", REST on " + base + " (web view: " + base + "/ui/; try /healthz, /v1/regions, /metrics)";
   }
   // The ports serve at once; the example region and the stored sessions load behind them.
   std::cout << "covplan-server listening: " << where << std::endl;

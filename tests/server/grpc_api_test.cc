@@ -1,5 +1,7 @@
 // End-to-end tests of the unary API and the map build stream: a real server in-process on port 0
 // and real gRPC clients.
+#include <algorithm>
+#include <cmath>
 #include <future>
 #include <thread>
 #include <vector>
@@ -106,6 +108,71 @@ TEST_F(GrpcApiTest, RegionsGetListPageAndDelete) {
   EXPECT_EQ(gone.error_code(), grpc::StatusCode::NOT_FOUND);
   EXPECT_NE(gone.error_message().find(ids[1]), std::string::npos) << gone.error_message();
   EXPECT_EQ(client_->regions->DeleteRegion(Deadline().get(), del, &empty).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+// The mesh the web view draws: the map's own mesh, its annulus image and |mu| per triangle,
+// checked against figures recomputed here from the returned arrays alone.
+TEST_F(GrpcApiTest, MapMeshIsTheMapsMeshWithItsDistortion) {
+  StartServer("map_mesh");
+  const std::string id = UploadYard();
+  v1::GetMapRequest request;
+  request.set_region_id(id);
+  v1::MapSummary summary;
+  ASSERT_TRUE(client_->regions->GetMap(Deadline().get(), request, &summary).ok());
+  v1::MapMesh mesh;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  ASSERT_TRUE(client_->regions->GetMapMesh(&ctx, request, &mesh).ok());
+  EXPECT_EQ(server_->metrics().map_builds.load(), 1) << "the mesh comes from the map already built";
+  const int nv = mesh.world_size() / 2, nf = mesh.triangles_size() / 3;
+  EXPECT_EQ(nv, summary.vertices());
+  EXPECT_EQ(nf, summary.triangles());
+  ASSERT_EQ(mesh.annulus_size(), mesh.world_size());
+  ASSERT_EQ(mesh.mu_size(), nf);
+  EXPECT_EQ(mesh.main_faces(), nf) << "the yard has no narrow part";
+  EXPECT_EQ(mesh.inner_radius(), summary.inner_radius());
+  EXPECT_EQ(mesh.modulus(), summary.modulus());
+  for (int v = 0; v < nv; ++v) {
+    const double r = std::hypot(mesh.annulus(2 * v), mesh.annulus(2 * v + 1));
+    ASSERT_GE(r, mesh.inner_radius() - 1e-9) << v;
+    ASSERT_LE(r, 1 + 1e-9) << v;
+  }
+  double area = 0, mean = 0, max = 0;
+  for (int f = 0; f < nf; ++f) {
+    int t[3];
+    for (int k = 0; k < 3; ++k) {
+      t[k] = mesh.triangles(3 * f + k);
+      ASSERT_GE(t[k], 0);
+      ASSERT_LT(t[k], nv);
+    }
+    const auto at = [&](const auto& xy, int k) { return std::pair{xy.Get(2 * t[k]), xy.Get(2 * t[k] + 1)}; };
+    const auto [x0, y0] = at(mesh.world(), 0);
+    const auto [x1, y1] = at(mesh.world(), 1);
+    const auto [x2, y2] = at(mesh.world(), 2);
+    const auto [u0, v0] = at(mesh.annulus(), 0);
+    const auto [u1, v1] = at(mesh.annulus(), 1);
+    const auto [u2, v2] = at(mesh.annulus(), 2);
+    const double det = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0);
+    ASSERT_GT(det, 0) << "triangle " << f << " counter-clockwise";
+    area += det / 2;
+    // The affine map's Jacobian [a b; c d] from world to annulus, then mu = f_zbar / f_z.
+    const double a = ((u1 - u0) * (y2 - y0) - (u2 - u0) * (y1 - y0)) / det;
+    const double b = ((u2 - u0) * (x1 - x0) - (u1 - u0) * (x2 - x0)) / det;
+    const double c = ((v1 - v0) * (y2 - y0) - (v2 - v0) * (y1 - y0)) / det;
+    const double d = ((v2 - v0) * (x1 - x0) - (v1 - v0) * (x2 - x0)) / det;
+    const double mu = std::hypot(a - d, c + b) / std::hypot(a + d, c - b);
+    ASSERT_NEAR(mesh.mu(f), mu, 1e-9 * std::max(1.0, mu)) << "triangle " << f;
+    mean += mu / nf;
+    max = std::max(max, mu);
+  }
+  EXPECT_NEAR(area, 7500, 1e-6 * 7500) << "the yard's area";
+  EXPECT_NEAR(mean, summary.beltrami_mean(), 1e-9);
+  EXPECT_NEAR(max, summary.beltrami_max(), 1e-9);
+
+  v1::GetMapRequest missing;
+  missing.set_region_id("rgn_0000000000000000");
+  grpc::ClientContext ctx2;
+  EXPECT_EQ(client_->regions->GetMapMesh(&ctx2, missing, &mesh).error_code(), grpc::StatusCode::NOT_FOUND);
 }
 
 TEST_F(GrpcApiTest, MapSummaryIsCachedAndPointsRoundTrip) {

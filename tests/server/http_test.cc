@@ -3,6 +3,11 @@
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
+#include <regex>
+#include <set>
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "server/sse_frames.h"
@@ -137,6 +142,52 @@ TEST_F(HttpTest, RegionMapDensityPlanAndSessionOverRest) {
                            "covplan_frames_skipped_total"}) {
     EXPECT_NE(metrics->body.find(name), std::string::npos) << name;
   }
+}
+
+// The web view is built into the binary: / leads to it, its files are served with a policy that
+// keeps the page on this server, every module the page imports is there, and its mesh call works.
+TEST_F(HttpTest, ServesTheWebViewWithEveryModuleItImports) {
+  httplib::Result root = http_->Get("/");
+  ASSERT_TRUE(root);
+  EXPECT_EQ(root->status, 302);
+  EXPECT_EQ(root->get_header_value("Location"), "/ui/");
+  httplib::Result index = http_->Get("/ui/");
+  ASSERT_TRUE(index);
+  EXPECT_EQ(index->status, 200);
+  EXPECT_EQ(index->get_header_value("Content-Type"), "text/html; charset=utf-8");
+  EXPECT_NE(index->get_header_value("Content-Security-Policy").find("default-src 'self'"), std::string::npos);
+  EXPECT_EQ(index->get_header_value("X-Content-Type-Options"), "nosniff");
+  EXPECT_NE(index->body.find(R"(<script type="module" src="app.js">)"), std::string::npos);
+  EXPECT_EQ(http_->Get("/ui/index.html")->body, index->body);
+
+  // Follow the imports from app.js: each named module is served as JavaScript.
+  std::vector<std::string> todo = {"app.js"};
+  std::set<std::string> seen;
+  const std::regex import_re(R"re(from '\./([a-z_]+\.js)')re");
+  while (!todo.empty()) {
+    const std::string name = todo.back();
+    todo.pop_back();
+    if (!seen.insert(name).second) continue;
+    httplib::Result js = http_->Get(("/ui/" + name).c_str());
+    ASSERT_TRUE(js) << name;
+    ASSERT_EQ(js->status, 200) << name;
+    EXPECT_EQ(js->get_header_value("Content-Type"), "text/javascript; charset=utf-8") << name;
+    for (std::sregex_iterator m(js->body.begin(), js->body.end(), import_re), end; m != end; ++m)
+      todo.push_back((*m)[1]);
+  }
+  EXPECT_GE(seen.size(), 8u) << "app.js and the modules it imports";
+  EXPECT_EQ(http_->Get("/ui/style.css")->get_header_value("Content-Type"), "text/css; charset=utf-8");
+  ExpectError(Get("/ui/secret.js", 404), 404, "NOT_FOUND", "/ui/secret.js");
+
+  const std::string geojson = ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson");
+  const std::string id = Post("/v1/regions", geojson)["id"];
+  const json mesh = Get("/v1/regions/" + id + "/mesh");
+  const json map = Get("/v1/regions/" + id + "/map");
+  EXPECT_EQ(mesh["world"].size(), 2 * map["vertices"].get<size_t>());
+  EXPECT_EQ(mesh["triangles"].size(), 3 * map["triangles"].get<size_t>());
+  EXPECT_EQ(mesh["mu"].size(), map["triangles"].get<size_t>());
+  ExpectError(Get("/v1/regions/rgn_0000000000000000/mesh", 404), 404, "NOT_FOUND", "rgn_0000000000000000");
+  ExpectError(Get("/v1/regions/" + id + "/mesh?target_vertices=7", 400), 400, "INVALID_ARGUMENT", "target_vertices");
 }
 
 TEST_F(HttpTest, ErrorsHaveOneShapeAndNameTheField) {

@@ -222,6 +222,7 @@ TEST(ApiKeys, TheFileHoldsHashesAndErrorsNameTheLine) {
   EXPECT_EQ(RequiredRole("GetRegion"), Role::kReader);
   EXPECT_EQ(RequiredRole("CreateSession"), Role::kOperator);
   EXPECT_EQ(RequiredRole("DeleteDensity"), Role::kAdmin);
+  EXPECT_EQ(RequiredRole("GetMapMesh"), Role::kReader);
   EXPECT_EQ(RequiredRole("SomethingNew"), Role::kAdmin);
 }
 

@@ -47,6 +47,8 @@ class Backend {
   absl::Status DeleteRegion(const RequestContext& ctx, const std::string& id);
 
   // The map summary; builds (reporting to `progress`) or loads the map when it is not cached.
+  // The map's mesh, its annulus image and |mu| per triangle (for pictures).
+  absl::StatusOr<v1::MapMesh> GetMapMesh(const RequestContext& ctx, const v1::GetMapRequest& request);
   absl::StatusOr<v1::MapSummary> GetMap(const RequestContext& ctx, const v1::GetMapRequest& request,
                                         const Progress& progress = {});
   absl::StatusOr<v1::MapPointsResponse> MapPoints(const RequestContext& ctx, const v1::MapPointsRequest& request);
