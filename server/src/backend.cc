@@ -17,6 +17,8 @@ namespace covplan {
 namespace {
 
 constexpr int kMaxMapPoints = 100000;
+// GetMapMesh sends every vertex and triangle (about 150 bytes of JSON a vertex): a picture's worth.
+constexpr int kMaxMeshVertices = 250000;
 
 absl::Status CheckId(const std::string& id, const char* field) {
   if (id.empty()) return absl::InvalidArgumentError(absl::StrCat(field, ": missing"));
@@ -273,6 +275,13 @@ absl::StatusOr<v1::MapSummary> Backend::GetMap(const RequestContext& ctx, const 
 }
 
 absl::StatusOr<v1::MapMesh> Backend::GetMapMesh(const RequestContext& ctx, const v1::GetMapRequest& request) {
+  absl::StatusOr<int> vertices = Vertices(request.target_vertices());
+  if (!vertices.ok()) return vertices.status();
+  if (*vertices > kMaxMeshVertices) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("target_vertices: the mesh is sent for maps of at most ", kMaxMeshVertices, " vertices, got ",
+                     *vertices, request.target_vertices() == 0 ? " (the server's --default-vertices)" : ""));
+  }
   absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices());
   if (!map.ok()) return map.status();
   const TriMesh world = map->map->WorldMesh();

@@ -188,6 +188,8 @@ TEST_F(HttpTest, ServesTheWebViewWithEveryModuleItImports) {
   EXPECT_EQ(mesh["mu"].size(), map["triangles"].get<size_t>());
   ExpectError(Get("/v1/regions/rgn_0000000000000000/mesh", 404), 404, "NOT_FOUND", "rgn_0000000000000000");
   ExpectError(Get("/v1/regions/" + id + "/mesh?target_vertices=7", 400), 400, "INVALID_ARGUMENT", "target_vertices");
+  ExpectError(Get("/v1/regions/" + id + "/mesh?target_vertices=400000", 400), 400, "INVALID_ARGUMENT",
+              "target_vertices: the mesh is sent for maps of at most 250000 vertices");
 }
 
 TEST_F(HttpTest, ErrorsHaveOneShapeAndNameTheField) {
