@@ -62,7 +62,11 @@ run_asan() {  # "all" or "server"
   if [[ $scope == all ]]; then
     ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900 -LE 'server|browser'
   fi
-  ctest --test-dir "$build" --output-on-failure -j 1 --timeout 900 -L server
+  # The 1,000-stream probe test's bound (a /healthz median under 50 ms) is a latency figure, and
+  # the release suite holds it; under ASan it measured 5 to 12 ms alone (5 runs, 2026-12-17) but
+  # 63 ms once in a CI run with nothing beside it, so here, as under TSan, it is left out.
+  ctest --test-dir "$build" --output-on-failure -j 1 --timeout 900 -L server \
+    -E 'HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes'
   stamp "asan: the $scope test suites clean under ASan+UBSan in $(( $(date +%s) - start )) s"
 
   for target in "${fuzz_targets[@]}"; do
