@@ -78,7 +78,12 @@ grpc::ServerUnaryReactor* Offload(Env& env, grpc::CallbackServerContext* ctx, co
   absl::Status auth;
   RequestContext rc = ContextOf(env, ctx, method, &auth);
   const auto start = SteadyClock::now();
-  auto finish = [&env, reactor, method, start](const RequestContext& rc, const absl::Status& status) {
+  auto finish = [&env, reactor, method, start](const RequestContext& rc, absl::Status status) {
+    // Work that stopped because the deadline passed (a map build lock's wait, a plan) reports
+    // CANCELLED; the true code is DEADLINE_EXCEEDED, whichever side's timer fired first.
+    if (absl::IsCancelled(status) && rc.Expired()) {
+      status = absl::DeadlineExceededError(absl::StrCat("the deadline passed: ", status.message()));
+    }
     env.metrics.ObserveRequest("grpc", method, StatusCodeName(status.code()),
                                std::chrono::duration<double>(SteadyClock::now() - start).count());
     Log(rc, method, status, start);
