@@ -148,8 +148,7 @@ describe('the web view', () => {
     await page.locator('[data-test=plan-status]:text-matches("Balanced|Not balanced")').waitFor({timeout: 120000});
     const plan = await api(server.url, 'POST', '/v1/plans', body);
     assert.equal(await page.locator('[data-fact=cost]').innerText(), fmt3(plan.costWorld));
-    // The density piled on two spots: the uniform plan's workloads would be equal areas, these are
-    // equal masses, so the sectors' areas differ.
+    // The plan on the drawn density is drawn whole: one bar per agent.
     assert.equal(Number(await page.evaluate(() => document.querySelector('[data-test=plan-world]').dataset.bars)), 4);
     await page.screenshot({path: path.join(shots, 'web-plan-drawn.png')});
     assert.deepEqual(errors, []);
