@@ -4,7 +4,7 @@
 FROM debian:bookworm AS build
 WORKDIR /src
 COPY . .
-RUN bash scripts/install-deps.sh && bash scripts/build.sh
+RUN bash scripts/install-deps.sh --build-only && bash scripts/build.sh
 
 FROM debian:bookworm-slim
 RUN apt-get update \

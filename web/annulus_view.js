@@ -3,6 +3,7 @@
 // radial lines, and points (centroids, agents) mapped by the server's tau (POST .../points).
 //
 //   const a = new AnnulusView(canvas);  await a.show(regionId, plan);  a.showFrame(regionId, frame);
+//   a.destroy();
 
 import {api} from './api.js';
 import {agentColor, drawMarker} from './draw.js';
@@ -16,6 +17,10 @@ export class AnnulusView {
     this.busy = false;
     this.view = new WorldView(canvas, (ctx, v) => this.draw(ctx, v), {scaleBar: false});
     this.view.fit([-1.05, -1.05, 1.05, 1.05]);
+  }
+
+  destroy() {
+    this.view.destroy();
   }
 
   async innerRadius(regionId) {

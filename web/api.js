@@ -5,6 +5,8 @@
 //   const regions = await api('GET', '/v1/regions');
 //   const stream = openEvents('/v1/sessions/ses_1/events', {onFrame, onState});  stream.close();
 
+import {held} from './held.js';
+
 const kKeyStorage = 'covplan.apiKey';
 
 export function apiKey() {
@@ -123,9 +125,12 @@ export function openEvents(path, {onFrame, onState}) {
     }
   };
   run();
+  ++held.streams;
   return {
     close() {
+      if (closed) return;
       closed = true;
+      --held.streams;
       if (controller) controller.abort();
     }
   };

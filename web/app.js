@@ -6,19 +6,22 @@
 import {apiKey, setApiKey} from './api.js';
 import {el, toast} from './dom.js';
 import {showLive} from './live_page.js';
+import {PageScope} from './page_scope.js';
 import {showPlan} from './plan_page.js';
 import {showRegion, showRegions} from './regions_page.js';
 import {showSessions} from './sessions_page.js';
 
-let leave = null;  // the current page's clean-up (a live page closes its stream)
+// The page shown now: what it holds (views, its event stream), given back when the next route
+// begins, even while the page still loads.
+let scope = null;
 
 async function route() {
-  if (leave) {
-    leave();
-    leave = null;
-  }
+  if (scope) scope.close();
+  const mine = scope = new PageScope();
   document.getElementById('toast').hidden = true;
-  const main = document.getElementById('main');
+  // Each page fills an element of its own, so that one left while loading fills a detached one.
+  const main = el('div');
+  document.getElementById('main').replaceChildren(main);
   const [path, q] = (location.hash.slice(1) || '/regions').split('?');
   const parts = path.split('/').filter(Boolean);
   const query = new URLSearchParams(q || '');
@@ -26,16 +29,17 @@ async function route() {
   main.replaceChildren(el('p', {}, 'Loading…'));
   try {
     if (parts[0] === 'regions' && parts[1])
-      await showRegion(main, parts[1]);
+      await showRegion(main, parts[1], mine);
     else if (parts[0] === 'plan')
-      await showPlan(main, query);
+      await showPlan(main, query, mine);
     else if (parts[0] === 'sessions' && parts[1])
-      leave = await showLive(main, parts[1]);
+      await showLive(main, parts[1], mine);
     else if (parts[0] === 'sessions')
       await showSessions(main);
     else
       await showRegions(main);
   } catch (e) {
+    if (mine.closed) return;
     main.replaceChildren(el('h1', {}, 'Could not load this page'), el('p', {'data-test': 'page-error'}, e.message));
     toast(e);
   }

@@ -4,7 +4,7 @@
 // the agents' table, the annulus view on demand, and join, leave, density and gains controls. The
 // frames come from the session's event stream, which reconnects by itself.
 //
-//   const stop = await showLive(main, 'ses_...');  ...  stop();
+//   await showLive(main, 'ses_...', scope);  ...  scope.close();
 //
 // window.covplanLive exposes what was drawn (tick, agents' screen positions) and the frame-time
 // figures, for the browser tests and the benchmark.
@@ -22,9 +22,10 @@ const kTrailStepMs = 200;
 // The table and the charts are text and layout, dearer than the canvas: 4 times a second.
 const kPanelStepMs = 250;
 
-export async function showLive(main, id) {
+export async function showLive(main, id, scope) {
   const session = await api('GET', `/v1/sessions/${id}`);
   const region = await api('GET', `/v1/regions/${session.spec.regionId}`);
+  if (scope.closed) return;  // left while loading: open nothing
   const rings = regionRings(region);
   const st = {
     session,
@@ -79,7 +80,7 @@ export async function showLive(main, id) {
   const tbody = el('tbody', {'data-test': 'agents'});
   const imbalance = new LineChart(imbalanceCanvas, {label: 'imbalance', format: (v) => v.toFixed(4)});
   const fps = new LineChart(fpsCanvas, {label: 'frames/s', format: (v) => v.toFixed(1)});
-  const annulus = new AnnulusView(annulusCanvas);
+  const annulus = scope.own(new AnnulusView(annulusCanvas));
   showAnnulus.addEventListener('change', () => {
     annulusCanvas.hidden = !showAnnulus.checked;
     annulus.view.invalidate();
@@ -184,13 +185,13 @@ export async function showLive(main, id) {
     view.invalidateBackground();
   };
 
-  const view = new WorldView(canvas, (ctx, v) => drawLive(ctx, v), {
+  const view = scope.own(new WorldView(canvas, (ctx, v) => drawLive(ctx, v), {
     background: (ctx, v) => {
       drawRegion(ctx, v, rings);
       drawDensity(ctx, v, st.density);
       drawRegion(ctx, v, rings, {fill: false});
     }
-  });
+  }));
   view.onClick = (p) => {
     if (!inRegion(p, rings)) return;
     if (st.placing) {
@@ -353,6 +354,9 @@ export async function showLive(main, id) {
     st.frame = f;
     st.fresh = true;
   };
+  scope.own(() => {
+    st.stopped = true;
+  });
   const stream = openEvents(`/v1/sessions/${id}/events`, {
     onFrame,
     onState: (state, detail) => {
@@ -363,6 +367,7 @@ export async function showLive(main, id) {
       badge.className = `badge ${state}`;
     },
   });
+  scope.own(() => stream.close());
 
   main.replaceChildren(
       el('h1', {}, 'Session ', el('code', {}, id), ' ', badge),
@@ -381,9 +386,4 @@ export async function showLive(main, id) {
          el('thead', {}, el('tr', {}, ...['agent', ...cells, ''].map((h) => el('th', {}, h)))), tbody));
   view.fit(boundsOf(rings.outer));
   await loadDensity();
-  return () => {
-    st.stopped = true;
-    stream.close();
-    view.destroy();
-  };
 }

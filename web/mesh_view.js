@@ -2,7 +2,8 @@
 // triangles in the annulus, each triangle coloured by |mu| (dark: conformal). Narrow parts'
 // triangles (swept, not mapped conformally) are drawn grey.
 //
-//   new MeshView(worldCanvas, annulusCanvas, await api('GET', `/v1/regions/${id}/mesh`));
+//   const m = new MeshView(worldCanvas, annulusCanvas, await api('GET', `/v1/regions/${id}/mesh`));
+//   m.destroy();
 
 import {colormap} from './draw.js';
 import {WorldView} from './world_view.js';
@@ -31,6 +32,11 @@ export class MeshView {
     }, {scaleBar: false});
     this.world.fit(bounds(mesh.world));
     this.annulus.fit([-1.05, -1.05, 1.05, 1.05]);
+  }
+
+  destroy() {
+    this.world.destroy();
+    this.annulus.destroy();
   }
 
   drawMesh(ctx, view, xy) {

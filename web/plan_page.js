@@ -3,7 +3,7 @@
 // world and in the annulus, the workloads, cost and path lengths; or the four strategies side by
 // side.
 //
-//   showPlan(main, new URLSearchParams('region=rgn_...'));
+//   showPlan(main, new URLSearchParams('region=rgn_...'), scope);
 
 import {AnnulusView} from './annulus_view.js';
 import {api} from './api.js';
@@ -15,7 +15,7 @@ import {WorldView} from './world_view.js';
 
 export const kStrategies = ['sectorial', 'sectorial-cbf', 'voronoi-mapped', 'voronoi'];
 
-export async function showPlan(main, query) {
+export async function showPlan(main, query, scope) {
   const regions = await listAll('/v1/regions', 'regions');
   if (!regions.length) {
     main.replaceChildren(
@@ -91,7 +91,7 @@ export async function showPlan(main, query) {
     view.invalidate();
   };
 
-  const view = new WorldView(canvas, (ctx, v) => {
+  const view = scope.own(new WorldView(canvas, (ctx, v) => {
     if (!state.rings) return;
     drawRegion(ctx, v, state.rings);
     drawDensity(ctx, v, state.density);
@@ -99,13 +99,13 @@ export async function showPlan(main, query) {
     if (!state.plan) return;
     // What was drawn, for the browser tests (counted as drawn, not taken from the plan).
     Object.assign(canvas.dataset, drawPlan(ctx, v, state.plan));
-  });
+  }));
   view.onClick = (p) => {
     if (densityKind.value !== 'drawn' || !state.rings || !inRegion(p, state.rings)) return;
     state.components.push({x: p.x, y: p.y, s: Number(sigma.value) || 8});
     updateDensityImage();
   };
-  const annulus = new AnnulusView(annulusCanvas);
+  const annulus = scope.own(new AnnulusView(annulusCanvas));
   window.covplanPlanView = view;  // for the browser tests: world to screen
 
   const loadRegion = async () => {
@@ -157,9 +157,11 @@ export async function showPlan(main, query) {
       planButton.disabled = false;
     }
   });
+  const compareViews = [];  // the last comparison's, replaced by the next
   compareButton.addEventListener('click', async () => {
     compareButton.disabled = true;
     compare.replaceChildren();
+    for (const v of compareViews.splice(0)) v.destroy();
     try {
       for (const s of kStrategies) {
         const plan = await api('POST', '/v1/plans', request(s));
@@ -167,12 +169,13 @@ export async function showPlan(main, query) {
         const f = el('dl', {className: 'facts'});
         showFacts(f, plan, true);
         compare.append(el('div', {className: 'card', 'data-strategy': s}, el('h3', {}, s), c, f));
-        const v = new WorldView(c, (ctx, vv) => {
+        const v = scope.own(new WorldView(c, (ctx, vv) => {
           drawRegion(ctx, vv, state.rings);
           drawDensity(ctx, vv, state.density);
           drawRegion(ctx, vv, state.rings, {fill: false});
           drawPlan(ctx, vv, plan);
-        });
+        }));
+        compareViews.push(v);
         v.fit(boundsOf(state.rings.outer));
       }
     } catch (e) {

@@ -2,7 +2,7 @@
 // conformal map's figures (modulus and its bracket, mesh, distortion) and the mesh coloured by
 // |mu| beside its annulus image.
 //
-//   showRegions(main);  showRegion(main, 'rgn_...');
+//   showRegions(main);  showRegion(main, 'rgn_...', scope);
 
 import {api} from './api.js';
 import {el, fmt, toast} from './dom.js';
@@ -85,7 +85,7 @@ export async function listAll(path, key) {
   return out;
 }
 
-export async function showRegion(main, id) {
+export async function showRegion(main, id, scope) {
   const region = await api('GET', `/v1/regions/${id}`);
   const rings = regionRings(region);
   const canvas = el('canvas', {className: 'world', 'data-test': 'region-canvas'});
@@ -108,7 +108,7 @@ export async function showRegion(main, id) {
       el('p', {className: 'legend'},
          'Colour: |mu|, the Beltrami coefficient of each triangle (dark 0, light the largest); ' +
              'a conformal map has |mu| = 0. Drag to pan, wheel to zoom, double-click to fit.'));
-  const view = new WorldView(canvas, (ctx, v) => drawRegion(ctx, v, rings));
+  const view = scope.own(new WorldView(canvas, (ctx, v) => drawRegion(ctx, v, rings)));
   view.fit(boundsOf(rings.outer));
   try {
     const map = await api('GET', `/v1/regions/${id}/map`);
@@ -120,9 +120,10 @@ export async function showRegion(main, id) {
       ['flipped', String(map.flippedTriangles || 0)], ['narrow parts', String((map.narrowParts || []).length)]
     ]);
     const mesh = await api('GET', `/v1/regions/${id}/mesh`);
-    new MeshView(meshCanvas, annulusCanvas, mesh);
+    scope.own(new MeshView(meshCanvas, annulusCanvas, mesh));
     mapStatus.dataset.state = 'ready';
   } catch (e) {
+    if (scope.closed) return;
     mapStatus.dataset.state = 'failed';
     mapStatus.textContent = `The map failed: ${e.message}`;
     toast(e);

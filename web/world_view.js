@@ -3,7 +3,9 @@
 // `toScreen`, and runs at most once per animation frame after `invalidate()`.
 //
 //   const view = new WorldView(canvas, (ctx, view) => { ... view.toScreen(p) ... });
-//   view.fit([xmin, ymin, xmax, ymax]);  view.invalidate();
+//   view.fit([xmin, ymin, xmax, ymax]);  view.invalidate();  ...  view.destroy();
+
+import {held} from './held.js';
 
 export class WorldView {
   // scaleBar: false for views that are not in metres (the annulus). background(ctx, view): what
@@ -27,6 +29,8 @@ export class WorldView {
     this.attachInput();
     this.resizeObserver = new ResizeObserver(() => this.invalidate());
     this.resizeObserver.observe(canvas);
+    this.destroyed = false;
+    ++held.views;
   }
 
   // Shows `bounds` whole, centred; applied when the canvas has a size (one not yet laid out or
@@ -68,7 +72,7 @@ export class WorldView {
   }
 
   invalidate() {
-    if (this.pending) return;
+    if (this.pending || this.destroyed) return;
     this.pending = true;
     requestAnimationFrame(() => {
       this.pending = false;
@@ -169,7 +173,11 @@ export class WorldView {
     });
   }
 
+  // Stops observing the canvas and drawing; the page that made the view calls it when it goes.
   destroy() {
+    if (this.destroyed) return;
+    this.destroyed = true;
     this.resizeObserver.disconnect();
+    --held.views;
   }
 }

@@ -211,67 +211,150 @@ class StreamSink final : public FrameSink {
   int64_t seq_ = 0;
 };
 
-class WatchReactor final : public grpc::ServerWriteReactor<v1::Frame> {
+// A stream's hold on its live session, taken on the pool (finding a session another replica runs
+// reads the store) while gRPC may end the call on its own thread: the stream is subscribed only
+// while the call lasts. It also answers the stream's RequestContext::cancelled, which must not
+// touch the call's context once the call is done.
+class SessionStreamHold {
  public:
-  WatchReactor(Env& env, grpc::CallbackServerContext* ctx, const v1::WatchSessionRequest& request) : env_(env) {
-    const std::string& session_id = request.id();
-    absl::Status auth;
-    RequestContext rc = ContextOf(env_, ctx, "WatchSession", &auth);
-    if (!auth.ok()) {
-      Finish(ToGrpcStatus(auth));
-      return;
+  // Subscribes `sink` to `session` (`take_driving`: first takes the driving over), unless the call
+  // is done already; one done while this runs is unsubscribed again here.
+  void Attach(std::shared_ptr<LiveSession> session, const std::shared_ptr<FrameSink>& sink, bool take_driving)
+      ABSL_LOCKS_EXCLUDED(mu_) {
+    {
+      MutexLock lock(&mu_);
+      if (done_) return;
+      session_ = session;
     }
-    if (!env_.sessions.TryOpenStream()) {
-      Finish(ToGrpcStatus(absl::ResourceExhaustedError("streams: the server holds its limit of open streams")));
-      return;
+    if (take_driving) session->TakeDriving(sink);
+    session->Subscribe(sink);
+    bool late;
+    {
+      MutexLock lock(&mu_);
+      late = done_;
     }
-    opened_ = true;
-    absl::StatusOr<std::shared_ptr<LiveSession>> session = env_.sessions.Find(rc, session_id);
-    if (!session.ok()) {
-      Finish(ToGrpcStatus(session.status()));
-      return;
-    }
-    session_ = *session;
-    sink_ = std::make_shared<StreamSink<WatchReactor, v1::Frame>>(this, env_.metrics);
-    if (request.input_coordinates()) sink_->SetInputFrame(session_->site_frame());
-    spdlog::debug("[{}] watch {}", rc.request_id, session_id);
-    session_->Subscribe(sink_);
+    if (late) session->Unsubscribe(sink.get());
   }
+  // The session attached, or null (not yet, or not found).
+  std::shared_ptr<LiveSession> session() const ABSL_LOCKS_EXCLUDED(mu_) {
+    MutexLock lock(&mu_);
+    return session_;
+  }
+  // The call is done (OnDone): no more subscriptions, and the one made is undone.
+  void Done(const FrameSink* sink) ABSL_LOCKS_EXCLUDED(mu_) {
+    std::shared_ptr<LiveSession> session;
+    {
+      MutexLock lock(&mu_);
+      done_ = true;
+      session = std::move(session_);
+    }
+    if (session && sink) session->Unsubscribe(sink);
+  }
+  // Whether the caller went: the call is done, or `ctx` says it was cancelled (asked only while
+  // the call lasts, under the lock Done takes).
+  bool Cancelled(grpc::CallbackServerContext* ctx) const ABSL_LOCKS_EXCLUDED(mu_) {
+    MutexLock lock(&mu_);
+    return done_ || ctx->IsCancelled();
+  }
+
+ private:
+  mutable Mutex mu_;
+  bool done_ ABSL_GUARDED_BY(mu_) = false;
+  std::shared_ptr<LiveSession> session_ ABSL_GUARDED_BY(mu_);
+};
+
+// What the Watch and Drive reactors share: the stream's sink, its hold on the session, its stream
+// slot, and two references, the call's (OnDone) and the pool's while it opens the session; the
+// last one let go deletes the reactor. `GrpcReactor` is gRPC's reactor type, `Wire` the
+// stream's write type.
+template <typename Reactor, typename GrpcReactor, typename Wire>
+class SessionStreamReactor : public GrpcReactor {
+ public:
   void OnWriteDone(bool ok) override { sink_->OnWriteDone(ok); }
   void OnCancel() override {
     if (sink_) sink_->Close(absl::CancelledError("cancelled by the client"));
   }
   void OnDone() override {
-    if (sink_) session_->Unsubscribe(sink_.get());
+    hold_.Done(sink_.get());
     if (opened_) env_.sessions.CloseStream();
-    delete this;
+    Unref();
   }
 
- private:
+ protected:
+  explicit SessionStreamReactor(Env& env) : env_(env) {}
+
+  // Authorizes the caller and takes a stream slot; false: the call was finished with the reason.
+  bool Begin(grpc::CallbackServerContext* ctx, const char* method) {
+    absl::Status auth;
+    rc_ = ContextOf(env_, ctx, method, &auth);
+    if (!auth.ok()) {
+      this->Finish(ToGrpcStatus(auth));
+      return false;
+    }
+    if (!env_.sessions.TryOpenStream()) {
+      this->Finish(ToGrpcStatus(absl::ResourceExhaustedError("streams: the server holds its limit of open streams")));
+      return false;
+    }
+    opened_ = true;
+    rc_.cancelled = [this, ctx] { return hold_.Cancelled(ctx); };
+    sink_ = std::make_shared<StreamSink<Reactor, Wire>>(static_cast<Reactor*>(this), env_.metrics);
+    return true;
+  }
+
+  // Runs `open` on the pool, which holds the reactor until it returns; a full pool ends the stream.
+  // `open` finds the session (a store read when another replica runs it) and attaches hold_.
+  void OpenOnPool(const char* method, std::function<absl::Status()> open) {
+    refs_ = 2;
+    if (!env_.pool.TrySubmit([this, method, open = std::move(open)] {
+          const absl::Status opened = GuardedCall(rc_, method, open);
+          if (!opened.ok()) sink_->Close(opened);
+          Unref();
+        })) {
+      refs_ = 1;
+      ++env_.metrics.rejected;
+      sink_->Close(absl::ResourceExhaustedError("server busy: too many requests in flight; retry with backoff"));
+    }
+  }
+
   Env& env_;
+  RequestContext rc_;
+  SessionStreamHold hold_;
+  std::shared_ptr<StreamSink<Reactor, Wire>> sink_;
+
+ private:
+  void Unref() {
+    if (refs_.fetch_sub(1) == 1) delete static_cast<Reactor*>(this);
+  }
   bool opened_ = false;
-  std::shared_ptr<LiveSession> session_;
-  std::shared_ptr<StreamSink<WatchReactor, v1::Frame>> sink_;
+  std::atomic<int> refs_{1};
+};
+
+class WatchReactor final : public SessionStreamReactor<WatchReactor, grpc::ServerWriteReactor<v1::Frame>, v1::Frame> {
+ public:
+  WatchReactor(Env& env, grpc::CallbackServerContext* ctx, const v1::WatchSessionRequest& request)
+      : SessionStreamReactor(env) {
+    if (!Begin(ctx, "WatchSession")) return;
+    OpenOnPool("WatchSession", [this, request]() -> absl::Status {
+      absl::StatusOr<std::shared_ptr<LiveSession>> session = env_.sessions.Find(rc_, request.id());
+      if (!session.ok()) return session.status();
+      if (request.input_coordinates()) sink_->SetInputFrame((*session)->site_frame());
+      spdlog::debug("[{}] watch {}", rc_.request_id, request.id());
+      hold_.Attach(*session, sink_, /*take_driving=*/false);
+      return absl::OkStatus();
+    });
+  }
 };
 
 // Served raw: each message is parsed here, so garbage ends the stream with INVALID_ARGUMENT
 // naming the message (gRPC's own parsing would make it look like the fleet's end of stream).
-class DriveReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
+// The first message names the session: the pool finds it (see SessionStreamHold), then takes that
+// message's reports and asks for the next.
+class DriveReactor final
+    : public SessionStreamReactor<DriveReactor, grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>,
+                                  grpc::ByteBuffer> {
  public:
-  DriveReactor(Env& env, grpc::CallbackServerContext* ctx) : env_(env) {
-    absl::Status auth;
-    rc_ = ContextOf(env_, ctx, "Drive", &auth);
-    if (!auth.ok()) {
-      Finish(ToGrpcStatus(auth));
-      return;
-    }
-    if (!env_.sessions.TryOpenStream()) {
-      Finish(ToGrpcStatus(absl::ResourceExhaustedError("streams: the server holds its limit of open streams")));
-      return;
-    }
-    opened_ = true;
-    sink_ = std::make_shared<StreamSink<DriveReactor, grpc::ByteBuffer>>(this, env_.metrics);
-    StartRead(&wire_);
+  DriveReactor(Env& env, grpc::CallbackServerContext* ctx) : SessionStreamReactor(env) {
+    if (Begin(ctx, "Drive")) StartRead(&wire_);
   }
   void OnReadDone(bool ok) override {
     if (!ok) {  // the fleet closed its side (or the call broke): end the stream
@@ -285,19 +368,29 @@ class DriveReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc
           absl::StrCat("message ", messages_ + 1, ": not a covplan.v1.DriveRequest (the bytes do not decode)")));
       return;
     }
-    if (!session_) {
-      absl::StatusOr<std::shared_ptr<LiveSession>> session =
-          request_.session_id().empty() ? absl::InvalidArgumentError("session_id: missing on the first message")
-                                        : env_.sessions.Find(rc_, request_.session_id());
-      if (!session.ok()) return sink_->Close(session.status());
-      session_ = *session;
+    if (session_) return Take();
+    if (request_.session_id().empty()) {
+      return sink_->Close(absl::InvalidArgumentError("session_id: missing on the first message"));
+    }
+    // No read is in flight until the pool's Take starts one. session_ is written there before
+    // that read, and never again; OnDone asks hold_, which the pool may be filling meanwhile.
+    OpenOnPool("Drive", [this]() -> absl::Status {
+      absl::StatusOr<std::shared_ptr<LiveSession>> session = env_.sessions.Find(rc_, request_.session_id());
+      if (!session.ok()) return session.status();
       if (request_.input_coordinates()) {
-        input_frame_ = session_->site_frame();
+        input_frame_ = (*session)->site_frame();
         sink_->SetInputFrame(input_frame_);
       }
-      session_->TakeDriving(sink_);
-      session_->Subscribe(sink_);
-    }
+      session_ = *session;
+      hold_.Attach(session_, sink_, /*take_driving=*/true);
+      Take();
+      return absl::OkStatus();
+    });
+  }
+
+ private:
+  // Takes request_ (a message of the session's stream), then reads the next.
+  void Take() {
     // A stream taken over by a newer one was closed with ABORTED: read no more.
     if (!session_->Drives(sink_.get())) return;
     ++messages_;
@@ -314,26 +407,12 @@ class DriveReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc
     }
     StartRead(&wire_);
   }
-  void OnWriteDone(bool ok) override { sink_->OnWriteDone(ok); }
-  void OnCancel() override {
-    if (sink_) sink_->Close(absl::CancelledError("cancelled by the client"));
-  }
-  void OnDone() override {
-    if (sink_ && session_) session_->Unsubscribe(sink_.get());
-    if (opened_) env_.sessions.CloseStream();
-    delete this;
-  }
 
- private:
-  Env& env_;
-  RequestContext rc_;
-  bool opened_ = false;
   int64_t messages_ = 0;
   std::shared_ptr<const SiteFrame> input_frame_;  // the fleet speaks the region's input CRS
   grpc::ByteBuffer wire_;
   v1::DriveRequest request_;
-  std::shared_ptr<LiveSession> session_;
-  std::shared_ptr<StreamSink<DriveReactor, grpc::ByteBuffer>> sink_;
+  std::shared_ptr<LiveSession> session_;  // the session driven, once the pool found it
 };
 
 // A long call that streams its progress, then its result in a last message: the work runs on

@@ -306,6 +306,7 @@ describe('the web view', () => {
   });
 
   it('recovers by itself when the server restarts', async () => {
+    const earlier = errors.length;
     const tickBefore = await page.evaluate(() => window.covplanLive.drawn.tick);
     frames.close();
     const port = server.port;
@@ -318,6 +319,53 @@ describe('the web view', () => {
       return d.tick > tickBefore + 5 && d.agents.some((a) => a.id === 'z9');
     }, 20000);
     assert.ok(await page.evaluate(() => window.covplanLive.reconnects) >= 1);
+    // What the browser logged meanwhile is the requests the server refused or could not take while
+    // it was down or resuming its sessions, and nothing the page threw.
+    for (const e of errors.slice(earlier)) {
+      assert.match(e, /^console: Failed to load resource: (net::ERR_CONNECTION_REFUSED|the server responded with a status of 503)/);
+    }
+  });
+
+  it('gives back the views and the event stream of every page it leaves, even one still loading', async () => {
+    // The server's own count of open streams: the page's is the only one (Node's closed above).
+    const serverStreams = async () => {
+      const text = await (await fetch(server.url + '/metrics')).text();
+      return Number(text.match(/^covplan_streams_open (\S+)$/m)[1]);
+    };
+    const held = () => page.evaluate(() => ({...window.covplanHeld}));
+    // Errors from here on (the restart above makes the browser log the 503s it got while the
+    // server resumed its sessions).
+    const earlier = errors.length;
+    assert.deepEqual(await held(), {views: 2, streams: 1});  // the live world and its annulus view
+    assert.equal(await serverStreams(), 1);
+    await page.evaluate((id) => { location.hash = `#/regions/${id}`; }, exampleId);
+    await page.locator('[data-test=map-status][data-state=ready]').waitFor({state: 'attached', timeout: 60000});
+    assert.deepEqual(await held(), {views: 3, streams: 0});  // the region, its mesh, the annulus image
+    await until('the server sees the page\'s stream closed', async () => (await serverStreams()) === 0, 5000);
+    await page.evaluate((id) => { location.hash = `#/plan?region=${id}`; }, exampleId);
+    await page.locator('[data-test=plan]').waitFor();
+    await until('the plan page\'s views alone', async () => (await held()).views === 2, 5000);
+    // Left before it loaded (its session's GET held back 1 s, the regions page asked for at
+    // 0.2 s): the live page opens nothing, and fills nothing over the regions page.
+    let held_back = 0;
+    const slow = `${server.url}/v1/sessions/${sessionId}`;
+    await page.route(slow, async (route) => {
+      ++held_back;
+      await new Promise((r) => setTimeout(r, 1000));
+      await route.continue();
+    });
+    await page.evaluate((id) => {
+      location.hash = `#/sessions/${id}`;
+      setTimeout(() => { location.hash = '#/regions'; }, 200);
+    }, sessionId);
+    await page.locator(`tr[data-region="${exampleId}"]`).waitFor();
+    await page.waitForTimeout(1500);
+    await page.unroute(slow);
+    assert.equal(held_back, 1, 'the live page asked for its session');
+    assert.deepEqual(await held(), {views: 0, streams: 0});
+    assert.equal(await page.locator('[data-test=stream-state]').count(), 0);
+    assert.equal(await serverStreams(), 0);
+    assert.deepEqual(errors.slice(earlier), []);
   });
 });
 

@@ -88,6 +88,28 @@ TEST(ContainerFilesTest, TheDockerfileBuildsWithTheScriptsCiRuns) {
   EXPECT_NE(dockerfile.find("VOLUME [\"/var/lib/covplan\"]"), std::string::npos);
 }
 
+// The build stage installs what the build needs and not what only the tests run (a browser, the
+// database and Redis servers); CI's full list has those.
+TEST(ContainerFilesTest, TheBuildStageInstallsNoTestOnlyPackages) {
+  EXPECT_NE(Read("docker/Dockerfile").find("RUN bash scripts/install-deps.sh --build-only &&"), std::string::npos);
+  auto list = [](const std::string& flags) {
+    std::set<std::string> out;
+    std::istringstream lines(Output("bash " + kSource + "/scripts/install-deps.sh " + flags + " --print"));
+    for (std::string line; std::getline(lines, line);) out.insert(line);
+    return out;
+  };
+  const std::set<std::string> build = list("--build-only"), all = list("");
+  for (const char* p : {"libgrpc++-dev", "libcgal-dev", "libpq-dev", "libgtest-dev", "cmake"}) {
+    EXPECT_TRUE(build.count(p)) << p;
+  }
+  for (const char* p : {"chromium", "postgresql", "redis-server", "clang", "python3-grpcio"}) {
+    EXPECT_FALSE(build.count(p)) << p;
+    EXPECT_TRUE(all.count(p)) << p;
+  }
+  for (const std::string& p : build) EXPECT_TRUE(all.count(p)) << p << " is built with but not installed for the tests";
+  EXPECT_NE(std::system(("bash " + kSource + "/scripts/install-deps.sh --bogus 2>/dev/null").c_str()), 0);
+}
+
 // The runtime stage installs every library the server binary needs: the package of each of its
 // DT_NEEDED libraries is named there, or is a dependency (to three levels) of one named there.
 // (Caught: libpq5, when the PostgreSQL store came, and the image would not have started.)

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <map>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -96,6 +97,21 @@ class ReplicasTest : public ::testing::Test {
       if (replicas_[i].pid == pid) return static_cast<int>(i);
     }
     return -1;
+  }
+
+  // Replica `i`'s /metrics: each sample's name (labels included) and value; empty if no answer.
+  std::map<std::string, double> Metrics(int i) {
+    std::map<std::string, double> out;
+    httplib::Result r = http_[i]->Get("/metrics");
+    EXPECT_TRUE(r && r->status == 200) << "replica " << i << "'s /metrics";
+    if (!r) return out;
+    std::istringstream lines(r->body);
+    for (std::string line; std::getline(lines, line);) {
+      const size_t space = line.rfind(' ');
+      if (line.empty() || line[0] == '#' || space == std::string::npos) continue;
+      out[line.substr(0, space)] = std::stod(line.substr(space + 1));
+    }
+    return out;
   }
 
   // Frames of the session's event stream on replica `i`, with their arrival times, until `enough`
@@ -259,6 +275,24 @@ TEST_F(ReplicasTest, WithRedisEveryReplicaServesTheSessionWithTheSameFrames) {
       watchers.emplace_back([&, i] { seen[i] = Watch(i, id, [](const auto& f) { return f.size() >= 40; }); });
     }
     for (std::thread& t : watchers) t.join();
+  }
+  // The relay's own account: both connections up on every replica, each watcher's 40 frames
+  // received over Redis by the replicas that relay the session (none by its owner), nothing
+  // dropped, no forwarded call failed.
+  for (int i = 0; i < 3; ++i) {
+    std::map<std::string, double> m = Metrics(i);
+    for (const char* name : {"covplan_relay_connected", "covplan_relay_dropped_total",
+                             "covplan_relay_calls_failed_total", "covplan_relay_frames_in_total"}) {
+      EXPECT_EQ(m.count(name), 1u) << "replica " << i << " has no " << name;
+    }
+    EXPECT_EQ(m["covplan_relay_connected"], 1) << "replica " << i;
+    EXPECT_EQ(m["covplan_relay_dropped_total"], 0) << "replica " << i;
+    EXPECT_EQ(m["covplan_relay_calls_failed_total"], 0) << "replica " << i;
+    if (i == 1) {
+      EXPECT_EQ(m["covplan_relay_frames_in_total"], 0) << "the owner relays nothing";
+    } else {
+      EXPECT_GE(m["covplan_relay_frames_in_total"], 40) << "replica " << i;
+    }
   }
   // The same frames: each tick that two streams show is the same frame but for its stream's seq.
   std::map<int64_t, json> by_tick;

@@ -253,6 +253,77 @@ TEST_F(SessionsTest, ANewerDriveStreamTakesOver) {
   EXPECT_TRUE(second->Finish().ok());
 }
 
+// Streams open their session on the pool while the call may end on gRPC's threads: streams
+// cancelled at once, before or while they open, and streams for a session nobody has, all end,
+// each gives its slot back, and the session serves the next watcher and driver as before.
+TEST_F(SessionsTest, StreamsCancelledWhileTheyOpenEndAndGiveTheirSlotsBack) {
+  StartServer("open_cancel");
+  const v1::Session session = StartSession(UploadYard(), 2, 20);
+  for (int k = 0; k < 60; ++k) {
+    auto watch_ctx = Deadline(10);
+    v1::WatchSessionRequest watch;
+    watch.set_id(k % 3 == 2 ? "ses_nobody" : session.id());
+    auto watcher = client_->sessions->WatchSession(watch_ctx.get(), watch);
+    auto drive_ctx = Deadline(10);
+    auto driver = client_->sessions->Drive(drive_ctx.get());
+    Report(*driver, {{"a", 10, 10}}, k % 3 == 2 ? "ses_nobody" : session.id());
+    if (k % 2 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(k % 5));
+    watch_ctx->TryCancel();
+    drive_ctx->TryCancel();
+    v1::Frame frame;
+    while (watcher->Read(&frame)) {
+    }
+    while (driver->Read(&frame)) {
+    }
+    const grpc::Status w = watcher->Finish(), d = driver->Finish();
+    if (k % 3 == 2) {  // unless the cancel came first, the session's absence is the answer
+      EXPECT_TRUE(w.error_code() == grpc::StatusCode::NOT_FOUND || w.error_code() == grpc::StatusCode::CANCELLED)
+          << w.error_message();
+      EXPECT_TRUE(d.error_code() == grpc::StatusCode::NOT_FOUND || d.error_code() == grpc::StatusCode::CANCELLED)
+          << d.error_message();
+    } else {
+      EXPECT_TRUE(w.error_code() == grpc::StatusCode::CANCELLED) << w.error_message();
+      EXPECT_TRUE(d.error_code() == grpc::StatusCode::CANCELLED || d.error_code() == grpc::StatusCode::ABORTED)
+          << d.error_message();
+    }
+  }
+  // Every stream's slot is back (OnDone ran for each; the count is the server's own).
+  const auto waited = std::chrono::steady_clock::now();
+  while (server_->metrics().streams_open.load() != 0 &&
+         std::chrono::steady_clock::now() - waited < std::chrono::seconds(5)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(server_->metrics().streams_open.load(), 0);
+  // A session nobody has: NOT_FOUND, named.
+  {
+    auto ctx = Deadline(10);
+    auto driver = client_->sessions->Drive(ctx.get());
+    Report(*driver, {}, "ses_nobody");
+    v1::Frame frame;
+    EXPECT_FALSE(driver->Read(&frame));
+    const grpc::Status s = driver->Finish();
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
+    EXPECT_NE(s.error_message().find("ses_nobody"), std::string::npos) << s.error_message();
+  }
+  // The session drives and streams as before: the report of the first message is answered.
+  auto ctx = Deadline(30);
+  auto driver = client_->sessions->Drive(ctx.get());
+  Report(*driver, {{"a", 10, 10}}, session.id());
+  v1::Frame frame;
+  bool answered = false;
+  for (int k = 0; k < 20 && !answered && driver->Read(&frame); ++k) answered = frame.report_results_size() == 1;
+  ASSERT_TRUE(answered);
+  EXPECT_EQ(frame.report_results(0).outcome(), v1::REPORT_ACCEPTED) << frame.report_results(0).error();
+  driver->WritesDone();
+  while (driver->Read(&frame)) {
+  }
+  EXPECT_TRUE(driver->Finish().ok());
+  std::vector<v1::Frame> frames;
+  WatchUntil(
+      session.id(), [&](const v1::Frame&) { return frames.size() >= 5; }, &frames);
+  EXPECT_EQ(frames.size(), 5u);
+}
+
 TEST_F(SessionsTest, SilentAgentIsLostAndRejoins) {
   StartServer("lost");
   const v1::Session session = StartSession(UploadYard(), 4, 20, 1, 0.3);

@@ -14,10 +14,19 @@ absl::Status Outcome(const absl::StatusOr<relay::ControlReply>& reply) {
   return reply.ok() ? StatusOf(reply->status()) : reply.status();
 }
 
+// The tenant of the request that first asked for the session, and nothing else of it: the
+// session outlives that request, its deadline and its way of asking whether its caller went.
+RequestContext TenantOf(const RequestContext& ctx) {
+  RequestContext tenant(ctx.request_id);
+  tenant.tenant = ctx.tenant;
+  tenant.key_id = ctx.key_id;
+  return tenant;
+}
+
 }  // namespace
 
 RelayedSession::RelayedSession(SessionRelay& relay, const RequestContext& ctx, std::string key, std::string id)
-    : relay_(relay), ctx_(ctx), key_(std::move(key)), id_(std::move(id)) {}
+    : relay_(relay), ctx_(TenantOf(ctx)), key_(std::move(key)), id_(std::move(id)) {}
 
 RelayedSession::~RelayedSession() {
   std::unique_ptr<RedisBus::Subscription> frames;

@@ -29,6 +29,7 @@ class RelayedSession final : public LiveSession, public std::enable_shared_from_
  public:
   static constexpr int64_t kRestartTicks = 600;
 
+  // ctx: the request that first asks for the session; only its tenant is kept.
   RelayedSession(SessionRelay& relay, const RequestContext& ctx, std::string key, std::string id);
   ~RelayedSession() override;
 
