@@ -4,17 +4,19 @@
 #include <atomic>
 #include <chrono>
 #include <optional>
+#include <utility>
 
 #include <google/protobuf/empty.pb.h>
 
 #include "absl/strings/str_cat.h"
 #include "covplan/api/convert.h"
+#include "covplan/api/input_coordinates.h"
 #include "covplan/server/errors.h"
 #include "covplan/server/grpc_status.h"
 #include "covplan/server/guarded_call.h"
 #include "covplan/server/latest_value_mailbox.h"
 #include "covplan/server/untrusted_text.h"
-#include "covplan/api/input_coordinates.h"
+#include "covplan/sync/happens_before.h"
 #include "covplan/v1/covplan.grpc.pb.h"
 #include "grpcpp/support/proto_buffer_reader.h"
 #include "grpcpp/support/proto_buffer_writer.h"
@@ -152,7 +154,19 @@ class StreamSink final : public FrameSink {
     // The stream broke under the write: the call is cancelled; finish it (the mailbox takes no
     // more, so this is the only finish).
     box_.Cancel();
+    HappensBefore(reactor_);
     reactor_->Finish(ToGrpcStatus(absl::CancelledError("stream broken")));
+  }
+
+  // The call is done (OnDone): frames offered from now on are dropped. Taking the mailbox's lock
+  // here also orders every earlier reaction's use of it (OnCancel's Close, say, on another of
+  // gRPC's threads) before the sink's destruction, on whichever thread lets it go last.
+  void Detach() { box_.Cancel(); }
+  // Runs `f` (a StartRead) unless the stream is ending, before any Finish this sink makes: a
+  // read started after the finish could outlive gRPC's call.
+  template <typename F>
+  bool WhileOpen(F&& f) {
+    return box_.RunWhileOpen(std::forward<F>(f));
   }
 
   // Frames in the region's input CRS from now on (input_coordinates).
@@ -170,17 +184,23 @@ class StreamSink final : public FrameSink {
   using Taken = LatestValueMailbox<std::shared_ptr<const v1::Frame>>::Taken;
   // Starts the write or the finish the mailbox handed out. The reactor outlives both: gRPC
   // calls OnDone only after Finish, and Finish is called once, after the last write.
+  // The write's OnWriteDone and the finish's OnDone run on gRPC's threads after all this did
+  // (HappensBefore just before each call).
   void Start(Taken taken) {
     if (taken.value) {
       Prepare(**taken.value);
       if constexpr (std::is_same_v<Wire, grpc::ByteBuffer>) {
         ToWire(frame_, &wire_);
+        HappensBefore(reactor_);
         reactor_->StartWrite(&wire_);
       } else {
+        HappensBefore(reactor_);
         reactor_->StartWrite(&frame_);
       }
     } else if (taken.end) {
-      reactor_->Finish(ToGrpcStatus(*taken.end));
+      grpc::Status status = ToGrpcStatus(*taken.end);
+      HappensBefore(reactor_);
+      reactor_->Finish(std::move(status));
     }
   }
   // Only the one write in flight touches frame_, wire_ and seq_.
@@ -270,11 +290,19 @@ class SessionStreamHold {
 template <typename Reactor, typename GrpcReactor, typename Wire>
 class SessionStreamReactor : public GrpcReactor {
  public:
-  void OnWriteDone(bool ok) override { sink_->OnWriteDone(ok); }
+  // Each reaction comes after what started it (HappensBefore(Key()) there), and OnDone after
+  // every other reaction has returned, as gRPC promises; covplan/sync/happens_before.h says why.
+  void OnWriteDone(bool ok) override {
+    HappensAfter(Key());
+    sink_->OnWriteDone(ok);
+  }
   void OnCancel() override {
     if (sink_) sink_->Close(absl::CancelledError("cancelled by the client"));
+    HappensBefore(Key());
   }
   void OnDone() override {
+    HappensAfter(Key());
+    if (sink_) sink_->Detach();
     hold_.Done(sink_.get());
     if (opened_) env_.sessions.CloseStream();
     Unref();
@@ -282,16 +310,20 @@ class SessionStreamReactor : public GrpcReactor {
 
  protected:
   explicit SessionStreamReactor(Env& env) : env_(env) {}
+  // The reactor's address, as StreamSink knows it.
+  const void* Key() const { return static_cast<const Reactor*>(this); }
 
   // Authorizes the caller and takes a stream slot; false: the call was finished with the reason.
   bool Begin(grpc::CallbackServerContext* ctx, const char* method) {
     absl::Status auth;
     rc_ = ContextOf(env_, ctx, method, &auth);
     if (!auth.ok()) {
+      HappensBefore(Key());
       this->Finish(ToGrpcStatus(auth));
       return false;
     }
     if (!env_.sessions.TryOpenStream()) {
+      HappensBefore(Key());
       this->Finish(ToGrpcStatus(absl::ResourceExhaustedError("streams: the server holds its limit of open streams")));
       return false;
     }
@@ -354,9 +386,12 @@ class DriveReactor final
                                   grpc::ByteBuffer> {
  public:
   DriveReactor(Env& env, grpc::CallbackServerContext* ctx) : SessionStreamReactor(env) {
-    if (Begin(ctx, "Drive")) StartRead(&wire_);
+    if (!Begin(ctx, "Drive")) return;
+    HappensBefore(Key());
+    StartRead(&wire_);
   }
   void OnReadDone(bool ok) override {
+    HappensAfter(Key());
     if (!ok) {  // the fleet closed its side (or the call broke): end the stream
       sink_->Close(absl::OkStatus());
       return;
@@ -405,7 +440,12 @@ class DriveReactor final
       session_->Report(request_, messages_,
                        [sink = sink_](std::vector<v1::ReportResult> results) { sink->AddResults(std::move(results)); });
     }
-    StartRead(&wire_);
+    // On the pool (the first message) the call may be finishing meanwhile: read only while the
+    // sink has not finished it.
+    sink_->WhileOpen([this] {
+      HappensBefore(Key());
+      StartRead(&wire_);
+    });
   }
 
   int64_t messages_ = 0;

@@ -50,7 +50,7 @@ class LatestValueMailbox {
     MutexLock lock(&mu_);
     if (closed_ || cancelled_) return false;
     closed_ = true;
-    status_ = std::move(status);
+    status_ = Own(status);
     return true;
   }
   // The consumer is gone: the waiting value is dropped, nothing more is taken.
@@ -58,6 +58,17 @@ class LatestValueMailbox {
     MutexLock lock(&mu_);
     cancelled_ = true;
     pending_.reset();
+  }
+
+  // Runs `f` under the mailbox's lock unless it is closed or cancelled, and says whether it ran:
+  // what `f` does comes before any end is handed out. (A push consumer that must start a read
+  // before it may finish: the finish follows an end taken, or a Cancel, after this.)
+  template <typename F>
+  bool RunWhileOpen(F&& f) ABSL_LOCKS_EXCLUDED(mu_) {
+    MutexLock lock(&mu_);
+    if (closed_ || cancelled_) return false;
+    f();
+    return true;
   }
 
   // Pull: the waiting value, else the end once after Close, else nothing.
@@ -95,6 +106,12 @@ class LatestValueMailbox {
   }
 
  private:
+  // A status of its own: a copied absl::Status shares its message through a reference count,
+  // and the consumer that takes the end reads it on its own thread while the mailbox's copy dies
+  // on whichever thread lets the mailbox go. Debian's Abseil (not built with TSan) changes that
+  // count where ThreadSanitizer cannot see it, so a shared one reads as a race.
+  static absl::Status Own(const absl::Status& status) { return absl::Status(status.code(), status.message()); }
+
   Taken TakeLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     Taken taken;
     if (cancelled_) return taken;
@@ -103,7 +120,7 @@ class LatestValueMailbox {
       pending_.reset();
     } else if (closed_ && !end_taken_) {
       end_taken_ = true;
-      taken.end = status_;
+      taken.end = Own(status_);
     }
     return taken;
   }
