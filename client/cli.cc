@@ -135,6 +135,14 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
       ->capture_default_str();
   plan->add_option("--search", plan_args.search, "computed (balanced partitions computed) or literal (the paper's)")
       ->capture_default_str();
+  plan->add_option("--placement", plan_args.placement,
+                   "world (each agent at its sector's world-cost minimiser in the site) or annulus (the paper's)")
+      ->capture_default_str();
+  plan->add_option("--arrival-tolerance", po.arrival_tolerance,
+                   "Converged: every agent within this many metres of its target")
+      ->capture_default_str();
+  plan->add_option("--separation", po.separation, "Least gap between two agents' bodies at their targets, metres")
+      ->capture_default_str();
   plan->add_option("--k-star", po.k_star, "Samples (computed) or rotations (literal) of the search (K*)")
       ->capture_default_str();
   plan->add_option("--t-eps", po.t_eps, "Time per rotation of the literal search (T_eps)")->capture_default_str();

@@ -38,8 +38,8 @@ absl::Status AsFlagError(const absl::Status& status, const PlanArgs& args) {
 
 void PrintPlanSummary(std::ostream& out, const PlanArgs& args, const CoveragePlan& plan) {
   char line[512];
-  std::snprintf(line, sizeof line, "plan        %s, %d agents, strategy %s\n", args.region.c_str(),
-                plan.agents, StrategyName(plan.strategy));
+  std::snprintf(line, sizeof line, "plan        %s, %d agents, strategy %s, placement %s\n", args.region.c_str(),
+                plan.agents, StrategyName(plan.strategy), PlacementName(plan.placement));
   out << line;
   std::snprintf(line, sizeof line, "workload    total %.6g, imbalance %.3g%s\n", plan.total_mass, plan.imbalance,
                 plan.balanced ? "" : " (NOT balanced to the tolerance)");
@@ -57,14 +57,17 @@ void PrintPlanSummary(std::ostream& out, const PlanArgs& args, const CoveragePla
     out << line;
   }
   if (plan.converged_at) {
-    std::snprintf(line, sizeof line, "converged   at t = %.4g (dt %.3g, %d steps in all)\n", *plan.converged_at, plan.dt, plan.steps);
+    std::snprintf(line, sizeof line, "converged   at t = %.4g (dt %.3g, %d steps in all), farthest agent %.3g m from its target\n",
+                  *plan.converged_at, plan.dt, plan.steps, plan.max_target_distance);
   } else {
-    std::snprintf(line, sizeof line, "converged   no (dt %.3g, %d steps in all)\n", plan.dt, plan.steps);
+    std::snprintf(line, sizeof line, "converged   no (dt %.3g, %d steps in all): farthest agent %.3g m from its target\n", plan.dt,
+                  plan.steps, plan.max_target_distance);
   }
   out << line;
   for (int i = 0; i < plan.agents; ++i) {
-    std::snprintf(line, sizeof line, "agent %-4d  at (%.3f, %.3f)  workload %.6g  path %.3f m\n", i,
-                  plan.positions(i, 0), plan.positions(i, 1), plan.workloads[i], plan.path_lengths[i]);
+    std::snprintf(line, sizeof line, "agent %-4d  at (%.3f, %.3f)  target (%.3f, %.3f)  workload %.6g  path %.3f m\n", i,
+                  plan.positions(i, 0), plan.positions(i, 1), plan.centroids(i, 0), plan.centroids(i, 1),
+                  plan.workloads[i], plan.path_lengths[i]);
     out << line;
   }
   std::snprintf(line, sizeof line, "collisions  %d\ntime        %.3f s\n", plan.collisions, plan.seconds);
@@ -74,7 +77,13 @@ void PrintPlanSummary(std::ostream& out, const PlanArgs& args, const CoveragePla
 
 void WarnIfMissed(std::ostream& err, const CoveragePlan& plan) {
   if (!plan.balanced) err << "covplan: warning: not balanced: imbalance " << plan.imbalance << " is above the tolerance\n";
-  if (!plan.converged_at) err << "covplan: warning: the fleet had not settled when the run ended (--max-time)\n";
+  if (!plan.converged_at) {
+    err << "covplan: warning: not converged: an agent is " << plan.max_target_distance
+        << " m from its target when the run ended (--max-time, --arrival-tolerance)\n";
+  }
+  if (plan.crowded_targets > 0) {
+    err << "covplan: warning: " << plan.crowded_targets << " targets could not be kept apart (--separation)\n";
+  }
 }
 
 absl::StatusOr<Eigen::MatrixX2d> ParseStartJson(const std::string& text) {
@@ -101,6 +110,10 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   absl::StatusOr<SearchMode> search = ParseSearchMode(args.search);
   if (!search.ok()) return Fail(err, AsFlagError(search.status(), args));
   options.search = *search;
+  absl::StatusOr<Placement> placement = ParsePlacement(args.placement);
+  if (!placement.ok()) return Fail(err, AsFlagError(placement.status(), args));
+  options.placement = *placement;
+  options.robot_radius = args.robot_radius;
   DensityModel model = UniformDensity{};
   if (!args.density.empty()) {
     absl::StatusOr<std::string> text = ReadFile(args.density);

@@ -373,6 +373,9 @@ int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostre
   if (o.max_time != defaults.max_time) p->set_max_time(o.max_time);
   if (o.max_speed != defaults.max_speed) p->set_max_speed(o.max_speed);
   if (args.search != "computed") p->set_search(args.search);
+  if (args.placement != "world") p->set_placement(args.placement);
+  if (o.arrival_tolerance != defaults.arrival_tolerance) p->set_arrival_tolerance(o.arrival_tolerance);
+  if (o.separation != defaults.separation) p->set_separation(o.separation);
   request.set_robot_radius(args.robot_radius);
   Remote remote(context);
   auto ctx = remote.Context();

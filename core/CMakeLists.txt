@@ -64,5 +64,6 @@ covplan_module(coverage
           src/coverage/plan_setup.cc src/coverage/path_recorder.cc src/coverage/computed_search.cc
           src/coverage/literal_search.cc src/coverage/sectorial_plan.cc src/coverage/voronoi_plan.cc
           src/coverage/planner.cc src/coverage/live_coverage.cc src/coverage/setpoint_tracker.cc
+          src/coverage/world_target.cc src/coverage/world_approach.cc
   PUBLIC covplan::conformal covplan::density covplan::geometry covplan::mesh Eigen3::Eigen
          absl::status absl::statusor)

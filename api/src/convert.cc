@@ -185,6 +185,13 @@ absl::StatusOr<PlanOptions> PlanOptionsFromProto(const std::string& strategy, co
     o.search = *m;
   }
   if (p.has_max_speed()) o.max_speed = p.max_speed();
+  if (p.has_placement()) {
+    absl::StatusOr<Placement> m = ParsePlacement(p.placement());
+    if (!m.ok()) return absl::InvalidArgumentError(absl::StrCat("parameters.", m.status().message()));
+    o.placement = *m;
+  }
+  if (p.has_arrival_tolerance()) o.arrival_tolerance = p.arrival_tolerance();
+  if (p.has_separation()) o.separation = p.separation();
   return o;
 }
 
@@ -247,6 +254,12 @@ v1::Plan PlanToProto(const CoveragePlan& plan) {
   out.set_balanced(plan.balanced);
   out.set_mass_error(plan.mass_error);
   out.set_search_seconds(plan.search_seconds);
+  if (plan.strategy == Strategy::kSectorial || plan.strategy == Strategy::kSectorialCbf) {
+    out.set_placement(PlacementName(plan.placement));
+  }
+  out.set_max_target_distance(plan.max_target_distance);
+  out.set_separated_targets(plan.separated_targets);
+  out.set_crowded_targets(plan.crowded_targets);
   return out;
 }
 
@@ -277,6 +290,10 @@ CoveragePlan PlanFromProto(const v1::Plan& in) {
   plan.balanced = in.balanced();
   plan.mass_error = in.mass_error();
   plan.search_seconds = in.search_seconds();
+  plan.placement = ParsePlacement(in.placement()).value_or(Placement::kWorld);
+  plan.max_target_distance = in.max_target_distance();
+  plan.separated_targets = in.separated_targets();
+  plan.crowded_targets = in.crowded_targets();
   return plan;
 }
 

@@ -467,6 +467,7 @@ absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1
   if (ctx.ShouldStop()) return absl::DeadlineExceededError("plan: the deadline passed before planning began");
   absl::StatusOr<std::shared_ptr<const CoverageModel>> model = Model(*map, *density);
   if (!model.ok()) return model.status();
+  options->robot_radius = request.robot_radius();  // the separation keeps bodies apart too
   absl::StatusOr<CoveragePlan> plan = PlanCoverage(**model, *options);
   if (!plan.ok()) {
     if (absl::IsCancelled(plan.status()) && ctx.Expired()) {

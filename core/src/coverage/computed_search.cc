@@ -2,19 +2,24 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
+
+#include "absl/strings/str_cat.h"
 
 #include "coverage/plan_setup.h"
 #include "covplan/coverage/balanced_partition.h"
 #include "covplan/coverage/coverage_cost.h"
 #include "covplan/coverage/length_metric.h"
 #include "covplan/coverage/sector_quadrature.h"
+#include "covplan/coverage/world_target.h"
 
 namespace covplan {
 
-absl::StatusOr<ChosenPartition> MeasurePartition(const CoverageModel& model, int agents, double c0,
-                                                 SectorMetric metric, const Eigen::MatrixX2d* hints) {
+absl::StatusOr<ChosenPartition> MeasurePartition(const CoverageModel& model, const PlanOptions& options, double c0,
+                                                 SectorMetric metric, const ChosenPartition* near) {
   const PushedMass& mass = model.mass();
   const double r0 = mass.inner_radius();
+  const int agents = options.agents;
   ChosenPartition p;
   p.bars = BalancedBars(mass, c0, agents);
   SectorQuadrature q(mass);
@@ -22,14 +27,32 @@ absl::StatusOr<ChosenPartition> MeasurePartition(const CoverageModel& model, int
   p.targets.resize(agents, 2);
   for (int i = 0; i < agents; ++i) {
     Eigen::Vector2d hint;
-    if (hints) hint = hints->row(i).transpose();
+    if (near) hint = near->targets.row(i).transpose();
     // A Euclidean centroid may fall in the hole: the target is its nearest point of Xi.
-    p.targets.row(i) = ClampToAnnulus(SectorCentroid(q, i, metric, hints ? &hint : nullptr), r0).transpose();
+    p.targets.row(i) = ClampToAnnulus(SectorCentroid(q, i, metric, near ? &hint : nullptr), r0).transpose();
   }
   absl::StatusOr<Eigen::MatrixX2d> world = EngineToWorld(model.map(), p.targets);
   if (!world.ok()) return world.status();
   p.targets_world = *std::move(world);
-  p.cost_world = WorldCost(model, q, p.targets_world);
+  if (options.placement == Placement::kWorld) {
+    // The annulus centroid and the neighbour's target start the world descent.
+    std::vector<double> values(agents);
+    for (int i = 0; i < agents; ++i) {
+      std::vector<Eigen::Vector2d> starts = {p.targets_world.row(i).transpose()};
+      if (near) starts.push_back(near->targets_world.row(i).transpose());
+      const WorldTarget t = MinimiseSectorWorldCost(model, q, i, starts);
+      p.targets_world.row(i) = t.point.transpose();
+      values[i] = t.value;
+    }
+    p.separated = SeparateTargets(model, q, 2 * options.robot_radius + options.separation, p.targets_world, values,
+                                  &p.crowded);
+    absl::StatusOr<Eigen::MatrixX2d> images = model.map().ToAnnulus(p.targets_world);
+    if (!images.ok()) return absl::InternalError(absl::StrCat("a target left the site: ", images.status().message()));
+    for (int i = 0; i < agents; ++i) p.targets.row(i) = ClampToAnnulus(images->row(i).transpose(), r0).transpose();
+    p.cost_world = std::accumulate(values.begin(), values.end(), 0.0) / mass.total();
+  } else {
+    p.cost_world = WorldCost(model, q, p.targets_world);
+  }
   p.cost_mapped = MappedCost(q, p.targets);
   p.workloads.resize(agents);
   for (int i = 0; i < agents; ++i) p.workloads[i] = mass.Sector(p.bars[i], q.SectorEnd(i));
@@ -44,8 +67,7 @@ absl::StatusOr<ChosenPartition> ComputedSearch(const CoverageModel& model, const
   std::vector<ChosenPartition> measured;
   ChosenPartition best;
   auto measure = [&](double c0) -> absl::StatusOr<double> {
-    const Eigen::MatrixX2d* hints = measured.empty() ? nullptr : &measured.back().targets;
-    absl::StatusOr<ChosenPartition> p = MeasurePartition(model, n, c0, metric, hints);
+    absl::StatusOr<ChosenPartition> p = MeasurePartition(model, o, c0, metric, measured.empty() ? nullptr : &measured.back());
     if (!p.ok()) return p.status();
     SearchRecord r;
     r.k = static_cast<int>(records.size() - first_record) + 1;

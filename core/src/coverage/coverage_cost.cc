@@ -5,10 +5,12 @@
 
 #include "covplan/coverage/length_metric.h"
 #include "covplan/coverage/sector_cost.h"
+#include "covplan/coverage/world_target.h"
 
 namespace covplan {
 
-double NodeSquaredDistance(const PolygonPaths::Field& field, const PolygonPaths::Query& query, const MassNode& node) {
+double NodeSquaredDistance(const PolygonPaths::Field& field, const PolygonPaths::Query& query, const MassNode& node,
+                           Eigen::Vector2d* gradient) {
   // A slice keeps its own centre; its whole cell's query lends it the corners in sight.
   const bool own = (query.point - node.world).squaredNorm() == 0;
   const Eigen::Vector2d point = own ? query.point : node.world;
@@ -16,7 +18,10 @@ double NodeSquaredDistance(const PolygonPaths::Field& field, const PolygonPaths:
   const Eigen::Vector2d d = point - route.from;
   const double r = d.norm(), spread = node.covariance.trace();
   const double lead = route.offset + route.before;
-  if (!(lead > 0)) return r * r + spread;
+  if (!(lead > 0)) {
+    if (gradient) *gradient = -2 * d;
+    return r * r + spread;
+  }
   // d = lead + |x - from|: E|x - from|^2 = r^2 + spread exactly, E|x - from| to second order
   // (bounded by its root mean square where the expansion fails, near the corner itself).
   double mean = r;
@@ -24,20 +29,19 @@ double NodeSquaredDistance(const PolygonPaths::Field& field, const PolygonPaths:
     const Eigen::Vector2d u = d / r;
     mean = std::min(r + 0.5 * (spread - u.dot(node.covariance * u)) / r, std::sqrt(r * r + spread));
   }
+  if (gradient) {
+    // Only the first leg, source -> route.first, moves with the source.
+    const Eigen::Vector2d leg = field.source() - route.first;
+    const double norm = leg.norm();
+    *gradient = norm > 0 ? Eigen::Vector2d(2 * (lead + mean) * leg / norm) : Eigen::Vector2d::Zero();
+  }
   return lead * lead + 2 * lead * mean + r * r + spread;
 }
 
 double WorldCost(const CoverageModel& model, const SectorQuadrature& q, const Eigen::MatrixX2d& agents_world) {
-  const PolygonPaths& paths = model.paths();
   double cost = 0;
   for (int i = 0; i < q.size(); ++i) {
-    const PolygonPaths::Field field = paths.FieldFrom(agents_world.row(i).transpose());
-    q.ForEach(i, [&](const MassNode& n, int cell) {
-      if (!(n.mass > 0)) return;
-      const double d2 = n.cell >= 0 ? NodeSquaredDistance(field, model.CellQuery(n.cell), n)
-                                    : NodeSquaredDistance(field, paths.MakeQuery(n.world), n);
-      cost += n.mass * d2;
-    });
+    cost += EvaluateSectorWorldCost(model, q, i, agents_world.row(i).transpose(), false).value;
   }
   return cost / q.mass().total();
 }

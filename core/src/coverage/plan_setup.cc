@@ -22,12 +22,18 @@ absl::Status ValidatePlanOptions(const PlanOptions& o) {
   if (!std::isfinite(o.dt) || o.dt < 0) return FieldError("dt", "must be 0 (automatic) or a positive number");
   for (auto [value, field] : {std::pair{o.t_eps, "t_eps"}, {o.k_psi, "k_psi"}, {o.k_p, "k_p"},
                               {o.imbalance_tolerance, "imbalance_tolerance"},
+                              {o.arrival_tolerance, "arrival_tolerance"},
                               {o.speed_tolerance, "speed_tolerance"}, {o.barrier_rate, "barrier_rate"}}) {
     if (absl::Status s = positive(value, field); !s.ok()) return s;
   }
   if (!std::isfinite(o.max_time) || o.max_time < 0) return FieldError("max_time", "must be 0 (default) or positive");
   if (!std::isfinite(o.max_speed) || o.max_speed < 0) {
     return FieldError("max_speed", absl::StrCat("must be 0 (no limit) or a positive number, got ", o.max_speed));
+  }
+  for (auto [value, field] : {std::pair{o.robot_radius, "robot_radius"}, {o.separation, "separation"}}) {
+    if (!std::isfinite(value) || value < 0) {
+      return FieldError(field, absl::StrCat("must be 0 or a positive number of metres, got ", value));
+    }
   }
   if (o.start) {
     if (o.start->rows() != o.agents) {

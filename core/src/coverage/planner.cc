@@ -36,6 +36,15 @@ absl::StatusOr<SearchMode> ParseSearchMode(std::string_view name) {
   return FieldError("search", absl::StrCat("unknown search \"", std::string(name), "\" (expected computed or literal)"));
 }
 
+const char* PlacementName(Placement placement) { return placement == Placement::kWorld ? "world" : "annulus"; }
+
+absl::StatusOr<Placement> ParsePlacement(std::string_view name) {
+  for (Placement p : {Placement::kWorld, Placement::kAnnulus}) {
+    if (name == PlacementName(p)) return p;
+  }
+  return FieldError("placement", absl::StrCat("unknown placement \"", std::string(name), "\" (expected world or annulus)"));
+}
+
 absl::StatusOr<double> ResolveTimeStep(const PlanOptions& o) {
   const double dt = o.dt > 0 ? o.dt : kDefaultDt;
   const double run = std::max(o.max_time, o.k_star * o.t_eps);
@@ -53,11 +62,16 @@ absl::StatusOr<CoveragePlan> PlanCoverage(const CoverageModel& model, const Plan
   if (!dt.ok()) return dt.status();
   PlanOptions resolved = options;
   resolved.dt = *dt;
+  // World placement needs the computed search's held bars and the length metric's sectors.
+  if (options.search != SearchMode::kComputed || options.strategy != Strategy::kSectorial) {
+    resolved.placement = Placement::kAnnulus;
+  }
   absl::StatusOr<PlanStart> start = StartPositions(model.map(), resolved);
   if (!start.ok()) return start.status();
   CoveragePlan plan;
   plan.strategy = options.strategy;
   plan.search_mode = options.search;
+  plan.placement = resolved.placement;
   plan.agents = options.agents;
   plan.total_mass = model.mass().total();
   plan.mass_error = model.mass().error_bound();

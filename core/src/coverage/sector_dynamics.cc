@@ -10,13 +10,6 @@
 #include "covplan/coverage/length_metric.h"
 
 namespace covplan {
-namespace {
-
-// The to-centroid law's approach rate per unit k_p: 2 k_p x 100 x 1/4, the paper's law's rate
-// for a sector holding a quarter of the mass.
-constexpr double kToCentroidRate = 2 * kWorkloadScale / 4;
-
-}  // namespace
 
 SectorDynamics::SectorDynamics(const PushedMass& mass, const SectorParams& params)
     : mass_(mass), params_(params), bars_(mass, params.law, params.k_psi), quadrature_(mass) {}

@@ -7,6 +7,7 @@
 #include "coverage/literal_search.h"
 #include "coverage/path_recorder.h"
 #include "coverage/strategy_plans.h"
+#include "coverage/world_approach.h"
 #include "covplan/coverage/coverage_cost.h"
 #include "covplan/coverage/fleet_start.h"
 #include "covplan/coverage/length_metric.h"
@@ -63,49 +64,94 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
   plan.search_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - search_begin).count();
 
   // The fleet's run from its real start.
-  SectorDynamics dynamics(model.mass(), params);
-  if (absl::Status s = dynamics.Reset(bars, agents); !s.ok()) return s;
-  if (o.search == SearchMode::kComputed) {
-    dynamics.HoldBars(true);
-  } else {
-    int bar = 0;
-    double best_d = 1e300;
-    for (int i = 0; i < n; ++i) {
-      const double d = std::abs(std::remainder(dynamics.bars()[i] - pinned_angle, kTwoPi));
-      if (d < best_d) best_d = d, bar = i;
-    }
-    dynamics.Rotate(std::remainder(pinned_angle - dynamics.bars()[bar], kTwoPi), /*agents_too=*/false);
-    dynamics.Pin(bar, pinned_angle);
-  }
   Eigen::MatrixX2d start_world(n, 2);
   for (int k = 0; k < n; ++k) start_world.row(k) = start.world.row(sector_agent[k]);
   PathRecorder recorder(model, start_world, o.max_speed);
-  dynamics.SetStepLimiter(recorder.MappedLimiter(o.dt));
   const double max_time = o.max_time > 0 ? o.max_time : o.k_star * o.t_eps;
   const long max_steps = std::max(1L, std::lround(max_time / o.dt));
-  for (long s = 1; s <= max_steps; ++s) {
-    dynamics.Step(o.dt);
-    ++plan.steps;
-    recorder.AppendMapped();
-    if (o.progress && s % 200 == 0 && !o.progress("final run", 0.9 + 0.1 * s / max_steps)) return absl::CancelledError("plan cancelled");
-    if (dynamics.last_imbalance() <= o.imbalance_tolerance && dynamics.last_speed() <= o.speed_tolerance) {
-      plan.converged_at = s * o.dt;
-      break;
+  const double rate = kToCentroidRate * o.k_p;
+  Eigen::VectorXd workloads;
+  std::vector<double> final_bars;
+  double imbalance = 0;
+  if (o.placement == Placement::kWorld) {
+    // Bars held at the chosen partition; every agent along its shortest path to its target.
+    workloads = chosen.workloads;
+    final_bars = chosen.bars;
+    imbalance = (workloads.maxCoeff() - workloads.minCoeff()) / workloads.mean();
+    WorldApproach run(model, start_world, chosen.targets_world);
+    plan.max_target_distance = run.MaxRemaining();
+    for (long s = 1; s <= max_steps && plan.max_target_distance > o.arrival_tolerance; ++s) {
+      plan.max_target_distance = run.Step(o.dt, rate, o.max_speed);
+      ++plan.steps;
+      recorder.AppendWorld(run.positions());
+      if (o.progress && s % 200 == 0 && !o.progress("final run", 0.9 + 0.1 * s / max_steps)) return absl::CancelledError("plan cancelled");
+      if (imbalance <= o.imbalance_tolerance && plan.max_target_distance <= o.arrival_tolerance) plan.converged_at = s * o.dt;
     }
+    if (!plan.converged_at && imbalance <= o.imbalance_tolerance && plan.max_target_distance <= o.arrival_tolerance) {
+      plan.converged_at = 0;  // every agent started at its target
+    }
+  } else {
+    SectorDynamics dynamics(model.mass(), params);
+    if (absl::Status s = dynamics.Reset(bars, agents); !s.ok()) return s;
+    if (o.search == SearchMode::kComputed) {
+      dynamics.HoldBars(true);
+    } else {
+      int bar = 0;
+      double best_d = 1e300;
+      for (int i = 0; i < n; ++i) {
+        const double d = std::abs(std::remainder(dynamics.bars()[i] - pinned_angle, kTwoPi));
+        if (d < best_d) best_d = d, bar = i;
+      }
+      dynamics.Rotate(std::remainder(pinned_angle - dynamics.bars()[bar], kTwoPi), /*agents_too=*/false);
+      dynamics.Pin(bar, pinned_angle);
+    }
+    dynamics.SetStepLimiter(recorder.MappedLimiter(o.dt));
+    // The targets in the world: the chosen ones while the bars are held, else the moving centroids.
+    auto world_targets = [&]() -> absl::StatusOr<Eigen::MatrixX2d> {
+      if (o.search == SearchMode::kComputed) return chosen.targets_world;
+      Eigen::MatrixX2d c(n, 2);
+      for (int i = 0; i < n; ++i) c.row(i) = ClampToAnnulus(dynamics.Centroid(i), r0).transpose();
+      return EngineToWorld(map, c);
+    };
+    // The largest distance still to go, in the site (the annulus's speeds say nothing of metres).
+    auto farthest = [&](const Eigen::MatrixX2d& targets) {
+      double worst = 0;
+      for (int k = 0; k < n; ++k) {
+        worst = std::max(worst, model.paths().Distance(recorder.world().row(k).transpose(), targets.row(k).transpose()));
+      }
+      return worst;
+    };
+    for (long s = 1; s <= max_steps; ++s) {
+      dynamics.Step(o.dt);
+      ++plan.steps;
+      recorder.AppendMapped();
+      if (o.progress && s % 200 == 0 && !o.progress("final run", 0.9 + 0.1 * s / max_steps)) return absl::CancelledError("plan cancelled");
+      // Measured in metres every 10 steps once balanced (and whenever the annulus speed is small).
+      if (dynamics.last_imbalance() > o.imbalance_tolerance) continue;
+      if (s % 10 != 0 && dynamics.last_speed() > o.speed_tolerance) continue;
+      absl::StatusOr<Eigen::MatrixX2d> targets = world_targets();
+      if (!targets.ok()) return targets.status();
+      if (farthest(*targets) <= o.arrival_tolerance) {
+        plan.converged_at = s * o.dt;
+        break;
+      }
+    }
+    // Where the run left the bars (held: the computed partition) and every sector's target.
+    if (o.search == SearchMode::kLiteral) {
+      const SectorQuadrature& q = dynamics.quadrature();
+      chosen.targets.resize(n, 2);
+      for (int i = 0; i < n; ++i) chosen.targets.row(i) = ClampToAnnulus(dynamics.Centroid(i), r0).transpose();
+      absl::StatusOr<Eigen::MatrixX2d> world = EngineToWorld(map, chosen.targets);
+      if (!world.ok()) return world.status();
+      chosen.targets_world = *world;
+      chosen.cost_world = WorldCost(model, q, chosen.targets_world);
+      chosen.cost_mapped = MappedCost(q, chosen.targets);
+    }
+    plan.max_target_distance = farthest(chosen.targets_world);
+    workloads = dynamics.Workloads();
+    imbalance = dynamics.Imbalance();
+    final_bars = dynamics.bars();
   }
-
-  // Where the run left the bars (held: the computed partition) and every sector's target.
-  if (o.search == SearchMode::kLiteral) {
-    const SectorQuadrature& q = dynamics.quadrature();
-    chosen.targets.resize(n, 2);
-    for (int i = 0; i < n; ++i) chosen.targets.row(i) = ClampToAnnulus(dynamics.Centroid(i), r0).transpose();
-    absl::StatusOr<Eigen::MatrixX2d> world = EngineToWorld(map, chosen.targets);
-    if (!world.ok()) return world.status();
-    chosen.targets_world = *world;
-    chosen.cost_world = WorldCost(model, q, chosen.targets_world);
-    chosen.cost_mapped = MappedCost(q, chosen.targets);
-  }
-  const Eigen::VectorXd workloads = dynamics.Workloads();
   plan.workloads.resize(n);
   plan.centroids.resize(n, 2);
   plan.positions.resize(n, 2);
@@ -114,10 +160,12 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
     plan.centroids.row(sector_agent[k]) = chosen.targets_world.row(k);
     plan.positions.row(sector_agent[k]) = recorder.world().row(k);
   }
-  plan.imbalance = dynamics.Imbalance();
+  plan.imbalance = imbalance;
+  plan.separated_targets = chosen.separated;
+  plan.crowded_targets = chosen.crowded;
   for (int k = 0; k < n; ++k) {
     PlanBar b;
-    b.angle = WrapAngle(dynamics.bars()[k]);
+    b.angle = WrapAngle(final_bars[k]);
     b.agent = sector_agent[k];
     b.polyline = model.BarPolyline(b.angle);
     plan.bars.push_back(std::move(b));

@@ -24,6 +24,24 @@ absl::Status PlanVoronoi(const CoverageModel& model, const PlanOptions& o, const
   const double speed_tolerance = mapped ? o.speed_tolerance : o.speed_tolerance * 0.5 * model.diagonal();
   const double max_time = o.max_time > 0 ? o.max_time : o.k_star * o.t_eps;
   const long max_steps = std::max(1L, std::lround(max_time / o.dt));
+  // The cells' centroids in the world (a Euclidean centroid in Xi may fall in the hole: its
+  // nearest point of Xi).
+  auto world_centroids = [&]() -> absl::StatusOr<Eigen::MatrixX2d> {
+    if (!mapped) return lloyd.Centroids();
+    Eigen::MatrixX2d c = lloyd.Centroids();
+    for (Eigen::Index i = 0; i < c.rows(); ++i) c.row(i) = ClampToAnnulus(c.row(i).transpose(), r0).transpose();
+    absl::StatusOr<Eigen::MatrixX2d> cw = map.ToWorld(c);
+    if (!cw.ok()) return absl::InternalError(absl::StrCat("centroid left the annulus: ", cw.status().message()));
+    return cw;
+  };
+  auto farthest = [&](const Eigen::MatrixX2d& targets) {
+    double worst = 0;
+    for (Eigen::Index k = 0; k < targets.rows(); ++k) {
+      worst = std::max(worst, model.paths().Distance(recorder.world().row(k).transpose(), targets.row(k).transpose()));
+    }
+    return worst;
+  };
+  long last_check = -1000;
   for (long s = 1; s <= max_steps; ++s) {
     lloyd.Step(o.dt);
     ++plan.steps;
@@ -33,24 +51,25 @@ absl::Status PlanVoronoi(const CoverageModel& model, const PlanOptions& o, const
       recorder.AppendWorld(lloyd.agents());
     }
     if (o.progress && s % 200 == 0 && !o.progress("lloyd", static_cast<double>(s) / max_steps)) return absl::CancelledError("plan cancelled");
-    if (lloyd.last_speed() <= speed_tolerance) {
-      plan.converged_at = s * o.dt;
-      break;
+    // Settled in speed, then measured in metres (every 20 steps while it is not there yet).
+    if (lloyd.last_speed() <= speed_tolerance && s - last_check >= 20) {
+      last_check = s;
+      absl::StatusOr<Eigen::MatrixX2d> targets = world_centroids();
+      if (!targets.ok()) return targets.status();
+      if (farthest(*targets) <= o.arrival_tolerance) {
+        plan.converged_at = s * o.dt;
+        break;
+      }
     }
   }
   const Eigen::MatrixX2d world = recorder.world();
   plan.workloads = lloyd.Workloads();
   plan.imbalance = (plan.workloads.maxCoeff() - plan.workloads.minCoeff()) / plan.workloads.mean();
   plan.positions = world;
-  if (mapped) {
-    Eigen::MatrixX2d c = lloyd.Centroids();
-    for (Eigen::Index i = 0; i < c.rows(); ++i) c.row(i) = ClampToAnnulus(c.row(i).transpose(), r0).transpose();
-    absl::StatusOr<Eigen::MatrixX2d> cw = map.ToWorld(c);
-    if (!cw.ok()) return absl::InternalError(absl::StrCat("centroid left the annulus: ", cw.status().message()));
-    plan.centroids = *cw;
-  } else {
-    plan.centroids = lloyd.Centroids();
-  }
+  absl::StatusOr<Eigen::MatrixX2d> centroids = world_centroids();
+  if (!centroids.ok()) return centroids.status();
+  plan.centroids = *std::move(centroids);
+  plan.max_target_distance = farthest(plan.centroids);
   plan.paths = recorder.Finish();
   plan.path_lengths = recorder.lengths();
   plan.collisions = recorder.collisions();

@@ -48,16 +48,27 @@ PolygonPaths::PolygonPaths(const Region& region) : outer_(region.outer), hole_(r
   const int k = static_cast<int>(corners_.size());
   for (const Eigen::Vector2d& c : corners_) corner_seen_.emplace_back(segments_, c, eps_);
   Eigen::MatrixXd graph = Eigen::MatrixXd::Constant(k, k, kInf);
+  corner_next_ = Eigen::MatrixXi::Constant(k, k, -1);
   for (int i = 0; i < k; ++i) {
     graph(i, i) = 0;
+    corner_next_(i, i) = i;
     for (int j = i + 1; j < k; ++j) {
-      if (corner_seen_[i].Sees(corners_[j])) graph(i, j) = graph(j, i) = (corners_[i] - corners_[j]).norm();
+      if (corner_seen_[i].Sees(corners_[j])) {
+        graph(i, j) = graph(j, i) = (corners_[i] - corners_[j]).norm();
+        corner_next_(i, j) = j;
+        corner_next_(j, i) = i;
+      }
     }
   }
-  // Floyd-Warshall: the corner count of a site is small (tens to a few hundred).
+  // Floyd-Warshall with next hops: the corner count of a site is small (tens to a few hundred).
   for (int m = 0; m < k; ++m)
     for (int i = 0; i < k; ++i)
-      for (int j = 0; j < k; ++j) graph(i, j) = std::min(graph(i, j), graph(i, m) + graph(m, j));
+      for (int j = 0; j < k; ++j) {
+        if (graph(i, m) + graph(m, j) < graph(i, j)) {
+          graph(i, j) = graph(i, m) + graph(m, j);
+          corner_next_(i, j) = corner_next_(i, m);
+        }
+      }
   corner_distance_ = graph;
 }
 
@@ -126,9 +137,11 @@ PolygonPaths::Field PolygonPaths::FieldFrom(const Eigen::Vector2d& source) const
   const std::vector<Sight> sights = VisibleCorners(field.source_);
   const int k = static_cast<int>(corners_.size());
   field.via_corner_.assign(k, kInf);
+  field.first_.assign(k, -1);
   for (const Sight& s : sights) {
     for (int c = 0; c < k; ++c) {
-      field.via_corner_[c] = std::min(field.via_corner_[c], s.distance + corner_distance_(s.corner, c));
+      const double d = s.distance + corner_distance_(s.corner, c);
+      if (d < field.via_corner_[c]) field.via_corner_[c] = d, field.first_[c] = s.corner;
     }
   }
   return field;
@@ -153,6 +166,7 @@ PolygonPaths::Field::Route PolygonPaths::Field::RouteTo(const Eigen::Vector2d& p
   Route route;
   route.offset = offset_ + offset;
   route.from = source_;
+  route.first = point;
   if (seen_.Sees(point)) return route;
   double best = kInf;
   for (const Sight& s : sights) {
@@ -160,11 +174,37 @@ PolygonPaths::Field::Route PolygonPaths::Field::RouteTo(const Eigen::Vector2d& p
     if (d < best) {
       best = d;
       route.before = via_corner_[s.corner];
-      route.from = paths_->corners_[s.corner];
+      route.corner = s.corner;
     }
   }
-  if (!(best < kInf)) route.before = kInf;
+  if (!(best < kInf)) {
+    route.before = kInf;
+    route.corner = -1;
+    return route;
+  }
+  route.from = paths_->corners_[route.corner];
+  route.first = paths_->corners_[first_[route.corner]];
   return route;
+}
+
+std::vector<Eigen::Vector2d> PolygonPaths::Field::PathTo(const Eigen::Vector2d& q) const {
+  const Query query = paths_->MakeQuery(q);
+  const Route route = RouteTo(query);
+  if (!(route.before < kInf)) return {};
+  std::vector<Eigen::Vector2d> out;
+  if (route.corner >= 0) {
+    // source -> first_ (a corner it sees) -> next hops of the corner graph -> the last corner.
+    const int k = static_cast<int>(paths_->corners_.size());
+    int c = first_[route.corner];
+    out.push_back(paths_->corners_[c]);
+    for (int guard = 0; c != route.corner && guard < k; ++guard) {
+      c = paths_->corner_next_(c, route.corner);
+      if (c < 0) return {};
+      out.push_back(paths_->corners_[c]);
+    }
+  }
+  out.push_back(query.point);
+  return out;
 }
 
 double PolygonPaths::Field::To(const Query& q) const {

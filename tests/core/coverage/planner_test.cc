@@ -359,11 +359,13 @@ TEST(Planner, TheSearchAgreesWithOneTenTimesLonger) {
 }
 
 TEST(Planner, OneAgentEndsAtTheGlobalMinimumOfItsCost) {
+  // The paper's placement: the minimum in the annulus (world placement: world_target_test.cc).
   const std::shared_ptr<const CoverageModel> model =
       testing::MustModel(testing::CaseStudyMap(), testing::CaseStudy(), testing::CaseStudyDensityJson());
   PlanOptions o;
   o.agents = 1;
   o.k_star = 8;
+  o.placement = Placement::kAnnulus;
   const CoveragePlan plan = MustPlan(*model, o);
   ASSERT_EQ(plan.bars.size(), 1u);
   EXPECT_NEAR(plan.workloads[0], plan.total_mass, 1e-12 * plan.total_mass);

@@ -28,8 +28,10 @@ double WorldCost(const CoverageModel& model, const std::vector<int>& owner, cons
 double MappedCost(const PushedMass& mass, const std::vector<int>& owner, const Eigen::MatrixX2d& agents_annulus);
 
 // E[d^2] over one node for the distance field of one agent; `query` is the node's own or, for a
-// slice, its whole cell's (the corners the cell's centre sees).
-double NodeSquaredDistance(const PolygonPaths::Field& field, const PolygonPaths::Query& query, const MassNode& node);
+// slice, its whole cell's (the corners the cell's centre sees). With `gradient`, also its gradient
+// with respect to the field's source (metres): the route's first leg moves with the source.
+double NodeSquaredDistance(const PolygonPaths::Field& field, const PolygonPaths::Query& query, const MassNode& node,
+                           Eigen::Vector2d* gradient = nullptr);
 
 }  // namespace covplan
 

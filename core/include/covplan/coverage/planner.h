@@ -8,9 +8,17 @@
 //   voronoi        Lloyd on the Euclidean Voronoi partition of the real region, no map; agents
 //                  may be driven into the obstacle (reported as collisions).
 // The sectorial search is either computed (the default: the balanced partitions are one family,
-// each computed exactly; K* of them sampled, the best refined, agents at their sectors' global
-// centroids) or the paper's literal procedure (the bar dynamics run for T_eps per rotation). The
-// fleet's run from its start follows the control law at a world speed of at most max_speed.
+// each computed exactly; K* of them sampled, the best refined) or the paper's literal procedure
+// (the bar dynamics run for T_eps per rotation). Where each agent is sent (Placement):
+//   world    the default: the minimiser over its own sector, in the site, of the sector's world
+//            cost (WorldCost's terms: shortest paths in the free space, the real density), so the
+//            search compares partitions by the cost their agents really reach; the fleet drives
+//            there along shortest paths in the site (computed search only).
+//   annulus  the paper's: the geodesic centroid in Xi (the minimiser of J_i under the annulus
+//            length metric), mapped back; the fleet follows the paper's control law in Xi. The
+//            literal search and sectorial-cbf always place in the annulus.
+// Every run moves agents at a world speed of at most max_speed. A plan has converged when the
+// workloads are balanced and every agent stands within arrival_tolerance metres of its target.
 //
 //   absl::StatusOr<CoverageModel> model = CoverageModel::Create(map, region, density);
 //   absl::StatusOr<CoveragePlan> plan = PlanCoverage(*model, options);
@@ -35,6 +43,10 @@ enum class SearchMode {
   kComputed,  // balanced partitions computed, K* samples of the family then a 1-D refinement
   kLiteral,   // the paper's Algorithm 2: the dynamics for T_eps per rotation
 };
+enum class Placement {
+  kWorld,    // each agent at the world minimiser of its sector's world cost
+  kAnnulus,  // the paper's: the geodesic centroid in Xi, mapped back
+};
 
 const char* StrategyName(Strategy strategy);
 // InvalidArgument "strategy: ..." for an unknown name.
@@ -42,12 +54,16 @@ absl::StatusOr<Strategy> ParseStrategy(std::string_view name);
 const char* SearchModeName(SearchMode mode);
 // InvalidArgument "search: ..." for an unknown name.
 absl::StatusOr<SearchMode> ParseSearchMode(std::string_view name);
+const char* PlacementName(Placement placement);
+// InvalidArgument "placement: ..." for an unknown name.
+absl::StatusOr<Placement> ParsePlacement(std::string_view name);
 
 inline constexpr double kDefaultDt = 0.05;
 
 struct PlanOptions {
   Strategy strategy = Strategy::kSectorial;
   SearchMode search = SearchMode::kComputed;
+  Placement placement = Placement::kWorld;  // with the computed search; see the header comment
   int agents = 4;       // N, 1 to 1024
   int k_star = 30;      // samples (computed) or rotations (literal) of the search
   double t_eps = 10;    // literal: time units per rotation
@@ -59,10 +75,17 @@ struct PlanOptions {
   // N x 2 initial world positions, metres. Without: a depot of agents in a short row about the
   // annulus angle 0 at the geometric mid radius, mapped to the world.
   std::optional<Eigen::MatrixX2d> start;
-  // Convergence: workload imbalance (max - min) / mean and the largest agent speed (annulus radii,
-  // or for `voronoi` half bounding diagonals, per time unit) both under these.
+  // Convergence: workload imbalance (max - min) / mean under imbalance_tolerance and every agent
+  // within arrival_tolerance metres of its target in the site (the Voronoi baselines, whose
+  // targets move with the cells: and the largest agent speed, annulus radii or for `voronoi` half
+  // bounding diagonals per time unit, under speed_tolerance).
   double imbalance_tolerance = 1e-7;
+  double arrival_tolerance = 0.01;  // metres, > 0
   double speed_tolerance = 1e-5;
+  // Sectorial plans: no two targets closer than 2 x robot_radius + separation metres (the robot's
+  // radius is the one the free space was shrunk by; the caller states it).
+  double robot_radius = 0;
+  double separation = 0.1;
   // Longest run of the fleet from its start; 0 means k_star * t_eps.
   double max_time = 0;
   double barrier_rate = 1.0;  // sectorial-cbf's alpha
@@ -91,6 +114,7 @@ struct SearchRecord {
 struct CoveragePlan {
   Strategy strategy = Strategy::kSectorial;
   SearchMode search_mode = SearchMode::kComputed;
+  Placement placement = Placement::kWorld;  // the one used (annulus for literal and sectorial-cbf)
   int agents = 0;
   double total_mass = 0;        // integral of the density over the region
   double mass_error = 0;        // bound on the relative error of the workloads (MassElements)
@@ -102,12 +126,17 @@ struct CoveragePlan {
   double cost_world = 0;
   std::optional<double> cost_mapped;  // J / total mass in Xi (length metric); none if an agent is off the region
   std::vector<PlanBar> bars;    // sectorial strategies: bar i starts agent i's sector
-  Eigen::MatrixX2d centroids;   // N x 2 world, what each agent is driven to
+  Eigen::MatrixX2d centroids;   // N x 2 world, what each agent is driven to (its target)
   Eigen::MatrixX2d positions;   // N x 2 world, final
   std::vector<Eigen::MatrixX2d> paths;  // per agent, world polylines from the start
   Eigen::VectorXd path_lengths;         // metres, along the paths
   int collisions = 0;           // agents whose path left the region or crossed the obstacle
   std::optional<double> converged_at;   // time of the final run when the tolerances were met
+  // The largest world distance from an agent's final position to its target, metres (along the
+  // shortest path in the site).
+  double max_target_distance = 0;
+  int separated_targets = 0;    // targets moved apart to keep the separation
+  int crowded_targets = 0;      // targets for which no point clear of the others was found
   std::optional<int> k_best;            // 1-based record the search chose
   std::vector<SearchRecord> search;
   double dt = 0;

@@ -53,6 +53,9 @@ struct SectorParams {
 
 // Workload fraction -> the percent units the gains act on.
 constexpr double kWorkloadScale = 100.0;
+// The to-centroid law's approach rate per unit k_p (per time unit): 2 k_p x 100 x 1/4, the paper's
+// law's rate for a sector holding a quarter of the mass. The world approach uses it too.
+constexpr double kToCentroidRate = 2 * kWorkloadScale / 4;
 
 class SectorDynamics {
  public:

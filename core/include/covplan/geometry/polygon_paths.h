@@ -63,11 +63,19 @@ class PolygonPaths {
       double offset = 0;  // projection distances of source and target
       double before = 0;  // length of the route up to `from`
       Eigen::Vector2d from = Eigen::Vector2d::Zero();
+      int corner = -1;    // index in corners() of `from`, -1 when it is the source
+      // The first point after the source: q when in sight, else the first corner passed. The
+      // distance's gradient with respect to the source is the unit vector from it to the source.
+      Eigen::Vector2d first = Eigen::Vector2d::Zero();
     };
     Route RouteTo(const Query& q) const;
     // The same for the point `point` with the corners `sights` sees (another point's, nearby;
     // `own` when they are point's own, whose distances the sights hold).
     Route RouteTo(const Eigen::Vector2d& point, double offset, const std::vector<Sight>& sights, bool own) const;
+    // The shortest path to q (projected onto the domain) after the source: the corners it bends
+    // at, then q. Empty when q cannot be reached.
+    std::vector<Eigen::Vector2d> PathTo(const Eigen::Vector2d& q) const;
+    const Eigen::Vector2d& source() const { return source_; }
 
    private:
     friend class PolygonPaths;
@@ -76,6 +84,7 @@ class PolygonPaths {
     VisibilityPolygon seen_;
     double offset_ = 0;                 // projection distance of an outside source
     std::vector<double> via_corner_;    // shortest source -> corner c
+    std::vector<int> first_;            // the corner the source sees that starts that route
   };
   Field FieldFrom(const Eigen::Vector2d& source) const;
 
@@ -94,6 +103,7 @@ class PolygonPaths {
   std::vector<VisibilityPolygon> corner_seen_;
   std::vector<VisibilityPolygon::Segment> segments_;
   Eigen::MatrixXd corner_distance_;  // all pairs, through the visibility graph
+  Eigen::MatrixXi corner_next_;      // (i, j): the corner after i on the shortest path to j
   double eps_ = 0;
 };
 
