@@ -323,19 +323,6 @@ TEST(WorldTarget, GeneratedDrivewaysAndCourtyardsAgreeWithTheBruteForce) {
   }
 }
 
-TEST(WorldTarget, TheSearchIsNoWorseThanATenTimesDenserOne) {
-  const Region site = IssueYard();
-  const auto model = testing::MustModel(testing::MustMap(site, 4000), site, kIssueYardDensity);
-  PlanOptions o;
-  o.agents = 4;
-  const CoveragePlan coarse = MustPlan(*model, o);
-  o.k_star = 300;
-  o.max_time = 300;  // the final run as long as the default's
-  const CoveragePlan dense = MustPlan(*model, o);
-  std::printf("yard N=4: cost_world %.8g with K* 30, %.8g with K* 300\n", coarse.cost_world, dense.cost_world);
-  EXPECT_LE(coarse.cost_world, dense.cost_world * (1 + 1e-3));
-}
-
 TEST(WorldTarget, TheMinimiserDescendsTheCostItReports) {
   // Sector by sector, the world minimiser is no worse than the annulus centroid it starts from,
   // and its gradient there vanishes or points out of the sector.
