@@ -16,7 +16,7 @@
 namespace covplan {
 
 absl::StatusOr<ChosenPartition> MeasurePartition(const CoverageModel& model, const PlanOptions& options, double c0,
-                                                 SectorMetric metric, const ChosenPartition* near) {
+                                                 SectorMetric metric, const ChosenPartition* near, Measure measure) {
   const PushedMass& mass = model.mass();
   const double r0 = mass.inner_radius();
   const int agents = options.agents;
@@ -37,12 +37,16 @@ absl::StatusOr<ChosenPartition> MeasurePartition(const CoverageModel& model, con
   if (options.placement == Placement::kWorld) {
     // The annulus centroid and the neighbour's target start the world descent.
     std::vector<double> values(agents);
+    WorldTargetOptions how;
+    const bool sample = measure == Measure::kSample;
+    how.quadrature = sample ? WorldQuadrature::kCoarse : WorldQuadrature::kFull;
+    how.multistart = sample || !near;
     for (int i = 0; i < agents; ++i) {
       std::vector<Eigen::Vector2d> starts = {p.targets_world.row(i).transpose()};
       if (near) starts.push_back(near->targets_world.row(i).transpose());
-      const WorldTarget t = MinimiseSectorWorldCost(model, q, i, starts);
+      const WorldTarget t = MinimiseSectorWorldCost(model, q, i, starts, how);
       p.targets_world.row(i) = t.point.transpose();
-      values[i] = t.value;
+      values[i] = sample ? EvaluateSectorWorldCost(model, q, i, t.point, false).value : t.value;
     }
     p.separated = SeparateTargets(model, q, 2 * options.robot_radius + options.separation, p.targets_world, values,
                                   &p.crowded);
@@ -66,8 +70,9 @@ absl::StatusOr<ChosenPartition> ComputedSearch(const CoverageModel& model, const
   const size_t first_record = records.size();
   std::vector<ChosenPartition> measured;
   ChosenPartition best;
-  auto measure = [&](double c0) -> absl::StatusOr<double> {
-    absl::StatusOr<ChosenPartition> p = MeasurePartition(model, o, c0, metric, measured.empty() ? nullptr : &measured.back());
+  auto measure = [&](double c0, Measure how) -> absl::StatusOr<double> {
+    absl::StatusOr<ChosenPartition> p =
+        MeasurePartition(model, o, c0, metric, measured.empty() ? nullptr : &measured.back(), how);
     if (!p.ok()) return p.status();
     SearchRecord r;
     r.k = static_cast<int>(records.size() - first_record) + 1;
@@ -88,7 +93,7 @@ absl::StatusOr<ChosenPartition> ComputedSearch(const CoverageModel& model, const
   int best_sample = 0;
   double best_sampled = 0;
   for (int k = 0; k < samples; ++k) {
-    absl::StatusOr<double> cost = measure(period * k / samples);
+    absl::StatusOr<double> cost = measure(period * k / samples, Measure::kSample);
     if (!cost.ok()) return cost.status();
     if (k == 0 || *cost < best_sampled) best_sampled = *cost, best_sample = k;
     if (o.progress && !o.progress("search", 0.6 * (k + 1) / samples)) return absl::CancelledError("plan cancelled");
@@ -104,11 +109,19 @@ absl::StatusOr<ChosenPartition> ComputedSearch(const CoverageModel& model, const
     for (int j = 1; j < kFine; ++j) {
       const double c0 = centre - step + 2 * step * j / kFine;
       if (j == kFine / 2) continue;  // the best sample itself
-      absl::StatusOr<double> cost = measure(c0);
+      absl::StatusOr<double> cost = measure(c0, Measure::kSample);
       if (!cost.ok()) return cost.status();
       if (*cost < centre_cost) centre_cost = *cost, best_sample = -1, centre = c0;
     }
     if (o.progress && !o.progress("search", 0.7)) return absl::CancelledError("plan cancelled");
+  }
+  // The samples' targets were sought on the coarse quadrature: the best one is measured again on
+  // the full one (its targets refined from the sampled ones) before the refinement compares.
+  {
+    measured.assign(1, best);  // its own sampled targets start it
+    absl::StatusOr<double> cost = measure(centre, Measure::kRefine);
+    if (!cost.ok()) return cost.status();
+    centre_cost = std::min(centre_cost, *cost);
   }
   const double fine = 2 * step / 10;
   double a = centre - fine, b = centre + fine;
@@ -136,7 +149,7 @@ absl::StatusOr<ChosenPartition> ComputedSearch(const CoverageModel& model, const
       d = golden * e;
     }
     u = x + (std::abs(d) >= tol ? d : (d > 0 ? tol : -tol));
-    absl::StatusOr<double> fu = measure(u);
+    absl::StatusOr<double> fu = measure(u, Measure::kRefine);
     if (!fu.ok()) return fu.status();
     if (*fu <= fx) {
       (u < x ? b : a) = x;

@@ -35,10 +35,16 @@ struct ChosenPartition {
 absl::StatusOr<ChosenPartition> ComputedSearch(const CoverageModel& model, const PlanOptions& options,
                                                SectorMetric metric, std::vector<SearchRecord>& records);
 
+// How a member's world targets are sought: kSample, for the K* samples, on the coarse quadrature
+// from many starts (the member's cost then measured on the full one at those targets); kRefine,
+// for the refinement between close members, on the full quadrature from `near`'s targets.
+enum class Measure { kSample, kRefine };
+
 // The member of the family at c0 with its targets and costs (what the search measures); `near`,
 // a neighbouring member already measured, lends its targets as starts.
 absl::StatusOr<ChosenPartition> MeasurePartition(const CoverageModel& model, const PlanOptions& options, double c0,
-                                                 SectorMetric metric, const ChosenPartition* near);
+                                                 SectorMetric metric, const ChosenPartition* near,
+                                                 Measure measure = Measure::kRefine);
 
 }  // namespace covplan
 

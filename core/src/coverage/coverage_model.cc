@@ -18,6 +18,7 @@ struct CoverageModel::State {
   PushedMass mass;
   BarPreimage preimage;
   std::vector<PolygonPaths::Query> cell_queries;
+  std::vector<PolygonPaths::Query> bin_queries;  // of the bin summaries (the coarse quadrature)
   double diagonal = 0;
 
   State(std::shared_ptr<const AnnulusMap> m, Region d, PushedMass pm)
@@ -78,6 +79,7 @@ std::vector<Eigen::Vector2d> CoverageModel::SegmentCrossings(const Eigen::Vector
   return state_->preimage.Crossings(a, b);
 }
 const PolygonPaths::Query& CoverageModel::CellQuery(int cell) const { return state_->cell_queries[cell]; }
+const PolygonPaths::Query& CoverageModel::BinQuery(int bin) const { return state_->bin_queries[bin]; }
 
 std::vector<Eigen::Vector2d> CoverageModel::GeodesicPreimage(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
   const AnnulusMap& map = *state_->map;
@@ -117,6 +119,8 @@ absl::StatusOr<CoverageModel> CoverageModel::Create(std::shared_ptr<const Annulu
   state->diagonal = BoundingDiagonal(domain.outer);
   state->cell_queries.reserve(state->mass.cells().size());
   for (const MassNode& n : state->mass.cells()) state->cell_queries.push_back(state->paths.MakeQuery(n.world));
+  state->bin_queries.reserve(state->mass.bin_summaries().size());
+  for (const MassNode& n : state->mass.bin_summaries()) state->bin_queries.push_back(state->paths.MakeQuery(n.world));
   return CoverageModel(std::move(state));
 }
 

@@ -16,17 +16,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // sector adds starts (as SectorCentroid does in Xi).
 constexpr double kWideSector = 0.75 * M_PI;
 
-// F_i on the coarse quadrature (one node per whole bin): only to rank starts.
-double CoarseValue(const CoverageModel& model, const SectorQuadrature& q, int i, const Eigen::Vector2d& p) {
-  const PolygonPaths& paths = model.paths();
-  const PolygonPaths::Field field = paths.FieldFrom(p);
-  double value = 0;
-  q.ForEachCoarse(i, [&](const MassNode& n, int) {
-    if (n.mass > 0) value += n.mass * NodeSquaredDistance(field, paths.MakeQuery(n.world), n);
-  });
-  return value;
-}
-
 struct Descent {
   Eigen::Vector2d point;
   SectorWorldCost cost;
@@ -34,7 +23,8 @@ struct Descent {
 
 // Lloyd steps p <- p - grad / 2m (exact in one step where the sector is all in sight), halved until
 // the value falls and the point stays in the sector.
-Descent Descend(const CoverageModel& model, const SectorQuadrature& q, int i, Descent d, int& evaluations) {
+Descent Descend(const CoverageModel& model, const SectorQuadrature& q, int i, Descent d, WorldQuadrature quadrature,
+                int& evaluations) {
   // A millimetre per 100 m: the cost is flat to (1e-5)^2 relative there.
   const double tolerance = 1e-5 * model.diagonal();
   for (int it = 0; it < 100 && d.cost.mass > 0; ++it) {
@@ -44,7 +34,7 @@ Descent Descend(const CoverageModel& model, const SectorQuadrature& q, int i, De
     for (double t = 1; t * step.norm() > tolerance; t *= 0.5) {
       const Eigen::Vector2d p = d.point + t * step;
       if (!InSector(model, q, i, p)) continue;
-      SectorWorldCost c = EvaluateSectorWorldCost(model, q, i, p, true);
+      SectorWorldCost c = EvaluateSectorWorldCost(model, q, i, p, true, quadrature);
       ++evaluations;
       if (c.value < d.cost.value) {
         const double moved = (p - d.point).norm();
@@ -61,18 +51,27 @@ Descent Descend(const CoverageModel& model, const SectorQuadrature& q, int i, De
 }  // namespace
 
 SectorWorldCost EvaluateSectorWorldCost(const CoverageModel& model, const SectorQuadrature& q, int i,
-                                        const Eigen::Vector2d& p, bool with_gradient) {
+                                        const Eigen::Vector2d& p, bool with_gradient, WorldQuadrature quadrature) {
   const PolygonPaths& paths = model.paths();
   const PolygonPaths::Field field = paths.FieldFrom(p);
   SectorWorldCost out;
   Eigen::Vector2d g;
-  q.ForEach(i, [&](const MassNode& n, int) {
-    if (!(n.mass > 0)) return;
-    const PolygonPaths::Query& query = n.cell >= 0 ? model.CellQuery(n.cell) : paths.MakeQuery(n.world);
+  auto add = [&](const MassNode& n, const PolygonPaths::Query& query) {
     out.mass += n.mass;
     out.value += n.mass * NodeSquaredDistance(field, query, n, with_gradient ? &g : nullptr);
     if (with_gradient) out.gradient += n.mass * g;
-  });
+  };
+  // A slice's query is its whole cell's (the corners the cell's centre sees).
+  auto query_of = [&](const MassNode& n) { return n.cell >= 0 ? model.CellQuery(n.cell) : paths.MakeQuery(n.world); };
+  if (quadrature == WorldQuadrature::kCoarse) {
+    q.ForEachCoarse(i, [&](const MassNode& n, int bin) {
+      if (n.mass > 0) add(n, bin >= 0 ? model.BinQuery(bin) : query_of(n));
+    });
+  } else {
+    q.ForEach(i, [&](const MassNode& n, int) {
+      if (n.mass > 0) add(n, query_of(n));
+    });
+  }
   return out;
 }
 
@@ -87,7 +86,7 @@ bool InSector(const CoverageModel& model, const SectorQuadrature& q, int i, cons
 }
 
 WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuadrature& q, int i,
-                                    const std::vector<Eigen::Vector2d>& starts) {
+                                    const std::vector<Eigen::Vector2d>& starts, const WorldTargetOptions& options) {
   WorldTarget out;
   if (!starts.empty()) out.point = starts.front();
   std::vector<Eigen::Vector2d> candidates;
@@ -106,7 +105,7 @@ WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuad
     return out;
   }
   constexpr size_t kHeavy = 3;
-  const size_t keep = std::min(kHeavy, heavy.size());
+  const size_t keep = options.multistart ? std::min(kHeavy, heavy.size()) : 0;
   std::partial_sort(heavy.begin(), heavy.begin() + keep, heavy.end(),
                     [](const MassNode* a, const MassNode* b) { return a->mass > b->mass; });
   for (size_t k = 0; k < keep; ++k) {
@@ -114,7 +113,7 @@ WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuad
   }
   // A wide sector: the best two points of a coarse grid of its annulus image, mapped back.
   const double a = q.bars()[i], b = q.SectorEnd(i);
-  if (b - a > kWideSector) {
+  if (options.multistart && b - a > kWideSector) {
     const double r0 = q.mass().inner_radius();
     Eigen::MatrixX2d grid(16 * 3, 2);
     for (int j = 0; j < 16; ++j) {
@@ -129,7 +128,9 @@ WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuad
       std::vector<std::pair<double, Eigen::Vector2d>> ranked;
       for (Eigen::Index r = 0; r < world->rows(); ++r) {
         const Eigen::Vector2d p = world->row(r).transpose();
-        if (InSector(model, q, i, p)) ranked.push_back({CoarseValue(model, q, i, p), p});
+        if (InSector(model, q, i, p)) {
+          ranked.push_back({EvaluateSectorWorldCost(model, q, i, p, false, WorldQuadrature::kCoarse).value, p});
+        }
       }
       std::sort(ranked.begin(), ranked.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
       for (size_t r = 0; r < std::min<size_t>(2, ranked.size()); ++r) candidates.push_back(ranked[r].second);
@@ -141,7 +142,7 @@ WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuad
   }
   std::vector<Descent> evaluated;
   for (const Eigen::Vector2d& c : candidates) {
-    evaluated.push_back({c, EvaluateSectorWorldCost(model, q, i, c, true)});
+    evaluated.push_back({c, EvaluateSectorWorldCost(model, q, i, c, true, options.quadrature)});
     ++out.evaluations;
   }
   std::sort(evaluated.begin(), evaluated.end(),
@@ -151,16 +152,17 @@ WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuad
   Descent best{Eigen::Vector2d::Zero(), {}};
   best.cost.value = kInf;
   int descents = 0;
+  const int most = options.multistart ? 2 : 1;
   std::vector<Eigen::Vector2d> begun;
   for (const Descent& d : evaluated) {
-    if (descents == 2) break;
+    if (descents == most) break;
     const bool seen = std::any_of(begun.begin(), begun.end(), [&](const Eigen::Vector2d& p) {
       return (p - d.point).norm() <= 1e-6 * model.diagonal();
     });
     if (seen) continue;
     begun.push_back(d.point);
     ++descents;
-    const Descent end = Descend(model, q, i, d, out.evaluations);
+    const Descent end = Descend(model, q, i, d, options.quadrature, out.evaluations);
     if (end.cost.value < best.cost.value) best = end;
   }
   out.point = best.point;
@@ -187,18 +189,21 @@ int SeparateTargets(const CoverageModel& model, const SectorQuadrature& q, doubl
                        [&](int j) { return (targets.row(j).transpose() - p).norm() >= clear; });
   };
   // Grid offsets about a target by distance, nearest first: a sector may be a strip thinner than
-  // the separation (a narrow part split lengthwise), so the clear points are sought on a grid
-  // finer than that, out to 12 separations.
-  const double spacing = min_distance / 16;
-  const int reach = 12 * 16;
-  std::vector<Eigen::Vector2d> offsets;
-  for (int x = -reach; x <= reach; ++x) {
-    for (int y = -reach; y <= reach; ++y) {
-      if (x * x + y * y <= reach * reach) offsets.emplace_back(x * spacing, y * spacing);
+  // the separation (a narrow part split lengthwise), so the clear points are sought on a grid of
+  // 1/16 of it, out to 12 separations. Built once, in grid units.
+  static const std::vector<Eigen::Vector2d>* const kOffsets = [] {
+    constexpr int kReach = 12 * 16;
+    auto* offsets = new std::vector<Eigen::Vector2d>;
+    for (int x = -kReach; x <= kReach; ++x) {
+      for (int y = -kReach; y <= kReach; ++y) {
+        if (x * x + y * y <= kReach * kReach) offsets->emplace_back(x, y);
+      }
     }
-  }
-  std::stable_sort(offsets.begin(), offsets.end(),
-                   [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.squaredNorm() < b.squaredNorm(); });
+    std::stable_sort(offsets->begin(), offsets->end(),
+                     [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.squaredNorm() < b.squaredNorm(); });
+    return offsets;
+  }();
+  const double spacing = min_distance / 16;
   for (int i : order) {
     const Eigen::Vector2d at = targets.row(i).transpose();
     if (is_clear(at)) {
@@ -211,8 +216,8 @@ int SeparateTargets(const CoverageModel& model, const SectorQuadrature& q, doubl
     double best = kInf;
     Eigen::Vector2d best_point = at;
     int found = 0;
-    for (const Eigen::Vector2d& o : offsets) {
-      const Eigen::Vector2d p = at + o;
+    for (const Eigen::Vector2d& o : *kOffsets) {
+      const Eigen::Vector2d p = at + spacing * o;
       if (!is_clear(p) || !InSector(model, q, i, p)) continue;
       const double v = EvaluateSectorWorldCost(model, q, i, p, false).value;
       if (v < best) best = v, best_point = p;

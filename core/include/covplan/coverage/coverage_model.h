@@ -61,6 +61,8 @@ class CoverageModel {
   std::vector<Eigen::Vector2d> GeodesicPreimage(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;
   // The shortest-path query of quadrature cell `cell` (PushedMass::cells) at its world centre.
   const PolygonPaths::Query& CellQuery(int cell) const;
+  // The same for bin summary `bin` (PushedMass::bin_summaries), the coarse quadrature's nodes.
+  const PolygonPaths::Query& BinQuery(int bin) const;
 
  private:
   struct State;

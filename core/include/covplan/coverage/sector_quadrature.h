@@ -44,14 +44,18 @@ class SectorQuadrature {
     }
     for (const MassNode& n : s.last) visit(n, -1);
   }
-  // The same with one node per whole bin (PushedMass::bin_summaries): a coarse first look.
+  // The same with one node per whole bin (PushedMass::bin_summaries): a coarse first look. The
+  // second argument is the bin's index for a bin summary, -1 for a slice.
   template <class Visit>
   void ForEachCoarse(int i, Visit&& visit) const {
     const Sector& s = sectors_[i];
     for (const MassNode& n : s.first) visit(n, -1);
     const std::vector<MassNode>& bins = mass_.bin_summaries();
     const int count = mass_.cell_bins();
-    for (long k = s.whole_begin; k < s.whole_end; ++k) visit(bins[((k % count) + count) % count], -1);
+    for (long k = s.whole_begin; k < s.whole_end; ++k) {
+      const int b = static_cast<int>(((k % count) + count) % count);
+      visit(bins[b], b);
+    }
     for (const MassNode& n : s.last) visit(n, -1);
   }
 

@@ -24,6 +24,11 @@
 
 namespace covplan {
 
+// Which nodes a sector's world cost sums: the quadrature cells and slices (exact, what cost_world
+// reports), or one node per whole bin (PushedMass::bin_summaries) and the slices, about 16 times
+// fewer: a search's first look.
+enum class WorldQuadrature { kFull, kCoarse };
+
 struct SectorWorldCost {
   double mass = 0;   // of the sector, real units
   double value = 0;  // F_i(p), real units x m^2
@@ -32,7 +37,8 @@ struct SectorWorldCost {
 
 // F_i and (with_gradient) its gradient at the world point p (metres) over sector i of q.
 SectorWorldCost EvaluateSectorWorldCost(const CoverageModel& model, const SectorQuadrature& q, int i,
-                                        const Eigen::Vector2d& p, bool with_gradient);
+                                        const Eigen::Vector2d& p, bool with_gradient,
+                                        WorldQuadrature quadrature = WorldQuadrature::kFull);
 
 // Whether the world point p (metres) lies in the site and in sector i of q.
 bool InSector(const CoverageModel& model, const SectorQuadrature& q, int i, const Eigen::Vector2d& p);
@@ -43,11 +49,19 @@ struct WorldTarget {
   int evaluations = 0;                              // of F_i spent
 };
 
+struct WorldTargetOptions {
+  WorldQuadrature quadrature = WorldQuadrature::kFull;
+  // Starts of its own too (the sector's heaviest cells, a coarse grid over a wide sector) and
+  // descents from the best two; false: one descent from the best of `starts` (a warm start from
+  // a neighbouring partition's target).
+  bool multistart = true;
+};
+
 // The minimiser of F_i over sector i's part of the site, from `starts` (world metres; those
-// outside the sector or the site are passed over) and the sector's heaviest cells. A sector
-// without mass, or with no start in it, keeps its first start.
+// outside the sector or the site are passed over) and, with multistart, the sector's heaviest
+// cells. A sector without mass keeps its first start.
 WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuadrature& q, int i,
-                                    const std::vector<Eigen::Vector2d>& starts);
+                                    const std::vector<Eigen::Vector2d>& starts, const WorldTargetOptions& options = {});
 
 // Targets of different agents at least `min_distance` metres apart: sector by sector (heaviest
 // first), a target too close to one already placed moves to the point of lowest F_i among the
