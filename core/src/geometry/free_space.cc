@@ -1,6 +1,8 @@
 #include "covplan/geometry/free_space.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -29,6 +31,43 @@ std::vector<Eigen::Vector2d> ToPoints(const Polygon& p) {
   return out;
 }
 
+Eigen::Vector2d ClosestOnSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return a + t * ab;
+}
+
+// Where the obstacle comes closest to the fence: the two nearest points, one on each ring (the
+// nearest pair of two segments has a vertex of one of them in it).
+struct Approach {
+  double distance = std::numeric_limits<double>::infinity();
+  Eigen::Vector2d on_hole = Eigen::Vector2d::Zero(), on_outer = Eigen::Vector2d::Zero();
+};
+Approach ClosestApproach(const Ring& hole, const Ring& outer) {
+  Approach best;
+  auto consider = [&](const Eigen::Vector2d& h, const Eigen::Vector2d& o) {
+    const double d = (h - o).norm();
+    if (d < best.distance) best = {d, h, o};
+  };
+  const Eigen::Index nh = hole.rows(), no = outer.rows();
+  for (Eigen::Index i = 0; i < nh; ++i) {
+    const Eigen::Vector2d h = hole.row(i).transpose();
+    for (Eigen::Index j = 0; j < no; ++j) {
+      const Eigen::Vector2d a = outer.row(j).transpose(), b = outer.row((j + 1) % no).transpose();
+      consider(h, ClosestOnSegment(h, a, b));
+    }
+  }
+  for (Eigen::Index j = 0; j < no; ++j) {
+    const Eigen::Vector2d o = outer.row(j).transpose();
+    for (Eigen::Index i = 0; i < nh; ++i) {
+      const Eigen::Vector2d a = hole.row(i).transpose(), b = hole.row((i + 1) % nh).transpose();
+      consider(ClosestOnSegment(o, a, b), o);
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 absl::StatusOr<Region> FreeSpace(const Region& region, double radius, const char* field) {
@@ -51,8 +90,12 @@ absl::StatusOr<Region> FreeSpace(const Region& region, double radius, const char
   }
   const PolygonWithHoles& free = *pieces.front();
   if (free.number_of_holes() != 1) {
-    return absl::InvalidArgumentError(what + "cannot pass between the obstacle and the fence somewhere: " +
-                                      "the free space no longer goes around the obstacle");
+    // The obstacle grown by r reaches the fence: name where it comes closest.
+    const Approach a = ClosestApproach(region.hole, region.outer);
+    const Eigen::Vector2d at = 0.5 * (a.on_hole + a.on_outer);
+    return absl::InvalidArgumentError(absl::StrCat(
+        what, "cannot pass between the obstacle and the fence near (", at.x(), ", ", at.y(), "), where they are ",
+        a.distance, " m apart (it needs ", 2 * radius, " m): the free space no longer goes around the obstacle"));
   }
   absl::StatusOr<Region> out = MakeRegion({ToPoints(free.outer_boundary()), ToPoints(*free.holes_begin())});
   if (!out.ok()) return absl::InvalidArgumentError(what + "leaves no valid free space: " + std::string(out.status().message()));

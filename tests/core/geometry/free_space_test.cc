@@ -1,7 +1,9 @@
 // FreeSpace: the region shrunk by a robot's radius, checked against distances measured directly.
 #include "covplan/geometry/free_space.h"
 
+#include <cstdio>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -59,6 +61,25 @@ TEST(FreeSpace, ARobotThatCannotGoAroundTheObstacleIsAnError) {
   EXPECT_NE(stuck.status().message().find("robot_radius"), std::string::npos) << stuck.status();
   absl::StatusOr<Region> negative = FreeSpace(frame, -1, "agents[2].radius");
   EXPECT_NE(negative.status().message().find("agents[2].radius"), std::string::npos);
+}
+
+TEST(FreeSpace, AnObstacleAlmostTouchingTheFenceIsRefusedNamingWhere) {
+  // The building 1 mm from the fence's top side, x from 30 to 70.
+  const Region site = testing::MustRegion(
+      {{{0, 0}, {100, 0}, {100, 60}, {0, 60}}, {{30, 20}, {30, 59.999}, {70, 59.999}, {70, 20}}});
+  absl::StatusOr<Region> stuck = FreeSpace(site, 0.35);
+  ASSERT_FALSE(stuck.ok());
+  EXPECT_EQ(stuck.status().code(), absl::StatusCode::kInvalidArgument);
+  const std::string message(stuck.status().message());
+  double x = 0, y = 0, gap = 0;
+  const size_t near = message.find("near (");
+  ASSERT_NE(near, std::string::npos) << message;
+  ASSERT_EQ(std::sscanf(message.c_str() + near, "near (%lf, %lf), where they are %lf m apart", &x, &y, &gap), 3)
+      << message;
+  EXPECT_GE(x, 30 - 1e-9);
+  EXPECT_LE(x, 70 + 1e-9);
+  EXPECT_NEAR(y, 59.9995, 1e-6) << message;
+  EXPECT_NEAR(gap, 0.001, 1e-9) << message;
 }
 
 }  // namespace
