@@ -437,10 +437,19 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
     // The dynamics say where each agent should go; the tracker says how far it may go there.
     const LiveSnapshot wish = live.Snapshot(false);
     const double now_s = Seconds(Clock::now());
+    std::vector<Setpoint> previous;
+    previous.reserve(wish.ids.size());
+    for (const std::string& id : wish.ids) previous.push_back(setpoints.Current(id));
     for (size_t i = 0; i < wish.ids.size(); ++i) {
-      const Setpoint next = setpoints.Next(wish.ids[i], wish.agents_annulus.row(i).transpose(), now_s);
-      live.Report(wish.ids[i], next.annulus).IgnoreError();
-      if (Agent* a = Find(wish.ids[i])) a->view.setpoint = next;
+      setpoints.Next(wish.ids[i], wish.agents_annulus.row(i).transpose(), now_s);
+    }
+    // No two setpoints closer than the bodies and the separation: a step that would bring one
+    // closer waits a period.
+    KeepApart(setpoints, wish.ids, previous, SetpointSeparation(spec_));
+    for (const std::string& id : wish.ids) {
+      const Setpoint& next = setpoints.Current(id);
+      live.Report(id, next.annulus).IgnoreError();
+      if (Agent* a = Find(id)) a->view.setpoint = next;
     }
   }
   std::vector<AgentView> views;

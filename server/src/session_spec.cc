@@ -84,6 +84,9 @@ absl::StatusOr<LiveParams> LiveParamsOf(const v1::CreateSessionRequest& spec) {
   if (o->strategy != Strategy::kSectorial && o->strategy != Strategy::kSectorialCbf) {
     return Invalid("strategy", absl::StrCat("live sessions run sectorial or sectorial-cbf, not ", spec.strategy()));
   }
+  if (!std::isfinite(o->separation) || o->separation < 0) {
+    return Invalid("parameters.separation", absl::StrCat("must be 0 or a positive number of metres, got ", o->separation));
+  }
   LiveParams p;
   p.sector.k_psi = o->k_psi;
   p.sector.k_p = o->k_p;
@@ -110,6 +113,11 @@ double FreeSpaceRadius(const v1::CreateSessionRequest& spec) {
   double r = spec.robot_radius();
   for (const v1::AgentSpec& a : spec.agents()) r = std::max(r, a.robot_radius());
   return r;
+}
+
+double SetpointSeparation(const v1::CreateSessionRequest& spec) {
+  const double separation = spec.parameters().has_separation() ? spec.parameters().separation() : 0.1;
+  return 2 * FreeSpaceRadius(spec) + separation;
 }
 
 SetpointRules SetpointRulesOf(const v1::CreateSessionRequest& spec) {

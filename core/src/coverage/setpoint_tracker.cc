@@ -202,4 +202,46 @@ Setpoint SetpointTracker::Next(const std::string& id, const Eigen::Vector2d& dyn
   return next;
 }
 
+void SetpointTracker::Hold(const std::string& id, const Setpoint& at) {
+  auto it = agents_.find(id);
+  if (it == agents_.end()) return;
+  Setpoint& s = it->second.setpoint;
+  const double heading = s.heading;
+  const TrackMode mode = s.mode;
+  s = at;
+  s.velocity = Eigen::Vector2d::Zero();
+  s.heading = heading;
+  s.mode = mode;
+}
+
+std::vector<std::string> KeepApart(SetpointTracker& tracker, const std::vector<std::string>& ids,
+                                   const std::vector<Setpoint>& previous, double min_distance) {
+  std::vector<std::string> held;
+  if (!(min_distance > 0)) return held;
+  const size_t n = ids.size();
+  std::vector<char> is_held(n, 0);
+  // A pair breaks the rule when it ends closer than the distance and closer than it was. Holding
+  // one of its agents (the later in order) puts it back where it was; a pair both held is as it
+  // was. Each pass holds one more agent, so at most n passes.
+  for (size_t pass = 0; pass < n; ++pass) {
+    bool changed = false;
+    for (size_t i = 0; i < n && !changed; ++i) {
+      const Eigen::Vector2d pi = tracker.Current(ids[i]).world;
+      for (size_t j = i + 1; j < n; ++j) {
+        const double d = (pi - tracker.Current(ids[j]).world).norm();
+        if (d >= min_distance || d >= (previous[i].world - previous[j].world).norm()) continue;
+        const size_t k = is_held[j] ? i : j;
+        if (is_held[k]) continue;  // both held: as they were
+        tracker.Hold(ids[k], previous[k]);
+        is_held[k] = 1;
+        held.push_back(ids[k]);
+        changed = true;
+        break;
+      }
+    }
+    if (!changed) break;
+  }
+  return held;
+}
+
 }  // namespace covplan

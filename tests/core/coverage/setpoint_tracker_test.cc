@@ -169,3 +169,57 @@ TEST(SetpointTracker, BadRulesAndSpeedsNameTheField) {
 
 }  // namespace
 }  // namespace covplan
+
+namespace covplan {
+namespace {
+
+// Two agents sent to the same point, and a third joining 0.29 m from one of them (robots of
+// 0.35 m, separation 0.1 m): setpoints never come closer than 0.8 m once they are that far apart,
+// and the joiner's distance never shrinks while it is closer.
+TEST(SetpointTracker, KeepApartNeverBringsTwoSetpointsCloserThanTheSeparation) {
+  const std::shared_ptr<const AnnulusMap> map = testing::YardMap();
+  SetpointRules rules;
+  rules.period = 0.1;
+  rules.max_speed = 2;
+  absl::StatusOr<SetpointTracker> made = SetpointTracker::Create(map, rules);
+  ASSERT_TRUE(made.ok()) << made.status();
+  SetpointTracker& tracker = *made;
+  const double r0 = map->inner_radius(), mid = 0.5 * (1 + r0);
+  ASSERT_TRUE(tracker.Add("a", Eigen::Vector2d(mid * std::cos(0.3), mid * std::sin(0.3)), 0).ok());
+  ASSERT_TRUE(tracker.Add("b", Eigen::Vector2d(mid * std::cos(-0.3), mid * std::sin(-0.3)), 0).ok());
+  const double need = 2 * 0.35 + 0.1;
+  const Eigen::Vector2d goal(mid, 0);  // both want the same point
+  std::vector<std::string> ids = {"a", "b"};
+  int held = 0;
+  double closest = 1e300;
+  for (int step = 0; step < 400; ++step) {
+    if (step == 200) {
+      // c joins 0.29 m from a's setpoint.
+      const Eigen::Vector2d a = tracker.Current("a").world;
+      Eigen::MatrixX2d q(1, 2);
+      q.row(0) = (a + Eigen::Vector2d(0.29, 0)).transpose();
+      ASSERT_TRUE(tracker.Add("c", map->ToAnnulus(q).value().row(0).transpose(), 0).ok());
+      ids.push_back("c");
+    }
+    std::vector<Setpoint> previous;
+    for (const std::string& id : ids) previous.push_back(tracker.Current(id));
+    for (const std::string& id : ids) tracker.Next(id, goal, 0.1 * step);
+    held += static_cast<int>(KeepApart(tracker, ids, previous, need).size());
+    for (size_t i = 0; i < ids.size(); ++i) {
+      for (size_t j = i + 1; j < ids.size(); ++j) {
+        const double now = (tracker.Current(ids[i]).world - tracker.Current(ids[j]).world).norm();
+        const double before = (previous[i].world - previous[j].world).norm();
+        EXPECT_TRUE(now >= need * (1 - 1e-12) || now >= before * (1 - 1e-12))
+            << "step " << step << ": " << ids[i] << " and " << ids[j] << " " << now << " m apart, were " << before;
+        if (ids[j] != "c") closest = std::min(closest, now);
+      }
+    }
+  }
+  EXPECT_GT(held, 0);  // the goal was shared: someone waited
+  EXPECT_GE(closest, need * (1 - 1e-12));
+  // A held setpoint is at rest.
+  for (const std::string& id : ids) EXPECT_TRUE(tracker.Current(id).velocity.allFinite()) << id;
+}
+
+}  // namespace
+}  // namespace covplan

@@ -287,25 +287,16 @@ TEST(WorldTarget, ACrowdedDrivewayKeepsRobotsApart) {
   EXPECT_EQ(plan.collisions, 0);
 }
 
-TEST(WorldTarget, GeneratedDrivewaysAndCourtyardsAgreeWithTheBruteForce) {
-  struct Case {
-    std::string name;
-    Region site;
-    Eigen::Vector2d far_end;
-    int agents;
-  };
-  std::vector<Case> cases;
-  for (double ratio : {2.0, 4.0, 10.0}) {
-    const double width = 4;
-    cases.push_back({"driveway " + std::to_string(static_cast<int>(ratio)), testing::DrivewaySite(width, ratio),
-                     Eigen::Vector2d(50, -width * ratio + 1), ratio == 10 ? 16 : 4});
-  }
-  for (double ratio : {2.0, 6.0}) {
-    const double width = 5;
-    cases.push_back({"courtyard " + std::to_string(static_cast<int>(ratio)), testing::CourtyardSite(width, ratio),
-                     Eigen::Vector2d(50, 15), ratio == 6 ? 16 : 4});
-  }
-  for (const Case& c : cases) {
+struct CorpusCase {
+  std::string name;
+  Region site;
+  Eigen::Vector2d far_end;
+  int agents;
+};
+
+// Each generated site with a peak at the far end of its narrow part, planned and checked.
+void CheckCorpus(const std::vector<CorpusCase>& cases) {
+  for (const CorpusCase& c : cases) {
     const std::string json = PeakJson(c.far_end, 200, 1.0, 0.1);
     const auto model = testing::MustModel(testing::MustMap(c.site, 4000), c.site, json);
     const Density density = testing::MustDensity(json);
@@ -321,6 +312,26 @@ TEST(WorldTarget, GeneratedDrivewaysAndCourtyardsAgreeWithTheBruteForce) {
     ExpectHonestConvergence(plan, o, label);
     EXPECT_EQ(plan.collisions, 0) << label;
   }
+}
+
+TEST(WorldTarget, GeneratedDrivewaysAgreeWithTheBruteForce) {
+  std::vector<CorpusCase> cases;
+  for (double ratio : {2.0, 4.0, 10.0}) {
+    const double width = 4;
+    cases.push_back({"driveway " + std::to_string(static_cast<int>(ratio)), testing::DrivewaySite(width, ratio),
+                     Eigen::Vector2d(50, -width * ratio + 1), ratio == 10 ? 16 : 4});
+  }
+  CheckCorpus(cases);
+}
+
+TEST(WorldTarget, GeneratedCourtyardsAgreeWithTheBruteForce) {
+  std::vector<CorpusCase> cases;
+  for (double ratio : {2.0, 6.0}) {
+    const double width = 5;
+    cases.push_back({"courtyard " + std::to_string(static_cast<int>(ratio)), testing::CourtyardSite(width, ratio),
+                     Eigen::Vector2d(50, 15), ratio == 6 ? 16 : 4});
+  }
+  CheckCorpus(cases);
 }
 
 TEST(WorldTarget, TheMinimiserDescendsTheCostItReports) {

@@ -27,6 +27,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -87,6 +88,9 @@ class SetpointTracker {
   Setpoint Next(const std::string& id, const Eigen::Vector2d& dynamics_annulus, double now_s);
   // The current setpoint (the last Next, or the start).
   const Setpoint& Current(const std::string& id) const;
+  // Puts agent `id`'s setpoint back to `at` (a previous one), at rest: velocity zero, the heading
+  // kept. Nothing for an unknown id.
+  void Hold(const std::string& id, const Setpoint& at);
 
  private:
   struct Agent {
@@ -109,6 +113,16 @@ class SetpointTracker {
 };
 
 const char* TrackModeName(TrackMode mode);
+
+// Keeps the setpoints of different agents at least `min_distance` metres apart (2 x robot radius +
+// separation): where two of this period's setpoints are closer than that and closer than their
+// previous ones were, one of them (the later in `ids`' order that is not held yet) is held at its
+// previous setpoint (SetpointTracker::Hold), until no pair is. So setpoints never approach each
+// other below the distance, and agents that start too close (a rejoin beside another robot) may
+// only move apart. previous  each id's setpoint before this period's Next, in `ids`' order.
+// Returns the ids held.
+std::vector<std::string> KeepApart(SetpointTracker& tracker, const std::vector<std::string>& ids,
+                                   const std::vector<Setpoint>& previous, double min_distance);
 
 }  // namespace covplan
 

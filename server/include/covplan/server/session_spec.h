@@ -38,6 +38,9 @@ absl::StatusOr<LiveParams> LiveParamsOf(const v1::CreateSessionRequest& spec);
 SetpointRules SetpointRulesOf(const v1::CreateSessionRequest& spec);
 // Metres: the session's free space is the region shrunk by its largest robot.
 double FreeSpaceRadius(const v1::CreateSessionRequest& spec);
+// The least distance between two agents' setpoints: 2 x FreeSpaceRadius + parameters.separation
+// (default 0.1 m).
+double SetpointSeparation(const v1::CreateSessionRequest& spec);
 
 }  // namespace covplan
 
