@@ -591,13 +591,20 @@ TEST_F(GrpcApiTest, RequestsBeyondTheInFlightLimitAreRefused) {
   config.max_inflight = 1;
   StartServer(config);
   const std::string id = UploadYard();
-  // A long build holds the only slot ...
+  // A long build holds the only slot ... once the upload's slot is given back: the upload's answer
+  // can reach the client before its worker has let go of the slot (seen under TSan), so a refused
+  // build is asked again.
   std::thread slow([&] {
     v1::GetMapRequest big;
     big.set_region_id(id);
     big.set_target_vertices(400000);
-    v1::MapSummary summary;
-    client_->regions->GetMap(Deadline(4).get(), big, &summary).IgnoreError();
+    for (int k = 0; k < 300; ++k) {
+      v1::MapSummary summary;
+      if (client_->regions->GetMap(Deadline(4).get(), big, &summary).error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED) {
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
   });
   // The build holds the slot once it has asked the cache (a loaded machine may take a while).
   for (int k = 0; k < 300 && server_->cache().stats().misses == 0; ++k) {
