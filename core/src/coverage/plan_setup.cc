@@ -1,5 +1,6 @@
 #include "coverage/plan_setup.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -70,6 +71,15 @@ absl::StatusOr<PlanStart> StartPositions(const AnnulusMap& map, const PlanOption
   if (!w.ok()) return w.status();
   s.world = *w;
   return s;
+}
+
+double FarthestFromTargets(const CoverageModel& model, const Eigen::MatrixX2d& positions,
+                           const Eigen::MatrixX2d& targets) {
+  double worst = 0;
+  for (Eigen::Index k = 0; k < targets.rows(); ++k) {
+    worst = std::max(worst, model.paths().Distance(positions.row(k).transpose(), targets.row(k).transpose()));
+  }
+  return worst;
 }
 
 Eigen::MatrixX2d ToUserOrder(const Eigen::MatrixX2d& sorted, const std::vector<int>& order) {

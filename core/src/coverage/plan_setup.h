@@ -15,6 +15,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "covplan/conformal/annulus_map.h"
+#include "covplan/coverage/coverage_model.h"
 #include "covplan/coverage/planner.h"
 
 namespace covplan {
@@ -35,6 +36,11 @@ absl::StatusOr<PlanStart> StartPositions(const AnnulusMap& map, const PlanOption
 
 // tau^-1 of points the engine keeps in Xi: a failure is the engine's, so INTERNAL.
 absl::StatusOr<Eigen::MatrixX2d> EngineToWorld(const AnnulusMap& map, const Eigen::MatrixX2d& annulus);
+
+// The largest shortest-path distance in the site from positions.row(k) to targets.row(k), metres
+// (N x 2 each): how far a fleet still is from arriving, judged in the site.
+double FarthestFromTargets(const CoverageModel& model, const Eigen::MatrixX2d& positions,
+                           const Eigen::MatrixX2d& targets);
 
 // Rows from sorted (sector) order back to the user's agent order: out.row(order[i]) = sorted.row(i).
 Eigen::MatrixX2d ToUserOrder(const Eigen::MatrixX2d& sorted, const std::vector<int>& order);

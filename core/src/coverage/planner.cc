@@ -66,6 +66,16 @@ absl::StatusOr<CoveragePlan> PlanCoverage(const CoverageModel& model, const Plan
   if (options.search != SearchMode::kComputed || options.strategy != Strategy::kSectorial) {
     resolved.placement = Placement::kAnnulus;
   }
+  if (resolved.placement == Placement::kWorld && options.agents > 1) {
+    // Discs of the least distance that could not all lie in the site make every target crowded,
+    // and each crowded one scans its sector's neighbourhood on every partition measured: refuse.
+    const double d = 2 * options.robot_radius + options.separation;
+    const double discs = options.agents * M_PI * 0.25 * d * d, area = RegionArea(model.domain());
+    if (discs > area) {
+      return FieldError("separation", absl::StrCat(options.agents, " agents ", d, " m apart need about ", discs,
+                                                   " m^2, more than the site's ", area, " m^2"));
+    }
+  }
   absl::StatusOr<PlanStart> start = StartPositions(model.map(), resolved);
   if (!start.ok()) return start.status();
   CoveragePlan plan;

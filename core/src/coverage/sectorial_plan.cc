@@ -6,6 +6,7 @@
 #include "coverage/computed_search.h"
 #include "coverage/literal_search.h"
 #include "coverage/path_recorder.h"
+#include "coverage/plan_setup.h"
 #include "coverage/strategy_plans.h"
 #include "coverage/world_approach.h"
 #include "covplan/coverage/coverage_cost.h"
@@ -113,14 +114,6 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
       for (int i = 0; i < n; ++i) c.row(i) = ClampToAnnulus(dynamics.Centroid(i), r0).transpose();
       return EngineToWorld(map, c);
     };
-    // The largest distance still to go, in the site (the annulus's speeds say nothing of metres).
-    auto farthest = [&](const Eigen::MatrixX2d& targets) {
-      double worst = 0;
-      for (int k = 0; k < n; ++k) {
-        worst = std::max(worst, model.paths().Distance(recorder.world().row(k).transpose(), targets.row(k).transpose()));
-      }
-      return worst;
-    };
     for (long s = 1; s <= max_steps; ++s) {
       dynamics.Step(o.dt);
       ++plan.steps;
@@ -131,7 +124,7 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
       if (s % 10 != 0 && dynamics.last_speed() > o.speed_tolerance) continue;
       absl::StatusOr<Eigen::MatrixX2d> targets = world_targets();
       if (!targets.ok()) return targets.status();
-      if (farthest(*targets) <= o.arrival_tolerance) {
+      if (FarthestFromTargets(model, recorder.world(), *targets) <= o.arrival_tolerance) {
         plan.converged_at = s * o.dt;
         break;
       }
@@ -147,7 +140,7 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
       chosen.cost_world = WorldCost(model, q, chosen.targets_world);
       chosen.cost_mapped = MappedCost(q, chosen.targets);
     }
-    plan.max_target_distance = farthest(chosen.targets_world);
+    plan.max_target_distance = FarthestFromTargets(model, recorder.world(), chosen.targets_world);
     workloads = dynamics.Workloads();
     imbalance = dynamics.Imbalance();
     final_bars = dynamics.bars();

@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "coverage/path_recorder.h"
+#include "coverage/plan_setup.h"
 #include "coverage/strategy_plans.h"
 #include "covplan/coverage/coverage_cost.h"
 #include "covplan/coverage/length_metric.h"
@@ -34,13 +35,6 @@ absl::Status PlanVoronoi(const CoverageModel& model, const PlanOptions& o, const
     if (!cw.ok()) return absl::InternalError(absl::StrCat("centroid left the annulus: ", cw.status().message()));
     return cw;
   };
-  auto farthest = [&](const Eigen::MatrixX2d& targets) {
-    double worst = 0;
-    for (Eigen::Index k = 0; k < targets.rows(); ++k) {
-      worst = std::max(worst, model.paths().Distance(recorder.world().row(k).transpose(), targets.row(k).transpose()));
-    }
-    return worst;
-  };
   long last_check = -1000;
   for (long s = 1; s <= max_steps; ++s) {
     lloyd.Step(o.dt);
@@ -56,7 +50,7 @@ absl::Status PlanVoronoi(const CoverageModel& model, const PlanOptions& o, const
       last_check = s;
       absl::StatusOr<Eigen::MatrixX2d> targets = world_centroids();
       if (!targets.ok()) return targets.status();
-      if (farthest(*targets) <= o.arrival_tolerance) {
+      if (FarthestFromTargets(model, recorder.world(), *targets) <= o.arrival_tolerance) {
         plan.converged_at = s * o.dt;
         break;
       }
@@ -69,7 +63,7 @@ absl::Status PlanVoronoi(const CoverageModel& model, const PlanOptions& o, const
   absl::StatusOr<Eigen::MatrixX2d> centroids = world_centroids();
   if (!centroids.ok()) return centroids.status();
   plan.centroids = *std::move(centroids);
-  plan.max_target_distance = farthest(plan.centroids);
+  plan.max_target_distance = FarthestFromTargets(model, recorder.world(), plan.centroids);
   plan.paths = recorder.Finish();
   plan.path_lengths = recorder.lengths();
   plan.collisions = recorder.collisions();

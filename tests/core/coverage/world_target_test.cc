@@ -334,6 +334,19 @@ TEST(WorldTarget, GeneratedCourtyardsAgreeWithTheBruteForce) {
   CheckCorpus(cases);
 }
 
+TEST(WorldTarget, ASeparationTheSiteCannotHoldIsRefusedNamingIt) {
+  // 64 discs 20 m across cannot fit in the 3,625 m^2 yard: refused at once rather than searched.
+  const Region site = IssueYard();
+  const auto model = testing::MustModel(testing::MustMap(site, 2000), site, kIssueYardDensity);
+  PlanOptions o;
+  o.agents = 64;
+  o.separation = 20;
+  const absl::StatusOr<CoveragePlan> plan = PlanCoverage(*model, o);
+  ASSERT_FALSE(plan.ok());
+  EXPECT_EQ(plan.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(plan.status().message().rfind("separation:", 0), 0u) << plan.status();
+}
+
 TEST(WorldTarget, TheMinimiserDescendsTheCostItReports) {
   // Sector by sector, the world minimiser is no worse than the annulus centroid it starts from,
   // and its gradient there vanishes or points out of the sector.
