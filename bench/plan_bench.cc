@@ -142,12 +142,14 @@ void SearchTable(const covplan::CoverageModel& model, int repeat) {
 
 void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
                const std::shared_ptr<const covplan::CoverageModel>& other, int repeat) {
-  std::printf("\nLive dynamics (normalised bar law, agents to their centroids), dt = 0.05: one step, and time units\n"
-              "to imbalance < 1e-3 from the depot, after an agent is lost, after it rejoins at the depot, and after\n"
-              "the density changes (medians)\n");
-  std::printf("%6s %12s %12s %12s %12s %12s\n", "N", "us/step", "from depot", "after loss", "rejoin", "density");
+  std::printf("\nLive dynamics (normalised bar law, world placement), dt = 0.05: one step of the dynamics, one\n"
+              "frame's core work (the step, the snapshot with every sector's world target, each agent's wish\n"
+              "along its shortest path), and time units to imbalance < 1e-3 from the depot, after an agent is\n"
+              "lost, after it rejoins at the depot, and after the density changes (medians)\n");
+  std::printf("%6s %12s %12s %12s %12s %12s %12s\n", "N", "us/step", "us/frame", "from depot", "after loss", "rejoin",
+              "density");
   for (int n : {4, 16, 64, 256}) {
-    std::vector<double> step, depot, loss, rejoin, density;
+    std::vector<double> step, frame, depot, loss, rejoin, density;
     for (int r = 0; r < repeat; ++r) {
       std::vector<std::string> ids;
       for (int i = 0; i < n; ++i) ids.push_back("a" + std::to_string(i));
@@ -165,6 +167,15 @@ void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
       const Clock::time_point t = Clock::now();
       for (int s = 0; s < 40; ++s) live.Advance(0.05);
       step.push_back(Seconds(t) / 40);
+      const Clock::time_point f = Clock::now();
+      for (int s = 0; s < 40; ++s) {
+        live.Advance(0.05);
+        const covplan::LiveSnapshot now = live.Snapshot();
+        for (int i = 0; i < n; ++i) {
+          if (!live.WorldWish(now.ids[i], now.agents_world.row(i).transpose(), 0.05).ok()) std::exit(1);
+        }
+      }
+      frame.push_back(Seconds(f) / 40);
       if (!live.Remove(ids[n / 2]).ok()) std::exit(1);
       loss.push_back(settle());
       const Eigen::MatrixX2d depot_row = covplan::DepotPositions(model->map().inner_radius(), 1);
@@ -173,8 +184,8 @@ void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
       if (!live.SetModel(other).ok()) std::exit(1);
       density.push_back(settle());
     }
-    std::printf("%6d %12.1f %12.2f %12.2f %12.2f %12.2f\n", n, 1e6 * Median(step), Median(depot), Median(loss),
-                Median(rejoin), Median(density));
+    std::printf("%6d %12.1f %12.1f %12.2f %12.2f %12.2f %12.2f\n", n, 1e6 * Median(step), 1e6 * Median(frame),
+                Median(depot), Median(loss), Median(rejoin), Median(density));
   }
 }
 

@@ -84,6 +84,10 @@ void WarnIfMissed(std::ostream& err, const CoveragePlan& plan) {
   if (plan.crowded_targets > 0) {
     err << "covplan: warning: " << plan.crowded_targets << " targets could not be kept apart (--separation)\n";
   }
+  if (plan.close_approaches > 0) {
+    err << "covplan: warning: agents came within " << plan.closest_approach << " m of each other ("
+        << plan.close_approaches << " steps closer than --robot-radius x 2 + --separation)\n";
+  }
 }
 
 absl::StatusOr<Eigen::MatrixX2d> ParseStartJson(const std::string& text) {

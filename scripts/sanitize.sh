@@ -39,6 +39,9 @@ configure() {  # build dir, compile flags, link flags, extra cmake arguments...
 server_targets=(covplan-server server_test server_e2e_test server_hostile_test server_security_test
                 server_binary_test server_fault_test)
 fuzz_targets=(geojson mesh_io density http_request drive_report)
+# Left out of both sanitized server runs: the 1,000-stream probe test (a latency bound, below) and
+# the end-to-end suite's PostgreSQL re-run.
+server_excluded='HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes|\.postgresql$'
 
 run_asan() {  # "all" or "server"
   local build=build-asan start scope=$1
@@ -65,8 +68,12 @@ run_asan() {  # "all" or "server"
   # The 1,000-stream probe test's bound (a /healthz median under 50 ms) is a latency figure, and
   # the release suite holds it; under ASan it measured 5 to 12 ms alone (5 runs, 2026-12-17) but
   # 63 ms once in a CI run with nothing beside it, so here, as under TSan, it is left out.
+  # The end-to-end suite runs once, on the SQLite store: its re-run on PostgreSQL (".postgresql")
+  # differs only in the store, whose libpq code runs here in server_test (PostgresStore.*) and in
+  # the suites that are on PostgreSQL only (SharedStoreTest, ReplicasTest); the release suite runs
+  # both.
   ctest --test-dir "$build" --output-on-failure -j 1 --timeout 900 -L server \
-    -E 'HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes'
+    -E "${server_excluded}"
   stamp "asan: the $scope test suites clean under ASan+UBSan in $(( $(date +%s) - start )) s"
 
   for target in "${fuzz_targets[@]}"; do
@@ -94,8 +101,10 @@ run_tsan() {
   # The suites built above: label "server" (tests/CMakeLists.txt), one at a time (their time
   # limits are for a machine not also running a second TSan process). The 1,000-stream load test
   # is left out: TSan's slowdown, not the server, decides whether 1,000 streams open in 10 s.
+  # The PostgreSQL re-run of the end-to-end suite is left out as under ASan (the same server code
+  # on another store; the store's own suites run).
   ctest --test-dir "$build" --output-on-failure -j 1 --timeout 900 -L server \
-    -E 'HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes'
+    -E "${server_excluded}"
   stamp "tsan: the server suites clean under TSan in $(( $(date +%s) - start )) s"
 }
 

@@ -260,6 +260,8 @@ v1::Plan PlanToProto(const CoveragePlan& plan) {
   out.set_max_target_distance(plan.max_target_distance);
   out.set_separated_targets(plan.separated_targets);
   out.set_crowded_targets(plan.crowded_targets);
+  out.set_closest_approach(plan.closest_approach);
+  out.set_close_approaches(plan.close_approaches);
   return out;
 }
 
@@ -294,6 +296,8 @@ CoveragePlan PlanFromProto(const v1::Plan& in) {
   plan.max_target_distance = in.max_target_distance();
   plan.separated_targets = in.separated_targets();
   plan.crowded_targets = in.crowded_targets();
+  plan.closest_approach = in.closest_approach();
+  plan.close_approaches = in.close_approaches();
   return plan;
 }
 

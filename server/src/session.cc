@@ -104,9 +104,13 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
   absl::StatusOr<SetpointTracker> setpoints = SetpointTracker::Create(map->map, SetpointRulesOf(spec));
   if (!setpoints.ok()) return setpoints.status();
   for (int i = 0; i < n; ++i) {
-    if (absl::Status s = setpoints->Add(order[i], start.row(i).transpose(), spec.agents(i).max_speed()); !s.ok()) {
-      return s;
-    }
+    const v1::AgentSpec& a = spec.agents(i);
+    // A given position is kept in the world (a narrow part's point has its mouth's annulus image).
+    absl::Status s = a.has_position() && live->world_placement()
+                         ? setpoints->AddAt(order[i], start.row(i).transpose(),
+                                            Eigen::Vector2d(a.position().x(), a.position().y()), a.max_speed())
+                         : setpoints->Add(order[i], start.row(i).transpose(), a.max_speed());
+    if (!s.ok()) return s;
   }
 
   absl::StatusOr<std::shared_ptr<const SiteFrame>> site_frame = MakeSiteFrame(map->frame);
@@ -203,6 +207,7 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
     if (!live.ok()) return live.status();
     plan_->live.emplace(std::move(*live));
   }
+  const bool live_world = plan_->live && plan_->live->world_placement();
   for (Agent& a : agents_) {
     const v1::AgentState& s = *saved[a.view.id];
     const bool active = std::find(resumed.ids.begin(), resumed.ids.end(), a.view.id) != resumed.ids.end();
@@ -213,7 +218,11 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
       }
     } else {
       const Eigen::RowVector2d p = resumed.agents_annulus.row(std::find(resumed.ids.begin(), resumed.ids.end(), a.view.id) - resumed.ids.begin());
-      if (absl::Status st = setpoints.Add(a.view.id, p.transpose(), OwnSpeed(a.view.id)); !st.ok()) return st;
+      // Where it was in the world (a narrow part's point has its mouth's annulus image).
+      const Eigen::Vector2d world(s.position().x(), s.position().y());
+      absl::Status st = live_world ? setpoints.AddAt(a.view.id, p.transpose(), world, OwnSpeed(a.view.id))
+                                   : setpoints.Add(a.view.id, p.transpose(), OwnSpeed(a.view.id));
+      if (!st.ok()) return st;
       setpoints.SetHeading(a.view.id, s.heading());
       a.view.setpoint = setpoints.Current(a.view.id);
     }
@@ -354,7 +363,7 @@ Session::Agent* Session::Find(const std::string& agent_id) {
   return it == agents_.end() ? nullptr : &*it;
 }
 
-absl::Status Session::Rejoin(Agent& agent, const Eigen::Vector2d& annulus) {
+absl::Status Session::Rejoin(Agent& agent, const Eigen::Vector2d& annulus, const Eigen::Vector2d* world) {
   LiveCoverage& live = *plan_->live;
   if (!dormant_.empty()) {
     // Every agent was lost: the dynamics kept the dormant one. It rejoins in place, or hands the
@@ -370,7 +379,10 @@ absl::Status Session::Rejoin(Agent& agent, const Eigen::Vector2d& annulus) {
     return s;
   }
   SetpointTracker& setpoints = *plan_->setpoints;
-  if (absl::Status s = setpoints.Add(agent.view.id, annulus, OwnSpeed(agent.view.id)); !s.ok()) return s;
+  // In the world where it is (a narrow part's point has its mouth's annulus image).
+  absl::Status added = world && live.world_placement() ? setpoints.AddAt(agent.view.id, annulus, *world, OwnSpeed(agent.view.id))
+                                                        : setpoints.Add(agent.view.id, annulus, OwnSpeed(agent.view.id));
+  if (!added.ok()) return added;
   agent.view.active = true;
   agent.joined = Clock::now();
   return absl::OkStatus();
@@ -387,7 +399,7 @@ void Session::ApplyReports() {
     agent->view.last_report = report.outcome;
     agent->view.report_offset = report.offset;
     if (!agent->view.active) {
-      if (absl::Status s = Rejoin(*agent, report.annulus); !s.ok()) {
+      if (absl::Status s = Rejoin(*agent, report.annulus, &report.world); !s.ok()) {
         spdlog::warn("session {}: agent {} could not rejoin: {}", id_, agent_id, std::string(s.message()));
         continue;
       }
@@ -441,7 +453,14 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
     previous.reserve(wish.ids.size());
     for (const std::string& id : wish.ids) previous.push_back(setpoints.Current(id));
     for (size_t i = 0; i < wish.ids.size(); ++i) {
-      setpoints.Next(wish.ids[i], wish.agents_annulus.row(i).transpose(), now_s);
+      if (live.world_placement()) {
+        // To the sector's minimiser in the site, along the shortest path (into narrow parts too).
+        const Eigen::Vector2d from = previous[i].world;
+        absl::StatusOr<Eigen::Vector2d> to = live.WorldWish(wish.ids[i], from, spec_.time_scale() * period_s_);
+        setpoints.NextInWorld(wish.ids[i], to.ok() ? *to : from, live.model().paths(), now_s);
+      } else {
+        setpoints.Next(wish.ids[i], wish.agents_annulus.row(i).transpose(), now_s);
+      }
     }
     // No two setpoints closer than the bodies and the separation: a step that would bring one
     // closer waits a period.
@@ -605,6 +624,7 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
         return Invalid("join", absl::StrCat("the session has ", kMaxSessionAgents, " agents"));
       }
       Eigen::Vector2d p = DepotPositions(plan_->map.map->inner_radius(), 1).row(0).transpose();
+      const Eigen::Vector2d at(a.position().x(), a.position().y());
       if (a.has_position()) {
         absl::StatusOr<Eigen::Vector2d> start = StartOf(*plan_->map.map, a.position(), "join.position");
         if (!start.ok()) return start.status();
@@ -615,7 +635,7 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
       agent.view.active = false;
       *spec_.add_agents() = a;
       agents_.push_back(agent);
-      if (absl::Status s = Rejoin(agents_.back(), p); !s.ok()) {
+      if (absl::Status s = Rejoin(agents_.back(), p, a.has_position() ? &at : nullptr); !s.ok()) {
         agents_.pop_back();
         spec_.mutable_agents()->RemoveLast();
         return s;

@@ -93,6 +93,8 @@ absl::StatusOr<LiveParams> LiveParamsOf(const v1::CreateSessionRequest& spec) {
   p.sector.barrier_rate = o->barrier_rate;
   p.sector.metric = o->strategy == Strategy::kSectorialCbf ? SectorMetric::kEuclideanBarrier : SectorMetric::kLength;
   p.dt = o->dt;
+  p.placement = o->placement;
+  p.separation = SetpointSeparation(spec);
   // A frame's steps run in one go on the session's thread, under its lock: bound them, so one
   // definition cannot hold the session (and a restart that resumes it) for hours.
   const double dt = p.dt > 0 ? p.dt : kDefaultDt;

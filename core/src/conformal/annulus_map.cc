@@ -252,7 +252,8 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Build(const Region& region, const MapOpti
         "region has features smaller than 1e-12 of its size: ", canonical.status().message()));
   }
   if (absl::Status s = timer.Finish("canonicalize", 0.01); !s.ok()) return s;
-  absl::StatusOr<TriMesh> mesh = MeshRegion(*canonical, options.mesh);
+  // Its errors in the site's metres.
+  absl::StatusOr<TriMesh> mesh = MeshRegion(*canonical, options.mesh, frame);
   if (!mesh.ok()) return mesh.status();
   if (absl::Status s = timer.Finish("mesh", 0.3); !s.ok()) return s;
   return BuildFromCanonicalMesh(*std::move(mesh), frame, timer, std::move(state));

@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <set>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "covplan/coverage/fleet_start.h"
 #include "covplan/coverage/length_metric.h"
+#include "covplan/coverage/world_target.h"
 
 namespace covplan {
 
@@ -18,6 +20,12 @@ struct LiveCoverage::State {
   double time = 0;
   std::vector<std::string> ids;  // sector order
   std::unique_ptr<SectorDynamics> dynamics;
+  // World placement's targets, a cache of the bars: sector order, world metres. `last_target` keeps
+  // each id's latest one (the warm start after a join, a leave or a new density).
+  bool targets_stale = true;
+  Eigen::MatrixX2d targets;
+  std::map<std::string, Eigen::Vector2d> last_target;
+  int research = 0;  // the sector whose target is searched again from all its starts next
 };
 
 namespace {
@@ -101,7 +109,71 @@ absl::Status LiveCoverage::Rebuild(const std::vector<double>& bars, const Eigen:
   auto dynamics = std::make_unique<SectorDynamics>(state_->model->mass(), state_->params.sector);
   if (absl::Status s = dynamics->Reset(bars, agents); !s.ok()) return s;
   state_->dynamics = std::move(dynamics);
+  state_->targets_stale = true;
   return absl::OkStatus();
+}
+
+bool LiveCoverage::world_placement() const {
+  return state_->params.placement == Placement::kWorld && state_->params.sector.metric == SectorMetric::kLength;
+}
+
+void LiveCoverage::RefreshTargets() const {
+  State& st = *state_;
+  if (!st.targets_stale || !world_placement()) return;
+  const CoverageModel& model = *st.model;
+  const SectorQuadrature& q = st.dynamics->quadrature();
+  const int n = st.dynamics->size();
+  const double r0 = model.map().inner_radius();
+  st.targets.resize(n, 2);
+  std::vector<double> values(n);
+  st.research = st.research % n;
+  for (int i = 0; i < n; ++i) {
+    auto last = st.last_target.find(st.ids[i]);
+    // Warm: one descent from the previous target while it is still in the sector; otherwise (a new
+    // agent, bars that moved past it, or this step's turn to look again) every start.
+    const bool warm = last != st.last_target.end() && i != st.research && InSector(model, q, i, last->second);
+    std::vector<Eigen::Vector2d> starts;
+    if (last != st.last_target.end()) starts.push_back(last->second);
+    if (!warm) {
+      Eigen::MatrixX2d c(1, 2);
+      c.row(0) = ClampToAnnulus(st.dynamics->Centroid(i), r0).transpose();
+      absl::StatusOr<Eigen::MatrixX2d> w = model.map().ToWorld(c);
+      if (w.ok()) starts.insert(starts.begin(), w->row(0).transpose());
+    }
+    WorldTargetOptions how;
+    how.multistart = !warm;
+    const WorldTarget t = MinimiseSectorWorldCost(model, q, i, starts, how);
+    st.targets.row(i) = t.point.transpose();
+    values[i] = t.value;
+  }
+  st.research = (st.research + 1) % n;
+  if (st.params.separation > 0) {
+    int crowded = 0;
+    SeparateTargets(model, q, st.params.separation, st.targets, values, &crowded);
+  }
+  for (int i = 0; i < n; ++i) st.last_target[st.ids[i]] = st.targets.row(i).transpose();
+  st.targets_stale = false;
+}
+
+absl::StatusOr<Eigen::Vector2d> LiveCoverage::WorldWish(const std::string& id, const Eigen::Vector2d& from,
+                                                        double time) const {
+  if (!world_placement()) return absl::FailedPreconditionError("the annulus placement moves the dynamics' agents");
+  auto it = std::find(state_->ids.begin(), state_->ids.end(), id);
+  if (it == state_->ids.end()) return absl::NotFoundError(absl::StrCat("agent ", id, " is not active"));
+  RefreshTargets();
+  const Eigen::Vector2d target = state_->targets.row(it - state_->ids.begin()).transpose();
+  const PolygonPaths& paths = state_->model->paths();
+  // A setpoint on the fence (rounding) comes back in first, to its nearest point of the site.
+  const Eigen::Vector2d start = paths.Contains(from) ? from : paths.Project(from);
+  if (start != from) return start;
+  const std::vector<Eigen::Vector2d> path = paths.FieldFrom(start).PathTo(target);
+  if (path.empty() || !(time > 0)) return start;  // unreachable: stay
+  double length = (path.front() - start).norm();
+  for (size_t k = 1; k < path.size(); ++k) length += (path[k] - path[k - 1]).norm();
+  const double travel = length * -std::expm1(-kToCentroidRate * state_->params.sector.k_p * time);
+  const Eigen::Vector2d leg = path.front() - start;
+  if (travel >= leg.norm()) return path.front();
+  return Eigen::Vector2d(start + travel / leg.norm() * leg);
 }
 
 absl::Status LiveCoverage::SetModel(std::shared_ptr<const CoverageModel> model) {
@@ -195,6 +267,7 @@ void LiveCoverage::Advance(double time) {
   const double h = time / steps;
   for (int s = 0; s < steps; ++s) state_->dynamics->Step(h);
   state_->time += time;
+  state_->targets_stale = true;
 }
 
 bool LiveCoverage::Has(const std::string& id) const {
@@ -216,15 +289,22 @@ LiveSnapshot LiveCoverage::Snapshot(bool with_targets) const {
   s.agents_annulus = d.agents();
   const int n = d.size();
   const int targets = with_targets ? n : 0;
-  Eigen::MatrixX2d both(n + targets, 2);
+  // World placement: the targets are the world minimisers; else the annulus centroids, mapped.
+  const bool world_targets = targets > 0 && world_placement();
+  const int mapped = world_targets ? 0 : targets;
+  Eigen::MatrixX2d both(n + mapped, 2);
   both.topRows(n) = s.agents_annulus;
   // A Euclidean centroid may fall in the hole; the setpoint is its nearest point of the annulus.
-  for (int i = 0; i < targets; ++i) both.row(n + i) = ClampToAnnulus(d.Centroid(i), r0).transpose();
+  for (int i = 0; i < mapped; ++i) both.row(n + i) = ClampToAnnulus(d.Centroid(i), r0).transpose();
   absl::StatusOr<Eigen::MatrixX2d> world = map.ToWorld(both);
   // Clamped points are always in the annulus; zeros keep the shapes should that ever fail.
-  const Eigen::MatrixX2d w = world.ok() ? *world : Eigen::MatrixX2d::Zero(n + targets, 2);
+  const Eigen::MatrixX2d w = world.ok() ? *world : Eigen::MatrixX2d::Zero(n + mapped, 2);
   s.agents_world = w.topRows(n);
-  s.centroids_world = w.bottomRows(targets);
+  s.centroids_world = w.bottomRows(mapped);
+  if (world_targets) {
+    RefreshTargets();
+    s.centroids_world = state_->targets;
+  }
   if (!with_targets) return s;
   s.workloads = d.Workloads();
   s.imbalance = (s.workloads.maxCoeff() - s.workloads.minCoeff()) / s.workloads.mean();

@@ -20,13 +20,15 @@ double Length(const Eigen::Vector2d& from, const std::vector<Eigen::Vector2d>& p
 
 }  // namespace
 
-PathRecorder::PathRecorder(const CoverageModel& model, const Eigen::MatrixX2d& start, double max_speed)
+PathRecorder::PathRecorder(const CoverageModel& model, const Eigen::MatrixX2d& start, double max_speed,
+                           double min_distance)
     : model_(model), max_speed_(max_speed), world_(start), points_(start.rows()), pending_(start.rows()),
-      lengths_(Eigen::VectorXd::Zero(start.rows())), collided_(start.rows(), 0) {
+      lengths_(Eigen::VectorXd::Zero(start.rows())), collided_(start.rows(), 0), min_distance_(min_distance) {
   for (Eigen::Index i = 0; i < start.rows(); ++i) {
     points_[i].push_back(start.row(i).transpose());
     if (!model_.paths().Contains(start.row(i).transpose())) collided_[i] = 1;
   }
+  MeasureClosest(world_);
 }
 
 StepLimiter PathRecorder::MappedLimiter(double dt) {
@@ -63,17 +65,36 @@ void PathRecorder::Append(int i, const Eigen::Vector2d& p) {
   points_[i].push_back(p);
 }
 
+void PathRecorder::MeasureClosest(const Eigen::MatrixX2d& before) {
+  double best = closest_ * closest_;
+  const double d2 = min_distance_ * min_distance_;
+  bool approached = false;
+  for (Eigen::Index i = 0; i < world_.rows(); ++i) {
+    for (Eigen::Index j = i + 1; j < world_.rows(); ++j) {
+      const double now = (world_.row(i) - world_.row(j)).squaredNorm();
+      best = std::min(best, now);
+      if (now < d2 && now < (before.row(i) - before.row(j)).squaredNorm()) approached = true;
+    }
+  }
+  closest_ = std::sqrt(best);
+  close_approaches_ += approached;
+}
+
 void PathRecorder::AppendMapped() {
+  const Eigen::MatrixX2d before = world_;
   for (size_t i = 0; i < pending_.size(); ++i) {
     for (const Eigen::Vector2d& p : pending_[i]) Append(static_cast<int>(i), p);
     if (!pending_[i].empty()) world_.row(i) = pending_[i].back().transpose();
     pending_[i].clear();
   }
+  MeasureClosest(before);
 }
 
 void PathRecorder::AppendWorld(const Eigen::MatrixX2d& world) {
+  const Eigen::MatrixX2d before = world_;
   for (Eigen::Index i = 0; i < world.rows(); ++i) Append(static_cast<int>(i), world.row(i).transpose());
   world_ = world;
+  MeasureClosest(before);
 }
 
 int PathRecorder::collisions() const { return static_cast<int>(std::count(collided_.begin(), collided_.end(), 1)); }

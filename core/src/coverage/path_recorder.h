@@ -14,6 +14,7 @@
 #define COVPLAN_COVERAGE_PATH_RECORDER_H_
 
 #include <functional>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -25,8 +26,9 @@ namespace covplan {
 
 class PathRecorder {
  public:
-  // start  N x 2 world positions; max_speed  metres per time unit, 0 for none
-  PathRecorder(const CoverageModel& model, const Eigen::MatrixX2d& start, double max_speed);
+  // start  N x 2 world positions; max_speed  metres per time unit, 0 for none; min_distance
+  // metres the agents should keep apart (close_approaches counts the steps that did not)
+  PathRecorder(const CoverageModel& model, const Eigen::MatrixX2d& start, double max_speed, double min_distance = 0);
 
   // For dynamics in Xi: shortens agent i's step to the speed limit (measured along the world
   // preimage of the step's geodesic in Xi) and keeps that preimage for AppendMapped.
@@ -42,9 +44,16 @@ class PathRecorder {
   std::vector<Eigen::MatrixX2d> Finish() const;
   const Eigen::VectorXd& lengths() const { return lengths_; }
   int collisions() const;
+  // The smallest distance between two agents at the start or after any recorded step, metres
+  // (infinite for one agent).
+  double closest() const { return closest_; }
+  // Recorded steps after which two agents were closer than min_distance and closer than before.
+  int close_approaches() const { return close_approaches_; }
 
  private:
   void Append(int i, const Eigen::Vector2d& p);
+  // After a step from `before` (N x 2) to world_.
+  void MeasureClosest(const Eigen::MatrixX2d& before);
 
   const CoverageModel& model_;
   double max_speed_;
@@ -53,6 +62,9 @@ class PathRecorder {
   std::vector<std::vector<Eigen::Vector2d>> pending_;  // the accepted steps' preimages
   Eigen::VectorXd lengths_;
   std::vector<char> collided_;
+  double min_distance_ = 0;
+  double closest_ = std::numeric_limits<double>::infinity();
+  int close_approaches_ = 0;
 };
 
 }  // namespace covplan

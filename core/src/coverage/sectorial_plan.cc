@@ -67,7 +67,8 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
   // The fleet's run from its real start.
   Eigen::MatrixX2d start_world(n, 2);
   for (int k = 0; k < n; ++k) start_world.row(k) = start.world.row(sector_agent[k]);
-  PathRecorder recorder(model, start_world, o.max_speed);
+  const double apart = 2 * o.robot_radius + o.separation;
+  PathRecorder recorder(model, start_world, o.max_speed, apart);
   const double max_time = o.max_time > 0 ? o.max_time : o.k_star * o.t_eps;
   const long max_steps = std::max(1L, std::lround(max_time / o.dt));
   const double rate = kToCentroidRate * o.k_p;
@@ -79,7 +80,7 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
     workloads = chosen.workloads;
     final_bars = chosen.bars;
     imbalance = (workloads.maxCoeff() - workloads.minCoeff()) / workloads.mean();
-    WorldApproach run(model, start_world, chosen.targets_world);
+    WorldApproach run(model, start_world, chosen.targets_world, apart);
     plan.max_target_distance = run.MaxRemaining();
     for (long s = 1; s <= max_steps && plan.max_target_distance > o.arrival_tolerance; ++s) {
       plan.max_target_distance = run.Step(o.dt, rate, o.max_speed);
@@ -171,6 +172,8 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
     plan.path_lengths[sector_agent[k]] = recorder.lengths()[k];
   }
   plan.collisions = recorder.collisions();
+  plan.closest_approach = n > 1 ? recorder.closest() : 0;
+  plan.close_approaches = recorder.close_approaches();
   plan.cost_world = chosen.cost_world;
   plan.cost_mapped = chosen.cost_mapped;
   return absl::OkStatus();

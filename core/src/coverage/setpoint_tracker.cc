@@ -64,6 +64,14 @@ absl::Status SetpointTracker::Add(const std::string& id, const Eigen::Vector2d& 
   return absl::OkStatus();
 }
 
+absl::Status SetpointTracker::AddAt(const std::string& id, const Eigen::Vector2d& p, const Eigen::Vector2d& world,
+                                    double max_speed) {
+  if (!world.allFinite()) return absl::InvalidArgumentError("position: must be finite");
+  if (absl::Status s = Add(id, p, max_speed); !s.ok()) return s;
+  agents_[id].setpoint.world = world;
+  return absl::OkStatus();
+}
+
 void SetpointTracker::Remove(const std::string& id) { agents_.erase(id); }
 
 absl::Status SetpointTracker::SetMaxSpeed(const std::string& id, double max_speed) {
@@ -157,49 +165,88 @@ Setpoint SetpointTracker::Towards(const Setpoint& from, const Eigen::Vector2d& g
   return out;
 }
 
-Setpoint SetpointTracker::Next(const std::string& id, const Eigen::Vector2d& dynamics_annulus, double now_s) {
-  Agent& a = agents_.at(id);
-  const Setpoint previous = a.setpoint;
-  Eigen::Vector2d goal = dynamics_annulus;
-  TrackMode mode = TrackMode::kFollowing;
-  if (!driven_) {
-    mode = TrackMode::kSimulated;
-  } else if (!a.reported || now_s - a.last_report_s > rules_.hold_after) {
-    mode = TrackMode::kHolding;
-    goal = previous.annulus;
-  } else {
-    const double off = (a.estimate - previous.world).norm();
-    // Hysteresis: a setpoint that came back follows again once the robot is within half the
-    // tolerance, so it does not flip between the two at the threshold.
-    const bool returning =
-        off > rules_.track_tolerance || (previous.mode == TrackMode::kReturning && off > 0.5 * rules_.track_tolerance);
-    if (returning) {
-      Eigen::MatrixX2d q(1, 2);
-      q.row(0) = a.estimate.transpose();
-      absl::StatusOr<Eigen::MatrixX2d> w = map_->ToAnnulus(q);
-      mode = TrackMode::kReturning;
-      goal = w.ok() ? Eigen::Vector2d(w->row(0).transpose()) : previous.annulus;
-    }
-  }
-  const double reach = MaxSpeed(id) * rules_.period * kReachMargin;
-  Setpoint next = mode == TrackMode::kHolding ? previous : Towards(previous, goal, reach);
+TrackMode SetpointTracker::ModeOf(const Agent& a, double now_s) const {
+  if (!driven_) return TrackMode::kSimulated;
+  if (!a.reported || now_s - a.last_report_s > rules_.hold_after) return TrackMode::kHolding;
+  const double off = (a.estimate - a.setpoint.world).norm();
+  // Hysteresis: a setpoint that came back follows again once the robot is within half the
+  // tolerance, so it does not flip between the two at the threshold.
+  const bool returning = off > rules_.track_tolerance ||
+                         (a.setpoint.mode == TrackMode::kReturning && off > 0.5 * rules_.track_tolerance);
+  return returning ? TrackMode::kReturning : TrackMode::kFollowing;
+}
+
+Setpoint SetpointTracker::Finish(Agent& a, Setpoint next, TrackMode mode, const Eigen::Vector2d* facing) {
+  const Setpoint& previous = a.setpoint;
   next.mode = mode;
   const Eigen::Vector2d step = next.world - previous.world;
   next.velocity = step / rules_.period;
   if (step.norm() > 1e-9) {
     next.heading = std::atan2(step.y(), step.x());
     a.moved = true;
-  } else if (!a.moved) {
+  } else if (!a.moved && facing) {
+    const Eigen::Vector2d to = *facing - previous.world;
+    if (to.norm() > 1e-9) next.heading = std::atan2(to.y(), to.x());
+  }
+  a.setpoint = next;
+  return next;
+}
+
+Setpoint SetpointTracker::Next(const std::string& id, const Eigen::Vector2d& dynamics_annulus, double now_s) {
+  Agent& a = agents_.at(id);
+  const Setpoint previous = a.setpoint;
+  const TrackMode mode = ModeOf(a, now_s);
+  Eigen::Vector2d goal = dynamics_annulus;
+  if (mode == TrackMode::kReturning) {
+    Eigen::MatrixX2d q(1, 2);
+    q.row(0) = a.estimate.transpose();
+    absl::StatusOr<Eigen::MatrixX2d> w = map_->ToAnnulus(q);
+    goal = w.ok() ? Eigen::Vector2d(w->row(0).transpose()) : previous.annulus;
+  }
+  const double reach = MaxSpeed(id) * rules_.period * kReachMargin;
+  const Setpoint next = mode == TrackMode::kHolding ? previous : Towards(previous, goal, reach);
+  Eigen::Vector2d facing;
+  const Eigen::Vector2d* face = nullptr;
+  if (!a.moved) {
     Eigen::MatrixX2d q(1, 2);
     q.row(0) = dynamics_annulus.transpose();
     absl::StatusOr<Eigen::MatrixX2d> w = map_->ToWorld(q);
     if (w.ok()) {
-      const Eigen::Vector2d to = w->row(0).transpose() - previous.world;
-      if (to.norm() > 1e-9) next.heading = std::atan2(to.y(), to.x());
+      facing = w->row(0).transpose();
+      face = &facing;
     }
   }
-  a.setpoint = next;
-  return next;
+  return Finish(a, next, mode, face);
+}
+
+Setpoint SetpointTracker::NextInWorld(const std::string& id, const Eigen::Vector2d& wish, const PolygonPaths& paths,
+                                      double now_s) {
+  Agent& a = agents_.at(id);
+  const Setpoint previous = a.setpoint;
+  const TrackMode mode = ModeOf(a, now_s);
+  Eigen::Vector2d goal = wish;
+  if (mode == TrackMode::kHolding) goal = previous.world;
+  if (mode == TrackMode::kReturning) {
+    // Back to the robot along its shortest path in the site: up to the path's next corner.
+    const Eigen::Vector2d robot = paths.Contains(a.estimate) ? a.estimate : paths.Project(a.estimate);
+    const std::vector<Eigen::Vector2d> path = paths.FieldFrom(previous.world).PathTo(robot);
+    goal = path.empty() ? previous.world : path.front();
+  }
+  const double reach = MaxSpeed(id) * rules_.period * kReachMargin;
+  Setpoint next = previous;
+  const Eigen::Vector2d step = goal - previous.world;
+  if (step.norm() > 0) {
+    next.world = step.norm() <= reach ? goal : Eigen::Vector2d(previous.world + reach / step.norm() * step);
+    Eigen::MatrixX2d q(1, 2);
+    q.row(0) = next.world.transpose();
+    absl::StatusOr<Eigen::MatrixX2d> image = map_->ToAnnulus(q);
+    if (image.ok()) {
+      next.annulus = image->row(0).transpose();
+    } else {
+      next = previous;  // the map cannot place it: stay
+    }
+  }
+  return Finish(a, next, mode, &wish);
 }
 
 void SetpointTracker::Hold(const std::string& id, const Setpoint& at) {

@@ -19,7 +19,7 @@ absl::Status PlanVoronoi(const CoverageModel& model, const PlanOptions& o, const
   const std::vector<MassNode>& cells = model.mass().cells();
   LloydDynamics lloyd(cells, mapped ? LloydSpace::kAnnulus : LloydSpace::kWorld, o.k_p, r0);
   lloyd.Reset(mapped ? start.annulus : start.world);
-  PathRecorder recorder(model, start.world, o.max_speed);
+  PathRecorder recorder(model, start.world, o.max_speed, 2 * o.robot_radius + o.separation);
   lloyd.SetStepLimiter(mapped ? recorder.MappedLimiter(o.dt) : recorder.WorldLimiter(o.dt));
   // Speeds in the world are measured in half bounding diagonals, the annulus radius's analogue.
   const double speed_tolerance = mapped ? o.speed_tolerance : o.speed_tolerance * 0.5 * model.diagonal();
@@ -67,6 +67,8 @@ absl::Status PlanVoronoi(const CoverageModel& model, const PlanOptions& o, const
   plan.paths = recorder.Finish();
   plan.path_lengths = recorder.lengths();
   plan.collisions = recorder.collisions();
+  plan.closest_approach = o.agents > 1 ? recorder.closest() : 0;
+  plan.close_approaches = recorder.close_approaches();
   // The costs of the Voronoi cells the agents ended with, on the one quadrature.
   const std::vector<int> owner = lloyd.Assignment();
   plan.cost_world = WorldCost(model, owner, world);

@@ -6,8 +6,10 @@
 
 namespace covplan {
 
-WorldApproach::WorldApproach(const CoverageModel& model, const Eigen::MatrixX2d& start, const Eigen::MatrixX2d& targets)
-    : positions_(start), routes_(start.rows()) {
+WorldApproach::WorldApproach(const CoverageModel& model, const Eigen::MatrixX2d& start, const Eigen::MatrixX2d& targets,
+                             double min_distance)
+    : paths_(&model.paths()), targets_(targets), positions_(start), routes_(start.rows()), min_distance_(min_distance),
+      waiting_(start.rows(), 0) {
   const PolygonPaths& paths = model.paths();
   for (Eigen::Index i = 0; i < start.rows(); ++i) {
     Route& r = routes_[i];
@@ -36,22 +38,114 @@ double WorldApproach::MaxRemaining() const {
   return worst;
 }
 
+void WorldApproach::Reroute(int i) {
+  Route& r = routes_[i];
+  r.points = paths_->FieldFrom(positions_.row(i).transpose()).PathTo(targets_.row(i).transpose());
+  r.next = 0;
+  r.after = 0;
+  r.reachable = !r.points.empty();
+  for (size_t k = 1; k < r.points.size(); ++k) r.after += (r.points[k] - r.points[k - 1]).norm();
+}
+
+bool WorldApproach::SideStep(int k, const Eigen::Vector2d& intended, double length, const Eigen::MatrixX2d& before) {
+  const Eigen::Vector2d from = positions_.row(k).transpose();
+  const Eigen::Vector2d heading = intended - from;
+  if (!(length > 0) || !(heading.norm() > 0)) return false;
+  if (to_target_.empty()) {
+    to_target_.reserve(targets_.rows());
+    for (Eigen::Index i = 0; i < targets_.rows(); ++i) to_target_.push_back(paths_->FieldFrom(targets_.row(i).transpose()));
+  }
+  const PolygonPaths::Field& home = to_target_[k];
+  const double d2 = min_distance_ * min_distance_;
+  const double now = home.To(from);
+  double best = now;
+  Eigen::Vector2d chosen = from;
+  const Eigen::Vector2d u = heading.normalized();
+  for (double degrees : {30.0, -30.0, 60.0, -60.0, 90.0, -90.0}) {
+    const double a = degrees * M_PI / 180;
+    const Eigen::Vector2d p = from + length * Eigen::Vector2d(u.x() * std::cos(a) - u.y() * std::sin(a),
+                                                             u.x() * std::sin(a) + u.y() * std::cos(a));
+    if (!paths_->Contains(p) || !paths_->Visible(from, p)) continue;
+    bool clear = true;
+    for (Eigen::Index j = 0; j < positions_.rows() && clear; ++j) {
+      if (j == k) continue;
+      for (const Eigen::Vector2d& q : {Eigen::Vector2d(positions_.row(j).transpose()), Eigen::Vector2d(before.row(j).transpose())}) {
+        const double after = (p - q).squaredNorm();
+        clear = clear && (after >= d2 || after >= (from - q).squaredNorm());
+      }
+    }
+    if (!clear) continue;
+    const double left = home.To(p);
+    if (left < best) {
+      best = left;
+      chosen = p;
+    }
+  }
+  if (!(best < now)) return false;
+  positions_.row(k) = chosen.transpose();
+  Reroute(k);
+  return true;
+}
+
+void WorldApproach::Advance(Route& r, int i, double dt, double rate, double max_speed) {
+  if (!r.reachable || r.next >= r.points.size()) return;
+  double travel = Remaining(i) * -std::expm1(-rate * dt);
+  if (max_speed > 0) travel = std::min(travel, max_speed * dt);
+  const Eigen::Vector2d p = positions_.row(i).transpose();
+  const Eigen::Vector2d to = r.points[r.next] - p;
+  const double leg = to.norm();
+  if (travel >= leg) {
+    // The corner (or the target) is reached: the step ends there.
+    positions_.row(i) = r.points[r.next].transpose();
+    if (++r.next < r.points.size()) r.after -= (r.points[r.next] - r.points[r.next - 1]).norm();
+    r.after = std::max(r.after, 0.0);
+  } else {
+    positions_.row(i) = (p + travel * to / leg).transpose();
+  }
+}
+
 double WorldApproach::Step(double dt, double rate, double max_speed) {
-  for (size_t i = 0; i < routes_.size(); ++i) {
-    Route& r = routes_[i];
-    if (!r.reachable || r.next >= r.points.size()) continue;
-    double travel = Remaining(static_cast<int>(i)) * -std::expm1(-rate * dt);
-    if (max_speed > 0) travel = std::min(travel, max_speed * dt);
-    const Eigen::Vector2d p = positions_.row(i).transpose();
-    const Eigen::Vector2d to = r.points[r.next] - p;
-    const double leg = to.norm();
-    if (travel >= leg) {
-      // The corner (or the target) is reached: the step ends there.
-      positions_.row(i) = r.points[r.next].transpose();
-      if (++r.next < r.points.size()) r.after -= (r.points[r.next] - r.points[r.next - 1]).norm();
-      r.after = std::max(r.after, 0.0);
-    } else {
-      positions_.row(i) = (p + travel * to / leg).transpose();
+  const int n = static_cast<int>(routes_.size());
+  const Eigen::MatrixX2d before = positions_;
+  std::vector<std::pair<size_t, double>> was(n);  // each route's next point and length beyond it
+  for (int i = 0; i < n; ++i) {
+    was[i] = {routes_[i].next, routes_[i].after};
+    Advance(routes_[i], i, dt, rate, max_speed);
+  }
+  if (min_distance_ > 0 && n > 1) {
+    // A pair breaks the rule when it ends closer than the distance and closer than it was; the
+    // later agent of it that may still wait is put back. Each pass puts one more back.
+    const double d2 = min_distance_ * min_distance_;
+    std::vector<char> held(n, 0);
+    for (int pass = 0; pass < n; ++pass) {
+      bool changed = false;
+      for (int i = 0; i < n && !changed; ++i) {
+        for (int j = i + 1; j < n; ++j) {
+          const double now = (positions_.row(i) - positions_.row(j)).squaredNorm();
+          if (now >= d2 || now >= (before.row(i) - before.row(j)).squaredNorm()) continue;
+          const bool i_may = !held[i] && waiting_[i] < kPatience, j_may = !held[j] && waiting_[j] < kPatience;
+          if (!i_may && !j_may) continue;  // both as they were, or one out of patience
+          const int k = j_may ? j : i;
+          const Eigen::Vector2d intended = positions_.row(k).transpose();
+          positions_.row(k) = before.row(k);
+          routes_[k].next = was[k].first;
+          routes_[k].after = was[k].second;
+          // Aside, round the other, where it can; else it waits.
+          if (SideStep(k, intended, (intended - before.row(k).transpose()).norm(), before)) {
+            sidesteps_ += 1;
+            held[k] = 2;  // aside: final for this step, not waiting
+          } else {
+            held[k] = 1;
+          }
+          changed = true;
+          break;
+        }
+      }
+      if (!changed) break;
+    }
+    for (int i = 0; i < n; ++i) {
+      waiting_[i] = held[i] == 1 ? waiting_[i] + 1 : 0;
+      waits_ += held[i] == 1;
     }
   }
   return MaxRemaining();

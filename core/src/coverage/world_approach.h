@@ -2,7 +2,14 @@
 // agent follows its shortest path in the site (PolygonPaths), the length still to go shrinking at
 // the to-centroid law's rate (kToCentroidRate x k_p per time unit) and never faster than the speed
 // limit; a step ends at the path's next corner, so every step is a segment in sight, inside the
-// free space.
+// free space. Agents are kept apart: a step that would bring two of them closer than min_distance
+// (2 x robot radius + separation), and closer than they were, is not taken by one of them (the
+// later in order that is not held yet); that one steps aside instead where it can (the same step
+// turned by up to 90 degrees either way, in sight inside the free space, nearer its target and
+// clear of the others: round a robot parked in a driveway), and its path is found again from
+// there; else it waits a step where it is. So agents never approach each other below the distance;
+// one kept waiting kPatience steps in a row (two meeting head-on in a passage too narrow to pass)
+// goes on regardless (PathRecorder::closest reports how near any two came).
 //
 //   WorldApproach run(model, start_world, targets_world);
 //   double left = run.Step(dt, rate, max_speed);   // metres, the largest still to go
@@ -20,7 +27,12 @@ namespace covplan {
 class WorldApproach {
  public:
   // start, targets  N x 2 world metres, row for row.
-  WorldApproach(const CoverageModel& model, const Eigen::MatrixX2d& start, const Eigen::MatrixX2d& targets);
+  // min_distance  metres; 0 lets agents pass through each other.
+  WorldApproach(const CoverageModel& model, const Eigen::MatrixX2d& start, const Eigen::MatrixX2d& targets,
+                double min_distance = 0);
+
+  // Steps an agent waits for another before it goes on regardless.
+  static constexpr int kPatience = 200;
 
   // One step of dt time units; rate per time unit; max_speed metres per time unit, 0 for none.
   // Returns the largest remaining path length, metres.
@@ -30,6 +42,10 @@ class WorldApproach {
   // Remaining path length of agent i, metres (infinite when its target cannot be reached).
   double Remaining(int i) const;
   double MaxRemaining() const;
+  // Agent-steps spent waiting for another agent.
+  long waits() const { return waits_; }
+  // Steps taken aside round another agent.
+  long sidesteps() const { return sidesteps_; }
 
  private:
   struct Route {
@@ -38,8 +54,24 @@ class WorldApproach {
     double after = 0;                     // length of the path beyond points[next]
     bool reachable = true;
   };
+  // Moves agent i by one step of the approach law.
+  void Advance(Route& r, int i, double dt, double rate, double max_speed);
+  // Agent k, held back where it was, steps `length` metres aside towards its target where that
+  // keeps it clear of the others, where they are and where they were (`before`, N x 2); false
+  // when no such step exists.
+  bool SideStep(int k, const Eigen::Vector2d& intended, double length, const Eigen::MatrixX2d& before);
+  // Agent i's path again from where it stands.
+  void Reroute(int i);
+
+  const PolygonPaths* paths_ = nullptr;
+  Eigen::MatrixX2d targets_;
+  std::vector<PolygonPaths::Field> to_target_;  // shortest paths from each target (lazily)
   Eigen::MatrixX2d positions_;
   std::vector<Route> routes_;
+  double min_distance_ = 0;
+  std::vector<int> waiting_;  // steps each agent has waited in a row
+  long waits_ = 0;
+  long sidesteps_ = 0;
 };
 
 }  // namespace covplan

@@ -101,7 +101,7 @@ double NarrowestGap(const Region& region, Eigen::Vector2d* where) {
 }
 
 absl::StatusOr<TriMesh> Refine(const Region& region, double min_angle_degrees, double size_bound, int64_t cap,
-                               int target_vertices) {
+                               int target_vertices, const Similarity& frame) {
   Cdt cdt;
   InsertRing(cdt, region.outer);
   InsertRing(cdt, region.hole);
@@ -117,7 +117,9 @@ absl::StatusOr<TriMesh> Refine(const Region& region, double min_angle_degrees, d
     mesher.try_one_step_refine_mesh();
     if (step % 1024 == 0 && static_cast<int64_t>(cdt.number_of_vertices()) > cap) {
       Eigen::Vector2d where = Eigen::Vector2d::Zero();
-      const double gap = NarrowestGap(region, &where);
+      // In the metres of the site, whatever frame it was meshed in.
+      const double gap = NarrowestGap(region, &where) / frame.scale;
+      where = frame.ApplyInverse(where);
       return absl::InvalidArgumentError(absl::StrCat(
           "region: meshing it for target_vertices ", target_vertices, " needs more than ", cap,
           " vertices; its narrowest gap is ", gap, " m, between the hole and the outer boundary near (", where.x(),
@@ -183,6 +185,10 @@ int64_t VertexCap(double target, int boundary) {
 }  // namespace
 
 absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& options) {
+  return MeshRegion(region, options, Similarity{});
+}
+
+absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& options, const Similarity& frame) {
   if (options.target_vertices < 16 || options.target_vertices > 20'000'000) {
     return absl::InvalidArgumentError(absl::StrCat(
         "vertices: ", options.target_vertices, " is outside the supported range 16..20000000"));
@@ -197,14 +203,14 @@ absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& opti
   double bound = SizeBound(area, target);
   const int boundary = static_cast<int>(region.outer.rows() + region.hole.rows());
   const int64_t cap = VertexCap(target, boundary);
-  absl::StatusOr<TriMesh> mesh = Refine(region, options.min_angle_degrees, bound, cap, options.target_vertices);
+  absl::StatusOr<TriMesh> mesh = Refine(region, options.min_angle_degrees, bound, cap, options.target_vertices, frame);
   if (!mesh.ok()) return mesh.status();
   // One correction when the region's shape made the estimate far off (thin parts, many corners),
   // unless the boundary alone already needs more vertices than asked for.
   const double ratio = static_cast<double>(mesh->V.rows()) / target;
   if ((ratio < 0.8 || ratio > 1.25) && boundary < 0.5 * target) {
     bound *= std::sqrt(ratio);
-    mesh = Refine(region, options.min_angle_degrees, bound, cap, options.target_vertices);
+    mesh = Refine(region, options.min_angle_degrees, bound, cap, options.target_vertices, frame);
     if (!mesh.ok()) return mesh.status();
   }
   return subdivide ? Subdivide(*mesh) : *std::move(mesh);

@@ -1,6 +1,8 @@
 #include "covplan/conformal/annulus_map.h"
 
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -221,6 +223,39 @@ TEST(AnnulusMap, RectangleCornersSpanTheRectangle) {
   // The two sides of the cut are the curves y = c(x) and y = c(x) + 1, glued exactly by iota.
   EXPECT_GT(ymax - ymin, 1.0);
   EXPECT_LT(ymax - ymin, 1.5);
+}
+
+}  // namespace
+}  // namespace covplan
+
+namespace covplan {
+namespace {
+
+// The map meshes the site in its canonical frame; a gap too narrow to mesh is named in the site's
+// own metres and coordinates (a 100 m site far from the origin, its building 1e-5 m from the fence).
+TEST(AnnulusMap, AGapTooNarrowToMeshIsNamedInTheSitesMetres) {
+  const double gap = 1e-5;
+  const Region site = testing::MustRegion({{{1000, 2000}, {1100, 2000}, {1100, 2100}, {1000, 2100}},
+                                           {{1020, 2000 + gap}, {1020, 2050}, {1080, 2050}, {1080, 2000 + gap}}});
+  MapOptions options;
+  options.mesh.target_vertices = 100;
+  absl::StatusOr<AnnulusMap> map = AnnulusMap::Build(site, options);
+  ASSERT_FALSE(map.ok());
+  EXPECT_EQ(map.status().code(), absl::StatusCode::kInvalidArgument);
+  const std::string message(map.status().message());
+  const size_t at = message.find("narrowest gap is ");
+  ASSERT_NE(at, std::string::npos) << message;
+  const double named = std::stod(message.substr(at + 17));
+  // To the canonical frame's snapping (2^-30 of the site's size, about 1e-7 m here); the canonical
+  // units the message gave before are 100 times smaller.
+  EXPECT_NEAR(named, gap, 2e-7) << message;
+  const size_t near = message.find("near (");
+  ASSERT_NE(near, std::string::npos) << message;
+  double x = 0, y = 0;
+  ASSERT_EQ(std::sscanf(message.c_str() + near, "near (%lf, %lf)", &x, &y), 2) << message;
+  EXPECT_GE(x, 1020 - 1e-6) << message;
+  EXPECT_LE(x, 1080 + 1e-6) << message;
+  EXPECT_NEAR(y, 2000, 1e-4) << message;
 }
 
 }  // namespace

@@ -15,7 +15,10 @@
 
 #include <gtest/gtest.h>
 
+#include "covplan/coverage/fleet_start.h"
+#include "covplan/coverage/live_coverage.h"
 #include "covplan/coverage/planner.h"
+#include "covplan/coverage/setpoint_tracker.h"
 #include "covplan/geometry/free_space.h"
 #include "covplan/geometry/polygon_paths.h"
 #include "testing/maps.h"
@@ -283,8 +286,86 @@ TEST(WorldTarget, ACrowdedDrivewayKeepsRobotsApart) {
   EXPECT_EQ(plan.crowded_targets, 0);
   const PolygonPaths paths(*site);
   for (int i = 0; i < plan.agents; ++i) EXPECT_TRUE(paths.Contains(plan.centroids.row(i).transpose())) << i;
+  std::printf("crowded driveway N=16: closest approach on the way %.3f m, %d steps closer than %.2f m\n",
+              plan.closest_approach, plan.close_approaches, need);
+  EXPECT_EQ(plan.close_approaches, 0);
+  EXPECT_GE(plan.closest_approach, need - 1e-9);
   ExpectHonestConvergence(plan, o, "crowded driveway");
   EXPECT_EQ(plan.collisions, 0);
+}
+
+// A live session's loop as the server runs it (the dynamics, the world wish, the tracker, the
+// setpoints kept apart) on the driveway: the far-end work's owner drives into the driveway, every
+// target is the brute force's best of its own sector, every setpoint ends within 1 cm of its
+// target, and no two setpoints ever come closer than the separation.
+TEST(WorldTarget, ALiveSessionDrivesIntoTheDrivewayToTheBruteForceBest) {
+  const Region site = IssueDriveway();
+  const Eigen::Vector2d peak(50, 99);
+  const std::string json = PeakJson(peak, 300, 0.5, 0.1);
+  const std::shared_ptr<const AnnulusMap> map = testing::MustMap(site, 6000);
+  const auto model = testing::MustModel(map, site, json);
+  const Density density = testing::MustDensity(json);
+  const std::vector<std::string> ids = {"a", "b", "c", "d"};
+  LiveParams params;
+  params.separation = 0.8;
+  const Eigen::MatrixX2d depot = DepotPositions(model->map().inner_radius(), 4);
+  absl::StatusOr<LiveCoverage> live = LiveCoverage::Create(model, params, ids, depot);
+  ASSERT_TRUE(live.ok()) << live.status();
+  ASSERT_TRUE(live->world_placement());
+  SetpointRules rules;
+  rules.period = 0.1;
+  rules.max_speed = 2;
+  absl::StatusOr<SetpointTracker> tracker = SetpointTracker::Create(map, rules);
+  ASSERT_TRUE(tracker.ok()) << tracker.status();
+  for (int i = 0; i < 4; ++i) ASSERT_TRUE(tracker->Add(ids[i], depot.row(i).transpose(), 0).ok());
+  const PolygonPaths& paths = model->paths();
+  double closest = kInf, farthest = kInf;
+  int periods = 0;
+  for (; periods < 3000; ++periods) {
+    live->Advance(rules.period);
+    const LiveSnapshot wish = live->Snapshot();  // with the targets, as a frame has them
+    std::vector<Setpoint> previous;
+    for (const std::string& id : wish.ids) previous.push_back(tracker->Current(id));
+    for (size_t i = 0; i < wish.ids.size(); ++i) {
+      absl::StatusOr<Eigen::Vector2d> to = live->WorldWish(wish.ids[i], previous[i].world, rules.period);
+      ASSERT_TRUE(to.ok()) << to.status();
+      ASSERT_TRUE(paths.Visible(previous[i].world, *to)) << wish.ids[i] << " at period " << periods;
+      tracker->NextInWorld(wish.ids[i], *to, paths, periods * rules.period);
+    }
+    KeepApart(*tracker, wish.ids, previous, params.separation);
+    farthest = 0;
+    for (size_t i = 0; i < wish.ids.size(); ++i) {
+      const Setpoint& s = tracker->Current(wish.ids[i]);
+      EXPECT_LE((s.world - previous[i].world).norm(), rules.max_speed * rules.period + 1e-9);
+      ASSERT_TRUE(live->Report(wish.ids[i], s.annulus).ok());
+      farthest = std::max(farthest, (s.world - wish.centroids_world.row(i).transpose()).norm());
+      for (size_t j = 0; j < i; ++j) closest = std::min(closest, (s.world - tracker->Current(wish.ids[j]).world).norm());
+    }
+    if (farthest <= 0.01 && wish.imbalance <= 1e-4) break;
+  }
+  const LiveSnapshot now = live->Snapshot();
+  std::printf("live driveway N=4: %d periods, imbalance %.2e, farthest setpoint %.4f m from its target, closest pair %.3f m\n",
+              periods, now.imbalance, farthest, closest);
+  EXPECT_LE(now.imbalance, 1e-4);
+  EXPECT_LE(farthest, 0.01);
+  EXPECT_GE(closest, params.separation - 1e-9);
+  // The live targets against the brute force over the sectors between the live bars.
+  CoveragePlan as_plan;
+  as_plan.agents = 4;
+  as_plan.total_mass = now.total_mass;
+  as_plan.centroids = now.centroids_world;
+  for (int k = 0; k < 4; ++k) {
+    PlanBar b;
+    b.angle = now.bars[k];
+    b.agent = k;
+    b.polyline = model->BarPolyline(now.bars[k]);
+    as_plan.bars.push_back(b);
+  }
+  const Checked c = CheckTargets(site, density, as_plan, 2.0, &peak, "live driveway N=4");
+  std::printf("live driveway N=4: worst ratio %.6f, owner's target (%.2f, %.2f), %.3f m from its brute-force best\n",
+              c.worst_ratio, c.owner_target.x(), c.owner_target.y(), c.owner_distance);
+  EXPECT_LE(c.owner_distance, 1.0);
+  EXPECT_GT(c.owner_target.y(), 65.0);
 }
 
 struct CorpusCase {
@@ -309,6 +390,9 @@ void CheckCorpus(const std::vector<CorpusCase>& cases) {
                 checked.worst_ratio, checked.owner_distance, plan.converged_at ? "yes" : "no");
     EXPECT_LE(checked.owner_distance, 1.0) << label;
     EXPECT_GE(MinPairDistance(plan.centroids), o.separation - 1e-9) << label;
+    // Along the way too: no step brought two agents closer than the separation.
+    EXPECT_EQ(plan.close_approaches, 0) << label << ": closest " << plan.closest_approach << " m";
+    EXPECT_GE(plan.closest_approach, o.separation - 1e-9) << label;
     ExpectHonestConvergence(plan, o, label);
     EXPECT_EQ(plan.collisions, 0) << label;
   }

@@ -6,6 +6,14 @@
 // re-balance the rest; a joining agent splits the sector it stands in at its own angle. The bars
 // follow the normalised law (BarLaw::kNormalized) unless the parameters say otherwise, so a
 // fleet of any size re-balances in the same time.
+// Where agents are sent (LiveParams::placement): with the length metric and world placement each
+// sector's target is the minimiser in the site of its world cost (MinimiseSectorWorldCost), kept
+// up to date as the bars move by a descent warm-started from the previous target, with one sector
+// a step searched again from all its starts (so a target that should jump, to a peak or into a
+// narrow part the map cut off, does within N steps), and targets kept `separation` apart. An
+// agent's wish (WorldWish) is then the to-centroid law's step along its shortest path in the
+// site, up to the path's next corner: a point in sight, so setpoints enter driveways and bays the
+// annulus cannot place. The annulus placement (the paper's) moves the dynamics' agents instead.
 //
 //   absl::StatusOr<LiveCoverage> live = LiveCoverage::Create(model, params, {"a", "b"}, start);
 //   live->Advance(0.1);
@@ -30,6 +38,10 @@ namespace covplan {
 struct LiveParams {
   SectorParams sector;  // gains, metric (length or Euclidean with a barrier), bar law
   double dt = 0;        // step of the dynamics, time units; 0 picks kDefaultDt
+  // World (the sector's minimiser in the site) or the paper's annulus centroid; the Euclidean
+  // metric always uses the annulus.
+  Placement placement = Placement::kWorld;
+  double separation = 0;  // metres: no two world targets closer (2 x robot radius + separation)
 };
 
 // The state at one instant, in sector order; world coordinates in metres.
@@ -39,7 +51,9 @@ struct LiveSnapshot {
   std::vector<double> bars;        // N annulus angles, bar i starts ids[i]'s sector
   Eigen::MatrixX2d agents_annulus; // N x 2
   Eigen::MatrixX2d agents_world;   // N x 2
-  Eigen::MatrixX2d centroids_world;  // N x 2, each sector's centroid under the metric (0 x 2 without)
+  // N x 2, each sector's target: its world minimiser (world placement) or its centroid under the
+  // metric in the annulus, mapped back (0 x 2 without targets)
+  Eigen::MatrixX2d centroids_world;
   Eigen::VectorXd workloads;       // N, real units
   double imbalance = 0;            // (max - min) / mean
   double cost = 0;                 // J / total mass in the annulus
@@ -78,6 +92,15 @@ class LiveCoverage {
   // Runs the dynamics for `time` time units in steps of dt (the last one shorter).
   void Advance(double time);
 
+  // World placement: where agent `id`, now at world point `from` (metres), should be after `time`
+  // time units: the to-centroid law's step (the fraction 1 - exp(-kToCentroidRate k_p time) of its
+  // shortest path's length) along the path to its target, at most up to the path's next corner,
+  // so the segment from `from` lies in the site. NotFound for an unknown id; FailedPrecondition
+  // with the annulus placement (follow the dynamics' agents_annulus then).
+  absl::StatusOr<Eigen::Vector2d> WorldWish(const std::string& id, const Eigen::Vector2d& from, double time) const;
+  // Whether targets are world minimisers (world placement and the length metric).
+  bool world_placement() const;
+
   bool Has(const std::string& id) const;
   int size() const;
   double dt() const;
@@ -90,6 +113,8 @@ class LiveCoverage {
   struct State;
   explicit LiveCoverage(std::unique_ptr<State> state);
   absl::Status Rebuild(const std::vector<double>& bars, const Eigen::MatrixX2d& agents);
+  // Brings the world targets up to the bars (world placement; a cache, hence const).
+  void RefreshTargets() const;
   std::unique_ptr<State> state_;
 };
 

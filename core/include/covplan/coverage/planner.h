@@ -137,6 +137,12 @@ struct CoveragePlan {
   double max_target_distance = 0;
   int separated_targets = 0;    // targets moved apart to keep the separation
   int crowded_targets = 0;      // targets for which no point clear of the others was found
+  // The smallest distance between two agents at any step of the final run, metres (0 for one
+  // agent), and the steps after which two were closer than 2 x robot_radius + separation and
+  // nearer than before (world placement keeps them apart: 0 unless two met head-on and waited
+  // WorldApproach's patience out; the annulus placement and the baselines do not try).
+  double closest_approach = 0;
+  int close_approaches = 0;
   std::optional<int> k_best;            // 1-based record the search chose
   std::vector<SearchRecord> search;
   double dt = 0;

@@ -33,6 +33,7 @@
 
 #include "absl/status/status.h"
 #include "covplan/conformal/annulus_map.h"
+#include "covplan/geometry/polygon_paths.h"
 
 namespace covplan {
 
@@ -67,6 +68,9 @@ class SetpointTracker {
   // Starts agent `id`'s setpoint at annulus position `p`, at rest; max_speed 0 takes the rules'.
   // InvalidArgument when p is outside the annulus or max_speed is negative or not finite.
   absl::Status Add(const std::string& id, const Eigen::Vector2d& p, double max_speed);
+  // The same at world point `world` (metres, its annulus image `p`): a resumed agent stays where it
+  // was, a narrow part's point included (the annulus has it on the part's mouth).
+  absl::Status AddAt(const std::string& id, const Eigen::Vector2d& p, const Eigen::Vector2d& world, double max_speed);
   void Remove(const std::string& id);
   bool Has(const std::string& id) const { return agents_.count(id) > 0; }
   // InvalidArgument for a negative or non-finite limit; 0 takes the rules' again.
@@ -86,6 +90,12 @@ class SetpointTracker {
 
   // The next setpoint of agent `id`, given the dynamics' new annulus position for it.
   Setpoint Next(const std::string& id, const Eigen::Vector2d& dynamics_annulus, double now_s);
+  // The same, in the world (LiveCoverage's world placement): `wish` (metres) is in sight of the
+  // setpoint in the site (LiveCoverage::WorldWish), so the step is the straight chord towards it,
+  // at most max_speed x period; a returning setpoint goes along its shortest path in `paths` (the
+  // site's) to the robot. The annulus position follows the world one (a narrow part's point lies on
+  // its mouth's arc there).
+  Setpoint NextInWorld(const std::string& id, const Eigen::Vector2d& wish, const PolygonPaths& paths, double now_s);
   // The current setpoint (the last Next, or the start).
   const Setpoint& Current(const std::string& id) const;
   // Puts agent `id`'s setpoint back to `at` (a previous one), at rest: velocity zero, the heading
@@ -105,6 +115,11 @@ class SetpointTracker {
       : map_(std::move(map)), rules_(rules) {}
   // The farthest point towards `goal` (annulus) whose world chord from `from` is within `reach`.
   Setpoint Towards(const Setpoint& from, const Eigen::Vector2d& goal, double reach) const;
+  // The mode of agent `a` now: simulated, holding, returning to its robot or following.
+  TrackMode ModeOf(const Agent& a, double now_s) const;
+  // Stores `next` as a's setpoint with its mode, velocity and heading (facing `facing`, world
+  // metres, while it has not moved yet).
+  Setpoint Finish(Agent& a, Setpoint next, TrackMode mode, const Eigen::Vector2d* facing);
 
   std::shared_ptr<const AnnulusMap> map_;
   SetpointRules rules_;

@@ -8,6 +8,7 @@
 
 #include "absl/status/statusor.h"
 #include "covplan/geometry/region.h"
+#include "covplan/geometry/similarity.h"
 #include "covplan/mesh/tri_mesh.h"
 
 namespace covplan {
@@ -23,6 +24,9 @@ struct MeshOptions {
 // vertices (a gap far narrower than the mesh's edges; the error names the narrowest gap and where
 // it is): the cost of one mesh is bounded by its target whatever the geometry.
 absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& options);
+// The same for a region expressed in `frame` (AnnulusMap meshes the site in its canonical frame):
+// the errors give lengths and places in the metres the frame maps back to.
+absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& options, const Similarity& frame);
 
 }  // namespace covplan
 

@@ -122,7 +122,9 @@ class Session final : public LiveSession {
   void CheckLost() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   void Lose(Agent& agent) ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   // Puts a lost or new agent into the partition at `annulus`; the caller bumps the revision.
-  absl::Status Rejoin(Agent& agent, const Eigen::Vector2d& annulus) ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  // world: where it is (metres, `annulus` its image), or null for the depot.
+  absl::Status Rejoin(Agent& agent, const Eigen::Vector2d& annulus, const Eigen::Vector2d* world)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   // The stored record: the definition with the state. Saving happens outside the lock.
   struct Record {
     int64_t seq = 0;  // in the order built: a record older than the last saved is dropped
