@@ -19,7 +19,6 @@ class ProgressBar {
   ProgressBar(std::ostream& err, bool quiet);
   void Update(std::string_view stage, double fraction);
   void Finish();  // ends the line
-  bool enabled() const { return enabled_; }
 
  private:
   std::ostream& err_;

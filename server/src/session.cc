@@ -272,22 +272,56 @@ void Session::Stop(const absl::Status& reason) {
     MutexLock lock(&save_mu_);
     save_closed_ = true;  // the manager may delete the record now: no save may bring it back
   }
+  CloseSinks(reason);
+}
+
+void Session::CloseSinks(const absl::Status& reason) {
   std::vector<std::shared_ptr<FrameSink>> sinks;
   std::shared_ptr<v1::Frame> last;
+  absl::Status with;
   {
     MutexLock lock(&frame_mu_);
     sinks.swap(sinks_);
+    // A failed session's streams were closed with its failure: later ones get it too.
+    if (!sinks_closed_) closed_with_ = reason;
     sinks_closed_ = true;
-    closed_with_ = reason;
+    with = closed_with_;
     if (latest_) last = std::make_shared<v1::Frame>(*latest_);
   }
   for (const auto& sink : sinks) {
-    if (reason.ok() && last) {
+    if (with.ok() && last) {
       last->set_stopped(true);
       sink->Offer(last);
     }
-    sink->Close(reason);
+    sink->Close(with);
   }
+}
+
+void Session::Fail(const absl::Status& why) {
+  std::optional<Record> record;
+  {
+    MutexLock lock(&state_mu_);
+    failure_ = why;
+    failed_ = true;
+    try {
+      record = RecordLocked();  // the failure with the last good state
+    } catch (const std::exception& e) {
+      spdlog::error("session {}: its failure could not be recorded: {}", id_, e.what());
+    }
+  }
+  if (record) saves_.Put(std::move(*record));  // the saver writes it before it ends
+  CloseSinks(why);
+}
+
+absl::Status Session::failure() const {
+  MutexLock lock(&state_mu_);
+  return failure_;
+}
+
+absl::Status Session::RefuseIfFailed() const {
+  if (failure_.ok()) return absl::OkStatus();
+  return absl::FailedPreconditionError(
+      absl::StrCat("session ", id_, " has failed (", failure_.message(), "); delete it and start another"));
 }
 
 void Session::Subscribe(std::shared_ptr<FrameSink> sink) {
@@ -343,6 +377,10 @@ double Session::OwnSpeed(const std::string& agent_id) const {
 }
 
 absl::StatusOr<v1::ReportResponse> Session::ReportOnce(v1::DriveRequest request) {
+  {
+    MutexLock lock(&state_mu_);
+    if (absl::Status s = RefuseIfFailed(); !s.ok()) return s;
+  }
   if (request.input_coordinates()) ReportsFromInput(*site_frame_, &request);
   v1::ReportResponse out;
   for (v1::ReportResult& r : Report(request, 1)) *out.add_results() = std::move(r);
@@ -512,6 +550,7 @@ void Session::Loop() {
     std::optional<Record> record;
     try {
       MutexLock lock(&state_mu_);
+      if (deps_.backend->config().step_fault) deps_.backend->config().step_fault(id_, tick_ + 1);
       planned = PlanStep();
       period = to_duration(period_s_);  // an update may have changed the rate
       if (Clock::now() >= next_save) {
@@ -519,10 +558,14 @@ void Session::Loop() {
         next_save = Clock::now() + save_every;
       }
     } catch (const std::exception& e) {
-      // A programmer's error in a step must not take the server down: the session stops.
+      // A programmer's error in a step must not take the server down: the session stops, and says
+      // why to its streams, its record and every later request.
       spdlog::error("session {}: planning step failed: {}; the session stops", id_, e.what());
-      MutexLock lock(&run_mu_);
-      stopping_ = true;
+      {
+        MutexLock lock(&run_mu_);
+        stopping_ = true;
+      }
+      Fail(absl::InternalError(absl::StrCat("session ", id_, " stopped: its planning step failed: ", e.what())));
       return;
     }
     {
@@ -537,6 +580,7 @@ void Session::Loop() {
 
 absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& request) {
   MutexLock lock(&state_mu_);
+  if (absl::Status s = RefuseIfFailed(); !s.ok()) return s;
   // Acknowledged means stored, and an update that is not stored changes nothing: what it changes
   // is kept here and put back if the store refuses the record. The report inbox and the trails,
   // which the Drive threads and the frames see at once, change only once the record is stored.
@@ -741,8 +785,10 @@ v1::Session Session::DescribeLocked() const {
   *out.mutable_spec() = spec_;
   out.set_revision(revision_);
   SetTimestamp(created_unix_ms_, out.mutable_create_time());
-  out.set_running(true);
+  out.set_running(failure_.ok());
+  if (!failure_.ok()) out.set_failure(std::string(failure_.message()));
   *out.mutable_state() = StateLocked();
+  if (!failure_.ok()) out.mutable_state()->set_failure(std::string(failure_.message()));
   return out;
 }
 

@@ -108,9 +108,19 @@ absl::StatusOr<std::shared_ptr<LiveSession>> SessionManager::Find(const RequestC
     auto it = sessions_.find(ctx.Scoped(id));
     if (it != sessions_.end()) return it->second;
   }
-  // Stored but not running here: not resumed yet, or (on a shared store) run by another server.
+  // Stored but not running here: failed, not resumed yet, or (on a shared store) run by another
+  // server.
   const bool restoring = restoring_.load();
-  if ((restoring || store_.Shared()) && store_.Get(RecordKind::kSession, ctx.Scoped(id)).ok()) {
+  absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kSession, ctx.Scoped(id));
+  if (record.ok()) {
+    v1::Session stored;
+    if (google::protobuf::util::JsonStringToMessage(record->body, &stored).ok() &&
+        !stored.state().failure().empty()) {
+      return absl::FailedPreconditionError(absl::StrCat("session ", id, " has failed (", stored.state().failure(),
+                                                        "); delete it and start another"));
+    }
+  }
+  if ((restoring || store_.Shared()) && record.ok()) {
     if (restoring) {
       return absl::UnavailableError(absl::StrCat("session ", id, " is being resumed after a restart; retry shortly"));
     }
@@ -259,6 +269,11 @@ bool SessionManager::RestoreOne(const StoredRecord& r, const std::function<bool(
     spdlog::warn("session {}: stored definition unreadable; skipped", r.id);
     return false;
   }
+  if (!stored.state().failure().empty()) {
+    // It stopped itself: nobody resumes it (Find answers with its failure; DELETE removes it).
+    spdlog::info("session {} not resumed: it failed ({})", r.id, stored.state().failure());
+    return false;
+  }
   RequestContext ctx{"restore-" + r.id};
   // The store key names the tenant: "<tenant>:ses_..." (none for the default tenant).
   const size_t colon = r.id.rfind(':');
@@ -396,9 +411,31 @@ void SessionManager::RenewLoop() {
       // them missing from the renewed leases was really lost (a session started after the
       // snapshot may have claimed its lease after the renewal's query).
       std::vector<std::string> running;
+      std::vector<std::pair<std::string, absl::Status>> failed;
       {
         MutexLock lock(&mu_);
-        for (const auto& [id, session] : sessions_) running.push_back(id);
+        for (const auto& [id, session] : sessions_) {
+          if (session->failed()) {
+            failed.push_back({id, absl::OkStatus()});
+          } else {
+            running.push_back(id);
+          }
+        }
+      }
+      // A session whose loop failed has stored its failure: it goes from here and its lease is
+      // given up, so that no server waits for it; none resumes it (RestoreOne), and the streams
+      // other servers relay end with its failure.
+      for (auto& [id, why] : failed) {
+        std::shared_ptr<Session> session;
+        {
+          MutexLock lock(&mu_);
+          auto it = sessions_.find(id);
+          if (it != sessions_.end()) session = it->second;
+        }
+        if (session) why = session->failure();
+        Drop(id, why);
+        (void)store_.ReleaseLease(id, owner_);
+        if (relay_) relay_->PublishEnded(id, why);
       }
       absl::StatusOr<std::vector<std::string>> held = store_.RenewLeases(owner_, kLeaseTtlMs);
       std::vector<std::string> lost;

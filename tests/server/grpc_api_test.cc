@@ -329,11 +329,14 @@ TEST_F(GrpcApiTest, DeadlineCancelsAMapBuild) {
   v1::MapSummary summary;
   grpc::Status s = client_->regions->GetMap(Deadline(0.3).get(), request, &summary);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
-  // The build stops at its next stage instead of running to the end and being stored.
-  for (int k = 0; k < 200 && server_->cache().stats().loads == 0; ++k) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  // The build stops at its next stage instead of running to the end and being stored. Its load
+  // ends either way (a cancelled one within seconds, a finished one within minutes), so the test
+  // waits for that event itself, long enough for a build nobody cancelled to finish and be cached.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(280);
+  while (server_->cache().stats().loads == 0 && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // polling the event, not a delay
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_EQ(server_->cache().stats().loads, 1) << "the map build neither finished nor stopped";
   EXPECT_EQ(server_->metrics().map_builds.load(), 0);
   EXPECT_EQ(server_->cache().stats().entries, 0);
 }

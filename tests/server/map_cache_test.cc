@@ -1,6 +1,9 @@
 #include "covplan/server/map_cache.h"
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
+#include <future>
 #include <thread>
 #include <vector>
 
@@ -14,29 +17,64 @@ namespace {
 
 MapCache::MapPtr Build(int vertices) { return testing::MustMap(testing::SquareFrame(0.5), vertices); }
 
+// Waits, without sleeping, until `done` holds or `seconds` have passed; whether it holds.
+template <typename Done>
+bool WaitFor(Done done, double seconds) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > until) return false;
+    std::this_thread::yield();
+  }
+  return true;
+}
+
+// Single flight, shown by its events rather than by timing: the first load is held until the
+// test lets it go, and before that every other request for the key has arrived (counted as a miss)
+// and a request for another key has been served. A memo that loads under its lock fails the
+// first (the other requests cannot arrive) and the second; one that loads outside any flight runs
+// the loader once per request.
 TEST(MapCache, ConcurrentRequestsForOneKeyBuildOnce) {
   MapCache cache(1 << 30);
   std::atomic<int> builds{0};
-  std::atomic<int> hits{0};
+  std::promise<void> release;
+  std::shared_future<void> released = release.get_future().share();
   std::vector<std::thread> threads;
   std::vector<MapCache::MapPtr> got(8);
+  std::vector<char> hits(8, 0);
   for (int t = 0; t < 8; ++t) {
     threads.emplace_back([&, t] {
       bool hit = false;
       absl::StatusOr<MapCache::MapPtr> map = cache.GetOrLoad("frame", [&]() -> absl::StatusOr<MapCache::MapPtr> {
         ++builds;
-        return Build(3000);
+        released.wait();
+        return Build(300);
       }, &hit);
-      ASSERT_TRUE(map.ok());
-      got[t] = *map;
-      if (hit) ++hits;
+      if (map.ok()) got[t] = *map;
+      hits[t] = hit;
     });
   }
+  const bool all_arrived = WaitFor([&] { return cache.stats().misses == 8; }, 60);
+  EXPECT_TRUE(all_arrived) << cache.stats().misses << " of 8 requests arrived while the first load ran";
+  // Another key is served while the first key's load is in flight.
+  std::future<bool> other = std::async(std::launch::async, [&] {
+    return cache.GetOrLoad("other", [] { return absl::StatusOr<MapCache::MapPtr>(Build(100)); }).ok();
+  });
+  const bool other_served = other.wait_for(std::chrono::seconds(60)) == std::future_status::ready;
+  EXPECT_TRUE(other_served) << "a load of one key held up another key";
+  EXPECT_EQ(builds.load(), 1);  // the others wait on the flight
+  release.set_value();
   for (std::thread& t : threads) t.join();
+  if (other_served) {
+    EXPECT_TRUE(other.get());
+  }
   EXPECT_EQ(builds.load(), 1);
-  for (const MapCache::MapPtr& m : got) EXPECT_EQ(m.get(), got[0].get());
-  EXPECT_EQ(cache.stats().loads, 1);
-  EXPECT_EQ(cache.stats().hits + cache.stats().misses, 8);
+  for (const MapCache::MapPtr& m : got) {
+    ASSERT_NE(m, nullptr);
+    EXPECT_EQ(m.get(), got[0].get());
+  }
+  EXPECT_EQ(std::count(hits.begin(), hits.end(), 1), 0);  // none was cached when it asked
+  EXPECT_EQ(cache.stats().loads, 2);
+  EXPECT_EQ(cache.stats().misses, 9);
   bool hit = false;
   ASSERT_TRUE(cache.GetOrLoad("frame", [] { return absl::StatusOr<MapCache::MapPtr>(nullptr); }, &hit).ok());
   EXPECT_TRUE(hit);

@@ -113,17 +113,20 @@ TEST(RedisBusTest, ANewerFrameReplacesOneWaitingToBeSent) {
   AwaitSubscribed(**bus, "t2:frames");
   // Redis paused (a slow Redis): the first frame is on the wire, waiting for its answer; the
   // next 999 wait in the queue, each replacing the one before, and one goes out once it answers.
+  // Every wait is on the event itself: the publisher taking the first frame off the queue, and a
+  // last message, never replaced, that arrives after whatever was sent before it.
   ASSERT_EQ(::kill((*redis)->pid(), SIGSTOP), 0);
   (*bus)->Publish("t2:frames", "f0", /*latest_only=*/true);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const auto until = Clock::now() + std::chrono::seconds(10);
+  while ((*bus)->queued() > 0 && Clock::now() < until) std::this_thread::yield();
+  ASSERT_EQ((*bus)->queued(), 0u) << "the publisher never took the first frame";
   for (int i = 1; i < 1000; ++i) (*bus)->Publish("t2:frames", "f" + std::to_string(i), /*latest_only=*/true);
   (*bus)->Publish("t2:other", "not a frame");  // a message that is not latest_only is never replaced
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ((*bus)->queued(), 2u);  // f999 (having replaced f1 to f998) and the other message
   ASSERT_EQ(::kill((*redis)->pid(), SIGCONT), 0);
-  inbox.WaitFor(2);
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // nothing more comes
-  const std::vector<std::string> all = inbox.WaitFor(0);
-  EXPECT_EQ(all, (std::vector<std::string>{"f0", "f999"}));
+  (*bus)->Publish("t2:frames", "end");  // after everything above on the one connection
+  const std::vector<std::string> all = inbox.WaitFor(3);
+  EXPECT_EQ(all, (std::vector<std::string>{"f0", "f999", "end"}));
 }
 
 TEST(RedisBusTest, ComesBackWithItsSubscriptionsAfterRedisRestarts) {

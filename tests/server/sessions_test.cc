@@ -2,6 +2,7 @@
 // steering the setpoints, agent loss and rejoin, a density update re-balancing the bars, limits,
 // and the drain on shutdown.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -11,6 +12,8 @@
 #include <Eigen/Core>
 
 #include <gtest/gtest.h>
+
+#include "absl/strings/str_cat.h"
 #include <sqlite3.h>
 
 #include "server/test_server.h"
@@ -555,6 +558,86 @@ TEST_F(SessionsTest, DensityUpdateRebalancesTheBars) {
   EXPECT_GT(moved, 0.1);
 }
 
+// Issue 24's driveway through the server: a yard with a 4 m x 40 m driveway and the work piled
+// at its far end. The live targets are the sectors' minimisers in the site, and the owner's
+// setpoint drives into the driveway along the free space (the paper's annulus centroids stop
+// at its mouth, 28 m short); no two setpoints come closer than 2 x radius + separation.
+TEST_F(SessionsTest, AgentsDriveIntoADrivewayToTheWorkAtItsEnd) {
+  StartServer("driveway");
+  v1::CreateRegionRequest region;
+  region.set_geojson(R"({"type": "Polygon", "coordinates": [
+      [[0, 0], [100, 0], [100, 60], [52, 60], [52, 100], [48, 100], [48, 60], [0, 60], [0, 0]],
+      [[30, 20], [30, 40], [70, 40], [70, 20], [30, 20]]]})");
+  v1::Region created;
+  grpc::Status s = client_->regions->CreateRegion(Deadline().get(), region, &created);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  v1::CreateSessionRequest request;
+  request.set_region_id(created.id());
+  for (const char* id : {"a", "b", "c", "d"}) request.add_agents()->set_id(id);
+  request.set_rate_hz(20);
+  request.set_time_scale(5);
+  request.set_max_speed(20);
+  request.set_robot_radius(0.3);
+  request.set_target_vertices(6000);
+  request.mutable_parameters()->set_placement("world");
+  v1::GaussianMixture* m = request.mutable_density()->mutable_gaussian_mixture();
+  m->set_floor(0.1);
+  v1::GaussianComponent* c = m->add_components();
+  c->set_weight(300);
+  c->mutable_mean()->set_x(50), c->mutable_mean()->set_y(98);
+  for (double v : {0.5, 0.0, 0.0, 0.5}) c->add_covariance(v);
+  v1::Session session;
+  s = client_->sessions->CreateSession(Deadline(120).get(), request, &session);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  double closest = 1e9;
+  auto deepest = [](const v1::Frame& f) {
+    double y = 0;
+    for (const v1::AgentState& a : f.agents()) y = std::max(y, a.position().y());
+    return y;
+  };
+  auto arrived = [](const v1::Frame& f) {
+    if (f.agents_size() != 4) return false;
+    for (const v1::AgentState& a : f.agents()) {
+      if (std::hypot(a.position().x() - a.target().x(), a.position().y() - a.target().y()) > 0.05) return false;
+    }
+    return f.imbalance() < 1e-3;
+  };
+  // Watched until every setpoint is at its target (a sanitized build's frames may come late: the
+  // bound is frames, not seconds).
+  auto ctx = Deadline(120);
+  v1::WatchSessionRequest watch;
+  watch.set_id(session.id());
+  auto reader = client_->sessions->WatchSession(ctx.get(), watch);
+  v1::Frame last;
+  for (int k = 0; k < 2000 && reader->Read(&last); ++k) {
+    for (int i = 0; i < last.agents_size(); ++i) {
+      for (int j = 0; j < i; ++j) {
+        closest = std::min(closest, std::hypot(last.agents(i).position().x() - last.agents(j).position().x(),
+                                               last.agents(i).position().y() - last.agents(j).position().y()));
+      }
+    }
+    if (arrived(last)) break;
+  }
+  ctx->TryCancel();
+  reader->Finish().IgnoreError();
+  std::string where;
+  for (const v1::AgentState& a : last.agents()) {
+    where += absl::StrCat(" ", a.id(), " at (", a.position().x(), ", ", a.position().y(), ") target (", a.target().x(),
+                          ", ", a.target().y(), ") mode ", a.setpoint_mode(), ";");
+  }
+  EXPECT_TRUE(arrived(last)) << "imbalance " << last.imbalance() << ", deepest setpoint y " << deepest(last) << where;
+  // The far end's owner stands in the driveway near the work, its target there too.
+  const v1::AgentState* owner = nullptr;
+  for (const v1::AgentState& a : last.agents()) {
+    if (!owner || a.target().y() > owner->target().y()) owner = &a;
+  }
+  ASSERT_NE(owner, nullptr);
+  EXPECT_GT(owner->target().y(), 95.0) << owner->id();
+  EXPECT_GT(owner->position().y(), 95.0) << owner->id();
+  EXPECT_NEAR(owner->position().x(), 50, 1.7) << owner->id();  // inside the 4 m driveway's free space
+  EXPECT_GE(closest, 2 * 0.3 + 0.1 - 1e-9);
+}
+
 TEST_F(SessionsTest, JoinLeaveAndGainsUpdates) {
   StartServer("join_leave");
   const v1::Session session = StartSession(UploadYard(), 2, 20);
@@ -678,6 +761,82 @@ TEST_F(SessionsTest, SessionsSurviveARestart) {
   EXPECT_EQ(restored.revision(), updated.revision());
   const v1::Frame frame = WatchUntil(session.id(), [](const v1::Frame&) { return true; });
   EXPECT_EQ(frame.bars_size(), 4);
+}
+
+// A session whose planning step fails (a fault injected at its 10th step) ends itself through one
+// path: its watch and drive streams end with INTERNAL naming the cause, it reads as not running
+// with the failure, updates and reports are refused FAILED_PRECONDITION naming it, a new stream
+// is refused with the failure, and a restart does not resume it (it answers with its failure
+// until it is deleted).
+TEST_F(SessionsTest, AFailingStepEndsTheSessionThroughOnePath) {
+  const std::string dir = FreshDataDir("session_failure");
+  ServerConfig config = TestConfig(dir);
+  std::atomic<bool> armed{true};
+  config.step_fault = [&armed](const std::string&, int64_t tick) {
+    if (armed && tick == 10) throw std::runtime_error("injected fault at step 10");
+  };
+  StartServer(config);
+  const v1::Session session = StartSession(UploadYard(), 3);
+  // A watcher opened before the failure: its stream ends with the failure.
+  {
+    auto ctx = Deadline(30);
+    v1::WatchSessionRequest request;
+    request.set_id(session.id());
+    auto reader = client_->sessions->WatchSession(ctx.get(), request);
+    v1::Frame frame;
+    int frames = 0;
+    while (reader->Read(&frame)) ++frames;
+    const grpc::Status end = reader->Finish();
+    EXPECT_EQ(end.error_code(), grpc::StatusCode::INTERNAL) << end.error_message();
+    EXPECT_NE(end.error_message().find("injected fault at step 10"), std::string::npos) << end.error_message();
+    EXPECT_LE(frames, 10);
+  }
+  v1::GetSessionRequest get;
+  get.set_id(session.id());
+  v1::Session failed;
+  ASSERT_TRUE(client_->sessions->GetSession(Deadline().get(), get, &failed).ok());
+  EXPECT_FALSE(failed.running());
+  EXPECT_NE(failed.failure().find("injected fault at step 10"), std::string::npos) << failed.failure();
+  // No update is acknowledged, no report taken, no new stream opened.
+  v1::UpdateSessionRequest join;
+  join.set_id(session.id());
+  join.mutable_join()->set_id("late");
+  v1::Session ignored;
+  grpc::Status refused = client_->sessions->UpdateSession(Deadline().get(), join, &ignored);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << refused.error_message();
+  EXPECT_NE(refused.error_message().find("injected fault"), std::string::npos) << refused.error_message();
+  v1::DriveRequest report;
+  report.set_session_id(session.id());
+  v1::AgentReport* r = report.add_reports();
+  r->set_agent_id("a");
+  r->mutable_position()->set_x(5), r->mutable_position()->set_y(5);
+  v1::ReportResponse reported;
+  refused = client_->sessions->Report(Deadline().get(), report, &reported);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << refused.error_message();
+  {
+    auto ctx = Deadline(10);
+    v1::WatchSessionRequest request;
+    request.set_id(session.id());
+    auto reader = client_->sessions->WatchSession(ctx.get(), request);
+    v1::Frame frame;
+    EXPECT_FALSE(reader->Read(&frame));
+    EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::INTERNAL);
+  }
+  // A restart does not bring it back: it answers with its failure until deleted.
+  armed = false;
+  client_.reset();
+  server_.reset();
+  StartServer(TestConfig(dir));
+  v1::Session after;
+  grpc::Status again = client_->sessions->GetSession(Deadline().get(), get, &after);
+  EXPECT_EQ(again.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << again.error_message();
+  EXPECT_NE(again.error_message().find("injected fault at step 10"), std::string::npos) << again.error_message();
+  v1::DeleteRequest del;
+  del.set_id(session.id());
+  google::protobuf::Empty empty;
+  grpc::Status deleted = client_->sessions->DeleteSession(Deadline().get(), del, &empty);
+  EXPECT_TRUE(deleted.ok()) << deleted.error_message();
+  EXPECT_EQ(client_->sessions->GetSession(Deadline().get(), get, &after).error_code(), grpc::StatusCode::NOT_FOUND);
 }
 
 // Acknowledged means stored, and an update the store refuses changes nothing: while another

@@ -75,9 +75,6 @@ const PolygonPaths& CoverageModel::paths() const { return state_->paths; }
 const Region& CoverageModel::domain() const { return state_->domain; }
 double CoverageModel::diagonal() const { return state_->diagonal; }
 Eigen::MatrixX2d CoverageModel::BarPolyline(double angle) const { return state_->preimage.Ray(angle); }
-std::vector<Eigen::Vector2d> CoverageModel::SegmentCrossings(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
-  return state_->preimage.Crossings(a, b);
-}
 const PolygonPaths::Query& CoverageModel::CellQuery(int cell) const { return state_->cell_queries[cell]; }
 const PolygonPaths::Query& CoverageModel::BinQuery(int bin) const { return state_->bin_queries[bin]; }
 

@@ -166,7 +166,10 @@ absl::StatusOr<Eigen::Vector2d> LiveCoverage::WorldWish(const std::string& id, c
   // A setpoint on the fence (rounding) comes back in first, to its nearest point of the site.
   const Eigen::Vector2d start = paths.Contains(from) ? from : paths.Project(from);
   if (start != from) return start;
-  const std::vector<Eigen::Vector2d> path = paths.FieldFrom(start).PathTo(target);
+  std::vector<Eigen::Vector2d> path = paths.FieldFrom(start).PathTo(target);
+  // A setpoint standing on a corner of its path (the last step ended there) goes on past it.
+  const double at = 1e-9 * state_->model->diagonal();
+  while (path.size() > 1 && (path.front() - start).norm() <= at) path.erase(path.begin());
   if (path.empty() || !(time > 0)) return start;  // unreachable: stay
   double length = (path.front() - start).norm();
   for (size_t k = 1; k < path.size(); ++k) length += (path[k] - path[k - 1]).norm();

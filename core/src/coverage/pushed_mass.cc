@@ -153,7 +153,6 @@ struct CellStats {
 
 struct PushedMass::State {
   double r0 = 0, total = 0, error_bound = 0;
-  int flat = 0;
   int shells = 0;
   int parts = 0;
   std::vector<MassElement> elements;
@@ -323,7 +322,6 @@ absl::StatusOr<PushedMass> PushedMass::Build(const AnnulusMap& map, const MassEl
         s.a0 = angle[0];
         s.a1 = angle[1] - angle[0];
         s.a2 = angle[2] - angle[0];
-        ++st.flat;
       }
     } else {
       const NarrowPart& part = map.narrow_parts()[s.part];
@@ -455,7 +453,6 @@ absl::StatusOr<PushedMass> PushedMass::Build(const AnnulusMap& map, const MassEl
 double PushedMass::total() const { return state_->total; }
 double PushedMass::inner_radius() const { return state_->r0; }
 double PushedMass::error_bound() const { return state_->error_bound; }
-int PushedMass::flat_elements() const { return state_->flat; }
 int PushedMass::cell_bins() const { return state_->cell_bins; }
 double PushedMass::cell_bin_width() const { return kTwoPi / state_->cell_bins; }
 const std::vector<MassNode>& PushedMass::cells() const { return state_->cells; }

@@ -22,16 +22,6 @@ constexpr double kReachMargin = 1 - 1e-9;
 
 }  // namespace
 
-const char* TrackModeName(TrackMode mode) {
-  switch (mode) {
-    case TrackMode::kSimulated: return "simulated";
-    case TrackMode::kFollowing: return "following";
-    case TrackMode::kReturning: return "returning";
-    case TrackMode::kHolding: return "holding";
-  }
-  return "unknown";
-}
-
 absl::StatusOr<SetpointTracker> SetpointTracker::Create(std::shared_ptr<const AnnulusMap> map,
                                                         const SetpointRules& rules) {
   if (!map) return absl::InvalidArgumentError("map: missing");

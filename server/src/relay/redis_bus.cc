@@ -131,6 +131,11 @@ void RedisBus::Publish(std::string channel, std::string payload, bool latest_onl
   if (refused) refused(absl::UnavailableError("redis: the publish queue is full"));
 }
 
+size_t RedisBus::queued() const {
+  MutexLock lock(&out_mu_);
+  return queue_.size();
+}
+
 void RedisBus::PublishLoop() {
   Context c;
   for (;;) {

@@ -53,9 +53,6 @@ class CoverageModel {
   // World preimage of the ray at annulus angle `angle`, obstacle to fence: exact for the
   // piecewise-linear map, through a narrow part along its sweep's level line.
   Eigen::MatrixX2d BarPolyline(double angle) const;
-  // World points where the annulus segment a -> b crosses the chart's edges, in order (the
-  // preimage of the segment is the polyline through tau^-1(a), these, tau^-1(b)).
-  std::vector<Eigen::Vector2d> SegmentCrossings(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;
   // The world preimage of the geodesic of Xi from a to b (segments through the chart's edges, an
   // arc of the inner circle along the obstacle's boundary), without tau^-1(a): a path in the site.
   std::vector<Eigen::Vector2d> GeodesicPreimage(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;

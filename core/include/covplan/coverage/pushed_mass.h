@@ -65,9 +65,6 @@ class PushedMass {
   double inner_radius() const;
   // The elements' own error bound, relative to the total (MassElements::error_bound).
   double error_bound() const;
-  // Elements whose image has no area in double precision (their mass spread along their angular
-  // interval instead); none once the map has cut off its narrow parts.
-  int flat_elements() const;
 
   // Mass at angles in [0, theta), theta in [0, 2 pi] (clamped).
   double Cumulative(double theta) const;

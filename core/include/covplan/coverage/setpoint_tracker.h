@@ -127,7 +127,6 @@ class SetpointTracker {
   bool driven_ = false;
 };
 
-const char* TrackModeName(TrackMode mode);
 
 // Keeps the setpoints of different agents at least `min_distance` metres apart (2 x robot radius +
 // separation): where two of this period's setpoints are closer than that and closer than their

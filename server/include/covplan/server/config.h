@@ -5,6 +5,8 @@
 #ifndef COVPLAN_SERVER_CONFIG_H_
 #define COVPLAN_SERVER_CONFIG_H_
 
+#include <cstdint>
+#include <functional>
 #include <optional>
 #include <ostream>
 #include <string>
@@ -42,6 +44,9 @@ struct ServerConfig {
   std::string load_region;         // a GeoJSON file uploaded (and mapped) at start
   bool restore_sessions = true;    // restart the stored sessions at start (behind the open ports)
   double session_save_seconds = 1; // how often a live session's state is saved for a restart to resume
+  // Fault injection for tests (no flag sets it): called before each planning step of every live
+  // session with its id and the step's tick; what it throws fails that session's loop.
+  std::function<void(const std::string& session_id, int64_t tick)> step_fault;
 };
 
 // nullopt with a message on `out` for --help; InvalidArgument naming the flag for bad values.

@@ -70,6 +70,8 @@ class RedisBus {
   const std::string& address() const { return address_; }
   // Messages dropped: the queue was full, or the connection failed under them.
   int64_t dropped() const { return dropped_.load(); }
+  // Messages waiting for the publisher thread (not yet written to Redis).
+  size_t queued() const ABSL_LOCKS_EXCLUDED(out_mu_);
   static constexpr size_t kMaxQueued = 8192;
 
  private:
@@ -94,7 +96,7 @@ class RedisBus {
   std::atomic<bool> publisher_up_{false}, subscriber_up_{false};
   std::atomic<int64_t> dropped_{0};
 
-  Mutex out_mu_;
+  mutable Mutex out_mu_;
   std::deque<Outgoing> queue_ ABSL_GUARDED_BY(out_mu_);
   bool stopping_ ABSL_GUARDED_BY(out_mu_) = false;
 

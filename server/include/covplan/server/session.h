@@ -16,6 +16,7 @@
 #ifndef COVPLAN_SERVER_SESSION_H_
 #define COVPLAN_SERVER_SESSION_H_
 
+#include <atomic>
 #include <chrono>
 #include <memory>
 #include <optional>
@@ -98,6 +99,13 @@ class Session final : public LiveSession {
   absl::StatusOr<v1::ReportResponse> ReportOnce(v1::DriveRequest request) override;
   absl::StatusOr<v1::Session> Update(const v1::UpdateSessionRequest& request) override;
 
+  // Why the session stopped itself (its loop failed: INTERNAL with the cause), or OK while it
+  // runs. Its streams ended with it, later ones and every update or report are refused
+  // (FAILED_PRECONDITION naming it), and its record keeps it (state.failure) so that neither a
+  // restart nor another server resumes it.
+  absl::Status failure() const ABSL_LOCKS_EXCLUDED(state_mu_);
+  bool failed() const { return failed_.load(); }
+
   v1::Session Describe() const;
   absl::StatusOr<v1::Session> Get() const override { return Describe(); }
   const std::string& id() const override { return id_; }
@@ -117,6 +125,14 @@ class Session final : public LiveSession {
 
   Session(const Deps& deps, std::string id, v1::CreateSessionRequest spec, int64_t created_unix_ms, int64_t revision);
   void Loop();
+  // The loop's end when a step failed (on the loop's thread): `why` recorded, stored with the
+  // state, every stream closed with it.
+  void Fail(const absl::Status& why) ABSL_LOCKS_EXCLUDED(state_mu_, frame_mu_);
+  // Closes every sink with `reason` (after a last frame marked stopped when OK); later subscribers
+  // are closed at once with it.
+  void CloseSinks(const absl::Status& reason) ABSL_LOCKS_EXCLUDED(frame_mu_);
+  // FAILED_PRECONDITION naming the failure, or OK.
+  absl::Status RefuseIfFailed() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   std::shared_ptr<v1::Frame> PlanStep() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   void ApplyReports() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   void CheckLost() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
@@ -174,6 +190,8 @@ class Session final : public LiveSession {
   std::shared_ptr<const SiteFrame> site_frame_;  // immutable; set before the loop starts
 
   int64_t records_built_ ABSL_GUARDED_BY(state_mu_) = 0;
+  absl::Status failure_ ABSL_GUARDED_BY(state_mu_);  // see failure()
+  std::atomic<bool> failed_{false};                  // failure_ is set (read without the lock)
   int64_t tick_ ABSL_GUARDED_BY(state_mu_) = 0;        // the step of the newest planned frame
   double period_s_ ABSL_GUARDED_BY(state_mu_) = 0.1;   // 1 / rate_hz
 
