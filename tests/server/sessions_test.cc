@@ -602,9 +602,9 @@ TEST_F(SessionsTest, AgentsDriveIntoADrivewayToTheWorkAtItsEnd) {
     }
     return f.imbalance() < 1e-3;
   };
-  // Watched until every setpoint is at its target (a sanitized build's frames may come late: the
-  // bound is frames, not seconds).
-  auto ctx = Deadline(120);
+  // Watched until every setpoint is at its target (a sanitized build's frames come late: 85 s under
+  // ASan against 4 s in release, so the bound is frames, and the deadline the test's own limit).
+  auto ctx = Deadline(280);
   v1::WatchSessionRequest watch;
   watch.set_id(session.id());
   auto reader = client_->sessions->WatchSession(ctx.get(), watch);
