@@ -411,12 +411,12 @@ void SessionManager::RenewLoop() {
       // them missing from the renewed leases was really lost (a session started after the
       // snapshot may have claimed its lease after the renewal's query).
       std::vector<std::string> running;
-      std::vector<std::pair<std::string, absl::Status>> failed;
+      std::vector<std::pair<std::string, std::shared_ptr<Session>>> failed;
       {
         MutexLock lock(&mu_);
         for (const auto& [id, session] : sessions_) {
           if (session->failed()) {
-            failed.push_back({id, absl::OkStatus()});
+            failed.push_back({id, session});
           } else {
             running.push_back(id);
           }
@@ -425,14 +425,8 @@ void SessionManager::RenewLoop() {
       // A session whose loop failed has stored its failure: it goes from here and its lease is
       // given up, so that no server waits for it; none resumes it (RestoreOne), and the streams
       // other servers relay end with its failure.
-      for (auto& [id, why] : failed) {
-        std::shared_ptr<Session> session;
-        {
-          MutexLock lock(&mu_);
-          auto it = sessions_.find(id);
-          if (it != sessions_.end()) session = it->second;
-        }
-        if (session) why = session->failure();
+      for (const auto& [id, session] : failed) {
+        const absl::Status why = session->failure();
         Drop(id, why);
         (void)store_.ReleaseLease(id, owner_);
         if (relay_) relay_->PublishEnded(id, why);
