@@ -40,6 +40,17 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   add_compile_options(-Wthread-safety)
 endif()
 option(COVPLAN_WERROR "Treat warnings as errors (CI)" OFF)
+# Fuzzing (scripts/sanitize.sh, clang): the fuzz targets link libFuzzer, and only the sources they
+# drive (the parsers and validators of regions, densities and meshes, the API's conversions, the
+# HTTP and report paths: covplan_fuzzed_sources in each directory) get its coverage
+# instrumentation. On the whole build it made the numerical suites under ASan 2.7 times slower
+# (SectorDynamics.AgentsReachTheirCentroidsAndStayInTheAnnulus: 81.6 s against 30.4 s).
+option(COVPLAN_FUZZ "Link the fuzz targets with libFuzzer and instrument what they drive (clang)" OFF)
+function(covplan_fuzzed_sources)
+  if(COVPLAN_FUZZ)
+    set_source_files_properties(${ARGN} PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+  endif()
+endfunction()
 if(COVPLAN_WERROR)
   add_compile_options(-Werror)
 endif()

@@ -28,6 +28,7 @@
 #include "covplan/coverage/coverage_model.h"
 #include "covplan/coverage/fleet_start.h"
 #include "covplan/coverage/live_coverage.h"
+#include "covplan/coverage/live_targets.h"
 #include "covplan/coverage/planner.h"
 #include "covplan/density/density.h"
 #include "covplan/geometry/geojson.h"
@@ -142,14 +143,15 @@ void SearchTable(const covplan::CoverageModel& model, int repeat) {
 
 void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
                const std::shared_ptr<const covplan::CoverageModel>& other, int repeat) {
-  std::printf("\nLive dynamics (normalised bar law, world placement), dt = 0.05: one step of the dynamics, one\n"
-              "frame's core work (the step, the snapshot with every sector's world target, each agent's wish\n"
-              "along its shortest path), and time units to imbalance < 1e-3 from the depot, after an agent is\n"
-              "lost, after it rejoins at the depot, and after the density changes (medians)\n");
-  std::printf("%6s %12s %12s %12s %12s %12s %12s\n", "N", "us/step", "us/frame", "from depot", "after loss", "rejoin",
-              "density");
+  std::printf("\nLive dynamics (normalised bar law, world placement), dt = 0.05: one step of the dynamics; one\n"
+              "frame's work on a session's loop (the step, the targets' request, the snapshot, each agent's\n"
+              "wish along its shortest path to the targets last adopted); one search of every sector's world\n"
+              "target, on the session's TargetWorker; and time units to imbalance < 1e-3 from the depot, after\n"
+              "an agent is lost, after it rejoins at the depot, and after the density changes (medians)\n");
+  std::printf("%6s %12s %12s %12s %12s %12s %12s %12s\n", "N", "us/step", "us/frame", "us/search", "from depot",
+              "after loss", "rejoin", "density");
   for (int n : {4, 16, 64, 256}) {
-    std::vector<double> step, frame, depot, loss, rejoin, density;
+    std::vector<double> step, frame, search, depot, loss, rejoin, density;
     for (int r = 0; r < repeat; ++r) {
       std::vector<std::string> ids;
       for (int i = 0; i < n; ++i) ids.push_back("a" + std::to_string(i));
@@ -167,15 +169,26 @@ void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
       const Clock::time_point t = Clock::now();
       for (int s = 0; s < 40; ++s) live.Advance(0.05);
       step.push_back(Seconds(t) / 40);
-      const Clock::time_point f = Clock::now();
+      // As a session runs it: the loop's part timed, the worker's search timed apart.
+      live.set_external_targets(true);
+      double loop_s = 0, search_s = 0;
       for (int s = 0; s < 40; ++s) {
+        const Clock::time_point f = Clock::now();
         live.Advance(0.05);
+        const covplan::LiveTargetRequest request = live.TargetRequest();
         const covplan::LiveSnapshot now = live.Snapshot();
         for (int i = 0; i < n; ++i) {
           if (!live.WorldWish(now.ids[i], now.agents_world.row(i).transpose(), 0.05).ok()) std::exit(1);
         }
+        loop_s += Seconds(f);
+        const Clock::time_point w = Clock::now();
+        const covplan::LiveTargets found = covplan::ComputeLiveTargets(request);
+        search_s += Seconds(w);
+        if (!live.AdoptTargets(found)) std::exit(1);
       }
-      frame.push_back(Seconds(f) / 40);
+      live.set_external_targets(false);
+      frame.push_back(loop_s / 40);
+      search.push_back(search_s / 40);
       if (!live.Remove(ids[n / 2]).ok()) std::exit(1);
       loss.push_back(settle());
       const Eigen::MatrixX2d depot_row = covplan::DepotPositions(model->map().inner_radius(), 1);
@@ -184,8 +197,8 @@ void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
       if (!live.SetModel(other).ok()) std::exit(1);
       density.push_back(settle());
     }
-    std::printf("%6d %12.1f %12.1f %12.2f %12.2f %12.2f %12.2f\n", n, 1e6 * Median(step), 1e6 * Median(frame),
-                Median(depot), Median(loss), Median(rejoin), Median(density));
+    std::printf("%6d %12.1f %12.1f %12.1f %12.2f %12.2f %12.2f %12.2f\n", n, 1e6 * Median(step), 1e6 * Median(frame),
+                1e6 * Median(search), Median(depot), Median(loss), Median(rejoin), Median(density));
   }
 }
 

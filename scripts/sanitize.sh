@@ -16,7 +16,8 @@
 # as in the release build): at -O1 with them on the numerical suites ran 15 to 40 times slower
 # than release; at -O2 with Eigen's on, perf put two thirds of one test's time in its
 # bounds-checked coefficient access (that test: 107 s, 40 s without). ASan still checks every
-# access against its allocation.
+# access against its allocation. libFuzzer's coverage instrumentation is on the sources the fuzz
+# targets drive only (COVPLAN_FUZZ in CMakeLists.txt): on every unit it cost another factor 2.7.
 #
 # Usage: bash scripts/sanitize.sh [asan|asan-server|tsan|ci|all]   (default all)
 set -euo pipefail
@@ -36,7 +37,7 @@ configure() {  # build dir, compile flags, link flags, extra cmake arguments...
 }
 
 # The server's suites and what they run (the binary for the process and fault tests).
-server_targets=(covplan-server server_test server_e2e_test server_hostile_test server_security_test
+server_targets=(covplan-server server_test server_target_worker_test server_e2e_test server_hostile_test server_security_test
                 server_binary_test server_fault_test)
 fuzz_targets=(geojson mesh_io density http_request drive_report)
 # Left out of both sanitized server runs: the 1,000-stream probe test (a latency bound, below) and
@@ -46,7 +47,7 @@ server_excluded='HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes|\.pos
 run_asan() {  # "all" or "server"
   local build=build-asan start scope=$1
   stamp "asan: building ($scope)"
-  configure "$build" "-O2 -DEIGEN_NO_DEBUG -DCGAL_NDEBUG -gline-tables-only -fno-omit-frame-pointer -fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined" \
+  configure "$build" "-O2 -DEIGEN_NO_DEBUG -DCGAL_NDEBUG -gline-tables-only -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined" \
     "-fsanitize=address,undefined" -DCOVPLAN_FUZZ=ON
   if [[ $scope == all ]]; then
     cmake --build "$build" -j "$jobs"

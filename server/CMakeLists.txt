@@ -29,6 +29,7 @@ target_link_libraries(covplan_map_cache PUBLIC covplan::conformal covplan::sync 
 add_library(covplan_service
   src/backend.cc src/config.cc src/errors.cc src/metrics.cc src/session.cc src/thread_pool.cc
   src/session_spec.cc src/session_frame.cc src/session_manager.cc src/report_inbox.cc src/untrusted_text.cc src/api_keys.cc
+  src/target_worker.cc
   src/relay/session_relay.cc src/relay/relayed_session.cc)
 add_library(covplan::service ALIAS covplan_service)
 covplan_public_headers(covplan_service covplan/server
@@ -37,7 +38,8 @@ covplan_public_headers(covplan_service covplan/server
   include/covplan/server/metrics.h include/covplan/server/report_inbox.h include/covplan/server/request_context.h
   include/covplan/server/live_session.h include/covplan/server/relayed_session.h include/covplan/server/session_relay.h
   include/covplan/server/session.h include/covplan/server/session_frame.h include/covplan/server/session_manager.h
-  include/covplan/server/session_spec.h include/covplan/server/thread_pool.h include/covplan/server/untrusted_text.h)
+  include/covplan/server/session_spec.h include/covplan/server/target_worker.h include/covplan/server/thread_pool.h
+  include/covplan/server/untrusted_text.h)
 target_link_libraries(covplan_service
   PUBLIC covplan::store covplan::map_cache covplan::redis_bus covplan::api covplan::coverage covplan::proto absl::statusor covplan::sync
   PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11 absl::strings OpenSSL::Crypto)
@@ -79,3 +81,7 @@ target_link_libraries(covplan_server_lib
 add_executable(covplan-server src/main.cc)
 target_link_libraries(covplan-server PRIVATE covplan::server spdlog::spdlog)
 install(TARGETS covplan-server RUNTIME DESTINATION bin)
+
+# What the fuzz targets drive (tests/fuzz): HTTP requests and a fleet's reports.
+covplan_fuzzed_sources(src/http_server.cc src/http_service.cc src/untrusted_text.cc src/errors.cc src/report_inbox.cc
+                       src/session.cc src/session_spec.cc src/grpc_services.cc)

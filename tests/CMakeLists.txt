@@ -49,6 +49,7 @@ target_compile_definitions(cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covp
 add_dependencies(cli_test covplan)
 covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc server/redis_bus_test.cc
                  LIBS covplan::store covplan::map_cache covplan::redis_bus)
+covplan_test(server_target_worker_test SOURCES server/target_worker_test.cc LIBS covplan::service)
 covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
                                        server/fleet_test.cc server/resume_test.cc server/lonlat_test.cc
                                        server/shared_store_test.cc

@@ -66,7 +66,12 @@ absl::StatusOr<Eigen::Vector2d> StartOf(const AnnulusMap& map, const v1::Point& 
 
 Session::Session(const Deps& deps, std::string id, v1::CreateSessionRequest spec, int64_t created_unix_ms,
                  int64_t revision)
-    : deps_(deps), id_(std::move(id)), created_unix_ms_(created_unix_ms), spec_(std::move(spec)), revision_(revision) {}
+    : deps_(deps),
+      id_(std::move(id)),
+      created_unix_ms_(created_unix_ms),
+      spec_(std::move(spec)),
+      revision_(revision),
+      targets_(id_) {}
 
 absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const RequestContext& ctx,
                                                         const std::string& id, const v1::CreateSessionRequest& request,
@@ -128,6 +133,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
   plan->map = std::move(*map);
   plan->model = std::move(*model);
   plan->live.emplace(std::move(*live));
+  plan->live->set_external_targets(true);  // searched by targets_ (see PlanStep)
   plan->setpoints.emplace(std::move(*setpoints));
   session->plan_ = std::move(plan);
   for (int i = 0; i < n; ++i) {
@@ -155,6 +161,9 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
                                                    s.message()));
       }
     }
+    // The first targets are searched here, on the caller's worker: the first frame has them.
+    LiveCoverage& live = *session->plan_->live;
+    if (live.world_placement()) live.AdoptTargets(ComputeLiveTargets(live.TargetRequest()));
     std::shared_ptr<v1::Frame> first = session->PlanStep();
     MutexLock frame_lock(&session->frame_mu_);
     session->planned_ = std::move(first);
@@ -206,6 +215,7 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
     absl::StatusOr<LiveCoverage> live = LiveCoverage::Resume(plan_->model, params, resumed);
     if (!live.ok()) return live.status();
     plan_->live.emplace(std::move(*live));
+    plan_->live->set_external_targets(true);
   }
   const bool live_world = plan_->live && plan_->live->world_placement();
   for (Agent& a : agents_) {
@@ -266,6 +276,7 @@ void Session::Stop(const absl::Status& reason) {
     stopped_ = stopping_ = true;  // wakes the loop's Await
   }
   if (loop_.joinable()) loop_.join();
+  targets_.Stop();
   saves_.Close(absl::OkStatus());  // the record waiting, if any, is saved before the saver ends
   if (saver_.joinable()) saver_.join();
   {
@@ -484,6 +495,12 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
   const bool partition = dormant_.empty();
   if (partition) {
     live.Advance(spec_.time_scale() * period_s_);
+    if (live.world_placement()) {
+      // The targets are searched on the session's worker: the newest finished ones are taken and
+      // the new bars offered, so no frame waits for a search (the targets lag a few frames).
+      if (std::optional<LiveTargets> found = targets_.Take()) live.AdoptTargets(*found);
+      if (live.TargetsBehind()) targets_.Offer(live.TargetRequest());  // a settled session searches no more
+    }
     // The dynamics say where each agent should go; the tracker says how far it may go there.
     const LiveSnapshot wish = live.Snapshot(false);
     const double now_s = Seconds(Clock::now());
@@ -618,6 +635,7 @@ absl::Status Session::RollBackLocked(Undo&& undo) {
   absl::StatusOr<LiveCoverage> live = LiveCoverage::Resume(undo.model, *params, undo.live);
   if (!live.ok()) return live.status();
   plan_->live = std::move(*live);
+  plan_->live->set_external_targets(true);  // its targets come back from targets_ within a few frames
   plan_->model = std::move(undo.model);
   plan_->setpoints = std::move(undo.setpoints);
   spec_ = std::move(undo.spec);

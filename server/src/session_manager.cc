@@ -86,17 +86,24 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
                                                          ? Session::Start(SessionDeps(), ctx, id, keyed, created, 1)
                                                          : absl::StatusOr<std::shared_ptr<Session>>(leased);
   if (!session.ok() && store_.Shared()) (void)store_.ReleaseLease(ctx.Scoped(id), owner_);
-  MutexLock lock(&mu_);
-  --starting_;
-  if (!key.empty()) by_request_.erase(key);
-  if (!session.ok()) return session.status();
-  if (shut_down_) {
+  bool shutting_down = false;
+  {
+    MutexLock lock(&mu_);
+    --starting_;
+    if (!key.empty()) by_request_.erase(key);
+    if (!session.ok()) return session.status();
+    shutting_down = shut_down_;
+    if (!shutting_down) {
+      sessions_[ctx.Scoped(id)] = *session;
+      if (relay_) relay_->Serve(ctx.Scoped(id), *session);
+      if (!key.empty()) by_request_[key] = ctx.Scoped(id);
+    }
+  }
+  if (shutting_down) {
+    // Outside the lock: Stop joins the session's threads and waits for its last store write.
     (*session)->Stop(absl::UnavailableError("server is shutting down"));
     return absl::UnavailableError("server is shutting down");
   }
-  sessions_[ctx.Scoped(id)] = *session;
-  if (relay_) relay_->Serve(ctx.Scoped(id), *session);
-  if (!key.empty()) by_request_[key] = ctx.Scoped(id);
   return (*session)->Describe();
 }
 
@@ -166,17 +173,25 @@ absl::StatusOr<v1::ListSessionsResponse> SessionManager::List(const RequestConte
     }
     return out;
   }
-  MutexLock lock(&mu_);
-  for (auto it = sessions_.upper_bound(ctx.Scoped(request.page_token())); it != sessions_.end(); ++it) {
-    // Only this tenant's: keys of its namespace with no further ':'.
-    if (it->first.compare(0, ns.size(), ns) != 0) break;
-    if (it->first.find(':', ns.size()) != std::string::npos) continue;
-    if (out.sessions_size() == size) {
-      out.set_next_page_token(out.sessions(size - 1).id());
-      break;
+  // The page's sessions copied under the lock, described outside it (Describe takes each
+  // session's state lock, which a planning step holds).
+  std::vector<std::shared_ptr<Session>> page;
+  bool more = false;
+  {
+    MutexLock lock(&mu_);
+    for (auto it = sessions_.upper_bound(ctx.Scoped(request.page_token())); it != sessions_.end(); ++it) {
+      // Only this tenant's: keys of its namespace with no further ':'.
+      if (it->first.compare(0, ns.size(), ns) != 0) break;
+      if (it->first.find(':', ns.size()) != std::string::npos) continue;
+      if (static_cast<int>(page.size()) == size) {
+        more = true;
+        break;
+      }
+      page.push_back(it->second);
     }
-    *out.add_sessions() = it->second->Describe();
   }
+  for (const std::shared_ptr<Session>& session : page) *out.add_sessions() = session->Describe();
+  if (more) out.set_next_page_token(out.sessions(size - 1).id());
   return out;
 }
 
@@ -327,15 +342,19 @@ bool SessionManager::RestoreOne(const StoredRecord& r, const std::function<bool(
       return give_up();
     }
   }
+  bool shutting_down = false;
   {
     MutexLock lock(&mu_);
-    if (shut_down_) {
-      (*session)->Stop(absl::UnavailableError("server is shutting down"));
-      return give_up();
+    shutting_down = shut_down_;
+    if (!shutting_down) {
+      sessions_[r.id] = *session;
+      if (relay_) relay_->Serve(r.id, *session);
+      if (!stored.spec().request_id().empty()) by_request_[ctx.Scoped(stored.spec().request_id())] = r.id;
     }
-    sessions_[r.id] = *session;
-    if (relay_) relay_->Serve(r.id, *session);
-    if (!stored.spec().request_id().empty()) by_request_[ctx.Scoped(stored.spec().request_id())] = r.id;
+  }
+  if (shutting_down) {  // outside the lock: Stop joins threads, give_up writes the store
+    (*session)->Stop(absl::UnavailableError("server is shutting down"));
+    return give_up();
   }
   // Deleted while it was being started: the DELETE found no running session and removed the
   // record; this one must not run on.

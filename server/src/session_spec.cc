@@ -93,10 +93,8 @@ absl::StatusOr<LiveParams> LiveParamsOf(const v1::CreateSessionRequest& spec) {
   p.sector.barrier_rate = o->barrier_rate;
   p.sector.metric = o->strategy == Strategy::kSectorialCbf ? SectorMetric::kEuclideanBarrier : SectorMetric::kLength;
   p.dt = o->dt;
-  // Live sessions place in the annulus (the paper's centroids) unless parameters.placement asks
-  // for the world: a frame then also brings every sector's world target up to date, several
-  // times the cost of a step (README, Known limits).
-  p.placement = spec.parameters().has_placement() ? o->placement : Placement::kAnnulus;
+  // World placement by default, as plans: the targets are searched off the loop (TargetWorker).
+  p.placement = o->placement;
   p.separation = SetpointSeparation(spec);
   // A frame's steps run in one go on the session's thread, under its lock: bound them, so one
   // definition cannot hold the session (and a restart that resumes it) for hours.

@@ -1,12 +1,13 @@
-# libFuzzer targets with their seed corpora (corpus/<name>/). With COVPLAN_FUZZ (clang, the whole
-# build under -fsanitize=fuzzer-no-link plus ASan/UBSan: scripts/sanitize.sh) they are fuzzers;
-# otherwise each is linked with replay_main.cc and ctest replays its corpus (fuzz_replay.<name>).
-option(COVPLAN_FUZZ "Link the fuzz targets with libFuzzer (clang)" OFF)
+# libFuzzer targets with their seed corpora (corpus/<name>/). With COVPLAN_FUZZ (clang, the build
+# under ASan/UBSan and the sources the targets drive instrumented for coverage: the top-level
+# CMakeLists.txt, scripts/sanitize.sh) they are fuzzers; otherwise each is linked with
+# replay_main.cc and ctest replays its corpus (fuzz_replay.<name>).
 
 function(covplan_fuzz name)
   cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
   if(COVPLAN_FUZZ)
     add_executable(${name}_fuzz ${name}_fuzz.cc)
+    target_compile_options(${name}_fuzz PRIVATE -fsanitize=fuzzer-no-link)
     target_link_options(${name}_fuzz PRIVATE -fsanitize=fuzzer)
   else()
     add_executable(${name}_fuzz ${name}_fuzz.cc replay_main.cc)

@@ -578,8 +578,7 @@ TEST_F(SessionsTest, AgentsDriveIntoADrivewayToTheWorkAtItsEnd) {
   request.set_time_scale(5);
   request.set_max_speed(20);
   request.set_robot_radius(0.3);
-  request.set_target_vertices(6000);
-  request.mutable_parameters()->set_placement("world");
+  request.set_target_vertices(6000);  // world placement: the default
   v1::GaussianMixture* m = request.mutable_density()->mutable_gaussian_mixture();
   m->set_floor(0.1);
   v1::GaussianComponent* c = m->add_components();

@@ -1,6 +1,7 @@
 #include "covplan/coverage/live_coverage.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <map>
 #include <set>
@@ -20,17 +21,35 @@ struct LiveCoverage::State {
   double time = 0;
   std::vector<std::string> ids;  // sector order
   std::unique_ptr<SectorDynamics> dynamics;
-  // World placement's targets, a cache of the bars: sector order, world metres. `last_target` keeps
-  // each id's latest one (the warm start after a join, a leave or a new density).
+  // World placement's targets. `last_target` keeps each id's latest one (searched or adopted; the
+  // warm start after a join, a leave or a new density); `targets`, searched here, is a cache of the
+  // bars in sector order, world metres.
+  bool external = false;  // the owner computes them (set_external_targets)
+  int64_t generation = 0;  // of the model and parameters; see LiveTargetRequest
   bool targets_stale = true;
   Eigen::MatrixX2d targets;
   std::map<std::string, Eigen::Vector2d> last_target;
   int research = 0;  // the sector whose target is searched again from all its starts next
+  // The last request's partition, and how many requests since have found it unchanged.
+  std::vector<double> requested_bars;
+  std::vector<std::string> requested_ids;
+  int64_t requested_generation = 0;
+  int unchanged_requests = 0;
 };
 
 namespace {
 
 constexpr double kTwoPi = 2 * M_PI;
+// Bars that moved less than this (radians) leave the world targets where they are: a settled
+// session's bars still move by rounding.
+constexpr double kBarsMoved = 1e-9;
+
+// Unique across every LiveCoverage of the process, so a search taken from one (or from before a
+// change) is never adopted by another.
+int64_t NextGeneration() {
+  static std::atomic<int64_t> next{1};
+  return next.fetch_add(1, std::memory_order_relaxed);
+}
 
 absl::Status CheckGain(const char* field, double value) {
   if (!(std::isfinite(value) && value > 0)) {
@@ -68,6 +87,7 @@ absl::StatusOr<LiveCoverage> LiveCoverage::Create(std::shared_ptr<const Coverage
   state->model = std::move(model);
   state->params = params;
   state->dt = params.dt > 0 ? params.dt : kDefaultDt;  // implicit steps: any is stable
+  state->generation = NextGeneration();
   const SectorStart sorted = SortAgents(start);
   for (int user : sorted.order) state->ids.push_back(ids[user]);
   LiveCoverage live(std::move(state));
@@ -117,22 +137,30 @@ bool LiveCoverage::world_placement() const {
   return state_->params.placement == Placement::kWorld && state_->params.sector.metric == SectorMetric::kLength;
 }
 
-void LiveCoverage::RefreshTargets() const {
+void LiveCoverage::set_external_targets(bool external) { state_->external = external; }
+bool LiveCoverage::external_targets() const { return state_->external; }
+
+LiveTargetRequest LiveCoverage::BuildRequest() const {
   State& st = *state_;
-  if (!st.targets_stale || !world_placement()) return;
   const CoverageModel& model = *st.model;
   const SectorQuadrature& q = st.dynamics->quadrature();
   const int n = st.dynamics->size();
   const double r0 = model.map().inner_radius();
-  st.targets.resize(n, 2);
-  std::vector<double> values(n);
+  LiveTargetRequest request;
+  request.model = st.model;
+  request.generation = st.generation;
+  request.ids = st.ids;
+  request.bars = st.dynamics->bars();
+  request.starts.resize(n);
+  request.multistart.resize(n);
+  request.separation = st.params.separation;
   st.research = st.research % n;
   for (int i = 0; i < n; ++i) {
     auto last = st.last_target.find(st.ids[i]);
     // Warm: one descent from the previous target while it is still in the sector; otherwise (a new
-    // agent, bars that moved past it, or this step's turn to look again) every start.
+    // agent, bars that moved past it, or this request's turn to look again) every start.
     const bool warm = last != st.last_target.end() && i != st.research && InSector(model, q, i, last->second);
-    std::vector<Eigen::Vector2d> starts;
+    std::vector<Eigen::Vector2d>& starts = request.starts[i];
     if (last != st.last_target.end()) starts.push_back(last->second);
     if (!warm) {
       Eigen::MatrixX2d c(1, 2);
@@ -140,19 +168,78 @@ void LiveCoverage::RefreshTargets() const {
       absl::StatusOr<Eigen::MatrixX2d> w = model.map().ToWorld(c);
       if (w.ok()) starts.insert(starts.begin(), w->row(0).transpose());
     }
-    WorldTargetOptions how;
-    how.multistart = !warm;
-    const WorldTarget t = MinimiseSectorWorldCost(model, q, i, starts, how);
-    st.targets.row(i) = t.point.transpose();
-    values[i] = t.value;
+    request.multistart[i] = warm ? 0 : 1;
   }
   st.research = (st.research + 1) % n;
-  if (st.params.separation > 0) {
-    int crowded = 0;
-    SeparateTargets(model, q, st.params.separation, st.targets, values, &crowded);
+  if (SamePartition(request.bars, request.ids, request.generation)) {
+    ++st.unchanged_requests;
+  } else {
+    st.unchanged_requests = 0;
+    st.requested_bars = request.bars;
+    st.requested_ids = request.ids;
+    st.requested_generation = request.generation;
   }
-  for (int i = 0; i < n; ++i) st.last_target[st.ids[i]] = st.targets.row(i).transpose();
+  return request;
+}
+
+bool LiveCoverage::SamePartition(const std::vector<double>& bars, const std::vector<std::string>& ids,
+                                 int64_t generation) const {
+  const State& st = *state_;
+  if (generation != st.requested_generation || ids != st.requested_ids || bars.size() != st.requested_bars.size()) {
+    return false;
+  }
+  for (size_t i = 0; i < bars.size(); ++i) {
+    if (std::abs(bars[i] - st.requested_bars[i]) > kBarsMoved) return false;
+  }
+  return true;
+}
+
+bool LiveCoverage::TargetsBehind() const {
+  const State& st = *state_;
+  if (!SamePartition(st.dynamics->bars(), st.ids, st.generation)) return true;
+  // Unchanged since: each request searched one more sector from all its starts; once every
+  // sector was, another search finds the same targets.
+  return st.unchanged_requests < static_cast<int>(st.ids.size());
+}
+
+bool LiveCoverage::Adopt(const LiveTargets& found) const {
+  State& st = *state_;
+  if (!found.complete || found.generation != st.generation) return false;
+  for (size_t i = 0; i < found.ids.size(); ++i) {
+    if (Has(found.ids[i])) st.last_target[found.ids[i]] = found.points.row(static_cast<Eigen::Index>(i)).transpose();
+  }
+  return true;
+}
+
+LiveTargetRequest LiveCoverage::TargetRequest() { return BuildRequest(); }
+bool LiveCoverage::AdoptTargets(const LiveTargets& found) { return Adopt(found); }
+
+void LiveCoverage::RefreshTargets() const {
+  State& st = *state_;
+  if (!st.targets_stale || !world_placement()) return;
+  Adopt(ComputeLiveTargets(BuildRequest()));
+  const int n = static_cast<int>(st.ids.size());
+  st.targets.resize(n, 2);
+  for (int i = 0; i < n; ++i) st.targets.row(i) = st.last_target[st.ids[i]].transpose();
   st.targets_stale = false;
+}
+
+Eigen::Vector2d LiveCoverage::TargetOf(int i) const {
+  State& st = *state_;
+  if (!st.external) {
+    RefreshTargets();
+    return st.targets.row(i).transpose();
+  }
+  auto last = st.last_target.find(st.ids[i]);
+  if (last != st.last_target.end()) return last->second;
+  Eigen::MatrixX2d c(1, 2);
+  c.row(0) = ClampToAnnulus(st.dynamics->Centroid(i), st.model->map().inner_radius()).transpose();
+  absl::StatusOr<Eigen::MatrixX2d> w = st.model->map().ToWorld(c);
+  if (w.ok()) return w->row(0).transpose();
+  Eigen::MatrixX2d a(1, 2);  // clamped points map; the agent's own place should that ever fail
+  a.row(0) = ClampToAnnulus(st.dynamics->agents().row(i).transpose(), st.model->map().inner_radius()).transpose();
+  absl::StatusOr<Eigen::MatrixX2d> here = st.model->map().ToWorld(a);
+  return here.ok() ? Eigen::Vector2d(here->row(0).transpose()) : Eigen::Vector2d::Zero();
 }
 
 absl::StatusOr<Eigen::Vector2d> LiveCoverage::WorldWish(const std::string& id, const Eigen::Vector2d& from,
@@ -160,8 +247,7 @@ absl::StatusOr<Eigen::Vector2d> LiveCoverage::WorldWish(const std::string& id, c
   if (!world_placement()) return absl::FailedPreconditionError("the annulus placement moves the dynamics' agents");
   auto it = std::find(state_->ids.begin(), state_->ids.end(), id);
   if (it == state_->ids.end()) return absl::NotFoundError(absl::StrCat("agent ", id, " is not active"));
-  RefreshTargets();
-  const Eigen::Vector2d target = state_->targets.row(it - state_->ids.begin()).transpose();
+  const Eigen::Vector2d target = TargetOf(static_cast<int>(it - state_->ids.begin()));
   const PolygonPaths& paths = state_->model->paths();
   // A setpoint on the fence (rounding) comes back in first, to its nearest point of the site.
   const Eigen::Vector2d start = paths.Contains(from) ? from : paths.Project(from);
@@ -187,6 +273,7 @@ absl::Status LiveCoverage::SetModel(std::shared_ptr<const CoverageModel> model) 
     state_->model = std::move(previous);
     return s;
   }
+  state_->generation = NextGeneration();  // a search of the old density is not adopted
   return absl::OkStatus();
 }
 
@@ -213,6 +300,7 @@ absl::Status LiveCoverage::SetParams(const LiveParams& params) {
     state_->dt = previous_dt;
     return s;
   }
+  state_->generation = NextGeneration();  // the separation or the metric may have changed
   return absl::OkStatus();
 }
 
@@ -305,8 +393,8 @@ LiveSnapshot LiveCoverage::Snapshot(bool with_targets) const {
   s.agents_world = w.topRows(n);
   s.centroids_world = w.bottomRows(mapped);
   if (world_targets) {
-    RefreshTargets();
-    s.centroids_world = state_->targets;
+    s.centroids_world.resize(n, 2);
+    for (int i = 0; i < n; ++i) s.centroids_world.row(i) = TargetOf(i).transpose();
   }
   if (!with_targets) return s;
   s.workloads = d.Workloads();

@@ -2,6 +2,8 @@
 // density replaced while it runs.
 #include "covplan/coverage/live_coverage.h"
 
+#include <atomic>
+
 #include <gtest/gtest.h>
 
 #include "absl/strings/str_cat.h"
@@ -119,6 +121,76 @@ TEST(LiveCoverageTest, SixtyFourAgentsRebalanceInBoundedTime) {
   EXPECT_LT(join, 12);
   EXPECT_LT(density, 15);
   EXPECT_LT(live.Snapshot().imbalance, 1e-3);
+}
+
+// The world targets searched elsewhere (TargetRequest, ComputeLiveTargets, AdoptTargets, as a
+// server's worker does) are the ones searched in place, step for step; until a search comes back
+// a new agent heads for its sector's annulus centroid in the site; a search of an older density,
+// a cancelled one and an agent who left are not adopted.
+TEST(LiveCoverageTest, TargetsSearchedElsewhereAreTheTargetsSearchedHere) {
+  const std::vector<std::string> ids = {"a", "b", "c"};
+  const std::shared_ptr<const CoverageModel> model = YardModel(testing::YardMixtureJson());
+  LiveCoverage here = MustLive(model, ids);
+  LiveCoverage there = MustLive(model, ids);
+  there.set_external_targets(true);
+  ASSERT_TRUE(here.world_placement());
+  for (int step = 0; step < 12; ++step) {
+    here.Advance(0.5);
+    there.Advance(0.5);
+    ASSERT_TRUE(there.AdoptTargets(ComputeLiveTargets(there.TargetRequest())));
+    const LiveSnapshot a = here.Snapshot(), b = there.Snapshot();
+    ASSERT_EQ(a.ids, b.ids);
+    for (Eigen::Index i = 0; i < a.centroids_world.rows(); ++i) {
+      EXPECT_EQ(a.centroids_world.row(i), b.centroids_world.row(i)) << "step " << step << ", agent " << a.ids[i];
+    }
+  }
+
+  // Settled, the searches stop once every sector was searched from all its starts on these bars.
+  Settle(there);
+  EXPECT_TRUE(there.TargetsBehind());
+  int requests = 0;
+  for (; requests < 10 && there.TargetsBehind(); ++requests) {
+    there.Advance(1e-9);  // a step too short to move a bar by 1e-9 rad
+    ASSERT_TRUE(there.AdoptTargets(ComputeLiveTargets(there.TargetRequest())));
+  }
+  EXPECT_FALSE(there.TargetsBehind());
+  EXPECT_EQ(requests, 4);  // the first request of the settled bars, then one per sector
+  there.Advance(5.0);
+
+  // A joining agent, before any search: its sector's annulus centroid, mapped to the site.
+  ASSERT_TRUE(there.Join("d", Eigen::Vector2d(0.1, -0.8)).ok());
+  const LiveSnapshot joined = there.Snapshot();
+  const auto d = std::find(joined.ids.begin(), joined.ids.end(), "d") - joined.ids.begin();
+  LiveParams annulus_params;
+  annulus_params.placement = Placement::kAnnulus;
+  absl::StatusOr<LiveCoverage> annulus = LiveCoverage::Resume(model, annulus_params, there.Snapshot(false));
+  ASSERT_TRUE(annulus.ok()) << annulus.status();
+  EXPECT_LT((joined.centroids_world.row(d) - annulus->Snapshot().centroids_world.row(d)).norm(), 1e-9);
+  absl::StatusOr<Eigen::Vector2d> wish = there.WorldWish("d", joined.agents_world.row(d).transpose(), 0.5);
+  ASSERT_TRUE(wish.ok()) << wish.status();
+  EXPECT_TRUE(model->paths().Visible(joined.agents_world.row(d).transpose(), *wish));
+
+  // What is not adopted: a search taken before a new density, a cancelled one, one that left.
+  const LiveTargetRequest old_density = there.TargetRequest();
+  ASSERT_TRUE(there.SetModel(YardModel(R"({"type": "uniform"})")).ok());
+  EXPECT_TRUE(there.TargetsBehind());
+  const LiveSnapshot before = there.Snapshot();
+  EXPECT_FALSE(there.AdoptTargets(ComputeLiveTargets(old_density)));
+  EXPECT_EQ(there.Snapshot().centroids_world, before.centroids_world);
+  std::atomic<bool> cancel{true};
+  const LiveTargets cancelled = ComputeLiveTargets(there.TargetRequest(), &cancel);
+  EXPECT_FALSE(cancelled.complete);
+  EXPECT_FALSE(there.AdoptTargets(cancelled));
+  const LiveTargetRequest with_b = there.TargetRequest();
+  ASSERT_TRUE(there.Remove("b").ok());
+  ASSERT_TRUE(there.AdoptTargets(ComputeLiveTargets(with_b)));
+  const LiveSnapshot after = there.Snapshot();
+  EXPECT_EQ(after.ids.size(), 3u);
+  EXPECT_EQ(after.centroids_world.rows(), 3);
+  // Every target adopted lies in the site; a different density moved them.
+  for (Eigen::Index i = 0; i < after.centroids_world.rows(); ++i) {
+    EXPECT_TRUE(model->paths().Contains(after.centroids_world.row(i).transpose())) << after.ids[i];
+  }
 }
 
 }  // namespace

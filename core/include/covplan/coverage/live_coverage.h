@@ -14,6 +14,8 @@
 // agent's wish (WorldWish) is then the to-centroid law's step along its shortest path in the
 // site, up to the path's next corner: a point in sight, so setpoints enter driveways and bays the
 // annulus cannot place. The annulus placement (the paper's) moves the dynamics' agents instead.
+// A server computes the targets on a thread of its own (set_external_targets, TargetRequest,
+// ComputeLiveTargets in live_targets.h, AdoptTargets), so that no frame waits for a search.
 //
 //   absl::StatusOr<LiveCoverage> live = LiveCoverage::Create(model, params, {"a", "b"}, start);
 //   live->Advance(0.1);
@@ -30,6 +32,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "covplan/coverage/coverage_model.h"
+#include "covplan/coverage/live_targets.h"
 #include "covplan/coverage/planner.h"
 #include "covplan/coverage/sector_dynamics.h"
 
@@ -101,6 +104,26 @@ class LiveCoverage {
   // Whether targets are world minimisers (world placement and the length metric).
   bool world_placement() const;
 
+  // Where the world targets are computed. Unset (the default): WorldWish and Snapshot search
+  // them here whenever the bars moved. Set: by the owner, elsewhere (TargetRequest, then
+  // ComputeLiveTargets on any thread, then AdoptTargets); WorldWish and Snapshot use the targets
+  // last adopted and never search, and an agent without one yet (just joined, or the dynamics
+  // just resumed) heads for its sector's annulus centroid in the site meanwhile.
+  void set_external_targets(bool external);
+  bool external_targets() const;
+  // What a search of the current bars needs (cheap: a copy, and each sector's warm start checked).
+  // Each request searches one further sector from all its starts, in turn.
+  LiveTargetRequest TargetRequest();
+  // Whether a new search could change the targets: the bars moved (by more than 1e-9 rad), an
+  // agent joined or left, or the density or parameters changed since the last request, or the
+  // sectors have not all been searched from all their starts since then. A settled session stops
+  // searching.
+  bool TargetsBehind() const;
+  // Keeps `found`'s targets of the agents still active. Returns false, and keeps nothing, for an
+  // incomplete search or one of another generation (the density or the parameters changed since
+  // its request).
+  bool AdoptTargets(const LiveTargets& found);
+
   bool Has(const std::string& id) const;
   int size() const;
   double dt() const;
@@ -113,8 +136,15 @@ class LiveCoverage {
   struct State;
   explicit LiveCoverage(std::unique_ptr<State> state);
   absl::Status Rebuild(const std::vector<double>& bars, const Eigen::MatrixX2d& agents);
-  // Brings the world targets up to the bars (world placement; a cache, hence const).
+  // Brings the world targets up to the bars (world placement, targets searched here; a cache,
+  // hence const).
   void RefreshTargets() const;
+  LiveTargetRequest BuildRequest() const;  // advances the sector searched from all starts
+  bool Adopt(const LiveTargets& found) const;
+  // Whether bars, ids and generation are those of the last request (bars to kBarsMoved).
+  bool SamePartition(const std::vector<double>& bars, const std::vector<std::string>& ids, int64_t generation) const;
+  // Sector i's world target: searched, adopted, or (external, none yet) the annulus centroid's image.
+  Eigen::Vector2d TargetOf(int i) const;
   std::unique_ptr<State> state_;
 };
 

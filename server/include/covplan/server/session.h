@@ -40,6 +40,7 @@
 #include "covplan/server/request_context.h"
 #include "covplan/server/session_frame.h"
 #include "covplan/server/store.h"
+#include "covplan/server/target_worker.h"
 #include "covplan/sync/mutex.h"
 #include "covplan/v1/covplan.pb.h"
 
@@ -175,7 +176,9 @@ class Session final : public LiveSession {
   const int64_t created_unix_ms_;
   const Clock::time_point epoch_ = Clock::now();
 
-  mutable Mutex state_mu_;
+  // Lock order: state_mu_ (an update stores its record, Start publishes the first frame while
+  // holding it), then save_mu_ or frame_mu_; run_mu_ is never held with another.
+  mutable Mutex state_mu_ ABSL_ACQUIRED_BEFORE(save_mu_, frame_mu_);
   v1::CreateSessionRequest spec_ ABSL_GUARDED_BY(state_mu_);
   int64_t revision_ ABSL_GUARDED_BY(state_mu_) = 0;
   std::vector<Agent> agents_ ABSL_GUARDED_BY(state_mu_);
@@ -217,6 +220,8 @@ class Session final : public LiveSession {
   // another writer delays the saves (the newest waiting record replaces an older one), never a frame.
   LatestValueMailbox<Record> saves_;
   std::thread saver_;
+  // The world targets' searches (world placement), off the loop; stopped after the loop.
+  TargetWorker targets_;
 };
 
 }  // namespace covplan
