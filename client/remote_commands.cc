@@ -579,8 +579,10 @@ int RunDrive(const RemoteContext& context, const std::string& id, const std::str
   std::vector<std::string> rejected;
   int projected = 0;
   int64_t answered = 1;
+  int64_t answered_tick = 0;  // of the frame that brought the newest result
   auto take = [&](const v1::Frame& f) {
     for (const v1::ReportResult& r : f.report_results()) {
+      if (r.message() > answered) answered_tick = f.tick();
       answered = std::max(answered, r.message());
       const size_t batch = static_cast<size_t>(r.message() - 2);
       const std::string where = batch < batches.size() ? absl::StrCat(positions, " batch ", batch + 1, ": ") : "";
@@ -595,9 +597,15 @@ int RunDrive(const RemoteContext& context, const std::string& id, const std::str
     if (!stream->Write(batches[sent++])) break;
     take(frame);
   }
-  // The results of the last batches ride on the next frames.
+  // The results of the last batches ride on the next frames. The frame that brings a result (tick
+  // T) was planned before the report arrived, and so may the next (the step after T can have
+  // started before it): the frames go on to step T + 2, which shows it (`reported`).
   const int64_t last = static_cast<int64_t>(sent) + 1;
-  for (int k = 0; k < 100 && answered < last && stream->Read(&frame); ++k) take(frame);
+  int64_t tick = frame.tick();
+  for (int k = 0; k < 100 && (answered < last || tick < answered_tick + 2) && stream->Read(&frame); ++k) {
+    take(frame);
+    tick = frame.tick();
+  }
   stream->WritesDone();
   while (stream->Read(&frame)) {
   }

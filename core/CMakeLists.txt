@@ -66,7 +66,8 @@ covplan_module(coverage
           src/coverage/planner.cc src/coverage/live_coverage.cc src/coverage/setpoint_tracker.cc
           src/coverage/world_target.cc src/coverage/world_approach.cc src/coverage/live_targets.cc
   PUBLIC covplan::conformal covplan::density covplan::geometry covplan::mesh Eigen3::Eigen
-         absl::status absl::statusor)
+         absl::status absl::statusor
+  PRIVATE Threads::Threads)
 
 # What the fuzz targets drive (tests/fuzz): region, GeoJSON, CRS, density and mesh file parsing.
 covplan_fuzzed_sources(src/geometry/region.cc src/geometry/geojson.cc src/crs/site_frame.cc src/density/density.cc

@@ -147,7 +147,7 @@ TEST_F(RemoteCliTest, SessionStartWatchDriveStop) {
   Result drive = Run({"drive", id, "--positions", positions, "--json"});
   ASSERT_EQ(drive.code, 0) << drive.err;
   // The session has taken the fleet's measurements: frames carry what r1 reported.
-  EXPECT_NE(drive.out.find("\"reported\":{\"x\":1"), std::string::npos) << drive.out.substr(0, 400);
+  EXPECT_NE(drive.out.find("\"reported\":{\"x\":13"), std::string::npos) << drive.out.substr(0, 400);
   std::ofstream(positions) << R"({"reports":[{"agentId":"nobody","position":{"x":1,"y":1}}]})" << "\n";
   Result unknown = Run({"drive", id, "--positions", positions});
   EXPECT_EQ(unknown.code, 2);

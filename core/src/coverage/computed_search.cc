@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 
+#include "coverage/parallel_sectors.h"
 #include "coverage/plan_setup.h"
 #include "covplan/coverage/balanced_partition.h"
 #include "covplan/coverage/coverage_cost.h"
@@ -25,12 +26,13 @@ absl::StatusOr<ChosenPartition> MeasurePartition(const CoverageModel& model, con
   SectorQuadrature q(mass);
   q.Update(p.bars);
   p.targets.resize(agents, 2);
-  for (int i = 0; i < agents; ++i) {
+  ForEachSector(agents, [&](int i) {
     Eigen::Vector2d hint;
     if (near) hint = near->targets.row(i).transpose();
     // A Euclidean centroid may fall in the hole: the target is its nearest point of Xi.
-    p.targets.row(i) = ClampToAnnulus(SectorCentroid(q, i, metric, near ? &hint : nullptr), r0).transpose();
-  }
+    const Eigen::Vector2d c = ClampToAnnulus(SectorCentroid(q, i, metric, near ? &hint : nullptr), r0);
+    p.targets(i, 0) = c.x(), p.targets(i, 1) = c.y();
+  });
   absl::StatusOr<Eigen::MatrixX2d> world = EngineToWorld(model.map(), p.targets);
   if (!world.ok()) return world.status();
   p.targets_world = *std::move(world);
@@ -41,13 +43,13 @@ absl::StatusOr<ChosenPartition> MeasurePartition(const CoverageModel& model, con
     const bool sample = measure == Measure::kSample;
     how.quadrature = sample ? WorldQuadrature::kCoarse : WorldQuadrature::kFull;
     how.multistart = sample || !near;
-    for (int i = 0; i < agents; ++i) {
+    ForEachSector(agents, [&](int i) {
       std::vector<Eigen::Vector2d> starts = {p.targets_world.row(i).transpose()};
       if (near) starts.push_back(near->targets_world.row(i).transpose());
       const WorldTarget t = MinimiseSectorWorldCost(model, q, i, starts, how);
-      p.targets_world.row(i) = t.point.transpose();
+      p.targets_world(i, 0) = t.point.x(), p.targets_world(i, 1) = t.point.y();
       values[i] = sample ? EvaluateSectorWorldCost(model, q, i, t.point, false).value : t.value;
-    }
+    });
     p.separated = SeparateTargets(model, q, 2 * options.robot_radius + options.separation, p.targets_world, values,
                                   &p.crowded);
     absl::StatusOr<Eigen::MatrixX2d> images = model.map().ToAnnulus(p.targets_world);
