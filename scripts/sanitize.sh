@@ -77,18 +77,45 @@ run_asan() {  # "all" or "server"
     -E "${server_excluded}"
   stamp "asan: the $scope test suites clean under ASan+UBSan in $(( $(date +%s) - start )) s"
 
+  # Two fuzz targets at a time (each is one process on one core): the same seconds each, in half
+  # the wall time.
+  local pids=() names=()
   for target in "${fuzz_targets[@]}"; do
-    local corpus="$build/fuzz-corpus/$target" log="$build/fuzz-$target.log" runs
-    mkdir -p "$corpus"
-    if ! "$build/tests/fuzz/${target}_fuzz" -max_total_time="$seconds" -max_len=16384 -timeout=20 -rss_limit_mb=4096 \
-        -print_final_stats=1 "$corpus" "tests/fuzz/corpus/$target" > "$log" 2>&1; then
+    fuzz_one "$build" "$target" &
+    pids+=($!)
+    names+=("$target")
+    if (( ${#pids[@]} == 2 )); then
+      wait_fuzz pids names
+    fi
+  done
+  wait_fuzz pids names
+}
+
+fuzz_one() {  # build dir, target: runs it from its seed corpus; its log in the build dir
+  local build=$1 target=$2
+  local corpus="$build/fuzz-corpus/$target" log="$build/fuzz-$target.log"
+  mkdir -p "$corpus"
+  "$build/tests/fuzz/${target}_fuzz" -max_total_time="$seconds" -max_len=16384 -timeout=20 -rss_limit_mb=4096 \
+    -print_final_stats=1 -artifact_prefix="$build/fuzz-$target-" "$corpus" "tests/fuzz/corpus/$target" > "$log" 2>&1
+}
+
+wait_fuzz() {  # names of the arrays of pids and target names: waits for each, reports, empties both
+  local -n ps=$1 ns=$2
+  local i runs log failed=0
+  for i in "${!ps[@]}"; do
+    log="build-asan/fuzz-${ns[$i]}.log"
+    if ! wait "${ps[$i]}"; then
       tail -n 60 "$log"
-      echo "sanitize: fuzz target $target failed (reproducer: $build/crash-* or $PWD/crash-*)"
-      exit 1
+      echo "sanitize: fuzz target ${ns[$i]} failed (reproducer: $PWD/build-asan/fuzz-${ns[$i]}-crash-*)"
+      failed=1
+      continue
     fi
     runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
-    stamp "fuzz $target: $runs executions in $seconds s, no crash"
+    stamp "fuzz ${ns[$i]}: $runs executions in $seconds s, no crash"
   done
+  ps=()
+  ns=()
+  if (( failed )); then exit 1; fi
 }
 
 run_tsan() {

@@ -25,24 +25,47 @@ add_library(covplan::map_cache ALIAS covplan_map_cache)
 covplan_public_headers(covplan_map_cache covplan/server include/covplan/server/map_cache.h)
 target_link_libraries(covplan_map_cache PUBLIC covplan::conformal covplan::sync Threads::Threads)
 
-# Regions, maps, densities, plans and live sessions on proto messages; no transport.
-add_library(covplan_service
-  src/backend.cc src/config.cc src/errors.cc src/metrics.cc src/session.cc src/thread_pool.cc
-  src/session_spec.cc src/session_frame.cc src/session_manager.cc src/report_inbox.cc src/untrusted_text.cc src/api_keys.cc
-  src/target_worker.cc
-  src/relay/session_relay.cc src/relay/relayed_session.cc)
-add_library(covplan::service ALIAS covplan_service)
-covplan_public_headers(covplan_service covplan/server
-  include/covplan/server/api_keys.h include/covplan/server/backend.h include/covplan/server/config.h
-  include/covplan/server/errors.h include/covplan/server/frame_sink.h include/covplan/server/guarded_call.h include/covplan/server/latest_value_mailbox.h
-  include/covplan/server/metrics.h include/covplan/server/report_inbox.h include/covplan/server/request_context.h
-  include/covplan/server/live_session.h include/covplan/server/relayed_session.h include/covplan/server/session_relay.h
-  include/covplan/server/session.h include/covplan/server/session_frame.h include/covplan/server/session_manager.h
-  include/covplan/server/session_spec.h include/covplan/server/target_worker.h include/covplan/server/thread_pool.h
+# The server's layers, bottom up; each exposes only its own headers, so the build refuses an
+# include of a layer above (cmake/PublicHeaders.cmake):
+#   covplan::server_base  the configuration's fields, metrics, threads, request context, mailboxes
+#   covplan::catalog      regions, maps, densities and plans on proto messages (Backend)
+#   covplan::live         a live session: its loop, reports, frames, target searches
+#   covplan::placement    which replica runs which session: the manager, leases, take-over, relay
+#   covplan::server       the transports (gRPC, REST) and their status tables, API keys
+#   covplan-server        the binary: flags (server_flags.h) and signals
+add_library(covplan_server_base src/config.cc src/metrics.cc src/request_context.cc src/thread_pool.cc src/untrusted_text.cc)
+add_library(covplan::server_base ALIAS covplan_server_base)
+covplan_public_headers(covplan_server_base covplan/server
+  include/covplan/server/config.h include/covplan/server/frame_sink.h include/covplan/server/latest_value_mailbox.h
+  include/covplan/server/metrics.h include/covplan/server/request_context.h include/covplan/server/thread_pool.h
   include/covplan/server/untrusted_text.h)
-target_link_libraries(covplan_service
-  PUBLIC covplan::store covplan::map_cache covplan::redis_bus covplan::api covplan::coverage covplan::proto absl::statusor covplan::sync
-  PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11 absl::strings OpenSSL::Crypto)
+target_link_libraries(covplan_server_base PUBLIC absl::status absl::statusor covplan::sync Threads::Threads
+                                          PRIVATE absl::strings)
+
+add_library(covplan_catalog src/backend.cc)
+add_library(covplan::catalog ALIAS covplan_catalog)
+covplan_public_headers(covplan_catalog covplan/server include/covplan/server/backend.h)
+target_link_libraries(covplan_catalog
+  PUBLIC covplan::server_base covplan::store covplan::map_cache covplan::api covplan::coverage covplan::proto
+  PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json absl::strings)
+
+add_library(covplan_live src/session.cc src/session_spec.cc src/session_frame.cc src/report_inbox.cc
+                         src/target_worker.cc)
+add_library(covplan::live ALIAS covplan_live)
+covplan_public_headers(covplan_live covplan/server
+  include/covplan/server/live_session.h include/covplan/server/report_inbox.h include/covplan/server/session.h
+  include/covplan/server/session_frame.h include/covplan/server/session_spec.h
+  include/covplan/server/target_worker.h)
+target_link_libraries(covplan_live PUBLIC covplan::catalog
+                                   PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json absl::strings)
+
+add_library(covplan_placement src/session_manager.cc src/relay/session_relay.cc src/relay/relayed_session.cc)
+add_library(covplan::placement ALIAS covplan_placement)
+covplan_public_headers(covplan_placement covplan/server
+  include/covplan/server/relayed_session.h include/covplan/server/session_manager.h
+  include/covplan/server/session_relay.h)
+target_link_libraries(covplan_placement PUBLIC covplan::live covplan::redis_bus
+                                        PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json absl::strings)
 
 # HTTP/1.1 on Boost.Beast (header-only, Debian's libboost-dev), optionally over OpenSSL.
 find_package(Boost 1.74 REQUIRED)
@@ -68,18 +91,28 @@ add_library(covplan_web_assets ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc)
 add_library(covplan::web_assets ALIAS covplan_web_assets)
 covplan_public_headers(covplan_web_assets covplan/server include/covplan/server/web_assets.h)
 
-# The transports and the assembled server.
-add_library(covplan_server_lib src/grpc_services.cc src/grpc_status.cc src/http_service.cc src/server.cc src/reflection_v1.cc)
+# The transports and the assembled server: the status tables (errors.h for HTTP, grpc_status.h)
+# and the API keys are theirs.
+add_library(covplan_server_lib src/grpc_services.cc src/grpc_status.cc src/http_service.cc src/server.cc
+                               src/reflection_v1.cc src/errors.cc src/api_keys.cc)
 add_library(covplan::server ALIAS covplan_server_lib)
 covplan_public_headers(covplan_server_lib covplan/server
+  include/covplan/server/api_keys.h include/covplan/server/errors.h include/covplan/server/guarded_call.h
   include/covplan/server/grpc_services.h include/covplan/server/grpc_status.h include/covplan/server/http_service.h
   include/covplan/server/reflection_v1.h include/covplan/server/server.h)
 target_link_libraries(covplan_server_lib
-  PUBLIC covplan::service gRPC::grpc++
-  PRIVATE covplan::http_server covplan::web_assets gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json absl::strings)
+  PUBLIC covplan::placement gRPC::grpc++
+  PRIVATE covplan::http_server covplan::web_assets gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json
+          absl::strings OpenSSL::Crypto)
+
+# The binary's layer: its flags (CLI11).
+add_library(covplan_server_flags src/server_flags.cc)
+add_library(covplan::server_flags ALIAS covplan_server_flags)
+covplan_public_headers(covplan_server_flags covplan/server include/covplan/server/server_flags.h)
+target_link_libraries(covplan_server_flags PUBLIC covplan::server_base PRIVATE CLI11::CLI11 absl::strings)
 
 add_executable(covplan-server src/main.cc)
-target_link_libraries(covplan-server PRIVATE covplan::server spdlog::spdlog)
+target_link_libraries(covplan-server PRIVATE covplan::server covplan::server_flags spdlog::spdlog)
 install(TARGETS covplan-server RUNTIME DESTINATION bin)
 
 # What the fuzz targets drive (tests/fuzz): HTTP requests and a fleet's reports.

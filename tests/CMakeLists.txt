@@ -49,7 +49,7 @@ target_compile_definitions(cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covp
 add_dependencies(cli_test covplan)
 covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc server/redis_bus_test.cc
                  LIBS covplan::store covplan::map_cache covplan::redis_bus)
-covplan_test(server_target_worker_test SOURCES server/target_worker_test.cc LIBS covplan::service)
+covplan_test(server_target_worker_test SOURCES server/target_worker_test.cc LIBS covplan::live)
 covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
                                        server/fleet_test.cc server/resume_test.cc server/lonlat_test.cc
                                        server/shared_store_test.cc
@@ -68,14 +68,14 @@ covplan_test(world_target_test SOURCES core/coverage/world_target_test.cc LIBS c
 covplan_test(live_coverage_test SOURCES core/coverage/live_coverage_test.cc core/coverage/setpoint_tracker_test.cc
                  LIBS covplan::coverage)
 covplan_test(server_binary_test SOURCES server/server_binary_test.cc
-                 LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+                 LIBS covplan::server covplan::server_flags PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(server_binary_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 add_dependencies(server_binary_test covplan-server)
 covplan_test(server_fault_test SOURCES server/fault_test.cc server/replicas_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
 target_compile_definitions(server_fault_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 add_dependencies(server_fault_test covplan-server)
-covplan_test(container_files_test SOURCES docker/container_files_test.cc LIBS covplan::service)
+covplan_test(container_files_test SOURCES docker/container_files_test.cc LIBS covplan::server_flags)
 target_compile_definitions(container_files_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 add_dependencies(container_files_test covplan-server)
 covplan_test(remote_cli_test SOURCES client/remote_cli_test.cc

@@ -1,12 +1,6 @@
 #include "covplan/server/errors.h"
 
-#include <atomic>
-#include <cstdio>
-#include <random>
-
 #include <nlohmann/json.hpp>
-
-#include "covplan/server/request_context.h"
 
 namespace covplan {
 
@@ -66,16 +60,6 @@ std::string ErrorJson(const absl::Status& status, const std::string& request_id,
 
 std::string ErrorJson(const absl::Status& status, const std::string& request_id) {
   return ErrorJson(status, request_id, HttpStatusFor(status.code()));
-}
-
-std::string NewRequestId() {
-  static const uint64_t process_salt = std::random_device{}();
-  static std::atomic<uint64_t> counter{0};
-  const uint64_t n = counter.fetch_add(1) + 1;
-  char id[32];
-  std::snprintf(id, sizeof id, "req-%08llx%08llx", static_cast<unsigned long long>(process_salt & 0xffffffffu),
-                static_cast<unsigned long long>(n & 0xffffffffu));
-  return id;
 }
 
 }  // namespace covplan

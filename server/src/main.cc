@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "covplan/server/server.h"
+#include "covplan/server/server_flags.h"
 #include "spdlog/spdlog.h"
 
 int main(int argc, char** argv) {

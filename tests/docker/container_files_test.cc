@@ -13,7 +13,7 @@
 
 #include <gtest/gtest.h>
 
-#include "covplan/server/config.h"
+#include "covplan/server/server_flags.h"
 
 namespace covplan {
 namespace {
@@ -197,7 +197,7 @@ TEST(ContainerFilesTest, PortsAndVariablesAreTheServers) {
   }
   EXPECT_NE(compose.find("covplan-data:" + env.at("COVPLAN_DATA_DIR")), std::string::npos);
   for (const auto& m : All(compose, std::regex(R"((COVPLAN_[A-Z_]+):)"))) {
-    EXPECT_NE(Read("server/src/config.cc").find("\"" + m[1].str() + "\""), std::string::npos) << m[1];
+    EXPECT_NE(Read("server/src/server_flags.cc").find("\"" + m[1].str() + "\""), std::string::npos) << m[1];
   }
 
   // One replica on the embedded store (a volume), and three on PostgreSQL and Redis.
@@ -210,7 +210,7 @@ TEST(ContainerFilesTest, PortsAndVariablesAreTheServers) {
     EXPECT_NE(k8s->find("path: /readyz"), std::string::npos);
     EXPECT_NE(k8s->find("mountPath: " + env.at("COVPLAN_DATA_DIR")), std::string::npos);
     for (const auto& m : All(*k8s, std::regex(R"(name: (COVPLAN_[A-Z_]+))"))) {
-      EXPECT_NE(Read("server/src/config.cc").find("\"" + m[1].str() + "\""), std::string::npos) << m[1];
+      EXPECT_NE(Read("server/src/server_flags.cc").find("\"" + m[1].str() + "\""), std::string::npos) << m[1];
     }
   }
   EXPECT_NE(embedded.find("kind: PersistentVolumeClaim"), std::string::npos);

@@ -16,7 +16,7 @@
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
-#include "covplan/server/config.h"
+#include "covplan/server/server_flags.h"
 #include "server/server_process.h"
 #include "server/test_server.h"
 

@@ -30,11 +30,13 @@ struct LiveCoverage::State {
   Eigen::MatrixX2d targets;
   std::map<std::string, Eigen::Vector2d> last_target;
   int research = 0;  // the sector whose target is searched again from all its starts next
-  // The last request's partition, and how many requests since have found it unchanged.
+  // The last request's partition, and which of its sectors a search adopted since has searched
+  // from all their starts (sector order). Counted when adopted, not when asked for: the owner's
+  // worker may drop a request for a newer one.
   std::vector<double> requested_bars;
   std::vector<std::string> requested_ids;
   int64_t requested_generation = 0;
-  int unchanged_requests = 0;
+  std::vector<char> researched;
 };
 
 namespace {
@@ -154,7 +156,19 @@ LiveTargetRequest LiveCoverage::BuildRequest() const {
   request.starts.resize(n);
   request.multistart.resize(n);
   request.separation = st.params.separation;
+  const bool same = SamePartition(request.bars, request.ids, request.generation);
+  if (!same) {
+    st.requested_bars = request.bars;
+    st.requested_ids = request.ids;
+    st.requested_generation = request.generation;
+    st.researched.assign(n, 0);
+  }
+  // Bars that moved: the sectors take turns. Bars that stay: the next sector not yet searched from
+  // all its starts on them (a turn whose search was dropped comes again).
   st.research = st.research % n;
+  if (same) {
+    for (int k = 0; k < n && st.researched[st.research]; ++k) st.research = (st.research + 1) % n;
+  }
   for (int i = 0; i < n; ++i) {
     auto last = st.last_target.find(st.ids[i]);
     // Warm: one descent from the previous target while it is still in the sector; otherwise (a new
@@ -171,14 +185,6 @@ LiveTargetRequest LiveCoverage::BuildRequest() const {
     request.multistart[i] = warm ? 0 : 1;
   }
   st.research = (st.research + 1) % n;
-  if (SamePartition(request.bars, request.ids, request.generation)) {
-    ++st.unchanged_requests;
-  } else {
-    st.unchanged_requests = 0;
-    st.requested_bars = request.bars;
-    st.requested_ids = request.ids;
-    st.requested_generation = request.generation;
-  }
   return request;
 }
 
@@ -197,9 +203,9 @@ bool LiveCoverage::SamePartition(const std::vector<double>& bars, const std::vec
 bool LiveCoverage::TargetsBehind() const {
   const State& st = *state_;
   if (!SamePartition(st.dynamics->bars(), st.ids, st.generation)) return true;
-  // Unchanged since: each request searched one more sector from all its starts; once every
-  // sector was, another search finds the same targets.
-  return st.unchanged_requests < static_cast<int>(st.ids.size());
+  // Unchanged since: once a search of every sector from all its starts on these bars came back,
+  // another search finds the same targets.
+  return std::find(st.researched.begin(), st.researched.end(), 0) != st.researched.end();
 }
 
 bool LiveCoverage::Adopt(const LiveTargets& found) const {
@@ -207,6 +213,11 @@ bool LiveCoverage::Adopt(const LiveTargets& found) const {
   if (!found.complete || found.generation != st.generation) return false;
   for (size_t i = 0; i < found.ids.size(); ++i) {
     if (Has(found.ids[i])) st.last_target[found.ids[i]] = found.points.row(static_cast<Eigen::Index>(i)).transpose();
+  }
+  if (found.multistart.size() == st.researched.size() && SamePartition(found.bars, found.ids, found.generation)) {
+    for (size_t i = 0; i < found.multistart.size(); ++i) {
+      if (found.multistart[i]) st.researched[i] = 1;
+    }
   }
   return true;
 }

@@ -9,6 +9,8 @@ LiveTargets ComputeLiveTargets(const LiveTargetRequest& request, const std::atom
   LiveTargets out;
   out.generation = request.generation;
   out.ids = request.ids;
+  out.bars = request.bars;
+  out.multistart = request.multistart;
   const int n = static_cast<int>(request.bars.size());
   if (!request.model || n == 0 || static_cast<int>(request.starts.size()) != n ||
       static_cast<int>(request.multistart.size()) != n || static_cast<int>(request.ids.size()) != n) {

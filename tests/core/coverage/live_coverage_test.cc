@@ -145,16 +145,27 @@ TEST(LiveCoverageTest, TargetsSearchedElsewhereAreTheTargetsSearchedHere) {
     }
   }
 
-  // Settled, the searches stop once every sector was searched from all its starts on these bars.
+  // Settled, the searches stop once every sector was searched from all its starts on these bars,
+  // counted by the searches adopted: requests the owner dropped (its worker keeps only the newest)
+  // count for nothing, however many.
   Settle(there);
   EXPECT_TRUE(there.TargetsBehind());
-  int requests = 0;
-  for (; requests < 10 && there.TargetsBehind(); ++requests) {
+  for (int k = 0; k < 6; ++k) {
     there.Advance(1e-9);  // a step too short to move a bar by 1e-9 rad
-    ASSERT_TRUE(there.AdoptTargets(ComputeLiveTargets(there.TargetRequest())));
+    (void)there.TargetRequest();
+  }
+  EXPECT_TRUE(there.TargetsBehind());
+  int requests = 0;
+  std::vector<int> searched_from_all(ids.size(), 0);
+  for (; requests < 10 && there.TargetsBehind(); ++requests) {
+    there.Advance(1e-9);
+    const LiveTargetRequest request = there.TargetRequest();
+    for (size_t i = 0; i < ids.size(); ++i) searched_from_all[i] += request.multistart[i];
+    ASSERT_TRUE(there.AdoptTargets(ComputeLiveTargets(request)));
   }
   EXPECT_FALSE(there.TargetsBehind());
-  EXPECT_EQ(requests, 4);  // the first request of the settled bars, then one per sector
+  EXPECT_EQ(requests, 3);  // one per sector, each the next not yet searched from all its starts
+  EXPECT_EQ(searched_from_all, std::vector<int>(ids.size(), 1));
   there.Advance(5.0);
 
   // A joining agent, before any search: its sector's annulus centroid, mapped to the site.

@@ -112,12 +112,13 @@ class LiveCoverage {
   void set_external_targets(bool external);
   bool external_targets() const;
   // What a search of the current bars needs (cheap: a copy, and each sector's warm start checked).
-  // Each request searches one further sector from all its starts, in turn.
+  // Each request searches one further sector from all its starts: in turn while the bars move;
+  // on bars that stay, the next sector no adopted search has searched so on them.
   LiveTargetRequest TargetRequest();
   // Whether a new search could change the targets: the bars moved (by more than 1e-9 rad), an
-  // agent joined or left, or the density or parameters changed since the last request, or the
-  // sectors have not all been searched from all their starts since then. A settled session stops
-  // searching.
+  // agent joined or left, or the density or parameters changed since the last request, or not
+  // every sector has been searched from all its starts on these bars by a search adopted since
+  // (a request the owner dropped counts for nothing). A settled session stops searching.
   bool TargetsBehind() const;
   // Keeps `found`'s targets of the agents still active. Returns false, and keeps nothing, for an
   // incomplete search or one of another generation (the density or the parameters changed since

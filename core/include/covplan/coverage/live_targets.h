@@ -41,6 +41,8 @@ struct LiveTargetRequest {
 struct LiveTargets {
   int64_t generation = 0;        // the request's
   std::vector<std::string> ids;  // the request's, sector order
+  std::vector<double> bars;      // the request's: the partition searched
+  std::vector<char> multistart;  // the request's: the sectors searched from all their starts
   Eigen::MatrixX2d points;       // N x 2 world metres, row i ids[i]'s target
   bool complete = false;         // false: cancelled before every sector was searched (points unset)
   int evaluations = 0;           // of the sector costs, for benchmarks

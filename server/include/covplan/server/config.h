@@ -1,14 +1,15 @@
-// covplan-server's configuration: every setting is a flag with an environment variable of the
-// same name (--grpc-port and COVPLAN_GRPC_PORT); a flag wins over the variable.
+// covplan-server's configuration: what every layer of the server reads (limits, ports, the store),
+// and its check. The binary fills it from flags and environment variables (server_flags.h); tests
+// and embedders fill it in code.
 //
-//   absl::StatusOr<ServerConfig> config = ParseServerConfig(argc, argv, std::cout);
+//   ServerConfig config;
+//   config.grpc_port = 0;
+//   if (absl::Status s = ValidateServerConfig(config); !s.ok()) ...
 #ifndef COVPLAN_SERVER_CONFIG_H_
 #define COVPLAN_SERVER_CONFIG_H_
 
 #include <cstdint>
 #include <functional>
-#include <optional>
-#include <ostream>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -49,8 +50,7 @@ struct ServerConfig {
   std::function<void(const std::string& session_id, int64_t tick)> step_fault;
 };
 
-// nullopt with a message on `out` for --help; InvalidArgument naming the flag for bad values.
-absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const char* const* argv, std::ostream& out);
+// InvalidArgument naming the flag (--max-sessions) of the first value out of its range.
 absl::Status ValidateServerConfig(const ServerConfig& config);
 
 }  // namespace covplan
