@@ -97,9 +97,11 @@ TEST(RedisBusTest, DeliversInOrderToEverySubscriberOfTheChannelOnly) {
 
   // Unsubscribed: b hears nothing more, a still does.
   sb.reset();
+  // One thread dispatches in order: once a has the message after "after", "after" was handed to
+  // every subscriber it had.
   (*bus)->Publish("t1:chan", "after");
-  EXPECT_EQ(a.WaitFor(202).back(), "after");
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  (*bus)->Publish("t1:chan", "after, too");
+  EXPECT_EQ(a.WaitFor(203).back(), "after, too");
   EXPECT_EQ(b.WaitFor(0).size(), 201u);
 }
 

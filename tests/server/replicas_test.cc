@@ -216,16 +216,19 @@ TEST_F(ReplicasTest, ADrainedReplicaHandsItsSessionOverWithinASecond) {
   const std::string id = CreateSession(0);
   ASSERT_FALSE(id.empty());
   ASSERT_EQ(Owner(id), 0);
-  // Watch on the owner until its drain closes the stream; the last frame's arrival is the start
-  // of the gap.
+  // Watch on the owner until its drain closes the stream, the drain signalled once 5 frames came;
+  // the last frame's arrival is the start of the gap.
   Clock::time_point signalled;
-  std::thread drain([&] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(600));
-    signalled = Clock::now();
-    ::kill(replicas_[0].pid, SIGTERM);
+  bool drained = false;
+  const std::vector<Arrival> before = Watch(0, id, [&](const auto& frames) {
+    if (!drained && frames.size() >= 5) {
+      drained = true;
+      signalled = Clock::now();
+      ::kill(replicas_[0].pid, SIGTERM);
+    }
+    return false;
   });
-  const std::vector<Arrival> before = Watch(0, id, [](const auto&) { return false; });
-  drain.join();
+  ASSERT_TRUE(drained) << "the owner's stream ended before 5 frames";
   ASSERT_GE(before.size(), 5u);
   const Clock::time_point last = before.back().at;
   int owner = -1;
@@ -348,20 +351,29 @@ TEST_F(ReplicasTest, WithRedisEveryReplicaServesTheSessionWithTheSameFrames) {
   ASSERT_EQ(after.size(), 2u);
   EXPECT_EQ(after.back().frame["agents"].size(), 2u) << after.back().frame.dump();
 
-  // Deleted through a replica that does not run it: the relayed streams end.
-  std::thread deleter([&] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
-    httplib::Client c("127.0.0.1", replicas_[2].http_port);
-    httplib::Result d = c.Delete(("/v1/sessions/" + id).c_str());
-    EXPECT_TRUE(d && d->status == 200);
-  });
+  // Deleted through a replica that does not run it, once the relayed stream has shown a frame:
+  // the relayed streams end.
+  std::thread deleter;
   bool ended = false;
-  const Clock::time_point watching = Clock::now();
+  Clock::time_point deleting;
   Watch(
-      0, id, [&](const auto&) { return SecondsSince(watching) > 10; }, &ended);
+      0, id,
+      [&](const auto& frames) {
+        if (!deleter.joinable() && !frames.empty()) {
+          deleting = Clock::now();
+          deleter = std::thread([&] {
+            httplib::Client c("127.0.0.1", replicas_[2].http_port);
+            httplib::Result d = c.Delete(("/v1/sessions/" + id).c_str());
+            EXPECT_TRUE(d && d->status == 200);
+          });
+        }
+        return deleter.joinable() && SecondsSince(deleting) > 10;
+      },
+      &ended);
+  ASSERT_TRUE(deleter.joinable()) << "the relayed stream ended before its first frame";
   deleter.join();
   EXPECT_TRUE(ended);
-  EXPECT_LT(SecondsSince(watching), 3.0);
+  EXPECT_LT(SecondsSince(deleting), 3.0);
 }
 
 TEST_F(ReplicasTest, WithRedisWatchersOnTheOtherReplicasKeepReceivingWhenTheOwnerIsKilled) {

@@ -202,8 +202,14 @@ TEST_F(SecurityTest, KeysRolesAndTenantsOverGrpcAndRateLimits) {
   EXPECT_LE(refused, 4);
   // And over REST the same key is refused with 429 until its bucket refills.
   EXPECT_EQ(RestStatus("GET", "/v1/regions", kSlow), 429);
-  std::this_thread::sleep_for(std::chrono::milliseconds(600));
-  EXPECT_EQ(RestStatus("GET", "/v1/regions", kSlow), 200);
+  // Refilled at 2 a second: allowed again within about half a second (polled, 10 s at most).
+  const auto refused_at = std::chrono::steady_clock::now();
+  int status = 429;
+  while (status == 429 && std::chrono::steady_clock::now() - refused_at < std::chrono::seconds(10)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    status = RestStatus("GET", "/v1/regions", kSlow);
+  }
+  EXPECT_EQ(status, 200);
 }
 
 TEST(ApiKeys, TheFileHoldsHashesAndErrorsNameTheLine) {

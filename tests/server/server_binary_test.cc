@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <chrono>
 #include <cstring>
 #include <sstream>
 #include <string>
@@ -19,6 +20,7 @@
 #include "covplan/server/server_flags.h"
 #include "server/server_process.h"
 #include "server/test_server.h"
+#include "testing/store_sql.h"
 
 namespace covplan::testing {
 namespace {
@@ -121,12 +123,28 @@ TEST(ServerBinaryTest, KillNineResumesSessionsFromTheirLastSave) {
       "application/json");
   ASSERT_TRUE(created && created->status == 200) << (created ? created->body : "no answer");
   const std::string id = nlohmann::json::parse(created->body)["id"];
-  // Let it run ~1.5 s (30 ticks), read where it stands, give it two saves more, and kill -9.
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  const nlohmann::json before = GetJson(http, "/v1/sessions/" + id);
-  const int64_t tick_before = std::stoll(before["state"]["tick"].get<std::string>());
+  // Let it run past tick 15, read where it stands, wait until the store holds a save at least
+  // that far on (read from the database file beside the server, as a restart will), and kill -9.
+  const auto tick_of = [](const nlohmann::json& session) {
+    return std::stoll(session["state"]["tick"].get<std::string>());
+  };
+  const auto waiting = std::chrono::steady_clock::now();
+  nlohmann::json before = GetJson(http, "/v1/sessions/" + id);
+  while (tick_of(before) <= 15 && std::chrono::steady_clock::now() - waiting < std::chrono::seconds(30)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // polling the event, not a delay
+    before = GetJson(http, "/v1/sessions/" + id);
+  }
+  const int64_t tick_before = tick_of(before);
   ASSERT_GT(tick_before, 15) << before.dump();
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const std::string saved_tick_sql =
+      "SELECT COALESCE(MAX(CAST(json_extract(body, '$.state.tick') AS INTEGER)), -1) FROM sessions WHERE id LIKE '%" +
+      id + "'";
+  int64_t saved = -1;
+  while (saved < tick_before && std::chrono::steady_clock::now() - waiting < std::chrono::seconds(30)) {
+    saved = std::stoll(SqliteSql(dir + "/covplan.sqlite3", saved_tick_sql));
+    if (saved < tick_before) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_GE(saved, tick_before) << "no save at or after tick " << tick_before << " in 30 s";
   const int status = first.Kill(SIGKILL);
   ASSERT_TRUE(WIFSIGNALED(status)) << first.Log();
 
@@ -135,9 +153,9 @@ TEST(ServerBinaryTest, KillNineResumesSessionsFromTheirLastSave) {
   httplib::Client again("127.0.0.1", second.http_port);
   const nlohmann::json after = GetJson(again, "/v1/sessions/" + id);
   ASSERT_TRUE(after.contains("state")) << after.dump() << second.Log();
-  // Resumed from a save at most 0.2 s before the kill, not from tick 0.
-  const int64_t tick_after = std::stoll(after["state"]["tick"].get<std::string>());
-  EXPECT_GE(tick_after, tick_before) << second.Log();
+  // Resumed from the last save before the kill (at or after tick_before), not from tick 0.
+  const int64_t tick_after = tick_of(after);
+  EXPECT_GE(tick_after, saved) << second.Log();
   EXPECT_GT(after["state"]["simTime"].get<double>(), before["state"]["simTime"].get<double>());
   EXPECT_EQ(after["revision"], before["revision"]);
   EXPECT_TRUE(WIFEXITED(second.Kill(SIGTERM)));

@@ -124,7 +124,14 @@ TEST_F(SessionsTest, ASlowWatcherSkipsStaleFramesInsteadOfQueueing) {
   auto reader = stub->WatchSession(ctx.get(), request);
   v1::Frame frame;
   ASSERT_TRUE(reader->Read(&frame));
-  std::this_thread::sleep_for(std::chrono::seconds(2));  // 100 frames published meanwhile
+  // Not reading while the session publishes: wait until 60 frames were replaced in the stream's
+  // mailbox (the event itself; 1.2 s at 50 Hz once the transport's small window is full).
+  const auto paused = std::chrono::steady_clock::now();
+  while (server_->metrics().frames_skipped.load() < 60 &&
+         std::chrono::steady_clock::now() - paused < std::chrono::seconds(30)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));  // polling the event, not a delay
+  }
+  ASSERT_GE(server_->metrics().frames_skipped.load(), 60) << "no frame was replaced in 30 s";
   std::vector<v1::Frame> after;
   for (int k = 0; k < 40 && reader->Read(&frame); ++k) after.push_back(frame);
   ctx->TryCancel();
@@ -135,7 +142,6 @@ TEST_F(SessionsTest, ASlowWatcherSkipsStaleFramesInsteadOfQueueing) {
   for (size_t i = 1; i < after.size(); ++i) EXPECT_EQ(after[i].seq(), after[i - 1].seq() + 1);
   const int64_t span = after.back().tick() - after.front().tick();
   EXPECT_GT(span, static_cast<int64_t>(after.size()));
-  EXPECT_GT(server_->metrics().frames_skipped.load(), 0);
 }
 
 // Writes a report of each (id, x, y) in one message.

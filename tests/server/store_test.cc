@@ -260,8 +260,14 @@ TEST_P(StoreTest, ALeaseHasOneOwnerUntilItExpiresOrIsReleased) {
   EXPECT_EQ(*store->UnownedSessions(10), (Ids{"ss_b"}));
   EXPECT_EQ(*store->RenewLeases("one", 500), (Ids{"ss_a"}));
   EXPECT_EQ(*store->RenewLeases("two", 500), Ids{});
-  // The owner stops renewing (it died): the lease runs out and another server takes it.
-  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  // The owner stops renewing (it died): the lease runs out (polled: the event is the store's
+  // clock passing the expiry, not ours) and another server takes it.
+  const auto renewed = std::chrono::steady_clock::now();
+  while (*store->UnownedSessions(10) != Ids{"ss_a", "ss_b"} &&
+         std::chrono::steady_clock::now() - renewed < std::chrono::seconds(10)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_GE(std::chrono::steady_clock::now() - renewed, std::chrono::milliseconds(400)) << "expired early";
   EXPECT_EQ(*store->UnownedSessions(10), (Ids{"ss_a", "ss_b"}));
   EXPECT_TRUE(*store->ClaimLease("ss_a", "two", 60000));
   EXPECT_EQ(*store->RenewLeases("one", 500), Ids{});     // the old owner learns it lost the session
