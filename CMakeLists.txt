@@ -45,10 +45,16 @@ option(COVPLAN_WERROR "Treat warnings as errors (CI)" OFF)
 # HTTP and report paths: covplan_fuzzed_sources in each directory) get its coverage
 # instrumentation. On the whole build it made the numerical suites under ASan 2.7 times slower
 # (SectorDynamics.AgentsReachTheirCentroidsAndStayInTheAnnulus: 81.6 s against 30.4 s).
+# Within those sources, the inline functions of the libraries they instantiate (Eigen, the
+# standard library, Abseil, protobuf, JSON, Boost) are left out by their mangled names
+# (cmake/fuzz_coverage_ignorelist.txt): the linker keeps one copy of each for the whole binary,
+# and kept the instrumented one for the core's loops too; a plan of 2 agents on 1,000 vertices took
+# 78 s in the HTTP fuzz target so, 10.4 s without (0.18 s in release).
 option(COVPLAN_FUZZ "Link the fuzz targets with libFuzzer and instrument what they drive (clang)" OFF)
 function(covplan_fuzzed_sources)
   if(COVPLAN_FUZZ)
-    set_source_files_properties(${ARGN} PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+    set_source_files_properties(${ARGN} PROPERTIES COMPILE_OPTIONS
+      "-fsanitize=fuzzer-no-link;-fsanitize-coverage-ignorelist=${PROJECT_SOURCE_DIR}/cmake/fuzz_coverage_ignorelist.txt")
   endif()
 endfunction()
 if(COVPLAN_WERROR)

@@ -43,6 +43,37 @@ fuzz_targets=(geojson mesh_io density http_request drive_report)
 # Left out of both sanitized server runs: the 1,000-stream probe test (a latency bound, below) and
 # the end-to-end suite's PostgreSQL re-run.
 server_excluded='HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes|\.postgresql$'
+# The server's suites run two at a time, but these alone, after them: each bounds a time the
+# product promises (a drained or killed replica's session on another within 1 or 3 s, 20 frames at
+# 20 Hz in under 3 s, a header trickle cut within 2.5 s), and a second sanitized test process
+# beside it is not what it measures (a drain's hand-over took 1.26 s under ASan beside another).
+server_serial='ReplicasTest\.|SessionsTest\.WatchStreamsNumberedFullStateFramesAtTheRate|HostileTest\.SlowHeaders'
+
+# The longest tests first, so that none runs alone at the end: ctest orders by the cost data of
+# earlier runs, which a clean build directory has none of. Seconds measured under ASan beside
+# another test (2026-12-22); every test not named costs 0 and follows.
+seed_costs() {  # build dir
+  mkdir -p "$1/Testing/Temporary"
+  cat > "$1/Testing/Temporary/CTestCostData.txt" <<'COSTS'
+FaultTest.KillNineDuringUploadsBuildsAndUpdatesLosesNothingAcknowledged 1 84
+SessionsTest.AgentsDriveIntoADrivewayToTheWorkAtItsEnd 1 32
+SessionsTest.AnUpdateTheStoreRefusesChangesNothing 1 25
+ResumeTest.StartupWorkRunsBehindOpenPorts 1 25
+LonLatTest.ASiteInLongitudeLatitudeIsPlannedAndDrivenInIt 1 13
+FleetTest.SimulatedFleetGetsFollowableSetpoints 1 13
+SessionsTest.DensityUpdateRebalancesTheBars 1 11
+FleetTest.PlansKeepTheRobotRadiusFromEveryWall 1 9
+TargetWorker.GivesWhatTheSearchGivesHereAndTheNewestRequestWins 1 8
+SessionsTest.ACreationRetriedWithItsRequestIdIsOneSession 1 8
+---
+COSTS
+}
+
+server_suites() {  # build dir: the server's suites, two at a time, then the timed ones alone
+  seed_costs "$1"
+  ctest --test-dir "$1" --output-on-failure -j "$jobs" --timeout 900 -L server -E "${server_excluded}|${server_serial}"
+  ctest --test-dir "$1" --output-on-failure -j 1 --timeout 900 -L server -R "${server_serial}" -E "${server_excluded}"
+}
 
 run_asan() {  # "all" or "server"
   local build=build-asan start scope=$1
@@ -60,9 +91,9 @@ run_asan() {  # "all" or "server"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
   stamp "asan: the $scope test suites"
   start=$(date +%s)
-  # The server's suites one at a time, after the rest: their latency bounds (the 1,000-stream
-  # probe test) and hang guards are for a machine not also running a second sanitized process
-  # (beside a numerical suite under ASan, /healthz's median was 68 ms against its 50).
+  # The server's suites after the rest: their hang guards and the timed tests are for a machine
+  # not also running a numerical suite under ASan (beside one, /healthz's median was 68 ms
+  # against its 50).
   if [[ $scope == all ]]; then
     ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900 -LE 'server|browser'
   fi
@@ -73,8 +104,7 @@ run_asan() {  # "all" or "server"
   # differs only in the store, whose libpq code runs here in server_test (PostgresStore.*) and in
   # the suites that are on PostgreSQL only (SharedStoreTest, ReplicasTest); the release suite runs
   # both.
-  ctest --test-dir "$build" --output-on-failure -j 1 --timeout 900 -L server \
-    -E "${server_excluded}"
+  server_suites "$build"
   stamp "asan: the $scope test suites clean under ASan+UBSan in $(( $(date +%s) - start )) s"
 
   # Two fuzz targets at a time (each is one process on one core): the same seconds each, in half
@@ -95,7 +125,8 @@ fuzz_one() {  # build dir, target: runs it from its seed corpus; its log in the 
   local build=$1 target=$2
   local corpus="$build/fuzz-corpus/$target" log="$build/fuzz-$target.log"
   mkdir -p "$corpus"
-  "$build/tests/fuzz/${target}_fuzz" -max_total_time="$seconds" -max_len=16384 -timeout=20 -rss_limit_mb=4096 \
+  # -timeout above the HTTP target's own hang guard (2 minutes: a request may be a plan).
+  "$build/tests/fuzz/${target}_fuzz" -max_total_time="$seconds" -max_len=16384 -timeout=180 -rss_limit_mb=4096 \
     -print_final_stats=1 -artifact_prefix="$build/fuzz-$target-" "$corpus" "tests/fuzz/corpus/$target" > "$log" 2>&1
 }
 
@@ -126,13 +157,12 @@ run_tsan() {
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/scripts/tsan.supp"
   stamp "tsan: the server suites"
   start=$(date +%s)
-  # The suites built above: label "server" (tests/CMakeLists.txt), one at a time (their time
-  # limits are for a machine not also running a second TSan process). The 1,000-stream load test
-  # is left out: TSan's slowdown, not the server, decides whether 1,000 streams open in 10 s.
-  # The PostgreSQL re-run of the end-to-end suite is left out as under ASan (the same server code
-  # on another store; the store's own suites run).
-  ctest --test-dir "$build" --output-on-failure -j 1 --timeout 900 -L server \
-    -E "${server_excluded}"
+  # The suites built above: label "server" (tests/CMakeLists.txt), two at a time and the timed
+  # ones alone (server_suites). The 1,000-stream load test is left out: TSan's slowdown, not the
+  # server, decides whether 1,000 streams open in 10 s. The PostgreSQL re-run of the end-to-end
+  # suite is left out as under ASan (the same server code on another store; the store's own
+  # suites run).
+  server_suites "$build"
   stamp "tsan: the server suites clean under TSan in $(( $(date +%s) - start )) s"
 }
 

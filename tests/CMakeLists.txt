@@ -55,10 +55,26 @@ covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_tes
                                        server/shared_store_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
 # The same end-to-end suite with every test server's store in PostgreSQL (a real server the
-# test process starts, testing/postgres_server.h). Left out: the test that holds the SQLite
-# file's write lock from a second connection, and the replicas' test (on PostgreSQL already).
+# test process starts, testing/postgres_server.h), for what differs between the stores: records
+# written, listed, paged and read back, restarts and resumes, stored updates, map builds and their
+# locks. Left out: the test that holds the SQLite file's write lock from a second connection, the
+# replicas' test (on PostgreSQL already), and the tests that read or write no record once their
+# session or map is made (plans, streams, reports, limits, the web view's files): 87 s of the
+# re-run's 149 s (2026-12-22). A new test runs on both stores unless it is named here.
+set(covplan_store_agnostic
+  FleetTest.* LonLatTest.* SessionsTest.AgentsDriveIntoADrivewayToTheWorkAtItsEnd
+  SessionsTest.ASlowWatcherSkipsStaleFramesInsteadOfQueueing SessionsTest.WatchStreamsNumberedFullStateFramesAtTheRate
+  SessionsTest.ReportsAreCheckedOneByOneAndTheStreamGoesOn SessionsTest.EveryAgentCanBeLostIncludingOneThatNeverReported
+  SessionsTest.SilentAgentIsLostAndRejoins SessionsTest.StreamsCancelledWhileTheyOpenEndAndGiveTheirSlotsBack
+  SessionsTest.ANewerDriveStreamTakesOver SessionsTest.SessionAndStreamCapsAnswerResourceExhausted
+  GrpcApiTest.RequestsBeyondTheInFlightLimitAreRefused GrpcApiTest.PlanIsTheSameAsALocalPlan
+  GrpcApiTest.StreamedPlanReportsTheBuildAndTheSearchThenThePlan GrpcApiTest.BadInputIsRefusedByName
+  GrpcApiTest.OversizedRequestIsRefused GrpcApiTest.ReflectionListsTheServices GrpcApiTest.HealthIsServingUntilDrain
+  GrpcApiTest.BuildProgressStreamsStagesThenTheSummary GrpcApiTest.MapMeshIsTheMapsMeshWithItsDistortion
+  HttpTest.ServesTheWebViewWithEveryModuleItImports HttpTest.ErrorsHaveOneShapeAndNameTheField)
+list(JOIN covplan_store_agnostic ":" covplan_store_agnostic)
 gtest_discover_tests(server_e2e_test TEST_SUFFIX .postgresql DISCOVERY_TIMEOUT 60
-                     TEST_FILTER "-SessionsTest.AnUpdateTheStoreRefusesChangesNothing:SharedStoreTest.*"
+                     TEST_FILTER "-SessionsTest.AnUpdateTheStoreRefusesChangesNothing:SharedStoreTest.*:${covplan_store_agnostic}"
                      PROPERTIES ENVIRONMENT COVPLAN_TEST_STORE=postgresql TIMEOUT 300 LABELS server)
 covplan_test(server_hostile_test SOURCES server/hostile_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)

@@ -489,7 +489,10 @@ void SessionManager::TakeOverLoop() {
   while (SleepUnlessStopped(kTakeOverPoll)) {
     try {
       if (active() >= config_.max_sessions) continue;
-      absl::StatusOr<std::vector<std::string>> unowned = store_.UnownedSessions(32);
+      // Past the ones waiting out a retry (failed sessions among them: nobody owns those), so that
+      // however many there are they never hide a session that can be taken over.
+      absl::StatusOr<std::vector<std::string>> unowned =
+          store_.UnownedSessions(static_cast<int>(32 + retry_after.size()));
       if (!unowned.ok()) continue;
       const auto now = std::chrono::steady_clock::now();
       std::vector<std::string> ids;

@@ -34,7 +34,10 @@ std::string Exchange(int port, const std::string& bytes) {
   char buffer[16384];
   for (;;) {
     pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, 10000) <= 0) std::abort();  // a hang: the server neither answered nor closed
+    // A hang: the server neither answered nor closed in 2 minutes. Not less: a request may be real
+    // work (a plan of 2 agents on the 1,000-vertex yard took 10.5 s under ASan), and the server
+    // bounds no request's time yet.
+    if (::poll(&p, 1, 120000) <= 0) std::abort();
     const ssize_t n = ::recv(fd, buffer, sizeof buffer, 0);
     if (n <= 0) break;
     out.append(buffer, static_cast<size_t>(n));

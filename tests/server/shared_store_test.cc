@@ -2,6 +2,9 @@
 // a record written through one is served by the others, and a map asked of all three at once is
 // built once, by one of them, and loaded by the other two.
 #include <array>
+#include <chrono>
+#include <functional>
+#include <stdexcept>
 #include <thread>
 
 #include <httplib.h>
@@ -14,15 +17,17 @@ namespace {
 
 class SharedStoreTest : public ::testing::Test {
  protected:
-  void StartReplicas(const std::string& name) {
-    const std::string db = "shared_" + name;
-    ASSERT_TRUE(SharedPostgres().DropDatabase(db).ok());
-    absl::StatusOr<std::string> url = SharedPostgres().Database(db);
+  // `adjust`, when given, changes replica i's configuration before it starts.
+  void StartReplicas(const std::string& name, const std::function<void(size_t, ServerConfig&)>& adjust = {}) {
+    db_ = "shared_" + name;
+    ASSERT_TRUE(SharedPostgres().DropDatabase(db_).ok());
+    absl::StatusOr<std::string> url = SharedPostgres().Database(db_);
     ASSERT_TRUE(url.ok()) << url.status();
     for (size_t i = 0; i < replicas_.size(); ++i) {
       ServerConfig c = TestConfig(FreshDataDir(name + "_" + std::to_string(i)));
       c.store = *url;
       c.default_vertices = 20000;  // a build of about a second: the three requests overlap
+      if (adjust) adjust(i, c);
       absl::StatusOr<std::unique_ptr<CovplanServer>> server = CovplanServer::Start(c);
       ASSERT_TRUE(server.ok()) << server.status();
       replicas_[i] = std::move(*server);
@@ -30,6 +35,13 @@ class SharedStoreTest : public ::testing::Test {
       clients_[i] = std::make_unique<Client>(replicas_[i]->grpc_address());
     }
   }
+  // The first column of the first row of `sql` on the replicas' database ("" for none).
+  std::string Sql(const std::string& sql) {
+    absl::StatusOr<std::string> r = SharedPostgres().Query(db_, sql);
+    EXPECT_TRUE(r.ok()) << r.status();
+    return r.ok() ? *r : "";
+  }
+  std::string db_;
   std::array<std::unique_ptr<CovplanServer>, 3> replicas_;
   std::array<std::unique_ptr<Client>, 3> clients_;
 };
@@ -82,6 +94,85 @@ TEST_F(SharedStoreTest, ThreeReplicasServeOneAnothersRecordsAndBuildAMapOnce) {
   get.set_id(region.id());
   v1::Region gone;
   EXPECT_EQ(clients_[0]->regions->GetRegion(Deadline().get(), get, &gone).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+// A session whose loop fails on one replica ends there through the one path (its streams end
+// INTERNAL with the cause, its failure stored, its lease given up), and the other replicas neither
+// wait for it nor take it over: they answer with its failure, no lease of it is claimed again over
+// more than a lease's time, and a session left by a replica that died is still taken over beside
+// it.
+TEST_F(SharedStoreTest, AFailedSessionIsNeitherWaitedForNorTakenOverByTheOtherReplicas) {
+  StartReplicas("failed", [](size_t i, ServerConfig& c) {
+    c.default_vertices = 3000;
+    if (i == 0) {
+      c.step_fault = [](const std::string&, int64_t tick) {
+        if (tick == 10) throw std::runtime_error("injected fault at step 10");
+      };
+    }
+  });
+  v1::CreateRegionRequest upload;
+  upload.set_geojson(ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson"));
+  v1::Region region;
+  ASSERT_TRUE(clients_[0]->regions->CreateRegion(Deadline().get(), upload, &region).ok());
+  v1::CreateSessionRequest create;
+  create.set_region_id(region.id());
+  for (const char* id : {"a", "b", "c"}) create.add_agents()->set_id(id);
+  v1::Session session;
+  grpc::Status made = clients_[0]->sessions->CreateSession(Deadline(120).get(), create, &session);
+  ASSERT_TRUE(made.ok()) << made.error_message();
+
+  // On the replica that runs it: the stream ends with the failure.
+  {
+    auto ctx = Deadline(30);
+    v1::WatchSessionRequest watch;
+    watch.set_id(session.id());
+    auto reader = clients_[0]->sessions->WatchSession(ctx.get(), watch);
+    v1::Frame frame;
+    while (reader->Read(&frame)) {
+    }
+    const grpc::Status end = reader->Finish();
+    EXPECT_EQ(end.error_code(), grpc::StatusCode::INTERNAL) << end.error_message();
+    EXPECT_NE(end.error_message().find("injected fault at step 10"), std::string::npos) << end.error_message();
+  }
+  // Its lease is given up (by the renewal loop, within a renewal period or two).
+  const std::string lease_rows = "SELECT count(*) FROM session_leases WHERE session_id LIKE '%" + session.id() + "'";
+  const auto failed_at = std::chrono::steady_clock::now();
+  while (Sql(lease_rows) != "0" && std::chrono::steady_clock::now() - failed_at < std::chrono::seconds(10)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // polling the event, not a delay
+  }
+  ASSERT_EQ(Sql(lease_rows), "0") << "the failed session's lease was not given up in 10 s";
+
+  // A session of a replica that died, beside it: replica 2 stops without handing it over (its
+  // lease left to expire), and one of the others takes it over though the failed one is unowned
+  // too.
+  v1::Session orphan;
+  made = clients_[2]->sessions->CreateSession(Deadline(120).get(), create, &orphan);
+  ASSERT_TRUE(made.ok()) << made.error_message();
+  ASSERT_TRUE(Sql("UPDATE session_leases SET owner = 'a replica that died' WHERE session_id LIKE '%" + orphan.id() +
+                  "' RETURNING owner") == "a replica that died");
+
+  // Over more than a lease (2 s) and many take-over polls (0.1 s), and until the orphan runs again
+  // somewhere (20 s at most): nobody claims the failed one, and every replica answers with its
+  // failure.
+  const auto watching = std::chrono::steady_clock::now();
+  bool orphan_taken = false;
+  while (std::chrono::steady_clock::now() - watching < std::chrono::milliseconds(3000) ||
+         (!orphan_taken && std::chrono::steady_clock::now() - watching < std::chrono::seconds(20))) {
+    EXPECT_EQ(Sql(lease_rows), "0") << "a replica claimed the failed session's lease";
+    const std::string owner =
+        Sql("SELECT owner FROM session_leases WHERE session_id LIKE '%" + orphan.id() + "'");
+    orphan_taken = orphan_taken || (!owner.empty() && owner != "a replica that died");
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_TRUE(orphan_taken) << "the dead replica's session was not taken over beside the failed one";
+  for (size_t i = 0; i < replicas_.size(); ++i) {
+    v1::GetSessionRequest get;
+    get.set_id(session.id());
+    v1::Session seen;
+    const grpc::Status s = clients_[i]->sessions->GetSession(Deadline().get(), get, &seen);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << "replica " << i << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find("injected fault at step 10"), std::string::npos) << s.error_message();
+  }
 }
 
 // A replica whose database went away says so on /readyz (Kubernetes stops sending it traffic) and
