@@ -285,7 +285,8 @@ std::vector<std::unique_ptr<v1::Sessions::Stub>> Channels(const std::string& add
   for (int c = 0; c < n; ++c) {
     grpc::ChannelArguments args;
     args.SetInt("covplan.bench.channel", c);  // distinct arguments: distinct connections
-    stubs.push_back(v1::Sessions::NewStub(grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args)));
+    stubs.push_back(
+        v1::Sessions::NewStub(grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args)));
   }
   return stubs;
 }
@@ -351,8 +352,8 @@ void PrintHeader() {
 }
 
 void PrintRow(const Row& r) {
-  std::printf("| %-34s | %7d | %9.0f | %9.0f | %8.2f | %8.2f | %8lld | %8.0f | %5.2f |\n", r.scenario.c_str(), r.streams,
-              r.fps, r.expected_fps, r.p50, r.p99, static_cast<long long>(r.skipped), r.rss, r.cpu);
+  std::printf("| %-34s | %7d | %9.0f | %9.0f | %8.2f | %8.2f | %8lld | %8.0f | %5.2f |\n", r.scenario.c_str(),
+              r.streams, r.fps, r.expected_fps, r.p50, r.p99, static_cast<long long>(r.skipped), r.rss, r.cpu);
   std::fflush(stdout);
 }
 
@@ -489,15 +490,24 @@ int main(int argc, char** argv) {
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
     const double v = std::stod(argv[i + 1]);
-    if (flag == "--watchers") o.watchers = static_cast<int>(v);
-    else if (flag == "--sessions") o.sessions = static_cast<int>(v);
-    else if (flag == "--agents") o.agents = static_cast<int>(v);
-    else if (flag == "--rate") o.rate = v;
-    else if (flag == "--seconds") o.seconds = static_cast<int>(v);
-    else if (flag == "--drive-agents") o.drive_agents = static_cast<int>(v);
-    else if (flag == "--drive-rate") o.drive_rate = v;
-    else if (flag == "--vertices") o.vertices = static_cast<int>(v);
-    else if (flag == "--channels") o.channels = static_cast<int>(v);
+    if (flag == "--watchers")
+      o.watchers = static_cast<int>(v);
+    else if (flag == "--sessions")
+      o.sessions = static_cast<int>(v);
+    else if (flag == "--agents")
+      o.agents = static_cast<int>(v);
+    else if (flag == "--rate")
+      o.rate = v;
+    else if (flag == "--seconds")
+      o.seconds = static_cast<int>(v);
+    else if (flag == "--drive-agents")
+      o.drive_agents = static_cast<int>(v);
+    else if (flag == "--drive-rate")
+      o.drive_rate = v;
+    else if (flag == "--vertices")
+      o.vertices = static_cast<int>(v);
+    else if (flag == "--channels")
+      o.channels = static_cast<int>(v);
     else if (flag == "--replicas")
       o.replicas = static_cast<int>(v);
     else {
@@ -505,7 +515,8 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const std::string data_dir = std::filesystem::temp_directory_path() / ("covplan_load_bench_" + std::to_string(getpid()));
+  const std::string data_dir =
+      std::filesystem::temp_directory_path() / ("covplan_load_bench_" + std::to_string(getpid()));
   std::filesystem::remove_all(data_dir);
   Child server = StartServer(data_dir, o.vertices);
   auto channel = grpc::CreateChannel(server.address, grpc::InsecureChannelCredentials());
@@ -532,8 +543,8 @@ int main(int argc, char** argv) {
     Must(regions->GetMap(&ctx, request, &summary), "GetMap");
     if (k > 0) hits.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   }
-  std::printf("covplan-server load benchmark: yard region, %d-vertex map (%d built), server pid %d\n\n",
-              o.vertices, summary.vertices(), server.pid);
+  std::printf("covplan-server load benchmark: yard region, %d-vertex map (%d built), server pid %d\n\n", o.vertices,
+              summary.vertices(), server.pid);
   PrintHeader();
   {
     Row r;
@@ -575,7 +586,8 @@ int main(int argc, char** argv) {
         StartSessions(sessions.get(), region.id(), o.sessions, o.drive_agents, o.drive_rate);
     auto stubs = Channels(server.address, std::min<int>(o.channels, o.sessions));
     std::vector<std::unique_ptr<Driver>> drivers;
-    for (size_t s = 0; s < ids.size(); ++s) drivers.push_back(std::make_unique<Driver>(stubs[s % stubs.size()].get(), ids[s]));
+    for (size_t s = 0; s < ids.size(); ++s)
+      drivers.push_back(std::make_unique<Driver>(stubs[s % stubs.size()].get(), ids[s]));
     int64_t reports = 0;
     Row row = Measure({server.pid}, o.seconds, [&](double wall) {
       Samples all;

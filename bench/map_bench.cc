@@ -31,9 +31,7 @@ using covplan::AnnulusMap;
 constexpr double kExactModulus = 0.097712620168506969184;  // square-frame-half, moduli.json
 
 covplan::Region SquareFrame() {
-  auto square = [](double h) {
-    return std::vector<Eigen::Vector2d>{{-h, -h}, {h, -h}, {h, h}, {-h, h}};
-  };
+  auto square = [](double h) { return std::vector<Eigen::Vector2d>{{-h, -h}, {h, -h}, {h, h}, {-h, h}}; };
   return *covplan::MakeRegion({square(1.0), square(0.5)});
 }
 
@@ -91,8 +89,8 @@ int RunOne(int vertices, int repeat) {
   }
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
-  std::printf("vertices=%.0f total=%.4f rss_mib=%.1f rel_err=%.3e mu_mean=%.5f flipped=%.0f factor=%.4f",
-              Median(nv), Median(total), usage.ru_maxrss / 1024.0, Median(err), Median(mu),
+  std::printf("vertices=%.0f total=%.4f rss_mib=%.1f rel_err=%.3e mu_mean=%.5f flipped=%.0f factor=%.4f", Median(nv),
+              Median(total), usage.ru_maxrss / 1024.0, Median(err), Median(mu),
               *std::max_element(flipped.begin(), flipped.end()), Median(factor));
   for (const auto& [name, s] : stage) std::printf(" stage.%s=%.4f", name.c_str(), Median(s));
   std::printf("\n");
@@ -115,7 +113,8 @@ int main(int argc, char** argv) {
   std::vector<int> sizes = {10000, 100000, 1000000};
   int repeat = 0;  // 0: 5 below 1M vertices, 3 at 1M and above
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--single") && i + 2 < argc) return RunOne(std::atoi(argv[i + 1]), std::atoi(argv[i + 2]));
+    if (!std::strcmp(argv[i], "--single") && i + 2 < argc)
+      return RunOne(std::atoi(argv[i + 1]), std::atoi(argv[i + 2]));
     if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) repeat = std::atoi(argv[++i]);
     if (!std::strcmp(argv[i], "--sizes") && i + 1 < argc) {
       sizes.clear();
@@ -125,7 +124,9 @@ int main(int argc, char** argv) {
   }
   const char* stages[] = {"mesh", "topology", "cut", "assemble", "harmonic_and_conjugate", "correction", "index"};
   std::printf("square frame [-1,1]^2 \\ [-0.5,0.5]^2, exact L* = %.15f; medians of the repeats\n\n", kExactModulus);
-  std::printf("| target | vertices | repeats | total s | mesh | topology | cut | assemble | solves | correction | index | one factorisation s | peak RSS MiB | rel. modulus error | mean abs(mu) | flipped |\n");
+  std::printf(
+      "| target | vertices | repeats | total s | mesh | topology | cut | assemble | solves | correction | index | one "
+      "factorisation s | peak RSS MiB | rel. modulus error | mean abs(mu) | flipped |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (int n : sizes) {
     const int r = repeat > 0 ? repeat : (n >= 1000000 ? 3 : 5);
@@ -139,8 +140,8 @@ int main(int argc, char** argv) {
     auto kv = ParseLine(line);
     std::printf("| %d | %s | %d | %s |", n, kv["vertices"].c_str(), r, kv["total"].c_str());
     for (const char* s : stages) std::printf(" %s |", kv[std::string("stage.") + s].c_str());
-    std::printf(" %s | %s | %s | %s | %s |\n", kv["factor"].c_str(), kv["rss_mib"].c_str(),
-                kv["rel_err"].c_str(), kv["mu_mean"].c_str(), kv["flipped"].c_str());
+    std::printf(" %s | %s | %s | %s | %s |\n", kv["factor"].c_str(), kv["rss_mib"].c_str(), kv["rel_err"].c_str(),
+                kv["mu_mean"].c_str(), kv["flipped"].c_str());
     std::fflush(stdout);
   }
   return 0;

@@ -97,20 +97,24 @@ void CaseStudyTable(const covplan::CoverageModel& model, int repeat) {
     char mapped[32] = "-", converged[32] = "no", name[64];
     if (plan.cost_mapped) std::snprintf(mapped, sizeof mapped, "%.4f", *plan.cost_mapped);
     if (plan.converged_at) std::snprintf(converged, sizeof converged, "t=%.2f", *plan.converged_at);
-    const bool sectorial = row.strategy == covplan::Strategy::kSectorial || row.strategy == covplan::Strategy::kSectorialCbf;
+    const bool sectorial =
+        row.strategy == covplan::Strategy::kSectorial || row.strategy == covplan::Strategy::kSectorialCbf;
     std::snprintf(name, sizeof name, "%s%s%s", covplan::StrategyName(row.strategy), sectorial ? ", " : "",
                   sectorial ? covplan::SearchModeName(row.search) : "");
     std::printf("%-24s %11.2e %11.2f %11s %11s %11.1f %10d %9.3f %9.3f\n", name, plan.imbalance, plan.cost_world,
                 mapped, converged, plan.path_lengths.sum(), plan.collisions, Median(search), Median(seconds));
   }
-  std::printf("imbalance (max - min) / mean workload; cost_world J'/mass in m^2 (shortest paths in the site, every\n"
-              "agent at its target); cost_mapped J/mass in Xi (length metric); converged: time of the fleet's run\n"
-              "(agents at most 2 m per time unit); path_total metres\n");
+  std::printf(
+      "imbalance (max - min) / mean workload; cost_world J'/mass in m^2 (shortest paths in the site, every\n"
+      "agent at its target); cost_mapped J/mass in Xi (length metric); converged: time of the fleet's run\n"
+      "(agents at most 2 m per time unit); path_total metres\n");
 }
 
 void SearchTable(const covplan::CoverageModel& model, int repeat) {
-  std::printf("\nThe search: computed balance against the paper's literal Algorithm 2 (K* = 30, T_eps = 10) and\n"
-              "against itself ten times longer (K* = 300), default depot, medians of %d runs\n", repeat);
+  std::printf(
+      "\nThe search: computed balance against the paper's literal Algorithm 2 (K* = 30, T_eps = 10) and\n"
+      "against itself ten times longer (K* = 300), default depot, medians of %d runs\n",
+      repeat);
   std::printf("%6s | %10s %10s %11s | %10s %10s %11s | %11s\n", "N", "computed s", "imbalance", "cost_world",
               "literal s", "imbalance", "cost_world", "K*=300 cost");
   for (int n : {4, 16, 64, 256}) {
@@ -133,21 +137,24 @@ void SearchTable(const covplan::CoverageModel& model, int repeat) {
     covplan::PlanOptions ten = o;
     ten.k_star = 300;
     longer = OrDie(covplan::PlanCoverage(model, ten), "plan");
-    std::printf("%6d | %10.3f %10.1e %11.3f | %10.3f %10.1e %11.3f | %11.3f\n", n, Median(computed_s), computed.imbalance,
-                computed.cost_world, Median(literal_s), literal.imbalance, literal.cost_world, longer.cost_world);
+    std::printf("%6d | %10.3f %10.1e %11.3f | %10.3f %10.1e %11.3f | %11.3f\n", n, Median(computed_s),
+                computed.imbalance, computed.cost_world, Median(literal_s), literal.imbalance, literal.cost_world,
+                longer.cost_world);
   }
-  std::printf("computed s: the search's wall time (K* samples of the balanced family, a finer sampling and Brent's\n"
-              "refinement of J'); literal s: K* rotations of the dynamics for T_eps each (one run for N >= 64);\n"
-              "imbalance and cost_world of the final partition\n");
+  std::printf(
+      "computed s: the search's wall time (K* samples of the balanced family, a finer sampling and Brent's\n"
+      "refinement of J'); literal s: K* rotations of the dynamics for T_eps each (one run for N >= 64);\n"
+      "imbalance and cost_world of the final partition\n");
 }
 
 void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
                const std::shared_ptr<const covplan::CoverageModel>& other, int repeat) {
-  std::printf("\nLive dynamics (normalised bar law, world placement), dt = 0.05: one step of the dynamics; one\n"
-              "frame's work on a session's loop (the step, the targets' request, the snapshot, each agent's\n"
-              "wish along its shortest path to the targets last adopted); one search of every sector's world\n"
-              "target, on the session's TargetWorker; and time units to imbalance < 1e-3 from the depot, after\n"
-              "an agent is lost, after it rejoins at the depot, and after the density changes (medians)\n");
+  std::printf(
+      "\nLive dynamics (normalised bar law, world placement), dt = 0.05: one step of the dynamics; one\n"
+      "frame's work on a session's loop (the step, the targets' request, the snapshot, each agent's\n"
+      "wish along its shortest path to the targets last adopted); one search of every sector's world\n"
+      "target, on the session's TargetWorker; and time units to imbalance < 1e-3 from the depot, after\n"
+      "an agent is lost, after it rejoins at the depot, and after the density changes (medians)\n");
   std::printf("%6s %12s %12s %12s %12s %12s %12s %12s\n", "N", "us/step", "us/frame", "us/search", "from depot",
               "after loss", "rejoin", "density");
   for (int n : {4, 16, 64, 256}) {
@@ -155,8 +162,9 @@ void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
     for (int r = 0; r < repeat; ++r) {
       std::vector<std::string> ids;
       for (int i = 0; i < n; ++i) ids.push_back("a" + std::to_string(i));
-      covplan::LiveCoverage live = OrDie(
-          covplan::LiveCoverage::Create(model, {}, ids, covplan::DepotPositions(model->map().inner_radius(), n)), "live");
+      covplan::LiveCoverage live =
+          OrDie(covplan::LiveCoverage::Create(model, {}, ids, covplan::DepotPositions(model->map().inner_radius(), n)),
+                "live");
       auto settle = [&] {
         double t = 0;
         while (live.Snapshot().imbalance > 1e-3 && t < 500) {
@@ -221,17 +229,19 @@ int main(int argc, char** argv) {
   std::shared_ptr<const covplan::CoverageModel> model;
   for (int r = 0; r < repeat; ++r) {
     const Clock::time_point t = Clock::now();
-    model = std::make_shared<const covplan::CoverageModel>(OrDie(covplan::CoverageModel::Create(map, region, density), "model"));
+    model = std::make_shared<const covplan::CoverageModel>(
+        OrDie(covplan::CoverageModel::Create(map, region, density), "model"));
     build.push_back(Seconds(t));
   }
   std::printf("coverage model built in %.3f s (median of %d): %zu quadrature cells, mass error bound %.1e\n",
               Median(build), repeat, model->mass().cells().size(), model->mass().error_bound());
   CaseStudyTable(*model, repeat);
   SearchTable(*model, repeat);
-  const auto moved = std::make_shared<const covplan::CoverageModel>(OrDie(
-      covplan::CoverageModel::Create(map, region, DensityOf(R"({"type": "gaussian_mixture", "floor": 0.2, "components": [
+  const auto moved = std::make_shared<const covplan::CoverageModel>(
+      OrDie(covplan::CoverageModel::Create(map, region,
+                                           DensityOf(R"({"type": "gaussian_mixture", "floor": 0.2, "components": [
           {"weight": 4000, "mean": [85, 15], "covariance": [[60, 0], [0, 60]]}]})")),
-      "model"));
+            "model"));
   LiveTable(model, moved, std::max(1, repeat / 2));
   return 0;
 }

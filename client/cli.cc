@@ -7,8 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "covplan/mesh/mesh_io.h"
 #include "covplan/api/convert.h"
+#include "covplan/mesh/mesh_io.h"
 #include "plan_command.h"
 #include "progress.h"
 #include "region_input.h"
@@ -39,11 +39,11 @@ void PrintMapSummary(std::ostream& out, const std::string& input, const AnnulusM
   const MapStats& s = map.stats();
   char line[256];
   out << "region      " << input << "\n";
-  std::snprintf(line, sizeof line, "mesh        %d vertices, %d triangles (%d boundary ears split)\n",
-                s.vertices, s.triangles, s.split_triangles);
+  std::snprintf(line, sizeof line, "mesh        %d vertices, %d triangles (%d boundary ears split)\n", s.vertices,
+                s.triangles, s.split_triangles);
   out << line;
-  std::snprintf(line, sizeof line, "modulus     L* = %.10g   bracket [%.10g, %.10g]\n",
-                s.modulus.value, s.modulus.lower, s.modulus.upper);
+  std::snprintf(line, sizeof line, "modulus     L* = %.10g   bracket [%.10g, %.10g]\n", s.modulus.value,
+                s.modulus.lower, s.modulus.upper);
   out << line;
   std::snprintf(line, sizeof line, "annulus     inner radius %.6g, outer radius 1\n", map.inner_radius());
   out << line;
@@ -51,7 +51,8 @@ void PrintMapSummary(std::ostream& out, const std::string& input, const AnnulusM
                 s.distortion.mean, s.distortion.p95, s.distortion.max, s.distortion.flipped);
   out << line;
   for (const NarrowPart& p : map.narrow_parts()) {
-    std::snprintf(line, sizeof line, "narrow part of the %s at (%.2f, %.2f): %.2f m wide, %.2f m deep, swept lengthwise\n",
+    std::snprintf(line, sizeof line,
+                  "narrow part of the %s at (%.2f, %.2f): %.2f m wide, %.2f m deep, swept lengthwise\n",
                   p.ring == kOuter ? "fence" : "obstacle", p.location.x(), p.location.y(), p.width, p.depth);
     out << line;
   }
@@ -90,9 +91,9 @@ int RunMap(const MapArgs& args, std::ostream& out, std::ostream& err) {
     if (absl::Status s = WriteFile(args.export_mesh, off); !s.ok()) return Fail(err, s);
   }
   if (!args.export_map.empty()) {
-    const std::string comment = absl::StrCat("covplan annulus map of ", args.region,
-                                             "\nvertices are tau(mesh vertices); modulus ",
-                                             map->modulus(), ", inner radius ", map->inner_radius());
+    const std::string comment =
+        absl::StrCat("covplan annulus map of ", args.region, "\nvertices are tau(mesh vertices); modulus ",
+                     map->modulus(), ", inner radius ", map->inner_radius());
     if (absl::Status s = WriteFile(args.export_map, FormatOff(map->AnnulusMesh(), comment)); !s.ok()) {
       return Fail(err, s);
     }
@@ -232,19 +233,23 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   session_stop->add_option("ID", id, "Session id")->required();
 
   RenderArgs render_args;
-  CLI::App* render = app.add_subcommand("render", "Draw a region, its map, a plan's partition or a strategy comparison (SVG or PNG)");
+  CLI::App* render =
+      app.add_subcommand("render", "Draw a region, its map, a plan's partition or a strategy comparison (SVG or PNG)");
   render->add_option("REGION", render_args.region, "GeoJSON region (- for stdin); not with --session");
   render->add_option("--what", render_args.what, "region, map, partition or compare")->capture_default_str();
   render->add_option("--plan", render_args.plan, "A covplan plan --json file (partition; default: plan here)");
   render->add_option("--density", render_args.density, "Density JSON file (default uniform)");
-  render->add_option("--agents", render_args.agents, "Agents of a plan made here")->check(CLI::Range(1, 1024))
+  render->add_option("--agents", render_args.agents, "Agents of a plan made here")
+      ->check(CLI::Range(1, 1024))
       ->capture_default_str();
-  render->add_option("--vertices", render_args.vertices, "Mesh size of the map drawn")->check(CLI::Range(16, 2000000))
+  render->add_option("--vertices", render_args.vertices, "Mesh size of the map drawn")
+      ->check(CLI::Range(16, 2000000))
       ->capture_default_str();
   render->add_option("-o,--output", render_args.output, "FILE.svg or FILE.png, or - for SVG on stdout")->required();
   std::string render_session;
   int render_frames = 20;
-  render->add_option("--session", render_session, "Draw a live session's partition (needs --server; REGION is then a label)");
+  render->add_option("--session", render_session,
+                     "Draw a live session's partition (needs --server; REGION is then a label)");
   render->add_option("--frames", render_frames, "Frames of the session to gather trajectories over")
       ->capture_default_str();
 
@@ -286,7 +291,8 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   // Against a server, a mesh size not given is the server's default.
   if (!local && map->count("--vertices") == 0) map_args.vertices = 0;
   if (!local && plan->count("--vertices") == 0) plan_args.vertices = 0;
-  if (map->parsed()) return local ? RunMap(map_args, out, err) : RunRemoteMap(remote, map_args.region, map_args.vertices, out, err);
+  if (map->parsed())
+    return local ? RunMap(map_args, out, err) : RunRemoteMap(remote, map_args.region, map_args.vertices, out, err);
   if (plan->parsed()) return local ? RunPlan(plan_args, out, err) : RunRemotePlan(remote, plan_args, out, err);
   if (render->parsed()) {
     if (render_session.empty() && render_args.region.empty()) {
@@ -322,7 +328,8 @@ int RunCli(const std::vector<std::string>& args, std::ostream& out, std::ostream
   if (session_update->parsed()) return RunSessionUpdate(remote, id, update_args, out, err);
   if (region_points->parsed()) {
     if (to_world + to_input + from_input > 1) {
-      return Fail(err, absl::InvalidArgumentError("region points: give at most one of --to-world, --to-input, --from-input"));
+      return Fail(
+          err, absl::InvalidArgumentError("region points: give at most one of --to-world, --to-input, --from-input"));
     }
     const v1::MapPointsRequest::Direction direction = to_world     ? v1::MapPointsRequest::TO_WORLD
                                                       : to_input   ? v1::MapPointsRequest::TO_INPUT

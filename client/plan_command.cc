@@ -5,10 +5,10 @@
 #include <memory>
 
 #include "absl/strings/str_cat.h"
+#include "cli.h"
+#include "covplan/api/convert.h"
 #include "covplan/geometry/free_space.h"
 #include "covplan/mesh/mesh_io.h"
-#include "covplan/api/convert.h"
-#include "cli.h"
 #include "progress.h"
 #include "region_input.h"
 
@@ -57,16 +57,18 @@ void PrintPlanSummary(std::ostream& out, const PlanArgs& args, const CoveragePla
     out << line;
   }
   if (plan.converged_at) {
-    std::snprintf(line, sizeof line, "converged   at t = %.4g (dt %.3g, %d steps in all), farthest agent %.3g m from its target\n",
+    std::snprintf(line, sizeof line,
+                  "converged   at t = %.4g (dt %.3g, %d steps in all), farthest agent %.3g m from its target\n",
                   *plan.converged_at, plan.dt, plan.steps, plan.max_target_distance);
   } else {
-    std::snprintf(line, sizeof line, "converged   no (dt %.3g, %d steps in all): farthest agent %.3g m from its target\n", plan.dt,
+    std::snprintf(line, sizeof line,
+                  "converged   no (dt %.3g, %d steps in all): farthest agent %.3g m from its target\n", plan.dt,
                   plan.steps, plan.max_target_distance);
   }
   out << line;
   for (int i = 0; i < plan.agents; ++i) {
-    std::snprintf(line, sizeof line, "agent %-4d  at (%.3f, %.3f)  target (%.3f, %.3f)  workload %.6g  path %.3f m\n", i,
-                  plan.positions(i, 0), plan.positions(i, 1), plan.centroids(i, 0), plan.centroids(i, 1),
+    std::snprintf(line, sizeof line, "agent %-4d  at (%.3f, %.3f)  target (%.3f, %.3f)  workload %.6g  path %.3f m\n",
+                  i, plan.positions(i, 0), plan.positions(i, 1), plan.centroids(i, 0), plan.centroids(i, 1),
                   plan.workloads[i], plan.path_lengths[i]);
     out << line;
   }
@@ -74,9 +76,9 @@ void PrintPlanSummary(std::ostream& out, const PlanArgs& args, const CoveragePla
   out << line;
 }
 
-
 void WarnIfMissed(std::ostream& err, const CoveragePlan& plan) {
-  if (!plan.balanced) err << "covplan: warning: not balanced: imbalance " << plan.imbalance << " is above the tolerance\n";
+  if (!plan.balanced)
+    err << "covplan: warning: not balanced: imbalance " << plan.imbalance << " is above the tolerance\n";
   if (!plan.converged_at) {
     err << "covplan: warning: not converged: an agent is " << plan.max_target_distance
         << " m from its target when the run ended (--max-time, --arrival-tolerance)\n";
@@ -104,7 +106,6 @@ absl::StatusOr<Eigen::MatrixX2d> ParseStartJson(const std::string& text) {
   }
   return out;
 }
-
 
 int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   PlanOptions options = args.options;

@@ -21,7 +21,7 @@ struct PlanArgs {
   std::string strategy = "sectorial";
   std::string search = "computed";
   std::string placement = "world";
-  std::string start;    // JSON file with [[x, y], ...]; empty: the default depot
+  std::string start;  // JSON file with [[x, y], ...]; empty: the default depot
   int vertices = 20000;
   double robot_radius = 0;  // metres: plan in the region shrunk by it
   bool json = false;

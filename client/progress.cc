@@ -10,7 +10,9 @@
 namespace covplan {
 
 ProgressBar::ProgressBar(std::ostream& err, bool quiet)
-    : err_(err), enabled_(!quiet && &err == &std::cerr && isatty(STDERR_FILENO)), start_(std::chrono::steady_clock::now()) {}
+    : err_(err),
+      enabled_(!quiet && &err == &std::cerr && isatty(STDERR_FILENO)),
+      start_(std::chrono::steady_clock::now()) {}
 
 void ProgressBar::Update(std::string_view stage, double fraction) {
   if (!enabled_) return;

@@ -5,9 +5,9 @@
 #include <iterator>
 
 #include "absl/strings/str_cat.h"
+#include "covplan/api/region_record.h"
 #include "covplan/geometry/geojson.h"
 #include "covplan/mesh/mesh_io.h"
-#include "covplan/api/region_record.h"
 
 namespace covplan {
 namespace {
@@ -32,8 +32,8 @@ absl::StatusOr<RegionInput> ReadRegionInput(const std::string& path) {
   const std::string ext = LowerExtension(path);
   if (ext == ".off" || ext == ".obj") {
     absl::StatusOr<TriMesh> mesh = ReadMeshFile(path);
-    if (!mesh.ok()) return mesh.status().code() == absl::StatusCode::kInvalidArgument
-                               ? WithPath(path, mesh.status()) : mesh.status();
+    if (!mesh.ok())
+      return mesh.status().code() == absl::StatusCode::kInvalidArgument ? WithPath(path, mesh.status()) : mesh.status();
     input.is_mesh = true;
     input.mesh = *std::move(mesh);
     return input;

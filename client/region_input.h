@@ -17,9 +17,9 @@ namespace covplan {
 struct RegionInput {
   std::string path;
   bool is_mesh = false;
-  Region region;   // when !is_mesh: local metres, canonical rings (as the server stores it)
+  Region region;    // when !is_mesh: local metres, canonical rings (as the server stores it)
   FrameSpec frame;  // when !is_mesh: the file's CRS and the local frame
-  TriMesh mesh;    // when is_mesh
+  TriMesh mesh;     // when is_mesh
 };
 
 // InvalidArgument (with the path in the message) for unreadable or invalid input; NotFound when

@@ -16,8 +16,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "cli.h"
-#include "covplan/mesh/mesh_io.h"
 #include "covplan/api/convert.h"
+#include "covplan/mesh/mesh_io.h"
 #include "covplan/v1/covplan.grpc.pb.h"
 #include "progress.h"
 
@@ -108,9 +108,9 @@ absl::Status Upload(const Remote& remote, const std::string& file, bool build_ma
                     std::ostream& err) {
   absl::StatusOr<std::string> text = ReadInput(file);
   if (!text.ok()) return text.status();
-  return StreamFile(remote, file, *text, build_map,
-                    [&](grpc::ClientContext* ctx, v1::Region* r) { return remote.regions->UploadRegion(ctx, r); }, region,
-                    err);
+  return StreamFile(
+      remote, file, *text, build_map,
+      [&](grpc::ClientContext* ctx, v1::Region* r) { return remote.regions->UploadRegion(ctx, r); }, region, err);
 }
 
 absl::StatusOr<v1::DensitySpec> ReadDensity(const std::string& file) {
@@ -171,7 +171,9 @@ int DeleteById(const Remote& remote, const std::string& id, const char* done, st
   return kExitOk;
 }
 
-bool IsId(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0 && s.find('.') == std::string::npos; }
+bool IsId(const std::string& s, const char* prefix) {
+  return s.rfind(prefix, 0) == 0 && s.find('.') == std::string::npos;
+}
 
 // A --density argument on a request: a stored density's id, or a density file sent inline.
 template <typename Request>
@@ -240,14 +242,15 @@ int RunRegionUpload(const RemoteContext& context, const std::string& file, bool 
 int RunRegionList(const RemoteContext& context, std::ostream& out, std::ostream& err) {
   Remote remote(context);
   return ListAll<v1::ListRegionsResponse>(
-      remote, [&](grpc::ClientContext* c, const v1::ListRequest& r, v1::ListRegionsResponse* p) {
+      remote,
+      [&](grpc::ClientContext* c, const v1::ListRequest& r, v1::ListRegionsResponse* p) {
         return remote.regions->ListRegions(c, r, p);
       },
       [](const v1::ListRegionsResponse& page) { return page.regions(); },
       [](const v1::Region& r) {
         char line[160];
-        std::snprintf(line, sizeof line, "%s  %10.1f m^2  %d + %d vertices", r.id().c_str(), r.area(), r.outer_vertices(),
-                      r.hole_vertices());
+        std::snprintf(line, sizeof line, "%s  %10.1f m^2  %d + %d vertices", r.id().c_str(), r.area(),
+                      r.outer_vertices(), r.hole_vertices());
         return std::string(line);
       },
       out, err);
@@ -267,9 +270,10 @@ int RunRegionShow(const RemoteContext& context, const std::string& id, std::ostr
 
 int RunRegionDelete(const RemoteContext& context, const std::string& id, std::ostream& out, std::ostream& err) {
   Remote remote(context);
-  return DeleteById(remote, id, "deleted", out, err, [&](grpc::ClientContext* c, const v1::DeleteRequest& r, google::protobuf::Empty* e) {
-    return remote.regions->DeleteRegion(c, r, e);
-  });
+  return DeleteById(remote, id, "deleted", out, err,
+                    [&](grpc::ClientContext* c, const v1::DeleteRequest& r, google::protobuf::Empty* e) {
+                      return remote.regions->DeleteRegion(c, r, e);
+                    });
 }
 
 int RunRemoteMap(const RemoteContext& context, const std::string& region, int vertices, std::ostream& out,
@@ -324,7 +328,8 @@ int RunDensityUpload(const RemoteContext& context, const std::string& file, std:
 int RunDensityList(const RemoteContext& context, std::ostream& out, std::ostream& err) {
   Remote remote(context);
   return ListAll<v1::ListDensitiesResponse>(
-      remote, [&](grpc::ClientContext* c, const v1::ListRequest& r, v1::ListDensitiesResponse* p) {
+      remote,
+      [&](grpc::ClientContext* c, const v1::ListRequest& r, v1::ListDensitiesResponse* p) {
         return remote.densities->ListDensities(c, r, p);
       },
       [](const v1::ListDensitiesResponse& page) { return page.densities(); },
@@ -339,9 +344,10 @@ int RunDensityList(const RemoteContext& context, std::ostream& out, std::ostream
 
 int RunDensityDelete(const RemoteContext& context, const std::string& id, std::ostream& out, std::ostream& err) {
   Remote remote(context);
-  return DeleteById(remote, id, "deleted", out, err, [&](grpc::ClientContext* c, const v1::DeleteRequest& r, google::protobuf::Empty* e) {
-    return remote.densities->DeleteDensity(c, r, e);
-  });
+  return DeleteById(remote, id, "deleted", out, err,
+                    [&](grpc::ClientContext* c, const v1::DeleteRequest& r, google::protobuf::Empty* e) {
+                      return remote.densities->DeleteDensity(c, r, e);
+                    });
 }
 
 int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostream& out, std::ostream& err) {
@@ -359,7 +365,8 @@ int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostre
     absl::StatusOr<std::string> text = ReadInput(args.start);
     if (!text.ok()) return Fail(err, text.status());
     absl::StatusOr<Eigen::MatrixX2d> start = ParseStartJson(*text);
-    if (!start.ok()) return Fail(err, absl::InvalidArgumentError(absl::StrCat(args.start, ": ", start.status().message())));
+    if (!start.ok())
+      return Fail(err, absl::InvalidArgumentError(absl::StrCat(args.start, ": ", start.status().message())));
     for (Eigen::Index i = 0; i < start->rows(); ++i) *request.add_start() = ToPoint(start->row(i).transpose());
   }
   const PlanOptions defaults;
@@ -431,7 +438,8 @@ int RunSessionUpdate(const RemoteContext& context, const std::string& id, const 
   request.set_id(id);
   const int given = !args.join.empty() + !args.leave.empty() + !args.density.empty() + (args.k_psi || args.k_p);
   if (given != 1) {
-    return Fail(err, absl::InvalidArgumentError("update: give exactly one of --join, --leave, --density, --k-psi/--k-p"));
+    return Fail(err,
+                absl::InvalidArgumentError("update: give exactly one of --join, --leave, --density, --k-psi/--k-p"));
   }
   if (!args.join.empty()) {
     if (absl::Status s = ParseAgent(args.join, "--join", request.mutable_join()); !s.ok()) return Fail(err, s);
@@ -487,15 +495,17 @@ int RunRegionPoints(const RemoteContext& context, const std::string& id, const s
 
 int RunSessionStop(const RemoteContext& context, const std::string& id, std::ostream& out, std::ostream& err) {
   Remote remote(context);
-  return DeleteById(remote, id, "stopped", out, err, [&](grpc::ClientContext* c, const v1::DeleteRequest& r, google::protobuf::Empty* e) {
-    return remote.sessions->DeleteSession(c, r, e);
-  });
+  return DeleteById(remote, id, "stopped", out, err,
+                    [&](grpc::ClientContext* c, const v1::DeleteRequest& r, google::protobuf::Empty* e) {
+                      return remote.sessions->DeleteSession(c, r, e);
+                    });
 }
 
 int RunSessionList(const RemoteContext& context, std::ostream& out, std::ostream& err) {
   Remote remote(context);
   return ListAll<v1::ListSessionsResponse>(
-      remote, [&](grpc::ClientContext* c, const v1::ListRequest& r, v1::ListSessionsResponse* p) {
+      remote,
+      [&](grpc::ClientContext* c, const v1::ListRequest& r, v1::ListSessionsResponse* p) {
         return remote.sessions->ListSessions(c, r, p);
       },
       [](const v1::ListSessionsResponse& page) { return page.sessions(); },

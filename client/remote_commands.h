@@ -19,7 +19,7 @@
 namespace covplan {
 
 struct RemoteContext {
-  std::string server;  // host:port
+  std::string server;   // host:port
   bool tls = false;     // TLS to the server (the system's roots, or `ca`)
   std::string ca;       // PEM file of the CA that signed the server's certificate (implies tls)
   std::string api_key;  // sent as "authorization: Bearer <key>" on every call

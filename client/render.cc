@@ -11,13 +11,13 @@
 #include <sstream>
 
 #include <cairo.h>
-#include <librsvg/rsvg.h>
 #include <google/protobuf/util/json_util.h>
+#include <librsvg/rsvg.h>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "covplan/api/convert.h"
 #include "cli.h"
+#include "covplan/api/convert.h"
 #include "covplan/conformal/beltrami.h"
 #include "covplan/coverage/planner.h"
 #include "covplan/geometry/geojson.h"
@@ -39,10 +39,14 @@ std::string Num(double v) {
 std::string Escape(const std::string& s) {
   std::string out;
   for (char c : s) {
-    if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else if (c == '&') out += "&amp;";
-    else out += c;
+    if (c == '<')
+      out += "&lt;";
+    else if (c == '>')
+      out += "&gt;";
+    else if (c == '&')
+      out += "&amp;";
+    else
+      out += c;
   }
   return out;
 }
@@ -101,10 +105,10 @@ class Svg {
                      "\">", Escape(text), "</text>"));
   }
   std::string str() const {
-    return absl::StrCat("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"",
-                        Num(w_), "\" height=\"", Num(h_), "\" viewBox=\"0 0 ", Num(w_), " ", Num(h_),
-                        "\" font-family=\"sans-serif\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n", body_,
-                        "</svg>\n");
+    return absl::StrCat(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"", Num(w_),
+        "\" height=\"", Num(h_), "\" viewBox=\"0 0 ", Num(w_), " ", Num(h_),
+        "\" font-family=\"sans-serif\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n", body_, "</svg>\n");
   }
 
  private:
@@ -171,11 +175,12 @@ std::string Marker(double x, double y, int agent, const char* cls, const char* f
                           Num(2 * r), "\" height=\"", Num(2 * r), "\" fill=\"", fill, "\" stroke=\"black\"/>");
     case 2:
       return absl::StrCat("<path class=\"", cls, "\" d=\"M", Num(x), " ", Num(y - r - 1), " L", Num(x + r + 1), " ",
-                          Num(y + r), " L", Num(x - r - 1), " ", Num(y + r), " Z\" fill=\"", fill, "\" stroke=\"black\"/>");
+                          Num(y + r), " L", Num(x - r - 1), " ", Num(y + r), " Z\" fill=\"", fill,
+                          "\" stroke=\"black\"/>");
     default:
       return absl::StrCat("<path class=\"", cls, "\" d=\"M", Num(x), " ", Num(y - r - 1), " L", Num(x + r + 1), " ",
-                          Num(y), " L", Num(x), " ", Num(y + r + 1), " L", Num(x - r - 1), " ", Num(y),
-                          " Z\" fill=\"", fill, "\" stroke=\"black\"/>");
+                          Num(y), " L", Num(x), " ", Num(y + r + 1), " L", Num(x - r - 1), " ", Num(y), " Z\" fill=\"",
+                          fill, "\" stroke=\"black\"/>");
   }
 }
 const char* Dash(int agent) {
@@ -185,7 +190,8 @@ const char* Dash(int agent) {
 
 void DrawRegion(Svg& svg, const Panel& p, const Region& region) {
   Eigen::MatrixX2d outer = region.outer, hole = region.hole;
-  svg.Add(absl::StrCat("<path class=\"region\" d=\"", p.Path(outer, true), "\" fill=\"none\" stroke=\"black\" stroke-width=\"1.6\"/>"));
+  svg.Add(absl::StrCat("<path class=\"region\" d=\"", p.Path(outer, true),
+                       "\" fill=\"none\" stroke=\"black\" stroke-width=\"1.6\"/>"));
   svg.Add(absl::StrCat("<path class=\"obstacle\" d=\"", p.Path(hole, true),
                        "\" fill=\"#bbbbbb\" stroke=\"black\" stroke-width=\"1.6\"/>"));
 }
@@ -196,7 +202,9 @@ Panel WorldPanel(const Region& region, double left, double top, double w, double
   return Panel(left, top, w, h, x0, y0, x1, y1);
 }
 
-Panel AnnulusPanel(double left, double top, double w, double h) { return Panel(left, top, w, h, -1.05, -1.05, 1.05, 1.05); }
+Panel AnnulusPanel(double left, double top, double w, double h) {
+  return Panel(left, top, w, h, -1.05, -1.05, 1.05, 1.05);
+}
 
 void DrawAnnulus(Svg& svg, const Panel& p, double r0) {
   for (double r : {1.0, r0}) {
@@ -209,8 +217,8 @@ void Legend(Svg& svg, double x, double y, const std::vector<std::pair<std::strin
   size_t longest = 0;
   for (const auto& e : entries) longest = std::max(longest, e.second.size());
   const double width = 6.2 * longest + 36;  // about 6 px a character at 11 px
-  svg.Add(absl::StrCat("<g class=\"legend\"><rect x=\"", Num(x - 6), "\" y=\"", Num(y - 14), "\" width=\"", Num(width), "\" height=\"",
-                       Num(18 * entries.size() + 8), "\" fill=\"white\" stroke=\"#888\"/></g>"));
+  svg.Add(absl::StrCat("<g class=\"legend\"><rect x=\"", Num(x - 6), "\" y=\"", Num(y - 14), "\" width=\"", Num(width),
+                       "\" height=\"", Num(18 * entries.size() + 8), "\" fill=\"white\" stroke=\"#888\"/></g>"));
   for (size_t i = 0; i < entries.size(); ++i) {
     svg.Add(entries[i].first.empty() ? "" : entries[i].first);
     svg.Text(x + 22, y + 18 * i, entries[i].second, 11);
@@ -277,7 +285,8 @@ std::string MapFigure(const AnnulusMap& map) {
   for (int side = 0; side < 2; ++side) {
     const Panel& p = side == 0 ? left : right;
     const Eigen::MatrixX2d& V = side == 0 ? world.V : w;
-    std::string g = absl::StrCat("<g class=\"", side == 0 ? "mesh" : "annulus-mesh", "\" stroke=\"#00000022\" stroke-width=\"0.2\">");
+    std::string g = absl::StrCat("<g class=\"", side == 0 ? "mesh" : "annulus-mesh",
+                                 "\" stroke=\"#00000022\" stroke-width=\"0.2\">");
     for (Eigen::Index f = 0; f < world.F.rows(); ++f) {
       Eigen::MatrixX2d tri(3, 2);
       for (int k = 0; k < 3; ++k) tri.row(k) = V.row(world.F(f, k));
@@ -296,11 +305,10 @@ std::string MapFigure(const AnnulusMap& map) {
                 map.modulus(), map.inner_radius());
   svg.Text(70, 30, title, 15);
   char counts[160];
-  std::snprintf(counts, sizeof counts, "colour: |mu| of each triangle (0 = conformal); %d vertices, %d triangles, mean |mu| %.3g",
+  std::snprintf(counts, sizeof counts,
+                "colour: |mu| of each triangle (0 = conformal); %d vertices, %d triangles, mean |mu| %.3g",
                 static_cast<int>(world.V.rows()), static_cast<int>(world.F.rows()), map.stats().distortion.mean);
-  Legend(svg, 76, 590,
-         {{"", counts},
-          {"", "left: the mesh in the region; right: the same triangles in the annulus"}});
+  Legend(svg, 76, 590, {{"", counts}, {"", "left: the mesh in the region; right: the same triangles in the annulus"}});
   return svg.str();
 }
 
@@ -317,11 +325,15 @@ absl::StatusOr<Eigen::MatrixX2d> InAnnulus(const AnnulusMap& map, const Eigen::M
 
 void DrawPlanWorld(Svg& svg, const Panel& p, const CoveragePlan& plan) {
   for (const PlanBar& b : plan.bars) {
-    svg.Add(absl::StrCat("<polyline class=\"bar\" points=\"", [&] {
-      std::string pts;
-      for (Eigen::Index i = 0; i < b.polyline.rows(); ++i) pts += Num(p.X(b.polyline(i, 0))) + "," + Num(p.Y(b.polyline(i, 1))) + " ";
-      return pts;
-    }(), "\" fill=\"none\" stroke=\"#222\" stroke-width=\"2\"/>"));
+    svg.Add(absl::StrCat(
+        "<polyline class=\"bar\" points=\"",
+        [&] {
+          std::string pts;
+          for (Eigen::Index i = 0; i < b.polyline.rows(); ++i)
+            pts += Num(p.X(b.polyline(i, 0))) + "," + Num(p.Y(b.polyline(i, 1))) + " ";
+          return pts;
+        }(),
+        "\" fill=\"none\" stroke=\"#222\" stroke-width=\"2\"/>"));
   }
   for (size_t a = 0; a < plan.paths.size(); ++a) {
     svg.Add(absl::StrCat("<path class=\"trajectory\" d=\"", p.Path(plan.paths[a], false), "\" fill=\"none\" stroke=\"",
@@ -333,8 +345,8 @@ void DrawPlanWorld(Svg& svg, const Panel& p, const CoveragePlan& plan) {
   }
   for (Eigen::Index a = 0; a < plan.centroids.rows(); ++a) {
     const double x = p.X(plan.centroids(a, 0)), y = p.Y(plan.centroids(a, 1));
-    svg.Add(absl::StrCat("<path class=\"centroid\" d=\"M", Num(x - 5), " ", Num(y - 5), " L", Num(x + 5), " ", Num(y + 5),
-                         " M", Num(x - 5), " ", Num(y + 5), " L", Num(x + 5), " ", Num(y - 5),
+    svg.Add(absl::StrCat("<path class=\"centroid\" d=\"M", Num(x - 5), " ", Num(y - 5), " L", Num(x + 5), " ",
+                         Num(y + 5), " M", Num(x - 5), " ", Num(y + 5), " L", Num(x + 5), " ", Num(y - 5),
                          "\" stroke=\"black\" stroke-width=\"2\"/>"));
   }
 }
@@ -353,7 +365,8 @@ std::string PartitionFigure(const AnnulusMap& map, const Region& region, const C
   for (size_t a = 0; a < plan.paths.size(); ++a) {
     absl::StatusOr<Eigen::MatrixX2d> path = InAnnulus(map, plan.paths[a]);
     if (path.ok() && path->rows() > 1) {
-      svg.Add(absl::StrCat("<path class=\"annulus-trajectory\" d=\"", left.Path(*path, false), "\" fill=\"none\" stroke=\"",
+      svg.Add(absl::StrCat("<path class=\"annulus-trajectory\" d=\"", left.Path(*path, false),
+                           "\" fill=\"none\" stroke=\"",
                            Viridis(0.15 + 0.7 * a / std::max<size_t>(1, plan.paths.size() - 1)),
                            "\" stroke-width=\"1.2\" stroke-dasharray=\"", Dash(a), "\"/>"));
     }
@@ -381,9 +394,10 @@ std::string PartitionFigure(const AnnulusMap& map, const Region& region, const C
   std::snprintf(title, sizeof title, "Partition of %d agents (%s): imbalance %.2g, %s, total path %.1f m", plan.agents,
                 StrategyName(plan.strategy), plan.imbalance, cost, plan.path_lengths.sum());
   svg.Text(60, 30, title, 15);
-  Legend(svg, 80, 585, {{"<line x1=\"74\" y1=\"581\" x2=\"94\" y2=\"581\" stroke=\"#222\" stroke-width=\"2\"/>", "partition bar"},
-                        {Marker(84, 599, 0, "legend", "white"), "agent (final position; shape per agent)"},
-                        {"<path d=\"M79 612 L89 622 M79 622 L89 612\" stroke=\"black\" stroke-width=\"2\"/>", "sector centroid"}});
+  Legend(svg, 80, 585,
+         {{"<line x1=\"74\" y1=\"581\" x2=\"94\" y2=\"581\" stroke=\"#222\" stroke-width=\"2\"/>", "partition bar"},
+          {Marker(84, 599, 0, "legend", "white"), "agent (final position; shape per agent)"},
+          {"<path d=\"M79 612 L89 622 M79 622 L89 612\" stroke=\"black\" stroke-width=\"2\"/>", "sector centroid"}});
   svg.Text(400, 600, "left: the annulus image; right: the region, with each agent's trajectory (dashed per agent)", 11);
   return svg.str();
 }
@@ -474,8 +488,8 @@ int RunRender(const RenderArgs& args, std::ostream& out, std::ostream& err) {
                          absl::StrCat("--what: must be region, map, partition or compare, got \"", args.what, "\"")));
   }
   if (args.output != "-" && !EndsWith(args.output, ".svg") && !EndsWith(args.output, ".png")) {
-    return Fail(err, absl::InvalidArgumentError(
-                         absl::StrCat("-o: \"", args.output, "\" must end in .svg or .png (or be - for SVG on stdout)")));
+    return Fail(err, absl::InvalidArgumentError(absl::StrCat(
+                         "-o: \"", args.output, "\" must end in .svg or .png (or be - for SVG on stdout)")));
   }
   absl::StatusOr<RegionInput> input = RegionInput{};
   if (args.region_geojson.empty()) {
@@ -507,14 +521,15 @@ int RunRender(const RenderArgs& args, std::ostream& out, std::ostream& err) {
       PlanOptions options;
       options.agents = args.agents;
       if (args.what == "partition") {
-        absl::StatusOr<CoveragePlan> plan = args.given_plan ? *args.given_plan
+        absl::StatusOr<CoveragePlan> plan = args.given_plan     ? *args.given_plan
                                             : args.plan.empty() ? PlanCoverage(*model, options)
                                                                 : PlanFromJson(args.plan);
         if (!plan.ok()) return Fail(err, plan.status());
         svg = PartitionFigure(*map, input->region, *plan);
       } else {
         std::vector<CoveragePlan> plans;
-        for (Strategy s : {Strategy::kSectorial, Strategy::kSectorialCbf, Strategy::kVoronoiMapped, Strategy::kVoronoi}) {
+        for (Strategy s :
+             {Strategy::kSectorial, Strategy::kSectorialCbf, Strategy::kVoronoiMapped, Strategy::kVoronoi}) {
           options.strategy = s;
           absl::StatusOr<CoveragePlan> plan = PlanCoverage(*model, options);
           if (!plan.ok()) return Fail(err, plan.status());

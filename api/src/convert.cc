@@ -5,8 +5,8 @@
 #include <cstdio>
 
 #include <google/protobuf/util/json_util.h>
-#include <nlohmann/json.hpp>
 #include <openssl/sha.h>
+#include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "covplan/geometry/geojson.h"
@@ -43,8 +43,7 @@ absl::StatusOr<DensityModel> ReadDensityJson(const std::string& text) {
   auto status = google::protobuf::util::JsonStringToMessage(text, &spec, options);
   if (!status.ok()) return absl::InvalidArgumentError(absl::StrCat("density: ", std::string(status.message())));
   if (spec.model_case() == v1::DensitySpec::MODEL_NOT_SET) {
-    return absl::InvalidArgumentError(
-        "density: give uniform, gaussianMixture or raster (or a file with \"type\")");
+    return absl::InvalidArgumentError("density: give uniform, gaussianMixture or raster (or a file with \"type\")");
   }
   return DensityFromProto(spec);
 }
@@ -72,7 +71,6 @@ Ring StartAtLeast(const Ring& ring) {
   return out;
 }
 
-
 template <typename T>
 absl::Status Fixed(const google::protobuf::RepeatedField<T>& values, int n, const std::string& field,
                    const char* shape) {
@@ -86,12 +84,10 @@ absl::Status Fixed(const google::protobuf::RepeatedField<T>& values, int n, cons
 
 Region CanonicalRegion(const Region& region) { return {StartAtLeast(region.outer), StartAtLeast(region.hole)}; }
 
-
 void SetTimestamp(int64_t unix_ms, google::protobuf::Timestamp* out) {
   out->set_seconds(unix_ms / 1000);
   out->set_nanos(static_cast<int32_t>((unix_ms % 1000) * 1000000));
 }
-
 
 absl::StatusOr<DensityModel> DensityFromProto(const v1::DensitySpec& spec) {
   DensityModel model;
@@ -124,8 +120,10 @@ absl::StatusOr<DensityModel> DensityFromProto(const v1::DensitySpec& spec) {
       d.bounds << r.bounds(0), r.bounds(1), r.bounds(2), r.bounds(3);
       d.width = r.width();
       d.height = r.height();
-      if (d.width < 2 || d.width > 100000) return absl::InvalidArgumentError(absl::StrCat("density.width: must be 2 to 100000, got ", d.width));
-      if (d.height < 2 || d.height > 100000) return absl::InvalidArgumentError(absl::StrCat("density.height: must be 2 to 100000, got ", d.height));
+      if (d.width < 2 || d.width > 100000)
+        return absl::InvalidArgumentError(absl::StrCat("density.width: must be 2 to 100000, got ", d.width));
+      if (d.height < 2 || d.height > 100000)
+        return absl::InvalidArgumentError(absl::StrCat("density.height: must be 2 to 100000, got ", d.height));
       d.values.assign(r.values().begin(), r.values().end());
       model = std::move(d);
       break;

@@ -3,8 +3,8 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "covplan/geometry/geojson.h"
 #include "covplan/api/convert.h"
+#include "covplan/geometry/geojson.h"
 
 namespace covplan {
 namespace {
@@ -56,7 +56,8 @@ absl::StatusOr<RegionRecord> RegionFromRequest(const v1::CreateRegionRequest& re
   }
   FrameSpec requested;
   requested.crs = request.frame().crs();
-  if (request.frame().has_origin()) requested.origin = Eigen::Vector2d(request.frame().origin().x(), request.frame().origin().y());
+  if (request.frame().has_origin())
+    requested.origin = Eigen::Vector2d(request.frame().origin().x(), request.frame().origin().y());
   requested.rotation_deg = request.frame().rotation_deg();
   RegionRecord out;
   absl::StatusOr<FrameSpec> frame = ResolveFrame(rings, requested, declared, &out.detected_by);

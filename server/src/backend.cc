@@ -100,7 +100,8 @@ absl::StatusOr<v1::Region> Backend::CreateRegion(const RequestContext& ctx, cons
       RequestContext eager{NewRequestId()};
       eager.tenant = tenant;
       absl::Status s = LoadMap(eager, id, 0).status();
-      if (!s.ok()) spdlog::warn("[{}] eager map build of {} failed: {}", eager.request_id, id, std::string(s.message()));
+      if (!s.ok())
+        spdlog::warn("[{}] eager map build of {} failed: {}", eager.request_id, id, std::string(s.message()));
     };
     if (!background_ || !background_->TrySubmit(build)) build();
   }
@@ -118,7 +119,8 @@ absl::StatusOr<v1::Region> Backend::GetRegion(const RequestContext& ctx, const s
   return RegionRecordToProto(id, *region, record->created_unix_ms);
 }
 
-absl::StatusOr<v1::ListRegionsResponse> Backend::ListRegions(const RequestContext& ctx, const v1::ListRequest& request) {
+absl::StatusOr<v1::ListRegionsResponse> Backend::ListRegions(const RequestContext& ctx,
+                                                             const v1::ListRequest& request) {
   absl::StatusOr<int> size = PageSize(request);
   if (!size.ok()) return size.status();
   if (absl::Status s = CheckPageToken(request.page_token(), "rgn_"); !s.ok()) return s;
@@ -205,8 +207,8 @@ absl::StatusOr<MapCache::MapPtr> Backend::LoadOrBuild(const std::string& key, co
     if (code == absl::StatusCode::kCancelled) return absl::CancelledError("map build cancelled: every caller left");
     // The region's fault (a gap too narrow, a mesh past its bound) is the caller's to fix; a
     // solver's failure or a lack of memory is the server's, with its own code.
-    const bool regions_fault = code == absl::StatusCode::kInvalidArgument || code == absl::StatusCode::kFailedPrecondition ||
-                               code == absl::StatusCode::kOutOfRange;
+    const bool regions_fault = code == absl::StatusCode::kInvalidArgument ||
+                               code == absl::StatusCode::kFailedPrecondition || code == absl::StatusCode::kOutOfRange;
     return absl::Status(regions_fault ? absl::StatusCode::kInvalidArgument : code,
                         absl::StrCat("region ", region_id, " cannot be mapped: ", map.status().message()));
   }
@@ -239,7 +241,8 @@ absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, c
   absl::StatusOr<Region> region = stored->region;
   if (robot_radius != 0) {
     absl::StatusOr<Region> free = FreeSpace(*region, robot_radius);
-    if (!free.ok()) return absl::InvalidArgumentError(absl::StrCat(free.status().message(), " (region ", region_id, ")"));
+    if (!free.ok())
+      return absl::InvalidArgumentError(absl::StrCat(free.status().message(), " (region ", region_id, ")"));
     region = std::move(free);
   }
   const std::string key = MapKey(ctx.Scoped(region_id), *vertices, robot_radius);
@@ -310,7 +313,8 @@ absl::StatusOr<v1::MapMesh> Backend::GetMapMesh(const RequestContext& ctx, const
   return mesh;
 }
 
-absl::StatusOr<v1::MapPointsResponse> Backend::MapPoints(const RequestContext& ctx, const v1::MapPointsRequest& request) {
+absl::StatusOr<v1::MapPointsResponse> Backend::MapPoints(const RequestContext& ctx,
+                                                         const v1::MapPointsRequest& request) {
   using D = v1::MapPointsRequest;
   if (request.direction() == D::DIRECTION_UNSPECIFIED) {
     return absl::InvalidArgumentError("direction: missing (TO_ANNULUS, TO_WORLD, TO_INPUT or FROM_INPUT)");

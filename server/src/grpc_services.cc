@@ -546,8 +546,7 @@ class UploadReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
  public:
   using Work = std::function<absl::StatusOr<Response>(const RequestContext&, const std::string& body, bool build_map)>;
   UploadReactor(Env& env, grpc::CallbackServerContext* ctx, grpc::ByteBuffer* response, const char* method, Work work)
-      : env_(env), ctx_(ctx), response_(response), method_(method), work_(std::move(work)),
-        start_(SteadyClock::now()) {
+      : env_(env), ctx_(ctx), response_(response), method_(method), work_(std::move(work)), start_(SteadyClock::now()) {
     absl::Status auth;
     rc_ = ContextOf(env_, ctx, method, &auth);
     if (!auth.ok()) {
@@ -614,26 +613,27 @@ using RegionsBase = v1::Regions::WithCallbackMethod_CreateRegion<v1::Regions::Wi
         v1::Regions::WithCallbackMethod_DeleteRegion<v1::Regions::WithCallbackMethod_GetMap<
             v1::Regions::WithCallbackMethod_WatchMapBuild<v1::Regions::WithCallbackMethod_MapPoints<
                 v1::Regions::WithCallbackMethod_GetMapMesh<v1::Regions::Service>>>>>>>>>;
-using DensitiesBase = v1::Densities::WithCallbackMethod_CreateDensity<v1::Densities::WithRawCallbackMethod_UploadDensity<
-    v1::Densities::WithCallbackMethod_GetDensity<v1::Densities::WithCallbackMethod_ListDensities<
-        v1::Densities::WithCallbackMethod_DeleteDensity<v1::Densities::Service>>>>>;
+using DensitiesBase =
+    v1::Densities::WithCallbackMethod_CreateDensity<v1::Densities::WithRawCallbackMethod_UploadDensity<
+        v1::Densities::WithCallbackMethod_GetDensity<v1::Densities::WithCallbackMethod_ListDensities<
+            v1::Densities::WithCallbackMethod_DeleteDensity<v1::Densities::Service>>>>>;
 // Drive served raw (see DriveReactor).
-using SessionsBase = v1::Sessions::WithCallbackMethod_CreateSession<v1::Sessions::WithCallbackMethod_GetSession<
-    v1::Sessions::WithCallbackMethod_ListSessions<v1::Sessions::WithCallbackMethod_UpdateSession<
-        v1::Sessions::WithCallbackMethod_DeleteSession<v1::Sessions::WithCallbackMethod_WatchSession<
-            v1::Sessions::WithRawCallbackMethod_Drive<v1::Sessions::WithCallbackMethod_Report<v1::Sessions::Service>>>>>>>>;
+using SessionsBase = v1::Sessions::WithCallbackMethod_CreateSession<
+    v1::Sessions::WithCallbackMethod_GetSession<v1::Sessions::WithCallbackMethod_ListSessions<
+        v1::Sessions::WithCallbackMethod_UpdateSession<v1::Sessions::WithCallbackMethod_DeleteSession<
+            v1::Sessions::WithCallbackMethod_WatchSession<v1::Sessions::WithRawCallbackMethod_Drive<
+                v1::Sessions::WithCallbackMethod_Report<v1::Sessions::Service>>>>>>>>;
 
 class RegionsService final : public RegionsBase {
  public:
   explicit RegionsService(Env& env) : env_(env) {}
   grpc::ServerUnaryReactor* CreateRegion(grpc::CallbackServerContext* ctx, const v1::CreateRegionRequest* req,
                                          v1::Region* resp) override {
-    return Offload(env_, ctx, "CreateRegion", resp, [this, req](const RequestContext& rc) {
-      return env_.backend.CreateRegion(rc, *req);
-    });
+    return Offload(env_, ctx, "CreateRegion", resp,
+                   [this, req](const RequestContext& rc) { return env_.backend.CreateRegion(rc, *req); });
   }
   grpc::ServerReadReactor<grpc::ByteBuffer>* UploadRegion(grpc::CallbackServerContext* ctx,
-                                                         grpc::ByteBuffer* resp) override {
+                                                          grpc::ByteBuffer* resp) override {
     return new UploadReactor<v1::Region>(env_, ctx, resp, "UploadRegion",
                                          [this](const RequestContext& rc, const std::string& body, bool build_map) {
                                            v1::CreateRegionRequest request;
@@ -644,15 +644,13 @@ class RegionsService final : public RegionsBase {
   }
   grpc::ServerUnaryReactor* GetRegion(grpc::CallbackServerContext* ctx, const v1::GetRegionRequest* req,
                                       v1::Region* resp) override {
-    return Offload(env_, ctx, "GetRegion", resp, [this, req](const RequestContext& rc) {
-      return env_.backend.GetRegion(rc, req->id());
-    });
+    return Offload(env_, ctx, "GetRegion", resp,
+                   [this, req](const RequestContext& rc) { return env_.backend.GetRegion(rc, req->id()); });
   }
   grpc::ServerUnaryReactor* ListRegions(grpc::CallbackServerContext* ctx, const v1::ListRequest* req,
                                         v1::ListRegionsResponse* resp) override {
-    return Offload(env_, ctx, "ListRegions", resp, [this, req](const RequestContext& rc) {
-      return env_.backend.ListRegions(rc, *req);
-    });
+    return Offload(env_, ctx, "ListRegions", resp,
+                   [this, req](const RequestContext& rc) { return env_.backend.ListRegions(rc, *req); });
   }
   grpc::ServerUnaryReactor* DeleteRegion(grpc::CallbackServerContext* ctx, const v1::DeleteRequest* req,
                                          google::protobuf::Empty* resp) override {
@@ -662,14 +660,14 @@ class RegionsService final : public RegionsBase {
   }
   grpc::ServerUnaryReactor* GetMap(grpc::CallbackServerContext* ctx, const v1::GetMapRequest* req,
                                    v1::MapSummary* resp) override {
-    return Offload(env_, ctx, "GetMap", resp, [this, req](const RequestContext& rc) {
-      return env_.backend.GetMap(rc, *req);
-    });
+    return Offload(env_, ctx, "GetMap", resp,
+                   [this, req](const RequestContext& rc) { return env_.backend.GetMap(rc, *req); });
   }
   grpc::ServerWriteReactor<v1::MapBuildProgress>* WatchMapBuild(grpc::CallbackServerContext* ctx,
                                                                 const v1::GetMapRequest* req) override {
     return new ProgressReactor<v1::MapBuildProgress>(
-        env_, ctx, "BuildMap", [this, request = *req](const RequestContext& rc, const auto& report) -> absl::StatusOr<v1::MapBuildProgress> {
+        env_, ctx, "BuildMap",
+        [this, request = *req](const RequestContext& rc, const auto& report) -> absl::StatusOr<v1::MapBuildProgress> {
           absl::StatusOr<v1::MapSummary> summary = env_.backend.GetMap(rc, request, report);
           if (!summary.ok()) return summary.status();
           v1::MapBuildProgress last;
@@ -686,9 +684,8 @@ class RegionsService final : public RegionsBase {
   }
   grpc::ServerUnaryReactor* MapPoints(grpc::CallbackServerContext* ctx, const v1::MapPointsRequest* req,
                                       v1::MapPointsResponse* resp) override {
-    return Offload(env_, ctx, "MapPoints", resp, [this, req](const RequestContext& rc) {
-      return env_.backend.MapPoints(rc, *req);
-    });
+    return Offload(env_, ctx, "MapPoints", resp,
+                   [this, req](const RequestContext& rc) { return env_.backend.MapPoints(rc, *req); });
   }
 
  private:
@@ -700,35 +697,30 @@ class DensitiesService final : public DensitiesBase {
   explicit DensitiesService(Env& env) : env_(env) {}
   grpc::ServerUnaryReactor* CreateDensity(grpc::CallbackServerContext* ctx, const v1::CreateDensityRequest* req,
                                           v1::Density* resp) override {
-    return Offload(env_, ctx, "CreateDensity", resp, [this, req](const RequestContext& rc) {
-      return env_.backend.CreateDensity(rc, *req);
-    });
+    return Offload(env_, ctx, "CreateDensity", resp,
+                   [this, req](const RequestContext& rc) { return env_.backend.CreateDensity(rc, *req); });
   }
   grpc::ServerReadReactor<grpc::ByteBuffer>* UploadDensity(grpc::CallbackServerContext* ctx,
-                                                          grpc::ByteBuffer* resp) override {
-    return new UploadReactor<v1::Density>(
-        env_, ctx, resp, "UploadDensity",
-        [this](const RequestContext& rc, const std::string& body, bool) {
-          return env_.backend.CreateDensityFromFile(rc, body);
-        });
+                                                           grpc::ByteBuffer* resp) override {
+    return new UploadReactor<v1::Density>(env_, ctx, resp, "UploadDensity",
+                                          [this](const RequestContext& rc, const std::string& body, bool) {
+                                            return env_.backend.CreateDensityFromFile(rc, body);
+                                          });
   }
   grpc::ServerUnaryReactor* GetDensity(grpc::CallbackServerContext* ctx, const v1::GetDensityRequest* req,
                                        v1::Density* resp) override {
-    return Offload(env_, ctx, "GetDensity", resp, [this, req](const RequestContext& rc) {
-      return env_.backend.GetDensity(rc, req->id());
-    });
+    return Offload(env_, ctx, "GetDensity", resp,
+                   [this, req](const RequestContext& rc) { return env_.backend.GetDensity(rc, req->id()); });
   }
   grpc::ServerUnaryReactor* ListDensities(grpc::CallbackServerContext* ctx, const v1::ListRequest* req,
                                           v1::ListDensitiesResponse* resp) override {
-    return Offload(env_, ctx, "ListDensities", resp, [this, req](const RequestContext& rc) {
-      return env_.backend.ListDensities(rc, *req);
-    });
+    return Offload(env_, ctx, "ListDensities", resp,
+                   [this, req](const RequestContext& rc) { return env_.backend.ListDensities(rc, *req); });
   }
   grpc::ServerUnaryReactor* DeleteDensity(grpc::CallbackServerContext* ctx, const v1::DeleteRequest* req,
                                           google::protobuf::Empty* resp) override {
-    return Offload(env_, ctx, "DeleteDensity", resp, [this, req](const RequestContext& rc) {
-      return env_.backend.DeleteDensity(rc, req->id());
-    });
+    return Offload(env_, ctx, "DeleteDensity", resp,
+                   [this, req](const RequestContext& rc) { return env_.backend.DeleteDensity(rc, req->id()); });
   }
 
  private:
@@ -740,14 +732,14 @@ class PlansService final : public v1::Plans::CallbackService {
   explicit PlansService(Env& env) : env_(env) {}
   grpc::ServerUnaryReactor* CreatePlan(grpc::CallbackServerContext* ctx, const v1::CreatePlanRequest* req,
                                        v1::Plan* resp) override {
-    return Offload(env_, ctx, "CreatePlan", resp, [this, req](const RequestContext& rc) {
-      return env_.backend.CreatePlan(rc, *req);
-    });
+    return Offload(env_, ctx, "CreatePlan", resp,
+                   [this, req](const RequestContext& rc) { return env_.backend.CreatePlan(rc, *req); });
   }
   grpc::ServerWriteReactor<v1::PlanProgress>* StreamPlan(grpc::CallbackServerContext* ctx,
                                                          const v1::CreatePlanRequest* req) override {
     return new ProgressReactor<v1::PlanProgress>(
-        env_, ctx, "StreamPlan", [this, request = *req](const RequestContext& rc, const auto& report) -> absl::StatusOr<v1::PlanProgress> {
+        env_, ctx, "StreamPlan",
+        [this, request = *req](const RequestContext& rc, const auto& report) -> absl::StatusOr<v1::PlanProgress> {
           absl::StatusOr<v1::Plan> plan = env_.backend.CreatePlan(rc, request, report);
           if (!plan.ok()) return plan.status();
           v1::PlanProgress last;
@@ -767,9 +759,8 @@ class SessionsService final : public SessionsBase {
   explicit SessionsService(Env& env) : env_(env) {}
   grpc::ServerUnaryReactor* CreateSession(grpc::CallbackServerContext* ctx, const v1::CreateSessionRequest* req,
                                           v1::Session* resp) override {
-    return Offload(env_, ctx, "CreateSession", resp, [this, req](const RequestContext& rc) {
-      return env_.sessions.Create(rc, *req);
-    });
+    return Offload(env_, ctx, "CreateSession", resp,
+                   [this, req](const RequestContext& rc) { return env_.sessions.Create(rc, *req); });
   }
   grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* ctx, const v1::GetSessionRequest* req,
                                        v1::Session* resp) override {
@@ -781,21 +772,18 @@ class SessionsService final : public SessionsBase {
   }
   grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* ctx, const v1::ListRequest* req,
                                          v1::ListSessionsResponse* resp) override {
-    return Offload(env_, ctx, "ListSessions", resp, [this, req](const RequestContext& rc) {
-      return env_.sessions.List(rc, *req);
-    });
+    return Offload(env_, ctx, "ListSessions", resp,
+                   [this, req](const RequestContext& rc) { return env_.sessions.List(rc, *req); });
   }
   grpc::ServerUnaryReactor* UpdateSession(grpc::CallbackServerContext* ctx, const v1::UpdateSessionRequest* req,
                                           v1::Session* resp) override {
-    return Offload(env_, ctx, "UpdateSession", resp, [this, req](const RequestContext& rc) {
-      return env_.sessions.Update(rc, *req);
-    });
+    return Offload(env_, ctx, "UpdateSession", resp,
+                   [this, req](const RequestContext& rc) { return env_.sessions.Update(rc, *req); });
   }
   grpc::ServerUnaryReactor* DeleteSession(grpc::CallbackServerContext* ctx, const v1::DeleteRequest* req,
                                           google::protobuf::Empty* resp) override {
-    return Offload(env_, ctx, "DeleteSession", resp, [this, req](const RequestContext& rc) {
-      return env_.sessions.Delete(rc, req->id());
-    });
+    return Offload(env_, ctx, "DeleteSession", resp,
+                   [this, req](const RequestContext& rc) { return env_.sessions.Delete(rc, req->id()); });
   }
   grpc::ServerWriteReactor<v1::Frame>* WatchSession(grpc::CallbackServerContext* ctx,
                                                     const v1::WatchSessionRequest* req) override {
@@ -806,12 +794,13 @@ class SessionsService final : public SessionsBase {
   }
   grpc::ServerUnaryReactor* Report(grpc::CallbackServerContext* ctx, const v1::DriveRequest* req,
                                    v1::ReportResponse* resp) override {
-    return Offload(env_, ctx, "Report", resp, [this, req](const RequestContext& rc) -> absl::StatusOr<v1::ReportResponse> {
-      if (req->session_id().empty()) return absl::InvalidArgumentError("session_id: missing");
-      absl::StatusOr<std::shared_ptr<LiveSession>> s = env_.sessions.Find(rc, req->session_id());
-      if (!s.ok()) return s.status();
-      return (*s)->ReportOnce(*req);
-    });
+    return Offload(env_, ctx, "Report", resp,
+                   [this, req](const RequestContext& rc) -> absl::StatusOr<v1::ReportResponse> {
+                     if (req->session_id().empty()) return absl::InvalidArgumentError("session_id: missing");
+                     absl::StatusOr<std::shared_ptr<LiveSession>> s = env_.sessions.Find(rc, req->session_id());
+                     if (!s.ok()) return s.status();
+                     return (*s)->ReportOnce(*req);
+                   });
   }
 
  private:
@@ -833,9 +822,9 @@ class UndecodableRequestInterceptor final : public grpc::experimental::Intercept
     if (undecodable_ && methods->QueryInterceptionHookPoint(Hook::PRE_SEND_STATUS)) {
       const grpc::Status status = methods->GetSendStatus();
       if (status.error_code() == grpc::StatusCode::UNIMPLEMENTED && status.error_message().empty()) {
-        methods->ModifySendStatus(grpc::Status(
-            grpc::StatusCode::INVALID_ARGUMENT,
-            absl::StrCat("request: the bytes do not decode as the request message of ", method_)));
+        methods->ModifySendStatus(
+            grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                         absl::StrCat("request: the bytes do not decode as the request message of ", method_)));
       }
     }
     methods->Proceed();

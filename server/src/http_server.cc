@@ -366,8 +366,7 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
 
   // An event stream: the header, then one chunk per event as the source has them, a comment
   // line after keepalive_event_s without one, and a read that notices the client leaving.
-  void StartEvents(std::shared_ptr<HttpEventSource> source,
-                   std::vector<std::pair<std::string, std::string>> headers) {
+  void StartEvents(std::shared_ptr<HttpEventSource> source, std::vector<std::pair<std::string, std::string>> headers) {
     source_ = std::move(source);
     auto weak = this->weak_from_this();
     auto executor = stream_.get_executor();
@@ -407,7 +406,8 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
     timer_.expires_after(Ms(server_.options.keepalive_event_s / 3));
     timer_.async_wait([self = this->shared_from_this()](beast::error_code ec) {
       if (ec || self->closed_) return;
-      if (!self->writing_ && std::chrono::steady_clock::now() - self->last_write_ >= Ms(self->server_.options.keepalive_event_s)) {
+      if (!self->writing_ &&
+          std::chrono::steady_clock::now() - self->last_write_ >= Ms(self->server_.options.keepalive_event_s)) {
         self->WriteChunk(": keepalive\n\n", false);
       }
       self->ArmKeepalive();
@@ -518,9 +518,11 @@ absl::StatusOr<int> HttpServer::Start() {
                        ssl::context::no_tlsv1 | ssl::context::no_tlsv1_1 | ssl::context::single_dh_use);
     beast::error_code ec;
     s.tls->use_certificate_chain_file(o.tls_cert_file, ec);
-    if (ec) return absl::InvalidArgumentError(absl::StrCat("--tls-cert: cannot use ", o.tls_cert_file, ": ", ec.message()));
+    if (ec)
+      return absl::InvalidArgumentError(absl::StrCat("--tls-cert: cannot use ", o.tls_cert_file, ": ", ec.message()));
     s.tls->use_private_key_file(o.tls_key_file, ssl::context::pem, ec);
-    if (ec) return absl::InvalidArgumentError(absl::StrCat("--tls-key: cannot use ", o.tls_key_file, ": ", ec.message()));
+    if (ec)
+      return absl::InvalidArgumentError(absl::StrCat("--tls-key: cannot use ", o.tls_key_file, ": ", ec.message()));
     if (!o.tls_client_ca_file.empty()) {
       s.tls->load_verify_file(o.tls_client_ca_file, ec);
       if (ec) {
@@ -539,7 +541,9 @@ absl::StatusOr<int> HttpServer::Start() {
   if (!ec) s.acceptor->set_option(net::socket_base::reuse_address(true), ec);
   if (!ec) s.acceptor->bind(endpoint, ec);
   if (!ec) s.acceptor->listen(net::socket_base::max_listen_connections, ec);
-  if (ec) return absl::UnavailableError(absl::StrCat("--http-port: cannot listen on ", o.host, ":", o.port, ": ", ec.message()));
+  if (ec)
+    return absl::UnavailableError(
+        absl::StrCat("--http-port: cannot listen on ", o.host, ":", o.port, ": ", ec.message()));
   const int port = s.acceptor->local_endpoint().port();
   s.Accept();
   for (int i = 0; i < std::max(1, o.io_threads); ++i) {

@@ -157,7 +157,8 @@ class SseSink final : public FrameSink, public HttpEventSource {
     }
     if (taken.end) {
       *last = true;
-      nlohmann::json end = {{"status", StatusCodeName(taken.end->code())}, {"message", std::string(taken.end->message())}};
+      nlohmann::json end = {{"status", StatusCodeName(taken.end->code())},
+                            {"message", std::string(taken.end->message())}};
       return absl::StrCat("event: end\ndata: ", end.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
                           "\n\n");
     }
@@ -201,7 +202,12 @@ HttpResponse JsonResponse(int status, std::string body) {
 
 struct HttpService::Impl {
   Impl(Backend& b, SessionManager& s, Metrics& m, const ServerConfig& c, ThreadPool& w, ApiKeys* k)
-      : backend(b), sessions(s), metrics(m), config(c), workers(w), keys(k),
+      : backend(b),
+        sessions(s),
+        metrics(m),
+        config(c),
+        workers(w),
+        keys(k),
         light(std::max(1, c.http_threads), std::max(c.http_threads, c.max_inflight)) {}
   Backend& backend;
   SessionManager& sessions;
@@ -250,7 +256,8 @@ struct HttpService::Impl {
       }
       inflight.fetch_sub(1);
       const absl::Status status = body.status();
-      HttpResponse res = JsonResponse(HttpStatusFor(status.code()), status.ok() ? *body : ErrorJson(status, rc.request_id));
+      HttpResponse res =
+          JsonResponse(HttpStatusFor(status.code()), status.ok() ? *body : ErrorJson(status, rc.request_id));
       res.headers.emplace_back("X-Request-Id", rc.request_id);
       if (absl::IsUnauthenticated(status)) res.headers.emplace_back("WWW-Authenticate", "Bearer");
       const double seconds = std::chrono::duration<double>(SteadyClock::now() - start).count();
@@ -325,52 +332,59 @@ std::vector<HttpRoute> HttpService::Impl::Routes() {
   using Ctx = RequestContext;
   constexpr auto kHeavy = HttpRoute::Executor::kHeavy;
   std::vector<HttpRoute> r;
-  r.push_back(Json("POST", "/v1/regions", "CreateRegion", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    // The body is GeoJSON, or a CreateRegionRequest ({"geojson": ...} or {"rings": ...}).
-    v1::CreateRegionRequest request;
-    nlohmann::json j = nlohmann::json::parse(req.body, nullptr, false);
-    if (j.is_object() && (j.contains("geojson") || j.contains("rings"))) {
-      if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    } else {
-      request.set_geojson(req.body);
-    }
-    if (Param(req, "build_map") == "true") request.set_build_map(true);
-    // The frame may come as query parameters with a bare GeoJSON body: ?crs=EPSG:4326&origin=lon,lat&rotation_deg=..
-    if (HasParam(req, "crs")) request.mutable_frame()->set_crs(Param(req, "crs"));
-    if (HasParam(req, "rotation_deg")) {
-      char* end = nullptr;
-      const std::string v = Param(req, "rotation_deg");
-      const double rot = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end) return absl::InvalidArgumentError(absl::StrCat("rotation_deg: not a number: \"", LogSafe(v, 64), "\""));
-      request.mutable_frame()->set_rotation_deg(rot);
-    }
-    if (HasParam(req, "origin")) {
-      const std::string v = Param(req, "origin");
-      double x = 0, y = 0;
-      char tail = 0;
-      if (std::sscanf(v.c_str(), "%lf,%lf%c", &x, &y, &tail) != 2) {
-        return absl::InvalidArgumentError(absl::StrCat("origin: must be X,Y, got \"", LogSafe(v, 64), "\""));
-      }
-      request.mutable_frame()->mutable_origin()->set_x(x);
-      request.mutable_frame()->mutable_origin()->set_y(y);
-    }
-    return Reply(backend.CreateRegion(rc, request));
-  }, {}, kHeavy));
-  r.push_back(Json("GET", "/v1/regions", "ListRegions", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    absl::StatusOr<v1::ListRequest> list = ListOf(req);
-    if (!list.ok()) return list.status();
-    return Reply(backend.ListRegions(rc, *list));
-  }));
-  r.push_back(Json("GET", "/v1/regions/{}", "GetRegion", [this](const Req& req, const Ctx& rc) {
-    return Reply(backend.GetRegion(rc, req.path_params[0]));
-  }));
-  r.push_back(Json("DELETE", "/v1/regions/{}", "DeleteRegion", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    const std::string force = Param(req, "force");
-    if (!force.empty() && force != "true" && force != "false") {
-      return absl::InvalidArgumentError(absl::StrCat("force: must be true or false, got \"", LogSafe(force, 64), "\""));
-    }
-    return Reply(sessions.DeleteRegion(rc, req.path_params[0], force == "true"));
-  }));
+  r.push_back(Json(
+      "POST", "/v1/regions", "CreateRegion",
+      [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+        // The body is GeoJSON, or a CreateRegionRequest ({"geojson": ...} or {"rings": ...}).
+        v1::CreateRegionRequest request;
+        nlohmann::json j = nlohmann::json::parse(req.body, nullptr, false);
+        if (j.is_object() && (j.contains("geojson") || j.contains("rings"))) {
+          if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+        } else {
+          request.set_geojson(req.body);
+        }
+        if (Param(req, "build_map") == "true") request.set_build_map(true);
+        // The frame may come as query parameters with a bare GeoJSON body:
+        // ?crs=EPSG:4326&origin=lon,lat&rotation_deg=..
+        if (HasParam(req, "crs")) request.mutable_frame()->set_crs(Param(req, "crs"));
+        if (HasParam(req, "rotation_deg")) {
+          char* end = nullptr;
+          const std::string v = Param(req, "rotation_deg");
+          const double rot = std::strtod(v.c_str(), &end);
+          if (v.empty() || *end)
+            return absl::InvalidArgumentError(absl::StrCat("rotation_deg: not a number: \"", LogSafe(v, 64), "\""));
+          request.mutable_frame()->set_rotation_deg(rot);
+        }
+        if (HasParam(req, "origin")) {
+          const std::string v = Param(req, "origin");
+          double x = 0, y = 0;
+          char tail = 0;
+          if (std::sscanf(v.c_str(), "%lf,%lf%c", &x, &y, &tail) != 2) {
+            return absl::InvalidArgumentError(absl::StrCat("origin: must be X,Y, got \"", LogSafe(v, 64), "\""));
+          }
+          request.mutable_frame()->mutable_origin()->set_x(x);
+          request.mutable_frame()->mutable_origin()->set_y(y);
+        }
+        return Reply(backend.CreateRegion(rc, request));
+      },
+      {}, kHeavy));
+  r.push_back(
+      Json("GET", "/v1/regions", "ListRegions", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+        absl::StatusOr<v1::ListRequest> list = ListOf(req);
+        if (!list.ok()) return list.status();
+        return Reply(backend.ListRegions(rc, *list));
+      }));
+  r.push_back(Json("GET", "/v1/regions/{}", "GetRegion",
+                   [this](const Req& req, const Ctx& rc) { return Reply(backend.GetRegion(rc, req.path_params[0])); }));
+  r.push_back(Json("DELETE", "/v1/regions/{}", "DeleteRegion",
+                   [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                     const std::string force = Param(req, "force");
+                     if (!force.empty() && force != "true" && force != "false") {
+                       return absl::InvalidArgumentError(
+                           absl::StrCat("force: must be true or false, got \"", LogSafe(force, 64), "\""));
+                     }
+                     return Reply(sessions.DeleteRegion(rc, req.path_params[0], force == "true"));
+                   }));
   r.push_back(Json(
       "GET", "/v1/regions/{}/map", "GetMap",
       [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
@@ -387,68 +401,85 @@ std::vector<HttpRoute> HttpService::Impl::Routes() {
         return Reply(backend.GetMapMesh(rc, *request));
       },
       {"region_id"}, kHeavy));
-  r.push_back(Json("POST", "/v1/regions/{}/points", "MapPoints", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    v1::MapPointsRequest request;
-    if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    request.set_region_id(req.path_params[0]);
-    return Reply(backend.MapPoints(rc, request));
-  }, {"region_id"}, kHeavy));
-  r.push_back(Json("POST", "/v1/densities", "CreateDensity", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    // The body is a CreateDensityRequest, a DensitySpec, or a density file ("type": ...).
-    nlohmann::json j = nlohmann::json::parse(req.body, nullptr, false);
-    if (!j.is_object() || !j.contains("density")) return Reply(backend.CreateDensityFromFile(rc, req.body));
-    v1::CreateDensityRequest request;
-    if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    return Reply(backend.CreateDensity(rc, request));
-  }, {}, kHeavy));
-  r.push_back(Json("GET", "/v1/densities", "ListDensities", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    absl::StatusOr<v1::ListRequest> list = ListOf(req);
-    if (!list.ok()) return list.status();
-    return Reply(backend.ListDensities(rc, *list));
-  }));
+  r.push_back(Json(
+      "POST", "/v1/regions/{}/points", "MapPoints",
+      [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+        v1::MapPointsRequest request;
+        if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+        request.set_region_id(req.path_params[0]);
+        return Reply(backend.MapPoints(rc, request));
+      },
+      {"region_id"}, kHeavy));
+  r.push_back(Json(
+      "POST", "/v1/densities", "CreateDensity",
+      [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+        // The body is a CreateDensityRequest, a DensitySpec, or a density file ("type": ...).
+        nlohmann::json j = nlohmann::json::parse(req.body, nullptr, false);
+        if (!j.is_object() || !j.contains("density")) return Reply(backend.CreateDensityFromFile(rc, req.body));
+        v1::CreateDensityRequest request;
+        if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+        return Reply(backend.CreateDensity(rc, request));
+      },
+      {}, kHeavy));
+  r.push_back(Json("GET", "/v1/densities", "ListDensities",
+                   [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                     absl::StatusOr<v1::ListRequest> list = ListOf(req);
+                     if (!list.ok()) return list.status();
+                     return Reply(backend.ListDensities(rc, *list));
+                   }));
   r.push_back(Json("GET", "/v1/densities/{}", "GetDensity", [this](const Req& req, const Ctx& rc) {
     return Reply(backend.GetDensity(rc, req.path_params[0]));
   }));
   r.push_back(Json("DELETE", "/v1/densities/{}", "DeleteDensity", [this](const Req& req, const Ctx& rc) {
     return Reply(backend.DeleteDensity(rc, req.path_params[0]));
   }));
-  r.push_back(Json("POST", "/v1/plans", "CreatePlan", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    v1::CreatePlanRequest request;
-    if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    return Reply(backend.CreatePlan(rc, request));
-  }, {}, kHeavy));
-  r.push_back(Json("POST", "/v1/sessions", "CreateSession", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    v1::CreateSessionRequest request;
-    if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    return Reply(sessions.Create(rc, request));
-  }, {}, kHeavy));
-  r.push_back(Json("GET", "/v1/sessions", "ListSessions", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    absl::StatusOr<v1::ListRequest> list = ListOf(req);
-    if (!list.ok()) return list.status();
-    return Reply(sessions.List(rc, *list));
-  }));
+  r.push_back(Json(
+      "POST", "/v1/plans", "CreatePlan",
+      [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+        v1::CreatePlanRequest request;
+        if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+        return Reply(backend.CreatePlan(rc, request));
+      },
+      {}, kHeavy));
+  r.push_back(Json(
+      "POST", "/v1/sessions", "CreateSession",
+      [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+        v1::CreateSessionRequest request;
+        if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+        return Reply(sessions.Create(rc, request));
+      },
+      {}, kHeavy));
+  r.push_back(
+      Json("GET", "/v1/sessions", "ListSessions", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+        absl::StatusOr<v1::ListRequest> list = ListOf(req);
+        if (!list.ok()) return list.status();
+        return Reply(sessions.List(rc, *list));
+      }));
   r.push_back(Json("GET", "/v1/sessions/{}", "GetSession",
                    [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
                      absl::StatusOr<std::shared_ptr<LiveSession>> s = sessions.Find(rc, req.path_params[0]);
                      if (!s.ok()) return s.status();
                      return Reply((*s)->Get());
                    }));
-  r.push_back(Json("PATCH", "/v1/sessions/{}", "UpdateSession", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    v1::UpdateSessionRequest request;
-    if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    request.set_id(req.path_params[0]);
-    return Reply(sessions.Update(rc, request));
-  }, {"id"}, kHeavy));
-  r.push_back(Json("DELETE", "/v1/sessions/{}", "DeleteSession", [this](const Req& req, const Ctx& rc) {
-    return Reply(sessions.Delete(rc, req.path_params[0]));
-  }));
-  r.push_back(Json("POST", "/v1/sessions/{}/reports", "Report", [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-    v1::DriveRequest request;
-    if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-    absl::StatusOr<std::shared_ptr<LiveSession>> s = sessions.Find(rc, req.path_params[0]);
-    if (!s.ok()) return s.status();
-    return Reply((*s)->ReportOnce(request));
-  }));
+  r.push_back(Json(
+      "PATCH", "/v1/sessions/{}", "UpdateSession",
+      [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+        v1::UpdateSessionRequest request;
+        if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+        request.set_id(req.path_params[0]);
+        return Reply(sessions.Update(rc, request));
+      },
+      {"id"}, kHeavy));
+  r.push_back(Json("DELETE", "/v1/sessions/{}", "DeleteSession",
+                   [this](const Req& req, const Ctx& rc) { return Reply(sessions.Delete(rc, req.path_params[0])); }));
+  r.push_back(Json("POST", "/v1/sessions/{}/reports", "Report",
+                   [this](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                     v1::DriveRequest request;
+                     if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+                     absl::StatusOr<std::shared_ptr<LiveSession>> s = sessions.Find(rc, req.path_params[0]);
+                     if (!s.ok()) return s.status();
+                     return Reply((*s)->ReportOnce(request));
+                   }));
   HttpRoute events;
   events.method = "GET";
   events.pattern = "/v1/sessions/{}/events";
@@ -459,8 +490,9 @@ std::vector<HttpRoute> HttpService::Impl::Routes() {
   // Both answer on the event loop, so a pool full of slow work does not fail the probes.
   r.push_back(Inline("GET", "/healthz", [this](HttpRequest&) {
     const bool serving = !draining.load();
-    return JsonResponse(serving ? 200 : 503, absl::StrCat(R"({"status":")", serving ? "SERVING" : "NOT_SERVING",
-                                                          R"(","ready":)", serving && ready.load() ? "true" : "false", "}"));
+    return JsonResponse(serving ? 200 : 503,
+                        absl::StrCat(R"({"status":")", serving ? "SERVING" : "NOT_SERVING", R"(","ready":)",
+                                     serving && ready.load() ? "true" : "false", "}"));
   }));
   // On a shared store, readiness also needs the database (the last lease renewal reached it): a
   // replica that cannot store anything takes no traffic, while the others serve.
@@ -531,15 +563,15 @@ std::shared_ptr<HttpEventSource> HttpService::Impl::Events(HttpRequest& req, Htt
   }
   head->headers.emplace_back("X-Request-Id", request_id);
   auto holder = std::make_shared<std::weak_ptr<SseSink>>();
-  auto sink = std::make_shared<SseSink>(
-      metrics, frame_json, Param(req, "input_coordinates") == "true" ? (*session)->site_frame() : nullptr,
-      [this, holder, session = *session] {
-        std::shared_ptr<SseSink> self = holder->lock();
-        if (self) session->Unsubscribe(self.get());
-        sessions.CloseStream();
-        MutexLock lock(&sinks_mu);
-        if (self) sinks.erase(self);
-      });
+  auto sink = std::make_shared<SseSink>(metrics, frame_json,
+                                        Param(req, "input_coordinates") == "true" ? (*session)->site_frame() : nullptr,
+                                        [this, holder, session = *session] {
+                                          std::shared_ptr<SseSink> self = holder->lock();
+                                          if (self) session->Unsubscribe(self.get());
+                                          sessions.CloseStream();
+                                          MutexLock lock(&sinks_mu);
+                                          if (self) sinks.erase(self);
+                                        });
   *holder = sink;
   {
     MutexLock lock(&sinks_mu);

@@ -54,13 +54,15 @@ class Reactor final : public grpc::ServerBidiReactor<rv1::ServerReflectionReques
     const DescriptorPool* pool = DescriptorPool::generated_pool();
     switch (request_.message_request_case()) {
       case rv1::ServerReflectionRequest::kListServices:
-        for (const std::string& name : services_) response_.mutable_list_services_response()->add_service()->set_name(name);
+        for (const std::string& name : services_)
+          response_.mutable_list_services_response()->add_service()->set_name(name);
         return;
       case rv1::ServerReflectionRequest::kFileByFilename:
         if (const FileDescriptor* f = pool->FindFileByName(request_.file_by_filename())) return Files(f);
         return Error(grpc::StatusCode::NOT_FOUND, "file not found: " + request_.file_by_filename());
       case rv1::ServerReflectionRequest::kFileContainingSymbol:
-        if (const FileDescriptor* f = pool->FindFileContainingSymbol(request_.file_containing_symbol())) return Files(f);
+        if (const FileDescriptor* f = pool->FindFileContainingSymbol(request_.file_containing_symbol()))
+          return Files(f);
         return Error(grpc::StatusCode::NOT_FOUND, "symbol not found: " + request_.file_containing_symbol());
       case rv1::ServerReflectionRequest::kFileContainingExtension: {
         const auto& e = request_.file_containing_extension();
@@ -71,7 +73,8 @@ class Reactor final : public grpc::ServerBidiReactor<rv1::ServerReflectionReques
       }
       case rv1::ServerReflectionRequest::kAllExtensionNumbersOfType: {
         const auto* type = pool->FindMessageTypeByName(request_.all_extension_numbers_of_type());
-        if (!type) return Error(grpc::StatusCode::NOT_FOUND, "type not found: " + request_.all_extension_numbers_of_type());
+        if (!type)
+          return Error(grpc::StatusCode::NOT_FOUND, "type not found: " + request_.all_extension_numbers_of_type());
         std::vector<const google::protobuf::FieldDescriptor*> extensions;
         pool->FindAllExtensions(type, &extensions);
         auto* out = response_.mutable_all_extension_numbers_response();

@@ -5,8 +5,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "covplan/geometry/nearest_free_point.h"
 #include "covplan/api/convert.h"
+#include "covplan/geometry/nearest_free_point.h"
 
 namespace covplan {
 

@@ -2,9 +2,9 @@
 
 #include <atomic>
 #include <chrono>
-#include <thread>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
@@ -184,12 +184,12 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   grpc::ServerBuilder builder;
   builder.AddListeningPort(absl::StrCat(c.host, ":", c.grpc_port), credentials, &impl->grpc_port);
   SetTransportOptions(builder, c);
-  impl->grpc_services = std::make_unique<GrpcServices>(*impl->backend, *impl->sessions, *impl->pool, impl->metrics,
-                                                       impl->keys.get());
+  impl->grpc_services =
+      std::make_unique<GrpcServices>(*impl->backend, *impl->sessions, *impl->pool, impl->metrics, impl->keys.get());
   impl->grpc_services->Register(builder);
   impl->reflection_v1 = std::make_unique<ReflectionV1Service>(std::vector<std::string>{
-      "covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions",
-      "grpc.health.v1.Health", "grpc.reflection.v1alpha.ServerReflection", "grpc.reflection.v1.ServerReflection"});
+      "covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions", "grpc.health.v1.Health",
+      "grpc.reflection.v1alpha.ServerReflection", "grpc.reflection.v1.ServerReflection"});
   builder.RegisterService(impl->reflection_v1.get());
   // Everything above is built before gRPC starts and reaches the workers through it: gRPC's
   // threads queue the calls on the pool. That start is invisible to ThreadSanitizer (Debian's
@@ -203,14 +203,15 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   }
   // Health per service too ("covplan.v1.Sessions", ...): every one NOT_SERVING until the startup
   // work is done, then all SERVING together, and NOT_SERVING again from the drain on.
-  for (const char* service : {"covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions"}) {
+  for (const char* service :
+       {"covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions"}) {
     impl->grpc_server->GetHealthCheckService()->SetServingStatus(service, false);
   }
   impl->grpc_server->GetHealthCheckService()->SetServingStatus(false);  // until the startup work is done
 
   if (c.http_port >= 0) {
-    impl->http = std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c, *impl->pool,
-                                               impl->keys.get());
+    impl->http =
+        std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c, *impl->pool, impl->keys.get());
     absl::StatusOr<int> port = impl->http->Start();
     if (!port.ok()) {
       impl->grpc_server->Shutdown();
@@ -256,8 +257,8 @@ void CovplanServer::Drain() {
   if (s.http) s.http->SetDraining();
   if (s.startup.joinable()) s.startup.join();  // a restore in progress stops between sessions
   s.sessions->Shutdown(absl::UnavailableError("server is shutting down"));
-  const auto deadline = std::chrono::system_clock::now() +
-                        std::chrono::milliseconds(static_cast<int64_t>(s.config.drain_seconds * 1000));
+  const auto deadline =
+      std::chrono::system_clock::now() + std::chrono::milliseconds(static_cast<int64_t>(s.config.drain_seconds * 1000));
   s.grpc_server->Shutdown(deadline);
   if (s.http) s.http->Stop();
   s.pool.reset();  // finishes queued work (its calls are already cancelled by Shutdown)

@@ -14,7 +14,8 @@ absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const ch
   app.option_defaults()->always_capture_default();
   app.add_option("--host", c.host, "Listen address")->envname("COVPLAN_HOST");
   app.add_option("--grpc-port", c.grpc_port, "gRPC port (0: any free port)")->envname("COVPLAN_GRPC_PORT");
-  app.add_option("--http-port", c.http_port, "REST/JSON port (0: any free port, -1: off)")->envname("COVPLAN_HTTP_PORT");
+  app.add_option("--http-port", c.http_port, "REST/JSON port (0: any free port, -1: off)")
+      ->envname("COVPLAN_HTTP_PORT");
   app.add_option("--data-dir", c.data_dir, "Directory of the embedded database")->envname("COVPLAN_DATA_DIR");
   app.add_option("--store", c.store, "A postgresql:// URL: the database several servers share (default: embedded)")
       ->envname("COVPLAN_STORE");
@@ -48,7 +49,8 @@ absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const ch
       ->envname("COVPLAN_TLS_CLIENT_CA");
   app.add_option("--default-vertices", c.default_vertices, "Mesh size when a request gives none")
       ->envname("COVPLAN_DEFAULT_VERTICES");
-  app.add_option("--drain-seconds", c.drain_seconds, "Shutdown deadline after SIGTERM")->envname("COVPLAN_DRAIN_SECONDS");
+  app.add_option("--drain-seconds", c.drain_seconds, "Shutdown deadline after SIGTERM")
+      ->envname("COVPLAN_DRAIN_SECONDS");
   app.add_option("--log-level", c.log_level, "trace, debug, info, warn, error, off")->envname("COVPLAN_LOG_LEVEL");
   app.add_option("--load-region", c.load_region, "GeoJSON region to upload and map at start")
       ->envname("COVPLAN_LOAD_REGION");

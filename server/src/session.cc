@@ -7,10 +7,10 @@
 #include <google/protobuf/util/json_util.h>
 
 #include "absl/strings/str_cat.h"
-#include "covplan/coverage/fleet_start.h"
-#include "covplan/coverage/length_metric.h"
 #include "covplan/api/convert.h"
 #include "covplan/api/input_coordinates.h"
+#include "covplan/coverage/fleet_start.h"
+#include "covplan/coverage/length_metric.h"
 #include "covplan/server/session_spec.h"
 #include "spdlog/spdlog.h"
 
@@ -157,8 +157,8 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
     }
     if (!stored) {
       if (absl::Status s = session->Persist(); !s.ok()) {
-        return absl::UnavailableError(absl::StrCat("session not created: its definition could not be stored: ",
-                                                   s.message()));
+        return absl::UnavailableError(
+            absl::StrCat("session not created: its definition could not be stored: ", s.message()));
       }
     }
     // The first targets are searched here, on the caller's worker: the first frame has them.
@@ -187,7 +187,8 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
   resumed.time = state.sim_time();
   // Bars are saved wrapped to [0, 2 pi); the dynamics want them increasing from the first.
   for (const v1::BarState& bar : state.bars()) {
-    const double angle = resumed.bars.empty() ? bar.angle() : resumed.bars.back() + WrapAngle(bar.angle() - resumed.bars.back());
+    const double angle =
+        resumed.bars.empty() ? bar.angle() : resumed.bars.back() + WrapAngle(bar.angle() - resumed.bars.back());
     resumed.bars.push_back(angle);
     resumed.ids.push_back(bar.agent_id());
   }
@@ -197,9 +198,11 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
   for (size_t i = 0; i < resumed.ids.size(); ++i) {
     auto it = saved.find(resumed.ids[i]);
     if (it == saved.end() || !Find(resumed.ids[i]) || it->second->mode() != v1::AGENT_ACTIVE) {
-      return absl::InvalidArgumentError(absl::StrCat("state: bar ", i, "'s agent \"", resumed.ids[i], "\" is not active"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("state: bar ", i, "'s agent \"", resumed.ids[i], "\" is not active"));
     }
-    absl::StatusOr<Eigen::Vector2d> p = StartOf(map, it->second->position(), absl::StrCat("state.agents.", resumed.ids[i]));
+    absl::StatusOr<Eigen::Vector2d> p =
+        StartOf(map, it->second->position(), absl::StrCat("state.agents.", resumed.ids[i]));
     if (!p.ok()) return p.status();
     resumed.agents_annulus.row(static_cast<Eigen::Index>(i)) = p->transpose();
   }
@@ -227,7 +230,8 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
         if (plan_->live->Has(a.view.id)) plan_->live->Remove(a.view.id).IgnoreError();
       }
     } else {
-      const Eigen::RowVector2d p = resumed.agents_annulus.row(std::find(resumed.ids.begin(), resumed.ids.end(), a.view.id) - resumed.ids.begin());
+      const Eigen::RowVector2d p = resumed.agents_annulus.row(
+          std::find(resumed.ids.begin(), resumed.ids.end(), a.view.id) - resumed.ids.begin());
       // Where it was in the world (a narrow part's point has its mouth's annulus image).
       const Eigen::Vector2d world(s.position().x(), s.position().y());
       absl::Status st = live_world ? setpoints.AddAt(a.view.id, p.transpose(), world, OwnSpeed(a.view.id))
@@ -429,8 +433,9 @@ absl::Status Session::Rejoin(Agent& agent, const Eigen::Vector2d& annulus, const
   }
   SetpointTracker& setpoints = *plan_->setpoints;
   // In the world where it is (a narrow part's point has its mouth's annulus image).
-  absl::Status added = world && live.world_placement() ? setpoints.AddAt(agent.view.id, annulus, *world, OwnSpeed(agent.view.id))
-                                                        : setpoints.Add(agent.view.id, annulus, OwnSpeed(agent.view.id));
+  absl::Status added = world && live.world_placement()
+                           ? setpoints.AddAt(agent.view.id, annulus, *world, OwnSpeed(agent.view.id))
+                           : setpoints.Add(agent.view.id, annulus, OwnSpeed(agent.view.id));
   if (!added.ok()) return added;
   agent.view.active = true;
   agent.joined = Clock::now();
@@ -483,7 +488,8 @@ void Session::CheckLost() {
     if (a.view.has_report) since = std::max(since, a.last_report);
     if (std::chrono::duration<double>(now - since).count() <= lost_after) continue;
     Lose(a);
-    spdlog::info("session {}: agent {} lost after {:.1f} s silent (revision {})", id_, a.view.id, lost_after, revision_);
+    spdlog::info("session {}: agent {} lost after {:.1f} s silent (revision {})", id_, a.view.id, lost_after,
+                 revision_);
   }
 }
 
@@ -529,13 +535,16 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
   std::vector<AgentView> views;
   views.reserve(agents_.size());
   for (const Agent& a : agents_) views.push_back(a.view);
-  std::shared_ptr<v1::Frame> frame = frames_->Assemble(id_, revision_, live.Snapshot(), views, *plan_->model, partition);
+  std::shared_ptr<v1::Frame> frame =
+      frames_->Assemble(id_, revision_, live.Snapshot(), views, *plan_->model, partition);
   frame->set_tick(++tick_);
   return frame;
 }
 
 void Session::Loop() {
-  auto to_duration = [](double s) { return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s)); };
+  auto to_duration = [](double s) {
+    return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+  };
   Clock::duration period;
   {
     MutexLock lock(&state_mu_);
@@ -548,7 +557,8 @@ void Session::Loop() {
   for (;;) {
     {
       MutexLock lock(&run_mu_);
-      if (run_mu_.AwaitFor([this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(run_mu_) { return stopping_; }, next - Clock::now())) {
+      if (run_mu_.AwaitFor([this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(run_mu_) { return stopping_; },
+                           next - Clock::now())) {
         return;
       }
     }
@@ -653,9 +663,10 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
   switch (request.update_case()) {
     case U::kDensity:
     case U::kDensityId: {
-      absl::StatusOr<DensityModel> density = request.update_case() == U::kDensity
-                                                 ? DensityFromProto(request.density())
-                                                 : deps_.backend->ResolveDensity(TenantContext(), request.density_id(), nullptr);
+      absl::StatusOr<DensityModel> density =
+          request.update_case() == U::kDensity
+              ? DensityFromProto(request.density())
+              : deps_.backend->ResolveDensity(TenantContext(), request.density_id(), nullptr);
       if (!density.ok()) return density.status();
       absl::StatusOr<std::shared_ptr<const CoverageModel>> model = deps_.backend->Model(plan_->map, *density);
       if (!model.ok()) return model.status();
@@ -677,10 +688,10 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
         return absl::AlreadyExistsError(absl::StrCat("join.id: agent \"", a.id(), "\" is already in the session"));
       }
       if (a.robot_radius() > FreeSpaceRadius(spec_)) {
-        return Invalid("join.robot_radius",
-                       absl::StrCat(a.robot_radius(), " m is larger than the robots this session plans for (",
-                                    FreeSpaceRadius(spec_), " m): start a session with robot_radius ",
-                                    a.robot_radius()));
+        return Invalid(
+            "join.robot_radius",
+            absl::StrCat(a.robot_radius(), " m is larger than the robots this session plans for (",
+                         FreeSpaceRadius(spec_), " m): start a session with robot_radius ", a.robot_radius()));
       }
       if (static_cast<int>(agents_.size()) >= kMaxSessionAgents) {
         return Invalid("join", absl::StrCat("the session has ", kMaxSessionAgents, " agents"));
@@ -709,12 +720,14 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
     }
     case U::kLeave: {
       Agent* agent = Find(request.leave());
-      if (!agent) return absl::NotFoundError(absl::StrCat("leave: no agent \"", request.leave(), "\" in session ", id_));
+      if (!agent)
+        return absl::NotFoundError(absl::StrCat("leave: no agent \"", request.leave(), "\" in session ", id_));
       if (agent->view.active) {
         if (absl::Status s = live.Remove(agent->view.id); !s.ok()) return s;
       } else if (dormant_ == agent->view.id) {
         return absl::FailedPreconditionError(
-            absl::StrCat("leave: every agent is lost and \"", dormant_, "\" holds the partition; it can leave once another agent reports"));
+            absl::StrCat("leave: every agent is lost and \"", dormant_,
+                         "\" holds the partition; it can leave once another agent reports"));
       }
       plan_->setpoints->Remove(agent->view.id);
       once_stored.left.push_back(agent->view.id);
@@ -752,10 +765,11 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
       for (int i = 0; i < u.agent_speeds_size(); ++i) {
         const v1::AgentSpeed& s = u.agent_speeds(i);
         auto* agents = next.mutable_agents();
-        auto it = std::find_if(agents->begin(), agents->end(), [&](const v1::AgentSpec& a) { return a.id() == s.agent_id(); });
+        auto it = std::find_if(agents->begin(), agents->end(),
+                               [&](const v1::AgentSpec& a) { return a.id() == s.agent_id(); });
         if (it == agents->end()) {
-          return absl::NotFoundError(
-              absl::StrCat("settings.agent_speeds[", i, "].agent_id: no agent \"", s.agent_id(), "\" in session ", id_));
+          return absl::NotFoundError(absl::StrCat("settings.agent_speeds[", i, "].agent_id: no agent \"", s.agent_id(),
+                                                  "\" in session ", id_));
         }
         it->set_max_speed(s.max_speed());
       }
@@ -771,7 +785,8 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
         return absl::Status(s.code(), absl::StrCat("settings.", s.message()));
       }
       absl::StatusOr<LiveParams> params = LiveParamsOf(next);
-      if (!params.ok()) return absl::Status(params.status().code(), absl::StrCat("settings.parameters.", params.status().message()));
+      if (!params.ok())
+        return absl::Status(params.status().code(), absl::StrCat("settings.parameters.", params.status().message()));
       // The rules on a copy first: a refused update leaves the dynamics as they were.
       SetpointTracker ruled = *plan_->setpoints;
       if (absl::Status s = ruled.SetRules(SetpointRulesOf(next)); !s.ok()) return s;

@@ -3,18 +3,22 @@
 #include <algorithm>
 #include <cmath>
 
+#include "covplan/api/convert.h"
 #include "covplan/coverage/length_metric.h"
 #include "covplan/geometry/polyline_simplify.h"
-#include "covplan/api/convert.h"
 
 namespace covplan {
 
 v1::SetpointMode SetpointModeOf(TrackMode mode) {
   switch (mode) {
-    case TrackMode::kSimulated: return v1::SETPOINT_SIMULATED;
-    case TrackMode::kFollowing: return v1::SETPOINT_FOLLOWING;
-    case TrackMode::kReturning: return v1::SETPOINT_RETURNING;
-    case TrackMode::kHolding: return v1::SETPOINT_HOLDING;
+    case TrackMode::kSimulated:
+      return v1::SETPOINT_SIMULATED;
+    case TrackMode::kFollowing:
+      return v1::SETPOINT_FOLLOWING;
+    case TrackMode::kReturning:
+      return v1::SETPOINT_RETURNING;
+    case TrackMode::kHolding:
+      return v1::SETPOINT_HOLDING;
   }
   return v1::SETPOINT_MODE_UNSPECIFIED;
 }

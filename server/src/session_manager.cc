@@ -121,10 +121,9 @@ absl::StatusOr<std::shared_ptr<LiveSession>> SessionManager::Find(const RequestC
   absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kSession, ctx.Scoped(id));
   if (record.ok()) {
     v1::Session stored;
-    if (google::protobuf::util::JsonStringToMessage(record->body, &stored).ok() &&
-        !stored.state().failure().empty()) {
-      return absl::FailedPreconditionError(absl::StrCat("session ", id, " has failed (", stored.state().failure(),
-                                                        "); delete it and start another"));
+    if (google::protobuf::util::JsonStringToMessage(record->body, &stored).ok() && !stored.state().failure().empty()) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("session ", id, " has failed (", stored.state().failure(), "); delete it and start another"));
     }
   }
   if ((restoring || store_.Shared()) && record.ok()) {

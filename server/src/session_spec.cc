@@ -85,7 +85,8 @@ absl::StatusOr<LiveParams> LiveParamsOf(const v1::CreateSessionRequest& spec) {
     return Invalid("strategy", absl::StrCat("live sessions run sectorial or sectorial-cbf, not ", spec.strategy()));
   }
   if (!std::isfinite(o->separation) || o->separation < 0) {
-    return Invalid("parameters.separation", absl::StrCat("must be 0 or a positive number of metres, got ", o->separation));
+    return Invalid("parameters.separation",
+                   absl::StrCat("must be 0 or a positive number of metres, got ", o->separation));
   }
   LiveParams p;
   p.sector.k_psi = o->k_psi;
@@ -103,11 +104,11 @@ absl::StatusOr<LiveParams> LiveParamsOf(const v1::CreateSessionRequest& spec) {
   const double work = steps * std::max(1, spec.agents_size());
   if (!(steps <= kMaxStepsPerFrame && work <= kMaxAgentStepsPerFrame)) {
     const std::string count = steps < 1e15 ? absl::StrCat(static_cast<int64_t>(steps)) : absl::StrCat(steps);
-    return Invalid("dt", absl::StrCat(dt, " gives ", count, " steps of the dynamics per frame (time_scale ",
-                                      spec.time_scale(), " / rate_hz ", spec.rate_hz(), " / dt) for ",
-                                      spec.agents_size(), " agents; at most ", kMaxStepsPerFrame,
-                                      " steps and ", kMaxAgentStepsPerFrame,
-                                      " agent-steps a frame: raise dt or rate_hz, or lower time_scale"));
+    return Invalid(
+        "dt", absl::StrCat(dt, " gives ", count, " steps of the dynamics per frame (time_scale ", spec.time_scale(),
+                           " / rate_hz ", spec.rate_hz(), " / dt) for ", spec.agents_size(), " agents; at most ",
+                           kMaxStepsPerFrame, " steps and ", kMaxAgentStepsPerFrame,
+                           " agent-steps a frame: raise dt or rate_hz, or lower time_scale"));
   }
   return p;
 }

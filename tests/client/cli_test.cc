@@ -38,9 +38,8 @@ TEST(CliMap, PrintsTheJsonContract) {
   const CliRun run = Cli({"map", Yard(), "--vertices", "3000", "--json"});
   ASSERT_EQ(run.code, kExitOk) << run.err;
   const nlohmann::json j = nlohmann::json::parse(run.out);
-  for (const char* key : {"modulus", "modulusLower", "modulusUpper", "vertices", "triangles",
-                          "flippedTriangles", "beltramiMean", "beltramiP95", "beltramiMax",
-                          "seconds", "stages"}) {
+  for (const char* key : {"modulus", "modulusLower", "modulusUpper", "vertices", "triangles", "flippedTriangles",
+                          "beltramiMean", "beltramiP95", "beltramiMax", "seconds", "stages"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_LE(j["modulusLower"].get<double>(), j["modulus"].get<double>());
@@ -61,7 +60,8 @@ TEST(CliMap, PrintsAHumanSummary) {
 }
 
 TEST(CliMap, BadInputExitsWithTwoAndOneLineNamingTheProblem) {
-  const std::string no_hole = WriteTemp("no_hole.geojson", R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,1]]]})");
+  const std::string no_hole =
+      WriteTemp("no_hole.geojson", R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,1]]]})");
   const std::string garbage = WriteTemp("garbage.geojson", "{]");
   const std::string quad = WriteTemp("quad.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n");
   const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
@@ -85,8 +85,8 @@ TEST(CliMap, BadInputExitsWithTwoAndOneLineNamingTheProblem) {
 TEST(CliMap, ExportedMeshAndMapRoundTripThroughOffImport) {
   const std::string mesh_path = ::testing::TempDir() + "/yard_mesh.off";
   const std::string map_path = ::testing::TempDir() + "/yard_map.off";
-  const CliRun run = Cli({"map", Yard(), "--vertices", "3000", "--json", "--export-mesh", mesh_path,
-                       "--export-map", map_path});
+  const CliRun run =
+      Cli({"map", Yard(), "--vertices", "3000", "--json", "--export-mesh", mesh_path, "--export-map", map_path});
   ASSERT_EQ(run.code, kExitOk) << run.err;
   const nlohmann::json first = nlohmann::json::parse(run.out);
 
@@ -127,14 +127,14 @@ TEST(CliMap, SavesTheBinaryMap) {
 TEST(CliPlan, PrintsTheJsonContract) {
   const std::string density = WriteTemp("mixture.json", R"({"type": "gaussian_mixture", "floor": 0.1,
       "components": [{"weight": 3000, "mean": [20, 55], "covariance": [[90, 20], [20, 60]]}]})");
-  const CliRun run = Cli({"plan", Yard(), "--agents", "3", "--density", density, "--vertices", "2500",
-                          "--k-star", "6", "--json"});
+  const CliRun run =
+      Cli({"plan", Yard(), "--agents", "3", "--density", density, "--vertices", "2500", "--k-star", "6", "--json"});
   ASSERT_EQ(run.code, kExitOk) << run.err;
   const nlohmann::json j = nlohmann::json::parse(run.out);
-  for (const char* key : {"strategy", "searchMode", "balanced", "massError", "agents", "workloads", "imbalance",
-                          "costWorld", "costMapped", "bars",
-                          "centroids", "positions", "paths", "pathLengths", "collisions", "convergedAt",
-                          "kBest", "seconds", "search", "dt", "totalMass"}) {
+  for (const char* key :
+       {"strategy",   "searchMode",  "balanced", "massError", "agents",    "workloads", "imbalance",
+        "costWorld",  "costMapped",  "bars",     "centroids", "positions", "paths",     "pathLengths",
+        "collisions", "convergedAt", "kBest",    "seconds",   "search",    "dt",        "totalMass"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["strategy"], "sectorial");
@@ -166,8 +166,8 @@ TEST(CliPlan, ADensityFileInTheApisJsonIsTheSameDensity) {
       "components": [{"weight": 3000, "mean": {"x": 20, "y": 55}, "covariance": [90, 20, 20, 60]}]}})");
   std::vector<nlohmann::json> plans;
   for (const std::string& density : {file_format, api_format}) {
-    const CliRun run = Cli({"plan", Yard(), "--agents", "3", "--density", density, "--vertices", "1500",
-                            "--k-star", "3", "--json"});
+    const CliRun run =
+        Cli({"plan", Yard(), "--agents", "3", "--density", density, "--vertices", "1500", "--k-star", "3", "--json"});
     ASSERT_EQ(run.code, kExitOk) << run.err;
     plans.push_back(nlohmann::json::parse(run.out));
   }
@@ -182,8 +182,8 @@ TEST(CliPlan, ADensityFileInTheApisJsonIsTheSameDensity) {
 TEST(CliPlan, EveryStrategyAndAStartFile) {
   const std::string start = WriteTemp("start.json", "[[10, 10], [110, 10], [110, 60], [10, 60]]");
   for (const char* strategy : {"sectorial", "sectorial-cbf", "voronoi-mapped", "voronoi"}) {
-    const CliRun run = Cli({"plan", Yard(), "--agents", "4", "--strategy", strategy, "--start", start,
-                            "--vertices", "2000", "--k-star", "3", "--json"});
+    const CliRun run = Cli({"plan", Yard(), "--agents", "4", "--strategy", strategy, "--start", start, "--vertices",
+                            "2000", "--k-star", "3", "--json"});
     ASSERT_EQ(run.code, kExitOk) << strategy << ": " << run.err;
     const nlohmann::json j = nlohmann::json::parse(run.out);
     EXPECT_EQ(j["strategy"], strategy);
@@ -216,7 +216,8 @@ TEST(CliPlan, BadInputExitsWithTwoAndNamesTheField) {
       {{"--agents", "2", "--search", "fast"}, "--search: unknown search \"fast\""},
       {{"--agents", "2", "--max-speed", "-1"}, "--max-speed: must be 0 (no limit) or a positive number"},
       {{"--agents", "2", "--t-eps", "-1"}, "--t-eps: must be a positive number"},
-      {{"--agents", "2", "--density", bad_density}, bad_density + ": density.components[0].covariance: is not positive definite"},
+      {{"--agents", "2", "--density", bad_density},
+       bad_density + ": density.components[0].covariance: is not positive definite"},
       {{"--agents", "2", "--density", "/nonexistent.json"}, "/nonexistent.json"},
       {{"--agents", "2", "--start", bad_start}, bad_start + ": start[1]"},
       {{"--agents", "2", "--start", short_start}, short_start + ": start: has 1 positions for 2 agents"},
@@ -243,7 +244,8 @@ TEST(CliBinary, ExitCodesFromTheRealExecutable) {
   EXPECT_EQ(WEXITSTATUS(std::system((bin + " map /nonexistent.geojson 2> /dev/null").c_str())), 2);
   EXPECT_EQ(WEXITSTATUS(std::system((bin + " map " + Yard() + " --vertices 1500 --json > /dev/null").c_str())), 0);
   EXPECT_EQ(WEXITSTATUS(std::system((bin + " plan " + Yard() + " --agents 0 2> /dev/null").c_str())), 2);
-  EXPECT_EQ(WEXITSTATUS(std::system(("cat " + Yard() + " | " + bin + " map - --vertices 1500 > /dev/null").c_str())), 0);
+  EXPECT_EQ(WEXITSTATUS(std::system(("cat " + Yard() + " | " + bin + " map - --vertices 1500 > /dev/null").c_str())),
+            0);
 }
 
 }  // namespace

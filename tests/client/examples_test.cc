@@ -31,8 +31,9 @@ TEST_F(ExamplesTest, PythonFleetFromGeneratedStubs) {
   const std::string stubs = FreshDataDir("python_stubs");
   auto [gen, gen_out] = Shell("bash " + src + "/client/examples/python/gen_stubs.sh " + stubs + " 2>&1");
   ASSERT_EQ(gen, 0) << gen_out;
-  auto [code, out] = Shell("PYTHONPATH=" + stubs + " /usr/bin/python3 " + src + "/client/examples/python/fleet.py --server " +
-                           server_->grpc_address() + " --region " + src + "/examples/yard.geojson --frames 30 2>&1");
+  auto [code, out] =
+      Shell("PYTHONPATH=" + stubs + " /usr/bin/python3 " + src + "/client/examples/python/fleet.py --server " +
+            server_->grpc_address() + " --region " + src + "/examples/yard.geojson --frames 30 2>&1");
   EXPECT_EQ(code, 0) << out;
   EXPECT_NE(out.find("\"frames\": 30"), std::string::npos) << out;
   EXPECT_NE(out.find("\"refusedReports\": 0"), std::string::npos) << out;
@@ -48,9 +49,10 @@ TEST_F(ExamplesTest, PythonFleetOverTlsWithAnApiKey) {
   const std::string stubs = FreshDataDir("python_tls_stubs");
   auto [gen, gen_out] = Shell("bash " + src + "/client/examples/python/gen_stubs.sh " + stubs + " 2>&1");
   ASSERT_EQ(gen, 0) << gen_out;
-  const std::string run = "PYTHONPATH=" + stubs + " /usr/bin/python3 " + src + "/client/examples/python/fleet.py --server localhost:" +
-                          std::to_string((*server)->grpc_port()) + " --ca " + tls + "ca.pem --region " + src +
-                          "/examples/yard.geojson --frames 10";
+  const std::string run =
+      "PYTHONPATH=" + stubs + " /usr/bin/python3 " + src +
+      "/client/examples/python/fleet.py --server localhost:" + std::to_string((*server)->grpc_port()) + " --ca " + tls +
+      "ca.pem --region " + src + "/examples/yard.geojson --frames 10";
   auto [code, out] = Shell("COVPLAN_API_KEY=py-key-42 " + run + " 2>&1");
   EXPECT_EQ(code, 0) << out;
   EXPECT_NE(out.find("\"frames\": 10"), std::string::npos) << out;

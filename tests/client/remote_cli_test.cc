@@ -95,8 +95,9 @@ TEST_F(RemoteCliTest, RegionsAndDensities) {
 }
 
 TEST_F(RemoteCliTest, PlanMatchesTheLocalPlan) {
-  const std::vector<std::string> plan = {"plan", Example("case_study.geojson"), "--agents", "3", "--k-star", "2",
-                                         "--t-eps", "4", "--vertices", "3000", "--json"};
+  const std::vector<std::string> plan = {
+      "plan",  Example("case_study.geojson"), "--agents", "3", "--k-star", "2", "--t-eps", "4", "--vertices", "3000",
+      "--json"};
   Result remote = Run(plan);
   ASSERT_EQ(remote.code, 0) << remote.err;
   std::vector<std::string> local_args = plan;
@@ -142,13 +143,16 @@ TEST_F(RemoteCliTest, SessionStartWatchDriveStop) {
   EXPECT_NE(view.out.find("r1"), std::string::npos);
 
   const std::string positions = ::testing::TempDir() + "/covplan_positions.jsonl";
-  std::ofstream(positions) << R"({"reports":[{"agentId":"r1","position":{"x":12,"y":11}}]})" << "\n"
-                           << R"({"reports":[{"agentId":"r1","position":{"x":13,"y":11}}]})" << "\n";
+  std::ofstream(positions) << R"({"reports":[{"agentId":"r1","position":{"x":12,"y":11}}]})"
+                           << "\n"
+                           << R"({"reports":[{"agentId":"r1","position":{"x":13,"y":11}}]})"
+                           << "\n";
   Result drive = Run({"drive", id, "--positions", positions, "--json"});
   ASSERT_EQ(drive.code, 0) << drive.err;
   // The session has taken the fleet's measurements: frames carry what r1 reported.
   EXPECT_NE(drive.out.find("\"reported\":{\"x\":13"), std::string::npos) << drive.out.substr(0, 400);
-  std::ofstream(positions) << R"({"reports":[{"agentId":"nobody","position":{"x":1,"y":1}}]})" << "\n";
+  std::ofstream(positions) << R"({"reports":[{"agentId":"nobody","position":{"x":1,"y":1}}]})"
+                           << "\n";
   Result unknown = Run({"drive", id, "--positions", positions});
   EXPECT_EQ(unknown.code, 2);
   EXPECT_NE(unknown.err.find("reports[0].agent_id"), std::string::npos) << unknown.err;
@@ -190,9 +194,19 @@ TEST_F(RemoteCliTest, SessionStartWatchDriveStop) {
 std::string StderrOf(const std::vector<std::string>& args, bool terminal);
 
 TEST_F(RemoteCliTest, RemoteMapAndPlanShowTheServersProgressOnATerminal) {
-  const std::vector<std::string> plan = {COVPLAN_CLI_PATH, "--server", server_->grpc_address(), "plan",
-                                         Example("yard.geojson"), "--agents", "3", "--k-star", "3", "--t-eps", "3",
-                                         "--max-time", "300"};
+  const std::vector<std::string> plan = {COVPLAN_CLI_PATH,
+                                         "--server",
+                                         server_->grpc_address(),
+                                         "plan",
+                                         Example("yard.geojson"),
+                                         "--agents",
+                                         "3",
+                                         "--k-star",
+                                         "3",
+                                         "--t-eps",
+                                         "3",
+                                         "--max-time",
+                                         "300"};
   const std::string shown = StderrOf(plan, true);
   EXPECT_NE(shown.find("search"), std::string::npos) << shown;
   EXPECT_NE(shown.find("100%"), std::string::npos) << shown;
@@ -209,8 +223,9 @@ TEST_F(RemoteCliTest, RemoteMapAndPlanShowTheServersProgressOnATerminal) {
       StderrOf({COVPLAN_CLI_PATH, "--server", server_->grpc_address(), "density", "upload", raster}, true);
   EXPECT_NE(uploading.find("upload"), std::string::npos) << uploading;
   EXPECT_NE(uploading.find("100%"), std::string::npos) << uploading;
-  const std::vector<std::string> map = {COVPLAN_CLI_PATH, "--server", server_->grpc_address(), "map",
-                                        Example("case_study.geojson"), "--vertices", "4000"};
+  const std::vector<std::string> map = {
+      COVPLAN_CLI_PATH, "--server", server_->grpc_address(), "map", Example("case_study.geojson"),
+      "--vertices",     "4000"};
   const std::string building = StderrOf(map, true);
   EXPECT_NE(building.find("\r["), std::string::npos) << building;
 }
@@ -223,11 +238,26 @@ TEST(CliServerTest, ServerCommandsNeedAServerAndAnUnreachableOneIsARuntimeFailur
   std::ostringstream out2, err2;
   EXPECT_EQ(RunCli({"covplan", "--server", "127.0.0.1:1", "region", "list"}, out2, err2), 1);
   EXPECT_NE(err2.str().find("unavailable"), std::string::npos) << err2.str();
-  const std::vector<std::vector<std::string>> commands = {
-      {"map"}, {"plan"}, {"render"}, {"watch"}, {"drive"}, {"region"}, {"region", "upload"}, {"region", "list"},
-      {"region", "show"}, {"region", "delete"}, {"density"}, {"density", "upload"}, {"density", "list"},
-      {"density", "delete"}, {"session"}, {"session", "start"}, {"session", "list"}, {"session", "stop"},
-      {"session", "update"}, {"region", "points"}};
+  const std::vector<std::vector<std::string>> commands = {{"map"},
+                                                          {"plan"},
+                                                          {"render"},
+                                                          {"watch"},
+                                                          {"drive"},
+                                                          {"region"},
+                                                          {"region", "upload"},
+                                                          {"region", "list"},
+                                                          {"region", "show"},
+                                                          {"region", "delete"},
+                                                          {"density"},
+                                                          {"density", "upload"},
+                                                          {"density", "list"},
+                                                          {"density", "delete"},
+                                                          {"session"},
+                                                          {"session", "start"},
+                                                          {"session", "list"},
+                                                          {"session", "stop"},
+                                                          {"session", "update"},
+                                                          {"region", "points"}};
   for (std::vector<std::string> command : commands) {
     command.insert(command.begin(), "covplan");
     command.push_back("--help");
@@ -268,8 +298,8 @@ std::string StderrOf(const std::vector<std::string>& args, bool terminal) {
 }
 
 TEST(CliProgressTest, ABarOnATerminalAndNothingOtherwise) {
-  const std::vector<std::string> map = {COVPLAN_CLI_PATH, "map", std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson",
-                                        "--vertices", "3000"};
+  const std::vector<std::string> map = {
+      COVPLAN_CLI_PATH, "map", std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson", "--vertices", "3000"};
   const std::string tty = StderrOf(map, true);
   EXPECT_NE(tty.find("\r["), std::string::npos) << tty;
   EXPECT_NE(tty.find("100%"), std::string::npos) << tty;
@@ -279,9 +309,19 @@ TEST(CliProgressTest, ABarOnATerminalAndNothingOtherwise) {
   EXPECT_EQ(StderrOf(quiet, true), "");
 
   // The plan search reports its rotations.
-  const std::vector<std::string> plan = {COVPLAN_CLI_PATH, "plan", std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson",
-                                         "--agents", "3", "--vertices", "3000", "--k-star", "4", "--t-eps", "3",
-                                         "--max-time", "300"};
+  const std::vector<std::string> plan = {COVPLAN_CLI_PATH,
+                                         "plan",
+                                         std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson",
+                                         "--agents",
+                                         "3",
+                                         "--vertices",
+                                         "3000",
+                                         "--k-star",
+                                         "4",
+                                         "--t-eps",
+                                         "3",
+                                         "--max-time",
+                                         "300"};
   const std::string searching = StderrOf(plan, true);
   EXPECT_NE(searching.find("search"), std::string::npos) << searching;
   EXPECT_NE(searching.find("100%"), std::string::npos) << searching;
@@ -309,8 +349,8 @@ TEST(RemoteCliTls, TlsAndApiKeys) {
     return Result{code, out.str(), err.str()};
   };
   const std::string yard = std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson";
-  Result ok = run({"covplan", "--server", address, "--ca", tls + "ca.pem", "--api-key", "cli-key-123", "region",
-                   "upload", yard});
+  Result ok = run(
+      {"covplan", "--server", address, "--ca", tls + "ca.pem", "--api-key", "cli-key-123", "region", "upload", yard});
   EXPECT_EQ(ok.code, 0) << ok.err;
   EXPECT_NE(ok.out.find("rgn_"), std::string::npos) << ok.out;
   setenv("COVPLAN_API_KEY", "cli-key-123", 1);

@@ -6,9 +6,9 @@
 #include <map>
 #include <sstream>
 
+#include <gtest/gtest.h>
 #include <boost/property_tree/ptree.hpp>
 #include <boost/property_tree/xml_parser.hpp>
-#include <gtest/gtest.h>
 
 #include "cli.h"
 

@@ -4,8 +4,8 @@
 #include <cstdint>
 #include <string>
 
-#include "covplan/density/density.h"
 #include "covplan/api/convert.h"
+#include "covplan/density/density.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

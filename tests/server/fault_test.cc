@@ -105,10 +105,9 @@ class FaultTest : public ::testing::Test {
 TEST_F(FaultTest, KillNineDuringUploadsBuildsAndUpdatesLosesNothingAcknowledged) {
   const std::string dir = FreshDataDir("fault");
   const json yard = json::parse(ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson"));
-  const std::string density =
-      ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study_density.json");
+  const std::string density = ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study_density.json");
   const std::vector<std::string> args = {"--default-vertices", "1500", "--session-save-seconds", "0.2",
-                                         "--log-level", "warn"};
+                                         "--log-level",        "warn"};
   std::mt19937 rng(20261216);
   Acknowledged acks;
   std::atomic<int> next_region{1};
@@ -157,8 +156,8 @@ TEST_F(FaultTest, KillNineDuringUploadsBuildsAndUpdatesLosesNothingAcknowledged)
       while (!stop) {
         const int n = next_region++;
         ++in_flight;
-        httplib::Result r = c->Post(n % 2 ? "/v1/regions?build_map=true" : "/v1/regions", YardAt(yard, 200.0 * n),
-                                    "application/json");
+        httplib::Result r =
+            c->Post(n % 2 ? "/v1/regions?build_map=true" : "/v1/regions", YardAt(yard, 200.0 * n), "application/json");
         --in_flight;
         if (!r || r->status != 200) continue;
         const std::string id = json::parse(r->body)["id"];
@@ -266,10 +265,11 @@ TEST_F(FaultTest, KillNineDuringUploadsBuildsAndUpdatesLosesNothingAcknowledged)
     EXPECT_EQ(IntegrityCheck(dir + "/covplan.sqlite3"), "ok") << "after kill " << trial + 1;
   }
   std::lock_guard<std::mutex> lock(acks.mu);
-  std::printf("%d kills (%d with requests in flight): %zu regions, %zu maps, %zu densities, %d session updates and %zu "
-              "deletions acknowledged, every one found as acknowledged after every restart; integrity ok\n",
-              kTrials, kills_with_work_in_flight, acks.regions.size(), acks.maps.size(), acks.densities.size(),
-              acks.updates, acks.deleted.size());
+  std::printf(
+      "%d kills (%d with requests in flight): %zu regions, %zu maps, %zu densities, %d session updates and %zu "
+      "deletions acknowledged, every one found as acknowledged after every restart; integrity ok\n",
+      kTrials, kills_with_work_in_flight, acks.regions.size(), acks.maps.size(), acks.densities.size(), acks.updates,
+      acks.deleted.size());
   EXPECT_GE(acks.regions.size(), static_cast<size_t>(kTrials));
   EXPECT_GE(acks.maps.size(), static_cast<size_t>(kTrials));
   EXPECT_GE(acks.densities.size(), static_cast<size_t>(kTrials));

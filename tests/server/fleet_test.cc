@@ -8,8 +8,8 @@
 #include <random>
 #include <string>
 
-#include <Eigen/Core>
 #include <gtest/gtest.h>
+#include <Eigen/Core>
 
 #include "covplan/geometry/geojson.h"
 #include "covplan/geometry/region.h"
@@ -65,7 +65,7 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
 
   std::mt19937 rng(2026);
   std::normal_distribution<double> noise(0, 0.05);
-  std::map<std::string, Eigen::Vector2d> robot;        // where each robot really is
+  std::map<std::string, Eigen::Vector2d> robot;          // where each robot really is
   std::map<std::string, Eigen::Vector2d> last_setpoint;  // per agent, from the previous frame
   int64_t last_tick = 0;
   int frames = 0, checked_steps = 0, at_limit = 0, projected = 0;
@@ -189,9 +189,10 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
   // No setpoint and no point of a bar comes closer to the fence or the building than 0.4 m.
   EXPECT_GE(closest, 0.4);
   EXPECT_LT(closest, 0.45);  // and the bars do reach the free space's edge
-  std::printf("fleet: %d frames, %d steps checked, %d at the limit, worst step / limit %.12f, %d reports projected, "
-              "closest setpoint or bar point %.12f m from a wall\n",
-              frames, checked_steps, at_limit, worst_ratio, projected, closest);
+  std::printf(
+      "fleet: %d frames, %d steps checked, %d at the limit, worst step / limit %.12f, %d reports projected, "
+      "closest setpoint or bar point %.12f m from a wall\n",
+      frames, checked_steps, at_limit, worst_ratio, projected, closest);
   stream->WritesDone();
   while (stream->Read(&frame)) {
   }
@@ -269,7 +270,8 @@ TEST_F(FleetTest, PlansKeepTheRobotRadiusFromEveryWall) {
     int points = 0;
     for (const v1::Polyline& path : plan.paths()) {
       for (int i = 0; i + 1 < path.points_size(); ++i) {
-        const Eigen::Vector2d a(path.points(i).x(), path.points(i).y()), b(path.points(i + 1).x(), path.points(i + 1).y());
+        const Eigen::Vector2d a(path.points(i).x(), path.points(i).y()),
+            b(path.points(i + 1).x(), path.points(i + 1).y());
         for (int k = 0; k <= 8; ++k, ++points) closest = std::min(closest, Clearance(yard, a + (b - a) * (k / 8.0)));
       }
     }
@@ -279,8 +281,9 @@ TEST_F(FleetTest, PlansKeepTheRobotRadiusFromEveryWall) {
     }
     EXPECT_GT(points, 100) << strategy;
     EXPECT_GE(closest, 0.5) << strategy;
-    std::printf("%s plan, robot radius 0.5 m: closest path, centroid or bar point %.12f m from a wall (%d path points)\n",
-                strategy, closest, points);
+    std::printf(
+        "%s plan, robot radius 0.5 m: closest path, centroid or bar point %.12f m from a wall (%d path points)\n",
+        strategy, closest, points);
   }
   // A robot too large to go around the building is refused, naming the field.
   v1::CreatePlanRequest big;

@@ -10,10 +10,10 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include "covplan/api/convert.h"
 #include "covplan/conformal/annulus_map.h"
 #include "covplan/coverage/planner.h"
 #include "covplan/geometry/geojson.h"
-#include "covplan/api/convert.h"
 #include "covplan/server/map_cache.h"
 #include "server/test_server.h"
 
@@ -275,7 +275,8 @@ TEST_F(GrpcApiTest, BuildProgressStreamsStagesThenTheSummary) {
   v1::GetMapRequest request;
   request.set_region_id(id);
   auto ctx = Deadline();
-  std::unique_ptr<grpc::ClientReader<v1::MapBuildProgress>> reader = client_->regions->WatchMapBuild(ctx.get(), request);
+  std::unique_ptr<grpc::ClientReader<v1::MapBuildProgress>> reader =
+      client_->regions->WatchMapBuild(ctx.get(), request);
   std::vector<v1::MapBuildProgress> messages;
   v1::MapBuildProgress m;
   while (reader->Read(&m)) messages.push_back(m);
@@ -311,7 +312,7 @@ TEST_F(GrpcApiTest, StreamedPlanReportsTheBuildAndTheSearchThenThePlan) {
   grpc::Status s = reader->Finish();
   ASSERT_TRUE(s.ok()) << s.error_message();
   EXPECT_GE(std::count(stages.begin(), stages.end(), "search"), 3);  // one per sample at least
-  EXPECT_GT(stages.size(), 4u);                                       // the map build's stages first
+  EXPECT_GT(stages.size(), 4u);                                      // the map build's stages first
   EXPECT_EQ(stages.back(), "done");
   EXPECT_EQ(plan.workloads_size(), 3);
   EXPECT_GT(plan.search_size(), 3);  // 3 samples, then the refinement
@@ -374,7 +375,8 @@ TEST_F(GrpcApiTest, UploadsStreamedInPartsAreTheSameRecords) {
     return writer->Finish();
   };
   v1::Density density;
-  grpc::Status ok = upload_density(ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study_density.json"), &density);
+  grpc::Status ok =
+      upload_density(ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study_density.json"), &density);
   ASSERT_TRUE(ok.ok()) << ok.error_message();
   EXPECT_EQ(density.density().gaussian_mixture().components_size(), 3);
   grpc::Status bad = upload_density(R"({"type": "gaussian_mixture", "components": []})", &density);
@@ -478,93 +480,121 @@ TEST_F(GrpcApiTest, BadInputIsRefusedByName) {
   std::vector<Case> cases = {
       {"no geometry", [&] { return client_->regions->CreateRegion(Deadline().get(), {}, &region); },
        grpc::StatusCode::INVALID_ARGUMENT, "geojson: missing"},
-      {"bad geojson", [&] {
+      {"bad geojson",
+       [&] {
          v1::CreateRegionRequest r;
          r.set_geojson(R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,0]]]})");
          return client_->regions->CreateRegion(Deadline().get(), r, &region);
-       }, grpc::StatusCode::INVALID_ARGUMENT, "geojson"},
-      {"unknown region", [&] {
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "geojson"},
+      {"unknown region",
+       [&] {
          v1::GetRegionRequest r;
          r.set_id("rgn_0000000000000000");
          return client_->regions->GetRegion(Deadline().get(), r, &region);
-       }, grpc::StatusCode::NOT_FOUND, "rgn_0000000000000000"},
-      {"mesh size", [&] {
+       },
+       grpc::StatusCode::NOT_FOUND, "rgn_0000000000000000"},
+      {"mesh size",
+       [&] {
          v1::GetMapRequest r;
          r.set_region_id(yard);
          r.set_target_vertices(5);
          return client_->regions->GetMap(Deadline().get(), r, &summary);
-       }, grpc::StatusCode::INVALID_ARGUMENT, "target_vertices"},
-      {"negative weight", [&] {
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "target_vertices"},
+      {"negative weight",
+       [&] {
          v1::CreateDensityRequest r;
          v1::GaussianComponent* c = r.mutable_density()->mutable_gaussian_mixture()->add_components();
          c->set_weight(-1);
          c->mutable_mean();
          for (double v : {1.0, 0.0, 0.0, 1.0}) c->add_covariance(v);
          return client_->densities->CreateDensity(Deadline().get(), r, &density);
-       }, grpc::StatusCode::INVALID_ARGUMENT, "density.components[0].weight"},
-      {"covariance shape", [&] {
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "density.components[0].weight"},
+      {"covariance shape",
+       [&] {
          v1::CreateDensityRequest r;
          v1::GaussianComponent* c = r.mutable_density()->mutable_gaussian_mixture()->add_components();
          c->mutable_mean();
          c->add_covariance(1);
          return client_->densities->CreateDensity(Deadline().get(), r, &density);
-       }, grpc::StatusCode::INVALID_ARGUMENT, "density.components[0].covariance"},
-      {"k_star", [&] {
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "density.components[0].covariance"},
+      {"k_star",
+       [&] {
          v1::CreatePlanRequest r;
          r.set_region_id(yard);
          r.mutable_parameters()->set_k_star(0);
          return client_->plans->CreatePlan(Deadline().get(), r, &plan);
-       }, grpc::StatusCode::INVALID_ARGUMENT, "k_star"},
-      {"strategy", [&] {
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "k_star"},
+      {"strategy",
+       [&] {
          v1::CreatePlanRequest r;
          r.set_region_id(yard);
          r.set_strategy("spiral");
          return client_->plans->CreatePlan(Deadline().get(), r, &plan);
-       }, grpc::StatusCode::INVALID_ARGUMENT, "strategy"},
-      {"unknown density", [&] {
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "strategy"},
+      {"unknown density",
+       [&] {
          v1::CreatePlanRequest r;
          r.set_region_id(yard);
          r.set_density_id("dns_0000000000000000");
          return client_->plans->CreatePlan(Deadline().get(), r, &plan);
-       }, grpc::StatusCode::NOT_FOUND, "dns_0000000000000000"},
-      {"start in the obstacle", [&] {
+       },
+       grpc::StatusCode::NOT_FOUND, "dns_0000000000000000"},
+      {"start in the obstacle",
+       [&] {
          v1::CreatePlanRequest r;
          r.set_region_id(yard);
          v1::Point* p = r.add_start();
          p->set_x(50), p->set_y(44);
          return client_->plans->CreatePlan(Deadline().get(), r, &plan);
-       }, grpc::StatusCode::INVALID_ARGUMENT, "start[0]"},
-      {"session without agents", [&] {
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "start[0]"},
+      {"session without agents",
+       [&] {
          v1::CreateSessionRequest r;
          r.set_region_id(yard);
          return client_->sessions->CreateSession(Deadline().get(), r, &session);
-       }, grpc::StatusCode::INVALID_ARGUMENT, "agents"},
-      {"repeated agent", [&] {
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "agents"},
+      {"repeated agent",
+       [&] {
          v1::CreateSessionRequest r;
          r.set_region_id(yard);
          r.add_agents()->set_id("a");
          r.add_agents()->set_id("a");
          return client_->sessions->CreateSession(Deadline().get(), r, &session);
-       }, grpc::StatusCode::INVALID_ARGUMENT, "agents[1].id"},
-      {"session rate", [&] {
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "agents[1].id"},
+      {"session rate",
+       [&] {
          v1::CreateSessionRequest r;
          r.set_region_id(yard);
          r.add_agents()->set_id("a");
          r.set_rate_hz(1000);
          return client_->sessions->CreateSession(Deadline().get(), r, &session);
-       }, grpc::StatusCode::INVALID_ARGUMENT, "rate_hz"},
-      {"session strategy", [&] {
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "rate_hz"},
+      {"session strategy",
+       [&] {
          v1::CreateSessionRequest r;
          r.set_region_id(yard);
          r.add_agents()->set_id("a");
          r.set_strategy("voronoi");
          return client_->sessions->CreateSession(Deadline().get(), r, &session);
-       }, grpc::StatusCode::INVALID_ARGUMENT, "strategy"},
-      {"unknown session", [&] {
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "strategy"},
+      {"unknown session",
+       [&] {
          v1::GetSessionRequest r;
          r.set_id("ses_0");
          return client_->sessions->GetSession(Deadline().get(), r, &session);
-       }, grpc::StatusCode::NOT_FOUND, "ses_0"},
+       },
+       grpc::StatusCode::NOT_FOUND, "ses_0"},
   };
   for (const Case& c : cases) {
     const grpc::Status s = c.call();
@@ -603,7 +633,8 @@ TEST_F(GrpcApiTest, RequestsBeyondTheInFlightLimitAreRefused) {
     big.set_target_vertices(400000);
     for (int k = 0; k < 300; ++k) {
       v1::MapSummary summary;
-      if (client_->regions->GetMap(Deadline(4).get(), big, &summary).error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED) {
+      if (client_->regions->GetMap(Deadline(4).get(), big, &summary).error_code() !=
+          grpc::StatusCode::RESOURCE_EXHAUSTED) {
         return;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -703,7 +734,8 @@ TEST_F(GrpcApiTest, RestartKeepsRegionsAndMapsWithoutRebuilding) {
 TEST_F(GrpcApiTest, HealthIsServingUntilDrain) {
   StartServer("health");
   EXPECT_EQ(HealthOf(client_->channel), "SERVING");
-  for (const char* service : {"covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions"}) {
+  for (const char* service :
+       {"covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions"}) {
     EXPECT_EQ(HealthOf(client_->channel, service), "SERVING") << service;
   }
   EXPECT_EQ(HealthOf(client_->channel, "covplan.v1.Nothing"), "error 5");  // NOT_FOUND

@@ -134,7 +134,8 @@ class HostileTest : public ServerTest {
     ASSERT_TRUE(body.is_object() && body.contains("error")) << what << ": " << response.substr(0, 300);
     EXPECT_EQ(body["error"]["code"], status) << what;
     EXPECT_EQ(body["error"]["status"], code_name) << what;
-    EXPECT_NE(body["error"]["message"].get<std::string>().find(names), std::string::npos) << what << ": " << body.dump();
+    EXPECT_NE(body["error"]["message"].get<std::string>().find(names), std::string::npos)
+        << what << ": " << body.dump();
     ExpectIntact(what);
   }
 
@@ -154,8 +155,9 @@ TEST_F(HostileTest, InvalidUtf8AnywhereIsA4xxNeverACrash) {
   ExpectErrorResponse(Get("/v1/regions/%ED%A0%80"), 400, "INVALID_ARGUMENT", "id: not valid UTF-8", "surrogate id");
   ExpectErrorResponse(Get("/v1/regions?page_token=%FF"), 400, "INVALID_ARGUMENT", "page_token: not valid UTF-8",
                       "query value");
-  ExpectErrorResponse(Raw(port_, "POST /v1/regions HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Length: 4\r\n\r\n"
-                                 "\"\xff\xfe\""),
+  ExpectErrorResponse(Raw(port_,
+                          "POST /v1/regions HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Length: 4\r\n\r\n"
+                          "\"\xff\xfe\""),
                       400, "INVALID_ARGUMENT", "body: not valid UTF-8", "body");
   // A request id that is not the allowed alphabet is not echoed (nor logged as sent): a new one is made.
   const std::string bad_id = Get("/v1/regions/nope", "X-Request-Id: \xff\xfe\r\n");
@@ -167,7 +169,8 @@ TEST_F(HostileTest, InvalidUtf8AnywhereIsA4xxNeverACrash) {
 }
 
 TEST_F(HostileTest, ProtocolErrorsGetTheirOwnStatusAndABody) {
-  const std::string put = Raw(port_, "PUT /v1/regions HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\nConnection: close\r\n\r\n");
+  const std::string put =
+      Raw(port_, "PUT /v1/regions HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\nConnection: close\r\n\r\n");
   ExpectErrorResponse(put, 405, "UNIMPLEMENTED", "PUT not allowed", "PUT");
   EXPECT_EQ(HeaderOf(put, "Allow"), "POST, GET");
   ExpectErrorResponse(Get("/v1/regions/" + std::string(20000, 'a')), 414, "INVALID_ARGUMENT", "request target",
@@ -176,14 +179,14 @@ TEST_F(HostileTest, ProtocolErrorsGetTheirOwnStatusAndABody) {
                       "request header", "40 kB header");
   ExpectErrorResponse(Get("/v1/regions", "X-Many: " + std::string(17000, 'c') + "\r\n"), 431, "INVALID_ARGUMENT",
                       "request header", "12 kB header field");
-  ExpectErrorResponse(Raw(port_, "POST /v1/regions HTTP/1.1\r\nHost: x\r\nContent-Length: 2000000\r\n\r\n" +
-                                     std::string(100, 'x')),
-                      413, "RESOURCE_EXHAUSTED", "body: larger than 1048576 bytes", "2 MB body");
+  ExpectErrorResponse(
+      Raw(port_, "POST /v1/regions HTTP/1.1\r\nHost: x\r\nContent-Length: 2000000\r\n\r\n" + std::string(100, 'x')),
+      413, "RESOURCE_EXHAUSTED", "body: larger than 1048576 bytes", "2 MB body");
   ExpectErrorResponse(Raw(port_, "POST /v1/regions HTTP/1.1\r\nHost: x\r\nContent-Length: -1\r\n\r\n"), 400,
                       "INVALID_ARGUMENT", "malformed HTTP request", "Content-Length -1");
   ExpectErrorResponse(Get("/v1/regions/%zz"), 400, "INVALID_ARGUMENT", "malformed percent escape", "bad escape");
-  ExpectErrorResponse(Raw(port_, "GET nowhere HTTP/1.1\r\nHost: x\r\n\r\n"), 400, "INVALID_ARGUMENT",
-                      "absolute path", "relative target");
+  ExpectErrorResponse(Raw(port_, "GET nowhere HTTP/1.1\r\nHost: x\r\n\r\n"), 400, "INVALID_ARGUMENT", "absolute path",
+                      "relative target");
   // Bytes that are not HTTP (a TLS hello on the plaintext port, a binary blob).
   ExpectErrorResponse(Raw(port_, std::string("\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03", 11) + "\r\n\r\n"), 400,
                       "INVALID_ARGUMENT", "malformed HTTP request", "TLS hello");
@@ -282,9 +285,10 @@ TEST_F(HostileTest, HeldStreamsAndSlowClientsDoNotStarveTheProbes) {
   }
   std::sort(probe_ms.begin(), probe_ms.end());
   std::sort(read_ms.begin(), read_ms.end());
-  std::printf("with 1000 SSE streams and 100 slow clients: /healthz median %.2f ms max %.2f ms; "
-              "GET /v1/regions median %.2f ms max %.2f ms\n",
-              probe_ms[10], probe_ms.back(), read_ms[10], read_ms.back());
+  std::printf(
+      "with 1000 SSE streams and 100 slow clients: /healthz median %.2f ms max %.2f ms; "
+      "GET /v1/regions median %.2f ms max %.2f ms\n",
+      probe_ms[10], probe_ms.back(), read_ms[10], read_ms.back());
   EXPECT_LT(probe_ms[10], 50);
   EXPECT_LT(probe_ms.back(), 250);
   EXPECT_LT(read_ms[10], 50);
@@ -319,9 +323,9 @@ TEST_F(HostileTest, ASessionWhoseFramesWouldNeverEndIsRefusedAtOnce) {
   ASSERT_TRUE(created);
   ASSERT_EQ(created->status, 200) << created->body;
   const std::string id = json::parse(created->body)["id"];
-  httplib::Result patched = http_->Patch(("/v1/sessions/" + id).c_str(),
-                                         R"({"settings": {"timeScale": 1000, "parameters": {"dt": 1e-6}}})",
-                                         "application/json");
+  httplib::Result patched =
+      http_->Patch(("/v1/sessions/" + id).c_str(), R"({"settings": {"timeScale": 1000, "parameters": {"dt": 1e-6}}})",
+                   "application/json");
   ASSERT_TRUE(patched);
   EXPECT_EQ(patched->status, 400) << patched->body;
   EXPECT_NE(patched->body.find("settings.parameters.dt"), std::string::npos) << patched->body;
@@ -330,7 +334,8 @@ TEST_F(HostileTest, ASessionWhoseFramesWouldNeverEndIsRefusedAtOnce) {
   EXPECT_EQ(json::parse(after->body)["spec"]["timeScale"], 1) << after->body;
   // A failed gains update changes nothing either: the spec and the revision stay.
   const json before = json::parse(after->body);
-  httplib::Result gains = http_->Patch(("/v1/sessions/" + id).c_str(), R"({"gains": {"kPsi": -1}})", "application/json");
+  httplib::Result gains =
+      http_->Patch(("/v1/sessions/" + id).c_str(), R"({"gains": {"kPsi": -1}})", "application/json");
   ASSERT_TRUE(gains);
   EXPECT_EQ(gains->status, 400) << gains->body;
   const json unchanged = json::parse(http_->Get(("/v1/sessions/" + id).c_str())->body);
@@ -537,7 +542,10 @@ TEST_F(HostileTest, AnUndecodableUploadPartIsRefusedNotStoredAsAShorterFile) {
 
 TEST(UntrustedText, LogLinesStayOneLine) {
   EXPECT_EQ(LogSafe("x\r\n2026-12-16 info forged"), "x\\r\\n2026-12-16 info forged");
-  EXPECT_EQ(LogSafe(std::string("a\xff" "b\x01", 4)), "a\\xFFb\\x01");
+  EXPECT_EQ(LogSafe(std::string("a\xff"
+                                "b\x01",
+                                4)),
+            "a\\xFFb\\x01");
   EXPECT_EQ(LogSafe("caf\xc3\xa9"), "caf\xc3\xa9");
   EXPECT_EQ(LogSafe(std::string(1000, 'a'), 10), std::string(10, 'a') + "...");
   EXPECT_TRUE(IsValidUtf8("\xf0\x9f\x98\x80"));

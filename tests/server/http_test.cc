@@ -68,12 +68,12 @@ TEST_F(HttpTest, RegionMapDensityPlanAndSessionOverRest) {
   EXPECT_TRUE(map.contains("beltramiP95"));
   EXPECT_TRUE(Get("/v1/regions/" + id + "/map")["cacheHit"].get<bool>());
 
-  const json points = Post("/v1/regions/" + id + "/points",
-                           R"({"direction":"TO_ANNULUS","points":[{"x":10,"y":10}]})");
+  const json points = Post("/v1/regions/" + id + "/points", R"({"direction":"TO_ANNULUS","points":[{"x":10,"y":10}]})");
   EXPECT_EQ(points["points"].size(), 1u);
 
   // A density file as `covplan plan --density` reads it.
-  const json density = Post("/v1/densities", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study_density.json"));
+  const json density =
+      Post("/v1/densities", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/case_study_density.json"));
   const std::string density_id = density["id"];
   const json stored = Get("/v1/densities/" + density_id);
   EXPECT_EQ(stored["density"]["gaussianMixture"]["components"].size(), 3u);
@@ -83,16 +83,19 @@ TEST_F(HttpTest, RegionMapDensityPlanAndSessionOverRest) {
   EXPECT_EQ(Post("/v1/densities", spec)["id"], density_id);
   EXPECT_EQ(Post("/v1/densities", R"({"density": )" + spec + "}")["id"], density_id);
 
-  const json plan = Post("/v1/plans", json({{"regionId", id}, {"agents", 3}, {"densityId", density_id},
-                                            {"parameters", {{"kStar", 2}, {"tEps", 4}}}}).dump());
+  const json plan = Post(
+      "/v1/plans",
+      json({{"regionId", id}, {"agents", 3}, {"densityId", density_id}, {"parameters", {{"kStar", 2}, {"tEps", 4}}}})
+          .dump());
   EXPECT_EQ(plan["strategy"], "sectorial");
   EXPECT_EQ(plan["workloads"].size(), 3u);
   EXPECT_EQ(plan["bars"].size(), 3u);
 
-  const json session = Post("/v1/sessions", json({{"regionId", id},
-                                                  {"agents", {{{"id", "r1"}, {"position", {{"x", 10}, {"y", 10}}}},
-                                                              {{"id", "r2"}}}},
-                                                  {"rateHz", 20}}).dump());
+  const json session =
+      Post("/v1/sessions", json({{"regionId", id},
+                                 {"agents", {{{"id", "r1"}, {"position", {{"x", 10}, {"y", 10}}}}, {{"id", "r2"}}}},
+                                 {"rateHz", 20}})
+                               .dump());
   const std::string session_id = session["id"];
   EXPECT_EQ(session_id.rfind("ses_", 0), 0u);
   EXPECT_EQ(Get("/v1/sessions/" + session_id)["spec"]["agents"].size(), 2u);
@@ -100,12 +103,12 @@ TEST_F(HttpTest, RegionMapDensityPlanAndSessionOverRest) {
   // Server-Sent Events: one JSON frame per event, numbered from 1.
   std::string buffer;
   std::vector<json> frames;
-  httplib::Result events = http_->Get(("/v1/sessions/" + session_id + "/events").c_str(),
-                                      [&](const char* data, size_t length) {
-                                        buffer.append(data, length);
-                                        TakeSseFrames(buffer, [&](json frame) { frames.push_back(std::move(frame)); });
-                                        return frames.size() < 5;  // then hang up
-                                      });
+  httplib::Result events =
+      http_->Get(("/v1/sessions/" + session_id + "/events").c_str(), [&](const char* data, size_t length) {
+        buffer.append(data, length);
+        TakeSseFrames(buffer, [&](json frame) { frames.push_back(std::move(frame)); });
+        return frames.size() < 5;  // then hang up
+      });
   ASSERT_EQ(frames.size(), 5u);
   for (size_t i = 0; i < frames.size(); ++i) {
     EXPECT_EQ(frames[i]["seq"], std::to_string(i + 1));  // int64 is a string in the JSON mapping
@@ -116,10 +119,10 @@ TEST_F(HttpTest, RegionMapDensityPlanAndSessionOverRest) {
   }
 
   // Fleets on HTTP report positions too.
-  const json reported = Post("/v1/sessions/" + session_id + "/reports",
-                             R"({"reports":[{"agentId":"r1","position":{"x":12,"y":11}},)"
-                             R"({"agentId":"r1","position":{"x":12,"y":-0.1}},)"
-                             R"({"agentId":"nobody","position":{"x":12,"y":11}}]})");
+  const json reported =
+      Post("/v1/sessions/" + session_id + "/reports", R"({"reports":[{"agentId":"r1","position":{"x":12,"y":11}},)"
+                                                      R"({"agentId":"r1","position":{"x":12,"y":-0.1}},)"
+                                                      R"({"agentId":"nobody","position":{"x":12,"y":11}}]})");
   ASSERT_EQ(reported["results"].size(), 3u) << reported.dump();
   EXPECT_EQ(reported["results"][0]["outcome"], "REPORT_ACCEPTED");
   EXPECT_EQ(reported["results"][1]["outcome"], "REPORT_PROJECTED");
@@ -136,10 +139,10 @@ TEST_F(HttpTest, RegionMapDensityPlanAndSessionOverRest) {
   EXPECT_EQ(health["status"], "SERVING");
   httplib::Result metrics = http_->Get("/metrics");
   ASSERT_TRUE(metrics);
-  for (const char* name : {"covplan_requests_total{transport=\"http\",method=\"CreateRegion\",code=\"OK\"} 2",
-                           "covplan_request_seconds_bucket", "covplan_cache_hits_total", "covplan_cache_misses_total",
-                           "covplan_sessions 0", "covplan_streams_open", "covplan_frames_sent_total",
-                           "covplan_frames_skipped_total"}) {
+  for (const char* name :
+       {"covplan_requests_total{transport=\"http\",method=\"CreateRegion\",code=\"OK\"} 2",
+        "covplan_request_seconds_bucket", "covplan_cache_hits_total", "covplan_cache_misses_total",
+        "covplan_sessions 0", "covplan_streams_open", "covplan_frames_sent_total", "covplan_frames_skipped_total"}) {
     EXPECT_NE(metrics->body.find(name), std::string::npos) << name;
   }
 }
@@ -197,7 +200,8 @@ TEST_F(HttpTest, ErrorsHaveOneShapeAndNameTheField) {
   ExpectError(Post("/v1/sessions", "{\"regionId\": 7", 400), 400, "INVALID_ARGUMENT", "body");
   ExpectError(Post("/v1/sessions", R"({"regionId": "rgn_x", "agents": [{"id": "a"}], "rateHz": "fast"})", 400), 400,
               "INVALID_ARGUMENT", "body");
-  ExpectError(Post("/v1/sessions", R"({"regionId": "rgn_x", "agents": [{"id": "a"}]})", 404), 404, "NOT_FOUND", "rgn_x");
+  ExpectError(Post("/v1/sessions", R"({"regionId": "rgn_x", "agents": [{"id": "a"}]})", 404), 404, "NOT_FOUND",
+              "rgn_x");
   ExpectError(Post("/v1/densities", R"({"type": "raster", "width": 1})", 400), 400, "INVALID_ARGUMENT", "density.");
   ExpectError(Get("/v1/regions/rgn_nope", 404), 404, "NOT_FOUND", "rgn_nope");
   ExpectError(Get("/v1/regions?page_size=abc", 400), 400, "INVALID_ARGUMENT", "page_size");
@@ -217,7 +221,8 @@ class HttpLimitsTest : public HttpTest {
 };
 
 TEST_F(HttpLimitsTest, TooManySessionsIs429) {
-  const std::string id = Post("/v1/regions", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson"))["id"];
+  const std::string id =
+      Post("/v1/regions", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson"))["id"];
   const std::string body = json({{"regionId", id}, {"agents", {{{"id", "a"}}}}}).dump();
   Post("/v1/sessions", body);
   ExpectError(Post("/v1/sessions", body, 429), 429, "RESOURCE_EXHAUSTED", "sessions");

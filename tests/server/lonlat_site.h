@@ -18,8 +18,12 @@ namespace covplan::testing {
 // own small-area approximation (good to 1e-5 over 140 m), independent of PROJ.
 struct Site {
   double lon0, lat0;
-  double MetresPerDegreeLon() const { return 111412.84 * std::cos(lat0 * M_PI / 180) - 93.5 * std::cos(3 * lat0 * M_PI / 180); }
-  double MetresPerDegreeLat() const { return 111132.92 - 559.82 * std::cos(2 * lat0 * M_PI / 180) + 1.175 * std::cos(4 * lat0 * M_PI / 180); }
+  double MetresPerDegreeLon() const {
+    return 111412.84 * std::cos(lat0 * M_PI / 180) - 93.5 * std::cos(3 * lat0 * M_PI / 180);
+  }
+  double MetresPerDegreeLat() const {
+    return 111132.92 - 559.82 * std::cos(2 * lat0 * M_PI / 180) + 1.175 * std::cos(4 * lat0 * M_PI / 180);
+  }
   v1::Point LonLat(double x, double y) const {
     v1::Point p;
     p.set_x(lon0 + x / MetresPerDegreeLon());
@@ -33,8 +37,22 @@ struct Site {
 };
 
 inline const std::vector<std::vector<std::pair<double, double>>> kYard = {
-    {{0, 0}, {120, 0}, {120, 25}, {100, 25}, {100, 35}, {120, 35}, {120, 70}, {70, 70},
-     {60, 55}, {50, 70}, {0, 70}, {0, 40}, {15, 40}, {15, 30}, {0, 30}, {0, 0}},
+    {{0, 0},
+     {120, 0},
+     {120, 25},
+     {100, 25},
+     {100, 35},
+     {120, 35},
+     {120, 70},
+     {70, 70},
+     {60, 55},
+     {50, 70},
+     {0, 70},
+     {0, 40},
+     {15, 40},
+     {15, 30},
+     {0, 30},
+     {0, 0}},
     {{35, 26}, {35, 34}, {50, 48}, {65, 34}, {85, 50}, {85, 42}, {65, 26}, {50, 40}, {35, 26}}};
 
 inline std::string LonLatGeoJson(const Site& site) {

@@ -44,11 +44,14 @@ TEST(MapCache, ConcurrentRequestsForOneKeyBuildOnce) {
   for (int t = 0; t < 8; ++t) {
     threads.emplace_back([&, t] {
       bool hit = false;
-      absl::StatusOr<MapCache::MapPtr> map = cache.GetOrLoad("frame", [&]() -> absl::StatusOr<MapCache::MapPtr> {
-        ++builds;
-        released.wait();
-        return Build(300);
-      }, &hit);
+      absl::StatusOr<MapCache::MapPtr> map = cache.GetOrLoad(
+          "frame",
+          [&]() -> absl::StatusOr<MapCache::MapPtr> {
+            ++builds;
+            released.wait();
+            return Build(300);
+          },
+          &hit);
       if (map.ok()) got[t] = *map;
       hits[t] = hit;
     });
@@ -76,7 +79,10 @@ TEST(MapCache, ConcurrentRequestsForOneKeyBuildOnce) {
   EXPECT_EQ(cache.stats().loads, 2);
   EXPECT_EQ(cache.stats().misses, 9);
   bool hit = false;
-  ASSERT_TRUE(cache.GetOrLoad("frame", [] { return absl::StatusOr<MapCache::MapPtr>(nullptr); }, &hit).ok());
+  ASSERT_TRUE(cache
+                  .GetOrLoad(
+                      "frame", [] { return absl::StatusOr<MapCache::MapPtr>(nullptr); }, &hit)
+                  .ok());
   EXPECT_TRUE(hit);
 }
 
@@ -103,7 +109,7 @@ TEST(MapCache, EvictsTheLeastRecentlyUsedUnderTheBudget) {
   bool hit = false;
   ASSERT_TRUE(cache.GetOrLoad("a", give(a), &hit).ok());  // a is now the most recent
   EXPECT_TRUE(hit);
-  ASSERT_TRUE(cache.GetOrLoad("c", give(c)).ok());        // over budget: b goes
+  ASSERT_TRUE(cache.GetOrLoad("c", give(c)).ok());  // over budget: b goes
   EXPECT_EQ(cache.stats().evictions, 1);
   EXPECT_LE(cache.stats().bytes, budget);
   ASSERT_TRUE(cache.GetOrLoad("a", give(a), &hit).ok());

@@ -124,7 +124,7 @@ TEST(RedisBusTest, ANewerFrameReplacesOneWaitingToBeSent) {
   ASSERT_EQ((*bus)->queued(), 0u) << "the publisher never took the first frame";
   for (int i = 1; i < 1000; ++i) (*bus)->Publish("t2:frames", "f" + std::to_string(i), /*latest_only=*/true);
   (*bus)->Publish("t2:other", "not a frame");  // a message that is not latest_only is never replaced
-  EXPECT_EQ((*bus)->queued(), 2u);  // f999 (having replaced f1 to f998) and the other message
+  EXPECT_EQ((*bus)->queued(), 2u);             // f999 (having replaced f1 to f998) and the other message
   ASSERT_EQ(::kill((*redis)->pid(), SIGCONT), 0);
   (*bus)->Publish("t2:frames", "end");  // after everything above on the one connection
   const std::vector<std::string> all = inbox.WaitFor(3);

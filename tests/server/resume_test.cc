@@ -2,8 +2,8 @@
 // setpoints); the ports open before the startup work (stored sessions, their maps) is done and
 // health says when it is; a region that live sessions use is deleted only with force.
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <map>
 
 #include <Eigen/Core>

@@ -103,7 +103,8 @@ TEST_F(SecurityTest, KeysRolesAndTenantsOverRest) {
   // Tenants: acme's region does not exist for globex, in reads, lists, maps, plans and deletes.
   EXPECT_EQ(RestStatus("GET", "/v1/regions/" + acme_id, kGlobexOperator), 404);
   EXPECT_EQ(RestStatus("GET", "/v1/regions/" + acme_id + "/map", kGlobexOperator), 404);
-  EXPECT_EQ(RestStatus("POST", "/v1/plans", kGlobexOperator, R"({"regionId": ")" + acme_id + R"(", "agents": 2})"), 404);
+  EXPECT_EQ(RestStatus("POST", "/v1/plans", kGlobexOperator, R"({"regionId": ")" + acme_id + R"(", "agents": 2})"),
+            404);
   EXPECT_EQ(json::parse(Rest("GET", "/v1/regions", kGlobexOperator)->body)["regions"].size(), 0u);
   EXPECT_EQ(json::parse(Rest("GET", "/v1/regions", kAcmeReader)->body)["regions"].size(), 1u);
 
@@ -280,8 +281,8 @@ TEST_F(TlsTest, GrpcAndHttpsServeTlsAndRefusePlaintext) {
   grpc::Status s = stub->CreateRegion(Deadline().get(), upload, &region);
   ASSERT_TRUE(s.ok()) << s.error_message();
   // Plaintext to the TLS port fails.
-  auto plain = v1::Regions::NewStub(grpc::CreateChannel("127.0.0.1:" + std::to_string(grpc_port),
-                                                         grpc::InsecureChannelCredentials()));
+  auto plain = v1::Regions::NewStub(
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(grpc_port), grpc::InsecureChannelCredentials()));
   v1::ListRegionsResponse listed;
   EXPECT_EQ(plain->ListRegions(Deadline(5).get(), v1::ListRequest(), &listed).error_code(),
             grpc::StatusCode::UNAVAILABLE);

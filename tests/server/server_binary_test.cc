@@ -4,9 +4,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <chrono>
 #include <cstring>
 #include <sstream>
 #include <string>
@@ -111,7 +111,8 @@ TEST(ServerBinaryTest, SigtermDrainsToACleanExit) {
 TEST(ServerBinaryTest, KillNineResumesSessionsFromTheirLastSave) {
   const std::string dir = FreshDataDir("kill9");
   const std::string region = std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson";
-  ServerProcess first = SpawnServer(dir, {"--load-region", region, "--default-vertices", "3000", "--session-save-seconds", "0.2"});
+  ServerProcess first =
+      SpawnServer(dir, {"--load-region", region, "--default-vertices", "3000", "--session-save-seconds", "0.2"});
   ASSERT_GT(first.http_port, 0) << first.Log();
   httplib::Client http("127.0.0.1", first.http_port);
   const nlohmann::json regions = GetJson(http, "/v1/regions");

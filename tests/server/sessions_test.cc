@@ -13,8 +13,8 @@
 
 #include <gtest/gtest.h>
 
-#include "absl/strings/str_cat.h"
 #include <sqlite3.h>
+#include "absl/strings/str_cat.h"
 
 #include "server/test_server.h"
 
@@ -73,7 +73,8 @@ TEST_F(SessionsTest, WatchStreamsNumberedFullStateFramesAtTheRate) {
   EXPECT_EQ(session.id().rfind("ses_", 0), 0u);
   std::vector<v1::Frame> frames;
   const auto start = std::chrono::steady_clock::now();
-  WatchUntil(session.id(), [](const v1::Frame& f) { return f.seq() == 20; }, &frames);
+  WatchUntil(
+      session.id(), [](const v1::Frame& f) { return f.seq() == 20; }, &frames);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   ASSERT_EQ(frames.size(), 20u);
   for (size_t i = 0; i < frames.size(); ++i) {
@@ -102,7 +103,8 @@ TEST_F(SessionsTest, WatchStreamsNumberedFullStateFramesAtTheRate) {
   EXPECT_LT(frames.back().imbalance(), frames.front().imbalance());
   // A watcher that comes back gets the full state at once, numbered from 1 again.
   std::vector<v1::Frame> again;
-  WatchUntil(session.id(), [](const v1::Frame&) { return true; }, &again);
+  WatchUntil(
+      session.id(), [](const v1::Frame&) { return true; }, &again);
   ASSERT_EQ(again.size(), 1u);
   EXPECT_EQ(again[0].seq(), 1);
   EXPECT_EQ(again[0].bars_size(), 3);
@@ -169,11 +171,9 @@ TEST_F(SessionsTest, ReportsAreCheckedOneByOneAndTheStreamGoesOn) {
   const v1::AgentState a = *Agent(frame, "a");
   // a where its setpoint is; b 5 cm outside the fence; c 5 cm inside the building's wall (x = 35);
   // an agent the session does not know; d 400 m away.
-  Report(*stream, {{"a", a.position().x(), a.position().y()},
-                   {"b", 60, -0.05},
-                   {"c", 35.05, 30},
-                   {"zz", 10, 10},
-                   {"d", 500, 300}});
+  Report(
+      *stream,
+      {{"a", a.position().x(), a.position().y()}, {"b", 60, -0.05}, {"c", 35.05, 30}, {"zz", 10, 10}, {"d", 500, 300}});
   std::vector<v1::ReportResult> results;
   for (int k = 0; k < 20 && results.empty() && stream->Read(&frame); ++k) {
     results.assign(frame.report_results().begin(), frame.report_results().end());
@@ -456,7 +456,8 @@ TEST_F(SessionsTest, SettingsUpdatesChangeTheMutableFields) {
   // The frames follow: 10 Hz, the new limits on every step.
   std::vector<v1::Frame> frames;
   const auto start = std::chrono::steady_clock::now();
-  WatchUntil(session.id(), [](const v1::Frame& f) { return f.seq() == 11; }, &frames);
+  WatchUntil(
+      session.id(), [](const v1::Frame& f) { return f.seq() == 11; }, &frames);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_GT(seconds, 0.8);  // 10 periods of 100 ms
   for (size_t i = 1; i < frames.size(); ++i) {
@@ -466,7 +467,8 @@ TEST_F(SessionsTest, SettingsUpdatesChangeTheMutableFields) {
       EXPECT_EQ(a.max_speed(), limit);
       const double steps = static_cast<double>(frames[i].tick() - frames[i - 1].tick());
       EXPECT_LE(std::hypot(a.position().x() - before->position().x(), a.position().y() - before->position().y()),
-                limit / 10 * steps) << a.id();
+                limit / 10 * steps)
+          << a.id();
     }
   }
   // Out of range and unknown agents name the field.
@@ -548,17 +550,18 @@ TEST_F(SessionsTest, DensityUpdateRebalancesTheBars) {
   EXPECT_TRUE(updated.spec().density().has_gaussian_mixture());
 
   // Right after the update the old bars are unbalanced under the new density ...
-  const v1::Frame right_after = WatchUntil(session.id(), [&](const v1::Frame& f) { return f.revision() == updated.revision(); });
+  const v1::Frame right_after =
+      WatchUntil(session.id(), [&](const v1::Frame& f) { return f.revision() == updated.revision(); });
   EXPECT_GT(right_after.imbalance(), 0.1);
   // ... and the dynamics balance them again, with the bars in new places.
-  const v1::Frame settled = WatchUntil(session.id(), [&](const v1::Frame& f) {
-    return f.revision() == updated.revision() && f.imbalance() < 1e-3;
-  });
+  const v1::Frame settled = WatchUntil(
+      session.id(), [&](const v1::Frame& f) { return f.revision() == updated.revision() && f.imbalance() < 1e-3; });
   EXPECT_LT(settled.imbalance(), 1e-3);
   double moved = 0;
   for (const v1::BarState& b : settled.bars()) {
     double nearest = 10;
-    for (const v1::BarState& u : uniform.bars()) nearest = std::min(nearest, std::abs(std::remainder(b.angle() - u.angle(), 2 * M_PI)));
+    for (const v1::BarState& u : uniform.bars())
+      nearest = std::min(nearest, std::abs(std::remainder(b.angle() - u.angle(), 2 * M_PI)));
     moved = std::max(moved, nearest);
   }
   EXPECT_GT(moved, 0.1);
@@ -655,7 +658,8 @@ TEST_F(SessionsTest, JoinLeaveAndGainsUpdates) {
   EXPECT_EQ(s1.spec().agents_size(), 3);
   const v1::Frame three = WatchUntil(session.id(), [&](const v1::Frame& f) { return f.revision() == s1.revision(); });
   EXPECT_EQ(three.bars_size(), 3);
-  EXPECT_EQ(client_->sessions->UpdateSession(Deadline().get(), join, &s1).error_code(), grpc::StatusCode::ALREADY_EXISTS);
+  EXPECT_EQ(client_->sessions->UpdateSession(Deadline().get(), join, &s1).error_code(),
+            grpc::StatusCode::ALREADY_EXISTS);
 
   v1::UpdateSessionRequest gains;
   gains.set_id(session.id());
@@ -863,7 +867,8 @@ TEST_F(SessionsTest, AnUpdateTheStoreRefusesChangesNothing) {
   // no two frames are published 2 s or more apart. (With the save on the frame loop, 20 frames
   // could slip in before the first save; 60 cannot.)
   std::vector<v1::Frame> locked;
-  WatchUntil(session.id(), [](const v1::Frame& f) { return f.seq() == 60; }, &locked);
+  WatchUntil(
+      session.id(), [](const v1::Frame& f) { return f.seq() == 60; }, &locked);
   ASSERT_EQ(locked.size(), 60u);
   auto seconds = [](const v1::Frame& f) { return f.time().seconds() + 1e-9 * f.time().nanos(); };
   double gap = 0;

@@ -159,8 +159,7 @@ TEST_F(SharedStoreTest, AFailedSessionIsNeitherWaitedForNorTakenOverByTheOtherRe
   while (std::chrono::steady_clock::now() - watching < std::chrono::milliseconds(3000) ||
          (!orphan_taken && std::chrono::steady_clock::now() - watching < std::chrono::seconds(20))) {
     EXPECT_EQ(Sql(lease_rows), "0") << "a replica claimed the failed session's lease";
-    const std::string owner =
-        Sql("SELECT owner FROM session_leases WHERE session_id LIKE '%" + orphan.id() + "'");
+    const std::string owner = Sql("SELECT owner FROM session_leases WHERE session_id LIKE '%" + orphan.id() + "'");
     orphan_taken = orphan_taken || (!owner.empty() && owner != "a replica that died");
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }

@@ -145,7 +145,7 @@ TEST_P(StoreTest, ARegionKeepsItsNewestMaps) {
   EXPECT_EQ(*store->CountMaps(), Store::kMapsPerRegion + 1);
   EXPECT_FALSE(store->GetMap("rg_a/0")->has_value());  // the oldest went
   EXPECT_TRUE(store->GetMap("rg_a/" + std::to_string(Store::kMapsPerRegion + 2))->has_value());
-  EXPECT_TRUE(store->GetMap("rg_b/1")->has_value());   // other regions' maps stay
+  EXPECT_TRUE(store->GetMap("rg_b/1")->has_value());  // other regions' maps stay
 }
 
 TEST_P(StoreTest, RefusesBadIds) {

@@ -82,7 +82,7 @@ TEST(TargetWorker, StopCancelsTheSearchAndDropsLaterOffers) {
   live.set_external_targets(true);
   TargetWorker worker("test");
   worker.Offer(live.TargetRequest());  // 64 sectors, each from all its starts: a long search
-  worker.Stop();  // at once: the search stops between two sectors (it takes 100s of ms whole)
+  worker.Stop();                       // at once: the search stops between two sectors (it takes 100s of ms whole)
   EXPECT_EQ(worker.searches(), 0);
   const int64_t done = worker.searches();
   worker.Offer(live.TargetRequest());

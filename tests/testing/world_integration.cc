@@ -59,9 +59,12 @@ double Integrate(const Density& density, const Polygon& p) {
   static constexpr double kA2 = 0.797426985353087, kB2 = 0.101286507323456;
   static constexpr double kW1 = 0.132394152788506, kW2 = 0.125939180544827;
   static constexpr std::array<std::array<double, 4>, 7> rule = {{{1.0 / 3, 1.0 / 3, 1.0 / 3, 0.225},
-                                                                 {kA1, kB1, kB1, kW1}, {kB1, kA1, kB1, kW1},
-                                                                 {kB1, kB1, kA1, kW1}, {kA2, kB2, kB2, kW2},
-                                                                 {kB2, kA2, kB2, kW2}, {kB2, kB2, kA2, kW2}}};
+                                                                 {kA1, kB1, kB1, kW1},
+                                                                 {kB1, kA1, kB1, kW1},
+                                                                 {kB1, kB1, kA1, kW1},
+                                                                 {kA2, kB2, kB2, kW2},
+                                                                 {kB2, kA2, kB2, kW2},
+                                                                 {kB2, kB2, kA2, kW2}}};
   double total = 0;
   for (size_t i = 1; i + 1 < p.size(); ++i) {
     const Eigen::Vector2d a = p[0], b = p[i], c = p[i + 1];

@@ -18,9 +18,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double SecondsSince(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
+double SecondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // Records the wall time of each stage (a stage run twice, as for a region with narrow parts,
 // adds up) and reports progress, which may cancel the build. Fractions are of the current range.
@@ -56,8 +54,7 @@ class StageTimer {
 
 // Shortest mesh path (Dijkstra on edge lengths) from any obstacle vertex to the outer boundary:
 // returns p0 (on the obstacle), ..., pk (on the outer boundary).
-std::vector<int> ShortestCut(const TriMesh& mesh, const std::vector<int>& label,
-                             const VertexFaces& vf) {
+std::vector<int> ShortestCut(const TriMesh& mesh, const std::vector<int>& label, const VertexFaces& vf) {
   const int nv = static_cast<int>(mesh.V.rows());
   std::vector<double> dist(nv, std::numeric_limits<double>::infinity());
   std::vector<int> parent(nv, -1);
@@ -102,8 +99,7 @@ std::vector<int> ShortestCut(const TriMesh& mesh, const std::vector<int>& label,
 Eigen::Matrix<int8_t, Eigen::Dynamic, 3> CutShifts(const TriMesh& mesh, const std::vector<int>& path,
                                                    const VertexFaces& vf) {
   const Eigen::MatrixX3i& F = mesh.F;
-  Eigen::Matrix<int8_t, Eigen::Dynamic, 3> shift =
-      Eigen::Matrix<int8_t, Eigen::Dynamic, 3>::Zero(F.rows(), 3);
+  Eigen::Matrix<int8_t, Eigen::Dynamic, 3> shift = Eigen::Matrix<int8_t, Eigen::Dynamic, 3>::Zero(F.rows(), 3);
   auto next_of = [&](int f, int v) { return F(f, (CornerOf(F, f, v) + 1) % 3); };
   auto prev_of = [&](int f, int v) { return F(f, (CornerOf(F, f, v) + 2) % 3); };
   auto find_face = [&](int v, auto&& pred) {
@@ -144,8 +140,7 @@ struct ConjugateResult {
 };
 
 // The conjugate problem: minimise the Dirichlet energy of y + shift over y (one vertex pinned).
-ConjugateResult SolveConjugate(const Eigen::SparseMatrix<double>& K, const CotanWeights& w,
-                               const Eigen::MatrixX3i& F,
+ConjugateResult SolveConjugate(const Eigen::SparseMatrix<double>& K, const CotanWeights& w, const Eigen::MatrixX3i& F,
                                const Eigen::Matrix<int8_t, Eigen::Dynamic, 3>& shift, int pinned) {
   const int nv = static_cast<int>(K.rows());
   std::vector<char> keep(nv, 1);
@@ -204,8 +199,7 @@ double TotalSignedArea(const Eigen::MatrixX2d& W, const Eigen::MatrixX3i& F) {
   return 0.5 * twice;
 }
 
-absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity& frame,
-                                                  StageTimer& timer,
+absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity& frame, StageTimer& timer,
                                                   std::unique_ptr<AnnulusMap::State> state);
 
 }  // namespace
@@ -248,8 +242,8 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Build(const Region& region, const MapOpti
   }
   absl::StatusOr<Region> canonical = MakeRegion(rings);
   if (!canonical.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "region has features smaller than 1e-12 of its size: ", canonical.status().message()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("region has features smaller than 1e-12 of its size: ", canonical.status().message()));
   }
   if (absl::Status s = timer.Finish("canonicalize", 0.01); !s.ok()) return s;
   // Its errors in the site's metres.
@@ -351,9 +345,8 @@ absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t) {
   // single-threaded BLAS then (measured at 1M vertices: 10.4 s for both solves, 17.1 s with two
   // BLAS threads per factorisation on two cores).
   const ScopedBlasThreads single_threaded_blas(1);
-  std::future<ConjugateResult> conjugate = std::async(std::launch::async, [&] {
-    return SolveConjugate(K, w, mesh.F, chart.cut_shift, path.front());
-  });
+  std::future<ConjugateResult> conjugate =
+      std::async(std::launch::async, [&] { return SolveConjugate(K, w, mesh.F, chart.cut_shift, path.front()); });
   absl::StatusOr<SparseCholesky> chol = SparseCholesky::Factorize(K_ii);
   Eigen::VectorXd u = Eigen::VectorXd::Zero(nv);
   if (chol.ok()) {
@@ -577,8 +570,7 @@ absl::Status AssembleWithParts(AnnulusMap::State& state, const TriMesh& full, st
   return t.Finish("narrow_parts", 1.0);
 }
 
-absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity& frame,
-                                                  StageTimer& t,
+absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity& frame, StageTimer& t,
                                                   std::unique_ptr<AnnulusMap::State> state) {
   absl::StatusOr<Chart> chart = MapChart(std::move(mesh), t);
   if (!chart.ok()) return chart.status();
@@ -609,8 +601,8 @@ absl::StatusOr<Eigen::MatrixX2d> AnnulusMap::ToAnnulus(const Eigen::MatrixX2d& p
     const Eigen::Vector2d p = points.row(i).transpose();
     const std::optional<Location> hit = s.source_locator.Locate(s.frame.Apply(p), 1e-9);
     if (!hit) {
-      return absl::InvalidArgumentError(absl::StrCat("points[", i, "]: (", p.x(), ", ", p.y(),
-                                                     ") is outside the region"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("points[", i, "]: (", p.x(), ", ", p.y(), ") is outside the region"));
     }
     if (hit->face >= s.main_faces) {
       // A narrow part: the point of its mouth's arc at the sweep coordinate's angle.
@@ -640,9 +632,9 @@ absl::StatusOr<Eigen::MatrixX2d> AnnulusMap::ToWorld(const Eigen::MatrixX2d& poi
       hit = s.annulus_locator.Locate(w, s.annulus_tolerance);
     }
     if (!hit) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "points[", i, "]: (", w.x(), ", ", w.y(), ") is outside the annulus (|w| = ", r,
-          ", radii ", s.inner_radius, " to 1)"));
+      return absl::InvalidArgumentError(absl::StrCat("points[", i, "]: (", w.x(), ", ", w.y(),
+                                                     ") is outside the annulus (|w| = ", r, ", radii ", s.inner_radius,
+                                                     " to 1)"));
     }
     Eigen::Vector2d x = Eigen::Vector2d::Zero();
     for (int k = 0; k < 3; ++k) x += hit->barycentric[k] * s.mesh.V.row(s.mesh.F(hit->face, k)).transpose();
@@ -675,7 +667,8 @@ Eigen::MatrixXd AnnulusMap::RectangleCorners() const {
       out(f, 2 * k) = s.rect_x[s.mesh.F(f, k)];
       out(f, 2 * k + 1) = s.rect_y[s.mesh.F(f, k)] + s.cut_shift(f, k);
       // A narrow part's face holds its mouth's angles, unwrapped across the turn.
-      if (f >= s.main_faces && k > 0) out(f, 2 * k + 1) = out(f, 1) + std::remainder(out(f, 2 * k + 1) - out(f, 1), 1.0);
+      if (f >= s.main_faces && k > 0)
+        out(f, 2 * k + 1) = out(f, 1) + std::remainder(out(f, 2 * k + 1) - out(f, 1), 1.0);
     }
   }
   return out;

@@ -16,8 +16,8 @@ struct AffineParts {
 };
 
 // Wirtinger derivatives of the affine map sending triangle f of V onto triangle f of W.
-AffineParts Derivatives(const Eigen::MatrixX2d& V, const Eigen::MatrixX2d& W,
-                        const Eigen::MatrixX3i& F, Eigen::Index f) {
+AffineParts Derivatives(const Eigen::MatrixX2d& V, const Eigen::MatrixX2d& W, const Eigen::MatrixX3i& F,
+                        Eigen::Index f) {
   const Eigen::Vector2d p0 = V.row(F(f, 0)), p1 = V.row(F(f, 1)), p2 = V.row(F(f, 2));
   const Eigen::Vector2d q0 = W.row(F(f, 0)), q1 = W.row(F(f, 1)), q2 = W.row(F(f, 2));
   Eigen::Matrix2d E, G;
@@ -30,19 +30,16 @@ AffineParts Derivatives(const Eigen::MatrixX2d& V, const Eigen::MatrixX2d& W,
 
 }  // namespace
 
-Eigen::VectorXcd BeltramiCoefficients(const Eigen::MatrixX2d& V, const Eigen::MatrixX2d& W,
-                                      const Eigen::MatrixX3i& F) {
+Eigen::VectorXcd BeltramiCoefficients(const Eigen::MatrixX2d& V, const Eigen::MatrixX2d& W, const Eigen::MatrixX3i& F) {
   Eigen::VectorXcd mu(F.rows());
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     const AffineParts d = Derivatives(V, W, F, f);
-    mu[f] = std::abs(d.fz) > 0 ? d.fzbar / d.fz
-                               : std::complex<double>(std::numeric_limits<double>::infinity(), 0);
+    mu[f] = std::abs(d.fz) > 0 ? d.fzbar / d.fz : std::complex<double>(std::numeric_limits<double>::infinity(), 0);
   }
   return mu;
 }
 
-DistortionStats SummarizeDistortion(const Eigen::MatrixX2d& V, const Eigen::MatrixX2d& W,
-                                    const Eigen::MatrixX3i& F) {
+DistortionStats SummarizeDistortion(const Eigen::MatrixX2d& V, const Eigen::MatrixX2d& W, const Eigen::MatrixX3i& F) {
   DistortionStats s;
   const Eigen::Index n = F.rows();
   if (n == 0) return s;
@@ -52,8 +49,7 @@ DistortionStats SummarizeDistortion(const Eigen::MatrixX2d& V, const Eigen::Matr
     const AffineParts d = Derivatives(V, W, F, f);
     const double jac = std::norm(d.fz) - std::norm(d.fzbar);
     if (!(jac > 0)) ++s.flipped;
-    k[f] = std::abs(d.fz) > 0 ? std::abs(d.fzbar) / std::abs(d.fz)
-                              : std::numeric_limits<double>::infinity();
+    k[f] = std::abs(d.fz) > 0 ? std::abs(d.fzbar) / std::abs(d.fz) : std::numeric_limits<double>::infinity();
     sum += k[f];
   }
   s.mean = sum / n;

@@ -17,8 +17,7 @@ CotanWeights ComputeCotanWeights(const Eigen::MatrixX2d& V, const Eigen::MatrixX
   return w;
 }
 
-Eigen::SparseMatrix<double> StiffnessMatrix(const CotanWeights& w, const Eigen::MatrixX3i& F,
-                                            int num_vertices) {
+Eigen::SparseMatrix<double> StiffnessMatrix(const CotanWeights& w, const Eigen::MatrixX3i& F, int num_vertices) {
   std::vector<Eigen::Triplet<double>> triplets;
   triplets.reserve(12 * F.rows());
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
@@ -47,9 +46,8 @@ double DirichletEnergy(const CotanWeights& w, const Eigen::MatrixX3i& F, const E
   return energy;
 }
 
-Eigen::MatrixXd DirichletRhs(const CotanWeights& w, const Eigen::MatrixX3i& F,
-                             const std::vector<int>& interior_index, int n_interior,
-                             const Eigen::MatrixXd& g) {
+Eigen::MatrixXd DirichletRhs(const CotanWeights& w, const Eigen::MatrixX3i& F, const std::vector<int>& interior_index,
+                             int n_interior, const Eigen::MatrixXd& g) {
   Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n_interior, g.cols());
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     for (int k = 0; k < 3; ++k) {
@@ -63,8 +61,8 @@ Eigen::MatrixXd DirichletRhs(const CotanWeights& w, const Eigen::MatrixX3i& F,
   return rhs;
 }
 
-Eigen::SparseMatrix<double> Restrict(const Eigen::SparseMatrix<double>& K,
-                                     const std::vector<char>& keep, std::vector<int>& index) {
+Eigen::SparseMatrix<double> Restrict(const Eigen::SparseMatrix<double>& K, const std::vector<char>& keep,
+                                     std::vector<int>& index) {
   index.assign(keep.size(), -1);
   int n = 0;
   for (size_t v = 0; v < keep.size(); ++v) {

@@ -162,8 +162,8 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Deserialize(std::string_view bytes) {
   std::memcpy(&version, bytes.data() + sizeof kMagic, sizeof version);
   std::memcpy(&size, bytes.data() + sizeof kMagic + sizeof version, sizeof size);
   if (version != kVersion && version != 1) {
-    return absl::InvalidArgumentError(absl::StrCat("map file: version ", version,
-                                                   " is not supported (this build reads ", kVersion, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("map file: version ", version, " is not supported (this build reads ", kVersion, ")"));
   }
   if (bytes.size() != kHeader + size + sizeof(uint64_t)) {
     return absl::InvalidArgumentError("map file: truncated or has trailing bytes");
@@ -180,9 +180,9 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Deserialize(std::string_view bytes) {
   uint64_t n_stages = 0;
   bool ok = r.Get(s.frame.origin.x()) && r.Get(s.frame.origin.y()) && r.Get(s.frame.cos_angle) &&
             r.Get(s.frame.sin_angle) && r.Get(s.frame.scale) && r.Get(s.stats.modulus.value) &&
-            r.Get(s.stats.modulus.lower) && r.Get(s.stats.modulus.upper) &&
-            GetStats(r, s.stats.distortion) && GetStats(r, s.stats.before_correction) &&
-            r.Get(split) && r.Get(cut) && r.Get(s.stats.seconds) && r.Get(n_stages) && n_stages < 1000;
+            r.Get(s.stats.modulus.lower) && r.Get(s.stats.modulus.upper) && GetStats(r, s.stats.distortion) &&
+            GetStats(r, s.stats.before_correction) && r.Get(split) && r.Get(cut) && r.Get(s.stats.seconds) &&
+            r.Get(n_stages) && n_stages < 1000;
   for (uint64_t i = 0; ok && i < n_stages; ++i) {
     std::string name;
     double seconds = 0;
@@ -201,8 +201,7 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Deserialize(std::string_view bytes) {
   s.cut_shift.resize(nf, 3);
   ok = r.GetArray(s.mesh.V.data(), 2 * nv) && r.GetArray(s.mesh.F.data(), 3 * nf) &&
        r.GetArray(s.boundary_label.data(), nv) && r.GetArray(s.annulus.data(), 2 * nv) &&
-       r.GetArray(s.rect_x.data(), nv) && r.GetArray(s.rect_y.data(), nv) &&
-       r.GetArray(s.cut_shift.data(), 3 * nf);
+       r.GetArray(s.rect_x.data(), nv) && r.GetArray(s.rect_y.data(), nv) && r.GetArray(s.cut_shift.data(), 3 * nf);
   s.main_faces = static_cast<int>(nf);
   s.face_part.assign(nf, -1);
   s.sweep = Eigen::VectorXd::Constant(nv, std::numeric_limits<double>::quiet_NaN());

@@ -15,12 +15,12 @@
 namespace covplan {
 
 struct AnnulusMap::State {
-  Similarity frame;                // world -> canonical
-  TriMesh mesh;                    // canonical coordinates
-  std::vector<int> boundary_label; // per vertex, BoundaryLabel
-  Eigen::MatrixX2d annulus;        // #V x 2 image of each vertex
-  Eigen::VectorXd rect_x;          // #V: x in [0, L*]
-  Eigen::VectorXd rect_y;          // #V: y in [0, 1] on the right side of the cut
+  Similarity frame;                                    // world -> canonical
+  TriMesh mesh;                                        // canonical coordinates
+  std::vector<int> boundary_label;                     // per vertex, BoundaryLabel
+  Eigen::MatrixX2d annulus;                            // #V x 2 image of each vertex
+  Eigen::VectorXd rect_x;                              // #V: x in [0, L*]
+  Eigen::VectorXd rect_y;                              // #V: y in [0, 1] on the right side of the cut
   Eigen::Matrix<int8_t, Eigen::Dynamic, 3> cut_shift;  // #F x 3: -1 where a corner is left of the cut
   MapStats stats;
   // Faces [0, main_faces) form the conformal chart; face_part (#F) names the narrow part of each

@@ -108,7 +108,8 @@ absl::Status Outline(const TriMesh& mesh, const Eigen::MatrixX3i& nbr, const std
     }
   }
   if (static_cast<long>(vertices.size()) - static_cast<long>(edges.size()) + static_cast<long>(cut.faces.size()) != 1) {
-    return absl::FailedPreconditionError(absl::StrCat("it is not a disk (", vertices.size(), " vertices, ", edges.size(), " edges, ", cut.faces.size(), " faces)"));
+    return absl::FailedPreconditionError(absl::StrCat("it is not a disk (", vertices.size(), " vertices, ",
+                                                      edges.size(), " edges, ", cut.faces.size(), " faces)"));
   }
   // The path from `from` to `to` along `next`, which must be a simple path through all its vertices.
   auto walk = [](std::unordered_map<int, std::vector<int>>& next, int from, int to, std::vector<int>& path) {
@@ -133,7 +134,8 @@ absl::Status Outline(const TriMesh& mesh, const Eigen::MatrixX3i& nbr, const std
   }
   if (ends.size() != 2) return absl::FailedPreconditionError("its mouth is not one path");
   for (int v : ends) {
-    if (label[v] == kInterior || chain_next[v].size() != 1) return absl::FailedPreconditionError("its mouth does not end on the ring");
+    if (label[v] == kInterior || chain_next[v].size() != 1)
+      return absl::FailedPreconditionError("its mouth does not end on the ring");
   }
   std::vector<int> mouth, chain;
   if (!walk(mouth_next, ends[0], ends[1], mouth)) return absl::FailedPreconditionError("its mouth is not one path");
@@ -141,7 +143,8 @@ absl::Status Outline(const TriMesh& mesh, const Eigen::MatrixX3i& nbr, const std
     return absl::FailedPreconditionError("its boundary along the ring is not one path");
   }
   for (int v : mouth) {
-    if (label[v] != kInterior && v != ends[0] && v != ends[1]) return absl::FailedPreconditionError("its mouth touches the ring");
+    if (label[v] != kInterior && v != ends[0] && v != ends[1])
+      return absl::FailedPreconditionError("its mouth touches the ring");
   }
   cut.mouth = std::move(mouth);
   cut.chain = std::move(chain);
@@ -164,9 +167,7 @@ void Tidy(const TriMesh& mesh, const Eigen::MatrixX3i& nbr, const std::vector<in
   for (int round = 0; round < 64; ++round) {
     std::unordered_set<int> on_mouth(cut.mouth.begin(), cut.mouth.end());
     std::unordered_set<int> on_chain(cut.chain.begin(), cut.chain.end());
-    auto future_boundary = [&](int v) {
-      return on_mouth.count(v) || (label[v] != kInterior && !on_chain.count(v));
-    };
+    auto future_boundary = [&](int v) { return on_mouth.count(v) || (label[v] != kInterior && !on_chain.count(v)); };
     std::vector<int> grow;
     for (int v : cut.mouth) {
       double rest = 0;
@@ -283,9 +284,10 @@ absl::StatusOr<std::vector<NarrowCut>> FindNarrowParts(const TriMesh& mesh, cons
         const int v = mesh.F(f, k);
         if (label[v] == kInterior) continue;
         if (ring != kInterior && label[v] != ring) {
-          return absl::InvalidArgumentError(absl::StrCat(
-              "region: the passage near ", where, " is so narrow between the fence and the obstacle that the map "
-              "crowds it past double precision; widen it or move the obstacle"));
+          return absl::InvalidArgumentError(
+              absl::StrCat("region: the passage near ", where,
+                           " is so narrow between the fence and the obstacle that the map "
+                           "crowds it past double precision; widen it or move the obstacle"));
         }
         ring = label[v];
         positions.push_back(loop_position[v]);
@@ -310,9 +312,9 @@ absl::StatusOr<std::vector<NarrowCut>> FindNarrowParts(const TriMesh& mesh, cons
     }
     const int run = ((last - first) % n + n) % n + 1;
     if (run + 4 > n) {  // at least one vertex on each side beyond the run, and the rest of the ring
-      return absl::InvalidArgumentError(absl::StrCat(
-          "region: the map crowds nearly the whole ", ring == kOuter ? "fence" : "obstacle", " (near ", where,
-          ") past double precision"));
+      return absl::InvalidArgumentError(absl::StrCat("region: the map crowds nearly the whole ",
+                                                     ring == kOuter ? "fence" : "obstacle", " (near ", where,
+                                                     ") past double precision"));
     }
     // The mouth runs across the bay on the near side of the crowded set, between ring vertices a
     // few steps beyond its run, and through no vertex inside the set, so that the set lies wholly
@@ -352,8 +354,8 @@ absl::StatusOr<std::vector<NarrowCut>> FindNarrowParts(const TriMesh& mesh, cons
       if (failure.ok()) break;
     }
     if (!failure.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat("region: the narrow part near ", where, " cannot be cut off: ",
-                                                     failure.message()));
+      return absl::InvalidArgumentError(
+          absl::StrCat("region: the narrow part near ", where, " cannot be cut off: ", failure.message()));
     }
     for (int f : cut.faces) {
       if (part_of[f] >= 0) {

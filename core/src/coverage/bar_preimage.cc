@@ -43,7 +43,8 @@ BarPreimage::BarPreimage(const AnnulusMap& map) {
     const double span = std::remainder(std::atan2(image_(b, 1), image_(b, 0)) - ta, kTwoPi);
     const int first = EdgeBin(span >= 0 ? ta : ta + span);
     const int count = static_cast<int>(std::abs(span) / kTwoPi * kEdgeBins) + 2;  // both end bins
-    for (int k = 0; k < std::min(count, kEdgeBins); ++k) edge_bins_[(first + k) % kEdgeBins].push_back(static_cast<int>(e));
+    for (int k = 0; k < std::min(count, kEdgeBins); ++k)
+      edge_bins_[(first + k) % kEdgeBins].push_back(static_cast<int>(e));
   }
   // The grid: about two edges per cell.
   grid_n_ = std::max(1, static_cast<int>(std::sqrt(edges_.size() / 2.0)));
@@ -70,7 +71,8 @@ BarPreimage::BarPreimage(const AnnulusMap& map) {
       const int v = faces_(f, k);
       if (seen[v]) continue;
       seen[v] = 1;
-      if (std::abs(image_.row(v).norm() - r0) <= 1e-9 * r0) inner_.emplace_back(WrapAngle(std::atan2(image_(v, 1), image_(v, 0))), v);
+      if (std::abs(image_.row(v).norm() - r0) <= 1e-9 * r0)
+        inner_.emplace_back(WrapAngle(std::atan2(image_(v, 1), image_(v, 0))), v);
     }
   }
   std::sort(inner_.begin(), inner_.end());
@@ -159,7 +161,8 @@ Eigen::MatrixX2d BarPreimage::Ray(double angle) const {
     std::vector<Eigen::Vector2d> line = LevelLine(static_cast<int>(k), level);
     if (line.empty()) continue;
     if (part.ring == kOuter) {
-      if (!points.empty() && (points.back() - line.front()).norm() <= 1e-9 * (1 + line.front().norm())) points.pop_back();
+      if (!points.empty() && (points.back() - line.front()).norm() <= 1e-9 * (1 + line.front().norm()))
+        points.pop_back();
       points.insert(points.end(), line.begin(), line.end());
     } else {
       std::reverse(line.begin(), line.end());

@@ -37,18 +37,18 @@ class BarPreimage {
  private:
   struct Part {
     int ring = 2;
-    double start = 0, span = 0;                 // angle_start, angle_end - angle_start
+    double start = 0, span = 0;  // angle_start, angle_end - angle_start
     struct MouthEdge {
       int face, edge;  // the part's face on it and which of its edges it is
     };
-    std::vector<MouthEdge> mouth;               // its edges shared with the chart
+    std::vector<MouthEdge> mouth;  // its edges shared with the chart
   };
   // The level line s = level of part k, from its mouth to its far boundary, world points.
   std::vector<Eigen::Vector2d> LevelLine(int k, double level) const;
   int EdgeBin(double angle) const;
 
-  Eigen::MatrixX2d world_;   // #V world positions
-  Eigen::MatrixX2d image_;   // #V annulus images
+  Eigen::MatrixX2d world_;  // #V world positions
+  Eigen::MatrixX2d image_;  // #V annulus images
   Eigen::MatrixX3i faces_;
   Eigen::MatrixX3i neighbours_;
   Eigen::VectorXd sweep_;

@@ -50,8 +50,8 @@ absl::StatusOr<ChosenPartition> MeasurePartition(const CoverageModel& model, con
       p.targets_world(i, 0) = t.point.x(), p.targets_world(i, 1) = t.point.y();
       values[i] = sample ? EvaluateSectorWorldCost(model, q, i, t.point, false).value : t.value;
     });
-    p.separated = SeparateTargets(model, q, 2 * options.robot_radius + options.separation, p.targets_world, values,
-                                  &p.crowded);
+    p.separated =
+        SeparateTargets(model, q, 2 * options.robot_radius + options.separation, p.targets_world, values, &p.crowded);
     absl::StatusOr<Eigen::MatrixX2d> images = model.map().ToAnnulus(p.targets_world);
     if (!images.ok()) return absl::InternalError(absl::StrCat("a target left the site: ", images.status().message()));
     for (int i = 0; i < agents; ++i) p.targets.row(i) = ClampToAnnulus(images->row(i).transpose(), r0).transpose();

@@ -2,9 +2,9 @@
 // one family, parametrised by the mass c0 below the first bar (period M / N); each member is
 // computed exactly (BalancedBars), its agents put at their targets (world placement: the world
 // minimisers of their sectors' world cost, moved apart to the separation; annulus placement: the
-// sectors' geodesic centroids in Xi), and its J' measured on the one quadrature. K* members evenly spaced in c0 are sampled, then J' is
-// minimised between the best one's neighbours (Brent's method). The chosen member is reported as
-// it was measured: the plan's cost_world is the search's J' of it.
+// sectors' geodesic centroids in Xi), and its J' measured on the one quadrature. K* members evenly spaced in c0 are
+// sampled, then J' is minimised between the best one's neighbours (Brent's method). The chosen member is reported as it
+// was measured: the plan's cost_world is the search's J' of it.
 //
 //   absl::StatusOr<ChosenPartition> chosen = ComputedSearch(model, options, metric, records);
 #ifndef COVPLAN_COVERAGE_COMPUTED_SEARCH_H_

@@ -57,7 +57,8 @@ double MappedCost(const SectorQuadrature& q, const Eigen::MatrixX2d& agents_annu
 double WorldCost(const CoverageModel& model, const std::vector<int>& owner, const Eigen::MatrixX2d& agents_world) {
   const PolygonPaths& paths = model.paths();
   std::vector<PolygonPaths::Field> fields;
-  for (Eigen::Index i = 0; i < agents_world.rows(); ++i) fields.push_back(paths.FieldFrom(agents_world.row(i).transpose()));
+  for (Eigen::Index i = 0; i < agents_world.rows(); ++i)
+    fields.push_back(paths.FieldFrom(agents_world.row(i).transpose()));
   const std::vector<MassNode>& cells = model.mass().cells();
   double cost = 0;
   for (size_t j = 0; j < cells.size(); ++j) {

@@ -54,12 +54,14 @@ absl::Status CheckUnfolded(const AnnulusMap& map) {
   for (int f = 0; f < map.main_faces(); ++f) {
     const Eigen::Vector2d a = w.row(mesh.F(f, 0)), b = w.row(mesh.F(f, 1)), c = w.row(mesh.F(f, 2));
     if (Cross(b - a, c - a) > 0) continue;
-    if (folded++ == 0) where = (mesh.V.row(mesh.F(f, 0)) + mesh.V.row(mesh.F(f, 1)) + mesh.V.row(mesh.F(f, 2))).transpose() / 3;
+    if (folded++ == 0)
+      where = (mesh.V.row(mesh.F(f, 0)) + mesh.V.row(mesh.F(f, 1)) + mesh.V.row(mesh.F(f, 2))).transpose() / 3;
   }
   if (folded == 0) return absl::OkStatus();
-  return absl::InvalidArgumentError(absl::StrCat(
-      "region: the map folds ", folded, " triangle", folded == 1 ? "" : "s", " near (", std::round(where.x() * 100) / 100,
-      ", ", std::round(where.y() * 100) / 100, "); the mesh is too coarse there (raise the vertex count)"));
+  return absl::InvalidArgumentError(absl::StrCat("region: the map folds ", folded, " triangle", folded == 1 ? "" : "s",
+                                                 " near (", std::round(where.x() * 100) / 100, ", ",
+                                                 std::round(where.y() * 100) / 100,
+                                                 "); the mesh is too coarse there (raise the vertex count)"));
 }
 
 }  // namespace

@@ -70,8 +70,7 @@ Eigen::Vector2d AnnulusGeodesic::At(double s) const {
   return last > 0 ? Eigen::Vector2d(leave + (s / last) * (to - leave)) : to;
 }
 
-double AnnulusDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& q, double r0,
-                       Eigen::Vector2d* grad_p) {
+double AnnulusDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& q, double r0, Eigen::Vector2d* grad_p) {
   const double rp = std::max(p.norm(), r0), rq = std::max(q.norm(), r0);
   const double ap = std::acos(std::min(1.0, r0 / rp)), aq = std::acos(std::min(1.0, r0 / rq));
   const double delta = AngleBetween(p, q);

@@ -38,7 +38,8 @@ absl::StatusOr<double> LiteralSearch(const CoverageModel& model, const PlanOptio
       dynamics.Step(o.dt);
       ++steps;
       // Within a rotation too: a rotation of many agents is seconds of work.
-      if (s % 20 == 19 && o.progress && !o.progress("search", 0.9 * (k - 1 + static_cast<double>(s) / per_rotation) / o.k_star)) {
+      if (s % 20 == 19 && o.progress &&
+          !o.progress("search", 0.9 * (k - 1 + static_cast<double>(s) / per_rotation) / o.k_star)) {
         return absl::CancelledError("plan cancelled");
       }
       if (dynamics.last_imbalance() <= o.imbalance_tolerance && dynamics.last_speed() <= o.speed_tolerance) break;
@@ -54,8 +55,9 @@ absl::StatusOr<double> LiteralSearch(const CoverageModel& model, const PlanOptio
     records.push_back(record);
     if (o.progress && !o.progress("search", 0.9 * k / o.k_star)) return absl::CancelledError("plan cancelled");
   }
-  const auto best = std::min_element(records.begin() + first, records.end(),
-                                     [](const SearchRecord& a, const SearchRecord& b) { return a.cost_world < b.cost_world; });
+  const auto best =
+      std::min_element(records.begin() + first, records.end(),
+                       [](const SearchRecord& a, const SearchRecord& b) { return a.cost_world < b.cost_world; });
   return best->angle;
 }
 

@@ -24,7 +24,7 @@ struct LiveCoverage::State {
   // World placement's targets. `last_target` keeps each id's latest one (searched or adopted; the
   // warm start after a join, a leave or a new density); `targets`, searched here, is a cache of the
   // bars in sector order, world metres.
-  bool external = false;  // the owner computes them (set_external_targets)
+  bool external = false;   // the owner computes them (set_external_targets)
   int64_t generation = 0;  // of the model and parameters; see LiveTargetRequest
   bool targets_stale = true;
   Eigen::MatrixX2d targets;
@@ -97,8 +97,8 @@ absl::StatusOr<LiveCoverage> LiveCoverage::Create(std::shared_ptr<const Coverage
   return live;
 }
 
-absl::StatusOr<LiveCoverage> LiveCoverage::Resume(std::shared_ptr<const CoverageModel> model,
-                                                  const LiveParams& params, const LiveSnapshot& resumed) {
+absl::StatusOr<LiveCoverage> LiveCoverage::Resume(std::shared_ptr<const CoverageModel> model, const LiveParams& params,
+                                                  const LiveSnapshot& resumed) {
   const size_t n = resumed.ids.size();
   if (n == 0 || resumed.bars.size() != n || resumed.agents_annulus.rows() != static_cast<Eigen::Index>(n)) {
     return absl::InvalidArgumentError(absl::StrCat("state: ", n, " agents, ", resumed.bars.size(), " bars and ",

@@ -22,8 +22,14 @@ double Length(const Eigen::Vector2d& from, const std::vector<Eigen::Vector2d>& p
 
 PathRecorder::PathRecorder(const CoverageModel& model, const Eigen::MatrixX2d& start, double max_speed,
                            double min_distance)
-    : model_(model), max_speed_(max_speed), world_(start), points_(start.rows()), pending_(start.rows()),
-      lengths_(Eigen::VectorXd::Zero(start.rows())), collided_(start.rows(), 0), min_distance_(min_distance) {
+    : model_(model),
+      max_speed_(max_speed),
+      world_(start),
+      points_(start.rows()),
+      pending_(start.rows()),
+      lengths_(Eigen::VectorXd::Zero(start.rows())),
+      collided_(start.rows(), 0),
+      min_distance_(min_distance) {
   for (Eigen::Index i = 0; i < start.rows(); ++i) {
     points_[i].push_back(start.row(i).transpose());
     if (!model_.paths().Contains(start.row(i).transpose())) collided_[i] = 1;

@@ -21,10 +21,13 @@ absl::Status ValidatePlanOptions(const PlanOptions& o) {
     return absl::OkStatus();
   };
   if (!std::isfinite(o.dt) || o.dt < 0) return FieldError("dt", "must be 0 (automatic) or a positive number");
-  for (auto [value, field] : {std::pair{o.t_eps, "t_eps"}, {o.k_psi, "k_psi"}, {o.k_p, "k_p"},
+  for (auto [value, field] : {std::pair{o.t_eps, "t_eps"},
+                              {o.k_psi, "k_psi"},
+                              {o.k_p, "k_p"},
                               {o.imbalance_tolerance, "imbalance_tolerance"},
                               {o.arrival_tolerance, "arrival_tolerance"},
-                              {o.speed_tolerance, "speed_tolerance"}, {o.barrier_rate, "barrier_rate"}}) {
+                              {o.speed_tolerance, "speed_tolerance"},
+                              {o.barrier_rate, "barrier_rate"}}) {
     if (absl::Status s = positive(value, field); !s.ok()) return s;
   }
   if (!std::isfinite(o.max_time) || o.max_time < 0) return FieldError("max_time", "must be 0 (default) or positive");

@@ -11,10 +11,14 @@ namespace covplan {
 
 const char* StrategyName(Strategy strategy) {
   switch (strategy) {
-    case Strategy::kSectorial: return "sectorial";
-    case Strategy::kSectorialCbf: return "sectorial-cbf";
-    case Strategy::kVoronoiMapped: return "voronoi-mapped";
-    case Strategy::kVoronoi: return "voronoi";
+    case Strategy::kSectorial:
+      return "sectorial";
+    case Strategy::kSectorialCbf:
+      return "sectorial-cbf";
+    case Strategy::kVoronoiMapped:
+      return "voronoi-mapped";
+    case Strategy::kVoronoi:
+      return "voronoi";
   }
   return "?";
 }
@@ -33,7 +37,8 @@ absl::StatusOr<SearchMode> ParseSearchMode(std::string_view name) {
   for (SearchMode m : {SearchMode::kComputed, SearchMode::kLiteral}) {
     if (name == SearchModeName(m)) return m;
   }
-  return FieldError("search", absl::StrCat("unknown search \"", std::string(name), "\" (expected computed or literal)"));
+  return FieldError("search",
+                    absl::StrCat("unknown search \"", std::string(name), "\" (expected computed or literal)"));
 }
 
 const char* PlacementName(Placement placement) { return placement == Placement::kWorld ? "world" : "annulus"; }
@@ -42,15 +47,16 @@ absl::StatusOr<Placement> ParsePlacement(std::string_view name) {
   for (Placement p : {Placement::kWorld, Placement::kAnnulus}) {
     if (name == PlacementName(p)) return p;
   }
-  return FieldError("placement", absl::StrCat("unknown placement \"", std::string(name), "\" (expected world or annulus)"));
+  return FieldError("placement",
+                    absl::StrCat("unknown placement \"", std::string(name), "\" (expected world or annulus)"));
 }
 
 absl::StatusOr<double> ResolveTimeStep(const PlanOptions& o) {
   const double dt = o.dt > 0 ? o.dt : kDefaultDt;
   const double run = std::max(o.max_time, o.k_star * o.t_eps);
   if (run / dt > 2e7) {
-    return FieldError("dt", absl::StrCat("the run would take ", run / dt,
-                                         " steps (limit 2e7); raise dt or lower k_star x t_eps"));
+    return FieldError(
+        "dt", absl::StrCat("the run would take ", run / dt, " steps (limit 2e7); raise dt or lower k_star x t_eps"));
   }
   return dt;
 }
@@ -87,7 +93,8 @@ absl::StatusOr<CoveragePlan> PlanCoverage(const CoverageModel& model, const Plan
   plan.mass_error = model.mass().error_bound();
   plan.dt = resolved.dt;
   const bool sectorial = options.strategy == Strategy::kSectorial || options.strategy == Strategy::kSectorialCbf;
-  absl::Status status = sectorial ? PlanSectorial(model, resolved, *start, plan) : PlanVoronoi(model, resolved, *start, plan);
+  absl::Status status =
+      sectorial ? PlanSectorial(model, resolved, *start, plan) : PlanVoronoi(model, resolved, *start, plan);
   if (!status.ok()) return status;
   plan.balanced = plan.imbalance <= options.imbalance_tolerance;
   plan.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();

@@ -67,7 +67,7 @@ enum class SweepKind : uint8_t {
 
 struct SweepElement {
   SweepKind kind = SweepKind::kImage;
-  int part = -1;                  // narrow part, or -1 in the conformal chart
+  int part = -1;  // narrow part, or -1 in the conformal chart
   // Radial shell of the cells its pieces go to: one per element, never per piece, so that a
   // bin's cells cut by a bar are the whole cells' sub-populations key by key (Split subtracts).
   int shell = 0;
@@ -88,7 +88,8 @@ std::array<double, 3> SideOf(const SweepElement& s, double x, const Eigen::Vecto
 
 // The element's piece at unwrapped angles in [a, b] (its span shifted by `shift`); ua and ub are
 // the directions of a and b (callers cutting many elements at the same angles compute them once).
-Piece Wedge(const SweepElement& s, double shift, double a, double b, const Eigen::Vector2d& ua, const Eigen::Vector2d& ub) {
+Piece Wedge(const SweepElement& s, double shift, double a, double b, const Eigen::Vector2d& ua,
+            const Eigen::Vector2d& ub) {
   Piece p = ReferenceTriangle();
   SweepElement t = s;
   t.a0 += shift;
@@ -110,8 +111,8 @@ Piece Wedge(const SweepElement& s, double shift, double a, double b) {
 // Running weighted statistics of a cell: mass, centres and spreads (merged by the parallel axis
 // rule, which keeps the digits of a small spread far from the origin).
 struct CellStats {
-  double mass = 0;      // every piece, negative rounding included
-  double weight = 0;    // the positive pieces, which carry the moments
+  double mass = 0;    // every piece, negative rounding included
+  double weight = 0;  // the positive pieces, which carry the moments
   Eigen::Vector2d annulus = Eigen::Vector2d::Zero(), world = Eigen::Vector2d::Zero();
   Eigen::Matrix2d covariance = Eigen::Matrix2d::Zero();
   double spread = 0;
@@ -288,7 +289,8 @@ absl::StatusOr<PushedMass> PushedMass::Build(const AnnulusMap& map, const MassEl
   st.sweep.resize(ne);
   for (int i = 0; i < ne; ++i) {
     const MassElement& e = st.elements[i];
-    if (e.face < 0 || e.face >= world.F.rows()) return absl::InvalidArgumentError("pushed mass: element outside the mesh");
+    if (e.face < 0 || e.face >= world.F.rows())
+      return absl::InvalidArgumentError("pushed mass: element outside the mesh");
     SweepElement& s = st.sweep[i];
     const Eigen::Matrix<double, 3, 2>& c = e.corners;
     const int f = e.face;
@@ -361,7 +363,8 @@ absl::StatusOr<PushedMass> PushedMass::Build(const AnnulusMap& map, const MassEl
     for (int i = 0; i < ne; ++i) State::Overlaps(uniform, st.sweep[i], [&](int k) { lists[k].push_back(i); });
     auto overlaps = [&](int i, double a, double b) {
       const SweepElement& s = st.sweep[i];
-      return (s.lo < b && s.lo + s.width > a) || (s.lo + s.width > kTwoPi && s.lo - kTwoPi < b && s.lo + s.width - kTwoPi > a);
+      return (s.lo < b && s.lo + s.width > a) ||
+             (s.lo + s.width > kTwoPi && s.lo - kTwoPi < b && s.lo + s.width - kTwoPi > a);
     };
     auto covers = [&](int i, double a, double b) {
       const SweepElement& s = st.sweep[i];
@@ -433,8 +436,11 @@ absl::StatusOr<PushedMass> PushedMass::Build(const AnnulusMap& map, const MassEl
     }
     const size_t keys = cells.stats.size();
     for (size_t key = 0; key < keys; ++key) {
-      st.key_cell.push_back(cells.stats[key].mass == 0 ? -1 : static_cast<int>(st.cells.size()) + static_cast<int>(std::count_if(
-          cells.stats.begin(), cells.stats.begin() + key, [](const CellStats& c) { return c.mass != 0; })));
+      st.key_cell.push_back(cells.stats[key].mass == 0
+                                ? -1
+                                : static_cast<int>(st.cells.size()) +
+                                      static_cast<int>(std::count_if(cells.stats.begin(), cells.stats.begin() + key,
+                                                                     [](const CellStats& c) { return c.mass != 0; })));
     }
     State::Emit(cells.stats, st.r0, st.cells, &st.key_cell[k * keys]);
     st.cell_start[k + 1] = static_cast<int>(st.cells.size());
@@ -464,8 +470,8 @@ double PushedMass::Cumulative(double theta) const {
   if (!(theta > 0)) return 0;
   if (theta >= kTwoPi) return st.total;
   const int bins = static_cast<int>(st.edges.size()) - 1;
-  const int b = std::clamp(static_cast<int>(std::upper_bound(st.edges.begin(), st.edges.end(), theta) - st.edges.begin()) - 1,
-                           0, bins - 1);
+  const int b = std::clamp(
+      static_cast<int>(std::upper_bound(st.edges.begin(), st.edges.end(), theta) - st.edges.begin()) - 1, 0, bins - 1);
   const Eigen::Vector2d u = Direction(theta);
   long double value = st.cdf[b];
   for (int e = st.entry_start[b]; e < st.entry_start[b + 1]; ++e) {
@@ -496,8 +502,8 @@ double PushedMass::InverseCumulative(double c) const {
   // The first bin whose upper edge reaches c, then Brent's bracketed root of Cumulative - c in it
   // (inverse quadratic interpolation, secant or bisection, whichever keeps the bracket shrinking).
   const int bins = static_cast<int>(st.edges.size()) - 1;
-  const int bin = std::clamp(static_cast<int>(std::lower_bound(st.cdf.begin() + 1, st.cdf.end(), c) - st.cdf.begin()) - 1,
-                             0, bins - 1);
+  const int bin = std::clamp(
+      static_cast<int>(std::lower_bound(st.cdf.begin() + 1, st.cdf.end(), c) - st.cdf.begin()) - 1, 0, bins - 1);
   double a = st.edges[bin], b = st.edges[bin + 1];
   double fa = st.cdf[bin] - c, fb = st.cdf[bin + 1] - c;
   if (fa >= 0) return a;
@@ -532,7 +538,10 @@ double PushedMass::InverseCumulative(double c) const {
         p = s * (2 * m * qa * (qa - r) - (b - a) * (r - 1));
         q = (qa - 1) * (r - 1) * (s - 1);
       }
-      if (p > 0) q = -q; else p = -p;
+      if (p > 0)
+        q = -q;
+      else
+        p = -p;
       if (2 * p < std::min(3 * m * q - std::abs(tol * q), std::abs(e * q))) {
         e = d;
         d = p / q;
@@ -556,8 +565,8 @@ double PushedMass::AngularDensity(double theta) const {
   const State& st = *state_;
   const int bins = static_cast<int>(st.edges.size()) - 1;
   const double t = WrapAngle(theta);
-  const int b = std::clamp(static_cast<int>(std::upper_bound(st.edges.begin(), st.edges.end(), t) - st.edges.begin()) - 1,
-                           0, bins - 1);
+  const int b = std::clamp(
+      static_cast<int>(std::upper_bound(st.edges.begin(), st.edges.end(), t) - st.edges.begin()) - 1, 0, bins - 1);
   return (st.cdf[b + 1] - st.cdf[b]) / (st.edges[b + 1] - st.edges[b]);
 }
 

@@ -69,7 +69,8 @@ Eigen::Matrix2d PositivePart(const Eigen::Matrix2d& h, double floor) {
 namespace {
 
 template <class ForEach>
-SectorCost Evaluate(ForEach&& for_each, double r0, const Eigen::Vector2d& p, SectorMetric metric, bool with_derivatives) {
+SectorCost Evaluate(ForEach&& for_each, double r0, const Eigen::Vector2d& p, SectorMetric metric,
+                    bool with_derivatives) {
   const PolarPoint pp = MakePolarPoint(p, r0);
   const double r = pp.radius;
   const Eigen::Vector2d radial = r > 0 ? Eigen::Vector2d(p / r) : Eigen::Vector2d(1, 0);
@@ -112,8 +113,8 @@ SectorCost Evaluate(ForEach&& for_each, double r0, const Eigen::Vector2d& p, Sec
   });
   if (with_derivatives) {
     // sum 2 w d H_d with H_d = r0^2/(r^2 t) rr + t/r^2 cc + side r0/r^2 (rc).
-    out.hessian = outer + radial_curvature * (r0 * r0 / (r * r * t) * rr + t / (r * r) * cc) +
-                  sided * (r0 / (r * r)) * rc;
+    out.hessian =
+        outer + radial_curvature * (r0 * r0 / (r * r * t) * rr + t / (r * r) * cc) + sided * (r0 / (r * r)) * rc;
   }
   return out;
 }

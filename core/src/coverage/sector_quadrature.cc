@@ -39,8 +39,8 @@ void SectorQuadrature::Update(const std::vector<double>& bars) {
     Sector& s = sectors_[i];
     if (ka == kb) {
       // Both bars in one bin: one slice between them, kept while neither moves.
-      const bool same = static_cast<int>(old.size()) == n && old[i] == a &&
-                        (i + 1 < n ? old[i + 1] : old[0] + 2 * M_PI) == b;
+      const bool same =
+          static_cast<int>(old.size()) == n && old[i] == a && (i + 1 < n ? old[i + 1] : old[0] + 2 * M_PI) == b;
       s.first = same ? std::move(previous[i].first) : mass_.Slice(ka, a, b);
       s.whole_begin = s.whole_end = ka + 1;
       continue;

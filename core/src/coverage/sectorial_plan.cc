@@ -58,8 +58,9 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
     absl::StatusOr<double> angle = LiteralSearch(model, o, params, initial, plan.search, plan.steps);
     if (!angle.ok()) return angle.status();
     pinned_angle = *angle;
-    const auto best = std::min_element(plan.search.begin(), plan.search.end(),
-                                       [](const SearchRecord& a, const SearchRecord& b) { return a.cost_world < b.cost_world; });
+    const auto best =
+        std::min_element(plan.search.begin(), plan.search.end(),
+                         [](const SearchRecord& a, const SearchRecord& b) { return a.cost_world < b.cost_world; });
     plan.k_best = best->k;
   }
   plan.search_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - search_begin).count();
@@ -86,8 +87,10 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
       plan.max_target_distance = run.Step(o.dt, rate, o.max_speed);
       ++plan.steps;
       recorder.AppendWorld(run.positions());
-      if (o.progress && s % 200 == 0 && !o.progress("final run", 0.9 + 0.1 * s / max_steps)) return absl::CancelledError("plan cancelled");
-      if (imbalance <= o.imbalance_tolerance && plan.max_target_distance <= o.arrival_tolerance) plan.converged_at = s * o.dt;
+      if (o.progress && s % 200 == 0 && !o.progress("final run", 0.9 + 0.1 * s / max_steps))
+        return absl::CancelledError("plan cancelled");
+      if (imbalance <= o.imbalance_tolerance && plan.max_target_distance <= o.arrival_tolerance)
+        plan.converged_at = s * o.dt;
     }
     if (!plan.converged_at && imbalance <= o.imbalance_tolerance && plan.max_target_distance <= o.arrival_tolerance) {
       plan.converged_at = 0;  // every agent started at its target
@@ -119,7 +122,8 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
       dynamics.Step(o.dt);
       ++plan.steps;
       recorder.AppendMapped();
-      if (o.progress && s % 200 == 0 && !o.progress("final run", 0.9 + 0.1 * s / max_steps)) return absl::CancelledError("plan cancelled");
+      if (o.progress && s % 200 == 0 && !o.progress("final run", 0.9 + 0.1 * s / max_steps))
+        return absl::CancelledError("plan cancelled");
       // Measured in metres every 10 steps once balanced (and whenever the annulus speed is small).
       if (dynamics.last_imbalance() > o.imbalance_tolerance) continue;
       if (s % 10 != 0 && dynamics.last_speed() > o.speed_tolerance) continue;

@@ -161,8 +161,8 @@ TrackMode SetpointTracker::ModeOf(const Agent& a, double now_s) const {
   const double off = (a.estimate - a.setpoint.world).norm();
   // Hysteresis: a setpoint that came back follows again once the robot is within half the
   // tolerance, so it does not flip between the two at the threshold.
-  const bool returning = off > rules_.track_tolerance ||
-                         (a.setpoint.mode == TrackMode::kReturning && off > 0.5 * rules_.track_tolerance);
+  const bool returning =
+      off > rules_.track_tolerance || (a.setpoint.mode == TrackMode::kReturning && off > 0.5 * rules_.track_tolerance);
   return returning ? TrackMode::kReturning : TrackMode::kFollowing;
 }
 

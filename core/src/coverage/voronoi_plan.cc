@@ -44,7 +44,8 @@ absl::Status PlanVoronoi(const CoverageModel& model, const PlanOptions& o, const
     } else {
       recorder.AppendWorld(lloyd.agents());
     }
-    if (o.progress && s % 200 == 0 && !o.progress("lloyd", static_cast<double>(s) / max_steps)) return absl::CancelledError("plan cancelled");
+    if (o.progress && s % 200 == 0 && !o.progress("lloyd", static_cast<double>(s) / max_steps))
+      return absl::CancelledError("plan cancelled");
     // Settled in speed, then measured in metres (every 20 steps while it is not there yet).
     if (lloyd.last_speed() <= speed_tolerance && s - last_check >= 20) {
       last_check = s;

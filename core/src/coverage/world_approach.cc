@@ -8,7 +8,11 @@ namespace covplan {
 
 WorldApproach::WorldApproach(const CoverageModel& model, const Eigen::MatrixX2d& start, const Eigen::MatrixX2d& targets,
                              double min_distance)
-    : paths_(&model.paths()), targets_(targets), positions_(start), routes_(start.rows()), min_distance_(min_distance),
+    : paths_(&model.paths()),
+      targets_(targets),
+      positions_(start),
+      routes_(start.rows()),
+      min_distance_(min_distance),
       waiting_(start.rows(), 0) {
   const PolygonPaths& paths = model.paths();
   for (Eigen::Index i = 0; i < start.rows(); ++i) {
@@ -53,7 +57,8 @@ bool WorldApproach::SideStep(int k, const Eigen::Vector2d& intended, double leng
   if (!(length > 0) || !(heading.norm() > 0)) return false;
   if (to_target_.empty()) {
     to_target_.reserve(targets_.rows());
-    for (Eigen::Index i = 0; i < targets_.rows(); ++i) to_target_.push_back(paths_->FieldFrom(targets_.row(i).transpose()));
+    for (Eigen::Index i = 0; i < targets_.rows(); ++i)
+      to_target_.push_back(paths_->FieldFrom(targets_.row(i).transpose()));
   }
   const PolygonPaths::Field& home = to_target_[k];
   const double d2 = min_distance_ * min_distance_;
@@ -64,12 +69,13 @@ bool WorldApproach::SideStep(int k, const Eigen::Vector2d& intended, double leng
   for (double degrees : {30.0, -30.0, 60.0, -60.0, 90.0, -90.0}) {
     const double a = degrees * M_PI / 180;
     const Eigen::Vector2d p = from + length * Eigen::Vector2d(u.x() * std::cos(a) - u.y() * std::sin(a),
-                                                             u.x() * std::sin(a) + u.y() * std::cos(a));
+                                                              u.x() * std::sin(a) + u.y() * std::cos(a));
     if (!paths_->Contains(p) || !paths_->Visible(from, p)) continue;
     bool clear = true;
     for (Eigen::Index j = 0; j < positions_.rows() && clear; ++j) {
       if (j == k) continue;
-      for (const Eigen::Vector2d& q : {Eigen::Vector2d(positions_.row(j).transpose()), Eigen::Vector2d(before.row(j).transpose())}) {
+      for (const Eigen::Vector2d& q :
+           {Eigen::Vector2d(positions_.row(j).transpose()), Eigen::Vector2d(before.row(j).transpose())}) {
         const double after = (p - q).squaredNorm();
         clear = clear && (after >= d2 || after >= (from - q).squaredNorm());
       }

@@ -199,8 +199,9 @@ int SeparateTargets(const CoverageModel& model, const SectorQuadrature& q, doubl
         if (x * x + y * y <= kReach * kReach) offsets->emplace_back(x, y);
       }
     }
-    std::stable_sort(offsets->begin(), offsets->end(),
-                     [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.squaredNorm() < b.squaredNorm(); });
+    std::stable_sort(offsets->begin(), offsets->end(), [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+      return a.squaredNorm() < b.squaredNorm();
+    });
     return offsets;
   }();
   const double spacing = min_distance / 16;

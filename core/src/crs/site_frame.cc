@@ -32,7 +32,8 @@ std::string ProjError(PJ_CONTEXT* ctx) {
 // own axis order (EPSG:4326 is latitude first).
 absl::StatusOr<Pj> Transformation(PJ_CONTEXT* ctx, const std::string& from, const std::string& to) {
   Pj raw(proj_create_crs_to_crs(ctx, from.c_str(), to.c_str(), nullptr));
-  if (!raw) return absl::InvalidArgumentError(absl::StrCat("frame.crs: PROJ does not know \"", from, "\": ", ProjError(ctx)));
+  if (!raw)
+    return absl::InvalidArgumentError(absl::StrCat("frame.crs: PROJ does not know \"", from, "\": ", ProjError(ctx)));
   Pj normalized(proj_normalize_for_visualization(ctx, raw.get()));
   if (!normalized) return absl::InvalidArgumentError(absl::StrCat("frame.crs: \"", from, "\": ", ProjError(ctx)));
   return normalized;
@@ -45,7 +46,7 @@ struct SiteFrame::Impl {
   bool local = true;
   double cos_r = 1, sin_r = 0;
   Context ctx;
-  Pj to_tmerc;            // input -> transverse Mercator centred on the origin (not for "local")
+  Pj to_tmerc;       // input -> transverse Mercator centred on the origin (not for "local")
   mutable Mutex mu;  // PROJ objects are not for concurrent use
 };
 
@@ -56,7 +57,8 @@ SiteFrame::~SiteFrame() = default;
 
 absl::StatusOr<SiteFrame> SiteFrame::Create(const FrameSpec& spec) {
   if (spec.crs.empty()) return absl::InvalidArgumentError("frame.crs: missing");
-  if (!spec.origin || !spec.origin->allFinite()) return absl::InvalidArgumentError("frame.origin: missing or not finite");
+  if (!spec.origin || !spec.origin->allFinite())
+    return absl::InvalidArgumentError("frame.origin: missing or not finite");
   if (!std::isfinite(spec.rotation_deg)) return absl::InvalidArgumentError("frame.rotation_deg: not a finite number");
   auto impl = std::make_unique<Impl>();
   impl->spec = spec;
@@ -82,9 +84,9 @@ absl::StatusOr<SiteFrame> SiteFrame::Create(const FrameSpec& spec) {
           "frame.origin: longitude %.9g, latitude %.9g is not a site covplan can place (|latitude| above 89.9)",
           lon_lat.x(), lon_lat.y()));
     }
-    const std::string tmerc = absl::StrFormat(
-        "+proj=tmerc +lat_0=%.12f +lon_0=%.12f +k=1 +x_0=0 +y_0=0 +ellps=WGS84 +units=m +type=crs", lon_lat.y(),
-        lon_lat.x());
+    const std::string tmerc =
+        absl::StrFormat("+proj=tmerc +lat_0=%.12f +lon_0=%.12f +k=1 +x_0=0 +y_0=0 +ellps=WGS84 +units=m +type=crs",
+                        lon_lat.y(), lon_lat.x());
     absl::StatusOr<Pj> to_tmerc = Transformation(impl->ctx.get(), spec.crs, tmerc);
     if (!to_tmerc.ok()) return to_tmerc.status();
     impl->to_tmerc = std::move(*to_tmerc);
@@ -134,8 +136,8 @@ absl::StatusOr<Eigen::MatrixX2d> SiteFrame::ToInput(const Eigen::MatrixX2d& poin
     }
     PJ_COORD c = proj_trans(f.to_tmerc.get(), PJ_INV, proj_coord(p.x(), p.y(), 0, 0));
     if (!std::isfinite(c.xy.x) || !std::isfinite(c.xy.y) || c.xy.x == HUGE_VAL) {
-      return absl::InvalidArgumentError(absl::StrFormat("points[%d]: (%.9g, %.9g) m is beyond %s", i, q.x(), q.y(),
-                                                        f.spec.crs));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("points[%d]: (%.9g, %.9g) m is beyond %s", i, q.x(), q.y(), f.spec.crs));
     }
     out.row(i) << c.xy.x, c.xy.y;
   }

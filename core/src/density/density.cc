@@ -33,8 +33,8 @@ absl::Status CheckCovariance(const Eigen::Matrix2d& c, const std::string& field)
   }
   const double det = c.determinant();
   if (c(0, 0) <= 0 || c(1, 1) <= 0 || det <= 0) {
-    return FieldError(field, absl::StrCat("is not positive definite (diagonal ", c(0, 0), ", ",
-                                          c(1, 1), ", determinant ", det, ")"));
+    return FieldError(
+        field, absl::StrCat("is not positive definite (diagonal ", c(0, 0), ", ", c(1, 1), ", determinant ", det, ")"));
   }
   return absl::OkStatus();
 }
@@ -96,8 +96,7 @@ absl::StatusOr<DensityModel> ParseMixture(const json& j) {
     return FieldError("density.components", "must be a non-empty array");
   }
   for (size_t i = 0; i < components->size(); ++i) {
-    absl::StatusOr<GaussianComponent> c =
-        ParseComponent((*components)[i], absl::StrCat("density.components[", i, "]"));
+    absl::StatusOr<GaussianComponent> c = ParseComponent((*components)[i], absl::StrCat("density.components[", i, "]"));
     if (!c.ok()) return c.status();
     mixture.components.push_back(*c);
   }
@@ -157,17 +156,19 @@ double RasterValue(const RasterDensity& r, const Eigen::Vector2d& p) {
   const int i = std::min(static_cast<int>(fy), r.height - 2);
   const double s = fx - j, t = fy - i;
   auto at = [&](int row, int col) { return r.values[static_cast<size_t>(row) * r.width + col]; };
-  return (1 - t) * ((1 - s) * at(i, j) + s * at(i, j + 1)) +
-         t * ((1 - s) * at(i + 1, j) + s * at(i + 1, j + 1));
+  return (1 - t) * ((1 - s) * at(i, j) + s * at(i, j + 1)) + t * ((1 - s) * at(i + 1, j) + s * at(i + 1, j + 1));
 }
 
 }  // namespace
 
 const char* DensityTypeName(const DensityModel& model) {
   switch (model.index()) {
-    case 0: return "uniform";
-    case 1: return "gaussian_mixture";
-    default: return "raster";
+    case 0:
+      return "uniform";
+    case 1:
+      return "gaussian_mixture";
+    default:
+      return "raster";
   }
 }
 
@@ -193,12 +194,11 @@ absl::Status ValidateDensity(const DensityModel& model) {
     }
     const size_t expected = static_cast<size_t>(r->width) * r->height;
     if (r->values.size() != expected) {
-      return FieldError("density.values", absl::StrCat("has ", r->values.size(),
-                                                       " entries; width x height is ", expected));
+      return FieldError("density.values",
+                        absl::StrCat("has ", r->values.size(), " entries; width x height is ", expected));
     }
     for (size_t i = 0; i < r->values.size(); ++i) {
-      if (absl::Status s = CheckNonNegative(r->values[i], absl::StrCat("density.values[", i, "]"));
-          !s.ok()) {
+      if (absl::Status s = CheckNonNegative(r->values[i], absl::StrCat("density.values[", i, "]")); !s.ok()) {
         return s;
       }
     }
@@ -215,7 +215,8 @@ absl::StatusOr<DensityModel> ParseDensityJson(std::string_view text) {
     // "[json.exception.out_of_range.406] number overflow parsing '1e999'".
     const std::string what = e.what();
     const size_t at = what.find("] ");
-    return FieldError("density", absl::StrCat("is not valid JSON (", at == std::string::npos ? what : what.substr(at + 2), ")"));
+    return FieldError("density",
+                      absl::StrCat("is not valid JSON (", at == std::string::npos ? what : what.substr(at + 2), ")"));
   }
   if (!j.is_object()) return FieldError("density", "must be a JSON object");
   const json* type = Field(j, "type");
@@ -230,8 +231,8 @@ absl::StatusOr<DensityModel> ParseDensityJson(std::string_view text) {
   } else if (kind == "raster") {
     model = ParseRaster(j);
   } else {
-    return FieldError("density.type", absl::StrCat("unknown type \"", kind,
-                                                   "\" (expected uniform, gaussian_mixture or raster)"));
+    return FieldError("density.type",
+                      absl::StrCat("unknown type \"", kind, "\" (expected uniform, gaussian_mixture or raster)"));
   }
   if (!model.ok()) return model.status();
   if (absl::Status s = ValidateDensity(*model); !s.ok()) return s;
@@ -243,10 +244,10 @@ std::string DensityToJson(const DensityModel& model) {
   if (const auto* m = std::get_if<GaussianMixtureDensity>(&model)) {
     json components = json::array();
     for (const GaussianComponent& c : m->components) {
-      components.push_back({{"weight", c.weight},
-                            {"mean", {c.mean.x(), c.mean.y()}},
-                            {"covariance", {{c.covariance(0, 0), c.covariance(0, 1)},
-                                            {c.covariance(1, 0), c.covariance(1, 1)}}}});
+      components.push_back(
+          {{"weight", c.weight},
+           {"mean", {c.mean.x(), c.mean.y()}},
+           {"covariance", {{c.covariance(0, 0), c.covariance(0, 1)}, {c.covariance(1, 0), c.covariance(1, 1)}}}});
     }
     j["components"] = components;
     j["floor"] = m->floor;
@@ -289,19 +290,16 @@ double Density::Evaluate(const Eigen::Vector2d& p) const {
 absl::StatusOr<Eigen::VectorXd> Density::TriangleMasses(const TriMesh& mesh) const {
   if (const auto* r = std::get_if<RasterDensity>(&model_)) {
     const Eigen::Vector2d lo = mesh.V.colwise().minCoeff(), hi = mesh.V.colwise().maxCoeff();
-    if (r->bounds[2] < lo.x() || r->bounds[0] > hi.x() || r->bounds[3] < lo.y() ||
-        r->bounds[1] > hi.y()) {
-      return FieldError("density.bounds",
-                        absl::StrCat("[", r->bounds[0], ", ", r->bounds[1], ", ", r->bounds[2], ", ",
-                                     r->bounds[3], "] miss the region (x ", lo.x(), " to ", hi.x(),
-                                     ", y ", lo.y(), " to ", hi.y(), ")"));
+    if (r->bounds[2] < lo.x() || r->bounds[0] > hi.x() || r->bounds[3] < lo.y() || r->bounds[1] > hi.y()) {
+      return FieldError("density.bounds", absl::StrCat("[", r->bounds[0], ", ", r->bounds[1], ", ", r->bounds[2], ", ",
+                                                       r->bounds[3], "] miss the region (x ", lo.x(), " to ", hi.x(),
+                                                       ", y ", lo.y(), " to ", hi.y(), ")"));
     }
   }
   Eigen::VectorXd mass(mesh.F.rows());
   double total = 0;
   for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
-    const Eigen::Vector2d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)),
-                          c = mesh.V.row(mesh.F(f, 2));
+    const Eigen::Vector2d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
     const double area = 0.5 * std::abs((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
     double integral = 0;
     if (std::holds_alternative<UniformDensity>(model_)) {

@@ -203,8 +203,8 @@ absl::StatusOr<MassElements> MassElements::Build(const Density& density, const T
   if (!face_masses.ok()) return face_masses.status();
   const double estimate = face_masses->sum();
   if (!std::isfinite(estimate)) {
-    return absl::InvalidArgumentError(absl::StrCat("density: its total mass on the region is not finite (", estimate,
-                                                   "); the values are too large"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("density: its total mass on the region is not finite (", estimate, "); the values are too large"));
   }
   const Refiner refiner(density, world);
   const double threshold = options.tolerance * estimate;
@@ -212,7 +212,8 @@ absl::StatusOr<MassElements> MassElements::Build(const Density& density, const T
   candidates.reserve(world.F.rows());
   Eigen::Matrix<double, 3, 2> whole;
   whole << 0, 0, 1, 0, 0, 1;
-  for (Eigen::Index f = 0; f < world.F.rows(); ++f) candidates.push_back(refiner.Evaluate(static_cast<int>(f), whole, 0));
+  for (Eigen::Index f = 0; f < world.F.rows(); ++f)
+    candidates.push_back(refiner.Evaluate(static_cast<int>(f), whole, 0));
   // Largest error first, within the budget.
   auto worse = [&](int x, int y) { return candidates[x].error < candidates[y].error; };
   std::priority_queue<int, std::vector<int>, decltype(worse)> queue(worse);

@@ -98,7 +98,8 @@ absl::StatusOr<Region> FreeSpace(const Region& region, double radius, const char
         a.distance, " m apart (it needs ", 2 * radius, " m): the free space no longer goes around the obstacle"));
   }
   absl::StatusOr<Region> out = MakeRegion({ToPoints(free.outer_boundary()), ToPoints(*free.holes_begin())});
-  if (!out.ok()) return absl::InvalidArgumentError(what + "leaves no valid free space: " + std::string(out.status().message()));
+  if (!out.ok())
+    return absl::InvalidArgumentError(what + "leaves no valid free space: " + std::string(out.status().message()));
   return out;
 }
 

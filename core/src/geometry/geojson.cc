@@ -52,8 +52,7 @@ absl::StatusOr<Rings> ParsePolygon(const json& geometry, const std::string& path
   }
   const std::string kind = type->get<std::string>();
   if (kind == "MultiPolygon") {
-    return FieldError(path + ".type",
-                      "MultiPolygon is not supported: give one Polygon with one interior ring");
+    return FieldError(path + ".type", "MultiPolygon is not supported: give one Polygon with one interior ring");
   }
   if (kind != "Polygon") {
     return FieldError(path + ".type", absl::StrCat("expected \"Polygon\", got \"", kind, "\""));
@@ -135,8 +134,7 @@ absl::StatusOr<GeoJsonPolygon> ParseGeoJsonPolygon(std::string_view text) {
       return FieldError("features", "missing or not an array");
     }
     if (features->size() != 1) {
-      return FieldError("features", absl::StrCat("expected exactly one Polygon feature, got ",
-                                                 features->size()));
+      return FieldError("features", absl::StrCat("expected exactly one Polygon feature, got ", features->size()));
     }
     absl::StatusOr<GeoJsonPolygon> out = ParseFeature((*features)[0], "features[0]");
     if (!out.ok() || !out->crs.empty()) return out;

@@ -16,12 +16,10 @@ bool ProperlyCross(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eig
   const double d1 = Cross(q - p, a - p), d2 = Cross(q - p, b - p);
   const double d3 = Cross(b - a, p - a), d4 = Cross(b - a, q - a);
   const double s1 = (q - p).norm() * eps, s2 = (b - a).norm() * eps;
-  return ((d1 > s1 && d2 < -s1) || (d1 < -s1 && d2 > s1)) &&
-         ((d3 > s2 && d4 < -s2) || (d3 < -s2 && d4 > s2));
+  return ((d1 > s1 && d2 < -s1) || (d1 < -s1 && d2 > s1)) && ((d3 > s2 && d4 < -s2) || (d3 < -s2 && d4 > s2));
 }
 
-Eigen::Vector2d ClosestOnSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
-                                 const Eigen::Vector2d& b) {
+Eigen::Vector2d ClosestOnSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   const Eigen::Vector2d ab = b - a;
   const double len2 = ab.squaredNorm();
   const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
@@ -35,8 +33,7 @@ PolygonPaths::PolygonPaths(const Region& region) : outer_(region.outer), hole_(r
   for (const Ring* ring : {&outer_, &hole_}) {
     const Eigen::Index n = ring->rows();
     for (Eigen::Index i = 0; i < n; ++i) {
-      const Eigen::Vector2d prev = ring->row((i + n - 1) % n), v = ring->row(i),
-                            next = ring->row((i + 1) % n);
+      const Eigen::Vector2d prev = ring->row((i + n - 1) % n), v = ring->row(i), next = ring->row((i + 1) % n);
       edges_.push_back({v, next});
       vertices_.push_back(v);
       // Both rings keep the domain on their left (outer CCW, hole CW): a right turn is a reflex
@@ -97,8 +94,8 @@ bool PolygonPaths::Visible(const Eigen::Vector2d& a, const Eigen::Vector2d& b) c
   const double lo_x = std::min(a.x(), b.x()) - eps_, hi_x = std::max(a.x(), b.x()) + eps_;
   const double lo_y = std::min(a.y(), b.y()) - eps_, hi_y = std::max(a.y(), b.y()) + eps_;
   for (const Edge& e : edges_) {
-    if (std::max(e.a.x(), e.b.x()) < lo_x || std::min(e.a.x(), e.b.x()) > hi_x ||
-        std::max(e.a.y(), e.b.y()) < lo_y || std::min(e.a.y(), e.b.y()) > hi_y) {
+    if (std::max(e.a.x(), e.b.x()) < lo_x || std::min(e.a.x(), e.b.x()) > hi_x || std::max(e.a.y(), e.b.y()) < lo_y ||
+        std::min(e.a.y(), e.b.y()) > hi_y) {
       continue;
     }
     // Crossing by less than eps (a point on the boundary, in rounding) is touching.
@@ -162,7 +159,7 @@ PolygonPaths::Field::Route PolygonPaths::Field::RouteTo(const Query& q) const {
 }
 
 PolygonPaths::Field::Route PolygonPaths::Field::RouteTo(const Eigen::Vector2d& point, double offset,
-                                                         const std::vector<Sight>& sights, bool own) const {
+                                                        const std::vector<Sight>& sights, bool own) const {
   Route route;
   route.offset = offset_ + offset;
   route.from = source_;
@@ -215,8 +212,6 @@ double PolygonPaths::Field::To(const Query& q) const {
   return extra + best;
 }
 
-double PolygonPaths::Distance(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
-  return FieldFrom(a).To(b);
-}
+double PolygonPaths::Distance(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const { return FieldFrom(a).To(b); }
 
 }  // namespace covplan

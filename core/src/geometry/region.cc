@@ -19,14 +19,13 @@ using Point = Kernel::Point_2;
 
 // Exact sign of the orientation of (a, b, c): +1 left turn, -1 right turn, 0 collinear.
 int Orientation(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
-  return static_cast<int>(
-      CGAL::orientation(Point(a.x(), a.y()), Point(b.x(), b.y()), Point(c.x(), c.y())));
+  return static_cast<int>(CGAL::orientation(Point(a.x(), a.y()), Point(b.x(), b.y()), Point(c.x(), c.y())));
 }
 
 // Whether collinear point c lies on the closed segment ab.
 bool OnSegment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
-  return std::min(a.x(), b.x()) <= c.x() && c.x() <= std::max(a.x(), b.x()) &&
-         std::min(a.y(), b.y()) <= c.y() && c.y() <= std::max(a.y(), b.y());
+  return std::min(a.x(), b.x()) <= c.x() && c.x() <= std::max(a.x(), b.x()) && std::min(a.y(), b.y()) <= c.y() &&
+         c.y() <= std::max(a.y(), b.y());
 }
 
 enum class Contact { kNone, kTouch, kCross };
@@ -38,8 +37,8 @@ Contact SegmentContact(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const
   const int o1 = Orientation(p, q, r), o2 = Orientation(p, q, s);
   const int o3 = Orientation(r, s, p), o4 = Orientation(r, s, q);
   if (o1 * o2 < 0 && o3 * o4 < 0) return Contact::kCross;
-  if ((o1 == 0 && OnSegment(p, q, r)) || (o2 == 0 && OnSegment(p, q, s)) ||
-      (o3 == 0 && OnSegment(r, s, p)) || (o4 == 0 && OnSegment(r, s, q))) {
+  if ((o1 == 0 && OnSegment(p, q, r)) || (o2 == 0 && OnSegment(p, q, s)) || (o3 == 0 && OnSegment(r, s, p)) ||
+      (o4 == 0 && OnSegment(r, s, q))) {
     return Contact::kTouch;
   }
   return Contact::kNone;
@@ -94,24 +93,24 @@ absl::Status CheckIntersections(const Ring& outer, const Ring& hole) {
       const Eigen::Vector2d& t_other = (shared == t.a) ? t.b : t.a;
       if (Orientation(s_other, shared, t_other) == 0 && (s_other - shared).dot(t_other - shared) > 0) {
         return absl::InvalidArgumentError(absl::StrCat(RingName(s.ring), " touches itself: edges ",
-                                                       std::min(s.index, t.index), " and ",
-                                                       std::max(s.index, t.index), " fold back onto each other"));
+                                                       std::min(s.index, t.index), " and ", std::max(s.index, t.index),
+                                                       " fold back onto each other"));
       }
       return absl::OkStatus();
     }
     const Contact contact = SegmentContact(s.a, s.b, t.a, t.b);
     if (contact == Contact::kNone) return absl::OkStatus();
     if (s.ring == t.ring) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          RingName(s.ring), (contact == Contact::kCross ? " intersects itself" : " touches itself"), ": edges ",
-          std::min(s.index, t.index), " and ", std::max(s.index, t.index)));
+      return absl::InvalidArgumentError(
+          absl::StrCat(RingName(s.ring), (contact == Contact::kCross ? " intersects itself" : " touches itself"),
+                       ": edges ", std::min(s.index, t.index), " and ", std::max(s.index, t.index)));
     }
     const Segment& h = s.ring == 1 ? s : t;
     const Segment& o = s.ring == 1 ? t : s;
     if (contact == Contact::kCross) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "interior ring is not strictly inside the exterior ring: its edge ", h.index, " crosses exterior edge ",
-          o.index));
+      return absl::InvalidArgumentError(
+          absl::StrCat("interior ring is not strictly inside the exterior ring: its edge ", h.index,
+                       " crosses exterior edge ", o.index));
     }
     return absl::InvalidArgumentError(
         absl::StrCat("interior ring touches the exterior ring: its edge ", h.index, " meets exterior edge ", o.index));
@@ -143,8 +142,7 @@ absl::Status CheckIntersections(const Ring& outer, const Ring& hole) {
 absl::StatusOr<Ring> NormalizeRing(const std::vector<Eigen::Vector2d>& points, int ring_id) {
   for (size_t i = 0; i < points.size(); ++i) {
     if (!points[i].allFinite()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(RingName(ring_id), " point ", i, " has a non-finite coordinate"));
+      return absl::InvalidArgumentError(absl::StrCat(RingName(ring_id), " point ", i, " has a non-finite coordinate"));
     }
   }
   std::vector<Eigen::Vector2d> kept;
@@ -154,8 +152,8 @@ absl::StatusOr<Ring> NormalizeRing(const std::vector<Eigen::Vector2d>& points, i
   }
   while (kept.size() > 1 && kept.front() == kept.back()) kept.pop_back();
   if (kept.size() < 3) {
-    return absl::InvalidArgumentError(absl::StrCat(RingName(ring_id), " has fewer than 3 distinct points (",
-                                                   kept.size(), ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(RingName(ring_id), " has fewer than 3 distinct points (", kept.size(), ")"));
   }
   Ring ring(kept.size(), 2);
   for (size_t i = 0; i < kept.size(); ++i) ring.row(i) = kept[i].transpose();
@@ -183,9 +181,7 @@ double RegionArea(const Region& region) {
   return std::abs(SignedArea(region.outer)) - std::abs(SignedArea(region.hole));
 }
 
-double BoundingDiagonal(const Ring& ring) {
-  return (ring.colwise().maxCoeff() - ring.colwise().minCoeff()).norm();
-}
+double BoundingDiagonal(const Ring& ring) { return (ring.colwise().maxCoeff() - ring.colwise().minCoeff()).norm(); }
 
 bool PointInRing(const Ring& ring, const Eigen::Vector2d& p) {
   bool inside = false;
@@ -219,9 +215,9 @@ absl::StatusOr<Region> MakeRegion(const std::vector<std::vector<Eigen::Vector2d>
         "polygon has no hole: covplan maps regions with exactly one obstacle (one interior ring)");
   }
   if (rings.size() > 2) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "polygon has ", rings.size() - 1,
-        " holes: more than one obstacle is not supported (give exactly one interior ring)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("polygon has ", rings.size() - 1,
+                     " holes: more than one obstacle is not supported (give exactly one interior ring)"));
   }
   absl::StatusOr<Ring> outer = NormalizeRing(rings[0], 0);
   if (!outer.ok()) return outer.status();
@@ -242,8 +238,7 @@ absl::StatusOr<Region> MakeRegion(const std::vector<std::vector<Eigen::Vector2d>
   region.hole = SignedArea(*hole) < 0 ? *hole : Reversed(*hole);
   // The rings do not meet, so the hole is inside exactly when any of its vertices is.
   if (!PointInRing(region.outer, region.hole.row(0).transpose())) {
-    return absl::InvalidArgumentError(
-        "interior ring is not strictly inside the exterior ring: it lies outside");
+    return absl::InvalidArgumentError("interior ring is not strictly inside the exterior ring: it lies outside");
   }
   return region;
 }

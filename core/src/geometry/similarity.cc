@@ -32,14 +32,12 @@ Ring Snap(const Ring& ring) {
 
 Eigen::Vector2d Similarity::Apply(const Eigen::Vector2d& world) const {
   const Eigen::Vector2d d = world - origin;
-  return scale * Eigen::Vector2d(cos_angle * d.x() - sin_angle * d.y(),
-                                 sin_angle * d.x() + cos_angle * d.y());
+  return scale * Eigen::Vector2d(cos_angle * d.x() - sin_angle * d.y(), sin_angle * d.x() + cos_angle * d.y());
 }
 
 Eigen::Vector2d Similarity::ApplyInverse(const Eigen::Vector2d& canonical) const {
   const Eigen::Vector2d d = canonical / scale;
-  return origin + Eigen::Vector2d(cos_angle * d.x() + sin_angle * d.y(),
-                                  -sin_angle * d.x() + cos_angle * d.y());
+  return origin + Eigen::Vector2d(cos_angle * d.x() + sin_angle * d.y(), -sin_angle * d.x() + cos_angle * d.y());
 }
 
 Eigen::MatrixX2d Similarity::ApplyRows(const Eigen::MatrixX2d& world) const {

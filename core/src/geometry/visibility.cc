@@ -77,8 +77,9 @@ VisibilityPolygon::VisibilityPolygon(const std::vector<Segment>& edges, const Ei
   // Vertices in one direction (collinear corners) make one critical angle, not slivers between
   // rounded copies of it.
   std::sort(angles_.begin(), angles_.end());
-  angles_.erase(std::unique(angles_.begin(), angles_.end(), [](double a, double b) { return b - a <= kAngleTolerance; }),
-                angles_.end());
+  angles_.erase(
+      std::unique(angles_.begin(), angles_.end(), [](double a, double b) { return b - a <= kAngleTolerance; }),
+      angles_.end());
   angles_.back() = 2.0;
   // A source on the boundary: the directions that leave the region right there see nothing. The
   // region lies left of every edge (outer ring counter-clockwise, hole clockwise).
@@ -135,8 +136,9 @@ bool VisibilityPolygon::Sees(const Eigen::Vector2d& q) const {
   const Eigen::Vector2d u = d / r;
   const double angle = AngleOf(d);
   const int intervals = static_cast<int>(nearest_.size());
-  const int k = std::clamp(static_cast<int>(std::upper_bound(angles_.begin(), angles_.end(), angle) - angles_.begin()) - 1,
-                           0, intervals - 1);
+  const int k =
+      std::clamp(static_cast<int>(std::upper_bound(angles_.begin(), angles_.end(), angle) - angles_.begin()) - 1, 0,
+                 intervals - 1);
   if (r <= Reach(nearest_[k], u) + eps_) return true;
   // On a ray through a vertex: the neighbouring interval may see past it (a grazed corner). The
   // pseudo-angle moves at most as fast as the angle.

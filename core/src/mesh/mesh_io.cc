@@ -57,8 +57,8 @@ absl::Status LineError(absl::string_view format, int line, absl::string_view pro
 }
 
 // Reads "x y [z]" into a vertex row; z must be 0 for a planar mesh.
-absl::Status ParseVertex(absl::string_view format, int line, const std::vector<std::string>& t,
-                         size_t first, Eigen::MatrixX2d& V, int row) {
+absl::Status ParseVertex(absl::string_view format, int line, const std::vector<std::string>& t, size_t first,
+                         Eigen::MatrixX2d& V, int row) {
   if (t.size() < first + 2) return LineError(format, line, "a vertex needs x and y");
   double xyz[3] = {0, 0, 0};
   for (size_t k = 0; k < 3 && first + k < t.size(); ++k) {
@@ -94,8 +94,8 @@ absl::StatusOr<TriMesh> ParseOff(std::string_view text) {
     return LineError("OFF", lines[li].first, "expected the counts 'vertices faces edges'");
   }
   if (lines.size() < li + 1 + nv + nf) {
-    return absl::InvalidArgumentError(absl::StrCat("OFF: the header announces ", nv, " vertices and ",
-                                                   nf, " faces but the file ends early"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("OFF: the header announces ", nv, " vertices and ", nf, " faces but the file ends early"));
   }
   TriMesh mesh;
   mesh.V.resize(nv, 2);
@@ -109,7 +109,8 @@ absl::StatusOr<TriMesh> ParseOff(std::string_view text) {
     const std::vector<std::string> t = Tokens(line);
     long n = 0;
     if (t.empty() || !ParseInt(t[0], n)) return LineError("OFF", number, "expected a face");
-    if (n != 3) return LineError("OFF", number, absl::StrCat("face has ", n, " vertices: only triangles are supported"));
+    if (n != 3)
+      return LineError("OFF", number, absl::StrCat("face has ", n, " vertices: only triangles are supported"));
     if (t.size() < 4) return LineError("OFF", number, "face lists fewer than 3 vertices");
     for (int k = 0; k < 3; ++k) {
       long idx = 0;
@@ -136,8 +137,8 @@ absl::StatusOr<TriMesh> ParseObj(std::string_view text) {
       vertices.push_back(one.row(0));
     } else if (t[0] == "f") {
       if (t.size() != 4) {
-        return LineError("OBJ", number, absl::StrCat("face has ", t.size() - 1,
-                                                     " vertices: only triangles are supported"));
+        return LineError("OBJ", number,
+                         absl::StrCat("face has ", t.size() - 1, " vertices: only triangles are supported"));
       }
       std::vector<long> idx;
       for (size_t k = 1; k < 4; ++k) {
@@ -179,8 +180,7 @@ absl::StatusOr<std::string> ReadFile(const std::string& path) {
 }
 
 absl::StatusOr<TriMesh> ReadMeshFile(const std::string& path) {
-  std::string ext = path.substr(path.find_last_of('.') == std::string::npos ? path.size()
-                                                                             : path.find_last_of('.'));
+  std::string ext = path.substr(path.find_last_of('.') == std::string::npos ? path.size() : path.find_last_of('.'));
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   absl::StatusOr<std::string> text = ReadFile(path);
   if (!text.ok()) return text.status();

@@ -51,9 +51,7 @@ Point HoleSeed(const Cdt& cdt, const Ring& hole) {
 // (measured: refined meshes have mean edge about 1/kEdgeRatio of the bound).
 constexpr double kEdgeRatio = 1.48;
 
-double SizeBound(double area, double target) {
-  return kEdgeRatio * std::sqrt(2.0 * area / (std::sqrt(3.0) * target));
-}
+double SizeBound(double area, double target) { return kEdgeRatio * std::sqrt(2.0 * area / (std::sqrt(3.0) * target)); }
 
 TriMesh Extract(const Cdt& cdt) {
   std::unordered_map<Cdt::Vertex_handle, int> index;
@@ -120,10 +118,10 @@ absl::StatusOr<TriMesh> Refine(const Region& region, double min_angle_degrees, d
       // In the metres of the site, whatever frame it was meshed in.
       const double gap = NarrowestGap(region, &where) / frame.scale;
       where = frame.ApplyInverse(where);
-      return absl::InvalidArgumentError(absl::StrCat(
-          "region: meshing it for target_vertices ", target_vertices, " needs more than ", cap,
-          " vertices; its narrowest gap is ", gap, " m, between the hole and the outer boundary near (", where.x(),
-          ", ", where.y(), "): widen the gap or simplify the rings"));
+      return absl::InvalidArgumentError(absl::StrCat("region: meshing it for target_vertices ", target_vertices,
+                                                     " needs more than ", cap, " vertices; its narrowest gap is ", gap,
+                                                     " m, between the hole and the outer boundary near (", where.x(),
+                                                     ", ", where.y(), "): widen the gap or simplify the rings"));
     }
   }
   return Extract(cdt);
@@ -190,8 +188,8 @@ absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& opti
 
 absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& options, const Similarity& frame) {
   if (options.target_vertices < 16 || options.target_vertices > 20'000'000) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "vertices: ", options.target_vertices, " is outside the supported range 16..20000000"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("vertices: ", options.target_vertices, " is outside the supported range 16..20000000"));
   }
   if (!(options.min_angle_degrees > 0 && options.min_angle_degrees <= 30)) {
     return absl::InvalidArgumentError(

@@ -8,8 +8,8 @@ namespace covplan {
 namespace {
 
 // Closest point of triangle (a, b, c) to p, as barycentric weights (Ericson's region tests).
-Eigen::Vector3d ClosestBarycentric(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
-                                   const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
+Eigen::Vector3d ClosestBarycentric(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                                   const Eigen::Vector2d& c) {
   const Eigen::Vector2d ab = b - a, ac = c - a, ap = p - a;
   const double d1 = ab.dot(ap), d2 = ac.dot(ap);
   if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
@@ -41,8 +41,8 @@ Eigen::Vector3d ClosestBarycentric(const Eigen::Vector2d& p, const Eigen::Vector
 
 }  // namespace
 
-Eigen::Vector3d Barycentric(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
-                            const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
+Eigen::Vector3d Barycentric(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                            const Eigen::Vector2d& c) {
   const Eigen::Vector2d e1 = b - a, e2 = c - a, d = p - a;
   const double det = e1.x() * e2.y() - e1.y() * e2.x();
   const double l1 = (d.x() * e2.y() - d.y() * e2.x()) / det;

@@ -51,8 +51,8 @@ absl::Status CheckElements(const TriMesh& mesh) {
   std::sort(sorted_faces.begin(), sorted_faces.end());
   for (size_t i = 1; i < sorted_faces.size(); ++i) {
     if (sorted_faces[i].first == sorted_faces[i - 1].first) {
-      return absl::InvalidArgumentError(absl::StrCat("face ", sorted_faces[i].second,
-                                                     " duplicates face ", sorted_faces[i - 1].second));
+      return absl::InvalidArgumentError(
+          absl::StrCat("face ", sorted_faces[i].second, " duplicates face ", sorted_faces[i - 1].second));
     }
   }
   for (int v = 0; v < nv; ++v) {
@@ -86,16 +86,14 @@ absl::StatusOr<Eigen::MatrixX3i> FaceNeighbors(const Eigen::MatrixX3i& F) {
       entries.push_back({Key(std::min(a, b), std::max(a, b)), f, k});
     }
   }
-  std::sort(entries.begin(), entries.end(),
-            [](const Entry& x, const Entry& y) { return x.key < y.key; });
+  std::sort(entries.begin(), entries.end(), [](const Entry& x, const Entry& y) { return x.key < y.key; });
   Eigen::MatrixX3i nbr = Eigen::MatrixX3i::Constant(F.rows(), 3, -1);
   for (size_t i = 0; i < entries.size();) {
     size_t j = i;
     while (j < entries.size() && entries[j].key == entries[i].key) ++j;
     if (j - i > 2) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "edge (", entries[i].key >> 32, ", ", entries[i].key & 0xffffffffu,
-          ") is shared by ", j - i, " faces: the mesh is not a manifold"));
+      return absl::InvalidArgumentError(absl::StrCat("edge (", entries[i].key >> 32, ", ", entries[i].key & 0xffffffffu,
+                                                     ") is shared by ", j - i, " faces: the mesh is not a manifold"));
     }
     if (j - i == 2) {
       nbr(entries[i].face, entries[i].edge) = entries[i + 1].face;
@@ -137,8 +135,8 @@ absl::Status OrientConsistently(TriMesh& mesh, Eigen::MatrixX3i& nbr) {
       const bool agrees = mesh.F(g, e) == b;  // g must run the shared edge from b to a
       if (seen[g]) {
         if (!agrees) {
-          return absl::InvalidArgumentError(absl::StrCat(
-              "faces ", f, " and ", g, " cannot be oriented consistently: the mesh is not orientable"));
+          return absl::InvalidArgumentError(
+              absl::StrCat("faces ", f, " and ", g, " cannot be oriented consistently: the mesh is not orientable"));
         }
         continue;
       }
@@ -152,8 +150,8 @@ absl::Status OrientConsistently(TriMesh& mesh, Eigen::MatrixX3i& nbr) {
     }
   }
   if (reached != nf) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "mesh is not connected: ", nf - reached, " of ", nf, " faces are apart from face 0"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("mesh is not connected: ", nf - reached, " of ", nf, " faces are apart from face 0"));
   }
   return absl::OkStatus();
 }
@@ -191,8 +189,8 @@ absl::Status CheckVertexFans(const TriMesh& mesh, const Eigen::MatrixX3i& nbr) {
       f = g;
     }
     if (count != degree[v]) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "vertex ", v, " is not manifold: its faces form more than one fan"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("vertex ", v, " is not manifold: its faces form more than one fan"));
     }
   }
   return absl::OkStatus();
@@ -200,9 +198,7 @@ absl::Status CheckVertexFans(const TriMesh& mesh, const Eigen::MatrixX3i& nbr) {
 
 }  // namespace
 
-int CornerOf(const Eigen::MatrixX3i& F, int f, int v) {
-  return F(f, 0) == v ? 0 : (F(f, 1) == v ? 1 : 2);
-}
+int CornerOf(const Eigen::MatrixX3i& F, int f, int v) { return F(f, 0) == v ? 0 : (F(f, 1) == v ? 1 : 2); }
 
 double TwiceSignedArea(const TriMesh& mesh, int f) {
   const Eigen::RowVector2d a = mesh.V.row(mesh.F(f, 0));
@@ -228,8 +224,8 @@ absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh) {
   for (int f = 0; f < nf; ++f) {
     const double a = TwiceSignedArea(mesh, f);
     if (a <= 0) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "face ", f, " is inverted relative to its neighbours: the mesh folds over itself"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("face ", f, " is inverted relative to its neighbours: the mesh folds over itself"));
     }
     abs_total += a;
   }
@@ -241,8 +237,8 @@ absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh) {
       if ((*nbr)(f, k) >= 0) continue;
       const int a = mesh.F(f, k), b = mesh.F(f, (k + 1) % 3);
       if (boundary_next[a] >= 0) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "vertex ", a, " is not manifold: two boundary loops pass through it"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("vertex ", a, " is not manifold: two boundary loops pass through it"));
       }
       boundary_next[a] = b;
     }
@@ -260,19 +256,21 @@ absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh) {
     }
     loops.push_back(std::move(loop));
   }
-  const size_t n_edges = (3 * static_cast<size_t>(nf) + [&] {
-    size_t b = 0;
-    for (const auto& l : loops) b += l.size();
-    return b;
-  }()) / 2;
+  const size_t n_edges = (3 * static_cast<size_t>(nf) +
+                          [&] {
+                            size_t b = 0;
+                            for (const auto& l : loops) b += l.size();
+                            return b;
+                          }()) /
+                         2;
   const long euler = static_cast<long>(nv) - static_cast<long>(n_edges) + nf;
   if (loops.size() != 2) {
-    return absl::InvalidArgumentError(absl::StrCat("mesh has ", loops.size(),
-                                                   " boundary loops: an annulus has exactly 2"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("mesh has ", loops.size(), " boundary loops: an annulus has exactly 2"));
   }
   if (euler != 0) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "mesh has Euler characteristic ", euler, ": an annulus has 0 (the mesh has handles)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("mesh has Euler characteristic ", euler, ": an annulus has 0 (the mesh has handles)"));
   }
   const double a0 = LoopArea(mesh, loops[0]), a1 = LoopArea(mesh, loops[1]);
   if ((a0 > 0) == (a1 > 0)) {
@@ -283,8 +281,7 @@ absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh) {
   topo.inner_loop = a0 > 0 ? loops[1] : loops[0];
   const double enclosed = 2.0 * (std::abs(a0) + std::abs(a1) - 2.0 * std::min(std::abs(a0), std::abs(a1)));
   if (std::abs(enclosed - abs_total) > 1e-9 * abs_total) {
-    return absl::InvalidArgumentError(
-        "mesh triangles overlap: their areas add up to more than the annulus they bound");
+    return absl::InvalidArgumentError("mesh triangles overlap: their areas add up to more than the annulus they bound");
   }
   topo.boundary_label.assign(nv, kInterior);
   for (int v : topo.inner_loop) topo.boundary_label[v] = kInner;
@@ -320,7 +317,8 @@ int SplitBoundaryTriangles(TriMesh& mesh, AnnulusTopology& topo) {
     return v < nv0 ? Eigen::RowVector2d(mesh.V.row(v)) : new_vertices[v - nv0];
   };
   auto has_directed = [&](int g, int a, int b) {
-    for (int k = 0; k < 3; ++k) if (faces[g][k] == a && faces[g][(k + 1) % 3] == b) return true;
+    for (int k = 0; k < 3; ++k)
+      if (faces[g][k] == a && faces[g][(k + 1) % 3] == b) return true;
     return false;
   };
   auto label_of = [&](int v) { return v < nv0 ? label[v] : kInterior; };
@@ -328,8 +326,7 @@ int SplitBoundaryTriangles(TriMesh& mesh, AnnulusTopology& topo) {
   for (int f : targets) {
     const Eigen::RowVector3i t = faces[f];
     // An earlier split may already have given this face a new interior vertex.
-    if (label_of(t[0]) == kInterior || label_of(t[1]) != label_of(t[0]) ||
-        label_of(t[2]) != label_of(t[0])) {
+    if (label_of(t[0]) == kInterior || label_of(t[1]) != label_of(t[0]) || label_of(t[2]) != label_of(t[0])) {
       continue;
     }
     int interior_edges = 0, k_interior = -1;
@@ -345,12 +342,14 @@ int SplitBoundaryTriangles(TriMesh& mesh, AnnulusTopology& topo) {
       int g = nbr(f, k_interior);
       if (!has_directed(g, x1, x0)) {
         g = -1;
-        for (int h : appended) if (has_directed(h, x1, x0)) g = h;
+        for (int h : appended)
+          if (has_directed(h, x1, x0)) g = h;
         if (g < 0) continue;  // unreachable: the edge is interior
       }
       const Eigen::RowVector3i s = faces[g];
       int y = -1;
-      for (int k = 0; k < 3; ++k) if (s[k] != x0 && s[k] != x1) y = s[k];
+      for (int k = 0; k < 3; ++k)
+        if (s[k] != x0 && s[k] != x1) y = s[k];
       const int m = add_vertex(0.5 * (position(x0) + position(x1)));
       faces[f] = Eigen::RowVector3i(x0, m, x2);
       add_face(Eigen::RowVector3i(m, x1, x2));

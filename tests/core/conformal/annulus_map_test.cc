@@ -152,7 +152,10 @@ TEST(AnnulusMap, IsInvariantUnderTranslationRotationAndScale) {
   const Eigen::MatrixX2d x = testing::SamplePoints(yard, 200, 3);
   const absl::StatusOr<Eigen::MatrixX2d> w0 = base.ToAnnulus(x);
   ASSERT_TRUE(w0.ok());
-  struct Case { double angle, scale; Eigen::Vector2d shift; };
+  struct Case {
+    double angle, scale;
+    Eigen::Vector2d shift;
+  };
   // 1 m to 100 km across: the yard is 139 m on the diagonal.
   for (const Case& c : {Case{0.0, 1.0, {5e5, 5e6}}, Case{1.1, 1.0, {0, 0}}, Case{-0.4, 1.0 / 139, {2, 3}},
                         Case{2.5, 720.0, {-7e5, 1e6}}}) {

@@ -50,8 +50,7 @@ TEST(MapIo, RejectsCorruptTruncatedAndForeignData) {
   const absl::Status s = AnnulusMap::Deserialize(future).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(s.message().find("version 99 is not supported"), absl::string_view::npos);
-  EXPECT_EQ(AnnulusMap::Deserialize("not a map at all, just text").status().code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(AnnulusMap::Deserialize("not a map at all, just text").status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace

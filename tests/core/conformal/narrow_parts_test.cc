@@ -21,7 +21,9 @@ TEST(NarrowParts, DrivewaysAndCourtyardsMapWithoutAFoldAtAnyDepth) {
                      std::to_string(vertices));
         EXPECT_EQ(map->stats().distortion.flipped, 0);
         // Shallow bays stay in the chart; deep ones are cut off, one each.
-        if (ratio <= 2) { EXPECT_TRUE(map->narrow_parts().empty()); }
+        if (ratio <= 2) {
+          EXPECT_TRUE(map->narrow_parts().empty());
+        }
         if (ratio >= 8) {
           ASSERT_EQ(map->narrow_parts().size(), 1u);
           const NarrowPart& part = map->narrow_parts()[0];

@@ -23,7 +23,8 @@ std::string RandomMixture(std::mt19937& rng, double sigma_min) {
   for (int i = 0; i < k; ++i) {
     const double sx = sigma(rng), sy = sigma(rng), rho = 0.8 * (u(rng) - 0.5);
     json << (i ? ", " : "") << R"({"weight": )" << weight(rng) << R"(, "mean": [)" << x(rng) << ", " << y(rng)
-         << R"(], "covariance": [[)" << sx * sx << ", " << rho * sx * sy << "], [" << rho * sx * sy << ", " << sy * sy << "]]}";
+         << R"(], "covariance": [[)" << sx * sx << ", " << rho * sx * sy << "], [" << rho * sx * sy << ", " << sy * sy
+         << "]]}";
   }
   json << "]}";
   return json.str();
@@ -47,14 +48,18 @@ TEST(BalancedBars, EveryWorkloadIsEqualToTheLastDigits) {
       double worst = 0, omega = 0;
       for (int i = 0; i < n; ++i) {
         const double end = i + 1 < n ? bars[i + 1] : bars[0] + 2 * M_PI;
-        if (i > 0) { ASSERT_GT(bars[i], bars[i - 1]); }
+        if (i > 0) {
+          ASSERT_GT(bars[i], bars[i - 1]);
+        }
         worst = std::max(worst, std::abs(mass.Sector(bars[i], end) * n / mass.total() - 1));
         const double h = 1e-7;  // the angular density right at the bar
         omega = std::max(omega, (mass.Unwrapped(bars[i] + h) - mass.Unwrapped(bars[i] - h)) / (2 * h));
       }
       const double last_place = 2 * omega * 8.9e-16 * n / mass.total();
       EXPECT_LT(worst, std::max(1e-12, last_place)) << "N = " << n << ", " << json;
-      if (!narrow) { EXPECT_LT(worst, 1e-12) << "N = " << n << ", " << json; }
+      if (!narrow) {
+        EXPECT_LT(worst, 1e-12) << "N = " << n << ", " << json;
+      }
     }
   }
 }
@@ -68,7 +73,9 @@ TEST(BalancedBars, ANarrowPeakIsSplitInOrderWithNoNegativeSector) {
     for (double c0 : {0.0, 0.3, 0.77}) {
       const std::vector<double> bars = BalancedBars(mass, c0 * mass.total() / n, n);
       for (int i = 0; i < n; ++i) {
-        if (i > 0) { ASSERT_GT(bars[i], bars[i - 1]); }
+        if (i > 0) {
+          ASSERT_GT(bars[i], bars[i - 1]);
+        }
         const double w = mass.Sector(bars[i], i + 1 < n ? bars[i + 1] : bars[0] + 2 * M_PI);
         EXPECT_GT(w, 0);
         EXPECT_NEAR(w, mass.total() / n, 1e-9 * mass.total()) << "N = " << n;

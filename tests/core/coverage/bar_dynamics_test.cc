@@ -4,8 +4,8 @@
 #include <cmath>
 #include <random>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "covplan/coverage/coverage_model.h"
 #include "testing/maps.h"
@@ -79,7 +79,9 @@ TEST(BarDynamics, HugeStepsCannotBreakTheOrderOrMakeANegativeWorkload) {
         ExpectOrderedAndPositive(d, model->mass().total());
       }
     }
-    if (law == BarLaw::kNormalized) { EXPECT_LT(d.Imbalance(), 1e-9); }
+    if (law == BarLaw::kNormalized) {
+      EXPECT_LT(d.Imbalance(), 1e-9);
+    }
   }
 }
 

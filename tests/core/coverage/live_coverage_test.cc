@@ -16,8 +16,7 @@ namespace covplan {
 namespace {
 
 std::shared_ptr<const CoverageModel> YardModel(const std::string& density_json) {
-  absl::StatusOr<CoverageModel> model =
-      CoverageModel::Create(testing::YardMap(), testing::MustDensity(density_json));
+  absl::StatusOr<CoverageModel> model = CoverageModel::Create(testing::YardMap(), testing::MustDensity(density_json));
   EXPECT_TRUE(model.ok()) << model.status();
   return std::make_shared<const CoverageModel>(std::move(*model));
 }
@@ -67,8 +66,8 @@ TEST(LiveCoverageTest, RefusesWhatWouldBreakThePartition) {
   // Every step is implicit: large gains are stable at the default step.
   EXPECT_TRUE(live.SetGains(0.03, 100).ok());
   EXPECT_EQ(live.dt(), kDefaultDt);
-  absl::StatusOr<LiveCoverage> repeated = LiveCoverage::Create(
-      YardModel(R"({"type": "uniform"})"), {}, {"x", "x"}, DepotPositions(0.5, 2));
+  absl::StatusOr<LiveCoverage> repeated =
+      LiveCoverage::Create(YardModel(R"({"type": "uniform"})"), {}, {"x", "x"}, DepotPositions(0.5, 2));
   EXPECT_EQ(repeated.status().code(), absl::StatusCode::kInvalidArgument);
 }
 
@@ -88,7 +87,8 @@ TEST(LiveCoverageTest, ReportMovesTheAgentAndTheNewDensityMovesTheBars) {
   const LiveSnapshot after = live.Snapshot();
   EXPECT_LT(after.imbalance, 1e-6);
   double moved = 0;
-  for (size_t i = 0; i < after.bars.size(); ++i) moved = std::max(moved, std::abs(std::remainder(after.bars[i] - before.bars[i], 2 * M_PI)));
+  for (size_t i = 0; i < after.bars.size(); ++i)
+    moved = std::max(moved, std::abs(std::remainder(after.bars[i] - before.bars[i], 2 * M_PI)));
   EXPECT_GT(moved, 0.05);
 }
 
@@ -115,7 +115,8 @@ TEST(LiveCoverageTest, SixtyFourAgentsRebalanceInBoundedTime) {
   ASSERT_TRUE(live.Join("r17", Eigen::Vector2d(0.1, -0.8)).ok());
   const double join = TimeToRebalance(live);
   ASSERT_TRUE(live.SetModel(YardModel(R"({"type": "gaussian_mixture", "floor": 0.05, "components": [
-      {"weight": 5000, "mean": [110, 10], "covariance": [[40, 0], [0, 40]]}]})")).ok());
+      {"weight": 5000, "mean": [110, 10], "covariance": [[40, 0], [0, 40]]}]})"))
+                  .ok());
   const double density = TimeToRebalance(live);
   EXPECT_LT(loss, 12);
   EXPECT_LT(join, 12);

@@ -65,7 +65,7 @@ TEST(CoverageModelTest, BarPolylinesFromTheEdgeIndexMatchEveryEdge) {
   const CoverageModel& model = testing::YardMixtureModel();
   std::vector<double> angles;
   for (int k = 0; k < 1024; k += 37) angles.push_back(2 * M_PI * k / 1024);  // bin boundaries
-  for (int k = 0; k < 40; ++k) angles.push_back(0.1 + 0.157 * k);           // and in between
+  for (int k = 0; k < 40; ++k) angles.push_back(0.1 + 0.157 * k);            // and in between
   for (double angle : angles) {
     const Eigen::MatrixX2d line = model.BarPolyline(angle);
     EXPECT_EQ(line.rows(), CrossingsByAllEdges(model.map(), angle)) << "angle " << angle;
@@ -79,8 +79,10 @@ void ExpectInsideRegion(const CoverageModel& model, const CoveragePlan& plan) {
       ASSERT_TRUE(domain.Contains(plan.paths[i].row(k).transpose())) << "agent " << i << " point " << k;
     }
   }
-  for (Eigen::Index i = 0; i < plan.positions.rows(); ++i) EXPECT_TRUE(domain.Contains(plan.positions.row(i).transpose()));
-  for (Eigen::Index i = 0; i < plan.centroids.rows(); ++i) EXPECT_TRUE(domain.Contains(plan.centroids.row(i).transpose()));
+  for (Eigen::Index i = 0; i < plan.positions.rows(); ++i)
+    EXPECT_TRUE(domain.Contains(plan.positions.row(i).transpose()));
+  for (Eigen::Index i = 0; i < plan.centroids.rows(); ++i)
+    EXPECT_TRUE(domain.Contains(plan.centroids.row(i).transpose()));
 }
 
 TEST(Planner, SectorialWithThePaperParametersBalancesAndStaysInside) {
@@ -266,7 +268,9 @@ TEST(Planner, ANarrowPeakIsBalancedWithBarsInCyclicOrder) {
       previous = from_first;
     }
     EXPECT_NEAR(plan.workloads.sum(), plan.total_mass, 1e-12 * plan.total_mass);
-    if (mode == SearchMode::kComputed) { EXPECT_LT(plan.imbalance, 1e-9); }
+    if (mode == SearchMode::kComputed) {
+      EXPECT_LT(plan.imbalance, 1e-9);
+    }
   }
 }
 
@@ -299,7 +303,9 @@ void ExpectFollowablePaths(const CoverageModel& model, const CoveragePlan& plan,
       ASSERT_TRUE(model.paths().Visible(path.row(k).transpose(), path.row(k + 1).transpose()))
           << "agent " << i << " segment " << k << " leaves the site";
     }
-    if (max_speed > 0) { EXPECT_LE(plan.path_lengths[i], max_speed * plan.steps * plan.dt * (1 + 1e-9)) << i; }
+    if (max_speed > 0) {
+      EXPECT_LE(plan.path_lengths[i], max_speed * plan.steps * plan.dt * (1 + 1e-9)) << i;
+    }
   }
 }
 
@@ -327,7 +333,8 @@ TEST(Planner, SectorialPathsStayInTheFreeSpaceAtTheSpeedLimit) {
 TEST(Planner, CollisionsAreCountedOnSegments) {
   // A thin wall in a square: the agent below it is pulled straight through to its cell's centre of
   // mass above, and ends outside the wall. Only the segment shows the collision.
-  const Region site = testing::MustRegion({{{0, 0}, {10, 0}, {10, 10}, {0, 10}}, {{1, 4.9}, {9, 4.9}, {9, 5.1}, {1, 5.1}}});
+  const Region site =
+      testing::MustRegion({{{0, 0}, {10, 0}, {10, 10}, {0, 10}}, {{1, 4.9}, {9, 4.9}, {9, 5.1}, {1, 5.1}}});
   const std::shared_ptr<const CoverageModel> model = testing::MustModel(
       testing::MustMap(site, 3000), site,
       R"({"type": "gaussian_mixture", "floor": 0.0001, "components": [{"weight": 10, "mean": [5, 8], "covariance": [[0.5, 0], [0, 0.5]]}]})");
@@ -388,7 +395,8 @@ TEST(Planner, OneAgentEndsAtTheGlobalMinimumOfItsCost) {
 
 TEST(Planner, WorkloadsAreTheWorldMassBetweenThePlansBars) {
   const std::string json = testing::CaseStudyDensityJson();
-  const std::shared_ptr<const CoverageModel> model = testing::MustModel(testing::CaseStudyMap(), testing::CaseStudy(), json);
+  const std::shared_ptr<const CoverageModel> model =
+      testing::MustModel(testing::CaseStudyMap(), testing::CaseStudy(), json);
   const Density density = testing::MustDensity(json);
   for (int n : {3, 8}) {
     PlanOptions o;
@@ -398,8 +406,10 @@ TEST(Planner, WorkloadsAreTheWorldMassBetweenThePlansBars) {
     for (int k = 0; k < n; ++k) {
       const PlanBar& bar = plan.bars[k];
       const PlanBar& next = plan.bars[(k + 1) % n];
-      const double world = testing::IntegrateOverPolygon(density, testing::SectorPolygon(testing::CaseStudy(), bar.polyline, next.polyline), 0.25);
-      EXPECT_NEAR(world, plan.workloads[bar.agent], 1e-5 * plan.workloads[bar.agent]) << "N = " << n << ", sector " << k;
+      const double world = testing::IntegrateOverPolygon(
+          density, testing::SectorPolygon(testing::CaseStudy(), bar.polyline, next.polyline), 0.25);
+      EXPECT_NEAR(world, plan.workloads[bar.agent], 1e-5 * plan.workloads[bar.agent])
+          << "N = " << n << ", sector " << k;
     }
   }
 }
@@ -416,7 +426,8 @@ TEST(Planner, SitesWithNarrowPartsArePlannedAndBalanced) {
   const Density driveway_density = testing::MustDensity(json), courtyard_density = testing::MustDensity(courtyard_json);
   for (int ratio : {2, 4, 6, 8, 10}) {
     for (bool driveway : {true, false}) {
-      const Region site = driveway ? testing::DrivewaySite(6, ratio, 0.4, {300, 200}) : testing::CourtyardSite(4, ratio);
+      const Region site =
+          driveway ? testing::DrivewaySite(6, ratio, 0.4, {300, 200}) : testing::CourtyardSite(4, ratio);
       const std::shared_ptr<const CoverageModel> model =
           testing::MustModel(testing::MustMap(site, 12000), site, driveway ? json : courtyard_json);
       SCOPED_TRACE((driveway ? "driveway " : "courtyard ") + std::to_string(ratio));
@@ -433,7 +444,8 @@ TEST(Planner, SitesWithNarrowPartsArePlannedAndBalanced) {
       for (int k = 0; k < o.agents; ++k) {
         const PlanBar& bar = plan.bars[k];
         const PlanBar& next = plan.bars[(k + 1) % o.agents];
-        const double world = testing::IntegrateOverPolygon(density, testing::SectorPolygon(site, bar.polyline, next.polyline), 0.25);
+        const double world =
+            testing::IntegrateOverPolygon(density, testing::SectorPolygon(site, bar.polyline, next.polyline), 0.25);
         EXPECT_NEAR(world, plan.workloads[bar.agent], 1e-5 * plan.workloads[bar.agent]) << "sector " << k;
       }
     }

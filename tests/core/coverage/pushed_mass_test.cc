@@ -150,14 +150,16 @@ void ExpectWorkloadsMatchTheWorld(const CoverageModel& model, const Region& regi
     const size_t j = (i + 1) % bars.size();
     const double end = j == 0 ? bars[0] + 2 * M_PI : bars[j];
     const double engine = model.mass().Sector(bars[i], end);
-    const double world = testing::IntegrateOverPolygon(density, testing::SectorPolygon(region, lines[i], lines[j]), 0.25);
+    const double world =
+        testing::IntegrateOverPolygon(density, testing::SectorPolygon(region, lines[i], lines[j]), 0.25);
     EXPECT_NEAR(world, engine, tolerance * engine) << "sector " << i << " of " << bars.size();
   }
 }
 
 TEST(PushedMass, SectorWorkloadsAreTheWorldMassBetweenTheBarPolylines) {
   const std::string json = testing::CaseStudyDensityJson();
-  const std::shared_ptr<const CoverageModel> model = testing::MustModel(testing::CaseStudyMap(), testing::CaseStudy(), json);
+  const std::shared_ptr<const CoverageModel> model =
+      testing::MustModel(testing::CaseStudyMap(), testing::CaseStudy(), json);
   ExpectWorkloadsMatchTheWorld(*model, testing::CaseStudy(), json, {0.3, 1.7, 2.2, 4.0, 5.9}, 1e-6);
 }
 

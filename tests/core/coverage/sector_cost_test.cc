@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "covplan/coverage/balanced_partition.h"
 #include "covplan/coverage/coverage_model.h"
@@ -38,7 +38,8 @@ TEST(SectorCost, GradientAndHessianMatchFiniteDifferences) {
         const double scale = c.gradient.norm() + c.mass;
         EXPECT_LT((grad - c.gradient).norm(), 1e-5 * scale) << i << " " << radius << " " << angle;
         // Nodes crossing from in sight to behind the disk make the Hessian jump: compare loosely.
-        EXPECT_LT((hess - c.hessian).norm(), 2e-2 * c.hessian.norm() + 1e-3 * c.mass) << i << " " << radius << " " << angle;
+        EXPECT_LT((hess - c.hessian).norm(), 2e-2 * c.hessian.norm() + 1e-3 * c.mass)
+            << i << " " << radius << " " << angle;
       }
     }
   }
@@ -73,7 +74,8 @@ TEST(SectorCentroid, IsTheGlobalMinimiser) {
 TEST(SectorCentroid, EuclideanCentroidOfAWideSectorFallsInTheHoleTheGeodesicOneDoesNot) {
   // Uniform density on concentric circles 0.5 <= |x| <= 1: the half annulus from 0 to pi has its
   // centre of mass at 4 (1 - r0^3) / (3 pi (1 - r0^2)) = 0.4951 on the y axis, inside the hole.
-  const CoverageModel model = *CoverageModel::Create(testing::ConcentricMap(), testing::MustDensity(R"({"type": "uniform"})"));
+  const CoverageModel model =
+      *CoverageModel::Create(testing::ConcentricMap(), testing::MustDensity(R"({"type": "uniform"})"));
   SectorQuadrature q(model.mass());
   q.Update({0.0, M_PI});
   const double r0 = model.mass().inner_radius();

@@ -15,7 +15,8 @@ namespace covplan {
 namespace {
 
 TEST(SectorDynamics, UniformDensityOnConcentricCirclesGivesEquallySpacedBars) {
-  const CoverageModel model = *CoverageModel::Create(testing::ConcentricMap(), testing::MustDensity(R"({"type": "uniform"})"));
+  const CoverageModel model =
+      *CoverageModel::Create(testing::ConcentricMap(), testing::MustDensity(R"({"type": "uniform"})"));
   for (int n = 1; n <= 8; ++n) {
     SectorDynamics dynamics(model.mass(), {});
     const SectorStart start = SortAgents(DepotPositions(model.mass().inner_radius(), n));
@@ -80,7 +81,8 @@ TEST(SectorDynamics, NoOvershootNextToTheInnerCircleAtAnyStep) {
 }
 
 TEST(SectorDynamics, BarrierKeepsEuclideanAgentsOffTheInnerDisk) {
-  const CoverageModel model = *CoverageModel::Create(testing::ConcentricMap(), testing::MustDensity(R"({"type": "uniform"})"));
+  const CoverageModel model =
+      *CoverageModel::Create(testing::ConcentricMap(), testing::MustDensity(R"({"type": "uniform"})"));
   SectorParams params;
   params.metric = SectorMetric::kEuclideanBarrier;
   SectorDynamics dynamics(model.mass(), params);

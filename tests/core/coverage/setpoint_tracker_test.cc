@@ -4,8 +4,8 @@
 
 #include <cmath>
 #include <optional>
-#include <tuple>
 #include <random>
+#include <tuple>
 
 #include <gtest/gtest.h>
 

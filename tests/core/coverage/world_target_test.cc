@@ -119,7 +119,8 @@ BruteForce SearchSector(const PolygonPaths& paths, const TestSector& s, double c
   // its cells there).
   std::set<std::pair<long, long>> blocks;
   for (const Eigen::Vector2d& p : s.points) {
-    if (!blocks.insert({std::lround(std::floor(p.x() / coarse)), std::lround(std::floor(p.y() / coarse))}).second) continue;
+    if (!blocks.insert({std::lround(std::floor(p.x() / coarse)), std::lround(std::floor(p.y() / coarse))}).second)
+      continue;
     ranked.push_back({TestCost(paths, s, p), p});
   }
   std::sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -145,7 +146,7 @@ BruteForce SearchSector(const PolygonPaths& paths, const TestSector& s, double c
 }
 
 struct Checked {
-  double worst_ratio = 0;     // largest test cost of a target over the brute force's best
+  double worst_ratio = 0;  // largest test cost of a target over the brute force's best
   // The far-end work's owner (the sector with the most mass within 2 m of `far_end`): its target
   // and that target's distance from its brute-force best, metres.
   double owner_distance = 0;
@@ -167,8 +168,8 @@ Checked CheckTargets(const Region& site, const Density& density, const CoverageP
     const BruteForce best = SearchSector(paths, s, coarse);
     EXPECT_TRUE(std::isfinite(best.cost) && best.cost > 0) << label << " sector " << k;
     const double ratio = TestCost(paths, s, target) / best.cost;
-    EXPECT_LE(ratio, 1 + 1e-3) << label << " sector " << k << ": target (" << target.transpose() << ") costs "
-                               << ratio << " x the brute force's best at (" << best.point.transpose() << ")";
+    EXPECT_LE(ratio, 1 + 1e-3) << label << " sector " << k << ": target (" << target.transpose() << ") costs " << ratio
+                               << " x the brute force's best at (" << best.point.transpose() << ")";
     out.worst_ratio = std::max(out.worst_ratio, ratio);
     if (far_end) {
       double near = 0;
@@ -176,9 +177,11 @@ Checked CheckTargets(const Region& site, const Density& density, const CoverageP
         if ((s.points[j] - *far_end).norm() <= 2) near += s.masses[j];
       }
       if (std::getenv("COVPLAN_TEST_VERBOSE") && near > 0) {
-        std::printf("  sector %d: mass %.4g (%.4g near the far end), target (%.2f, %.2f) cost %.6g, brute force (%.2f, %.2f) %.6g\n",
-                    k, s.mass, near, target.x(), target.y(), TestCost(paths, s, target), best.point.x(), best.point.y(),
-                    best.cost);
+        std::printf(
+            "  sector %d: mass %.4g (%.4g near the far end), target (%.2f, %.2f) cost %.6g, brute force (%.2f, %.2f) "
+            "%.6g\n",
+            k, s.mass, near, target.x(), target.y(), TestCost(paths, s, target), best.point.x(), best.point.y(),
+            best.cost);
       }
       if (near > owner_mass) {
         owner_mass = near;
@@ -339,13 +342,15 @@ TEST(WorldTarget, ALiveSessionDrivesIntoTheDrivewayToTheBruteForceBest) {
       EXPECT_LE((s.world - previous[i].world).norm(), rules.max_speed * rules.period + 1e-9);
       ASSERT_TRUE(live->Report(wish.ids[i], s.annulus).ok());
       farthest = std::max(farthest, (s.world - wish.centroids_world.row(i).transpose()).norm());
-      for (size_t j = 0; j < i; ++j) closest = std::min(closest, (s.world - tracker->Current(wish.ids[j]).world).norm());
+      for (size_t j = 0; j < i; ++j)
+        closest = std::min(closest, (s.world - tracker->Current(wish.ids[j]).world).norm());
     }
     if (farthest <= 0.01 && wish.imbalance <= 1e-4) break;
   }
   const LiveSnapshot now = live->Snapshot();
-  std::printf("live driveway N=4: %d periods, imbalance %.2e, farthest setpoint %.4f m from its target, closest pair %.3f m\n",
-              periods, now.imbalance, farthest, closest);
+  std::printf(
+      "live driveway N=4: %d periods, imbalance %.2e, farthest setpoint %.4f m from its target, closest pair %.3f m\n",
+      periods, now.imbalance, farthest, closest);
   EXPECT_LE(now.imbalance, 1e-4);
   EXPECT_LE(farthest, 0.01);
   EXPECT_GE(closest, params.separation - 1e-9);

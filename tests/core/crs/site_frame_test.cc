@@ -38,17 +38,19 @@ double GeodesicMetres(Eigen::Vector2d a, Eigen::Vector2d b) {
   const double u2 = c2a * (A * A - B * B) / (B * B);
   const double k1 = (std::sqrt(1 + u2) - 1) / (std::sqrt(1 + u2) + 1);
   const double Acoef = (1 + k1 * k1 / 4) / (1 - k1), Bcoef = k1 * (1 - 3 * k1 * k1 / 8);
-  const double ds = Bcoef * s_sigma * (c2sm + Bcoef / 4 * (c_sigma * (-1 + 2 * c2sm * c2sm) -
-                                                          Bcoef / 6 * c2sm * (-3 + 4 * s_sigma * s_sigma) * (-3 + 4 * c2sm * c2sm)));
+  const double ds = Bcoef * s_sigma *
+                    (c2sm + Bcoef / 4 *
+                                (c_sigma * (-1 + 2 * c2sm * c2sm) -
+                                 Bcoef / 6 * c2sm * (-3 + 4 * s_sigma * s_sigma) * (-3 + 4 * c2sm * c2sm)));
   return B * Acoef * (sigma - ds);
 }
 
 TEST(SiteFrame, LonLatRoundTripsToAMillimetreAndKeepsDistancesAtEveryLatitude) {
   std::mt19937 rng(42);
   std::uniform_real_distribution<double> offset(-0.01, 0.01);  // about +-1 km around the origin
-  for (const Eigen::Vector2d& origin : {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(13.4050, 52.5200),
-                                       Eigen::Vector2d(-70.6483, -33.4569), Eigen::Vector2d(18.9553, 69.6492),
-                                       Eigen::Vector2d(179.995, 64.8)}) {
+  for (const Eigen::Vector2d& origin :
+       {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(13.4050, 52.5200), Eigen::Vector2d(-70.6483, -33.4569),
+        Eigen::Vector2d(18.9553, 69.6492), Eigen::Vector2d(179.995, 64.8)}) {
     for (double rotation : {0.0, 37.5}) {
       absl::StatusOr<SiteFrame> frame = SiteFrame::Create({"EPSG:4326", origin, rotation});
       ASSERT_TRUE(frame.ok()) << frame.status();

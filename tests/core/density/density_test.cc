@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/LU>
 #include <gtest/gtest.h>
+#include <Eigen/LU>
 
 namespace covplan {
 namespace {
@@ -53,7 +53,8 @@ TEST(Density, GaussianMixtureEvaluatesTheNormalDensityPlusTheFloor) {
       {"weight": 3, "mean": [1, 2], "covariance": [[2, 0.5], [0.5, 1]]}]})");
   const Eigen::Matrix2d cov{{2, 0.5}, {0.5, 1}};
   const Eigen::Vector2d x(1.7, 1.1), d = x - Eigen::Vector2d(1, 2);
-  const double expected = 0.25 + 3 * std::exp(-0.5 * d.dot(cov.inverse() * d)) / (2 * M_PI * std::sqrt(cov.determinant()));
+  const double expected =
+      0.25 + 3 * std::exp(-0.5 * d.dot(cov.inverse() * d)) / (2 * M_PI * std::sqrt(cov.determinant()));
   EXPECT_NEAR(density.Evaluate(x), expected, 1e-15);
 }
 
@@ -74,9 +75,10 @@ TEST(Density, RasterIsBilinearAndExactForALinearField) {
     for (int j = 0; j < 5; ++j) values += (values.empty() ? "" : ", ") + std::to_string(1 + 2 * j + 3 * i);
   }
   const Density density = MustDensity(R"({"type": "raster", "bounds": [0, 0, 4, 3], "width": 5, "height": 4,
-                                          "values": [)" + values + "]}");
+                                          "values": [)" +
+                                      values + "]}");
   EXPECT_NEAR(density.Evaluate({2.5, 1.25}), 1 + 5 + 3.75, 1e-12);
-  EXPECT_EQ(density.Evaluate({4.5, 1}), 0.0);   // outside the bounds
+  EXPECT_EQ(density.Evaluate({4.5, 1}), 0.0);  // outside the bounds
   EXPECT_EQ(density.Evaluate({1, -0.1}), 0.0);
   const absl::StatusOr<Eigen::VectorXd> mass = density.TriangleMasses(GridMesh(0.3, 0.2, 3.7, 2.9, 7));
   ASSERT_TRUE(mass.ok()) << mass.status();
@@ -168,8 +170,7 @@ TEST(Density, RasterBoundsThatMissTheRegionAreNamed) {
                                           "values": [1, 1, 1, 1]})");
   const absl::StatusOr<Eigen::VectorXd> mass = density.TriangleMasses(GridMesh(0, 0, 1, 1, 4));
   ASSERT_FALSE(mass.ok());
-  EXPECT_EQ(mass.status().message().rfind("density.bounds: [10, 10, 11, 11] miss the region", 0), 0u)
-      << mass.status();
+  EXPECT_EQ(mass.status().message().rfind("density.bounds: [10, 10, 11, 11] miss the region", 0), 0u) << mass.status();
 }
 
 TEST(Density, ZeroTotalMassOnTheRegionIsRefused) {

@@ -54,7 +54,8 @@ TEST(MassElements, ANarrowPeakIsRefinedWhereItIs) {
   int far_split = 0;
   for (const MassElement& e : elements.elements()) {
     const Eigen::Vector2d a = mesh.V.row(mesh.F(e.face, 0));
-    if ((a - Eigen::Vector2d(0.75, 0.1)).norm() > 0.8 && (e.corners.row(1) - e.corners.row(0)).norm() < 0.99) ++far_split;
+    if ((a - Eigen::Vector2d(0.75, 0.1)).norm() > 0.8 && (e.corners.row(1) - e.corners.row(0)).norm() < 0.99)
+      ++far_split;
   }
   EXPECT_EQ(far_split, 0);
   const Eigen::VectorXd faces = elements.FaceMasses(static_cast<int>(mesh.F.rows()));
@@ -64,7 +65,9 @@ TEST(MassElements, ANarrowPeakIsRefinedWhereItIs) {
 TEST(MassElements, RefusesAnInfiniteOrZeroMass) {
   const TriMesh mesh = SquareMesh(200);
   absl::StatusOr<MassElements> huge = MassElements::Build(
-      testing::MustDensity(R"({"type": "gaussian_mixture", "floor": 1e308, "components": [{"weight": 1, "mean": [0, 0], "covariance": [[1, 0], [0, 1]]}]})"), mesh);
+      testing::MustDensity(
+          R"({"type": "gaussian_mixture", "floor": 1e308, "components": [{"weight": 1, "mean": [0, 0], "covariance": [[1, 0], [0, 1]]}]})"),
+      mesh);
   ASSERT_FALSE(huge.ok());
   EXPECT_EQ(huge.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(huge.status().message().rfind("density: ", 0), 0u) << huge.status();

@@ -65,8 +65,8 @@ TEST(FreeSpace, ARobotThatCannotGoAroundTheObstacleIsAnError) {
 
 TEST(FreeSpace, AnObstacleAlmostTouchingTheFenceIsRefusedNamingWhere) {
   // The building 1 mm from the fence's top side, x from 30 to 70.
-  const Region site = testing::MustRegion(
-      {{{0, 0}, {100, 0}, {100, 60}, {0, 60}}, {{30, 20}, {30, 59.999}, {70, 59.999}, {70, 20}}});
+  const Region site =
+      testing::MustRegion({{{0, 0}, {100, 0}, {100, 60}, {0, 60}}, {{30, 20}, {30, 59.999}, {70, 59.999}, {70, 20}}});
   absl::StatusOr<Region> stuck = FreeSpace(site, 0.35);
   ASSERT_FALSE(stuck.ok());
   EXPECT_EQ(stuck.status().code(), absl::StatusCode::kInvalidArgument);

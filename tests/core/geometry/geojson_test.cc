@@ -50,12 +50,14 @@ TEST(GeoJson, RejectsCollectionsWithoutExactlyOnePolygon) {
 }
 
 TEST(GeoJson, NamesTheBadPosition) {
-  const std::string e = ErrorOf(R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1]],[[0.2,0.1],["x",0.2],[0.3,0.2]]]})");
+  const std::string e =
+      ErrorOf(R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1]],[[0.2,0.1],["x",0.2],[0.3,0.2]]]})");
   EXPECT_NE(e.find("geometry.coordinates[1][1]: a position must hold numbers only"), std::string::npos) << e;
 }
 
 TEST(GeoJson, RejectsElevation) {
-  const std::string e = ErrorOf(R"({"type":"Polygon","coordinates":[[[0,0,5],[1,0],[1,1]],[[0.2,0.1],[0.3,0.2],[0.4,0.2]]]})");
+  const std::string e =
+      ErrorOf(R"({"type":"Polygon","coordinates":[[[0,0,5],[1,0],[1,1]],[[0.2,0.1],[0.3,0.2],[0.4,0.2]]]})");
   EXPECT_NE(e.find("geometry.coordinates[0][0]: the region must be planar"), std::string::npos) << e;
 }
 

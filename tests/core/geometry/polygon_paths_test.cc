@@ -14,8 +14,7 @@ using testing::MustRegion;
 // The L-shaped site: [0, 4] x [0, 4] less its top-right quarter (re-entrant corner at (2, 2)), with
 // a small square obstacle near the origin.
 Region LShape() {
-  return MustRegion({{{0, 0}, {4, 0}, {4, 2}, {2, 2}, {2, 4}, {0, 4}},
-                     {{0.5, 0.5}, {1, 0.5}, {1, 1}, {0.5, 1}}});
+  return MustRegion({{{0, 0}, {4, 0}, {4, 2}, {2, 2}, {2, 4}, {0, 4}}, {{0.5, 0.5}, {1, 0.5}, {1, 1}, {0.5, 1}}});
 }
 
 TEST(PolygonPaths, AroundASquareObstacleTheRouteBendsAtItsCorners) {
@@ -55,7 +54,8 @@ TEST(PolygonPaths, RouteWithTwoBendsAroundObstacleAndCorner) {
   const Region u = MustRegion({{{0, 0}, {3, 0}, {3, 3}, {2, 3}, {2, 1}, {1, 1}, {1, 3}, {0, 3}},
                                {{0.2, 0.2}, {0.3, 0.2}, {0.3, 0.3}, {0.2, 0.3}}});
   const PolygonPaths paths(u);
-  const double expected = std::hypot(0.5, 1.5) + 1.0 + std::hypot(0.5, 1.5);  // (0.5, 2.5) -> (1, 1) -> (2, 1) -> (2.5, 2.5)
+  const double expected =
+      std::hypot(0.5, 1.5) + 1.0 + std::hypot(0.5, 1.5);  // (0.5, 2.5) -> (1, 1) -> (2, 1) -> (2.5, 2.5)
   EXPECT_NEAR(paths.Distance({0.5, 2.5}, {2.5, 2.5}), expected, 1e-12);
 }
 
@@ -104,7 +104,7 @@ TEST(PolygonPaths, ScalesWithTheRegion) {
   const PolygonPaths a(frame), b(big);
   auto map = [](const Eigen::Vector2d& x) -> Eigen::Vector2d {
     return Eigen::Vector2d(1000, -30) + 250.0 * Eigen::Vector2d(std::cos(0.4) * x.x() - std::sin(0.4) * x.y(),
-                                                                  std::sin(0.4) * x.x() + std::cos(0.4) * x.y());
+                                                                std::sin(0.4) * x.x() + std::cos(0.4) * x.y());
   };
   const Eigen::Vector2d p(-0.75, 0.1), q(0.8, -0.2);
   EXPECT_NEAR(b.Distance(map(p), map(q)), 250.0 * a.Distance(p, q), 1e-9 * 250);

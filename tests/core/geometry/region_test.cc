@@ -89,8 +89,8 @@ TEST(MakeRegion, RejectsMissingHole) {
 }
 
 TEST(MakeRegion, RejectsMoreThanOneHoleAsUnsupported) {
-  const std::string e = ErrorOf({SquarePoints(1), {{-0.5, -0.5}, {-0.4, -0.5}, {-0.4, -0.4}},
-                                 {{0.5, 0.5}, {0.4, 0.5}, {0.4, 0.4}}});
+  const std::string e =
+      ErrorOf({SquarePoints(1), {{-0.5, -0.5}, {-0.4, -0.5}, {-0.4, -0.4}}, {{0.5, 0.5}, {0.4, 0.5}, {0.4, 0.4}}});
   EXPECT_NE(e.find("2 holes: more than one obstacle is not supported"), std::string::npos) << e;
 }
 

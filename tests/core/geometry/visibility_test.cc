@@ -55,8 +55,9 @@ TEST(VisibilityPolygon, AgreesWithTheSegmentTestEverywhere) {
         const bool reference = paths.Visible(probes[i], q);
         if (polygon.Sees(q) != reference) {
           ++disagreements;
-          if (disagreements <= 3) ADD_FAILURE() << name << ": from (" << probes[i].x() << ", " << probes[i].y() << ") to (" << q.x() << ", " << q.y()
-                        << "): segment test " << reference;
+          if (disagreements <= 3)
+            ADD_FAILURE() << name << ": from (" << probes[i].x() << ", " << probes[i].y() << ") to (" << q.x() << ", "
+                          << q.y() << "): segment test " << reference;
         }
         seen += reference;
         ++checked;

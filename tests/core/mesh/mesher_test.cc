@@ -57,8 +57,8 @@ namespace {
 // 51 s. Now the refinement stops at its bound and names the gap.
 TEST(MeshRegion, AGapFarNarrowerThanTheMeshIsRefusedNamingIt) {
   for (double gap : {2e-6, 1e-9}) {
-    absl::StatusOr<Region> region = MakeRegion(
-        {{{0, 0}, {10, 0}, {10, 10}, {0, 10}}, {{2, gap}, {2, 5}, {8, 5}, {8, gap}}});
+    absl::StatusOr<Region> region =
+        MakeRegion({{{0, 0}, {10, 0}, {10, 10}, {0, 10}}, {{2, gap}, {2, 5}, {8, 5}, {8, gap}}});
     ASSERT_TRUE(region.ok()) << region.status();
     absl::StatusOr<TriMesh> mesh = MeshRegion(*region, {.target_vertices = 100});
     ASSERT_FALSE(mesh.ok()) << gap << ": " << mesh->V.rows() << " vertices";
@@ -67,7 +67,8 @@ TEST(MeshRegion, AGapFarNarrowerThanTheMeshIsRefusedNamingIt) {
         << mesh.status();
   }
   // A narrow but meshable gap still meshes near its target.
-  absl::StatusOr<Region> region = MakeRegion({{{0, 0}, {10, 0}, {10, 10}, {0, 10}}, {{2, 0.2}, {2, 5}, {8, 5}, {8, 0.2}}});
+  absl::StatusOr<Region> region =
+      MakeRegion({{{0, 0}, {10, 0}, {10, 10}, {0, 10}}, {{2, 0.2}, {2, 5}, {8, 5}, {8, 0.2}}});
   absl::StatusOr<TriMesh> mesh = MeshRegion(*region, {.target_vertices = 3000});
   ASSERT_TRUE(mesh.ok()) << mesh.status();
 }

@@ -19,8 +19,8 @@ TEST(PointLocator, FindsTheContainingTriangle) {
     const int f = face(rng);
     double a = u(rng), b = u(rng) * (1 - a);
     const Eigen::Vector3d l(a, b, 1 - a - b);
-    const Eigen::Vector2d p = l[0] * mesh.V.row(mesh.F(f, 0)) + l[1] * mesh.V.row(mesh.F(f, 1)) +
-                              l[2] * mesh.V.row(mesh.F(f, 2));
+    const Eigen::Vector2d p =
+        l[0] * mesh.V.row(mesh.F(f, 0)) + l[1] * mesh.V.row(mesh.F(f, 1)) + l[2] * mesh.V.row(mesh.F(f, 2));
     const std::optional<Location> hit = locator.Locate(p, 0.0);
     ASSERT_TRUE(hit.has_value());
     EXPECT_EQ(hit->face, f);
@@ -31,8 +31,8 @@ TEST(PointLocator, FindsTheContainingTriangle) {
 TEST(PointLocator, RejectsFarPointsAndSnapsNearOnes) {
   const TriMesh mesh = testing::StructuredAnnulus(2.0, 1.0, 2, 16);
   const PointLocator locator(mesh.V, mesh.F);
-  EXPECT_FALSE(locator.Locate({0, 0}, 1e-6).has_value());   // in the hole
-  EXPECT_FALSE(locator.Locate({3, 0}, 1e-6).has_value());   // outside
+  EXPECT_FALSE(locator.Locate({0, 0}, 1e-6).has_value());  // in the hole
+  EXPECT_FALSE(locator.Locate({3, 0}, 1e-6).has_value());  // outside
   const std::optional<Location> near = locator.Locate({2.0 + 1e-8, 0}, 1e-6);
   ASSERT_TRUE(near.has_value());
   EXPECT_LT(near->distance, 1e-7);

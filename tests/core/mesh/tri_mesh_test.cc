@@ -36,8 +36,8 @@ TEST(AnalyzeAnnulus, FindsTwoLoopsAndLabels) {
 
 TEST(AnalyzeAnnulus, ReorientsClockwiseAndMixedFaces) {
   TriMesh mesh = Ring();
-  mesh.F.col(1).swap(mesh.F.col(2));             // all clockwise
-  std::swap(mesh.F(3, 1), mesh.F(3, 2));          // and one counter-clockwise again
+  mesh.F.col(1).swap(mesh.F.col(2));      // all clockwise
+  std::swap(mesh.F(3, 1), mesh.F(3, 2));  // and one counter-clockwise again
   ASSERT_TRUE(AnalyzeAnnulus(mesh).ok());
   for (int f = 0; f < mesh.F.rows(); ++f) EXPECT_GT(TwiceSignedArea(mesh, f), 0);
 }

@@ -20,8 +20,8 @@
 namespace covplan {
 
 struct RegionRecord {
-  Region region;      // canonical (CanonicalRegion), local metres
-  FrameSpec frame;    // resolved: crs and origin set
+  Region region;            // canonical (CanonicalRegion), local metres
+  FrameSpec frame;          // resolved: crs and origin set
   std::string detected_by;  // how the CRS was decided, at creation ("" when read back)
 };
 

@@ -66,12 +66,12 @@ struct ModulusEstimate {
 // meets the arc continues into the part along the level curve of s, and the part's work falls to
 // the sector at its mouth, split lengthwise between sectors when a bar crosses the mouth.
 struct NarrowPart {
-  int ring = 2;                // BoundaryLabel of the ring it opens from: 2 the fence, 1 the obstacle
-  double angle_start = 0;      // the mouth's arc on that circle of Xi, unwrapped radians (s = 0)
-  double angle_end = 0;        // s = 1; |angle_end - angle_start| < pi, either sign
+  int ring = 2;            // BoundaryLabel of the ring it opens from: 2 the fence, 1 the obstacle
+  double angle_start = 0;  // the mouth's arc on that circle of Xi, unwrapped radians (s = 0)
+  double angle_end = 0;    // s = 1; |angle_end - angle_start| < pi, either sign
   Eigen::Vector2d location = Eigen::Vector2d::Zero();  // the middle of its mouth, world metres
-  double width = 0;            // distance between the mouth's two ends, metres
-  double depth = 0;            // longest shortest path inside the part from its mouth, metres
+  double width = 0;                                    // distance between the mouth's two ends, metres
+  double depth = 0;                                    // longest shortest path inside the part from its mouth, metres
   int triangles = 0;
 };
 
@@ -85,9 +85,9 @@ struct MapStats {
   DistortionStats before_correction;  // of iota o theta*, before varpi
   int vertices = 0;
   int triangles = 0;
-  int split_triangles = 0;  // boundary ears split before mapping
-  int cut_length = 0;       // edges on the cut path
-  int narrow_parts = 0;     // cut off and swept (AnnulusMap::narrow_parts)
+  int split_triangles = 0;                             // boundary ears split before mapping
+  int cut_length = 0;                                  // edges on the cut path
+  int narrow_parts = 0;                                // cut off and swept (AnnulusMap::narrow_parts)
   std::vector<std::pair<std::string, double>> stages;  // seconds per stage, in order
   double seconds = 0;                                  // wall time of the whole build
 };

@@ -12,19 +12,17 @@
 namespace covplan {
 
 struct DistortionStats {
-  double mean = 0;     // mean |mu| over triangles
-  double p95 = 0;      // 95th percentile of |mu|
-  double max = 0;      // largest |mu|
-  int flipped = 0;     // triangles whose image has a non-positive Jacobian
+  double mean = 0;  // mean |mu| over triangles
+  double p95 = 0;   // 95th percentile of |mu|
+  double max = 0;   // largest |mu|
+  int flipped = 0;  // triangles whose image has a non-positive Jacobian
 };
 
 // V  #V x 2 source positions; W  #V x 2 image positions; F  #F x 3 counter-clockwise faces.
 // Returns #F coefficients; a flipped or collapsed triangle gets |mu| >= 1 (infinity when f_z = 0).
-Eigen::VectorXcd BeltramiCoefficients(const Eigen::MatrixX2d& V, const Eigen::MatrixX2d& W,
-                                      const Eigen::MatrixX3i& F);
+Eigen::VectorXcd BeltramiCoefficients(const Eigen::MatrixX2d& V, const Eigen::MatrixX2d& W, const Eigen::MatrixX3i& F);
 
-DistortionStats SummarizeDistortion(const Eigen::MatrixX2d& V, const Eigen::MatrixX2d& W,
-                                    const Eigen::MatrixX3i& F);
+DistortionStats SummarizeDistortion(const Eigen::MatrixX2d& V, const Eigen::MatrixX2d& W, const Eigen::MatrixX3i& F);
 
 }  // namespace covplan
 

@@ -21,8 +21,7 @@ using CotanWeights = Eigen::Matrix<double, Eigen::Dynamic, 3>;
 CotanWeights ComputeCotanWeights(const Eigen::MatrixX2d& V, const Eigen::MatrixX3i& F);
 
 // The #V x #V stiffness matrix K with u^T K u = integral of |grad u|^2 (symmetric, PSD).
-Eigen::SparseMatrix<double> StiffnessMatrix(const CotanWeights& w, const Eigen::MatrixX3i& F,
-                                            int num_vertices);
+Eigen::SparseMatrix<double> StiffnessMatrix(const CotanWeights& w, const Eigen::MatrixX3i& F, int num_vertices);
 
 // Integral of |grad u|^2 for the P1 function with vertex values u (#V).
 double DirichletEnergy(const CotanWeights& w, const Eigen::MatrixX3i& F, const Eigen::VectorXd& u);
@@ -30,14 +29,13 @@ double DirichletEnergy(const CotanWeights& w, const Eigen::MatrixX3i& F, const E
 // Right-hand side -K_IB g_B of the Dirichlet problem on the interior vertices (interior_index[v] >=
 // 0, n_interior of them), for each column of the boundary data g (#V x c, read at the other
 // vertices only).
-Eigen::MatrixXd DirichletRhs(const CotanWeights& w, const Eigen::MatrixX3i& F,
-                             const std::vector<int>& interior_index, int n_interior,
-                             const Eigen::MatrixXd& g);
+Eigen::MatrixXd DirichletRhs(const CotanWeights& w, const Eigen::MatrixX3i& F, const std::vector<int>& interior_index,
+                             int n_interior, const Eigen::MatrixXd& g);
 
 // Restriction of a #V x #V matrix to the rows and columns where `keep` is true, renumbered in
 // vertex order; `index` (#V) gets each kept vertex's new number, -1 for the others.
-Eigen::SparseMatrix<double> Restrict(const Eigen::SparseMatrix<double>& K,
-                                     const std::vector<char>& keep, std::vector<int>& index);
+Eigen::SparseMatrix<double> Restrict(const Eigen::SparseMatrix<double>& K, const std::vector<char>& keep,
+                                     std::vector<int>& index);
 
 }  // namespace covplan
 

@@ -37,9 +37,9 @@ double AnnulusDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& q, doubl
 // tangent from p to the circle, an arc of it, and the tangent to q.
 struct AnnulusGeodesic {
   Eigen::Vector2d from = Eigen::Vector2d::Zero(), to = Eigen::Vector2d::Zero();
-  bool around = false;  // tangent + arc + tangent
+  bool around = false;                                                               // tangent + arc + tangent
   Eigen::Vector2d enter = Eigen::Vector2d::Zero(), leave = Eigen::Vector2d::Zero();  // tangent points
-  double arc_from = 0, arc_to = 0;  // the arc's angles (unwrapped, in the direction of travel)
+  double arc_from = 0, arc_to = 0;      // the arc's angles (unwrapped, in the direction of travel)
   double first = 0, arc = 0, last = 0;  // lengths of its three pieces (first = all when straight)
   double length() const { return first + arc + last; }
   // The point at distance s along it, s clamped into [0, length()].

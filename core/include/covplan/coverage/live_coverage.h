@@ -49,17 +49,17 @@ struct LiveParams {
 
 // The state at one instant, in sector order; world coordinates in metres.
 struct LiveSnapshot {
-  double time = 0;                 // dynamics time units since Create
-  std::vector<std::string> ids;    // N active agents, sector order
-  std::vector<double> bars;        // N annulus angles, bar i starts ids[i]'s sector
-  Eigen::MatrixX2d agents_annulus; // N x 2
-  Eigen::MatrixX2d agents_world;   // N x 2
+  double time = 0;                  // dynamics time units since Create
+  std::vector<std::string> ids;     // N active agents, sector order
+  std::vector<double> bars;         // N annulus angles, bar i starts ids[i]'s sector
+  Eigen::MatrixX2d agents_annulus;  // N x 2
+  Eigen::MatrixX2d agents_world;    // N x 2
   // N x 2, each sector's target: its world minimiser (world placement) or its centroid under the
   // metric in the annulus, mapped back (0 x 2 without targets)
   Eigen::MatrixX2d centroids_world;
-  Eigen::VectorXd workloads;       // N, real units
-  double imbalance = 0;            // (max - min) / mean
-  double cost = 0;                 // J / total mass in the annulus
+  Eigen::VectorXd workloads;  // N, real units
+  double imbalance = 0;       // (max - min) / mean
+  double cost = 0;            // J / total mass in the annulus
   double total_mass = 0;
 };
 

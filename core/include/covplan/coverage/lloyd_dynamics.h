@@ -31,9 +31,7 @@ class LloydDynamics {
 
   void Reset(const Eigen::MatrixX2d& agents);  // N x 2 positions in the dynamics' space
   // Optional: the fraction of agent i's move to make (a world speed limit; see SectorDynamics).
-  void SetStepLimiter(StepLimiter limiter) {
-    limiter_ = std::move(limiter);
-  }
+  void SetStepLimiter(StepLimiter limiter) { limiter_ = std::move(limiter); }
   void Step(double dt);
 
   const Eigen::MatrixX2d& agents() const { return agents_; }
@@ -44,7 +42,9 @@ class LloydDynamics {
   Eigen::MatrixX2d Centroids() const;  // cell centres of mass (an empty cell keeps its agent)
 
  private:
-  const Eigen::Vector2d& Position(const MassNode& n) const { return space_ == LloydSpace::kWorld ? n.world : n.annulus; }
+  const Eigen::Vector2d& Position(const MassNode& n) const {
+    return space_ == LloydSpace::kWorld ? n.world : n.annulus;
+  }
   const std::vector<MassNode>& nodes_;
   LloydSpace space_;
   double k_p_, r0_, total_ = 0;

@@ -64,11 +64,11 @@ struct PlanOptions {
   Strategy strategy = Strategy::kSectorial;
   SearchMode search = SearchMode::kComputed;
   Placement placement = Placement::kWorld;  // with the computed search; see the header comment
-  int agents = 4;       // N, 1 to 1024
-  int k_star = 30;      // samples (computed) or rotations (literal) of the search
-  double t_eps = 10;    // literal: time units per rotation
-  double k_psi = 0.03;  // bar gain
-  double k_p = 0.1;     // agent gain
+  int agents = 4;                           // N, 1 to 1024
+  int k_star = 30;                          // samples (computed) or rotations (literal) of the search
+  double t_eps = 10;                        // literal: time units per rotation
+  double k_psi = 0.03;                      // bar gain
+  double k_p = 0.1;                         // agent gain
   // Step of the dynamics, time units; 0 picks kDefaultDt. The steps are implicit, so any step
   // is stable; smaller ones follow the continuous dynamics more closely.
   double dt = 0;
@@ -116,39 +116,39 @@ struct CoveragePlan {
   SearchMode search_mode = SearchMode::kComputed;
   Placement placement = Placement::kWorld;  // the one used (annulus for literal and sectorial-cbf)
   int agents = 0;
-  double total_mass = 0;        // integral of the density over the region
-  double mass_error = 0;        // bound on the relative error of the workloads (MassElements)
-  Eigen::VectorXd workloads;    // per agent, real units, sum = total_mass
-  double imbalance = 0;         // (max - min) / mean
-  bool balanced = false;        // imbalance <= imbalance_tolerance
+  double total_mass = 0;      // integral of the density over the region
+  double mass_error = 0;      // bound on the relative error of the workloads (MassElements)
+  Eigen::VectorXd workloads;  // per agent, real units, sum = total_mass
+  double imbalance = 0;       // (max - min) / mean
+  bool balanced = false;      // imbalance <= imbalance_tolerance
   // J' / total mass: the mean squared shortest-path distance of the plan's partition with every
   // agent at its target (centroids), m^2.
   double cost_world = 0;
-  std::optional<double> cost_mapped;  // J / total mass in Xi (length metric); none if an agent is off the region
-  std::vector<PlanBar> bars;    // sectorial strategies: bar i starts agent i's sector
-  Eigen::MatrixX2d centroids;   // N x 2 world, what each agent is driven to (its target)
-  Eigen::MatrixX2d positions;   // N x 2 world, final
+  std::optional<double> cost_mapped;    // J / total mass in Xi (length metric); none if an agent is off the region
+  std::vector<PlanBar> bars;            // sectorial strategies: bar i starts agent i's sector
+  Eigen::MatrixX2d centroids;           // N x 2 world, what each agent is driven to (its target)
+  Eigen::MatrixX2d positions;           // N x 2 world, final
   std::vector<Eigen::MatrixX2d> paths;  // per agent, world polylines from the start
   Eigen::VectorXd path_lengths;         // metres, along the paths
-  int collisions = 0;           // agents whose path left the region or crossed the obstacle
+  int collisions = 0;                   // agents whose path left the region or crossed the obstacle
   std::optional<double> converged_at;   // time of the final run when the tolerances were met
   // The largest world distance from an agent's final position to its target, metres (along the
   // shortest path in the site).
   double max_target_distance = 0;
-  int separated_targets = 0;    // targets moved apart to keep the separation
-  int crowded_targets = 0;      // targets for which no point clear of the others was found
+  int separated_targets = 0;  // targets moved apart to keep the separation
+  int crowded_targets = 0;    // targets for which no point clear of the others was found
   // The smallest distance between two agents at any step of the final run, metres (0 for one
   // agent), and the steps after which two were closer than 2 x robot_radius + separation and
   // nearer than before (world placement keeps them apart: 0 unless two met head-on and waited
   // WorldApproach's patience out; the annulus placement and the baselines do not try).
   double closest_approach = 0;
   int close_approaches = 0;
-  std::optional<int> k_best;            // 1-based record the search chose
+  std::optional<int> k_best;  // 1-based record the search chose
   std::vector<SearchRecord> search;
   double dt = 0;
-  int steps = 0;                // steps of the dynamics in all (search and final run)
-  double search_seconds = 0;    // wall time of the sectorial search (the partition's choice)
-  double seconds = 0;           // wall time of PlanCoverage (search and the fleet's run)
+  int steps = 0;              // steps of the dynamics in all (search and final run)
+  double search_seconds = 0;  // wall time of the sectorial search (the partition's choice)
+  double seconds = 0;         // wall time of PlanCoverage (search and the fleet's run)
 };
 
 // The step for `options`: options.dt or kDefaultDt. InvalidArgument "dt: ..." when the run would

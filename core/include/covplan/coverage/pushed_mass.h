@@ -32,19 +32,19 @@
 namespace covplan {
 
 struct PushedMassOptions {
-  int cdf_bins = 2048;   // angular bins of the cumulative table, split further where crowded
-  int cell_bins = 1024;  // angular bins of the quadrature cells
+  int cdf_bins = 2048;     // angular bins of the cumulative table, split further where crowded
+  int cell_bins = 1024;    // angular bins of the quadrature cells
   int radial_shells = 16;  // shells of the cells, equal steps of log |w| from r0 to 1
 };
 
 // A weighted point of a quadrature: a cell or a slice of one. What the annulus integrals read
 // comes first and fills one cache line; the world's part follows.
 struct MassNode {
-  double mass = 0;                                    // real units
-  Eigen::Vector2d annulus = Eigen::Vector2d::Zero();  // centre of mass in Xi
-  double annulus_spread = 0;                          // E |w - annulus|^2 in Xi
-  PolarPoint polar;                                   // `annulus` in polar form
-  Eigen::Vector2d world = Eigen::Vector2d::Zero();        // centre of mass in the world, metres
+  double mass = 0;                                       // real units
+  Eigen::Vector2d annulus = Eigen::Vector2d::Zero();     // centre of mass in Xi
+  double annulus_spread = 0;                             // E |w - annulus|^2 in Xi
+  PolarPoint polar;                                      // `annulus` in polar form
+  Eigen::Vector2d world = Eigen::Vector2d::Zero();       // centre of mass in the world, metres
   Eigen::Matrix2d covariance = Eigen::Matrix2d::Zero();  // of the world positions, m^2
   // Index in cells() of the whole cell this node is (or, for a slice, is part of); -1 if none.
   int cell = -1;

@@ -74,9 +74,7 @@ class SectorDynamics {
   // Optional: given agent i's position before a step and the path the control law asks it to
   // take (along(f): where a fraction f of the move ends), returns the fraction to make, in (0, 1]
   // (a speed limit in the world).
-  void SetStepLimiter(StepLimiter limiter) {
-    limiter_ = std::move(limiter);
-  }
+  void SetStepLimiter(StepLimiter limiter) { limiter_ = std::move(limiter); }
   void Step(double dt);
   // Puts agent i at annulus position p (clamped into the annulus); the bars stay.
   void MoveAgent(int i, const Eigen::Vector2d& p);

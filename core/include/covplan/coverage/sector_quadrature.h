@@ -62,12 +62,12 @@ class SectorQuadrature {
  private:
   struct BarSlices {
     double angle = 0;
-    long bin = 0;                       // unwrapped bin index of the bar
+    long bin = 0;                        // unwrapped bin index of the bar
     std::vector<MassNode> below, above;  // the bin's parts on either side of the bar
     bool valid = false;
   };
   struct Sector {
-    std::vector<MassNode> first, last;  // slices at its start and end (or the one slice between)
+    std::vector<MassNode> first, last;    // slices at its start and end (or the one slice between)
     long whole_begin = 0, whole_end = 0;  // unwrapped bins wholly inside
   };
   const BarSlices& SlicesAt(int bar, double angle);

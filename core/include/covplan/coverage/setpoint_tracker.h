@@ -48,10 +48,10 @@ struct SetpointRules {
 enum class TrackMode { kSimulated, kFollowing, kReturning, kHolding };
 
 struct Setpoint {
-  Eigen::Vector2d world = Eigen::Vector2d::Zero();    // metres
-  Eigen::Vector2d annulus = Eigen::Vector2d::Zero();  // annulus position of `world`
-  Eigen::Vector2d velocity = Eigen::Vector2d::Zero(); // m/s: the last step / period
-  double heading = 0;                                 // radians
+  Eigen::Vector2d world = Eigen::Vector2d::Zero();     // metres
+  Eigen::Vector2d annulus = Eigen::Vector2d::Zero();   // annulus position of `world`
+  Eigen::Vector2d velocity = Eigen::Vector2d::Zero();  // m/s: the last step / period
+  double heading = 0;                                  // radians
   TrackMode mode = TrackMode::kSimulated;
 };
 
@@ -126,7 +126,6 @@ class SetpointTracker {
   std::map<std::string, Agent> agents_;
   bool driven_ = false;
 };
-
 
 // Keeps the setpoints of different agents at least `min_distance` metres apart (2 x robot radius +
 // separation): where two of this period's setpoints are closer than that and closer than their

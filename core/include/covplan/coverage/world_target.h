@@ -30,8 +30,8 @@ namespace covplan {
 enum class WorldQuadrature { kFull, kCoarse };
 
 struct SectorWorldCost {
-  double mass = 0;   // of the sector, real units
-  double value = 0;  // F_i(p), real units x m^2
+  double mass = 0;                                     // of the sector, real units
+  double value = 0;                                    // F_i(p), real units x m^2
   Eigen::Vector2d gradient = Eigen::Vector2d::Zero();  // dF_i/dp, real units x m
 };
 
@@ -66,8 +66,8 @@ WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuad
 // Targets of different agents at least `min_distance` metres apart: sector by sector (heaviest
 // first), a target too close to one already placed moves to the point of lowest F_i among the
 // few points nearest it (on a grid of 1/16 of the distance, out to 12 times it) that lie in its
-// sector, in the site and clear of every placed target. targets  N x 2 world metres, sector order (moved in place); values  F_i at them
-// (updated). Returns how many targets moved; `unresolved` counts those for which no ring point was
+// sector, in the site and clear of every placed target. targets  N x 2 world metres, sector order (moved in place);
+// values  F_i at them (updated). Returns how many targets moved; `unresolved` counts those for which no ring point was
 // clear (they stay where they were).
 int SeparateTargets(const CoverageModel& model, const SectorQuadrature& q, double min_distance,
                     Eigen::MatrixX2d& targets, std::vector<double>& values, int* unresolved);

@@ -25,8 +25,8 @@ namespace covplan {
 struct UniformDensity {};
 
 struct GaussianComponent {
-  double weight = 1;                                       // >= 0, mass of this component
-  Eigen::Vector2d mean = Eigen::Vector2d::Zero();          // metres
+  double weight = 1;                                         // >= 0, mass of this component
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();            // metres
   Eigen::Matrix2d covariance = Eigen::Matrix2d::Identity();  // m^2, symmetric positive definite
 };
 

@@ -26,16 +26,16 @@ struct MassElementOptions {
   // Largest accepted error of an element: the integral of |quadratic - density| over its four
   // children (estimated), relative to the total mass.
   double tolerance = 1e-11;
-  int max_depth = 14;         // splits of one mesh triangle; 4^-14 of its area
-  int max_elements = 2000000; // beyond it the largest errors stay (error_bound says how large)
+  int max_depth = 14;          // splits of one mesh triangle; 4^-14 of its area
+  int max_elements = 2000000;  // beyond it the largest errors stay (error_bound says how large)
 };
 
 // The mass of a piece of an element and its first and second moments, in the element's reference
 // coordinates l = (l1, l2) (the point l0 c0 + l1 c1 + l2 c2 of the element's corners c).
 struct PieceMoments {
-  double mass = 0;                                      // density units x m^2
-  Eigen::Vector2d mean = Eigen::Vector2d::Zero();       // of l, mass-weighted
-  Eigen::Matrix2d covariance = Eigen::Matrix2d::Zero(); // of l, mass-weighted
+  double mass = 0;                                       // density units x m^2
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();        // of l, mass-weighted
+  Eigen::Matrix2d covariance = Eigen::Matrix2d::Zero();  // of l, mass-weighted
 };
 
 struct MassElement {

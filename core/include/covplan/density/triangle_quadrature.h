@@ -18,8 +18,8 @@ struct TrianglePoint {
 };
 
 // Edge midpoints: exact for polynomials of degree 2.
-inline constexpr std::array<TrianglePoint, 3> kDegree2Rule = {{
-    {0.5, 0.5, 0.0, 1.0 / 3}, {0.0, 0.5, 0.5, 1.0 / 3}, {0.5, 0.0, 0.5, 1.0 / 3}}};
+inline constexpr std::array<TrianglePoint, 3> kDegree2Rule = {
+    {{0.5, 0.5, 0.0, 1.0 / 3}, {0.0, 0.5, 0.5, 1.0 / 3}, {0.5, 0.0, 0.5, 1.0 / 3}}};
 
 namespace triangle_quadrature_internal {
 inline constexpr double kA4 = 0.445948490915965, kW4a = 0.223381589678011;
@@ -32,17 +32,23 @@ inline constexpr double kW1 = 0.132394152788506, kW2 = 0.125939180544827;
 // Dunavant's 6-point rule: exact for degree 4, positive weights.
 inline constexpr std::array<TrianglePoint, 6> kDegree4Rule = [] {
   using namespace triangle_quadrature_internal;
-  return std::array<TrianglePoint, 6>{{{1 - 2 * kA4, kA4, kA4, kW4a}, {kA4, 1 - 2 * kA4, kA4, kW4a},
-                                       {kA4, kA4, 1 - 2 * kA4, kW4a}, {1 - 2 * kB4, kB4, kB4, kW4b},
-                                       {kB4, 1 - 2 * kB4, kB4, kW4b}, {kB4, kB4, 1 - 2 * kB4, kW4b}}};
+  return std::array<TrianglePoint, 6>{{{1 - 2 * kA4, kA4, kA4, kW4a},
+                                       {kA4, 1 - 2 * kA4, kA4, kW4a},
+                                       {kA4, kA4, 1 - 2 * kA4, kW4a},
+                                       {1 - 2 * kB4, kB4, kB4, kW4b},
+                                       {kB4, 1 - 2 * kB4, kB4, kW4b},
+                                       {kB4, kB4, 1 - 2 * kB4, kW4b}}};
 }();
 
 // Radon's (Strang-Fix) 7-point rule: exact for degree 5.
 inline constexpr std::array<TrianglePoint, 7> kDegree5Rule = [] {
   using namespace triangle_quadrature_internal;
-  return std::array<TrianglePoint, 7>{{{1.0 / 3, 1.0 / 3, 1.0 / 3, 0.225}, {kA1, kB1, kB1, kW1},
-                                       {kB1, kA1, kB1, kW1}, {kB1, kB1, kA1, kW1},
-                                       {kA2, kB2, kB2, kW2}, {kB2, kA2, kB2, kW2},
+  return std::array<TrianglePoint, 7>{{{1.0 / 3, 1.0 / 3, 1.0 / 3, 0.225},
+                                       {kA1, kB1, kB1, kW1},
+                                       {kB1, kA1, kB1, kW1},
+                                       {kB1, kB1, kA1, kW1},
+                                       {kA2, kB2, kB2, kW2},
+                                       {kB2, kA2, kB2, kW2},
                                        {kB2, kB2, kA2, kW2}}};
 }();
 

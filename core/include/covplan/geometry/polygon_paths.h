@@ -63,7 +63,7 @@ class PolygonPaths {
       double offset = 0;  // projection distances of source and target
       double before = 0;  // length of the route up to `from`
       Eigen::Vector2d from = Eigen::Vector2d::Zero();
-      int corner = -1;    // index in corners() of `from`, -1 when it is the source
+      int corner = -1;  // index in corners() of `from`, -1 when it is the source
       // The first point after the source: q when in sight, else the first corner passed. The
       // distance's gradient with respect to the source is the unit vector from it to the source.
       Eigen::Vector2d first = Eigen::Vector2d::Zero();
@@ -82,9 +82,9 @@ class PolygonPaths {
     const PolygonPaths* paths_ = nullptr;
     Eigen::Vector2d source_ = Eigen::Vector2d::Zero();
     VisibilityPolygon seen_;
-    double offset_ = 0;                 // projection distance of an outside source
-    std::vector<double> via_corner_;    // shortest source -> corner c
-    std::vector<int> first_;            // the corner the source sees that starts that route
+    double offset_ = 0;               // projection distance of an outside source
+    std::vector<double> via_corner_;  // shortest source -> corner c
+    std::vector<int> first_;          // the corner the source sees that starts that route
   };
   Field FieldFrom(const Eigen::Vector2d& source) const;
 

@@ -2,8 +2,8 @@
 // frame of a region. covplan meshes and solves every region in its canonical frame: the first
 // exterior vertex at the origin, scaled and rotated so that the exterior vertex farthest from the
 // exterior's area centroid lies at unit distance from it along +x, with coordinates snapped to a
-// 2^-30 grid (about 1e-9 of the region's size). Translated, rotated and scaled copies of a region therefore produce bit-identical meshes, so the modulus is
-// exactly invariant and other results are invariant up to the transform.
+// 2^-30 grid (about 1e-9 of the region's size). Translated, rotated and scaled copies of a region therefore produce
+// bit-identical meshes, so the modulus is exactly invariant and other results are invariant up to the transform.
 //
 //   Similarity frame = CanonicalFrame(region);   // world -> canonical
 //   Eigen::Vector2d c = frame.Apply(world_point);

@@ -17,7 +17,7 @@ namespace covplan {
 struct Location {
   int face = -1;
   Eigen::Vector3d barycentric = Eigen::Vector3d::Zero();  // weights of F(face, 0..2), sum 1
-  double distance = 0.0;  // from the point to the face; 0 when inside
+  double distance = 0.0;                                  // from the point to the face; 0 when inside
 };
 
 class PointLocator {
@@ -43,8 +43,8 @@ class PointLocator {
 };
 
 // Barycentric coordinates of p in triangle (a, b, c).
-Eigen::Vector3d Barycentric(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
-                            const Eigen::Vector2d& b, const Eigen::Vector2d& c);
+Eigen::Vector3d Barycentric(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                            const Eigen::Vector2d& c);
 
 }  // namespace covplan
 

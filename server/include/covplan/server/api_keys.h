@@ -21,8 +21,8 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
-#include "covplan/sync/mutex.h"
 #include "covplan/server/request_context.h"
+#include "covplan/sync/mutex.h"
 
 namespace covplan {
 

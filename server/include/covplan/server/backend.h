@@ -65,10 +65,10 @@ class Backend {
 
   // For sessions: a region's geometry and map.
   struct RegionMap {
-    Region region;     // local metres (the free space when a robot radius was given)
-    FrameSpec frame;   // the region's input CRS and local frame
+    Region region;    // local metres (the free space when a robot radius was given)
+    FrameSpec frame;  // the region's input CRS and local frame
     std::shared_ptr<const AnnulusMap> map;
-    std::string key;  // MapKey
+    std::string key;   // MapKey
     int vertices = 0;  // the mesh size asked for (the default resolved)
     bool cache_hit = false;
   };
@@ -108,9 +108,11 @@ class Backend {
   const ServerConfig& config_;
   ThreadPool* background_;
   mutable Mutex listeners_mu_;
-  std::map<std::string, std::vector<Listener>> listeners_ ABSL_GUARDED_BY(listeners_mu_);  // map key -> callers waiting on its build
+  std::map<std::string, std::vector<Listener>> listeners_
+      ABSL_GUARDED_BY(listeners_mu_);  // map key -> callers waiting on its build
   Mutex models_mu_;
-  std::map<std::string, std::weak_ptr<const CoverageModel>> models_ ABSL_GUARDED_BY(models_mu_);  // (map key, density id) -> model
+  std::map<std::string, std::weak_ptr<const CoverageModel>> models_
+      ABSL_GUARDED_BY(models_mu_);  // (map key, density id) -> model
 };
 
 // The cache and store key of a region's map at a mesh size (region_id in its tenant's namespace).

@@ -26,13 +26,13 @@
 namespace covplan {
 
 struct HttpRequest {
-  std::string method;                            // "GET"
-  std::string path;                              // percent-decoded, without the query
-  std::vector<std::string> path_params;          // the route's {} segments, decoded
-  std::multimap<std::string, std::string> query; // decoded names and values
-  std::map<std::string, std::string> headers;    // names lower-cased
+  std::string method;                             // "GET"
+  std::string path;                               // percent-decoded, without the query
+  std::vector<std::string> path_params;           // the route's {} segments, decoded
+  std::multimap<std::string, std::string> query;  // decoded names and values
+  std::map<std::string, std::string> headers;     // names lower-cased
   std::string body;
-  std::string peer;                              // "address:port"
+  std::string peer;  // "address:port"
 
   bool HasQuery(const std::string& name) const { return query.count(name) > 0; }
   std::string Query(const std::string& name) const;
@@ -77,13 +77,13 @@ struct HttpRoute {
 
 struct HttpServerOptions {
   std::string host = "127.0.0.1";
-  int port = 0;                     // 0 picks a free port
-  int io_threads = 2;               // event-loop threads
-  int max_connections = 20000;      // beyond: 503 and close
-  double header_timeout_s = 15;     // from accept or the previous response to the header's end
-  double body_timeout_s = 60;       // from the header's end to the body's end
-  double write_timeout_s = 60;      // one response, or one event's chunk
-  double keepalive_event_s = 15;    // an SSE comment line after this long without events
+  int port = 0;                   // 0 picks a free port
+  int io_threads = 2;             // event-loop threads
+  int max_connections = 20000;    // beyond: 503 and close
+  double header_timeout_s = 15;   // from accept or the previous response to the header's end
+  double body_timeout_s = 60;     // from the header's end to the body's end
+  double write_timeout_s = 60;    // one response, or one event's chunk
+  double keepalive_event_s = 15;  // an SSE comment line after this long without events
   size_t max_header_bytes = 16 << 10;
   size_t max_target_bytes = 8 << 10;
   size_t max_body_bytes = 16 << 20;

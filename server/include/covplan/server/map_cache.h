@@ -17,10 +17,10 @@
 #include <string>
 #include <unordered_map>
 
-#include "absl/status/statusor.h"
 #include "absl/base/thread_annotations.h"
-#include "covplan/sync/mutex.h"
+#include "absl/status/statusor.h"
 #include "covplan/conformal/annulus_map.h"
+#include "covplan/sync/mutex.h"
 
 namespace covplan {
 

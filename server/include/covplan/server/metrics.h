@@ -28,8 +28,7 @@ class Metrics {
   static constexpr std::array<double, 12> kBuckets = {0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
                                                       0.05,   0.1,   0.25,   0.5,   1,    5};
 
-  void ObserveRequest(const std::string& transport, const std::string& method, const std::string& code,
-                      double seconds);
+  void ObserveRequest(const std::string& transport, const std::string& method, const std::string& code, double seconds);
   // A gauge (or a counter kept elsewhere) read at scrape time.
   void AddGauge(const std::string& name, const std::string& help, const std::string& type,
                 std::function<double()> read);
@@ -37,9 +36,9 @@ class Metrics {
   std::atomic<int64_t> frames_sent{0};
   std::atomic<int64_t> frames_skipped{0};  // replaced in a stream's mailbox before they were written
   std::atomic<int64_t> streams_open{0};
-  std::atomic<int64_t> map_builds{0};      // maps computed (not loaded)
-  std::atomic<int64_t> map_loads{0};       // maps read back from the store
-  std::atomic<int64_t> rejected{0};        // requests refused by a limit
+  std::atomic<int64_t> map_builds{0};  // maps computed (not loaded)
+  std::atomic<int64_t> map_loads{0};   // maps read back from the store
+  std::atomic<int64_t> rejected{0};    // requests refused by a limit
   // The relay between replicas (SessionRelay): frames this replica received for sessions run
   // elsewhere, those skipped as already shown (after a take-over), and forwarded calls that failed.
   std::atomic<int64_t> relay_frames_in{0};

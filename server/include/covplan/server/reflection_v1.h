@@ -19,7 +19,8 @@ class ReflectionV1Service final : public grpc::reflection::v1::ServerReflection:
   // services  the full names listed by list_services
   explicit ReflectionV1Service(std::vector<std::string> services) : services_(std::move(services)) {}
 
-  grpc::ServerBidiReactor<grpc::reflection::v1::ServerReflectionRequest, grpc::reflection::v1::ServerReflectionResponse>*
+  grpc::ServerBidiReactor<grpc::reflection::v1::ServerReflectionRequest,
+                          grpc::reflection::v1::ServerReflectionResponse>*
   ServerReflectionInfo(grpc::CallbackServerContext* context) override;
 
  private:

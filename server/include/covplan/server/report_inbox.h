@@ -20,9 +20,9 @@
 #include <Eigen/Core>
 
 #include "absl/base/thread_annotations.h"
-#include "covplan/sync/mutex.h"
 #include "covplan/conformal/annulus_map.h"
 #include "covplan/geometry/region.h"
+#include "covplan/sync/mutex.h"
 #include "covplan/v1/covplan.pb.h"
 
 namespace covplan {

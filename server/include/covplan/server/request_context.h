@@ -21,10 +21,10 @@ struct RequestContext {
 
   std::string request_id;
   bool client_request_id = false;  // the client chose request_id (x-request-id), not the server
-  std::string tenant;                            // "" = the default tenant (a server without keys)
-  std::string key_id;                            // the caller's API key, as logs name it ("" without keys)
+  std::string tenant;              // "" = the default tenant (a server without keys)
+  std::string key_id;              // the caller's API key, as logs name it ("" without keys)
   Clock::time_point deadline = Clock::time_point::max();
-  std::function<bool()> cancelled;               // null: never cancelled
+  std::function<bool()> cancelled;  // null: never cancelled
 
   bool Expired() const { return Clock::now() >= deadline; }
   // Records live in their tenant's namespace: the store key of a record id is the id itself in

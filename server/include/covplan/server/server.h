@@ -37,7 +37,7 @@ class CovplanServer {
 
   int grpc_port() const;
   int http_port() const;
-  int http_connections() const;  // REST connections open now (0 when REST is off)
+  int http_connections() const;      // REST connections open now (0 when REST is off)
   std::string grpc_address() const;  // host:port
   Metrics& metrics();
   Backend& backend();

@@ -64,8 +64,7 @@ class Session final : public LiveSession {
   static absl::StatusOr<std::shared_ptr<Session>> Start(const Deps& deps, const RequestContext& ctx,
                                                         const std::string& id, const v1::CreateSessionRequest& spec,
                                                         int64_t created_unix_ms, int64_t revision,
-                                                        const v1::SessionState* resume = nullptr,
-                                                        bool stored = false);
+                                                        const v1::SessionState* resume = nullptr, bool stored = false);
   ~Session() override;
 
   // Stops the loop and closes every sink with `reason` (after a last frame marked stopped when
@@ -116,12 +115,12 @@ class Session final : public LiveSession {
  private:
   using Clock = std::chrono::steady_clock;
   struct Agent {
-    AgentView view;                 // what frames show
-    Clock::time_point joined{};     // creation, join or rejoin
+    AgentView view;              // what frames show
+    Clock::time_point joined{};  // creation, join or rejoin
     Clock::time_point last_report{};
   };
-  struct Plan;  // the map, the model, the dynamics and the setpoints
-  struct Undo;  // what an update changes, put back when its record is not stored
+  struct Plan;     // the map, the model, the dynamics and the setpoints
+  struct Undo;     // what an update changes, put back when its record is not stored
   struct Pending;  // what an update changes outside the state lock's members, done once stored
 
   Session(const Deps& deps, std::string id, v1::CreateSessionRequest spec, int64_t created_unix_ms, int64_t revision);
@@ -189,16 +188,16 @@ class Session final : public LiveSession {
   // lost in frames and rejoins, or hands over to the first agent that reports.
   std::string dormant_ ABSL_GUARDED_BY(state_mu_);
 
-  std::unique_ptr<ReportInbox> inbox_;  // thread-safe; set before the loop starts
+  std::unique_ptr<ReportInbox> inbox_;           // thread-safe; set before the loop starts
   std::shared_ptr<const SiteFrame> site_frame_;  // immutable; set before the loop starts
 
   int64_t records_built_ ABSL_GUARDED_BY(state_mu_) = 0;
-  absl::Status failure_ ABSL_GUARDED_BY(state_mu_);  // see failure()
-  std::atomic<bool> failed_{false};                  // failure_ is set (read without the lock)
-  int64_t tick_ ABSL_GUARDED_BY(state_mu_) = 0;        // the step of the newest planned frame
-  double period_s_ ABSL_GUARDED_BY(state_mu_) = 0.1;   // 1 / rate_hz
+  absl::Status failure_ ABSL_GUARDED_BY(state_mu_);   // see failure()
+  std::atomic<bool> failed_{false};                   // failure_ is set (read without the lock)
+  int64_t tick_ ABSL_GUARDED_BY(state_mu_) = 0;       // the step of the newest planned frame
+  double period_s_ ABSL_GUARDED_BY(state_mu_) = 0.1;  // 1 / rate_hz
 
-  Mutex save_mu_;  // serialises saves, so an older record never lands last
+  Mutex save_mu_;                                       // serialises saves, so an older record never lands last
   bool save_closed_ ABSL_GUARDED_BY(save_mu_) = false;  // Stop has run: the record may be deleted, write nothing more
   bool handed_over_ ABSL_GUARDED_BY(save_mu_) = false;  // HandOver has run: another server stores it
   int64_t saved_seq_ ABSL_GUARDED_BY(save_mu_) = 0;

@@ -42,8 +42,7 @@ class FrameAssembler {
   // agents    every agent of the session, in any order (active ones are looked up by id)
   // partition false when every agent is lost: no bars, no workloads
   std::shared_ptr<v1::Frame> Assemble(const std::string& session_id, int64_t revision, const LiveSnapshot& snapshot,
-                                      const std::vector<AgentView>& agents, const CoverageModel& model,
-                                      bool partition);
+                                      const std::vector<AgentView>& agents, const CoverageModel& model, bool partition);
   // The agent left or was lost: its bar is gone.
   void Forget(const std::string& agent) { bars_.erase(agent); }
 

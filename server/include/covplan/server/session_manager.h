@@ -118,7 +118,7 @@ class SessionManager {
   std::atomic<int> streams_{0};
   std::atomic<bool> restoring_{false};
   bool shut_down_ = false;
-  const std::string owner_;  // this server in the leases: host, pid and a random part
+  const std::string owner_;              // this server in the leases: host, pid and a random part
   std::unique_ptr<SessionRelay> relay_;  // with a bus on a shared store
   Mutex lease_mu_;
   bool leases_stopping_ ABSL_GUARDED_BY(lease_mu_) = false;

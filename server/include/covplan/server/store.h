@@ -25,7 +25,7 @@ namespace covplan {
 
 struct StoredRecord {
   std::string id;
-  std::string body;            // the record's text (GeoJSON for regions, JSON otherwise)
+  std::string body;             // the record's text (GeoJSON for regions, JSON otherwise)
   int64_t created_unix_ms = 0;  // set by the store on first insertion
 };
 
