@@ -138,8 +138,12 @@ struct HttpServer::Impl {
       if (stopping) return false;
       ++running;
     }
-    const bool queued = submit([this, task = std::move(task)] {
+    const bool queued = submit([this, task = std::move(task)]() mutable {
       task();
+      // What the task holds (its connection, whose strand is the io_context's) goes before the
+      // count that lets Stop, and then the destructor, take the io_context down: destroyed after
+      // it, on this thread, the strand locked a mutex already destroyed (TSan, SecurityTest).
+      task = nullptr;
       MutexLock lock(&mu);
       --running;
     });

@@ -28,10 +28,12 @@ class ABSL_LOCKABLE Mutex {
 
   void Lock() ABSL_EXCLUSIVE_LOCK_FUNCTION() { mu_.lock(); }
   // Waiters re-check their conditions after every unlock (as with absl::Mutex): no notify calls.
+  // They are woken before the unlock, not after: once unlocked, a waiter may return and destroy
+  // this Mutex (the last handler of a server that is being stopped), and a notify then would touch
+  // a destroyed condition variable (TSan found it in SecurityTest).
   void Unlock() ABSL_UNLOCK_FUNCTION() {
-    const bool wake = waiters_ > 0;
+    if (waiters_ > 0) cv_.notify_all();
     mu_.unlock();
-    if (wake) cv_.notify_all();
   }
 
   // Waits until `condition()` holds; the lock is released while waiting and held again on return.
