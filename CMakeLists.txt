@@ -49,7 +49,7 @@ option(COVPLAN_WERROR "Treat warnings as errors (CI)" OFF)
 # standard library, Abseil, protobuf, JSON, Boost) are left out by their mangled names
 # (cmake/fuzz_coverage_ignorelist.txt): the linker keeps one copy of each for the whole binary,
 # and kept the instrumented one for the core's loops too; a plan of 2 agents on 1,000 vertices took
-# 78 s in the HTTP fuzz target so, 10.4 s without (0.18 s in release).
+# 78 s in the HTTP fuzz target so, 15.8 s with them left out (0.18 s in release).
 option(COVPLAN_FUZZ "Link the fuzz targets with libFuzzer and instrument what they drive (clang)" OFF)
 function(covplan_fuzzed_sources)
   if(COVPLAN_FUZZ)
