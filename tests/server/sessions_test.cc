@@ -453,13 +453,27 @@ TEST_F(SessionsTest, SettingsUpdatesChangeTheMutableFields) {
   EXPECT_EQ(updated.spec().parameters().k_psi(), 0.02);
   EXPECT_EQ(updated.spec().parameters().dt(), 0.1);
   EXPECT_EQ(updated.revision(), session.revision() + 1);
-  // The frames follow: 10 Hz, the new limits on every step.
-  std::vector<v1::Frame> frames;
+  // The frames follow: 10 Hz, the new limits on every step. A step that was
+  // running when the update came still publishes under the old revision, so
+  // the watch may open on such frames; they come first, never after a new one.
+  std::vector<v1::Frame> all;
+  int updated_frames = 0;
+  const int64_t revision = updated.revision();
   const auto start = std::chrono::steady_clock::now();
   WatchUntil(
-      session.id(), [](const v1::Frame& f) { return f.seq() == 11; }, &frames);
+      session.id(), [&](const v1::Frame& f) { return (updated_frames += f.revision() >= revision) == 11; }, &all);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_EQ(updated_frames, 11);
   EXPECT_GT(seconds, 0.8);  // 10 periods of 100 ms
+  std::vector<v1::Frame> frames;
+  for (const v1::Frame& f : all) {
+    if (f.revision() >= revision) {
+      frames.push_back(f);
+    } else {
+      EXPECT_TRUE(frames.empty()) << "a frame of revision " << f.revision() << " after one of " << revision;
+    }
+  }
+  EXPECT_LE(all.size() - frames.size(), 2u) << "frames of the old settings";
   for (size_t i = 1; i < frames.size(); ++i) {
     for (const v1::AgentState& a : frames[i].agents()) {
       const v1::AgentState* before = Agent(frames[i - 1], a.id());
