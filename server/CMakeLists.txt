@@ -93,9 +93,19 @@ covplan_public_headers(covplan_web_assets covplan/server include/covplan/server/
 
 # The transports and the assembled server: the status tables (errors.h for HTTP, grpc_status.h)
 # and the API keys are theirs.
-add_library(covplan_server_lib src/grpc_services.cc src/grpc_status.cc src/http_service.cc src/server.cc
+# The gRPC face's parts (src/rpc/, one concept a file: the call's environment, the unary offload,
+# the stream sink and reactors, a file per service) compile as one unit: each would otherwise parse
+# gRPC's and the generated headers again (a unity group; a file with its own compile options, as
+# a fuzzed one has, compiles alone).
+set(covplan_rpc_sources src/grpc_services.cc src/rpc/call_env.cc src/rpc/watch_reactor.cc src/rpc/drive_reactor.cc
+    src/rpc/regions_service.cc src/rpc/densities_service.cc src/rpc/plans_service.cc src/rpc/sessions_service.cc
+    src/rpc/undecodable_request_interceptor.cc)
+add_library(covplan_server_lib ${covplan_rpc_sources} src/grpc_status.cc src/http_service.cc src/server.cc
                                src/reflection_v1.cc src/errors.cc src/api_keys.cc)
 add_library(covplan::server ALIAS covplan_server_lib)
+set_target_properties(covplan_server_lib PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+set_source_files_properties(${covplan_rpc_sources} PROPERTIES UNITY_GROUP rpc)
+target_include_directories(covplan_server_lib PRIVATE src)
 covplan_public_headers(covplan_server_lib covplan/server
   include/covplan/server/api_keys.h include/covplan/server/errors.h include/covplan/server/guarded_call.h
   include/covplan/server/grpc_services.h include/covplan/server/grpc_status.h include/covplan/server/http_service.h
@@ -117,4 +127,4 @@ install(TARGETS covplan-server RUNTIME DESTINATION bin)
 
 # What the fuzz targets drive (tests/fuzz): HTTP requests and a fleet's reports.
 covplan_fuzzed_sources(src/http_server.cc src/http_service.cc src/untrusted_text.cc src/errors.cc src/report_inbox.cc
-                       src/session.cc src/session_spec.cc src/grpc_services.cc)
+                       src/session.cc src/session_spec.cc src/rpc/sessions_service.cc)

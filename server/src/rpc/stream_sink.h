@@ -1,0 +1,135 @@
+// The sink of one stream of a session's frames (Watch, Drive): a latest-value mailbox between
+// the session's loop and the reactor's one write in flight.
+//
+//   auto sink = std::make_shared<rpc::StreamSink<MyReactor, v1::Frame>>(reactor, metrics);
+//   session->Subscribe(sink);   // ... reactor's OnWriteDone: sink->OnWriteDone(ok)
+#ifndef COVPLAN_SERVER_RPC_STREAM_SINK_H_
+#define COVPLAN_SERVER_RPC_STREAM_SINK_H_
+
+#include <memory>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include <grpcpp/support/byte_buffer.h>
+
+#include "absl/status/status.h"
+#include "covplan/api/input_coordinates.h"
+#include "covplan/server/frame_sink.h"
+#include "covplan/server/grpc_status.h"
+#include "covplan/server/latest_value_mailbox.h"
+#include "covplan/server/metrics.h"
+#include "covplan/sync/happens_before.h"
+#include "covplan/sync/mutex.h"
+#include "covplan/v1/covplan.pb.h"
+#include "rpc/wire.h"
+#include "spdlog/spdlog.h"
+
+namespace covplan::rpc {
+
+// One stream of frames: the session's loop offers frames to a latest-value mailbox and the
+// reactor writes one at a time (a frame offered during a write waits; a newer one replaces it
+// and counts as skipped), then finishes once after the last write. `Wire` is the stream's write
+// type: v1::Frame, or grpc::ByteBuffer for a raw method.
+template <typename Reactor, typename Wire>
+class StreamSink final : public FrameSink {
+ public:
+  StreamSink(Reactor* reactor, Metrics& metrics) : reactor_(reactor), metrics_(metrics) {}
+
+  void Offer(std::shared_ptr<const v1::Frame> frame) override {
+    if (box_.Put(std::move(frame))) ++metrics_.frames_skipped;
+    Start(box_.Claim());
+  }
+  void Close(const absl::Status& status) override {
+    box_.Close(status);
+    Start(box_.Claim());
+  }
+  void OnWriteDone(bool ok) {
+    if (ok) {
+      ++metrics_.frames_sent;
+      Start(box_.Release());
+      return;
+    }
+    // The stream broke under the write: the call is cancelled; finish it (the mailbox takes no
+    // more, so this is the only finish).
+    box_.Cancel();
+    HappensBefore(reactor_);
+    reactor_->Finish(ToGrpcStatus(absl::CancelledError("stream broken")));
+  }
+
+  // The call is done (OnDone): frames offered from now on are dropped. Taking the mailbox's lock
+  // here also orders every earlier reaction's use of it (OnCancel's Close, say, on another of
+  // gRPC's threads) before the sink's destruction, on whichever thread lets it go last.
+  void Detach() { box_.Cancel(); }
+  // Runs `f` (a StartRead) unless the stream is ending, before any Finish this sink makes: a
+  // read started after the finish could outlive gRPC's call.
+  template <typename F>
+  bool WhileOpen(F&& f) {
+    return box_.RunWhileOpen(std::forward<F>(f));
+  }
+
+  // Frames in the region's input CRS from now on (input_coordinates).
+  void SetInputFrame(std::shared_ptr<const SiteFrame> frame) ABSL_LOCKS_EXCLUDED(mu_) {
+    MutexLock lock(&mu_);
+    input_frame_ = std::move(frame);
+  }
+  // Drive streams: report results that go out with this stream's next frame.
+  void AddResults(std::vector<v1::ReportResult> results) ABSL_LOCKS_EXCLUDED(mu_) {
+    MutexLock lock(&mu_);
+    for (v1::ReportResult& r : results) results_.push_back(std::move(r));
+  }
+
+ private:
+  using Taken = LatestValueMailbox<std::shared_ptr<const v1::Frame>>::Taken;
+  // Starts the write or the finish the mailbox handed out. The reactor outlives both: gRPC
+  // calls OnDone only after Finish, and Finish is called once, after the last write.
+  // The write's OnWriteDone and the finish's OnDone run on gRPC's threads after all this did
+  // (HappensBefore just before each call).
+  void Start(Taken taken) {
+    if (taken.value) {
+      Prepare(**taken.value);
+      if constexpr (std::is_same_v<Wire, grpc::ByteBuffer>) {
+        ToWire(frame_, &wire_);
+        HappensBefore(reactor_);
+        reactor_->StartWrite(&wire_);
+      } else {
+        HappensBefore(reactor_);
+        reactor_->StartWrite(&frame_);
+      }
+    } else if (taken.end) {
+      grpc::Status status = ToGrpcStatus(*taken.end);
+      HappensBefore(reactor_);
+      reactor_->Finish(std::move(status));
+    }
+  }
+  // Only the one write in flight touches frame_, wire_ and seq_.
+  void Prepare(const v1::Frame& frame) ABSL_LOCKS_EXCLUDED(mu_) {
+    frame_.CopyFrom(frame);
+    frame_.set_seq(++seq_);
+    std::shared_ptr<const SiteFrame> input;
+    {
+      MutexLock lock(&mu_);
+      for (v1::ReportResult& r : results_) *frame_.add_report_results() = std::move(r);
+      results_.clear();
+      input = input_frame_;
+    }
+    if (input) {
+      if (absl::Status s = FrameToInput(*input, &frame_); !s.ok()) {
+        spdlog::warn("frame {} not converted to input coordinates: {}", frame_.tick(), std::string(s.message()));
+      }
+    }
+  }
+  Reactor* const reactor_;
+  Metrics& metrics_;
+  LatestValueMailbox<std::shared_ptr<const v1::Frame>> box_;
+  Mutex mu_;
+  std::vector<v1::ReportResult> results_ ABSL_GUARDED_BY(mu_);
+  std::shared_ptr<const SiteFrame> input_frame_ ABSL_GUARDED_BY(mu_);
+  v1::Frame frame_;
+  Wire wire_;
+  int64_t seq_ = 0;
+};
+
+}  // namespace covplan::rpc
+
+#endif  // COVPLAN_SERVER_RPC_STREAM_SINK_H_
