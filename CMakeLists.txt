@@ -51,10 +51,18 @@ option(COVPLAN_WERROR "Treat warnings as errors (CI)" OFF)
 # and kept the instrumented one for the core's loops too; a plan of 2 agents on 1,000 vertices took
 # 78 s in the HTTP fuzz target so, 15.8 s with them left out (0.18 s in release).
 option(COVPLAN_FUZZ "Link the fuzz targets with libFuzzer and instrument what they drive (clang)" OFF)
+set(covplan_fuzz_options
+    -fsanitize=fuzzer-no-link -fsanitize-coverage-ignorelist=${PROJECT_SOURCE_DIR}/cmake/fuzz_coverage_ignorelist.txt)
 function(covplan_fuzzed_sources)
   if(COVPLAN_FUZZ)
-    set_source_files_properties(${ARGN} PROPERTIES COMPILE_OPTIONS
-      "-fsanitize=fuzzer-no-link;-fsanitize-coverage-ignorelist=${PROJECT_SOURCE_DIR}/cmake/fuzz_coverage_ignorelist.txt")
+    set_source_files_properties(${ARGN} PROPERTIES COMPILE_OPTIONS "${covplan_fuzz_options}")
+  endif()
+endfunction()
+# A whole target's sources (one with unity groups: a source with options of its own would leave
+# its group and compile alone).
+function(covplan_fuzzed_target target)
+  if(COVPLAN_FUZZ)
+    target_compile_options(${target} PRIVATE ${covplan_fuzz_options})
   endif()
 endfunction()
 if(COVPLAN_WERROR)

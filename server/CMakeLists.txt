@@ -100,11 +100,17 @@ covplan_public_headers(covplan_web_assets covplan/server include/covplan/server/
 set(covplan_rpc_sources src/grpc_services.cc src/rpc/call_env.cc src/rpc/watch_reactor.cc src/rpc/drive_reactor.cc
     src/rpc/regions_service.cc src/rpc/densities_service.cc src/rpc/plans_service.cc src/rpc/sessions_service.cc
     src/rpc/undecodable_request_interceptor.cc)
-add_library(covplan_server_lib ${covplan_rpc_sources} src/grpc_status.cc src/http_service.cc src/server.cc
+# The REST face's parts likewise (src/rest/: the route shape, the request's parameters, the event
+# streams' sink and JSON cache, a file per resource's routes).
+set(covplan_rest_sources src/http_service.cc src/rest/json_route.cc src/rest/request_params.cc
+    src/rest/region_routes.cc src/rest/density_routes.cc src/rest/plan_routes.cc src/rest/session_routes.cc
+    src/rest/session_events.cc src/rest/probe_routes.cc src/rest/web_routes.cc)
+add_library(covplan_server_lib ${covplan_rpc_sources} ${covplan_rest_sources} src/grpc_status.cc src/server.cc
                                src/reflection_v1.cc src/errors.cc src/api_keys.cc)
 add_library(covplan::server ALIAS covplan_server_lib)
 set_target_properties(covplan_server_lib PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
 set_source_files_properties(${covplan_rpc_sources} PROPERTIES UNITY_GROUP rpc)
+set_source_files_properties(${covplan_rest_sources} PROPERTIES UNITY_GROUP rest)
 target_include_directories(covplan_server_lib PRIVATE src)
 covplan_public_headers(covplan_server_lib covplan/server
   include/covplan/server/api_keys.h include/covplan/server/errors.h include/covplan/server/guarded_call.h
@@ -126,5 +132,6 @@ target_link_libraries(covplan-server PRIVATE covplan::server covplan::server_fla
 install(TARGETS covplan-server RUNTIME DESTINATION bin)
 
 # What the fuzz targets drive (tests/fuzz): HTTP requests and a fleet's reports.
-covplan_fuzzed_sources(src/http_server.cc src/http_service.cc src/untrusted_text.cc src/errors.cc src/report_inbox.cc
-                       src/session.cc src/session_spec.cc src/rpc/sessions_service.cc)
+# The transports whole (no numerical loop runs in them).
+covplan_fuzzed_sources(src/http_server.cc src/untrusted_text.cc src/report_inbox.cc src/session.cc src/session_spec.cc)
+covplan_fuzzed_target(covplan_server_lib)
