@@ -5,8 +5,14 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 
 # The store: one interface, the embedded SQLite backend and the PostgreSQL one (libpq).
-add_library(covplan_store src/store/store.cc src/store/sqlite_store.cc src/store/postgres_store.cc)
+# The PostgreSQL backend's parts (the connection, a statement, the pool, the schema; the store's
+# records, maps and leases) compile as one unit (a unity group).
+set(covplan_postgres_sources src/store/pg_connection.cc src/store/pg_statement.cc src/store/pg_pool.cc
+    src/store/pg_schema.cc src/store/postgres_store.cc src/store/postgres_maps.cc src/store/postgres_leases.cc)
+add_library(covplan_store src/store/store.cc src/store/sqlite_store.cc ${covplan_postgres_sources})
 add_library(covplan::store ALIAS covplan_store)
+set_target_properties(covplan_store PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+set_source_files_properties(${covplan_postgres_sources} PROPERTIES UNITY_GROUP postgres)
 covplan_public_headers(covplan_store covplan/server include/covplan/server/store.h)
 target_include_directories(covplan_store PRIVATE src/store)
 target_link_libraries(covplan_store PUBLIC absl::status absl::statusor covplan::sync
