@@ -55,9 +55,17 @@ target_link_libraries(covplan_catalog
   PUBLIC covplan::server_base covplan::store covplan::map_cache covplan::api covplan::coverage covplan::proto
   PRIVATE covplan::geometry spdlog::spdlog nlohmann_json::nlohmann_json absl::strings)
 
-add_library(covplan_live src/session.cc src/session_spec.cc src/session_frame.cc src/report_inbox.cc
+# A session's implementation, one file per concern (src/session.cc its start, src/session/ how it
+# ends, its streams, reports, loop, updates and record), compiles as one unit (a unity group).
+set(covplan_session_sources src/session.cc src/session/session_end.cc src/session/session_streams.cc
+    src/session/session_reports.cc src/session/session_loop.cc src/session/session_update.cc
+    src/session/session_record.cc)
+add_library(covplan_live ${covplan_session_sources} src/session_spec.cc src/session_frame.cc src/report_inbox.cc
                          src/target_worker.cc)
 add_library(covplan::live ALIAS covplan_live)
+set_target_properties(covplan_live PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+set_source_files_properties(${covplan_session_sources} PROPERTIES UNITY_GROUP session)
+target_include_directories(covplan_live PRIVATE src)
 covplan_public_headers(covplan_live covplan/server
   include/covplan/server/live_session.h include/covplan/server/report_inbox.h include/covplan/server/session.h
   include/covplan/server/session_frame.h include/covplan/server/session_spec.h
@@ -139,5 +147,6 @@ install(TARGETS covplan-server RUNTIME DESTINATION bin)
 
 # What the fuzz targets drive (tests/fuzz): HTTP requests and a fleet's reports.
 # The transports whole (no numerical loop runs in them).
-covplan_fuzzed_sources(src/http_server.cc src/untrusted_text.cc src/report_inbox.cc src/session.cc src/session_spec.cc)
+covplan_fuzzed_sources(src/http_server.cc src/untrusted_text.cc)
+covplan_fuzzed_target(covplan_live)
 covplan_fuzzed_target(covplan_server_lib)
