@@ -73,8 +73,14 @@ covplan_public_headers(covplan_live covplan/server
 target_link_libraries(covplan_live PUBLIC covplan::catalog
                                    PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json absl::strings)
 
-add_library(covplan_placement src/session_manager.cc src/relay/session_relay.cc src/relay/relayed_session.cc)
+# The manager's parts (its API in src/session_manager.cc; restore, leases and shutdown in
+# src/placement/) compile as one unit (a unity group).
+set(covplan_manager_sources src/session_manager.cc src/placement/session_restore.cc src/placement/session_leases.cc
+    src/placement/session_shutdown.cc)
+add_library(covplan_placement ${covplan_manager_sources} src/relay/session_relay.cc src/relay/relayed_session.cc)
 add_library(covplan::placement ALIAS covplan_placement)
+set_target_properties(covplan_placement PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+set_source_files_properties(${covplan_manager_sources} PROPERTIES UNITY_GROUP manager)
 covplan_public_headers(covplan_placement covplan/server
   include/covplan/server/relayed_session.h include/covplan/server/session_manager.h
   include/covplan/server/session_relay.h)
