@@ -89,9 +89,12 @@ target_link_libraries(covplan_placement PUBLIC covplan::live covplan::redis_bus
 
 # HTTP/1.1 on Boost.Beast (header-only, Debian's libboost-dev), optionally over OpenSSL.
 find_package(Boost 1.74 REQUIRED)
-add_library(covplan_http_server src/http_server.cc)
+# The server (src/http_server.cc: accepting, starting, stopping), its state and connections
+# (src/http/server_impl.h, connection.h), its route table and requests.
+add_library(covplan_http_server src/http_server.cc src/http/route_table.cc src/http/http_request.cc)
 add_library(covplan::http_server ALIAS covplan_http_server)
 covplan_public_headers(covplan_http_server covplan/server include/covplan/server/http_server.h)
+target_include_directories(covplan_http_server PRIVATE src)
 target_link_libraries(covplan_http_server PUBLIC absl::statusor covplan::sync PRIVATE Boost::boost OpenSSL::SSL absl::strings Threads::Threads)
 
 # The web view (web/): its files built into the binary as byte arrays.
@@ -153,6 +156,7 @@ install(TARGETS covplan-server RUNTIME DESTINATION bin)
 
 # What the fuzz targets drive (tests/fuzz): HTTP requests and a fleet's reports.
 # The transports whole (no numerical loop runs in them).
-covplan_fuzzed_sources(src/http_server.cc src/untrusted_text.cc)
+covplan_fuzzed_sources(src/untrusted_text.cc)
+covplan_fuzzed_target(covplan_http_server)
 covplan_fuzzed_target(covplan_live)
 covplan_fuzzed_target(covplan_server_lib)

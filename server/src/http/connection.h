@@ -1,0 +1,366 @@
+// One HTTP client connection of the server: reading a request within its timeouts, routing it,
+// running its handler on the route's executor, writing the response, or streaming an event
+// source's events with keep-alive comments. Private to the covplan_http_server target.
+//
+//   std::make_shared<Connection<beast::tcp_stream>>(*impl, std::move(socket))->Start(over_limit);
+#ifndef COVPLAN_SERVER_HTTP_CONNECTION_H_
+#define COVPLAN_SERVER_HTTP_CONNECTION_H_
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/ssl.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "covplan/server/http_server.h"
+#include "http/server_impl.h"
+
+namespace covplan::http_internal {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace net = boost::asio;
+namespace ssl = boost::asio::ssl;
+using tcp = net::ip::tcp;
+
+inline std::chrono::milliseconds Ms(double seconds) {
+  return std::chrono::milliseconds(static_cast<int64_t>(seconds * 1e3));
+}
+
+// One client connection; Stream is beast::tcp_stream or beast::ssl_stream<beast::tcp_stream>.
+// Everything here runs on the connection's strand.
+template <class Stream>
+class Connection : public std::enable_shared_from_this<Connection<Stream>> {
+ public:
+  static constexpr bool kTls = !std::is_same_v<Stream, beast::tcp_stream>;
+
+  template <class... Args>
+  Connection(HttpServer::Impl& server, Args&&... args)
+      : server_(server), stream_(std::forward<Args>(args)...), timer_(stream_.get_executor()) {
+    ++server_.connections;
+  }
+  ~Connection() {
+    if (source_) source_->Cancel();
+    --server_.connections;
+  }
+
+  void Start(bool over_limit) {
+    beast::error_code ec;
+    const tcp::endpoint peer = Lowest().socket().remote_endpoint(ec);
+    if (!ec) peer_ = absl::StrCat(peer.address().to_string(), ":", peer.port());
+    over_limit_ = over_limit;
+    net::dispatch(stream_.get_executor(), [self = this->shared_from_this()] { self->Begin(); });
+  }
+
+ private:
+  beast::tcp_stream& Lowest() { return beast::get_lowest_layer(stream_); }
+
+  void Begin() {
+    if constexpr (kTls) {
+      Lowest().expires_after(Ms(server_.options.header_timeout_s));
+      stream_.async_handshake(ssl::stream_base::server, [self = this->shared_from_this()](beast::error_code ec) {
+        if (ec) return self->Close();
+        self->ReadHeader();
+      });
+    } else {
+      ReadHeader();
+    }
+  }
+
+  void ReadHeader() {
+    if (server_.stopping) return Close();
+    parser_.emplace();
+    // The whole header, request line included, up to the header budget plus the target's; the
+    // split between 414 and 431 is made once it is read.
+    parser_->header_limit(static_cast<uint32_t>(server_.options.max_header_bytes + server_.options.max_target_bytes));
+    parser_->body_limit(server_.options.max_body_bytes);
+    Lowest().expires_after(Ms(server_.options.header_timeout_s));
+    http::async_read_header(stream_, buffer_, *parser_,
+                            [self = this->shared_from_this()](beast::error_code ec, size_t) { self->OnHeader(ec); });
+  }
+
+  void OnHeader(beast::error_code ec) {
+    if (ec) return ReadFailed(ec);
+    const auto& header = parser_->get();
+    if (over_limit_) return Refuse(503, "server busy: too many connections; retry with backoff");
+    if (header.target().size() > server_.options.max_target_bytes) {
+      return Refuse(414, absl::StrCat("request target: longer than ", server_.options.max_target_bytes, " bytes"));
+    }
+    size_t header_bytes = 0;
+    for (const auto& field : header) header_bytes += field.name_string().size() + field.value().size() + 4;
+    if (header_bytes > server_.options.max_header_bytes) {
+      return Refuse(431, absl::StrCat("request header: larger than ", server_.options.max_header_bytes, " bytes"));
+    }
+    if (beast::iequals(header[http::field::expect], "100-continue")) {
+      auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_, header.version());
+      Lowest().expires_after(Ms(server_.options.write_timeout_s));
+      http::async_write(stream_, *cont, [self = this->shared_from_this(), cont](beast::error_code ec, size_t) {
+        if (ec) return self->Close();
+        self->ReadBody();
+      });
+      return;
+    }
+    ReadBody();
+  }
+
+  void ReadBody() {
+    Lowest().expires_after(Ms(server_.options.body_timeout_s));
+    http::async_read(stream_, buffer_, *parser_,
+                     [self = this->shared_from_this()](beast::error_code ec, size_t) { self->OnBody(ec); });
+  }
+
+  void ReadFailed(beast::error_code ec) {
+    if (ec == http::error::end_of_stream || ec == net::error::eof || ec == beast::error::timeout ||
+        ec == net::error::operation_aborted || ec == net::error::connection_reset) {
+      return Close();  // a timed-out stream is closed already
+    }
+    if (ec == http::error::header_limit) {
+      // 414 when the request line alone is past the budget, 431 for the header fields.
+      const std::string head = beast::buffers_to_string(buffer_.data());
+      const bool long_line = head.find("\r\n") == std::string::npos;
+      return Refuse(long_line ? 414 : 431, long_line ? "request target: too long" : "request header: too large");
+    }
+    if (ec == http::error::body_limit) {
+      return Refuse(413, absl::StrCat("body: larger than ", server_.options.max_body_bytes, " bytes"));
+    }
+    Refuse(400, absl::StrCat("malformed HTTP request: ", ec.message()));
+  }
+
+  // Answers an error the server itself found and closes the connection after it.
+  void Refuse(int status, const std::string& message) {
+    keep_alive_ = false;
+    Write(server_.render(status, message));
+  }
+
+  void OnBody(beast::error_code ec) {
+    if (ec) return ReadFailed(ec);
+    http::request<http::string_body> message = parser_->release();
+    keep_alive_ = message.keep_alive();
+    auto request = std::make_shared<HttpRequest>();
+    request->method = std::string(message.method_string());
+    request->peer = peer_;
+    const std::string target(message.target());
+    const size_t q = target.find('?');
+    if (target.empty() || target[0] != '/') return Refuse(400, "request target: must be an absolute path");
+    if (!PercentDecode(target.substr(0, q), false, &request->path)) {
+      return Refuse(400, "request target: malformed percent escape in the path");
+    }
+    if (q != std::string::npos) {
+      const std::string query = target.substr(q + 1);
+      size_t i = 0;
+      while (i <= query.size()) {
+        const size_t j = std::min(query.find('&', i), query.size());
+        const std::string pair = query.substr(i, j - i);
+        i = j + 1;
+        if (pair.empty()) continue;
+        const size_t eq = pair.find('=');
+        std::string name, value;
+        if (!PercentDecode(pair.substr(0, eq), true, &name) ||
+            !PercentDecode(eq == std::string::npos ? "" : pair.substr(eq + 1), true, &value)) {
+          return Refuse(400, "request target: malformed percent escape in the query");
+        }
+        request->query.emplace(std::move(name), std::move(value));
+      }
+    }
+    for (const auto& field : message) {
+      std::string name(field.name_string());
+      for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      request->headers[name] = std::string(field.value());
+    }
+    request->body = std::move(message.body());
+
+    std::string allow;
+    const HttpRoute* route = server_.routes.Match(request->method, request->path, &request->path_params, &allow);
+    if (!route) {
+      HttpResponse response =
+          allow.empty() ? server_.render(404, absl::StrCat("no route for ", request->method, " ", request->path))
+                        : server_.render(405, absl::StrCat("method ", request->method, " not allowed for ",
+                                                           request->path, "; allowed: ", allow));
+      if (!allow.empty()) response.headers.emplace_back("Allow", allow);
+      return Write(std::move(response));
+    }
+    auto self = this->shared_from_this();
+    auto post = [self](auto fn) { net::post(self->stream_.get_executor(), std::move(fn)); };
+    bool queued = false;
+    if (route->stream) {
+      // Opening a stream is lookups under short locks, bounded by the stream limit, not by the
+      // request queue: it runs here, so a burst of watchers reconnecting after a restart is
+      // served rather than refused with 429.
+      HttpResponse head;
+      std::shared_ptr<HttpEventSource> source;
+      try {
+        source = route->stream(*request, &head);
+      } catch (const std::exception& e) {
+        source.reset();
+        head = server_.render(500, "internal error while opening the event stream");
+      }
+      if (source) return StartEvents(std::move(source), std::move(head.headers));
+      return Write(std::move(head));
+    } else if (route->executor == HttpRoute::Executor::kInline) {
+      HttpResponse response;
+      try {
+        response = route->handle(*request);
+      } catch (const std::exception& e) {
+        response = server_.render(500, "internal error");
+      }
+      return Write(std::move(response));
+    } else {
+      const HttpServer::Submit& submit = route->executor == HttpRoute::Executor::kHeavy ? server_.heavy : server_.light;
+      queued = server_.Run(submit, [self, route, request, post] {
+        HttpResponse response;
+        try {
+          response = route->handle(*request);
+        } catch (const std::exception& e) {
+          response = self->server_.render(500, "internal error");
+        }
+        post([self, response = std::move(response)]() mutable { self->Write(std::move(response)); });
+      });
+    }
+    if (!queued) {
+      if (server_.stopping) return Refuse(503, "server is shutting down");
+      Write(server_.render(429, "server busy: too many requests in flight; retry with backoff"));
+    }
+  }
+
+  void Write(HttpResponse response) {
+    auto res = std::make_shared<http::response<http::string_body>>(static_cast<http::status>(response.status), 11);
+    res->set(http::field::content_type, response.content_type);
+    for (const auto& [name, value] : response.headers) res->set(name, value);
+    res->body() = std::move(response.body);
+    res->keep_alive(keep_alive_ && !server_.stopping);
+    res->prepare_payload();
+    Lowest().expires_after(Ms(server_.options.write_timeout_s));
+    http::async_write(stream_, *res, [self = this->shared_from_this(), res](beast::error_code ec, size_t) {
+      if (ec || !res->keep_alive()) return self->Close();
+      self->ReadHeader();
+    });
+  }
+
+  // An event stream: the header, then one chunk per event as the source has them, a comment
+  // line after keepalive_event_s without one, and a read that notices the client leaving.
+  void StartEvents(std::shared_ptr<HttpEventSource> source, std::vector<std::pair<std::string, std::string>> headers) {
+    source_ = std::move(source);
+    auto weak = this->weak_from_this();
+    auto executor = stream_.get_executor();
+    source_->SetWake([weak, executor] {
+      net::post(executor, [weak] {
+        if (auto self = weak.lock()) self->Pump();
+      });
+    });
+    auto res = std::make_shared<http::response<http::empty_body>>(http::status::ok, 11);
+    res->set(http::field::content_type, "text/event-stream");
+    res->set(http::field::cache_control, "no-cache");
+    for (const auto& [name, value] : headers) res->set(name, value);
+    res->chunked(true);
+    auto serializer = std::make_shared<http::response_serializer<http::empty_body>>(*res);
+    writing_ = true;
+    Lowest().expires_after(Ms(server_.options.write_timeout_s));
+    http::async_write_header(stream_, *serializer,
+                             [self = this->shared_from_this(), res, serializer](beast::error_code ec, size_t) {
+                               self->writing_ = false;
+                               if (ec) return self->Close();
+                               self->Lowest().expires_never();
+                               self->last_write_ = std::chrono::steady_clock::now();
+                               self->WatchClient();
+                               self->ArmKeepalive();
+                               self->Pump();
+                             });
+  }
+
+  void WatchClient() {
+    stream_.async_read_some(net::buffer(sink_byte_), [self = this->shared_from_this()](beast::error_code ec, size_t) {
+      if (ec) return self->Close();
+      self->WatchClient();  // whatever a client sends on an event stream is ignored
+    });
+  }
+
+  void ArmKeepalive() {
+    timer_.expires_after(Ms(server_.options.keepalive_event_s / 3));
+    timer_.async_wait([self = this->shared_from_this()](beast::error_code ec) {
+      if (ec || self->closed_) return;
+      if (!self->writing_ &&
+          std::chrono::steady_clock::now() - self->last_write_ >= Ms(self->server_.options.keepalive_event_s)) {
+        self->WriteChunk(": keepalive\n\n", false);
+      }
+      self->ArmKeepalive();
+    });
+  }
+
+  void Pump() {
+    if (writing_ || closed_ || !source_) return;
+    if (server_.stopping) return Close();
+    bool last = false;
+    std::string event = source_->Next(&last);
+    if (event.empty() && !last) return;
+    WriteChunk(std::move(event), last);
+  }
+
+  void WriteChunk(std::string text, bool last) {
+    writing_ = true;
+    chunk_ = std::move(text);
+    Lowest().expires_after(Ms(server_.options.write_timeout_s));
+    auto done = [self = this->shared_from_this(), last](beast::error_code ec, size_t) {
+      self->writing_ = false;
+      if (ec) return self->Close();
+      self->Lowest().expires_never();
+      self->last_write_ = std::chrono::steady_clock::now();
+      if (last) return self->FinishEvents();
+      self->Pump();
+    };
+    if (chunk_.empty()) {
+      done(beast::error_code(), 0);
+    } else {
+      net::async_write(stream_, http::make_chunk(net::buffer(chunk_)), std::move(done));
+    }
+  }
+
+  void FinishEvents() {
+    writing_ = true;
+    Lowest().expires_after(Ms(server_.options.write_timeout_s));
+    net::async_write(stream_, http::make_chunk_last(),
+                     [self = this->shared_from_this()](beast::error_code, size_t) { self->Close(); });
+  }
+
+  void Close() {
+    if (closed_) return;
+    closed_ = true;
+    if (source_) {
+      source_->Cancel();
+      source_.reset();
+    }
+    timer_.cancel();
+    beast::error_code ec;
+    Lowest().socket().shutdown(tcp::socket::shutdown_both, ec);
+    Lowest().close();
+  }
+
+  HttpServer::Impl& server_;
+  Stream stream_;
+  net::steady_timer timer_;
+  beast::flat_buffer buffer_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+  std::string peer_;
+  bool over_limit_ = false;
+  bool keep_alive_ = true;
+  bool closed_ = false;
+  bool writing_ = false;
+  std::shared_ptr<HttpEventSource> source_;
+  std::string chunk_;
+  char sink_byte_[64];
+  std::chrono::steady_clock::time_point last_write_;
+};
+
+}  // namespace covplan::http_internal
+
+#endif  // COVPLAN_SERVER_HTTP_CONNECTION_H_

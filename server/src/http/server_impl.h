@@ -1,0 +1,74 @@
+// The HTTP server's state (HttpServer::Impl): its options, routes and executors, the io_context
+// and its threads, the acceptor, the TLS context, and the count of handlers running that Stop
+// waits for. Shared by the server (http_server.cc) and its connections (http/connection.h).
+//
+//   impl->Run(impl->light, [conn] { conn->Handle(); });   // false: refused (stopping or full)
+#ifndef COVPLAN_SERVER_HTTP_SERVER_IMPL_H_
+#define COVPLAN_SERVER_HTTP_SERVER_IMPL_H_
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/ssl.hpp>
+
+#include "covplan/server/http_server.h"
+#include "covplan/sync/mutex.h"
+#include "http/route_table.h"
+
+namespace covplan {
+
+struct HttpServer::Impl {
+  Impl(HttpServerOptions o, std::vector<HttpRoute> r, Submit l, Submit h, RenderError e)
+      : options(std::move(o)), routes(std::move(r)), light(std::move(l)), heavy(std::move(h)), render(std::move(e)) {}
+
+  const HttpServerOptions options;
+  const http_internal::RouteTable routes;
+  const Submit light, heavy;
+  const RenderError render;
+
+  // Declared before the io_context: connections destroyed with its pending handlers count down.
+  std::atomic<int> connections{0};
+  Mutex mu;
+  int running ABSL_GUARDED_BY(mu) = 0;  // handlers submitted and not yet finished
+  std::atomic<bool> stopping{false};
+
+  boost::asio::io_context ioc;
+  std::optional<boost::asio::ip::tcp::acceptor> acceptor;
+  std::unique_ptr<boost::asio::ssl::context> tls;
+  std::vector<std::thread> threads;
+
+  // Runs `task` on an executor, counted so Stop can wait for it; false when refused.
+  bool Run(const Submit& submit, std::function<void()> task) {
+    {
+      MutexLock lock(&mu);
+      if (stopping) return false;
+      ++running;
+    }
+    const bool queued = submit([this, task = std::move(task)]() mutable {
+      task();
+      // What the task holds (its connection, whose strand is the io_context's) goes before the
+      // count that lets Stop, and then the destructor, take the io_context down: destroyed after
+      // it, on this thread, the strand locked a mutex already destroyed (TSan, SecurityTest).
+      task = nullptr;
+      MutexLock lock(&mu);
+      --running;
+    });
+    if (!queued) {
+      MutexLock lock(&mu);
+      --running;
+    }
+    return queued;
+  }
+
+  void Accept();
+};
+
+}  // namespace covplan
+
+#endif  // COVPLAN_SERVER_HTTP_SERVER_IMPL_H_
