@@ -1,4 +1,15 @@
-add_library(covplan_cli STATIC cli.cc region_input.cc plan_command.cc progress.cc remote_commands.cc render.cc)
+# The remote commands (remote_commands.h), one file per resource under remote/ with what they
+# share (remote/remote_call.h), compile as one unit (a unity group: each parses gRPC's headers).
+set(covplan_remote_sources remote/remote_call.cc remote/region_commands.cc remote/density_commands.cc
+    remote/remote_plan.cc remote/session_commands.cc remote/stream_commands.cc)
+# The command line (cli.cc) and its commands' definitions (cli_command.h: here or on a server),
+# one unit too (each parses CLI11).
+set(covplan_cli_sources cli.cc local_commands.cc server_commands.cc)
+add_library(covplan_cli STATIC ${covplan_cli_sources} map_command.cc region_input.cc plan_command.cc progress.cc
+                               render.cc ${covplan_remote_sources})
+set_target_properties(covplan_cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+set_source_files_properties(${covplan_remote_sources} PROPERTIES UNITY_GROUP remote)
+set_source_files_properties(${covplan_cli_sources} PROPERTIES UNITY_GROUP cli)
 target_include_directories(covplan_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # PNG output: librsvg rasterises the SVG figures (real SVG rendering, text included).
 pkg_check_modules(RSVG REQUIRED IMPORTED_TARGET librsvg-2.0 cairo)
