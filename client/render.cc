@@ -405,7 +405,8 @@ std::string PartitionFigure(const AnnulusMap& map, const Region& region, const C
 std::string CompareFigure(const Region& region, const std::vector<CoveragePlan>& plans) {
   Svg svg(1240, 1000);
   for (size_t k = 0; k < plans.size(); ++k) {
-    const double left = 60 + 600.0 * (k % 2), top = 60 + 460.0 * (k / 2);
+    const size_t row = k / 2, column = k % 2;  // two panels a row
+    const double left = 60 + 600.0 * column, top = 60 + 460.0 * row;
     const Panel p = WorldPanel(region, left, top, 540, 340);
     DrawRegion(svg, p, region);
     DrawPlanWorld(svg, p, plans[k]);

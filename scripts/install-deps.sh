@@ -31,10 +31,10 @@ packages=(
 if ! command -v node > /dev/null; then packages+=(nodejs); fi
 
 # What the tests run beside the build: the servers they start, the sanitizer compiler, the
-# formatter .ci/run checks the sources with, the Python gRPC client of the examples test, the
+# formatter and the linter .ci/run checks the sources with, the Python gRPC client of the examples test, the
 # browser of the web view's tests and npm (Debian's when the machine has none of its own).
 if ! $build_only; then
-  packages+=(postgresql redis-server clang clang-format python3-grpcio python3-protobuf chromium fonts-dejavu-core)
+  packages+=(postgresql redis-server clang clang-format clang-tidy python3-grpcio python3-protobuf chromium fonts-dejavu-core)
   if ! command -v npm > /dev/null; then packages+=(npm); fi
 fi
 

@@ -81,7 +81,7 @@ absl::StatusOr<RegionRecord> RegionFromRequest(const v1::CreateRegionRequest& re
 }
 
 std::string RegionRecordBody(const RegionRecord& record) {
-  const std::string geometry = RegionToGeoJson(record.region);
+  std::string geometry = RegionToGeoJson(record.region);
   if (Identity(record.frame)) return geometry;  // as before frames existed: the same text, the same id
   json doc = json::parse(geometry);
   doc["properties"]["covplan_frame"] = {{"crs", record.frame.crs},

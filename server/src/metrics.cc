@@ -2,6 +2,8 @@
 
 #include <sstream>
 
+#include "absl/strings/str_cat.h"
+
 namespace covplan {
 
 void Metrics::ObserveRequest(const std::string& transport, const std::string& method, const std::string& code,
@@ -39,7 +41,8 @@ std::string Metrics::Render() const {
   out << "# HELP covplan_request_seconds Request latency.\n# TYPE covplan_request_seconds histogram\n";
   for (const auto& [key, s] : requests_) {
     const auto& [transport, method, code] = key;
-    const std::string labels = "transport=\"" + transport + "\",method=\"" + method + "\",code=\"" + code + "\"";
+    const std::string labels =
+        absl::StrCat("transport=\"", transport, "\",method=\"", method, "\",code=\"", code, "\"");
     for (size_t b = 0; b < kBuckets.size(); ++b) {
       out << "covplan_request_seconds_bucket{" << labels << ",le=\"" << kBuckets[b] << "\"} " << s.buckets[b] << "\n";
     }

@@ -46,7 +46,7 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
   static constexpr bool kTls = !std::is_same_v<Stream, beast::tcp_stream>;
 
   template <class... Args>
-  Connection(HttpServer::Impl& server, Args&&... args)
+  explicit Connection(HttpServer::Impl& server, Args&&... args)
       : server_(server), stream_(std::forward<Args>(args)...), timer_(stream_.get_executor()) {
     ++server_.connections;
   }
@@ -205,7 +205,7 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
         source.reset();
         head = server_.render(500, "internal error while opening the event stream");
       }
-      if (source) return StartEvents(std::move(source), std::move(head.headers));
+      if (source) return StartEvents(std::move(source), head.headers);
       return Write(std::move(head));
     } else if (route->executor == HttpRoute::Executor::kInline) {
       HttpResponse response;
@@ -249,7 +249,8 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
 
   // An event stream: the header, then one chunk per event as the source has them, a comment
   // line after keepalive_event_s without one, and a read that notices the client leaving.
-  void StartEvents(std::shared_ptr<HttpEventSource> source, std::vector<std::pair<std::string, std::string>> headers) {
+  void StartEvents(std::shared_ptr<HttpEventSource> source,
+                   const std::vector<std::pair<std::string, std::string>>& headers) {
     source_ = std::move(source);
     auto weak = this->weak_from_this();
     auto executor = stream_.get_executor();

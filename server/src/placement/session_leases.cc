@@ -49,7 +49,7 @@ void SessionManager::RenewLoop() {
         MutexLock lock(&mu_);
         for (const auto& [id, session] : sessions_) {
           if (session->failed()) {
-            failed.push_back({id, session});
+            failed.emplace_back(id, session);
           } else {
             running.push_back(id);
           }

@@ -26,7 +26,7 @@ namespace {
 // and its frames on the same channel.
 class FramePublisher final : public FrameSink {
  public:
-  FramePublisher(RedisBus& bus, std::string key, std::string owner)
+  FramePublisher(RedisBus& bus, const std::string& key, std::string owner)
       : bus_(bus), channel_(FramesChannel(key)), owner_(std::move(owner)) {}
   void Offer(std::shared_ptr<const v1::Frame> frame) override {
     relay::FrameEvent event;

@@ -22,7 +22,7 @@ class SessionStreamHold {
  public:
   // Subscribes `sink` to `session` (`take_driving`: first takes the driving over), unless the call
   // is done already; one done while this runs is unsubscribed again here.
-  void Attach(std::shared_ptr<LiveSession> session, const std::shared_ptr<FrameSink>& sink, bool take_driving)
+  void Attach(const std::shared_ptr<LiveSession>& session, const std::shared_ptr<FrameSink>& sink, bool take_driving)
       ABSL_LOCKS_EXCLUDED(mu_) {
     {
       MutexLock lock(&mu_);

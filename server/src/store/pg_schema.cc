@@ -9,6 +9,7 @@ const std::vector<Migration>& Migrations() {
        {"CREATE TABLE regions (id TEXT COLLATE \"C\" PRIMARY KEY, body BYTEA NOT NULL, created BIGINT NOT NULL)",
         "CREATE TABLE densities (id TEXT COLLATE \"C\" PRIMARY KEY, body BYTEA NOT NULL, created BIGINT NOT NULL)",
         "CREATE TABLE sessions (id TEXT COLLATE \"C\" PRIMARY KEY, body BYTEA NOT NULL, created BIGINT NOT NULL)",
+        // One statement in two literals. NOLINTNEXTLINE(bugprone-suspicious-missing-comma)
         "CREATE TABLE maps (key TEXT COLLATE \"C\" PRIMARY KEY, region_id TEXT COLLATE \"C\" NOT NULL, "
         "bytes BYTEA NOT NULL, created BIGINT NOT NULL)",
         "ALTER TABLE maps ALTER COLUMN bytes SET STORAGE EXTERNAL", "CREATE INDEX maps_by_region ON maps (region_id)"}},

@@ -26,6 +26,7 @@ absl::StatusOr<std::vector<std::string>> PostgresStore::RenewLeases(const std::s
             Params().Text(owner).Int(ttl_ms), "renew leases");
     if (!r.ok()) return r.status();
     std::vector<std::string> ids;
+    ids.reserve(PQntuples(r->get()));
     for (int row = 0; row < PQntuples(r->get()); ++row) ids.push_back(BytesAt(r->get(), row, 0));
     return ids;
   });
@@ -70,6 +71,7 @@ absl::StatusOr<std::vector<std::string>> PostgresStore::UnownedSessions(int limi
             Params().Int(limit), "unowned sessions");
     if (!r.ok()) return r.status();
     std::vector<std::string> ids;
+    ids.reserve(PQntuples(r->get()));
     for (int row = 0; row < PQntuples(r->get()); ++row) ids.push_back(BytesAt(r->get(), row, 0));
     return ids;
   });

@@ -80,6 +80,7 @@ const std::vector<Migration>& Migrations() {
        {"CREATE TABLE IF NOT EXISTS regions (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
         "CREATE TABLE IF NOT EXISTS densities (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
         "CREATE TABLE IF NOT EXISTS sessions (id TEXT PRIMARY KEY, body TEXT NOT NULL, created INTEGER NOT NULL)",
+        // One statement in two literals. NOLINTNEXTLINE(bugprone-suspicious-missing-comma)
         "CREATE TABLE IF NOT EXISTS maps (key TEXT PRIMARY KEY, region_id TEXT NOT NULL, "
         "bytes BLOB NOT NULL, created INTEGER NOT NULL)",
         "CREATE INDEX IF NOT EXISTS maps_by_region ON maps(region_id)"}},

@@ -46,7 +46,7 @@ class LatestValueMailbox {
   }
   // No more values: the consumer gets the one waiting, then `status`. Returns false when the
   // mailbox was already closed or cancelled (the first status stays).
-  bool Close(absl::Status status) ABSL_LOCKS_EXCLUDED(mu_) {
+  bool Close(const absl::Status& status) ABSL_LOCKS_EXCLUDED(mu_) {
     MutexLock lock(&mu_);
     if (closed_ || cancelled_) return false;
     closed_ = true;
