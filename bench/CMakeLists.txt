@@ -17,3 +17,8 @@ if(COVPLAN_BUILD_TESTS)
   target_link_libraries(load_bench PRIVATE covplan_testing)
   target_compile_definitions(load_bench PRIVATE COVPLAN_BENCH_REPLICAS=1)
 endif()
+
+# The REST probes' latency beside 1,000 held event streams and 100 slow clients (in-process server).
+add_executable(probe_bench probe_bench.cc)
+target_link_libraries(probe_bench PRIVATE covplan::server spdlog::spdlog)
+target_compile_definitions(probe_bench PRIVATE COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

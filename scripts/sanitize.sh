@@ -40,8 +40,9 @@ configure() {  # build dir, compile flags, link flags, extra cmake arguments...
 server_targets=(covplan-server server_test server_target_worker_test server_e2e_test server_hostile_test server_security_test
                 server_binary_test server_fault_test)
 fuzz_targets=(geojson mesh_io density http_request drive_report)
-# Left out of both sanitized server runs: the 1,000-stream probe test (a latency bound, below) and
-# the end-to-end suite's PostgreSQL re-run.
+# Left out of both sanitized server runs: the 1,000-stream probe test (its 1,100 connections must
+# all be served within 10 s, which the sanitizers' slowdown decides, not the server) and the
+# end-to-end suite's PostgreSQL re-run.
 server_excluded='HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes|\.postgresql$'
 # The server's suites run two at a time, but these alone, after them: each bounds a time the
 # product promises (a drained or killed replica's session on another within 1 or 3 s, 20 frames at

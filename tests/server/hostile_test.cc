@@ -214,7 +214,7 @@ TEST_F(HostileTest, SlowHeadersAreCutAtTheDeadlineWhateverTheTrickle) {
 
 TEST_F(HostileTest, HeldStreamsAndSlowClientsDoNotStarveTheProbes) {
   // Issue 12: 64 SSE streams or 100 slow clients took REST down. Here 1000 event streams and 100
-  // clients trickling headers are held open while /healthz and a store read are timed.
+  // clients trickling headers are held open while /healthz and a store read must answer.
   rlimit limit{};
   ::getrlimit(RLIMIT_NOFILE, &limit);
   limit.rlim_cur = limit.rlim_max;
@@ -269,29 +269,16 @@ TEST_F(HostileTest, HeldStreamsAndSlowClientsDoNotStarveTheProbes) {
   EXPECT_EQ(with_frames, 1000);
 
   // Probes over raw sockets: descriptors past 1024 are in use now, where a select()-based
-  // client would write out of bounds.
-  std::vector<double> probe_ms, read_ms;
+  // client would write out of bounds. Each must answer within Raw's 5 s (a starved probe gets
+  // nothing); how fast they answer is bench/probe_bench's to measure.
   for (int i = 0; i < 21; ++i) {
     for (size_t k = 0; k < slow.size(); ++k) SendAll(slow[k], "s");  // the slow clients trickle on
-    auto t = Clock::now();
     const std::string health = Get("/healthz");
-    probe_ms.push_back(SecondsSince(t) * 1e3);
-    EXPECT_EQ(StatusOf(health), 200) << health;
-    t = Clock::now();
+    EXPECT_EQ(StatusOf(health), 200) << "probe " << i << ": " << health;
     const std::string list = Get("/v1/regions");
-    read_ms.push_back(SecondsSince(t) * 1e3);
-    EXPECT_EQ(StatusOf(list), 200) << list.substr(0, 200);
+    EXPECT_EQ(StatusOf(list), 200) << "read " << i << ": " << list.substr(0, 200);
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  std::sort(probe_ms.begin(), probe_ms.end());
-  std::sort(read_ms.begin(), read_ms.end());
-  std::printf(
-      "with 1000 SSE streams and 100 slow clients: /healthz median %.2f ms max %.2f ms; "
-      "GET /v1/regions median %.2f ms max %.2f ms\n",
-      probe_ms[10], probe_ms.back(), read_ms[10], read_ms.back());
-  EXPECT_LT(probe_ms[10], 50);
-  EXPECT_LT(probe_ms.back(), 250);
-  EXPECT_LT(read_ms[10], 50);
   for (int fd : streams) ::close(fd);
   for (int fd : slow) ::close(fd);
   // The streams' slots come back once their clients are gone.
