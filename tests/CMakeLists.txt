@@ -18,6 +18,13 @@ function(covplan_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE covplan_testing GTest::gtest_main ${ARG_LIBS})
+  # A suite's files compile as one unit (CMake's unity build, up to 8 files a unit): each server
+  # test file spent 12 of its 21 s in the same headers (gtest, gRPC, httplib, the server's), and
+  # the three builds CI makes (release, ASan, TSan) compile every suite. Release on 2 cores: the
+  # tests' compile time 564 -> 329 CPU-s, the whole build 1089 -> 865. A file's helpers in an
+  # anonymous namespace therefore share a unit with its suite's other files: shared ones live in
+  # testing/.
+  set_target_properties(${name} PROPERTIES UNITY_BUILD ON)
   set(labels other)
   if(name MATCHES "^server_")
     set(labels server)

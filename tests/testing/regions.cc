@@ -21,6 +21,10 @@ Points CirclePoints(const Eigen::Vector2d& c, double r, int n) {
 
 Points SquarePoints(double h) { return {{-h, -h}, {h, -h}, {h, h}, {-h, h}}; }
 
+bool InsideRegion(const Region& r, const Eigen::Vector2d& p) {
+  return PointInRing(r.outer, p) && !PointInRing(r.hole, p);
+}
+
 Region MustRegion(const std::vector<Points>& rings) {
   absl::StatusOr<Region> region = MakeRegion(rings);
   if (!region.ok()) throw std::runtime_error(std::string(region.status().message()));

@@ -20,6 +20,10 @@ Points CirclePoints(const Eigen::Vector2d& c, double r, int n);
 Points SquarePoints(double half);
 Region MustRegion(const std::vector<Points>& rings);
 
+// Whether p lies inside the outer ring and outside the hole (a region's closed interior up to its
+// boundary, as PointInRing decides it).
+bool InsideRegion(const Region& r, const Eigen::Vector2d& p);
+
 // Outer circle radius R at the origin, inner circle radius r at (d, 0).
 Region CircleRegion(double R, double r, double d, int n_outer, int n_inner);
 Region SquareFrame(double inner_half);

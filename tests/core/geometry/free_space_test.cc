@@ -12,8 +12,6 @@
 namespace covplan {
 namespace {
 
-bool Inside(const Region& r, const Eigen::Vector2d& p) { return PointInRing(r.outer, p) && !PointInRing(r.hole, p); }
-
 double Perimeter(const Ring& ring) {
   double sum = 0;
   for (Eigen::Index i = 0; i < ring.rows(); ++i) sum += (ring.row((i + 1) % ring.rows()) - ring.row(i)).norm();
@@ -30,9 +28,9 @@ TEST(FreeSpace, EveryPointKeepsTheRadiusAndLittleMoreIsLost) {
     int in_free = 0;
     for (int k = 0; k < 40000; ++k) {
       const Eigen::Vector2d p(x(rng), y(rng));
-      if (!Inside(yard, p)) continue;
+      if (!testing::InsideRegion(yard, p)) continue;
       const double clearance = std::min(DistanceToRing(yard.outer, p), DistanceToRing(yard.hole, p));
-      if (Inside(*free, p)) {
+      if (testing::InsideRegion(*free, p)) {
         ++in_free;
         ASSERT_GE(clearance, r - 1e-9) << p.transpose();  // the robot's body touches nothing
       } else {

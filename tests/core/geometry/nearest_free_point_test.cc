@@ -11,8 +11,6 @@
 namespace covplan {
 namespace {
 
-bool Inside(const Region& r, const Eigen::Vector2d& p) { return PointInRing(r.outer, p) && !PointInRing(r.hole, p); }
-
 TEST(NearestFreePoint, InsideStaysAndOutsideGoesToTheNearestBoundaryPoint) {
   const Region yard = testing::Yard();
   const FreePoint inside = NearestFreePoint(yard, {10, 10}, 1e-6);
@@ -28,7 +26,7 @@ TEST(NearestFreePoint, InsideStaysAndOutsideGoesToTheNearestBoundaryPoint) {
   const FreePoint wall = NearestFreePoint(yard, {35.05, 30}, 1e-6);
   EXPECT_NEAR(wall.distance, 0.05, 1e-12);
   EXPECT_NEAR(wall.point.x(), 35 - 1e-6, 1e-12);
-  EXPECT_TRUE(Inside(yard, wall.point));
+  EXPECT_TRUE(testing::InsideRegion(yard, wall.point));
 }
 
 TEST(NearestFreePoint, EveryOutsidePointLandsInsideAtItsDistance) {
@@ -39,7 +37,7 @@ TEST(NearestFreePoint, EveryOutsidePointLandsInsideAtItsDistance) {
   for (int k = 0; k < 20000; ++k) {
     const Eigen::Vector2d p(x(rng), y(rng));
     const FreePoint q = NearestFreePoint(yard, p, 1e-6);
-    ASSERT_TRUE(Inside(yard, q.point)) << p.transpose();
+    ASSERT_TRUE(testing::InsideRegion(yard, q.point)) << p.transpose();
     if (!q.moved) continue;
     ++outside;
     // Independent check: the distance to the nearer ring is the distance reported, and the
