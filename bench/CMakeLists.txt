@@ -19,6 +19,7 @@ if(COVPLAN_BUILD_TESTS)
 endif()
 
 # The REST probes' latency beside 1,000 held event streams and 100 slow clients (in-process server).
-add_executable(probe_bench probe_bench.cc)
+add_executable(probe_bench probe_bench.cc ${PROJECT_SOURCE_DIR}/tests/testing/raw_http.cc)  # the tests' raw HTTP
+target_include_directories(probe_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(probe_bench PRIVATE covplan::server spdlog::spdlog)
 target_compile_definitions(probe_bench PRIVATE COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -27,35 +27,17 @@
 
 #include "covplan/server/server.h"
 #include "spdlog/spdlog.h"
+#include "testing/raw_http.h"
 
 namespace {
 
+using covplan::testing::BodyOf;
+using covplan::testing::Connect;
+using covplan::testing::SendAll;
+using covplan::testing::StatusOf;
 using Clock = std::chrono::steady_clock;
 
 double MsSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
-
-int Connect(int port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
-
-bool SendAll(int fd, const std::string& bytes) {
-  size_t sent = 0;
-  while (sent < bytes.size()) {
-    const ssize_t n = ::send(fd, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
-    if (n <= 0) return false;
-    sent += static_cast<size_t>(n);
-  }
-  return true;
-}
 
 // One request on a fresh connection ("Connection: close"): the whole response.
 std::string Exchange(int port, const std::string& request) {
@@ -71,13 +53,6 @@ std::string Exchange(int port, const std::string& request) {
   return out;
 }
 
-int StatusOf(const std::string& response) { return response.size() > 12 ? std::atoi(response.c_str() + 9) : 0; }
-
-std::string BodyOf(const std::string& response) {
-  const size_t at = response.find("\r\n\r\n");
-  return at == std::string::npos ? "" : response.substr(at + 4);
-}
-
 // The value of "id" in a JSON body (the region or session just created).
 std::string IdOf(const std::string& body) {
   const size_t at = body.find("\"id\":\"");
@@ -87,7 +62,7 @@ std::string IdOf(const std::string& body) {
 
 std::string Post(int port, const std::string& target, const std::string& body) {
   return Exchange(port, "POST " + target +
-                            " HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Type: application/json" +
+                            " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nContent-Type: application/json" +
                             "\r\nContent-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body);
 }
 
@@ -157,7 +132,7 @@ int main(int argc, char** argv) {
   std::vector<int> held;
   for (int i = 0; i < streams; ++i) {
     const int fd = Connect(port);
-    if (fd < 0 || !SendAll(fd, "GET /v1/sessions/" + session + "/events HTTP/1.1\r\nHost: x\r\n\r\n")) {
+    if (fd < 0 || !SendAll(fd, "GET /v1/sessions/" + session + "/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")) {
       Die("event stream " + std::to_string(i) + " did not open");
     }
     held.push_back(fd);
@@ -166,7 +141,7 @@ int main(int argc, char** argv) {
   for (int i = 0; i < slow; ++i) {
     const int fd = Connect(port);
     if (fd < 0) Die("slow client " + std::to_string(i) + " did not connect");
-    SendAll(fd, "GET /v1/regions HTTP/1.1\r\nHost: x\r\nX-Slow: ");
+    SendAll(fd, "GET /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ");
     trickling.push_back(fd);
   }
   // The streams are open once each has its response header (a burst of connects may wait in the
@@ -190,10 +165,10 @@ int main(int argc, char** argv) {
   for (int i = 0; i < samples; ++i) {
     for (int fd : trickling) SendAll(fd, "s");
     auto t = Clock::now();
-    const std::string health = Exchange(port, "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    const std::string health = Exchange(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
     probe_ms.push_back(MsSince(t));
     t = Clock::now();
-    const std::string list = Exchange(port, "GET /v1/regions HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    const std::string list = Exchange(port, "GET /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
     read_ms.push_back(MsSince(t));
     if (StatusOf(health) != 200 || StatusOf(list) != 200) Die("a probe failed: " + health.substr(0, 200));
     // Drain the streams so that the server's writes do not back up.

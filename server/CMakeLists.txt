@@ -127,7 +127,7 @@ set(covplan_rpc_sources src/grpc_services.cc src/rpc/call_env.cc src/rpc/watch_r
 # streams' sink and JSON cache, a file per resource's routes).
 set(covplan_rest_sources src/http_service.cc src/rest/json_route.cc src/rest/request_params.cc
     src/rest/region_routes.cc src/rest/density_routes.cc src/rest/plan_routes.cc src/rest/session_routes.cc
-    src/rest/session_events.cc src/rest/probe_routes.cc src/rest/web_routes.cc)
+    src/rest/session_events.cc src/rest/probe_routes.cc src/rest/web_routes.cc src/rest/browser_guard.cc)
 add_library(covplan_server_lib ${covplan_rpc_sources} ${covplan_rest_sources} src/grpc_status.cc src/server.cc
                                src/reflection_v1.cc src/errors.cc src/api_keys.cc)
 add_library(covplan::server ALIAS covplan_server_lib)

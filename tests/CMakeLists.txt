@@ -5,7 +5,7 @@ pkg_check_modules(TEST_LIBPQ REQUIRED IMPORTED_TARGET libpq)  # the tests' Postg
 
 add_library(covplan_testing STATIC testing/regions.cc testing/maps.cc testing/world_integration.cc
                                    testing/postgres_server.cc testing/store_sql.cc testing/child_process.cc
-                                   testing/redis_server.cc)
+                                   testing/redis_server.cc testing/raw_http.cc)
 target_include_directories(covplan_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(covplan_testing PUBLIC covplan::conformal covplan::density covplan::coverage GTest::gtest
                                       absl::statusor PRIVATE PkgConfig::TEST_LIBPQ SQLite::SQLite3 absl::strings)
@@ -83,7 +83,7 @@ list(JOIN covplan_store_agnostic ":" covplan_store_agnostic)
 gtest_discover_tests(server_e2e_test TEST_SUFFIX .postgresql DISCOVERY_TIMEOUT 60
                      TEST_FILTER "-SessionsTest.AnUpdateTheStoreRefusesChangesNothing:SharedStoreTest.*:${covplan_store_agnostic}"
                      PROPERTIES ENVIRONMENT COVPLAN_TEST_STORE=postgresql TIMEOUT 300 LABELS server)
-covplan_test(server_hostile_test SOURCES server/hostile_test.cc
+covplan_test(server_hostile_test SOURCES server/hostile_test.cc server/request_cost_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 covplan_test(server_security_test SOURCES server/security_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto)

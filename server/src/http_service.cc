@@ -6,6 +6,7 @@
 
 #include "covplan/server/http_server.h"
 #include "covplan/sync/mutex.h"
+#include "rest/browser_guard.h"
 #include "rest/json_route.h"
 #include "rest/rest_env.h"
 #include "rest/routes.h"
@@ -26,6 +27,8 @@ struct HttpService::Impl {
     rest::AddSessionRoutes(env, &routes);
     rest::AddProbeRoutes(env, &routes);
     rest::AddWebRoutes(&routes);
+    // Without keys, pages of other sites are refused on every route, probes and pages included.
+    for (HttpRoute& route : routes) route.admit = rest::GuardBrowsers(env, std::move(route.admit));
     return routes;
   }
 

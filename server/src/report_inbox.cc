@@ -1,5 +1,6 @@
 #include "covplan/server/report_inbox.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -9,6 +10,23 @@
 #include "covplan/geometry/nearest_free_point.h"
 
 namespace covplan {
+
+int MaxReportsPerMessage(int agents) {
+  if (agents < 0) return kMaxReportsPerMessage;
+  return std::min(kMaxReportsPerMessage, std::max(kMinReportsPerMessage, kReportsPerAgent * agents));
+}
+
+absl::Status CheckReportCount(int reports, int agents) {
+  const int limit = MaxReportsPerMessage(agents);
+  if (reports <= limit) return absl::OkStatus();
+  if (agents < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("reports: ", reports, " in one message; a message takes at most ", limit));
+  }
+  return absl::InvalidArgumentError(absl::StrCat("reports: ", reports, " in one message; a session of ", agents,
+                                                 " agents takes at most ", limit, " (", kReportsPerAgent,
+                                                 " an agent, at least ", kMinReportsPerMessage, ")"));
+}
 
 ReportInbox::ReportInbox(Region region, std::shared_ptr<const AnnulusMap> map, double tolerance)
     : region_(std::move(region)),
@@ -77,11 +95,19 @@ v1::ReportResult ReportInbox::Check(const v1::AgentReport& report, int index, in
   return out;
 }
 
+absl::Status ReportInbox::CheckCount(int reports) const {
+  MutexLock lock(&mu_);
+  return CheckReportCount(reports, static_cast<int>(known_.size()));
+}
+
 std::vector<v1::ReportResult> ReportInbox::Post(const v1::DriveRequest& request, int64_t message,
                                                 Clock::time_point at) {
   std::vector<v1::ReportResult> results;
-  results.reserve(request.reports_size());
   MutexLock lock(&mu_);
+  if (absl::Status count = CheckReportCount(request.reports_size(), static_cast<int>(known_.size())); !count.ok()) {
+    return RejectMessage(message, count);
+  }
+  results.reserve(request.reports_size());
   for (int i = 0; i < request.reports_size(); ++i) {
     Report taken;
     taken.at = at;
@@ -99,7 +125,11 @@ std::map<std::string, ReportInbox::Report> ReportInbox::TakeAll() {
 }
 
 std::vector<v1::ReportResult> RejectAll(const v1::DriveRequest& request, int64_t message, const std::string& error) {
+  if (absl::Status count = CheckReportCount(request.reports_size(), -1); !count.ok()) {
+    return RejectMessage(message, count);
+  }
   std::vector<v1::ReportResult> out;
+  out.reserve(request.reports_size());
   for (int i = 0; i < request.reports_size(); ++i) {
     v1::ReportResult r;
     r.set_message(message);
@@ -109,6 +139,17 @@ std::vector<v1::ReportResult> RejectAll(const v1::DriveRequest& request, int64_t
     r.set_error(error);
     out.push_back(std::move(r));
   }
+  return out;
+}
+
+std::vector<v1::ReportResult> RejectMessage(int64_t message, const absl::Status& why) {
+  v1::ReportResult r;
+  r.set_message(message);
+  r.set_index(-1);
+  r.set_outcome(v1::REPORT_REJECTED);
+  r.set_error(std::string(why.message()));
+  std::vector<v1::ReportResult> out;
+  out.push_back(std::move(r));
   return out;
 }
 

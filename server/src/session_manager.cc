@@ -122,6 +122,12 @@ absl::StatusOr<std::shared_ptr<LiveSession>> SessionManager::Find(const RequestC
   // server.
   const bool restoring = restoring_.load();
   absl::StatusOr<StoredRecord> record = store_.Get(RecordKind::kSession, ctx.Scoped(id));
+  if (!record.ok() && !absl::IsNotFound(record.status())) {
+    // The store could not say (a database down or paused): never "not found", which a client
+    // takes as final (the web view stops reconnecting on a 404).
+    return absl::Status(record.status().code(), absl::StrCat("session ", id, ": the store could not be read (",
+                                                             record.status().message(), "); retry"));
+  }
   if (record.ok()) {
     v1::Session stored;
     if (google::protobuf::util::JsonStringToMessage(record->body, &stored).ok() && !stored.state().failure().empty()) {

@@ -55,7 +55,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!answer.empty() && answer.rfind("HTTP/1.1 ", 0) != 0) std::abort();
   static int runs = 0;
   if (++runs % 256 == 0) {
-    const std::string health = Exchange(port, "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    const std::string health = Exchange(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
     if (health.rfind("HTTP/1.1 200", 0) != 0) std::abort();
   }
   return 0;

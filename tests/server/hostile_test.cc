@@ -21,6 +21,7 @@
 
 #include "covplan/server/untrusted_text.h"
 #include "server/test_server.h"
+#include "testing/raw_http.h"
 
 namespace covplan::testing {
 namespace {
@@ -29,76 +30,6 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 double SecondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-// A TCP connection to 127.0.0.1:port (-1 on failure).
-int Connect(int port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
-
-bool SendAll(int fd, const std::string& bytes) {
-  size_t sent = 0;
-  while (sent < bytes.size()) {
-    const ssize_t n = ::send(fd, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
-    if (n <= 0) return false;
-    sent += static_cast<size_t>(n);
-  }
-  return true;
-}
-
-// Reads until the peer closes or `seconds` pass; what arrived.
-std::string ReadUntilClose(int fd, double seconds) {
-  std::string out;
-  const auto start = Clock::now();
-  char buffer[65536];
-  while (SecondsSince(start) < seconds) {
-    pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, 50) <= 0) continue;
-    const ssize_t n = ::recv(fd, buffer, sizeof buffer, 0);
-    if (n <= 0) break;
-    out.append(buffer, static_cast<size_t>(n));
-  }
-  return out;
-}
-
-// Sends `bytes` on a fresh connection and returns the whole answer (the server closes after an
-// error it answers itself; a keep-alive answer is cut at `seconds`).
-std::string Raw(int port, const std::string& bytes, double seconds = 5) {
-  const int fd = Connect(port);
-  if (fd < 0) return "connect failed";
-  SendAll(fd, bytes);
-  std::string out = ReadUntilClose(fd, seconds);
-  ::close(fd);
-  return out;
-}
-
-int StatusOf(const std::string& response) {
-  if (response.rfind("HTTP/1.1 ", 0) != 0) return -1;
-  return std::atoi(response.c_str() + 9);
-}
-std::string BodyOf(const std::string& response) {
-  const size_t at = response.find("\r\n\r\n");
-  return at == std::string::npos ? "" : response.substr(at + 4);
-}
-std::string HeaderOf(const std::string& response, const std::string& name) {
-  const std::string head = response.substr(0, response.find("\r\n\r\n"));
-  std::string lower = head;
-  std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
-  std::string key = "\r\n" + name + ": ";
-  std::transform(key.begin(), key.end(), key.begin(), [](unsigned char c) { return std::tolower(c); });
-  const size_t at = lower.find(key);
-  if (at == std::string::npos) return "";
-  const size_t from = at + key.size();
-  return head.substr(from, head.find("\r\n", from) - from);
-}
 
 class HostileTest : public ServerTest {
  protected:
@@ -140,7 +71,7 @@ class HostileTest : public ServerTest {
   }
 
   std::string Get(const std::string& target, const std::string& headers = "") {
-    return Raw(port_, "GET " + target + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n" + headers + "\r\n");
+    return Raw(port_, "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n" + headers + "\r\n");
   }
 
   int port_ = 0;
@@ -155,10 +86,11 @@ TEST_F(HostileTest, InvalidUtf8AnywhereIsA4xxNeverACrash) {
   ExpectErrorResponse(Get("/v1/regions/%ED%A0%80"), 400, "INVALID_ARGUMENT", "id: not valid UTF-8", "surrogate id");
   ExpectErrorResponse(Get("/v1/regions?page_token=%FF"), 400, "INVALID_ARGUMENT", "page_token: not valid UTF-8",
                       "query value");
-  ExpectErrorResponse(Raw(port_,
-                          "POST /v1/regions HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Length: 4\r\n\r\n"
-                          "\"\xff\xfe\""),
-                      400, "INVALID_ARGUMENT", "body: not valid UTF-8", "body");
+  ExpectErrorResponse(
+      Raw(port_,
+          "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nContent-Length: 4\r\n\r\n"
+          "\"\xff\xfe\""),
+      400, "INVALID_ARGUMENT", "body: not valid UTF-8", "body");
   // A request id that is not the allowed alphabet is not echoed (nor logged as sent): a new one is made.
   const std::string bad_id = Get("/v1/regions/nope", "X-Request-Id: \xff\xfe\r\n");
   EXPECT_EQ(StatusOf(bad_id), 404);
@@ -170,7 +102,7 @@ TEST_F(HostileTest, InvalidUtf8AnywhereIsA4xxNeverACrash) {
 
 TEST_F(HostileTest, ProtocolErrorsGetTheirOwnStatusAndABody) {
   const std::string put =
-      Raw(port_, "PUT /v1/regions HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\nConnection: close\r\n\r\n");
+      Raw(port_, "PUT /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 0\r\nConnection: close\r\n\r\n");
   ExpectErrorResponse(put, 405, "UNIMPLEMENTED", "PUT not allowed", "PUT");
   EXPECT_EQ(HeaderOf(put, "Allow"), "POST, GET");
   ExpectErrorResponse(Get("/v1/regions/" + std::string(20000, 'a')), 414, "INVALID_ARGUMENT", "request target",
@@ -179,14 +111,14 @@ TEST_F(HostileTest, ProtocolErrorsGetTheirOwnStatusAndABody) {
                       "request header", "40 kB header");
   ExpectErrorResponse(Get("/v1/regions", "X-Many: " + std::string(17000, 'c') + "\r\n"), 431, "INVALID_ARGUMENT",
                       "request header", "12 kB header field");
-  ExpectErrorResponse(
-      Raw(port_, "POST /v1/regions HTTP/1.1\r\nHost: x\r\nContent-Length: 2000000\r\n\r\n" + std::string(100, 'x')),
-      413, "RESOURCE_EXHAUSTED", "body: larger than 1048576 bytes", "2 MB body");
-  ExpectErrorResponse(Raw(port_, "POST /v1/regions HTTP/1.1\r\nHost: x\r\nContent-Length: -1\r\n\r\n"), 400,
+  ExpectErrorResponse(Raw(port_, "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 2000000\r\n\r\n" +
+                                     std::string(100, 'x')),
+                      413, "RESOURCE_EXHAUSTED", "body: larger than 1048576 bytes", "2 MB body");
+  ExpectErrorResponse(Raw(port_, "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: -1\r\n\r\n"), 400,
                       "INVALID_ARGUMENT", "malformed HTTP request", "Content-Length -1");
   ExpectErrorResponse(Get("/v1/regions/%zz"), 400, "INVALID_ARGUMENT", "malformed percent escape", "bad escape");
-  ExpectErrorResponse(Raw(port_, "GET nowhere HTTP/1.1\r\nHost: x\r\n\r\n"), 400, "INVALID_ARGUMENT", "absolute path",
-                      "relative target");
+  ExpectErrorResponse(Raw(port_, "GET nowhere HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"), 400, "INVALID_ARGUMENT",
+                      "absolute path", "relative target");
   // Bytes that are not HTTP (a TLS hello on the plaintext port, a binary blob).
   ExpectErrorResponse(Raw(port_, std::string("\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03", 11) + "\r\n\r\n"), 400,
                       "INVALID_ARGUMENT", "malformed HTTP request", "TLS hello");
@@ -197,7 +129,8 @@ TEST_F(HostileTest, SlowHeadersAreCutAtTheDeadlineWhateverTheTrickle) {
   // One byte every 100 ms: the header deadline (1 s here) is not restarted by each byte.
   const int fd = Connect(port_);
   ASSERT_GE(fd, 0);
-  const std::string request = "GET /v1/regions HTTP/1.1\r\nHost: x\r\nX-Slow: " + std::string(200, 's') + "\r\n\r\n";
+  const std::string request =
+      "GET /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: " + std::string(200, 's') + "\r\n\r\n";
   const auto start = Clock::now();
   size_t sent = 0;
   while (sent < request.size() && SecondsSince(start) < 5) {
@@ -232,13 +165,13 @@ TEST_F(HostileTest, HeldStreamsAndSlowClientsDoNotStarveTheProbes) {
   for (int i = 0; i < 1000; ++i) {
     const int fd = Connect(port_);
     ASSERT_GE(fd, 0) << "stream " << i;
-    ASSERT_TRUE(SendAll(fd, "GET /v1/sessions/" + session + "/events HTTP/1.1\r\nHost: x\r\n\r\n"));
+    ASSERT_TRUE(SendAll(fd, "GET /v1/sessions/" + session + "/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));
     streams.push_back(fd);
   }
   for (int i = 0; i < 100; ++i) {
     const int fd = Connect(port_);
     ASSERT_GE(fd, 0);
-    SendAll(fd, "GET /v1/regions HTTP/1.1\r\nHost: x\r\nX-Slow: ");
+    SendAll(fd, "GET /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ");
     slow.push_back(fd);
   }
   // Every stream gets frames (within 10 s: a burst of 1100 connects may overflow the listen

@@ -13,6 +13,7 @@
 #include "covplan/server/api_keys.h"
 #include "covplan/server/config.h"
 #include "server/test_server.h"
+#include "testing/raw_http.h"
 
 namespace covplan::testing {
 namespace {
@@ -247,6 +248,43 @@ TEST(ApiKeys, WithoutKeysOnlyLoopbackUnlessInsecure) {
   c.host = "127.0.0.1";
   c.api_keys.clear();
   EXPECT_TRUE(ValidateServerConfig(c).ok());
+}
+
+// A server without keys on loopback, as the main job runs it, against a browser page of another
+// site: its cross-site requests (a text/plain POST needs no preflight) and DNS rebinding (a page
+// whose name now resolves to 127.0.0.1 sends its own Host) are refused with 403; the server's
+// own pages and clients that send no Origin are served.
+std::string ErrorMessage(const std::string& response) {
+  const json body = json::parse(BodyOf(response), nullptr, false);
+  return body.is_object() && body.contains("error") ? body["error"].value("message", "") : "";
+}
+
+TEST_F(ServerTest, WithoutKeysPagesOfOtherSitesAreRefused) {
+  StartServer("browser_guard");
+  const int port = server_->http_port();
+  const std::string self = "127.0.0.1:" + std::to_string(port);
+  const std::string create = R"({"regionId": ")" + UploadYard() + R"(", "agents": [{"id": "a"}]})";
+  auto post = [&](const std::string& headers) {
+    return Raw(port, "POST /v1/sessions HTTP/1.1\r\nConnection: close\r\nContent-Type: text/plain\r\nContent-Length: " +
+                         std::to_string(create.size()) + "\r\n" + headers + "\r\n" + create);
+  };
+  std::string answer = post("Host: " + self + "\r\nOrigin: http://evil.example\r\n");
+  EXPECT_EQ(StatusOf(answer), 403) << answer.substr(0, 300);
+  EXPECT_NE(ErrorMessage(answer).find("origin: \"http://evil.example\" is another site"), std::string::npos) << answer;
+  EXPECT_EQ(StatusOf(post("Host: " + self + "\r\nOrigin: null\r\n")), 403);
+  answer = Raw(
+      port, "GET /v1/regions HTTP/1.1\r\nHost: evil.example:" + std::to_string(port) + "\r\nConnection: close\r\n\r\n");
+  EXPECT_EQ(StatusOf(answer), 403) << answer.substr(0, 300);
+  EXPECT_NE(ErrorMessage(answer).find("host: \"evil.example:"), std::string::npos) << answer;
+  EXPECT_EQ(StatusOf(Raw(port, "GET /ui/ HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n")), 403);
+  // Nothing was created.
+  answer = Raw(port, "GET /v1/sessions HTTP/1.1\r\nHost: " + self + "\r\nConnection: close\r\n\r\n");
+  ASSERT_EQ(StatusOf(answer), 200) << answer.substr(0, 300);
+  EXPECT_EQ(json::parse(BodyOf(answer)).value("sessions", json::array()).size(), 0u) << answer;
+  // The server's own page (same origin), localhost, and a client without Origin are served.
+  EXPECT_EQ(StatusOf(post("Host: " + self + "\r\nOrigin: http://" + self + "\r\n")), 200);
+  EXPECT_EQ(StatusOf(post("Host: localhost:" + std::to_string(port) + "\r\n")), 200);
+  EXPECT_EQ(StatusOf(Raw(port, "GET /healthz HTTP/1.1\r\nHost: " + self + "\r\nConnection: close\r\n\r\n")), 200);
 }
 
 class TlsTest : public ServerTest {

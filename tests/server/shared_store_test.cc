@@ -193,8 +193,34 @@ TEST_F(SharedStoreTest, ReadinessFollowsTheDatabase) {
     return now;
   };
   EXPECT_EQ(wait_for(R"(200 {"status":"SERVING"})"), R"(200 {"status":"SERVING"})");
+  // A session that replica 1 runs, asked of replica 0 while the database is down: replica 0
+  // cannot read its record, and says so (503 / UNAVAILABLE), never 404 (before: "not found", on
+  // which the web view stopped reconnecting).
+  v1::CreateRegionRequest region;
+  region.set_geojson(ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson"));
+  region.set_build_map(false);
+  v1::Region uploaded;
+  ASSERT_TRUE(clients_[1]->regions->CreateRegion(Deadline().get(), region, &uploaded).ok());
+  v1::CreateSessionRequest create;
+  create.set_region_id(uploaded.id());
+  create.set_target_vertices(3000);
+  create.add_agents()->set_id("a");
+  v1::Session session;
+  const grpc::Status created = clients_[1]->sessions->CreateSession(Deadline().get(), create, &session);
+  ASSERT_TRUE(created.ok()) << created.error_message();
   ASSERT_TRUE(SharedPostgres().Stop().ok());
   EXPECT_EQ(wait_for(R"(503 {"status":"STORE_UNAVAILABLE"})"), R"(503 {"status":"STORE_UNAVAILABLE"})");
+  for (const std::string& path : {"/v1/sessions/" + session.id(), "/v1/sessions/" + session.id() + "/events"}) {
+    httplib::Result r = http.Get(path.c_str());
+    ASSERT_TRUE(r) << path;
+    EXPECT_EQ(r->status, 503) << path << ": " << r->body;
+    EXPECT_NE(r->body.find("the store could not be read"), std::string::npos) << path << ": " << r->body;
+  }
+  v1::GetSessionRequest get;
+  get.set_id(session.id());
+  v1::Session got;
+  const grpc::Status st = clients_[0]->sessions->GetSession(Deadline().get(), get, &got);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::UNAVAILABLE) << st.error_message();
   ASSERT_TRUE(SharedPostgres().Restart().ok());
   EXPECT_EQ(wait_for(R"(200 {"status":"SERVING"})"), R"(200 {"status":"SERVING"})");
 }

@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -84,7 +86,11 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
     // The whole header, request line included, up to the header budget plus the target's; the
     // split between 414 and 431 is made once it is read.
     parser_->header_limit(static_cast<uint32_t>(server_.options.max_header_bytes + server_.options.max_target_bytes));
-    parser_->body_limit(server_.options.max_body_bytes);
+    // The body's limit is its route's, known once the header is read (OnHeader); none until then,
+    // so that a declared length is judged by the route it is for. (Not boost::none: Boost 1.74's
+    // parser compares a length with the optional, and every length is more than none.)
+    parser_->body_limit(std::numeric_limits<std::uint64_t>::max());
+    body_limit_ = server_.options.max_body_bytes;
     Lowest().expires_after(Ms(server_.options.header_timeout_s));
     http::async_read_header(stream_, buffer_, *parser_,
                             [self = this->shared_from_this()](beast::error_code ec, size_t) { self->OnHeader(ec); });
@@ -93,6 +99,9 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
   void OnHeader(beast::error_code ec) {
     if (ec) return ReadFailed(ec);
     const auto& header = parser_->get();
+    keep_alive_ = header.keep_alive();
+    // A body not read yet when the request is answered is drained, not parsed (Linger).
+    unread_body_ = !parser_->is_done();
     if (over_limit_) return Refuse(503, "server busy: too many connections; retry with backoff");
     if (header.target().size() > server_.options.max_target_bytes) {
       return Refuse(414, absl::StrCat("request target: longer than ", server_.options.max_target_bytes, " bytes"));
@@ -102,6 +111,35 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
     if (header_bytes > server_.options.max_header_bytes) {
       return Refuse(431, absl::StrCat("request header: larger than ", server_.options.max_header_bytes, " bytes"));
     }
+    request_ = std::make_shared<HttpRequest>();
+    request_->peer = peer_;
+    if (std::optional<std::string> bad = ReadHead(header, request_.get())) return Refuse(400, *bad);
+    std::string allow;
+    route_ = server_.routes.Match(request_->method, request_->path, &request_->path_params, &allow);
+    if (!route_) {
+      HttpResponse response =
+          allow.empty() ? server_.render(404, absl::StrCat("no route for ", request_->method, " ", request_->path))
+                        : server_.render(405, absl::StrCat("method ", request_->method, " not allowed for ",
+                                                           request_->path, "; allowed: ", allow));
+      if (!allow.empty()) response.headers.emplace_back("Allow", allow);
+      return Answer(std::move(response));
+    }
+    // The caller is admitted (its key, role and rate) before a byte of the body is taken.
+    if (route_->admit) {
+      std::optional<HttpResponse> refused;
+      try {
+        refused = route_->admit(*request_);
+      } catch (const std::exception& e) {
+        refused = server_.render(500, "internal error");
+      }
+      if (refused) return Answer(std::move(*refused));
+    }
+    body_limit_ = route_->max_body_bytes > 0 ? std::min(route_->max_body_bytes, server_.options.max_body_bytes)
+                                             : server_.options.max_body_bytes;
+    if (const boost::optional<uint64_t> length = parser_->content_length(); length && *length > body_limit_) {
+      return Refuse(413, absl::StrCat("body: larger than ", body_limit_, " bytes"));
+    }
+    parser_->body_limit(body_limit_);  // no body byte is parsed yet
     if (beast::iequals(header[http::field::expect], "100-continue")) {
       auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_, header.version());
       Lowest().expires_after(Ms(server_.options.write_timeout_s));
@@ -112,6 +150,49 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
       return;
     }
     ReadBody();
+  }
+
+  // The request line's target (path and query, decoded) and the header's fields; the problem
+  // when the target is malformed.
+  static std::optional<std::string> ReadHead(const http::request_parser<http::string_body>::value_type& header,
+                                             HttpRequest* request) {
+    request->method = std::string(header.method_string());
+    const std::string target(header.target());
+    const size_t q = target.find('?');
+    if (target.empty() || target[0] != '/') return "request target: must be an absolute path";
+    if (!PercentDecode(target.substr(0, q), false, &request->path)) {
+      return "request target: malformed percent escape in the path";
+    }
+    if (q != std::string::npos) {
+      const std::string query = target.substr(q + 1);
+      size_t i = 0;
+      while (i <= query.size()) {
+        const size_t j = std::min(query.find('&', i), query.size());
+        const std::string pair = query.substr(i, j - i);
+        i = j + 1;
+        if (pair.empty()) continue;
+        const size_t eq = pair.find('=');
+        std::string name, value;
+        if (!PercentDecode(pair.substr(0, eq), true, &name) ||
+            !PercentDecode(eq == std::string::npos ? "" : pair.substr(eq + 1), true, &value)) {
+          return "request target: malformed percent escape in the query";
+        }
+        request->query.emplace(std::move(name), std::move(value));
+      }
+    }
+    for (const auto& field : header) {
+      std::string name(field.name_string());
+      for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      request->headers[name] = std::string(field.value());
+    }
+    return std::nullopt;
+  }
+
+  // Answers the request without reading (more of) its body: a body still to come is drained
+  // after the answer and the connection closed, never parsed as the next request.
+  void Answer(HttpResponse response) {
+    if (unread_body_) keep_alive_ = false;
+    Write(std::move(response));
   }
 
   void ReadBody() {
@@ -132,7 +213,8 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
       return Refuse(long_line ? 414 : 431, long_line ? "request target: too long" : "request header: too large");
     }
     if (ec == http::error::body_limit) {
-      return Refuse(413, absl::StrCat("body: larger than ", server_.options.max_body_bytes, " bytes"));
+      unread_body_ = true;  // drained after the answer
+      return Refuse(413, absl::StrCat("body: larger than ", body_limit_, " bytes"));
     }
     Refuse(400, absl::StrCat("malformed HTTP request: ", ec.message()));
   }
@@ -145,51 +227,10 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
 
   void OnBody(beast::error_code ec) {
     if (ec) return ReadFailed(ec);
-    http::request<http::string_body> message = parser_->release();
-    keep_alive_ = message.keep_alive();
-    auto request = std::make_shared<HttpRequest>();
-    request->method = std::string(message.method_string());
-    request->peer = peer_;
-    const std::string target(message.target());
-    const size_t q = target.find('?');
-    if (target.empty() || target[0] != '/') return Refuse(400, "request target: must be an absolute path");
-    if (!PercentDecode(target.substr(0, q), false, &request->path)) {
-      return Refuse(400, "request target: malformed percent escape in the path");
-    }
-    if (q != std::string::npos) {
-      const std::string query = target.substr(q + 1);
-      size_t i = 0;
-      while (i <= query.size()) {
-        const size_t j = std::min(query.find('&', i), query.size());
-        const std::string pair = query.substr(i, j - i);
-        i = j + 1;
-        if (pair.empty()) continue;
-        const size_t eq = pair.find('=');
-        std::string name, value;
-        if (!PercentDecode(pair.substr(0, eq), true, &name) ||
-            !PercentDecode(eq == std::string::npos ? "" : pair.substr(eq + 1), true, &value)) {
-          return Refuse(400, "request target: malformed percent escape in the query");
-        }
-        request->query.emplace(std::move(name), std::move(value));
-      }
-    }
-    for (const auto& field : message) {
-      std::string name(field.name_string());
-      for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-      request->headers[name] = std::string(field.value());
-    }
-    request->body = std::move(message.body());
-
-    std::string allow;
-    const HttpRoute* route = server_.routes.Match(request->method, request->path, &request->path_params, &allow);
-    if (!route) {
-      HttpResponse response =
-          allow.empty() ? server_.render(404, absl::StrCat("no route for ", request->method, " ", request->path))
-                        : server_.render(405, absl::StrCat("method ", request->method, " not allowed for ",
-                                                           request->path, "; allowed: ", allow));
-      if (!allow.empty()) response.headers.emplace_back("Allow", allow);
-      return Write(std::move(response));
-    }
+    unread_body_ = false;
+    std::shared_ptr<HttpRequest> request = std::move(request_);
+    const HttpRoute* route = route_;
+    request->body = std::move(parser_->release().body());
     auto self = this->shared_from_this();
     auto post = [self](auto fn) { net::post(self->stream_.get_executor(), std::move(fn)); };
     bool queued = false;
@@ -242,9 +283,35 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
     res->prepare_payload();
     Lowest().expires_after(Ms(server_.options.write_timeout_s));
     http::async_write(stream_, *res, [self = this->shared_from_this(), res](beast::error_code ec, size_t) {
-      if (ec || !res->keep_alive()) return self->Close();
+      if (ec) return self->Close();
+      if (!res->keep_alive()) return self->unread_body_ ? self->Linger() : self->Close();
       self->ReadHeader();
     });
+  }
+
+  // After answering a request whose body was not read: the sending side is shut, and what the
+  // client still sends is read and dropped, for at most kLingerSeconds and kLingerBytes, so that
+  // closing with unread bytes (a TCP reset) does not destroy the answer before a client that
+  // sends its whole body first reads it.
+  static constexpr double kLingerSeconds = 1;
+  static constexpr size_t kLingerBytes = size_t{64} << 20;
+  static constexpr size_t kDrainBytes = 16 << 10;
+  void Linger() {
+    beast::error_code ec;
+    Lowest().socket().shutdown(tcp::socket::shutdown_send, ec);
+    if (ec) return Close();
+    drain_ = std::make_unique<char[]>(kDrainBytes);
+    drained_ = 0;
+    Lowest().expires_after(Ms(kLingerSeconds));
+    Drain();
+  }
+  void Drain() {
+    Lowest().async_read_some(net::buffer(drain_.get(), kDrainBytes),
+                             [self = this->shared_from_this()](beast::error_code ec, size_t n) {
+                               self->drained_ += n;
+                               if (ec || self->drained_ > kLingerBytes) return self->Close();
+                               self->Drain();
+                             });
   }
 
   // An event stream: the header, then one chunk per event as the source has them, a comment
@@ -351,6 +418,10 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
   net::steady_timer timer_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
+  std::shared_ptr<HttpRequest> request_;  // the request being read: its head, then its body
+  const HttpRoute* route_ = nullptr;      // its route, once its head is read
+  size_t body_limit_ = 0;                 // bytes, its route's
+  bool unread_body_ = false;              // its body is still to come
   std::string peer_;
   bool over_limit_ = false;
   bool keep_alive_ = true;
@@ -359,6 +430,9 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
   std::shared_ptr<HttpEventSource> source_;
   std::string chunk_;
   char sink_byte_[64];
+  // From Linger to the connection's end (a read may still be in flight into it after Close).
+  std::unique_ptr<char[]> drain_;
+  size_t drained_ = 0;
   std::chrono::steady_clock::time_point last_write_;
 };
 

@@ -140,6 +140,10 @@ bool RelayedSession::Drives(const FrameSink* sink) const {
 }
 
 void RelayedSession::Report(const v1::DriveRequest& request, int64_t message, ReportDone done) {
+  // A message past any session's limit is not relayed (the owner checks its own).
+  if (absl::Status count = CheckReportCount(request.reports_size(), -1); !count.ok()) {
+    return done(RejectMessage(message, count));
+  }
   std::string token;
   {
     MutexLock lock(&mu_);
@@ -159,6 +163,7 @@ void RelayedSession::Report(const v1::DriveRequest& request, int64_t message, Re
 }
 
 absl::StatusOr<v1::ReportResponse> RelayedSession::ReportOnce(v1::DriveRequest request) {
+  if (absl::Status count = CheckReportCount(request.reports_size(), -1); !count.ok()) return count;
   relay::ControlRequest call;
   *call.mutable_report() = std::move(request);
   absl::StatusOr<relay::ControlReply> r = relay_.CallAndWait(key_, std::move(call));

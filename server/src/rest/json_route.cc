@@ -1,6 +1,8 @@
 #include "rest/json_route.h"
 
+#include <any>
 #include <chrono>
+#include <optional>
 #include <utility>
 
 #include "covplan/server/api_keys.h"
@@ -14,47 +16,79 @@ namespace covplan::rest {
 
 using SteadyClock = std::chrono::steady_clock;
 
+namespace {
+
+// The request's context: its id (the client's X-Request-Id when valid) and, on a server with
+// keys, the caller; a refusal once the key, its role or its rate is refused.
+absl::Status AdmitCaller(Env& env, const HttpRequest& req, const char* method, RequestContext* rc) {
+  const std::string client_id = req.Header("x-request-id");
+  rc->client_request_id = IsValidRequestId(client_id);
+  rc->request_id = rc->client_request_id ? client_id : NewRequestId();
+  if (absl::Status auth = AuthorizeRequest(env.keys, req.Header("authorization"), method, rc); !auth.ok()) {
+    ++env.metrics.rejected;
+    return auth;
+  }
+  return absl::OkStatus();
+}
+
+// The route's answer: the body or the error's, with its request id, counted and logged.
+HttpResponse Respond(Env& env, const char* method, const HttpRequest& req, const RequestContext& rc,
+                     const absl::StatusOr<std::string>& body, SteadyClock::time_point start) {
+  const absl::Status& status = body.status();
+  HttpResponse res = JsonResponse(HttpStatusFor(status.code()), status.ok() ? *body : ErrorJson(status, rc.request_id));
+  res.headers.emplace_back("X-Request-Id", rc.request_id);
+  if (absl::IsUnauthenticated(status)) res.headers.emplace_back("WWW-Authenticate", "Bearer");
+  const double seconds = std::chrono::duration<double>(SteadyClock::now() - start).count();
+  env.metrics.ObserveRequest("http", method, StatusCodeName(status.code()), seconds);
+  if (status.ok()) {
+    spdlog::debug("[{}] http {} {} {} {:.2f} ms", rc.request_id, req.method, LogSafe(req.path), res.status,
+                  seconds * 1e3);
+  } else {
+    spdlog::info("[{}] http {} {} {} {:.2f} ms: {}", rc.request_id, req.method, LogSafe(req.path), res.status,
+                 seconds * 1e3, LogSafe(std::string(status.message())));
+  }
+  return res;
+}
+
+}  // namespace
+
 HttpRoute JsonRoute(Env& env, const char* http_method, const char* pattern, const char* method, Handler handler,
                     std::vector<std::string> param_names, HttpRoute::Executor executor) {
   HttpRoute route;
   route.method = http_method;
   route.pattern = pattern;
   route.executor = executor;
+  // On the event loop, from the header alone: a caller without a valid key, with too low a role
+  // or past its rate is refused before its body is read (a key's check is a hash and a compare).
+  route.admit = [&env, method](HttpRequest& head) -> std::optional<HttpResponse> {
+    const auto start = SteadyClock::now();
+    RequestContext rc;
+    if (absl::Status admitted = AdmitCaller(env, head, method, &rc); !admitted.ok()) {
+      return Respond(env, method, head, rc, admitted, start);
+    }
+    head.admitted = std::move(rc);
+    return std::nullopt;
+  };
   route.handle = [&env, method, handler = std::move(handler), names = std::move(param_names)](HttpRequest& req) {
     const auto start = SteadyClock::now();
     RequestContext rc;
-    const std::string client_id = req.Header("x-request-id");
-    rc.client_request_id = IsValidRequestId(client_id);
-    rc.request_id = rc.client_request_id ? client_id : NewRequestId();
-    rc.cancelled = [&env] { return env.draining.load(); };
     absl::StatusOr<std::string> body;
+    if (const auto* admitted = std::any_cast<RequestContext>(&req.admitted)) {
+      rc = *admitted;
+    } else if (absl::Status s = AdmitCaller(env, req, method, &rc); !s.ok()) {  // a server without admission
+      return Respond(env, method, req, rc, s, start);
+    }
+    rc.cancelled = [&env] { return env.draining.load(); };
     if (env.inflight.fetch_add(1) >= env.config.max_inflight) {
       ++env.metrics.rejected;
       body = absl::ResourceExhaustedError("server busy: too many requests in flight; retry with backoff");
     } else if (absl::Status text = CheckText(req, names); !text.ok()) {
       body = text;
-    } else if (absl::Status auth = AuthorizeRequest(env.keys, req.Header("authorization"), method, &rc); !auth.ok()) {
-      ++env.metrics.rejected;
-      body = auth;
     } else {
       body = GuardedCall(rc, method, [&] { return handler(req, rc); });
     }
     env.inflight.fetch_sub(1);
-    const absl::Status status = body.status();
-    HttpResponse res =
-        JsonResponse(HttpStatusFor(status.code()), status.ok() ? *body : ErrorJson(status, rc.request_id));
-    res.headers.emplace_back("X-Request-Id", rc.request_id);
-    if (absl::IsUnauthenticated(status)) res.headers.emplace_back("WWW-Authenticate", "Bearer");
-    const double seconds = std::chrono::duration<double>(SteadyClock::now() - start).count();
-    env.metrics.ObserveRequest("http", method, StatusCodeName(status.code()), seconds);
-    if (status.ok()) {
-      spdlog::debug("[{}] http {} {} {} {:.2f} ms", rc.request_id, req.method, LogSafe(req.path), res.status,
-                    seconds * 1e3);
-    } else {
-      spdlog::info("[{}] http {} {} {} {:.2f} ms: {}", rc.request_id, req.method, LogSafe(req.path), res.status,
-                   seconds * 1e3, LogSafe(std::string(status.message())));
-    }
-    return res;
+    return Respond(env, method, req, rc, body, start);
   };
   return route;
 }

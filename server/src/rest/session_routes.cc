@@ -1,8 +1,10 @@
 #include "rest/routes.h"
 
 #include <memory>
+#include <utility>
 
 #include "covplan/server/live_session.h"
+#include "covplan/server/report_inbox.h"
 #include "rest/json_route.h"
 #include "rest/request_params.h"
 
@@ -45,15 +47,19 @@ void AddSessionRoutes(Env& env, std::vector<HttpRoute>* routes) {
   routes->push_back(JsonRoute(env, "DELETE", "/v1/sessions/{}", "DeleteSession", [&env](const Req& req, const Ctx& rc) {
     return Reply(env.sessions.Delete(rc, req.path_params[0]));
   }));
-  routes->push_back(JsonRoute(env, "POST", "/v1/sessions/{}/reports", "Report",
-                              [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-                                v1::DriveRequest request;
-                                if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-                                absl::StatusOr<std::shared_ptr<LiveSession>> s =
-                                    env.sessions.Find(rc, req.path_params[0]);
-                                if (!s.ok()) return s.status();
-                                return Reply((*s)->ReportOnce(request));
-                              }));
+  HttpRoute reports = JsonRoute(env, "POST", "/v1/sessions/{}/reports", "Report",
+                                [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                                  v1::DriveRequest request;
+                                  if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+                                  absl::StatusOr<std::shared_ptr<LiveSession>> s =
+                                      env.sessions.Find(rc, req.path_params[0]);
+                                  if (!s.ok()) return s.status();
+                                  return Reply((*s)->ReportOnce(request));
+                                });
+  // The most reports a request takes (kMaxReportsPerMessage) at a few hundred bytes each: a
+  // larger body is refused (413) before it is read, let alone parsed.
+  reports.max_body_bytes = kMaxReportBodyBytes;
+  routes->push_back(std::move(reports));
   HttpRoute events;
   events.method = "GET";
   events.pattern = "/v1/sessions/{}/events";

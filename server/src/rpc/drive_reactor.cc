@@ -63,7 +63,10 @@ class DriveReactor final
     // A stream taken over by a newer one was closed with ABORTED: read no more.
     if (!session_->Drives(sink_.get())) return;
     ++messages_;
-    if (!request_.session_id().empty() && request_.session_id() != session_->id()) {
+    if (absl::Status count = CheckReportCount(request_.reports_size(), -1); !count.ok()) {
+      // Past any session's limit: one result for the message, nothing converted or relayed.
+      sink_->AddResults(RejectMessage(messages_, count));
+    } else if (!request_.session_id().empty() && request_.session_id() != session_->id()) {
       // A stream-level slip costs this message's reports, not the stream.
       sink_->AddResults(
           RejectAll(request_, messages_,

@@ -6,6 +6,9 @@
 #ifndef COVPLAN_SERVER_RPC_STREAM_SINK_H_
 #define COVPLAN_SERVER_RPC_STREAM_SINK_H_
 
+#include <cstddef>
+#include <cstdint>
+#include <deque>
 #include <memory>
 #include <type_traits>
 #include <utility>
@@ -19,6 +22,7 @@
 #include "covplan/server/grpc_status.h"
 #include "covplan/server/latest_value_mailbox.h"
 #include "covplan/server/metrics.h"
+#include "covplan/server/report_inbox.h"
 #include "covplan/sync/happens_before.h"
 #include "covplan/sync/mutex.h"
 #include "covplan/v1/covplan.pb.h"
@@ -26,6 +30,9 @@
 #include "spdlog/spdlog.h"
 
 namespace covplan::rpc {
+
+// Report results one frame of a Drive stream carries: two messages of the largest size.
+inline constexpr size_t kMaxResultsPerFrame = size_t{2} * kMaxReportsPerMessage;
 
 // One stream of frames: the session's loop offers frames to a latest-value mailbox and the
 // reactor writes one at a time (a frame offered during a write waits; a newer one replaces it
@@ -73,10 +80,17 @@ class StreamSink final : public FrameSink {
     MutexLock lock(&mu_);
     input_frame_ = std::move(frame);
   }
-  // Drive streams: report results that go out with this stream's next frame.
+  // Drive streams: report results that go out with this stream's next frame, at most
+  // kMaxResultsPerFrame of them (a fleet that sends faster than it reads cannot pile them up):
+  // the oldest past it are dropped and the frame counts them.
   void AddResults(std::vector<v1::ReportResult> results) ABSL_LOCKS_EXCLUDED(mu_) {
     MutexLock lock(&mu_);
     for (v1::ReportResult& r : results) results_.push_back(std::move(r));
+    if (results_.size() > kMaxResultsPerFrame) {
+      const size_t excess = results_.size() - kMaxResultsPerFrame;
+      results_.erase(results_.begin(), results_.begin() + static_cast<std::ptrdiff_t>(excess));
+      dropped_ += static_cast<int64_t>(excess);
+    }
   }
 
  private:
@@ -111,6 +125,8 @@ class StreamSink final : public FrameSink {
       MutexLock lock(&mu_);
       for (v1::ReportResult& r : results_) *frame_.add_report_results() = std::move(r);
       results_.clear();
+      frame_.set_report_results_dropped(dropped_);
+      dropped_ = 0;
       input = input_frame_;
     }
     if (input) {
@@ -123,7 +139,8 @@ class StreamSink final : public FrameSink {
   Metrics& metrics_;
   LatestValueMailbox<std::shared_ptr<const v1::Frame>> box_;
   Mutex mu_;
-  std::vector<v1::ReportResult> results_ ABSL_GUARDED_BY(mu_);
+  std::deque<v1::ReportResult> results_ ABSL_GUARDED_BY(mu_);
+  int64_t dropped_ ABSL_GUARDED_BY(mu_) = 0;
   std::shared_ptr<const SiteFrame> input_frame_ ABSL_GUARDED_BY(mu_);
   v1::Frame frame_;
   Wire wire_;

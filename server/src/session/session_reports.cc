@@ -29,6 +29,8 @@ absl::StatusOr<v1::ReportResponse> Session::ReportOnce(v1::DriveRequest request)
     MutexLock lock(&state_mu_);
     if (absl::Status s = RefuseIfFailed(); !s.ok()) return s;
   }
+  // Refused before any conversion or check: a request past its limit costs no more than a small one.
+  if (absl::Status count = inbox_->CheckCount(request.reports_size()); !count.ok()) return count;
   if (request.input_coordinates()) ReportsFromInput(*site_frame_, &request);
   v1::ReportResponse out;
   for (v1::ReportResult& r : Report(request, 1)) *out.add_results() = std::move(r);

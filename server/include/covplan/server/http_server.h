@@ -2,11 +2,12 @@
 // threads hold every connection, so an open Server-Sent Events stream or a slow client costs a
 // socket and a buffer, not a thread. Requests are read under deadlines that do not restart per
 // byte (the header within header_timeout_s of the connection's last response, the body within
-// body_timeout_s), bounded in size (431 for headers, 414 for the target, 413 for the body), and
-// routed by method and path (404 for an unknown path, 405 with `Allow` for a known one with another
-// method). Handlers never run on the event loop: each is handed to the executor its route names,
-// which may refuse (then the client gets the route's busy answer). Optional TLS from PEM files,
-// with optional client certificates.
+// body_timeout_s), bounded in size (431 for headers, 414 for the target, 413 for the body, by the
+// route's limit), and routed by method and path as soon as the header is read (404 for an unknown
+// path, 405 with `Allow` for a known one with another method), so that a route's admission (its
+// caller's key) is decided before any body byte is buffered. Handlers never run on the event
+// loop: each is handed to the executor its route names, which may refuse (then the client gets
+// the route's busy answer). Optional TLS from PEM files, with optional client certificates.
 //
 //   HttpServer server(options, routes, render_error);
 //   absl::StatusOr<int> port = server.Start();
@@ -14,9 +15,12 @@
 #ifndef COVPLAN_SERVER_HTTP_SERVER_H_
 #define COVPLAN_SERVER_HTTP_SERVER_H_
 
+#include <any>
+#include <cstddef>
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -33,6 +37,8 @@ struct HttpRequest {
   std::map<std::string, std::string> headers;     // names lower-cased
   std::string body;
   std::string peer;  // "address:port"
+  // What the route's admit step found (the caller, say), for its handler; empty without one.
+  std::any admitted;
 
   bool HasQuery(const std::string& name) const { return query.count(name) > 0; }
   std::string Query(const std::string& name) const;
@@ -73,6 +79,13 @@ struct HttpRoute {
   // set to the error response. Runs on the event loop: it must only look things up under short
   // locks (its cost is bounded by the stream limit, not by the request queue).
   std::function<std::shared_ptr<HttpEventSource>(HttpRequest&, HttpResponse* head)> stream;
+  // Optional: runs on the event loop once the request's header is read, before a byte of its body
+  // is taken (the caller's key and rate, say); a response refuses the request, whose body is then
+  // never read (the connection closes after the answer). Must not block. What it leaves in
+  // head.admitted reaches the handler.
+  std::function<std::optional<HttpResponse>(HttpRequest& head)> admit;
+  // The body's limit on this route, bytes (0: the server's max_body_bytes, which it never exceeds).
+  size_t max_body_bytes = 0;
 };
 
 struct HttpServerOptions {

@@ -11,6 +11,7 @@
 #define COVPLAN_SERVER_REPORT_INBOX_H_
 
 #include <chrono>
+#include <cstddef>
 #include <map>
 #include <memory>
 #include <set>
@@ -20,12 +21,28 @@
 #include <Eigen/Core>
 
 #include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
 #include "covplan/conformal/annulus_map.h"
 #include "covplan/geometry/region.h"
 #include "covplan/sync/mutex.h"
 #include "covplan/v1/covplan.pb.h"
 
 namespace covplan {
+
+// The reports one message (a Drive message, a unary Report) may carry: kReportsPerAgent for each
+// agent of the session, at least kMinReportsPerMessage (a fleet may send a few readings a robot at
+// once), and never more than kMaxReportsPerMessage (checked before a message is relayed to the
+// replica that runs the session). A message past its limit is refused whole, with one result
+// (RejectMessage), so that a large message costs no more than a small one.
+inline constexpr int kReportsPerAgent = 4;
+inline constexpr int kMinReportsPerMessage = 16;
+inline constexpr int kMaxReportsPerMessage = 4096;  // kReportsPerAgent x kMaxSessionAgents
+// A REST report request's body, bytes: kMaxReportsPerMessage reports at 256 bytes of JSON each.
+inline constexpr size_t kMaxReportBodyBytes = size_t{kMaxReportsPerMessage} * 256;
+int MaxReportsPerMessage(int agents);
+// OK, or INVALID_ARGUMENT naming `reports`, the count and the limit for a session of `agents`
+// agents (agents < 0: whatever the session, kMaxReportsPerMessage).
+absl::Status CheckReportCount(int reports, int agents);
 
 class ReportInbox {
  public:
@@ -46,7 +63,10 @@ class ReportInbox {
   void AddAgent(const std::string& id);
   void RemoveAgent(const std::string& id);  // drops its pending report too
 
-  // One result per report of `request`; `message` numbers the request on its stream.
+  // OK, or INVALID_ARGUMENT when `reports` is more than the session's agents take in one message.
+  absl::Status CheckCount(int reports) const ABSL_LOCKS_EXCLUDED(mu_);
+  // One result per report of `request`; `message` numbers the request on its stream. A request
+  // past CheckCount gets one result (RejectMessage) and changes nothing.
   std::vector<v1::ReportResult> Post(const v1::DriveRequest& request, int64_t message, Clock::time_point at);
   // The newest accepted report of every agent since the last call.
   std::map<std::string, Report> TakeAll();
@@ -64,8 +84,12 @@ class ReportInbox {
   std::map<std::string, Report> pending_ ABSL_GUARDED_BY(mu_);
 };
 
-// Every report of message `message` rejected with `error` (a message refused as a whole).
+// Every report of message `message` rejected with `error` (a message refused as a whole), one
+// result each; a message past kMaxReportsPerMessage gets RejectMessage's one result instead.
 std::vector<v1::ReportResult> RejectAll(const v1::DriveRequest& request, int64_t message, const std::string& error);
+// The one result of message `message` refused whole: index -1, REPORT_REJECTED, the status's
+// message as its error.
+std::vector<v1::ReportResult> RejectMessage(int64_t message, const absl::Status& why);
 
 }  // namespace covplan
 

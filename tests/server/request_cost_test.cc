@@ -1,0 +1,249 @@
+// What one request or stream may cost the server, against a real one: the reproducers of issue 27
+// (a report request of 300,000 reports, a Drive stream that sends faster than it reads, bodies
+// sent by callers without a key). Each is answered with its own error at once and leaves the
+// server's memory where it was; no figure here is a latency bound.
+#include <csignal>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+#include <gtest/gtest.h>
+
+#include "server/test_server.h"
+#include "testing/raw_http.h"
+
+namespace covplan::testing {
+namespace {
+
+using nlohmann::json;
+
+// This process's resident memory, MiB (the server runs in it).
+double RssMib() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024;
+  }
+  return -1;
+}
+
+// n reports of agent `agent` at (x, y), as the REST route takes them.
+std::string ReportsJson(int n, const std::string& agent, double x = 10, double y = 10) {
+  std::string out = "{\"reports\": [";
+  for (int i = 0; i < n; ++i) {
+    if (i) out += ",";
+    out += "{\"agentId\": \"" + agent + "\", \"position\": {\"x\": " + std::to_string(x) +
+           ", \"y\": " + std::to_string(y) + "}}";
+  }
+  return out + "]}";
+}
+
+// n reports of agent a at (10, 10) for `session`, as gRPC takes them.
+v1::DriveRequest DriveReports(const std::string& session, int n) {
+  v1::DriveRequest request;
+  request.set_session_id(session);
+  for (int i = 0; i < n; ++i) {
+    v1::AgentReport* r = request.add_reports();
+    r->set_agent_id("a");
+    r->mutable_position()->set_x(10);
+    r->mutable_position()->set_y(10);
+  }
+  return request;
+}
+
+class RequestCostTest : public ServerTest {
+ protected:
+  void Start(const ServerConfig& config) {
+    // A client whose body the server stopped reading gets EPIPE, not a signal.
+    std::signal(SIGPIPE, SIG_IGN);
+    StartServer(config);
+    http_ = std::make_unique<httplib::Client>("127.0.0.1", server_->http_port());
+    http_->set_read_timeout(60);
+  }
+
+  // A session of agents a, b, c, d on the yard (the limit of a message: 16 reports).
+  std::string FourAgentSession(double rate_hz = 10) {
+    v1::CreateSessionRequest create;
+    create.set_region_id(UploadYard());
+    for (const char* id : {"a", "b", "c", "d"}) create.add_agents()->set_id(id);
+    create.set_rate_hz(rate_hz);
+    v1::Session session;
+    const grpc::Status s = client_->sessions->CreateSession(Deadline().get(), create, &session);
+    EXPECT_TRUE(s.ok()) << s.error_message();
+    return session.id();
+  }
+
+  std::unique_ptr<httplib::Client> http_;
+};
+
+TEST_F(RequestCostTest, AReportRequestPastItsLimitIsRefusedWholeBeforeItCostsAnything) {
+  Start(TestConfig(FreshDataDir("cost_reports")));
+  const std::string session = FourAgentSession();
+  const std::string path = "/v1/sessions/" + session + "/reports";
+
+  httplib::Result ok = http_->Post(path.c_str(), ReportsJson(16, "a"), "application/json");
+  ASSERT_TRUE(ok);
+  ASSERT_EQ(ok->status, 200) << ok->body;
+  EXPECT_EQ(json::parse(ok->body)["results"].size(), 16u);
+
+  httplib::Result over = http_->Post(path.c_str(), ReportsJson(17, "a"), "application/json");
+  ASSERT_TRUE(over);
+  EXPECT_EQ(over->status, 400) << over->body;
+  const std::string message = json::parse(over->body)["error"]["message"];
+  EXPECT_NE(message.find("reports: 17 in one message"), std::string::npos) << message;
+  EXPECT_NE(message.find("a session of 4 agents takes at most 16"), std::string::npos) << message;
+
+  // The issue's body: 300,000 reports (13 MB) answered 200 after 5.5 s with a 45 MB reply and
+  // RSS +926 MiB. Now its length alone refuses it (413), before a byte of it is read.
+  const std::string huge = ReportsJson(300000, "x");
+  ASSERT_GT(huge.size(), 13u << 20);
+  const double before = RssMib();
+  httplib::Result refused = http_->Post(path.c_str(), huge, "application/json");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 413) << refused->body.substr(0, 300);
+  EXPECT_NE(refused->body.find("body: larger than 1048576 bytes"), std::string::npos) << refused->body;
+  EXPECT_LT(RssMib() - before, 64) << "MiB grown while refusing one body";
+
+  // gRPC's unary Report: the same limit, its own code.
+  v1::DriveRequest request = DriveReports(session, 17);
+  v1::ReportResponse response;
+  grpc::Status st = client_->sessions->Report(Deadline().get(), request, &response);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  EXPECT_NE(st.error_message().find("reports: 17 in one message"), std::string::npos) << st.error_message();
+  while (request.reports_size() < 5000) *request.add_reports() = request.reports(0);
+  st = client_->sessions->Report(Deadline().get(), request, &response);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  EXPECT_NE(st.error_message().find("reports: 5000 in one message"), std::string::npos) << st.error_message();
+
+  // The session goes on and takes reports within its limit.
+  ok = http_->Post(path.c_str(), ReportsJson(1, "b", 12, 12), "application/json");
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->status, 200) << ok->body;
+}
+
+TEST_F(RequestCostTest, ADriveMessagePastItsLimitGetsOneResultAndTheStreamGoesOn) {
+  Start(TestConfig(FreshDataDir("cost_drive")));
+  const std::string session = FourAgentSession(20);
+  auto ctx = Deadline(60);
+  auto stream = client_->sessions->Drive(ctx.get());
+  v1::DriveRequest message = DriveReports(session, 17);
+  ASSERT_TRUE(stream->Write(message));
+  // Past any session's limit and for another session: still one result, not 5000.
+  v1::DriveRequest wrong = message;
+  wrong.set_session_id("ses_nothere");
+  while (wrong.reports_size() < 5000) *wrong.add_reports() = wrong.reports(0);
+  ASSERT_TRUE(stream->Write(wrong));
+  v1::DriveRequest good;
+  *good.add_reports() = message.reports(0);
+  ASSERT_TRUE(stream->Write(good));
+
+  std::vector<v1::ReportResult> results;
+  v1::Frame frame;
+  while (results.size() < 3 && stream->Read(&frame)) {
+    for (const v1::ReportResult& r : frame.report_results()) results.push_back(r);
+  }
+  ASSERT_EQ(results.size(), 3u);
+  EXPECT_EQ(results[0].message(), 1);
+  EXPECT_EQ(results[0].index(), -1);
+  EXPECT_EQ(results[0].outcome(), v1::REPORT_REJECTED);
+  EXPECT_NE(results[0].error().find("reports: 17 in one message"), std::string::npos) << results[0].error();
+  EXPECT_EQ(results[1].message(), 2);
+  EXPECT_EQ(results[1].index(), -1);
+  EXPECT_NE(results[1].error().find("reports: 5000 in one message; a message takes at most 4096"), std::string::npos)
+      << results[1].error();
+  EXPECT_EQ(results[2].message(), 3);
+  EXPECT_EQ(results[2].index(), 0);
+  EXPECT_EQ(results[2].outcome(), v1::REPORT_ACCEPTED) << results[2].error();
+  stream->WritesDone();
+  while (stream->Read(&frame)) {
+  }
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+TEST_F(RequestCostTest, ADriveStreamThatSendsFasterThanItReadsKeepsAFramesWorthOfResults) {
+  // The issue's stream: 40 messages of 400,000 reports never read took RSS from 98 MB to 3.8 GB.
+  // Now a message takes at most 4 reports an agent, and a frame carries at most 8192 results: the
+  // oldest past that are dropped and counted (report_results_dropped), so none is lost unsaid.
+  Start(TestConfig(FreshDataDir("cost_unread")));
+  const std::string session = FourAgentSession(0.5);  // a frame every 2 s
+  auto ctx = Deadline(120);
+  auto stream = client_->sessions->Drive(ctx.get());
+  constexpr int kMessages = 2000, kPerMessage = 16;
+  v1::DriveRequest message;
+  message.set_session_id(session);
+  for (int i = 0; i < kPerMessage; ++i) message.add_reports()->set_agent_id("nobody");  // each rejected
+  for (int i = 0; i < kMessages; ++i) ASSERT_TRUE(stream->Write(message)) << "message " << i + 1;
+  int64_t carried = 0, dropped = 0, most = 0;
+  v1::Frame frame;
+  while (carried + dropped < int64_t{kMessages} * kPerMessage && stream->Read(&frame)) {
+    carried += frame.report_results_size();
+    dropped += frame.report_results_dropped();
+    most = std::max<int64_t>(most, frame.report_results_size());
+  }
+  EXPECT_EQ(carried + dropped, int64_t{kMessages} * kPerMessage) << "every result carried or counted";
+  EXPECT_LE(most, 8192);
+  EXPECT_GT(dropped, 0) << "32,000 results within a few 2 s frames: some frame had more than 8192";
+  stream->WritesDone();
+  ctx->TryCancel();
+  stream->Finish();
+}
+
+TEST_F(RequestCostTest, ACallerWithoutAKeyIsRefusedBeforeItsBodyIsRead) {
+  ServerConfig config = TestConfig(FreshDataDir("cost_keys"));
+  const std::string keys = config.data_dir + "-keys";
+  std::filesystem::create_directories(keys);
+  {
+    std::ofstream out(keys + "/keys");
+    out << "acme reader sha256:" << Sha256Hex("reader-key-0001") << "\n";
+  }
+  config.api_keys = keys + "/keys";
+  Start(config);
+  const int port = server_->http_port();
+
+  // Only the header of a 15 MB upload: the answer comes without the body (before, the server
+  // waited for all of it, then checked the key).
+  const std::string head =
+      "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+      "Content-Length: 15000000\r\n";
+  std::string answer = Raw(port, head + "\r\n", 10);
+  EXPECT_EQ(StatusOf(answer), 401) << answer.substr(0, 300);
+  EXPECT_EQ(HeaderOf(answer, "WWW-Authenticate"), "Bearer");
+  EXPECT_NE(BodyOf(answer).find("authorization: missing"), std::string::npos) << answer;
+  // A reader's key may not upload: 403, and no 100 Continue asked the client for the body.
+  answer = Raw(port, head + "Authorization: Bearer reader-key-0001\r\nExpect: 100-continue\r\n\r\n", 10);
+  EXPECT_EQ(StatusOf(answer), 403) << answer.substr(0, 300);
+  EXPECT_NE(BodyOf(answer).find("operator"), std::string::npos) << answer;
+
+  // The issue's 48 connections without a key, each sending 15 MiB, took RSS from 33 to 753 MiB.
+  const std::string body(15 << 20, 'x');
+  const double before = RssMib();
+  std::vector<std::thread> senders;
+  std::vector<int> statuses(48, 0);
+  for (int i = 0; i < 48; ++i) {
+    senders.emplace_back([&, i] {
+      const int fd = Connect(port);
+      if (fd < 0) return;
+      SendAll(fd, "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: " + std::to_string(body.size()) +
+                      "\r\n\r\n");
+      SendAll(fd, body);  // the server stops taking it: the send fails
+      statuses[i] = StatusOf(ReadUntilClose(fd, 10));
+      ::close(fd);
+    });
+  }
+  for (std::thread& t : senders) t.join();
+  for (int i = 0; i < 48; ++i) EXPECT_EQ(statuses[i], 401) << "connection " << i;
+  EXPECT_LT(RssMib() - before, 100) << "MiB grown by 48 refused 15 MiB bodies";
+
+  // The server serves a caller with a key.
+  answer = Raw(port,
+               "GET /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nAuthorization: Bearer "
+               "reader-key-0001\r\n\r\n");
+  EXPECT_EQ(StatusOf(answer), 200) << answer.substr(0, 300);
+}
+
+}  // namespace
+}  // namespace covplan::testing
