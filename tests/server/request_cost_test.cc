@@ -2,6 +2,8 @@
 // (a report request of 300,000 reports, a Drive stream that sends faster than it reads, bodies
 // sent by callers without a key). Each is answered with its own error at once and leaves the
 // server's memory where it was; no figure here is a latency bound.
+#include <unistd.h>
+
 #include <csignal>
 #include <fstream>
 #include <string>
@@ -99,13 +101,22 @@ TEST_F(RequestCostTest, AReportRequestPastItsLimitIsRefusedWholeBeforeItCostsAny
 
   // The body: 300,000 reports (13 MB) answered 200 after 5.5 s with a 45 MB reply and
   // RSS +926 MiB. Now its length alone refuses it (413), before a byte of it is read.
+  // Sent on a raw socket from one string made beforehand, so that the client copies nothing and
+  // the process's RSS is the server's (an HTTP library's copies, kept by ASan's quarantine, grew
+  // it by 68 MiB).
   const std::string huge = ReportsJson(300000, "x");
   ASSERT_GT(huge.size(), 13u << 20);
+  const std::string head = "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n" +
+                           "Content-Length: " + std::to_string(huge.size()) + "\r\n\r\n";
   const double before = RssMib();
-  httplib::Result refused = http_->Post(path.c_str(), huge, "application/json");
-  ASSERT_TRUE(refused);
-  EXPECT_EQ(refused->status, 413) << refused->body.substr(0, 300);
-  EXPECT_NE(refused->body.find("body: larger than 1048576 bytes"), std::string::npos) << refused->body;
+  const int fd = Connect(server_->http_port());
+  ASSERT_GE(fd, 0);
+  SendAll(fd, head);
+  SendAll(fd, huge);  // drained and dropped after the answer, or cut off
+  const std::string refused = ReadUntilClose(fd, 30);
+  ::close(fd);
+  EXPECT_EQ(StatusOf(refused), 413) << refused.substr(0, 300);
+  EXPECT_NE(BodyOf(refused).find("body: larger than 1048576 bytes"), std::string::npos) << refused.substr(0, 300);
   EXPECT_LT(RssMib() - before, 64) << "MiB grown while refusing one body";
 
   // gRPC's unary Report: the same limit, its own code.
