@@ -328,7 +328,13 @@ TEST_F(GrpcApiTest, DeadlineCancelsAMapBuild) {
   request.set_region_id(id);
   request.set_target_vertices(400000);  // seconds of work
   v1::MapSummary summary;
-  grpc::Status s = client_->regions->GetMap(Deadline(0.3).get(), request, &summary);
+  grpc::Status s;
+  // A call whose deadline passes while it waits for a worker never starts its build (seen under
+  // TSan with clang-tidy beside it): ask again, with a longer deadline, until one starts.
+  for (double deadline = 0.3; deadline < 20; deadline *= 2) {
+    s = client_->regions->GetMap(Deadline(deadline).get(), request, &summary);
+    if (s.error_message().find("while the call was queued") == std::string::npos) break;
+  }
   EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
   // The build stops at its next stage instead of running to the end and being stored. Its load
   // ends either way (a cancelled one within seconds, a finished one within minutes), so the test
