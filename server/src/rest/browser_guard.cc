@@ -1,9 +1,11 @@
 #include "rest/browser_guard.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
 #include <utility>
 
 #include "absl/strings/ascii.h"
-#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "covplan/server/untrusted_text.h"
 #include "rest/json_route.h"
@@ -22,8 +24,11 @@ std::string HostName(std::string authority) {
   return colon == std::string::npos ? authority : authority.substr(0, colon);
 }
 
+// localhost, [::1], or an IPv4 address of 127/8 (a name such as "127.0.0.1.evil.example" is not).
 bool IsLoopbackName(const std::string& name) {
-  return name == "localhost" || name == "127.0.0.1" || name == "[::1]" || absl::StartsWith(name, "127.");
+  if (name == "localhost" || name == "[::1]") return true;
+  in_addr address{};
+  return ::inet_pton(AF_INET, name.c_str(), &address) == 1 && (ntohl(address.s_addr) >> 24) == 127;
 }
 
 }  // namespace
