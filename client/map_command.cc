@@ -1,6 +1,8 @@
 #include "map_command.h"
 
+#include <algorithm>
 #include <cstdio>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "cli.h"
@@ -31,6 +33,13 @@ void PrintMapSummary(std::ostream& out, const std::string& input, const AnnulusM
     std::snprintf(line, sizeof line,
                   "narrow part of the %s at (%.2f, %.2f): %.2f m wide, %.2f m deep, swept lengthwise\n",
                   p.ring == kOuter ? "fence" : "obstacle", p.location.x(), p.location.y(), p.width, p.depth);
+    out << line;
+  }
+  std::vector<Slit> slits = map.slits();
+  std::sort(slits.begin(), slits.end(), [](const Slit& a, const Slit& b) { return a.obstacle < b.obstacle; });
+  for (const Slit& slit : slits) {
+    std::snprintf(line, sizeof line, "obstacle %-3d slit at radius %.8g, angles %.6f to %.6f rad\n", slit.obstacle,
+                  slit.radius, slit.angle_from, slit.angle_to);
     out << line;
   }
   std::snprintf(line, sizeof line, "time        %.3f s:", s.seconds);

@@ -189,11 +189,17 @@ const char* Dash(int agent) {
 }
 
 void DrawRegion(Svg& svg, const Panel& p, const Region& region) {
-  Eigen::MatrixX2d outer = region.outer, hole = region.hole;
+  Eigen::MatrixX2d outer = region.outer;
   svg.Add(absl::StrCat("<path class=\"region\" d=\"", p.Path(outer, true),
                        "\" fill=\"none\" stroke=\"black\" stroke-width=\"1.6\"/>"));
-  svg.Add(absl::StrCat("<path class=\"obstacle\" d=\"", p.Path(hole, true),
-                       "\" fill=\"#bbbbbb\" stroke=\"black\" stroke-width=\"1.6\"/>"));
+  for (const Ring* ring : HoleRings(region)) {
+    // The virtual obstacle of an open site is drawn as the pivot it is, not as a building.
+    const bool pivot = region.virtual_hole && ring == &region.hole;
+    const Eigen::MatrixX2d hole = *ring;
+    svg.Add(absl::StrCat("<path class=\"", pivot ? "pivot" : "obstacle", "\" d=\"", p.Path(hole, true), "\" fill=\"",
+                         pivot ? "none" : "#bbbbbb", "\" stroke=\"black\" stroke-width=\"", pivot ? "0.8" : "1.6",
+                         "\"/>"));
+  }
 }
 
 Panel WorldPanel(const Region& region, double left, double top, double w, double h) {
@@ -247,7 +253,7 @@ std::string RegionFigure(const Region& region, const Density& density) {
   for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       const Eigen::Vector2d c(p.xmin + (i + 0.5) * cell, p.ymin + (j + 0.5) * cell);
-      if (!PointInRing(region.outer, c) || PointInRing(region.hole, c)) continue;
+      if (!PointInRegion(region, c)) continue;
       centres.push_back(c);
       values.push_back(density.Evaluate(c));
     }

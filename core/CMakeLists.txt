@@ -23,7 +23,7 @@ covplan_public_header_dir(covplan_sync covplan/sync ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_libraries(covplan_sync INTERFACE absl::base Threads::Threads)
 
 covplan_module(geometry
-  SOURCES src/geometry/region.cc src/geometry/geojson.cc src/geometry/similarity.cc
+  SOURCES src/geometry/region.cc src/geometry/obstacle_union.cc src/geometry/geojson.cc src/geometry/similarity.cc
           src/geometry/polygon_paths.cc src/geometry/visibility.cc
           src/geometry/polyline_simplify.cc src/geometry/nearest_free_point.cc src/geometry/free_space.cc
   PUBLIC Eigen3::Eigen absl::status absl::statusor
@@ -70,5 +70,5 @@ covplan_module(coverage
   PRIVATE Threads::Threads)
 
 # What the fuzz targets drive (tests/fuzz): region, GeoJSON, CRS, density and mesh file parsing.
-covplan_fuzzed_sources(src/geometry/region.cc src/geometry/geojson.cc src/crs/site_frame.cc src/density/density.cc
+covplan_fuzzed_sources(src/geometry/region.cc src/geometry/obstacle_union.cc src/geometry/geojson.cc src/crs/site_frame.cc src/density/density.cc
                        src/mesh/mesh_io.cc)

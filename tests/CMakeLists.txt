@@ -44,6 +44,7 @@ covplan_test(linalg_test SOURCES core/linalg/sparse_cholesky_test.cc)
 covplan_test(conformal_test SOURCES core/conformal/annulus_map_test.cc
                                     core/conformal/modulus_test.cc core/conformal/beltrami_test.cc
                                     core/conformal/map_io_test.cc core/conformal/narrow_parts_test.cc
+                                    core/conformal/slit_map_test.cc
                     LIBS nlohmann_json::nlohmann_json)
 covplan_test(density_test SOURCES core/density/density_test.cc core/density/mass_elements_test.cc)
 covplan_test(coverage_test SOURCES core/coverage/length_metric_test.cc core/coverage/pushed_mass_test.cc

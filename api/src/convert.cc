@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 
 #include <google/protobuf/util/json_util.h>
@@ -82,7 +83,13 @@ absl::Status Fixed(const google::protobuf::RepeatedField<T>& values, int n, cons
 
 }  // namespace
 
-Region CanonicalRegion(const Region& region) { return {StartAtLeast(region.outer), StartAtLeast(region.hole)}; }
+Region CanonicalRegion(const Region& region) {
+  Region out = region;
+  out.outer = StartAtLeast(region.outer);
+  out.hole = StartAtLeast(region.hole);
+  for (Ring& r : out.other_holes) r = StartAtLeast(r);
+  return out;
+}
 
 void SetTimestamp(int64_t unix_ms, google::protobuf::Timestamp* out) {
   out->set_seconds(unix_ms / 1000);
@@ -334,6 +341,20 @@ v1::MapSummary MapSummaryToProto(const std::string& region_id, int target_vertic
     part->set_width(p.width);
     part->set_depth(p.depth);
     part->set_triangles(p.triangles);
+  }
+  v1::ObstacleImage* centre = out.add_obstacles();
+  centre->set_index(0);
+  centre->set_slit_radius(map.inner_radius());
+  centre->set_angle_from(0);
+  centre->set_angle_to(2 * M_PI);
+  std::vector<Slit> slits = map.slits();
+  std::sort(slits.begin(), slits.end(), [](const Slit& a, const Slit& b) { return a.obstacle < b.obstacle; });
+  for (const Slit& slit : slits) {
+    v1::ObstacleImage* o = out.add_obstacles();
+    o->set_index(slit.obstacle);
+    o->set_slit_radius(slit.radius);
+    o->set_angle_from(slit.angle_from);
+    o->set_angle_to(slit.angle_to);
   }
   return out;
 }

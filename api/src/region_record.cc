@@ -37,12 +37,14 @@ absl::StatusOr<std::shared_ptr<const SiteFrame>> MakeSiteFrame(const FrameSpec& 
 
 absl::StatusOr<RegionRecord> RegionFromRequest(const v1::CreateRegionRequest& request) {
   std::vector<std::vector<Eigen::Vector2d>> rings;
+  std::vector<std::string> names;
   std::string declared, field;
   switch (request.geometry_case()) {
     case v1::CreateRegionRequest::kGeojson: {
       absl::StatusOr<GeoJsonPolygon> polygon = ParseGeoJsonPolygon(request.geojson());
       if (!polygon.ok()) return absl::InvalidArgumentError(absl::StrCat("geojson: ", polygon.status().message()));
       rings = std::move(polygon->rings);
+      names = std::move(polygon->ring_names);
       declared = polygon->crs;
       field = absl::StrCat("geojson: ", polygon->path, ".coordinates");
       break;
@@ -74,7 +76,7 @@ absl::StatusOr<RegionRecord> RegionFromRequest(const v1::CreateRegionRequest& re
       for (size_t i = 0; i < ring.size(); ++i) ring[i] = local->row(static_cast<Eigen::Index>(i)).transpose();
     }
   }
-  absl::StatusOr<Region> region = MakeRegion(rings);
+  absl::StatusOr<Region> region = MakeRegion(rings, names);
   if (!region.ok()) return absl::InvalidArgumentError(absl::StrCat(field, ": ", region.status().message()));
   out.region = CanonicalRegion(*region);
   return out;
@@ -120,7 +122,8 @@ v1::Region RegionRecordToProto(const std::string& id, const RegionRecord& record
   out.set_geojson(RegionToGeoJson(record.region));
   out.set_area(RegionArea(record.region));
   out.set_outer_vertices(static_cast<int32_t>(record.region.outer.rows()));
-  out.set_hole_vertices(static_cast<int32_t>(record.region.hole.rows()));
+  out.set_hole_vertices(record.region.virtual_hole ? 0 : static_cast<int32_t>(record.region.hole.rows()));
+  out.set_obstacles(ObstacleCount(record.region));
   SetTimestamp(created_unix_ms, out.mutable_create_time());
   v1::RegionFrame* frame = out.mutable_frame();
   frame->set_crs(record.frame.crs);
@@ -130,9 +133,19 @@ v1::Region RegionRecordToProto(const std::string& id, const RegionRecord& record
   if (!Identity(record.frame)) {
     absl::StatusOr<std::shared_ptr<const SiteFrame>> site = MakeSiteFrame(record.frame);
     if (site.ok()) {
-      absl::StatusOr<Ring> outer = RingToInput(**site, record.region.outer);
-      absl::StatusOr<Ring> hole = RingToInput(**site, record.region.hole);
-      if (outer.ok() && hole.ok()) out.set_input_geojson(RegionToGeoJson(Region{*outer, *hole}));
+      Region input = record.region;
+      bool ok = true;
+      for (Ring* ring : std::vector<Ring*>{&input.outer, &input.hole}) {
+        absl::StatusOr<Ring> r = RingToInput(**site, *ring);
+        ok = ok && r.ok();
+        if (r.ok()) *ring = *std::move(r);
+      }
+      for (Ring& ring : input.other_holes) {
+        absl::StatusOr<Ring> r = RingToInput(**site, ring);
+        ok = ok && r.ok();
+        if (r.ok()) ring = *std::move(r);
+      }
+      if (ok) out.set_input_geojson(RegionToGeoJson(input));
     }
   }
   return out;

@@ -91,8 +91,8 @@ absl::StatusOr<v1::Region> Backend::CreateRegion(const RequestContext& ctx, cons
       GetOrInsert(RecordKind::kRegion, ctx.Scoped(id), RegionRecordBody(*record), &created);
   if (!existing.ok()) return existing.status();
   if (created) {
-    spdlog::info("[{}] region {} stored ({} + {} vertices, {})", ctx.request_id, id, region.outer.rows(),
-                 region.hole.rows(), record->frame.crs);
+    spdlog::info("[{}] region {} stored ({} outer vertices, {} obstacles, {})", ctx.request_id, id, region.outer.rows(),
+                 ObstacleCount(region), record->frame.crs);
   }
   if (request.build_map()) {
     // The build gets its own context: the uploader leaving does not cancel it.

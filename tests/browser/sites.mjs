@@ -24,8 +24,8 @@ export function drivewaySiteLonLat(lon0 = 11.5755, lat0 = 48.1372) {
     geometry: {type: 'Polygon', coordinates: [outer.map((p) => toLonLat(p, lon0, lat0)), hole.map((p) => toLonLat(p, lon0, lat0))]}}]});
 }
 
-// A polygon whose obstacle crosses its fence: the server must refuse it naming the problem.
-export function crossingSite() {
+// A wall of buildings from one side of the fence to the other: the site falls in two parts.
+export function splitSite() {
   return JSON.stringify({type: 'Polygon', coordinates: [[[0, 0], [50, 0], [50, 40], [0, 40], [0, 0]],
-                                                       [[40, 10], [60, 10], [60, 30], [40, 30], [40, 10]]]});
+                                                       [[20, -5], [30, -5], [30, 45], [20, 45], [20, -5]]]});
 }

@@ -13,7 +13,7 @@ import {tmpdir} from 'node:os';
 import path from 'node:path';
 import {after, before, describe, it} from 'node:test';
 import {api, kRepo, setUp, startServer, storeDir, tearDown, until, watchFrames} from './harness.mjs';
-import {crossingSite, drivewaySiteLonLat} from './sites.mjs';
+import {splitSite, drivewaySiteLonLat} from './sites.mjs';
 
 // One fixed directory unless told (each run overwrites the last one's pictures).
 const shots = process.env.COVPLAN_SCREENSHOT_DIR || path.join(tmpdir(), 'covplan-web-screenshots');
@@ -100,11 +100,11 @@ describe('the web view', () => {
     // Its area in local metres: 140 x 90 + 24 x 30 - 40 x 25 = 12,320 m^2.
     assert.ok(Math.abs(region.area - 12320) < 12320 * 0.01, `area ${region.area}`);
 
-    await drop('crossing.geojson', crossingSite());
+    await drop('split.geojson', splitSite());
     const toast = page.locator('#toast');
     await until('the error toast', async () => (await toast.isVisible()) && /INVALID_ARGUMENT/.test(await toast.innerText()));
     const text = await toast.innerText();
-    assert.match(text, /hole|obstacle|inside/i, `the error names the problem: ${text}`);
+    assert.match(text, /split the site into 2 parts/i, `the error names the problem: ${text}`);
     assert.equal((await api(server.url, 'GET', '/v1/regions')).regions.length, before + 1, 'nothing stored for the bad one');
     // The refused upload's 400 is the only console line (the browser logs failed requests).
     assert.ok(errors.every((e) => /status of 400/.test(e)), errors.join('\n'));

@@ -60,12 +60,12 @@ TEST(CliMap, PrintsAHumanSummary) {
 }
 
 TEST(CliMap, BadInputExitsWithTwoAndOneLineNamingTheProblem) {
-  const std::string no_hole =
-      WriteTemp("no_hole.geojson", R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,1]]]})");
+  const std::string outside = WriteTemp(
+      "outside.geojson", R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,1]],[[3,3],[4,3],[4,4]]]})");
   const std::string garbage = WriteTemp("garbage.geojson", "{]");
   const std::string quad = WriteTemp("quad.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n");
   const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
-      {{"map", no_hole}, "polygon has no hole"},
+      {{"map", outside}, "interior ring lies outside the exterior ring"},
       {{"map", garbage}, "not valid JSON"},
       {{"map", quad}, "only triangles are supported"},
       {{"map", "/nonexistent/region.geojson"}, "cannot open file"},
@@ -122,6 +122,49 @@ TEST(CliMap, SavesTheBinaryMap) {
   absl::StatusOr<AnnulusMap> map = AnnulusMap::Load(path);
   ASSERT_TRUE(map.ok()) << map.status();
   EXPECT_GT(map->modulus(), 0);
+}
+
+std::string Example(const std::string& name) { return std::string(COVPLAN_SOURCE_DIR) + "/examples/" + name; }
+
+TEST(CliMap, ASiteWithManyObstaclesListsEachObstaclesSlit) {
+  const CliRun run = Cli({"map", Example("warehouse.geojson"), "--vertices", "6000", "--json"});
+  ASSERT_EQ(run.code, kExitOk) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  ASSERT_EQ(j["obstacles"].size(), 12u) << run.out;
+  EXPECT_EQ(j["obstacles"][0].value("index", 0), 0);
+  EXPECT_EQ(j["obstacles"][0]["slitRadius"], j["innerRadius"]);
+  double last = j["innerRadius"].get<double>();
+  for (size_t k = 1; k < 12; ++k) {
+    const nlohmann::json& o = j["obstacles"][k];
+    EXPECT_EQ(o["index"].get<int>(), static_cast<int>(k));
+    // Along the row of racks, away from the centre one: nearer the fence's circle.
+    EXPECT_GT(o["slitRadius"].get<double>(), last) << k;
+    EXPECT_LT(o["slitRadius"].get<double>(), 1.0) << k;
+    EXPECT_LT(o["angleFrom"].get<double>(), o["angleTo"].get<double>()) << k;
+    last = o["slitRadius"].get<double>();
+  }
+  const CliRun text = Cli({"map", Example("campus.geojson"), "--vertices", "6000"});
+  ASSERT_EQ(text.code, kExitOk) << text.err;
+  EXPECT_NE(text.out.find("obstacle 6   slit at radius"), std::string::npos) << text.out;  // 6 buildings and a pond
+  EXPECT_EQ(text.out.find("obstacle 7 "), std::string::npos) << text.out;  // the loading bay joins the fence
+}
+
+TEST(CliPlan, ASiteWithManyObstaclesIsRefusedSayingWhy) {
+  const CliRun run = Cli({"plan", Example("campus.geojson"), "--agents", "4", "--vertices", "3000"});
+  EXPECT_EQ(run.code, kExitFailure);
+  EXPECT_NE(run.err.find("the site has 7 obstacles"), std::string::npos) << run.err;
+  EXPECT_EQ(run.out, "");
+}
+
+TEST(CliPlan, AnOpenYardIsPlannedAboutItsVirtualObstacle) {
+  const CliRun run =
+      Cli({"plan", Example("open_yard.geojson"), "--agents", "5", "--vertices", "3000", "--k-star", "6", "--json"});
+  ASSERT_EQ(run.code, kExitOk) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  EXPECT_EQ(j["balanced"], true);
+  EXPECT_EQ(j["collisions"], 0);
+  EXPECT_LT(j["imbalance"].get<double>(), 1e-9);
+  EXPECT_EQ(j["bars"].size(), 5u);
 }
 
 TEST(CliPlan, PrintsTheJsonContract) {
@@ -223,8 +266,8 @@ TEST(CliPlan, BadInputExitsWithTwoAndNamesTheField) {
       {{"--agents", "2", "--start", short_start}, short_start + ": start: has 1 positions for 2 agents"},
       {{"--agents", "2", "--start", not_points}, not_points + ": start[1]: must be [x, y] with two numbers"},
       {{"--agents", "2", "--robot-radius", "-0.5"}, "--robot-radius: must be a non-negative number of metres"},
-      // The 120 x 70 yard's narrowest passage is 10 m (its notches): a 6 m robot cannot go round.
-      {{"--agents", "2", "--robot-radius", "6"}, "--robot-radius: a robot of radius 6 m"},
+      // The 120 x 70 yard: a robot of 40 m radius fits nowhere in it.
+      {{"--agents", "2", "--robot-radius", "40"}, "--robot-radius: a robot of radius 40 m does not fit anywhere"},
   };
   for (const Case& c : cases) {
     std::vector<std::string> args = {"plan", Yard(), "--vertices", "1500"};

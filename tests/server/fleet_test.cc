@@ -285,11 +285,12 @@ TEST_F(FleetTest, PlansKeepTheRobotRadiusFromEveryWall) {
         "%s plan, robot radius 0.5 m: closest path, centroid or bar point %.12f m from a wall (%d path points)\n",
         strategy, closest, points);
   }
-  // A robot too large to go around the building is refused, naming the field.
+  // A robot too large to fit in the yard is refused, naming the field. (One too large to pass
+  // between the building and the fence plans round both: the fence goes round the building.)
   v1::CreatePlanRequest big;
   big.set_region_id(UploadYard());
   big.set_agents(2);
-  big.set_robot_radius(6);
+  big.set_robot_radius(40);
   v1::Plan plan;
   grpc::Status s = client_->plans->CreatePlan(Deadline(60).get(), big, &plan);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);

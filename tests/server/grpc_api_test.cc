@@ -489,7 +489,7 @@ TEST_F(GrpcApiTest, BadInputIsRefusedByName) {
       {"bad geojson",
        [&] {
          v1::CreateRegionRequest r;
-         r.set_geojson(R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,0]]]})");
+         r.set_geojson(R"({"type":"Polygon","coordinates":[[[0,0],[2,0],[0,1],[1,1],[0,0]]]})");
          return client_->regions->CreateRegion(Deadline().get(), r, &region);
        },
        grpc::StatusCode::INVALID_ARGUMENT, "geojson"},

@@ -212,6 +212,29 @@ TEST_F(HttpTest, ErrorsHaveOneShapeAndNameTheField) {
   ExpectError(Get("/v1/sessions/ses_nope/events", 404), 404, "NOT_FOUND", "ses_nope");
 }
 
+TEST_F(HttpTest, SitesWithManyObstaclesAreStoredAndMappedAndOpenSitesArePlanned) {
+  // Six buildings, a pond and a loading bay over the fence (keep-out zones): 7 obstacles.
+  const json campus = Post("/v1/regions", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/campus.geojson"));
+  EXPECT_EQ(campus["obstacles"], 7) << campus.dump();
+  const std::string id = campus["id"];
+  const json map = Get("/v1/regions/" + id + "/map?target_vertices=4000");
+  ASSERT_EQ(map["obstacles"].size(), 7u) << map.dump();
+  for (size_t k = 1; k < 7; ++k) {
+    EXPECT_GT(map["obstacles"][k]["slitRadius"].get<double>(), map["innerRadius"].get<double>());
+    EXPECT_LT(map["obstacles"][k]["slitRadius"].get<double>(), 1.0);
+  }
+  // Planning on it is not built yet, and says so with its own code.
+  ExpectError(Post("/v1/plans", json({{"regionId", id}, {"agents", 3}, {"targetVertices", 4000}}).dump(), 501), 501,
+              "UNIMPLEMENTED", "the site has 7 obstacles");
+  // An open yard: no obstacle, planned about its virtual one.
+  const json yard = Post("/v1/regions", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/open_yard.geojson"));
+  EXPECT_EQ(yard.value("obstacles", 0), 0) << yard.dump();
+  EXPECT_EQ(yard.value("holeVertices", 0), 0) << yard.dump();
+  const json plan = Post("/v1/plans", json({{"regionId", yard["id"]}, {"agents", 4}, {"targetVertices", 4000}}).dump());
+  EXPECT_EQ(plan["workloads"].size(), 4u);
+  EXPECT_EQ(plan["balanced"], true) << plan.dump();
+}
+
 class HttpLimitsTest : public HttpTest {
   ServerConfig TestConfigFor() override {
     ServerConfig c = TestConfig(FreshDataDir("http_limits"));

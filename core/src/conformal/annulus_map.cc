@@ -52,8 +52,9 @@ class StageTimer {
   double lo_ = 0, hi_ = 1;
 };
 
-// Shortest mesh path (Dijkstra on edge lengths) from any obstacle vertex to the outer boundary:
-// returns p0 (on the obstacle), ..., pk (on the outer boundary).
+// Shortest mesh path (Dijkstra on edge lengths) from any obstacle vertex to the outer boundary,
+// through no vertex of a further obstacle: returns p0 (on the obstacle), ..., pk (on the outer
+// boundary), or an empty path when there is none.
 std::vector<int> ShortestCut(const TriMesh& mesh, const std::vector<int>& label, const VertexFaces& vf) {
   const int nv = static_cast<int>(mesh.V.rows());
   std::vector<double> dist(nv, std::numeric_limits<double>::infinity());
@@ -79,6 +80,7 @@ std::vector<int> ShortestCut(const TriMesh& mesh, const std::vector<int>& label,
       const int f = vf.faces[i];
       for (int k = 0; k < 3; ++k) {
         const int w = mesh.F(f, k);
+        if (IsSlitLabel(label[w])) continue;  // the cut goes between the further obstacles
         const double nd = d + (mesh.V.row(w) - mesh.V.row(v)).norm();
         if (nd < dist[w]) {
           dist[w] = nd;
@@ -180,6 +182,98 @@ ConjugateResult SolveConjugate(const Eigen::SparseMatrix<double>& K, const Cotan
   return result;
 }
 
+double ImageArea(const Eigen::MatrixX2d& W, const Eigen::MatrixX3i& F, int f) {
+  const Eigen::Vector2d a = W.row(F(f, 0)), b = W.row(F(f, 1)), c = W.row(F(f, 2));
+  return (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+}
+
+// A vertex of a further obstacle with only two triangles cannot be a slit's tip: about a tip the
+// image turns a full circle (the map folds there), more than two triangles of under a half turn
+// each can cover. Each such vertex's two triangles are split at their centroids (four then).
+// Returns the number of triangles split.
+int SplitSlitFans(TriMesh& mesh, AnnulusTopology& topology) {
+  const int nv = static_cast<int>(mesh.V.rows());
+  const VertexFaces vf(mesh.F, nv);
+  std::vector<int> targets;
+  for (int v = 0; v < nv; ++v) {
+    if (IsSlitLabel(topology.boundary_label[v]) && vf.start[v + 1] - vf.start[v] == 2) {
+      for (int i = vf.start[v]; i < vf.start[v + 1]; ++i) targets.push_back(vf.faces[i]);
+    }
+  }
+  std::sort(targets.begin(), targets.end());
+  targets.erase(std::unique(targets.begin(), targets.end()), targets.end());
+  if (targets.empty()) return 0;
+  const int nf = static_cast<int>(mesh.F.rows()), n = static_cast<int>(targets.size());
+  mesh.V.conservativeResize(nv + n, 2);
+  mesh.F.conservativeResize(nf + 2 * n, 3);
+  for (int i = 0; i < n; ++i) {
+    const int f = targets[i], m = nv + i;
+    const Eigen::Vector3i t = mesh.F.row(f).transpose();
+    mesh.V.row(m) = (mesh.V.row(t[0]) + mesh.V.row(t[1]) + mesh.V.row(t[2])) / 3.0;
+    mesh.F.row(f) << t[0], t[1], m;
+    mesh.F.row(nf + 2 * i) << t[1], t[2], m;
+    mesh.F.row(nf + 2 * i + 1) << t[2], t[0], m;
+    topology.boundary_label.push_back(kInterior);
+  }
+  return n;
+}
+
+// A slit's ends are where the map folds the obstacle's boundary (dw/dz = 0: the flux through the
+// boundary changes sign there, so u is flat to second order), and the P1 solution can put a
+// vertex next to a tip on the wrong side of the slit's circle by a small fraction of an edge: its
+// triangle with a slit edge flips. Such a vertex is mirrored in the circle (w -> r^2 / conj(w),
+// the reflection that keeps the map conformal to first order) where that leaves fewer flipped
+// triangles around it, else moved to its neighbours' average.
+void RepairSlitTips(const TriMesh& mesh, const std::vector<int>& label, const VertexFaces& vf, Eigen::MatrixX2d& W) {
+  const Eigen::MatrixX3i& F = mesh.F;
+  auto flipped_around = [&](int v) {
+    int n = 0;
+    for (int i = vf.start[v]; i < vf.start[v + 1]; ++i) n += ImageArea(W, F, vf.faces[i]) <= 0;
+    return n;
+  };
+  for (int pass = 0; pass < 3; ++pass) {
+    bool changed = false;
+    for (int f = 0; f < static_cast<int>(F.rows()); ++f) {
+      if (ImageArea(W, F, f) > 0) continue;
+      for (int k = 0; k < 3; ++k) {
+        const int a = F(f, k), b = F(f, (k + 1) % 3), c = F(f, (k + 2) % 3);
+        if (!IsSlitLabel(label[a]) || label[a] != label[b] || label[c] != kInterior) continue;
+        const double r = W.row(a).norm(), rc = W.row(c).norm();
+        if (!(rc > 0)) continue;
+        const Eigen::RowVector2d before = W.row(c);
+        // Where it may go: its mirror image, its neighbours' average (untangling), and a small
+        // polar grid about it, nearest first.
+        Eigen::RowVector2d average = Eigen::RowVector2d::Zero();
+        int neighbours = 0;
+        for (int i = vf.start[c]; i < vf.start[c + 1]; ++i) {
+          for (int j = 0; j < 3; ++j) {
+            if (F(vf.faces[i], j) != c) average += W.row(F(vf.faces[i], j)), ++neighbours;
+          }
+        }
+        average /= std::max(neighbours, 1);
+        std::vector<Eigen::RowVector2d> candidates = {before * (r * r / (rc * rc)), average, 0.5 * (before + average)};
+        const double step = 0.25 * (average - before).norm() + 0.25 * std::abs(r - rc);
+        const Eigen::RowVector2d radial = before / rc, tangent(-radial.y(), radial.x());
+        for (int i = -3; i <= 3; ++i) {
+          for (int j = -3; j <= 3; ++j) {
+            if (i != 0 || j != 0) candidates.push_back(before + step * (i * radial + j * tangent));
+          }
+        }
+        int best_flips = flipped_around(c);
+        Eigen::RowVector2d best = before;
+        for (const Eigen::RowVector2d& candidate : candidates) {
+          W.row(c) = candidate;
+          const int now = flipped_around(c);
+          if (now < best_flips) best_flips = now, best = candidate, changed = true;
+          if (now == 0) break;
+        }
+        W.row(c) = best;
+      }
+    }
+    if (!changed) break;
+  }
+}
+
 Eigen::MatrixX2d RollIntoAnnulus(const Eigen::VectorXd& x, const Eigen::VectorXd& y, double L) {
   Eigen::MatrixX2d W(x.size(), 2);
   for (Eigen::Index v = 0; v < x.size(); ++v) {
@@ -199,8 +293,9 @@ double TotalSignedArea(const Eigen::MatrixX2d& W, const Eigen::MatrixX3i& F) {
   return 0.5 * twice;
 }
 
+// centre: the ring of the centre obstacle, canonical coordinates (null: the largest hole).
 absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity& frame, StageTimer& timer,
-                                                  std::unique_ptr<AnnulusMap::State> state);
+                                                  std::unique_ptr<AnnulusMap::State> state, const Ring* centre);
 
 }  // namespace
 
@@ -216,7 +311,9 @@ void AnnulusMap::State::BuildIndexes() {
     for (int k = 0; k < 3; ++k) {
       const int a = mesh.F(f, k), b = mesh.F(f, (k + 1) % 3);
       if (boundary_label[a] == kInterior || boundary_label[a] != boundary_label[b]) continue;
-      const double r = boundary_label[a] == kInner ? inner_radius : 1.0;
+      const double r = boundary_label[a] == kInner   ? inner_radius
+                       : boundary_label[a] == kOuter ? 1.0
+                                                     : slits[boundary_label[a] - kFirstSlit].radius;
       const double half = 0.5 * (annulus.row(a) - annulus.row(b)).norm();
       sagitta = std::max(sagitta, r - std::sqrt(std::max(0.0, r * r - half * half)));
     }
@@ -235,10 +332,11 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Build(const Region& region, const MapOpti
   StageTimer timer(state->stats, options);
   const Similarity frame = CanonicalFrame(region);
   const Region snapped = ToCanonical(region, frame);
-  std::vector<std::vector<Eigen::Vector2d>> rings(2);
-  for (int r = 0; r < 2; ++r) {
-    const Ring& ring = r == 0 ? snapped.outer : snapped.hole;
-    for (Eigen::Index i = 0; i < ring.rows(); ++i) rings[r].push_back(ring.row(i).transpose());
+  std::vector<const Ring*> source = {&snapped.outer, &snapped.hole};
+  for (const Ring& r : snapped.other_holes) source.push_back(&r);
+  std::vector<std::vector<Eigen::Vector2d>> rings(source.size());
+  for (size_t r = 0; r < source.size(); ++r) {
+    for (Eigen::Index i = 0; i < source[r]->rows(); ++i) rings[r].push_back(source[r]->row(i).transpose());
   }
   absl::StatusOr<Region> canonical = MakeRegion(rings);
   if (!canonical.ok()) {
@@ -250,7 +348,25 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Build(const Region& region, const MapOpti
   absl::StatusOr<TriMesh> mesh = MeshRegion(*canonical, options.mesh, frame);
   if (!mesh.ok()) return mesh.status();
   if (absl::Status s = timer.Finish("mesh", 0.3); !s.ok()) return s;
-  return BuildFromCanonicalMesh(*std::move(mesh), frame, timer, std::move(state));
+  // The region's centre obstacle, whatever the canonical frame's rounding does to the areas.
+  absl::StatusOr<AnnulusMap> map =
+      BuildFromCanonicalMesh(*std::move(mesh), frame, timer, std::move(state), &snapped.hole);
+  if (!map.ok() || map->state_->slits.empty()) return map;
+  // Each slit's obstacle: the further obstacle its loop lies on (the mesh orders its loops in the
+  // canonical frame, the region its obstacles in the world).
+  State& built = *map->state_;
+  for (Slit& slit : built.slits) {
+    const int label = SlitLabel(static_cast<int>(&slit - built.slits.data()));
+    int v = 0;
+    while (built.boundary_label[v] != label) ++v;
+    const Eigen::Vector2d p = built.mesh.V.row(v).transpose();
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t j = 0; j < snapped.other_holes.size(); ++j) {
+      const double d = DistanceToRing(snapped.other_holes[j], p);
+      if (d < best) best = d, slit.obstacle = static_cast<int>(j) + 1;
+    }
+  }
+  return map;
 }
 
 absl::StatusOr<AnnulusMap> AnnulusMap::Build(const TriMesh& mesh, const MapOptions& options) {
@@ -261,7 +377,7 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Build(const TriMesh& mesh, const MapOptio
   const Similarity frame = NormalizingFrame(mesh.V);
   TriMesh canonical{frame.ApplyRows(mesh.V), mesh.F};
   if (absl::Status s = timer.Finish("canonicalize", 0.01); !s.ok()) return s;
-  return BuildFromCanonicalMesh(std::move(canonical), frame, timer, std::move(state));
+  return BuildFromCanonicalMesh(std::move(canonical), frame, timer, std::move(state), nullptr);
 }
 
 namespace {
@@ -314,31 +430,46 @@ struct Chart {
   Eigen::Matrix<int8_t, Eigen::Dynamic, 3> cut_shift;
   ModulusEstimate modulus;
   DistortionStats before_correction, distortion;
+  std::vector<Slit> slits;
   std::unique_ptr<SparseCholesky> harmonic;
 };
 
-absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t) {
+absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t, const Ring* centre) {
   Chart chart;
-  absl::StatusOr<AnnulusTopology> topo = AnalyzeAnnulus(mesh);
+  absl::StatusOr<AnnulusTopology> topo = AnalyzeAnnulus(mesh, centre);
   if (!topo.ok()) return topo.status();
   chart.split_triangles = SplitBoundaryTriangles(mesh, *topo);
+  if (!topo->slit_loops.empty()) chart.split_triangles += SplitSlitFans(mesh, *topo);
   const int nv = static_cast<int>(mesh.V.rows());
   if (absl::Status s = t.Finish("topology", 0.35); !s.ok()) return s;
 
   const VertexFaces vf(mesh.F, nv);
   const std::vector<int> path = ShortestCut(mesh, topo->boundary_label, vf);
-  if (path.size() < 2) return absl::InternalError("no path from the obstacle to the outer boundary");
+  if (path.size() < 2) {
+    // Only where the further obstacles leave no mesh path between them (a gap of one edge).
+    return absl::InvalidArgumentError(
+        "no path of the mesh leads from the centre obstacle to the fence between the other obstacles: a gap between "
+        "them is narrower than the mesh's edges (raise target_vertices)");
+  }
   chart.cut_length = static_cast<int>(path.size()) - 1;
   chart.cut_shift = CutShifts(mesh, path, vf);
   if (absl::Status s = t.Finish("cut", 0.4); !s.ok()) return s;
 
   const CotanWeights w = ComputeCotanWeights(mesh.V, mesh.F);
   const Eigen::SparseMatrix<double> K = StiffnessMatrix(w, mesh.F, nv);
-  std::vector<char> interior(nv);
-  for (int v = 0; v < nv; ++v) interior[v] = topo->boundary_label[v] == kInterior;
-  std::vector<int> interior_index;
-  const Eigen::SparseMatrix<double> K_ii = Restrict(K, interior, interior_index);
-  const int n_interior = static_cast<int>(K_ii.rows());
+  // Unknowns: every interior vertex, and one per further obstacle (its floating potential: the
+  // Galerkin equation of the hat function that is 1 on all its vertices says its net flux is 0).
+  const int n_slits = static_cast<int>(topo->slit_loops.size());
+  std::vector<int> interior_index(nv, -1);
+  int n_interior = 0;
+  for (int v = 0; v < nv; ++v) {
+    if (topo->boundary_label[v] == kInterior) interior_index[v] = n_interior++;
+  }
+  std::vector<int> unknown = interior_index;
+  for (int v = 0; v < nv; ++v) {
+    if (IsSlitLabel(topo->boundary_label[v])) unknown[v] = n_interior + topo->boundary_label[v] - kFirstSlit;
+  }
+  const Eigen::SparseMatrix<double> K_ii = Collapse(K, unknown, n_interior + n_slits);
   if (absl::Status s = t.Finish("assemble", 0.45); !s.ok()) return s;
 
   // The conjugate problem runs on a second thread while this one solves the harmonic measure;
@@ -352,8 +483,8 @@ absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t) {
   if (chol.ok()) {
     Eigen::MatrixXd g(nv, 1);
     for (int v = 0; v < nv; ++v) g(v, 0) = topo->boundary_label[v] == kOuter ? 1.0 : 0.0;
-    const Eigen::VectorXd u_i = chol->Solve(DirichletRhs(w, mesh.F, interior_index, n_interior, g));
-    for (int v = 0; v < nv; ++v) u[v] = interior_index[v] >= 0 ? u_i[interior_index[v]] : g(v, 0);
+    const Eigen::VectorXd u_i = chol->Solve(DirichletRhs(w, mesh.F, unknown, n_interior + n_slits, g));
+    for (int v = 0; v < nv; ++v) u[v] = unknown[v] >= 0 ? u_i[unknown[v]] : g(v, 0);
   }
   ConjugateResult conj = conjugate.get();
   if (!chol.ok()) return absl::InternalError(absl::StrCat("harmonic solve: ", chol.status().message()));
@@ -368,15 +499,16 @@ absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t) {
   // theta*: x in [0, L*]; the cut's obstacle end p0 at y = 1 on the right side, 0 on the left.
   chart.rect_x = L * u;
   chart.rect_y = conj.y.array() + (1.0 - conj.y[path.front()]);
-  const Eigen::MatrixX2d rolled = RollIntoAnnulus(chart.rect_x, chart.rect_y, L);
+  Eigen::MatrixX2d rolled = RollIntoAnnulus(chart.rect_x, chart.rect_y, L);
   if (!(TotalSignedArea(rolled, mesh.F) > 0)) {
     return absl::InternalError("annulus image has the wrong orientation");
   }
+  if (n_slits > 0) RepairSlitTips(mesh, topo->boundary_label, vf, rolled);
   chart.before_correction = SummarizeDistortion(mesh.V, rolled, mesh.F);
 
   // varpi: boundary circles held, interior by the cotangent Laplace equation (see header).
   Eigen::MatrixX2d corrected = rolled;
-  if (n_interior > 0) {
+  if (n_interior > 0 && n_slits == 0) {
     const Eigen::MatrixXd W_i = chol->Solve(DirichletRhs(w, mesh.F, interior_index, n_interior, rolled));
     for (int v = 0; v < nv; ++v) {
       if (interior_index[v] >= 0) corrected.row(v) = W_i.row(interior_index[v]);
@@ -392,6 +524,19 @@ absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t) {
     chart.distortion = chart.before_correction;
   }
   if (absl::Status s = t.Finish("correction", 0.9); !s.ok()) return s;
+  // Each further obstacle's slit: its radius from its potential, its arc from its vertices' y
+  // (continuous around it: the cut passes no obstacle but the centre one).
+  for (int k = 0; k < n_slits; ++k) {
+    const std::vector<int>& loop = topo->slit_loops[k];
+    Slit slit;
+    slit.obstacle = k + 1;
+    slit.radius = std::exp(2 * M_PI * (chart.rect_x[loop.front()] - L));
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (int v : loop) lo = std::min(lo, chart.rect_y[v]), hi = std::max(hi, chart.rect_y[v]);
+    slit.angle_from = 2 * M_PI * lo;
+    slit.angle_to = 2 * M_PI * hi;
+    chart.slits.push_back(slit);
+  }
   chart.mesh = std::move(mesh);
   chart.topology = *std::move(topo);
   chart.harmonic = std::make_unique<SparseCholesky>(*std::move(chol));
@@ -411,6 +556,7 @@ void FillFromChart(AnnulusMap::State& state, Chart& chart) {
   state.rect_y = std::move(chart.rect_y);
   state.cut_shift = std::move(chart.cut_shift);
   state.harmonic = std::move(chart.harmonic);
+  state.slits = std::move(chart.slits);
   state.mesh = std::move(chart.mesh);
   state.main_faces = static_cast<int>(state.mesh.F.rows());
   state.face_part.assign(state.main_faces, -1);
@@ -447,7 +593,7 @@ absl::Status AssembleWithParts(AnnulusMap::State& state, const TriMesh& full, st
     if (part_of[f] < 0) sub.F.row(i++) << to_main[full.F(f, 0)], to_main[full.F(f, 1)], to_main[full.F(f, 2)];
   }
   t.SetRange(0.9, 0.98);
-  absl::StatusOr<Chart> chart = MapChart(std::move(sub), t);
+  absl::StatusOr<Chart> chart = MapChart(std::move(sub), t, nullptr);
   if (!chart.ok()) return chart.status();
   t.SetRange(0, 1);
   const double r0 = std::exp(-2 * M_PI * chart->modulus.value);
@@ -571,11 +717,13 @@ absl::Status AssembleWithParts(AnnulusMap::State& state, const TriMesh& full, st
 }
 
 absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity& frame, StageTimer& t,
-                                                  std::unique_ptr<AnnulusMap::State> state) {
-  absl::StatusOr<Chart> chart = MapChart(std::move(mesh), t);
+                                                  std::unique_ptr<AnnulusMap::State> state, const Ring* centre) {
+  absl::StatusOr<Chart> chart = MapChart(std::move(mesh), t, centre);
   if (!chart.ok()) return chart.status();
-  absl::StatusOr<std::vector<NarrowCut>> cuts =
-      FindNarrowParts(chart->mesh, chart->topology, chart->annulus, kNarrowScale, frame);
+  // Narrow parts are cut off on one-obstacle regions only so far: with slits, a crowded aisle
+  // stays in the chart (its scale is reported in the distortion statistics).
+  absl::StatusOr<std::vector<NarrowCut>> cuts = std::vector<NarrowCut>();
+  if (chart->slits.empty()) cuts = FindNarrowParts(chart->mesh, chart->topology, chart->annulus, kNarrowScale, frame);
   if (!cuts.ok()) return cuts.status();
   state->frame = frame;
   if (cuts->empty()) {
@@ -656,6 +804,7 @@ TriMesh AnnulusMap::WorldMesh() const {
 TriMesh AnnulusMap::AnnulusMesh() const { return TriMesh{state_->annulus, state_->mesh.F}; }
 int AnnulusMap::main_faces() const { return state_->main_faces; }
 const std::vector<NarrowPart>& AnnulusMap::narrow_parts() const { return state_->parts; }
+const std::vector<Slit>& AnnulusMap::slits() const { return state_->slits; }
 int AnnulusMap::FacePart(int f) const { return state_->face_part[f]; }
 const Eigen::VectorXd& AnnulusMap::SweepCoordinates() const { return state_->sweep; }
 

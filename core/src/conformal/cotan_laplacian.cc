@@ -68,6 +68,10 @@ Eigen::SparseMatrix<double> Restrict(const Eigen::SparseMatrix<double>& K, const
   for (size_t v = 0; v < keep.size(); ++v) {
     if (keep[v]) index[v] = n++;
   }
+  return Collapse(K, index, n);
+}
+
+Eigen::SparseMatrix<double> Collapse(const Eigen::SparseMatrix<double>& K, const std::vector<int>& index, int n) {
   std::vector<Eigen::Triplet<double>> triplets;
   triplets.reserve(K.nonZeros());
   for (int col = 0; col < K.outerSize(); ++col) {
@@ -77,7 +81,7 @@ Eigen::SparseMatrix<double> Restrict(const Eigen::SparseMatrix<double>& K, const
     }
   }
   Eigen::SparseMatrix<double> R(n, n);
-  R.setFromTriplets(triplets.begin(), triplets.end());
+  R.setFromTriplets(triplets.begin(), triplets.end());  // duplicates add up
   return R;
 }
 

@@ -3,7 +3,9 @@
 // Payload (little-endian, as written by this machine): frame, modulus, distortion, counts, stage
 // timings, then the arrays V (canonical), F, boundary labels, annulus image, rectangle x and y,
 // cut shifts; from version 2 the chart's face count, the face parts, the sweep coordinates and
-// the narrow parts. Version 1 files (no narrow parts) are read too.
+// the narrow parts; from version 3 the slits (region with several obstacles). Versions 1 (no narrow
+// parts) and 2 (no slits) are read too.
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -17,7 +19,7 @@ namespace covplan {
 namespace {
 
 constexpr char kMagic[8] = {'C', 'O', 'V', 'P', 'L', 'M', 'A', 'P'};
-constexpr uint32_t kVersion = 2;
+constexpr uint32_t kVersion = 3;
 
 uint64_t Fnv1a(std::string_view bytes) {
   uint64_t h = 1469598103934665603ull;
@@ -141,6 +143,13 @@ std::string AnnulusMap::Serialize() const {
     w.Put(p.depth);
     w.Put<int64_t>(p.triangles);
   }
+  w.Put<uint64_t>(s.slits.size());
+  for (const Slit& slit : s.slits) {
+    w.Put<int32_t>(slit.obstacle);
+    w.Put(slit.radius);
+    w.Put(slit.angle_from);
+    w.Put(slit.angle_to);
+  }
 
   std::string out(kMagic, sizeof kMagic);
   out.append(reinterpret_cast<const char*>(&kVersion), sizeof kVersion);
@@ -161,7 +170,7 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Deserialize(std::string_view bytes) {
   uint64_t size = 0;
   std::memcpy(&version, bytes.data() + sizeof kMagic, sizeof version);
   std::memcpy(&size, bytes.data() + sizeof kMagic + sizeof version, sizeof size);
-  if (version != kVersion && version != 1) {
+  if (version < 1 || version > kVersion) {
     return absl::InvalidArgumentError(
         absl::StrCat("map file: version ", version, " is not supported (this build reads ", kVersion, ")"));
   }
@@ -227,8 +236,26 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Deserialize(std::string_view bytes) {
       ok = (f < main_faces) ? part == -1 : part >= 0 && part < static_cast<int>(n_parts);
     }
   }
+  if (ok && version >= 3) {
+    uint64_t n_slits = 0;
+    ok = r.Get(n_slits) && n_slits <= static_cast<uint64_t>(kMaxObstacles);
+    for (uint64_t i = 0; ok && i < n_slits; ++i) {
+      Slit slit;
+      int32_t obstacle = 0;
+      ok = r.Get(obstacle) && r.Get(slit.radius) && r.Get(slit.angle_from) && r.Get(slit.angle_to) && obstacle >= 1 &&
+           obstacle <= kMaxObstacles && std::isfinite(slit.radius) && slit.radius > 0 && slit.radius < 1 &&
+           std::isfinite(slit.angle_from) && std::isfinite(slit.angle_to);
+      slit.obstacle = obstacle;
+      s.slits.push_back(slit);
+    }
+  }
   ok = ok && r.done();
   if (!ok) return absl::InvalidArgumentError("map file: malformed arrays");
+  for (int label : s.boundary_label) {
+    if (label < 0 || label >= kFirstSlit + static_cast<int>(s.slits.size())) {
+      return absl::InvalidArgumentError(absl::StrCat("map file: boundary label ", label, " out of range"));
+    }
+  }
   if (s.mesh.F.minCoeff() < 0 || s.mesh.F.maxCoeff() >= nv) {
     return absl::InvalidArgumentError("map file: face index out of range");
   }

@@ -29,6 +29,7 @@ struct AnnulusMap::State {
   std::vector<int> face_part;
   Eigen::VectorXd sweep;
   std::vector<NarrowPart> parts;
+  std::vector<Slit> slits;  // one per SlitLabel, by label
 
   // Rebuilt from the above after Build or Deserialize.
   double inner_radius = 0;

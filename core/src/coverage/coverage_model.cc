@@ -109,6 +109,14 @@ std::vector<Eigen::Vector2d> CoverageModel::GeodesicPreimage(const Eigen::Vector
 absl::StatusOr<CoverageModel> CoverageModel::Create(std::shared_ptr<const AnnulusMap> map, const Region& domain,
                                                     const Density& density, const CoverageModelOptions& options) {
   if (!map) return absl::InvalidArgumentError("map: missing");
+  if (!map->slits().empty() || !domain.other_holes.empty()) {
+    // Bars would have to continue across each slit on the obstacle's other side, and paths go
+    // round every obstacle; neither is built yet.
+    return absl::UnimplementedError(absl::StrCat(
+        "the site has ", 1 + std::max(map->slits().size(), domain.other_holes.size()),
+        " obstacles: covplan maps it (covplan map, GetMap) but plans and drives fleets only on sites with one obstacle "
+        "or none so far"));
+  }
   if (absl::Status s = CheckUnfolded(*map); !s.ok()) return s;
   absl::StatusOr<MassElements> elements = MassElements::Build(density, map->WorldMesh(), options.elements);
   if (!elements.ok()) return elements.status();

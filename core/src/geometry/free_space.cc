@@ -76,7 +76,9 @@ absl::StatusOr<Region> FreeSpace(const Region& region, double radius, const char
   }
   if (radius == 0) return region;
   PolygonWithHoles domain(ToPolygon(region.outer));  // counter-clockwise, as MakeRegion orients it
-  domain.add_hole(ToPolygon(region.hole));           // clockwise
+  // A virtual obstacle is nothing a robot can touch: the free space gets its own.
+  if (!region.virtual_hole) domain.add_hole(ToPolygon(region.hole));  // clockwise
+  for (const Ring& hole : region.other_holes) domain.add_hole(ToPolygon(hole));
   // The map snaps its canonical frame to 2^-30 of the region's size (under 1e-9 of its diagonal
   // in the world); the extra 1e-8 of the diagonal keeps a mesh on this free space r clear.
   const double offset = radius + 1e-8 * BoundingDiagonal(region.outer);
@@ -85,19 +87,31 @@ absl::StatusOr<Region> FreeSpace(const Region& region, double radius, const char
   const std::string what = absl::StrCat(field, ": a robot of radius ", radius, " m ");
   if (pieces.empty()) return absl::InvalidArgumentError(what + "does not fit anywhere in the region");
   if (pieces.size() > 1) {
+    // Name the passage that closes: for one obstacle, where it comes closest to the fence.
+    std::string where;
+    if (region.other_holes.empty() && !region.virtual_hole) {
+      const Approach a = ClosestApproach(region.hole, region.outer);
+      const Eigen::Vector2d at = 0.5 * (a.on_hole + a.on_outer);
+      where =
+          absl::StrCat(" (the obstacle and the fence come ", a.distance, " m close near (", at.x(), ", ", at.y(), "))");
+    }
+    std::string parts;
+    for (const auto& piece : pieces) {
+      const std::vector<Eigen::Vector2d> p = ToPoints(piece->outer_boundary());
+      Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+      for (const Eigen::Vector2d& q : p) mean += q / static_cast<double>(p.size());
+      absl::StrAppend(&parts, parts.empty() ? "" : ", ", "(", mean.x(), ", ", mean.y(), ")");
+    }
     return absl::InvalidArgumentError(absl::StrCat(what, "splits the region into ", pieces.size(),
-                                                   " parts: a passage is narrower than ", 2 * radius, " m"));
+                                                   " parts: a passage is narrower than ", 2 * radius, " m", where,
+                                                   "; the parts lie near ", parts));
   }
+  // Obstacles whose grown copies meet are one obstacle of the free space; one that reaches the
+  // fence becomes part of it (the fence goes round it).
   const PolygonWithHoles& free = *pieces.front();
-  if (free.number_of_holes() != 1) {
-    // The obstacle grown by r reaches the fence: name where it comes closest.
-    const Approach a = ClosestApproach(region.hole, region.outer);
-    const Eigen::Vector2d at = 0.5 * (a.on_hole + a.on_outer);
-    return absl::InvalidArgumentError(absl::StrCat(
-        what, "cannot pass between the obstacle and the fence near (", at.x(), ", ", at.y(), "), where they are ",
-        a.distance, " m apart (it needs ", 2 * radius, " m): the free space no longer goes around the obstacle"));
-  }
-  absl::StatusOr<Region> out = MakeRegion({ToPoints(free.outer_boundary()), ToPoints(*free.holes_begin())});
+  std::vector<std::vector<Eigen::Vector2d>> rings = {ToPoints(free.outer_boundary())};
+  for (auto h = free.holes_begin(); h != free.holes_end(); ++h) rings.push_back(ToPoints(*h));
+  absl::StatusOr<Region> out = MakeRegion(rings);
   if (!out.ok())
     return absl::InvalidArgumentError(what + "leaves no valid free space: " + std::string(out.status().message()));
   return out;

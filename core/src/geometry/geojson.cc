@@ -52,7 +52,9 @@ absl::StatusOr<Rings> ParsePolygon(const json& geometry, const std::string& path
   }
   const std::string kind = type->get<std::string>();
   if (kind == "MultiPolygon") {
-    return FieldError(path + ".type", "MultiPolygon is not supported: give one Polygon with one interior ring");
+    return FieldError(path + ".type",
+                      "a site must be one Polygon (its interior rings the obstacles); a MultiPolygon is allowed for "
+                      "keep-out zones (\"properties\": {\"role\": \"keep-out\"})");
   }
   if (kind != "Polygon") {
     return FieldError(path + ".type", absl::StrCat("expected \"Polygon\", got \"", kind, "\""));
@@ -107,6 +109,57 @@ absl::StatusOr<GeoJsonPolygon> ParseFeature(const json& feature, const std::stri
   return out;
 }
 
+// The feature's role: "site" (the default) or "keep-out".
+absl::StatusOr<bool> IsKeepOut(const json& feature, const std::string& path) {
+  const auto properties = feature.find("properties");
+  if (properties == feature.end() || !properties->is_object()) return false;
+  const auto role = properties->find("role");
+  if (role == properties->end() || role->is_null()) return false;
+  if (!role->is_string() || (role->get<std::string>() != "keep-out" && role->get<std::string>() != "site")) {
+    return FieldError(path + ".properties.role", "must be \"site\" or \"keep-out\"");
+  }
+  return role->get<std::string>() == "keep-out";
+}
+
+// A keep-out feature's polygons (a Polygon or a MultiPolygon), each one exterior ring.
+absl::Status AppendKeepOut(const json& feature, const std::string& path, GeoJsonPolygon& out) {
+  const auto geometry = feature.find("geometry");
+  if (geometry == feature.end() || !geometry->is_object())
+    return FieldError(path + ".geometry", "missing or not an object");
+  const std::string at = path + ".geometry";
+  const auto type = geometry->find("type");
+  if (type == geometry->end() || !type->is_string()) return FieldError(at + ".type", "missing or not a string");
+  const std::string kind = type->get<std::string>();
+  const auto coordinates = geometry->find("coordinates");
+  if (coordinates == geometry->end() || !coordinates->is_array()) {
+    return FieldError(at + ".coordinates", "missing or not an array");
+  }
+  std::vector<std::pair<const json*, std::string>> polygons;
+  if (kind == "Polygon") {
+    polygons.emplace_back(&*coordinates, at + ".coordinates");
+  } else if (kind == "MultiPolygon") {
+    for (size_t i = 0; i < coordinates->size(); ++i) {
+      polygons.emplace_back(&(*coordinates)[i], absl::StrCat(at, ".coordinates[", i, "]"));
+    }
+  } else {
+    return FieldError(at + ".type",
+                      absl::StrCat("a keep-out zone must be a Polygon or a MultiPolygon, got \"", kind, "\""));
+  }
+  for (const auto& [polygon, where] : polygons) {
+    if (!polygon->is_array() || polygon->empty())
+      return FieldError(where, "a polygon must be an array of linear rings");
+    if (polygon->size() > 1) {
+      return FieldError(where,
+                        "a keep-out zone with interior rings is not supported: give the zone as rings of its own");
+    }
+    absl::StatusOr<std::vector<Eigen::Vector2d>> ring = ParseRing((*polygon)[0], where + "[0]");
+    if (!ring.ok()) return ring.status();
+    out.rings.push_back(*std::move(ring));
+    out.ring_names.push_back("keep-out zone " + where + "[0]");
+  }
+  return absl::OkStatus();
+}
+
 void AppendRing(std::string& out, const Ring& ring) {
   out += "[";
   char buffer[64];
@@ -133,11 +186,33 @@ absl::StatusOr<GeoJsonPolygon> ParseGeoJsonPolygon(std::string_view text) {
     if (features == doc.end() || !features->is_array()) {
       return FieldError("features", "missing or not an array");
     }
-    if (features->size() != 1) {
-      return FieldError("features", absl::StrCat("expected exactly one Polygon feature, got ", features->size()));
+    // One site feature; the others keep-out zones.
+    int site = -1;
+    for (size_t i = 0; i < features->size(); ++i) {
+      const std::string at = absl::StrCat("features[", i, "]");
+      if (!(*features)[i].is_object()) return FieldError(at, "a feature must be an object");
+      absl::StatusOr<bool> keep_out = IsKeepOut((*features)[i], at);
+      if (!keep_out.ok()) return keep_out.status();
+      if (*keep_out) continue;
+      if (site >= 0) {
+        return FieldError(at, absl::StrCat("a second site feature (features[", site,
+                                           "] is the first): mark keep-out zones with \"properties\": {\"role\": "
+                                           "\"keep-out\"}, give obstacles as interior rings of the site"));
+      }
+      site = static_cast<int>(i);
     }
-    absl::StatusOr<GeoJsonPolygon> out = ParseFeature((*features)[0], "features[0]");
-    if (!out.ok() || !out->crs.empty()) return out;
+    if (site < 0) {
+      return FieldError("features", absl::StrCat("expected one Polygon feature for the site, got ", features->size(),
+                                                 " features and none of them is the site"));
+    }
+    absl::StatusOr<GeoJsonPolygon> out = ParseFeature((*features)[site], absl::StrCat("features[", site, "]"));
+    if (!out.ok()) return out;
+    out->ring_names.assign(out->rings.size(), "");
+    for (size_t i = 0; i < features->size(); ++i) {
+      if (static_cast<int>(i) == site) continue;
+      if (absl::Status s = AppendKeepOut((*features)[i], absl::StrCat("features[", i, "]"), *out); !s.ok()) return s;
+    }
+    if (!out->crs.empty()) return out;
     absl::StatusOr<std::string> crs = DeclaredCrs(doc, "");  // the collection's own "crs"
     if (!crs.ok()) return crs.status();
     out->crs = *crs;
@@ -157,7 +232,7 @@ absl::StatusOr<GeoJsonPolygon> ParseGeoJsonPolygon(std::string_view text) {
 absl::StatusOr<Region> ParseGeoJsonRegion(std::string_view text) {
   absl::StatusOr<GeoJsonPolygon> polygon = ParseGeoJsonPolygon(text);
   if (!polygon.ok()) return polygon.status();
-  absl::StatusOr<Region> region = MakeRegion(polygon->rings);
+  absl::StatusOr<Region> region = MakeRegion(polygon->rings, polygon->ring_names);
   if (!region.ok()) return FieldError(polygon->path + ".coordinates", region.status().message());
   return region;
 }
@@ -165,8 +240,14 @@ absl::StatusOr<Region> ParseGeoJsonRegion(std::string_view text) {
 std::string RegionToGeoJson(const Region& region) {
   std::string out = R"({"type":"Feature","properties":{},"geometry":{"type":"Polygon","coordinates":[)";
   AppendRing(out, region.outer);
-  out += ",";
-  AppendRing(out, region.hole);
+  if (!region.virtual_hole) {
+    out += ",";
+    AppendRing(out, region.hole);
+  }
+  for (const Ring& ring : region.other_holes) {
+    out += ",";
+    AppendRing(out, ring);
+  }
   out += "]}}";
   return out;
 }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <optional>
+#include <queue>
 #include <string>
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -10,6 +12,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "geometry/obstacle_union.h"
 
 namespace covplan {
 namespace {
@@ -30,6 +33,18 @@ bool OnSegment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::
 
 enum class Contact { kNone, kTouch, kCross };
 
+// Where the closed segments pq and rs meet, given that they do.
+Eigen::Vector2d ContactPoint(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& r,
+                             const Eigen::Vector2d& s) {
+  if (Orientation(p, q, r) == 0 && OnSegment(p, q, r)) return r;
+  if (Orientation(p, q, s) == 0 && OnSegment(p, q, s)) return s;
+  if (Orientation(r, s, p) == 0 && OnSegment(r, s, p)) return p;
+  if (Orientation(r, s, q) == 0 && OnSegment(r, s, q)) return q;
+  const Eigen::Vector2d d1 = q - p, d2 = s - r;
+  const double t = Cross(r - p, d2) / Cross(d1, d2);
+  return p + t * d1;
+}
+
 // How the closed segments pq and rs meet: not at all, touching (an endpoint on the other segment
 // or a collinear overlap), or properly crossing.
 Contact SegmentContact(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& r,
@@ -46,7 +61,7 @@ Contact SegmentContact(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const
 
 struct Segment {
   Eigen::Vector2d a, b;
-  int ring;   // 0 exterior, 1 hole
+  int ring;   // index into the rings: 0 the exterior, then the obstacles
   int index;  // edge index within its ring
   double xmin() const { return std::min(a.x(), b.x()); }
   double xmax() const { return std::max(a.x(), b.x()); }
@@ -62,7 +77,7 @@ std::vector<Segment> RingSegments(const Ring& ring, int ring_id) {
   return segments;
 }
 
-std::string RingName(int ring) { return ring == 0 ? "exterior ring" : "interior ring"; }
+std::string At(const Eigen::Vector2d& p) { return absl::StrCat("(", p.x(), ", ", p.y(), ")"); }
 
 // Edges i and i+1 of a ring share a vertex; they only conflict when they fold back on each other.
 bool Adjacent(const Segment& s, const Segment& t, int n) {
@@ -71,49 +86,56 @@ bool Adjacent(const Segment& s, const Segment& t, int n) {
   return d == 1 || d == n - 1;
 }
 
+// Where two different rings first meet (in the x-ordered scan), if they do.
+struct RingContact {
+  int a = -1, b = -1;  // ring indices, a < b
+  Eigen::Vector2d where = Eigen::Vector2d::Zero();
+  bool cross = false;
+};
+
 // Checks every pair of edges whose bounding boxes meet (CGAL's box intersection, O(n log^2 n +
-// k) for k such pairs, so a long zigzag costs about as much as a square): the rings must be
-// simple and must not meet each other. Of several faults the one the x-ordered scan meets first
-// is reported, so the message does not depend on the box algorithm's order.
-absl::Status CheckIntersections(const Ring& outer, const Ring& hole) {
-  std::vector<Segment> segments = RingSegments(outer, 0);
-  const std::vector<Segment> hole_segments = RingSegments(hole, 1);
-  segments.insert(segments.end(), hole_segments.begin(), hole_segments.end());
+// k) for k such pairs, so a long zigzag costs about as much as a square): every ring must be
+// simple. Of several faults the one the x-ordered scan meets first is reported, so the message
+// does not depend on the box algorithm's order. Rings that meet each other are not a fault here:
+// `contact` gets the first such meeting (MakeRegion merges them).
+absl::Status CheckIntersections(const std::vector<Ring>& rings, const std::vector<std::string>& names,
+                                std::optional<RingContact>* contact) {
+  std::vector<Segment> segments;
+  for (size_t r = 0; r < rings.size(); ++r) {
+    const std::vector<Segment> ring = RingSegments(rings[r], static_cast<int>(r));
+    segments.insert(segments.end(), ring.begin(), ring.end());
+  }
   std::stable_sort(segments.begin(), segments.end(),
                    [](const Segment& s, const Segment& t) { return s.xmin() < t.xmin(); });
-  const int n_outer = static_cast<int>(outer.rows());
-  const int n_hole = static_cast<int>(hole.rows());
   // The fault of the pair (s, t), s before t in x order; OK when they may meet as they do.
-  auto check = [&](const Segment& s, const Segment& t) -> absl::Status {
-    const int n = s.ring == 0 ? n_outer : n_hole;
+  auto check = [&](const Segment& s, const Segment& t, std::optional<RingContact>* met) -> absl::Status {
+    const int n = static_cast<int>(rings[s.ring].rows());
     if (Adjacent(s, t, n)) {
       // Sharing one vertex is expected; a fold back (spike) is a self-touch.
       const Eigen::Vector2d& shared = (s.b == t.a) ? s.b : s.a;
       const Eigen::Vector2d& s_other = (shared == s.a) ? s.b : s.a;
       const Eigen::Vector2d& t_other = (shared == t.a) ? t.b : t.a;
       if (Orientation(s_other, shared, t_other) == 0 && (s_other - shared).dot(t_other - shared) > 0) {
-        return absl::InvalidArgumentError(absl::StrCat(RingName(s.ring), " touches itself: edges ",
+        return absl::InvalidArgumentError(absl::StrCat(names[s.ring], " touches itself: edges ",
                                                        std::min(s.index, t.index), " and ", std::max(s.index, t.index),
-                                                       " fold back onto each other"));
+                                                       " fold back onto each other at ", At(shared)));
       }
       return absl::OkStatus();
     }
-    const Contact contact = SegmentContact(s.a, s.b, t.a, t.b);
-    if (contact == Contact::kNone) return absl::OkStatus();
+    const Contact c = SegmentContact(s.a, s.b, t.a, t.b);
+    if (c == Contact::kNone) return absl::OkStatus();
     if (s.ring == t.ring) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(RingName(s.ring), (contact == Contact::kCross ? " intersects itself" : " touches itself"),
-                       ": edges ", std::min(s.index, t.index), " and ", std::max(s.index, t.index)));
+      return absl::InvalidArgumentError(absl::StrCat(
+          names[s.ring], (c == Contact::kCross ? " intersects itself" : " touches itself"), ": edges ",
+          std::min(s.index, t.index), " and ", std::max(s.index, t.index), " near ", At(0.5 * (s.a + s.b))));
     }
-    const Segment& h = s.ring == 1 ? s : t;
-    const Segment& o = s.ring == 1 ? t : s;
-    if (contact == Contact::kCross) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("interior ring is not strictly inside the exterior ring: its edge ", h.index,
-                       " crosses exterior edge ", o.index));
-    }
-    return absl::InvalidArgumentError(
-        absl::StrCat("interior ring touches the exterior ring: its edge ", h.index, " meets exterior edge ", o.index));
+    RingContact rc;
+    rc.a = std::min(s.ring, t.ring);
+    rc.b = std::max(s.ring, t.ring);
+    rc.where = ContactPoint(s.a, s.b, t.a, t.b);
+    rc.cross = c == Contact::kCross;
+    *met = rc;
+    return absl::OkStatus();
   };
   using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 2, size_t>;
   std::vector<Box> boxes;
@@ -124,25 +146,29 @@ absl::Status CheckIntersections(const Ring& outer, const Ring& hole) {
                                     std::max(s.a.y(), s.b.y())),
                        i);
   }
-  std::pair<size_t, size_t> first(segments.size(), segments.size());
+  std::pair<size_t, size_t> first(segments.size(), segments.size()), first_contact = first;
   absl::Status fault;
   CGAL::box_self_intersection_d(boxes.begin(), boxes.end(), [&](const Box& a, const Box& b) {
     const size_t i = std::min(a.info(), b.info()), j = std::max(a.info(), b.info());
     if (std::make_pair(i, j) >= first) return;
-    absl::Status s = check(segments[i], segments[j]);
+    std::optional<RingContact> met;
+    absl::Status s = check(segments[i], segments[j], &met);
     if (!s.ok()) {
       first = {i, j};
       fault = std::move(s);
+    } else if (met && std::make_pair(i, j) < first_contact) {
+      first_contact = {i, j};
+      *contact = met;
     }
   });
   return fault;
 }
 
 // Drops the closing point and repeated consecutive points, checks finiteness and size.
-absl::StatusOr<Ring> NormalizeRing(const std::vector<Eigen::Vector2d>& points, int ring_id) {
+absl::StatusOr<Ring> NormalizeRing(const std::vector<Eigen::Vector2d>& points, const std::string& name) {
   for (size_t i = 0; i < points.size(); ++i) {
     if (!points[i].allFinite()) {
-      return absl::InvalidArgumentError(absl::StrCat(RingName(ring_id), " point ", i, " has a non-finite coordinate"));
+      return absl::InvalidArgumentError(absl::StrCat(name, " point ", i, " has a non-finite coordinate"));
     }
   }
   std::vector<Eigen::Vector2d> kept;
@@ -152,8 +178,7 @@ absl::StatusOr<Ring> NormalizeRing(const std::vector<Eigen::Vector2d>& points, i
   }
   while (kept.size() > 1 && kept.front() == kept.back()) kept.pop_back();
   if (kept.size() < 3) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(RingName(ring_id), " has fewer than 3 distinct points (", kept.size(), ")"));
+    return absl::InvalidArgumentError(absl::StrCat(name, " has fewer than 3 distinct points (", kept.size(), ")"));
   }
   Ring ring(kept.size(), 2);
   for (size_t i = 0; i < kept.size(); ++i) ring.row(i) = kept[i].transpose();
@@ -178,7 +203,9 @@ double SignedArea(const Ring& ring) {
 }
 
 double RegionArea(const Region& region) {
-  return std::abs(SignedArea(region.outer)) - std::abs(SignedArea(region.hole));
+  double area = std::abs(SignedArea(region.outer)) - std::abs(SignedArea(region.hole));
+  for (const Ring& r : region.other_holes) area -= std::abs(SignedArea(r));
+  return area;
 }
 
 double BoundingDiagonal(const Ring& ring) { return (ring.colwise().maxCoeff() - ring.colwise().minCoeff()).norm(); }
@@ -208,39 +235,206 @@ double DistanceToRing(const Ring& ring, const Eigen::Vector2d& p) {
   return best;
 }
 
-absl::StatusOr<Region> MakeRegion(const std::vector<std::vector<Eigen::Vector2d>>& rings) {
-  if (rings.empty()) return absl::InvalidArgumentError("polygon has no exterior ring");
-  if (rings.size() == 1) {
-    return absl::InvalidArgumentError(
-        "polygon has no hole: covplan maps regions with exactly one obstacle (one interior ring)");
-  }
-  if (rings.size() > 2) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("polygon has ", rings.size() - 1,
-                     " holes: more than one obstacle is not supported (give exactly one interior ring)"));
-  }
-  absl::StatusOr<Ring> outer = NormalizeRing(rings[0], 0);
-  if (!outer.ok()) return outer.status();
-  absl::StatusOr<Ring> hole = NormalizeRing(rings[1], 1);
-  if (!hole.ok()) return hole.status();
+namespace {
 
-  const double scale = BoundingDiagonal(*outer);
-  for (int ring_id = 0; ring_id < 2; ++ring_id) {
-    const Ring& ring = ring_id == 0 ? *outer : *hole;
-    if (std::abs(SignedArea(ring)) <= 1e-14 * scale * scale) {
-      return absl::InvalidArgumentError(absl::StrCat(RingName(ring_id), " has zero area"));
+std::vector<std::string> RingNames(size_t n, const std::vector<std::string>& given) {
+  std::vector<std::string> names(n);
+  for (size_t r = 0; r < n; ++r) {
+    if (r < given.size() && !given[r].empty()) {
+      names[r] = given[r];
+    } else {
+      names[r] = r == 0 ? "exterior ring" : n == 2 ? "interior ring" : absl::StrCat("interior ring ", r);
     }
   }
-  if (absl::Status s = CheckIntersections(*outer, *hole); !s.ok()) return s;
+  return names;
+}
 
-  Region region;
-  region.outer = SignedArea(*outer) > 0 ? *outer : Reversed(*outer);
-  region.hole = SignedArea(*hole) < 0 ? *hole : Reversed(*hole);
-  // The rings do not meet, so the hole is inside exactly when any of its vertices is.
-  if (!PointInRing(region.outer, region.hole.row(0).transpose())) {
-    return absl::InvalidArgumentError("interior ring is not strictly inside the exterior ring: it lies outside");
+// The lowest vertex (by y, then x): where a ring is put in the canonical order.
+Eigen::Vector2d LowestVertex(const Ring& ring) {
+  Eigen::Index best = 0;
+  for (Eigen::Index i = 1; i < ring.rows(); ++i) {
+    if (ring(i, 1) < ring(best, 1) || (ring(i, 1) == ring(best, 1) && ring(i, 0) < ring(best, 0))) best = i;
   }
+  return ring.row(best).transpose();
+}
+
+// Clean rings (simple, apart, every obstacle inside the fence) into a Region: oriented, the
+// largest obstacle the centre one, the others in canonical order, a virtual one when none.
+absl::StatusOr<Region> Assemble(const std::vector<Ring>& rings) {
+  Region region;
+  region.outer = SignedArea(rings[0]) > 0 ? rings[0] : Reversed(rings[0]);
+  std::vector<Ring> holes;
+  for (size_t r = 1; r < rings.size(); ++r) holes.push_back(SignedArea(rings[r]) < 0 ? rings[r] : Reversed(rings[r]));
+  if (static_cast<int>(holes.size()) > kMaxObstacles) {
+    return absl::InvalidArgumentError(absl::StrCat("the site has ", holes.size(), " obstacles after merging; at most ",
+                                                   kMaxObstacles, " are supported"));
+  }
+  if (holes.empty()) {
+    const double precision = 1e-6 * BoundingDiagonal(region.outer);
+    region.hole = VirtualObstacle(region.outer, FarthestInsidePoint(region.outer, precision));
+    region.virtual_hole = true;
+    return region;
+  }
+  // The largest is the centre; areas within 1e-9 of each other tie (equal racks whose areas
+  // differ in rounding only), and ties go to the lowest, then leftmost.
+  size_t centre = 0;
+  for (size_t i = 1; i < holes.size(); ++i) {
+    const double ai = std::abs(SignedArea(holes[i])), ac = std::abs(SignedArea(holes[centre]));
+    if (ai > ac * (1 + 1e-9)) {
+      centre = i;
+    } else if (ai >= ac * (1 - 1e-9)) {
+      const Eigen::Vector2d li = LowestVertex(holes[i]), lc = LowestVertex(holes[centre]);
+      if (li.y() < lc.y() || (li.y() == lc.y() && li.x() < lc.x())) centre = i;
+    }
+  }
+  region.hole = holes[centre];
+  holes.erase(holes.begin() + static_cast<std::ptrdiff_t>(centre));
+  region.other_holes = std::move(holes);
+  std::stable_sort(region.other_holes.begin(), region.other_holes.end(), [](const Ring& a, const Ring& b) {
+    const Eigen::Vector2d la = LowestVertex(a), lb = LowestVertex(b);
+    return la.y() != lb.y() ? la.y() < lb.y() : la.x() < lb.x();
+  });
   return region;
+}
+
+absl::StatusOr<Region> MakeRegionFrom(std::vector<Ring> rings, const std::vector<std::string>& names, bool merged) {
+  std::optional<RingContact> contact;
+  if (absl::Status s = CheckIntersections(rings, names, &contact); !s.ok()) {
+    if (!merged) return s;
+    // The union's boundary touches itself: the obstacles pinch the site there.
+    return absl::InvalidArgumentError(absl::StrCat("merging the obstacles pinches the site to a point: ", s.message()));
+  }
+  // Rings that do not meet: an obstacle is inside the fence, or another obstacle, exactly when
+  // any of its vertices is.
+  std::vector<char> inside(rings.size(), 1);
+  bool nested = false;
+  if (!contact) {
+    for (size_t r = 1; r < rings.size(); ++r) {
+      const Eigen::Vector2d p = rings[r].row(0).transpose();
+      if (!PointInRing(rings[0], p)) {
+        if (PointInRing(rings[r], rings[0].row(0).transpose())) {
+          return absl::InvalidArgumentError(absl::StrCat(names[r], " covers the whole site: nothing is left to cover"));
+        }
+        return absl::InvalidArgumentError(absl::StrCat(names[r], " lies outside the exterior ring (near ", At(p),
+                                                       "): an obstacle or keep-out zone must overlap the site"));
+      }
+      for (size_t q = 1; q < rings.size() && !nested; ++q) {
+        nested = q != r && PointInRing(rings[q], p);
+      }
+    }
+  }
+  if (!contact && !nested) return Assemble(rings);
+  if (merged) {
+    // What the union gave back still meets: only where two boundaries share a single point.
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the obstacles ", contact && contact->a == 0 ? "and the fence " : "", "pinch the site to a point near ",
+        At(contact ? contact->where : Eigen::Vector2d::Zero()), ": move them apart or overlap them"));
+  }
+  absl::StatusOr<std::vector<Ring>> clean = SubtractObstacles(rings, names);
+  if (!clean.ok()) return clean.status();
+  return MakeRegionFrom(*std::move(clean), RingNames(clean->size(), {}), /*merged=*/true);
+}
+
+}  // namespace
+
+absl::StatusOr<Region> MakeRegion(const std::vector<std::vector<Eigen::Vector2d>>& rings,
+                                  const std::vector<std::string>& given_names) {
+  if (rings.empty()) return absl::InvalidArgumentError("polygon has no exterior ring");
+  if (rings.size() > static_cast<size_t>(kMaxObstacleRings) + 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("polygon has ", rings.size() - 1, " obstacle rings; at most ", kMaxObstacleRings, " are read"));
+  }
+  const std::vector<std::string> names = RingNames(rings.size(), given_names);
+  std::vector<Ring> normal;
+  for (size_t r = 0; r < rings.size(); ++r) {
+    absl::StatusOr<Ring> ring = NormalizeRing(rings[r], names[r]);
+    if (!ring.ok()) return ring.status();
+    normal.push_back(*std::move(ring));
+  }
+  const double scale = BoundingDiagonal(normal[0]);
+  for (size_t r = 0; r < normal.size(); ++r) {
+    if (std::abs(SignedArea(normal[r])) <= 1e-14 * scale * scale) {
+      return absl::InvalidArgumentError(absl::StrCat(names[r], " has zero area"));
+    }
+  }
+  return MakeRegionFrom(std::move(normal), names, /*merged=*/false);
+}
+
+int ObstacleCount(const Region& region) {
+  return static_cast<int>(region.other_holes.size()) + (region.virtual_hole ? 0 : 1);
+}
+
+std::vector<const Ring*> HoleRings(const Region& region) {
+  std::vector<const Ring*> out = {&region.hole};
+  for (const Ring& r : region.other_holes) out.push_back(&r);
+  return out;
+}
+
+bool PointInRegion(const Region& region, const Eigen::Vector2d& p) {
+  if (!PointInRing(region.outer, p) || PointInRing(region.hole, p)) return false;
+  for (const Ring& r : region.other_holes) {
+    if (PointInRing(r, p)) return false;
+  }
+  return true;
+}
+
+namespace {
+
+// Signed distance from p to the ring: positive inside.
+double SignedDistance(const Ring& ring, const Eigen::Vector2d& p) {
+  const double d = DistanceToRing(ring, p);
+  return PointInRing(ring, p) ? d : -d;
+}
+
+}  // namespace
+
+Eigen::Vector2d FarthestInsidePoint(const Ring& ring, double precision, double* distance) {
+  // Square cells over the bounding box, the most promising first (its centre's distance plus its
+  // half-diagonal bounds every point of it); a cell that cannot beat the best by `precision` is
+  // dropped (Agafonkin's polylabel).
+  struct Cell {
+    Eigen::Vector2d c;
+    double h, d, max;
+  };
+  auto make = [&](const Eigen::Vector2d& c, double h) {
+    const double d = SignedDistance(ring, c);
+    return Cell{c, h, d, d + h * std::sqrt(2.0)};
+  };
+  auto less = [](const Cell& a, const Cell& b) { return a.max < b.max; };
+  std::priority_queue<Cell, std::vector<Cell>, decltype(less)> queue(less);
+  const Eigen::Vector2d lo = ring.colwise().minCoeff().transpose(), hi = ring.colwise().maxCoeff().transpose();
+  const double size = std::min(hi.x() - lo.x(), hi.y() - lo.y());
+  double h = size / 2;
+  for (double x = lo.x(); x < hi.x(); x += size) {
+    for (double y = lo.y(); y < hi.y(); y += size) queue.push(make(Eigen::Vector2d(x + h, y + h), h));
+  }
+  // Start from the vertex average when it is inside, else the first cell's centre.
+  Cell best = make((ring.colwise().sum() / static_cast<double>(ring.rows())).transpose(), 0);
+  for (int cells = 0; !queue.empty() && cells < 100000; ++cells) {
+    const Cell cell = queue.top();
+    queue.pop();
+    if (cell.d > best.d) best = cell;
+    if (cell.max - best.d <= precision) continue;
+    const double k = cell.h / 2;
+    for (const Eigen::Vector2d& o :
+         {Eigen::Vector2d(-k, -k), Eigen::Vector2d(k, -k), Eigen::Vector2d(-k, k), Eigen::Vector2d(k, k)}) {
+      queue.push(make(cell.c + o, k));
+    }
+  }
+  if (distance) *distance = best.d;
+  return best.c;
+}
+
+Ring VirtualObstacle(const Ring& outer, const Eigen::Vector2d& pivot) {
+  const double clearance = DistanceToRing(outer, pivot);
+  const double radius = std::min(kVirtualObstacleFraction * BoundingDiagonal(outer), 0.25 * clearance);
+  constexpr int kSides = 16;
+  Ring ring(kSides, 2);
+  for (int i = 0; i < kSides; ++i) {
+    const double a = -2 * M_PI * i / kSides;  // clockwise
+    ring.row(i) << pivot.x() + radius * std::cos(a), pivot.y() + radius * std::sin(a);
+  }
+  return ring;
 }
 
 }  // namespace covplan

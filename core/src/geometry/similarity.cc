@@ -93,8 +93,12 @@ Similarity CanonicalFrame(const Region& region) {
 }
 
 Region ToCanonical(const Region& region, const Similarity& frame) {
-  return Region{Snap(frame.ApplyRows(Eigen::MatrixX2d(region.outer))),
-                Snap(frame.ApplyRows(Eigen::MatrixX2d(region.hole)))};
+  Region out;
+  out.outer = Snap(frame.ApplyRows(Eigen::MatrixX2d(region.outer)));
+  out.hole = Snap(frame.ApplyRows(Eigen::MatrixX2d(region.hole)));
+  for (const Ring& r : region.other_holes) out.other_holes.push_back(Snap(frame.ApplyRows(Eigen::MatrixX2d(r))));
+  out.virtual_hole = region.virtual_hole;
+  return out;
 }
 
 }  // namespace covplan

@@ -93,8 +93,15 @@ double NarrowestGap(const Region& region, Eigen::Vector2d* where) {
       }
     }
   };
-  scan(region.hole, region.outer);
-  scan(region.outer, region.hole);
+  // Between each obstacle and the fence, and between every two obstacles.
+  const std::vector<const Ring*> holes = HoleRings(region);
+  for (size_t i = 0; i < holes.size(); ++i) {
+    scan(*holes[i], region.outer);
+    scan(region.outer, *holes[i]);
+    for (size_t j = 0; j < holes.size(); ++j) {
+      if (j != i) scan(*holes[i], *holes[j]);
+    }
+  }
   return best;
 }
 
@@ -102,8 +109,9 @@ absl::StatusOr<TriMesh> Refine(const Region& region, double min_angle_degrees, d
                                int target_vertices, const Similarity& frame) {
   Cdt cdt;
   InsertRing(cdt, region.outer);
-  InsertRing(cdt, region.hole);
-  std::list<Point> seeds = {HoleSeed(cdt, region.hole)};
+  std::list<Point> seeds;
+  for (const Ring* hole : HoleRings(region)) InsertRing(cdt, *hole);
+  for (const Ring* hole : HoleRings(region)) seeds.push_back(HoleSeed(cdt, *hole));
   Mesher mesher(cdt);
   mesher.set_seeds(seeds.begin(), seeds.end(), /*mark=*/false);
   const double s = std::sin(min_angle_degrees * M_PI / 180.0);
@@ -120,8 +128,8 @@ absl::StatusOr<TriMesh> Refine(const Region& region, double min_angle_degrees, d
       where = frame.ApplyInverse(where);
       return absl::InvalidArgumentError(absl::StrCat("region: meshing it for target_vertices ", target_vertices,
                                                      " needs more than ", cap, " vertices; its narrowest gap is ", gap,
-                                                     " m, between the hole and the outer boundary near (", where.x(),
-                                                     ", ", where.y(), "): widen the gap or simplify the rings"));
+                                                     " m, between boundaries near (", where.x(), ", ", where.y(),
+                                                     "): widen the gap or simplify the rings"));
     }
   }
   return Extract(cdt);

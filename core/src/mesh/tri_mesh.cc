@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <map>
 
 #include "absl/status/status.h"
@@ -206,7 +207,7 @@ double TwiceSignedArea(const TriMesh& mesh, int f) {
   return b.x() * c.y() - b.y() * c.x();
 }
 
-absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh) {
+absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh, const Ring* centre) {
   if (absl::Status s = CheckElements(mesh); !s.ok()) return s;
   absl::StatusOr<Eigen::MatrixX3i> nbr = FaceNeighbors(mesh.F);
   if (!nbr.ok()) return nbr.status();
@@ -264,28 +265,73 @@ absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh) {
                           }()) /
                          2;
   const long euler = static_cast<long>(nv) - static_cast<long>(n_edges) + nf;
-  if (loops.size() != 2) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("mesh has ", loops.size(), " boundary loops: an annulus has exactly 2"));
+  if (loops.size() < 2) {
+    return absl::InvalidArgumentError(absl::StrCat("mesh has ", loops.size(), " boundary loop",
+                                                   loops.size() == 1 ? "" : "s",
+                                                   ": an annulus has 2 (a region with m further obstacles 2 + m)"));
   }
-  if (euler != 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("mesh has Euler characteristic ", euler, ": an annulus has 0 (the mesh has handles)"));
+  const long expected_euler = 2 - static_cast<long>(loops.size());
+  if (euler != expected_euler) {
+    return absl::InvalidArgumentError(absl::StrCat("mesh has Euler characteristic ", euler, ": a region with ",
+                                                   loops.size(), " boundary loops has ", expected_euler,
+                                                   " (the mesh has handles)"));
   }
-  const double a0 = LoopArea(mesh, loops[0]), a1 = LoopArea(mesh, loops[1]);
-  if ((a0 > 0) == (a1 > 0)) {
+  // One loop runs counter-clockwise (the outer one), every other clockwise; the largest of those
+  // is the centre obstacle, as MakeRegion picks it.
+  std::vector<double> area(loops.size());
+  int outer = -1, inner = -1, counter = 0;
+  for (size_t i = 0; i < loops.size(); ++i) {
+    area[i] = LoopArea(mesh, loops[i]);
+    if (area[i] > 0) {
+      outer = static_cast<int>(i);
+      ++counter;
+    } else if (inner < 0 || -area[i] > -area[inner]) {
+      inner = static_cast<int>(i);
+    }
+  }
+  if (counter != 1 || inner < 0) {
     return absl::InvalidArgumentError("mesh boundary loops do not nest: it is not a planar annulus");
   }
+  if (centre != nullptr && centre->rows() > 0) {
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < loops.size(); ++i) {
+      if (area[i] > 0) continue;
+      const double d = DistanceToRing(*centre, mesh.V.row(loops[i][0]).transpose());
+      if (d < best) best = d, inner = static_cast<int>(i);
+    }
+  }
   AnnulusTopology topo;
-  topo.outer_loop = a0 > 0 ? loops[0] : loops[1];
-  topo.inner_loop = a0 > 0 ? loops[1] : loops[0];
-  const double enclosed = 2.0 * (std::abs(a0) + std::abs(a1) - 2.0 * std::min(std::abs(a0), std::abs(a1)));
-  if (std::abs(enclosed - abs_total) > 1e-9 * abs_total) {
+  topo.outer_loop = loops[outer];
+  topo.inner_loop = loops[inner];
+  double enclosed = std::abs(area[outer]);
+  for (size_t i = 0; i < loops.size(); ++i) {
+    if (static_cast<int>(i) == outer) continue;
+    enclosed -= std::abs(area[i]);
+    if (static_cast<int>(i) != inner) topo.slit_loops.push_back(loops[i]);
+  }
+  // The further loops in a fixed order (by their lowest, then leftmost vertex), as a region lists
+  // its obstacles, so that the order of the mesh's vertices does not decide their indices.
+  auto lowest = [&](const std::vector<int>& loop) {
+    Eigen::Vector2d best = mesh.V.row(loop[0]);
+    for (int v : loop) {
+      const Eigen::Vector2d p = mesh.V.row(v);
+      if (p.y() < best.y() || (p.y() == best.y() && p.x() < best.x())) best = p;
+    }
+    return best;
+  };
+  std::stable_sort(topo.slit_loops.begin(), topo.slit_loops.end(), [&](const auto& a, const auto& b) {
+    const Eigen::Vector2d la = lowest(a), lb = lowest(b);
+    return la.y() != lb.y() ? la.y() < lb.y() : la.x() < lb.x();
+  });
+  if (std::abs(2.0 * enclosed - abs_total) > 1e-9 * abs_total) {
     return absl::InvalidArgumentError("mesh triangles overlap: their areas add up to more than the annulus they bound");
   }
   topo.boundary_label.assign(nv, kInterior);
   for (int v : topo.inner_loop) topo.boundary_label[v] = kInner;
   for (int v : topo.outer_loop) topo.boundary_label[v] = kOuter;
+  for (size_t k = 0; k < topo.slit_loops.size(); ++k) {
+    for (int v : topo.slit_loops[k]) topo.boundary_label[v] = SlitLabel(static_cast<int>(k));
+  }
   return topo;
 }
 

@@ -414,6 +414,19 @@ TEST(Planner, WorkloadsAreTheWorldMassBetweenThePlansBars) {
   }
 }
 
+// Each sector's workload against the density integrated independently over the piece of the site
+// between its two reported bar polylines (testing::SectorPolygon, 0.25 m cells), to 1e-5.
+void ExpectWorkloadsOfThePiecesBetweenTheBars(const Region& site, const Density& density, const CoveragePlan& plan) {
+  const int n = static_cast<int>(plan.bars.size());
+  for (int k = 0; k < n; ++k) {
+    const PlanBar& bar = plan.bars[k];
+    const PlanBar& next = plan.bars[(k + 1) % n];
+    const double world =
+        testing::IntegrateOverPolygon(density, testing::SectorPolygon(site, bar.polyline, next.polyline), 0.25);
+    EXPECT_NEAR(world, plan.workloads[bar.agent], 1e-5 * plan.workloads[bar.agent]) << "sector " << k;
+  }
+}
+
 // Sites with a driveway or a courtyard of depth / width 2 to 10: planned, balanced, the work of
 // the narrow part shared, every path in the site.
 TEST(Planner, SitesWithNarrowPartsArePlannedAndBalanced) {
@@ -441,15 +454,72 @@ TEST(Planner, SitesWithNarrowPartsArePlannedAndBalanced) {
       ExpectFollowablePaths(*model, plan, o.max_speed);
       ExpectInsideRegion(*model, plan);
       const Density& density = driveway ? driveway_density : courtyard_density;
-      for (int k = 0; k < o.agents; ++k) {
-        const PlanBar& bar = plan.bars[k];
-        const PlanBar& next = plan.bars[(k + 1) % o.agents];
-        const double world =
-            testing::IntegrateOverPolygon(density, testing::SectorPolygon(site, bar.polyline, next.polyline), 0.25);
-        EXPECT_NEAR(world, plan.workloads[bar.agent], 1e-5 * plan.workloads[bar.agent]) << "sector " << k;
-      }
+      ExpectWorkloadsOfThePiecesBetweenTheBars(site, density, plan);
     }
   }
+}
+
+// Open sites (no obstacle: a virtual one at the point farthest from the fence) and sites whose
+// obstacles merge into one (a keep-out zone over a building, a building over the fence), planned
+// as the users' sites are: balanced in the world, the pieces between the reported bars checked by
+// an independent integration, paths in the site.
+TEST(Planner, OpenSitesAndMergedObstaclesArePlannedBalancedInTheWorld) {
+  const std::string json = R"({"type": "gaussian_mixture", "floor": 0.05, "components": [
+      {"weight": 300, "mean": [30, 12], "covariance": [[20, 0], [0, 10]]}]})";
+  const Density density = testing::MustDensity(json);
+  struct Case {
+    std::string name;
+    std::vector<testing::Points> rings;
+  };
+  const std::vector<Case> cases = {
+      {"open yard", {{{0, 0}, {60, 0}, {60, 40}, {0, 40}}}},
+      {"open L-shaped yard, turned and far from the origin",
+       {{{500000, 5000000},
+         {500050, 5000010},
+         {500046, 5000030},
+         {500026, 5000026},
+         {500018, 5000066},
+         {499998, 5000062}}}},
+      {"a building with a keep-out zone over it and a shed over the fence",
+       {{{0, 0}, {60, 0}, {60, 40}, {0, 40}},
+        {{20, 15}, {35, 15}, {35, 25}, {20, 25}},
+        {{30, 20}, {40, 20}, {40, 28}, {30, 28}},
+        {{55, 30}, {65, 30}, {65, 35}, {55, 35}}}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const Region site = testing::MustRegion(c.rings);
+    EXPECT_LE(ObstacleCount(site), 1);
+    EXPECT_TRUE(site.other_holes.empty());
+    const std::shared_ptr<const CoverageModel> model = testing::MustModel(testing::MustMap(site, 8000), site, json);
+    EXPECT_EQ(model->map().stats().distortion.flipped, 0);
+    for (int agents : {4, 16}) {
+      SCOPED_TRACE(agents);
+      PlanOptions o;
+      o.agents = agents;
+      o.k_star = 8;
+      const CoveragePlan plan = MustPlan(*model, o);
+      EXPECT_LT(plan.imbalance, 1e-6);
+      EXPECT_EQ(plan.collisions, 0);
+      ExpectFollowablePaths(*model, plan, o.max_speed);
+      ExpectInsideRegion(*model, plan);
+      if (agents > 4) continue;  // one fleet size is enough for the integration's grid
+      ExpectWorkloadsOfThePiecesBetweenTheBars(site, density, plan);
+    }
+  }
+}
+
+TEST(Planner, ASiteWithSeveralObstaclesIsMappedButNotYetPlanned) {
+  const Region site = testing::MustRegion({{{0, 0}, {60, 0}, {60, 40}, {0, 40}},
+                                           {{10, 10}, {20, 10}, {20, 30}, {10, 30}},
+                                           {{35, 10}, {45, 10}, {45, 30}, {35, 30}}});
+  const std::shared_ptr<const AnnulusMap> map = testing::MustMap(site, 4000);
+  EXPECT_EQ(map->slits().size(), 1u);
+  absl::StatusOr<CoverageModel> model =
+      CoverageModel::Create(map, site, testing::MustDensity(R"({"type": "uniform"})"), {});
+  ASSERT_FALSE(model.ok());
+  EXPECT_EQ(model.status().code(), absl::StatusCode::kUnimplemented);
+  EXPECT_NE(model.status().message().find("the site has 2 obstacles"), std::string::npos) << model.status();
 }
 
 }  // namespace

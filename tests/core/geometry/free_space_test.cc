@@ -61,23 +61,48 @@ TEST(FreeSpace, ARobotThatCannotGoAroundTheObstacleIsAnError) {
   EXPECT_NE(negative.status().message().find("agents[2].radius"), std::string::npos);
 }
 
-TEST(FreeSpace, AnObstacleAlmostTouchingTheFenceIsRefusedNamingWhere) {
-  // The building 1 mm from the fence's top side, x from 30 to 70.
+TEST(FreeSpace, AnObstacleAlmostTouchingTheFenceBecomesPartOfIt) {
+  // The building 1 mm from the fence's top side, x from 30 to 70: no robot passes there,
+  // so the free space's fence goes round the building and the site is open (a virtual obstacle).
   const Region site =
       testing::MustRegion({{{0, 0}, {100, 0}, {100, 60}, {0, 60}}, {{30, 20}, {30, 59.999}, {70, 59.999}, {70, 20}}});
-  absl::StatusOr<Region> stuck = FreeSpace(site, 0.35);
-  ASSERT_FALSE(stuck.ok());
-  EXPECT_EQ(stuck.status().code(), absl::StatusCode::kInvalidArgument);
-  const std::string message(stuck.status().message());
-  double x = 0, y = 0, gap = 0;
-  const size_t near = message.find("near (");
-  ASSERT_NE(near, std::string::npos) << message;
-  ASSERT_EQ(std::sscanf(message.c_str() + near, "near (%lf, %lf), where they are %lf m apart", &x, &y, &gap), 3)
-      << message;
-  EXPECT_GE(x, 30 - 1e-9);
-  EXPECT_LE(x, 70 + 1e-9);
-  EXPECT_NEAR(y, 59.9995, 1e-6) << message;
-  EXPECT_NEAR(gap, 0.001, 1e-9) << message;
+  absl::StatusOr<Region> free = FreeSpace(site, 0.35);
+  ASSERT_TRUE(free.ok()) << free.status();
+  EXPECT_EQ(ObstacleCount(*free), 0);
+  EXPECT_TRUE(free->virtual_hole);
+  // Every free vertex keeps 0.35 m from the fence and the building.
+  for (Eigen::Index i = 0; i < free->outer.rows(); ++i) {
+    const Eigen::Vector2d p = free->outer.row(i).transpose();
+    EXPECT_GE(DistanceToRing(site.outer, p), 0.35 - 1e-9) << p.transpose();
+    EXPECT_GE(DistanceToRing(site.hole, p), 0.35 - 1e-9) << p.transpose();
+  }
+  EXPECT_FALSE(PointInRegion(*free, {50, 59.9995}));
+  // The fence moved in by 0.35 (99.3 x 59.3) less the building grown by 0.35 up to that line
+  // (40.7 x (59.65 - 19.65)); straight-skeleton corners are mitred, so square.
+  EXPECT_NEAR(RegionArea(*free) + std::abs(SignedArea(free->hole)), 99.3 * 59.3 - 40.7 * 40.0, 1e-3);
+}
+
+TEST(FreeSpace, ObstaclesCloserThanTheRobotMergeAndAPassageThatClosesIsNamed) {
+  // Three blocks in a row with 0.5 m between the first two and 2 m between the others: a robot
+  // of radius 0.35 sees two obstacles.
+  const Region site = testing::MustRegion({{{0, 0}, {40, 0}, {40, 20}, {0, 20}},
+                                           {{5, 5}, {10, 5}, {10, 15}, {5, 15}},
+                                           {{10.5, 5}, {15, 5}, {15, 15}, {10.5, 15}},
+                                           {{17, 5}, {22, 5}, {22, 15}, {17, 15}}});
+  EXPECT_EQ(ObstacleCount(site), 3);
+  absl::StatusOr<Region> free = FreeSpace(site, 0.35);
+  ASSERT_TRUE(free.ok()) << free.status();
+  EXPECT_EQ(ObstacleCount(*free), 2);
+  EXPECT_FALSE(PointInRegion(*free, {10.25, 10}));
+  EXPECT_TRUE(PointInRegion(*free, {16, 10}));
+  // A wall of blocks from fence to fence: the robot cannot get from one side to the other.
+  const Region walled = testing::MustRegion({{{0, 0}, {40, 0}, {40, 20}, {0, 20}},
+                                             {{18, 0.3}, {22, 0.3}, {22, 10}, {18, 10}},
+                                             {{18, 10.4}, {22, 10.4}, {22, 19.7}, {18, 19.7}}});
+  absl::StatusOr<Region> split = FreeSpace(walled, 0.35);
+  ASSERT_FALSE(split.ok());
+  EXPECT_NE(split.status().message().find("splits the region into 2 parts"), std::string::npos) << split.status();
+  EXPECT_NE(split.status().message().find("the parts lie near ("), std::string::npos) << split.status();
 }
 
 }  // namespace

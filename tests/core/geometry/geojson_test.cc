@@ -40,13 +40,69 @@ TEST(GeoJson, RejectsInvalidJson) { EXPECT_NE(ErrorOf("{\"type\":").find("not va
 TEST(GeoJson, RejectsOtherGeometryTypes) {
   EXPECT_NE(ErrorOf(R"({"type":"Point","coordinates":[0,0]})").find("geometry.type: expected \"Polygon\""),
             std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"type":"MultiPolygon","coordinates":[]})").find("MultiPolygon is not supported"),
+  EXPECT_NE(ErrorOf(R"({"type":"MultiPolygon","coordinates":[]})").find("a site must be one Polygon"),
             std::string::npos);
 }
 
-TEST(GeoJson, RejectsCollectionsWithoutExactlyOnePolygon) {
+TEST(GeoJson, RejectsCollectionsWithoutExactlyOneSite) {
   const std::string e = ErrorOf(R"({"type":"FeatureCollection","features":[]})");
-  EXPECT_NE(e.find("features: expected exactly one Polygon feature, got 0"), std::string::npos) << e;
+  EXPECT_NE(e.find("features: expected one Polygon feature for the site, got 0"), std::string::npos) << e;
+  const std::string feature = std::string(R"({"type":"Feature","properties":{},"geometry":)") + kPolygon + "}";
+  const std::string two = ErrorOf(R"({"type":"FeatureCollection","features":[)" + feature + "," + feature + "]}");
+  EXPECT_NE(two.find("features[1]: a second site feature"), std::string::npos) << two;
+  const std::string role = ErrorOf(R"({"type":"FeatureCollection","features":[)" + feature +
+                                   R"(,{"type":"Feature","properties":{"role":"keepout"},"geometry":null}]})");
+  EXPECT_NE(role.find("features[1].properties.role: must be \"site\" or \"keep-out\""), std::string::npos) << role;
+}
+
+TEST(GeoJson, KeepOutZonesAreSubtractedFromTheSite) {
+  // A 2 x 2 site with its 1 x 1 obstacle, a keep-out Polygon overlapping the obstacle and a
+  // keep-out MultiPolygon of two squares, one of them over the fence.
+  const std::string text = std::string(R"({"type":"FeatureCollection","features":[)") +
+                           R"({"type":"Feature","properties":{"role":"keep-out"},"geometry":{"type":"Polygon",)" +
+                           R"("coordinates":[[[0.4,-0.1],[0.7,-0.1],[0.7,0.1],[0.4,0.1]]]}},)" +
+                           R"({"type":"Feature","properties":{"name":"yard"},"geometry":)" + kPolygon + "}," +
+                           R"({"type":"Feature","properties":{"role":"keep-out"},"geometry":{"type":"MultiPolygon",)" +
+                           R"("coordinates":[[[[-0.9,0.7],[-0.8,0.7],[-0.8,0.8],[-0.9,0.8]]],)" +
+                           R"([[[0.9,0.7],[1.1,0.7],[1.1,0.8],[0.9,0.8]]]]}}]})";
+  absl::StatusOr<Region> region = ParseGeoJsonRegion(text);
+  ASSERT_TRUE(region.ok()) << region.status();
+  EXPECT_EQ(ObstacleCount(*region), 2);
+  EXPECT_NEAR(RegionArea(*region), 4.0 - 1.0 - 0.2 * 0.2 - 0.01 - 0.01, 1e-12);
+  EXPECT_FALSE(PointInRegion(*region, {0.65, 0}));
+  EXPECT_FALSE(PointInRegion(*region, {-0.85, 0.75}));
+  EXPECT_FALSE(PointInRegion(*region, {0.95, 0.75}));
+  // Written back, it reads the same (the keep-outs are now part of the rings).
+  absl::StatusOr<Region> back = ParseGeoJsonRegion(RegionToGeoJson(*region));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->outer, region->outer);
+  EXPECT_EQ(back->hole, region->hole);
+  EXPECT_EQ(back->other_holes, region->other_holes);
+}
+
+TEST(GeoJson, AKeepOutZoneAtFaultIsNamedByItsPath) {
+  const std::string feature = std::string(R"({"type":"Feature","properties":{},"geometry":)") + kPolygon + "}";
+  const std::string outside = ErrorOf(
+      R"({"type":"FeatureCollection","features":[)" + feature +
+      R"(,{"type":"Feature","properties":{"role":"keep-out"},"geometry":{"type":"Polygon","coordinates":[[[5,5],[6,5],[6,6]]]}}]})");
+  EXPECT_NE(outside.find("keep-out zone features[1].geometry.coordinates[0] lies outside"), std::string::npos)
+      << outside;
+  const std::string holed = ErrorOf(
+      R"({"type":"FeatureCollection","features":[)" + feature +
+      R"(,{"type":"Feature","properties":{"role":"keep-out"},"geometry":{"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1]],[[0.1,0.1],[0.2,0.1],[0.2,0.2]]]}}]})");
+  EXPECT_NE(holed.find("features[1].geometry.coordinates: a keep-out zone with interior rings"), std::string::npos)
+      << holed;
+}
+
+TEST(GeoJson, AnOpenSiteIsWrittenWithoutItsVirtualObstacle) {
+  absl::StatusOr<Region> open = ParseGeoJsonRegion(R"({"type":"Polygon","coordinates":[[[0,0],[10,0],[10,4],[0,4]]]})");
+  ASSERT_TRUE(open.ok()) << open.status();
+  EXPECT_TRUE(open->virtual_hole);
+  const std::string text = RegionToGeoJson(*open);
+  EXPECT_EQ(text.find("]],[["), std::string::npos) << text;  // one ring
+  absl::StatusOr<Region> back = ParseGeoJsonRegion(text);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->hole, open->hole);
 }
 
 TEST(GeoJson, NamesTheBadPosition) {
@@ -62,8 +118,8 @@ TEST(GeoJson, RejectsElevation) {
 }
 
 TEST(GeoJson, ReportsRegionProblemsWithThePath) {
-  const std::string e = ErrorOf(R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1],[0,1]]]})");
-  EXPECT_NE(e.find("geometry.coordinates: polygon has no hole"), std::string::npos) << e;
+  const std::string e = ErrorOf(R"({"type":"Polygon","coordinates":[[[0,0],[2,0],[0,1],[1,1]]]})");
+  EXPECT_NE(e.find("geometry.coordinates: exterior ring intersects itself"), std::string::npos) << e;
 }
 
 }  // namespace

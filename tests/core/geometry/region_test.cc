@@ -10,8 +10,8 @@ namespace {
 using testing::Points;
 using testing::SquarePoints;
 
-std::string ErrorOf(const std::vector<Points>& rings) {
-  absl::StatusOr<Region> region = MakeRegion(rings);
+std::string ErrorOf(const std::vector<Points>& rings, const std::vector<std::string>& names = {}) {
+  absl::StatusOr<Region> region = MakeRegion(rings, names);
   EXPECT_FALSE(region.ok());
   EXPECT_EQ(region.status().code(), absl::StatusCode::kInvalidArgument);
   return std::string(region.status().message());
@@ -69,29 +69,111 @@ TEST(MakeRegion, RejectsZeroArea) {
 TEST(MakeRegion, RejectsHoleOutside) {
   Points hole = {{3, 3}, {4, 3}, {4, 4}};
   const std::string e = ErrorOf({SquarePoints(1), hole});
-  EXPECT_NE(e.find("not strictly inside the exterior ring: it lies outside"), std::string::npos) << e;
+  EXPECT_NE(e.find("interior ring lies outside the exterior ring"), std::string::npos) << e;
+  EXPECT_NE(e.find("must overlap the site"), std::string::npos) << e;
 }
 
-TEST(MakeRegion, RejectsHoleCrossingExterior) {
-  const std::string e = ErrorOf({SquarePoints(1), {{0, 0}, {2, 0}, {2, 0.5}, {0, 0.5}}});
-  EXPECT_NE(e.find("interior ring is not strictly inside the exterior ring"), std::string::npos) << e;
-  EXPECT_NE(e.find("crosses exterior edge"), std::string::npos) << e;
+TEST(MakeRegion, AnObstacleCrossingTheFenceMakesTheFenceGoRoundIt) {
+  // A 2 x 0.5 block over the square's right side: the part inside is cut out of the site, which
+  // then has no obstacle of its own (a virtual one is added).
+  absl::StatusOr<Region> region = MakeRegion({SquarePoints(1), {{0, 0}, {2, 0}, {2, 0.5}, {0, 0.5}}});
+  ASSERT_TRUE(region.ok()) << region.status();
+  EXPECT_NEAR(RegionArea(*region), 4.0 - 0.5 - std::abs(SignedArea(region->hole)), 1e-12);
+  EXPECT_EQ(ObstacleCount(*region), 0);
+  EXPECT_TRUE(region->virtual_hole);
+  EXPECT_FALSE(PointInRegion(*region, {0.5, 0.25}));
+  EXPECT_TRUE(PointInRegion(*region, {0.5, -0.25}));
 }
 
-TEST(MakeRegion, RejectsHoleTouchingExterior) {
+TEST(MakeRegion, AnObstacleTouchingTheFenceAtOnePointIsAPinchNamedWhere) {
   const std::string e = ErrorOf({SquarePoints(1), {{0, 0}, {1, 0}, {0, 0.5}}});
-  EXPECT_NE(e.find("interior ring touches the exterior ring"), std::string::npos) << e;
+  EXPECT_NE(e.find("pinch"), std::string::npos) << e;
+  EXPECT_NE(e.find("(1, 0)"), std::string::npos) << e;
 }
 
-TEST(MakeRegion, RejectsMissingHole) {
-  const std::string e = ErrorOf({SquarePoints(1)});
-  EXPECT_NE(e.find("no hole"), std::string::npos) << e;
+TEST(MakeRegion, AnOpenSiteGetsAVirtualObstacleAtItsFarthestPointFromTheFence) {
+  // An L-shaped yard: the point farthest from its fence is the centre of the largest inscribed
+  // circle, in the corner square at (10, 10) with clearance 10 (checked on a 0.05 m grid below).
+  const Points yard = {{0, 0}, {40, 0}, {40, 20}, {20, 20}, {20, 40}, {0, 40}};
+  absl::StatusOr<Region> region = MakeRegion({yard});
+  ASSERT_TRUE(region.ok()) << region.status();
+  EXPECT_TRUE(region->virtual_hole);
+  EXPECT_EQ(ObstacleCount(*region), 0);
+  EXPECT_EQ(region->hole.rows(), 16);
+  EXPECT_LT(SignedArea(region->hole), 0);
+  const Eigen::Vector2d pivot = region->hole.colwise().mean().transpose();
+  const double clearance = DistanceToRing(region->outer, pivot);
+  double best = 0;
+  for (double x = 0.025; x < 40; x += 0.05) {
+    for (double y = 0.025; y < 40; y += 0.05) {
+      if (PointInRing(region->outer, {x, y})) best = std::max(best, DistanceToRing(region->outer, {x, y}));
+    }
+  }
+  EXPECT_GE(clearance, best - 1e-4) << pivot.transpose();
+  // The virtual obstacle is kVirtualObstacleFraction of the diagonal across.
+  EXPECT_NEAR((region->hole.row(0).transpose() - pivot).norm(), kVirtualObstacleFraction * std::sqrt(3200.0), 1e-9);
 }
 
-TEST(MakeRegion, RejectsMoreThanOneHoleAsUnsupported) {
+TEST(MakeRegion, ManyObstaclesAreKeptWithTheLargestAsTheCentreInAnOrderThatDoesNotDependOnTheInput) {
+  const Points a = {{-0.5, -0.5}, {-0.4, -0.5}, {-0.4, -0.4}};
+  const Points b = {{0.5, 0.5}, {0.4, 0.5}, {0.4, 0.4}};
+  const Points big = testing::CirclePoints({0.1, 0}, 0.2, 12);
+  absl::StatusOr<Region> one = MakeRegion({SquarePoints(1), a, b, big});
+  absl::StatusOr<Region> two = MakeRegion({SquarePoints(1), big, b, a});
+  ASSERT_TRUE(one.ok()) << one.status();
+  ASSERT_TRUE(two.ok()) << two.status();
+  EXPECT_EQ(ObstacleCount(*one), 3);
+  EXPECT_EQ(one->hole.rows(), 12);
+  ASSERT_EQ(one->other_holes.size(), 2u);
+  EXPECT_EQ(one->other_holes, two->other_holes);
+  EXPECT_EQ(one->hole, two->hole);
+  EXPECT_LT(one->other_holes[0].col(1).minCoeff(), one->other_holes[1].col(1).minCoeff());
+  for (const Ring& r : one->other_holes) EXPECT_LT(SignedArea(r), 0);
+  EXPECT_NEAR(RegionArea(*one), 4.0 - 2 * 0.005 - std::abs(SignedArea(one->hole)), 1e-12);
+}
+
+TEST(MakeRegion, OverlappingObstaclesAndKeepOutsAreMergedIntoOne) {
+  // Two rack blocks side by side with no aisle between them, and a keep-out zone inside one.
+  const Points rack1 = {{-0.6, -0.2}, {0, -0.2}, {0, 0.2}, {-0.6, 0.2}};
+  const Points rack2 = {{0, -0.2}, {0.6, -0.2}, {0.6, 0.2}, {0, 0.2}};
+  const Points inside = {{-0.5, -0.1}, {-0.4, -0.1}, {-0.4, 0.1}};
+  const Points across = {{0.5, 0}, {0.7, 0}, {0.7, 0.5}, {0.5, 0.5}};
+  absl::StatusOr<Region> region = MakeRegion({SquarePoints(1), rack1, rack2, inside, across});
+  ASSERT_TRUE(region.ok()) << region.status();
+  EXPECT_EQ(ObstacleCount(*region), 1);
+  EXPECT_NEAR(RegionArea(*region), 4.0 - 1.2 * 0.4 - 0.2 * 0.5 + 0.1 * 0.2, 1e-12);
+  EXPECT_FALSE(PointInRegion(*region, {0, 0}));
+  EXPECT_FALSE(PointInRegion(*region, {0.65, 0.45}));
+  EXPECT_TRUE(PointInRegion(*region, {0.8, 0.45}));
+}
+
+TEST(MakeRegion, ObstaclesThatSplitTheSiteAreRefusedNamingEachPart) {
   const std::string e =
-      ErrorOf({SquarePoints(1), {{-0.5, -0.5}, {-0.4, -0.5}, {-0.4, -0.4}}, {{0.5, 0.5}, {0.4, 0.5}, {0.4, 0.4}}});
-  EXPECT_NE(e.find("2 holes: more than one obstacle is not supported"), std::string::npos) << e;
+      ErrorOf({SquarePoints(1), {{-2, -0.1}, {2, -0.1}, {2, 0.1}, {-2, 0.1}}}, {"", "keep-out zone features[1]"});
+  EXPECT_NE(e.find("split the site into 2 parts"), std::string::npos) << e;
+  EXPECT_NE(e.find("(1.8 m2)"), std::string::npos) << e;
+  const std::string all = ErrorOf({SquarePoints(1), SquarePoints(2)});
+  EXPECT_NE(all.find("the whole site: nothing is left to cover"), std::string::npos) << all;
+}
+
+TEST(MakeRegion, NamesTheRingAtFault) {
+  const Points bow = {{0.1, 0.1}, {0.4, 0.3}, {0.4, 0.1}, {0.1, 0.2}};
+  const std::string e = ErrorOf({SquarePoints(1), SquarePoints(0.05), bow}, {"", "", "keep-out zone features[3]"});
+  EXPECT_NE(e.find("keep-out zone features[3] intersects itself"), std::string::npos) << e;
+  const std::string unnamed = ErrorOf({SquarePoints(1), SquarePoints(0.05), bow});
+  EXPECT_NE(unnamed.find("interior ring 2 intersects itself"), std::string::npos) << unnamed;
+}
+
+TEST(MakeRegion, RefusesMoreThanSixtyFourObstacles) {
+  std::vector<Points> rings = {{{0, 0}, {100, 0}, {100, 100}, {0, 100}}};
+  for (int i = 0; i < 65; ++i) {
+    const double x = 5 + 10 * (i % 9), y = 5 + 10 * (i / 9);
+    rings.push_back({{x, y}, {x + 1, y}, {x + 1, y + 1}, {x, y + 1}});
+  }
+  const std::string e = ErrorOf(rings);
+  EXPECT_NE(e.find("65 obstacles after merging; at most 64"), std::string::npos) << e;
+  rings.pop_back();
+  EXPECT_TRUE(MakeRegion(rings).ok());
 }
 
 TEST(MakeRegion, WorksFarFromTheOrigin) {

@@ -75,7 +75,7 @@ TEST(AnalyzeAnnulus, RejectsWrongNumberOfBoundaryLoops) {
   square.F.resize(2, 3);
   square.F << 0, 1, 2, 0, 2, 3;
   const std::string e = ErrorOf(square);
-  EXPECT_NE(e.find("mesh has 1 boundary loops: an annulus has exactly 2"), std::string::npos) << e;
+  EXPECT_NE(e.find("mesh has 1 boundary loop: an annulus has 2"), std::string::npos) << e;
 }
 
 TEST(AnalyzeAnnulus, RejectsDisconnectedMesh) {

@@ -1,6 +1,9 @@
-// The conformal map tau : W -> Xi of a region with one obstacle onto the round annulus
+// The conformal map tau : W -> Xi of a region onto the round annulus
 // Xi = { e^(-2 pi L*) <= |w| <= 1 }, built on a triangle mesh as in Feng & Zhai, "Design of
-// Conformal Mapping": tau = varpi o iota o theta*.
+// Conformal Mapping": tau = varpi o iota o theta*. A region with further obstacles maps onto Xi
+// minus one concentric circular slit per further obstacle (Slit): u is then 0 on the centre
+// obstacle, 1 on the fence and a floating constant on each further obstacle (one unknown each, of
+// zero net flux), y is single-valued around them, and varpi is left out (the rolled map is kept).
 //   theta*  rectangular conformal map of the mesh cut along a shortest path from the obstacle to
 //           the outer boundary onto a fundamental domain of the strip [0, L*] x R of period 1:
 //           x = L* u with u the discrete harmonic measure (0 on the obstacle, 1 outside), y the
@@ -75,6 +78,16 @@ struct NarrowPart {
   int triangles = 0;
 };
 
+// A further obstacle's image in a region with several: the arc of the circle |w| = radius from
+// angle_from to angle_to (radians, 0 <= angle_from < angle_to <= 2 pi, measured as the map's
+// angle, which is 0 along the cut), traced on both sides: a slit of no area. A ray of Xi that
+// meets it continues in the world on the obstacle's other side.
+struct Slit {
+  int obstacle = 1;  // 1 + its index in Region::other_holes (0 is the centre obstacle)
+  double radius = 0;
+  double angle_from = 0, angle_to = 0;
+};
+
 // Scale factor of tau, relative to the region's (outer perimeter / 2 pi), below which a triangle
 // is crowded and the bay it lies in becomes a narrow part.
 inline constexpr double kNarrowScale = 1e-6;
@@ -124,6 +137,9 @@ class AnnulusMap {
   TriMesh AnnulusMesh() const;
   int main_faces() const;
   const std::vector<NarrowPart>& narrow_parts() const;
+  // One per further obstacle, each naming its place in Region::other_holes (empty for one
+  // obstacle); slit k is the image of the vertices labelled SlitLabel(k).
+  const std::vector<Slit>& slits() const;
   // The narrow part face f belongs to, or -1 for the conformal chart.
   int FacePart(int f) const;
   // #V sweep coordinate s of the vertices of narrow parts (their mouths included), NaN elsewhere.

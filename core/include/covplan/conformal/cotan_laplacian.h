@@ -37,6 +37,12 @@ Eigen::MatrixXd DirichletRhs(const CotanWeights& w, const Eigen::MatrixX3i& F, c
 Eigen::SparseMatrix<double> Restrict(const Eigen::SparseMatrix<double>& K, const std::vector<char>& keep,
                                      std::vector<int>& index);
 
+// P^T K P for the unknowns `index` names: index[v] (#V) is vertex v's unknown in [0, n), or -1 for
+// a vertex whose value is given. Several vertices may share an unknown (a floating boundary: the
+// vertices of an obstacle held at one value that the solve finds); their rows and columns add up.
+// DirichletRhs with the same index gives the matching right-hand side.
+Eigen::SparseMatrix<double> Collapse(const Eigen::SparseMatrix<double>& K, const std::vector<int>& index, int n);
+
 }  // namespace covplan
 
 #endif  // COVPLAN_CONFORMAL_COTAN_LAPLACIAN_H_

@@ -1,5 +1,7 @@
-// Reads a Region from GeoJSON text (RFC 7946): a Polygon geometry, a Feature holding one, or a
-// FeatureCollection holding exactly one Polygon feature. ParseGeoJsonRegion takes the coordinates
+// Reads a Region from GeoJSON text (RFC 7946): a Polygon geometry (its interior rings the
+// obstacles), a Feature holding one, or a FeatureCollection holding one such site feature and any
+// number of keep-out zones (features with "properties": {"role": "keep-out"}, a Polygon or a
+// MultiPolygon each, subtracted from the site). ParseGeoJsonRegion takes the coordinates
 // as planar metres; ParseGeoJsonPolygon gives them raw with the CRS the document declares, for
 // covplan::SiteFrame to place (longitude/latitude or a projected CRS). Errors name the JSON path
 // of the offending member, e.g. "geometry.coordinates[1][4]: ...".
@@ -22,7 +24,11 @@ namespace covplan {
 absl::StatusOr<Region> ParseGeoJsonRegion(std::string_view text);
 
 struct GeoJsonPolygon {
-  std::vector<std::vector<Eigen::Vector2d>> rings;  // as written: exterior first, then the holes
+  // As written: the site's exterior first, then its holes, then every keep-out zone's ring.
+  std::vector<std::vector<Eigen::Vector2d>> rings;
+  // Per ring, its name in errors ("keep-out zone features[2].geometry.coordinates[0]"); empty for
+  // the site's own rings (MakeRegion's default names). May be shorter than `rings`.
+  std::vector<std::string> ring_names;
   // Declared by a GeoJSON 2008 "crs" member ({"type": "name", "properties": {"name": ...}}, or a
   // bare string) or a "crs" string in the feature's properties; empty when none is.
   std::string crs;
@@ -30,7 +36,8 @@ struct GeoJsonPolygon {
 };
 absl::StatusOr<GeoJsonPolygon> ParseGeoJsonPolygon(std::string_view text);
 
-// The region as a GeoJSON Feature (exterior counter-clockwise, hole clockwise, rings closed),
+// The region as a GeoJSON Feature (exterior counter-clockwise, the obstacles clockwise, the
+// virtual obstacle left out, rings closed),
 // coordinates written with 17 significant digits so that parsing it back gives the same doubles.
 std::string RegionToGeoJson(const Region& region);
 

@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 
 #include "absl/status/statusor.h"
+#include "covplan/geometry/region.h"
 
 namespace covplan {
 
@@ -26,17 +27,25 @@ struct AnnulusTopology {
   // (the obstacle) clockwise, the outer loop counter-clockwise.
   std::vector<int> inner_loop;
   std::vector<int> outer_loop;
-  // Per vertex: 0 interior, 1 on the inner loop, 2 on the outer loop.
+  // The further obstacles' loops (clockwise) of a region with several: each maps to a circular
+  // slit. In a fixed order (by each loop's lowest, then leftmost vertex).
+  std::vector<std::vector<int>> slit_loops;
+  // Per vertex: 0 interior, 1 on the inner loop, 2 on the outer loop, SlitLabel(k) on slit loop k.
   std::vector<int> boundary_label;
 };
 
-enum BoundaryLabel { kInterior = 0, kInner = 1, kOuter = 2 };
+enum BoundaryLabel { kInterior = 0, kInner = 1, kOuter = 2, kFirstSlit = 3 };
+inline int SlitLabel(int k) { return kFirstSlit + k; }
+inline bool IsSlitLabel(int label) { return label >= kFirstSlit; }
 
 // Checks that `mesh` is a connected, consistently oriented, edge- and vertex-manifold triangle mesh
-// with exactly two boundary loops, no degenerate (repeated index or zero area), duplicate or
+// with two boundary loops, or more for a region with further obstacles (the largest clockwise loop
+// is the inner one, the others slit loops), no degenerate (repeated index or zero area), duplicate or
 // unused element, and no inverted triangle. Reorients all faces when they are all clockwise.
 // Errors are InvalidArgument naming the face, vertex or loop count at fault.
-absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh);
+// centre, when given, is the centre obstacle's ring: the clockwise loop nearest to it is the inner
+// loop (a region's choice, which ties in area or rounding must not change).
+absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh, const Ring* centre = nullptr);
 
 // Splits each triangle whose three vertices lie on the same boundary loop: an ear (two boundary
 // edges) by the midpoint of its interior edge, which also splits the neighbour across that edge;

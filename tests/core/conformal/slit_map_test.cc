@@ -1,0 +1,178 @@
+// The map of a region with several obstacles onto an annulus minus circular slits, and of an open
+// site about its virtual obstacle.
+#include <algorithm>
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "covplan/conformal/annulus_map.h"
+#include "testing/regions.h"
+
+namespace covplan {
+namespace {
+
+using testing::CirclePoints;
+using testing::Points;
+
+Points BoxPoints(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}; }
+
+// A disk of radius 1 about the origin with a centre disk of radius 0.25 and four equal square
+// obstacles of side 0.12 centred at radius 0.6, a quarter turn apart: every slit has the same
+// radius by symmetry, the arcs are a quarter turn apart.
+Region FourFoldSite(int first) {
+  std::vector<Points> rings = {CirclePoints({0, 0}, 1.0, 256), CirclePoints({0, 0}, 0.25, 96)};
+  std::vector<Points> squares;
+  for (int k = 0; k < 4; ++k) {
+    const double a = M_PI / 2 * k + 0.3;
+    const Eigen::Vector2d c(0.6 * std::cos(a), 0.6 * std::sin(a));
+    Points square;
+    for (int i = 0; i < 4; ++i) {
+      const double b = a + M_PI / 4 + M_PI / 2 * i;
+      square.push_back(c + 0.06 * std::sqrt(2.0) * Eigen::Vector2d(std::cos(b), std::sin(b)));
+    }
+    squares.push_back(square);
+  }
+  for (int k = 0; k < 4; ++k) rings.push_back(squares[(first + k) % 4]);
+  return testing::MustRegion(rings);
+}
+
+AnnulusMap MustSlitMap(const Region& region, int vertices) {
+  MapOptions options;
+  options.mesh.target_vertices = vertices;
+  absl::StatusOr<AnnulusMap> map = AnnulusMap::Build(region, options);
+  EXPECT_TRUE(map.ok()) << map.status();
+  return *std::move(map);
+}
+
+std::vector<Slit> SlitsByObstacle(const AnnulusMap& map) {
+  std::vector<Slit> slits = map.slits();
+  std::sort(slits.begin(), slits.end(), [](const Slit& a, const Slit& b) { return a.obstacle < b.obstacle; });
+  return slits;
+}
+
+TEST(SlitMap, SymmetricObstaclesGetEqualSlitsAQuarterTurnApart) {
+  const Region site = FourFoldSite(0);
+  const AnnulusMap map = MustSlitMap(site, 20000);
+  const std::vector<Slit> slits = SlitsByObstacle(map);
+  ASSERT_EQ(slits.size(), 4u);  // the disk is the centre obstacle, the squares are slits
+  EXPECT_EQ(map.stats().distortion.flipped, 0);
+  // Floating squares shorten the way from the disk to the fence: the modulus falls, so the inner
+  // radius exceeds the concentric annulus's 0.25.
+  EXPECT_GT(map.inner_radius(), 0.255);
+  EXPECT_LT(map.inner_radius(), 0.28);
+  std::vector<double> middles;
+  for (const Slit& s : slits) {
+    // Equal by symmetry up to the mesh's own asymmetry (1.6e-4 at 20k vertices, 5e-6 at 320k).
+    EXPECT_NEAR(s.radius / slits[0].radius, 1.0, 3e-4) << s.obstacle;
+    EXPECT_GT(s.radius, map.inner_radius());
+    EXPECT_LT(s.radius, 1.0);
+    EXPECT_LT(s.angle_from, s.angle_to);
+    EXPECT_LT(s.angle_to - s.angle_from, M_PI / 2);
+    EXPECT_NEAR(s.angle_to - s.angle_from, slits[0].angle_to - slits[0].angle_from, 1e-3);
+    middles.push_back(0.5 * (s.angle_from + s.angle_to));
+  }
+  std::vector<double> wrapped;
+  for (double m : middles) wrapped.push_back(m - 2 * M_PI * std::floor(m / (2 * M_PI)));
+  std::sort(wrapped.begin(), wrapped.end());
+  for (size_t k = 0; k < wrapped.size(); ++k) {
+    const double gap = std::remainder(wrapped[(k + 1) % 4] - wrapped[k], 2 * M_PI);
+    EXPECT_NEAR(std::abs(gap), M_PI / 2, 2e-3) << k;
+  }
+  // A point beside each square maps next to its slit's circle.
+  for (size_t j = 0; j < site.other_holes.size(); ++j) {
+    const Eigen::Vector2d c = site.other_holes[j].colwise().mean().transpose();
+    const Eigen::Vector2d beside = c + 0.065 * c.normalized();
+    absl::StatusOr<Eigen::MatrixX2d> w = map.ToAnnulus(beside.transpose());
+    ASSERT_TRUE(w.ok()) << w.status();
+    EXPECT_NEAR(w->row(0).norm() / slits[j].radius, 1.0, 0.02) << j;
+  }
+}
+
+TEST(SlitMap, TheOrderTheObstaclesAreGivenInDoesNotChangeTheMap) {
+  const AnnulusMap a = MustSlitMap(FourFoldSite(0), 8000);
+  const AnnulusMap b = MustSlitMap(FourFoldSite(3), 8000);
+  EXPECT_EQ(a.inner_radius(), b.inner_radius());
+  const std::vector<Slit> sa = SlitsByObstacle(a), sb = SlitsByObstacle(b);
+  ASSERT_EQ(sa.size(), sb.size());
+  for (size_t k = 0; k < sa.size(); ++k) {
+    EXPECT_EQ(sa[k].radius, sb[k].radius);
+    EXPECT_EQ(sa[k].angle_from, sb[k].angle_from);
+  }
+  EXPECT_EQ(a.AnnulusVertices(), b.AnnulusVertices());
+}
+
+TEST(SlitMap, RadiiConvergeUnderRefinement) {
+  // Against 80k vertices the largest relative error of a slit radius falls about fourfold for
+  // each fourfold refinement (measured against 320k: 5.8e-4 at 5k, 1.7e-4 at 20k, 1.1e-5 at 80k;
+  // bench/map_bench has the 1e-5 rows).
+  const AnnulusMap fine = MustSlitMap(FourFoldSite(0), 80000);
+  const AnnulusMap coarse = MustSlitMap(FourFoldSite(0), 20000);
+  const AnnulusMap rough = MustSlitMap(FourFoldSite(0), 5000);
+  const std::vector<Slit> f = SlitsByObstacle(fine), c = SlitsByObstacle(coarse), r = SlitsByObstacle(rough);
+  EXPECT_NEAR(coarse.inner_radius() / fine.inner_radius(), 1.0, 1e-5);
+  double coarse_error = 0, rough_error = 0;
+  for (size_t k = 0; k < f.size(); ++k) {
+    coarse_error = std::max(coarse_error, std::abs(c[k].radius / f[k].radius - 1));
+    rough_error = std::max(rough_error, std::abs(r[k].radius / f[k].radius - 1));
+  }
+  EXPECT_LT(coarse_error, 3e-4);
+  EXPECT_LT(coarse_error, rough_error / 2);
+  EXPECT_EQ(fine.stats().distortion.flipped, 0);
+}
+
+// A warehouse floor: `racks` rack blocks 2.4 m deep and 30 m long in a row, 3 m aisles between
+// them and round them, 6 m at each end.
+Region Warehouse(int racks) {
+  const double depth = 2.4, aisle = 3, length = 30, end = 6;
+  std::vector<Points> rings = {BoxPoints(0, 0, racks * (depth + aisle) + aisle, length + 2 * end)};
+  for (int k = 0; k < racks; ++k) {
+    const double x = aisle + k * (depth + aisle);
+    rings.push_back(BoxPoints(x, end, x + depth, end + length));
+  }
+  return testing::MustRegion(rings);
+}
+
+TEST(SlitMap, AWarehouseOfTwelveRacksMapsWithSlitsOrderedAlongTheRow) {
+  const Region site = Warehouse(12);
+  ASSERT_EQ(ObstacleCount(site), 12);
+  // Equal racks: the centre one is the lowest-leftmost, the others follow along the row.
+  EXPECT_EQ(site.hole.col(0).minCoeff(), 3.0);
+  const AnnulusMap map = MustSlitMap(site, 20000);
+  const std::vector<Slit> slits = SlitsByObstacle(map);
+  ASSERT_EQ(slits.size(), 11u);
+  double last = map.inner_radius();
+  for (size_t k = 0; k < slits.size(); ++k) {
+    // Farther from the centre rack, nearer the fence's potential.
+    EXPECT_GT(slits[k].radius, last) << k;
+    EXPECT_LT(slits[k].radius, 1.0) << k;
+    last = slits[k].radius;
+  }
+  // Saved and loaded, the slits come back.
+  absl::StatusOr<AnnulusMap> back = AnnulusMap::Deserialize(map.Serialize());
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->slits().size(), map.slits().size());
+  for (size_t k = 0; k < slits.size(); ++k) {
+    EXPECT_EQ(back->slits()[k].obstacle, map.slits()[k].obstacle);
+    EXPECT_EQ(back->slits()[k].radius, map.slits()[k].radius);
+  }
+  absl::StatusOr<Eigen::MatrixX2d> w = back->ToAnnulus(Eigen::RowVector2d(1.5, 20));
+  ASSERT_TRUE(w.ok()) << w.status();
+  absl::StatusOr<Eigen::MatrixX2d> x = back->ToWorld(*w);
+  ASSERT_TRUE(x.ok()) << x.status();
+  EXPECT_NEAR((x->row(0) - Eigen::RowVector2d(1.5, 20)).norm(), 0, 1e-6);
+}
+
+TEST(SlitMap, AnOpenSiteMapsAboutItsVirtualObstacle) {
+  const Region yard = testing::MustRegion({BoxPoints(0, 0, 80, 50)});
+  ASSERT_TRUE(yard.virtual_hole);
+  const AnnulusMap map = MustSlitMap(yard, 8000);
+  EXPECT_TRUE(map.slits().empty());
+  EXPECT_EQ(map.stats().distortion.flipped, 0);
+  // A disk of radius rho in a disk of radius R maps to inner radius rho / R: the yard is about a
+  // disk of its inradius 25 m about a virtual obstacle of 0.19 m, so r is small.
+  EXPECT_LT(map.inner_radius(), 0.05);
+  EXPECT_GT(map.inner_radius(), 0.001);
+}
+
+}  // namespace
+}  // namespace covplan
