@@ -23,3 +23,8 @@ add_executable(probe_bench probe_bench.cc ${PROJECT_SOURCE_DIR}/tests/testing/ra
 target_include_directories(probe_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(probe_bench PRIVATE covplan::server spdlog::spdlog)
 target_compile_definitions(probe_bench PRIVATE COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The map of sites with several obstacles (examples/warehouse.geojson, examples/campus.geojson).
+add_executable(slit_map_bench slit_map_bench.cc)
+target_link_libraries(slit_map_bench PRIVATE covplan::conformal covplan::geometry)
+target_compile_definitions(slit_map_bench PRIVATE COVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

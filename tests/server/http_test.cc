@@ -226,6 +226,19 @@ TEST_F(HttpTest, SitesWithManyObstaclesAreStoredAndMappedAndOpenSitesArePlanned)
   // Planning on it is not built yet, and says so with its own code.
   ExpectError(Post("/v1/plans", json({{"regionId", id}, {"agents", 3}, {"targetVertices", 4000}}).dump(), 501), 501,
               "UNIMPLEMENTED", "the site has 7 obstacles");
+  // In longitude/latitude: a 0.001 x 0.001 degree yard (about 68 x 111 m at 52.5 N) with a
+  // building and a keep-out zone over its east fence, both taken out of the site.
+  const std::string lonlat = R"({"type":"FeatureCollection","features":[
+      {"type":"Feature","properties":{},"geometry":{"type":"Polygon","coordinates":[
+        [[13.4,52.5],[13.401,52.5],[13.401,52.501],[13.4,52.501],[13.4,52.5]],
+        [[13.4003,52.5003],[13.4003,52.5006],[13.4006,52.5006],[13.4006,52.5003],[13.4003,52.5003]]]}},
+      {"type":"Feature","properties":{"role":"keep-out"},"geometry":{"type":"Polygon","coordinates":[
+        [[13.4008,52.5008],[13.4012,52.5008],[13.4012,52.5009],[13.4008,52.5009],[13.4008,52.5008]]]}}]})";
+  const json geo = Post("/v1/regions", lonlat);
+  EXPECT_EQ(geo["obstacles"], 1) << geo.dump();  // the keep-out zone joins the fence
+  EXPECT_EQ(geo["frame"]["crs"], "EPSG:4326") << geo.dump();
+  // 67.9 m x 111.3 m less the building (20.4 x 33.4) and the keep-out's part inside (13.6 x 11.1).
+  EXPECT_NEAR(geo["area"].get<double>(), 67.88 * 111.26 - 20.36 * 33.38 - 13.58 * 11.13, 40) << geo.dump();
   // An open yard: no obstacle, planned about its virtual one.
   const json yard = Post("/v1/regions", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/open_yard.geojson"));
   EXPECT_EQ(yard.value("obstacles", 0), 0) << yard.dump();

@@ -218,13 +218,71 @@ int SplitSlitFans(TriMesh& mesh, AnnulusTopology& topology) {
   return n;
 }
 
+double WorldArea(const Eigen::MatrixX2d& V, int a, int b, int c) {
+  const Eigen::Vector2d p = V.row(a), q = V.row(b), r = V.row(c);
+  return (q - p).x() * (r - p).y() - (q - p).y() * (r - p).x();
+}
+
+// About a slit's tip the map is w ~ (z - z_tip)^2: the normal to the obstacle at the tip goes to
+// the circle beyond the tip, and a point on either side of that normal to its own side of the
+// slit. So a triangle with an obstacle edge on one side of the normal and its apex on the other
+// flips even under the exact map (Im (z^2) changes sign across the normal): the mesh, not the
+// solve, is at fault. Its edge to the apex is flipped where the quad it spans is convex and the
+// two new triangles are positive in the world and in the image (the vertex images stay: the
+// interpolant between them changes). Faces the cut crosses are left alone (their corners carry
+// its shift). Returns the number of edges flipped.
+int FlipEdgesAtSlitTips(TriMesh& mesh, const std::vector<int>& label,
+                        const Eigen::Matrix<int8_t, Eigen::Dynamic, 3>& cut_shift, const Eigen::MatrixX2d& W) {
+  Eigen::MatrixX3i& F = mesh.F;
+  int flips = 0;
+  // One flip at a time (the neighbours change), at most one per flipped triangle found at first.
+  bool changed = true;
+  for (int budget = 1000; changed && budget > 0; --budget) {
+    changed = false;
+    absl::StatusOr<Eigen::MatrixX3i> nbr = FaceNeighbors(F);
+    if (!nbr.ok()) return flips;
+    for (int f = 0; f < static_cast<int>(F.rows()) && !changed; ++f) {
+      if (ImageArea(W, F, f) > 0 || !cut_shift.row(f).isZero()) continue;
+      bool by_slit = false;
+      for (int k = 0; k < 3; ++k) by_slit = by_slit || IsSlitLabel(label[F(f, k)]);
+      if (!by_slit) continue;
+      {
+        // Each of its edges with a triangle across it.
+        for (int e = 0; e < 3; ++e) {
+          const int g = (*nbr)(f, e);
+          if (g < 0 || !cut_shift.row(g).isZero()) continue;
+          const int p = F(f, e), q = F(f, (e + 1) % 3), o = F(f, (e + 2) % 3);  // edge p -> q, o across
+          int d = -1;
+          for (int j = 0; j < 3; ++j) {
+            if (F(g, j) != p && F(g, j) != q) d = F(g, j);
+          }
+          // New faces (o, p, d) and (o, d, q), counter-clockwise as f and g were.
+          auto positive = [&](int x, int y, int z) {
+            Eigen::MatrixX3i t(1, 3);
+            t << x, y, z;
+            return WorldArea(mesh.V, x, y, z) > 0 && ImageArea(W, t, 0) > 0;
+          };
+          if (d < 0 || !positive(o, p, d) || !positive(o, d, q)) continue;
+          F.row(f) << o, p, d;
+          F.row(g) << o, d, q;
+          ++flips;
+          changed = true;
+          break;
+        }
+      }
+    }
+  }
+  return flips;
+}
+
 // A slit's ends are where the map folds the obstacle's boundary (dw/dz = 0: the flux through the
 // boundary changes sign there, so u is flat to second order), and the P1 solution can put a
 // vertex next to a tip on the wrong side of the slit's circle by a small fraction of an edge: its
 // triangle with a slit edge flips. Such a vertex is mirrored in the circle (w -> r^2 / conj(w),
 // the reflection that keeps the map conformal to first order) where that leaves fewer flipped
 // triangles around it, else moved to its neighbours' average.
-void RepairSlitTips(const TriMesh& mesh, const std::vector<int>& label, const VertexFaces& vf, Eigen::MatrixX2d& W) {
+int RepairSlitTips(const TriMesh& mesh, const std::vector<int>& label, const VertexFaces& vf, Eigen::MatrixX2d& W) {
+  int moved = 0;
   const Eigen::MatrixX3i& F = mesh.F;
   auto flipped_around = [&](int v) {
     int n = 0;
@@ -235,10 +293,15 @@ void RepairSlitTips(const TriMesh& mesh, const std::vector<int>& label, const Ve
     bool changed = false;
     for (int f = 0; f < static_cast<int>(F.rows()); ++f) {
       if (ImageArea(W, F, f) > 0) continue;
+      int slit_vertex = -1;
       for (int k = 0; k < 3; ++k) {
-        const int a = F(f, k), b = F(f, (k + 1) % 3), c = F(f, (k + 2) % 3);
-        if (!IsSlitLabel(label[a]) || label[a] != label[b] || label[c] != kInterior) continue;
-        const double r = W.row(a).norm(), rc = W.row(c).norm();
+        if (IsSlitLabel(label[F(f, k)])) slit_vertex = F(f, k);
+      }
+      if (slit_vertex < 0) continue;
+      for (int k = 0; k < 3; ++k) {
+        const int c = F(f, k);
+        if (label[c] != kInterior) continue;
+        const double r = W.row(slit_vertex).norm(), rc = W.row(c).norm();
         if (!(rc > 0)) continue;
         const Eigen::RowVector2d before = W.row(c);
         // Where it may go: its mirror image, its neighbours' average (untangling), and a small
@@ -264,7 +327,7 @@ void RepairSlitTips(const TriMesh& mesh, const std::vector<int>& label, const Ve
         for (const Eigen::RowVector2d& candidate : candidates) {
           W.row(c) = candidate;
           const int now = flipped_around(c);
-          if (now < best_flips) best_flips = now, best = candidate, changed = true;
+          if (now < best_flips) best_flips = now, best = candidate, changed = true, ++moved;
           if (now == 0) break;
         }
         W.row(c) = best;
@@ -272,6 +335,7 @@ void RepairSlitTips(const TriMesh& mesh, const std::vector<int>& label, const Ve
     }
     if (!changed) break;
   }
+  return moved;
 }
 
 Eigen::MatrixX2d RollIntoAnnulus(const Eigen::VectorXd& x, const Eigen::VectorXd& y, double L) {
@@ -503,7 +567,14 @@ absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t, const Ring* centre) 
   if (!(TotalSignedArea(rolled, mesh.F) > 0)) {
     return absl::InternalError("annulus image has the wrong orientation");
   }
-  if (n_slits > 0) RepairSlitTips(mesh, topo->boundary_label, vf, rolled);
+  if (n_slits > 0) {
+    // Edge flips and vertex moves in turn: each can open the way for the other.
+    for (int round = 0; round < 4; ++round) {
+      const int flipped = FlipEdgesAtSlitTips(mesh, topo->boundary_label, chart.cut_shift, rolled);
+      const int moved = RepairSlitTips(mesh, topo->boundary_label, VertexFaces(mesh.F, nv), rolled);
+      if (flipped + moved == 0) break;
+    }
+  }
   chart.before_correction = SummarizeDistortion(mesh.V, rolled, mesh.F);
 
   // varpi: boundary circles held, interior by the cotangent Laplace equation (see header).

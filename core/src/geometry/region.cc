@@ -408,8 +408,9 @@ Eigen::Vector2d FarthestInsidePoint(const Ring& ring, double precision, double* 
   for (double x = lo.x(); x < hi.x(); x += size) {
     for (double y = lo.y(); y < hi.y(); y += size) queue.push(make(Eigen::Vector2d(x + h, y + h), h));
   }
-  // Start from the vertex average when it is inside, else the first cell's centre.
-  Cell best = make((ring.colwise().sum() / static_cast<double>(ring.rows())).transpose(), 0);
+  // Start from the bounding box's centre (not a vertex average: the result must not depend on
+  // where the ring starts, which a stored region's canonical form changes).
+  Cell best = make(0.5 * (lo + hi), 0);
   for (int cells = 0; !queue.empty() && cells < 100000; ++cells) {
     const Cell cell = queue.top();
     queue.pop();

@@ -2,6 +2,9 @@
 // site about its virtual obstacle.
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -172,6 +175,69 @@ TEST(SlitMap, AnOpenSiteMapsAboutItsVirtualObstacle) {
   // disk of its inradius 25 m about a virtual obstacle of 0.19 m, so r is small.
   EXPECT_LT(map.inner_radius(), 0.05);
   EXPECT_GT(map.inner_radius(), 0.001);
+}
+
+// A seeded corpus the map was not built around: yards of 2 to 16 rectangular buildings placed at
+// random without overlap (at least 3 m apart and from the fence), warehouses of 4 to 12 racks.
+std::vector<std::pair<std::string, Region>> ManyObstacleCorpus() {
+  std::vector<std::pair<std::string, Region>> out;
+  std::mt19937 rng(26);
+  for (int buildings : {2, 5, 9, 16}) {
+    std::uniform_real_distribution<double> size(4, 14), where(0, 1);
+    std::vector<Points> rings = {BoxPoints(0, 0, 120, 80)};
+    std::vector<Eigen::Vector4d> placed;
+    for (int tries = 0; static_cast<int>(placed.size()) < buildings && tries < 10000; ++tries) {
+      const double w = size(rng), h = size(rng);
+      const double x = 3 + where(rng) * (120 - 6 - w), y = 3 + where(rng) * (80 - 6 - h);
+      bool clear = true;
+      for (const Eigen::Vector4d& b : placed) {
+        clear = clear && (x > b[2] + 3 || x + w < b[0] - 3 || y > b[3] + 3 || y + h < b[1] - 3);
+      }
+      if (!clear) continue;
+      placed.emplace_back(x, y, x + w, y + h);
+      rings.push_back(BoxPoints(x, y, x + w, y + h));
+    }
+    out.emplace_back("yard with " + std::to_string(buildings) + " buildings", testing::MustRegion(rings));
+  }
+  for (int racks : {4, 8, 12}) out.emplace_back("warehouse of " + std::to_string(racks) + " racks", Warehouse(racks));
+  return out;
+}
+
+// Known limit (README): at a slit's tip the map folds (w ~ (z - z_tip)^2) and a few triangles
+// there can stay flipped after the repairs (3 of 309,480 in this corpus). Every flipped
+// triangle must touch a further obstacle: anywhere else a fold is a bug.
+TEST(SlitMap, AGeneratedCorpusMapsWithFlipsOnlyAtSlitTips) {
+  int flipped = 0, triangles = 0;
+  for (const auto& [name, site] : ManyObstacleCorpus()) {
+    // The largest warehouse also at 50k vertices, where a tip's triangle stays flipped.
+    for (int vertices : {15000, name == "warehouse of 12 racks" ? 50000 : 0}) {
+      if (vertices == 0) continue;
+      SCOPED_TRACE(name + ", " + std::to_string(vertices) + " vertices");
+      const AnnulusMap map = MustSlitMap(site, vertices);
+      EXPECT_EQ(map.slits().size(), site.other_holes.size());
+      for (const Slit& s : map.slits()) {
+        EXPECT_GT(s.radius, map.inner_radius());
+        EXPECT_LT(s.radius, 1.0);
+      }
+      const TriMesh world = map.WorldMesh();
+      const Eigen::MatrixX2d& w = map.AnnulusVertices();
+      triangles += static_cast<int>(world.F.rows());
+      for (Eigen::Index f = 0; f < world.F.rows(); ++f) {
+        const Eigen::Vector2d a = w.row(world.F(f, 0)), b = w.row(world.F(f, 1)), c = w.row(world.F(f, 2));
+        if ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x() > 0) continue;
+        ++flipped;
+        double nearest = std::numeric_limits<double>::infinity();
+        for (int k = 0; k < 3; ++k) {
+          for (const Ring& ring : site.other_holes) {
+            nearest = std::min(nearest, DistanceToRing(ring, world.V.row(world.F(f, k)).transpose()));
+          }
+        }
+        EXPECT_LT(nearest, 1e-6) << "a flipped triangle away from the further obstacles, face " << f;
+      }
+    }
+  }
+  std::printf("%d flipped of %d triangles\n", flipped, triangles);
+  EXPECT_LE(flipped, 3);
 }
 
 }  // namespace
