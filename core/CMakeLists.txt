@@ -72,3 +72,9 @@ covplan_module(coverage
 # What the fuzz targets drive (tests/fuzz): region, GeoJSON, CRS, density and mesh file parsing.
 covplan_fuzzed_sources(src/geometry/region.cc src/geometry/obstacle_union.cc src/geometry/geojson.cc src/crs/site_frame.cc src/density/density.cc
                        src/mesh/mesh_io.cc)
+
+# CGAL's arrangements (the Boolean operations of obstacle_union.cc) cast their DCEL's base faces to
+# the arrangement's derived Face type, which adds no member: UB by the letter and CGAL's design, and
+# UBSan's vptr check aborts on it. That one check is off for that one file; every other check of
+# -fsanitize=undefined stays on there, and vptr stays on everywhere else. (A no-op without UBSan.)
+set_property(SOURCE src/geometry/obstacle_union.cc APPEND PROPERTY COMPILE_OPTIONS -fno-sanitize=vptr)

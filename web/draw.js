@@ -1,4 +1,5 @@
-// What the pages draw in world metres: the region's two rings (from Region.geojson, local metres),
+// What the pages draw in world metres: the region's rings (from Region.geojson, local metres: the
+// fence, then every obstacle; an open site has the fence only),
 // a density as a colour map masked to the region, polylines, agents and markers. Colours are
 // chosen to read in greyscale too: the density map's lightness grows with the density, rings and
 // bars are black, agents carry their id as text and a shape per role.
@@ -10,7 +11,7 @@ export function regionRings(region) {
   if (g.type === 'FeatureCollection') g = g.features[0];
   if (g.type === 'Feature') g = g.geometry;
   const ring = (c) => (c || []).map(([x, y]) => ({x, y}));
-  return {outer: ring(g.coordinates[0]), hole: ring(g.coordinates[1])};
+  return {outer: ring(g.coordinates[0]), holes: g.coordinates.slice(1).map(ring)};
 }
 
 export function boundsOf(points, margin = 0.05) {
@@ -41,7 +42,7 @@ function pathRing(ctx, view, ring) {
   ctx.closePath();
 }
 
-// The fence filled white (or left for the density image below it), the obstacle dark grey.
+// The fence filled white (or left for the density image below it), the obstacles dark grey.
 export function drawRegion(ctx, view, rings, {fill = true} = {}) {
   ctx.save();
   if (fill) {
@@ -51,14 +52,14 @@ export function drawRegion(ctx, view, rings, {fill = true} = {}) {
     ctx.fill();
   }
   ctx.beginPath();
-  pathRing(ctx, view, rings.hole);
+  for (const hole of rings.holes) pathRing(ctx, view, hole);
   ctx.fillStyle = '#555';
   ctx.fill();
   ctx.lineWidth = 1.5;
   ctx.strokeStyle = '#000';
   ctx.beginPath();
   pathRing(ctx, view, rings.outer);
-  pathRing(ctx, view, rings.hole);
+  for (const hole of rings.holes) pathRing(ctx, view, hole);
   ctx.stroke();
   ctx.restore();
 }
@@ -84,7 +85,7 @@ function inRing(p, ring) {
   return inside;
 }
 export function inRegion(p, rings) {
-  return inRing(p, rings.outer) && !inRing(p, rings.hole);
+  return inRing(p, rings.outer) && !rings.holes.some((hole) => inRing(p, hole));
 }
 
 // Okabe-Ito's colour-blind safe set, then more; agents past it repeat colours, their ids differ.

@@ -93,7 +93,8 @@ export async function showRegion(main, id, scope) {
   const addFacts = (pairs) => facts.append(...pairs.flatMap(([k, v]) => [el('dt', {}, k), el('dd', {}, v)]));
   addFacts([
     ['id', region.id], ['area', `${fmt(region.area, 1)} m²`],
-    ['vertices', `${region.outerVertices} outer, ${region.holeVertices} obstacle`],
+    ['vertices', `${region.outerVertices} outer, ${region.holeVertices || 0} centre obstacle`],
+    ['obstacles', `${region.obstacles || 0}${region.obstacles ? '' : ' (an open site: mapped about the point farthest from its fence)'}`],
     ['input CRS', region.frame ? `${region.frame.crs} (${region.frame.detectedBy})` : 'local']
   ]);
   const mapStatus = el('p', {'data-test': 'map-status'}, 'Building or loading the conformal map…');

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <iterator>
 #include <list>
+#include <vector>
 
 #include <CGAL/Boolean_set_operations_2.h>
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
@@ -53,16 +54,19 @@ std::string Near(const Polygon& p) {
 absl::StatusOr<std::vector<Ring>> SubtractObstacles(const std::vector<Ring>& rings,
                                                     const std::vector<std::string>& names) {
   const Polygon fence = CounterClockwise(rings[0]);
-  CGAL::Polygon_set_2<K> obstacles;
+  std::vector<Polygon> polygons;
   for (size_t r = 1; r < rings.size(); ++r) {
-    const Polygon obstacle = CounterClockwise(rings[r]);
+    Polygon obstacle = CounterClockwise(rings[r]);
     if (!CGAL::do_intersect(fence, obstacle)) {
       return absl::InvalidArgumentError(absl::StrCat(names[r], " lies outside the ", names[0], " (near ",
                                                      rings[r](0, 0), ", ", rings[r](0, 1),
                                                      "): an obstacle or keep-out zone must overlap the site"));
     }
-    obstacles.join(obstacle);
+    polygons.push_back(std::move(obstacle));
   }
+  // All at once (CGAL merges them divide and conquer), not one by one.
+  CGAL::Polygon_set_2<K> obstacles;
+  obstacles.join(polygons.begin(), polygons.end());
   CGAL::Polygon_set_2<K> site(fence);
   site.difference(obstacles);
   std::list<PolygonWithHoles> parts;

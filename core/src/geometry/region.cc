@@ -270,7 +270,8 @@ absl::StatusOr<Region> Assemble(const std::vector<Ring>& rings) {
                                                    kMaxObstacles, " are supported"));
   }
   if (holes.empty()) {
-    const double precision = 1e-6 * BoundingDiagonal(region.outer);
+    // The pivot needs no more than this (each cell costs a pass over the fence's edges).
+    const double precision = 1e-5 * BoundingDiagonal(region.outer);
     region.hole = VirtualObstacle(region.outer, FarthestInsidePoint(region.outer, precision));
     region.virtual_hole = true;
     return region;
@@ -403,7 +404,10 @@ Eigen::Vector2d FarthestInsidePoint(const Ring& ring, double precision, double* 
   auto less = [](const Cell& a, const Cell& b) { return a.max < b.max; };
   std::priority_queue<Cell, std::vector<Cell>, decltype(less)> queue(less);
   const Eigen::Vector2d lo = ring.colwise().minCoeff().transpose(), hi = ring.colwise().maxCoeff().transpose();
-  const double size = std::min(hi.x() - lo.x(), hi.y() - lo.y());
+  // Cells as large as the box's shorter side, but at most 64 along its longer one (a sliver of
+  // a ring would otherwise start with as many cells as its aspect ratio).
+  const double size =
+      std::max(std::min(hi.x() - lo.x(), hi.y() - lo.y()), std::max(hi.x() - lo.x(), hi.y() - lo.y()) / 64);
   double h = size / 2;
   for (double x = lo.x(); x < hi.x(); x += size) {
     for (double y = lo.y(); y < hi.y(); y += size) queue.push(make(Eigen::Vector2d(x + h, y + h), h));
@@ -411,7 +415,7 @@ Eigen::Vector2d FarthestInsidePoint(const Ring& ring, double precision, double* 
   // Start from the bounding box's centre (not a vertex average: the result must not depend on
   // where the ring starts, which a stored region's canonical form changes).
   Cell best = make(0.5 * (lo + hi), 0);
-  for (int cells = 0; !queue.empty() && cells < 100000; ++cells) {
+  for (int cells = 0; !queue.empty() && cells < 20000; ++cells) {
     const Cell cell = queue.top();
     queue.pop();
     if (cell.d > best.d) best = cell;

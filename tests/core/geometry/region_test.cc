@@ -109,7 +109,8 @@ TEST(MakeRegion, AnOpenSiteGetsAVirtualObstacleAtItsFarthestPointFromTheFence) {
       if (PointInRing(region->outer, {x, y})) best = std::max(best, DistanceToRing(region->outer, {x, y}));
     }
   }
-  EXPECT_GE(clearance, best - 1e-4) << pivot.transpose();
+  // To the search's precision, 1e-5 of the diagonal.
+  EXPECT_GE(clearance, best - 1e-5 * std::sqrt(3200.0)) << pivot.transpose();
   // The virtual obstacle is kVirtualObstacleFraction of the diagonal across.
   EXPECT_NEAR((region->hole.row(0).transpose() - pivot).norm(), kVirtualObstacleFraction * std::sqrt(3200.0), 1e-9);
 }
@@ -213,6 +214,19 @@ std::vector<Eigen::Vector2d> Zigzag(int teeth) {
   ring.emplace_back(-10, 2.0 * teeth + 10);
   ring.emplace_back(-10, -10);
   return ring;
+}
+
+TEST(MakeRegion, AnOpenSiteOfAnyShapeGetsItsPivotInBoundedTime) {
+  // A 40,000-point zigzag without an obstacle, and a sliver a million times longer than wide: the
+  // pivot's search starts from at most 64 cells along the longer side and stops at 20,000.
+  absl::StatusOr<Region> zigzag = MakeRegion({Zigzag(20000)});
+  ASSERT_TRUE(zigzag.ok()) << zigzag.status();
+  EXPECT_TRUE(PointInRing(zigzag->outer, zigzag->hole.colwise().mean().transpose()));
+  absl::StatusOr<Region> sliver = MakeRegion({{{0, 0}, {1e6, 0}, {1e6, 1}, {0, 1}}});
+  ASSERT_TRUE(sliver.ok()) << sliver.status();
+  const Eigen::Vector2d pivot = sliver->hole.colwise().mean().transpose();
+  EXPECT_NEAR(pivot.y(), 0.5, 0.05);
+  EXPECT_TRUE(PointInRing(sliver->outer, sliver->hole.row(0).transpose()));
 }
 
 TEST(MakeRegion, LongZigzagRingsAreCheckedAndFaultsStillFound) {

@@ -79,8 +79,9 @@ struct NarrowPart {
 };
 
 // A further obstacle's image in a region with several: the arc of the circle |w| = radius from
-// angle_from to angle_to (radians, 0 <= angle_from < angle_to <= 2 pi, measured as the map's
-// angle, which is 0 along the cut), traced on both sides: a slit of no area. A ray of Xi that
+// angle_from to angle_to (radians, angle_from < angle_to < angle_from + 2 pi; the map's angle, 0 at
+// the cut's obstacle end, so a slit across the cut's angle may start below 0 or end past 2 pi),
+// traced on both sides: a slit of no area. A ray of Xi that
 // meets it continues in the world on the obstacle's other side.
 struct Slit {
   int obstacle = 1;  // 1 + its index in Region::other_holes (0 is the centre obstacle)
