@@ -381,6 +381,25 @@ bool PointInRegion(const Region& region, const Eigen::Vector2d& p) {
 
 namespace {
 
+// The middle of the widest stretch of the line y = `y` inside the ring (between a pair of its
+// crossings with the ring's edges, counted from the left). The line through the middle of the
+// bounding box always crosses a ring of positive area.
+Eigen::Vector2d MidpointInside(const Ring& ring, double y) {
+  std::vector<double> xs;
+  const int n = static_cast<int>(ring.rows());
+  for (int i = 0, j = n - 1; i < n; j = i++) {
+    const double yi = ring(i, 1), yj = ring(j, 1);
+    if ((yi > y) != (yj > y)) xs.push_back(ring(j, 0) + (y - yj) * (ring(i, 0) - ring(j, 0)) / (yi - yj));
+  }
+  std::sort(xs.begin(), xs.end());
+  Eigen::Vector2d best(ring(0, 0), ring(0, 1));
+  double widest = -1;
+  for (size_t k = 0; k + 1 < xs.size(); k += 2) {
+    if (xs[k + 1] - xs[k] > widest) widest = xs[k + 1] - xs[k], best = Eigen::Vector2d(0.5 * (xs[k] + xs[k + 1]), y);
+  }
+  return best;
+}
+
 // Signed distance from p to the ring: positive inside.
 double SignedDistance(const Ring& ring, const Eigen::Vector2d& p) {
   const double d = DistanceToRing(ring, p);
@@ -412,10 +431,13 @@ Eigen::Vector2d FarthestInsidePoint(const Ring& ring, double precision, double* 
   for (double x = lo.x(); x < hi.x(); x += size) {
     for (double y = lo.y(); y < hi.y(); y += size) queue.push(make(Eigen::Vector2d(x + h, y + h), h));
   }
-  // Start from the bounding box's centre (not a vertex average: the result must not depend on
-  // where the ring starts, which a stored region's canonical form changes).
-  Cell best = make(0.5 * (lo + hi), 0);
-  for (int cells = 0; !queue.empty() && cells < 20000; ++cells) {
+  // Start from a point surely inside: the middle of the widest inside stretch of the horizontal
+  // line through the box's middle (it does not depend on where the ring starts, which a stored
+  // region's canonical form changes).
+  Cell best = make(MidpointInside(ring, 0.5 * (lo.y() + hi.y())), 0);
+  // Each cell costs a pass over the ring's edges: at most 2e7 edge visits in all.
+  const int max_cells = static_cast<int>(std::clamp(2e7 / static_cast<double>(ring.rows()), 200.0, 20000.0));
+  for (int cells = 0; !queue.empty() && cells < max_cells; ++cells) {
     const Cell cell = queue.top();
     queue.pop();
     if (cell.d > best.d) best = cell;

@@ -218,10 +218,17 @@ std::vector<Eigen::Vector2d> Zigzag(int teeth) {
 
 TEST(MakeRegion, AnOpenSiteOfAnyShapeGetsItsPivotInBoundedTime) {
   // A 40,000-point zigzag without an obstacle, and a sliver a million times longer than wide: the
-  // pivot's search starts from at most 64 cells along the longer side and stops at 20,000.
+  // pivot's search starts from at most 64 cells along the longer side and stops at 20,000 cells
+  // or 2e7 edge visits (500 cells here).
   absl::StatusOr<Region> zigzag = MakeRegion({Zigzag(20000)});
   ASSERT_TRUE(zigzag.ok()) << zigzag.status();
-  EXPECT_TRUE(PointInRing(zigzag->outer, zigzag->hole.colwise().mean().transpose()));
+  const Eigen::Vector2d centre = zigzag->hole.colwise().mean().transpose();
+  EXPECT_TRUE(PointInRing(zigzag->outer, centre));
+  // The virtual obstacle lies inside, clear of the fence.
+  for (Eigen::Index i = 0; i < zigzag->hole.rows(); ++i) {
+    EXPECT_TRUE(PointInRing(zigzag->outer, zigzag->hole.row(i).transpose()));
+  }
+  EXPECT_GT(DistanceToRing(zigzag->outer, centre), 1.0);
   absl::StatusOr<Region> sliver = MakeRegion({{{0, 0}, {1e6, 0}, {1e6, 1}, {0, 1}}});
   ASSERT_TRUE(sliver.ok()) << sliver.status();
   const Eigen::Vector2d pivot = sliver->hole.colwise().mean().transpose();

@@ -82,7 +82,8 @@ double DistanceToRing(const Ring& ring, const Eigen::Vector2d& p);
 bool PointInRegion(const Region& region, const Eigen::Vector2d& p);
 
 // The point of `ring`'s interior farthest from it (the pole of inaccessibility), to `precision`
-// metres (a quadtree search, at most 20,000 cells), and its distance from the ring in *distance.
+// metres (a quadtree search of at most 20,000 cells and 2e7 edge visits, so a long ring stops
+// sooner with a coarser point), and its distance from the ring in *distance.
 Eigen::Vector2d FarthestInsidePoint(const Ring& ring, double precision, double* distance = nullptr);
 
 // The virtual obstacle of a site without one: a regular 16-gon, clockwise, of circumradius
