@@ -333,7 +333,10 @@ absl::StatusOr<Region> MakeRegionFrom(std::vector<Ring> rings, const std::vector
   }
   absl::StatusOr<std::vector<Ring>> clean = SubtractObstacles(rings, names);
   if (!clean.ok()) return clean.status();
-  return MakeRegionFrom(*std::move(clean), RingNames(clean->size(), {}), /*merged=*/true);
+  // Named before the rings move (the order of a call's arguments is unspecified; found by the
+  // geojson fuzz target: tests/fuzz/corpus/geojson/regression-merged-ring-names).
+  const std::vector<std::string> clean_names = RingNames(clean->size(), {});
+  return MakeRegionFrom(*std::move(clean), clean_names, /*merged=*/true);
 }
 
 }  // namespace
