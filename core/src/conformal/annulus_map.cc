@@ -182,9 +182,14 @@ ConjugateResult SolveConjugate(const Eigen::SparseMatrix<double>& K, const Cotan
   return result;
 }
 
+// Twice the signed area of the triangle (a, b, c) of the points P (#P x 2).
+double TwiceArea(const Eigen::MatrixX2d& P, int a, int b, int c) {
+  const Eigen::Vector2d p = P.row(a), q = P.row(b), r = P.row(c);
+  return (q - p).x() * (r - p).y() - (q - p).y() * (r - p).x();
+}
+
 double ImageArea(const Eigen::MatrixX2d& W, const Eigen::MatrixX3i& F, int f) {
-  const Eigen::Vector2d a = W.row(F(f, 0)), b = W.row(F(f, 1)), c = W.row(F(f, 2));
-  return (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+  return TwiceArea(W, F(f, 0), F(f, 1), F(f, 2));
 }
 
 // A vertex of a further obstacle with only two triangles cannot be a slit's tip: about a tip the
@@ -218,11 +223,6 @@ int SplitSlitFans(TriMesh& mesh, AnnulusTopology& topology) {
   return n;
 }
 
-double WorldArea(const Eigen::MatrixX2d& V, int a, int b, int c) {
-  const Eigen::Vector2d p = V.row(a), q = V.row(b), r = V.row(c);
-  return (q - p).x() * (r - p).y() - (q - p).y() * (r - p).x();
-}
-
 // About a slit's tip the map is w ~ (z - z_tip)^2: the normal to the obstacle at the tip goes to
 // the circle beyond the tip, and a point on either side of that normal to its own side of the
 // slit. So a triangle with an obstacle edge on one side of the normal and its apex on the other
@@ -235,40 +235,39 @@ int FlipEdgesAtSlitTips(TriMesh& mesh, const std::vector<int>& label,
                         const Eigen::Matrix<int8_t, Eigen::Dynamic, 3>& cut_shift, const Eigen::MatrixX2d& W) {
   Eigen::MatrixX3i& F = mesh.F;
   int flips = 0;
-  // One flip at a time (the neighbours change), at most one per flipped triangle found at first.
+  // Passes over the faces with one neighbour table each: a flip rewrites its two faces, so within a
+  // pass a face already rewritten is left for the next (the table still holds between the others).
   bool changed = true;
-  for (int budget = 1000; changed && budget > 0; --budget) {
+  for (int pass = 0; changed && pass < 8; ++pass) {
     changed = false;
     absl::StatusOr<Eigen::MatrixX3i> nbr = FaceNeighbors(F);
     if (!nbr.ok()) return flips;
-    for (int f = 0; f < static_cast<int>(F.rows()) && !changed; ++f) {
-      if (ImageArea(W, F, f) > 0 || !cut_shift.row(f).isZero()) continue;
+    std::vector<char> rewritten(F.rows(), 0);
+    for (int f = 0; f < static_cast<int>(F.rows()); ++f) {
+      if (rewritten[f] || ImageArea(W, F, f) > 0 || !cut_shift.row(f).isZero()) continue;
       bool by_slit = false;
       for (int k = 0; k < 3; ++k) by_slit = by_slit || IsSlitLabel(label[F(f, k)]);
       if (!by_slit) continue;
-      {
-        // Each of its edges with a triangle across it.
-        for (int e = 0; e < 3; ++e) {
-          const int g = (*nbr)(f, e);
-          if (g < 0 || !cut_shift.row(g).isZero()) continue;
-          const int p = F(f, e), q = F(f, (e + 1) % 3), o = F(f, (e + 2) % 3);  // edge p -> q, o across
-          int d = -1;
-          for (int j = 0; j < 3; ++j) {
-            if (F(g, j) != p && F(g, j) != q) d = F(g, j);
-          }
-          // New faces (o, p, d) and (o, d, q), counter-clockwise as f and g were.
-          auto positive = [&](int x, int y, int z) {
-            Eigen::MatrixX3i t(1, 3);
-            t << x, y, z;
-            return WorldArea(mesh.V, x, y, z) > 0 && ImageArea(W, t, 0) > 0;
-          };
-          if (d < 0 || !positive(o, p, d) || !positive(o, d, q)) continue;
-          F.row(f) << o, p, d;
-          F.row(g) << o, d, q;
-          ++flips;
-          changed = true;
-          break;
+      // Each of its edges with a triangle across it.
+      for (int e = 0; e < 3; ++e) {
+        const int g = (*nbr)(f, e);
+        if (g < 0 || rewritten[g] || !cut_shift.row(g).isZero()) continue;
+        const int p = F(f, e), q = F(f, (e + 1) % 3), o = F(f, (e + 2) % 3);  // edge p -> q, o across
+        int d = -1;
+        for (int j = 0; j < 3; ++j) {
+          if (F(g, j) != p && F(g, j) != q) d = F(g, j);
         }
+        // New faces (o, p, d) and (o, d, q), counter-clockwise as f and g were.
+        auto positive = [&](int x, int y, int z) {
+          return TwiceArea(mesh.V, x, y, z) > 0 && TwiceArea(W, x, y, z) > 0;
+        };
+        if (d < 0 || !positive(o, p, d) || !positive(o, d, q)) continue;
+        F.row(f) << o, p, d;
+        F.row(g) << o, d, q;
+        rewritten[f] = rewritten[g] = 1;
+        ++flips;
+        changed = true;
+        break;
       }
     }
   }

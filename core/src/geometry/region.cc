@@ -90,7 +90,6 @@ bool Adjacent(const Segment& s, const Segment& t, int n) {
 struct RingContact {
   int a = -1, b = -1;  // ring indices, a < b
   Eigen::Vector2d where = Eigen::Vector2d::Zero();
-  bool cross = false;
 };
 
 // Checks every pair of edges whose bounding boxes meet (CGAL's box intersection, O(n log^2 n +
@@ -133,7 +132,6 @@ absl::Status CheckIntersections(const std::vector<Ring>& rings, const std::vecto
     rc.a = std::min(s.ring, t.ring);
     rc.b = std::max(s.ring, t.ring);
     rc.where = ContactPoint(s.a, s.b, t.a, t.b);
-    rc.cross = c == Contact::kCross;
     *met = rc;
     return absl::OkStatus();
   };
