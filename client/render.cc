@@ -212,10 +212,21 @@ Panel AnnulusPanel(double left, double top, double w, double h) {
   return Panel(left, top, w, h, -1.05, -1.05, 1.05, 1.05);
 }
 
-void DrawAnnulus(Svg& svg, const Panel& p, double r0) {
-  for (double r : {1.0, r0}) {
+// The annulus's two circles and, for a site with several obstacles, each further one's slit.
+void DrawAnnulus(Svg& svg, const Panel& p, const AnnulusMap& map) {
+  for (double r : {1.0, map.inner_radius()}) {
     svg.Add(absl::StrCat("<circle class=\"annulus\" cx=\"", Num(p.X(0)), "\" cy=\"", Num(p.Y(0)), "\" r=\"",
                          Num(p.scale * r), "\" fill=\"none\" stroke=\"black\" stroke-width=\"1.4\"/>"));
+  }
+  for (const Slit& slit : map.slits()) {
+    constexpr int kSteps = 48;
+    std::string pts;
+    for (int k = 0; k <= kSteps; ++k) {
+      const double t = slit.angle_from + (slit.angle_to - slit.angle_from) * k / kSteps;
+      pts += Num(p.X(slit.radius * std::cos(t))) + "," + Num(p.Y(slit.radius * std::sin(t))) + " ";
+    }
+    svg.Add(absl::StrCat("<polyline class=\"slit\" points=\"", pts,
+                         "\" fill=\"none\" stroke=\"black\" stroke-width=\"2.4\"/>"));
   }
 }
 
@@ -301,7 +312,7 @@ std::string MapFigure(const AnnulusMap& map) {
     }
     svg.Add(g + "</g>");
   }
-  DrawAnnulus(svg, right, map.inner_radius());
+  DrawAnnulus(svg, right, map);
   Axes(svg, left, "m");
   ScaleBar(svg, left, "m");
   Axes(svg, right, "annulus units");
@@ -331,15 +342,12 @@ absl::StatusOr<Eigen::MatrixX2d> InAnnulus(const AnnulusMap& map, const Eigen::M
 
 void DrawPlanWorld(Svg& svg, const Panel& p, const CoveragePlan& plan) {
   for (const PlanBar& b : plan.bars) {
-    svg.Add(absl::StrCat(
-        "<polyline class=\"bar\" points=\"",
-        [&] {
-          std::string pts;
-          for (Eigen::Index i = 0; i < b.polyline.rows(); ++i)
-            pts += Num(p.X(b.polyline(i, 0))) + "," + Num(p.Y(b.polyline(i, 1))) + " ";
-          return pts;
-        }(),
-        "\" fill=\"none\" stroke=\"#222\" stroke-width=\"2\"/>"));
+    for (const Eigen::MatrixX2d& piece : b.pieces) {  // a bar that meets an obstacle goes on past it
+      std::string pts;
+      for (Eigen::Index i = 0; i < piece.rows(); ++i) pts += Num(p.X(piece(i, 0))) + "," + Num(p.Y(piece(i, 1))) + " ";
+      svg.Add(absl::StrCat("<polyline class=\"bar\" points=\"", pts,
+                           "\" fill=\"none\" stroke=\"#222\" stroke-width=\"2\"/>"));
+    }
   }
   for (size_t a = 0; a < plan.paths.size(); ++a) {
     svg.Add(absl::StrCat("<path class=\"trajectory\" d=\"", p.Path(plan.paths[a], false), "\" fill=\"none\" stroke=\"",
@@ -361,7 +369,7 @@ std::string PartitionFigure(const AnnulusMap& map, const Region& region, const C
   Svg svg(1240, 660);
   const Panel left = AnnulusPanel(60, 60, 470, 470);
   const Panel right = WorldPanel(region, 620, 60, 580, 470);
-  DrawAnnulus(svg, left, map.inner_radius());
+  DrawAnnulus(svg, left, map);
   const double r0 = map.inner_radius();
   for (const PlanBar& b : plan.bars) {
     svg.Add(absl::StrCat("<line class=\"bar\" x1=\"", Num(left.X(r0 * std::cos(b.angle))), "\" y1=\"",

@@ -50,7 +50,7 @@ covplan_test(density_test SOURCES core/density/density_test.cc core/density/mass
 covplan_test(coverage_test SOURCES core/coverage/length_metric_test.cc core/coverage/pushed_mass_test.cc
                                    core/coverage/bar_dynamics_test.cc core/coverage/balanced_partition_test.cc
                                    core/coverage/sector_cost_test.cc core/coverage/sector_dynamics_test.cc
-                                   core/coverage/planner_test.cc
+                                   core/coverage/planner_test.cc core/coverage/slit_plan_test.cc
                   LIBS covplan::coverage)
 covplan_test(cli_test SOURCES client/cli_test.cc LIBS covplan_cli nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covplan>")

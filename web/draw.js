@@ -76,6 +76,14 @@ export function drawPolyline(ctx, view, points, {color = '#000', width = 2, dash
   ctx.restore();
 }
 
+// A bar's world pieces: its polyline, then, on a site with several obstacles, the pieces it goes
+// on with past each one it meets (Bar.more_pieces).
+export function barPieces(bar) {
+  const pieces = [bar.polyline || []];
+  for (const piece of bar.morePieces || []) pieces.push(piece.points || []);
+  return pieces.filter((p) => p.length >= 2);
+}
+
 function inRing(p, ring) {
   let inside = false;
   for (let i = 0, j = ring.length - 1; i < ring.length; j = i++) {

@@ -13,7 +13,7 @@ import {AnnulusView} from './annulus_view.js';
 import {api, openEvents} from './api.js';
 import {drawBars, LineChart} from './charts.js';
 import {el, field, fmt, toast} from './dom.js';
-import {agentColor, boundsOf, densityImage, drawDensity, drawMarker, drawPolyline, drawRegion, inRegion, regionRings} from './draw.js';
+import {agentColor, barPieces, boundsOf, densityImage, drawDensity, drawMarker, drawPolyline, drawRegion, inRegion, regionRings} from './draw.js';
 import {listAll} from './regions_page.js';
 import {WorldView} from './world_view.js';
 
@@ -212,7 +212,9 @@ export async function showLive(main, id, scope) {
   function drawLive(ctx, v) {
     const f = st.frame;
     if (!f) return;
-    for (const bar of f.bars || []) drawPolyline(ctx, v, bar.polyline, {color: '#000', width: 2.5});
+    for (const bar of f.bars || []) {
+      for (const piece of barPieces(bar)) drawPolyline(ctx, v, piece, {color: '#000', width: 2.5});
+    }
     for (const [agentId, trail] of st.trails) {
       drawPolyline(ctx, v, trail.map((t) => t.p), {color: colorOf(agentId), width: 1.5});
     }

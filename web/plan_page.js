@@ -9,7 +9,7 @@ import {AnnulusView} from './annulus_view.js';
 import {api} from './api.js';
 import {drawBars} from './charts.js';
 import {el, field, fmt, toast} from './dom.js';
-import {agentColor, boundsOf, densityImage, drawDensity, drawMarker, drawPolyline, drawRegion, inRegion, regionRings} from './draw.js';
+import {agentColor, barPieces, boundsOf, densityImage, drawDensity, drawMarker, drawPolyline, drawRegion, inRegion, regionRings} from './draw.js';
 import {listAll} from './regions_page.js';
 import {WorldView} from './world_view.js';
 
@@ -216,8 +216,9 @@ function showFacts(dl, plan, short = false) {
 export function drawPlan(ctx, view, plan) {
   const drawn = {bars: 0, agents: 0, centroids: 0};
   for (const bar of plan.bars || []) {
-    if (!bar.polyline || bar.polyline.length < 2) continue;
-    drawPolyline(ctx, view, bar.polyline, {color: '#000', width: 2.5});
+    const pieces = barPieces(bar);
+    if (pieces.length === 0) continue;
+    for (const piece of pieces) drawPolyline(ctx, view, piece, {color: '#000', width: 2.5});
     ++drawn.bars;
   }
   (plan.paths ||

@@ -235,7 +235,8 @@ v1::Plan PlanToProto(const CoveragePlan& plan) {
     v1::Bar* bar = out.add_bars();
     bar->set_angle(b.angle);
     bar->set_agent(b.agent);
-    AddPoints(b.polyline, bar->mutable_polyline());
+    for (size_t k = 0; k < b.pieces.size(); ++k)
+      AddPoints(b.pieces[k], k == 0 ? bar->mutable_polyline() : bar->add_more_pieces()->mutable_points());
   }
   AddPoints(plan.centroids, out.mutable_centroids());
   AddPoints(plan.positions, out.mutable_positions());
@@ -279,7 +280,11 @@ CoveragePlan PlanFromProto(const v1::Plan& in) {
   plan.imbalance = in.imbalance();
   plan.cost_world = in.cost_world();
   if (in.has_cost_mapped()) plan.cost_mapped = in.cost_mapped();
-  for (const v1::Bar& b : in.bars()) plan.bars.push_back({b.angle(), b.agent(), FromPoints(b.polyline())});
+  for (const v1::Bar& b : in.bars()) {
+    PlanBar bar{b.angle(), b.agent(), {FromPoints(b.polyline())}};
+    for (const v1::Polyline& piece : b.more_pieces()) bar.pieces.push_back(FromPoints(piece.points()));
+    plan.bars.push_back(std::move(bar));
+  }
   plan.centroids = FromPoints(in.centroids());
   plan.positions = FromPoints(in.positions());
   for (const v1::Polyline& path : in.paths()) plan.paths.push_back(FromPoints(path.points()));

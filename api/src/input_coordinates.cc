@@ -25,6 +25,9 @@ absl::Status PlanToInput(const SiteFrame& frame, v1::Plan* plan) {
   std::vector<v1::Point*> points;
   for (v1::Bar& bar : *plan->mutable_bars()) {
     for (v1::Point& p : *bar.mutable_polyline()) points.push_back(&p);
+    for (v1::Polyline& piece : *bar.mutable_more_pieces()) {
+      for (v1::Point& p : *piece.mutable_points()) points.push_back(&p);
+    }
   }
   for (v1::Point& p : *plan->mutable_centroids()) points.push_back(&p);
   for (v1::Point& p : *plan->mutable_positions()) points.push_back(&p);
@@ -38,6 +41,9 @@ absl::Status FrameToInput(const SiteFrame& frame, v1::Frame* out) {
   std::vector<v1::Point*> points;
   for (v1::BarState& bar : *out->mutable_bars()) {
     for (v1::Point& p : *bar.mutable_polyline()) points.push_back(&p);
+    for (v1::Polyline& piece : *bar.mutable_more_pieces()) {
+      for (v1::Point& p : *piece.mutable_points()) points.push_back(&p);
+    }
   }
   for (v1::AgentState& a : *out->mutable_agents()) {
     if (a.has_position()) points.push_back(a.mutable_position());

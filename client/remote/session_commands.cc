@@ -162,7 +162,9 @@ absl::StatusOr<SessionPicture> FetchSessionPicture(const RemoteContext& context,
   }
   for (const v1::BarState& b : last.bars()) {
     const int agent = static_cast<int>(std::find(order.begin(), order.end(), b.agent_id()) - order.begin());
-    plan.bars.push_back({b.angle(), agent, FromPoints(b.polyline())});
+    PlanBar bar{b.angle(), agent, {FromPoints(b.polyline())}};
+    for (const v1::Polyline& piece : b.more_pieces()) bar.pieces.push_back(FromPoints(piece.points()));
+    plan.bars.push_back(std::move(bar));
   }
   plan.positions.resize(order.size(), 2);
   plan.centroids.resize(order.size(), 2);

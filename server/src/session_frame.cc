@@ -47,16 +47,22 @@ std::shared_ptr<v1::Frame> FrameAssembler::Assemble(const std::string& session_i
     const int n = static_cast<int>(snap.ids.size());
     for (int i = 0; i < n; ++i) {
       BarCache& cache = bars_[snap.ids[i]];
-      if (cache.polyline.empty() || std::abs(cache.angle - snap.bars[i]) > 1e-6) {
+      if (cache.pieces.empty() || std::abs(cache.angle - snap.bars[i]) > 1e-6) {
         cache.angle = snap.bars[i];
-        const Eigen::MatrixX2d line = SimplifyPolyline(model.BarPolyline(snap.bars[i]), tolerance_);
-        cache.polyline.clear();
-        for (Eigen::Index k = 0; k < line.rows(); ++k) cache.polyline.push_back(ToPoint(line.row(k).transpose()));
+        cache.pieces.clear();
+        for (const Eigen::MatrixX2d& piece : model.BarPieces(snap.bars[i])) {
+          const Eigen::MatrixX2d line = SimplifyPolyline(piece, tolerance_);
+          std::vector<v1::Point>& points = cache.pieces.emplace_back();
+          for (Eigen::Index k = 0; k < line.rows(); ++k) points.push_back(ToPoint(line.row(k).transpose()));
+        }
       }
       v1::BarState* bar = frame->add_bars();
       bar->set_angle(WrapAngle(snap.bars[i]));
       bar->set_agent_id(snap.ids[i]);
-      bar->mutable_polyline()->Add(cache.polyline.begin(), cache.polyline.end());
+      for (size_t k = 0; k < cache.pieces.size(); ++k) {
+        auto* points = k == 0 ? bar->mutable_polyline() : bar->add_more_pieces()->mutable_points();
+        points->Add(cache.pieces[k].begin(), cache.pieces[k].end());
+      }
     }
     for (int i = 0; i < n; ++i) {
       auto a = view(snap.ids[i]);

@@ -149,11 +149,26 @@ TEST(CliMap, ASiteWithManyObstaclesListsEachObstaclesSlit) {
   EXPECT_EQ(text.out.find("obstacle 7 "), std::string::npos) << text.out;  // the loading bay joins the fence
 }
 
-TEST(CliPlan, ASiteWithManyObstaclesIsRefusedSayingWhy) {
-  const CliRun run = Cli({"plan", Example("campus.geojson"), "--agents", "4", "--vertices", "3000"});
-  EXPECT_EQ(run.code, kExitFailure);
-  EXPECT_NE(run.err.find("the site has 7 obstacles"), std::string::npos) << run.err;
-  EXPECT_EQ(run.out, "");
+TEST(CliPlan, ASiteWithManyObstaclesIsPlannedWithBarsInPieces) {
+  const CliRun run =
+      Cli({"plan", Example("campus.geojson"), "--agents", "6", "--vertices", "6000", "--k-star", "6", "--json"});
+  ASSERT_EQ(run.code, kExitOk) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  EXPECT_EQ(j["balanced"], true);
+  EXPECT_EQ(j["collisions"], 0);
+  ASSERT_EQ(j["bars"].size(), 6u);
+  size_t pieces = 0;
+  for (const nlohmann::json& bar : j["bars"]) {
+    EXPECT_GE(bar["polyline"].size(), 2u);
+    pieces += 1 + (bar.contains("morePieces") ? bar["morePieces"].size() : 0);
+  }
+  EXPECT_GT(pieces, 6u);  // the campus's buildings cut some bars
+  // A strategy that moves agents in the annulus is refused there, saying why.
+  const CliRun cbf = Cli({"plan", Example("campus.geojson"), "--agents", "4", "--vertices", "3000", "--strategy",
+                          "sectorial-cbf"});
+  EXPECT_EQ(cbf.code, kExitFailure);
+  EXPECT_NE(cbf.err.find("strategy sectorial-cbf moves the agents in the annulus"), std::string::npos) << cbf.err;
+  EXPECT_EQ(cbf.out, "");
 }
 
 TEST(CliPlan, AnOpenYardIsPlannedAboutItsVirtualObstacle) {

@@ -223,9 +223,18 @@ TEST_F(HttpTest, SitesWithManyObstaclesAreStoredAndMappedAndOpenSitesArePlanned)
     EXPECT_GT(map["obstacles"][k]["slitRadius"].get<double>(), map["innerRadius"].get<double>());
     EXPECT_LT(map["obstacles"][k]["slitRadius"].get<double>(), 1.0);
   }
-  // Planning on it is not built yet, and says so with its own code.
-  ExpectError(Post("/v1/plans", json({{"regionId", id}, {"agents", 3}, {"targetVertices", 4000}}).dump(), 501), 501,
-              "UNIMPLEMENTED", "the site has 7 obstacles");
+  // Planned: balanced, its bars in pieces round the buildings.
+  const json campus_plan =
+      Post("/v1/plans", json({{"regionId", id}, {"agents", 5}, {"targetVertices", 4000}, {"parameters", {{"kStar", 6}}}})
+                            .dump());
+  EXPECT_EQ(campus_plan["balanced"], true) << campus_plan.dump();
+  EXPECT_EQ(campus_plan.value("collisions", 0), 0);
+  ASSERT_EQ(campus_plan["bars"].size(), 5u);
+  // The strategies that move agents in the annulus are not built for slits, and say so.
+  ExpectError(Post("/v1/plans",
+                   json({{"regionId", id}, {"agents", 3}, {"targetVertices", 4000}, {"strategy", "voronoi-mapped"}}).dump(),
+                   501),
+              501, "UNIMPLEMENTED", "strategy voronoi-mapped moves the agents in the annulus");
   // In longitude/latitude: a 0.001 x 0.001 degree yard (about 68 x 111 m at 52.5 N) with a
   // building and a keep-out zone over its east fence, both taken out of the site.
   const std::string lonlat = R"({"type":"FeatureCollection","features":[
@@ -239,6 +248,29 @@ TEST_F(HttpTest, SitesWithManyObstaclesAreStoredAndMappedAndOpenSitesArePlanned)
   EXPECT_EQ(geo["frame"]["crs"], "EPSG:4326") << geo.dump();
   // 67.9 m x 111.3 m less the building (20.4 x 33.4) and the keep-out's part inside (13.6 x 11.1).
   EXPECT_NEAR(geo["area"].get<double>(), 67.88 * 111.26 - 20.36 * 33.38 - 13.58 * 11.13, 40) << geo.dump();
+  // The same yard with the keep-out zone inside: two obstacles, planned in longitude/latitude.
+  std::string inside = lonlat;
+  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{{"13.4012", "13.4009"}}) {
+    for (size_t at = inside.find(from); at != std::string::npos; at = inside.find(from, at)) inside.replace(at, from.size(), to);
+  }
+  const json two = Post("/v1/regions", inside);
+  EXPECT_EQ(two["obstacles"], 2) << two.dump();
+  const json geo_plan = Post("/v1/plans", json({{"regionId", two["id"]},
+                                                {"agents", 4},
+                                                {"targetVertices", 4000},
+                                                {"inputCoordinates", true},
+                                                {"parameters", {{"kStar", 6}}}})
+                                              .dump());
+  EXPECT_EQ(geo_plan["balanced"], true) << geo_plan.dump();
+  ASSERT_EQ(geo_plan["bars"].size(), 4u);
+  for (const json& bar : geo_plan["bars"]) {
+    for (const json& p : bar["polyline"]) {
+      EXPECT_GE(p.value("x", 0.0), 13.4 - 1e-7);
+      EXPECT_LE(p.value("x", 0.0), 13.401 + 1e-7);
+      EXPECT_GE(p.value("y", 0.0), 52.5 - 1e-7);
+      EXPECT_LE(p.value("y", 0.0), 52.501 + 1e-7);
+    }
+  }
   // An open yard: no obstacle, planned about its virtual one.
   const json yard = Post("/v1/regions", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/open_yard.geojson"));
   EXPECT_EQ(yard.value("obstacles", 0), 0) << yard.dump();

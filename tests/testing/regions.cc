@@ -83,6 +83,42 @@ Region CaseStudy() {
   return *region;
 }
 
+Points BoxPoints(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}; }
+
+Region Warehouse(int racks) {
+  const double depth = 2.4, aisle = 3, length = 30, end = 6;
+  std::vector<Points> rings = {BoxPoints(0, 0, racks * (depth + aisle) + aisle, length + 2 * end)};
+  for (int k = 0; k < racks; ++k) {
+    const double x = aisle + k * (depth + aisle);
+    rings.push_back(BoxPoints(x, end, x + depth, end + length));
+  }
+  return MustRegion(rings);
+}
+
+std::vector<std::pair<std::string, Region>> ManyObstacleCorpus() {
+  std::vector<std::pair<std::string, Region>> out;
+  std::mt19937 rng(26);
+  for (int buildings : {2, 5, 9, 16}) {
+    std::uniform_real_distribution<double> size(4, 14), where(0, 1);
+    std::vector<Points> rings = {BoxPoints(0, 0, 120, 80)};
+    std::vector<Eigen::Vector4d> placed;
+    for (int tries = 0; static_cast<int>(placed.size()) < buildings && tries < 10000; ++tries) {
+      const double w = size(rng), h = size(rng);
+      const double x = 3 + where(rng) * (120 - 6 - w), y = 3 + where(rng) * (80 - 6 - h);
+      bool clear = true;
+      for (const Eigen::Vector4d& b : placed) {
+        clear = clear && (x > b[2] + 3 || x + w < b[0] - 3 || y > b[3] + 3 || y + h < b[1] - 3);
+      }
+      if (!clear) continue;
+      placed.emplace_back(x, y, x + w, y + h);
+      rings.push_back(BoxPoints(x, y, x + w, y + h));
+    }
+    out.emplace_back("yard with " + std::to_string(buildings) + " buildings", MustRegion(rings));
+  }
+  for (int racks : {4, 8, 12}) out.emplace_back("warehouse of " + std::to_string(racks) + " racks", Warehouse(racks));
+  return out;
+}
+
 namespace {
 
 Region Placed(const std::vector<Points>& rings, double angle, const Eigen::Vector2d& shift) {

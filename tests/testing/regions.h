@@ -49,6 +49,18 @@ Region CaseStudy();
 Region DrivewaySite(double width, double ratio, double angle = 0, const Eigen::Vector2d& shift = {0, 0});
 Region CourtyardSite(double width, double ratio, double angle = 0, const Eigen::Vector2d& shift = {0, 0});
 
+// The axis-aligned box [x0, x1] x [y0, y1], counter-clockwise.
+Points BoxPoints(double x0, double y0, double x1, double y1);
+
+// A warehouse floor: `racks` rack blocks 2.4 m deep and 30 m long in a row, 3 m aisles between
+// them and round them, 6 m at each end.
+Region Warehouse(int racks);
+
+// A seeded corpus of sites with several obstacles the map was not built around: yards of 2, 5, 9
+// and 16 rectangular buildings placed at random without overlap (at least 3 m apart and from the
+// fence), warehouses of 4, 8 and 12 racks.
+std::vector<std::pair<std::string, Region>> ManyObstacleCorpus();
+
 // A few seeded, generated regions: non-convex outer rings, offset holes of varied shape.
 std::vector<std::pair<std::string, Region>> Corpus();
 

@@ -77,7 +77,142 @@ double Integrate(const Density& density, const Polygon& p) {
   return total;
 }
 
+// Where p lies on the closed ring: the nearest edge and the parameter along it, and the distance.
+struct RingPlace {
+  int edge = 0;
+  double t = 0, distance = 0;
+  double key() const { return edge + t; }
+};
+RingPlace PlaceOnRing(const Ring& ring, const Eigen::Vector2d& p) {
+  RingPlace best;
+  best.distance = std::numeric_limits<double>::infinity();
+  const int n = static_cast<int>(ring.rows());
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d a = ring.row(i), b = ring.row((i + 1) % n);
+    const double t = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+    const double d = (a + t * (b - a) - p).norm();
+    if (d < best.distance) best = {i, t, d};
+  }
+  return best;
+}
+
+bool InsidePolygon(const Polygon& poly, const Eigen::Vector2d& p) {
+  bool inside = false;
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const Eigen::Vector2d& a = poly[i];
+    const Eigen::Vector2d& b = poly[j];
+    if ((a.y() > p.y()) != (b.y() > p.y()) && p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x())
+      inside = !inside;
+  }
+  return inside;
+}
+
 }  // namespace
+
+std::vector<SectorFace> SectorFaces(const Region& region, const std::vector<std::vector<Eigen::MatrixX2d>>& bars,
+                                    double tolerance) {
+  // Rings with the site on their left: the fence counter-clockwise, the obstacles clockwise.
+  std::vector<const Ring*> rings = {&region.outer, &region.hole};
+  for (const Ring& h : region.other_holes) rings.push_back(&h);
+  const int n = static_cast<int>(bars.size());
+  // Piece ends: (bar, piece, end 0 = first point / 1 = last point), each on a ring.
+  struct End {
+    int bar, piece, end, ring;
+    RingPlace place;
+  };
+  std::vector<End> ends;
+  std::vector<std::vector<int>> on_ring(rings.size());  // ends on each ring, by place along it
+  for (int b = 0; b < n; ++b) {
+    for (int k = 0; k < static_cast<int>(bars[b].size()); ++k) {
+      const Eigen::MatrixX2d& piece = bars[b][k];
+      if (piece.rows() < 2) throw std::runtime_error("a bar piece has fewer than two points");
+      for (int e = 0; e < 2; ++e) {
+        const Eigen::Vector2d p = piece.row(e == 0 ? 0 : piece.rows() - 1).transpose();
+        End best{b, k, e, -1, {}};
+        best.place.distance = std::numeric_limits<double>::infinity();
+        for (size_t r = 0; r < rings.size(); ++r) {
+          const RingPlace place = PlaceOnRing(*rings[r], p);
+          if (place.distance < best.place.distance) best.ring = static_cast<int>(r), best.place = place;
+        }
+        if (best.place.distance > tolerance) {
+          throw std::runtime_error("bar " + std::to_string(b) + " piece " + std::to_string(k) +
+                                   ": an end is not on the site's boundary");
+        }
+        on_ring[best.ring].push_back(static_cast<int>(ends.size()));
+        ends.push_back(best);
+      }
+    }
+  }
+  for (auto& list : on_ring) {
+    std::sort(list.begin(), list.end(), [&](int a, int b) { return ends[a].place.key() < ends[b].place.key(); });
+  }
+  std::vector<int> position(ends.size());  // of each end in its ring's list
+  for (auto& list : on_ring) {
+    for (size_t i = 0; i < list.size(); ++i) position[list[i]] = static_cast<int>(i);
+  }
+  // A dart leaves an end into the site along its piece; its face is on its left.
+  std::vector<char> used(ends.size(), 0);
+  std::vector<SectorFace> faces;
+  for (size_t start = 0; start < ends.size(); ++start) {
+    if (used[start]) continue;
+    SectorFace face;
+    face.sector = -1;
+    int dart = static_cast<int>(start);
+    for (size_t guard = 0; guard <= ends.size(); ++guard) {
+      if (used[dart]) break;
+      used[dart] = 1;
+      const End& from = ends[dart];
+      const Eigen::MatrixX2d& piece = bars[from.bar][from.piece];
+      const bool out = from.end == 0;  // going out along the bar: its own sector on the left
+      const int sector = out ? from.bar : (from.bar + n - 1) % n;
+      if (face.sector >= 0 && face.sector != sector) {
+        throw std::runtime_error("a face is bounded by the bars of sectors " + std::to_string(face.sector) + " and " +
+                                 std::to_string(sector));
+      }
+      face.sector = sector;
+      for (Eigen::Index i = 0; i < piece.rows(); ++i)
+        face.outline.push_back(piece.row(out ? i : piece.rows() - 1 - i).transpose());
+      // The piece's other end, then forwards along its ring to the next end there.
+      int arrive = -1;
+      for (size_t e = 0; e < ends.size(); ++e) {
+        if (ends[e].bar == from.bar && ends[e].piece == from.piece && ends[e].end != from.end) arrive = static_cast<int>(e);
+      }
+      const End& at = ends[arrive];
+      const std::vector<int>& list = on_ring[at.ring];
+      const int next = list[(position[arrive] + 1) % list.size()];
+      const Ring& ring = *rings[at.ring];
+      const int m = static_cast<int>(ring.rows());
+      const RingPlace a = at.place, b = ends[next].place;
+      const bool same_edge_ahead = a.edge == b.edge && b.t > a.t && next != arrive;
+      if (!same_edge_ahead) {
+        for (int k = 1; k <= m; ++k) {
+          const int v = (a.edge + k) % m;
+          face.outline.push_back(ring.row(v).transpose());
+          if (v == b.edge) break;
+        }
+      }
+      dart = next;
+    }
+    faces.push_back(std::move(face));
+  }
+  // Obstacles no piece touches lie inside one face each.
+  for (size_t r = 1; r < rings.size(); ++r) {
+    if (!on_ring[r].empty()) continue;
+    const Eigen::Vector2d p = rings[r]->row(0).transpose();
+    int owner = -1;
+    for (size_t f = 0; f < faces.size(); ++f) {
+      if (InsidePolygon(faces[f].outline, p)) {
+        if (owner >= 0) throw std::runtime_error("an obstacle lies in two faces");
+        owner = static_cast<int>(f);
+      }
+    }
+    if (owner < 0) throw std::runtime_error("an obstacle lies in no face");
+    Polygon hole;
+    for (Eigen::Index i = rings[r]->rows() - 1; i >= 0; --i) hole.push_back(rings[r]->row(i).transpose());
+    faces[owner].holes.push_back(std::move(hole));
+  }
+  return faces;
+}
 
 std::vector<Eigen::Vector2d> SectorPolygon(const Region& region, const Eigen::MatrixX2d& bar_a,
                                            const Eigen::MatrixX2d& bar_b) {

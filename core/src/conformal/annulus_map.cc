@@ -875,6 +875,7 @@ TriMesh AnnulusMap::AnnulusMesh() const { return TriMesh{state_->annulus, state_
 int AnnulusMap::main_faces() const { return state_->main_faces; }
 const std::vector<NarrowPart>& AnnulusMap::narrow_parts() const { return state_->parts; }
 const std::vector<Slit>& AnnulusMap::slits() const { return state_->slits; }
+const std::vector<int>& AnnulusMap::BoundaryLabels() const { return state_->boundary_label; }
 int AnnulusMap::FacePart(int f) const { return state_->face_part[f]; }
 const Eigen::VectorXd& AnnulusMap::SweepCoordinates() const { return state_->sweep; }
 

@@ -10,12 +10,14 @@ namespace covplan {
 namespace {
 
 constexpr double kTwoPi = 2 * M_PI;
-constexpr int kEdgeBins = 1024;
 
 }  // namespace
 
-int BarPreimage::EdgeBin(double angle) const {
-  return std::clamp(static_cast<int>(WrapAngle(angle) / kTwoPi * kEdgeBins), 0, kEdgeBins - 1);
+int BarPreimage::SlitSide(int face, int edge) const {
+  // The face is on the left of its edge a -> b: inside the slit's circle when a -> b runs
+  // counter-clockwise about the origin.
+  const Eigen::Vector2d a = image_.row(faces_(face, edge)), b = image_.row(faces_(face, (edge + 1) % 3));
+  return Cross(a, b) > 0 ? -1 : 1;
 }
 
 BarPreimage::BarPreimage(const AnnulusMap& map) {
@@ -35,17 +37,6 @@ BarPreimage::BarPreimage(const AnnulusMap& map) {
   }
   std::sort(edges_.begin(), edges_.end());
   edges_.erase(std::unique(edges_.begin(), edges_.end()), edges_.end());
-  // An edge's image never crosses the inner disk, so it spans the shorter arc between its ends.
-  edge_bins_.assign(kEdgeBins, {});
-  for (size_t e = 0; e < edges_.size(); ++e) {
-    const auto [a, b] = edges_[e];
-    const double ta = std::atan2(image_(a, 1), image_(a, 0));
-    const double span = std::remainder(std::atan2(image_(b, 1), image_(b, 0)) - ta, kTwoPi);
-    const int first = EdgeBin(span >= 0 ? ta : ta + span);
-    const int count = static_cast<int>(std::abs(span) / kTwoPi * kEdgeBins) + 2;  // both end bins
-    for (int k = 0; k < std::min(count, kEdgeBins); ++k)
-      edge_bins_[(first + k) % kEdgeBins].push_back(static_cast<int>(e));
-  }
   // The grid: about two edges per cell.
   grid_n_ = std::max(1, static_cast<int>(std::sqrt(edges_.size() / 2.0)));
   grid_cell_ = 2.0 / grid_n_;
@@ -76,6 +67,25 @@ BarPreimage::BarPreimage(const AnnulusMap& map) {
     }
   }
   std::sort(inner_.begin(), inner_.end());
+  // The chart's boundary edges on the inner circle (a narrow part's mouth on it included) and on
+  // each slit, with the side of the slit their face is on.
+  main_faces_ = map.main_faces();
+  labels_ = map.BoundaryLabels();
+  slit_edges_.assign(map.slits().size(), {});
+  for (int f = 0; f < main_faces_; ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int g = neighbours_(f, k);
+      if (g >= 0 && g < main_faces_) continue;
+      const int a = faces_(f, k), b = faces_(f, (k + 1) % 3);
+      const bool on_inner = std::abs(image_.row(a).norm() - r0) <= 1e-9 * r0 &&
+                            std::abs(image_.row(b).norm() - r0) <= 1e-9 * r0;
+      if (on_inner) {
+        inner_edges_.push_back({f, k, 0});
+      } else if (labels_[a] == labels_[b] && IsSlitLabel(labels_[a])) {
+        slit_edges_[labels_[a] - kFirstSlit].push_back({f, k, SlitSide(f, k)});
+      }
+    }
+  }
   for (const NarrowPart& p : map.narrow_parts()) {
     Part part;
     part.ring = p.ring;
@@ -128,30 +138,71 @@ std::vector<Eigen::Vector2d> BarPreimage::LevelLine(int k, double level) const {
   return out;
 }
 
-Eigen::MatrixX2d BarPreimage::Ray(double angle) const {
+std::vector<Eigen::MatrixX2d> BarPreimage::Ray(double angle) const {
   const Eigen::Vector2d u(std::cos(angle), std::sin(angle));
-  std::vector<std::pair<double, Eigen::Vector2d>> hits;
-  const double eps = 1e-14;
-  auto add_vertex = [&](int v) { hits.emplace_back(image_.row(v).dot(u), world_.row(v).transpose()); };
-  for (int e : edge_bins_[EdgeBin(angle)]) {
-    const auto [a, b] = edges_[e];
-    const Eigen::Vector2d pa = image_.row(a), pb = image_.row(b);
-    const double ca = Cross(u, pa), cb = Cross(u, pb);
-    if (std::abs(ca) <= eps && pa.dot(u) > 0) add_vertex(a);
-    if (std::abs(cb) <= eps && pb.dot(u) > 0) add_vertex(b);
-    if ((ca < -eps && cb > eps) || (ca > eps && cb < -eps)) {
-      const double t = ca / (ca - cb);
-      const Eigen::Vector2d p = pa + t * (pb - pa);
-      if (p.dot(u) <= 0) continue;
-      hits.emplace_back(p.dot(u), ((1 - t) * world_.row(a) + t * world_.row(b)).transpose());
+  // Every vertex is on one side of the ray's line (one on it counts as left), so a face the line
+  // passes has exactly two edges with ends on both sides: the walk enters by one, leaves by the
+  // other, and its crossings are the ray's, exact for the piecewise-linear map.
+  auto left = [&](int v) { return Cross(u, image_.row(v).transpose()) >= 0; };
+  auto mixed = [&](int a, int b) { return left(a) != left(b); };
+  auto crossing = [&](int a, int b) {
+    const double ca = Cross(u, image_.row(a).transpose()), cb = Cross(u, image_.row(b).transpose());
+    const double t = ca == cb ? 0.0 : ca / (ca - cb);
+    return Eigen::Vector2d(((1 - t) * world_.row(a) + t * world_.row(b)).transpose());
+  };
+  auto ahead = [&](int a, int b) {  // the edge's crossing is on the ray, not behind the origin
+    const double ca = Cross(u, image_.row(a).transpose()), cb = Cross(u, image_.row(b).transpose());
+    const double t = ca == cb ? 0.0 : ca / (ca - cb);
+    return ((1 - t) * image_.row(a) + t * image_.row(b)).dot(u.transpose()) > 0;
+  };
+  std::vector<std::vector<Eigen::Vector2d>> pieces(1);
+  auto add = [&](const Eigen::Vector2d& p) {
+    std::vector<Eigen::Vector2d>& piece = pieces.back();
+    if (piece.empty() || (piece.back() - p).norm() > 1e-12 * (1 + p.norm())) piece.push_back(p);
+  };
+  // The start: the edge of the inner circle (or of a narrow part's mouth on it) the ray leaves.
+  int face = -1, entry = -1;
+  for (const BoundaryEdge& e : inner_edges_) {
+    const int a = faces_(e.face, e.edge), b = faces_(e.face, (e.edge + 1) % 3);
+    if (mixed(a, b) && ahead(a, b)) {
+      face = e.face, entry = e.edge;
+      add(crossing(a, b));
+      break;
     }
   }
-  std::sort(hits.begin(), hits.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
-  std::vector<Eigen::Vector2d> points;
-  double last = -1;
-  for (const auto& [r, w] : hits) {
-    if (r - last > 1e-12) points.push_back(w);
-    last = r;
+  for (size_t steps = 0; face >= 0 && steps < 4 * static_cast<size_t>(faces_.rows()); ++steps) {
+    int exit = -1;
+    for (int e = 0; e < 3; ++e) {
+      if (e != entry && mixed(faces_(face, e), faces_(face, (e + 1) % 3))) exit = e;
+    }
+    if (exit < 0) break;
+    const int a = faces_(face, exit), b = faces_(face, (exit + 1) % 3);
+    add(crossing(a, b));
+    const int next = neighbours_(face, exit);
+    if (next >= 0 && next < main_faces_) {
+      entry = -1;
+      for (int e = 0; e < 3; ++e) {
+        if (neighbours_(next, e) == face) entry = e;
+      }
+      face = next;
+      continue;
+    }
+    // A boundary of the chart: the fence (or a mouth on it) ends the ray; a slit ends this piece,
+    // and the ray goes on from the slit's other side, on the obstacle's far side in the world.
+    const int label = labels_[a] == labels_[b] ? labels_[a] : kInterior;
+    const int side = SlitSide(face, exit);
+    face = -1;
+    if (!IsSlitLabel(label)) break;
+    for (const BoundaryEdge& e : slit_edges_[label - kFirstSlit]) {
+      if (e.side == side) continue;
+      const int p = faces_(e.face, e.edge), q = faces_(e.face, (e.edge + 1) % 3);
+      if (mixed(p, q) && ahead(p, q)) {
+        pieces.emplace_back();
+        add(crossing(p, q));
+        face = e.face, entry = e.edge;
+        break;
+      }
+    }
   }
   // Through a narrow part whose mouth's arc holds the angle: its level line, from the mouth on.
   for (size_t k = 0; k < parts_.size(); ++k) {
@@ -161,17 +212,24 @@ Eigen::MatrixX2d BarPreimage::Ray(double angle) const {
     std::vector<Eigen::Vector2d> line = LevelLine(static_cast<int>(k), level);
     if (line.empty()) continue;
     if (part.ring == kOuter) {
+      std::vector<Eigen::Vector2d>& points = pieces.back();
       if (!points.empty() && (points.back() - line.front()).norm() <= 1e-9 * (1 + line.front().norm()))
         points.pop_back();
       points.insert(points.end(), line.begin(), line.end());
     } else {
+      std::vector<Eigen::Vector2d>& points = pieces.front();
       std::reverse(line.begin(), line.end());
       if (!points.empty() && (points.front() - line.back()).norm() <= 1e-9 * (1 + line.back().norm())) line.pop_back();
       points.insert(points.begin(), line.begin(), line.end());
     }
   }
-  Eigen::MatrixX2d out(points.size(), 2);
-  for (size_t i = 0; i < points.size(); ++i) out.row(i) = points[i].transpose();
+  std::vector<Eigen::MatrixX2d> out;
+  for (const std::vector<Eigen::Vector2d>& piece : pieces) {
+    if (piece.size() < 2) continue;
+    Eigen::MatrixX2d m(piece.size(), 2);
+    for (size_t i = 0; i < piece.size(); ++i) m.row(i) = piece[i].transpose();
+    out.push_back(std::move(m));
+  }
   return out;
 }
 

@@ -45,15 +45,20 @@ std::vector<Eigen::Vector2d> DropCollinear(const std::vector<Eigen::Vector2d>& r
   return out;
 }
 
-// A folded triangle of the chart has no consistent image: name where they are.
+// A folded triangle of the chart has no consistent image: name where they are. Folds that touch a
+// further obstacle are let through: at a slit's tip the map itself folds (w ~ (z - z_tip)^2), and
+// a triangle there is still one affine piece whose mass and bar crossings stay its own.
 absl::Status CheckUnfolded(const AnnulusMap& map) {
   const TriMesh mesh = map.WorldMesh();
   const Eigen::MatrixX2d& w = map.AnnulusVertices();
+  const std::vector<int>& labels = map.BoundaryLabels();
   int folded = 0;
   Eigen::Vector2d where = Eigen::Vector2d::Zero();
   for (int f = 0; f < map.main_faces(); ++f) {
     const Eigen::Vector2d a = w.row(mesh.F(f, 0)), b = w.row(mesh.F(f, 1)), c = w.row(mesh.F(f, 2));
     if (Cross(b - a, c - a) > 0) continue;
+    if (IsSlitLabel(labels[mesh.F(f, 0)]) || IsSlitLabel(labels[mesh.F(f, 1)]) || IsSlitLabel(labels[mesh.F(f, 2)]))
+      continue;
     if (folded++ == 0)
       where = (mesh.V.row(mesh.F(f, 0)) + mesh.V.row(mesh.F(f, 1)) + mesh.V.row(mesh.F(f, 2))).transpose() / 3;
   }
@@ -76,7 +81,7 @@ const PushedMass& CoverageModel::mass() const { return state_->mass; }
 const PolygonPaths& CoverageModel::paths() const { return state_->paths; }
 const Region& CoverageModel::domain() const { return state_->domain; }
 double CoverageModel::diagonal() const { return state_->diagonal; }
-Eigen::MatrixX2d CoverageModel::BarPolyline(double angle) const { return state_->preimage.Ray(angle); }
+std::vector<Eigen::MatrixX2d> CoverageModel::BarPieces(double angle) const { return state_->preimage.Ray(angle); }
 const PolygonPaths::Query& CoverageModel::CellQuery(int cell) const { return state_->cell_queries[cell]; }
 const PolygonPaths::Query& CoverageModel::BinQuery(int bin) const { return state_->bin_queries[bin]; }
 
@@ -109,13 +114,9 @@ std::vector<Eigen::Vector2d> CoverageModel::GeodesicPreimage(const Eigen::Vector
 absl::StatusOr<CoverageModel> CoverageModel::Create(std::shared_ptr<const AnnulusMap> map, const Region& domain,
                                                     const Density& density, const CoverageModelOptions& options) {
   if (!map) return absl::InvalidArgumentError("map: missing");
-  if (!map->slits().empty() || !domain.other_holes.empty()) {
-    // Bars would have to continue across each slit on the obstacle's other side, and paths go
-    // round every obstacle; neither is built yet.
-    return absl::UnimplementedError(absl::StrCat(
-        "the site has ", 1 + std::max(map->slits().size(), domain.other_holes.size()),
-        " obstacles: covplan maps it (covplan map, GetMap) but plans and drives fleets only on sites with one obstacle "
-        "or none so far"));
+  if (map->slits().size() != domain.other_holes.size()) {
+    return absl::InvalidArgumentError(absl::StrCat("map: ", map->slits().size(), " slits for a region with ",
+                                                   domain.other_holes.size(), " further obstacles"));
   }
   if (absl::Status s = CheckUnfolded(*map); !s.ok()) return s;
   absl::StatusOr<MassElements> elements = MassElements::Build(density, map->WorldMesh(), options.elements);
@@ -143,7 +144,9 @@ absl::StatusOr<CoverageModel> CoverageModel::Create(std::shared_ptr<const Annulu
     for (int v : loop) points.push_back(mesh.V.row(v).transpose());
     return DropCollinear(points, tolerance);
   };
-  absl::StatusOr<Region> domain = MakeRegion({ring(topology->outer_loop), ring(topology->inner_loop)});
+  std::vector<std::vector<Eigen::Vector2d>> rings = {ring(topology->outer_loop), ring(topology->inner_loop)};
+  for (const std::vector<int>& loop : topology->slit_loops) rings.push_back(ring(loop));
+  absl::StatusOr<Region> domain = MakeRegion(rings);
   if (!domain.ok()) return domain.status();
   return Create(std::move(map), *domain, density, options);
 }

@@ -84,6 +84,14 @@ absl::StatusOr<LiveCoverage> LiveCoverage::Create(std::shared_ptr<const Coverage
   if (!std::isfinite(params.dt) || params.dt < 0) {
     return absl::InvalidArgumentError(absl::StrCat("dt: must be 0 (automatic) or a positive number, got ", params.dt));
   }
+  if (model && !model->map().slits().empty() &&
+      !(params.placement == Placement::kWorld && params.sector.metric == SectorMetric::kLength)) {
+    // The annulus placement and the barrier metric move the agents in Xi, where a further
+    // obstacle is a slit of no width: a step across one is a jump over it in the site.
+    return absl::UnimplementedError(absl::StrCat(
+        "placement: the site has ", model->map().slits().size() + 1,
+        " obstacles; live sessions on it drive agents with the world placement and the length metric only"));
+  }
 
   auto state = std::make_unique<State>();
   state->model = std::move(model);

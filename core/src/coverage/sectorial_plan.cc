@@ -165,7 +165,7 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
     PlanBar b;
     b.angle = WrapAngle(final_bars[k]);
     b.agent = sector_agent[k];
-    b.polyline = model.BarPolyline(b.angle);
+    b.pieces = model.BarPieces(b.angle);
     plan.bars.push_back(std::move(b));
   }
   const std::vector<Eigen::MatrixX2d> paths = recorder.Finish();

@@ -28,9 +28,12 @@ Eigen::Vector2d ClosestOnSegment(const Eigen::Vector2d& p, const Eigen::Vector2d
 
 }  // namespace
 
-PolygonPaths::PolygonPaths(const Region& region) : outer_(region.outer), hole_(region.hole) {
+PolygonPaths::PolygonPaths(const Region& region) : outer_(region.outer) {
   eps_ = 1e-9 * BoundingDiagonal(region.outer);
-  for (const Ring* ring : {&outer_, &hole_}) {
+  for (const Ring* hole : HoleRings(region)) holes_.push_back(*hole);
+  std::vector<const Ring*> rings = {&outer_};
+  for (const Ring& hole : holes_) rings.push_back(&hole);
+  for (const Ring* ring : rings) {
     const Eigen::Index n = ring->rows();
     for (Eigen::Index i = 0; i < n; ++i) {
       const Eigen::Vector2d prev = ring->row((i + n - 1) % n), v = ring->row(i), next = ring->row((i + 1) % n);
@@ -72,7 +75,8 @@ PolygonPaths::PolygonPaths(const Region& region) : outer_(region.outer), hole_(r
 bool PolygonPaths::Contains(const Eigen::Vector2d& p) const {
   const bool in_outer = PointInRing(outer_, p) || DistanceToRing(outer_, p) <= eps_;
   if (!in_outer) return false;
-  return !PointInRing(hole_, p) || DistanceToRing(hole_, p) <= eps_;
+  return std::all_of(holes_.begin(), holes_.end(),
+                     [&](const Ring& hole) { return !PointInRing(hole, p) || DistanceToRing(hole, p) <= eps_; });
 }
 
 Eigen::Vector2d PolygonPaths::Project(const Eigen::Vector2d& p) const {

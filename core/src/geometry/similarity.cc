@@ -92,11 +92,29 @@ Similarity CanonicalFrame(const Region& region) {
   return frame;
 }
 
+namespace {
+
+// The ring started at its lowest (then leftmost) vertex in the canonical frame, so that the vertex
+// a user began an obstacle with changes neither its mesh nor its map (the fence keeps its start:
+// the frame is anchored there).
+Ring StartAtLowest(const Ring& ring) {
+  Eigen::Index best = 0;
+  for (Eigen::Index i = 1; i < ring.rows(); ++i) {
+    if (ring(i, 1) < ring(best, 1) || (ring(i, 1) == ring(best, 1) && ring(i, 0) < ring(best, 0))) best = i;
+  }
+  Ring out(ring.rows(), 2);
+  for (Eigen::Index i = 0; i < ring.rows(); ++i) out.row(i) = ring.row((best + i) % ring.rows());
+  return out;
+}
+
+}  // namespace
+
 Region ToCanonical(const Region& region, const Similarity& frame) {
   Region out;
   out.outer = Snap(frame.ApplyRows(Eigen::MatrixX2d(region.outer)));
-  out.hole = Snap(frame.ApplyRows(Eigen::MatrixX2d(region.hole)));
-  for (const Ring& r : region.other_holes) out.other_holes.push_back(Snap(frame.ApplyRows(Eigen::MatrixX2d(r))));
+  out.hole = StartAtLowest(Snap(frame.ApplyRows(Eigen::MatrixX2d(region.hole))));
+  for (const Ring& r : region.other_holes)
+    out.other_holes.push_back(StartAtLowest(Snap(frame.ApplyRows(Eigen::MatrixX2d(r)))));
   out.virtual_hole = region.virtual_hole;
   return out;
 }

@@ -67,7 +67,9 @@ TEST(CoverageModelTest, BarPolylinesFromTheEdgeIndexMatchEveryEdge) {
   for (int k = 0; k < 1024; k += 37) angles.push_back(2 * M_PI * k / 1024);  // bin boundaries
   for (int k = 0; k < 40; ++k) angles.push_back(0.1 + 0.157 * k);            // and in between
   for (double angle : angles) {
-    const Eigen::MatrixX2d line = model.BarPolyline(angle);
+    const std::vector<Eigen::MatrixX2d> pieces = model.BarPieces(angle);
+    ASSERT_EQ(pieces.size(), 1u) << "angle " << angle;
+    const Eigen::MatrixX2d& line = pieces.front();
     EXPECT_EQ(line.rows(), CrossingsByAllEdges(model.map(), angle)) << "angle " << angle;
   }
 }
@@ -134,11 +136,13 @@ TEST(Planner, BarsRunFromTheObstacleToTheOuterBoundary) {
   const Region& region = model.domain();
   const double tolerance = 1e-6 * BoundingDiagonal(region.outer);
   for (const PlanBar& bar : plan.bars) {
-    ASSERT_GE(bar.polyline.rows(), 3);
-    EXPECT_LT(DistanceToRing(region.hole, bar.polyline.row(0).transpose()), tolerance);
-    EXPECT_LT(DistanceToRing(region.outer, bar.polyline.bottomRows(1).transpose()), tolerance);
-    for (Eigen::Index k = 0; k < bar.polyline.rows(); ++k) {
-      EXPECT_TRUE(model.paths().Contains(bar.polyline.row(k).transpose()));
+    ASSERT_EQ(bar.pieces.size(), 1u);
+    const Eigen::MatrixX2d& line = bar.pieces.front();
+    ASSERT_GE(line.rows(), 3);
+    EXPECT_LT(DistanceToRing(region.hole, line.row(0).transpose()), tolerance);
+    EXPECT_LT(DistanceToRing(region.outer, line.bottomRows(1).transpose()), tolerance);
+    for (Eigen::Index k = 0; k < line.rows(); ++k) {
+      EXPECT_TRUE(model.paths().Contains(line.row(k).transpose()));
     }
     EXPECT_GE(bar.angle, 0);
     EXPECT_LT(bar.angle, 2 * M_PI);
@@ -407,7 +411,7 @@ TEST(Planner, WorkloadsAreTheWorldMassBetweenThePlansBars) {
       const PlanBar& bar = plan.bars[k];
       const PlanBar& next = plan.bars[(k + 1) % n];
       const double world = testing::IntegrateOverPolygon(
-          density, testing::SectorPolygon(testing::CaseStudy(), bar.polyline, next.polyline), 0.25);
+          density, testing::SectorPolygon(testing::CaseStudy(), bar.pieces.front(), next.pieces.front()), 0.25);
       EXPECT_NEAR(world, plan.workloads[bar.agent], 1e-5 * plan.workloads[bar.agent])
           << "N = " << n << ", sector " << k;
     }
@@ -422,7 +426,7 @@ void ExpectWorkloadsOfThePiecesBetweenTheBars(const Region& site, const Density&
     const PlanBar& bar = plan.bars[k];
     const PlanBar& next = plan.bars[(k + 1) % n];
     const double world =
-        testing::IntegrateOverPolygon(density, testing::SectorPolygon(site, bar.polyline, next.polyline), 0.25);
+        testing::IntegrateOverPolygon(density, testing::SectorPolygon(site, bar.pieces.front(), next.pieces.front()), 0.25);
     EXPECT_NEAR(world, plan.workloads[bar.agent], 1e-5 * plan.workloads[bar.agent]) << "sector " << k;
   }
 }
@@ -507,19 +511,6 @@ TEST(Planner, OpenSitesAndMergedObstaclesArePlannedBalancedInTheWorld) {
       ExpectWorkloadsOfThePiecesBetweenTheBars(site, density, plan);
     }
   }
-}
-
-TEST(Planner, ASiteWithSeveralObstaclesIsMappedButNotYetPlanned) {
-  const Region site = testing::MustRegion({{{0, 0}, {60, 0}, {60, 40}, {0, 40}},
-                                           {{10, 10}, {20, 10}, {20, 30}, {10, 30}},
-                                           {{35, 10}, {45, 10}, {45, 30}, {35, 30}}});
-  const std::shared_ptr<const AnnulusMap> map = testing::MustMap(site, 4000);
-  EXPECT_EQ(map->slits().size(), 1u);
-  absl::StatusOr<CoverageModel> model =
-      CoverageModel::Create(map, site, testing::MustDensity(R"({"type": "uniform"})"), {});
-  ASSERT_FALSE(model.ok());
-  EXPECT_EQ(model.status().code(), absl::StatusCode::kUnimplemented);
-  EXPECT_NE(model.status().message().find("the site has 2 obstacles"), std::string::npos) << model.status();
 }
 
 }  // namespace

@@ -145,7 +145,7 @@ void ExpectWorkloadsMatchTheWorld(const CoverageModel& model, const Region& regi
                                   const std::vector<double>& bars, double tolerance) {
   const Density density = testing::MustDensity(density_json);
   std::vector<Eigen::MatrixX2d> lines;
-  for (double b : bars) lines.push_back(model.BarPolyline(b));
+  for (double b : bars) lines.push_back(model.BarPieces(b).front());
   for (size_t i = 0; i < bars.size(); ++i) {
     const size_t j = (i + 1) % bars.size();
     const double end = j == 0 ? bars[0] + 2 * M_PI : bars[j];

@@ -78,7 +78,7 @@ TestSector CutSector(const Region& site, const PolygonPaths& paths, const Densit
   const int n = static_cast<int>(plan.bars.size());
   std::vector<Eigen::Vector2d> polygon;
   if (n > 1) {
-    polygon = testing::SectorPolygon(site, plan.bars[sector].polyline, plan.bars[(sector + 1) % n].polyline);
+    polygon = testing::SectorPolygon(site, plan.bars[sector].pieces.front(), plan.bars[(sector + 1) % n].pieces.front());
   }
   TestSector out;
   const Eigen::Vector2d lo = site.outer.colwise().minCoeff(), hi = site.outer.colwise().maxCoeff();
@@ -363,7 +363,7 @@ TEST(WorldTarget, ALiveSessionDrivesIntoTheDrivewayToTheBruteForceBest) {
     PlanBar b;
     b.angle = now.bars[k];
     b.agent = k;
-    b.polyline = model->BarPolyline(now.bars[k]);
+    b.pieces = model->BarPieces(now.bars[k]);
     as_plan.bars.push_back(b);
   }
   const Checked c = CheckTargets(site, density, as_plan, 2.0, &peak, "live driveway N=4");

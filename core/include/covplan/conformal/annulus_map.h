@@ -141,6 +141,8 @@ class AnnulusMap {
   // One per further obstacle, each naming its place in Region::other_holes (empty for one
   // obstacle); slit k is the image of the vertices labelled SlitLabel(k).
   const std::vector<Slit>& slits() const;
+  // #V BoundaryLabel of each mesh vertex (kInterior, kInner, kOuter or SlitLabel(k)).
+  const std::vector<int>& BoundaryLabels() const;
   // The narrow part face f belongs to, or -1 for the conformal chart.
   int FacePart(int f) const;
   // #V sweep coordinate s of the vertices of narrow parts (their mouths included), NaN elsewhere.

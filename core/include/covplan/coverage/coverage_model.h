@@ -4,7 +4,7 @@
 // segments of Xi (bars and agents' paths, through narrow parts too).
 //
 //   absl::StatusOr<CoverageModel> model = CoverageModel::Create(map, region, density);
-//   Eigen::MatrixX2d bar = model->BarPolyline(angle);
+//   std::vector<Eigen::MatrixX2d> bar = model->BarPieces(angle);
 #ifndef COVPLAN_COVERAGE_COVERAGE_MODEL_H_
 #define COVPLAN_COVERAGE_COVERAGE_MODEL_H_
 
@@ -31,7 +31,7 @@ struct CoverageModelOptions {
 class CoverageModel {
  public:
   // map     the region's annulus map (shared: a cache may hold it too)
-  // domain  the region's polygon (the world geodesic runs around its corners)
+  // domain  the region's polygon (the world geodesic runs around its corners and every obstacle)
   // InvalidArgument "density: ..." for a density with no finite positive mass on the region, and
   // "region: ..." naming the place when the map folds triangles there.
   static absl::StatusOr<CoverageModel> Create(std::shared_ptr<const AnnulusMap> map, const Region& domain,
@@ -50,9 +50,10 @@ class CoverageModel {
   const Region& domain() const;
   double diagonal() const;  // of the domain's bounding box, metres
 
-  // World preimage of the ray at annulus angle `angle`, obstacle to fence: exact for the
-  // piecewise-linear map, through a narrow part along its sweep's level line.
-  Eigen::MatrixX2d BarPolyline(double angle) const;
+  // World preimage of the ray at annulus angle `angle`, centre obstacle to fence: exact for the
+  // piecewise-linear map, through a narrow part along its sweep's level line. One polyline per
+  // piece between boundaries: a ray that meets a slit goes on from the obstacle's other side.
+  std::vector<Eigen::MatrixX2d> BarPieces(double angle) const;
   // The world preimage of the geodesic of Xi from a to b (segments through the chart's edges, an
   // arc of the inner circle along the obstacle's boundary), without tau^-1(a): a path in the site.
   std::vector<Eigen::Vector2d> GeodesicPreimage(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;

@@ -1,5 +1,5 @@
-// Exact shortest paths inside a polygonal region with one hole: the real geodesic distance a robot
-// travels, around the obstacle and around re-entrant corners of the outer boundary. Shortest paths
+// Exact shortest paths inside a polygonal region with its obstacles: the real geodesic distance a
+// robot travels, around every obstacle and around re-entrant corners of the outer boundary. Shortest paths
 // bend only at reflex corners of the domain, so the distance is a visibility-graph search over
 // those corners (all pairs precomputed once), and a distance field from one source is a table over
 // the corners with the source's visibility polygon. Each corner's visibility polygon is kept too,
@@ -22,7 +22,8 @@ namespace covplan {
 
 class PolygonPaths {
  public:
-  // The closed domain outer minus the open hole. Tolerance for "on the boundary": 1e-9 of the
+  // The closed domain outer minus every open obstacle (HoleRings: the virtual one too, which the
+  // map's mesh leaves out). Tolerance for "on the boundary": 1e-9 of the
   // bounding diagonal.
   explicit PolygonPaths(const Region& region);
 
@@ -97,7 +98,8 @@ class PolygonPaths {
     Eigen::Vector2d a, b;
   };
   std::vector<Edge> edges_;
-  Ring outer_, hole_;
+  Ring outer_;
+  std::vector<Ring> holes_;  // HoleRings: the centre obstacle, then the others
   std::vector<Eigen::Vector2d> vertices_;  // all ring vertices
   std::vector<Eigen::Vector2d> corners_;
   std::vector<VisibilityPolygon> corner_seen_;

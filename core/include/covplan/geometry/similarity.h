@@ -36,7 +36,8 @@ Similarity NormalizingFrame(const Eigen::MatrixX2d& points);
 // The canonical frame of `region` (see the header comment).
 Similarity CanonicalFrame(const Region& region);
 
-// `region` expressed in `frame`, with coordinates snapped to the 2^-30 grid.
+// `region` expressed in `frame`, with coordinates snapped to the 2^-30 grid, every obstacle ring
+// started at its lowest (then leftmost) vertex there.
 Region ToCanonical(const Region& region, const Similarity& frame);
 
 }  // namespace covplan

@@ -49,7 +49,7 @@ class FrameAssembler {
  private:
   struct BarCache {
     double angle = 0;
-    std::vector<v1::Point> polyline;
+    std::vector<std::vector<v1::Point>> pieces;  // simplified, first piece first
   };
   const double tolerance_;
   std::map<std::string, BarCache> bars_;  // by the agent whose sector the bar starts

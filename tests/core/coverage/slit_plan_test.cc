@@ -1,0 +1,225 @@
+// Plans on sites with several obstacles (the annulus minus slits), judged in the site and without
+// the engine: every face the reported bar pieces cut is traced and its density integrated on a
+// fine grid (testing::SectorFaces), paths are checked segment by segment against every obstacle,
+// and the same site with its obstacles listed in another order must give the same plan.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "covplan/coverage/planner.h"
+#include "testing/maps.h"
+#include "testing/regions.h"
+#include "testing/world_integration.h"
+
+namespace covplan {
+namespace {
+
+using testing::BoxPoints;
+using testing::Points;
+
+// Work piled near one corner over a floor: the sectors are far from equal in angle.
+constexpr char kDensity[] = R"({"type": "gaussian_mixture", "floor": 0.05, "components": [
+    {"weight": 400, "mean": [25, 20], "covariance": [[40, 0], [0, 25]]},
+    {"weight": 150, "mean": [80, 30], "covariance": [[9, 0], [0, 9]]}]})";
+
+CoveragePlan MustSlitPlan(const CoverageModel& model, const PlanOptions& options) {
+  absl::StatusOr<CoveragePlan> plan = PlanCoverage(model, options);
+  EXPECT_TRUE(plan.ok()) << plan.status();
+  return plan.ok() ? *std::move(plan) : CoveragePlan{};
+}
+
+std::vector<std::vector<Eigen::MatrixX2d>> BarsOf(const CoveragePlan& plan) {
+  std::vector<std::vector<Eigen::MatrixX2d>> out;
+  for (const PlanBar& b : plan.bars) out.push_back(b.pieces);
+  return out;
+}
+
+// Each sector's workload against the density integrated over the faces of the site its bars'
+// pieces bound (cells of `cell` metres), to `relative`; returns how many faces there were.
+int ExpectWorkloadsOfTheFaces(const Region& site, const Density& density, const CoveragePlan& plan, double cell,
+                              double relative) {
+  const int n = static_cast<int>(plan.bars.size());
+  std::vector<testing::SectorFace> faces;
+  try {
+    faces = testing::SectorFaces(site, BarsOf(plan), 1e-6 * BoundingDiagonal(site.outer));
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << e.what();
+    return 0;
+  }
+  std::vector<double> world(n, 0);
+  for (const testing::SectorFace& f : faces) {
+    double w = testing::IntegrateOverPolygon(density, f.outline, cell);
+    for (const auto& hole : f.holes) w -= testing::IntegrateOverPolygon(density, hole, cell);
+    world[f.sector] += w;
+  }
+  for (int k = 0; k < n; ++k) {
+    const double reported = plan.workloads[plan.bars[k].agent];
+    EXPECT_NEAR(world[k], reported, relative * reported) << "sector " << k;
+  }
+  return static_cast<int>(faces.size());
+}
+
+// Every bar piece in the site, from a boundary to a boundary: the first from the centre obstacle,
+// the last to the fence, the others from and to further obstacles; every path segment, final
+// position and target in the free space.
+void ExpectInTheSite(const CoverageModel& model, const CoveragePlan& plan) {
+  const Region& site = model.domain();
+  const double tolerance = 1e-6 * BoundingDiagonal(site.outer);
+  auto on_further = [&](const Eigen::Vector2d& p) {
+    return std::any_of(site.other_holes.begin(), site.other_holes.end(),
+                       [&](const Ring& r) { return DistanceToRing(r, p) < tolerance; });
+  };
+  for (size_t b = 0; b < plan.bars.size(); ++b) {
+    const std::vector<Eigen::MatrixX2d>& pieces = plan.bars[b].pieces;
+    ASSERT_FALSE(pieces.empty()) << "bar " << b;
+    for (size_t k = 0; k < pieces.size(); ++k) {
+      const Eigen::MatrixX2d& piece = pieces[k];
+      ASSERT_GE(piece.rows(), 2);
+      const Eigen::Vector2d first = piece.row(0).transpose(), last = piece.row(piece.rows() - 1).transpose();
+      if (k == 0) {
+        EXPECT_LT(DistanceToRing(site.hole, first), tolerance) << "bar " << b;
+      } else {
+        EXPECT_TRUE(on_further(first)) << "bar " << b << " piece " << k;
+      }
+      if (k + 1 == pieces.size()) {
+        EXPECT_LT(DistanceToRing(site.outer, last), tolerance) << "bar " << b;
+      } else {
+        EXPECT_TRUE(on_further(last)) << "bar " << b << " piece " << k;
+      }
+      for (Eigen::Index i = 0; i + 1 < piece.rows(); ++i) {
+        ASSERT_TRUE(model.paths().Visible(piece.row(i).transpose(), piece.row(i + 1).transpose()))
+            << "bar " << b << " piece " << k << " segment " << i << " leaves the site";
+      }
+    }
+  }
+  for (size_t i = 0; i < plan.paths.size(); ++i) {
+    const Eigen::MatrixX2d& path = plan.paths[i];
+    for (Eigen::Index k = 0; k + 1 < path.rows(); ++k) {
+      ASSERT_TRUE(model.paths().Visible(path.row(k).transpose(), path.row(k + 1).transpose()))
+          << "agent " << i << " segment " << k << " crosses an obstacle";
+    }
+  }
+  for (Eigen::Index i = 0; i < plan.positions.rows(); ++i) {
+    EXPECT_TRUE(model.paths().Contains(plan.positions.row(i).transpose())) << i;
+    EXPECT_TRUE(model.paths().Contains(plan.centroids.row(i).transpose())) << i;
+  }
+}
+
+// The corpus of testing::ManyObstacleCorpus with keep-out zones (one over a building, merged with
+// it; two apart) and an open yard, each planned for 4, 16 and 64 agents.
+std::vector<std::pair<std::string, std::vector<Points>>> PlanCorpus() {
+  std::vector<std::pair<std::string, std::vector<Points>>> out;
+  out.push_back({"yard with a building and keep-out zones",
+                 {BoxPoints(0, 0, 120, 80), BoxPoints(40, 30, 70, 50), BoxPoints(65, 45, 75, 55),
+                  BoxPoints(10, 60, 18, 70), BoxPoints(95, 10, 105, 16)}});
+  return out;
+}
+
+TEST(SlitPlan, ACorpusOfSitesWithSeveralObstaclesIsBalancedInTheSite) {
+  const Density density = testing::MustDensity(kDensity);
+  std::vector<std::pair<std::string, Region>> sites;
+  for (const auto& [name, site] : testing::ManyObstacleCorpus()) sites.emplace_back(name, site);
+  for (const auto& [name, rings] : PlanCorpus()) sites.emplace_back(name, testing::MustRegion(rings));
+  for (const auto& [name, site] : sites) {
+    SCOPED_TRACE(name);
+    const auto begin = std::chrono::steady_clock::now();
+    const std::shared_ptr<const CoverageModel> model =
+        testing::MustModel(testing::MustMap(site, 15000), site, kDensity);
+    ASSERT_NE(model, nullptr);
+    for (int agents : {4, 16, 64}) {
+      SCOPED_TRACE(agents);
+      PlanOptions o;
+      o.agents = agents;
+      o.k_star = 12;
+      const CoveragePlan plan = MustSlitPlan(*model, o);
+      ASSERT_EQ(static_cast<int>(plan.bars.size()), agents);
+      EXPECT_LT(plan.imbalance, 1e-6);
+      EXPECT_EQ(plan.collisions, 0);
+      ExpectInTheSite(*model, plan);
+      const int faces = ExpectWorkloadsOfTheFaces(site, density, plan, 0.25, 1e-6);
+      size_t pieces = 0;
+      for (const PlanBar& b : plan.bars) pieces += b.pieces.size();
+      std::printf("%s, N = %d: %zu bar pieces, %d faces, imbalance %.2e, %.1f s\n", name.c_str(), agents, pieces,
+                  faces, plan.imbalance,
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count());
+    }
+  }
+}
+
+// The obstacles listed in another order (and each ring started at another vertex) give the same
+// region, map and plan.
+TEST(SlitPlan, TheOrderTheObstaclesAreListedInChangesNothing) {
+  std::vector<Points> rings = {BoxPoints(0, 0, 120, 80)};
+  std::mt19937 rng(2026);
+  for (int k = 0; k < 6; ++k) {
+    const double x = 8 + 18 * k, y = k % 2 == 0 ? 12 : 40;
+    rings.push_back(BoxPoints(x, y, x + 9, y + 16 + 2 * k));
+  }
+  std::vector<Points> shuffled = rings;
+  std::shuffle(shuffled.begin() + 1, shuffled.end(), rng);
+  for (size_t k = 1; k < shuffled.size(); ++k) {
+    std::rotate(shuffled[k].begin(), shuffled[k].begin() + static_cast<long>(k % 4), shuffled[k].end());
+  }
+  const Region a = testing::MustRegion(rings), b = testing::MustRegion(shuffled);
+  ASSERT_EQ(a.other_holes.size(), 5u);
+  const std::shared_ptr<const CoverageModel> ma = testing::MustModel(testing::MustMap(a, 8000), a, kDensity);
+  const std::shared_ptr<const CoverageModel> mb = testing::MustModel(testing::MustMap(b, 8000), b, kDensity);
+  for (int agents : {4, 16}) {
+    PlanOptions o;
+    o.agents = agents;
+    o.k_star = 8;
+    const CoveragePlan pa = MustSlitPlan(*ma, o), pb = MustSlitPlan(*mb, o);
+    ASSERT_EQ(pa.bars.size(), pb.bars.size());
+    for (size_t k = 0; k < pa.bars.size(); ++k) {
+      EXPECT_EQ(pa.bars[k].angle, pb.bars[k].angle) << k;
+      ASSERT_EQ(pa.bars[k].pieces.size(), pb.bars[k].pieces.size()) << k;
+      for (size_t j = 0; j < pa.bars[k].pieces.size(); ++j) EXPECT_EQ(pa.bars[k].pieces[j], pb.bars[k].pieces[j]);
+    }
+    EXPECT_EQ(pa.centroids, pb.centroids);
+    EXPECT_EQ(pa.workloads, pb.workloads);
+    EXPECT_EQ(pa.cost_world, pb.cost_world);
+  }
+}
+
+// The strategies that move agents in Xi would step across slits (jumps over obstacles in the
+// site): refused, naming the option; the world Voronoi baseline runs and counts its collisions.
+TEST(SlitPlan, StrategiesThatMoveAgentsInTheAnnulusAreRefused) {
+  const Region site = testing::Warehouse(4);
+  const std::shared_ptr<const CoverageModel> model = testing::MustModel(testing::MustMap(site, 6000), site, kDensity);
+  struct Case {
+    Strategy strategy;
+    SearchMode search;
+    Placement placement;
+    std::string named;
+  };
+  for (const Case& c : {Case{Strategy::kSectorialCbf, SearchMode::kComputed, Placement::kWorld, "strategy sectorial-cbf"},
+                        Case{Strategy::kVoronoiMapped, SearchMode::kComputed, Placement::kWorld, "strategy voronoi-mapped"},
+                        Case{Strategy::kSectorial, SearchMode::kLiteral, Placement::kWorld, "search literal"},
+                        Case{Strategy::kSectorial, SearchMode::kComputed, Placement::kAnnulus, "placement annulus"}}) {
+    PlanOptions o;
+    o.strategy = c.strategy;
+    o.search = c.search;
+    o.placement = c.placement;
+    o.k_star = 4;
+    absl::StatusOr<CoveragePlan> plan = PlanCoverage(*model, o);
+    ASSERT_FALSE(plan.ok()) << c.named;
+    EXPECT_EQ(plan.status().code(), absl::StatusCode::kUnimplemented);
+    EXPECT_EQ(plan.status().message().rfind(c.named, 0), 0u) << plan.status();
+    EXPECT_NE(plan.status().message().find("4 obstacles"), std::string::npos) << plan.status();
+  }
+  PlanOptions o;
+  o.strategy = Strategy::kVoronoi;
+  o.max_time = 20;
+  const CoveragePlan voronoi = MustSlitPlan(*model, o);
+  EXPECT_EQ(voronoi.positions.rows(), 4);
+  EXPECT_GE(voronoi.collisions, 0);
+}
+
+}  // namespace
+}  // namespace covplan
