@@ -90,6 +90,7 @@ covplan_test(server_security_test SOURCES server/security_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto)
 covplan_test(world_target_test SOURCES core/coverage/world_target_test.cc LIBS covplan::coverage)
 covplan_test(live_coverage_test SOURCES core/coverage/live_coverage_test.cc core/coverage/setpoint_tracker_test.cc
+                                        core/coverage/slit_live_test.cc
                  LIBS covplan::coverage)
 covplan_test(server_binary_test SOURCES server/server_binary_test.cc
                  LIBS covplan::server covplan::server_flags PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)

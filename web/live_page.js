@@ -6,7 +6,7 @@
 //
 //   await showLive(main, 'ses_...', scope);  ...  scope.close();
 //
-// window.covplanLive exposes what was drawn (tick, agents' screen positions) and the frame-time
+// window.covplanLive exposes what was drawn (tick, agents' screen positions, bar pieces) and the frame-time
 // figures, for the browser tests and the benchmark.
 
 import {AnnulusView} from './annulus_view.js';
@@ -212,8 +212,12 @@ export async function showLive(main, id, scope) {
   function drawLive(ctx, v) {
     const f = st.frame;
     if (!f) return;
+    let barPiecesDrawn = 0;
     for (const bar of f.bars || []) {
-      for (const piece of barPieces(bar)) drawPolyline(ctx, v, piece, {color: '#000', width: 2.5});
+      for (const piece of barPieces(bar)) {
+        drawPolyline(ctx, v, piece, {color: '#000', width: 2.5});
+        ++barPiecesDrawn;
+      }
     }
     for (const [agentId, trail] of st.trails) {
       drawPolyline(ctx, v, trail.map((t) => t.p), {color: colorOf(agentId), width: 1.5});
@@ -233,7 +237,7 @@ export async function showLive(main, id, scope) {
       const [sx, sy] = at ? v.toScreen(at) : [NaN, NaN];
       drawn.push({id: a.id, x: at ? at.x : null, y: at ? at.y : null, sx, sy, mode: a.mode});
     }
-    stats.drawn = {tick: Number(f.tick), agents: drawn};
+    stats.drawn = {tick: Number(f.tick), agents: drawn, barPieces: barPiecesDrawn};
   }
 
   // The agents' table: one row per agent, kept and refilled.

@@ -367,6 +367,41 @@ describe('the web view', () => {
     assert.equal(await serverStreams(), 0);
     assert.deepEqual(errors.slice(earlier), []);
   });
+
+  it('shows a live session on a warehouse of 12 racks, its bars in pieces round the racks', async () => {
+    const earlier = errors.length;
+    const geojson = JSON.parse(readFileSync(path.join(kRepo, 'examples/warehouse.geojson'), 'utf8'));
+    const region = await api(server.url, 'POST', '/v1/regions', geojson);
+    assert.equal(region.obstacles, 12);
+    const agents = Array.from({length: 12}, (_, i) => ({id: `w${i + 1}`}));
+    // Robots 0.4 m across the middle (the session runs in the free space), 8 time units a second.
+    const s = await api(server.url, 'POST', '/v1/sessions',
+                        {regionId: region.id, agents, rateHz: 10, timeScale: 8, maxSpeed: 6, robotRadius: 0.4});
+    const wf = watchFrames(server.url, s.id);
+    try {
+      await page.goto(`${server.url}/ui/#/sessions/${s.id}`);
+      await page.locator('[data-test=stream-state]:text-is("live")').waitFor({timeout: 30000});
+      // A drawn frame whose bars the racks cut: as many pieces drawn as the frame has.
+      const shown = await until('a drawn frame with bars in pieces', async () => {
+        const d = await page.evaluate(() => window.covplanLive.drawn);
+        const f = d && wf.byTick.get(d.tick);
+        if (!f || !f.bars || f.bars.length !== 12) return null;
+        const pieces = f.bars.reduce((n, b) => n + 1 + (b.morePieces || []).length, 0);
+        return pieces > 12 ? {drawn: d.barPieces, pieces} : null;
+      }, 30000);
+      assert.equal(shown.drawn, shown.pieces);
+      // Balanced, and the fleet gone round the racks to its targets.
+      await until('the workloads balanced and the fleet at its targets', () => wf.last && wf.last.imbalance < 1e-3 &&
+          wf.last.agents.every((a) => Math.hypot(a.position.x - a.target.x, a.position.y - a.target.y) < 0.5), 60000);
+      await page.evaluate(() => window.scrollTo(0, 0));
+      await page.waitForTimeout(1000);
+      await page.screenshot({path: path.join(shots, 'web-live-warehouse.png')});
+      assert.deepEqual(errors.slice(earlier), []);
+    } finally {
+      wf.close();
+      await api(server.url, 'DELETE', `/v1/sessions/${s.id}`);
+    }
+  });
 });
 
 function fmt3(v) { return Math.abs(v) >= 1e4 || (Math.abs(v) < 1e-3 && v !== 0) ? v.toExponential(2) : v.toFixed(3); }

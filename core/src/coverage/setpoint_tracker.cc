@@ -258,16 +258,24 @@ std::vector<std::string> KeepApart(SetpointTracker& tracker, const std::vector<s
   const size_t n = ids.size();
   std::vector<char> is_held(n, 0);
   // A pair breaks the rule when it ends closer than the distance and closer than it was. Holding
-  // one of its agents (the later in order) puts it back where it was; a pair both held is as it
-  // was. Each pass holds one more agent, so at most n passes.
+  // one of its agents puts it back where it was; a pair both held is as it was. The one held is
+  // the one whose own step closed the gap more (the follower in a queue, so the one ahead goes
+  // on and the queue moves: holding the one ahead would hold both for ever), the later in order
+  // on a tie. Each pass holds one more agent, so at most n passes.
   for (size_t pass = 0; pass < n; ++pass) {
     bool changed = false;
     for (size_t i = 0; i < n && !changed; ++i) {
       const Eigen::Vector2d pi = tracker.Current(ids[i]).world;
       for (size_t j = i + 1; j < n; ++j) {
-        const double d = (pi - tracker.Current(ids[j]).world).norm();
-        if (d >= min_distance || d >= (previous[i].world - previous[j].world).norm()) continue;
-        const size_t k = is_held[j] ? i : j;
+        const Eigen::Vector2d pj = tracker.Current(ids[j]).world;
+        const double d = (pi - pj).norm();
+        const double before = (previous[i].world - previous[j].world).norm();
+        if (d >= min_distance || d >= before) continue;
+        // How much each step alone closed the gap.
+        const double closed_i = before - (pi - previous[j].world).norm();
+        const double closed_j = before - (previous[i].world - pj).norm();
+        size_t k = closed_i > closed_j ? i : j;
+        if (is_held[k]) k = k == i ? j : i;
         if (is_held[k]) continue;  // both held: as they were
         tracker.Hold(ids[k], previous[k]);
         is_held[k] = 1;

@@ -221,5 +221,43 @@ TEST(SetpointTracker, KeepApartNeverBringsTwoSetpointsCloserThanTheSeparation) {
   for (const std::string& id : ids) EXPECT_TRUE(tracker.Current(id).velocity.allFinite()) << id;
 }
 
+// A queue turning a corner: the one ahead steps sideways (the gap grows a little), the one
+// behind steps after it. The one behind waits and the one ahead goes on, whatever their order in
+// the list: holding the one ahead would hold both for ever (a queue in an aisle stuck at a rack's
+// corner).
+TEST(SetpointTracker, KeepApartHoldsTheOneThatClosesTheGapNotTheOneAhead) {
+  const std::shared_ptr<const AnnulusMap> map = testing::YardMap();
+  for (bool ahead_first : {true, false}) {
+    SCOPED_TRACE(ahead_first ? "the one ahead first" : "the one behind first");
+    absl::StatusOr<SetpointTracker> made = SetpointTracker::Create(map, {});
+    ASSERT_TRUE(made.ok()) << made.status();
+    SetpointTracker& tracker = *made;
+    const double r0 = map->inner_radius(), mid = 0.5 * (1 + r0);
+    Eigen::MatrixX2d q(2, 2);
+    q.row(0) = Eigen::RowVector2d(mid, 0);
+    q.row(1) = Eigen::RowVector2d(mid * std::cos(0.02), mid * std::sin(0.02));
+    const Eigen::MatrixX2d world = map->ToWorld(q).value();
+    const Eigen::Vector2d ahead = world.row(0).transpose(), behind = world.row(1).transpose();
+    const Eigen::Vector2d along = (ahead - behind).normalized(), side(-along.y(), along.x());
+    const double need = (ahead - behind).norm() * 1.2;  // they start too close: only apart
+    Eigen::MatrixX2d w(1, 2);
+    w.row(0) = ahead.transpose();
+    ASSERT_TRUE(tracker.Add("ahead", map->ToAnnulus(w).value().row(0).transpose(), 0).ok());
+    w.row(0) = behind.transpose();
+    ASSERT_TRUE(tracker.Add("behind", map->ToAnnulus(w).value().row(0).transpose(), 0).ok());
+    const std::vector<std::string> ids =
+        ahead_first ? std::vector<std::string>{"ahead", "behind"} : std::vector<std::string>{"behind", "ahead"};
+    std::vector<Setpoint> previous;
+    for (const std::string& id : ids) previous.push_back(tracker.Current(id));
+    // The one ahead turns the corner (sideways); the one behind follows it.
+    const double gap = (ahead - behind).norm();
+    tracker.NextInWorld("ahead", ahead + 0.1 * gap * side, testing::YardMixtureModel().paths(), 0);
+    tracker.NextInWorld("behind", behind + 0.5 * gap * along, testing::YardMixtureModel().paths(), 0);
+    const std::vector<std::string> held = KeepApart(tracker, ids, previous, need);
+    EXPECT_EQ(held, std::vector<std::string>{"behind"});
+    EXPECT_NE(tracker.Current("ahead").world, ahead);  // the one ahead went on
+  }
+}
+
 }  // namespace
 }  // namespace covplan

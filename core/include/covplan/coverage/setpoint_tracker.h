@@ -129,8 +129,9 @@ class SetpointTracker {
 
 // Keeps the setpoints of different agents at least `min_distance` metres apart (2 x robot radius +
 // separation): where two of this period's setpoints are closer than that and closer than their
-// previous ones were, one of them (the later in `ids`' order that is not held yet) is held at its
-// previous setpoint (SetpointTracker::Hold), until no pair is. So setpoints never approach each
+// previous ones were, one of them is held at its previous setpoint (SetpointTracker::Hold): the
+// one whose own step closed the gap more (the later in `ids`' order on a tie), or the other when
+// that one is held already, until no pair is; so a queue moves from its head. So setpoints never approach each
 // other below the distance, and agents that start too close (a rejoin beside another robot) may
 // only move apart. previous  each id's setpoint before this period's Next, in `ids`' order.
 // Returns the ids held.

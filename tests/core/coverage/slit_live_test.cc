@@ -1,0 +1,89 @@
+// A live session on a site with several obstacles: a warehouse of 12 rack blocks driven by 12
+// agents that follow their world wishes step by step, as a fleet would. No step crosses a rack,
+// the workloads balance, and the bars come in pieces round the racks.
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "covplan/coverage/fleet_start.h"
+#include "covplan/coverage/live_coverage.h"
+#include "testing/maps.h"
+#include "testing/regions.h"
+
+namespace covplan {
+namespace {
+
+TEST(SlitLiveTest, TwelveAgentsInAWarehouseBalanceWithoutCrossingARack) {
+  const Region site = testing::Warehouse(12);
+  const std::shared_ptr<const CoverageModel> model = testing::MustModel(
+      testing::MustMap(site, 12000), site,
+      R"({"type": "gaussian_mixture", "floor": 0.1, "components": [
+          {"weight": 300, "mean": [12, 30], "covariance": [[20, 0], [0, 60]]}]})");
+  ASSERT_NE(model, nullptr);
+  std::vector<std::string> ids;
+  for (int k = 0; k < 12; ++k) ids.push_back("r" + std::to_string(k));
+  const Eigen::MatrixX2d start = DepotPositions(model->map().inner_radius(), 12);
+  absl::StatusOr<LiveCoverage> live = LiveCoverage::Create(model, {}, ids, start);
+  ASSERT_TRUE(live.ok()) << live.status();
+  ASSERT_TRUE(live->world_placement());
+  absl::StatusOr<Eigen::MatrixX2d> world = model->map().ToWorld(start);
+  ASSERT_TRUE(world.ok()) << world.status();
+  std::map<std::string, Eigen::Vector2d> at;
+  for (int k = 0; k < 12; ++k) at[ids[k]] = world->row(k).transpose();
+  const auto begin = std::chrono::steady_clock::now();
+  const double dt = 0.5;
+  int steps = 0;
+  double travelled = 0;
+  for (; steps < 600; ++steps) {
+    live->Advance(dt);
+    for (const std::string& id : ids) {
+      absl::StatusOr<Eigen::Vector2d> next = live->WorldWish(id, at[id], dt);
+      ASSERT_TRUE(next.ok()) << next.status();
+      ASSERT_TRUE(model->paths().Visible(at[id], *next))
+          << id << " at step " << steps << " from (" << at[id].transpose() << ") to (" << next->transpose()
+          << ") crosses a rack";
+      travelled += (*next - at[id]).norm();
+      at[id] = *next;
+    }
+    if (steps % 20 != 0) continue;
+    // Balanced and every agent at its target (along its shortest path round the racks).
+    const LiveSnapshot now = live->Snapshot();
+    double farthest = 0;
+    for (size_t k = 0; k < now.ids.size(); ++k) {
+      farthest = std::max(farthest, model->paths().Distance(at[now.ids[k]], now.centroids_world.row(k).transpose()));
+    }
+    if (now.imbalance < 1e-6 && farthest < 0.05) break;
+  }
+  const LiveSnapshot s = live->Snapshot();
+  for (size_t k = 0; k < s.ids.size(); ++k) {
+    EXPECT_LT(model->paths().Distance(at[s.ids[k]], s.centroids_world.row(k).transpose()), 0.05) << s.ids[k];
+  }
+  std::printf("warehouse, 12 agents: imbalance %.2e after %d steps, %.0f m driven, %.2f s\n", s.imbalance, steps,
+              travelled, std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count());
+  EXPECT_LT(s.imbalance, 1e-6);
+  EXPECT_NEAR(s.workloads.sum(), s.total_mass, 1e-9 * s.total_mass);
+  size_t pieces = 0;
+  for (double bar : s.bars) {
+    const std::vector<Eigen::MatrixX2d> p = model->BarPieces(bar);
+    ASSERT_FALSE(p.empty());
+    pieces += p.size();
+  }
+  EXPECT_GT(pieces, s.bars.size());  // the racks cut bars
+  for (Eigen::Index i = 0; i < s.centroids_world.rows(); ++i)
+    EXPECT_TRUE(model->paths().Contains(s.centroids_world.row(i).transpose())) << i;
+  // The annulus placement would step across slits: refused.
+  LiveParams annulus;
+  annulus.placement = Placement::kAnnulus;
+  absl::StatusOr<LiveCoverage> refused = LiveCoverage::Create(model, annulus, ids, start);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kUnimplemented);
+  EXPECT_NE(refused.status().message().find("12 obstacles"), std::string::npos) << refused.status();
+}
+
+}  // namespace
+}  // namespace covplan
