@@ -10,10 +10,14 @@
 //   3. live dynamics (the normalised bar law, agents to their centroids): one step, and the time
 //      back under imbalance 1e-3 from the depot, after a loss, a rejoin and a density change, for
 //      N = 4, 16, 64, 256;
-//   4. the one-off model build (mass elements, push-forward, shortest-path tables).
+//   4. the one-off model build (mass elements, push-forward, shortest-path tables);
+//   5. sites with several obstacles (examples/warehouse.geojson, 12 rack blocks, and
+//      examples/campus.geojson, 7 obstacles), a two-bump density: the map, the model, and plans of
+//      N = 4, 16, 64 (computed search, world placement): seconds, imbalance, cost, bar pieces.
 //
 //   plan_bench                   # 20000 vertices, 5 repeats
 //   plan_bench --vertices 50000 --repeat 3
+//   plan_bench --only obstacles --repeat 3   # table 5 alone
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -210,13 +214,63 @@ void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
   }
 }
 
+void ObstaclesTable(int vertices, int repeat) {
+  std::printf(
+      "\nSites with several obstacles (the annulus minus slits), %d target vertices, medians of %d runs:\n"
+      "map and model builds, then plans (computed search, world placement, K* = 30) from the default depot\n",
+      vertices, repeat);
+  std::printf("%-20s %8s %7s %8s %5s | %8s %10s %11s %7s\n", "site", "vertices", "map s", "model s", "N", "plan s",
+              "imbalance", "cost_world", "pieces");
+  const covplan::Density density = DensityOf(R"({"type": "gaussian_mixture", "floor": 0.05, "components": [
+      {"weight": 400, "mean": [20, 20], "covariance": [[40, 0], [0, 25]]},
+      {"weight": 150, "mean": [55, 30], "covariance": [[9, 0], [0, 9]]}]})");
+  for (const char* file : {"warehouse.geojson", "campus.geojson"}) {
+    const covplan::Region region = OrDie(covplan::ParseGeoJsonRegion(Example(file)), file);
+    covplan::MapOptions options;
+    options.mesh.target_vertices = vertices;
+    std::vector<double> map_s, model_s;
+    std::shared_ptr<const covplan::AnnulusMap> map;
+    std::shared_ptr<const covplan::CoverageModel> model;
+    for (int r = 0; r < repeat; ++r) {
+      Clock::time_point t = Clock::now();
+      map = std::make_shared<const covplan::AnnulusMap>(OrDie(covplan::AnnulusMap::Build(region, options), "map"));
+      map_s.push_back(Seconds(t));
+      t = Clock::now();
+      model = std::make_shared<const covplan::CoverageModel>(
+          OrDie(covplan::CoverageModel::Create(map, region, density), "model"));
+      model_s.push_back(Seconds(t));
+    }
+    for (int n : {4, 16, 64}) {
+      covplan::PlanOptions o;
+      o.agents = n;
+      std::vector<double> seconds;
+      covplan::CoveragePlan plan;
+      for (int r = 0; r < repeat; ++r) {
+        plan = OrDie(covplan::PlanCoverage(*model, o), "plan");
+        seconds.push_back(plan.seconds);
+      }
+      size_t pieces = 0;
+      for (const covplan::PlanBar& b : plan.bars) pieces += b.pieces.size();
+      std::printf("%-20s %8d %7.3f %8.3f %5d | %8.3f %10.1e %11.3f %7zu\n", file, map->stats().vertices, Median(map_s),
+                  Median(model_s), n, Median(seconds), plan.imbalance, plan.cost_world, pieces);
+    }
+  }
+  std::printf("pieces: the bars' world polylines between boundaries (a bar that meets a rack goes on past it)\n");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int vertices = 20000, repeat = 5;
+  bool obstacles_only = false;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--vertices")) vertices = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--repeat")) repeat = std::max(1, std::atoi(argv[i + 1]));
+    if (!std::strcmp(argv[i], "--only")) obstacles_only = !std::strcmp(argv[i + 1], "obstacles");
+  }
+  if (obstacles_only) {
+    ObstaclesTable(vertices, repeat);
+    return 0;
   }
   const covplan::Region region = OrDie(covplan::ParseGeoJsonRegion(Example("case_study.geojson")), "region");
   const covplan::Density density = DensityOf(Example("case_study_density.json"));
@@ -243,5 +297,6 @@ int main(int argc, char** argv) {
           {"weight": 4000, "mean": [85, 15], "covariance": [[60, 0], [0, 60]]}]})")),
             "model"));
   LiveTable(model, moved, std::max(1, repeat / 2));
+  ObstaclesTable(vertices, std::max(1, repeat / 2));
   return 0;
 }

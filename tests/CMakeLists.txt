@@ -107,7 +107,7 @@ covplan_test(remote_cli_test SOURCES client/remote_cli_test.cc
                  LIBS covplan_cli covplan::server nlohmann_json::nlohmann_json util)
 target_compile_definitions(remote_cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covplan>")
 add_dependencies(remote_cli_test covplan)
-covplan_test(render_test SOURCES client/render_test.cc LIBS covplan_cli)
+covplan_test(render_test SOURCES client/render_test.cc LIBS covplan_cli nlohmann_json::nlohmann_json)
 
 covplan_test(examples_test SOURCES client/examples_test.cc LIBS covplan::server)
 target_compile_definitions(examples_test PRIVATE COVPLAN_WATCH_EXAMPLE="$<TARGET_FILE:covplan_watch_example>")

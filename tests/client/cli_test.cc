@@ -164,8 +164,8 @@ TEST(CliPlan, ASiteWithManyObstaclesIsPlannedWithBarsInPieces) {
   }
   EXPECT_GT(pieces, 6u);  // the campus's buildings cut some bars
   // A strategy that moves agents in the annulus is refused there, saying why.
-  const CliRun cbf = Cli({"plan", Example("campus.geojson"), "--agents", "4", "--vertices", "3000", "--strategy",
-                          "sectorial-cbf"});
+  const CliRun cbf =
+      Cli({"plan", Example("campus.geojson"), "--agents", "4", "--vertices", "3000", "--strategy", "sectorial-cbf"});
   EXPECT_EQ(cbf.code, kExitFailure);
   EXPECT_NE(cbf.err.find("strategy sectorial-cbf moves the agents in the annulus"), std::string::npos) << cbf.err;
   EXPECT_EQ(cbf.out, "");

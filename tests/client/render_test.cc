@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <boost/property_tree/ptree.hpp>
 #include <boost/property_tree/xml_parser.hpp>
+#include <nlohmann/json.hpp>
 
 #include "cli.h"
 
@@ -75,6 +76,34 @@ TEST(RenderTest, PartitionFromAPlanFile) {
   const auto n = Render(args);
   EXPECT_EQ(n.at("path.trajectory"), 3);
   EXPECT_EQ(n.at("polyline.bar"), 3);
+}
+
+// A site with several obstacles: a polyline per bar piece (the plan's, from its file), and each
+// further obstacle's slit drawn in the annulus.
+TEST(RenderTest, PartitionOfAWarehouseDrawsEveryBarPieceAndEverySlit) {
+  const std::string plan = ::testing::TempDir() + "/covplan_render_warehouse.json";
+  std::ostringstream out, err;
+  ASSERT_EQ(RunCli({"covplan", "plan", Example("warehouse.geojson"), "--agents", "6", "--vertices", "6000", "--k-star",
+                    "4", "--json"},
+                   out, err),
+            0)
+      << err.str();
+  std::ofstream(plan) << out.str();
+  // The pieces the plan file holds: each bar's polyline and its further pieces.
+  const nlohmann::json j = nlohmann::json::parse(out.str());
+  int pieces = 0;
+  for (const nlohmann::json& bar : j["bars"])
+    pieces += 1 + static_cast<int>(bar.value("morePieces", nlohmann::json::array()).size());
+  RenderArgs args;
+  args.region = Example("warehouse.geojson");
+  args.plan = plan;
+  args.vertices = 6000;
+  const auto n = Render(args);
+  EXPECT_EQ(n.at("line.bar"), 6);
+  EXPECT_GT(pieces, 6);  // the racks cut the bars
+  EXPECT_EQ(n.at("polyline.bar"), pieces);
+  EXPECT_EQ(n.at("polyline.slit"), 11);
+  EXPECT_EQ(n.at("path.trajectory"), 6);
 }
 
 TEST(RenderTest, RegionMapAndCompareFigures) {

@@ -225,16 +225,17 @@ TEST_F(HttpTest, SitesWithManyObstaclesAreStoredAndMappedAndOpenSitesArePlanned)
   }
   // Planned: balanced, its bars in pieces round the buildings.
   const json campus_plan =
-      Post("/v1/plans", json({{"regionId", id}, {"agents", 5}, {"targetVertices", 4000}, {"parameters", {{"kStar", 6}}}})
-                            .dump());
+      Post("/v1/plans",
+           json({{"regionId", id}, {"agents", 5}, {"targetVertices", 4000}, {"parameters", {{"kStar", 6}}}}).dump());
   EXPECT_EQ(campus_plan["balanced"], true) << campus_plan.dump();
   EXPECT_EQ(campus_plan.value("collisions", 0), 0);
   ASSERT_EQ(campus_plan["bars"].size(), 5u);
   // The strategies that move agents in the annulus are not built for slits, and say so.
-  ExpectError(Post("/v1/plans",
-                   json({{"regionId", id}, {"agents", 3}, {"targetVertices", 4000}, {"strategy", "voronoi-mapped"}}).dump(),
-                   501),
-              501, "UNIMPLEMENTED", "strategy voronoi-mapped moves the agents in the annulus");
+  ExpectError(
+      Post("/v1/plans",
+           json({{"regionId", id}, {"agents", 3}, {"targetVertices", 4000}, {"strategy", "voronoi-mapped"}}).dump(),
+           501),
+      501, "UNIMPLEMENTED", "strategy voronoi-mapped moves the agents in the annulus");
   // In longitude/latitude: a 0.001 x 0.001 degree yard (about 68 x 111 m at 52.5 N) with a
   // building and a keep-out zone over its east fence, both taken out of the site.
   const std::string lonlat = R"({"type":"FeatureCollection","features":[
@@ -251,7 +252,8 @@ TEST_F(HttpTest, SitesWithManyObstaclesAreStoredAndMappedAndOpenSitesArePlanned)
   // The same yard with the keep-out zone inside: two obstacles, planned in longitude/latitude.
   std::string inside = lonlat;
   for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{{"13.4012", "13.4009"}}) {
-    for (size_t at = inside.find(from); at != std::string::npos; at = inside.find(from, at)) inside.replace(at, from.size(), to);
+    for (size_t at = inside.find(from); at != std::string::npos; at = inside.find(from, at))
+      inside.replace(at, from.size(), to);
   }
   const json two = Post("/v1/regions", inside);
   EXPECT_EQ(two["obstacles"], 2) << two.dump();

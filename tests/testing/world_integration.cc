@@ -175,7 +175,8 @@ std::vector<SectorFace> SectorFaces(const Region& region, const std::vector<std:
       // The piece's other end, then forwards along its ring to the next end there.
       int arrive = -1;
       for (size_t e = 0; e < ends.size(); ++e) {
-        if (ends[e].bar == from.bar && ends[e].piece == from.piece && ends[e].end != from.end) arrive = static_cast<int>(e);
+        if (ends[e].bar == from.bar && ends[e].piece == from.piece && ends[e].end != from.end)
+          arrive = static_cast<int>(e);
       }
       const End& at = ends[arrive];
       const std::vector<int>& list = on_ring[at.ring];

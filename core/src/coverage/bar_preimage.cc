@@ -77,8 +77,8 @@ BarPreimage::BarPreimage(const AnnulusMap& map) {
       const int g = neighbours_(f, k);
       if (g >= 0 && g < main_faces_) continue;
       const int a = faces_(f, k), b = faces_(f, (k + 1) % 3);
-      const bool on_inner = std::abs(image_.row(a).norm() - r0) <= 1e-9 * r0 &&
-                            std::abs(image_.row(b).norm() - r0) <= 1e-9 * r0;
+      const bool on_inner =
+          std::abs(image_.row(a).norm() - r0) <= 1e-9 * r0 && std::abs(image_.row(b).norm() - r0) <= 1e-9 * r0;
       if (on_inner) {
         inner_edges_.push_back({f, k, 0});
       } else if (labels_[a] == labels_[b] && IsSlitLabel(labels_[a])) {

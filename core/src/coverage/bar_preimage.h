@@ -3,8 +3,8 @@
 // through its crossings with the chart's edges, exact for the piecewise-linear map; a ray is walked
 // face to face from the inner circle, so it visits only the faces it crosses. A ray that meets a
 // slit (a further obstacle) ends a piece there and goes on from the slit's other side, so a bar is
-// one world polyline per piece between boundaries. A ray that meets a narrow part's mouth continues into the part along the level line of its sweep
-// coordinate (NarrowPart), walked face to face.
+// one world polyline per piece between boundaries. A ray that meets a narrow part's mouth continues into the part along
+// the level line of its sweep coordinate (NarrowPart), walked face to face.
 //
 //   BarPreimage preimage(map);
 //   std::vector<Eigen::MatrixX2d> bar = preimage.Ray(angle);  // obstacle to fence, world metres
@@ -61,9 +61,9 @@ class BarPreimage {
   Eigen::VectorXd sweep_;
   std::vector<int> face_part_;
   int main_faces_ = 0;
-  std::vector<int> labels_;                // #V BoundaryLabel
-  std::vector<std::pair<int, int>> edges_;  // the chart's unique edges
-  std::vector<BoundaryEdge> inner_edges_;   // where rays start
+  std::vector<int> labels_;                            // #V BoundaryLabel
+  std::vector<std::pair<int, int>> edges_;             // the chart's unique edges
+  std::vector<BoundaryEdge> inner_edges_;              // where rays start
   std::vector<std::vector<BoundaryEdge>> slit_edges_;  // per slit, both sides
   std::vector<Part> parts_;
   std::vector<std::pair<double, int>> inner_;  // the inner circle's vertices by angle in [0, 2 pi)

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <utility>
 
 namespace covplan {
 namespace {
@@ -41,35 +43,61 @@ PolygonPaths::PolygonPaths(const Region& region) : outer_(region.outer) {
       vertices_.push_back(v);
       // Both rings keep the domain on their left (outer CCW, hole CW): a right turn is a reflex
       // corner of the domain, where shortest paths may bend.
-      if (Cross(v - prev, next - v) < 0) corners_.push_back(v);
+      if (Cross(v - prev, next - v) < 0) {
+        corners_.push_back(v);
+        corner_sides_.push_back({prev, next});
+      }
     }
   }
   for (const Edge& e : edges_) segments_.emplace_back(e.a, e.b);
   const int k = static_cast<int>(corners_.size());
   for (const Eigen::Vector2d& c : corners_) corner_seen_.emplace_back(segments_, c, eps_);
-  Eigen::MatrixXd graph = Eigen::MatrixXd::Constant(k, k, kInf);
-  corner_next_ = Eigen::MatrixXi::Constant(k, k, -1);
+  // A shortest path bends at a corner only round it: the line along each of its legs has both of
+  // the corner's ring neighbours on one side (it is tangent there). So between two corners only
+  // the lines tangent at both ends are needed (the reduced visibility graph): a site of many
+  // obstacles has a few tangents per pair of obstacles instead of every pair of corners in sight.
+  // A route's legs from a source and to a target are tested in full (VisibleCorners).
+  auto tangent = [&](int c, const Eigen::Vector2d& to) {
+    const Eigen::Vector2d d = to - corners_[c];
+    const double a = Cross(d, corner_sides_[c].first - corners_[c]);
+    const double b = Cross(d, corner_sides_[c].second - corners_[c]);
+    return !(a > 0 && b < 0) && !(a < 0 && b > 0);
+  };
+  std::vector<std::vector<std::pair<int, double>>> adjacent(k);
   for (int i = 0; i < k; ++i) {
-    graph(i, i) = 0;
-    corner_next_(i, i) = i;
     for (int j = i + 1; j < k; ++j) {
-      if (corner_seen_[i].Sees(corners_[j])) {
-        graph(i, j) = graph(j, i) = (corners_[i] - corners_[j]).norm();
-        corner_next_(i, j) = j;
-        corner_next_(j, i) = i;
+      if (!tangent(i, corners_[j]) || !tangent(j, corners_[i]) || !corner_seen_[i].Sees(corners_[j])) continue;
+      const double d = (corners_[i] - corners_[j]).norm();
+      adjacent[i].emplace_back(j, d);
+      adjacent[j].emplace_back(i, d);
+    }
+  }
+  // Dijkstra from every corner, with the first hop of each route.
+  corner_distance_ = Eigen::MatrixXd::Constant(k, k, kInf);
+  corner_next_ = Eigen::MatrixXi::Constant(k, k, -1);
+  using Item = std::pair<double, int>;
+  std::vector<Item> heap;
+  for (int source = 0; source < k; ++source) {
+    auto dist = corner_distance_.col(source);  // symmetric: column `source` is row `source`
+    auto first = corner_next_.row(source);
+    dist[source] = 0;
+    first[source] = source;
+    heap.assign(1, {0.0, source});
+    while (!heap.empty()) {
+      std::pop_heap(heap.begin(), heap.end(), std::greater<>());
+      const auto [d, c] = heap.back();
+      heap.pop_back();
+      if (d > dist[c]) continue;
+      for (const auto& [next, length] : adjacent[c]) {
+        if (d + length < dist[next]) {
+          dist[next] = d + length;
+          first[next] = c == source ? next : first[c];
+          heap.emplace_back(dist[next], next);
+          std::push_heap(heap.begin(), heap.end(), std::greater<>());
+        }
       }
     }
   }
-  // Floyd-Warshall with next hops: the corner count of a site is small (tens to a few hundred).
-  for (int m = 0; m < k; ++m)
-    for (int i = 0; i < k; ++i)
-      for (int j = 0; j < k; ++j) {
-        if (graph(i, m) + graph(m, j) < graph(i, j)) {
-          graph(i, j) = graph(i, m) + graph(m, j);
-          corner_next_(i, j) = corner_next_(i, m);
-        }
-      }
-  corner_distance_ = graph;
 }
 
 bool PolygonPaths::Contains(const Eigen::Vector2d& p) const {

@@ -425,8 +425,8 @@ void ExpectWorkloadsOfThePiecesBetweenTheBars(const Region& site, const Density&
   for (int k = 0; k < n; ++k) {
     const PlanBar& bar = plan.bars[k];
     const PlanBar& next = plan.bars[(k + 1) % n];
-    const double world =
-        testing::IntegrateOverPolygon(density, testing::SectorPolygon(site, bar.pieces.front(), next.pieces.front()), 0.25);
+    const double world = testing::IntegrateOverPolygon(
+        density, testing::SectorPolygon(site, bar.pieces.front(), next.pieces.front()), 0.25);
     EXPECT_NEAR(world, plan.workloads[bar.agent], 1e-5 * plan.workloads[bar.agent]) << "sector " << k;
   }
 }

@@ -3,8 +3,8 @@
 // the workloads balance, and the bars come in pieces round the racks.
 #include <algorithm>
 #include <chrono>
-#include <map>
 #include <cstdio>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -20,9 +20,9 @@ namespace {
 
 TEST(SlitLiveTest, TwelveAgentsInAWarehouseBalanceWithoutCrossingARack) {
   const Region site = testing::Warehouse(12);
-  const std::shared_ptr<const CoverageModel> model = testing::MustModel(
-      testing::MustMap(site, 12000), site,
-      R"({"type": "gaussian_mixture", "floor": 0.1, "components": [
+  const std::shared_ptr<const CoverageModel> model =
+      testing::MustModel(testing::MustMap(site, 12000), site,
+                         R"({"type": "gaussian_mixture", "floor": 0.1, "components": [
           {"weight": 300, "mean": [12, 30], "covariance": [[20, 0], [0, 60]]}]})");
   ASSERT_NE(model, nullptr);
   std::vector<std::string> ids;

@@ -145,9 +145,8 @@ TEST(SlitPlan, ACorpusOfSitesWithSeveralObstaclesIsBalancedInTheSite) {
       const int faces = ExpectWorkloadsOfTheFaces(site, density, plan, 0.25, 1e-6);
       size_t pieces = 0;
       for (const PlanBar& b : plan.bars) pieces += b.pieces.size();
-      std::printf("%s, N = %d: %zu bar pieces, %d faces, imbalance %.2e, %.1f s\n", name.c_str(), agents, pieces,
-                  faces, plan.imbalance,
-                  std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count());
+      std::printf("%s, N = %d: %zu bar pieces, %d faces, imbalance %.2e, %.1f s\n", name.c_str(), agents, pieces, faces,
+                  plan.imbalance, std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count());
     }
   }
 }
@@ -198,10 +197,11 @@ TEST(SlitPlan, StrategiesThatMoveAgentsInTheAnnulusAreRefused) {
     Placement placement;
     std::string named;
   };
-  for (const Case& c : {Case{Strategy::kSectorialCbf, SearchMode::kComputed, Placement::kWorld, "strategy sectorial-cbf"},
-                        Case{Strategy::kVoronoiMapped, SearchMode::kComputed, Placement::kWorld, "strategy voronoi-mapped"},
-                        Case{Strategy::kSectorial, SearchMode::kLiteral, Placement::kWorld, "search literal"},
-                        Case{Strategy::kSectorial, SearchMode::kComputed, Placement::kAnnulus, "placement annulus"}}) {
+  for (const Case& c :
+       {Case{Strategy::kSectorialCbf, SearchMode::kComputed, Placement::kWorld, "strategy sectorial-cbf"},
+        Case{Strategy::kVoronoiMapped, SearchMode::kComputed, Placement::kWorld, "strategy voronoi-mapped"},
+        Case{Strategy::kSectorial, SearchMode::kLiteral, Placement::kWorld, "search literal"},
+        Case{Strategy::kSectorial, SearchMode::kComputed, Placement::kAnnulus, "placement annulus"}}) {
     PlanOptions o;
     o.strategy = c.strategy;
     o.search = c.search;

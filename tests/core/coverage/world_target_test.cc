@@ -78,7 +78,8 @@ TestSector CutSector(const Region& site, const PolygonPaths& paths, const Densit
   const int n = static_cast<int>(plan.bars.size());
   std::vector<Eigen::Vector2d> polygon;
   if (n > 1) {
-    polygon = testing::SectorPolygon(site, plan.bars[sector].pieces.front(), plan.bars[(sector + 1) % n].pieces.front());
+    polygon =
+        testing::SectorPolygon(site, plan.bars[sector].pieces.front(), plan.bars[(sector + 1) % n].pieces.front());
   }
   TestSector out;
   const Eigen::Vector2d lo = site.outer.colwise().minCoeff(), hi = site.outer.colwise().maxCoeff();

@@ -1,6 +1,9 @@
 #include "covplan/geometry/polygon_paths.h"
 
 #include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -108,6 +111,92 @@ TEST(PolygonPaths, ScalesWithTheRegion) {
   };
   const Eigen::Vector2d p(-0.75, 0.1), q(0.8, -0.2);
   EXPECT_NEAR(b.Distance(map(p), map(q)), 250.0 * a.Distance(p, q), 1e-9 * 250);
+}
+
+// Whether segment ab stays in the site, tested without PolygonPaths: no ring edge crossed
+// properly, and points along it inside the fence and outside every obstacle (up to 1e-9 m).
+bool SeesDirectly(const Region& site, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  std::vector<const Ring*> rings = {&site.outer};
+  for (const Ring* h : HoleRings(site)) rings.push_back(h);
+  for (const Ring* r : rings) {
+    for (Eigen::Index i = 0; i < r->rows(); ++i) {
+      const Eigen::Vector2d p = r->row(i), q = r->row((i + 1) % r->rows());
+      const double d1 = Cross(b - a, p - a), d2 = Cross(b - a, q - a), d3 = Cross(q - p, a - p),
+                   d4 = Cross(q - p, b - p);
+      const double e = 1e-9 * (b - a).norm() * (q - p).norm();
+      if (((d1 > e && d2 < -e) || (d1 < -e && d2 > e)) && ((d3 > e && d4 < -e) || (d3 < -e && d4 > e))) return false;
+    }
+  }
+  for (int k = 1; k < 64; ++k) {
+    const Eigen::Vector2d m = a + (b - a) * (k / 64.0);
+    bool on_boundary = false;
+    for (const Ring* r : rings) on_boundary = on_boundary || DistanceToRing(*r, m) <= 1e-9;
+    if (!on_boundary && !PointInRegion(site, m)) return false;
+  }
+  return true;
+}
+
+// Among many obstacles (rotated boxes and octagons at random): every distance equals a brute-force
+// shortest path over the full visibility graph of every ring vertex, so the reduced graph (tangent
+// lines only) loses no route.
+TEST(PolygonPaths, AmongManyObstaclesDistancesMatchTheFullVisibilityGraph) {
+  std::mt19937 rng(2612);
+  std::uniform_real_distribution<double> unit(0, 1);
+  std::vector<testing::Points> rings = {{{0, 0}, {120, 0}, {120, 80}, {0, 80}}};
+  std::vector<Eigen::Vector3d> placed;  // centre and radius
+  for (int tries = 0; placed.size() < 12 && tries < 5000; ++tries) {
+    const Eigen::Vector2d c(10 + 100 * unit(rng), 10 + 60 * unit(rng));
+    const double r = 3 + 5 * unit(rng);
+    bool clear = true;
+    for (const Eigen::Vector3d& o : placed) clear = clear && (c - o.head<2>()).norm() > r + o.z() + 2;
+    if (!clear) continue;
+    placed.emplace_back(c.x(), c.y(), r);
+    const int n = placed.size() % 2 == 0 ? 4 : 8;
+    const double turn = unit(rng) * M_PI;
+    testing::Points ring;
+    for (int k = 0; k < n; ++k) {
+      const double t = turn + 2 * M_PI * k / n;
+      ring.emplace_back(c.x() + r * std::cos(t), c.y() + r * std::sin(t));
+    }
+    rings.push_back(ring);
+  }
+  const Region site = MustRegion(rings);
+  ASSERT_EQ(1 + site.other_holes.size(), 12u);
+  const PolygonPaths paths(site);
+  const Eigen::MatrixX2d drawn = testing::SamplePoints(site, 48, 7);  // outside the centre obstacle
+  std::vector<Eigen::Vector2d> kept;
+  for (Eigen::Index i = 0; i < drawn.rows() && kept.size() < 24; ++i) {
+    if (PointInRegion(site, drawn.row(i).transpose())) kept.push_back(drawn.row(i).transpose());
+  }
+  ASSERT_EQ(kept.size(), 24u);
+  // Nodes: every ring vertex, then the samples.
+  std::vector<Eigen::Vector2d> nodes;
+  for (Eigen::Index i = 0; i < site.outer.rows(); ++i) nodes.push_back(site.outer.row(i).transpose());
+  for (const Ring* h : HoleRings(site)) {
+    for (Eigen::Index i = 0; i < h->rows(); ++i) nodes.push_back(h->row(i).transpose());
+  }
+  const size_t first_sample = nodes.size();
+  nodes.insert(nodes.end(), kept.begin(), kept.end());
+  const size_t n = nodes.size();
+  Eigen::MatrixXd d = Eigen::MatrixXd::Constant(n, n, std::numeric_limits<double>::infinity());
+  for (size_t i = 0; i < n; ++i) {
+    d(i, i) = 0;
+    for (size_t j = i + 1; j < n; ++j) {
+      if (SeesDirectly(site, nodes[i], nodes[j])) d(i, j) = d(j, i) = (nodes[i] - nodes[j]).norm();
+    }
+  }
+  for (size_t m = 0; m < n; ++m)
+    for (size_t i = 0; i < n; ++i)
+      for (size_t j = 0; j < n; ++j) d(i, j) = std::min(d(i, j), d(i, m) + d(m, j));
+  int compared = 0;
+  for (size_t i = first_sample; i < n; ++i) {
+    for (size_t j = i + 1; j < n; ++j) {
+      ASSERT_TRUE(std::isfinite(d(i, j)));
+      EXPECT_NEAR(paths.Distance(nodes[i], nodes[j]), d(i, j), 1e-9 * d(i, j)) << i << " " << j;
+      ++compared;
+    }
+  }
+  EXPECT_EQ(compared, 24 * 23 / 2);
 }
 
 }  // namespace

@@ -98,8 +98,8 @@ struct PlanOptions {
 };
 
 struct PlanBar {
-  double angle = 0;           // in Xi, radians in [0, 2 pi)
-  int agent = 0;              // the agent whose sector starts here (counter-clockwise)
+  double angle = 0;  // in Xi, radians in [0, 2 pi)
+  int agent = 0;     // the agent whose sector starts here (counter-clockwise)
   // World preimage of the ray, centre obstacle to fence: one polyline per piece between
   // boundaries (a bar that meets a further obstacle goes on from its other side).
   std::vector<Eigen::MatrixX2d> pieces;

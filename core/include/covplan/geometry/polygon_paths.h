@@ -1,7 +1,8 @@
 // Exact shortest paths inside a polygonal region with its obstacles: the real geodesic distance a
 // robot travels, around every obstacle and around re-entrant corners of the outer boundary. Shortest paths
-// bend only at reflex corners of the domain, so the distance is a visibility-graph search over
-// those corners (all pairs precomputed once), and a distance field from one source is a table over
+// bend only at reflex corners of the domain, and only round them, so the distance is a search of
+// the reduced visibility graph over those corners (the lines tangent at both ends; all pairs
+// precomputed once, a Dijkstra from each corner), and a distance field from one source is a table over
 // the corners with the source's visibility polygon. Each corner's visibility polygon is kept too,
 // so a point's visible corners cost O(corners log edges).
 //
@@ -11,6 +12,7 @@
 #ifndef COVPLAN_GEOMETRY_POLYGON_PATHS_H_
 #define COVPLAN_GEOMETRY_POLYGON_PATHS_H_
 
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -99,12 +101,13 @@ class PolygonPaths {
   };
   std::vector<Edge> edges_;
   Ring outer_;
-  std::vector<Ring> holes_;  // HoleRings: the centre obstacle, then the others
+  std::vector<Ring> holes_;                // HoleRings: the centre obstacle, then the others
   std::vector<Eigen::Vector2d> vertices_;  // all ring vertices
   std::vector<Eigen::Vector2d> corners_;
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> corner_sides_;  // each corner's ring neighbours
   std::vector<VisibilityPolygon> corner_seen_;
   std::vector<VisibilityPolygon::Segment> segments_;
-  Eigen::MatrixXd corner_distance_;  // all pairs, through the visibility graph
+  Eigen::MatrixXd corner_distance_;  // all pairs, through the reduced visibility graph
   Eigen::MatrixXi corner_next_;      // (i, j): the corner after i on the shortest path to j
   double eps_ = 0;
 };
