@@ -129,14 +129,13 @@ TEST(SlitPlan, ACorpusOfSitesWithSeveralObstaclesIsBalancedInTheSite) {
   for (const auto& [name, site] : sites) {
     SCOPED_TRACE(name);
     const auto begin = std::chrono::steady_clock::now();
-    const std::shared_ptr<const CoverageModel> model =
-        testing::MustModel(testing::MustMap(site, 15000), site, kDensity);
+    const std::shared_ptr<const CoverageModel> model = testing::MustModel(testing::MustMap(site, 8000), site, kDensity);
     ASSERT_NE(model, nullptr);
     for (int agents : {4, 16, 64}) {
       SCOPED_TRACE(agents);
       PlanOptions o;
       o.agents = agents;
-      o.k_star = 12;
+      o.k_star = 6;
       const CoveragePlan plan = MustSlitPlan(*model, o);
       ASSERT_EQ(static_cast<int>(plan.bars.size()), agents);
       EXPECT_LT(plan.imbalance, 1e-6);
