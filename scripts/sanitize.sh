@@ -44,6 +44,13 @@ fuzz_targets=(geojson mesh_io density http_request drive_report)
 # all be served within 10 s, which the sanitizers' slowdown decides, not the server) and the
 # end-to-end suite's PostgreSQL re-run.
 server_excluded='HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes|\.postgresql$'
+# Left out of the ASan run of the numerical suites (the release suite runs them): three tests that
+# repeat, at a larger scale, code that other tests run under ASan: the search at K* = 300 (the
+# same search as at 30), 64 live agents (the same dynamics as 4 and 16), and the 24 plans of the
+# slit corpus (SlitPlan's other tests, SlitLiveTest and the CLI's and the server's plans on the
+# campus drive the same code). Under ASan they took 79, 85 and 270 s of the suites' 1,544 s of
+# test time (2026-12-23).
+asan_excluded='Planner\.TheSearchAgreesWithOneTenTimesLonger|LiveCoverageTest\.SixtyFourAgentsRebalanceInBoundedTime|SlitPlan\.ACorpusOfSitesWithSeveralObstaclesIsBalancedInTheSite'
 # The server's suites run two at a time, but these alone, after them: each bounds a time the
 # product promises (a drained or killed replica's session on another within 1 or 3 s, 20 frames at
 # 20 Hz in under 3 s, a header trickle cut within 2.5 s), and a second sanitized test process
@@ -96,7 +103,7 @@ run_asan() {  # "all" or "server"
   # not also running a numerical suite under ASan (beside one, /healthz's median was 68 ms
   # against its 50).
   if [[ $scope == all ]]; then
-    ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900 -LE 'server|browser'
+    ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 900 -LE 'server|browser' -E "$asan_excluded"
   fi
   # The 1,000-stream probe test's bound (a /healthz median under 50 ms) is a latency figure, and
   # the release suite holds it; under ASan it measured 5 to 12 ms alone (5 runs, 2026-12-17) but

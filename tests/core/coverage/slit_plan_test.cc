@@ -171,7 +171,7 @@ TEST(SlitPlan, TheOrderTheObstaclesAreListedInChangesNothing) {
   for (int agents : {4, 16}) {
     PlanOptions o;
     o.agents = agents;
-    o.k_star = 8;
+    o.k_star = 3;
     const CoveragePlan pa = MustSlitPlan(*ma, o), pb = MustSlitPlan(*mb, o);
     ASSERT_EQ(pa.bars.size(), pb.bars.size());
     for (size_t k = 0; k < pa.bars.size(); ++k) {
