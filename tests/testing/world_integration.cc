@@ -172,12 +172,9 @@ std::vector<SectorFace> SectorFaces(const Region& region, const std::vector<std:
       face.sector = sector;
       for (Eigen::Index i = 0; i < piece.rows(); ++i)
         face.outline.push_back(piece.row(out ? i : piece.rows() - 1 - i).transpose());
-      // The piece's other end, then forwards along its ring to the next end there.
-      int arrive = -1;
-      for (size_t e = 0; e < ends.size(); ++e) {
-        if (ends[e].bar == from.bar && ends[e].piece == from.piece && ends[e].end != from.end)
-          arrive = static_cast<int>(e);
-      }
+      // The piece's other end (a piece's two ends are stored side by side), then forwards along
+      // its ring to the next end there.
+      const int arrive = dart ^ 1;
       const End& at = ends[arrive];
       const std::vector<int>& list = on_ring[at.ring];
       const int next = list[(position[arrive] + 1) % list.size()];

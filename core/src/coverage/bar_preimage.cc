@@ -145,14 +145,16 @@ std::vector<Eigen::MatrixX2d> BarPreimage::Ray(double angle) const {
   // other, and its crossings are the ray's, exact for the piecewise-linear map.
   auto left = [&](int v) { return Cross(u, image_.row(v).transpose()) >= 0; };
   auto mixed = [&](int a, int b) { return left(a) != left(b); };
-  auto crossing = [&](int a, int b) {
+  auto along = [&](int a, int b) {  // where the line crosses edge a -> b, 0 at a
     const double ca = Cross(u, image_.row(a).transpose()), cb = Cross(u, image_.row(b).transpose());
-    const double t = ca == cb ? 0.0 : ca / (ca - cb);
+    return ca == cb ? 0.0 : ca / (ca - cb);
+  };
+  auto crossing = [&](int a, int b) {
+    const double t = along(a, b);
     return Eigen::Vector2d(((1 - t) * world_.row(a) + t * world_.row(b)).transpose());
   };
   auto ahead = [&](int a, int b) {  // the edge's crossing is on the ray, not behind the origin
-    const double ca = Cross(u, image_.row(a).transpose()), cb = Cross(u, image_.row(b).transpose());
-    const double t = ca == cb ? 0.0 : ca / (ca - cb);
+    const double t = along(a, b);
     return ((1 - t) * image_.row(a) + t * image_.row(b)).dot(u.transpose()) > 0;
   };
   std::vector<std::vector<Eigen::Vector2d>> pieces(1);

@@ -67,7 +67,7 @@ TEST(SlitMap, SymmetricObstaclesGetEqualSlitsAQuarterTurnApart) {
   EXPECT_LT(map.inner_radius(), 0.28);
   std::vector<double> middles;
   for (const Slit& s : slits) {
-    // Equal by symmetry up to the mesh's own asymmetry (1.6e-4 at 20k vertices, 5e-6 at 320k).
+    // Equal by symmetry up to the mesh's own asymmetry (1.1e-4 at 20k vertices, 2.4e-5 at 320k).
     EXPECT_NEAR(s.radius / slits[0].radius, 1.0, 3e-4) << s.obstacle;
     EXPECT_GT(s.radius, map.inner_radius());
     EXPECT_LT(s.radius, 1.0);
