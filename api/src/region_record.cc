@@ -39,6 +39,10 @@ absl::StatusOr<RegionRecord> RegionFromRequest(const v1::CreateRegionRequest& re
   std::vector<std::vector<Eigen::Vector2d>> rings;
   std::vector<std::string> names;
   std::string declared, field;
+  std::optional<Eigen::Vector2d> centre;
+  std::string centre_field;
+  Eigen::Vector2d centre_input = Eigen::Vector2d::Zero();  // as given, when a site frame moved it
+  bool centre_moved = false;
   switch (request.geometry_case()) {
     case v1::CreateRegionRequest::kGeojson: {
       absl::StatusOr<GeoJsonPolygon> polygon = ParseGeoJsonPolygon(request.geojson());
@@ -47,6 +51,8 @@ absl::StatusOr<RegionRecord> RegionFromRequest(const v1::CreateRegionRequest& re
       names = std::move(polygon->ring_names);
       declared = polygon->crs;
       field = absl::StrCat("geojson: ", polygon->path, ".coordinates");
+      centre = polygon->centre;
+      centre_field = absl::StrCat("geojson: ", polygon->centre_path);
       break;
     }
     case v1::CreateRegionRequest::kRings:
@@ -55,6 +61,10 @@ absl::StatusOr<RegionRecord> RegionFromRequest(const v1::CreateRegionRequest& re
       break;
     default:
       return absl::InvalidArgumentError("geojson: missing (give the region as geojson or rings)");
+  }
+  if (request.has_centre()) {
+    centre = Eigen::Vector2d(request.centre().x(), request.centre().y());
+    centre_field = "centre";
   }
   FrameSpec requested;
   requested.crs = request.frame().crs();
@@ -75,9 +85,25 @@ absl::StatusOr<RegionRecord> RegionFromRequest(const v1::CreateRegionRequest& re
       if (!local.ok()) return absl::InvalidArgumentError(absl::StrCat(field, ": ", local.status().message()));
       for (size_t i = 0; i < ring.size(); ++i) ring[i] = local->row(static_cast<Eigen::Index>(i)).transpose();
     }
+    if (centre && centre->allFinite()) {
+      centre_input = *centre;
+      centre_moved = true;
+      absl::StatusOr<Eigen::MatrixX2d> local = (*site)->ToLocal(Eigen::RowVector2d(centre->transpose()));
+      if (!local.ok()) return absl::InvalidArgumentError(absl::StrCat(centre_field, ": ", local.status().message()));
+      centre = local->row(0).transpose();
+    }
   }
   absl::StatusOr<Region> region = MakeRegion(rings, names);
   if (!region.ok()) return absl::InvalidArgumentError(absl::StrCat(field, ": ", region.status().message()));
+  if (centre) {
+    if (absl::Status s = ChooseCentre(*region, *centre); !s.ok()) {
+      // Points in the message are local metres: say what the caller's point was.
+      const std::string given = !centre_moved ? ""
+                                              : absl::StrCat(" (local metres; given as (", centre_input.x(), ", ",
+                                                             centre_input.y(), ") in ", out.frame.crs, ")");
+      return absl::InvalidArgumentError(absl::StrCat(centre_field, ": ", s.message(), given));
+    }
+  }
   out.region = CanonicalRegion(*region);
   return out;
 }
@@ -124,6 +150,7 @@ v1::Region RegionRecordToProto(const std::string& id, const RegionRecord& record
   out.set_outer_vertices(static_cast<int32_t>(record.region.outer.rows()));
   out.set_hole_vertices(record.region.virtual_hole ? 0 : static_cast<int32_t>(record.region.hole.rows()));
   out.set_obstacles(ObstacleCount(record.region));
+  if (record.region.centre) *out.mutable_centre() = ToPoint(*record.region.centre);
   SetTimestamp(created_unix_ms, out.mutable_create_time());
   v1::RegionFrame* frame = out.mutable_frame();
   frame->set_crs(record.frame.crs);
@@ -144,6 +171,11 @@ v1::Region RegionRecordToProto(const std::string& id, const RegionRecord& record
         absl::StatusOr<Ring> r = RingToInput(**site, ring);
         ok = ok && r.ok();
         if (r.ok()) ring = *std::move(r);
+      }
+      if (input.centre) {
+        absl::StatusOr<Eigen::MatrixX2d> c = (*site)->ToInput(Eigen::RowVector2d(input.centre->transpose()));
+        ok = ok && c.ok();
+        if (c.ok()) input.centre = c->row(0).transpose();
       }
       if (ok) out.set_input_geojson(RegionToGeoJson(input));
     }

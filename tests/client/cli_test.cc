@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <fstream>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -169,6 +170,44 @@ TEST(CliPlan, ASiteWithManyObstaclesIsPlannedWithBarsInPieces) {
   EXPECT_EQ(cbf.code, kExitFailure);
   EXPECT_NE(cbf.err.find("strategy sectorial-cbf moves the agents in the annulus"), std::string::npos) << cbf.err;
   EXPECT_EQ(cbf.out, "");
+}
+
+TEST(CliMap, ACentreInTheGeoJsonPicksTheObstacleOfTheInnerCircle) {
+  // The campus with the pond (a keep-out zone) named as the centre instead of the largest building.
+  std::ifstream in(Example("campus.geojson"));
+  nlohmann::json campus = nlohmann::json::parse(in);
+  campus["features"][0]["properties"]["centre"] = {78, 68};
+  const std::string named = WriteTemp("campus_pond.geojson", campus.dump());
+  const std::string mesh_path = ::testing::TempDir() + "/campus_pond_mesh.off";
+  const std::string map_path = ::testing::TempDir() + "/campus_pond_map.off";
+  const CliRun pond =
+      Cli({"map", named, "--vertices", "3000", "--json", "--export-mesh", mesh_path, "--export-map", map_path});
+  ASSERT_EQ(pond.code, kExitOk) << pond.err;
+  const nlohmann::json b = nlohmann::json::parse(pond.out);
+  ASSERT_EQ(b["obstacles"].size(), 7u);
+  // The vertices on the inner circle are the pond's, in the world.
+  absl::StatusOr<TriMesh> mesh = ReadMeshFile(mesh_path), image = ReadMeshFile(map_path);
+  ASSERT_TRUE(mesh.ok()) << mesh.status();
+  ASSERT_TRUE(image.ok()) << image.status();
+  const Region pond_ring =
+      testing::MustRegion({testing::BoxPoints(0, 0, 200, 140), {{65, 60}, {85, 58}, {92, 70}, {80, 78}, {66, 74}}});
+  const double r0 = b["innerRadius"].get<double>();
+  int inner = 0;
+  for (Eigen::Index v = 0; v < image->V.rows(); ++v) {
+    if (std::abs(image->V.row(v).norm() - r0) > 1e-9) continue;
+    ++inner;
+    EXPECT_LT(DistanceToRing(pond_ring.hole, mesh->V.row(v).transpose()), 1e-6) << mesh->V.row(v);
+  }
+  EXPECT_GE(inner, 10);
+  const CliRun plan = Cli({"plan", named, "--agents", "5", "--vertices", "3000", "--k-star", "6", "--json"});
+  ASSERT_EQ(plan.code, kExitOk) << plan.err;
+  EXPECT_EQ(nlohmann::json::parse(plan.out)["balanced"], true);
+  // A centre in no obstacle is a usage error naming the property.
+  campus["features"][0]["properties"]["centre"] = {70, 5};
+  const CliRun bad = Cli({"map", WriteTemp("campus_bad.geojson", campus.dump()), "--vertices", "3000"});
+  EXPECT_EQ(bad.code, kExitUsage);
+  EXPECT_NE(bad.err.find("features[0].properties.centre: (70, 5) lies in no obstacle"), std::string::npos) << bad.err;
+  EXPECT_EQ(bad.out, "");
 }
 
 TEST(CliPlan, AnOpenYardIsPlannedAboutItsVirtualObstacle) {

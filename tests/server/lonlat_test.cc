@@ -123,5 +123,121 @@ TEST_F(LonLatTest, ASiteInLongitudeLatitudeIsPlannedAndDrivenInIt) {
   EXPECT_NE(s.error_message().find("frame.crs"), std::string::npos) << s.error_message();
 }
 
+// A yard of 0.001 x 0.001 degrees at 13.4 E 52.5 N (about 68 x 111 m) with a building and a
+// keep-out zone inside it; `properties` goes into the site feature.
+std::string TwoObstacleLonLat(const std::string& properties) {
+  return R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{)" + properties +
+         R"(},"geometry":{"type":"Polygon","coordinates":[
+        [[13.4,52.5],[13.401,52.5],[13.401,52.501],[13.4,52.501],[13.4,52.5]],
+        [[13.4003,52.5003],[13.4003,52.5006],[13.4006,52.5006],[13.4006,52.5003],[13.4003,52.5003]]]}},
+      {"type":"Feature","properties":{"role":"keep-out"},"geometry":{"type":"Polygon","coordinates":[
+        [[13.4008,52.5008],[13.4009,52.5008],[13.4009,52.5009],[13.4008,52.5009],[13.4008,52.5008]]]}}]})";
+}
+
+TEST_F(LonLatTest, ANamedCentreInLongitudeLatitudeIsPartOfTheRegionAndSurvivesARestart) {
+  const ServerConfig config = TestConfig(FreshDataDir("lonlat_centre"));
+  StartServer(config);
+  v1::CreateRegionRequest plain_request, named_request;
+  plain_request.set_geojson(TwoObstacleLonLat(""));
+  named_request.set_geojson(TwoObstacleLonLat(""));
+  named_request.mutable_centre()->set_x(13.40085);  // inside the keep-out zone, the smaller obstacle
+  named_request.mutable_centre()->set_y(52.50085);
+  v1::Region plain, named;
+  ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), plain_request, &plain).ok());
+  grpc::Status s = client_->regions->CreateRegion(Deadline().get(), named_request, &named);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(named.obstacles(), 2);
+  EXPECT_NE(named.id(), plain.id());  // another centre, another region (and map)
+  EXPECT_FALSE(plain.has_centre());
+  ASSERT_TRUE(named.has_centre());
+  // The centre is stored in local metres, and given back in degrees in the input GeoJSON.
+  v1::MapPointsRequest to_local;
+  to_local.set_region_id(named.id());
+  to_local.set_direction(v1::MapPointsRequest::FROM_INPUT);
+  *to_local.add_points() = named_request.centre();
+  v1::MapPointsResponse local;
+  ASSERT_TRUE(client_->regions->MapPoints(Deadline().get(), to_local, &local).ok());
+  EXPECT_NEAR(named.centre().x(), local.points(0).x(), 1e-6);
+  EXPECT_NEAR(named.centre().y(), local.points(0).y(), 1e-6);
+  EXPECT_NE(named.input_geojson().find("\"centre\":[13.40085"), std::string::npos) << named.input_geojson();
+  // The same in a GeoJSON property gives the same region.
+  v1::CreateRegionRequest property_request;
+  property_request.set_geojson(TwoObstacleLonLat(R"("centre":[13.40085,52.50085])"));
+  v1::Region property;
+  ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), property_request, &property).ok());
+  EXPECT_EQ(property.id(), named.id());
+
+  // In the map the keep-out zone is the inner circle: a point 0.5 m off it maps near |w| = r, and
+  // the building becomes the slit. Without the name it is the other way round.
+  auto radius_near = [&](const std::string& id, double x, double y) {
+    v1::MapPointsRequest request;
+    request.set_region_id(id);
+    request.set_target_vertices(4000);
+    request.set_direction(v1::MapPointsRequest::TO_ANNULUS);
+    request.add_points()->set_x(x);
+    request.mutable_points(0)->set_y(y);
+    v1::MapPointsResponse response;
+    grpc::Status status = client_->regions->MapPoints(Deadline(120).get(), request, &response);
+    EXPECT_TRUE(status.ok()) << status.error_message();
+    if (!status.ok() || response.points_size() != 1) return std::make_pair(0.0, 0.0);
+    return std::make_pair(std::hypot(response.points(0).x(), response.points(0).y()), response.inner_radius());
+  };
+  const double off_zone_x = named.centre().x() + 0.5 * 0.0001 * Site{13.4, 52.5}.MetresPerDegreeLon() + 0.5;
+  const double off_zone_y = named.centre().y();
+  const auto [named_w, named_r] = radius_near(named.id(), off_zone_x, off_zone_y);
+  const auto [plain_w, plain_r] = radius_near(plain.id(), off_zone_x, off_zone_y);
+  EXPECT_LT(named_w - named_r, 0.2 * named_r) << named_w << " " << named_r;
+  EXPECT_GT(plain_w - plain_r, 0.5 * plain_r) << plain_w << " " << plain_r;
+  v1::GetMapRequest map_request;
+  map_request.set_region_id(named.id());
+  map_request.set_target_vertices(4000);
+  v1::MapSummary summary;
+  ASSERT_TRUE(client_->regions->GetMap(Deadline(120).get(), map_request, &summary).ok());
+  ASSERT_EQ(summary.obstacles_size(), 2);
+  EXPECT_GT(summary.obstacles(1).slit_radius(), summary.inner_radius());
+
+  // Planned about it: balanced, no collision.
+  v1::CreatePlanRequest plan_request;
+  plan_request.set_region_id(named.id());
+  plan_request.set_agents(4);
+  plan_request.set_target_vertices(4000);
+  plan_request.mutable_parameters()->set_k_star(6);
+  v1::Plan plan;
+  s = client_->plans->CreatePlan(Deadline(120).get(), plan_request, &plan);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_TRUE(plan.balanced());
+  EXPECT_EQ(plan.collisions(), 0);
+
+  // A point in no obstacle is refused by the field's name, and nothing is stored.
+  v1::CreateRegionRequest bad = named_request;
+  bad.mutable_centre()->set_x(13.4001);
+  bad.mutable_centre()->set_y(52.5001);
+  v1::Region refused;
+  s = client_->regions->CreateRegion(Deadline().get(), bad, &refused);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(s.error_message().rfind("centre: (", 0), 0u) << s.error_message();
+  EXPECT_NE(s.error_message().find("lies in no obstacle"), std::string::npos) << s.error_message();
+  v1::CreateRegionRequest bad_property;
+  bad_property.set_geojson(TwoObstacleLonLat(R"("centre":[13.4001,52.5001])"));
+  s = client_->regions->CreateRegion(Deadline().get(), bad_property, &refused);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(s.error_message().rfind("geojson: features[0].properties.centre: (", 0), 0u) << s.error_message();
+
+  // After a restart the stored region has the same centre and maps the same.
+  client_.reset();
+  server_.reset();
+  StartServer(config);
+  v1::GetRegionRequest get;
+  get.set_id(named.id());
+  v1::Region again;
+  ASSERT_TRUE(client_->regions->GetRegion(Deadline().get(), get, &again).ok());
+  ASSERT_TRUE(again.has_centre());
+  EXPECT_EQ(again.centre().x(), named.centre().x());
+  EXPECT_EQ(again.centre().y(), named.centre().y());
+  const auto [again_w, again_r] = radius_near(named.id(), off_zone_x, off_zone_y);
+  EXPECT_EQ(again_r, named_r);
+  EXPECT_EQ(again_w, named_w);
+}
+
 }  // namespace
 }  // namespace covplan::testing

@@ -114,6 +114,15 @@ absl::StatusOr<Region> FreeSpace(const Region& region, double radius, const char
   absl::StatusOr<Region> out = MakeRegion(rings);
   if (!out.ok())
     return absl::InvalidArgumentError(what + "leaves no valid free space: " + std::string(out.status().message()));
+  // The centre the request named, found again among the grown obstacles (the one grown from it
+  // holds the point), or the pivot kept.
+  if (region.centre) {
+    if (absl::Status s = ChooseCentre(*out, *region.centre); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          what,
+          "leaves the named centre no place in its free space (the obstacles grown by the radius): ", s.message()));
+    }
+  }
   return out;
 }
 

@@ -93,6 +93,26 @@ absl::StatusOr<std::string> DeclaredCrs(const json& object, const std::string& p
   return std::string();
 }
 
+// The feature's "centre" (or "center") property: a position of 2 numbers.
+absl::Status ParseCentre(const json& feature, const std::string& path, GeoJsonPolygon& out) {
+  const auto properties = feature.find("properties");
+  if (properties == feature.end() || !properties->is_object()) return absl::OkStatus();
+  for (const char* name : {"centre", "center"}) {
+    const auto centre = properties->find(name);
+    if (centre == properties->end() || centre->is_null()) continue;
+    const std::string at = absl::StrCat(path, ".properties.", name);
+    if (out.centre) return FieldError(at, "give the centre once (\"centre\" or \"center\")");
+    if (!centre->is_array() || centre->size() != 2 || !(*centre)[0].is_number() || !(*centre)[1].is_number()) {
+      return FieldError(at, "must be a position [x, y] of 2 numbers, in the site's coordinates");
+    }
+    const Eigen::Vector2d p((*centre)[0].get<double>(), (*centre)[1].get<double>());
+    if (!p.allFinite()) return FieldError(at, "coordinate is not finite");
+    out.centre = p;
+    out.centre_path = at;
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<GeoJsonPolygon> ParseFeature(const json& feature, const std::string& path) {
   const auto geometry = feature.find("geometry");
   if (geometry == feature.end() || geometry->is_null()) {
@@ -106,6 +126,7 @@ absl::StatusOr<GeoJsonPolygon> ParseFeature(const json& feature, const std::stri
   absl::StatusOr<std::string> crs = DeclaredCrs(feature, path + ".");
   if (!crs.ok()) return crs.status();
   out.crs = *crs;
+  if (absl::Status s = ParseCentre(feature, path, out); !s.ok()) return s;
   return out;
 }
 
@@ -234,11 +255,22 @@ absl::StatusOr<Region> ParseGeoJsonRegion(std::string_view text) {
   if (!polygon.ok()) return polygon.status();
   absl::StatusOr<Region> region = MakeRegion(polygon->rings, polygon->ring_names);
   if (!region.ok()) return FieldError(polygon->path + ".coordinates", region.status().message());
+  if (polygon->centre) {
+    if (absl::Status s = ChooseCentre(*region, *polygon->centre); !s.ok()) {
+      return FieldError(polygon->centre_path, s.message());
+    }
+  }
   return region;
 }
 
 std::string RegionToGeoJson(const Region& region) {
-  std::string out = R"({"type":"Feature","properties":{},"geometry":{"type":"Polygon","coordinates":[)";
+  std::string out = R"({"type":"Feature","properties":{)";
+  if (region.centre) {
+    char buffer[96];
+    std::snprintf(buffer, sizeof buffer, "\"centre\":[%.17g,%.17g]", region.centre->x(), region.centre->y());
+    out += buffer;
+  }
+  out += R"(},"geometry":{"type":"Polygon","coordinates":[)";
   AppendRing(out, region.outer);
   if (!region.virtual_hole) {
     out += ",";

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <optional>
 #include <queue>
@@ -256,6 +257,14 @@ Eigen::Vector2d LowestVertex(const Ring& ring) {
   return ring.row(best).transpose();
 }
 
+// The further obstacles in canonical order: by their lowest vertex.
+void SortObstacles(std::vector<Ring>& holes) {
+  std::stable_sort(holes.begin(), holes.end(), [](const Ring& a, const Ring& b) {
+    const Eigen::Vector2d la = LowestVertex(a), lb = LowestVertex(b);
+    return la.y() != lb.y() ? la.y() < lb.y() : la.x() < lb.x();
+  });
+}
+
 // Clean rings (simple, apart, every obstacle inside the fence) into a Region: oriented, the
 // largest obstacle the centre one, the others in canonical order, a virtual one when none.
 absl::StatusOr<Region> Assemble(const std::vector<Ring>& rings) {
@@ -289,10 +298,7 @@ absl::StatusOr<Region> Assemble(const std::vector<Ring>& rings) {
   region.hole = holes[centre];
   holes.erase(holes.begin() + static_cast<std::ptrdiff_t>(centre));
   region.other_holes = std::move(holes);
-  std::stable_sort(region.other_holes.begin(), region.other_holes.end(), [](const Ring& a, const Ring& b) {
-    const Eigen::Vector2d la = LowestVertex(a), lb = LowestVertex(b);
-    return la.y() != lb.y() ? la.y() < lb.y() : la.x() < lb.x();
-  });
+  SortObstacles(region.other_holes);
   return region;
 }
 
@@ -360,6 +366,52 @@ absl::StatusOr<Region> MakeRegion(const std::vector<std::vector<Eigen::Vector2d>
     }
   }
   return MakeRegionFrom(std::move(normal), names, /*merged=*/false);
+}
+
+absl::Status ChooseCentre(Region& region, const Eigen::Vector2d& point) {
+  if (!point.allFinite()) return absl::InvalidArgumentError("must be two finite numbers");
+  const double diagonal = BoundingDiagonal(region.outer);
+  const double clearance = DistanceToRing(region.outer, point);
+  if (!PointInRing(region.outer, point) && clearance > 1e-9 * diagonal) {
+    return absl::InvalidArgumentError(absl::StrCat(At(point), " lies outside the site"));
+  }
+  if (region.virtual_hole) {
+    if (clearance < kMinPivotClearance * diagonal) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "the pivot ", At(point), " lies ", clearance, " m from the fence; on a site without an obstacle it must lie ",
+          kMinPivotClearance * diagonal, " m (", kMinPivotClearance, " of the site's size) or more inside it"));
+    }
+    region.hole = VirtualObstacle(region.outer, point);
+    region.centre = point;
+    return absl::OkStatus();
+  }
+  // The obstacle holding the point; one it lies on the boundary of counts (within rounding).
+  const std::vector<const Ring*> rings = HoleRings(region);
+  size_t holder = rings.size(), nearest = 0;
+  double nearest_distance = std::numeric_limits<double>::infinity();
+  for (size_t k = 0; k < rings.size(); ++k) {
+    const double d = DistanceToRing(*rings[k], point);
+    if (PointInRing(*rings[k], point) || d <= 1e-9 * diagonal) {
+      holder = k;
+      break;
+    }
+    if (d < nearest_distance) nearest_distance = d, nearest = k;
+  }
+  if (holder == rings.size()) {
+    const Ring& near = *rings[nearest];
+    return absl::InvalidArgumentError(absl::StrCat(
+        At(point),
+        " lies in no obstacle: on a site with obstacles it names the one mapped to the inner circle, so it "
+        "must lie inside one (the nearest is ",
+        nearest_distance, " m away, the obstacle with a vertex at ", At(Eigen::Vector2d(near(0, 0), near(0, 1))), ")"));
+  }
+  if (holder > 0) {
+    const size_t k = holder - 1;
+    std::swap(region.hole, region.other_holes[k]);
+    SortObstacles(region.other_holes);
+  }
+  region.centre = point;
+  return absl::OkStatus();
 }
 
 int ObstacleCount(const Region& region) {

@@ -116,6 +116,7 @@ Region ToCanonical(const Region& region, const Similarity& frame) {
   for (const Ring& r : region.other_holes)
     out.other_holes.push_back(StartAtLowest(Snap(frame.ApplyRows(Eigen::MatrixX2d(r)))));
   out.virtual_hole = region.virtual_hole;
+  if (region.centre) out.centre = frame.Apply(*region.centre);
   return out;
 }
 

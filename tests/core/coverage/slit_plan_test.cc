@@ -185,6 +185,48 @@ TEST(SlitPlan, TheOrderTheObstaclesAreListedInChangesNothing) {
   }
 }
 
+// A centre named by a point (ChooseCentre): the small building, not the largest, goes to the inner
+// circle, and an open yard is pivoted about the named point; both plans are balanced in the site.
+TEST(SlitPlan, ANamedCentreGoesToTheInnerCircleAndThePlanIsBalancedInTheSite) {
+  const Density density = testing::MustDensity(kDensity);
+  Region yard = testing::MustRegion(
+      {BoxPoints(0, 0, 120, 80), BoxPoints(40, 30, 70, 50), BoxPoints(90, 10, 100, 20), BoxPoints(15, 55, 25, 62)});
+  ASSERT_TRUE(ChooseCentre(yard, {95, 15}).ok());
+  Region open = testing::MustRegion({BoxPoints(0, 0, 100, 60)});
+  ASSERT_TRUE(ChooseCentre(open, {80, 15}).ok());
+  const Ring named_building = testing::MustRegion({BoxPoints(0, 0, 120, 80), BoxPoints(90, 10, 100, 20)}).hole;
+  const Ring pivoted = VirtualObstacle(open.outer, {80, 15});
+  for (const Region* site : {&yard, &open}) {
+    SCOPED_TRACE(site == &yard ? "yard" : "open yard");
+    const Ring& expected = site == &yard ? named_building : pivoted;
+    const std::shared_ptr<const AnnulusMap> map = testing::MustMap(*site, 8000);
+    ASSERT_NE(map, nullptr);
+    // Every vertex of the inner circle lies on the named obstacle (for the open yard, on the
+    // virtual one about the pivot).
+    const TriMesh mesh = map->WorldMesh();
+    const double tolerance = 1e-6 * BoundingDiagonal(site->outer);
+    int inner = 0;
+    for (Eigen::Index v = 0; v < mesh.V.rows(); ++v) {
+      if (map->BoundaryLabels()[v] != kInner) continue;
+      ++inner;
+      EXPECT_LT(DistanceToRing(expected, mesh.V.row(v).transpose()), tolerance) << v;
+    }
+    EXPECT_GE(inner, 16);
+    EXPECT_EQ(map->slits().size(), site->other_holes.size());
+    const std::shared_ptr<const CoverageModel> model = testing::MustModel(map, *site, kDensity);
+    ASSERT_NE(model, nullptr);
+    PlanOptions o;
+    o.agents = 8;
+    o.k_star = 6;
+    const CoveragePlan plan = MustSlitPlan(*model, o);
+    ASSERT_EQ(plan.bars.size(), 8u);
+    EXPECT_LT(plan.imbalance, 1e-6);
+    EXPECT_EQ(plan.collisions, 0);
+    ExpectInTheSite(*model, plan);
+    ExpectWorkloadsOfTheFaces(*site, density, plan, 0.25, 1e-6);
+  }
+}
+
 // The strategies that move agents in Xi would step across slits (jumps over obstacles in the
 // site): refused, naming the option; the world Voronoi baseline runs and counts its collisions.
 TEST(SlitPlan, StrategiesThatMoveAgentsInTheAnnulusAreRefused) {

@@ -105,5 +105,41 @@ TEST(FreeSpace, ObstaclesCloserThanTheRobotMergeAndAPassageThatClosesIsNamed) {
   EXPECT_NE(split.status().message().find("the parts lie near ("), std::string::npos) << split.status();
 }
 
+TEST(FreeSpace, TheNamedCentreIsFoundAgainAmongTheGrownObstaclesAndAPivotIsKept) {
+  // The third block (17..22) is named: it stays the centre although the merged pair is larger.
+  Region site = testing::MustRegion({{{0, 0}, {40, 0}, {40, 20}, {0, 20}},
+                                     {{5, 5}, {10, 5}, {10, 15}, {5, 15}},
+                                     {{10.5, 5}, {15, 5}, {15, 15}, {10.5, 15}},
+                                     {{17, 5}, {22, 5}, {22, 15}, {17, 15}}});
+  ASSERT_TRUE(ChooseCentre(site, {19, 10}).ok());
+  absl::StatusOr<Region> free = FreeSpace(site, 0.35);
+  ASSERT_TRUE(free.ok()) << free.status();
+  EXPECT_TRUE(PointInRing(free->hole, {19, 10}));
+  EXPECT_FALSE(PointInRing(free->hole, {7, 10}));
+  ASSERT_TRUE(free->centre.has_value());
+  // Without the name the merged pair, the largest, is the centre.
+  site.centre.reset();
+  absl::StatusOr<Region> unnamed =
+      FreeSpace(testing::MustRegion({testing::BoxPoints(0, 0, 40, 20), testing::BoxPoints(5, 5, 10, 15),
+                                     testing::BoxPoints(10.5, 5, 15, 15), testing::BoxPoints(17, 5, 22, 15)}),
+                0.35);
+  ASSERT_TRUE(unnamed.ok()) << unnamed.status();
+  EXPECT_TRUE(PointInRing(unnamed->hole, {7, 10}));
+  // An open yard's pivot is kept; one too near the fence for the robot is refused by name.
+  Region open = testing::MustRegion({testing::BoxPoints(0, 0, 40, 20)});
+  ASSERT_TRUE(ChooseCentre(open, {35, 4}).ok());
+  absl::StatusOr<Region> shrunk = FreeSpace(open, 0.5);
+  ASSERT_TRUE(shrunk.ok()) << shrunk.status();
+  EXPECT_NEAR((shrunk->hole.colwise().mean().transpose() - Eigen::Vector2d(35, 4)).norm(), 0, 1e-9);
+  Region edge = testing::MustRegion({testing::BoxPoints(0, 0, 40, 20)});
+  ASSERT_TRUE(ChooseCentre(edge, {39.8, 4}).ok());
+  absl::StatusOr<Region> lost = FreeSpace(edge, 0.5, "robot_radius");
+  ASSERT_FALSE(lost.ok());
+  EXPECT_NE(lost.status().message().find("robot_radius: a robot of radius 0.5 m leaves the named centre no place"),
+            std::string::npos)
+      << lost.status();
+  EXPECT_NE(lost.status().message().find("(39.8, 4) lies outside the site"), std::string::npos) << lost.status();
+}
+
 }  // namespace
 }  // namespace covplan

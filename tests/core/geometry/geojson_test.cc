@@ -105,6 +105,43 @@ TEST(GeoJson, AnOpenSiteIsWrittenWithoutItsVirtualObstacle) {
   EXPECT_EQ(back->hole, open->hole);
 }
 
+TEST(GeoJson, ACentrePropertyNamesTheCentreObstacleAndIsWrittenBack) {
+  // Two buildings: the larger (left) is the default centre; the property names the right one.
+  const std::string rings =
+      R"("geometry":{"type":"Polygon","coordinates":[[[0,0],[40,0],[40,20],[0,20]],[[4,4],[16,4],[16,16],[4,16]],[[24,6],[30,6],[30,12],[24,12]]]}})";
+  absl::StatusOr<Region> plain = ParseGeoJsonRegion(R"({"type":"Feature","properties":{},)" + rings);
+  absl::StatusOr<Region> named = ParseGeoJsonRegion(R"({"type":"Feature","properties":{"centre":[27,9]},)" + rings);
+  absl::StatusOr<Region> american = ParseGeoJsonRegion(R"({"type":"Feature","properties":{"center":[27,9]},)" + rings);
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  ASSERT_TRUE(named.ok()) << named.status();
+  ASSERT_TRUE(american.ok()) << american.status();
+  EXPECT_TRUE(PointInRing(plain->hole, {10, 10}));
+  EXPECT_TRUE(PointInRing(named->hole, {27, 9}));
+  EXPECT_EQ(named->hole, american->hole);
+  const std::string text = RegionToGeoJson(*named);
+  EXPECT_NE(text.find(R"("centre":[27,9])"), std::string::npos) << text;
+  EXPECT_EQ(RegionToGeoJson(*plain).find("centre"), std::string::npos);
+  absl::StatusOr<Region> back = ParseGeoJsonRegion(text);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->hole, named->hole);
+  EXPECT_EQ(back->other_holes, named->other_holes);
+  // Faults are named by the property's path.
+  const std::string free = ErrorOf(R"({"type":"Feature","properties":{"centre":[20,2]},)" + rings);
+  EXPECT_NE(free.find("feature.properties.centre: (20, 2) lies in no obstacle"), std::string::npos) << free;
+  const std::string shape = ErrorOf(R"({"type":"Feature","properties":{"centre":[27]},)" + rings);
+  EXPECT_NE(shape.find("feature.properties.centre: must be a position [x, y]"), std::string::npos) << shape;
+  const std::string both = ErrorOf(R"({"type":"Feature","properties":{"centre":[27,9],"center":[27,9]},)" + rings);
+  EXPECT_NE(both.find("feature.properties.center: give the centre once"), std::string::npos) << both;
+  // An open site's pivot goes round the text too.
+  absl::StatusOr<Region> open = ParseGeoJsonRegion(
+      R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{"centre":[8,1]},"geometry":{"type":"Polygon","coordinates":[[[0,0],[10,0],[10,4],[0,4]]]}}]})");
+  ASSERT_TRUE(open.ok()) << open.status();
+  EXPECT_NEAR((open->hole.colwise().mean().transpose() - Eigen::Vector2d(8, 1)).norm(), 0, 1e-12);
+  absl::StatusOr<Region> open_back = ParseGeoJsonRegion(RegionToGeoJson(*open));
+  ASSERT_TRUE(open_back.ok()) << open_back.status();
+  EXPECT_EQ(open_back->hole, open->hole);
+}
+
 TEST(GeoJson, NamesTheBadPosition) {
   const std::string e =
       ErrorOf(R"({"type":"Polygon","coordinates":[[[0,0],[1,0],[1,1]],[[0.2,0.1],["x",0.2],[0.3,0.2]]]})");

@@ -133,6 +133,63 @@ TEST(MakeRegion, ManyObstaclesAreKeptWithTheLargestAsTheCentreInAnOrderThatDoesN
   EXPECT_NEAR(RegionArea(*one), 4.0 - 2 * 0.005 - std::abs(SignedArea(one->hole)), 1e-12);
 }
 
+TEST(ChooseCentre, TheObstacleHoldingThePointBecomesTheCentreTheOthersStayInCanonicalOrder) {
+  const Points a = {{-0.5, -0.5}, {-0.4, -0.5}, {-0.4, -0.4}};
+  const Points b = {{0.5, 0.5}, {0.4, 0.5}, {0.4, 0.4}};
+  const Points big = testing::CirclePoints({0.1, 0}, 0.2, 12);
+  absl::StatusOr<Region> region = MakeRegion({SquarePoints(1), a, b, big});
+  ASSERT_TRUE(region.ok()) << region.status();
+  const Ring largest = region->hole;
+  // Inside the small triangle b, then on a's boundary (its vertex).
+  ASSERT_TRUE(ChooseCentre(*region, {0.47, 0.48}).ok());
+  EXPECT_EQ(region->hole.rows(), 3);
+  EXPECT_TRUE(PointInRing(region->hole, {0.47, 0.48}));
+  ASSERT_EQ(region->other_holes.size(), 2u);
+  EXPECT_LT(region->other_holes[0].col(1).minCoeff(), region->other_holes[1].col(1).minCoeff());
+  EXPECT_EQ(region->other_holes[1], largest);
+  ASSERT_TRUE(region->centre.has_value());
+  EXPECT_EQ(*region->centre, Eigen::Vector2d(0.47, 0.48));
+  ASSERT_TRUE(ChooseCentre(*region, {-0.4, -0.4}).ok());
+  EXPECT_TRUE(region->hole.isApprox(MakeRegion({SquarePoints(1), a})->hole));
+  EXPECT_EQ(ObstacleCount(*region), 3);
+  EXPECT_NEAR(RegionArea(*region), 4.0 - 2 * 0.005 - std::abs(SignedArea(largest)), 1e-12);
+}
+
+TEST(ChooseCentre, APointInNoObstacleOrOutsideTheFenceIsRefusedNamingWhy) {
+  absl::StatusOr<Region> region = MakeRegion({SquarePoints(1), {{0.5, 0.5}, {0.4, 0.5}, {0.4, 0.4}}});
+  ASSERT_TRUE(region.ok()) << region.status();
+  const Region before = *region;
+  absl::Status free = ChooseCentre(*region, {0, 0});
+  EXPECT_EQ(free.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(free.message().find("(0, 0) lies in no obstacle"), std::string::npos) << free;
+  EXPECT_NE(free.message().find("the nearest is"), std::string::npos) << free;
+  absl::Status outside = ChooseCentre(*region, {3, 0});
+  EXPECT_NE(outside.message().find("(3, 0) lies outside the site"), std::string::npos) << outside;
+  absl::Status nan = ChooseCentre(*region, {std::nan(""), 0});
+  EXPECT_NE(nan.message().find("finite"), std::string::npos) << nan;
+  // Nothing changed.
+  EXPECT_EQ(region->hole, before.hole);
+  EXPECT_FALSE(region->centre.has_value());
+}
+
+TEST(ChooseCentre, AnOpenSiteIsPivotedAboutThePointAndNotTooNearTheFence) {
+  const Points yard = {{0, 0}, {40, 0}, {40, 20}, {20, 20}, {20, 40}, {0, 40}};
+  absl::StatusOr<Region> region = MakeRegion({yard});
+  ASSERT_TRUE(region.ok()) << region.status();
+  ASSERT_TRUE(ChooseCentre(*region, {30, 8}).ok());
+  EXPECT_TRUE(region->virtual_hole);
+  EXPECT_EQ(ObstacleCount(*region), 0);
+  const Eigen::Vector2d pivot = region->hole.colwise().mean().transpose();
+  EXPECT_NEAR((pivot - Eigen::Vector2d(30, 8)).norm(), 0, 1e-12);
+  EXPECT_LT(SignedArea(region->hole), 0);
+  // 1e-3 of the diagonal (0.057 m) is the least clearance.
+  absl::Status near = ChooseCentre(*region, {39.99, 8});
+  EXPECT_EQ(near.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(near.message().find("the pivot (39.99, 8) lies 0.01"), std::string::npos) << near;
+  EXPECT_NE(near.message().find("from the fence"), std::string::npos) << near;
+  EXPECT_TRUE(ChooseCentre(*region, {39.9, 8}).ok());
+}
+
 TEST(MakeRegion, OverlappingObstaclesAndKeepOutsAreMergedIntoOne) {
   // Two rack blocks side by side with no aisle between them, and a keep-out zone inside one.
   const Points rack1 = {{-0.6, -0.2}, {0, -0.2}, {0, 0.2}, {-0.6, 0.2}};

@@ -10,11 +10,13 @@
 #ifndef COVPLAN_GEOMETRY_REGION_H_
 #define COVPLAN_GEOMETRY_REGION_H_
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "absl/status/status.h"
 #include "absl/status/statusor.h"
 
 namespace covplan {
@@ -24,16 +26,22 @@ using Ring = Eigen::Matrix<double, Eigen::Dynamic, 2>;
 
 struct Region {
   Ring outer;  // exterior ring (the fence), counter-clockwise
-  // The centre obstacle, clockwise, strictly inside `outer`: the largest by area; for a site
-  // without an obstacle the virtual one (virtual_hole).
+  // The centre obstacle, clockwise, strictly inside `outer`: the one holding `centre` when that
+  // is given (ChooseCentre), else the largest by area; for a site without an obstacle the virtual
+  // one (virtual_hole).
   Ring hole;
   // The further obstacles, clockwise, strictly inside `outer` and apart from each other and from
   // `hole`, in a canonical order (by their lowest vertex), so that the order they were given in
   // does not matter.
   std::vector<Ring> other_holes;
-  // `hole` is not in the site: it is a small regular polygon (VirtualObstacle) about the point of
-  // the site farthest from its fence, there because the map needs a centre.
+  // `hole` is not in the site: it is a small regular polygon (VirtualObstacle) about `centre`, or
+  // by default about the point of the site farthest from its fence, there because the map needs a
+  // centre.
   bool virtual_hole = false;
+  // The point a request named (metres, the rings' frame): the centre obstacle holds it, or for a
+  // site without an obstacle the virtual one is put about it. Kept so that what is derived from
+  // the region (its free space for a robot radius, its stored form) keeps the same centre.
+  std::optional<Eigen::Vector2d> centre;
 };
 
 // At most this many obstacles after merging (the centre one included), and this many rings given.
@@ -52,6 +60,15 @@ inline constexpr int kMaxObstacleRings = 1024;
 // more than kMaxObstacles obstacles remain.
 absl::StatusOr<Region> MakeRegion(const std::vector<std::vector<Eigen::Vector2d>>& rings,
                                   const std::vector<std::string>& names = {});
+
+// Makes the obstacle that holds `point` (inside it or on its boundary) the centre one, the one the
+// map sends to the inner circle, the others staying in canonical order; on a site without an
+// obstacle, puts the virtual one about `point` instead. Sets region.centre. InvalidArgument
+// (without a field name: the caller prefixes its own) when the point is not finite, lies outside
+// the fence, lies in no obstacle of a site that has some (naming the nearest), or, as a pivot, lies
+// closer to the fence than kMinPivotClearance of the site's bounding diagonal.
+inline constexpr double kMinPivotClearance = 1e-3;
+absl::Status ChooseCentre(Region& region, const Eigen::Vector2d& point);
 
 // Number of real obstacles (the virtual one is not).
 int ObstacleCount(const Region& region);
