@@ -3,7 +3,8 @@
 // pond and a loading bay as keep-out zones). For each site and size it prints medians of the
 // build's wall time and its stages, the flipped triangles, and the slit radii's largest relative
 // difference from the same site at four times the vertices (the reference: the error falls about
-// fourfold per fourfold refinement, so this is about 4/3 of the error itself).
+// fourfold per fourfold refinement, so this is about 4/3 of the error itself), and the widest
+// certified bracket of a slit radius relative to the radius (Slit::radius_lower..radius_upper).
 //
 //   slit_map_bench                         # 25k and 100k vertices, 3 repeats, 4x references
 //   slit_map_bench --sizes 100000 --repeat 5
@@ -80,14 +81,15 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  std::printf("%-10s %8s %8s %9s %9s %9s %8s %12s\n", "site", "target", "vertices", "obstacles", "seconds", "solve_s",
-              "flipped", "max_rel_dr");
+  std::printf("%-10s %8s %8s %9s %9s %9s %8s %12s %12s\n", "site", "target", "vertices", "obstacles", "seconds",
+              "solve_s", "flipped", "max_rel_dr", "bracket");
   for (const std::string name : {"warehouse", "campus"}) {
     const covplan::Region region = Site(name);
     for (int vertices : sizes) {
       std::vector<double> total, solve;
       int flipped = 0, nv = 0;
       std::vector<double> radii;
+      double bracket = 0;
       for (int r = 0; r < repeat; ++r) {
         double seconds = 0;
         const AnnulusMap map = Build(region, vertices, &seconds);
@@ -100,13 +102,17 @@ int main(int argc, char** argv) {
         flipped = map.stats().distortion.flipped;
         nv = map.stats().vertices;
         radii = Radii(map);
+        bracket = 0;
+        for (const covplan::Slit& slit : map.slits()) {
+          bracket = std::max(bracket, (slit.radius_upper - slit.radius_lower) / slit.radius);
+        }
       }
       double ignored = 0;
       const std::vector<double> reference = Radii(Build(region, 4 * vertices, &ignored));
       double worst = 0;
       for (size_t k = 0; k < radii.size(); ++k) worst = std::max(worst, std::abs(radii[k] / reference[k] - 1));
-      std::printf("%-10s %8d %8d %9zu %9.3f %9.3f %8d %12.2e\n", name.c_str(), vertices, nv, radii.size(),
-                  Median(total), Median(solve), flipped, worst);
+      std::printf("%-10s %8d %8d %9zu %9.3f %9.3f %8d %12.2e %12.2e\n", name.c_str(), vertices, nv, radii.size(),
+                  Median(total), Median(solve), flipped, worst, bracket);
       std::fflush(stdout);
     }
   }

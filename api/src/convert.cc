@@ -352,6 +352,9 @@ v1::MapSummary MapSummaryToProto(const std::string& region_id, int target_vertic
   centre->set_slit_radius(map.inner_radius());
   centre->set_angle_from(0);
   centre->set_angle_to(2 * M_PI);
+  // r = exp(-2 pi L*) with L* in [1/E1, E2].
+  centre->set_slit_radius_lower(std::exp(-2 * M_PI * map.stats().modulus.upper));
+  centre->set_slit_radius_upper(std::exp(-2 * M_PI * map.stats().modulus.lower));
   std::vector<Slit> slits = map.slits();
   std::sort(slits.begin(), slits.end(), [](const Slit& a, const Slit& b) { return a.obstacle < b.obstacle; });
   for (const Slit& slit : slits) {
@@ -360,6 +363,8 @@ v1::MapSummary MapSummaryToProto(const std::string& region_id, int target_vertic
     o->set_slit_radius(slit.radius);
     o->set_angle_from(slit.angle_from);
     o->set_angle_to(slit.angle_to);
+    o->set_slit_radius_lower(slit.radius_lower);
+    o->set_slit_radius_upper(slit.radius_upper);
   }
   return out;
 }

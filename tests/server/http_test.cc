@@ -223,6 +223,22 @@ TEST_F(HttpTest, SitesWithManyObstaclesAreStoredAndMappedAndOpenSitesArePlanned)
     EXPECT_GT(map["obstacles"][k]["slitRadius"].get<double>(), map["innerRadius"].get<double>());
     EXPECT_LT(map["obstacles"][k]["slitRadius"].get<double>(), 1.0);
   }
+  // Every radius with its certified bracket, the centre's included.
+  for (const json& o : map["obstacles"]) {
+    EXPECT_GT(o["slitRadiusLower"].get<double>(), 0) << o.dump();
+    EXPECT_LE(o["slitRadiusLower"].get<double>(), o["slitRadius"].get<double>()) << o.dump();
+    EXPECT_GE(o["slitRadiusUpper"].get<double>(), o["slitRadius"].get<double>()) << o.dump();
+    EXPECT_LT(o["slitRadiusUpper"].get<double>(), 1.0) << o.dump();
+  }
+  // The pond named as the centre in the body: another region, its centre given back; a centre in
+  // no obstacle is a 400 naming the field.
+  const std::string campus_text = ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/campus.geojson");
+  const json pond = Post("/v1/regions", json({{"geojson", campus_text}, {"centre", {{"x", 78}, {"y", 68}}}}).dump());
+  EXPECT_EQ(pond["obstacles"], 7) << pond.dump();
+  EXPECT_NE(pond["id"], campus["id"]);
+  EXPECT_EQ(pond["centre"], json({{"x", 78}, {"y", 68}})) << pond.dump();
+  ExpectError(Post("/v1/regions", json({{"geojson", campus_text}, {"centre", {{"x", 70}, {"y", 5}}}}).dump(), 400), 400,
+              "INVALID_ARGUMENT", "centre: (70, 5) lies in no obstacle");
   // Planned: balanced, its bars in pieces round the buildings.
   const json campus_plan =
       Post("/v1/plans",

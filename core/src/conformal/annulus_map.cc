@@ -52,17 +52,20 @@ class StageTimer {
   double lo_ = 0, hi_ = 1;
 };
 
-// Shortest mesh path (Dijkstra on edge lengths) from any obstacle vertex to the outer boundary,
-// through no vertex of a further obstacle: returns p0 (on the obstacle), ..., pk (on the outer
-// boundary), or an empty path when there is none.
-std::vector<int> ShortestCut(const TriMesh& mesh, const std::vector<int>& label, const VertexFaces& vf) {
+// Shortest mesh path (Dijkstra on edge lengths) from any vertex labelled `from` (the centre
+// obstacle's by default) to the outer boundary, or for a further obstacle to the outer boundary
+// or the centre obstacle, whichever is nearer, through no vertex of another further obstacle:
+// returns p0 (on the obstacle), ..., pk (on the other boundary), or an empty path when there is
+// none.
+std::vector<int> ShortestCut(const TriMesh& mesh, const std::vector<int>& label, const VertexFaces& vf,
+                             int from = kInner) {
   const int nv = static_cast<int>(mesh.V.rows());
   std::vector<double> dist(nv, std::numeric_limits<double>::infinity());
   std::vector<int> parent(nv, -1);
   using Item = std::pair<double, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
   for (int v = 0; v < nv; ++v) {
-    if (label[v] == kInner) {
+    if (label[v] == from) {
       dist[v] = 0;
       queue.emplace(0.0, v);
     }
@@ -72,7 +75,7 @@ std::vector<int> ShortestCut(const TriMesh& mesh, const std::vector<int>& label,
     const auto [d, v] = queue.top();
     queue.pop();
     if (d > dist[v]) continue;
-    if (label[v] == kOuter) {
+    if (label[v] == kOuter || (from != kInner && label[v] == kInner)) {
       end = v;
       break;
     }
@@ -135,50 +138,87 @@ Eigen::Matrix<int8_t, Eigen::Dynamic, 3> CutShifts(const TriMesh& mesh, const st
   return shift;
 }
 
+using CutShift = Eigen::Matrix<int8_t, Eigen::Dynamic, 3>;
+
 struct ConjugateResult {
   Eigen::VectorXd y;  // per vertex, right side of the cut
   double energy = 0;  // E2
+  // Per further obstacle k, for the field y_k + shift_k of least energy with a unit jump across
+  // k's own cut: its energy E_kk and its cross energy E_k0 with the main field (SlitRadiusBracket).
+  std::vector<double> slit_energy, slit_cross;
   absl::Status status;
 };
 
-// The conjugate problem: minimise the Dirichlet energy of y + shift over y (one vertex pinned).
-ConjugateResult SolveConjugate(const Eigen::SparseMatrix<double>& K, const CotanWeights& w, const Eigen::MatrixX3i& F,
-                               const Eigen::Matrix<int8_t, Eigen::Dynamic, 3>& shift, int pinned) {
+// The conjugate problem: minimise the Dirichlet energy of y + shift over y (one vertex pinned);
+// then the same for each further obstacle's cut (`slit_cuts`, shifts made a few at a time so that
+// 64 obstacles on a large mesh hold 8 columns, not 64), on the same factorisation.
+ConjugateResult SolveConjugate(const Eigen::SparseMatrix<double>& K, const CotanWeights& w, const TriMesh& mesh,
+                               const CutShift& shift, int pinned, const std::vector<std::vector<int>>& slit_cuts,
+                               const VertexFaces& vf) {
+  const Eigen::MatrixX3i& F = mesh.F;
   const int nv = static_cast<int>(K.rows());
   std::vector<char> keep(nv, 1);
   keep[pinned] = 0;
   std::vector<int> index;
   const Eigen::SparseMatrix<double> A = Restrict(K, keep, index);
-  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(nv - 1);
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    if (shift.row(f).isZero()) continue;
-    for (int k = 0; k < 3; ++k) {
-      const int ca = (k + 1) % 3, cb = (k + 2) % 3;
-      const double ds = shift(f, ca) - shift(f, cb);
-      // d/dy of w (y_a + s_a - y_b - s_b)^2 contributes 2 w ds at a and -2 w ds at b; halved.
-      if (index[F(f, ca)] >= 0) rhs[index[F(f, ca)]] -= w(f, k) * ds;
-      if (index[F(f, cb)] >= 0) rhs[index[F(f, cb)]] += w(f, k) * ds;
+  auto add_rhs = [&](const CutShift& s, Eigen::MatrixXd& rhs, Eigen::Index col) {
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      if (s.row(f).isZero()) continue;
+      for (int k = 0; k < 3; ++k) {
+        const int ca = (k + 1) % 3, cb = (k + 2) % 3;
+        const double ds = s(f, ca) - s(f, cb);
+        // d/dy of w (y_a + s_a - y_b - s_b)^2 contributes 2 w ds at a and -2 w ds at b; halved.
+        if (index[F(f, ca)] >= 0) rhs(index[F(f, ca)], col) -= w(f, k) * ds;
+        if (index[F(f, cb)] >= 0) rhs(index[F(f, cb)], col) += w(f, k) * ds;
+      }
     }
-  }
+  };
+  auto full = [&](const Eigen::MatrixXd& sol, Eigen::Index col) {
+    Eigen::VectorXd y = Eigen::VectorXd::Zero(nv);
+    for (int v = 0; v < nv; ++v)
+      if (index[v] >= 0) y[v] = sol(index[v], col);
+    return y;
+  };
+  // The energy form of the fields y_a + s_a and y_b + s_b.
+  auto form = [&](const Eigen::VectorXd& ya, const CutShift& sa, const Eigen::VectorXd& yb, const CutShift& sb) {
+    double e = 0;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      for (int k = 0; k < 3; ++k) {
+        const int ca = (k + 1) % 3, cb = (k + 2) % 3;
+        const double da = ya[F(f, ca)] + sa(f, ca) - ya[F(f, cb)] - sa(f, cb);
+        const double db = yb[F(f, ca)] + sb(f, ca) - yb[F(f, cb)] - sb(f, cb);
+        e += w(f, k) * da * db;
+      }
+    }
+    return e;
+  };
   ConjugateResult result;
   absl::StatusOr<SparseCholesky> chol = SparseCholesky::Factorize(A);
   if (!chol.ok()) {
     result.status = chol.status();
     return result;
   }
-  const Eigen::VectorXd sol = chol->Solve(rhs);
-  result.y = Eigen::VectorXd::Zero(nv);
-  for (int v = 0; v < nv; ++v)
-    if (index[v] >= 0) result.y[v] = sol[index[v]];
-  double energy = 0;
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    for (int k = 0; k < 3; ++k) {
-      const int ca = (k + 1) % 3, cb = (k + 2) % 3;
-      const double d = result.y[F(f, ca)] + shift(f, ca) - result.y[F(f, cb)] - shift(f, cb);
-      energy += w(f, k) * d * d;
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(nv - 1, 1);
+  add_rhs(shift, rhs, 0);
+  result.y = full(chol->Solve(rhs), 0);
+  result.energy = form(result.y, shift, result.y, shift);
+  constexpr int kColumns = 8;
+  for (size_t first = 0; first < slit_cuts.size(); first += kColumns) {
+    const size_t n = std::min<size_t>(kColumns, slit_cuts.size() - first);
+    std::vector<CutShift> shifts;
+    Eigen::MatrixXd block = Eigen::MatrixXd::Zero(nv - 1, static_cast<Eigen::Index>(n));
+    for (size_t j = 0; j < n; ++j) {
+      const std::vector<int>& cut = slit_cuts[first + j];
+      shifts.push_back(cut.size() >= 2 ? CutShifts(mesh, cut, vf) : CutShift::Zero(F.rows(), 3));
+      add_rhs(shifts.back(), block, static_cast<Eigen::Index>(j));
+    }
+    const Eigen::MatrixXd sol = chol->Solve(block);
+    for (size_t j = 0; j < n; ++j) {
+      const Eigen::VectorXd yk = full(sol, static_cast<Eigen::Index>(j));
+      result.slit_energy.push_back(form(yk, shifts[j], yk, shifts[j]));
+      result.slit_cross.push_back(form(yk, shifts[j], result.y, shift));
     }
   }
-  result.energy = energy;
   return result;
 }
 
@@ -497,6 +537,35 @@ struct Chart {
   std::unique_ptr<SparseCholesky> harmonic;
 };
 
+struct SlitRadiusBracket {
+  double lower = 0, upper = 1;
+};
+
+// A certified bracket of further obstacle k's slit radius r_k = exp(2 pi L (u_k - 1)), from the
+// discrete solutions only (u_h the harmonic measure, z_h the potential of a unit charge on k, both
+// Galerkin in the same conforming space V0 of functions 0 on the centre obstacle and the fence and
+// constant on each further obstacle):
+//   |u_k - u_h,k| = |a(u - u_h, z - z_h)| <= |u - u_h| |z - z_h|  (Galerkin orthogonality),
+//   |u - u_h|^2 = E1 - C <= E1 - 1 / E2                            (C = 1/L* >= 1/E2),
+//   |z - z_h|^2 = a(z, z) - z_h,k <= E* - z_h,k                     (a(z_h, z_h) = z_h,k),
+// where a(z, z) <= E* by the complementary principle: the rotated gradient of any field with a
+// unit jump round k (across k's own cut), none round the other further obstacles and any jump
+// alpha round the centre one carries unit flux out of k; E* = E_kk - E_k0^2 / E2 is the least
+// such energy over alpha, combining k's conjugate field with the main one (jump 1 round the
+// centre, energy E2). With L* in [1/E1, E2] and u_k in u_h,k -/+ delta, r_k falls as L* grows.
+SlitRadiusBracket BracketSlitRadius(const ModulusEstimate& modulus, double e1, double u_k, double z_k, bool has_cut,
+                                    double e2, double e_kk, double e_k0) {
+  SlitRadiusBracket out;
+  if (!has_cut || !(e2 > 0) || !(z_k > 0)) return out;  // nothing certified: (0, 1)
+  const double u_error = std::max(0.0, e1 - 1.0 / e2);
+  const double z_error = std::max(0.0, e_kk - e_k0 * e_k0 / e2 - z_k);
+  const double delta = std::sqrt(u_error * z_error);
+  const double u_lo = std::max(0.0, u_k - delta), u_hi = std::min(1.0, u_k + delta);
+  out.lower = std::exp(2 * M_PI * modulus.upper * (u_lo - 1));
+  out.upper = std::exp(2 * M_PI * modulus.lower * (u_hi - 1));
+  return out;
+}
+
 absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t, const Ring* centre) {
   Chart chart;
   absl::StatusOr<AnnulusTopology> topo = AnalyzeAnnulus(mesh, centre);
@@ -539,15 +608,29 @@ absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t, const Ring* centre) 
   // single-threaded BLAS then (measured at 1M vertices: 10.4 s for both solves, 17.1 s with two
   // BLAS threads per factorisation on two cores).
   const ScopedBlasThreads single_threaded_blas(1);
-  std::future<ConjugateResult> conjugate =
-      std::async(std::launch::async, [&] { return SolveConjugate(K, w, mesh.F, chart.cut_shift, path.front()); });
+  // Each further obstacle's own cut, for its radius's bracket (empty where none leads out).
+  std::vector<std::vector<int>> slit_cuts;
+  for (int k = 0; k < n_slits; ++k) slit_cuts.push_back(ShortestCut(mesh, topo->boundary_label, vf, SlitLabel(k)));
+  std::future<ConjugateResult> conjugate = std::async(
+      std::launch::async, [&] { return SolveConjugate(K, w, mesh, chart.cut_shift, path.front(), slit_cuts, vf); });
   absl::StatusOr<SparseCholesky> chol = SparseCholesky::Factorize(K_ii);
   Eigen::VectorXd u = Eigen::VectorXd::Zero(nv);
+  // z_k's own value: the discrete solution of K_ii z = e_k, the potential of a unit charge on
+  // further obstacle k (SlitRadiusBracket).
+  std::vector<double> z_self(n_slits, 0.0);
   if (chol.ok()) {
     Eigen::MatrixXd g(nv, 1);
     for (int v = 0; v < nv; ++v) g(v, 0) = topo->boundary_label[v] == kOuter ? 1.0 : 0.0;
     const Eigen::VectorXd u_i = chol->Solve(DirichletRhs(w, mesh.F, unknown, n_interior + n_slits, g));
     for (int v = 0; v < nv; ++v) u[v] = unknown[v] >= 0 ? u_i[unknown[v]] : g(v, 0);
+    constexpr int kColumns = 8;
+    for (int first = 0; first < n_slits; first += kColumns) {
+      const int n = std::min(kColumns, n_slits - first);
+      Eigen::MatrixXd e = Eigen::MatrixXd::Zero(n_interior + n_slits, n);
+      for (int j = 0; j < n; ++j) e(n_interior + first + j, j) = 1;
+      const Eigen::MatrixXd z = chol->Solve(e);
+      for (int j = 0; j < n; ++j) z_self[first + j] = z(n_interior + first + j, j);
+    }
   }
   ConjugateResult conj = conjugate.get();
   if (!chol.ok()) return absl::InternalError(absl::StrCat("harmonic solve: ", chol.status().message()));
@@ -605,6 +688,12 @@ absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t, const Ring* centre) 
     for (int v : loop) lo = std::min(lo, chart.rect_y[v]), hi = std::max(hi, chart.rect_y[v]);
     slit.angle_from = 2 * M_PI * lo;
     slit.angle_to = 2 * M_PI * hi;
+    const SlitRadiusBracket bracket =
+        BracketSlitRadius(chart.modulus, e1, u[loop.front()], z_self[k], slit_cuts[k].size() >= 2, conj.energy,
+                          conj.slit_energy[k], conj.slit_cross[k]);
+    // The point estimate lies inside by construction; min and max only absorb rounding.
+    slit.radius_lower = std::min(bracket.lower, slit.radius);
+    slit.radius_upper = std::max(bracket.upper, slit.radius);
     chart.slits.push_back(slit);
   }
   chart.mesh = std::move(mesh);

@@ -3,8 +3,9 @@
 // Payload (little-endian, as written by this machine): frame, modulus, distortion, counts, stage
 // timings, then the arrays V (canonical), F, boundary labels, annulus image, rectangle x and y,
 // cut shifts; from version 2 the chart's face count, the face parts, the sweep coordinates and
-// the narrow parts; from version 3 the slits (region with several obstacles). Versions 1 (no narrow
-// parts) and 2 (no slits) are read too.
+// the narrow parts; from version 3 the slits (region with several obstacles), from version 4 each
+// slit's certified radius bracket. Versions 1 (no narrow parts), 2 (no slits) and 3 (slits without
+// brackets: read as (0, 1), nothing certified) are read too.
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -19,7 +20,7 @@ namespace covplan {
 namespace {
 
 constexpr char kMagic[8] = {'C', 'O', 'V', 'P', 'L', 'M', 'A', 'P'};
-constexpr uint32_t kVersion = 3;
+constexpr uint32_t kVersion = 4;
 
 uint64_t Fnv1a(std::string_view bytes) {
   uint64_t h = 1469598103934665603ull;
@@ -149,6 +150,8 @@ std::string AnnulusMap::Serialize() const {
     w.Put(slit.radius);
     w.Put(slit.angle_from);
     w.Put(slit.angle_to);
+    w.Put(slit.radius_lower);
+    w.Put(slit.radius_upper);
   }
 
   std::string out(kMagic, sizeof kMagic);
@@ -245,6 +248,10 @@ absl::StatusOr<AnnulusMap> AnnulusMap::Deserialize(std::string_view bytes) {
       ok = r.Get(obstacle) && r.Get(slit.radius) && r.Get(slit.angle_from) && r.Get(slit.angle_to) && obstacle >= 1 &&
            obstacle <= kMaxObstacles && std::isfinite(slit.radius) && slit.radius > 0 && slit.radius < 1 &&
            std::isfinite(slit.angle_from) && std::isfinite(slit.angle_to);
+      if (ok && version >= 4) {
+        ok = r.Get(slit.radius_lower) && r.Get(slit.radius_upper) && slit.radius_lower >= 0 &&
+             slit.radius_lower <= slit.radius && slit.radius <= slit.radius_upper && slit.radius_upper <= 1;
+      }
       slit.obstacle = obstacle;
       s.slits.push_back(slit);
     }

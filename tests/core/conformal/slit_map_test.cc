@@ -130,6 +130,39 @@ TEST(SlitMap, RadiiConvergeUnderRefinement) {
   EXPECT_EQ(fine.stats().distortion.flipped, 0);
 }
 
+// Every radius's certified bracket holds its estimate, narrows under refinement, and, since each
+// holds the exact radius, every two meshes' brackets overlap and the 80k estimate (1e-5 from the
+// exact radius) lies in the coarser brackets.
+TEST(SlitMap, EveryRadiusHasACertifiedBracketThatNarrowsUnderRefinement) {
+  const std::vector<int> sizes = {2000, 8000, 32000};
+  std::vector<AnnulusMap> maps;
+  for (int n : sizes) maps.push_back(MustSlitMap(FourFoldSite(0), n));
+  const AnnulusMap fine = MustSlitMap(FourFoldSite(0), 80000);
+  const std::vector<Slit> reference = SlitsByObstacle(fine);
+  std::vector<std::vector<Slit>> slits;
+  for (const AnnulusMap& m : maps) slits.push_back(SlitsByObstacle(m));
+  for (size_t k = 0; k < reference.size(); ++k) {
+    for (size_t i = 0; i < maps.size(); ++i) {
+      const Slit& s = slits[i][k];
+      EXPECT_LE(s.radius_lower, s.radius) << sizes[i];
+      EXPECT_GE(s.radius_upper, s.radius) << sizes[i];
+      EXPECT_GT(s.radius_lower, 0) << sizes[i];
+      EXPECT_LT(s.radius_upper, 1) << sizes[i];
+      EXPECT_GE(reference[k].radius, s.radius_lower) << sizes[i] << " obstacle " << k;
+      EXPECT_LE(reference[k].radius, s.radius_upper) << sizes[i] << " obstacle " << k;
+      for (size_t j = 0; j < i; ++j) {
+        EXPECT_LE(std::max(s.radius_lower, slits[j][k].radius_lower),
+                  std::min(s.radius_upper, slits[j][k].radius_upper));
+      }
+      std::printf("obstacle %zu at %d vertices: r = %.8f in [%.8f, %.8f], width %.2e relative\n", k, sizes[i], s.radius,
+                  s.radius_lower, s.radius_upper, (s.radius_upper - s.radius_lower) / s.radius);
+    }
+    // Each fourfold refinement narrows it (by more than 2: the bound is a product of two errors).
+    EXPECT_LT(slits[2][k].radius_upper - slits[2][k].radius_lower,
+              (slits[0][k].radius_upper - slits[0][k].radius_lower) / 4);
+  }
+}
+
 TEST(SlitMap, AWarehouseOfTwelveRacksMapsWithSlitsOrderedAlongTheRow) {
   const Region site = Warehouse(12);
   ASSERT_EQ(ObstacleCount(site), 12);
@@ -152,6 +185,11 @@ TEST(SlitMap, AWarehouseOfTwelveRacksMapsWithSlitsOrderedAlongTheRow) {
   for (size_t k = 0; k < slits.size(); ++k) {
     EXPECT_EQ(back->slits()[k].obstacle, map.slits()[k].obstacle);
     EXPECT_EQ(back->slits()[k].radius, map.slits()[k].radius);
+    EXPECT_EQ(back->slits()[k].radius_lower, map.slits()[k].radius_lower);
+    EXPECT_EQ(back->slits()[k].radius_upper, map.slits()[k].radius_upper);
+    // Every rack's radius is bracketed (each has its own cut to the fence or the centre rack).
+    EXPECT_GT(map.slits()[k].radius_lower, 0) << k;
+    EXPECT_LT(map.slits()[k].radius_upper, 1) << k;
   }
   absl::StatusOr<Eigen::MatrixX2d> w = back->ToAnnulus(Eigen::RowVector2d(1.5, 20));
   ASSERT_TRUE(w.ok()) << w.status();

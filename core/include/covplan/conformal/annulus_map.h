@@ -87,6 +87,11 @@ struct Slit {
   int obstacle = 1;  // 1 + its index in Region::other_holes (0 is the centre obstacle)
   double radius = 0;
   double angle_from = 0, angle_to = 0;
+  // A certified bracket of the exact map's radius (radius_lower <= r_k <= radius_upper), from the
+  // same solves and two more per obstacle (the potential of a unit charge on it and a conjugate
+  // field with a unit jump round it; annulus_map.cc BracketSlitRadius); (0, 1) where its own cut
+  // could not be laid.
+  double radius_lower = 0, radius_upper = 1;
 };
 
 // Scale factor of tau, relative to the region's (outer perimeter / 2 pi), below which a triangle
