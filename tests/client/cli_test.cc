@@ -164,12 +164,14 @@ TEST(CliPlan, ASiteWithManyObstaclesIsPlannedWithBarsInPieces) {
     pieces += 1 + (bar.contains("morePieces") ? bar["morePieces"].size() : 0);
   }
   EXPECT_GT(pieces, 6u);  // the campus's buildings cut some bars
-  // A strategy that moves agents in the annulus is refused there, saying why.
-  const CliRun cbf =
-      Cli({"plan", Example("campus.geojson"), "--agents", "4", "--vertices", "3000", "--strategy", "sectorial-cbf"});
-  EXPECT_EQ(cbf.code, kExitFailure);
-  EXPECT_NE(cbf.err.find("strategy sectorial-cbf moves the agents in the annulus"), std::string::npos) << cbf.err;
-  EXPECT_EQ(cbf.out, "");
+  // A strategy that moves agents in the annulus: balanced, its steps across slits round the
+  // buildings in the site.
+  const CliRun cbf = Cli({"plan", Example("campus.geojson"), "--agents", "4", "--vertices", "3000", "--strategy",
+                          "sectorial-cbf", "--k-star", "4", "--json"});
+  ASSERT_EQ(cbf.code, kExitOk) << cbf.err;
+  const nlohmann::json c = nlohmann::json::parse(cbf.out);
+  EXPECT_EQ(c["balanced"], true);
+  EXPECT_EQ(c["collisions"], 0);
 }
 
 TEST(CliMap, ACentreInTheGeoJsonPicksTheObstacleOfTheInnerCircle) {

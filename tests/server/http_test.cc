@@ -246,12 +246,12 @@ TEST_F(HttpTest, SitesWithManyObstaclesAreStoredAndMappedAndOpenSitesArePlanned)
   EXPECT_EQ(campus_plan["balanced"], true) << campus_plan.dump();
   EXPECT_EQ(campus_plan.value("collisions", 0), 0);
   ASSERT_EQ(campus_plan["bars"].size(), 5u);
-  // The strategies that move agents in the annulus are not built for slits, and say so.
-  ExpectError(
+  // A strategy that moves agents in the annulus: its steps across slits go round the buildings.
+  const json mapped =
       Post("/v1/plans",
-           json({{"regionId", id}, {"agents", 3}, {"targetVertices", 4000}, {"strategy", "voronoi-mapped"}}).dump(),
-           501),
-      501, "UNIMPLEMENTED", "strategy voronoi-mapped moves the agents in the annulus");
+           json({{"regionId", id}, {"agents", 3}, {"targetVertices", 4000}, {"strategy", "voronoi-mapped"}}).dump());
+  EXPECT_EQ(mapped.value("collisions", 0), 0) << mapped.dump();
+  EXPECT_EQ(mapped["paths"].size(), 3u);
   // In longitude/latitude: a 0.001 x 0.001 degree yard (about 68 x 111 m at 52.5 N) with a
   // building and a keep-out zone over its east fence, both taken out of the site.
   const std::string lonlat = R"({"type":"FeatureCollection","features":[

@@ -86,6 +86,14 @@ BarPreimage::BarPreimage(const AnnulusMap& map) {
       }
     }
   }
+  edge_slit_.assign(edges_.size(), {-1, 0});
+  for (size_t k = 0; k < slit_edges_.size(); ++k) {
+    for (const BoundaryEdge& be : slit_edges_[k]) {
+      const int a = faces_(be.face, be.edge), b = faces_(be.face, (be.edge + 1) % 3);
+      const auto it = std::lower_bound(edges_.begin(), edges_.end(), std::make_pair(std::min(a, b), std::max(a, b)));
+      edge_slit_[it - edges_.begin()] = {static_cast<int>(k), be.side};
+    }
+  }
   for (const NarrowPart& p : map.narrow_parts()) {
     Part part;
     part.ring = p.ring;
@@ -253,8 +261,13 @@ std::vector<Eigen::Vector2d> BarPreimage::InnerArc(double from, double to) const
   return out;
 }
 
-std::vector<Eigen::Vector2d> BarPreimage::Crossings(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
-  std::vector<std::pair<double, Eigen::Vector2d>> hits;
+std::vector<BarPreimage::Crossing> BarPreimage::Crossings(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
+  struct Hit {
+    double s;
+    Eigen::Vector2d world;
+    int edge;
+  };
+  std::vector<Hit> hits;
   const Eigen::Vector2d ab = b - a;
   if (!(ab.norm() > 0)) return {};
   auto cell_of = [&](double x) { return std::clamp(static_cast<int>((x + 1) / grid_cell_), 0, grid_n_ - 1); };
@@ -272,16 +285,38 @@ std::vector<Eigen::Vector2d> BarPreimage::Crossings(const Eigen::Vector2d& a, co
         const double s = Cross(d, pq) / denom;  // along a -> b
         const double t = Cross(d, ab) / denom;  // along the edge
         if (!(s > 0 && s < 1 && t >= 0 && t <= 1)) continue;
-        hits.emplace_back(s, ((1 - t) * world_.row(p) + t * world_.row(q)).transpose());
+        hits.push_back({s, ((1 - t) * world_.row(p) + t * world_.row(q)).transpose(), grid_edges_[k]});
       }
     }
   }
-  std::sort(hits.begin(), hits.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
-  std::vector<Eigen::Vector2d> out;
-  double last = -1;
-  for (const auto& [s, w] : hits) {
-    if (s - last > 1e-12) out.push_back(w);
-    last = s;
+  std::sort(hits.begin(), hits.end(), [](const Hit& x, const Hit& y) { return x.s < y.s; });
+  // An edge found in several cells, or two edges met at their shared vertex: one point.
+  std::vector<Hit> kept;
+  for (const Hit& h : hits) {
+    if (!kept.empty() && h.s - kept.back().s <= 1e-12 &&
+        (h.edge == kept.back().edge || edge_slit_[h.edge].first < 0 || edge_slit_[kept.back().edge].first < 0)) {
+      continue;
+    }
+    kept.push_back(h);
+  }
+  // A slit's two sides are chords of the same arc, so their crossings lie a sagitta apart in
+  // either order: the side the segment comes from goes first (inside the circle when it runs
+  // outwards).
+  std::vector<Crossing> out;
+  for (size_t i = 0; i < kept.size(); ++i) {
+    const auto [slit, side] = edge_slit_[kept[i].edge];
+    if (slit >= 0 && i + 1 < kept.size() && edge_slit_[kept[i + 1].edge].first == slit &&
+        edge_slit_[kept[i + 1].edge].second == -side) {
+      const Eigen::Vector2d at = a + kept[i].s * ab;
+      const int first_side = at.dot(ab) > 0 ? -1 : 1;
+      const Hit& near = side == first_side ? kept[i] : kept[i + 1];
+      const Hit& far = side == first_side ? kept[i + 1] : kept[i];
+      out.push_back({near.world, false});
+      out.push_back({far.world, true});
+      ++i;
+      continue;
+    }
+    out.push_back({kept[i].world, false});
   }
   return out;
 }

@@ -8,7 +8,7 @@
 //
 //   BarPreimage preimage(map);
 //   std::vector<Eigen::MatrixX2d> bar = preimage.Ray(angle);  // obstacle to fence, world metres
-//   std::vector<Eigen::Vector2d> via = preimage.Crossings(a, b);  // the segment's inner points
+//   std::vector<BarPreimage::Crossing> via = preimage.Crossings(a, b);  // the segment's inner points
 #ifndef COVPLAN_COVERAGE_BAR_PREIMAGE_H_
 #define COVPLAN_COVERAGE_BAR_PREIMAGE_H_
 
@@ -31,7 +31,14 @@ class BarPreimage {
   std::vector<Eigen::MatrixX2d> Ray(double angle) const;
   // World points where the annulus segment from a to b (both in Xi, a short step) crosses the
   // chart's edges, in order from a to b; the preimages of a and b themselves are not included.
-  std::vector<Eigen::Vector2d> Crossings(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;
+  // Where it crosses a slit it meets the slit's near side, then its far side: two points on the
+  // obstacle's boundary, the second marked `around` (the site's path between them goes round the
+  // obstacle, not through it).
+  struct Crossing {
+    Eigen::Vector2d world;
+    bool around = false;
+  };
+  std::vector<Crossing> Crossings(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;
   // World points of the chart's vertices on the inner circle at angles strictly between `from`
   // and `to` (unwrapped, either order), in order from `from`: the obstacle's boundary that an arc
   // of the inner circle runs along.
@@ -63,6 +70,7 @@ class BarPreimage {
   int main_faces_ = 0;
   std::vector<int> labels_;                            // #V BoundaryLabel
   std::vector<std::pair<int, int>> edges_;             // the chart's unique edges
+  std::vector<std::pair<int, int>> edge_slit_;         // per edge: (slit, side) on a slit, else (-1, 0)
   std::vector<BoundaryEdge> inner_edges_;              // where rays start
   std::vector<std::vector<BoundaryEdge>> slit_edges_;  // per slit, both sides
   std::vector<Part> parts_;

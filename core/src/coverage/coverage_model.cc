@@ -85,7 +85,9 @@ std::vector<Eigen::MatrixX2d> CoverageModel::BarPieces(double angle) const { ret
 const PolygonPaths::Query& CoverageModel::CellQuery(int cell) const { return state_->cell_queries[cell]; }
 const PolygonPaths::Query& CoverageModel::BinQuery(int bin) const { return state_->bin_queries[bin]; }
 
-std::vector<Eigen::Vector2d> CoverageModel::GeodesicPreimage(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const {
+std::vector<Eigen::Vector2d> CoverageModel::GeodesicPreimage(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                                                             bool* crossed_slit) const {
+  if (crossed_slit) *crossed_slit = false;
   const AnnulusMap& map = *state_->map;
   const BarPreimage& preimage = state_->preimage;
   const AnnulusGeodesic g = Geodesic(a, b, map.inner_radius());
@@ -95,8 +97,17 @@ std::vector<Eigen::Vector2d> CoverageModel::GeodesicPreimage(const Eigen::Vector
     if (x.ok()) out.push_back(x->row(0).transpose());
   };
   auto segment = [&](const Eigen::Vector2d& from, const Eigen::Vector2d& to) {
-    const std::vector<Eigen::Vector2d> via = preimage.Crossings(from, to);
-    out.insert(out.end(), via.begin(), via.end());
+    for (const BarPreimage::Crossing& c : preimage.Crossings(from, to)) {
+      if (c.around && !out.empty()) {
+        // Across a slit: from the obstacle's near side round it to its far side, the site's
+        // shortest way (its corners, then the far side's point).
+        const std::vector<Eigen::Vector2d> round = state_->paths.FieldFrom(out.back()).PathTo(c.world);
+        out.insert(out.end(), round.begin(), round.end());
+        if (crossed_slit) *crossed_slit = true;
+        continue;
+      }
+      out.push_back(c.world);
+    }
     point(to);
   };
   if (!g.around) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "covplan/coverage/length_metric.h"
 
@@ -27,6 +28,7 @@ PathRecorder::PathRecorder(const CoverageModel& model, const Eigen::MatrixX2d& s
       world_(start),
       points_(start.rows()),
       pending_(start.rows()),
+      backlog_(start.rows()),
       lengths_(Eigen::VectorXd::Zero(start.rows())),
       collided_(start.rows(), 0),
       min_distance_(min_distance) {
@@ -37,12 +39,47 @@ PathRecorder::PathRecorder(const CoverageModel& model, const Eigen::MatrixX2d& s
   MeasureClosest(world_);
 }
 
+std::vector<Eigen::Vector2d> PathRecorder::TakeFromBacklog(int i, double allowed) {
+  std::vector<Eigen::Vector2d>& left = backlog_[i];
+  std::vector<Eigen::Vector2d> taken;
+  Eigen::Vector2d at = world_.row(i).transpose();
+  double budget = max_speed_ > 0 ? allowed : std::numeric_limits<double>::infinity();
+  size_t used = 0;
+  for (; used < left.size(); ++used) {
+    const double d = (left[used] - at).norm();
+    if (d > budget) {
+      at += budget / d * (left[used] - at);
+      taken.push_back(at);
+      break;
+    }
+    budget -= d;
+    at = left[used];
+    taken.push_back(at);
+  }
+  left.erase(left.begin(), left.begin() + static_cast<std::ptrdiff_t>(std::min(used, left.size())));
+  return taken;
+}
+
 StepLimiter PathRecorder::MappedLimiter(double dt) {
   return [this, dt](int i, const Eigen::Vector2d& p, const std::function<Eigen::Vector2d(double)>& along) {
     const Eigen::Vector2d from = world_.row(i).transpose();
     const double allowed = max_speed_ * dt;
+    if (!backlog_[i].empty()) {
+      // Still going round an obstacle: the agent holds in Xi while its robot walks on.
+      pending_[i] = TakeFromBacklog(i, allowed);
+      return 0.0;
+    }
     double fraction = 1;
-    std::vector<Eigen::Vector2d> path = model_.GeodesicPreimage(p, along(1));
+    bool crossed = false;
+    std::vector<Eigen::Vector2d> path = model_.GeodesicPreimage(p, along(1), &crossed);
+    if (crossed && max_speed_ > 0 && Length(from, path) > allowed) {
+      // Across a slit: a step of any length is a walk round the obstacle in the site, which a
+      // shorter step cannot shorten. The step is taken in Xi at once and walked at max_speed over
+      // the steps it needs, the agent held in Xi meanwhile.
+      backlog_[i] = std::move(path);
+      pending_[i] = TakeFromBacklog(i, allowed);
+      return 1.0;
+    }
     for (int it = 0; it < 30 && max_speed_ > 0; ++it) {
       const double length = Length(from, path);
       if (length <= allowed) break;

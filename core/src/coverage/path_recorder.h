@@ -1,7 +1,9 @@
 // Internal to covplan::coverage: the world paths of a fleet's run and what the run may do. Each
 // step of an agent in Xi is followed in the world along the exact preimage of its segment (through
 // the chart's edge crossings), so every piece of a path lies in a triangle of the mesh, inside the
-// site; a step is shortened until that preimage is no longer than max_speed x dt. Paths of the
+// site; a step is shortened until that preimage is no longer than max_speed x dt. A step across a
+// slit is a walk round its obstacle (CoverageModel::GeodesicPreimage): taken whole in Xi, walked at
+// max_speed over as many steps as it needs while the agent holds in Xi. Paths of the
 // world baseline are the straight steps. Every recorded segment is checked against the site
 // (PolygonPaths::Visible): one that leaves it is a collision, for every strategy. The polylines
 // handed out are thinned (Douglas-Peucker at 1e-3 of the site's size) keeping only shortcuts that
@@ -52,6 +54,8 @@ class PathRecorder {
 
  private:
   void Append(int i, const Eigen::Vector2d& p);
+  // The next `allowed` metres of agent i's backlog (all of it without a speed limit), taken off it.
+  std::vector<Eigen::Vector2d> TakeFromBacklog(int i, double allowed);
   // After a step from `before` (N x 2) to world_.
   void MeasureClosest(const Eigen::MatrixX2d& before);
 
@@ -60,6 +64,8 @@ class PathRecorder {
   Eigen::MatrixX2d world_;
   std::vector<std::vector<Eigen::Vector2d>> points_;
   std::vector<std::vector<Eigen::Vector2d>> pending_;  // the accepted steps' preimages
+  // Per agent, the rest of a walk round an obstacle (a step across a slit) still to be made.
+  std::vector<std::vector<Eigen::Vector2d>> backlog_;
   Eigen::VectorXd lengths_;
   std::vector<char> collided_;
   double min_distance_ = 0;

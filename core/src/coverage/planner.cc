@@ -72,20 +72,6 @@ absl::StatusOr<CoveragePlan> PlanCoverage(const CoverageModel& model, const Plan
   if (options.search != SearchMode::kComputed || options.strategy != Strategy::kSectorial) {
     resolved.placement = Placement::kAnnulus;
   }
-  if (!model.map().slits().empty() && resolved.placement == Placement::kAnnulus &&
-      options.strategy != Strategy::kVoronoi) {
-    // These move the agents in Xi, where the slits have no width: a step across one is a jump
-    // over an obstacle in the site.
-    const std::string what = options.strategy != Strategy::kSectorial
-                                 ? absl::StrCat("strategy ", StrategyName(options.strategy))
-                             : options.search != SearchMode::kComputed ? "search literal"
-                                                                       : "placement annulus";
-    return absl::UnimplementedError(absl::StrCat(what, " moves the agents in the annulus, where the site's ",
-                                                 model.map().slits().size() + 1,
-                                                 " obstacles are slits of no width; on sites with several obstacles "
-                                                 "use the sectorial strategy with the computed "
-                                                 "search and the world placement (the defaults) or voronoi"));
-  }
   if (resolved.placement == Placement::kWorld && options.agents > 1) {
     // Discs of the least distance that could not all lie in the site make every target crowded,
     // and each crowded one scans its sector's neighbourhood on every partition measured: refuse.

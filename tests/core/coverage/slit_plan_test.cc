@@ -227,9 +227,10 @@ TEST(SlitPlan, ANamedCentreGoesToTheInnerCircleAndThePlanIsBalancedInTheSite) {
   }
 }
 
-// The strategies that move agents in Xi would step across slits (jumps over obstacles in the
-// site): refused, naming the option; the world Voronoi baseline runs and counts its collisions.
-TEST(SlitPlan, StrategiesThatMoveAgentsInTheAnnulusAreRefused) {
+// The strategies that move agents in Xi cross slits there; in the site each such step is a walk
+// round the obstacle, at the speed limit: every path stays in the free space, and the sectorial
+// ones are still balanced.
+TEST(SlitPlan, StrategiesThatMoveAgentsInTheAnnulusGoRoundTheObstaclesInTheSite) {
   const Region site = testing::Warehouse(4);
   const std::shared_ptr<const CoverageModel> model = testing::MustModel(testing::MustMap(site, 6000), site, kDensity);
   struct Case {
@@ -238,28 +239,69 @@ TEST(SlitPlan, StrategiesThatMoveAgentsInTheAnnulusAreRefused) {
     Placement placement;
     std::string named;
   };
-  for (const Case& c :
-       {Case{Strategy::kSectorialCbf, SearchMode::kComputed, Placement::kWorld, "strategy sectorial-cbf"},
-        Case{Strategy::kVoronoiMapped, SearchMode::kComputed, Placement::kWorld, "strategy voronoi-mapped"},
-        Case{Strategy::kSectorial, SearchMode::kLiteral, Placement::kWorld, "search literal"},
-        Case{Strategy::kSectorial, SearchMode::kComputed, Placement::kAnnulus, "placement annulus"}}) {
+  // A step straight across each slit, at its middle: in the site a walk round the rack, as short
+  // as the site's shortest path between its two ends (an independent visibility graph).
+  const AnnulusMap& map = model->map();
+  for (const Slit& slit : map.slits()) {
+    const double angle = 0.5 * (slit.angle_from + slit.angle_to);
+    const Eigen::Vector2d u(std::cos(angle), std::sin(angle));
+    const Eigen::Vector2d a = (slit.radius - 0.01 * (1 - slit.radius)) * u,
+                          b = (slit.radius + 0.01 * (1 - slit.radius)) * u;
+    bool crossed = false;
+    const std::vector<Eigen::Vector2d> walk = model->GeodesicPreimage(a, b, &crossed);
+    EXPECT_TRUE(crossed) << slit.obstacle;
+    absl::StatusOr<Eigen::MatrixX2d> ends =
+        map.ToWorld((Eigen::MatrixX2d(2, 2) << a.transpose(), b.transpose()).finished());
+    ASSERT_TRUE(ends.ok()) << ends.status();
+    Eigen::Vector2d last = ends->row(0).transpose();
+    double length = 0;
+    for (const Eigen::Vector2d& p : walk) {
+      EXPECT_TRUE(model->paths().Visible(last, p)) << slit.obstacle;
+      length += (p - last).norm();
+      last = p;
+    }
+    EXPECT_LT((last - ends->row(1).transpose()).norm(), 1e-9);
+    const double shortest = model->paths().Distance(ends->row(0).transpose(), ends->row(1).transpose());
+    EXPECT_GT(shortest, 2.4);  // round a rack 2.4 m deep at least
+    EXPECT_LE(length, shortest * 1.05 + 0.5) << slit.obstacle;
+    EXPECT_GE(length, shortest * (1 - 1e-9)) << slit.obstacle;
+  }
+  // Starts on one side of the racks, so that reaching the sectors means crossing slits.
+  Eigen::MatrixX2d start(6, 2);
+  for (int i = 0; i < 6; ++i) start.row(i) << 1.5, 4 + 2.0 * i;
+  for (const Case& c : {Case{Strategy::kSectorialCbf, SearchMode::kComputed, Placement::kWorld, "sectorial-cbf"},
+                        Case{Strategy::kVoronoiMapped, SearchMode::kComputed, Placement::kWorld, "voronoi-mapped"},
+                        Case{Strategy::kSectorial, SearchMode::kLiteral, Placement::kWorld, "search literal"},
+                        Case{Strategy::kSectorial, SearchMode::kComputed, Placement::kAnnulus, "placement annulus"},
+                        Case{Strategy::kVoronoi, SearchMode::kComputed, Placement::kWorld, "voronoi"}}) {
+    SCOPED_TRACE(c.named);
     PlanOptions o;
+    o.agents = 6;
     o.strategy = c.strategy;
     o.search = c.search;
     o.placement = c.placement;
     o.k_star = 4;
-    absl::StatusOr<CoveragePlan> plan = PlanCoverage(*model, o);
-    ASSERT_FALSE(plan.ok()) << c.named;
-    EXPECT_EQ(plan.status().code(), absl::StatusCode::kUnimplemented);
-    EXPECT_EQ(plan.status().message().rfind(c.named, 0), 0u) << plan.status();
-    EXPECT_NE(plan.status().message().find("4 obstacles"), std::string::npos) << plan.status();
+    o.max_speed = 2;
+    o.start = start;
+    const CoveragePlan plan = MustSlitPlan(*model, o);
+    ASSERT_EQ(plan.positions.rows(), 6);
+    if (c.strategy == Strategy::kVoronoi) {
+      EXPECT_GE(plan.collisions, 0);  // the world baseline knows nothing of the obstacles
+      continue;
+    }
+    EXPECT_EQ(plan.collisions, 0);
+    ExpectInTheSite(*model, plan);
+    // The speed limit holds along the recorded paths (steps of dt at most 2 m/s; thinning only
+    // drops points, so a path is no longer than its steps).
+    for (Eigen::Index i = 0; i < plan.path_lengths.size(); ++i) {
+      EXPECT_LE(plan.path_lengths[i], 2 * plan.steps * plan.dt * (1 + 1e-9)) << i;
+    }
+    if (c.strategy != Strategy::kVoronoiMapped) {
+      EXPECT_TRUE(plan.imbalance < 1e-3) << plan.imbalance;
+    }
+    std::printf("%s: %d steps, collisions %d, imbalance %.2e, cost_world %.3f, longest path %.1f m\n", c.named.c_str(),
+                plan.steps, plan.collisions, plan.imbalance, plan.cost_world, plan.path_lengths.maxCoeff());
   }
-  PlanOptions o;
-  o.strategy = Strategy::kVoronoi;
-  o.max_time = 20;
-  const CoveragePlan voronoi = MustSlitPlan(*model, o);
-  EXPECT_EQ(voronoi.positions.rows(), 4);
-  EXPECT_GE(voronoi.collisions, 0);
 }
 
 }  // namespace

@@ -56,7 +56,10 @@ class CoverageModel {
   std::vector<Eigen::MatrixX2d> BarPieces(double angle) const;
   // The world preimage of the geodesic of Xi from a to b (segments through the chart's edges, an
   // arc of the inner circle along the obstacle's boundary), without tau^-1(a): a path in the site.
-  std::vector<Eigen::Vector2d> GeodesicPreimage(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;
+  // Where the geodesic crosses a slit the path goes round that obstacle (the site's shortest way
+  // between the slit's two sides) and *crossed_slit, when given, is set.
+  std::vector<Eigen::Vector2d> GeodesicPreimage(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                                                bool* crossed_slit = nullptr) const;
   // The shortest-path query of quadrature cell `cell` (PushedMass::cells) at its world centre.
   const PolygonPaths::Query& CellQuery(int cell) const;
   // The same for bin summary `bin` (PushedMass::bin_summaries), the coarse quadrature's nodes.
