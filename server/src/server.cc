@@ -157,6 +157,8 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
     impl->bus = std::move(*bus);
   }
   impl->sessions = std::make_unique<SessionManager>(*impl->backend, *impl->store, impl->metrics, c, impl->bus.get());
+  // Before any port opens: a call for a stored session is UNAVAILABLE until the restore has run.
+  if (c.restore_sessions) impl->sessions->MarkRestoring(true);
 
   MapCache* cache = impl->cache.get();
   SessionManager* sessions = impl->sessions.get();
@@ -235,6 +237,7 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
     } catch (const std::exception& e) {
       spdlog::error("startup: {}", e.what());
     }
+    s->sessions->MarkRestoring(false);  // also where the restore never ran (an error above)
     if (s->stopping.load()) return;
     s->grpc_server->GetHealthCheckService()->SetServingStatus(true);
     if (s->http) s->http->SetReady();

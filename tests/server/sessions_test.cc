@@ -5,6 +5,8 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <map>
+#include <string>
 #include <thread>
 #include <tuple>
 #include <vector>
@@ -16,7 +18,9 @@
 #include <sqlite3.h>
 #include "absl/strings/str_cat.h"
 
+#include "covplan/geometry/polygon_paths.h"
 #include "server/test_server.h"
+#include "testing/regions.h"
 
 namespace covplan::testing {
 namespace {
@@ -658,6 +662,73 @@ TEST_F(SessionsTest, AgentsDriveIntoADrivewayToTheWorkAtItsEnd) {
   EXPECT_GT(owner->position().y(), 95.0) << owner->id();
   EXPECT_NEAR(owner->position().x(), 50, 1.7) << owner->id();  // inside the 4 m driveway's free space
   EXPECT_GE(closest, 2 * 0.3 + 0.1 - 1e-9);
+}
+
+// The paper's annulus placement on a site with three buildings: the dynamics' agents step across
+// slits in Xi, and the setpoints follow them by the site's shortest paths; no setpoint step passes
+// through a building, and the fleet ends balanced at its targets.
+TEST_F(SessionsTest, TheAnnulusPlacementOnASiteWithSeveralBuildingsGoesRoundThem) {
+  StartServer("annulus_slits");
+  const std::vector<testing::Points> rings = {testing::BoxPoints(0, 0, 80, 50), testing::BoxPoints(30, 15, 50, 35),
+                                              testing::BoxPoints(8, 20, 14, 40), testing::BoxPoints(62, 8, 70, 30)};
+  std::string geojson = R"({"type": "Polygon", "coordinates": [)";
+  for (size_t r = 0; r < rings.size(); ++r) {
+    geojson += r ? ",[" : "[";
+    for (size_t i = 0; i <= rings[r].size(); ++i) {
+      const Eigen::Vector2d& p = rings[r][i % rings[r].size()];
+      absl::StrAppend(&geojson, i ? "," : "", "[", p.x(), ",", p.y(), "]");
+    }
+    geojson += "]";
+  }
+  geojson += "]}";
+  v1::CreateRegionRequest region;
+  region.set_geojson(geojson);
+  v1::Region created;
+  grpc::Status s = client_->regions->CreateRegion(Deadline().get(), region, &created);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  ASSERT_EQ(created.obstacles(), 3);
+  v1::CreateSessionRequest request;
+  request.set_region_id(created.id());
+  for (const char* id : {"a", "b", "c", "d", "e"}) request.add_agents()->set_id(id);
+  request.set_rate_hz(20);
+  request.set_time_scale(5);
+  request.set_max_speed(10);
+  request.set_target_vertices(5000);
+  request.mutable_parameters()->set_placement("annulus");
+  v1::Session session;
+  s = client_->sessions->CreateSession(Deadline(120).get(), request, &session);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  const PolygonPaths site(testing::MustRegion(rings));
+  std::map<std::string, Eigen::Vector2d> last_at;
+  int through = 0, steps = 0;
+  auto arrived = [](const v1::Frame& f) {
+    if (f.agents_size() != 5) return false;
+    for (const v1::AgentState& a : f.agents()) {
+      if (std::hypot(a.position().x() - a.target().x(), a.position().y() - a.target().y()) > 0.05) return false;
+    }
+    return f.imbalance() < 1e-3;
+  };
+  auto ctx = Deadline(280);
+  v1::WatchSessionRequest watch;
+  watch.set_id(session.id());
+  auto reader = client_->sessions->WatchSession(ctx.get(), watch);
+  v1::Frame last;
+  for (int k = 0; k < 3000 && reader->Read(&last); ++k) {
+    for (const v1::AgentState& a : last.agents()) {
+      const Eigen::Vector2d p(a.position().x(), a.position().y());
+      if (auto it = last_at.find(a.id()); it != last_at.end() && (p - it->second).norm() > 0) {
+        ++steps;
+        through += !site.Visible(it->second, p);
+      }
+      last_at[a.id()] = p;
+    }
+    if (arrived(last)) break;
+  }
+  ctx->TryCancel();
+  reader->Finish().IgnoreError();
+  EXPECT_GT(steps, 0);
+  EXPECT_EQ(through, 0) << "of " << steps << " setpoint steps";
+  EXPECT_TRUE(arrived(last)) << "imbalance " << last.imbalance();
 }
 
 TEST_F(SessionsTest, JoinLeaveAndGainsUpdates) {

@@ -90,8 +90,9 @@ BarPreimage::BarPreimage(const AnnulusMap& map) {
   for (size_t k = 0; k < slit_edges_.size(); ++k) {
     for (const BoundaryEdge& be : slit_edges_[k]) {
       const int a = faces_(be.face, be.edge), b = faces_(be.face, (be.edge + 1) % 3);
-      const auto it = std::lower_bound(edges_.begin(), edges_.end(), std::make_pair(std::min(a, b), std::max(a, b)));
-      edge_slit_[it - edges_.begin()] = {static_cast<int>(k), be.side};
+      const std::pair<int, int> key(std::min(a, b), std::max(a, b));
+      const auto it = std::lower_bound(edges_.begin(), edges_.end(), key);
+      if (it != edges_.end() && *it == key) edge_slit_[it - edges_.begin()] = {static_cast<int>(k), be.side};
     }
   }
   for (const NarrowPart& p : map.narrow_parts()) {

@@ -84,15 +84,6 @@ absl::StatusOr<LiveCoverage> LiveCoverage::Create(std::shared_ptr<const Coverage
   if (!std::isfinite(params.dt) || params.dt < 0) {
     return absl::InvalidArgumentError(absl::StrCat("dt: must be 0 (automatic) or a positive number, got ", params.dt));
   }
-  if (model && !model->map().slits().empty() &&
-      !(params.placement == Placement::kWorld && params.sector.metric == SectorMetric::kLength)) {
-    // The annulus placement and the barrier metric move the agents in Xi, where a further
-    // obstacle is a slit of no width: a step across one is a jump over it in the site.
-    return absl::UnimplementedError(absl::StrCat(
-        "placement: the site has ", model->map().slits().size() + 1,
-        " obstacles; live sessions on it drive agents with the world placement and the length metric only"));
-  }
-
   auto state = std::make_unique<State>();
   state->model = std::move(model);
   state->params = params;
@@ -146,6 +137,8 @@ absl::Status LiveCoverage::Rebuild(const std::vector<double>& bars, const Eigen:
 bool LiveCoverage::world_placement() const {
   return state_->params.placement == Placement::kWorld && state_->params.sector.metric == SectorMetric::kLength;
 }
+
+bool LiveCoverage::follows_in_world() const { return world_placement() || !state_->model->map().slits().empty(); }
 
 void LiveCoverage::set_external_targets(bool external) { state_->external = external; }
 bool LiveCoverage::external_targets() const { return state_->external; }
@@ -263,10 +256,23 @@ Eigen::Vector2d LiveCoverage::TargetOf(int i) const {
 
 absl::StatusOr<Eigen::Vector2d> LiveCoverage::WorldWish(const std::string& id, const Eigen::Vector2d& from,
                                                         double time) const {
-  if (!world_placement()) return absl::FailedPreconditionError("the annulus placement moves the dynamics' agents");
+  if (!follows_in_world()) {
+    return absl::FailedPreconditionError("the annulus placement moves the dynamics' agents");
+  }
   auto it = std::find(state_->ids.begin(), state_->ids.end(), id);
   if (it == state_->ids.end()) return absl::NotFoundError(absl::StrCat("agent ", id, " is not active"));
-  const Eigen::Vector2d target = TargetOf(static_cast<int>(it - state_->ids.begin()));
+  const int i = static_cast<int>(it - state_->ids.begin());
+  Eigen::Vector2d target;
+  if (world_placement()) {
+    target = TargetOf(i);
+  } else {
+    // The dynamics' agent moves in Xi, where a further obstacle is a slit: its image is reached by
+    // the site's shortest path, round the obstacle where the agent stepped across its slit.
+    absl::StatusOr<Eigen::MatrixX2d> image =
+        state_->model->map().ToWorld(Eigen::RowVector2d(state_->dynamics->agents().row(i)));
+    if (!image.ok()) return from;
+    target = image->row(0).transpose();
+  }
   const PolygonPaths& paths = state_->model->paths();
   // A setpoint on the fence (rounding) comes back in first, to its nearest point of the site.
   const Eigen::Vector2d start = paths.Contains(from) ? from : paths.Project(from);
@@ -276,6 +282,7 @@ absl::StatusOr<Eigen::Vector2d> LiveCoverage::WorldWish(const std::string& id, c
   const double at = 1e-9 * state_->model->diagonal();
   while (path.size() > 1 && (path.front() - start).norm() <= at) path.erase(path.begin());
   if (path.empty() || !(time > 0)) return start;  // unreachable: stay
+  if (!world_placement()) return path.front();    // the dynamics pace it; the tracker caps the speed
   double length = (path.front() - start).norm();
   for (size_t k = 1; k < path.size(); ++k) length += (path[k] - path[k - 1]).norm();
   const double travel = length * -std::expm1(-kToCentroidRate * state_->params.sector.k_p * time);

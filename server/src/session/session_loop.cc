@@ -36,8 +36,9 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
     previous.reserve(wish.ids.size());
     for (const std::string& id : wish.ids) previous.push_back(setpoints.Current(id));
     for (size_t i = 0; i < wish.ids.size(); ++i) {
-      if (live.world_placement()) {
-        // To the sector's minimiser in the site, along the shortest path (into narrow parts too).
+      if (live.follows_in_world()) {
+        // To the sector's minimiser in the site (or, on a site with several obstacles, to the
+        // dynamics' agent's image), along the shortest path (into narrow parts too).
         const Eigen::Vector2d from = previous[i].world;
         absl::StatusOr<Eigen::Vector2d> to = live.WorldWish(wish.ids[i], from, spec_.time_scale() * period_s_);
         setpoints.NextInWorld(wish.ids[i], to.ok() ? *to : from, live.model().paths(), now_s);

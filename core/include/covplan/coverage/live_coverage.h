@@ -98,11 +98,17 @@ class LiveCoverage {
   // World placement: where agent `id`, now at world point `from` (metres), should be after `time`
   // time units: the to-centroid law's step (the fraction 1 - exp(-kToCentroidRate k_p time) of its
   // shortest path's length) along the path to its target, at most up to the path's next corner,
-  // so the segment from `from` lies in the site. NotFound for an unknown id; FailedPrecondition
-  // with the annulus placement (follow the dynamics' agents_annulus then).
+  // so the segment from `from` lies in the site. On a site with several obstacles with the
+  // annulus placement or the barrier metric: the next corner (or the end) of the shortest path to
+  // the image of the dynamics' agent, which may have stepped across a slit (follows_in_world).
+  // NotFound for an unknown id; FailedPrecondition where !follows_in_world() (follow the
+  // dynamics' agents_annulus then).
   absl::StatusOr<Eigen::Vector2d> WorldWish(const std::string& id, const Eigen::Vector2d& from, double time) const;
   // Whether targets are world minimisers (world placement and the length metric).
   bool world_placement() const;
+  // Whether setpoints go by WorldWish through the site: the world placement, or any session on a
+  // site with several obstacles (where a step of the dynamics in Xi can cross a slit).
+  bool follows_in_world() const;
 
   // Where the world targets are computed. Unset (the default): WorldWish and Snapshot search
   // them here whenever the bars moved. Set: by the owner, elsewhere (TargetRequest, then

@@ -77,6 +77,10 @@ class SessionManager {
   // Whether the last lease renewal reached the store (always true on the embedded store).
   bool store_reachable() const { return store_reachable_.load(); }
   bool restoring() const { return restoring_.load(); }
+  // Says that stored sessions are about to be resumed (RestoreAll on the startup thread), so that
+  // a call for one in the meantime is UNAVAILABLE, not NOT_FOUND: set before the ports open, as
+  // the startup thread may reach RestoreAll after the first calls; RestoreAll clears it.
+  void MarkRestoring(bool restoring) { restoring_ = restoring; }
   // Stops every session, closing their streams with `reason`; definitions stay stored.
   void Shutdown(const absl::Status& reason);
 
