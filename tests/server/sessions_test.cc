@@ -41,15 +41,16 @@ class SessionsTest : public ServerTest {
     return session;
   }
 
-  // Reads frames until `done` says so (or 200 frames); returns the last one.
+  // Reads frames until `done` says so (or max_frames frames, or deadline_s seconds); returns the last one.
   template <typename Done>
-  v1::Frame WatchUntil(const std::string& id, Done done, std::vector<v1::Frame>* all = nullptr) {
-    auto ctx = Deadline(30);
+  v1::Frame WatchUntil(const std::string& id, Done done, std::vector<v1::Frame>* all = nullptr, int max_frames = 400,
+                       int deadline_s = 30) {
+    auto ctx = Deadline(deadline_s);
     v1::WatchSessionRequest request;
     request.set_id(id);
     auto reader = client_->sessions->WatchSession(ctx.get(), request);
     v1::Frame frame;
-    for (int k = 0; k < 400 && reader->Read(&frame); ++k) {
+    for (int k = 0; k < max_frames && reader->Read(&frame); ++k) {
       if (all) all->push_back(frame);
       if (done(frame)) break;
     }
@@ -58,6 +59,14 @@ class SessionsTest : public ServerTest {
     return frame;
   }
 
+  // Whether the frame has `agents` agents, each setpoint within 5 cm of its target, balanced to 1e-3.
+  static bool AllAtTargets(const v1::Frame& f, int agents) {
+    if (f.agents_size() != agents) return false;
+    for (const v1::AgentState& a : f.agents()) {
+      if (std::hypot(a.position().x() - a.target().x(), a.position().y() - a.target().y()) > 0.05) return false;
+    }
+    return f.imbalance() < 1e-3;
+  }
   static const v1::AgentState* Agent(const v1::Frame& f, const std::string& id) {
     for (const v1::AgentState& a : f.agents()) {
       if (a.id() == id) return &a;
@@ -621,31 +630,21 @@ TEST_F(SessionsTest, AgentsDriveIntoADrivewayToTheWorkAtItsEnd) {
     for (const v1::AgentState& a : f.agents()) y = std::max(y, a.position().y());
     return y;
   };
-  auto arrived = [](const v1::Frame& f) {
-    if (f.agents_size() != 4) return false;
-    for (const v1::AgentState& a : f.agents()) {
-      if (std::hypot(a.position().x() - a.target().x(), a.position().y() - a.target().y()) > 0.05) return false;
-    }
-    return f.imbalance() < 1e-3;
-  };
+  auto arrived = [](const v1::Frame& f) { return AllAtTargets(f, 4); };
   // Watched until every setpoint is at its target (a sanitized build's frames come late: 85 s under
   // ASan against 4 s in release, so the bound is frames, and the deadline the test's own limit).
-  auto ctx = Deadline(280);
-  v1::WatchSessionRequest watch;
-  watch.set_id(session.id());
-  auto reader = client_->sessions->WatchSession(ctx.get(), watch);
-  v1::Frame last;
-  for (int k = 0; k < 2000 && reader->Read(&last); ++k) {
-    for (int i = 0; i < last.agents_size(); ++i) {
-      for (int j = 0; j < i; ++j) {
-        closest = std::min(closest, std::hypot(last.agents(i).position().x() - last.agents(j).position().x(),
-                                               last.agents(i).position().y() - last.agents(j).position().y()));
-      }
-    }
-    if (arrived(last)) break;
-  }
-  ctx->TryCancel();
-  reader->Finish().IgnoreError();
+  const v1::Frame last = WatchUntil(
+      session.id(),
+      [&](const v1::Frame& f) {
+        for (int i = 0; i < f.agents_size(); ++i) {
+          for (int j = 0; j < i; ++j) {
+            closest = std::min(closest, std::hypot(f.agents(i).position().x() - f.agents(j).position().x(),
+                                                   f.agents(i).position().y() - f.agents(j).position().y()));
+          }
+        }
+        return arrived(f);
+      },
+      nullptr, 2000, 280);
   std::string where;
   for (const v1::AgentState& a : last.agents()) {
     where += absl::StrCat(" ", a.id(), " at (", a.position().x(), ", ", a.position().y(), ") target (", a.target().x(),
@@ -701,34 +700,23 @@ TEST_F(SessionsTest, TheAnnulusPlacementOnASiteWithSeveralBuildingsGoesRoundThem
   const PolygonPaths site(testing::MustRegion(rings));
   std::map<std::string, Eigen::Vector2d> last_at;
   int through = 0, steps = 0;
-  auto arrived = [](const v1::Frame& f) {
-    if (f.agents_size() != 5) return false;
-    for (const v1::AgentState& a : f.agents()) {
-      if (std::hypot(a.position().x() - a.target().x(), a.position().y() - a.target().y()) > 0.05) return false;
-    }
-    return f.imbalance() < 1e-3;
-  };
-  auto ctx = Deadline(280);
-  v1::WatchSessionRequest watch;
-  watch.set_id(session.id());
-  auto reader = client_->sessions->WatchSession(ctx.get(), watch);
-  v1::Frame last;
-  for (int k = 0; k < 3000 && reader->Read(&last); ++k) {
-    for (const v1::AgentState& a : last.agents()) {
-      const Eigen::Vector2d p(a.position().x(), a.position().y());
-      if (auto it = last_at.find(a.id()); it != last_at.end() && (p - it->second).norm() > 0) {
-        ++steps;
-        through += !site.Visible(it->second, p);
-      }
-      last_at[a.id()] = p;
-    }
-    if (arrived(last)) break;
-  }
-  ctx->TryCancel();
-  reader->Finish().IgnoreError();
+  const v1::Frame last = WatchUntil(
+      session.id(),
+      [&](const v1::Frame& f) {
+        for (const v1::AgentState& a : f.agents()) {
+          const Eigen::Vector2d p(a.position().x(), a.position().y());
+          if (auto it = last_at.find(a.id()); it != last_at.end() && (p - it->second).norm() > 0) {
+            ++steps;
+            through += !site.Visible(it->second, p);
+          }
+          last_at[a.id()] = p;
+        }
+        return AllAtTargets(f, 5);
+      },
+      nullptr, 3000, 280);
   EXPECT_GT(steps, 0);
   EXPECT_EQ(through, 0) << "of " << steps << " setpoint steps";
-  EXPECT_TRUE(arrived(last)) << "imbalance " << last.imbalance();
+  EXPECT_TRUE(AllAtTargets(last, 5)) << "imbalance " << last.imbalance();
 }
 
 TEST_F(SessionsTest, JoinLeaveAndGainsUpdates) {
