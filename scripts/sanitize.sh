@@ -44,13 +44,20 @@ fuzz_targets=(geojson mesh_io density http_request drive_report)
 # all be served within 10 s, which the sanitizers' slowdown decides, not the server) and the
 # end-to-end suite's PostgreSQL re-run.
 server_excluded='HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes|\.postgresql$'
-# Left out of the ASan run of the numerical suites (the release suite runs them): three tests that
-# repeat, at a larger scale, code that other tests run under ASan: the search at K* = 300 (the
-# same search as at 30), 64 live agents (the same dynamics as 4 and 16), and the 24 plans of the
-# slit corpus (SlitPlan's other tests, SlitLiveTest and the CLI's and the server's plans on the
-# campus drive the same code). Under ASan they took 79, 85 and 270 s of the suites' 1,544 s of
-# test time (2026-12-23).
-asan_excluded='Planner\.TheSearchAgreesWithOneTenTimesLonger|LiveCoverageTest\.SixtyFourAgentsRebalanceInBoundedTime|SlitPlan\.ACorpusOfSitesWithSeveralObstaclesIsBalancedInTheSite'
+# Left out of the ASan run of the numerical suites (the release suite runs them): tests that
+# repeat, at a larger scale, code that other tests run under ASan. The search at K* = 300 (the
+# same search as at 30), 64 live agents (the same dynamics as 4 and 16), the 24 plans of the slit
+# corpus (SlitPlan's other tests, SlitLiveTest and the CLI's and the server's plans on the campus
+# drive the same code): 79, 85 and 270 s under ASan (2026-12-23). Then, measured in the clean-clone
+# run of de6219b (2026-12-23, 1,172 s of test time in 610 s): plans on sites with narrow parts
+# (91 s; WorldTarget's courtyards and the server's driveway session run them), a live session into
+# a driveway against the brute force (89 s; the server's SessionsTest.AgentsDriveIntoADriveway runs
+# the same session, GeneratedCourtyards the same brute force), generated driveways against the
+# brute force (38 s; the courtyards' twin stays), the slit order test's bit-identical plans (38 s;
+# the other SlitPlan tests plan the same way), the balance to the last digits (38 s; every plan
+# balances the same way) and the sectorial paths at the speed limit (41 s; SlitPlan's strategies
+# test records paths at a limit through the same recorder).
+asan_excluded='Planner\.TheSearchAgreesWithOneTenTimesLonger|LiveCoverageTest\.SixtyFourAgentsRebalanceInBoundedTime|SlitPlan\.ACorpusOfSitesWithSeveralObstaclesIsBalancedInTheSite|Planner\.SitesWithNarrowPartsArePlannedAndBalanced|WorldTarget\.ALiveSessionDrivesIntoTheDrivewayToTheBruteForceBest|WorldTarget\.GeneratedDrivewaysAgreeWithTheBruteForce|SlitPlan\.TheOrderTheObstaclesAreListedInChangesNothing|BalancedBars\.EveryWorkloadIsEqualToTheLastDigits|Planner\.SectorialPathsStayInTheFreeSpaceAtTheSpeedLimit'
 # The server's suites run two at a time, but these alone, after them: each bounds a time the
 # product promises (a drained or killed replica's session on another within 1 or 3 s, 20 frames at
 # 20 Hz in under 3 s, a header trickle cut within 2.5 s), and a second sanitized test process
