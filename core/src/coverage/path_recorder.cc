@@ -56,7 +56,7 @@ std::vector<Eigen::Vector2d> PathRecorder::TakeFromBacklog(int i, double allowed
     at = left[used];
     taken.push_back(at);
   }
-  left.erase(left.begin(), left.begin() + static_cast<std::ptrdiff_t>(std::min(used, left.size())));
+  left.erase(left.begin(), left.begin() + static_cast<std::ptrdiff_t>(used));
   return taken;
 }
 

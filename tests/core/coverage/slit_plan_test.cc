@@ -265,6 +265,7 @@ TEST(SlitPlan, StrategiesThatMoveAgentsInTheAnnulusGoRoundTheObstaclesInTheSite)
     EXPECT_GT(shortest, 2.4);  // round a rack 2.4 m deep at least
     EXPECT_LE(length, shortest * 1.05 + 0.5) << slit.obstacle;
     EXPECT_GE(length, shortest * (1 - 1e-9)) << slit.obstacle;
+    std::printf("slit %d: walk %.3f m, shortest %.3f m\n", slit.obstacle, length, shortest);
   }
   // Starts on one side of the racks, so that reaching the sectors means crossing slits.
   Eigen::MatrixX2d start(6, 2);
