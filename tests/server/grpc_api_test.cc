@@ -330,11 +330,14 @@ TEST_F(GrpcApiTest, DeadlineCancelsAMapBuild) {
   v1::MapSummary summary;
   grpc::Status s;
   // A call whose deadline passes while it waits for a worker never starts its build (seen under
-  // TSan with clang-tidy beside it): ask again, with a longer deadline, until one starts.
+  // TSan with clang-tidy beside it), and the client may then see its own timer's status rather
+  // than the server's: ask again, with a longer deadline, until the cache records a build begun.
   for (double deadline = 0.3; deadline < 20; deadline *= 2) {
     s = client_->regions->GetMap(Deadline(deadline).get(), request, &summary);
-    if (s.error_message().find("while the call was queued") == std::string::npos) break;
+    if (server_->cache().stats().misses > 0) break;
+    ASSERT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << s.error_message();
   }
+  ASSERT_GT(server_->cache().stats().misses, 0) << "no call started a map build";
   EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
   // The build stops at its next stage instead of running to the end and being stored. Its load
   // ends either way (a cancelled one within seconds, a finished one within minutes), so the test
