@@ -16,6 +16,9 @@
 namespace covplan {
 namespace {
 
+// How far (annulus units) a point may lie from a face that holds it: rounding, not a sagitta.
+constexpr double kHoldTolerance = 1e-12;
+
 using Clock = std::chrono::steady_clock;
 
 double SecondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
@@ -948,6 +951,23 @@ absl::StatusOr<Eigen::MatrixX2d> AnnulusMap::ToWorld(const Eigen::MatrixX2d& poi
     out.row(i) = s.frame.ApplyInverse(x).transpose();
   }
   return out;
+}
+
+absl::StatusOr<Eigen::Vector2d> AnnulusMap::ToWorldNear(const Eigen::Vector2d& w, const Eigen::Vector2d& near) const {
+  const State& s = *state_;
+  absl::StatusOr<Eigen::MatrixX2d> first = ToWorld(w.transpose());
+  if (!first.ok()) return first.status();
+  Eigen::Vector2d best = first->row(0).transpose();
+  if (s.slits.empty()) return best;  // no seam: one preimage
+  // The faces that hold w (up to rounding): two where one side's chord dips over the other's.
+  double best_distance = (best - near).norm();
+  for (const Location& hit : s.annulus_locator.LocateAll(w, kHoldTolerance)) {
+    Eigen::Vector2d x = Eigen::Vector2d::Zero();
+    for (int k = 0; k < 3; ++k) x += hit.barycentric[k] * s.mesh.V.row(s.mesh.F(hit.face, k)).transpose();
+    x = s.frame.ApplyInverse(x);
+    if (const double d = (x - near).norm(); d < best_distance) best = x, best_distance = d;
+  }
+  return best;
 }
 
 double AnnulusMap::modulus() const { return state_->stats.modulus.value; }

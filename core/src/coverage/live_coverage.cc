@@ -37,6 +37,11 @@ struct LiveCoverage::State {
   std::vector<std::string> requested_ids;
   int64_t requested_generation = 0;
   std::vector<char> researched;
+  // Following the dynamics' agents in the site (the annulus placement on a site with several
+  // obstacles): the image an agent is walking round an obstacle to, held until it arrives. The
+  // dynamics' agent is put where the fleet reports, and a step of it along a slit lands on either
+  // side of the slit by a hair: re-deciding every period sends the robot back and forth.
+  std::map<std::string, Eigen::Vector2d> walking_to;
 };
 
 namespace {
@@ -255,7 +260,7 @@ Eigen::Vector2d LiveCoverage::TargetOf(int i) const {
 }
 
 absl::StatusOr<Eigen::Vector2d> LiveCoverage::WorldWish(const std::string& id, const Eigen::Vector2d& from,
-                                                        double time) const {
+                                                        double time) {
   if (!follows_in_world()) {
     return absl::FailedPreconditionError("the annulus placement moves the dynamics' agents");
   }
@@ -268,12 +273,26 @@ absl::StatusOr<Eigen::Vector2d> LiveCoverage::WorldWish(const std::string& id, c
   } else {
     // The dynamics' agent moves in Xi, where a further obstacle is a slit: its image is reached by
     // the site's shortest path, round the obstacle where the agent stepped across its slit.
-    absl::StatusOr<Eigen::MatrixX2d> image =
-        state_->model->map().ToWorld(Eigen::RowVector2d(state_->dynamics->agents().row(i)));
+    // An agent on a slit has a preimage on each side of the obstacle: the fleet's own side's.
+    absl::StatusOr<Eigen::Vector2d> image =
+        state_->model->map().ToWorldNear(state_->dynamics->agents().row(i).transpose(), from);
     if (!image.ok()) return from;
-    target = image->row(0).transpose();
+    target = *image;
   }
   const PolygonPaths& paths = state_->model->paths();
+  if (!world_placement()) {
+    // Round an obstacle: to the image that sent it there, until it arrives.
+    auto walk = state_->walking_to.find(id);
+    if (walk != state_->walking_to.end()) {
+      if ((walk->second - from).norm() <= 1e-9 * state_->model->diagonal()) {
+        state_->walking_to.erase(walk);
+      } else {
+        target = walk->second;
+      }
+    } else if (!paths.Visible(from, target)) {
+      state_->walking_to[id] = target;
+    }
+  }
   // A setpoint on the fence (rounding) comes back in first, to its nearest point of the site.
   const Eigen::Vector2d start = paths.Contains(from) ? from : paths.Project(from);
   if (start != from) return start;
@@ -300,6 +319,7 @@ absl::Status LiveCoverage::SetModel(std::shared_ptr<const CoverageModel> model) 
     return s;
   }
   state_->generation = NextGeneration();  // a search of the old density is not adopted
+  state_->walking_to.clear();             // images of the old sectors
   return absl::OkStatus();
 }
 
@@ -368,6 +388,7 @@ absl::Status LiveCoverage::Remove(const std::string& id) {
   shrunk.bottomRows(n - 1 - i) = agents.bottomRows(n - 1 - i);
   if (absl::Status s = Rebuild(bars, shrunk); !s.ok()) return s;
   state_->ids.erase(it);
+  state_->walking_to.erase(id);
   return absl::OkStatus();
 }
 

@@ -123,4 +123,18 @@ std::optional<Location> PointLocator::Locate(const Eigen::Vector2d& p, double to
   return best;
 }
 
+std::vector<Location> PointLocator::LocateAll(const Eigen::Vector2d& p, double tolerance) const {
+  std::vector<Location> out;
+  if (F_.rows() == 0 || !p.allFinite()) return out;
+  std::vector<int> candidates;
+  Candidates(p, tolerance, candidates);
+  for (int f : candidates) {
+    const Eigen::Vector2d a = V_.row(F_(f, 0)), b = V_.row(F_(f, 1)), c = V_.row(F_(f, 2));
+    const Eigen::Vector3d l = ClosestBarycentric(p, a, b, c);
+    const double d = (l[0] * a + l[1] * b + l[2] * c - p).norm();
+    if (d <= tolerance) out.push_back(Location{f, l, d});
+  }
+  return out;
+}
+
 }  // namespace covplan

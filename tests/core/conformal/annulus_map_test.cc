@@ -179,7 +179,10 @@ TEST(AnnulusMap, IsInvariantUnderTranslationRotationAndScale) {
 }
 
 TEST(AnnulusMap, SplitsEarsAndKeepsDistortionFinite) {
-  const AnnulusMap map = MustMap(testing::SquareFrame(0.5), 3000);
+  // A fence corner of 25 degrees: refinement leaves its triangle with all three vertices on the
+  // fence (an ear), whatever the mesh's size.
+  const AnnulusMap map = MustMap(
+      testing::MustRegion({{{0, 0}, {10, -2.2}, {10, 2.2}}, {{6.5, -0.5}, {7.5, -0.5}, {7.5, 0.5}, {6.5, 0.5}}}), 3000);
   EXPECT_GT(map.stats().split_triangles, 0);
   EXPECT_TRUE(std::isfinite(map.stats().distortion.max));
   EXPECT_LT(map.stats().distortion.max, 0.9);

@@ -247,5 +247,39 @@ TEST(SlitMap, AGeneratedCorpusMapsWithFlipsOnlyAtSlitTips) {
   EXPECT_LE(flipped, 3);
 }
 
+// The two sides of an obstacle map onto the same slit, and a side's boundary edges are chords that
+// dip across the slit's circle into the other side's triangles: every point of every obstacle's
+// boundary (and points just off it) still maps back to itself, never to the obstacle's other side.
+TEST(SlitMap, PointsOnAnObstacleMapBackToTheirOwnSide) {
+  int checked = 0;
+  double worst = 0;
+  for (const auto& [name, site] : ManyObstacleCorpus()) {
+    SCOPED_TRACE(name);
+    const AnnulusMap map = MustSlitMap(site, 15000);
+    for (const Ring& ring : site.other_holes) {
+      const Eigen::Index n = ring.rows();
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const Eigen::Vector2d a = ring.row(i).transpose(), b = ring.row((i + 1) % n).transpose();
+        // Outward from the obstacle into the site (a hole ring is clockwise).
+        const Eigen::Vector2d out = Eigen::Vector2d(a.y() - b.y(), b.x() - a.x()).normalized();
+        for (int k = 0; k < 97; ++k) {
+          for (double off : {0.0, 1e-7, 1e-4}) {
+            const Eigen::Vector2d p = a + (k + 0.5) / 97 * (b - a) + off * out;
+            absl::StatusOr<Eigen::MatrixX2d> w = map.ToAnnulus(p.transpose());
+            ASSERT_TRUE(w.ok()) << w.status();
+            absl::StatusOr<Eigen::Vector2d> back = map.ToWorldNear(w->row(0).transpose(), p);
+            ASSERT_TRUE(back.ok()) << back.status();
+            const double d = (*back - p).norm();
+            worst = std::max(worst, d);
+            EXPECT_LT(d, 1e-6) << "(" << p.transpose() << ") comes back at (" << back->transpose() << ")";
+            ++checked;
+          }
+        }
+      }
+    }
+  }
+  std::printf("%d points on obstacles: the farthest came back %.3g m away\n", checked, worst);
+}
+
 }  // namespace
 }  // namespace covplan

@@ -84,62 +84,69 @@ TEST(SlitLiveTest, TwelveAgentsInAWarehouseBalanceWithoutCrossingARack) {
 // and the fleet ends balanced at the images of the annulus centroids.
 TEST(SlitLiveTest, TheAnnulusPlacementAndTheBarrierAreFollowedRoundTheRacks) {
   const Region site = testing::Warehouse(6);
-  const std::shared_ptr<const CoverageModel> model =
-      testing::MustModel(testing::MustMap(site, 8000), site, R"({"type": "uniform"})");
-  ASSERT_NE(model, nullptr);
-  std::vector<std::string> ids;
-  for (int k = 0; k < 6; ++k) ids.push_back("r" + std::to_string(k));
-  const Eigen::MatrixX2d start = DepotPositions(model->map().inner_radius(), 6);
-  for (const SectorMetric metric : {SectorMetric::kLength, SectorMetric::kEuclideanBarrier}) {
-    SCOPED_TRACE(metric == SectorMetric::kLength ? "annulus placement" : "barrier metric");
-    LiveParams params;
-    params.placement = Placement::kAnnulus;
-    params.sector.metric = metric;
-    absl::StatusOr<LiveCoverage> live = LiveCoverage::Create(model, params, ids, start);
-    ASSERT_TRUE(live.ok()) << live.status();
-    EXPECT_FALSE(live->world_placement());
-    ASSERT_TRUE(live->follows_in_world());
-    absl::StatusOr<Eigen::MatrixX2d> world = model->map().ToWorld(start);
-    ASSERT_TRUE(world.ok()) << world.status();
-    std::map<std::string, Eigen::Vector2d> at;
-    for (int k = 0; k < 6; ++k) at[ids[k]] = world->row(k).transpose();
-    const double dt = 0.25, max_step = 1.0;  // 4 m/s
-    double farthest = 0;
-    int steps = 0;
-    LiveSnapshot now;
-    int behind_a_rack = 0;  // steps whose agent image a straight move could not reach
-    for (; steps < 2000; ++steps) {
-      live->Advance(dt);
-      const LiveSnapshot images = live->Snapshot(false);
-      for (size_t k = 0; k < images.ids.size(); ++k) {
-        behind_a_rack += !model->paths().Visible(at[images.ids[k]], images.agents_world.row(k).transpose());
+  // Several meshes: on some (11k and 14k vertices before the walk was held till arrival) a step
+  // of the dynamics along a slit landed on either side of it by turns, and a robot went back and
+  // forth round a rack's corner for good.
+  for (int vertices : {8000, 11000, 14000}) {
+    SCOPED_TRACE(vertices);
+    const std::shared_ptr<const CoverageModel> model =
+        testing::MustModel(testing::MustMap(site, vertices), site, R"({"type": "uniform"})");
+    ASSERT_NE(model, nullptr);
+    std::vector<std::string> ids;
+    for (int k = 0; k < 6; ++k) ids.push_back("r" + std::to_string(k));
+    const Eigen::MatrixX2d start = DepotPositions(model->map().inner_radius(), 6);
+    for (const SectorMetric metric : {SectorMetric::kLength, SectorMetric::kEuclideanBarrier}) {
+      SCOPED_TRACE(metric == SectorMetric::kLength ? "annulus placement" : "barrier metric");
+      LiveParams params;
+      params.placement = Placement::kAnnulus;
+      params.sector.metric = metric;
+      absl::StatusOr<LiveCoverage> live = LiveCoverage::Create(model, params, ids, start);
+      ASSERT_TRUE(live.ok()) << live.status();
+      EXPECT_FALSE(live->world_placement());
+      ASSERT_TRUE(live->follows_in_world());
+      absl::StatusOr<Eigen::MatrixX2d> world = model->map().ToWorld(start);
+      ASSERT_TRUE(world.ok()) << world.status();
+      std::map<std::string, Eigen::Vector2d> at;
+      for (int k = 0; k < 6; ++k) at[ids[k]] = world->row(k).transpose();
+      const double dt = 0.25, max_step = 1.0;  // 4 m/s
+      double farthest = 0;
+      int steps = 0;
+      LiveSnapshot now;
+      int behind_a_rack = 0;  // steps whose agent image a straight move could not reach
+      for (; steps < 2000; ++steps) {
+        live->Advance(dt);
+        const LiveSnapshot images = live->Snapshot(false);
+        for (size_t k = 0; k < images.ids.size(); ++k) {
+          behind_a_rack += !model->paths().Visible(at[images.ids[k]], images.agents_world.row(k).transpose());
+        }
+        for (const std::string& id : ids) {
+          absl::StatusOr<Eigen::Vector2d> wish = live->WorldWish(id, at[id], dt);
+          ASSERT_TRUE(wish.ok()) << wish.status();
+          Eigen::Vector2d next = *wish;
+          if ((next - at[id]).norm() > max_step) next = at[id] + max_step / (next - at[id]).norm() * (next - at[id]);
+          ASSERT_TRUE(model->paths().Visible(at[id], next)) << id << " at step " << steps << " crosses a rack";
+          at[id] = next;
+          absl::StatusOr<Eigen::MatrixX2d> image = model->map().ToAnnulus(Eigen::RowVector2d(next.transpose()));
+          ASSERT_TRUE(image.ok()) << image.status();
+          ASSERT_TRUE(live->Report(id, image->row(0).transpose()).ok());
+        }
+        if (steps % 20 != 0) continue;
+        now = live->Snapshot();
+        farthest = 0;
+        for (size_t k = 0; k < now.ids.size(); ++k) {
+          farthest =
+              std::max(farthest, model->paths().Distance(at[now.ids[k]], now.centroids_world.row(k).transpose()));
+        }
+        if (now.imbalance < 1e-6 && farthest < 0.05) break;
       }
-      for (const std::string& id : ids) {
-        absl::StatusOr<Eigen::Vector2d> wish = live->WorldWish(id, at[id], dt);
-        ASSERT_TRUE(wish.ok()) << wish.status();
-        Eigen::Vector2d next = *wish;
-        if ((next - at[id]).norm() > max_step) next = at[id] + max_step / (next - at[id]).norm() * (next - at[id]);
-        ASSERT_TRUE(model->paths().Visible(at[id], next)) << id << " at step " << steps << " crosses a rack";
-        at[id] = next;
-        absl::StatusOr<Eigen::MatrixX2d> image = model->map().ToAnnulus(Eigen::RowVector2d(next.transpose()));
-        ASSERT_TRUE(image.ok()) << image.status();
-        ASSERT_TRUE(live->Report(id, image->row(0).transpose()).ok());
-      }
-      if (steps % 20 != 0) continue;
-      now = live->Snapshot();
-      farthest = 0;
-      for (size_t k = 0; k < now.ids.size(); ++k) {
-        farthest = std::max(farthest, model->paths().Distance(at[now.ids[k]], now.centroids_world.row(k).transpose()));
-      }
-      if (now.imbalance < 1e-6 && farthest < 0.05) break;
+      std::printf(
+          "6 racks, annulus dynamics followed in the site: imbalance %.2e, farthest %.3f m after %d steps, %d of them "
+          "with an agent's image behind a rack\n",
+          now.imbalance, farthest, steps, behind_a_rack);
+      EXPECT_GT(behind_a_rack, 0);  // the dynamics did step across slits
+      EXPECT_LT(now.imbalance, 1e-6);
+      EXPECT_LT(farthest, 0.05);
     }
-    std::printf(
-        "6 racks, annulus dynamics followed in the site: imbalance %.2e, farthest %.3f m after %d steps, %d of them "
-        "with an agent's image behind a rack\n",
-        now.imbalance, farthest, steps, behind_a_rack);
-    EXPECT_GT(behind_a_rack, 0);  // the dynamics did step across slits
-    EXPECT_LT(now.imbalance, 1e-6);
-    EXPECT_LT(farthest, 0.05);
   }
 }
 

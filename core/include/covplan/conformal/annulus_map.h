@@ -128,7 +128,14 @@ class AnnulusMap {
   absl::StatusOr<Eigen::MatrixX2d> ToAnnulus(const Eigen::MatrixX2d& points) const;
   // points  #P x 2 annulus positions -> #P x 2 world positions, in the conformal chart (never in a
   // narrow part). InvalidArgument naming the first point outside the annulus.
+  // A point of a slit, or within a chord's sagitta of it, is the image of both sides of its
+  // obstacle (a rack's left side and its bottom, say: the boundary's edges are chords that dip
+  // across the slit's circle), and ToWorld gives either; ToWorldNear picks.
   absl::StatusOr<Eigen::MatrixX2d> ToWorld(const Eigen::MatrixX2d& points) const;
+  // w  an annulus position -> its world position, metres: where w has a preimage on each side of
+  // an obstacle, the one nearest `near` (world metres; a robot's last known position), so that
+  // ToWorldNear(ToAnnulus(p), p) is p. Errors as ToWorld's.
+  absl::StatusOr<Eigen::Vector2d> ToWorldNear(const Eigen::Vector2d& w, const Eigen::Vector2d& near) const;
 
   double modulus() const;
   double inner_radius() const;  // e^(-2 pi L*)

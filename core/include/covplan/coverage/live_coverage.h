@@ -101,9 +101,12 @@ class LiveCoverage {
   // so the segment from `from` lies in the site. On a site with several obstacles with the
   // annulus placement or the barrier metric: the next corner (or the end) of the shortest path to
   // the image of the dynamics' agent, which may have stepped across a slit (follows_in_world).
+  // An agent sent round an obstacle keeps that image as its target until it arrives there (a step
+  // of the dynamics along a slit lands on either side of it by a hair; re-deciding each period
+  // would send it back and forth).
   // NotFound for an unknown id; FailedPrecondition where !follows_in_world() (follow the
   // dynamics' agents_annulus then).
-  absl::StatusOr<Eigen::Vector2d> WorldWish(const std::string& id, const Eigen::Vector2d& from, double time) const;
+  absl::StatusOr<Eigen::Vector2d> WorldWish(const std::string& id, const Eigen::Vector2d& from, double time);
   // Whether targets are world minimisers (world placement and the length metric).
   bool world_placement() const;
   // Whether setpoints go by WorldWish through the site: the world placement, or any session on a

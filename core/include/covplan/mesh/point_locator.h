@@ -28,6 +28,9 @@ class PointLocator {
 
   // The triangle containing p, or the nearest one when it is within `tolerance`, else nullopt.
   std::optional<Location> Locate(const Eigen::Vector2d& p, double tolerance) const;
+  // Every triangle within `tolerance` of p, each with its nearest point's barycentric weights:
+  // where the mesh's image has a seam (a slit's two sides), the point's candidates on each side.
+  std::vector<Location> LocateAll(const Eigen::Vector2d& p, double tolerance) const;
 
  private:
   Eigen::MatrixX2d V_;
