@@ -251,12 +251,66 @@ void SetpointTracker::Hold(const std::string& id, const Setpoint& at) {
   s.mode = mode;
 }
 
+void SetpointTracker::StepAside(const std::string& id, const Setpoint& from, const Eigen::Vector2d& to) {
+  auto it = agents_.find(id);
+  if (it == agents_.end()) return;
+  absl::StatusOr<Eigen::MatrixX2d> w = map_->ToAnnulus(to.transpose());
+  if (!w.ok()) return;
+  Agent& a = it->second;
+  a.setpoint = from;
+  Setpoint next = from;
+  next.world = to;
+  next.annulus = w->row(0).transpose();
+  Finish(a, next, from.mode, nullptr);
+}
+
+int SetpointTracker::held_periods(const std::string& id) const {
+  auto it = agents_.find(id);
+  return it == agents_.end() ? 0 : it->second.held_periods;
+}
+
+int SetpointTracker::aside_side(const std::string& id) const {
+  auto it = agents_.find(id);
+  return it == agents_.end() ? 0 : it->second.aside_side;
+}
+
+void SetpointTracker::SetKept(const std::string& id, int held_periods, int aside_side) {
+  auto it = agents_.find(id);
+  if (it == agents_.end()) return;
+  it->second.held_periods = held_periods;
+  it->second.aside_side = aside_side;
+}
+
+namespace {
+
+// Whether agent k at `p` keeps the rule against every other agent, where it is now and where it
+// was: at least `min_distance` from it, or no closer than from k's previous setpoint.
+bool ClearOfOthers(const SetpointTracker& tracker, const std::vector<std::string>& ids,
+                   const std::vector<Setpoint>& previous, size_t k, const Eigen::Vector2d& p, double min_distance) {
+  const Eigen::Vector2d from = previous[k].world;
+  for (size_t j = 0; j < ids.size(); ++j) {
+    if (j == k) continue;
+    for (const Eigen::Vector2d& q : {tracker.Current(ids[j]).world, previous[j].world}) {
+      const double after = (p - q).norm();
+      if (after < min_distance && after < (from - q).norm()) return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
 std::vector<std::string> KeepApart(SetpointTracker& tracker, const std::vector<std::string>& ids,
-                                   const std::vector<Setpoint>& previous, double min_distance) {
-  std::vector<std::string> held;
-  if (!(min_distance > 0)) return held;
+                                   const std::vector<Setpoint>& previous, double min_distance,
+                                   const PolygonPaths* paths) {
   const size_t n = ids.size();
+  if (!(min_distance > 0)) {
+    for (const std::string& id : ids) tracker.SetKept(id, 0, 0);
+    return {};
+  }
   std::vector<char> is_held(n, 0);
+  std::vector<Eigen::Vector2d> intended(n);
+  for (size_t i = 0; i < n; ++i) intended[i] = tracker.Current(ids[i]).world;
   // A pair breaks the rule when it ends closer than the distance and closer than it was. Holding
   // one of its agents puts it back where it was; a pair both held is as it was. The one held is
   // the one whose own step closed the gap more (the follower in a queue, so the one ahead goes
@@ -279,14 +333,44 @@ std::vector<std::string> KeepApart(SetpointTracker& tracker, const std::vector<s
         if (is_held[k]) continue;  // both held: as they were
         tracker.Hold(ids[k], previous[k]);
         is_held[k] = 1;
-        held.push_back(ids[k]);
         changed = true;
         break;
       }
     }
     if (!changed) break;
   }
-  return held;
+  // Held a while: aside, round the other, where a turned step is clear.
+  std::vector<std::string> kept;
+  for (size_t k = 0; k < n; ++k) {
+    const int periods = tracker.held_periods(ids[k]);
+    int side = tracker.aside_side(ids[k]);
+    if (!is_held[k]) {
+      tracker.SetKept(ids[k], 0, side);
+      continue;
+    }
+    const Eigen::Vector2d from = previous[k].world, step = intended[k] - from;
+    bool aside = false;
+    if (paths && periods + 1 >= kAsideAfter && step.norm() > 0) {
+      const int first = side != 0 ? side : 1;
+      for (double degrees : {30.0, 60.0, 90.0}) {
+        for (int sign : {first, -first}) {
+          const double a = sign * degrees * M_PI / 180;
+          const Eigen::Vector2d p = from + Eigen::Vector2d(std::cos(a) * step.x() - std::sin(a) * step.y(),
+                                                           std::sin(a) * step.x() + std::cos(a) * step.y());
+          if (!paths->Contains(p) || !paths->Visible(from, p)) continue;
+          if (!ClearOfOthers(tracker, ids, previous, k, p, min_distance)) continue;
+          tracker.StepAside(ids[k], previous[k], p);
+          side = sign;
+          aside = true;
+          break;
+        }
+        if (aside) break;
+      }
+    }
+    tracker.SetKept(ids[k], periods + 1, side);
+    if (!aside) kept.push_back(ids[k]);
+  }
+  return kept;
 }
 
 }  // namespace covplan

@@ -48,7 +48,8 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
     }
     // No two setpoints closer than the bodies and the separation: a step that would bring one
     // closer waits a period.
-    KeepApart(setpoints, wish.ids, previous, SetpointSeparation(spec_));
+    KeepApart(setpoints, wish.ids, previous, SetpointSeparation(spec_),
+              live.follows_in_world() ? &live.model().paths() : nullptr);
     for (const std::string& id : wish.ids) {
       const Setpoint& next = setpoints.Current(id);
       live.Report(id, next.annulus).IgnoreError();

@@ -259,5 +259,60 @@ TEST(SetpointTracker, KeepApartHoldsTheOneThatClosesTheGapNotTheOneAhead) {
   }
 }
 
+// A robot parked on its target in the way of another (a live session's world targets put one on
+// another's shortest path, as in a warehouse's cross-aisle): the other is held, then, held a
+// while, goes round it along its circle of the separation and on to its own target, never nearer
+// it than the separation. Without the site's paths it would wait for ever.
+TEST(SetpointTracker, AHeldRobotGoesRoundOneParkedInItsWay) {
+  const std::shared_ptr<const AnnulusMap> map = testing::YardMap();
+  const PolygonPaths& paths = testing::YardMixtureModel().paths();
+  const double r0 = map->inner_radius(), mid = 0.5 * (1 + r0);
+  Eigen::MatrixX2d q(3, 2);
+  q.row(0) = Eigen::RowVector2d(mid * std::cos(0.30), mid * std::sin(0.30));  // the one moving
+  q.row(1) = Eigen::RowVector2d(mid * std::cos(0.36), mid * std::sin(0.36));  // parked on its way
+  q.row(2) = Eigen::RowVector2d(mid * std::cos(0.42), mid * std::sin(0.42));  // where it goes
+  const Eigen::MatrixX2d world = map->ToWorld(q).value();
+  const Eigen::Vector2d start = world.row(0).transpose(), parked = world.row(1).transpose(),
+                        goal = world.row(2).transpose();
+  ASSERT_TRUE(paths.Visible(start, goal));
+  const double need = 1.2;
+  ASSERT_GT((start - parked).norm(), need);
+  for (const bool with_paths : {false, true}) {
+    SCOPED_TRACE(with_paths ? "with the site's paths" : "without");
+    absl::StatusOr<SetpointTracker> made = SetpointTracker::Create(map, {});
+    ASSERT_TRUE(made.ok()) << made.status();
+    SetpointTracker& tracker = *made;
+    ASSERT_TRUE(tracker.Add("mover", q.row(0).transpose(), 0).ok());
+    ASSERT_TRUE(tracker.Add("parked", q.row(1).transpose(), 0).ok());
+    const std::vector<std::string> ids = {"mover", "parked"};
+    double closest = (start - parked).norm();
+    int period = 0, held = 0;
+    for (; period < 600; ++period) {
+      std::vector<Setpoint> previous;
+      for (const std::string& id : ids) previous.push_back(tracker.Current(id));
+      const Eigen::Vector2d at = previous[0].world;
+      // The straight way to the goal, as WorldWish gives it in the open.
+      tracker.NextInWorld("mover", paths.Visible(at, goal) ? goal : paths.FieldFrom(at).PathTo(goal).front(), paths,
+                          period * 0.1);
+      tracker.NextInWorld("parked", parked, paths, period * 0.1);
+      held += static_cast<int>(KeepApart(tracker, ids, previous, need, with_paths ? &paths : nullptr).size());
+      const Eigen::Vector2d now = tracker.Current("mover").world;
+      ASSERT_TRUE(paths.Visible(at, now)) << "period " << period;
+      closest = std::min(closest, (now - tracker.Current("parked").world).norm());
+      if ((now - goal).norm() < 1e-6) break;
+    }
+    EXPECT_GE(closest, need - 1e-9);
+    EXPECT_EQ(tracker.Current("parked").world, parked);
+    if (with_paths) {
+      EXPECT_LT((tracker.Current("mover").world - goal).norm(), 1e-6) << "still held after " << period << " periods";
+      EXPECT_GE(held, kAsideAfter - 1);  // it waited before going round
+      std::printf("round a parked robot: at the goal after %d periods, %d of them held, closest %.3f m (need %.2f)\n",
+                  period, held, closest, need);
+    } else {
+      EXPECT_EQ(period, 600);  // held for good
+    }
+  }
+}
+
 }  // namespace
 }  // namespace covplan

@@ -336,7 +336,7 @@ TEST(WorldTarget, ALiveSessionDrivesIntoTheDrivewayToTheBruteForceBest) {
       ASSERT_TRUE(paths.Visible(previous[i].world, *to)) << wish.ids[i] << " at period " << periods;
       tracker->NextInWorld(wish.ids[i], *to, paths, periods * rules.period);
     }
-    KeepApart(*tracker, wish.ids, previous, params.separation);
+    KeepApart(*tracker, wish.ids, previous, params.separation, &paths);
     farthest = 0;
     for (size_t i = 0; i < wish.ids.size(); ++i) {
       const Setpoint& s = tracker->Current(wish.ids[i]);

@@ -101,6 +101,15 @@ class SetpointTracker {
   // Puts agent `id`'s setpoint back to `at` (a previous one), at rest: velocity zero, the heading
   // kept. Nothing for an unknown id.
   void Hold(const std::string& id, const Setpoint& at);
+  // Puts agent `id`'s setpoint at world point `to` (metres, in sight of `from` in the site), a
+  // step from `from` (a previous setpoint): a step aside round another robot. Nothing for an
+  // unknown id or a point outside the map.
+  void StepAside(const std::string& id, const Setpoint& from, const Eigen::Vector2d& to);
+  // Periods in a row agent `id` was held or stepped aside by KeepApart, and the side (+1 left,
+  // -1 right of its way) of its last step aside; KeepApart keeps them.
+  int held_periods(const std::string& id) const;
+  int aside_side(const std::string& id) const;
+  void SetKept(const std::string& id, int held_periods, int aside_side);
 
  private:
   struct Agent {
@@ -110,6 +119,8 @@ class SetpointTracker {
     bool reported = false;
     double last_report_s = 0;
     Eigen::Vector2d estimate = Eigen::Vector2d::Zero();
+    int held_periods = 0;  // KeepApart's
+    int aside_side = 0;
   };
   SetpointTracker(std::shared_ptr<const AnnulusMap> map, const SetpointRules& rules)
       : map_(std::move(map)), rules_(rules) {}
@@ -133,10 +144,16 @@ class SetpointTracker {
 // one whose own step closed the gap more (the later in `ids`' order on a tie), or the other when
 // that one is held already, until no pair is; so a queue moves from its head. So setpoints never approach each
 // other below the distance, and agents that start too close (a rejoin beside another robot) may
-// only move apart. previous  each id's setpoint before this period's Next, in `ids`' order.
-// Returns the ids held.
+// only move apart. With `paths` (the site's), one held kAsideAfter periods in a row (a robot
+// parked on its target, on its way) steps aside instead where it can: its step turned by 30 to 90
+// degrees, to the side it went last, in sight inside the free space and clear of the others by
+// the same rule, so that it goes round the parked robot along its circle of min_distance.
+// previous  each id's setpoint before this period's Next, in `ids`' order.
+// Returns the ids held (not those stepped aside).
+inline constexpr int kAsideAfter = 10;
 std::vector<std::string> KeepApart(SetpointTracker& tracker, const std::vector<std::string>& ids,
-                                   const std::vector<Setpoint>& previous, double min_distance);
+                                   const std::vector<Setpoint>& previous, double min_distance,
+                                   const PolygonPaths* paths = nullptr);
 
 }  // namespace covplan
 
