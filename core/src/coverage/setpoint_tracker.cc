@@ -339,7 +339,7 @@ std::vector<std::string> KeepApart(SetpointTracker& tracker, const std::vector<s
     }
     if (!changed) break;
   }
-  // Held a while: aside, round the other, where a turned step is clear.
+  // Held a while: aside, round the other, by the least turn of its step that is clear.
   std::vector<std::string> kept;
   for (size_t k = 0; k < n; ++k) {
     const int periods = tracker.held_periods(ids[k]);
@@ -352,7 +352,7 @@ std::vector<std::string> KeepApart(SetpointTracker& tracker, const std::vector<s
     bool aside = false;
     if (paths && periods + 1 >= kAsideAfter && step.norm() > 0) {
       const int first = side != 0 ? side : 1;
-      for (double degrees : {30.0, 60.0, 90.0}) {
+      for (double degrees : {30.0, 60.0, 90.0, 120.0, 150.0}) {
         for (int sign : {first, -first}) {
           const double a = sign * degrees * M_PI / 180;
           const Eigen::Vector2d p = from + Eigen::Vector2d(std::cos(a) * step.x() - std::sin(a) * step.y(),

@@ -13,7 +13,8 @@ WorldApproach::WorldApproach(const CoverageModel& model, const Eigen::MatrixX2d&
       positions_(start),
       routes_(start.rows()),
       min_distance_(min_distance),
-      waiting_(start.rows(), 0) {
+      waiting_(start.rows(), 0),
+      detoured_(start.rows(), 0) {
   const PolygonPaths& paths = model.paths();
   for (Eigen::Index i = 0; i < start.rows(); ++i) {
     Route& r = routes_[i];
@@ -66,7 +67,13 @@ bool WorldApproach::SideStep(int k, const Eigen::Vector2d& intended, double leng
   double best = now;
   Eigen::Vector2d chosen = from;
   const Eigen::Vector2d u = heading.normalized();
-  for (double degrees : {30.0, -30.0, 60.0, -60.0, 90.0, -90.0}) {
+  // Kept waiting a while (a robot parked on its target in a driveway, straight ahead): a step
+  // round it that gets no nearer, along its circle of min_distance, is better than waiting.
+  const bool detour = waiting_[k] >= kDetourAfter;
+  double detour_best = std::numeric_limits<double>::infinity();
+  Eigen::Vector2d detour_point = from;
+  for (double degrees : {30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0}) {
+    if (std::abs(degrees) > 90 && !detour) break;  // backwards: only round a parked robot
     const double a = degrees * M_PI / 180;
     const Eigen::Vector2d p = from + length * Eigen::Vector2d(u.x() * std::cos(a) - u.y() * std::sin(a),
                                                               u.x() * std::sin(a) + u.y() * std::cos(a));
@@ -86,8 +93,16 @@ bool WorldApproach::SideStep(int k, const Eigen::Vector2d& intended, double leng
       best = left;
       chosen = p;
     }
+    if (detour && left < detour_best) {
+      detour_best = left;
+      detour_point = p;
+    }
   }
-  if (!(best < now)) return false;
+  if (!(best < now)) {
+    if (!(detour_best < std::numeric_limits<double>::infinity())) return false;
+    chosen = detour_point;
+    detoured_[k] = 1;
+  }
   positions_.row(k) = chosen.transpose();
   Reroute(k);
   return true;
@@ -150,8 +165,11 @@ double WorldApproach::Step(double dt, double rate, double max_speed) {
       if (!changed) break;
     }
     for (int i = 0; i < n; ++i) {
-      waiting_[i] = held[i] == 1 ? waiting_[i] + 1 : 0;
+      // A step round a parked robot keeps the count (the next one may go round too); a step
+      // nearer the target, or one not held, starts it again.
+      waiting_[i] = held[i] == 1 ? waiting_[i] + 1 : detoured_[i] ? waiting_[i] : 0;
       waits_ += held[i] == 1;
+      detoured_[i] = 0;
     }
   }
   return MaxRemaining();

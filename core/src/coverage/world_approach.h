@@ -7,7 +7,9 @@
 // later in order that is not held yet); that one steps aside instead where it can (the same step
 // turned by up to 90 degrees either way, in sight inside the free space, nearer its target and
 // clear of the others: round a robot parked in a driveway), and its path is found again from
-// there; else it waits a step where it is. So agents never approach each other below the distance;
+// there; else it waits a step where it is. One kept waiting kDetourAfter steps may also step
+// round the other without getting nearer (along the other's circle of min_distance, when the
+// other stands straight ahead). So agents never approach each other below the distance;
 // one kept waiting kPatience steps in a row (two meeting head-on in a passage too narrow to pass)
 // goes on regardless (PathRecorder::closest reports how near any two came).
 //
@@ -33,6 +35,8 @@ class WorldApproach {
 
   // Steps an agent waits for another before it goes on regardless.
   static constexpr int kPatience = 200;
+  // Steps an agent waits before it may step round the other without getting nearer its target.
+  static constexpr int kDetourAfter = 20;
 
   // One step of dt time units; rate per time unit; max_speed metres per time unit, 0 for none.
   // Returns the largest remaining path length, metres.
@@ -69,7 +73,8 @@ class WorldApproach {
   Eigen::MatrixX2d positions_;
   std::vector<Route> routes_;
   double min_distance_ = 0;
-  std::vector<int> waiting_;  // steps each agent has waited in a row
+  std::vector<int> waiting_;    // steps each agent has waited in a row
+  std::vector<char> detoured_;  // this step: went round another without getting nearer
   long waits_ = 0;
   long sidesteps_ = 0;
 };

@@ -273,29 +273,35 @@ TEST(WorldTarget, TheDrivewaysFarEndWorkIsServedFromInsideIt) {
 }
 
 TEST(WorldTarget, ACrowdedDrivewayKeepsRobotsApart) {
-  // The issue's 13 agents 1 cm apart: weight 3000 at the far end, 16 robots of 0.35 m.
+  // The issue's 13 agents 1 cm apart: weight 3000 at the far end, 16 robots of 0.35 m. On several
+  // meshes: the targets move by centimetres between them, and robots parked on theirs stood in the
+  // way of others on all but one of these before a held robot could step round them (11 to 28
+  // steps closer than the separation, down to 0.04 m).
   absl::StatusOr<Region> site = FreeSpace(IssueDriveway(), 0.35);
   ASSERT_TRUE(site.ok()) << site.status();
   const std::string json = PeakJson({50, 99}, 3000, 0.5, 0.1);
-  const auto model = testing::MustModel(testing::MustMap(*site, 6000), *site, json);
-  PlanOptions o;
-  o.agents = 16;
-  o.robot_radius = 0.35;
-  const CoveragePlan plan = MustPlan(*model, o);
-  const double need = 2 * o.robot_radius + o.separation;
-  std::printf("crowded driveway N=16: closest targets %.3f m apart (need %.2f), %d moved, %d crowded\n",
-              MinPairDistance(plan.centroids), need, plan.separated_targets, plan.crowded_targets);
-  EXPECT_GE(MinPairDistance(plan.centroids), need - 1e-9);
-  EXPECT_GT(plan.separated_targets, 0);  // the minimisers were on top of each other
-  EXPECT_EQ(plan.crowded_targets, 0);
-  const PolygonPaths paths(*site);
-  for (int i = 0; i < plan.agents; ++i) EXPECT_TRUE(paths.Contains(plan.centroids.row(i).transpose())) << i;
-  std::printf("crowded driveway N=16: closest approach on the way %.3f m, %d steps closer than %.2f m\n",
-              plan.closest_approach, plan.close_approaches, need);
-  EXPECT_EQ(plan.close_approaches, 0);
-  EXPECT_GE(plan.closest_approach, need - 1e-9);
-  ExpectHonestConvergence(plan, o, "crowded driveway");
-  EXPECT_EQ(plan.collisions, 0);
+  for (int vertices : {6000, 8000, 10000}) {
+    SCOPED_TRACE(vertices);
+    const auto model = testing::MustModel(testing::MustMap(*site, vertices), *site, json);
+    PlanOptions o;
+    o.agents = 16;
+    o.robot_radius = 0.35;
+    const CoveragePlan plan = MustPlan(*model, o);
+    const double need = 2 * o.robot_radius + o.separation;
+    std::printf("crowded driveway N=16, %d vertices: closest targets %.3f m apart (need %.2f), %d moved, %d crowded\n",
+                vertices, MinPairDistance(plan.centroids), need, plan.separated_targets, plan.crowded_targets);
+    EXPECT_GE(MinPairDistance(plan.centroids), need - 1e-9);
+    EXPECT_GT(plan.separated_targets, 0);  // the minimisers were on top of each other
+    EXPECT_EQ(plan.crowded_targets, 0);
+    const PolygonPaths paths(*site);
+    for (int i = 0; i < plan.agents; ++i) EXPECT_TRUE(paths.Contains(plan.centroids.row(i).transpose())) << i;
+    std::printf("crowded driveway N=16, %d vertices: closest approach on the way %.3f m, %d steps closer than %.2f m\n",
+                vertices, plan.closest_approach, plan.close_approaches, need);
+    EXPECT_EQ(plan.close_approaches, 0);
+    EXPECT_GE(plan.closest_approach, need - 1e-9);
+    ExpectHonestConvergence(plan, o, "crowded driveway");
+    EXPECT_EQ(plan.collisions, 0);
+  }
 }
 
 // A live session's loop as the server runs it (the dynamics, the world wish, the tracker, the

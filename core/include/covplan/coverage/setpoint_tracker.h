@@ -145,9 +145,10 @@ class SetpointTracker {
 // that one is held already, until no pair is; so a queue moves from its head. So setpoints never approach each
 // other below the distance, and agents that start too close (a rejoin beside another robot) may
 // only move apart. With `paths` (the site's), one held kAsideAfter periods in a row (a robot
-// parked on its target, on its way) steps aside instead where it can: its step turned by 30 to 90
-// degrees, to the side it went last, in sight inside the free space and clear of the others by
-// the same rule, so that it goes round the parked robot along its circle of min_distance.
+// parked on its target, on its way) steps aside instead where it can: its step turned by 30 to 150
+// degrees (the least that works), to the side it went last first, in sight inside the free space
+// and clear of the others by the same rule, so that it goes round the parked robot along its
+// circle of min_distance (backwards at first where a wall leaves no room on the near side).
 // previous  each id's setpoint before this period's Next, in `ids`' order.
 // Returns the ids held (not those stepped aside).
 inline constexpr int kAsideAfter = 10;
