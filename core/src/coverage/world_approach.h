@@ -8,8 +8,10 @@
 // turned by up to 90 degrees either way, in sight inside the free space, nearer its target and
 // clear of the others: round a robot parked in a driveway), and its path is found again from
 // there; else it waits a step where it is. One kept waiting kDetourAfter steps may also step
-// round the other without getting nearer (along the other's circle of min_distance, when the
-// other stands straight ahead). So agents never approach each other below the distance;
+// round the other without getting nearer, its step turned by up to 150 degrees (along the other's
+// circle of min_distance when the other stands straight ahead; backwards first where a wall leaves
+// no room on the near side), and its count of waits runs on meanwhile. So agents never approach
+// each other below the distance;
 // one kept waiting kPatience steps in a row (two meeting head-on in a passage too narrow to pass)
 // goes on regardless (PathRecorder::closest reports how near any two came).
 //
