@@ -268,6 +268,7 @@ v1::Plan PlanToProto(const CoveragePlan& plan) {
   out.set_crowded_targets(plan.crowded_targets);
   out.set_closest_approach(plan.closest_approach);
   out.set_close_approaches(plan.close_approaches);
+  out.set_target_trades(plan.target_trades);
   return out;
 }
 
@@ -308,6 +309,7 @@ CoveragePlan PlanFromProto(const v1::Plan& in) {
   plan.crowded_targets = in.crowded_targets();
   plan.closest_approach = in.closest_approach();
   plan.close_approaches = in.close_approaches();
+  plan.target_trades = in.target_trades();
   return plan;
 }
 

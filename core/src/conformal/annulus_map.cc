@@ -491,6 +491,37 @@ namespace {
 // x reduced to [0, 1).
 double WrapTurn(double x) { return x - std::floor(x); }
 
+double DistanceToSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double t = std::clamp((p - a).dot(ab) / std::max(ab.squaredNorm(), 1e-300), 0.0, 1.0);
+  return (p - (a + t * ab)).norm();
+}
+
+// The passage's width at a part's mouth: the distance from each end of the mouth to the wall
+// (the part's chain) at the other end, the nearer. The mouth runs along mesh edges, so on a coarse
+// mesh its ends can sit an edge apart along the passage and their own distance overstates the
+// width (6.7 m for a 6 m driveway at 3000 vertices).
+double MouthWidth(const TriMesh& mesh, const NarrowCut& cut) {
+  const Eigen::Vector2d a = mesh.V.row(cut.mouth.front()), b = mesh.V.row(cut.mouth.back());
+  double width = (a - b).norm();
+  // The chain runs from one end of the mouth through the part to the other: its first edges are
+  // the wall at one end, its last the wall at the other. Half the chain at most on each side.
+  const size_t n = cut.chain.size();
+  auto to_wall = [&](const Eigen::Vector2d& p, bool from_front) {
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i + 1 < n && i < n / 2; ++i) {
+      const int u = from_front ? cut.chain[i] : cut.chain[n - 1 - i];
+      const int w = from_front ? cut.chain[i + 1] : cut.chain[n - 2 - i];
+      best = std::min(best, DistanceToSegment(p, mesh.V.row(u).transpose(), mesh.V.row(w).transpose()));
+    }
+    return best;
+  };
+  const bool front_at_a = cut.chain.front() == cut.mouth.front();
+  width = std::min(width, to_wall(a, /*from_front=*/!front_at_a));
+  width = std::min(width, to_wall(b, /*from_front=*/front_at_a));
+  return width;
+}
+
 // The longest shortest path (mesh edges) from `sources` to a vertex of `faces`.
 double FarthestFrom(const TriMesh& mesh, const std::vector<int>& faces, const std::vector<int>& sources) {
   std::vector<std::vector<std::pair<int, double>>> adjacent(mesh.V.rows());
@@ -857,7 +888,7 @@ absl::Status AssembleWithParts(AnnulusMap::State& state, const TriMesh& full, st
     // Where it is and how deep: the mouth's middle, its width, and the farthest point from it.
     const Eigen::Vector2d a = mesh.V.row(cut.mouth.front()), b = mesh.V.row(cut.mouth.back());
     part.location = frame.ApplyInverse(0.5 * (a + b));
-    part.width = (a - b).norm() / frame.scale;
+    part.width = MouthWidth(mesh, cut) / frame.scale;
     part.depth = FarthestFrom(mesh, faces, cut.mouth) / frame.scale;
     part.triangles = static_cast<int>(faces.size());
     parts.push_back(part);

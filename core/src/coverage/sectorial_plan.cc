@@ -68,6 +68,9 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
   // The fleet's run from its real start.
   Eigen::MatrixX2d start_world(n, 2);
   for (int k = 0; k < n; ++k) start_world.row(k) = start.world.row(sector_agent[k]);
+  // The agent of each row of the run (its robot); the same as the sector's unless robots traded
+  // targets on the way (world placement).
+  const std::vector<int> row_agent = sector_agent;
   const double apart = 2 * o.robot_radius + o.separation;
   PathRecorder recorder(model, start_world, o.max_speed, apart);
   const double max_time = o.max_time > 0 ? o.max_time : o.k_star * o.t_eps;
@@ -95,6 +98,9 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
     if (!plan.converged_at && imbalance <= o.imbalance_tolerance && plan.max_target_distance <= o.arrival_tolerance) {
       plan.converged_at = 0;  // every agent started at its target
     }
+    // A sector is in the charge of the robot that went to its target.
+    for (int k = 0; k < n; ++k) sector_agent[run.target_of(k)] = row_agent[k];
+    plan.target_trades = static_cast<int>(run.trades());
   } else {
     SectorDynamics dynamics(model.mass(), params);
     if (absl::Status s = dynamics.Reset(bars, agents); !s.ok()) return s;
@@ -156,7 +162,7 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
   for (int k = 0; k < n; ++k) {
     plan.workloads[sector_agent[k]] = workloads[k];
     plan.centroids.row(sector_agent[k]) = chosen.targets_world.row(k);
-    plan.positions.row(sector_agent[k]) = recorder.world().row(k);
+    plan.positions.row(row_agent[k]) = recorder.world().row(k);
   }
   plan.imbalance = imbalance;
   plan.separated_targets = chosen.separated;
@@ -172,8 +178,8 @@ absl::Status PlanSectorial(const CoverageModel& model, const PlanOptions& o, con
   plan.paths.resize(n);
   plan.path_lengths.resize(n);
   for (int k = 0; k < n; ++k) {
-    plan.paths[sector_agent[k]] = paths[k];
-    plan.path_lengths[sector_agent[k]] = recorder.lengths()[k];
+    plan.paths[row_agent[k]] = paths[k];
+    plan.path_lengths[row_agent[k]] = recorder.lengths()[k];
   }
   plan.collisions = recorder.collisions();
   plan.closest_approach = n > 1 ? recorder.closest() : 0;

@@ -15,6 +15,8 @@ WorldApproach::WorldApproach(const CoverageModel& model, const Eigen::MatrixX2d&
       min_distance_(min_distance),
       waiting_(start.rows(), 0),
       detoured_(start.rows(), 0) {
+  target_of_.resize(start.rows());
+  for (Eigen::Index i = 0; i < start.rows(); ++i) target_of_[i] = static_cast<int>(i);
   const PolygonPaths& paths = model.paths();
   for (Eigen::Index i = 0; i < start.rows(); ++i) {
     Route& r = routes_[i];
@@ -37,39 +39,45 @@ double WorldApproach::Remaining(int i) const {
   return (r.points[r.next] - positions_.row(i).transpose()).norm() + r.after;
 }
 
+bool WorldApproach::Parked(int i) const {
+  return routes_[i].reachable && Remaining(i) <= kParkedFraction * min_distance_;
+}
+
 double WorldApproach::MaxRemaining() const {
   double worst = 0;
   for (size_t i = 0; i < routes_.size(); ++i) worst = std::max(worst, Remaining(static_cast<int>(i)));
   return worst;
 }
 
+const PolygonPaths::Field& WorldApproach::FieldOf(int t) {
+  if (to_target_.empty()) {
+    to_target_.reserve(targets_.rows());
+    for (Eigen::Index i = 0; i < targets_.rows(); ++i)
+      to_target_.push_back(paths_->FieldFrom(targets_.row(i).transpose()));
+  }
+  return to_target_[t];
+}
+
 void WorldApproach::Reroute(int i) {
   Route& r = routes_[i];
-  r.points = paths_->FieldFrom(positions_.row(i).transpose()).PathTo(targets_.row(i).transpose());
+  r.points = paths_->FieldFrom(positions_.row(i).transpose()).PathTo(targets_.row(target_of_[i]).transpose());
   r.next = 0;
   r.after = 0;
   r.reachable = !r.points.empty();
   for (size_t k = 1; k < r.points.size(); ++k) r.after += (r.points[k] - r.points[k - 1]).norm();
 }
 
-bool WorldApproach::SideStep(int k, const Eigen::Vector2d& intended, double length, const Eigen::MatrixX2d& before) {
+bool WorldApproach::SideStep(int k, const Eigen::Vector2d& intended, double length, const Eigen::MatrixX2d& before,
+                             bool detour) {
   const Eigen::Vector2d from = positions_.row(k).transpose();
   const Eigen::Vector2d heading = intended - from;
   if (!(length > 0) || !(heading.norm() > 0)) return false;
-  if (to_target_.empty()) {
-    to_target_.reserve(targets_.rows());
-    for (Eigen::Index i = 0; i < targets_.rows(); ++i)
-      to_target_.push_back(paths_->FieldFrom(targets_.row(i).transpose()));
-  }
-  const PolygonPaths::Field& home = to_target_[k];
+  const PolygonPaths::Field& home = FieldOf(target_of_[k]);
   const double d2 = min_distance_ * min_distance_;
   const double now = home.To(from);
   double best = now;
   Eigen::Vector2d chosen = from;
   const Eigen::Vector2d u = heading.normalized();
-  // Kept waiting a while (a robot parked on its target in a driveway, straight ahead): a step
-  // round it that gets no nearer, along its circle of min_distance, is better than waiting.
-  const bool detour = waiting_[k] >= kDetourAfter;
   double detour_best = std::numeric_limits<double>::infinity();
   Eigen::Vector2d detour_point = from;
   for (double degrees : {30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0, 150.0, -150.0}) {
@@ -105,6 +113,24 @@ bool WorldApproach::SideStep(int k, const Eigen::Vector2d& intended, double leng
   }
   positions_.row(k) = chosen.transpose();
   Reroute(k);
+  return true;
+}
+
+bool WorldApproach::Trade(int k, int j) {
+  if (!routes_[k].reachable || !routes_[j].reachable) return false;
+  const int tk = target_of_[k], tj = target_of_[j];
+  const Eigen::Vector2d at_k = positions_.row(k).transpose(), at_j = positions_.row(j).transpose();
+  const double dkk = FieldOf(tk).To(at_k), djj = FieldOf(tj).To(at_j);
+  const double dkj = FieldOf(tj).To(at_k), djk = FieldOf(tk).To(at_j);
+  const double own = dkk * dkk + djj * djj, traded = dkj * dkj + djk * djk;
+  // The sum of the squared lengths still to go must fall: a robot parked on the way of another
+  // (a^2 + b^2 < (a + b)^2) trades, two that want each other's places trade, and since every
+  // trade lowers it by a margin, trades cannot go round in circles (the assignment that minimises
+  // it is the one whose straight paths never cross, Turpin et al.'s CAPT).
+  if (!(traded < own - kTradeGain * min_distance_ * min_distance_)) return false;
+  std::swap(target_of_[k], target_of_[j]);
+  Reroute(k);
+  Reroute(j);
   return true;
 }
 
@@ -146,15 +172,33 @@ double WorldApproach::Step(double dt, double rate, double max_speed) {
           if (now >= d2 || now >= (before.row(i) - before.row(j)).squaredNorm()) continue;
           const bool i_may = !held[i] && waiting_[i] < kPatience, j_may = !held[j] && waiting_[j] < kPatience;
           if (!i_may && !j_may) continue;  // both as they were, or one out of patience
-          const int k = j_may ? j : i;
+          // The later in order, unless it stands on its target: one parked is never the one held.
+          int k = j_may ? j : i;
+          if (i_may && j_may) {
+            // The one with less of its way to go gives way (the farther target is deeper in the
+            // dead end), unless it stands on its target: one parked is never the one held.
+            const bool i_first = Parked(i) != Parked(j) ? Parked(i) : Remaining(i) > Remaining(j);
+            k = i_first ? j : i;
+          }
           const Eigen::Vector2d intended = positions_.row(k).transpose();
           positions_.row(k) = before.row(k);
           routes_[k].next = was[k].first;
           routes_[k].after = was[k].second;
           // Aside, round the other, where it can; else it waits.
-          if (SideStep(k, intended, (intended - before.row(k).transpose()).norm(), before)) {
+          // Aside, round the other, nearer its target, where it can; else it trades targets with
+          // the other when that one is parked in its way; else, kept waiting a while (a robot
+          // parked in a driveway straight ahead), it steps round without getting nearer; else
+          // it waits.
+          const double length = (intended - before.row(k).transpose()).norm();
+          if (SideStep(k, intended, length, before, /*detour=*/false)) {
             sidesteps_ += 1;
             held[k] = 2;  // aside: final for this step, not waiting
+          } else if (Trade(k, k == j ? i : j)) {
+            trades_ += 1;
+            held[k] = 3;  // waits this step where it is, for a new target: its count starts again
+          } else if (waiting_[k] >= kDetourAfter && SideStep(k, intended, length, before, /*detour=*/true)) {
+            sidesteps_ += 1;
+            held[k] = 2;
           } else {
             held[k] = 1;
           }

@@ -25,9 +25,129 @@ using Vb = CGAL::Delaunay_mesh_vertex_base_2<Kernel>;
 using Fb = CGAL::Delaunay_mesh_face_base_2<Kernel>;
 using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
 using Cdt = CGAL::Constrained_Delaunay_triangulation_2<Kernel, Tds, CGAL::Exact_predicates_tag>;
-using Criteria = CGAL::Delaunay_mesh_size_criteria_2<Cdt>;
-using Mesher = CGAL::Delaunay_mesher_2<Cdt, Criteria>;
 using Point = Kernel::Point_2;
+
+// The local edge-length bound: h0 everywhere except near the re-entrant corners of the region,
+// where the harmonic functions the map is made of behave like d^(pi/omega) (d the distance to a
+// corner of interior angle omega > pi). A uniform mesh then converges only like h^(2 pi/omega) in
+// the energy (h^(4/3) at a rack's corner: the slit radii fell 2.5-fold per fourfold refinement);
+// a mesh graded as h0 (d/R)^gamma, gamma > 1 - pi/omega, restores the h^2 rate (Babuska's
+// grading) for a bounded number of extra vertices.
+class SizeField {
+ public:
+  // Grades about every corner of `ring` (the region on its left) whose interior angle exceeds
+  // kGradedAngle, within half its shorter edge.
+  void AddCorners(const Ring& ring) {
+    const Eigen::Index n = ring.rows();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Eigen::Vector2d prev = ring.row((i + n - 1) % n).transpose(), p = ring.row(i).transpose(),
+                            next = ring.row((i + 1) % n).transpose();
+      const Eigen::Vector2d a = p - prev, b = next - p;
+      const double turn = std::atan2(Cross(a, b), a.dot(b));  // > 0 turning left
+      const double omega = M_PI - turn;                       // the interior angle
+      if (omega < kGradedAngle) continue;
+      corners_.push_back(
+          {p, kRadiusFraction * std::min(a.norm(), b.norm()), omega, 1.0 - kGradingMargin * M_PI / omega});
+    }
+  }
+
+  // The edge-length bound away from the corners, metres; the graded neighbourhoods reach
+  // kRadiusEdges x h0 at most.
+  void SetBase(double h0) {
+    h0_ = h0;
+    for (Corner& c : corners_) c.radius = std::min(c.reach, kRadiusEdges * h0);
+  }
+
+  // The edge-length bound at `x`, metres.
+  double operator()(const Eigen::Vector2d& x) const {
+    double h = h0_;
+    for (const Corner& c : corners_) {
+      if (!(c.radius > h0_)) continue;  // the neighbourhood is below the mesh's edges anyway
+      const double d = (x - c.where).norm();
+      if (d < c.radius) h = std::min(h, h0_ * std::max(std::pow(d / c.radius, c.exponent), kFloor));
+    }
+    return h;
+  }
+
+  // The vertices the grading adds to a mesh of `density` vertices per unit area at h0: the
+  // density goes as h^-2, so a corner's sector of angle omega and radius R adds
+  // density x omega R^2 (1 / (2 - 2 gamma) - 1 / 2) (overlaps and the floor neglected).
+  double ExtraVertices(double density) const {
+    double extra = 0;
+    for (const Corner& c : corners_) {
+      if (c.radius > h0_) extra += density * c.omega * c.radius * c.radius * (0.5 / (1 - c.exponent) - 0.5);
+    }
+    return extra;
+  }
+
+ private:
+  struct Corner {
+    Eigen::Vector2d where;
+    double reach;  // half the corner's shorter edge
+    double omega;  // the interior angle
+    double exponent;
+    double radius = 0;
+  };
+  // Corners flatter than this have exponents pi/omega near 1: the uniform mesh's rate is nearly
+  // kept, and grading the many corners of a polygonised circle would only add vertices.
+  static constexpr double kGradedAngle = 1.25 * M_PI;
+  static constexpr double kRadiusFraction = 0.5;
+  static constexpr double kRadiusEdges = 6;
+  // gamma = 1 - kGradingMargin * pi / omega: strictly above the bound 1 - pi/omega.
+  static constexpr double kGradingMargin = 0.8;
+  static constexpr double kFloor = 1e-3;  // never below h0 / 1000 (termination whatever the input)
+
+  double h0_ = 0;
+  std::vector<Corner> corners_;
+};
+
+// CGAL's size criteria with the size bound read from a SizeField at the triangle's centroid.
+class GradedCriteria : public CGAL::Delaunay_mesh_criteria_2<Cdt> {
+ public:
+  using Base = CGAL::Delaunay_mesh_criteria_2<Cdt>;
+  using Quality = CGAL::Delaunay_mesh_size_criteria_2<Cdt>::Quality;
+
+  GradedCriteria(double aspect_bound, const SizeField* field) : Base(aspect_bound), field_(field) {}
+
+  class Is_bad : public Base::Is_bad {
+   public:
+    Is_bad(double aspect_bound, const SizeField* field, const Kernel& traits)
+        : Base::Is_bad(aspect_bound, traits), field_(field) {}
+
+    CGAL::Mesh_2::Face_badness operator()(const Quality q) const {
+      if (q.size() > 1) return CGAL::Mesh_2::IMPERATIVELY_BAD;
+      return q.sine() < this->B ? CGAL::Mesh_2::BAD : CGAL::Mesh_2::NOT_BAD;
+    }
+
+    CGAL::Mesh_2::Face_badness operator()(const Cdt::Face_handle& fh, Quality& q) const {
+      const Point& pa = fh->vertex(0)->point();
+      const Point& pb = fh->vertex(1)->point();
+      const Point& pc = fh->vertex(2)->point();
+      double e[3] = {CGAL::squared_distance(pb, pc), CGAL::squared_distance(pc, pa), CGAL::squared_distance(pa, pb)};
+      std::sort(e, e + 3);
+      const Eigen::Vector2d centroid((pa.x() + pb.x() + pc.x()) / 3, (pa.y() + pb.y() + pc.y()) / 3);
+      const double h = (*field_)(centroid);
+      q.second = e[2] / (h * h);
+      if (q.size() > 1) {
+        q.first = 1;  // the sine is not needed
+        return CGAL::Mesh_2::IMPERATIVELY_BAD;
+      }
+      const double area = 2 * CGAL::area(pa, pb, pc);
+      q.first = area * area / (e[2] * e[1]);  // the squared sine of the smallest angle
+      return q.sine() < this->B ? CGAL::Mesh_2::BAD : CGAL::Mesh_2::NOT_BAD;
+    }
+
+   private:
+    const SizeField* field_;
+  };
+
+  Is_bad is_bad_object() const { return Is_bad(this->bound(), field_, this->traits); }
+
+ private:
+  const SizeField* field_;
+};
+
+using Mesher = CGAL::Delaunay_mesher_2<Cdt, GradedCriteria>;
 
 void InsertRing(Cdt& cdt, const Ring& ring) {
   std::vector<Point> points;
@@ -52,6 +172,16 @@ Point HoleSeed(const Cdt& cdt, const Ring& hole) {
 constexpr double kEdgeRatio = 1.48;
 
 double SizeBound(double area, double target) { return kEdgeRatio * std::sqrt(2.0 * area / (std::sqrt(3.0) * target)); }
+
+// The grading costs about half as many vertices again as SizeField::ExtraVertices counts: the
+// angle bound keeps sizes from jumping, so the mesh coarsens only gradually past each graded
+// neighbourhood (measured, slit_map_bench: with the count alone the warehouse came out 16 % over
+// its target at 25k vertices and 7.6 % at 100k; with this factor 6 % and 0.4 %, the campus -5 %
+// and -1 %).
+constexpr double kGradingOvershoot = 1.5;
+
+// The vertices per unit area of a uniform mesh under the bound: SizeBound's inverse.
+double VertexDensity(double bound) { return 2.0 * kEdgeRatio * kEdgeRatio / (std::sqrt(3.0) * bound * bound); }
 
 TriMesh Extract(const Cdt& cdt) {
   std::unordered_map<Cdt::Vertex_handle, int> index;
@@ -105,17 +235,16 @@ double NarrowestGap(const Region& region, Eigen::Vector2d* where) {
   return best;
 }
 
-absl::StatusOr<TriMesh> Refine(const Region& region, double min_angle_degrees, double size_bound, int64_t cap,
+absl::StatusOr<TriMesh> Refine(const Region& region, double min_angle_degrees, const SizeField& field, int64_t cap,
                                int target_vertices, const Similarity& frame) {
   Cdt cdt;
   InsertRing(cdt, region.outer);
   std::list<Point> seeds;
   for (const Ring* hole : HoleRings(region)) InsertRing(cdt, *hole);
   for (const Ring* hole : HoleRings(region)) seeds.push_back(HoleSeed(cdt, *hole));
-  Mesher mesher(cdt);
-  mesher.set_seeds(seeds.begin(), seeds.end(), /*mark=*/false);
   const double s = std::sin(min_angle_degrees * M_PI / 180.0);
-  mesher.set_criteria(Criteria(s * s, size_bound), /*recalculate_bad_faces=*/false);
+  Mesher mesher(cdt, GradedCriteria(s * s, &field));
+  mesher.set_seeds(seeds.begin(), seeds.end(), /*mark=*/false);
   mesher.init();
   // Point by point, so a region whose geometry forces far more vertices than asked for (a gap
   // much narrower than the mesh's edges) stops at the bound instead of exhausting the machine.
@@ -206,17 +335,32 @@ absl::StatusOr<TriMesh> MeshRegion(const Region& region, const MeshOptions& opti
   const double area = RegionArea(region);
   const bool subdivide = options.target_vertices > kDirectRefinementLimit;
   const double target = subdivide ? options.target_vertices / 4.0 : options.target_vertices;
+  SizeField field;
+  field.AddCorners(region.outer);
+  int boundary = static_cast<int>(region.outer.rows());
+  for (const Ring* hole : HoleRings(region)) {
+    field.AddCorners(*hole);
+    boundary += static_cast<int>(hole->rows());
+  }
+  // The grading's vertices come out of the target: the bound away from the corners is chosen for
+  // what they leave (a fixed point: the graded neighbourhoods scale with the bound).
   double bound = SizeBound(area, target);
-  const int boundary = static_cast<int>(region.outer.rows() + region.hole.rows());
+  for (int round = 0; round < 4; ++round) {
+    field.SetBase(bound);
+    const double extra = kGradingOvershoot * field.ExtraVertices(VertexDensity(bound));
+    bound = SizeBound(area, std::max(target - extra, 0.25 * target));
+  }
+  field.SetBase(bound);
   const int64_t cap = VertexCap(target, boundary);
-  absl::StatusOr<TriMesh> mesh = Refine(region, options.min_angle_degrees, bound, cap, options.target_vertices, frame);
+  absl::StatusOr<TriMesh> mesh = Refine(region, options.min_angle_degrees, field, cap, options.target_vertices, frame);
   if (!mesh.ok()) return mesh.status();
   // One correction when the region's shape made the estimate far off (thin parts, many corners),
   // unless the boundary alone already needs more vertices than asked for.
   const double ratio = static_cast<double>(mesh->V.rows()) / target;
   if ((ratio < 0.8 || ratio > 1.25) && boundary < 0.5 * target) {
     bound *= std::sqrt(ratio);
-    mesh = Refine(region, options.min_angle_degrees, bound, cap, options.target_vertices, frame);
+    field.SetBase(bound);
+    mesh = Refine(region, options.min_angle_degrees, field, cap, options.target_vertices, frame);
     if (!mesh.ok()) return mesh.status();
   }
   return subdivide ? Subdivide(*mesh) : *std::move(mesh);

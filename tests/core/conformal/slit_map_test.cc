@@ -108,8 +108,10 @@ TEST(SlitMap, TheOrderTheObstaclesAreGivenInDoesNotChangeTheMap) {
 
 TEST(SlitMap, RadiiConvergeUnderRefinement) {
   // Against 80k vertices the largest relative error of a slit radius falls about fourfold for
-  // each fourfold refinement (measured against 320k: 5.8e-4 at 5k, 1.7e-4 at 20k, 1.1e-5 at 80k;
-  // bench/map_bench has the 1e-5 rows).
+  // each fourfold refinement: the mesh is graded at the squares' corners (MeshRegion). Measured
+  // against the Richardson extrapolation of 320k and 640k (error ~ 1/N): 4.3e-4 at 5k, 1.1e-4 at
+  // 20k, 3.1e-5 at 80k, 9.9e-6 at 320k; uniform meshes stalled at 8.0e-5, 6.0e-5 and 2.3e-5 from
+  // 20k on (bench/slit_map_bench has the warehouse's and the campus's rows).
   const AnnulusMap fine = MustSlitMap(FourFoldSite(0), 80000);
   const AnnulusMap coarse = MustSlitMap(FourFoldSite(0), 20000);
   const AnnulusMap rough = MustSlitMap(FourFoldSite(0), 5000);

@@ -82,15 +82,45 @@ TestSector CutSector(const Region& site, const PolygonPaths& paths, const Densit
         testing::SectorPolygon(site, plan.bars[sector].pieces.front(), plan.bars[(sector + 1) % n].pieces.front());
   }
   TestSector out;
+  auto inside = [&](const Eigen::Vector2d& p) { return paths.Contains(p) && (n == 1 || InPolygon(polygon, p)); };
   const Eigen::Vector2d lo = site.outer.colwise().minCoeff(), hi = site.outer.colwise().maxCoeff();
+  // A cell the sector's boundary crosses (its corners and centre disagree) is integrated on a
+  // kSub x kSub grid and stands as one point at the centre of its part inside: a bar running
+  // through a peak (lengthwise up a driveway) otherwise moves whole columns of cells, and a
+  // tenth of the sector's mass with them, from one sector to the next.
+  constexpr int kSub = 8;
   for (double x = lo.x() + h / 2; x < hi.x(); x += h) {
     for (double y = lo.y() + h / 2; y < hi.y(); y += h) {
       const Eigen::Vector2d p(x, y);
-      if (!paths.Contains(p) || (n > 1 && !InPolygon(polygon, p))) continue;
-      const double m = density.Evaluate(p) * h * h;
-      out.points.push_back(p);
+      const bool in = inside(p);
+      bool cut = false;
+      for (const Eigen::Vector2d& d :
+           {Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1), Eigen::Vector2d(-1, 1), Eigen::Vector2d(1, 1)}) {
+        cut = cut || inside(p + 0.5 * h * d) != in;
+      }
+      Eigen::Vector2d at = p;
+      double m = 0;
+      if (!cut) {
+        if (!in) continue;
+        m = density.Evaluate(p) * h * h;
+      } else {
+        Eigen::Vector2d moment = Eigen::Vector2d::Zero();
+        for (int a = 0; a < kSub; ++a) {
+          for (int b = 0; b < kSub; ++b) {
+            const Eigen::Vector2d q = p + h * Eigen::Vector2d((a + 0.5) / kSub - 0.5, (b + 0.5) / kSub - 0.5);
+            if (!inside(q)) continue;
+            const double dm = density.Evaluate(q) * h * h / (kSub * kSub);
+            m += dm;
+            moment += dm * q;
+          }
+        }
+        if (!(m > 0)) continue;
+        at = moment / m;
+        if (!paths.Contains(at)) at = paths.Project(at);
+      }
+      out.points.push_back(at);
       out.masses.push_back(m);
-      out.queries.push_back(paths.MakeQuery(p));
+      out.queries.push_back(paths.MakeQuery(at));
       out.mass += m;
     }
   }
@@ -273,14 +303,16 @@ TEST(WorldTarget, TheDrivewaysFarEndWorkIsServedFromInsideIt) {
 }
 
 TEST(WorldTarget, ACrowdedDrivewayKeepsRobotsApart) {
-  // The issue's 13 agents 1 cm apart: weight 3000 at the far end, 16 robots of 0.35 m. On several
-  // meshes: the targets move by centimetres between them, and robots parked on theirs stood in the
-  // way of others on all but one of these before a held robot could step round them (11 to 28
-  // steps closer than the separation, down to 0.04 m).
+  // The issue's 13 agents 1 cm apart: weight 3000 at the far end, 16 robots of 0.35 m; the free
+  // driveway is 3.3 m wide, so five parked across it wall off the targets beyond. On several
+  // meshes (the targets move by centimetres between them): before robots could trade targets, the
+  // graded mesh broke the separation on 6 of 9 meshes from 4000 to 12000 vertices (down to
+  // 0.064 m), each time once a robot had waited its patience out behind such a wall or in a ring
+  // of robots that wanted each other's places. With the trades, none of 12 from 3000 to 16000.
   absl::StatusOr<Region> site = FreeSpace(IssueDriveway(), 0.35);
   ASSERT_TRUE(site.ok()) << site.status();
   const std::string json = PeakJson({50, 99}, 3000, 0.5, 0.1);
-  for (int vertices : {6000, 8000, 10000}) {
+  for (int vertices : {3000, 6000, 10000, 16000}) {
     SCOPED_TRACE(vertices);
     const auto model = testing::MustModel(testing::MustMap(*site, vertices), *site, json);
     PlanOptions o;
@@ -295,12 +327,24 @@ TEST(WorldTarget, ACrowdedDrivewayKeepsRobotsApart) {
     EXPECT_EQ(plan.crowded_targets, 0);
     const PolygonPaths paths(*site);
     for (int i = 0; i < plan.agents; ++i) EXPECT_TRUE(paths.Contains(plan.centroids.row(i).transpose())) << i;
-    std::printf("crowded driveway N=16, %d vertices: closest approach on the way %.3f m, %d steps closer than %.2f m\n",
-                vertices, plan.closest_approach, plan.close_approaches, need);
+    std::printf(
+        "crowded driveway N=16, %d vertices: closest approach on the way %.3f m, %d steps closer than %.2f m, %d "
+        "target trades\n",
+        vertices, plan.closest_approach, plan.close_approaches, need, plan.target_trades);
     EXPECT_EQ(plan.close_approaches, 0);
     EXPECT_GE(plan.closest_approach, need - 1e-9);
+    EXPECT_GT(plan.target_trades, 0);
     ExpectHonestConvergence(plan, o, "crowded driveway");
     EXPECT_EQ(plan.collisions, 0);
+    // After the trades every agent's path still ends where it stands, and every sector (its bar)
+    // is in the charge of one agent.
+    std::vector<int> charge(plan.agents, 0);
+    for (const PlanBar& b : plan.bars) ++charge.at(b.agent);
+    for (int i = 0; i < plan.agents; ++i) {
+      EXPECT_EQ(charge[i], 1) << i;
+      ASSERT_GT(plan.paths[i].rows(), 0);
+      EXPECT_LT((plan.paths[i].bottomRows<1>() - plan.positions.row(i)).norm(), 1e-12) << i;
+    }
   }
 }
 

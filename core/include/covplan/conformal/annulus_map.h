@@ -73,8 +73,8 @@ struct NarrowPart {
   double angle_start = 0;  // the mouth's arc on that circle of Xi, unwrapped radians (s = 0)
   double angle_end = 0;    // s = 1; |angle_end - angle_start| < pi, either sign
   Eigen::Vector2d location = Eigen::Vector2d::Zero();  // the middle of its mouth, world metres
-  double width = 0;                                    // distance between the mouth's two ends, metres
-  double depth = 0;                                    // longest shortest path inside the part from its mouth, metres
+  double width = 0;  // across the passage at its mouth (each end of the mouth to the wall at the other), metres
+  double depth = 0;  // longest shortest path inside the part from its mouth, metres
   int triangles = 0;
 };
 

@@ -145,6 +145,9 @@ struct CoveragePlan {
   // WorldApproach's patience out; the annulus placement and the baselines do not try).
   double closest_approach = 0;
   int close_approaches = 0;
+  // World placement: times a robot held by one parked on its target traded targets with it (the
+  // sector then goes with the robot that reached its target).
+  int target_trades = 0;
   std::optional<int> k_best;  // 1-based record the search chose
   std::vector<SearchRecord> search;
   double dt = 0;
