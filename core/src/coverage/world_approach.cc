@@ -172,7 +172,7 @@ double WorldApproach::Step(double dt, double rate, double max_speed) {
           if (now >= d2 || now >= (before.row(i) - before.row(j)).squaredNorm()) continue;
           const bool i_may = !held[i] && waiting_[i] < kPatience, j_may = !held[j] && waiting_[j] < kPatience;
           if (!i_may && !j_may) continue;  // both as they were, or one out of patience
-          // The later in order, unless it stands on its target: one parked is never the one held.
+          // The one that may still wait; of two that may, see below.
           int k = j_may ? j : i;
           if (i_may && j_may) {
             // The one with less of its way to go gives way (the farther target is deeper in the
@@ -184,11 +184,10 @@ double WorldApproach::Step(double dt, double rate, double max_speed) {
           positions_.row(k) = before.row(k);
           routes_[k].next = was[k].first;
           routes_[k].after = was[k].second;
-          // Aside, round the other, where it can; else it waits.
           // Aside, round the other, nearer its target, where it can; else it trades targets with
-          // the other when that one is parked in its way; else, kept waiting a while (a robot
-          // parked in a driveway straight ahead), it steps round without getting nearer; else
-          // it waits.
+          // the other where that lowers their squared ways to go (Trade); else, kept waiting a
+          // while (a robot parked in a driveway straight ahead), it steps round without getting
+          // nearer; else it waits.
           const double length = (intended - before.row(k).transpose()).norm();
           if (SideStep(k, intended, length, before, /*detour=*/false)) {
             sidesteps_ += 1;
