@@ -757,9 +757,11 @@ void FillFromChart(AnnulusMap::State& state, Chart& chart) {
 }
 
 // The narrow parts `cuts` of the first chart's mesh cut off: the rest mapped again (`main`), each
-// part swept, and both put together in `state` (the chart's faces first).
+// part swept, and both put together in `state` (the chart's faces first). centre: as for MapChart,
+// so that the same obstacle stays the centre one when a bay is cut off from it (which only makes its
+// hole larger) or from the fence.
 absl::Status AssembleWithParts(AnnulusMap::State& state, const TriMesh& full, std::vector<NarrowCut>& cuts,
-                               const Similarity& frame, StageTimer& t) {
+                               const Similarity& frame, StageTimer& t, const Ring* centre) {
   const int nv = static_cast<int>(full.V.rows()), nf = static_cast<int>(full.F.rows());
   std::vector<int> part_of(nf, -1);
   for (size_t k = 0; k < cuts.size(); ++k) {
@@ -786,7 +788,7 @@ absl::Status AssembleWithParts(AnnulusMap::State& state, const TriMesh& full, st
     if (part_of[f] < 0) sub.F.row(i++) << to_main[full.F(f, 0)], to_main[full.F(f, 1)], to_main[full.F(f, 2)];
   }
   t.SetRange(0.9, 0.98);
-  absl::StatusOr<Chart> chart = MapChart(std::move(sub), t, nullptr);
+  absl::StatusOr<Chart> chart = MapChart(std::move(sub), t, centre);
   if (!chart.ok()) return chart.status();
   t.SetRange(0, 1);
   const double r0 = std::exp(-2 * M_PI * chart->modulus.value);
@@ -913,10 +915,8 @@ absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity
                                                   std::unique_ptr<AnnulusMap::State> state, const Ring* centre) {
   absl::StatusOr<Chart> chart = MapChart(std::move(mesh), t, centre);
   if (!chart.ok()) return chart.status();
-  // Narrow parts are cut off on one-obstacle regions only so far: with slits, a crowded aisle
-  // stays in the chart (its scale is reported in the distortion statistics).
-  absl::StatusOr<std::vector<NarrowCut>> cuts = std::vector<NarrowCut>();
-  if (chart->slits.empty()) cuts = FindNarrowParts(chart->mesh, chart->topology, chart->annulus, kNarrowScale, frame);
+  absl::StatusOr<std::vector<NarrowCut>> cuts =
+      FindNarrowParts(chart->mesh, chart->topology, chart->annulus, kNarrowScale, frame);
   if (!cuts.ok()) return cuts.status();
   state->frame = frame;
   if (cuts->empty()) {
@@ -924,7 +924,7 @@ absl::StatusOr<AnnulusMap> BuildFromCanonicalMesh(TriMesh mesh, const Similarity
   } else {
     const TriMesh full = chart->mesh;
     state->stats.split_triangles = chart->split_triangles;
-    if (absl::Status s = AssembleWithParts(*state, full, *cuts, frame, t); !s.ok()) return s;
+    if (absl::Status s = AssembleWithParts(*state, full, *cuts, frame, t, centre); !s.ok()) return s;
   }
   state->stats.vertices = static_cast<int>(state->mesh.V.rows());
   state->stats.triangles = static_cast<int>(state->mesh.F.rows());

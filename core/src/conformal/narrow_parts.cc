@@ -26,6 +26,11 @@ Eigen::Vector2d FaceCentroid(const TriMesh& mesh, int f) {
   return (mesh.V.row(mesh.F(f, 0)) + mesh.V.row(mesh.F(f, 1)) + mesh.V.row(mesh.F(f, 2))).transpose() / 3;
 }
 
+// What a boundary label names in a message.
+std::string RingName(int label) {
+  return label == kOuter ? "the fence" : label == kInner ? "the centre obstacle" : "another obstacle";
+}
+
 std::string Place(const Similarity& frame, const Eigen::Vector2d& canonical) {
   const Eigen::Vector2d p = frame.ApplyInverse(canonical);
   return absl::StrCat("(", std::round(p.x() * 100) / 100, ", ", std::round(p.y() * 100) / 100, ")");
@@ -284,10 +289,9 @@ absl::StatusOr<std::vector<NarrowCut>> FindNarrowParts(const TriMesh& mesh, cons
         const int v = mesh.F(f, k);
         if (label[v] == kInterior) continue;
         if (ring != kInterior && label[v] != ring) {
-          return absl::InvalidArgumentError(
-              absl::StrCat("region: the passage near ", where,
-                           " is so narrow between the fence and the obstacle that the map "
-                           "crowds it past double precision; widen it or move the obstacle"));
+          return absl::InvalidArgumentError(absl::StrCat(
+              "region: the passage near ", where, " is so narrow between ", RingName(ring), " and ", RingName(label[v]),
+              " that the map crowds it past double precision; widen it or move the obstacle"));
         }
         ring = label[v];
         positions.push_back(loop_position[v]);
@@ -295,6 +299,22 @@ absl::StatusOr<std::vector<NarrowCut>> FindNarrowParts(const TriMesh& mesh, cons
     }
     if (ring == kInterior) {
       return absl::InternalError(absl::StrCat("map: the image crowds an area near ", where, " off both boundaries"));
+    }
+    if (IsSlitLabel(ring) && std::all_of(component.begin(), component.end(), [&](int f) { return scale[f] == 0; })) {
+      // Folded, not crowded: a triangle at a slit's tip whose image the discrete map turned over
+      // (the known limit, let through as one affine piece). A crowded bay has faces of small
+      // positive scale about any flat ones.
+      continue;
+    }
+    if (IsSlitLabel(ring)) {
+      // A further obstacle's bay would be swept onto its slit, which is two-sided: the bars that
+      // meet the slit would have to enter the bay from one side and leave it from the other. The
+      // centre obstacle's bays are swept onto the inner circle instead, so that obstacle can have one.
+      return absl::InvalidArgumentError(
+          absl::StrCat("region: the bay of an obstacle near ", where,
+                       " is so deep that the map crowds it past double precision; a deep bay can only be "
+                       "mapped in the fence or in the centre obstacle: name that obstacle the centre "
+                       "(\"properties\": {\"centre\": [x, y]}, a point inside it), or widen the bay"));
     }
     const std::vector<int>& loop = ring == kOuter ? topology.outer_loop : topology.inner_loop;
     const int n = static_cast<int>(loop.size());

@@ -33,8 +33,10 @@ Eigen::VectorXd ScaleFactors(const TriMesh& mesh, const AnnulusTopology& topolog
 
 // Each connected set of faces whose scale factor is below `threshold`, grown to the bay that holds
 // it: the faces beyond the shortest interior path between the ring vertices just outside its run
-// along the ring. InvalidArgument naming the place (world coordinates) when a crowded set cannot be
-// cut off so: it touches both rings or none, its cut does not separate it, or two parts overlap.
+// along the ring (the fence or the centre obstacle). InvalidArgument naming the place (world
+// coordinates) when a crowded set cannot be cut off so: it touches two rings or none, it lies on a
+// further obstacle (whose slit has two sides), its cut does not separate it, or two parts overlap.
+// A set on a further obstacle of folded faces only (a slit tip's fold) is not crowding: skipped.
 absl::StatusOr<std::vector<NarrowCut>> FindNarrowParts(const TriMesh& mesh, const AnnulusTopology& topology,
                                                        const Eigen::MatrixX2d& image, double threshold,
                                                        const Similarity& frame);

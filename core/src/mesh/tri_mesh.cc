@@ -293,11 +293,16 @@ absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh, const Ring* centre
     return absl::InvalidArgumentError("mesh boundary loops do not nest: it is not a planar annulus");
   }
   if (centre != nullptr && centre->rows() > 0) {
+    // The loop that comes nearest the ring anywhere: a loop with a narrow part cut off runs partly
+    // along the part's mouth, away from the ring, but the rest of it still lies on the ring.
     double best = std::numeric_limits<double>::infinity();
     for (size_t i = 0; i < loops.size(); ++i) {
       if (area[i] > 0) continue;
-      const double d = DistanceToRing(*centre, mesh.V.row(loops[i][0]).transpose());
-      if (d < best) best = d, inner = static_cast<int>(i);
+      for (int v : loops[i]) {
+        const double d = DistanceToRing(*centre, mesh.V.row(v).transpose());
+        if (d < best) best = d, inner = static_cast<int>(i);
+        if (d == 0) break;
+      }
     }
   }
   AnnulusTopology topo;

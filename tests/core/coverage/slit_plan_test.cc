@@ -111,6 +111,25 @@ void ExpectInTheSite(const CoverageModel& model, const CoveragePlan& plan) {
   }
 }
 
+// A plan for `agents` (K* = 6) on a site with several obstacles, checked in the site: balanced,
+// no collision, everything in the free space, every sector's workload the density integrated
+// exactly over its faces to 1e-6. `faces`, when given, gets how many faces the bars cut.
+CoveragePlan ExpectBalancedInTheSite(const CoverageModel& model, const Density& density, int agents,
+                                     int* faces = nullptr) {
+  PlanOptions o;
+  o.agents = agents;
+  o.k_star = 6;
+  CoveragePlan plan = MustSlitPlan(model, o);
+  EXPECT_EQ(static_cast<int>(plan.bars.size()), agents);
+  if (static_cast<int>(plan.bars.size()) != agents) return plan;
+  EXPECT_LT(plan.imbalance, 1e-6);
+  EXPECT_EQ(plan.collisions, 0);
+  ExpectInTheSite(model, plan);
+  const int n = ExpectWorkloadsOfTheFaces(model.domain(), density, plan, 0.25, 1e-6);
+  if (faces != nullptr) *faces = n;
+  return plan;
+}
+
 // The corpus of testing::ManyObstacleCorpus with keep-out zones (one over a building, merged with
 // it; two apart) and an open yard, each planned for 4, 16 and 64 agents.
 std::vector<std::pair<std::string, std::vector<Points>>> PlanCorpus() {
@@ -133,15 +152,8 @@ TEST(SlitPlan, ACorpusOfSitesWithSeveralObstaclesIsBalancedInTheSite) {
     ASSERT_NE(model, nullptr);
     for (int agents : {4, 16, 64}) {
       SCOPED_TRACE(agents);
-      PlanOptions o;
-      o.agents = agents;
-      o.k_star = 6;
-      const CoveragePlan plan = MustSlitPlan(*model, o);
-      ASSERT_EQ(static_cast<int>(plan.bars.size()), agents);
-      EXPECT_LT(plan.imbalance, 1e-6);
-      EXPECT_EQ(plan.collisions, 0);
-      ExpectInTheSite(*model, plan);
-      const int faces = ExpectWorkloadsOfTheFaces(site, density, plan, 0.25, 1e-6);
+      int faces = 0;
+      const CoveragePlan plan = ExpectBalancedInTheSite(*model, density, agents, &faces);
       size_t pieces = 0;
       for (const PlanBar& b : plan.bars) pieces += b.pieces.size();
       std::printf("%s, N = %d: %zu bar pieces, %d faces, imbalance %.2e, %.1f s\n", name.c_str(), agents, pieces, faces,
@@ -215,16 +227,90 @@ TEST(SlitPlan, ANamedCentreGoesToTheInnerCircleAndThePlanIsBalancedInTheSite) {
     EXPECT_EQ(map->slits().size(), site->other_holes.size());
     const std::shared_ptr<const CoverageModel> model = testing::MustModel(map, *site, kDensity);
     ASSERT_NE(model, nullptr);
-    PlanOptions o;
-    o.agents = 8;
-    o.k_star = 6;
-    const CoveragePlan plan = MustSlitPlan(*model, o);
-    ASSERT_EQ(plan.bars.size(), 8u);
-    EXPECT_LT(plan.imbalance, 1e-6);
-    EXPECT_EQ(plan.collisions, 0);
-    ExpectInTheSite(*model, plan);
-    ExpectWorkloadsOfTheFaces(*site, density, plan, 0.25, 1e-6);
+    ExpectBalancedInTheSite(*model, density, 8);
   }
+}
+
+// Deep bays on sites with several obstacles: a driveway 6 m wide and 50 m deep in the fence, a
+// courtyard 4 m wide and 40 m deep in the centre building (the map would crowd both to about
+// exp(-pi D / W) ~ 1e-11 of the site's scale) are cut off as narrow parts and swept, as on sites
+// of one obstacle, with the slits of the other buildings mapped as before. Work piled at the
+// bays' ends: the plans are balanced in the site, their bars go into the bays, and a bay of a
+// further obstacle is refused with the remedy, which then maps.
+TEST(SlitPlan, DeepBaysOfTheFenceAndOfTheCentreObstacleAreCutOffAndBalancedInTheSite) {
+  constexpr char kBays[] = R"({"type": "gaussian_mixture", "floor": 0.02, "components": [
+      {"weight": 1500, "mean": [56, 40], "covariance": [[1, 0], [0, 30]]},
+      {"weight": 1500, "mean": [70, 125], "covariance": [[2, 0], [0, 20]]},
+      {"weight": 300, "mean": [20, 60], "covariance": [[30, 0], [0, 30]]}]})";
+  const Density density = testing::MustDensity(kBays);
+  // A fence with a driveway at x in [67, 73] up to y = 140, and a U-shaped centre building whose
+  // courtyard, x in [54, 58] and y in [20, 60], opens to the south.
+  const Points fence = {{0, 0}, {140, 0}, {140, 90}, {73, 90}, {73, 140}, {67, 140}, {67, 90}, {0, 90}};
+  const Points u_building = {{50, 20}, {50, 70}, {62, 70}, {62, 20}, {58, 20}, {58, 60}, {54, 60}, {54, 20}};
+  const Region site = testing::MustRegion(
+      {fence, u_building, BoxPoints(10, 10, 30, 25), BoxPoints(100, 10, 120, 25), BoxPoints(95, 45, 115, 60)});
+  const std::shared_ptr<const AnnulusMap> map = testing::MustMap(site, 10000);
+  ASSERT_NE(map, nullptr);
+  ASSERT_EQ(map->slits().size(), 3u);
+  ASSERT_EQ(map->narrow_parts().size(), 2u);
+  int fence_parts = 0, centre_parts = 0;
+  for (const NarrowPart& part : map->narrow_parts()) {
+    (part.ring == kOuter ? fence_parts : centre_parts)++;
+    EXPECT_NEAR(part.location.x(), part.ring == kOuter ? 70 : 56, 1.5);
+    EXPECT_NEAR(part.width, part.ring == kOuter ? 6 : 4, 0.6);
+    EXPECT_GT(part.depth, 4 * part.width);
+  }
+  EXPECT_EQ(fence_parts, 1);
+  EXPECT_EQ(centre_parts, 1);
+  EXPECT_EQ(map->stats().distortion.flipped, 0);
+  // Points deep in either bay go to their mouth's arc, on the fence's circle and the inner one.
+  Eigen::MatrixX2d deep(2, 2);
+  deep << 70, 135, 56, 57;
+  const absl::StatusOr<Eigen::MatrixX2d> image = map->ToAnnulus(deep);
+  ASSERT_TRUE(image.ok()) << image.status();
+  EXPECT_NEAR(image->row(0).norm(), 1, 1e-12);
+  EXPECT_NEAR(image->row(1).norm(), map->inner_radius(), 1e-12);
+
+  const std::shared_ptr<const CoverageModel> model = testing::MustModel(map, site, kBays);
+  ASSERT_NE(model, nullptr);
+  for (int agents : {4, 16}) {
+    SCOPED_TRACE(agents);
+    const CoveragePlan plan = ExpectBalancedInTheSite(*model, density, agents);
+    // With 16 agents the work in the bays is split between sectors: some bar goes up each bay.
+    if (agents == 16) {
+      bool up_driveway = false, up_courtyard = false;
+      for (const PlanBar& b : plan.bars) {
+        for (const Eigen::MatrixX2d& piece : b.pieces) {
+          for (Eigen::Index i = 0; i < piece.rows(); ++i) {
+            up_driveway |= piece(i, 1) > 110;
+            up_courtyard |= piece(i, 0) > 54 && piece(i, 0) < 58 && piece(i, 1) > 40 && piece(i, 1) < 60;
+          }
+        }
+      }
+      EXPECT_TRUE(up_driveway);
+      EXPECT_TRUE(up_courtyard);
+    }
+  }
+
+  // The U building beside a larger one, which is the centre by default: its courtyard cannot be
+  // swept onto a slit, so the map is refused naming the place and the remedy; named the centre, it maps.
+  Region further = testing::MustRegion(
+      {BoxPoints(0, 0, 140, 90), u_building, BoxPoints(10, 10, 30, 25), BoxPoints(90, 40, 130, 80)});
+  MapOptions options;
+  options.mesh.target_vertices = 10000;
+  const absl::StatusOr<AnnulusMap> refused = AnnulusMap::Build(further, options);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(refused.status().message().find("bay of an obstacle near (5"), std::string::npos) << refused.status();
+  EXPECT_NE(refused.status().message().find("centre"), std::string::npos) << refused.status();
+  ASSERT_TRUE(ChooseCentre(further, {56, 65}).ok());
+  const std::shared_ptr<const AnnulusMap> named = testing::MustMap(further, 10000);
+  ASSERT_NE(named, nullptr);
+  ASSERT_EQ(named->narrow_parts().size(), 1u);
+  EXPECT_EQ(named->narrow_parts()[0].ring, kInner);
+  const std::shared_ptr<const CoverageModel> named_model = testing::MustModel(named, further, kBays);
+  ASSERT_NE(named_model, nullptr);
+  ExpectBalancedInTheSite(*named_model, density, 8);
 }
 
 // The strategies that move agents in Xi cross slits there; in the site each such step is a walk
