@@ -90,9 +90,14 @@ WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuad
   WorldTarget out;
   if (!starts.empty()) out.point = starts.front();
   std::vector<Eigen::Vector2d> candidates;
-  for (const Eigen::Vector2d& s : starts) {
-    if (InSector(model, q, i, s)) candidates.push_back(s);
+  bool warm = false;
+  for (size_t k = 0; k < starts.size(); ++k) {
+    if (!InSector(model, q, i, starts[k])) continue;
+    candidates.push_back(starts[k]);
+    warm |= k > 0;
   }
+  WorldTargetOptions own = options;
+  if (!own.multistart && own.multistart_if_cold && !warm) own.multistart = true;
   // The sector's heaviest cells: where its work is piled (a peak, a narrow part's far end).
   std::vector<const MassNode*> heavy;
   double mass = 0;
@@ -105,7 +110,7 @@ WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuad
     return out;
   }
   constexpr size_t kHeavy = 3;
-  const size_t keep = options.multistart ? std::min(kHeavy, heavy.size()) : 0;
+  const size_t keep = own.multistart ? std::min(kHeavy, heavy.size()) : 0;
   std::partial_sort(heavy.begin(), heavy.begin() + keep, heavy.end(),
                     [](const MassNode* a, const MassNode* b) { return a->mass > b->mass; });
   for (size_t k = 0; k < keep; ++k) {
@@ -113,7 +118,7 @@ WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuad
   }
   // A wide sector: the best two points of a coarse grid of its annulus image, mapped back.
   const double a = q.bars()[i], b = q.SectorEnd(i);
-  if (options.multistart && b - a > kWideSector) {
+  if (own.multistart && b - a > kWideSector) {
     const double r0 = q.mass().inner_radius();
     Eigen::MatrixX2d grid(16 * 3, 2);
     for (int j = 0; j < 16; ++j) {
@@ -152,7 +157,7 @@ WorldTarget MinimiseSectorWorldCost(const CoverageModel& model, const SectorQuad
   Descent best{Eigen::Vector2d::Zero(), {}};
   best.cost.value = kInf;
   int descents = 0;
-  const int most = options.multistart ? 2 : 1;
+  const int most = own.multistart ? 2 : 1;
   std::vector<Eigen::Vector2d> begun;
   for (const Descent& d : evaluated) {
     if (descents == most) break;

@@ -313,6 +313,38 @@ TEST(SlitPlan, DeepBaysOfTheFenceAndOfTheCentreObstacleAreCutOffAndBalancedInThe
   ExpectBalancedInTheSite(*named_model, density, 8);
 }
 
+// The computed search's refinement (Brent's method between the best sample's neighbours) on the
+// warehouse for 4 agents, where a bar moves far across the site within a hair of c0: a step's
+// warm start left outside its sector must not send its descent into another basin. The median
+// step of the refinement is within 1 % of the member it refines (every step was 30 to 40 % above
+// it when a cold warm start gave a single descent: 687 and 644 m^2 against 491 and 453), and the
+// plan is at least as good as that member.
+TEST(SlitPlan, TheComputedSearchsRefinementStaysInTheBestMembersBasin) {
+  constexpr char kPiled[] = R"({"type": "gaussian_mixture", "floor": 0.05, "components": [
+      {"weight": 400, "mean": [20, 20], "covariance": [[40, 0], [0, 25]]},
+      {"weight": 150, "mean": [55, 30], "covariance": [[9, 0], [0, 9]]}]})";
+  const Region site = testing::Warehouse(12);
+  for (int vertices : {20000, 40000}) {
+    SCOPED_TRACE(vertices);
+    const std::shared_ptr<const CoverageModel> model =
+        testing::MustModel(testing::MustMap(site, vertices), site, kPiled);
+    ASSERT_NE(model, nullptr);
+    PlanOptions o;
+    o.agents = 4;
+    const CoveragePlan plan = MustSlitPlan(*model, o);
+    // K* samples, 8 finer ones about the best, the best measured again on the full quadrature,
+    // then the refinement's steps.
+    const size_t remeasured = static_cast<size_t>(o.k_star) + 8;
+    ASSERT_GT(plan.search.size(), remeasured + 3);
+    const double centre = plan.search[remeasured].cost_world;
+    std::vector<double> steps;
+    for (size_t k = remeasured + 1; k < plan.search.size(); ++k) steps.push_back(plan.search[k].cost_world);
+    std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+    EXPECT_LT(steps[steps.size() / 2], 1.01 * centre);
+    EXPECT_LE(plan.cost_world, centre);
+  }
+}
+
 // The strategies that move agents in Xi cross slits there; in the site each such step is a walk
 // round the obstacle, at the speed limit: every path stays in the free space, and the sectorial
 // ones are still balanced.

@@ -55,6 +55,9 @@ struct WorldTargetOptions {
   // descents from the best two; false: one descent from the best of `starts` (a warm start from
   // a neighbouring partition's target).
   bool multistart = true;
+  // With multistart false: multistart all the same when none of `starts` after the first lies in
+  // the sector (the warm starts were left behind by a bar that moved).
+  bool multistart_if_cold = false;
 };
 
 // The minimiser of F_i over sector i's part of the site, from `starts` (world metres; those
