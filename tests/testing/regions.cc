@@ -95,6 +95,14 @@ Region Warehouse(int racks) {
   return MustRegion(rings);
 }
 
+Points UBuildingPoints() { return {{50, 20}, {50, 70}, {62, 70}, {62, 20}, {58, 20}, {58, 60}, {54, 60}, {54, 20}}; }
+
+Region BaysSite() {
+  const Points fence = {{0, 0}, {140, 0}, {140, 90}, {73, 90}, {73, 140}, {67, 140}, {67, 90}, {0, 90}};
+  return MustRegion(
+      {fence, UBuildingPoints(), BoxPoints(10, 10, 30, 25), BoxPoints(100, 10, 120, 25), BoxPoints(95, 45, 115, 60)});
+}
+
 std::vector<std::pair<std::string, Region>> ManyObstacleCorpus() {
   std::vector<std::pair<std::string, Region>> out;
   std::mt19937 rng(26);

@@ -56,6 +56,14 @@ Points BoxPoints(double x0, double y0, double x1, double y1);
 // them and round them, 6 m at each end.
 Region Warehouse(int racks);
 
+// A yard of five buildings with two deep bays: a driveway x in [67, 73] from the fence's north
+// side (y = 90) up to y = 140, and a courtyard x in [54, 58], y in [20, 60] opening south in the
+// U-shaped centre building (x in [50, 62], y in [20, 70]); three boxes besides.
+Region BaysSite();
+
+// The U-shaped building of BaysSite (clockwise from its south-west corner).
+Points UBuildingPoints();
+
 // A seeded corpus of sites with several obstacles the map was not built around: yards of 2, 5, 9
 // and 16 rectangular buildings placed at random without overlap (at least 3 m apart and from the
 // fence), warehouses of 4, 8 and 12 racks.

@@ -18,23 +18,24 @@
 namespace covplan {
 namespace {
 
-TEST(SlitLiveTest, TwelveAgentsInAWarehouseBalanceWithoutCrossingARack) {
-  const Region site = testing::Warehouse(12);
-  const std::shared_ptr<const CoverageModel> model =
-      testing::MustModel(testing::MustMap(site, 12000), site,
-                         R"({"type": "gaussian_mixture", "floor": 0.1, "components": [
-          {"weight": 300, "mean": [12, 30], "covariance": [[20, 0], [0, 60]]}]})");
-  ASSERT_NE(model, nullptr);
+// Drives `agents` world-placement agents from the depot, each following its world wish step by
+// step as a fleet would, until balanced with every agent within 5 cm of its target (or 600
+// steps). No step may cross an obstacle. Then: balanced, every agent at its target, every
+// centroid in the free space, and (`cut`) the obstacles cut the bars. Returns the last snapshot.
+LiveSnapshot ExpectBalancedLive(const std::shared_ptr<const CoverageModel>& model, int agents, const char* name,
+                                bool cut) {
   std::vector<std::string> ids;
-  for (int k = 0; k < 12; ++k) ids.push_back("r" + std::to_string(k));
-  const Eigen::MatrixX2d start = DepotPositions(model->map().inner_radius(), 12);
+  for (int k = 0; k < agents; ++k) ids.push_back("r" + std::to_string(k));
+  const Eigen::MatrixX2d start = DepotPositions(model->map().inner_radius(), agents);
   absl::StatusOr<LiveCoverage> live = LiveCoverage::Create(model, {}, ids, start);
-  ASSERT_TRUE(live.ok()) << live.status();
-  ASSERT_TRUE(live->world_placement());
+  EXPECT_TRUE(live.ok()) << live.status();
+  if (!live.ok()) return {};
+  EXPECT_TRUE(live->world_placement());
   absl::StatusOr<Eigen::MatrixX2d> world = model->map().ToWorld(start);
-  ASSERT_TRUE(world.ok()) << world.status();
+  EXPECT_TRUE(world.ok()) << world.status();
+  if (!world.ok()) return {};
   std::map<std::string, Eigen::Vector2d> at;
-  for (int k = 0; k < 12; ++k) at[ids[k]] = world->row(k).transpose();
+  for (int k = 0; k < agents; ++k) at[ids[k]] = world->row(k).transpose();
   const auto begin = std::chrono::steady_clock::now();
   const double dt = 0.5;
   int steps = 0;
@@ -43,15 +44,18 @@ TEST(SlitLiveTest, TwelveAgentsInAWarehouseBalanceWithoutCrossingARack) {
     live->Advance(dt);
     for (const std::string& id : ids) {
       absl::StatusOr<Eigen::Vector2d> next = live->WorldWish(id, at[id], dt);
-      ASSERT_TRUE(next.ok()) << next.status();
-      ASSERT_TRUE(model->paths().Visible(at[id], *next))
-          << id << " at step " << steps << " from (" << at[id].transpose() << ") to (" << next->transpose()
-          << ") crosses a rack";
+      EXPECT_TRUE(next.ok()) << next.status();
+      if (!next.ok()) return {};
+      if (!model->paths().Visible(at[id], *next)) {
+        ADD_FAILURE() << id << " at step " << steps << " from (" << at[id].transpose() << ") to (" << next->transpose()
+                      << ") crosses an obstacle";
+        return {};
+      }
       travelled += (*next - at[id]).norm();
       at[id] = *next;
     }
     if (steps % 20 != 0) continue;
-    // Balanced and every agent at its target (along its shortest path round the racks).
+    // Balanced and every agent at its target (along its shortest path round the obstacles).
     const LiveSnapshot now = live->Snapshot();
     double farthest = 0;
     for (size_t k = 0; k < now.ids.size(); ++k) {
@@ -63,19 +67,56 @@ TEST(SlitLiveTest, TwelveAgentsInAWarehouseBalanceWithoutCrossingARack) {
   for (size_t k = 0; k < s.ids.size(); ++k) {
     EXPECT_LT(model->paths().Distance(at[s.ids[k]], s.centroids_world.row(k).transpose()), 0.05) << s.ids[k];
   }
-  std::printf("warehouse, 12 agents: imbalance %.2e after %d steps, %.0f m driven, %.2f s\n", s.imbalance, steps,
+  std::printf("%s, %d agents: imbalance %.2e after %d steps, %.0f m driven, %.2f s\n", name, agents, s.imbalance, steps,
               travelled, std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count());
   EXPECT_LT(s.imbalance, 1e-6);
   EXPECT_NEAR(s.workloads.sum(), s.total_mass, 1e-9 * s.total_mass);
   size_t pieces = 0;
   for (double bar : s.bars) {
     const std::vector<Eigen::MatrixX2d> p = model->BarPieces(bar);
-    ASSERT_FALSE(p.empty());
+    EXPECT_FALSE(p.empty());
     pieces += p.size();
   }
-  EXPECT_GT(pieces, s.bars.size());  // the racks cut bars
+  if (cut) {
+    EXPECT_GT(pieces, s.bars.size());
+  }
   for (Eigen::Index i = 0; i < s.centroids_world.rows(); ++i)
     EXPECT_TRUE(model->paths().Contains(s.centroids_world.row(i).transpose())) << i;
+  return s;
+}
+
+TEST(SlitLiveTest, TwelveAgentsInAWarehouseBalanceWithoutCrossingARack) {
+  const Region site = testing::Warehouse(12);
+  const std::shared_ptr<const CoverageModel> model =
+      testing::MustModel(testing::MustMap(site, 12000), site,
+                         R"({"type": "gaussian_mixture", "floor": 0.1, "components": [
+          {"weight": 300, "mean": [12, 30], "covariance": [[20, 0], [0, 60]]}]})");
+  ASSERT_NE(model, nullptr);
+  ExpectBalancedLive(model, 12, "warehouse", /*cut=*/true);
+}
+
+// A live session on a site of several obstacles with deep bays cut off as narrow parts (the
+// fence's driveway, the centre building's courtyard), work piled in both: balanced, and agents
+// go up into both bays.
+TEST(SlitLiveTest, AgentsGoUpTheDeepBaysOfASiteWithSeveralObstacles) {
+  const Region site = testing::BaysSite();
+  const std::shared_ptr<const AnnulusMap> map = testing::MustMap(site, 10000);
+  ASSERT_NE(map, nullptr);
+  ASSERT_EQ(map->narrow_parts().size(), 2u);
+  const std::shared_ptr<const CoverageModel> model =
+      testing::MustModel(map, site, R"({"type": "gaussian_mixture", "floor": 0.02, "components": [
+          {"weight": 1500, "mean": [56, 40], "covariance": [[1, 0], [0, 30]]},
+          {"weight": 1500, "mean": [70, 125], "covariance": [[2, 0], [0, 20]]}]})");
+  ASSERT_NE(model, nullptr);
+  const LiveSnapshot s = ExpectBalancedLive(model, 8, "yard with bays", /*cut=*/false);
+  bool in_driveway = false, in_courtyard = false;
+  for (Eigen::Index i = 0; i < s.centroids_world.rows(); ++i) {
+    const Eigen::Vector2d c = s.centroids_world.row(i).transpose();
+    in_driveway |= c.y() > 100;
+    in_courtyard |= c.x() > 54 && c.x() < 58 && c.y() > 25 && c.y() < 60;
+  }
+  EXPECT_TRUE(in_driveway);
+  EXPECT_TRUE(in_courtyard);
 }
 
 // The annulus placement (the paper's) and the barrier metric move the dynamics' agents in Xi,

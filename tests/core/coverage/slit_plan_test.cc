@@ -243,12 +243,7 @@ TEST(SlitPlan, DeepBaysOfTheFenceAndOfTheCentreObstacleAreCutOffAndBalancedInThe
       {"weight": 1500, "mean": [70, 125], "covariance": [[2, 0], [0, 20]]},
       {"weight": 300, "mean": [20, 60], "covariance": [[30, 0], [0, 30]]}]})";
   const Density density = testing::MustDensity(kBays);
-  // A fence with a driveway at x in [67, 73] up to y = 140, and a U-shaped centre building whose
-  // courtyard, x in [54, 58] and y in [20, 60], opens to the south.
-  const Points fence = {{0, 0}, {140, 0}, {140, 90}, {73, 90}, {73, 140}, {67, 140}, {67, 90}, {0, 90}};
-  const Points u_building = {{50, 20}, {50, 70}, {62, 70}, {62, 20}, {58, 20}, {58, 60}, {54, 60}, {54, 20}};
-  const Region site = testing::MustRegion(
-      {fence, u_building, BoxPoints(10, 10, 30, 25), BoxPoints(100, 10, 120, 25), BoxPoints(95, 45, 115, 60)});
+  const Region site = testing::BaysSite();
   const std::shared_ptr<const AnnulusMap> map = testing::MustMap(site, 10000);
   ASSERT_NE(map, nullptr);
   ASSERT_EQ(map->slits().size(), 3u);
@@ -295,7 +290,7 @@ TEST(SlitPlan, DeepBaysOfTheFenceAndOfTheCentreObstacleAreCutOffAndBalancedInThe
   // The U building beside a larger one, which is the centre by default: its courtyard cannot be
   // swept onto a slit, so the map is refused naming the place and the remedy; named the centre, it maps.
   Region further = testing::MustRegion(
-      {BoxPoints(0, 0, 140, 90), u_building, BoxPoints(10, 10, 30, 25), BoxPoints(90, 40, 130, 80)});
+      {BoxPoints(0, 0, 140, 90), testing::UBuildingPoints(), BoxPoints(10, 10, 30, 25), BoxPoints(90, 40, 130, 80)});
   MapOptions options;
   options.mesh.target_vertices = 10000;
   const absl::StatusOr<AnnulusMap> refused = AnnulusMap::Build(further, options);
