@@ -7,6 +7,8 @@
 #include <limits>
 #include <queue>
 
+#include <Eigen/LU>
+
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "conformal/map_state.h"
@@ -600,6 +602,40 @@ SlitRadiusBracket BracketSlitRadius(const ModulusEstimate& modulus, double e1, d
   return out;
 }
 
+// A^-1 b for A the leading n x n block of M = [[A, B], [B^T, C]] (C of the m = rows - n further
+// obstacles' floating potentials), through M's factorisation: M [x; y] = [b; 0] gives
+// x = A^-1 (b - B y), and M [X; Y] = [B; 0] gives X = A^-1 B (I - Y), so
+// A^-1 b = x + X (I - Y)^-1 y, where X (I - Y)^-1 y is the top of M^-1 [B (I - Y)^-1 y; 0].
+// m + 4 back-substitutions in all (B's columns 8 at a time), where a factorisation of A would
+// cost as much as M's again.
+Eigen::MatrixXd InteriorBlockSolve(const SparseCholesky& chol, const Eigen::SparseMatrix<double>& M, int n,
+                                   const Eigen::MatrixXd& b) {
+  const int total = static_cast<int>(M.rows()), m = total - n;
+  Eigen::MatrixXd padded = Eigen::MatrixXd::Zero(total, b.cols());
+  padded.topRows(n) = b;
+  const Eigen::MatrixXd z = chol.Solve(padded);
+  // B's column j: M's column n + j above row n (M is stored whole).
+  auto add_column = [&](int j, Eigen::Ref<Eigen::VectorXd> out, double scale) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(M, n + j); it; ++it) {
+      if (it.row() < n) out[it.row()] += scale * it.value();
+    }
+  };
+  Eigen::MatrixXd Y(m, m);
+  constexpr int kColumns = 8;
+  for (int first = 0; first < m; first += kColumns) {
+    const int k = std::min(kColumns, m - first);
+    Eigen::MatrixXd columns = Eigen::MatrixXd::Zero(total, k);
+    for (int j = 0; j < k; ++j) add_column(first + j, columns.col(j), 1.0);
+    Y.middleCols(first, k) = chol.Solve(columns).bottomRows(m);
+  }
+  const Eigen::MatrixXd c = (Eigen::MatrixXd::Identity(m, m) - Y).fullPivLu().solve(z.bottomRows(m));
+  Eigen::MatrixXd bc = Eigen::MatrixXd::Zero(total, b.cols());
+  for (int j = 0; j < m; ++j) {
+    for (int col = 0; col < b.cols(); ++col) add_column(j, bc.col(col), c(j, col));
+  }
+  return z.topRows(n) + chol.Solve(bc).topRows(n);
+}
+
 absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t, const Ring* centre) {
   Chart chart;
   absl::StatusOr<AnnulusTopology> topo = AnalyzeAnnulus(mesh, centre);
@@ -683,6 +719,8 @@ absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t, const Ring* centre) 
   if (!(TotalSignedArea(rolled, mesh.F) > 0)) {
     return absl::InternalError("annulus image has the wrong orientation");
   }
+  // The faces the weights were assembled on, before the slit tips' edge flips.
+  const Eigen::MatrixX3i assembled_faces = n_slits > 0 ? mesh.F : Eigen::MatrixX3i();
   if (n_slits > 0) {
     // Edge flips and vertex moves in turn: each can open the way for the other.
     for (int round = 0; round < 4; ++round) {
@@ -699,6 +737,23 @@ absl::StatusOr<Chart> MapChart(TriMesh mesh, StageTimer& t, const Ring* centre) 
     const Eigen::MatrixXd W_i = chol->Solve(DirichletRhs(w, mesh.F, interior_index, n_interior, rolled));
     for (int v = 0; v < nv; ++v) {
       if (interior_index[v] >= 0) corrected.row(v) = W_i.row(interior_index[v]);
+    }
+  } else if (n_interior > 0) {
+    // With slits the harmonic factorisation's unknowns are the interior vertices and each further
+    // obstacle's floating potential; varpi holds every boundary vertex (a slit's on its arc), so
+    // its system is that matrix's interior block alone, solved through the same factorisation
+    // (InteriorBlockSolve), on the faces the weights were assembled on. Then the tips are repaired
+    // again: without that the correction folded a tip triangle and was dropped on the warehouse at
+    // 25k vertices. It halves the map's pointwise error on symmetric sites
+    // (SlitMap.TheMapCommutesWithTheSitesQuarterTurnToItsError).
+    const Eigen::MatrixXd W_i = InteriorBlockSolve(
+        *chol, K_ii, n_interior, DirichletRhs(w, assembled_faces, interior_index, n_interior, rolled));
+    for (int v = 0; v < nv; ++v) {
+      if (interior_index[v] >= 0) corrected.row(v) = W_i.row(interior_index[v]);
+    }
+    const VertexFaces faces_now(mesh.F, nv);
+    for (int round = 0; round < 4; ++round) {
+      if (RepairSlitTips(mesh, topo->boundary_label, faces_now, corrected) == 0) break;
     }
   }
   const DistortionStats after = SummarizeDistortion(mesh.V, corrected, mesh.F);

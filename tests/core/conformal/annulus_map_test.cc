@@ -1,8 +1,11 @@
 #include "covplan/conformal/annulus_map.h"
 
+#include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -37,6 +40,54 @@ TEST(AnnulusMap, ConcentricCircles) {
   EXPECT_NEAR(map.inner_radius(), 0.5, 1e-3);
   EXPECT_EQ(map.stats().distortion.flipped, 0);
   EXPECT_LT(map.stats().distortion.mean, 0.01);
+}
+
+// Pointwise against the exact map: the disk |z| < 1 less the disk of radius 0.5 about (0.25, 0)
+// goes onto a concentric annulus by the Moebius map phi(z) = (z - a) / (1 - a z), a real, that sends
+// both circles' real diameters to diameters (a = 0.344131, inner radius 0.547066); tau is phi up to
+// a turn (its angle starts at the cut), fitted as the mean of tau / phi's phases. On 482 points of
+// the domain off both circles by 0.02 (polygons of 2048 and 1024 sides, so the geometry is good to
+// 1e-6), the largest |tau - phi| falls as 1/N: 5.6e-5 at 24k vertices and 1.4e-5 at 81k (without the
+// Beltrami correction varpi, 8.6e-5 and 1.9e-5).
+TEST(AnnulusMap, MatchesTheExactMoebiusMapOfEccentricCircles) {
+  const double d = 0.25, r = 0.5, x1 = d - r, x2 = d + r, sum = x1 + x2, product = x1 * x2;
+  const double a = ((1 + product) - std::sqrt((1 + product) * (1 + product) - sum * sum)) / sum;
+  auto phi = [&](const Eigen::Vector2d& p) {
+    const std::complex<double> z(p.x(), p.y());
+    return (z - a) / (1.0 - a * z);
+  };
+  std::vector<Eigen::Vector2d> points;
+  for (int i = 0; i < 60; ++i) {
+    for (int j = 1; j < 10; ++j) {
+      const double t = 2 * M_PI * i / 60, radius = 0.5 + 0.05 * j;
+      const Eigen::Vector2d p(radius * std::cos(t), radius * std::sin(t));
+      if ((p - Eigen::Vector2d(d, 0)).norm() > r + 0.02 && p.norm() < 0.98) points.push_back(p);
+    }
+  }
+  Eigen::MatrixX2d P(points.size(), 2);
+  for (size_t k = 0; k < points.size(); ++k) P.row(k) = points[k].transpose();
+  std::vector<double> worst;
+  for (int vertices : {20000, 80000}) {
+    const AnnulusMap map = MustMap(testing::CircleRegion(1.0, r, d, 2048, 1024), vertices);
+    EXPECT_NEAR(map.inner_radius(), std::abs(phi({x2, 0})), 2e-5);
+    const absl::StatusOr<Eigen::MatrixX2d> w = map.ToAnnulus(P);
+    ASSERT_TRUE(w.ok()) << w.status();
+    std::complex<double> turn = 0;
+    for (size_t k = 0; k < points.size(); ++k) {
+      const std::complex<double> ratio = std::complex<double>((*w)(k, 0), (*w)(k, 1)) / phi(points[k]);
+      turn += ratio / std::abs(ratio);
+    }
+    turn /= std::abs(turn);
+    double largest = 0;
+    for (size_t k = 0; k < points.size(); ++k) {
+      largest = std::max(largest, std::abs(std::complex<double>((*w)(k, 0), (*w)(k, 1)) - turn * phi(points[k])));
+    }
+    std::printf("%d vertices: largest |tau - phi| %.3e\n", map.stats().vertices, largest);
+    worst.push_back(largest);
+  }
+  EXPECT_LT(worst[0], 7e-5);
+  EXPECT_LT(worst[1], 1.6e-5);
+  EXPECT_GT(worst[0] / worst[1], 3);
 }
 
 TEST(AnnulusMap, EccentricCircles) {

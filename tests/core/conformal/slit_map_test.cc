@@ -4,9 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <random>
 #include <string>
 
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "covplan/conformal/annulus_map.h"
 #include "testing/regions.h"
@@ -53,6 +55,51 @@ std::vector<Slit> SlitsByObstacle(const AnnulusMap& map) {
   std::vector<Slit> slits = map.slits();
   std::sort(slits.begin(), slits.end(), [](const Slit& a, const Slit& b) { return a.obstacle < b.obstacle; });
   return slits;
+}
+
+// The map commutes with the site's quarter turn: w(R p) = i w(p), whatever the angle's origin
+// (the exact map composed with the turn is the map again, turned). The mesh is not symmetric, so the
+// discrete map breaks the symmetry by its error: measured on 500 seeded points, its median falls
+// about fourfold per fourfold refinement. The Beltrami correction (varpi, with every slit held)
+// halves it: medians 7.8e-6 at 20k and 1.9e-6 at 80k, against 1.3e-5 and 3.3e-6 for the rolled map
+// alone (the largest defect, at the squares' corners, stays 2.3e-4 and 7.1e-5 either way).
+TEST(SlitMap, TheMapCommutesWithTheSitesQuarterTurnToItsError) {
+  const Region site = FourFoldSite(0);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Eigen::Vector2d> points;
+  const Eigen::Rotation2D<double> quarter(M_PI / 2);
+  while (points.size() < 500) {
+    const Eigen::Vector2d p(u(rng), u(rng));
+    if (p.norm() > 0.97 || p.norm() < 0.28) continue;
+    bool near = false;
+    Eigen::Vector2d q = p;
+    for (int turn = 0; turn < 4; ++turn, q = quarter * q) {
+      for (const Ring& r : site.other_holes) near = near || DistanceToRing(r, q) < 0.02 || PointInRing(r, q);
+    }
+    if (!near) points.push_back(p);
+  }
+  Eigen::MatrixX2d P(points.size(), 2), Q(points.size(), 2);
+  for (size_t k = 0; k < points.size(); ++k) {
+    P.row(k) = points[k].transpose();
+    Q.row(k) = (quarter * points[k]).transpose();
+  }
+  std::vector<double> medians;
+  for (int vertices : {20000, 80000}) {
+    const AnnulusMap map = MustSlitMap(site, vertices);
+    const absl::StatusOr<Eigen::MatrixX2d> a = map.ToAnnulus(P), b = map.ToAnnulus(Q);
+    ASSERT_TRUE(a.ok() && b.ok());
+    std::vector<double> defect;
+    for (size_t k = 0; k < points.size(); ++k) {
+      defect.push_back((quarter * Eigen::Vector2d(a->row(k).transpose()) - b->row(k).transpose()).norm());
+    }
+    std::nth_element(defect.begin(), defect.begin() + defect.size() / 2, defect.end());
+    medians.push_back(defect[defect.size() / 2]);
+    std::printf("%d vertices: median symmetry defect %.3e\n", map.stats().vertices, medians.back());
+  }
+  EXPECT_LT(medians[0], 1e-5);
+  EXPECT_LT(medians[1], 2.5e-6);
+  EXPECT_GT(medians[0] / medians[1], 3);
 }
 
 TEST(SlitMap, SymmetricObstaclesGetEqualSlitsAQuarterTurnApart) {

@@ -3,7 +3,7 @@
 // Conformal Mapping": tau = varpi o iota o theta*. A region with further obstacles maps onto Xi
 // minus one concentric circular slit per further obstacle (Slit): u is then 0 on the centre
 // obstacle, 1 on the fence and a floating constant on each further obstacle (one unknown each, of
-// zero net flux), y is single-valued around them, and varpi is left out (the rolled map is kept).
+// zero net flux), y is single-valued around them, and varpi holds each slit on its arc as well.
 //   theta*  rectangular conformal map of the mesh cut along a shortest path from the obstacle to
 //           the outer boundary onto a fundamental domain of the strip [0, L*] x R of period 1:
 //           x = L* u with u the discrete harmonic measure (0 on the obstacle, 1 outside), y the
