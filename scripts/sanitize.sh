@@ -56,8 +56,12 @@ server_excluded='HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes|\.pos
 # brute force (38 s; the courtyards' twin stays), the slit order test's bit-identical plans (38 s;
 # the other SlitPlan tests plan the same way), the balance to the last digits (38 s; every plan
 # balances the same way) and the sectorial paths at the speed limit (41 s; SlitPlan's strategies
-# test records paths at a limit through the same recorder).
-asan_excluded='Planner\.TheSearchAgreesWithOneTenTimesLonger|LiveCoverageTest\.SixtyFourAgentsRebalanceInBoundedTime|SlitPlan\.ACorpusOfSitesWithSeveralObstaclesIsBalancedInTheSite|Planner\.SitesWithNarrowPartsArePlannedAndBalanced|WorldTarget\.ALiveSessionDrivesIntoTheDrivewayToTheBruteForceBest|WorldTarget\.GeneratedDrivewaysAgreeWithTheBruteForce|SlitPlan\.TheOrderTheObstaclesAreListedInChangesNothing|BalancedBars\.EveryWorkloadIsEqualToTheLastDigits|Planner\.SectorialPathsStayInTheFreeSpaceAtTheSpeedLimit'
+# test records paths at a limit through the same recorder). Then, in the clean-clone run of 5add0b2
+# (2026-12-24, 2734 s in all): the live session up the bays of a site with several obstacles (89 s;
+# SessionsTest.AgentsDriveIntoADriveway drives a live session through a narrow part, and the deep
+# bays' plan test, which stays, cuts the same parts off a slit map) and the computed search's
+# refinement on the warehouse (46 s; every plan under ASan runs the same refinement).
+asan_excluded='SlitLiveTest\.AgentsGoUpTheDeepBaysOfASiteWithSeveralObstacles|SlitPlan\.TheComputedSearchsRefinementStaysInTheBestMembersBasin|Planner\.TheSearchAgreesWithOneTenTimesLonger|LiveCoverageTest\.SixtyFourAgentsRebalanceInBoundedTime|SlitPlan\.ACorpusOfSitesWithSeveralObstaclesIsBalancedInTheSite|Planner\.SitesWithNarrowPartsArePlannedAndBalanced|WorldTarget\.ALiveSessionDrivesIntoTheDrivewayToTheBruteForceBest|WorldTarget\.GeneratedDrivewaysAgreeWithTheBruteForce|SlitPlan\.TheOrderTheObstaclesAreListedInChangesNothing|BalancedBars\.EveryWorkloadIsEqualToTheLastDigits|Planner\.SectorialPathsStayInTheFreeSpaceAtTheSpeedLimit'
 # The server's suites run two at a time, but these alone, after them: each bounds a time the
 # product promises (a drained or killed replica's session on another within 1 or 3 s, 20 frames at
 # 20 Hz in under 3 s, a header trickle cut within 2.5 s), and a second sanitized test process
