@@ -606,6 +606,7 @@ SlitRadiusBracket BracketSlitRadius(const ModulusEstimate& modulus, double e1, d
 // obstacles' floating potentials), through M's factorisation: M [x; y] = [b; 0] gives
 // x = A^-1 (b - B y), and M [X; Y] = [B; 0] gives X = A^-1 B (I - Y), so
 // A^-1 b = x + X (I - Y)^-1 y, where X (I - Y)^-1 y is the top of M^-1 [B (I - Y)^-1 y; 0].
+// I - Y = S^-1 C with S = C - B^T A^-1 B, both positive definite, so it is invertible.
 // m + 4 back-substitutions in all (B's columns 8 at a time), where a factorisation of A would
 // cost as much as M's again.
 Eigen::MatrixXd InteriorBlockSolve(const SparseCholesky& chol, const Eigen::SparseMatrix<double>& M, int n,

@@ -45,9 +45,9 @@ absl::StatusOr<ChosenPartition> MeasurePartition(const CoverageModel& model, con
     how.multistart = sample || !near;
     // Near the best member a bar can move far across the site within a hair of c0 (round the end
     // of an obstacle), leaving the neighbour's target outside its sector; a single descent from
-    // the annulus centroid alone then lands in another basin (measured on
-    // the warehouse for 4 agents: every refinement step 30 to 40 % above the member it started
-    // from, so the refinement never improved on the sample).
+    // the annulus centroid alone then lands in another basin (measured on the warehouse for 4
+    // agents: every refinement step 30 to 40 % above the member it started from, so the
+    // refinement never improved on the sample).
     how.multistart_if_cold = true;
     ForEachSector(agents, [&](int i) {
       std::vector<Eigen::Vector2d> starts = {p.targets_world.row(i).transpose()};

@@ -293,15 +293,16 @@ absl::StatusOr<AnnulusTopology> AnalyzeAnnulus(TriMesh& mesh, const Ring* centre
     return absl::InvalidArgumentError("mesh boundary loops do not nest: it is not a planar annulus");
   }
   if (centre != nullptr && centre->rows() > 0) {
-    // The loop that comes nearest the ring anywhere: a loop with a narrow part cut off runs partly
-    // along the part's mouth, away from the ring, but the rest of it still lies on the ring.
+    // The loop that comes nearest the ring at any of 16 vertices spread along it: a loop with a
+    // narrow part cut off runs partly along the part's mouth, away from the ring, but the rest of
+    // it (all but a run of its vertices) still lies on the ring.
     double best = std::numeric_limits<double>::infinity();
     for (size_t i = 0; i < loops.size(); ++i) {
       if (area[i] > 0) continue;
-      for (int v : loops[i]) {
-        const double d = DistanceToRing(*centre, mesh.V.row(v).transpose());
+      const size_t stride = std::max<size_t>(1, loops[i].size() / 16);
+      for (size_t k = 0; k < loops[i].size(); k += stride) {
+        const double d = DistanceToRing(*centre, mesh.V.row(loops[i][k]).transpose());
         if (d < best) best = d, inner = static_cast<int>(i);
-        if (d == 0) break;
       }
     }
   }
