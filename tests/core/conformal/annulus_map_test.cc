@@ -45,7 +45,7 @@ TEST(AnnulusMap, ConcentricCircles) {
 // Pointwise against the exact map: the disk |z| < 1 less the disk of radius 0.5 about (0.25, 0)
 // goes onto a concentric annulus by the Moebius map phi(z) = (z - a) / (1 - a z), a real, that sends
 // both circles' real diameters to diameters (a = 0.344131, inner radius 0.547066); tau is phi up to
-// a turn (its angle starts at the cut), fitted as the mean of tau / phi's phases. On 482 points of
+// a turn (its angle starts at the cut), fitted as the mean of tau / phi's phases. On 461 points of
 // the domain off both circles by 0.02 (polygons of 2048 and 1024 sides, so the geometry is good to
 // 1e-6), the largest |tau - phi| falls as 1/N: 5.6e-5 at 24k vertices and 1.4e-5 at 81k (without the
 // Beltrami correction varpi, 8.6e-5 and 1.9e-5).

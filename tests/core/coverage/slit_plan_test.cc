@@ -233,7 +233,7 @@ TEST(SlitPlan, ANamedCentreGoesToTheInnerCircleAndThePlanIsBalancedInTheSite) {
 
 // Deep bays on sites with several obstacles: a driveway 6 m wide and 50 m deep in the fence, a
 // courtyard 4 m wide and 40 m deep in the centre building (the map would crowd both to about
-// exp(-pi D / W) ~ 1e-11 of the site's scale) are cut off as narrow parts and swept, as on sites
+// exp(-pi D / W): 4e-12 and 2e-14 of the site's scale) are cut off as narrow parts and swept, as on sites
 // of one obstacle, with the slits of the other buildings mapped as before. Work piled at the
 // bays' ends: the plans are balanced in the site, their bars go into the bays, and a bay of a
 // further obstacle is refused with the remedy, which then maps.
