@@ -86,8 +86,9 @@ gtest_discover_tests(server_e2e_test TEST_SUFFIX .postgresql DISCOVERY_TIMEOUT 6
                      PROPERTIES ENVIRONMENT COVPLAN_TEST_STORE=postgresql TIMEOUT 300 LABELS server)
 covplan_test(server_hostile_test SOURCES server/hostile_test.cc server/request_cost_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
-covplan_test(server_security_test SOURCES server/security_test.cc
-                 LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto)
+covplan_test(server_security_test SOURCES server/security_test.cc server/tls_files_test.cc
+                 LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto
+                      spdlog::spdlog)
 covplan_test(world_target_test SOURCES core/coverage/world_target_test.cc LIBS covplan::coverage)
 covplan_test(live_coverage_test SOURCES core/coverage/live_coverage_test.cc core/coverage/setpoint_tracker_test.cc
                                         core/coverage/slit_live_test.cc

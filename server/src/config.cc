@@ -14,6 +14,10 @@ absl::Status Range(const char* flag, double value, double lo, double hi) {
 
 }  // namespace
 
+bool IsLoopbackHost(const std::string& host) {
+  return host == "127.0.0.1" || host == "::1" || host == "localhost" || host.rfind("127.", 0) == 0;
+}
+
 absl::Status ValidateServerConfig(const ServerConfig& c) {
   for (absl::Status s :
        {Range("--grpc-port", c.grpc_port, 0, 65535), Range("--http-port", c.http_port, -1, 65535),
@@ -29,9 +33,7 @@ absl::Status ValidateServerConfig(const ServerConfig& c) {
         Range("--session-save-seconds", c.session_save_seconds, 0.1, 3600)}) {
     if (!s.ok()) return s;
   }
-  const bool loopback =
-      c.host == "127.0.0.1" || c.host == "::1" || c.host == "localhost" || c.host.rfind("127.", 0) == 0;
-  if (!loopback && c.api_keys.empty() && !c.insecure) {
+  if (!IsLoopbackHost(c.host) && c.api_keys.empty() && !c.insecure) {
     return absl::InvalidArgumentError(
         absl::StrCat("--host: ", c.host,
                      " is not a loopback address; a server reachable from other machines needs "

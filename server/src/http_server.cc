@@ -52,26 +52,21 @@ int HttpServer::connections() const { return impl_->connections.load(); }
 absl::StatusOr<int> HttpServer::Start() {
   Impl& s = *impl_;
   const HttpServerOptions& o = s.options;
-  if (!o.tls_cert_file.empty() || !o.tls_key_file.empty()) {
-    if (o.tls_cert_file.empty() || o.tls_key_file.empty()) {
+  if (!o.tls_cert_pem.empty() || !o.tls_key_pem.empty()) {
+    if (o.tls_cert_pem.empty() || o.tls_key_pem.empty()) {
       return absl::InvalidArgumentError("--tls-cert and --tls-key: give both or neither");
     }
     s.tls = std::make_unique<ssl::context>(ssl::context::tls_server);
     s.tls->set_options(ssl::context::default_workarounds | ssl::context::no_sslv2 | ssl::context::no_sslv3 |
                        ssl::context::no_tlsv1 | ssl::context::no_tlsv1_1 | ssl::context::single_dh_use);
     beast::error_code ec;
-    s.tls->use_certificate_chain_file(o.tls_cert_file, ec);
-    if (ec)
-      return absl::InvalidArgumentError(absl::StrCat("--tls-cert: cannot use ", o.tls_cert_file, ": ", ec.message()));
-    s.tls->use_private_key_file(o.tls_key_file, ssl::context::pem, ec);
-    if (ec)
-      return absl::InvalidArgumentError(absl::StrCat("--tls-key: cannot use ", o.tls_key_file, ": ", ec.message()));
-    if (!o.tls_client_ca_file.empty()) {
-      s.tls->load_verify_file(o.tls_client_ca_file, ec);
-      if (ec) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("--tls-client-ca: cannot use ", o.tls_client_ca_file, ": ", ec.message()));
-      }
+    s.tls->use_certificate_chain(net::buffer(o.tls_cert_pem), ec);
+    if (ec) return absl::InvalidArgumentError(absl::StrCat("--tls-cert: cannot use the certificate: ", ec.message()));
+    s.tls->use_private_key(net::buffer(o.tls_key_pem), ssl::context::pem, ec);
+    if (ec) return absl::InvalidArgumentError(absl::StrCat("--tls-key: cannot use the key: ", ec.message()));
+    if (!o.tls_client_ca_pem.empty()) {
+      s.tls->add_certificate_authority(net::buffer(o.tls_client_ca_pem), ec);
+      if (ec) return absl::InvalidArgumentError(absl::StrCat("--tls-client-ca: cannot use the CA: ", ec.message()));
       s.tls->set_verify_mode(ssl::verify_peer | ssl::verify_fail_if_no_peer_cert);
     }
   }

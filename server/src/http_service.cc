@@ -39,7 +39,7 @@ struct HttpService::Impl {
 };
 
 HttpService::HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config,
-                         ThreadPool& workers, ApiKeys* keys)
+                         ThreadPool& workers, ApiKeys* keys, const TlsFiles* tls)
     : impl_(std::make_unique<Impl>(backend, sessions, metrics, config, workers, keys)) {
   HttpServerOptions o;
   o.host = config.host;
@@ -49,9 +49,11 @@ HttpService::HttpService(Backend& backend, SessionManager& sessions, Metrics& me
   o.header_timeout_s = config.http_header_timeout_s;
   o.body_timeout_s = config.http_body_timeout_s;
   o.max_body_bytes = static_cast<size_t>(config.max_message_mb) << 20;
-  o.tls_cert_file = config.tls_cert;
-  o.tls_key_file = config.tls_key;
-  o.tls_client_ca_file = config.tls_client_ca;
+  if (tls) {
+    o.tls_cert_pem = tls->cert_chain;
+    o.tls_key_pem = tls->key;
+    o.tls_client_ca_pem = tls->client_ca;
+  }
   Impl* impl = impl_.get();
   impl_->server = std::make_unique<HttpServer>(
       o, impl_->Routes(), [impl](std::function<void()> task) { return impl->light.TrySubmit(std::move(task)); },

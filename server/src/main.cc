@@ -31,7 +31,9 @@ int main(int argc, char** argv) {
   absl::StatusOr<std::unique_ptr<covplan::CovplanServer>> server = covplan::CovplanServer::Start(**config);
   if (!server.ok()) {
     std::cerr << "covplan-server: error: " << server.status().message() << "\n";
-    return 1;
+    // A configuration mistake (a flag's value, a TLS file) exits 2 like a bad flag; a port that
+    // cannot listen or a store that cannot be opened exits 1.
+    return server.status().code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
   }
   std::string where = "gRPC on " + (*server)->grpc_address();
   if ((*server)->http_port() > 0) {

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <chrono>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -22,6 +23,7 @@
 #include "covplan/server/session_manager.h"
 #include "covplan/server/store.h"
 #include "covplan/server/thread_pool.h"
+#include "covplan/server/tls_files.h"
 #include "covplan/sync/mutex.h"
 #include "spdlog/spdlog.h"
 
@@ -66,30 +68,13 @@ void SetTransportOptions(grpc::ServerBuilder& builder, const ServerConfig& c) {
   builder.SetMaxSendMessageSize(64 << 20);
 }
 
-absl::StatusOr<std::string> ReadPem(const std::string& path, const char* flag) {
-  std::ifstream in(path);
-  if (!in) return absl::InvalidArgumentError(absl::StrCat(flag, ": cannot read ", path));
-  std::stringstream text;
-  text << in.rdbuf();
-  if (text.str().find("-----BEGIN") == std::string::npos) {
-    return absl::InvalidArgumentError(absl::StrCat(flag, ": ", path, " is not a PEM file"));
-  }
-  return text.str();
-}
-
-// gRPC's TLS from the same PEM files as REST's; with --tls-client-ca, client certificates it
-// signed are required.
-absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> TlsCredentials(const ServerConfig& c) {
-  absl::StatusOr<std::string> cert = ReadPem(c.tls_cert, "--tls-cert");
-  if (!cert.ok()) return cert.status();
-  absl::StatusOr<std::string> key = ReadPem(c.tls_key, "--tls-key");
-  if (!key.ok()) return key.status();
+// gRPC's TLS from the checked PEM texts (the same as HTTPS's); with --tls-client-ca, client
+// certificates it signed are required.
+std::shared_ptr<grpc::ServerCredentials> TlsCredentials(const TlsFiles& tls) {
   grpc::SslServerCredentialsOptions options;
-  options.pem_key_cert_pairs.push_back({*key, *cert});
-  if (!c.tls_client_ca.empty()) {
-    absl::StatusOr<std::string> ca = ReadPem(c.tls_client_ca, "--tls-client-ca");
-    if (!ca.ok()) return ca.status();
-    options.pem_root_certs = *ca;
+  options.pem_key_cert_pairs.push_back({tls.key, tls.cert_chain});
+  if (!tls.client_ca.empty()) {
+    options.pem_root_certs = tls.client_ca;
     options.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
   }
   return grpc::SslServerCredentials(options);
@@ -140,10 +125,17 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
                             : absl::StrCat("serving loopback ", c.host, " only"));
   }
   std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
+  std::optional<TlsFiles> tls;
   if (!c.tls_cert.empty()) {
-    absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> tls = TlsCredentials(c);
-    if (!tls.ok()) return tls.status();
-    credentials = std::move(*tls);
+    absl::StatusOr<TlsFiles> files = LoadTlsFiles(c, std::chrono::system_clock::now());
+    if (!files.ok()) return files.status();
+    tls = std::move(*files);
+    credentials = TlsCredentials(*tls);
+  } else if (impl->keys && !IsLoopbackHost(c.host)) {
+    spdlog::warn(
+        "--api-keys without --tls-cert on {}: clients' bearer keys cross the network in plaintext, for "
+        "anyone on the path to read and replay; give --tls-cert and --tls-key, or serve behind a TLS proxy",
+        c.host);
   }
   absl::StatusOr<std::unique_ptr<Store>> store = Store::Open(c.store.empty() ? c.data_dir : c.store);
   if (!store.ok()) return store.status();
@@ -212,8 +204,8 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   impl->grpc_server->GetHealthCheckService()->SetServingStatus(false);  // until the startup work is done
 
   if (c.http_port >= 0) {
-    impl->http =
-        std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c, *impl->pool, impl->keys.get());
+    impl->http = std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c, *impl->pool,
+                                               impl->keys.get(), tls ? &*tls : nullptr);
     absl::StatusOr<int> port = impl->http->Start();
     if (!port.ok()) {
       impl->grpc_server->Shutdown();

@@ -59,6 +59,25 @@ TEST(ServerConfigTest, BadValuesNameTheFlag) {
   EXPECT_FALSE(help->has_value());
 }
 
+// A configuration mistake found at start (a TLS file here) exits 2 naming it, like a bad flag.
+TEST(ServerBinaryTest, AConfigurationMistakeExitsTwoNamingIt) {
+  const std::string tls = std::string(COVPLAN_SOURCE_DIR) + "/tests/data/tls/";
+  const std::string command = std::string(COVPLAN_SERVER_PATH) + " --grpc-port 0 --http-port 0 --data-dir " +
+                              FreshDataDir("binary_tls") + " --tls-cert " + tls + "server.pem --tls-key " + tls +
+                              "other.key 2>&1";
+  FILE* run = popen(command.c_str(), "r");
+  ASSERT_NE(run, nullptr);
+  std::string log;
+  char line[1024];
+  while (std::fgets(line, sizeof line, run)) log += line;
+  const int status = pclose(run);
+  ASSERT_TRUE(WIFEXITED(status)) << log;
+  EXPECT_EQ(WEXITSTATUS(status), 2) << log;
+  EXPECT_NE(log.find("covplan-server: error: --tls-key: " + tls + "other.key is not the key of the certificate"),
+            std::string::npos)
+      << log;
+}
+
 TEST(ServerBinaryTest, SigtermDrainsToACleanExit) {
   const std::string dir = FreshDataDir("binary");
   int out[2];

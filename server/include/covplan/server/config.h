@@ -53,6 +53,9 @@ struct ServerConfig {
 // InvalidArgument naming the flag (--max-sessions) of the first value out of its range.
 absl::Status ValidateServerConfig(const ServerConfig& config);
 
+// True where `host` (a --host value) is a loopback address: 127.x.x.x, ::1, localhost.
+bool IsLoopbackHost(const std::string& host);
+
 }  // namespace covplan
 
 #endif  // COVPLAN_SERVER_CONFIG_H_

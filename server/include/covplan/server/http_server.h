@@ -100,11 +100,11 @@ struct HttpServerOptions {
   size_t max_header_bytes = 16 << 10;
   size_t max_target_bytes = 8 << 10;
   size_t max_body_bytes = 16 << 20;
-  // TLS: both set turns it on (PEM files); client_ca_file set asks for and verifies client
-  // certificates signed by it.
-  std::string tls_cert_file;
-  std::string tls_key_file;
-  std::string tls_client_ca_file;
+  // TLS: both set turns it on (PEM texts, checked by the caller: LoadTlsFiles); client_ca_pem
+  // set asks for and verifies client certificates signed by it.
+  std::string tls_cert_pem;
+  std::string tls_key_pem;
+  std::string tls_client_ca_pem;
 };
 
 class HttpServer {

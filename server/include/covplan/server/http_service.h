@@ -22,14 +22,16 @@
 #include "covplan/server/metrics.h"
 #include "covplan/server/session_manager.h"
 #include "covplan/server/thread_pool.h"
+#include "covplan/server/tls_files.h"
 
 namespace covplan {
 
 class HttpService {
  public:
-  // All must outlive the service; `workers` runs the heavy routes.
+  // All must outlive the service; `workers` runs the heavy routes. `tls` (null: plaintext) is
+  // HTTPS's certificate, key and client CA, read while constructing.
   HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config,
-              ThreadPool& workers, ApiKeys* keys);
+              ThreadPool& workers, ApiKeys* keys, const TlsFiles* tls);
   ~HttpService();
   // Binds config.host:config.http_port (0: any free port) and serves; returns the port.
   absl::StatusOr<int> Start();
