@@ -5,6 +5,9 @@
 #include <optional>
 #include <thread>
 
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/ssl.hpp>
 #include <boost/beast/core.hpp>
@@ -27,8 +30,12 @@ void HttpServer::Impl::Accept() {
   acceptor->async_accept(net::make_strand(ioc), [this](beast::error_code ec, tcp::socket socket) {
     if (ec) {
       if (ec == net::error::operation_aborted || !acceptor->is_open()) return;
-      return Accept();  // e.g. out of descriptors: the connection is lost, the listener stays
+      if (ec == net::error::no_descriptors || ec == beast::errc::too_many_files_open_in_system) {
+        RefuseWithoutDescriptor();
+      }
+      return AcceptLater();
     }
+    accept_backoff = std::chrono::milliseconds(0);
     const bool over_limit = connections.load() >= options.max_connections;
     if (tls) {
       std::make_shared<Connection<beast::ssl_stream<beast::tcp_stream>>>(*this, std::move(socket), *tls)
@@ -40,6 +47,33 @@ void HttpServer::Impl::Accept() {
   });
 }
 
+void HttpServer::Impl::AcceptLater() {
+  accept_backoff = std::clamp(accept_backoff * 2, std::chrono::milliseconds(10), std::chrono::milliseconds(500));
+  accept_timer->expires_after(accept_backoff);
+  accept_timer->async_wait([this](beast::error_code ec) {
+    if (!ec && acceptor->is_open()) Accept();
+  });
+}
+
+void HttpServer::Impl::RefuseWithoutDescriptor() {
+  spare.Release();
+  // The listener is non-blocking (Start): with nobody waiting this returns at once.
+  const int fd = ::accept4(acceptor->native_handle(), nullptr, nullptr, SOCK_CLOEXEC);
+  if (fd >= 0) {
+    if (!tls) {
+      const HttpResponse busy = render(503, "server busy: out of descriptors; retry with backoff");
+      const std::string answer = absl::StrCat("HTTP/1.1 503 Service Unavailable\r\nContent-Type: ", busy.content_type,
+                                              "\r\nContent-Length: ", busy.body.size(),
+                                              "\r\nRetry-After: 1\r\nConnection: close\r\n\r\n", busy.body);
+      // One non-blocking send into the new socket's empty buffer: it fits, or the client loses it.
+      ::send(fd, answer.data(), answer.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    }
+    ::close(fd);
+    ++descriptor_refusals;
+  }
+  spare.Take();
+}
+
 HttpServer::HttpServer(HttpServerOptions options, std::vector<HttpRoute> routes, Submit light, Submit heavy,
                        RenderError render_error)
     : impl_(std::make_shared<Impl>(std::move(options), std::move(routes), std::move(light), std::move(heavy),
@@ -48,6 +82,8 @@ HttpServer::HttpServer(HttpServerOptions options, std::vector<HttpRoute> routes,
 HttpServer::~HttpServer() { Stop(); }
 
 int HttpServer::connections() const { return impl_->connections.load(); }
+
+int64_t HttpServer::descriptor_refusals() const { return impl_->descriptor_refusals.load(); }
 
 absl::StatusOr<int> HttpServer::Start() {
   Impl& s = *impl_;
@@ -83,6 +119,8 @@ absl::StatusOr<int> HttpServer::Start() {
     return absl::UnavailableError(
         absl::StrCat("--http-port: cannot listen on ", o.host, ":", o.port, ": ", ec.message()));
   const int port = s.acceptor->local_endpoint().port();
+  s.acceptor->native_non_blocking(true, ec);
+  s.accept_timer.emplace(s.ioc);
   s.Accept();
   for (int i = 0; i < std::max(1, o.io_threads); ++i) {
     s.threads.emplace_back([&s] {
@@ -110,6 +148,7 @@ void HttpServer::Stop() {
     net::post(s.ioc, [&s] {
       beast::error_code ec;
       s.acceptor->close(ec);
+      if (s.accept_timer) s.accept_timer->cancel();
     });
   }
   {

@@ -82,6 +82,8 @@ void HttpService::CloseStreams() {
 
 int HttpService::connections() const { return impl_->server ? impl_->server->connections() : 0; }
 
+int64_t HttpService::descriptor_refusals() const { return impl_->server ? impl_->server->descriptor_refusals() : 0; }
+
 void HttpService::SetReady() { impl_->env.ready = true; }
 
 void HttpService::Stop() {

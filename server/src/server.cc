@@ -15,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "covplan/server/api_keys.h"
 #include "covplan/server/backend.h"
+#include "covplan/server/descriptor_limit.h"
 #include "covplan/server/grpc_services.h"
 #include "covplan/server/http_service.h"
 #include "covplan/server/map_cache.h"
@@ -204,6 +205,14 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   impl->grpc_server->GetHealthCheckService()->SetServingStatus(false);  // until the startup work is done
 
   if (c.http_port >= 0) {
+    // Before the service copies the cap: the cap, not the kernel, must refuse connections.
+    const DescriptorFit fit = FitDescriptorLimit(c.max_http_connections);
+    if (fit.max_connections < c.max_http_connections) {
+      spdlog::warn("{}", fit.message);
+    } else if (!fit.message.empty()) {
+      spdlog::info("{}", fit.message);
+    }
+    impl->config.max_http_connections = fit.max_connections;
     impl->http = std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c, *impl->pool,
                                                impl->keys.get(), tls ? &*tls : nullptr);
     absl::StatusOr<int> port = impl->http->Start();
@@ -212,6 +221,10 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
       return port.status();
     }
     impl->http_port = *port;
+    HttpService* http = impl->http.get();
+    impl->metrics.AddGauge("covplan_http_descriptor_refusals_total",
+                           "REST connections answered 503 and closed for want of a descriptor.", "counter",
+                           [http] { return static_cast<double>(http->descriptor_refusals()); });
   }
   spdlog::info("covplan-server: gRPC{} on {}:{}, REST on http{}://{}:{}, store {}{}",
                c.tls_cert.empty() ? "" : " (TLS)", c.host, impl->grpc_port, c.tls_cert.empty() ? "" : "s", c.host,

@@ -43,7 +43,9 @@ struct PemBlock {
 
 absl::StatusOr<std::string> ReadFile(const char* flag, const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::InvalidArgumentError(absl::StrCat(flag, ": cannot read ", path, " (", std::error_code(errno, std::generic_category()).message(), ")"));
+  if (!in)
+    return absl::InvalidArgumentError(absl::StrCat(flag, ": cannot read ", path, " (",
+                                                   std::error_code(errno, std::generic_category()).message(), ")"));
   std::stringstream text;
   text << in.rdbuf();
   return text.str();
@@ -101,12 +103,12 @@ std::string TimeText(std::time_t t) {
 }
 
 // The certificates of a file that must hold at least one; `role` says what the file is for.
-absl::StatusOr<std::vector<Certificate>> Certificates(const char* flag, const std::string& path, const std::string& text,
-                                                      const char* role) {
+absl::StatusOr<std::vector<Certificate>> Certificates(const char* flag, const std::string& path,
+                                                      const std::string& text, const char* role) {
   const std::vector<PemBlock> blocks = PemBlocks(text);
   if (blocks.empty()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(flag, ": ", path, " is not a PEM file (no \"-----BEGIN ...-----\" block); give ", role, " in PEM"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        flag, ": ", path, " is not a PEM file (no \"-----BEGIN ...-----\" block); give ", role, " in PEM"));
   }
   std::vector<Certificate> certificates;
   bool key = false;
@@ -125,7 +127,8 @@ absl::StatusOr<std::vector<Certificate>> Certificates(const char* flag, const st
   if (certificates.empty()) {
     if (key) {
       return absl::InvalidArgumentError(absl::StrCat(flag, ": ", path, " holds a private key, not a certificate; give ",
-                                                     role, " (are the files of --tls-cert, --tls-key and "
+                                                     role,
+                                                     " (are the files of --tls-cert, --tls-key and "
                                                      "--tls-client-ca swapped?)"));
     }
     return absl::InvalidArgumentError(absl::StrCat(flag, ": ", path, " holds no certificate (its PEM blocks are \"",
@@ -165,9 +168,11 @@ absl::StatusOr<PrivateKey> Key(const char* flag, const std::string& path, const 
     if (!IsPrivateKey(b)) continue;
     ++keys;
     if (IsEncrypted(b)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          flag, ": ", path, " is encrypted with a passphrase, which a server cannot type; give it unencrypted (openssl "
-                            "pkey -in ", path, " -out KEY, readable by the server's user only)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(flag, ": ", path,
+                       " is encrypted with a passphrase, which a server cannot type; give it unencrypted (openssl "
+                       "pkey -in ",
+                       path, " -out KEY, readable by the server's user only)"));
     }
   }
   if (keys == 0) {
@@ -176,8 +181,8 @@ absl::StatusOr<PrivateKey> Key(const char* flag, const std::string& path, const 
                                                      " holds a certificate, not a private key (are --tls-cert and "
                                                      "--tls-key swapped?)"));
     }
-    return absl::InvalidArgumentError(absl::StrCat(flag, ": ", path, " holds no private key (its PEM blocks are \"",
-                                                   blocks.front().name, "\")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(flag, ": ", path, " holds no private key (its PEM blocks are \"", blocks.front().name, "\")"));
   }
   if (keys > 1) {
     return absl::InvalidArgumentError(

@@ -1,6 +1,8 @@
 // covplan-server as its users run it: flags and their environment variables, and SIGTERM
 // draining the process to a clean exit.
+#include <poll.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -8,6 +10,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -20,6 +24,7 @@
 #include "covplan/server/server_flags.h"
 #include "server/server_process.h"
 #include "server/test_server.h"
+#include "testing/raw_http.h"
 #include "testing/store_sql.h"
 
 namespace covplan::testing {
@@ -76,6 +81,83 @@ TEST(ServerBinaryTest, AConfigurationMistakeExitsTwoNamingIt) {
   EXPECT_NE(log.find("covplan-server: error: --tls-key: " + tls + "other.key is not the key of the certificate"),
             std::string::npos)
       << log;
+}
+
+// CPU seconds (user and system) the process has used.
+double CpuSeconds(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::istringstream fields(text.substr(text.rfind(')') + 2));
+  std::string field;
+  double ticks = 0;
+  for (int i = 0; i < 13 && fields >> field; ++i) {
+    if (i >= 11) ticks += std::stod(field);  // utime, stime: fields 14 and 15 of proc(5)
+  }
+  return ticks / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// Issue 27's reproducer: with `ulimit -n 1024`, 1,100 idle connections made accept fail with
+// EMFILE, which spun a core, and /healthz timed out. Here under a limit of 256: the cap is lowered
+// to fit (and the log says so), connections past the descriptors are answered 503 and closed, the
+// server does not spin, /healthz answers and other routes say 503 while the cap holds, and the
+// server serves again once the connections go.
+TEST(ServerBinaryTest, OutOfDescriptorsAnswers503WithoutSpinningAndHealthzAnswers) {
+  const std::string dir = FreshDataDir("binary_fds");
+  ServerProcess server = SpawnServer(dir, {}, "server.log", 256);
+  ASSERT_GT(server.http_port, 0) << server.Log();
+  EXPECT_NE(server.Log().find("--max-http-connections 20000 needs 21024 descriptors with the reserve; the limit is "
+                              "256 (ulimit -n, hard 256): REST takes 128 connections"),
+            std::string::npos)
+      << server.Log();
+  std::vector<int> idle;
+  for (int i = 0; i < 400; ++i) {
+    const int fd = Connect(server.http_port);
+    ASSERT_GE(fd, 0);
+    idle.push_back(fd);
+  }
+  // Past the descriptors, a connection is answered 503 at once and closed.
+  int refused = 0;
+  const auto waiting = std::chrono::steady_clock::now();
+  for (int fd : idle) {
+    pollfd p = {fd, POLLIN, 0};
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        std::chrono::seconds(1) - (std::chrono::steady_clock::now() - waiting));
+    if (::poll(&p, 1, static_cast<int>(std::max<int64_t>(0, left.count()))) == 1) {
+      char bytes[512];
+      const ssize_t n = ::recv(fd, bytes, sizeof bytes, MSG_DONTWAIT);
+      if (n > 0 && StatusOf(std::string(bytes, static_cast<size_t>(n))) == 503) ++refused;
+    }
+  }
+  EXPECT_GT(refused, 0);
+  // No spinning: 2 s of wall time cost well under a core.
+  const double cpu = CpuSeconds(server.pid);
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  EXPECT_LT(CpuSeconds(server.pid) - cpu, 0.5);
+  // /healthz answers (the connections past the cap have a 2 s window for their header); a route
+  // that is not a probe says 503 while the cap holds.
+  std::string health;
+  const auto asking = std::chrono::steady_clock::now();
+  while (StatusOf(health) != 200 && std::chrono::steady_clock::now() - asking < std::chrono::seconds(10)) {
+    health = Raw(server.http_port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  }
+  EXPECT_EQ(StatusOf(health), 200) << health;
+  const std::string busy =
+      Raw(server.http_port, "GET /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  EXPECT_EQ(StatusOf(busy), 503) << busy;
+  EXPECT_NE(busy.find("too many connections"), std::string::npos) << busy;
+  for (int fd : idle) ::close(fd);
+  std::string served;
+  const auto after = std::chrono::steady_clock::now();
+  while (StatusOf(served) != 200 && std::chrono::steady_clock::now() - after < std::chrono::seconds(10)) {
+    served = Raw(server.http_port, "GET /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  }
+  EXPECT_EQ(StatusOf(served), 200) << served;
+  const std::string metrics =
+      Raw(server.http_port, "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  EXPECT_NE(metrics.find("covplan_http_descriptor_refusals_total "), std::string::npos) << metrics.substr(0, 300);
+  EXPECT_EQ(metrics.find("covplan_http_descriptor_refusals_total 0\n"), std::string::npos);
+  const int status = server.Kill(SIGTERM);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << server.Log();
 }
 
 TEST(ServerBinaryTest, SigtermDrainsToACleanExit) {

@@ -10,6 +10,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -52,8 +53,9 @@ struct ServerProcess {
 
 // Starts COVPLAN_SERVER_PATH on the data directory `dir` with `args` (ports chosen by the kernel)
 // and waits up to 60 s for "covplan-server ready"; http_port is 0 when it never said so.
+// `descriptors` > 0: the child's RLIMIT_NOFILE, soft and hard (ulimit -n).
 inline ServerProcess SpawnServer(const std::string& dir, std::vector<std::string> args,
-                                 const std::string& log_name = "server.log") {
+                                 const std::string& log_name = "server.log", int descriptors = 0) {
   ServerProcess p;
   p.log_path = dir + "/" + log_name;
   std::filesystem::create_directories(dir);
@@ -65,6 +67,10 @@ inline ServerProcess SpawnServer(const std::string& dir, std::vector<std::string
     ::setenv("COVPLAN_DATA_DIR", dir.c_str(), 1);
     ::setenv("COVPLAN_GRPC_PORT", "0", 1);
     ::setenv("COVPLAN_HTTP_PORT", "0", 1);
+    if (descriptors > 0) {
+      const rlimit limit = {static_cast<rlim_t>(descriptors), static_cast<rlim_t>(descriptors)};
+      ::setrlimit(RLIMIT_NOFILE, &limit);
+    }
     std::vector<char*> argv = {const_cast<char*>(COVPLAN_SERVER_PATH)};
     for (std::string& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);

@@ -71,8 +71,9 @@ TEST(TlsFilesTest, EachMistakeIsNamed) {
   EXPECT_NAMES(m, "is not a CA's");
   // Dates.
   m = Refusal(Files("expired.pem", "other.key"));
-  EXPECT_NAMES(m, "--tls-cert: the certificate \"CN=localhost\" in " + kTlsDir + "expired.pem expired on 2021-01-01 "
-                  "00:00:00 UTC (it is now 20");
+  EXPECT_NAMES(m, "--tls-cert: the certificate \"CN=localhost\" in " + kTlsDir +
+                      "expired.pem expired on 2021-01-01 "
+                      "00:00:00 UTC (it is now 20");
   m = Refusal(Files("not_yet_valid.pem", "other.key"));
   EXPECT_NAMES(m, "is not valid before 2100-01-01 00:00:00 UTC");
   EXPECT_NAMES(m, "clock");

@@ -40,6 +40,9 @@ inline std::chrono::milliseconds Ms(double seconds) {
   return std::chrono::milliseconds(static_cast<int64_t>(seconds * 1e3));
 }
 
+// The header window of a connection accepted past the cap, seconds.
+inline constexpr double kOverLimitHeaderS = 2;
+
 // One client connection; Stream is beast::tcp_stream or beast::ssl_stream<beast::tcp_stream>.
 // Everything here runs on the connection's strand.
 template <class Stream>
@@ -68,9 +71,16 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
  private:
   beast::tcp_stream& Lowest() { return beast::get_lowest_layer(stream_); }
 
+  // A connection past the cap has a short window for its header (it only holds a descriptor to
+  // answer a probe or say 503); others the configured one.
+  double HeaderTimeout() const {
+    return over_limit_ ? std::min(server_.options.header_timeout_s, kOverLimitHeaderS)
+                       : server_.options.header_timeout_s;
+  }
+
   void Begin() {
     if constexpr (kTls) {
-      Lowest().expires_after(Ms(server_.options.header_timeout_s));
+      Lowest().expires_after(Ms(HeaderTimeout()));
       stream_.async_handshake(ssl::stream_base::server, [self = this->shared_from_this()](beast::error_code ec) {
         if (ec) return self->Close();
         self->ReadHeader();
@@ -91,7 +101,7 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
     // parser compares a length with the optional, and every length is more than none.)
     parser_->body_limit(std::numeric_limits<std::uint64_t>::max());
     body_limit_ = server_.options.max_body_bytes;
-    Lowest().expires_after(Ms(server_.options.header_timeout_s));
+    Lowest().expires_after(Ms(HeaderTimeout()));
     http::async_read_header(stream_, buffer_, *parser_,
                             [self = this->shared_from_this()](beast::error_code ec, size_t) { self->OnHeader(ec); });
   }
@@ -102,7 +112,6 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
     keep_alive_ = header.keep_alive();
     // A body not read yet when the request is answered is drained, not parsed (Linger).
     unread_body_ = !parser_->is_done();
-    if (over_limit_) return Refuse(503, "server busy: too many connections; retry with backoff");
     if (header.target().size() > server_.options.max_target_bytes) {
       return Refuse(414, absl::StrCat("request target: longer than ", server_.options.max_target_bytes, " bytes"));
     }
@@ -116,6 +125,14 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
     if (std::optional<std::string> bad = ReadHead(header, request_.get())) return Refuse(400, *bad);
     std::string allow;
     route_ = server_.routes.Match(request_->method, request_->path, &request_->path_params, &allow);
+    // Past the connection cap only the probes (answered on the event loop, costing no queue) are
+    // served, so /healthz answers while the cap holds; the connection closes after its answer.
+    if (over_limit_) {
+      keep_alive_ = false;
+      if (!route_ || route_->executor != HttpRoute::Executor::kInline) {
+        return Refuse(503, "server busy: too many connections; retry with backoff");
+      }
+    }
     if (!route_) {
       HttpResponse response =
           allow.empty() ? server_.render(404, absl::StrCat("no route for ", request_->method, " ", request_->path))

@@ -1,12 +1,14 @@
 // The HTTP server's state (HttpServer::Impl): its options, routes and executors, the io_context
-// and its threads, the acceptor, the TLS context, and the count of handlers running that Stop
-// waits for. Shared by the server (http_server.cc) and its connections (http/connection.h).
+// and its threads, the acceptor (with its back-off and spare descriptor), the TLS context, and
+// the count of handlers running that Stop waits for. Shared by the server (http_server.cc) and its connections
+// (http/connection.h).
 //
 //   impl->Run(impl->light, [conn] { conn->Handle(); });   // false: refused (stopping or full)
 #ifndef COVPLAN_SERVER_HTTP_SERVER_IMPL_H_
 #define COVPLAN_SERVER_HTTP_SERVER_IMPL_H_
 
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -16,10 +18,12 @@
 
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/ssl.hpp>
+#include <boost/asio/steady_timer.hpp>
 
 #include "covplan/server/http_server.h"
 #include "covplan/sync/mutex.h"
 #include "http/route_table.h"
+#include "http/spare_descriptor.h"
 
 namespace covplan {
 
@@ -40,6 +44,15 @@ struct HttpServer::Impl {
 
   boost::asio::io_context ioc;
   std::optional<boost::asio::ip::tcp::acceptor> acceptor;
+  // Accepting again after a failed accept (out of descriptors, say) waits this long, doubling to
+  // half a second: a listener that stays readable must not spin a core. Touched by the accept
+  // chain only (one accept or wait outstanding at a time).
+  std::optional<boost::asio::steady_timer> accept_timer;
+  std::chrono::milliseconds accept_backoff{0};
+  // A descriptor held in reserve (/dev/null): out of descriptors, it is closed to accept the
+  // waiting connection, answer it 503 and close it, then taken again.
+  http_internal::SpareDescriptor spare;
+  std::atomic<int64_t> descriptor_refusals{0};
   std::unique_ptr<boost::asio::ssl::context> tls;
   std::vector<std::thread> threads;
 
@@ -67,6 +80,8 @@ struct HttpServer::Impl {
   }
 
   void Accept();
+  void AcceptLater();
+  void RefuseWithoutDescriptor();
 };
 
 }  // namespace covplan

@@ -17,6 +17,7 @@
 
 #include <any>
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
@@ -92,7 +93,7 @@ struct HttpServerOptions {
   std::string host = "127.0.0.1";
   int port = 0;                   // 0 picks a free port
   int io_threads = 2;             // event-loop threads
-  int max_connections = 20000;    // beyond: 503 and close
+  int max_connections = 20000;    // beyond: probes answered, anything else 503, then closed
   double header_timeout_s = 15;   // from accept or the previous response to the header's end
   double body_timeout_s = 60;     // from the header's end to the body's end
   double write_timeout_s = 60;    // one response, or one event's chunk
@@ -128,6 +129,8 @@ class HttpServer {
   void Stop();
   // Connections open now.
   int connections() const;
+  // Connections answered 503 and closed because the process had no descriptor left for them.
+  int64_t descriptor_refusals() const;
 
   struct Impl;  // the event loop and its connections (http_server.cc)
 

@@ -12,6 +12,7 @@
 #define COVPLAN_SERVER_HTTP_SERVICE_H_
 
 #include <atomic>
+#include <cstdint>
 #include <memory>
 #include <thread>
 
@@ -42,6 +43,7 @@ class HttpService {
   void SetReady();
   void Stop();
   int connections() const;
+  int64_t descriptor_refusals() const;  // HttpServer::descriptor_refusals
 
  private:
   void CloseStreams();  // ends every open event stream
