@@ -130,7 +130,7 @@ set(covplan_rest_sources src/http_service.cc src/rest/json_route.cc src/rest/req
     src/rest/session_events.cc src/rest/probe_routes.cc src/rest/web_routes.cc src/rest/browser_guard.cc)
 add_library(covplan_server_lib ${covplan_rpc_sources} ${covplan_rest_sources} src/grpc_status.cc src/server.cc
                                src/reflection_v1.cc src/errors.cc src/api_keys.cc src/tls_files.cc
-                               src/descriptor_limit.cc)
+                               src/descriptor_limit.cc src/heavy_methods.cc)
 add_library(covplan::server ALIAS covplan_server_lib)
 set_target_properties(covplan_server_lib PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
 set_source_files_properties(${covplan_rpc_sources} PROPERTIES UNITY_GROUP rpc)
@@ -140,7 +140,7 @@ covplan_public_headers(covplan_server_lib covplan/server
   include/covplan/server/api_keys.h include/covplan/server/errors.h include/covplan/server/guarded_call.h
   include/covplan/server/grpc_services.h include/covplan/server/grpc_status.h include/covplan/server/http_service.h
   include/covplan/server/reflection_v1.h include/covplan/server/server.h include/covplan/server/tls_files.h
-  include/covplan/server/descriptor_limit.h)
+  include/covplan/server/descriptor_limit.h include/covplan/server/heavy_methods.h)
 target_link_libraries(covplan_server_lib
   PUBLIC covplan::placement gRPC::grpc++
   PRIVATE covplan::http_server covplan::web_assets gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json

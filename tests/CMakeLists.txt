@@ -85,7 +85,7 @@ gtest_discover_tests(server_e2e_test TEST_SUFFIX .postgresql DISCOVERY_TIMEOUT 6
                      TEST_FILTER "-SessionsTest.AnUpdateTheStoreRefusesChangesNothing:SharedStoreTest.*:${covplan_store_agnostic}"
                      PROPERTIES ENVIRONMENT COVPLAN_TEST_STORE=postgresql TIMEOUT 300 LABELS server)
 covplan_test(server_hostile_test SOURCES server/hostile_test.cc server/request_cost_test.cc
-                                         server/descriptor_limit_test.cc
+                                         server/descriptor_limit_test.cc server/rest_deadline_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 covplan_test(server_security_test SOURCES server/security_test.cc server/tls_files_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto

@@ -28,6 +28,7 @@ absl::Status ValidateServerConfig(const ServerConfig& c) {
         Range("--max-http-connections", c.max_http_connections, 1, 1000000),
         Range("--http-header-timeout-s", c.http_header_timeout_s, 0.1, 3600),
         Range("--http-body-timeout-s", c.http_body_timeout_s, 0.1, 3600),
+        Range("--http-deadline-s", c.http_deadline_s, 0.1, 86400),
         Range("--default-vertices", c.default_vertices, 100, 1000000),
         Range("--drain-seconds", c.drain_seconds, 0, 600),
         Range("--session-save-seconds", c.session_save_seconds, 0.1, 3600)}) {

@@ -16,13 +16,13 @@ DescriptorFit FitDescriptors(int wanted, int64_t soft, int64_t hard) {
   const int64_t reserve = std::min(kDescriptorReserve, fit.soft_limit / 2);
   fit.max_connections = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(wanted, fit.soft_limit - reserve)));
   if (fit.max_connections < wanted) {
-    fit.message = absl::StrCat("--max-http-connections ", wanted, " needs ", need,
-                               " descriptors with the reserve; the limit is ", fit.soft_limit,
-                               " (ulimit -n, hard ", hard, "): REST takes ", fit.max_connections,
-                               " connections and answers 503 past them (raise the limit to take more)");
+    fit.message =
+        absl::StrCat("--max-http-connections ", wanted, " needs ", need, " descriptors with the reserve; the limit is ",
+                     fit.soft_limit, " (ulimit -n, hard ", hard, "): REST takes ", fit.max_connections,
+                     " connections and answers 503 past them (raise the limit to take more)");
   } else if (fit.raised) {
-    fit.message = absl::StrCat("descriptor limit raised from ", soft, " to ", fit.soft_limit, " for --max-http-connections ",
-                               wanted);
+    fit.message = absl::StrCat("descriptor limit raised from ", soft, " to ", fit.soft_limit,
+                               " for --max-http-connections ", wanted);
   }
   return fit;
 }

@@ -26,9 +26,9 @@ struct GrpcServices::Impl {
   std::unique_ptr<grpc::Service> sessions;
 };
 
-GrpcServices::GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& pool, Metrics& metrics,
-                           ApiKeys* keys)
-    : env_(new Env{backend, sessions, pool, metrics, keys}), impl_(std::make_unique<Impl>(*env_)) {}
+GrpcServices::GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& heavy, ThreadPool& light,
+                           Metrics& metrics, ApiKeys* keys)
+    : env_(new Env{backend, sessions, heavy, light, metrics, keys}), impl_(std::make_unique<Impl>(*env_)) {}
 GrpcServices::~GrpcServices() = default;
 
 void GrpcServices::Register(grpc::ServerBuilder& builder) {

@@ -75,9 +75,9 @@ void HttpServer::Impl::RefuseWithoutDescriptor() {
 }
 
 HttpServer::HttpServer(HttpServerOptions options, std::vector<HttpRoute> routes, Submit light, Submit heavy,
-                       RenderError render_error)
+                       Submit open, RenderError render_error)
     : impl_(std::make_shared<Impl>(std::move(options), std::move(routes), std::move(light), std::move(heavy),
-                                   std::move(render_error))) {}
+                                   std::move(open), std::move(render_error))) {}
 
 HttpServer::~HttpServer() { Stop(); }
 

@@ -16,8 +16,8 @@ namespace covplan {
 // The routes, a file per resource under rest/ with the route shape and the event streams they
 // share; the service holds their environment, its handler threads and the HTTP server.
 struct HttpService::Impl {
-  Impl(Backend& b, SessionManager& s, Metrics& m, const ServerConfig& c, ThreadPool& w, ApiKeys* k)
-      : env(b, s, m, c, k), workers(w), light(std::max(1, c.http_threads), std::max(c.http_threads, c.max_inflight)) {}
+  Impl(Backend& b, SessionManager& s, Metrics& m, const ServerConfig& c, ThreadPool& w, ThreadPool& l, ApiKeys* k)
+      : env(b, s, m, c, k), workers(w), light(l), opens(2, std::max(1, c.max_streams)) {}
 
   std::vector<HttpRoute> Routes() {
     std::vector<HttpRoute> routes;
@@ -34,13 +34,14 @@ struct HttpService::Impl {
 
   rest::Env env;
   ThreadPool& workers;  // heavy routes: map builds, plans, sessions' starts (shared with gRPC)
-  ThreadPool light;     // every other handler: store reads and writes
+  ThreadPool& light;    // every other handler: store reads and writes (shared with gRPC)
+  ThreadPool opens;     // event streams' opening (a store read for a session not here), by the stream limit
   std::unique_ptr<HttpServer> server;
 };
 
 HttpService::HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config,
-                         ThreadPool& workers, ApiKeys* keys, const TlsFiles* tls)
-    : impl_(std::make_unique<Impl>(backend, sessions, metrics, config, workers, keys)) {
+                         ThreadPool& workers, ThreadPool& light, ApiKeys* keys, const TlsFiles* tls)
+    : impl_(std::make_unique<Impl>(backend, sessions, metrics, config, workers, light, keys)) {
   HttpServerOptions o;
   o.host = config.host;
   o.port = config.http_port;
@@ -58,6 +59,7 @@ HttpService::HttpService(Backend& backend, SessionManager& sessions, Metrics& me
   impl_->server = std::make_unique<HttpServer>(
       o, impl_->Routes(), [impl](std::function<void()> task) { return impl->light.TrySubmit(std::move(task)); },
       [impl](std::function<void()> task) { return impl->workers.TrySubmit(std::move(task)); },
+      [impl](std::function<void()> task) { return impl->opens.TrySubmit(std::move(task)); },
       [impl](int status, const std::string& message) { return rest::RenderError(impl->env, status, message); });
 }
 

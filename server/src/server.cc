@@ -1,5 +1,6 @@
 #include "covplan/server/server.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <fstream>
@@ -38,7 +39,8 @@ struct CovplanServer::Impl {
   std::unique_ptr<MapCache> cache;
   std::unique_ptr<Backend> backend;
   std::unique_ptr<SessionManager> sessions;
-  std::unique_ptr<ThreadPool> pool;
+  std::unique_ptr<ThreadPool> pool;   // heavy work of both transports (IsHeavyMethod): --workers
+  std::unique_ptr<ThreadPool> light;  // every other call of both transports: --http-threads
   std::unique_ptr<GrpcServices> grpc_services;
   std::unique_ptr<ReflectionV1Service> reflection_v1;
   std::unique_ptr<grpc::Server> grpc_server;
@@ -143,6 +145,7 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   impl->store = std::move(*store);
   impl->cache = std::make_unique<MapCache>(static_cast<size_t>(c.cache_mb) << 20);
   impl->pool = std::make_unique<ThreadPool>(c.workers, c.max_inflight);
+  impl->light = std::make_unique<ThreadPool>(c.http_threads, std::max(c.http_threads, c.max_inflight));
   impl->backend = std::make_unique<Backend>(*impl->store, *impl->cache, impl->metrics, c, impl->pool.get());
   if (!c.redis.empty()) {
     absl::StatusOr<std::unique_ptr<RedisBus>> bus = RedisBus::Connect(c.redis);
@@ -179,8 +182,8 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   grpc::ServerBuilder builder;
   builder.AddListeningPort(absl::StrCat(c.host, ":", c.grpc_port), credentials, &impl->grpc_port);
   SetTransportOptions(builder, c);
-  impl->grpc_services =
-      std::make_unique<GrpcServices>(*impl->backend, *impl->sessions, *impl->pool, impl->metrics, impl->keys.get());
+  impl->grpc_services = std::make_unique<GrpcServices>(*impl->backend, *impl->sessions, *impl->pool, *impl->light,
+                                                       impl->metrics, impl->keys.get());
   impl->grpc_services->Register(builder);
   impl->reflection_v1 = std::make_unique<ReflectionV1Service>(std::vector<std::string>{
       "covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions", "grpc.health.v1.Health",
@@ -192,6 +195,7 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   // construction before every queued call for TSan too (without it, 4 of 25 runs of
   // SharedStoreTest reported the first reads of Backend and the services as races).
   (void)impl->pool->pending();
+  (void)impl->light->pending();
   impl->grpc_server = builder.BuildAndStart();
   if (!impl->grpc_server || impl->grpc_port == 0) {
     return absl::UnavailableError(absl::StrCat("--grpc-port: cannot listen on ", c.host, ":", c.grpc_port));
@@ -214,7 +218,7 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
     }
     impl->config.max_http_connections = fit.max_connections;
     impl->http = std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c, *impl->pool,
-                                               impl->keys.get(), tls ? &*tls : nullptr);
+                                               *impl->light, impl->keys.get(), tls ? &*tls : nullptr);
     absl::StatusOr<int> port = impl->http->Start();
     if (!port.ok()) {
       impl->grpc_server->Shutdown();
@@ -270,6 +274,7 @@ void CovplanServer::Drain() {
   s.grpc_server->Shutdown(deadline);
   if (s.http) s.http->Stop();
   s.pool.reset();  // finishes queued work (its calls are already cancelled by Shutdown)
+  s.light.reset();
   s.grpc_server->Wait();
   spdlog::info("drained");
 }

@@ -28,8 +28,12 @@ absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const ch
   app.add_option("--max-inflight", c.max_inflight, "Unary requests served at once")->envname("COVPLAN_MAX_INFLIGHT");
   app.add_option("--max-message-mb", c.max_message_mb, "Largest request, MiB")->envname("COVPLAN_MAX_MESSAGE_MB");
   app.add_option("--workers", c.workers, "Threads for map builds and plans")->envname("COVPLAN_WORKERS");
-  app.add_option("--http-threads", c.http_threads, "REST handler threads (store reads and writes)")
+  app.add_option("--http-threads", c.http_threads,
+                 "Threads for every call that is not a map build, plan or upload (store reads and writes), both ports")
       ->envname("COVPLAN_HTTP_THREADS");
+  app.add_option("--http-deadline-s", c.http_deadline_s,
+                 "Deadline of a REST call's work (a request's X-Request-Timeout may ask for less)")
+      ->envname("COVPLAN_HTTP_DEADLINE_S");
   app.add_option("--http-io-threads", c.http_io_threads, "REST event-loop threads (connections, event streams)")
       ->envname("COVPLAN_HTTP_IO_THREADS");
   app.add_option("--max-http-connections", c.max_http_connections, "REST connections open at once")

@@ -23,8 +23,7 @@ TEST(DescriptorLimitTest, LowersTheCapWhereTheLimitCannotHoldIt) {
   DescriptorFit fit = FitDescriptors(20000, 1024, 1024);  // ulimit -n 1024
   EXPECT_EQ(fit.max_connections, 512);                    // half kept for the rest
   EXPECT_FALSE(fit.raised);
-  EXPECT_NE(fit.message.find("REST takes 512 connections and answers 503 past them"), std::string::npos)
-      << fit.message;
+  EXPECT_NE(fit.message.find("REST takes 512 connections and answers 503 past them"), std::string::npos) << fit.message;
   fit = FitDescriptors(20000, 20000, 20000);
   EXPECT_EQ(fit.max_connections, 20000 - kDescriptorReserve);
   fit = FitDescriptors(20000, 4096, 10000);  // raised as far as it goes, and still short

@@ -1,6 +1,7 @@
 // End-to-end tests of the unary API and the map build stream: a real server in-process on port 0
 // and real gRPC clients.
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <future>
 #include <thread>
@@ -627,6 +628,9 @@ TEST_F(GrpcApiTest, OversizedRequestIsRefused) {
             grpc::StatusCode::RESOURCE_EXHAUSTED);
 }
 
+// Heavy calls (map builds, plans, uploads) beyond the workers' queue are refused at once, and a
+// read is served meanwhile: it runs on the light pool, not behind the build (issue 27: gRPC's
+// GetRegion hit its deadline while four REST plans held the four workers).
 TEST_F(GrpcApiTest, RequestsBeyondTheInFlightLimitAreRefused) {
   ServerConfig config = TestConfig(FreshDataDir("inflight"));
   config.workers = 1;
@@ -636,7 +640,12 @@ TEST_F(GrpcApiTest, RequestsBeyondTheInFlightLimitAreRefused) {
   // A long build holds the only slot ... once the upload's slot is given back: the upload's answer
   // can reach the client before its worker has let go of the slot (seen under TSan), so a refused
   // build is asked again.
+  std::atomic<bool> slow_done{false};
   std::thread slow([&] {
+    struct Done {
+      std::atomic<bool>& done;
+      ~Done() { done = true; }
+    } done{slow_done};
     v1::GetMapRequest big;
     big.set_region_id(id);
     big.set_target_vertices(400000);
@@ -654,14 +663,23 @@ TEST_F(GrpcApiTest, RequestsBeyondTheInFlightLimitAreRefused) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   EXPECT_GT(server_->cache().stats().misses, 0);
-  // ... so the next request is refused at once instead of queueing.
+  // ... so the next heavy request is refused at once instead of queueing,
+  v1::GetMapRequest other;
+  other.set_region_id(id);
+  other.set_target_vertices(5000);
+  v1::MapSummary summary;
+  grpc::Status s = client_->regions->GetMap(Deadline().get(), other, &summary);
+  // while a read is served during the build.
   v1::GetRegionRequest get;
   get.set_id(id);
   v1::Region region;
-  grpc::Status s = client_->regions->GetRegion(Deadline().get(), get, &region);
+  grpc::Status read = client_->regions->GetRegion(Deadline().get(), get, &region);
+  const bool build_running = !slow_done.load();
   slow.join();
   EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
   EXPECT_GE(server_->metrics().rejected.load(), 1);
+  EXPECT_TRUE(read.ok()) << read.error_message();
+  EXPECT_TRUE(build_running) << "the read waited for the build";
 }
 
 TEST_F(GrpcApiTest, ReflectionListsTheServices) {

@@ -6,11 +6,16 @@
 #include <functional>
 #include <stdexcept>
 #include <thread>
+#include <vector>
+
+#include <poll.h>
+#include <unistd.h>
 
 #include <httplib.h>
 
 #include "test_server.h"
 #include "testing/postgres_server.h"
+#include "testing/raw_http.h"
 
 namespace covplan::testing {
 namespace {
@@ -223,6 +228,45 @@ TEST_F(SharedStoreTest, ReadinessFollowsTheDatabase) {
   EXPECT_EQ(st.error_code(), grpc::StatusCode::UNAVAILABLE) << st.error_message();
   ASSERT_TRUE(SharedPostgres().Restart().ok());
   EXPECT_EQ(wait_for(R"(200 {"status":"SERVING"})"), R"(200 {"status":"SERVING"})");
+}
+
+// Issue 27: with PostgreSQL paused, 20 event-stream opens for unknown ids read the store on the
+// REST event loop, both loop threads blocked for the whole pause and /healthz failed every
+// probe. The opens now wait on their own pool: /healthz answers during the pause, and every open
+// is answered once the database is back (404 for an id nobody has).
+TEST_F(SharedStoreTest, HealthzAnswersWhileTheDatabaseIsPausedAndStreamOpensWait) {
+  StartReplicas("paused");
+  const int port = replicas_[0]->http_port();
+  ASSERT_TRUE(SharedPostgres().Pause().ok());
+  std::vector<int> opens;
+  for (int i = 0; i < 20; ++i) {
+    const int fd = Connect(port);
+    ASSERT_GE(fd, 0);
+    ASSERT_TRUE(SendAll(fd, "GET /v1/sessions/ses_missing" + std::to_string(i) +
+                                "/events HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n"));
+    opens.push_back(fd);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the opens reach the store and wait there
+  int healthy = 0;
+  for (int probe = 0; probe < 5; ++probe) {
+    const std::string health =
+        Raw(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n", 2);
+    healthy += StatusOf(health) == 200;
+  }
+  EXPECT_EQ(healthy, 5);
+  // The pause holds: no open has been answered yet (each waits on its store read).
+  int answered = 0;
+  for (int fd : opens) {
+    pollfd p = {fd, POLLIN, 0};
+    answered += ::poll(&p, 1, 0) == 1;
+  }
+  EXPECT_EQ(answered, 0);
+  ASSERT_TRUE(SharedPostgres().Resume().ok());
+  for (int fd : opens) {
+    const std::string answer = ReadUntilClose(fd, 30);
+    ::close(fd);
+    EXPECT_EQ(StatusOf(answer), 404) << answer.substr(0, 300);
+  }
 }
 
 }  // namespace

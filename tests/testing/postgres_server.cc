@@ -16,6 +16,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -148,6 +149,40 @@ absl::Status PostgresServer::Stop() {
   ::kill(pid_, SIGINT);  // fast shutdown: connections closed, a clean checkpoint
   ::waitpid(pid_, nullptr, 0);
   pid_ = -1;
+  return absl::OkStatus();
+}
+
+namespace {
+
+// The postmaster `root` and its children (the backends, the checkpointer, ...), from /proc.
+std::vector<pid_t> ClusterProcesses(pid_t root) {
+  std::vector<pid_t> pids = {root};
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(entry.path() / "stat");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t close = text.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream fields(text.substr(close + 2));
+    std::string state;
+    pid_t parent = 0;
+    if (fields >> state >> parent && parent == root) pids.push_back(static_cast<pid_t>(std::stoi(name)));
+  }
+  return pids;
+}
+
+}  // namespace
+
+absl::Status PostgresServer::Pause() {
+  if (pid_ < 0) return absl::FailedPreconditionError("the server is stopped");
+  for (pid_t p : ClusterProcesses(pid_)) ::kill(p, SIGSTOP);
+  return absl::OkStatus();
+}
+
+absl::Status PostgresServer::Resume() {
+  if (pid_ < 0) return absl::FailedPreconditionError("the server is stopped");
+  for (pid_t p : ClusterProcesses(pid_)) ::kill(p, SIGCONT);
   return absl::OkStatus();
 }
 

@@ -38,6 +38,10 @@ class PostgresServer {
   // A fast shutdown (connections closed), and the same cluster started again on the same port.
   absl::Status Stop();
   absl::Status Restart();
+  // Stops (SIGSTOP) and continues (SIGCONT) the postmaster and every process of it: a database
+  // that hangs with its connections open, as a stalled disk or a frozen VM does.
+  absl::Status Pause();
+  absl::Status Resume();
 
   int port() const { return port_; }
 

@@ -6,8 +6,11 @@
 #ifndef COVPLAN_SERVER_HTTP_CONNECTION_H_
 #define COVPLAN_SERVER_HTTP_CONNECTION_H_
 
+#include <sys/socket.h>
+
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdint>
 #include <limits>
@@ -252,19 +255,24 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
     auto post = [self](auto fn) { net::post(self->stream_.get_executor(), std::move(fn)); };
     bool queued = false;
     if (route->stream) {
-      // Opening a stream is lookups under short locks, bounded by the stream limit, not by the
-      // request queue: it runs here, so a burst of watchers reconnecting after a restart is
-      // served rather than refused with 429.
-      HttpResponse head;
-      std::shared_ptr<HttpEventSource> source;
-      try {
-        source = route->stream(*request, &head);
-      } catch (const std::exception& e) {
-        source.reset();
-        head = server_.render(500, "internal error while opening the event stream");
-      }
-      if (source) return StartEvents(std::move(source), head.headers);
-      return Write(std::move(head));
+      // Opening a stream may read the store (a session not running here), which can stall (a
+      // database paused): it runs on its own executor, never on the event loop, whose queue is
+      // bounded by the stream limit rather than the request queue, so a burst of watchers
+      // reconnecting after a restart is served rather than refused with 429.
+      queued = server_.Run(server_.open, [self, route, request, post] {
+        auto head = std::make_shared<HttpResponse>();
+        std::shared_ptr<HttpEventSource> source;
+        try {
+          source = route->stream(*request, head.get());
+        } catch (const std::exception& e) {
+          source.reset();
+          *head = self->server_.render(500, "internal error while opening the event stream");
+        }
+        post([self, source = std::move(source), head]() mutable {
+          if (source) return self->StartEvents(std::move(source), head->headers);
+          self->Write(std::move(*head));
+        });
+      });
     } else if (route->executor == HttpRoute::Executor::kInline) {
       HttpResponse response;
       try {
@@ -275,6 +283,8 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
       return Write(std::move(response));
     } else {
       const HttpServer::Submit& submit = route->executor == HttpRoute::Executor::kHeavy ? server_.heavy : server_.light;
+      gone_ = std::make_shared<std::atomic<bool>>(false);
+      request->client_gone = gone_;
       queued = server_.Run(submit, [self, route, request, post] {
         HttpResponse response;
         try {
@@ -285,13 +295,41 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
         post([self, response = std::move(response)]() mutable { self->Write(std::move(response)); });
       });
     }
+    if (queued) return WatchPeer();
     if (!queued) {
       if (server_.stopping) return Refuse(503, "server is shutting down");
       Write(server_.render(429, "server busy: too many requests in flight; retry with backoff"));
     }
   }
 
+  // While the request's handler runs on a pool: a client that closes its side (a read of no
+  // bytes, or a reset) is gone, and the handler's work stops (HttpRequest::client_gone). Bytes
+  // that arrive end the watch without a verdict: a pipelined request, or a TLS record, is not a
+  // departure.
+  void WatchPeer() {
+    watching_ = true;
+    Lowest().socket().async_wait(tcp::socket::wait_read, [self = this->shared_from_this()](beast::error_code ec) {
+      if (!self->watching_) return;  // the answer is being written (the wait was cancelled)
+      if (ec) {
+        self->watching_ = false;
+        if (ec != net::error::operation_aborted && self->gone_) self->gone_->store(true);
+        return;
+      }
+      char byte = 0;
+      const ssize_t n = ::recv(self->Lowest().socket().native_handle(), &byte, 1, MSG_PEEK | MSG_DONTWAIT);
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) return self->WatchPeer();
+      self->watching_ = false;
+      if (n <= 0 && self->gone_) self->gone_->store(true);
+    });
+  }
+
   void Write(HttpResponse response) {
+    if (watching_) {
+      watching_ = false;
+      beast::error_code ec;
+      Lowest().socket().cancel(ec);
+    }
+    gone_.reset();
     auto res = std::make_shared<http::response<http::string_body>>(static_cast<http::status>(response.status), 11);
     res->set(http::field::content_type, response.content_type);
     for (const auto& [name, value] : response.headers) res->set(name, value);
@@ -444,6 +482,8 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
   bool keep_alive_ = true;
   bool closed_ = false;
   bool writing_ = false;
+  bool watching_ = false;                    // WatchPeer's wait is outstanding
+  std::shared_ptr<std::atomic<bool>> gone_;  // the running handler's HttpRequest::client_gone
   std::shared_ptr<HttpEventSource> source_;
   std::string chunk_;
   char sink_byte_[64];

@@ -28,12 +28,17 @@
 namespace covplan {
 
 struct HttpServer::Impl {
-  Impl(HttpServerOptions o, std::vector<HttpRoute> r, Submit l, Submit h, RenderError e)
-      : options(std::move(o)), routes(std::move(r)), light(std::move(l)), heavy(std::move(h)), render(std::move(e)) {}
+  Impl(HttpServerOptions o, std::vector<HttpRoute> r, Submit l, Submit h, Submit s, RenderError e)
+      : options(std::move(o)),
+        routes(std::move(r)),
+        light(std::move(l)),
+        heavy(std::move(h)),
+        open(std::move(s)),
+        render(std::move(e)) {}
 
   const HttpServerOptions options;
   const http_internal::RouteTable routes;
-  const Submit light, heavy;
+  const Submit light, heavy, open;  // open: event streams' opening
   const RenderError render;
 
   // Declared before the io_context: connections destroyed with its pending handlers count down.

@@ -10,18 +10,17 @@ namespace covplan::rest {
 void AddDensityRoutes(Env& env, std::vector<HttpRoute>* routes) {
   using Req = HttpRequest;
   using Ctx = RequestContext;
-  constexpr auto kHeavy = HttpRoute::Executor::kHeavy;
-  routes->push_back(JsonRoute(
-      env, "POST", "/v1/densities", "CreateDensity",
-      [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-        // The body is a CreateDensityRequest, a DensitySpec, or a density file ("type": ...).
-        nlohmann::json j = nlohmann::json::parse(req.body, nullptr, false);
-        if (!j.is_object() || !j.contains("density")) return Reply(env.backend.CreateDensityFromFile(rc, req.body));
-        v1::CreateDensityRequest request;
-        if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-        return Reply(env.backend.CreateDensity(rc, request));
-      },
-      {}, kHeavy));
+  routes->push_back(JsonRoute(env, "POST", "/v1/densities", "CreateDensity",
+                              [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                                // The body is a CreateDensityRequest, a DensitySpec, or a density file ("type": ...).
+                                nlohmann::json j = nlohmann::json::parse(req.body, nullptr, false);
+                                if (!j.is_object() || !j.contains("density"))
+                                  return Reply(env.backend.CreateDensityFromFile(rc, req.body));
+                                v1::CreateDensityRequest request;
+                                if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+                                return Reply(env.backend.CreateDensity(rc, request));
+                              },
+                              {}));
   routes->push_back(JsonRoute(env, "GET", "/v1/densities", "ListDensities",
                               [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
                                 absl::StatusOr<v1::ListRequest> list = ListRequestOf(req);

@@ -24,10 +24,10 @@ namespace covplan::rest {
 using Handler = std::function<absl::StatusOr<std::string>(const HttpRequest&, const RequestContext&)>;
 
 // A JSON route: request id, UTF-8 checks, the in-flight limit, the error body, metrics and logs.
-// param_names name the pattern's {} segments in errors.
+// param_names name the pattern's {} segments in errors. `method` (the API's name) decides the
+// executor: the workers for a heavy one (IsHeavyMethod), the light pool otherwise.
 HttpRoute JsonRoute(Env& env, const char* http_method, const char* pattern, const char* method, Handler handler,
-                    std::vector<std::string> param_names = {"id"},
-                    HttpRoute::Executor executor = HttpRoute::Executor::kLight);
+                    std::vector<std::string> param_names = {"id"});
 
 // A route answered on the event loop itself; `fn` must not block.
 HttpRoute InlineRoute(const char* http_method, const char* pattern, std::function<HttpResponse(HttpRequest&)> fn);

@@ -8,15 +8,13 @@ namespace covplan::rest {
 void AddPlanRoutes(Env& env, std::vector<HttpRoute>* routes) {
   using Req = HttpRequest;
   using Ctx = RequestContext;
-  constexpr auto kHeavy = HttpRoute::Executor::kHeavy;
-  routes->push_back(JsonRoute(
-      env, "POST", "/v1/plans", "CreatePlan",
-      [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-        v1::CreatePlanRequest request;
-        if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-        return Reply(env.backend.CreatePlan(rc, request));
-      },
-      {}, kHeavy));
+  routes->push_back(JsonRoute(env, "POST", "/v1/plans", "CreatePlan",
+                              [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                                v1::CreatePlanRequest request;
+                                if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+                                return Reply(env.backend.CreatePlan(rc, request));
+                              },
+                              {}));
 }
 
 }  // namespace covplan::rest

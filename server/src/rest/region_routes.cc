@@ -29,7 +29,6 @@ absl::StatusOr<v1::GetMapRequest> MapRequestOf(const HttpRequest& req) {
 void AddRegionRoutes(Env& env, std::vector<HttpRoute>* routes) {
   using Req = HttpRequest;
   using Ctx = RequestContext;
-  constexpr auto kHeavy = HttpRoute::Executor::kHeavy;
   routes->push_back(JsonRoute(
       env, "POST", "/v1/regions", "CreateRegion",
       [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
@@ -65,7 +64,7 @@ void AddRegionRoutes(Env& env, std::vector<HttpRoute>* routes) {
         }
         return Reply(env.backend.CreateRegion(rc, request));
       },
-      {}, kHeavy));
+      {}));
   routes->push_back(JsonRoute(env, "GET", "/v1/regions", "ListRegions",
                               [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
                                 absl::StatusOr<v1::ListRequest> list = ListRequestOf(req);
@@ -84,31 +83,28 @@ void AddRegionRoutes(Env& env, std::vector<HttpRoute>* routes) {
                                 }
                                 return Reply(env.sessions.DeleteRegion(rc, req.path_params[0], force == "true"));
                               }));
-  routes->push_back(JsonRoute(
-      env, "GET", "/v1/regions/{}/map", "GetMap",
-      [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-        absl::StatusOr<v1::GetMapRequest> request = MapRequestOf(req);
-        if (!request.ok()) return request.status();
-        return Reply(env.backend.GetMap(rc, *request));
-      },
-      {"region_id"}, kHeavy));
-  routes->push_back(JsonRoute(
-      env, "GET", "/v1/regions/{}/mesh", "GetMapMesh",
-      [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-        absl::StatusOr<v1::GetMapRequest> request = MapRequestOf(req);
-        if (!request.ok()) return request.status();
-        return Reply(env.backend.GetMapMesh(rc, *request));
-      },
-      {"region_id"}, kHeavy));
-  routes->push_back(JsonRoute(
-      env, "POST", "/v1/regions/{}/points", "MapPoints",
-      [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-        v1::MapPointsRequest request;
-        if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-        request.set_region_id(req.path_params[0]);
-        return Reply(env.backend.MapPoints(rc, request));
-      },
-      {"region_id"}, kHeavy));
+  routes->push_back(JsonRoute(env, "GET", "/v1/regions/{}/map", "GetMap",
+                              [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                                absl::StatusOr<v1::GetMapRequest> request = MapRequestOf(req);
+                                if (!request.ok()) return request.status();
+                                return Reply(env.backend.GetMap(rc, *request));
+                              },
+                              {"region_id"}));
+  routes->push_back(JsonRoute(env, "GET", "/v1/regions/{}/mesh", "GetMapMesh",
+                              [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                                absl::StatusOr<v1::GetMapRequest> request = MapRequestOf(req);
+                                if (!request.ok()) return request.status();
+                                return Reply(env.backend.GetMapMesh(rc, *request));
+                              },
+                              {"region_id"}));
+  routes->push_back(JsonRoute(env, "POST", "/v1/regions/{}/points", "MapPoints",
+                              [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                                v1::MapPointsRequest request;
+                                if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+                                request.set_region_id(req.path_params[0]);
+                                return Reply(env.backend.MapPoints(rc, request));
+                              },
+                              {"region_id"}));
 }
 
 }  // namespace covplan::rest

@@ -13,15 +13,13 @@ namespace covplan::rest {
 void AddSessionRoutes(Env& env, std::vector<HttpRoute>* routes) {
   using Req = HttpRequest;
   using Ctx = RequestContext;
-  constexpr auto kHeavy = HttpRoute::Executor::kHeavy;
-  routes->push_back(JsonRoute(
-      env, "POST", "/v1/sessions", "CreateSession",
-      [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-        v1::CreateSessionRequest request;
-        if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-        return Reply(env.sessions.Create(rc, request));
-      },
-      {}, kHeavy));
+  routes->push_back(JsonRoute(env, "POST", "/v1/sessions", "CreateSession",
+                              [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                                v1::CreateSessionRequest request;
+                                if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+                                return Reply(env.sessions.Create(rc, request));
+                              },
+                              {}));
   routes->push_back(JsonRoute(env, "GET", "/v1/sessions", "ListSessions",
                               [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
                                 absl::StatusOr<v1::ListRequest> list = ListRequestOf(req);
@@ -35,15 +33,14 @@ void AddSessionRoutes(Env& env, std::vector<HttpRoute>* routes) {
                                 if (!s.ok()) return s.status();
                                 return Reply((*s)->Get());
                               }));
-  routes->push_back(JsonRoute(
-      env, "PATCH", "/v1/sessions/{}", "UpdateSession",
-      [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
-        v1::UpdateSessionRequest request;
-        if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
-        request.set_id(req.path_params[0]);
-        return Reply(env.sessions.Update(rc, request));
-      },
-      {"id"}, kHeavy));
+  routes->push_back(JsonRoute(env, "PATCH", "/v1/sessions/{}", "UpdateSession",
+                              [&env](const Req& req, const Ctx& rc) -> absl::StatusOr<std::string> {
+                                v1::UpdateSessionRequest request;
+                                if (absl::Status s = ParseJson(req.body, &request); !s.ok()) return s;
+                                request.set_id(req.path_params[0]);
+                                return Reply(env.sessions.Update(rc, request));
+                              },
+                              {"id"}));
   routes->push_back(JsonRoute(env, "DELETE", "/v1/sessions/{}", "DeleteSession", [&env](const Req& req, const Ctx& rc) {
     return Reply(env.sessions.Delete(rc, req.path_params[0]));
   }));

@@ -1,5 +1,5 @@
-// What every covplan.v1 handler reaches (the backend, the sessions, the worker pool, the metrics,
-// the API keys) and the call's RequestContext taken from gRPC's: its request id, deadline,
+// What every covplan.v1 handler reaches (the backend, the sessions, the heavy and light pools, the
+// metrics, the API keys) and the call's RequestContext taken from gRPC's: its request id, deadline,
 // cancellation and caller. Private to the gRPC face (server/src/rpc).
 //
 //   absl::Status auth;
@@ -25,7 +25,8 @@ namespace covplan {
 struct GrpcServices::Env {
   Backend& backend;
   SessionManager& sessions;
-  ThreadPool& pool;
+  ThreadPool& heavy;  // map builds, plans, uploads (IsHeavyMethod), shared with REST's
+  ThreadPool& light;  // every other call and stream open, shared with REST's
   Metrics& metrics;
   ApiKeys* keys;  // null: no keys, every caller is the default tenant's
 };

@@ -1,4 +1,5 @@
-// A unary call run on the worker pool, never on gRPC's reaction threads: the caller is
+// A unary call run on a pool (the workers for heavy methods, the light pool for the rest), never
+// on gRPC's reaction threads: the caller is
 // authorized, the deadline checked when the work starts, the metrics and the log written, and the
 // call finished once with the status mapped to gRPC's.
 //
@@ -18,6 +19,7 @@
 #include "covplan/server/errors.h"
 #include "covplan/server/grpc_status.h"
 #include "covplan/server/guarded_call.h"
+#include "covplan/server/heavy_methods.h"
 #include "rpc/call_env.h"
 
 namespace covplan::rpc {
@@ -45,7 +47,8 @@ grpc::ServerUnaryReactor* Offload(Env& env, grpc::CallbackServerContext* ctx, co
     finish(rc, auth);
     return reactor;
   }
-  const bool queued = env.pool.TrySubmit([rc, method, response, work = std::move(work), finish]() mutable {
+  ThreadPool& pool = IsHeavyMethod(method) ? env.heavy : env.light;
+  const bool queued = pool.TrySubmit([rc, method, response, work = std::move(work), finish]() mutable {
     if (rc.Expired()) return finish(rc, absl::DeadlineExceededError("the deadline passed while the call was queued"));
     auto result = GuardedCall(rc, method, [&] { return work(rc); });
     if constexpr (std::is_same_v<decltype(result), absl::Status>) {

@@ -43,7 +43,7 @@ class ProgressReactor final : public grpc::ServerWriteReactor<Progress> {
       MutexLock lock(&mu_);
       return call_done_ || ctx_->IsCancelled();
     };
-    if (!env_.pool.TrySubmit([this, work = std::move(work)] { Run(work); })) {
+    if (!env_.heavy.TrySubmit([this, work = std::move(work)] { Run(work); })) {
       ++env_.metrics.rejected;
       refs_ = 1;  // no Run to wait for
       this->Finish(ToGrpcStatus(absl::ResourceExhaustedError("server busy: too many requests in flight")));

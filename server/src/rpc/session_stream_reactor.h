@@ -74,7 +74,7 @@ class SessionStreamReactor : public GrpcReactor {
   // `open` finds the session (a store read when another replica runs it) and attaches hold_.
   void OpenOnPool(const char* method, std::function<absl::Status()> open) {
     refs_ = 2;
-    if (!env_.pool.TrySubmit([this, method, open = std::move(open)] {
+    if (!env_.light.TrySubmit([this, method, open = std::move(open)] {
           const absl::Status opened = GuardedCall(rc_, method, open);
           if (!opened.ok()) sink_->Close(opened);
           Unref();

@@ -58,7 +58,7 @@ class UploadReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
       return;
     }
     if (ctx_->IsCancelled()) return Done(absl::CancelledError("upload cancelled"));
-    const bool queued = env_.pool.TrySubmit([this] {
+    const bool queued = env_.heavy.TrySubmit([this] {
       absl::StatusOr<Response> result = GuardedCall(rc_, method_, [&] { return work_(rc_, body_, build_map_); });
       if (result.ok()) ToWire(*result, response_);
       Done(result.status());

@@ -29,7 +29,8 @@ struct ServerConfig {
   int max_inflight = 64;              // unary requests being served at once
   int max_message_mb = 16;            // request size, gRPC and HTTP
   int workers = 4;                    // threads for map builds and plans
-  int http_threads = 8;               // REST handler threads (store reads and writes)
+  int http_threads = 8;               // light calls' threads, both transports (store reads and writes)
+  double http_deadline_s = 600;       // a REST call's deadline (the CLI's for gRPC); less on request
   int http_io_threads = 2;            // REST event-loop threads (every connection and SSE stream)
   int max_http_connections = 20000;   // REST connections open at once; beyond: 503
   double http_header_timeout_s = 15;  // a request's header, from the connection's last answer

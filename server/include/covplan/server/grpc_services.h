@@ -1,8 +1,9 @@
 // The gRPC face of the server: the covplan.v1 services on the callback API. Unary calls run on
-// the worker pool (never on gRPC's reaction threads); session streams hold a latest-value
+// the worker pool when heavy (IsHeavyMethod) and on the light pool otherwise, never on gRPC's
+// reaction threads; session streams hold a latest-value
 // mailbox with one write in flight, and every call is finished exactly once.
 //
-//   GrpcServices services(backend, sessions, pool, metrics);
+//   GrpcServices services(backend, sessions, workers, light, metrics, keys);
 //   services.Register(builder);
 #ifndef COVPLAN_SERVER_GRPC_SERVICES_H_
 #define COVPLAN_SERVER_GRPC_SERVICES_H_
@@ -22,7 +23,8 @@ namespace covplan {
 class GrpcServices {
  public:
   // keys null: no API keys (every caller is the default tenant's admin).
-  GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& pool, Metrics& metrics, ApiKeys* keys);
+  GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& heavy, ThreadPool& light, Metrics& metrics,
+               ApiKeys* keys);
   ~GrpcServices();
   void Register(grpc::ServerBuilder& builder);
 

@@ -6,8 +6,9 @@
 // route's limit), and routed by method and path as soon as the header is read (404 for an unknown
 // path, 405 with `Allow` for a known one with another method), so that a route's admission (its
 // caller's key) is decided before any body byte is buffered. Handlers never run on the event
-// loop: each is handed to the executor its route names, which may refuse (then the client gets
-// the route's busy answer). Optional TLS from PEM files, with optional client certificates.
+// loop (only probes, kInline, do): each is handed to the executor its route names, which may
+// refuse (then the client gets the route's busy answer); while it runs, a client that closes the
+// connection is noticed (HttpRequest::client_gone). Optional TLS from PEM files, with optional client certificates.
 //
 //   HttpServer server(options, routes, render_error);
 //   absl::StatusOr<int> port = server.Start();
@@ -16,6 +17,7 @@
 #define COVPLAN_SERVER_HTTP_SERVER_H_
 
 #include <any>
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -40,6 +42,9 @@ struct HttpRequest {
   std::string peer;  // "address:port"
   // What the route's admit step found (the caller, say), for its handler; empty without one.
   std::any admitted;
+  // Turns true once the client has closed the connection while the handler runs on a pool (its
+  // work should stop: nobody will read the answer). Null for handlers on the event loop.
+  std::shared_ptr<const std::atomic<bool>> client_gone;
 
   bool HasQuery(const std::string& name) const { return query.count(name) > 0; }
   std::string Query(const std::string& name) const;
@@ -77,8 +82,7 @@ struct HttpRoute {
   // A plain response; runs on the route's executor.
   std::function<HttpResponse(HttpRequest&)> handle;
   // Or an event stream: a source (head's headers go on the stream's header), or null with *head
-  // set to the error response. Runs on the event loop: it must only look things up under short
-  // locks (its cost is bounded by the stream limit, not by the request queue).
+  // set to the error response. Runs on the server's `open` executor (it may read the store).
   std::function<std::shared_ptr<HttpEventSource>(HttpRequest&, HttpResponse* head)> stream;
   // Optional: runs on the event loop once the request's header is read, before a byte of its body
   // is taken (the caller's key and rate, say); a response refuses the request, whose body is then
@@ -116,7 +120,8 @@ class HttpServer {
   // http_status is the status line's code; message names the problem.
   using RenderError = std::function<HttpResponse(int http_status, const std::string& message)>;
 
-  HttpServer(HttpServerOptions options, std::vector<HttpRoute> routes, Submit light, Submit heavy,
+  // `light` and `heavy` run the routes' handlers as they name; `open` opens event streams.
+  HttpServer(HttpServerOptions options, std::vector<HttpRoute> routes, Submit light, Submit heavy, Submit open,
              RenderError render_error);
   ~HttpServer();
   HttpServer(const HttpServer&) = delete;

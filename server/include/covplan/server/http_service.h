@@ -2,10 +2,10 @@
 // JSON mapping, Server-Sent Events for session frames, /healthz and /metrics (Prometheus text).
 // Errors use ErrorJson's stable body. Connections live on HttpServer's event loop (an SSE stream
 // or a slow client holds no thread); store reads and writes run on the service's own handler
-// threads (--http-threads), map builds, plans and session starts on the server's workers (shared
-// with gRPC); the probes answer on the event loop.
+// threads (--http-threads, shared with gRPC's light calls), map builds, plans and session starts
+// on the server's workers (shared with gRPC's heavy calls); the probes answer on the event loop.
 //
-//   HttpService http(backend, sessions, metrics, config, workers);
+//   HttpService http(backend, sessions, metrics, config, workers, light, keys, nullptr);
 //   absl::StatusOr<int> port = http.Start();   // serves on its own thread
 //   http.Stop();
 #ifndef COVPLAN_SERVER_HTTP_SERVICE_H_
@@ -29,10 +29,11 @@ namespace covplan {
 
 class HttpService {
  public:
-  // All must outlive the service; `workers` runs the heavy routes. `tls` (null: plaintext) is
-  // HTTPS's certificate, key and client CA, read while constructing.
+  // All must outlive the service; `workers` runs the heavy routes (IsHeavyMethod), `light` the
+  // others. `tls` (null: plaintext) is HTTPS's certificate, key and client CA, read while
+  // constructing.
   HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config,
-              ThreadPool& workers, ApiKeys* keys, const TlsFiles* tls);
+              ThreadPool& workers, ThreadPool& light, ApiKeys* keys, const TlsFiles* tls);
   ~HttpService();
   // Binds config.host:config.http_port (0: any free port) and serves; returns the port.
   absl::StatusOr<int> Start();
