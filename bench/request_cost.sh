@@ -35,7 +35,7 @@ echo "|---|---|---|---|---|"
 
 start plain
 base="http://127.0.0.1:$port"
-region=$(curl -sf -X POST "$base/v1/regions" --data-binary @examples/yard.geojson |
+region=$(curl -sf -X POST "$base/v1/regions" -H "Content-Type: application/json" --data-binary @examples/yard.geojson |
   python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
 session=$(curl -sf -X POST "$base/v1/sessions" -H 'Content-Type: application/json' \
   -d '{"regionId": "'"$region"'", "agents": [{"id": "a"}, {"id": "b"}, {"id": "c"}]}' |

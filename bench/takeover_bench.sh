@@ -33,11 +33,11 @@ done
 for p in "${ports[@]}"; do
   for _ in $(seq 300); do curl -sf "http://127.0.0.1:$p/readyz" > /dev/null && break; sleep 0.1; done
 done
-region=$(curl -sf -X POST "http://127.0.0.1:${ports[1]}/v1/regions" --data-binary @examples/yard.geojson |
+region=$(curl -sf -X POST "http://127.0.0.1:${ports[1]}/v1/regions" -H "Content-Type: application/json" --data-binary @examples/yard.geojson |
   python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
 ids=()
 for s in $(seq "$n"); do
-  ids+=("$(curl -sf -X POST "http://127.0.0.1:${ports[1]}/v1/sessions" \
+  ids+=("$(curl -sf -X POST "http://127.0.0.1:${ports[1]}/v1/sessions" -H "Content-Type: application/json" \
     -d "{\"regionId\":\"$region\",\"agents\":[{\"id\":\"a\"},{\"id\":\"b\"},{\"id\":\"c\"}],\"rateHz\":20}" |
     python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')")
 done

@@ -88,7 +88,8 @@ TEST_F(HostileTest, InvalidUtf8AnywhereIsA4xxNeverACrash) {
                       "query value");
   ExpectErrorResponse(
       Raw(port_,
-          "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nContent-Length: 4\r\n\r\n"
+          "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nContent-Type: application/json\r\n"
+          "Content-Length: 4\r\n\r\n"
           "\"\xff\xfe\""),
       400, "INVALID_ARGUMENT", "body: not valid UTF-8", "body");
   // A request id that is not the allowed alphabet is not echoed (nor logged as sent): a new one is made.
@@ -111,8 +112,10 @@ TEST_F(HostileTest, ProtocolErrorsGetTheirOwnStatusAndABody) {
                       "request header", "40 kB header");
   ExpectErrorResponse(Get("/v1/regions", "X-Many: " + std::string(17000, 'c') + "\r\n"), 431, "INVALID_ARGUMENT",
                       "request header", "12 kB header field");
-  ExpectErrorResponse(Raw(port_, "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 2000000\r\n\r\n" +
-                                     std::string(100, 'x')),
+  ExpectErrorResponse(Raw(port_,
+                          "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                          "Content-Length: 2000000\r\n\r\n" +
+                              std::string(100, 'x')),
                       413, "RESOURCE_EXHAUSTED", "body: larger than 1048576 bytes", "2 MB body");
   ExpectErrorResponse(Raw(port_, "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: -1\r\n\r\n"), 400,
                       "INVALID_ARGUMENT", "malformed HTTP request", "Content-Length -1");

@@ -4,8 +4,8 @@
 // connection stops its plan and frees the worker, X-Request-Timeout and --http-deadline-s stop
 // it with 504, a malformed timeout is refused by name, and a drain answers 503 UNAVAILABLE.
 #include <httplib.h>
-#include <nlohmann/json.hpp>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <future>
@@ -47,8 +47,7 @@ class RestDeadlineTest : public ServerTest {
   int Answered(const std::string& code) const {
     const std::string metrics =
         Raw(server_->http_port(), "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
-    const std::string key =
-        "covplan_requests_total{transport=\"http\",method=\"CreatePlan\",code=\"" + code + "\"} ";
+    const std::string key = "covplan_requests_total{transport=\"http\",method=\"CreatePlan\",code=\"" + code + "\"} ";
     const size_t at = metrics.find(key);
     return at == std::string::npos ? 0 : std::atoi(metrics.c_str() + at + key.size());
   }

@@ -264,10 +264,11 @@ TEST_F(ServerTest, WithoutKeysPagesOfOtherSitesAreRefused) {
   const int port = server_->http_port();
   const std::string self = "127.0.0.1:" + std::to_string(port);
   const std::string create = R"({"regionId": ")" + UploadYard() + R"(", "agents": [{"id": "a"}]})";
-  auto post = [&](const std::string& headers) {
-    return Raw(port, "POST /v1/sessions HTTP/1.1\r\nConnection: close\r\nContent-Type: text/plain\r\nContent-Length: " +
-                         std::to_string(create.size()) + "\r\n" + headers + "\r\n" + create);
+  auto post = [&](const std::string& headers, const std::string& type = "Content-Type: text/plain\r\n") {
+    return Raw(port, "POST /v1/sessions HTTP/1.1\r\nConnection: close\r\n" + type +
+                         "Content-Length: " + std::to_string(create.size()) + "\r\n" + headers + "\r\n" + create);
   };
+  const std::string json_type = "Content-Type: application/json; charset=utf-8\r\n";
   std::string answer = post("Host: " + self + "\r\nOrigin: http://evil.example\r\n");
   EXPECT_EQ(StatusOf(answer), 403) << answer.substr(0, 300);
   EXPECT_NE(ErrorMessage(answer).find("origin: \"http://evil.example\" is another site"), std::string::npos) << answer;
@@ -281,9 +282,19 @@ TEST_F(ServerTest, WithoutKeysPagesOfOtherSitesAreRefused) {
   answer = Raw(port, "GET /v1/sessions HTTP/1.1\r\nHost: " + self + "\r\nConnection: close\r\n\r\n");
   ASSERT_EQ(StatusOf(answer), 200) << answer.substr(0, 300);
   EXPECT_EQ(json::parse(BodyOf(answer)).value("sessions", json::array()).size(), 0u) << answer;
+  // A body a page elsewhere can send without a preflight (text/plain, form data, no type) is
+  // refused whatever its Origin says, before it is read.
+  for (const std::string& type : {std::string("Content-Type: text/plain\r\n"), std::string(""),
+                                  std::string("Content-Type: application/x-www-form-urlencoded\r\n"),
+                                  std::string("Content-Type: multipart/form-data; boundary=x\r\n")}) {
+    answer = post("Host: " + self + "\r\n", type);
+    EXPECT_EQ(StatusOf(answer), 403) << type << answer.substr(0, 300);
+    EXPECT_NE(ErrorMessage(answer).find("is not application/json"), std::string::npos) << answer;
+  }
   // The server's own page (same origin), localhost, and a client without Origin are served.
-  EXPECT_EQ(StatusOf(post("Host: " + self + "\r\nOrigin: http://" + self + "\r\n")), 200);
-  EXPECT_EQ(StatusOf(post("Host: localhost:" + std::to_string(port) + "\r\n")), 200);
+  EXPECT_EQ(StatusOf(post("Host: " + self + "\r\nOrigin: http://" + self + "\r\n", json_type)), 200);
+  EXPECT_EQ(StatusOf(post("Host: localhost:" + std::to_string(port) + "\r\n", json_type)), 200);
+  EXPECT_EQ(StatusOf(post("Host: " + self + "\r\n", "Content-Type: application/geo+json\r\n")), 200);
   EXPECT_EQ(StatusOf(Raw(port, "GET /healthz HTTP/1.1\r\nHost: " + self + "\r\nConnection: close\r\n\r\n")), 200);
 }
 

@@ -249,8 +249,7 @@ TEST_F(SharedStoreTest, HealthzAnswersWhileTheDatabaseIsPausedAndStreamOpensWait
   std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the opens reach the store and wait there
   int healthy = 0;
   for (int probe = 0; probe < 5; ++probe) {
-    const std::string health =
-        Raw(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n", 2);
+    const std::string health = Raw(port, "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n", 2);
     healthy += StatusOf(health) == 200;
   }
   EXPECT_EQ(healthy, 5);

@@ -6,7 +6,9 @@
 #include <utility>
 
 #include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
 #include "covplan/server/untrusted_text.h"
 #include "rest/json_route.h"
 
@@ -52,6 +54,22 @@ absl::Status CheckBrowserRequest(const HttpRequest& head, const std::string& lis
       return absl::PermissionDeniedError(
           absl::StrCat("origin: \"", LogSafe(origin, 64),
                        "\" is another site; a server without API keys answers its own pages only"));
+    }
+  }
+  // A page elsewhere may send a body without asking first (no CORS preflight) only as text/plain,
+  // form data or without a type: a JSON body is taken only as JSON.
+  const bool body = (head.headers.count("content-length") && head.Header("content-length") != "0") ||
+                    head.headers.count("transfer-encoding");
+  if (body) {
+    const std::string type = head.Header("content-type");
+    std::string media = absl::AsciiStrToLower(type.substr(0, type.find(';')));
+    absl::StripAsciiWhitespace(&media);
+    if (media != "application/json" && !absl::EndsWith(media, "+json")) {
+      return absl::PermissionDeniedError(absl::StrCat(
+          "content-type: \"", LogSafe(type, 64),
+          "\" is not application/json; a server without API keys takes JSON bodies only, since a page of another site "
+          "can send text/plain, form data or an untyped body without asking (curl: -H 'Content-Type: "
+          "application/json')"));
     }
   }
   return absl::OkStatus();

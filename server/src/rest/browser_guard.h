@@ -2,7 +2,9 @@
 // otherwise do whatever any request asks: a request whose Origin is another site's (a form or a
 // fetch from a page elsewhere; browsers send Origin with every cross-site request) and, on a
 // loopback address, one whose Host is not this server's (a page elsewhere that renamed itself to
-// 127.0.0.1: DNS rebinding) are refused with 403 before their body is read. Requests without an
+// 127.0.0.1: DNS rebinding) are refused with 403 before their body is read, and so is a body that
+// is not JSON (text/plain, form data and untyped bodies are what a page elsewhere can send
+// without a CORS preflight, whatever its Origin). Requests without an
 // Origin (curl, the CLI, fleets) and the server's own pages (/ui/, same origin) pass. With keys
 // a page elsewhere cannot send the key, so nothing is checked.
 //
