@@ -39,12 +39,13 @@ target_link_libraries(covplan_map_cache PUBLIC covplan::conformal covplan::sync 
 #   covplan::placement    which replica runs which session: the manager, leases, take-over, relay
 #   covplan::server       the transports (gRPC, REST) and their status tables, API keys
 #   covplan-server        the binary: flags (server_flags.h) and signals
-add_library(covplan_server_base src/config.cc src/metrics.cc src/request_context.cc src/thread_pool.cc src/untrusted_text.cc)
+add_library(covplan_server_base src/config.cc src/metrics.cc src/request_context.cc src/thread_pool.cc src/untrusted_text.cc
+                                src/tenant_quotas.cc)
 add_library(covplan::server_base ALIAS covplan_server_base)
 covplan_public_headers(covplan_server_base covplan/server
   include/covplan/server/config.h include/covplan/server/frame_sink.h include/covplan/server/latest_value_mailbox.h
   include/covplan/server/metrics.h include/covplan/server/request_context.h include/covplan/server/thread_pool.h
-  include/covplan/server/untrusted_text.h)
+  include/covplan/server/untrusted_text.h include/covplan/server/tenant_quotas.h)
 target_link_libraries(covplan_server_base PUBLIC absl::status absl::statusor covplan::sync Threads::Threads
                                           PRIVATE absl::strings)
 

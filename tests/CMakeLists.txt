@@ -88,6 +88,7 @@ covplan_test(server_hostile_test SOURCES server/hostile_test.cc server/request_c
                                          server/descriptor_limit_test.cc server/rest_deadline_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 covplan_test(server_security_test SOURCES server/security_test.cc server/tls_files_test.cc
+                                         server/tenant_quotas_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto
                       spdlog::spdlog)
 covplan_test(world_target_test SOURCES core/coverage/world_target_test.cc LIBS covplan::coverage)

@@ -2,11 +2,14 @@
 
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
+#include <vector>
 
 #include <openssl/crypto.h>
 #include <openssl/sha.h>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 
 namespace covplan {
@@ -124,14 +127,42 @@ absl::StatusOr<std::shared_ptr<ApiKeys>> ApiKeys::Parse(const std::string& text,
           absl::StrCat(at, "the key must be given as sha256:<64 hex digits> (printf %s \"$KEY\" | sha256sum)"));
     }
     e.rate = 50;
-    if (fields >> rate_text) {
+    std::vector<std::string> rest;
+    for (std::string field; fields >> field;) rest.push_back(field);
+    size_t next = 0;
+    if (next < rest.size() && rest[next].find('=') == std::string::npos) {
+      rate_text = rest[next++];
       char* end = nullptr;
       e.rate = std::strtod(rate_text.c_str(), &end);
       if (*end || !(e.rate > 0 && e.rate <= 1e6)) {
         return absl::InvalidArgumentError(absl::StrCat(at, "rate \"", rate_text, "\" must be above 0 and at most 1e6"));
       }
     }
-    if (fields >> extra) return absl::InvalidArgumentError(absl::StrCat(at, "unexpected \"", extra, "\""));
+    // The tenant's quotas: sessions=N streams=N plans=N, the same on every line that gives one.
+    KeyQuotas& quotas = keys->quotas_[tenant];
+    for (; next < rest.size(); ++next) {
+      extra = rest[next];
+      const size_t eq = extra.find('=');
+      const std::string name = extra.substr(0, eq == std::string::npos ? extra.size() : eq);
+      std::optional<int>* slot = name == "sessions"  ? &quotas.sessions
+                                 : name == "streams" ? &quotas.streams
+                                 : name == "plans"   ? &quotas.plans
+                                                     : nullptr;
+      if (slot == nullptr || eq == std::string::npos) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(at, "unexpected \"", extra, "\"; after the key: [<rate>] [sessions=N] [streams=N] [plans=N]"));
+      }
+      int value = 0;
+      if (!absl::SimpleAtoi(extra.substr(eq + 1), &value) || value < 1 || value > 1000000) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(at, name, ": must be a whole number, 1 to 1000000, got \"", extra.substr(eq + 1), "\""));
+      }
+      if (slot->has_value() && **slot != value) {
+        return absl::InvalidArgumentError(absl::StrCat(at, "tenant ", tenant, "'s ", name, " quota is ", value,
+                                                       " here and ", **slot, " on an earlier line; give one"));
+      }
+      *slot = value;
+    }
     keys->entries_.push_back(e);
   }
   if (keys->entries_.empty()) return absl::InvalidArgumentError(absl::StrCat("--api-keys: ", source, ": no keys"));

@@ -60,7 +60,12 @@ std::string MapKey(const std::string& region_id, int target_vertices, double rob
 }
 
 Backend::Backend(Store& store, MapCache& cache, Metrics& metrics, const ServerConfig& config, ThreadPool* background)
-    : store_(store), cache_(cache), metrics_(metrics), config_(config), background_(background) {}
+    : store_(store),
+      cache_(cache),
+      metrics_(metrics),
+      config_(config),
+      quotas_({config.tenant_max_sessions, config.tenant_max_streams, config.tenant_max_plans}),
+      background_(background) {}
 
 absl::StatusOr<StoredRecord> Backend::GetOrInsert(RecordKind kind, const std::string& id, const std::string& body,
                                                   bool* created) {
@@ -447,6 +452,15 @@ absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1
                                              const Progress& progress) {
   absl::StatusOr<PlanOptions> options = PlanOptionsFromProto(request.strategy(), request.parameters());
   if (!options.ok()) return options.status();
+  if (absl::Status quota = quotas_.Acquire(QuotaKind::kPlans, ctx.tenant); !quota.ok()) {
+    ++metrics_.rejected;
+    return quota;
+  }
+  struct PlanHold {
+    TenantQuotas& quotas;
+    const std::string& tenant;
+    ~PlanHold() { quotas.Release(QuotaKind::kPlans, tenant); }
+  } hold{quotas_, ctx.tenant};
   if (request.start_size() > 0) {
     if (request.agents() != 0 && request.agents() != request.start_size()) {
       return absl::InvalidArgumentError(

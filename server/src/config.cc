@@ -19,19 +19,26 @@ bool IsLoopbackHost(const std::string& host) {
 }
 
 absl::Status ValidateServerConfig(const ServerConfig& c) {
-  for (absl::Status s :
-       {Range("--grpc-port", c.grpc_port, 0, 65535), Range("--http-port", c.http_port, -1, 65535),
-        Range("--cache-mb", c.cache_mb, 1, 1 << 20), Range("--max-sessions", c.max_sessions, 1, 100000),
-        Range("--max-streams", c.max_streams, 1, 1000000), Range("--max-inflight", c.max_inflight, 1, 100000),
-        Range("--max-message-mb", c.max_message_mb, 1, 1024), Range("--workers", c.workers, 1, 256),
-        Range("--http-threads", c.http_threads, 1, 4096), Range("--http-io-threads", c.http_io_threads, 1, 64),
-        Range("--max-http-connections", c.max_http_connections, 1, 1000000),
-        Range("--http-header-timeout-s", c.http_header_timeout_s, 0.1, 3600),
-        Range("--http-body-timeout-s", c.http_body_timeout_s, 0.1, 3600),
-        Range("--http-deadline-s", c.http_deadline_s, 0.1, 86400),
-        Range("--default-vertices", c.default_vertices, 100, 1000000),
-        Range("--drain-seconds", c.drain_seconds, 0, 600),
-        Range("--session-save-seconds", c.session_save_seconds, 0.1, 3600)}) {
+  for (absl::Status s : {Range("--grpc-port", c.grpc_port, 0, 65535),
+                         Range("--http-port", c.http_port, -1, 65535),
+                         Range("--cache-mb", c.cache_mb, 1, 1 << 20),
+                         Range("--max-sessions", c.max_sessions, 1, 100000),
+                         Range("--max-streams", c.max_streams, 1, 1000000),
+                         Range("--max-inflight", c.max_inflight, 1, 100000),
+                         Range("--tenant-max-sessions", c.tenant_max_sessions, 1, 100000),
+                         Range("--tenant-max-streams", c.tenant_max_streams, 1, 1000000),
+                         Range("--tenant-max-plans", c.tenant_max_plans, 1, 10000),
+                         Range("--max-message-mb", c.max_message_mb, 1, 1024),
+                         Range("--workers", c.workers, 1, 256),
+                         Range("--http-threads", c.http_threads, 1, 4096),
+                         Range("--http-io-threads", c.http_io_threads, 1, 64),
+                         Range("--max-http-connections", c.max_http_connections, 1, 1000000),
+                         Range("--http-header-timeout-s", c.http_header_timeout_s, 0.1, 3600),
+                         Range("--http-body-timeout-s", c.http_body_timeout_s, 0.1, 3600),
+                         Range("--http-deadline-s", c.http_deadline_s, 0.1, 86400),
+                         Range("--default-vertices", c.default_vertices, 100, 1000000),
+                         Range("--drain-seconds", c.drain_seconds, 0, 600),
+                         Range("--session-save-seconds", c.session_save_seconds, 0.1, 3600)}) {
     if (!s.ok()) return s;
   }
   if (!IsLoopbackHost(c.host) && c.api_keys.empty() && !c.insecure) {

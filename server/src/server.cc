@@ -147,6 +147,13 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   impl->pool = std::make_unique<ThreadPool>(c.workers, c.max_inflight);
   impl->light = std::make_unique<ThreadPool>(c.http_threads, std::max(c.http_threads, c.max_inflight));
   impl->backend = std::make_unique<Backend>(*impl->store, *impl->cache, impl->metrics, c, impl->pool.get());
+  if (impl->keys) {
+    for (const auto& [tenant, q] : impl->keys->quotas()) {
+      const TenantQuota defaults = impl->backend->quotas().QuotaOf(tenant);
+      impl->backend->quotas().Set(tenant, {q.sessions.value_or(defaults.sessions), q.streams.value_or(defaults.streams),
+                                           q.plans.value_or(defaults.plans)});
+    }
+  }
   if (!c.redis.empty()) {
     absl::StatusOr<std::unique_ptr<RedisBus>> bus = RedisBus::Connect(c.redis);
     if (!bus.ok()) return bus.status();

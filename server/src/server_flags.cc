@@ -26,6 +26,15 @@ absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const ch
   app.add_option("--max-sessions", c.max_sessions, "Live sessions at once")->envname("COVPLAN_MAX_SESSIONS");
   app.add_option("--max-streams", c.max_streams, "Open watch, drive and event streams")->envname("COVPLAN_MAX_STREAMS");
   app.add_option("--max-inflight", c.max_inflight, "Unary requests served at once")->envname("COVPLAN_MAX_INFLIGHT");
+  app.add_option("--tenant-max-sessions", c.tenant_max_sessions,
+                 "With API keys: a tenant's live sessions (a key line's sessions=N sets its own)")
+      ->envname("COVPLAN_TENANT_MAX_SESSIONS");
+  app.add_option("--tenant-max-streams", c.tenant_max_streams,
+                 "With API keys: a tenant's open streams (a key line's streams=N sets its own)")
+      ->envname("COVPLAN_TENANT_MAX_STREAMS");
+  app.add_option("--tenant-max-plans", c.tenant_max_plans,
+                 "With API keys: a tenant's plans running at once (a key line's plans=N sets its own)")
+      ->envname("COVPLAN_TENANT_MAX_PLANS");
   app.add_option("--max-message-mb", c.max_message_mb, "Largest request, MiB")->envname("COVPLAN_MAX_MESSAGE_MB");
   app.add_option("--workers", c.workers, "Threads for map builds and plans")->envname("COVPLAN_WORKERS");
   app.add_option("--http-threads", c.http_threads,

@@ -76,8 +76,20 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
       return absl::ResourceExhaustedError(
           absl::StrCat("sessions: the server runs its limit of ", config_.max_sessions, " sessions"));
     }
+    if (!ctx.tenant.empty()) {  // the tenant's own, counted from what runs and starts here
+      const std::string prefix = ctx.Namespace();
+      int held = starting_by_tenant_[ctx.tenant];
+      for (auto it = sessions_.lower_bound(prefix); it != sessions_.end() && it->first.rfind(prefix, 0) == 0; ++it) {
+        ++held;
+      }
+      if (absl::Status quota = backend_.quotas().Check(QuotaKind::kSessions, ctx.tenant, held); !quota.ok()) {
+        ++metrics_.rejected;
+        return quota;
+      }
+    }
     id = NewId();
     ++starting_;
+    ++starting_by_tenant_[ctx.tenant];
     if (!key.empty()) by_request_[key] = "";  // reserved while it starts
   }
   const auto now = std::chrono::system_clock::now().time_since_epoch();
@@ -93,6 +105,7 @@ absl::StatusOr<v1::Session> SessionManager::Create(const RequestContext& ctx, co
   {
     MutexLock lock(&mu_);
     --starting_;
+    if (--starting_by_tenant_[ctx.tenant] == 0) starting_by_tenant_.erase(ctx.tenant);
     if (!key.empty()) by_request_.erase(key);
     if (!session.ok()) return session.status();
     shutting_down = shut_down_;
@@ -278,19 +291,25 @@ Session::Deps SessionManager::SessionDeps() {
   return {&backend_, &store_, &metrics_, store_.Shared() ? owner_ : std::string()};
 }
 
-bool SessionManager::TryOpenStream() {
+absl::Status SessionManager::TryOpenStream(const std::string& tenant) {
+  if (absl::Status quota = backend_.quotas().Acquire(QuotaKind::kStreams, tenant); !quota.ok()) {
+    ++metrics_.rejected;
+    return quota;
+  }
   if (streams_.fetch_add(1) + 1 > config_.max_streams) {
     streams_.fetch_sub(1);
+    backend_.quotas().Release(QuotaKind::kStreams, tenant);
     ++metrics_.rejected;
-    return false;
+    return absl::ResourceExhaustedError("streams: the server holds its limit of open streams");
   }
   ++metrics_.streams_open;
-  return true;
+  return absl::OkStatus();
 }
 
-void SessionManager::CloseStream() {
+void SessionManager::CloseStream(const std::string& tenant) {
   streams_.fetch_sub(1);
   --metrics_.streams_open;
+  backend_.quotas().Release(QuotaKind::kStreams, tenant);
 }
 
 int SessionManager::active() const {

@@ -22,9 +22,7 @@ std::shared_ptr<HttpEventSource> SessionEvents(Env& env, HttpRequest& req, HttpR
     refused = session.status();
   }
   if (refused.ok() && env.draining.load()) refused = absl::UnavailableError("server is shutting down");
-  if (refused.ok() && !env.sessions.TryOpenStream()) {
-    refused = absl::ResourceExhaustedError("streams: the server holds its limit of open streams");
-  }
+  if (refused.ok()) refused = env.sessions.TryOpenStream(rc.tenant);
   env.metrics.ObserveRequest("http", "SessionEvents", StatusCodeName(refused.code()), 0);
   if (!refused.ok()) {
     *head = JsonResponse(HttpStatusFor(refused.code()), ErrorJson(refused, request_id));
@@ -35,10 +33,10 @@ std::shared_ptr<HttpEventSource> SessionEvents(Env& env, HttpRequest& req, HttpR
   auto holder = std::make_shared<std::weak_ptr<SseSink>>();
   auto sink = std::make_shared<SseSink>(env.metrics, env.frame_json,
                                         Param(req, "input_coordinates") == "true" ? (*session)->site_frame() : nullptr,
-                                        [&env, holder, session = *session] {
+                                        [&env, holder, session = *session, tenant = rc.tenant] {
                                           std::shared_ptr<SseSink> self = holder->lock();
                                           if (self) session->Unsubscribe(self.get());
-                                          env.sessions.CloseStream();
+                                          env.sessions.CloseStream(tenant);
                                           MutexLock lock(&env.sinks_mu);
                                           if (self) env.sinks.erase(self);
                                         });

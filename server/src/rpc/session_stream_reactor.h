@@ -41,7 +41,7 @@ class SessionStreamReactor : public GrpcReactor {
     HappensAfter(Key());
     if (sink_) sink_->Detach();
     hold_.Done(sink_.get());
-    if (opened_) env_.sessions.CloseStream();
+    if (opened_) env_.sessions.CloseStream(rc_.tenant);
     Unref();
   }
 
@@ -59,9 +59,9 @@ class SessionStreamReactor : public GrpcReactor {
       this->Finish(ToGrpcStatus(auth));
       return false;
     }
-    if (!env_.sessions.TryOpenStream()) {
+    if (absl::Status admitted = env_.sessions.TryOpenStream(rc_.tenant); !admitted.ok()) {
       HappensBefore(Key());
-      this->Finish(ToGrpcStatus(absl::ResourceExhaustedError("streams: the server holds its limit of open streams")));
+      this->Finish(ToGrpcStatus(admitted));
       return false;
     }
     opened_ = true;

@@ -6,6 +6,7 @@
 //
 // The file: one key a line, `#` comments,
 //   <tenant> <role> sha256:<64 hex digits> [<requests per second, default 50>]
+//       [sessions=N] [streams=N] [plans=N]   (the tenant's quotas: tenant_quotas.h)
 // e.g. `acme operator sha256:9f86d0...` (printf %s "$KEY" | sha256sum gives the hash).
 //
 //   absl::StatusOr<ApiKeys> keys = ApiKeys::Load("/etc/covplan/keys");
@@ -14,7 +15,9 @@
 #define COVPLAN_SERVER_API_KEYS_H_
 
 #include <chrono>
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -54,6 +57,12 @@ class ApiKeys {
   absl::StatusOr<Principal> Authenticate(std::string_view authorization, std::string_view method);
   int size() const { return static_cast<int>(entries_.size()); }
 
+  // The quotas the file sets for a tenant on its key lines (TenantQuotas; unset: the server's).
+  struct KeyQuotas {
+    std::optional<int> sessions, streams, plans;
+  };
+  const std::map<std::string, KeyQuotas>& quotas() const { return quotas_; }
+
   struct Entry {
     std::string tenant;
     Role role;
@@ -66,7 +75,8 @@ class ApiKeys {
   };
 
  private:
-  std::vector<Entry> entries_;  // fixed once loaded
+  std::vector<Entry> entries_;               // fixed once loaded
+  std::map<std::string, KeyQuotas> quotas_;  // by tenant, fixed once loaded
   Mutex mu_;
   std::vector<Bucket> buckets_ ABSL_GUARDED_BY(mu_);
 };

@@ -27,6 +27,7 @@
 #include "covplan/server/metrics.h"
 #include "covplan/server/request_context.h"
 #include "covplan/server/store.h"
+#include "covplan/server/tenant_quotas.h"
 #include "covplan/server/thread_pool.h"
 #include "covplan/sync/mutex.h"
 #include "covplan/v1/covplan.pb.h"
@@ -86,6 +87,8 @@ class Backend {
   absl::StatusOr<std::shared_ptr<const CoverageModel>> Model(const RegionMap& map, const DensityModel& density);
 
   const ServerConfig& config() const { return config_; }
+  // The tenants' quotas (plans counted here, sessions and streams by the session manager).
+  TenantQuotas& quotas() { return quotas_; }
 
  private:
   struct Listener {
@@ -106,6 +109,7 @@ class Backend {
   MapCache& cache_;
   Metrics& metrics_;
   const ServerConfig& config_;
+  TenantQuotas quotas_;
   ThreadPool* background_;
   mutable Mutex listeners_mu_;
   std::map<std::string, std::vector<Listener>> listeners_

@@ -25,8 +25,12 @@ struct ServerConfig {
   std::string redis;                      // host:port: relays sessions between those servers
   int cache_mb = 1024;                    // map cache budget
   int max_sessions = 64;
-  int max_streams = 4096;             // watch + drive + SSE streams
-  int max_inflight = 64;              // unary requests being served at once
+  int max_streams = 4096;  // watch + drive + SSE streams
+  int max_inflight = 64;   // unary requests being served at once
+  // Each tenant's default quotas with API keys (tenant_quotas.h; a key line may set its own).
+  int tenant_max_sessions = 16;
+  int tenant_max_streams = 1024;
+  int tenant_max_plans = 2;
   int max_message_mb = 16;            // request size, gRPC and HTTP
   int workers = 4;                    // threads for map builds and plans
   int http_threads = 8;               // light calls' threads, both transports (store reads and writes)

@@ -84,9 +84,10 @@ class SessionManager {
   // Stops every session, closing their streams with `reason`; definitions stay stored.
   void Shutdown(const absl::Status& reason);
 
-  // Stream admission: false when --max-streams are open.
-  bool TryOpenStream();
-  void CloseStream();
+  // Stream admission for a caller of `tenant`: RESOURCE_EXHAUSTED when the tenant holds its
+  // stream quota or --max-streams are open; each OK is paired with a CloseStream.
+  absl::Status TryOpenStream(const std::string& tenant);
+  void CloseStream(const std::string& tenant);
   int active() const;
 
  private:
@@ -116,6 +117,7 @@ class SessionManager {
   // By store key (RequestContext::Scoped).
   std::map<std::string, std::shared_ptr<Session>> sessions_ ABSL_GUARDED_BY(mu_);
   int starting_ ABSL_GUARDED_BY(mu_) = 0;  // Creates past the cap check, not yet in sessions_
+  std::map<std::string, int> starting_by_tenant_ ABSL_GUARDED_BY(mu_);  // the same by tenant
   // Scoped request_id -> store key ("" while starting).
   std::map<std::string, std::string> by_request_ ABSL_GUARDED_BY(mu_);
   std::mt19937_64 ids_ ABSL_GUARDED_BY(mu_);
