@@ -44,6 +44,18 @@ struct TrimAfter {
   }
 };
 
+// A raster density's cells within the server's limit (--max-raster-cells): a model's cost grows
+// with them (a 700 x 700 raster's plans held 3 GB each).
+absl::Status CheckRasterCells(const DensityModel& model, int64_t max_cells) {
+  const auto* raster = std::get_if<RasterDensity>(&model);
+  if (raster == nullptr) return absl::OkStatus();
+  const int64_t cells = static_cast<int64_t>(raster->width) * raster->height;
+  if (cells <= max_cells) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrCat("density: a raster of ", raster->width, " x ", raster->height, " = ",
+                                                 cells, " cells, more than the server's ", max_cells,
+                                                 " (--max-raster-cells); resample it coarser"));
+}
+
 // A record of the caller's tenant; NotFound naming the id as the caller gave it.
 absl::StatusOr<StoredRecord> GetScoped(const Store& store, RecordKind kind, const RequestContext& ctx,
                                        const std::string& id, const char* what) {
@@ -352,6 +364,7 @@ absl::StatusOr<v1::Density> Backend::CreateDensity(const RequestContext& ctx, co
   TrimAfter trim{request.ByteSizeLong() > kLargeRequestBytes};
   absl::StatusOr<DensityModel> model = DensityFromProto(request.density());
   if (!model.ok()) return model.status();
+  if (absl::Status s = CheckRasterCells(*model, config_.max_raster_cells); !s.ok()) return s;
   const std::string id = DensityId(*model);
   bool created = false;
   absl::StatusOr<StoredRecord> existing =
@@ -425,26 +438,52 @@ absl::StatusOr<DensityModel> Backend::ResolveDensity(const RequestContext& ctx, 
     if (!record.ok()) return record.status();
     return ParseDensityJson(record->body);
   }
-  if (has_inline) return DensityFromProto(*inline_spec);
+  if (has_inline) {
+    absl::StatusOr<DensityModel> model = DensityFromProto(*inline_spec);
+    if (!model.ok()) return model.status();
+    if (absl::Status s = CheckRasterCells(*model, config_.max_raster_cells); !s.ok()) return s;
+    return model;
+  }
   return DensityModel(UniformDensity{});
 }
 
 absl::StatusOr<std::shared_ptr<const CoverageModel>> Backend::Model(const RegionMap& map, const DensityModel& model) {
   const std::string key = map.key + "|" + DensityId(model);
+  // One build per key at a time: concurrent plans of one (map, density) wait for the first
+  // build and share it (four plans of a large raster each built their own, 12 GB together).
+  std::shared_ptr<Mutex> gate;
+  {
+    MutexLock lock(&models_mu_);
+    if (auto it = models_.find(key); it != models_.end()) {
+      if (std::shared_ptr<const CoverageModel> held = it->second.lock()) return held;
+    }
+    std::shared_ptr<Mutex>& slot = model_builds_[key];
+    if (!slot) slot = std::make_shared<Mutex>();
+    gate = slot;
+  }
+  MutexLock building(gate.get());
   {
     MutexLock lock(&models_mu_);
     if (auto it = models_.find(key); it != models_.end()) {
       if (std::shared_ptr<const CoverageModel> held = it->second.lock()) return held;
     }
   }
+  TrimAfter trim{true};  // the elements' refinement leaves large temporaries
   absl::StatusOr<Density> density = Density::Create(model);
   if (!density.ok()) return density.status();
-  absl::StatusOr<CoverageModel> built = CoverageModel::Create(map.map, map.region, *density);
+  CoverageModelOptions options;
+  // The budget bounds the refinement past one element a mesh triangle (a finer mesh has that many).
+  options.elements.max_elements = std::max(config_.max_mass_elements, static_cast<int>(map.map->WorldMesh().F.rows()));
+  absl::StatusOr<CoverageModel> built = CoverageModel::Create(map.map, map.region, *density, options);
   if (!built.ok()) return built.status();
   auto shared = std::make_shared<const CoverageModel>(std::move(*built));
   MutexLock lock(&models_mu_);
   for (auto it = models_.begin(); it != models_.end();) it = it->second.expired() ? models_.erase(it) : std::next(it);
   models_[key] = shared;
+  // The gate goes with its last holder's use; a later build of the key makes a new one.
+  if (auto it = model_builds_.find(key); it != model_builds_.end() && it->second.use_count() <= 2) {
+    model_builds_.erase(it);
+  }
   return shared;
 }
 
@@ -461,6 +500,8 @@ absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1
     const std::string& tenant;
     ~PlanHold() { quotas.Release(QuotaKind::kPlans, tenant); }
   } hold{quotas_, ctx.tenant};
+  // Declared before the model: a raster's model, gone with the plan, is given back to the system.
+  TrimAfter trim{false};
   if (request.start_size() > 0) {
     if (request.agents() != 0 && request.agents() != request.start_size()) {
       return absl::InvalidArgumentError(
@@ -473,6 +514,7 @@ absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1
   }
   absl::StatusOr<DensityModel> density = ResolveDensity(ctx, request.density_id(), &request.density());
   if (!density.ok()) return density.status();
+  trim.large = std::holds_alternative<RasterDensity>(*density);
   absl::StatusOr<RegionMap> map =
       LoadMap(ctx, request.region_id(), request.target_vertices(), progress, request.robot_radius());
   if (!map.ok()) return map.status();

@@ -27,9 +27,11 @@ struct GrpcServices::Impl {
 };
 
 GrpcServices::GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& heavy, ThreadPool& light,
-                           Metrics& metrics, ApiKeys* keys)
-    : env_(new Env{backend, sessions, heavy, light, metrics, keys}), impl_(std::make_unique<Impl>(*env_)) {}
+                           Metrics& metrics, ApiKeys* keys, ByteBudget* buffered)
+    : env_(new Env{backend, sessions, heavy, light, metrics, keys, buffered}), impl_(std::make_unique<Impl>(*env_)) {}
 GrpcServices::~GrpcServices() = default;
+
+int GrpcServices::uploads_open() const { return env_->uploads.load(); }
 
 void GrpcServices::Register(grpc::ServerBuilder& builder) {
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;

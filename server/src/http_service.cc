@@ -40,7 +40,8 @@ struct HttpService::Impl {
 };
 
 HttpService::HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config,
-                         ThreadPool& workers, ThreadPool& light, ApiKeys* keys, const TlsFiles* tls)
+                         ThreadPool& workers, ThreadPool& light, ApiKeys* keys, const TlsFiles* tls,
+                         std::shared_ptr<ByteBudget> buffered)
     : impl_(std::make_unique<Impl>(backend, sessions, metrics, config, workers, light, keys)) {
   HttpServerOptions o;
   o.host = config.host;
@@ -50,6 +51,7 @@ HttpService::HttpService(Backend& backend, SessionManager& sessions, Metrics& me
   o.header_timeout_s = config.http_header_timeout_s;
   o.body_timeout_s = config.http_body_timeout_s;
   o.max_body_bytes = static_cast<size_t>(config.max_message_mb) << 20;
+  o.body_budget = std::move(buffered);
   if (tls) {
     o.tls_cert_pem = tls->cert_chain;
     o.tls_key_pem = tls->key;

@@ -26,6 +26,7 @@
 #include "covplan/server/store.h"
 #include "covplan/server/thread_pool.h"
 #include "covplan/server/tls_files.h"
+#include "covplan/sync/byte_budget.h"
 #include "covplan/sync/mutex.h"
 #include "spdlog/spdlog.h"
 
@@ -45,7 +46,8 @@ struct CovplanServer::Impl {
   std::unique_ptr<ReflectionV1Service> reflection_v1;
   std::unique_ptr<grpc::Server> grpc_server;
   std::unique_ptr<HttpService> http;
-  std::shared_ptr<ApiKeys> keys;  // null: no keys
+  std::shared_ptr<ApiKeys> keys;         // null: no keys
+  std::shared_ptr<ByteBudget> buffered;  // request bodies and upload parts held at once
   int grpc_port = 0;
   int http_port = -1;
   bool drained = false;
@@ -145,6 +147,7 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   impl->store = std::move(*store);
   impl->cache = std::make_unique<MapCache>(static_cast<size_t>(c.cache_mb) << 20);
   impl->pool = std::make_unique<ThreadPool>(c.workers, c.max_inflight);
+  impl->buffered = std::make_shared<ByteBudget>(static_cast<size_t>(c.max_buffered_mb) << 20);
   impl->light = std::make_unique<ThreadPool>(c.http_threads, std::max(c.http_threads, c.max_inflight));
   impl->backend = std::make_unique<Backend>(*impl->store, *impl->cache, impl->metrics, c, impl->pool.get());
   if (impl->keys) {
@@ -190,8 +193,14 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
   builder.AddListeningPort(absl::StrCat(c.host, ":", c.grpc_port), credentials, &impl->grpc_port);
   SetTransportOptions(builder, c);
   impl->grpc_services = std::make_unique<GrpcServices>(*impl->backend, *impl->sessions, *impl->pool, *impl->light,
-                                                       impl->metrics, impl->keys.get());
+                                                       impl->metrics, impl->keys.get(), impl->buffered.get());
   impl->grpc_services->Register(builder);
+  GrpcServices* services = impl->grpc_services.get();
+  impl->metrics.AddGauge("covplan_uploads_open", "gRPC upload streams open.", "gauge",
+                         [services] { return static_cast<double>(services->uploads_open()); });
+  ByteBudget* buffered = impl->buffered.get();
+  impl->metrics.AddGauge("covplan_buffered_bytes", "Request bodies and upload parts held, bytes.", "gauge",
+                         [buffered] { return static_cast<double>(buffered->used()); });
   impl->reflection_v1 = std::make_unique<ReflectionV1Service>(std::vector<std::string>{
       "covplan.v1.Regions", "covplan.v1.Densities", "covplan.v1.Plans", "covplan.v1.Sessions", "grpc.health.v1.Health",
       "grpc.reflection.v1alpha.ServerReflection", "grpc.reflection.v1.ServerReflection"});
@@ -225,7 +234,7 @@ absl::StatusOr<std::unique_ptr<CovplanServer>> CovplanServer::Start(const Server
     }
     impl->config.max_http_connections = fit.max_connections;
     impl->http = std::make_unique<HttpService>(*impl->backend, *impl->sessions, impl->metrics, c, *impl->pool,
-                                               *impl->light, impl->keys.get(), tls ? &*tls : nullptr);
+                                               *impl->light, impl->keys.get(), tls ? &*tls : nullptr, impl->buffered);
     absl::StatusOr<int> port = impl->http->Start();
     if (!port.ok()) {
       impl->grpc_server->Shutdown();

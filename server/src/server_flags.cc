@@ -36,6 +36,16 @@ absl::StatusOr<std::optional<ServerConfig>> ParseServerConfig(int argc, const ch
                  "With API keys: a tenant's plans running at once (a key line's plans=N sets its own)")
       ->envname("COVPLAN_TENANT_MAX_PLANS");
   app.add_option("--max-message-mb", c.max_message_mb, "Largest request, MiB")->envname("COVPLAN_MAX_MESSAGE_MB");
+  app.add_option("--max-buffered-mb", c.max_buffered_mb,
+                 "Request bodies and upload parts held at once, both ports, MiB; past it 429")
+      ->envname("COVPLAN_MAX_BUFFERED_MB");
+  app.add_option("--max-raster-cells", c.max_raster_cells, "A raster density's cells (width x height) at most")
+      ->envname("COVPLAN_MAX_RASTER_CELLS");
+  app.add_option("--max-mass-elements", c.max_mass_elements,
+                 "Density elements refined for one plan's or session's model, past one a mesh triangle (its memory)")
+      ->envname("COVPLAN_MAX_MASS_ELEMENTS");
+  app.add_option("--max-uploads", c.max_uploads, "gRPC upload streams open at once; past it RESOURCE_EXHAUSTED")
+      ->envname("COVPLAN_MAX_UPLOADS");
   app.add_option("--workers", c.workers, "Threads for map builds and plans")->envname("COVPLAN_WORKERS");
   app.add_option("--http-threads", c.http_threads,
                  "Threads for every call that is not a map build, plan or upload (store reads and writes), both ports")

@@ -256,5 +256,119 @@ TEST_F(RequestCostTest, ACallerWithoutAKeyIsRefusedBeforeItsBodyIsRead) {
   EXPECT_EQ(StatusOf(answer), 200) << answer.substr(0, 300);
 }
 
+// Issue 27: a 700 x 700 raster density's four concurrent plans peaked at 12.3 GB. A raster's
+// cells are bounded (--max-raster-cells), stored or given inline with a plan.
+TEST_F(RequestCostTest, ARasterDensityPastTheCellLimitIsRefusedByName) {
+  ServerConfig config = TestConfig(FreshDataDir("cost_raster"));
+  config.max_raster_cells = 100;
+  Start(config);
+  auto raster = [](int w, int h) {
+    return json(
+        {{"raster",
+          {{"bounds", {0, 0, 120, 60}}, {"width", w}, {"height", h}, {"values", std::vector<double>(w * h, 1.0)}}}});
+  };
+  httplib::Result ok = http_->Post("/v1/densities", raster(10, 10).dump(), "application/json");
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->status, 200) << ok->body;
+  httplib::Result over = http_->Post("/v1/densities", raster(11, 10).dump(), "application/json");
+  ASSERT_TRUE(over);
+  EXPECT_EQ(over->status, 400) << over->body;
+  EXPECT_NE(
+      over->body.find("density: a raster of 11 x 10 = 110 cells, more than the server's 100 (--max-raster-cells)"),
+      std::string::npos)
+      << over->body;
+  httplib::Result plan =
+      http_->Post("/v1/plans", json({{"regionId", UploadYard()}, {"agents", 2}, {"density", raster(20, 20)}}).dump(),
+                  "application/json");
+  ASSERT_TRUE(plan);
+  EXPECT_EQ(plan->status, 400) << plan->body;
+  EXPECT_NE(plan->body.find("--max-raster-cells"), std::string::npos) << plan->body;
+}
+
+// Issue 27: 40 concurrent UploadRegion streams of 16 MiB held 1003 MiB. Upload streams are
+// bounded in number (--max-uploads) and every upload part and request body comes out of one
+// budget (--max-buffered-mb): past either the caller gets RESOURCE_EXHAUSTED / 429 by name,
+// and what was held is given back.
+TEST_F(RequestCostTest, UploadsAndBodiesBeingReceivedAreBoundedInNumberAndBytes) {
+  ServerConfig config = TestConfig(FreshDataDir("cost_uploads"));
+  config.max_uploads = 2;
+  config.max_buffered_mb = 3;
+  Start(config);
+  // Two streams open (nothing sent yet) hold the two slots: a third is refused.
+  std::vector<std::unique_ptr<grpc::ClientContext>> contexts;
+  std::vector<std::unique_ptr<grpc::ClientWriter<v1::UploadChunk>>> writers;
+  std::vector<v1::Region> replies(3);
+  auto uploads_open = [this] {
+    const std::string metrics =
+        Raw(server_->http_port(), "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+    const size_t at = metrics.find("\ncovplan_uploads_open ");
+    return at == std::string::npos ? -1 : std::atoi(metrics.c_str() + at + 22);
+  };
+  for (int i = 0; i < 3; ++i) {
+    contexts.push_back(Deadline(30));
+    writers.push_back(client_->regions->UploadRegion(contexts.back().get(), &replies[i]));
+    const auto waiting = std::chrono::steady_clock::now();
+    while (i < 2 && uploads_open() != i + 1 && std::chrono::steady_clock::now() - waiting < std::chrono::seconds(10)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  // The refused one ends by itself; the first two wait for their parts.
+  writers[2]->WritesDone();
+  grpc::Status third = writers[2]->Finish();
+  EXPECT_EQ(third.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << third.error_message();
+  EXPECT_NE(third.error_message().find("2 uploads are in progress, the server's limit"), std::string::npos)
+      << third.error_message();
+  // Parts past the byte budget (3 MiB, the bodies and parts of both transports together).
+  v1::UploadChunk part;
+  part.set_data(std::string(1 << 20, ' '));
+  bool open = true;
+  for (int i = 0; i < 4 && open; ++i) open = writers[0]->Write(part);
+  writers[0]->WritesDone();
+  grpc::Status over = writers[0]->Finish();
+  EXPECT_EQ(over.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << over.error_message();
+  EXPECT_NE(over.error_message().find("hold the server's 3 MiB for them"), std::string::npos) << over.error_message();
+  // Its bytes and its slot are given back: a whole upload goes through on the freed slot.
+  writers[1]->WritesDone();
+  (void)writers[1]->Finish();  // an empty upload: refused as no region, which is not the point
+  auto ctx = Deadline(30);
+  v1::Region region;
+  auto writer = client_->regions->UploadRegion(ctx.get(), &region);
+  v1::UploadChunk whole;
+  whole.set_data(ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson"));
+  ASSERT_TRUE(writer->Write(whole));
+  writer->WritesDone();
+  const grpc::Status uploaded = writer->Finish();
+  EXPECT_TRUE(uploaded.ok()) << uploaded.error_message();
+
+  // REST: a body's declared length is taken from the budget before it is read. Two of 1.4 MiB
+  // whose bodies have not come yet hold 2.8 of the 3 MiB: a third is refused at once, 429.
+  const std::string head =
+      "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+      "Content-Length: 1468006\r\n\r\n";
+  const int port = server_->http_port();
+  std::vector<int> waiting;
+  for (int i = 0; i < 2; ++i) {
+    waiting.push_back(Connect(port));
+    ASSERT_TRUE(SendAll(waiting.back(), head));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // both headers read
+  std::string answer = Raw(port, head, 10);
+  EXPECT_EQ(StatusOf(answer), 429) << answer.substr(0, 300);
+  EXPECT_NE(BodyOf(answer).find("the request bodies being received hold the server's 3 MiB"), std::string::npos)
+      << answer;
+  for (int fd : waiting) ::close(fd);
+  // Given back when those connections go: a body is taken again.
+  const std::string small = ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson");
+  const auto asking = std::chrono::steady_clock::now();
+  do {
+    answer = Raw(port,
+                 "POST /v1/regions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                 "Connection: close\r\nContent-Length: " +
+                     std::to_string(small.size()) + "\r\n\r\n" + small,
+                 10);
+  } while (StatusOf(answer) == 429 && std::chrono::steady_clock::now() - asking < std::chrono::seconds(10));
+  EXPECT_EQ(StatusOf(answer), 200) << answer.substr(0, 300);
+}
+
 }  // namespace
 }  // namespace covplan::testing

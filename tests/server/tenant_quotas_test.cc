@@ -5,8 +5,8 @@
 #include "covplan/server/tenant_quotas.h"
 
 #include <httplib.h>
-#include <nlohmann/json.hpp>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <filesystem>
@@ -64,7 +64,8 @@ TEST(TenantQuotasTest, TheKeysFileSetsATenantsQuotasOnItsLines) {
   EXPECT_EQ(acme.plans, 1);
   EXPECT_FALSE((*keys)->quotas().at("globex").sessions.has_value());
   for (const auto& [line, message] : std::vector<std::pair<std::string, std::string>>{
-           {"acme operator " + hash + " sessions=0", "keys:1: sessions: must be a whole number, 1 to 1000000, got \"0\""},
+           {"acme operator " + hash + " sessions=0",
+            "keys:1: sessions: must be a whole number, 1 to 1000000, got \"0\""},
            {"acme operator " + hash + " plans=x", "plans: must be a whole number"},
            {"acme operator " + hash + " cpu=3", "unexpected \"cpu=3\"; after the key: [<rate>] [sessions=N]"},
            {"acme operator " + hash + " 10 20", "unexpected \"20\""},
@@ -115,11 +116,11 @@ class TenantQuotaServerTest : public ServerTest {
     return fd;
   }
   std::string Region(const char* key) const {
-    const json region = Call(key, "POST", "/v1/regions",
-                             json({{"geojson", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson")},
-                                   {"buildMap", false}})
-                                 .dump(),
-                             200);
+    const json region = Call(
+        key, "POST", "/v1/regions",
+        json({{"geojson", ReadFile(std::string(COVPLAN_SOURCE_DIR) + "/examples/yard.geojson")}, {"buildMap", false}})
+            .dump(),
+        200);
     return region.value("id", "");
   }
   int port_ = 0;
@@ -174,17 +175,18 @@ TEST_F(TenantQuotaServerTest, ATenantAtItsQuotasIsRefusedByNameWhileAnotherIsSer
   const int running = Connect(port_);
   ASSERT_TRUE(SendAll(running, Request(kAcme, "POST", "/v1/plans", long_plan)));
   // A short plan of acme's is served until the long one holds the quota, then refused by name.
-  const std::string short_plan = json({{"regionId", acme_region}, {"agents", 2}, {"parameters", {{"kStar", 2}}}}).dump();
+  const std::string short_plan =
+      json({{"regionId", acme_region}, {"agents", 2}, {"parameters", {{"kStar", 2}}}}).dump();
   std::string answer;
   const auto started = std::chrono::steady_clock::now();
   do {
     answer = Raw(port_, Request(kAcme, "POST", "/v1/plans", short_plan), 60);
   } while (StatusOf(answer) == 200 && std::chrono::steady_clock::now() - started < std::chrono::seconds(30));
   EXPECT_EQ(StatusOf(answer), 429) << answer.substr(0, 400);
-  EXPECT_NE(BodyOf(answer).find("plans: tenant acme holds its quota of 1 plans running"), std::string::npos)
-      << answer;
-  const json plan = Call(kGlobex, "POST", "/v1/plans",
-                         json({{"regionId", globex_region}, {"agents", 2}, {"parameters", {{"kStar", 2}}}}).dump(), 200);
+  EXPECT_NE(BodyOf(answer).find("plans: tenant acme holds its quota of 1 plans running"), std::string::npos) << answer;
+  const json plan =
+      Call(kGlobex, "POST", "/v1/plans",
+           json({{"regionId", globex_region}, {"agents", 2}, {"parameters", {{"kStar", 2}}}}).dump(), 200);
   EXPECT_EQ(plan.value("agents", 0), 2) << plan.dump().substr(0, 200);
   ::close(running);  // the long plan stops (its client left) and gives the quota back
   const auto stopping = std::chrono::steady_clock::now();

@@ -55,7 +55,10 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
 
   template <class... Args>
   explicit Connection(HttpServer::Impl& server, Args&&... args)
-      : server_(server), stream_(std::forward<Args>(args)...), timer_(stream_.get_executor()) {
+      : server_(server),
+        stream_(std::forward<Args>(args)...),
+        timer_(stream_.get_executor()),
+        body_bytes_(server.options.body_budget.get()) {
     ++server_.connections;
   }
   ~Connection() {
@@ -94,6 +97,7 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
   }
 
   void ReadHeader() {
+    body_bytes_.Reset();
     if (server_.stopping) return Close();
     parser_.emplace();
     // The whole header, request line included, up to the header budget plus the target's; the
@@ -158,6 +162,14 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
                                              : server_.options.max_body_bytes;
     if (const boost::optional<uint64_t> length = parser_->content_length(); length && *length > body_limit_) {
       return Refuse(413, absl::StrCat("body: larger than ", body_limit_, " bytes"));
+    }
+    // The body's bytes come out of the server's budget for bodies buffered at once, before any
+    // is read: its declared length, or the route's limit for a chunked one.
+    const boost::optional<uint64_t> length = parser_->content_length();
+    const size_t expected = length ? static_cast<size_t>(*length) : (parser_->chunked() ? body_limit_ : 0);
+    if (expected > 0 && !body_bytes_.Grow(expected)) {
+      return Refuse(429, absl::StrCat("server busy: the request bodies being received hold the server's ",
+                                      server_.options.body_budget->limit() >> 20, " MiB for them; retry with backoff"));
     }
     parser_->body_limit(body_limit_);  // no body byte is parsed yet
     if (beast::iequals(header[http::field::expect], "100-continue")) {
@@ -330,6 +342,7 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
       Lowest().socket().cancel(ec);
     }
     gone_.reset();
+    body_bytes_.Reset();  // the handler is done with the body
     auto res = std::make_shared<http::response<http::string_body>>(static_cast<http::status>(response.status), 11);
     res->set(http::field::content_type, response.content_type);
     for (const auto& [name, value] : response.headers) res->set(name, value);
@@ -478,6 +491,7 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
   size_t body_limit_ = 0;                 // bytes, its route's
   bool unread_body_ = false;              // its body is still to come
   std::string peer_;
+  ByteReservation body_bytes_;  // the request's body's share of options.body_budget, until answered
   bool over_limit_ = false;
   bool keep_alive_ = true;
   bool closed_ = false;

@@ -7,6 +7,7 @@
 #ifndef COVPLAN_SERVER_RPC_CALL_ENV_H_
 #define COVPLAN_SERVER_RPC_CALL_ENV_H_
 
+#include <atomic>
 #include <chrono>
 
 #include <grpcpp/server_context.h>
@@ -19,6 +20,7 @@
 #include "covplan/server/request_context.h"
 #include "covplan/server/session_manager.h"
 #include "covplan/server/thread_pool.h"
+#include "covplan/sync/byte_budget.h"
 
 namespace covplan {
 
@@ -28,7 +30,9 @@ struct GrpcServices::Env {
   ThreadPool& heavy;  // map builds, plans, uploads (IsHeavyMethod), shared with REST's
   ThreadPool& light;  // every other call and stream open, shared with REST's
   Metrics& metrics;
-  ApiKeys* keys;  // null: no keys, every caller is the default tenant's
+  ApiKeys* keys;                // null: no keys, every caller is the default tenant's
+  ByteBudget* buffered;         // request bodies and upload parts held at once, shared with REST
+  std::atomic<int> uploads{0};  // upload streams open (--max-uploads)
 };
 
 namespace rpc {

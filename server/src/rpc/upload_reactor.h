@@ -37,6 +37,16 @@ class UploadReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
       Done(auth);
       return;
     }
+    // Each open upload stream may hold up to a request's size: their number is bounded.
+    const int max_uploads = env_.backend.config().max_uploads;
+    if (env_.uploads.fetch_add(1) >= max_uploads) {
+      env_.uploads.fetch_sub(1);
+      ++env_.metrics.rejected;
+      Done(absl::ResourceExhaustedError(absl::StrCat(
+          "server busy: ", max_uploads, " uploads are in progress, the server's limit; retry with backoff")));
+      return;
+    }
+    counted_ = true;
     StartRead(&wire_);
   }
   void OnReadDone(bool ok) override {
@@ -53,6 +63,12 @@ class UploadReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
         return Done(absl::ResourceExhaustedError(
             absl::StrCat("data: the upload exceeds ", env_.backend.config().max_message_mb, " MiB")));
       }
+      if (!held_.Grow(chunk_.data().size())) {
+        ++env_.metrics.rejected;
+        return Done(absl::ResourceExhaustedError(
+            absl::StrCat("server busy: the uploads and request bodies being received hold the server's ",
+                         env_.buffered->limit() >> 20, " MiB for them; retry with backoff")));
+      }
       body_ += chunk_.data();
       StartRead(&wire_);
       return;
@@ -68,10 +84,16 @@ class UploadReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
       Done(absl::ResourceExhaustedError("server busy: too many requests in flight; retry with backoff"));
     }
   }
-  void OnDone() override { delete this; }
+  void OnDone() override {
+    if (counted_) env_.uploads.fetch_sub(1);
+    delete this;
+  }
 
  private:
   void Done(const absl::Status& status) {
+    // The parts go as the call ends, not when gRPC lets the reactor go.
+    std::string().swap(body_);
+    held_.Reset();
     env_.metrics.ObserveRequest("grpc", method_, StatusCodeName(status.code()),
                                 std::chrono::duration<double>(SteadyClock::now() - start_).count());
     Log(rc_, method_, status, start_);
@@ -87,6 +109,8 @@ class UploadReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
   grpc::ByteBuffer wire_;
   v1::UploadChunk chunk_;
   std::string body_;
+  ByteReservation held_{env_.buffered};  // body_'s bytes of the shared budget
+  bool counted_ = false;                 // holds one of env_.uploads
   int parts_ = 0;
   bool build_map_ = false;
 };

@@ -117,6 +117,8 @@ class Backend {
   Mutex models_mu_;
   std::map<std::string, std::weak_ptr<const CoverageModel>> models_
       ABSL_GUARDED_BY(models_mu_);  // (map key, density id) -> model
+  std::map<std::string, std::shared_ptr<Mutex>> model_builds_
+      ABSL_GUARDED_BY(models_mu_);  // the same key -> held while one builds it
 };
 
 // The cache and store key of a region's map at a mesh size (region_id in its tenant's namespace).

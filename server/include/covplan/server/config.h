@@ -32,6 +32,10 @@ struct ServerConfig {
   int tenant_max_streams = 1024;
   int tenant_max_plans = 2;
   int max_message_mb = 16;            // request size, gRPC and HTTP
+  int max_buffered_mb = 256;          // request bodies and upload parts held at once, both ports
+  int max_uploads = 8;                // gRPC upload streams open at once
+  int64_t max_raster_cells = 262144;  // a raster density's width x height (512 x 512)
+  int max_mass_elements = 1000000;    // a plan's or session's density elements: its model's memory
   int workers = 4;                    // threads for map builds and plans
   int http_threads = 8;               // light calls' threads, both transports (store reads and writes)
   double http_deadline_s = 600;       // a REST call's deadline (the CLI's for gRPC); less on request

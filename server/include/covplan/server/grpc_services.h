@@ -17,16 +17,19 @@
 #include "covplan/server/metrics.h"
 #include "covplan/server/session_manager.h"
 #include "covplan/server/thread_pool.h"
+#include "covplan/sync/byte_budget.h"
 
 namespace covplan {
 
 class GrpcServices {
  public:
   // keys null: no API keys (every caller is the default tenant's admin).
+  // `buffered` (may be null) bounds the upload parts held at once.
   GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& heavy, ThreadPool& light, Metrics& metrics,
-               ApiKeys* keys);
+               ApiKeys* keys, ByteBudget* buffered);
   ~GrpcServices();
   void Register(grpc::ServerBuilder& builder);
+  int uploads_open() const;  // upload streams open now (--max-uploads)
 
   struct Env;
 

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "covplan/sync/byte_budget.h"
 
 namespace covplan {
 
@@ -105,6 +106,9 @@ struct HttpServerOptions {
   size_t max_header_bytes = 16 << 10;
   size_t max_target_bytes = 8 << 10;
   size_t max_body_bytes = 16 << 20;
+  // Bytes of request bodies all connections may hold at once (null: no bound); a request past it
+  // is answered 429 before its body is read.
+  std::shared_ptr<ByteBudget> body_budget;
   // TLS: both set turns it on (PEM texts, checked by the caller: LoadTlsFiles); client_ca_pem
   // set asks for and verifies client certificates signed by it.
   std::string tls_cert_pem;

@@ -24,6 +24,7 @@
 #include "covplan/server/session_manager.h"
 #include "covplan/server/thread_pool.h"
 #include "covplan/server/tls_files.h"
+#include "covplan/sync/byte_budget.h"
 
 namespace covplan {
 
@@ -31,9 +32,10 @@ class HttpService {
  public:
   // All must outlive the service; `workers` runs the heavy routes (IsHeavyMethod), `light` the
   // others. `tls` (null: plaintext) is HTTPS's certificate, key and client CA, read while
-  // constructing.
+  // constructing. `buffered` (may be null) bounds the request bodies held at once.
   HttpService(Backend& backend, SessionManager& sessions, Metrics& metrics, const ServerConfig& config,
-              ThreadPool& workers, ThreadPool& light, ApiKeys* keys, const TlsFiles* tls);
+              ThreadPool& workers, ThreadPool& light, ApiKeys* keys, const TlsFiles* tls,
+              std::shared_ptr<ByteBudget> buffered);
   ~HttpService();
   // Binds config.host:config.http_port (0: any free port) and serves; returns the port.
   absl::StatusOr<int> Start();
