@@ -39,7 +39,7 @@ configure() {  # build dir, compile flags, link flags, extra cmake arguments...
 # The server's suites and what they run (the binary for the process and fault tests).
 server_targets=(covplan-server server_test server_target_worker_test server_e2e_test server_hostile_test server_security_test
                 server_binary_test server_fault_test)
-fuzz_targets=(geojson mesh_io density http_request drive_report)
+fuzz_targets=(geojson mesh_io density http_request drive_report report_body drive_stream)
 # Left out of both sanitized server runs: the 1,000-stream probe test (its 1,100 connections must
 # all be served within 10 s, which the sanitizers' slowdown decides, not the server) and the
 # end-to-end suite's PostgreSQL re-run.

@@ -5,8 +5,13 @@
 #ifndef COVPLAN_TESTS_FUZZ_FUZZ_SERVER_H_
 #define COVPLAN_TESTS_FUZZ_FUZZ_SERVER_H_
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -72,6 +77,36 @@ class FuzzServer {
   std::unique_ptr<v1::Sessions::Stub> sessions_;
   std::string region_id_, session_id_;
 };
+
+// Sends `bytes` on a fresh REST connection to 127.0.0.1:port, half-closes, and returns all the
+// server answers; aborts (a hang) when it neither answers nor closes in 2 minutes. Not less: a
+// request may be real work (a plan of 2 agents on the 1,000-vertex yard took 10.5 s under ASan).
+inline std::string Exchange(int port, const std::string& bytes) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) std::abort();
+  size_t sent = 0;
+  while (sent < bytes.size()) {
+    const ssize_t n = ::send(fd, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
+    if (n <= 0) break;
+    sent += static_cast<size_t>(n);
+  }
+  ::shutdown(fd, SHUT_WR);
+  std::string out;
+  char buffer[16384];
+  for (;;) {
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 120000) <= 0) std::abort();
+    const ssize_t n = ::recv(fd, buffer, sizeof buffer, 0);
+    if (n <= 0) break;
+    out.append(buffer, static_cast<size_t>(n));
+  }
+  ::close(fd);
+  return out;
+}
 
 }  // namespace covplan::fuzz
 
