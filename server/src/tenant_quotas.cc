@@ -6,45 +6,19 @@ namespace covplan {
 namespace {
 
 int Limit(const TenantQuota& q, QuotaKind kind) {
-  switch (kind) {
-    case QuotaKind::kSessions:
-      return q.sessions;
-    case QuotaKind::kStreams:
-      return q.streams;
-    case QuotaKind::kPlans:
-      return q.plans;
-  }
-  return 0;
+  const int limits[] = {q.sessions, q.streams, q.plans};
+  return limits[static_cast<int>(kind)];
 }
 
-const char* Field(QuotaKind kind) {
-  switch (kind) {
-    case QuotaKind::kSessions:
-      return "sessions";
-    case QuotaKind::kStreams:
-      return "streams";
-    case QuotaKind::kPlans:
-      return "plans";
-  }
-  return "";
-}
-
-const char* What(QuotaKind kind) {
-  switch (kind) {
-    case QuotaKind::kSessions:
-      return "live sessions";
-    case QuotaKind::kStreams:
-      return "open streams";
-    case QuotaKind::kPlans:
-      return "plans running";
-  }
-  return "";
-}
+// The key line's field and the words for what it counts, by QuotaKind.
+constexpr const char* kField[] = {"sessions", "streams", "plans"};
+constexpr const char* kWhat[] = {"live sessions", "open streams", "plans running"};
 
 absl::Status Refusal(QuotaKind kind, const std::string& tenant, int limit) {
-  return absl::ResourceExhaustedError(absl::StrCat(Field(kind), ": tenant ", tenant, " holds its quota of ", limit, " ",
-                                                   What(kind), "; end one, or raise it on the tenant's key line (",
-                                                   Field(kind), "=N in the API keys file)"));
+  const int k = static_cast<int>(kind);
+  return absl::ResourceExhaustedError(absl::StrCat(kField[k], ": tenant ", tenant, " holds its quota of ", limit, " ",
+                                                   kWhat[k], "; end one, or raise it on the tenant's key line (",
+                                                   kField[k], "=N in the API keys file)"));
 }
 
 }  // namespace

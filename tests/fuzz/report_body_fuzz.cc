@@ -23,8 +23,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const int status = std::atoi(answer.c_str() + 9);
   if (status >= 500 || status < 200) std::abort();
   const size_t split = answer.find("\r\n\r\n");
-  const nlohmann::json reply = nlohmann::json::parse(answer.substr(split == std::string::npos ? 0 : split + 4),
-                                                     nullptr, false);
+  const nlohmann::json reply =
+      nlohmann::json::parse(answer.substr(split == std::string::npos ? 0 : split + 4), nullptr, false);
   if (!reply.is_object()) std::abort();  // a JSON body, an answer's or an error's
   if (status == 200) {
     // One result a report the body held.
