@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <csignal>
+#include <cstdio>
 #include <fstream>
 #include <string>
 #include <thread>
@@ -283,6 +284,33 @@ TEST_F(RequestCostTest, ARasterDensityPastTheCellLimitIsRefusedByName) {
   ASSERT_TRUE(plan);
   EXPECT_EQ(plan->status, 400) << plan->body;
   EXPECT_NE(plan->body.find("--max-raster-cells"), std::string::npos) << plan->body;
+}
+
+// A plan's model refines the density's elements within --max-mass-elements (its memory): a
+// budget near the mesh's one a triangle leaves a larger quadrature error, which the plan states.
+TEST_F(RequestCostTest, TheDensityElementBudgetBoundsAPlansModelAndItsErrorIsStated) {
+  constexpr int kN = 64;
+  std::vector<double> values(kN * kN);
+  for (int i = 0; i < kN * kN; ++i) values[i] = 1 + 40 * ((i * 7919) % 13 == 0) + (i % kN) * 0.1;  // sharp spikes
+  const json raster = {{"raster", {{"bounds", {0, 0, 120, 60}}, {"width", kN}, {"height", kN}, {"values", values}}}};
+  double error[2] = {0, 0};
+  int i = 0;
+  for (int budget : {10000, 100000}) {
+    ServerConfig config = TestConfig(FreshDataDir("cost_elements_" + std::to_string(budget)));
+    config.max_mass_elements = budget;
+    Start(config);
+    httplib::Result plan = http_->Post(
+        "/v1/plans",
+        json({{"regionId", UploadYard()}, {"agents", 2}, {"targetVertices", 3000}, {"density", raster}}).dump(),
+        "application/json");
+    ASSERT_TRUE(plan);
+    ASSERT_EQ(plan->status, 200) << plan->body;
+    error[i++] = json::parse(plan->body).value("massError", 0.0);
+    server_.reset();
+  }
+  EXPECT_GT(error[0], 0);
+  EXPECT_GT(error[0], 2 * error[1]) << "the budget of 10000 elements: " << error[0] << ", of 100000: " << error[1];
+  std::printf("mass error with 10000 elements %.3g, with 100000 %.3g\n", error[0], error[1]);
 }
 
 // Issue 27: 40 concurrent UploadRegion streams of 16 MiB held 1003 MiB. Upload streams are

@@ -307,7 +307,11 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
         post([self, response = std::move(response)]() mutable { self->Write(std::move(response)); });
       });
     }
-    if (queued) return WatchPeer();
+    if (queued) {
+      // A handler's client may leave while it runs; an event stream's is watched once it streams.
+      if (!route->stream) WatchPeer();
+      return;
+    }
     if (!queued) {
       if (server_.stopping) return Refuse(503, "server is shutting down");
       Write(server_.render(429, "server busy: too many requests in flight; retry with backoff"));

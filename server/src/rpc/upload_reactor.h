@@ -84,16 +84,16 @@ class UploadReactor final : public grpc::ServerReadReactor<grpc::ByteBuffer> {
       Done(absl::ResourceExhaustedError("server busy: too many requests in flight; retry with backoff"));
     }
   }
-  void OnDone() override {
-    if (counted_) env_.uploads.fetch_sub(1);
-    delete this;
-  }
+  void OnDone() override { delete this; }
 
  private:
   void Done(const absl::Status& status) {
-    // The parts go as the call ends, not when gRPC lets the reactor go.
+    // The parts and the slot go as the call ends, before its status reaches the client (not when
+    // gRPC lets the reactor go, later): a client told its upload ended may start the next.
     std::string().swap(body_);
     held_.Reset();
+    if (counted_) env_.uploads.fetch_sub(1);
+    counted_ = false;
     env_.metrics.ObserveRequest("grpc", method_, StatusCodeName(status.code()),
                                 std::chrono::duration<double>(SteadyClock::now() - start_).count());
     Log(rc_, method_, status, start_);
