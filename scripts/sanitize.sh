@@ -88,11 +88,19 @@ SessionsTest.ACreationRetriedWithItsRequestIdIsOneSession 1 8
 COSTS
 }
 
-server_suites() {  # build dir: the server's suites, two at a time, then the timed ones alone
+server_suites() {  # build dir [more to leave out]: the server's suites, two at a time, then the timed ones alone
+  local excluded=${server_excluded}${2:+|$2}
   seed_costs "$1"
-  ctest --test-dir "$1" --output-on-failure -j "$jobs" --timeout 900 -L server -E "${server_excluded}|${server_serial}"
-  ctest --test-dir "$1" --output-on-failure -j 1 --timeout 900 -L server -R "${server_serial}" -E "${server_excluded}"
+  ctest --test-dir "$1" --output-on-failure -j "$jobs" --timeout 900 -L server -E "${excluded}|${server_serial}"
+  ctest --test-dir "$1" --output-on-failure -j 1 --timeout 900 -L server -R "${server_serial}" -E "${excluded}"
 }
+
+# Left out of the ASan+UBSan server run only: the server out of descriptors. UBSan's vptr check
+# reads memory through a pipe it makes, which a process with no descriptor left cannot: it reports
+# a valid object as one with an invalid vptr and halts (CI rehearsal, 2026-12-24). The release and
+# TSan runs hold the test.
+asan_server_excluded='ServerBinaryTest\.OutOfDescriptors'
+
 
 run_asan() {  # "all" or "server"
   local build=build-asan start scope=$1
@@ -123,7 +131,7 @@ run_asan() {  # "all" or "server"
   # differs only in the store, whose libpq code runs here in server_test (PostgresStore.*) and in
   # the suites that are on PostgreSQL only (SharedStoreTest, ReplicasTest); the release suite runs
   # both.
-  server_suites "$build"
+  server_suites "$build" "$asan_server_excluded"
   stamp "asan: the $scope test suites clean under ASan+UBSan in $(( $(date +%s) - start )) s"
 
   # Two fuzz targets at a time (each is one process on one core): the same seconds each, in half

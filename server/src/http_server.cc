@@ -61,12 +61,8 @@ void HttpServer::Impl::RefuseWithoutDescriptor() {
   const int fd = ::accept4(acceptor->native_handle(), nullptr, nullptr, SOCK_CLOEXEC);
   if (fd >= 0) {
     if (!tls) {
-      const HttpResponse busy = render(503, "server busy: out of descriptors; retry with backoff");
-      const std::string answer = absl::StrCat("HTTP/1.1 503 Service Unavailable\r\nContent-Type: ", busy.content_type,
-                                              "\r\nContent-Length: ", busy.body.size(),
-                                              "\r\nRetry-After: 1\r\nConnection: close\r\n\r\n", busy.body);
       // One non-blocking send into the new socket's empty buffer: it fits, or the client loses it.
-      ::send(fd, answer.data(), answer.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+      ::send(fd, no_descriptor_answer.data(), no_descriptor_answer.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
     }
     ::close(fd);
     ++descriptor_refusals;
@@ -121,6 +117,10 @@ absl::StatusOr<int> HttpServer::Start() {
   const int port = s.acceptor->local_endpoint().port();
   s.acceptor->native_non_blocking(true, ec);
   s.accept_timer.emplace(s.ioc);
+  s.no_descriptor_answer = absl::StrCat(
+      "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\n"
+      "Content-Length: ",
+      o.out_of_descriptors_body.size(), "\r\nRetry-After: 1\r\nConnection: close\r\n\r\n", o.out_of_descriptors_body);
   s.Accept();
   for (int i = 0; i < std::max(1, o.io_threads); ++i) {
     s.threads.emplace_back([&s] {

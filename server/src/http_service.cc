@@ -4,6 +4,7 @@
 #include <set>
 #include <utility>
 
+#include "covplan/server/errors.h"
 #include "covplan/server/http_server.h"
 #include "covplan/sync/mutex.h"
 #include "rest/browser_guard.h"
@@ -52,6 +53,8 @@ HttpService::HttpService(Backend& backend, SessionManager& sessions, Metrics& me
   o.body_timeout_s = config.http_body_timeout_s;
   o.max_body_bytes = static_cast<size_t>(config.max_message_mb) << 20;
   o.body_budget = std::move(buffered);
+  o.out_of_descriptors_body =
+      ErrorJson(absl::UnavailableError("server busy: out of descriptors; retry with backoff"), "", 503);
   if (tls) {
     o.tls_cert_pem = tls->cert_chain;
     o.tls_key_pem = tls->key;

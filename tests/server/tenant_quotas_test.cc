@@ -5,6 +5,7 @@
 #include "covplan/server/tenant_quotas.h"
 
 #include <httplib.h>
+#include <poll.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
@@ -172,16 +173,23 @@ TEST_F(TenantQuotaServerTest, ATenantAtItsQuotasIsRefusedByNameWhileAnotherIsSer
                                       {"strategy", "sectorial"},
                                       {"parameters", {{"search", "literal"}, {"kStar", 400}}}})
                                     .dump();
-  const int running = Connect(port_);
+  int running = Connect(port_);
   ASSERT_TRUE(SendAll(running, Request(kAcme, "POST", "/v1/plans", long_plan)));
-  // A short plan of acme's is served until the long one holds the quota, then refused by name.
-  const std::string short_plan =
-      json({{"regionId", acme_region}, {"agents", 2}, {"parameters", {{"kStar", 2}}}}).dump();
+  // A probe that holds the quota only for an instant (a plan of a region nobody has: 404 once
+  // admitted) is answered 404 until the long plan holds the quota, then 429 by name. Should the
+  // long plan have met a probe's instant (its answer is then already there), it is sent again.
+  const std::string probe = json({{"regionId", "rgn_0000000000000000"}, {"agents", 2}}).dump();
   std::string answer;
   const auto started = std::chrono::steady_clock::now();
   do {
-    answer = Raw(port_, Request(kAcme, "POST", "/v1/plans", short_plan), 60);
-  } while (StatusOf(answer) == 200 && std::chrono::steady_clock::now() - started < std::chrono::seconds(30));
+    pollfd p = {running, POLLIN, 0};
+    if (::poll(&p, 1, 0) == 1) {
+      ::close(running);
+      running = Connect(port_);
+      ASSERT_TRUE(SendAll(running, Request(kAcme, "POST", "/v1/plans", long_plan)));
+    }
+    answer = Raw(port_, Request(kAcme, "POST", "/v1/plans", probe), 60);
+  } while (StatusOf(answer) == 404 && std::chrono::steady_clock::now() - started < std::chrono::seconds(30));
   EXPECT_EQ(StatusOf(answer), 429) << answer.substr(0, 400);
   EXPECT_NE(BodyOf(answer).find("plans: tenant acme holds its quota of 1 plans running"), std::string::npos) << answer;
   const json plan =
@@ -191,9 +199,9 @@ TEST_F(TenantQuotaServerTest, ATenantAtItsQuotasIsRefusedByNameWhileAnotherIsSer
   ::close(running);  // the long plan stops (its client left) and gives the quota back
   const auto stopping = std::chrono::steady_clock::now();
   do {
-    answer = Raw(port_, Request(kAcme, "POST", "/v1/plans", short_plan), 60);
+    answer = Raw(port_, Request(kAcme, "POST", "/v1/plans", probe), 60);
   } while (StatusOf(answer) == 429 && std::chrono::steady_clock::now() - stopping < std::chrono::seconds(60));
-  EXPECT_EQ(StatusOf(answer), 200) << answer.substr(0, 400);
+  EXPECT_EQ(StatusOf(answer), 404) << answer.substr(0, 400);
 }
 
 }  // namespace

@@ -312,10 +312,8 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
       if (!route->stream) WatchPeer();
       return;
     }
-    if (!queued) {
-      if (server_.stopping) return Refuse(503, "server is shutting down");
-      Write(server_.render(429, "server busy: too many requests in flight; retry with backoff"));
-    }
+    if (server_.stopping) return Refuse(503, "server is shutting down");
+    Write(server_.render(429, "server busy: too many requests in flight; retry with backoff"));
   }
 
   // While the request's handler runs on a pool: a client that closes its side (a read of no
@@ -324,19 +322,23 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
   // departure.
   void WatchPeer() {
     watching_ = true;
-    Lowest().socket().async_wait(tcp::socket::wait_read, [self = this->shared_from_this()](beast::error_code ec) {
-      if (!self->watching_) return;  // the answer is being written (the wait was cancelled)
-      if (ec) {
-        self->watching_ = false;
-        if (ec != net::error::operation_aborted && self->gone_) self->gone_->store(true);
-        return;
-      }
-      char byte = 0;
-      const ssize_t n = ::recv(self->Lowest().socket().native_handle(), &byte, 1, MSG_PEEK | MSG_DONTWAIT);
-      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) return self->WatchPeer();
-      self->watching_ = false;
-      if (n <= 0 && self->gone_) self->gone_->store(true);
-    });
+    const uint64_t watch = ++watch_;
+    Lowest().socket().async_wait(
+        tcp::socket::wait_read, [self = this->shared_from_this(), watch](beast::error_code ec) {
+          // The answer is being written (the wait was cancelled), or this is an earlier request's
+          // cancelled wait completing after the next request's began.
+          if (!self->watching_ || watch != self->watch_) return;
+          if (ec) {
+            self->watching_ = false;
+            if (ec != net::error::operation_aborted && self->gone_) self->gone_->store(true);
+            return;
+          }
+          char byte = 0;
+          const ssize_t n = ::recv(self->Lowest().socket().native_handle(), &byte, 1, MSG_PEEK | MSG_DONTWAIT);
+          if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) return self->WatchPeer();
+          self->watching_ = false;
+          if (n <= 0 && self->gone_) self->gone_->store(true);
+        });
   }
 
   void Write(HttpResponse response) {
@@ -501,6 +503,7 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
   bool closed_ = false;
   bool writing_ = false;
   bool watching_ = false;                    // WatchPeer's wait is outstanding
+  uint64_t watch_ = 0;                       // which WatchPeer's wait is the current one
   std::shared_ptr<std::atomic<bool>> gone_;  // the running handler's HttpRequest::client_gone
   std::shared_ptr<HttpEventSource> source_;
   std::string chunk_;

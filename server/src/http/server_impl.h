@@ -57,6 +57,7 @@ struct HttpServer::Impl {
   // A descriptor held in reserve (/dev/null): out of descriptors, it is closed to accept the
   // waiting connection, answer it 503 and close it, then taken again.
   http_internal::SpareDescriptor spare;
+  std::string no_descriptor_answer;  // the 503's bytes, from options (plaintext ports; TLS ones just close)
   std::atomic<int64_t> descriptor_refusals{0};
   std::unique_ptr<boost::asio::ssl::context> tls;
   std::vector<std::thread> threads;

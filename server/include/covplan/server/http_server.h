@@ -109,6 +109,9 @@ struct HttpServerOptions {
   // Bytes of request bodies all connections may hold at once (null: no bound); a request past it
   // is answered 429 before its body is read.
   std::shared_ptr<ByteBudget> body_budget;
+  // The JSON body of the 503 a connection gets when no descriptor is left for it: made before,
+  // since nothing that needs a descriptor (or much else) can run at that moment.
+  std::string out_of_descriptors_body = R"({"error":{"code":503,"status":"UNAVAILABLE"}})";
   // TLS: both set turns it on (PEM texts, checked by the caller: LoadTlsFiles); client_ca_pem
   // set asks for and verifies client certificates signed by it.
   std::string tls_cert_pem;
