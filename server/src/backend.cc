@@ -461,6 +461,19 @@ absl::StatusOr<std::shared_ptr<const CoverageModel>> Backend::Model(const Region
     if (!slot) slot = std::make_shared<Mutex>();
     gate = slot;
   }
+  // Every way out gives the gate up and drops the key's entry once nobody else holds it, so the
+  // map keeps only builds in progress (failed builds and their waiters included).
+  struct GateRelease {
+    Backend& backend;
+    const std::string& key;
+    std::shared_ptr<Mutex>& gate;
+    ~GateRelease() {
+      MutexLock lock(&backend.models_mu_);
+      gate.reset();
+      auto it = backend.model_builds_.find(key);
+      if (it != backend.model_builds_.end() && it->second.use_count() == 1) backend.model_builds_.erase(it);
+    }
+  } release{*this, key, gate};
   MutexLock building(gate.get());
   {
     MutexLock lock(&models_mu_);
@@ -480,10 +493,6 @@ absl::StatusOr<std::shared_ptr<const CoverageModel>> Backend::Model(const Region
   MutexLock lock(&models_mu_);
   for (auto it = models_.begin(); it != models_.end();) it = it->second.expired() ? models_.erase(it) : std::next(it);
   models_[key] = shared;
-  // The gate goes with its last holder's use; a later build of the key makes a new one.
-  if (auto it = model_builds_.find(key); it != model_builds_.end() && it->second.use_count() <= 2) {
-    model_builds_.erase(it);
-  }
   return shared;
 }
 
