@@ -1,5 +1,8 @@
 // One covplan-server for a fuzz target's whole run: in the process, on free ports, with a fresh
-// data directory, the yard example uploaded and one session on it; logs off.
+// data directory, the yard example uploaded and one session on it; logs off. It is drained at
+// the process's exit, before the static destructors: libFuzzer ends a timed run with exit(), and
+// a server thread still logging then read spdlog's logger after its registry had freed it (a
+// heap-use-after-free in the CI run of 49907c7, at the end of drive_stream's 30 s).
 //
 //   static covplan::fuzz::FuzzServer& s = covplan::fuzz::FuzzServer::Get();
 #ifndef COVPLAN_TESTS_FUZZ_FUZZ_SERVER_H_
@@ -30,7 +33,13 @@ namespace covplan::fuzz {
 class FuzzServer {
  public:
   static FuzzServer& Get() {
-    static FuzzServer* server = new FuzzServer();  // lives to the process's end
+    static FuzzServer* server = [] {
+      auto* s = new FuzzServer();
+      // Registered after spdlog's registry was made (the constructor set its level), so this runs
+      // before the registry's destructor: no server thread is left to log into a freed logger.
+      std::atexit([] { Get().server_.reset(); });
+      return s;
+    }();
     return *server;
   }
   CovplanServer& server() { return *server_; }

@@ -44,11 +44,10 @@ void Session::CloseSinks(const absl::Status& reason) {
     with = closed_with_;
     if (latest_) last = std::make_shared<v1::Frame>(*latest_);
   }
+  // Marked before the first offer: the sinks read the frame on their own threads.
+  if (last) last->set_stopped(true);
   for (const auto& sink : sinks) {
-    if (with.ok() && last) {
-      last->set_stopped(true);
-      sink->Offer(last);
-    }
+    if (with.ok() && last) sink->Offer(last);
     sink->Close(with);
   }
 }
