@@ -59,6 +59,7 @@ covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc s
                  LIBS covplan::store covplan::map_cache covplan::redis_bus)
 covplan_test(server_target_worker_test SOURCES server/target_worker_test.cc LIBS covplan::live)
 covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
+                                       server/session_pause_test.cc
                                        server/fleet_test.cc server/resume_test.cc server/lonlat_test.cc
                                        server/shared_store_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
@@ -79,7 +80,8 @@ set(covplan_store_agnostic
   GrpcApiTest.StreamedPlanReportsTheBuildAndTheSearchThenThePlan GrpcApiTest.BadInputIsRefusedByName
   GrpcApiTest.OversizedRequestIsRefused GrpcApiTest.ReflectionListsTheServices GrpcApiTest.HealthIsServingUntilDrain
   GrpcApiTest.BuildProgressStreamsStagesThenTheSummary GrpcApiTest.MapMeshIsTheMapsMeshWithItsDistortion
-  HttpTest.ServesTheWebViewWithEveryModuleItImports HttpTest.ErrorsHaveOneShapeAndNameTheField)
+  HttpTest.ServesTheWebViewWithEveryModuleItImports HttpTest.ErrorsHaveOneShapeAndNameTheField
+  SessionPauseTest.PauseAndResumeOverRestNameABadAgent SessionPauseTest.ALostAgentIsShownWhereItWasLastKnown)
 list(JOIN covplan_store_agnostic ":" covplan_store_agnostic)
 gtest_discover_tests(server_e2e_test TEST_SUFFIX .postgresql DISCOVERY_TIMEOUT 60
                      TEST_FILTER "-SessionsTest.AnUpdateTheStoreRefusesChangesNothing:SharedStoreTest.*:${covplan_store_agnostic}"

@@ -196,6 +196,11 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
       a.view.setpoint = setpoints.Current(a.view.id);
     }
     a.view.active = active;
+    if (!active && s.has_position()) a.view.setpoint.world = Eigen::Vector2d(s.position().x(), s.position().y());
+    a.view.control = s.control() == v1::CONTROL_MODE_UNSPECIFIED ? v1::CONTROL_RUNNING : s.control();
+    if (s.has_last_report_time()) {
+      a.view.last_report_unix_ms = s.last_report_time().seconds() * 1000 + s.last_report_time().nanos() / 1000000;
+    }
     if (s.has_reported()) {
       a.view.has_report = true;
       a.view.reported = Eigen::Vector2d(s.reported().x(), s.reported().y());

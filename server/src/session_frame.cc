@@ -36,10 +36,12 @@ std::shared_ptr<v1::Frame> FrameAssembler::Assemble(const std::string& session_i
     return std::find_if(agents.begin(), agents.end(), [&](const AgentView& a) { return a.id == id; });
   };
   auto report_fields = [](const AgentView& a, v1::AgentState* out) {
+    out->set_control(a.control);
     if (!a.has_report) return;
     *out->mutable_reported() = ToPoint(a.reported);
     out->set_last_report(a.last_report);
     out->set_report_offset(a.report_offset);
+    SetTimestamp(a.last_report_unix_ms, out->mutable_last_report_time());
   };
   if (partition) {
     frame->set_imbalance(snap.imbalance);
@@ -86,6 +88,11 @@ std::shared_ptr<v1::Frame> FrameAssembler::Assemble(const std::string& session_i
     out->set_id(a.id);
     out->set_mode(v1::AGENT_LOST);
     out->set_max_speed(a.max_speed);
+    // Where it was last known, never the frame's origin: its last report, else its last setpoint.
+    const v1::Point at = ToPoint(a.has_report ? a.reported : a.setpoint.world);
+    *out->mutable_position() = at;
+    *out->mutable_target() = at;
+    out->set_heading(a.setpoint.heading);
     report_fields(a, out);
   }
   return frame;

@@ -22,8 +22,12 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
   SetpointTracker& setpoints = *plan_->setpoints;
   const bool partition = dormant_.empty();
   if (partition) {
-    live.Advance(spec_.time_scale() * period_s_);
-    if (live.world_placement()) {
+    // While every active agent is paused the dynamics stand still: a resume goes on from the bars
+    // as they were. With some paused, the others go on round them (their dynamics' agents are
+    // reported at their held setpoints below).
+    const bool frozen = EveryActiveAgentPaused();
+    if (!frozen) live.Advance(spec_.time_scale() * period_s_);
+    if (!frozen && live.world_placement()) {
       // The targets are searched on the session's worker: the newest finished ones are taken and
       // the new bars offered, so no frame waits for a search (the targets lag a few frames).
       if (std::optional<LiveTargets> found = targets_.Take()) live.AdoptTargets(*found);
@@ -36,6 +40,10 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
     previous.reserve(wish.ids.size());
     for (const std::string& id : wish.ids) previous.push_back(setpoints.Current(id));
     for (size_t i = 0; i < wish.ids.size(); ++i) {
+      if (Paused(wish.ids[i])) {
+        setpoints.Hold(wish.ids[i], previous[i]);
+        continue;
+      }
       if (live.follows_in_world()) {
         // To the sector's minimiser in the site (or, on a site with several obstacles, to the
         // dynamics' agent's image), along the shortest path (into narrow parts too).
@@ -50,6 +58,10 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
     // closer waits a period.
     KeepApart(setpoints, wish.ids, previous, SetpointSeparation(spec_),
               live.follows_in_world() ? &live.model().paths() : nullptr);
+    // KeepApart steps aside only agents it held, which a paused one may be: it holds all the same.
+    for (size_t i = 0; i < wish.ids.size(); ++i) {
+      if (Paused(wish.ids[i])) setpoints.Hold(wish.ids[i], previous[i]);
+    }
     for (const std::string& id : wish.ids) {
       const Setpoint& next = setpoints.Current(id);
       live.Report(id, next.annulus).IgnoreError();

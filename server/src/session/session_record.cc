@@ -57,15 +57,16 @@ v1::SessionState Session::StateLocked() const {
     v1::AgentState* s = out.add_agents();
     s->set_id(a.view.id);
     s->set_mode(a.view.active ? v1::AGENT_ACTIVE : v1::AGENT_LOST);
-    if (a.view.active) {
-      *s->mutable_position() = ToPoint(a.view.setpoint.world);
-      s->set_heading(a.view.setpoint.heading);
-    }
+    // A lost agent is kept where it was last known, as frames show it.
+    *s->mutable_position() = ToPoint(a.view.active || !a.view.has_report ? a.view.setpoint.world : a.view.reported);
+    s->set_heading(a.view.setpoint.heading);
+    s->set_control(a.view.control);
     s->set_max_speed(a.view.max_speed);
     if (a.view.has_report) {
       *s->mutable_reported() = ToPoint(a.view.reported);
       s->set_last_report(a.view.last_report);
       s->set_report_offset(a.view.report_offset);
+      SetTimestamp(a.view.last_report_unix_ms, s->mutable_last_report_time());
     }
   }
   return out;

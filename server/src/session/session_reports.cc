@@ -2,6 +2,7 @@
 #include "covplan/server/session.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -46,6 +47,23 @@ absl::StatusOr<v1::ReportResponse> Session::ReportOnce(v1::DriveRequest request)
   return out;
 }
 
+bool Session::Paused(const std::string& agent_id) const {
+  for (const Agent& a : agents_) {
+    if (a.view.id == agent_id) return a.view.control != v1::CONTROL_RUNNING;
+  }
+  return false;
+}
+
+bool Session::EveryActiveAgentPaused() const {
+  bool any = false;
+  for (const Agent& a : agents_) {
+    if (!a.view.active) continue;
+    if (a.view.control == v1::CONTROL_RUNNING) return false;
+    any = true;
+  }
+  return any;
+}
+
 Session::Agent* Session::Find(const std::string& agent_id) {
   auto it = std::find_if(agents_.begin(), agents_.end(), [&](const Agent& a) { return a.view.id == agent_id; });
   return it == agents_.end() ? nullptr : &*it;
@@ -87,6 +105,10 @@ void Session::ApplyReports() {
     agent->view.reported = report.world;
     agent->view.last_report = report.outcome;
     agent->view.report_offset = report.offset;
+    agent->view.last_report_unix_ms =
+        std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch() -
+                                                              (Clock::now() - report.at))
+            .count();
     if (!agent->view.active) {
       if (absl::Status s = Rejoin(*agent, report.annulus, &report.world); !s.ok()) {
         spdlog::warn("session {}: agent {} could not rejoin: {}", id_, agent_id, std::string(s.message()));

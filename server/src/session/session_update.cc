@@ -152,6 +152,31 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
                    specs->end());
       break;
     }
+    case U::kPause:
+    case U::kResume: {
+      const bool pause = request.update_case() == U::kPause;
+      const auto& ids = pause ? request.pause().agent_ids() : request.resume().agent_ids();
+      const char* field = pause ? "pause.agent_ids" : "resume.agent_ids";
+      if (ids.size() > kMaxSessionAgents) {
+        return Invalid(field, absl::StrCat(ids.size(), " ids; a session has at most ", kMaxSessionAgents, " agents"));
+      }
+      std::vector<Agent*> named;
+      if (ids.empty()) {
+        for (Agent& a : agents_) named.push_back(&a);
+      }
+      for (int i = 0; i < ids.size(); ++i) {
+        Agent* a = Find(ids[i]);
+        if (!a) {
+          return absl::NotFoundError(absl::StrCat(field, "[", i, "]: no agent \"", ids[i], "\" in session ", id_));
+        }
+        named.push_back(a);
+      }
+      const v1::ControlMode to = !pause                        ? v1::CONTROL_RUNNING
+                                 : request.pause().emergency() ? v1::CONTROL_STOPPED
+                                                               : v1::CONTROL_PAUSED;
+      for (Agent* a : named) a->view.control = to;
+      break;
+    }
     case U::kGains: {
       // On a copy: a refused update leaves the spec as it was (not even an empty parameters).
       v1::PlanParameters p = spec_.parameters();
@@ -221,7 +246,7 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
       break;
     }
     default:
-      return Invalid("update", "missing (density, density_id, join, leave, gains or settings)");
+      return Invalid("update", "missing (density, density_id, join, leave, gains, settings, pause or resume)");
   }
   return absl::OkStatus();
 }

@@ -28,9 +28,11 @@ struct AgentView {
   bool has_report = false;
   Eigen::Vector2d reported = Eigen::Vector2d::Zero();  // world metres, after projection
   v1::ReportOutcome last_report = v1::REPORT_OUTCOME_UNSPECIFIED;
-  double report_offset = 0;  // metres
-  Setpoint setpoint;         // active agents
-  double max_speed = 0;      // m/s
+  double report_offset = 0;                       // metres
+  Setpoint setpoint;                              // active agents; a lost one's last (frames show it where it was)
+  double max_speed = 0;                           // m/s
+  v1::ControlMode control = v1::CONTROL_RUNNING;  // paused and stopped agents hold their setpoints
+  int64_t last_report_unix_ms = 0;                // when the report behind `reported` was taken
 };
 
 class FrameAssembler {
