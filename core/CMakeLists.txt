@@ -65,6 +65,7 @@ covplan_module(coverage
           src/coverage/literal_search.cc src/coverage/sectorial_plan.cc src/coverage/voronoi_plan.cc
           src/coverage/planner.cc src/coverage/live_coverage.cc src/coverage/setpoint_tracker.cc
           src/coverage/world_target.cc src/coverage/world_approach.cc src/coverage/live_targets.cc
+          src/coverage/kinematic_limits.cc
   PUBLIC covplan::conformal covplan::density covplan::geometry covplan::mesh Eigen3::Eigen
          absl::status absl::statusor
   PRIVATE Threads::Threads)

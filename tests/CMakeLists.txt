@@ -59,7 +59,7 @@ covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc s
                  LIBS covplan::store covplan::map_cache covplan::redis_bus)
 covplan_test(server_target_worker_test SOURCES server/target_worker_test.cc LIBS covplan::live)
 covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
-                                       server/session_pause_test.cc
+                                       server/session_pause_test.cc server/session_kinematics_test.cc
                                        server/fleet_test.cc server/resume_test.cc server/lonlat_test.cc
                                        server/shared_store_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
@@ -81,7 +81,8 @@ set(covplan_store_agnostic
   GrpcApiTest.OversizedRequestIsRefused GrpcApiTest.ReflectionListsTheServices GrpcApiTest.HealthIsServingUntilDrain
   GrpcApiTest.BuildProgressStreamsStagesThenTheSummary GrpcApiTest.MapMeshIsTheMapsMeshWithItsDistortion
   HttpTest.ServesTheWebViewWithEveryModuleItImports HttpTest.ErrorsHaveOneShapeAndNameTheField
-  SessionPauseTest.PauseAndResumeOverRestNameABadAgent SessionPauseTest.ALostAgentIsShownWhereItWasLastKnown)
+  SessionPauseTest.PauseAndResumeOverRestNameABadAgent SessionPauseTest.ALostAgentIsShownWhereItWasLastKnown
+  SessionKinematicsTest.*)
 list(JOIN covplan_store_agnostic ":" covplan_store_agnostic)
 gtest_discover_tests(server_e2e_test TEST_SUFFIX .postgresql DISCOVERY_TIMEOUT 60
                      TEST_FILTER "-SessionsTest.AnUpdateTheStoreRefusesChangesNothing:SharedStoreTest.*:${covplan_store_agnostic}"
@@ -95,6 +96,7 @@ covplan_test(server_security_test SOURCES server/security_test.cc server/tls_fil
                       spdlog::spdlog)
 covplan_test(world_target_test SOURCES core/coverage/world_target_test.cc LIBS covplan::coverage)
 covplan_test(live_coverage_test SOURCES core/coverage/live_coverage_test.cc core/coverage/setpoint_tracker_test.cc
+                                        core/coverage/kinematic_limits_test.cc
                                         core/coverage/slit_live_test.cc
                  LIBS covplan::coverage)
 covplan_test(server_binary_test SOURCES server/server_binary_test.cc

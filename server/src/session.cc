@@ -71,6 +71,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
                                             Eigen::Vector2d(a.position().x(), a.position().y()), a.max_speed())
                          : setpoints->Add(order[i], start.row(i).transpose(), a.max_speed());
     if (!s.ok()) return s;
+    if (absl::Status k = setpoints->SetKinematics(order[i], a.max_acceleration(), a.max_turn_rate()); !k.ok()) return k;
   }
 
   absl::StatusOr<std::shared_ptr<const SiteFrame>> site_frame = MakeSiteFrame(map->frame);
@@ -192,6 +193,7 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
       absl::Status st = live_world ? setpoints.AddAt(a.view.id, p.transpose(), world, OwnSpeed(a.view.id))
                                    : setpoints.Add(a.view.id, p.transpose(), OwnSpeed(a.view.id));
       if (!st.ok()) return st;
+      ApplyOwnKinematics(a.view.id);
       setpoints.SetHeading(a.view.id, s.heading());
       a.view.setpoint = setpoints.Current(a.view.id);
     }

@@ -39,6 +39,13 @@ absl::Status CheckAgentSpec(const v1::AgentSpec& agent, const std::string& field
     if (absl::Status s = InRange(agent.max_speed(), 0, 100, true, field + ".max_speed", " m/s"); !s.ok()) return s;
   }
   if (absl::Status s = InRange(agent.robot_radius(), 0, 50, false, field + ".robot_radius", " m"); !s.ok()) return s;
+  if (absl::Status s = InRange(agent.max_acceleration(), 0, 100, false, field + ".max_acceleration", " m/s^2");
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = InRange(agent.max_turn_rate(), 0, 100, false, field + ".max_turn_rate", " rad/s"); !s.ok()) {
+    return s;
+  }
   return absl::OkStatus();
 }
 
@@ -63,6 +70,10 @@ absl::Status ResolveSessionSpec(v1::CreateSessionRequest& spec) {
   if (absl::Status s = InRange(spec.track_tolerance(), 0, 1000, true, "track_tolerance", " m"); !s.ok()) return s;
   if (absl::Status s = InRange(spec.filter_time_s(), 0, 60, true, "filter_time_s", " s"); !s.ok()) return s;
   if (absl::Status s = InRange(spec.robot_radius(), 0, 50, false, "robot_radius", " m"); !s.ok()) return s;
+  if (absl::Status s = InRange(spec.max_acceleration(), 0, 100, false, "max_acceleration", " m/s^2"); !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = InRange(spec.max_turn_rate(), 0, 100, false, "max_turn_rate", " rad/s"); !s.ok()) return s;
   if (spec.agents_size() == 0) return Invalid("agents", "at least one agent is needed");
   if (spec.agents_size() > kMaxSessionAgents) {
     return Invalid("agents", absl::StrCat("at most ", kMaxSessionAgents, " agents"));
@@ -131,6 +142,8 @@ SetpointRules SetpointRulesOf(const v1::CreateSessionRequest& spec) {
   r.filter_time = spec.filter_time_s();
   r.track_tolerance = spec.track_tolerance();
   r.hold_after = spec.hold_after_s();
+  r.max_acceleration = spec.max_acceleration();
+  r.max_turn_rate = spec.max_turn_rate();
   return r;
 }
 

@@ -127,9 +127,8 @@ TEST_F(SessionPauseTest, APausedSessionHoldsItsSetpointsAndBarsAndAResumeGoesOn)
 
   // One agent stopped: it holds while the others and the dynamics go on.
   ASSERT_TRUE(Update(Pause(session.id(), {"b"}, true), &paused).ok());
-  std::vector<v1::Frame> one = Frames(session.id(), 20, [](const v1::Frame& f) {
-    return Agent(f, "b").control() == v1::CONTROL_STOPPED;
-  });
+  std::vector<v1::Frame> one =
+      Frames(session.id(), 20, [](const v1::Frame& f) { return Agent(f, "b").control() == v1::CONTROL_STOPPED; });
   ASSERT_EQ(one.size(), 20u);
   EXPECT_EQ(Agent(one.back(), "a").control(), v1::CONTROL_RUNNING);
   EXPECT_LE(Moved(Agent(one.back(), "b"), Agent(one.front(), "b")), 1e-3);

@@ -36,6 +36,8 @@ absl::Status SetpointTracker::SetRules(const SetpointRules& rules) {
   if (absl::Status s = CheckPositive(rules.filter_time, "filter_time", true); !s.ok()) return s;
   if (absl::Status s = CheckPositive(rules.track_tolerance, "track_tolerance", false); !s.ok()) return s;
   if (absl::Status s = CheckPositive(rules.hold_after, "hold_after", false); !s.ok()) return s;
+  if (absl::Status s = CheckPositive(rules.max_acceleration, "max_acceleration", true); !s.ok()) return s;
+  if (absl::Status s = CheckPositive(rules.max_turn_rate, "max_turn_rate", true); !s.ok()) return s;
   rules_ = rules;
   return absl::OkStatus();
 }
@@ -76,6 +78,53 @@ double SetpointTracker::MaxSpeed(const std::string& id) const {
   auto it = agents_.find(id);
   const double own = it == agents_.end() ? 0 : it->second.max_speed;
   return own > 0 ? own : rules_.max_speed;
+}
+
+absl::Status SetpointTracker::SetKinematics(const std::string& id, double max_acceleration, double max_turn_rate) {
+  if (absl::Status s = CheckPositive(max_acceleration, "max_acceleration", true); !s.ok()) return s;
+  if (absl::Status s = CheckPositive(max_turn_rate, "max_turn_rate", true); !s.ok()) return s;
+  auto it = agents_.find(id);
+  if (it == agents_.end()) return absl::NotFoundError(absl::StrCat("agent ", id, " has no setpoint"));
+  it->second.max_acceleration = max_acceleration;
+  it->second.max_turn_rate = max_turn_rate;
+  return absl::OkStatus();
+}
+
+KinematicLimits SetpointTracker::LimitsOf(const std::string& id) const {
+  KinematicLimits out;
+  out.max_speed = MaxSpeed(id);
+  out.max_acceleration = rules_.max_acceleration;
+  out.max_turn_rate = rules_.max_turn_rate;
+  auto it = agents_.find(id);
+  if (it != agents_.end()) {
+    if (it->second.max_acceleration > 0) out.max_acceleration = it->second.max_acceleration;
+    if (it->second.max_turn_rate > 0) out.max_turn_rate = it->second.max_turn_rate;
+  }
+  return out;
+}
+
+Setpoint SetpointTracker::FinishLimited(Agent& a, const KinematicLimits& limits, const Setpoint& previous,
+                                        const Eigen::Vector2d& wanted, const Eigen::Vector2d& goal, TrackMode mode,
+                                        const PolygonPaths* free) {
+  KinematicState from;
+  from.position = previous.world;
+  from.velocity = previous.velocity;
+  from.heading = previous.heading;
+  const KinematicState to = LimitStep(from, wanted, goal, limits, rules_.period, free);
+  Setpoint next = previous;
+  next.mode = mode;
+  absl::StatusOr<Eigen::MatrixX2d> image = map_->ToAnnulus(to.position.transpose());
+  if (image.ok()) {
+    next.world = to.position;
+    next.annulus = image->row(0).transpose();
+    next.velocity = to.velocity;
+    next.heading = to.heading;
+  } else {
+    next.velocity = Eigen::Vector2d::Zero();  // the map cannot place it: stay
+  }
+  a.moved = true;  // the heading is the limiter's from now on
+  a.setpoint = next;
+  return next;
 }
 
 void SetpointTracker::Observe(const std::string& id, const Eigen::Vector2d& world, double time_s) {
@@ -182,7 +231,8 @@ Setpoint SetpointTracker::Finish(Agent& a, Setpoint next, TrackMode mode, const 
   return next;
 }
 
-Setpoint SetpointTracker::Next(const std::string& id, const Eigen::Vector2d& dynamics_annulus, double now_s) {
+Setpoint SetpointTracker::Next(const std::string& id, const Eigen::Vector2d& dynamics_annulus, double now_s,
+                               const PolygonPaths* free) {
   Agent& a = agents_.at(id);
   const Setpoint previous = a.setpoint;
   const TrackMode mode = ModeOf(a, now_s);
@@ -195,6 +245,12 @@ Setpoint SetpointTracker::Next(const std::string& id, const Eigen::Vector2d& dyn
   }
   const double reach = MaxSpeed(id) * rules_.period * kReachMargin;
   const Setpoint next = mode == TrackMode::kHolding ? previous : Towards(previous, goal, reach);
+  if (const KinematicLimits limits = LimitsOf(id); limits.limited()) {
+    absl::StatusOr<Eigen::MatrixX2d> goal_world = map_->ToWorld(goal.transpose());
+    const Eigen::Vector2d to =
+        mode == TrackMode::kHolding || !goal_world.ok() ? next.world : Eigen::Vector2d(goal_world->row(0).transpose());
+    return FinishLimited(a, limits, previous, next.world, to, mode, free);
+  }
   Eigen::Vector2d facing;
   const Eigen::Vector2d* face = nullptr;
   if (!a.moved) {
@@ -221,6 +277,9 @@ Setpoint SetpointTracker::NextInWorld(const std::string& id, const Eigen::Vector
     const Eigen::Vector2d robot = paths.Contains(a.estimate) ? a.estimate : paths.Project(a.estimate);
     const std::vector<Eigen::Vector2d> path = paths.FieldFrom(previous.world).PathTo(robot);
     goal = path.empty() ? previous.world : path.front();
+  }
+  if (const KinematicLimits limits = LimitsOf(id); limits.limited()) {
+    return FinishLimited(a, limits, previous, goal, goal, mode, &paths);
   }
   const double reach = MaxSpeed(id) * rules_.period * kReachMargin;
   Setpoint next = previous;
@@ -249,6 +308,14 @@ void SetpointTracker::Hold(const std::string& id, const Setpoint& at) {
   s.velocity = Eigen::Vector2d::Zero();
   s.heading = heading;
   s.mode = mode;
+}
+
+void SetpointTracker::Brake(const std::string& id, const Setpoint& from, const PolygonPaths* free) {
+  auto it = agents_.find(id);
+  if (it == agents_.end()) return;
+  const KinematicLimits limits = LimitsOf(id);
+  if (!limits.limited()) return Hold(id, from);
+  FinishLimited(it->second, limits, from, from.world, from.world, it->second.setpoint.mode, free);
 }
 
 void SetpointTracker::StepAside(const std::string& id, const Setpoint& from, const Eigen::Vector2d& to) {

@@ -149,6 +149,23 @@ bool PolygonPaths::Visible(const Eigen::Vector2d& a, const Eigen::Vector2d& b) c
   return true;
 }
 
+double PolygonPaths::FreeDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& direction, double limit) const {
+  if (!(limit > 0) || !p.allFinite() || !direction.allFinite()) return 0;
+  // The nearest crossing of the ray with an edge, past p itself (p may lie on one).
+  double hit = limit;
+  for (const Edge& e : edges_) {
+    const Eigen::Vector2d ab = e.b - e.a, ap = e.a - p;
+    const double denom = Cross(direction, ab);
+    if (std::abs(denom) <= 1e-15 * ab.norm()) continue;  // parallel: along the edge is in the closed domain
+    const double t = Cross(ap, ab) / denom, s = Cross(ap, direction) / denom;
+    const double slack = eps_ / std::max(ab.norm(), eps_);
+    if (s < -slack || s > 1 + slack || t <= eps_) continue;
+    hit = std::min(hit, t);
+  }
+  // Up to the hit the ray crosses no edge: it is inside all the way or leaves at once.
+  return Visible(p, p + hit * direction) ? hit : 0.0;
+}
+
 std::vector<PolygonPaths::Sight> PolygonPaths::VisibleCorners(const Eigen::Vector2d& q) const {
   std::vector<Sight> out;
   for (size_t c = 0; c < corners_.size(); ++c) {

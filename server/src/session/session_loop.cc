@@ -39,9 +39,19 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
     std::vector<Setpoint> previous;
     previous.reserve(wish.ids.size());
     for (const std::string& id : wish.ids) previous.push_back(setpoints.Current(id));
+    const PolygonPaths& free = live.model().paths();
+    // A paused agent brakes to rest within its limits (at once without any); a stopped one holds.
+    std::vector<char> stopped(wish.ids.size());
+    for (size_t i = 0; i < wish.ids.size(); ++i) stopped[i] = StoppedAtOnce(wish.ids[i]) ? 1 : 0;
+    auto pause = [&](size_t i) {
+      if (stopped[i]) return setpoints.Hold(wish.ids[i], previous[i]);
+      setpoints.Brake(wish.ids[i], previous[i], &free);
+    };
+    bool limited = false;
     for (size_t i = 0; i < wish.ids.size(); ++i) {
+      limited = limited || setpoints.LimitsOf(wish.ids[i]).limited();
       if (Paused(wish.ids[i])) {
-        setpoints.Hold(wish.ids[i], previous[i]);
+        pause(i);
         continue;
       }
       if (live.follows_in_world()) {
@@ -51,16 +61,21 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
         absl::StatusOr<Eigen::Vector2d> to = live.WorldWish(wish.ids[i], from, spec_.time_scale() * period_s_);
         setpoints.NextInWorld(wish.ids[i], to.ok() ? *to : from, live.model().paths(), now_s);
       } else {
-        setpoints.Next(wish.ids[i], wish.agents_annulus.row(i).transpose(), now_s);
+        setpoints.Next(wish.ids[i], wish.agents_annulus.row(i).transpose(), now_s, &free);
       }
     }
     // No two setpoints closer than the bodies and the separation: a step that would bring one
-    // closer waits a period.
-    KeepApart(setpoints, wish.ids, previous, SetpointSeparation(spec_),
-              live.follows_in_world() ? &live.model().paths() : nullptr);
-    // KeepApart steps aside only agents it held, which a paused one may be: it holds all the same.
+    // closer waits a period. With kinematic limits no one steps aside (a turn its limits forbid)
+    // and one held brakes within its limits instead of stopping dead.
+    const std::vector<std::string> held = KeepApart(setpoints, wish.ids, previous, SetpointSeparation(spec_),
+                                                    live.follows_in_world() && !limited ? &free : nullptr);
     for (size_t i = 0; i < wish.ids.size(); ++i) {
-      if (Paused(wish.ids[i])) setpoints.Hold(wish.ids[i], previous[i]);
+      // KeepApart steps aside only agents it held, which a paused one may be: it pauses all the same.
+      if (Paused(wish.ids[i])) {
+        pause(i);
+      } else if (limited && std::find(held.begin(), held.end(), wish.ids[i]) != held.end()) {
+        setpoints.Brake(wish.ids[i], previous[i], &free);
+      }
     }
     for (const std::string& id : wish.ids) {
       const Setpoint& next = setpoints.Current(id);

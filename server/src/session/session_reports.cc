@@ -47,9 +47,25 @@ absl::StatusOr<v1::ReportResponse> Session::ReportOnce(v1::DriveRequest request)
   return out;
 }
 
+void Session::ApplyOwnKinematics(const std::string& agent_id) {
+  for (const v1::AgentSpec& a : spec_.agents()) {
+    if (a.id() != agent_id) continue;
+    // Checked with the spec (CheckAgentSpec): only an unknown id could fail, and it is known.
+    plan_->setpoints->SetKinematics(agent_id, a.max_acceleration(), a.max_turn_rate()).IgnoreError();
+    return;
+  }
+}
+
 bool Session::Paused(const std::string& agent_id) const {
   for (const Agent& a : agents_) {
     if (a.view.id == agent_id) return a.view.control != v1::CONTROL_RUNNING;
+  }
+  return false;
+}
+
+bool Session::StoppedAtOnce(const std::string& agent_id) const {
+  for (const Agent& a : agents_) {
+    if (a.view.id == agent_id) return a.view.control == v1::CONTROL_STOPPED;
   }
   return false;
 }
@@ -90,6 +106,7 @@ absl::Status Session::Rejoin(Agent& agent, const Eigen::Vector2d& annulus, const
                            ? setpoints.AddAt(agent.view.id, annulus, *world, OwnSpeed(agent.view.id))
                            : setpoints.Add(agent.view.id, annulus, OwnSpeed(agent.view.id));
   if (!added.ok()) return added;
+  ApplyOwnKinematics(agent.view.id);
   agent.view.active = true;
   agent.joined = Clock::now();
   return absl::OkStatus();

@@ -201,6 +201,8 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
       if (u.hold_after_s() != 0) next.set_hold_after_s(u.hold_after_s());
       if (u.track_tolerance() != 0) next.set_track_tolerance(u.track_tolerance());
       if (u.filter_time_s() != 0) next.set_filter_time_s(u.filter_time_s());
+      if (u.max_acceleration() != 0) next.set_max_acceleration(u.max_acceleration());
+      if (u.max_turn_rate() != 0) next.set_max_turn_rate(u.max_turn_rate());
       for (int i = 0; i < u.agent_speeds_size(); ++i) {
         const v1::AgentSpeed& s = u.agent_speeds(i);
         auto* agents = next.mutable_agents();

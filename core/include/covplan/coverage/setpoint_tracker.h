@@ -33,6 +33,7 @@
 
 #include "absl/status/status.h"
 #include "covplan/conformal/annulus_map.h"
+#include "covplan/coverage/kinematic_limits.h"
 #include "covplan/geometry/polygon_paths.h"
 
 namespace covplan {
@@ -43,6 +44,10 @@ struct SetpointRules {
   double filter_time = 0.25;     // seconds, the reports' filter time constant (0: no smoothing)
   double track_tolerance = 1.5;  // metres between the filtered position and the setpoint
   double hold_after = 0.5;       // seconds without a report before a driven agent's setpoint holds
+  // For agents without their own (0: none): the setpoint's acceleration (m/s^2, of its velocity
+  // vector) and turn rate (rad/s, of its heading), kept by LimitStep (kinematic_limits.h).
+  double max_acceleration = 0;
+  double max_turn_rate = 0;
 };
 
 enum class TrackMode { kSimulated, kFollowing, kReturning, kHolding };
@@ -76,6 +81,11 @@ class SetpointTracker {
   // InvalidArgument for a negative or non-finite limit; 0 takes the rules' again.
   absl::Status SetMaxSpeed(const std::string& id, double max_speed);
   double MaxSpeed(const std::string& id) const;
+  // Agent `id`'s own acceleration and turn-rate limits (0: the rules'); InvalidArgument for a
+  // negative or non-finite one, NotFound for an unknown id.
+  absl::Status SetKinematics(const std::string& id, double max_acceleration, double max_turn_rate);
+  // The limits agent `id`'s setpoints keep: its own, else the rules'.
+  KinematicLimits LimitsOf(const std::string& id) const;
 
   // A measured position of agent `id` (world metres, inside the region) at `time_s` (seconds on a
   // monotonic clock). The first report anywhere makes the session driven.
@@ -88,8 +98,11 @@ class SetpointTracker {
   // The filtered position, once the agent has reported.
   bool Estimate(const std::string& id, Eigen::Vector2d* world) const;
 
-  // The next setpoint of agent `id`, given the dynamics' new annulus position for it.
-  Setpoint Next(const std::string& id, const Eigen::Vector2d& dynamics_annulus, double now_s);
+  // The next setpoint of agent `id`, given the dynamics' new annulus position for it. With
+  // acceleration or turn-rate limits the step is LimitStep's, in `free` (the site's free space;
+  // null: the step is not capped by it).
+  Setpoint Next(const std::string& id, const Eigen::Vector2d& dynamics_annulus, double now_s,
+                const PolygonPaths* free = nullptr);
   // The same, in the world (LiveCoverage's world placement): `wish` (metres) is in sight of the
   // setpoint in the site (LiveCoverage::WorldWish), so the step is the straight chord towards it,
   // at most max_speed x period; a returning setpoint goes along its shortest path in `paths` (the
@@ -101,6 +114,9 @@ class SetpointTracker {
   // Puts agent `id`'s setpoint back to `at` (a previous one), at rest: velocity zero, the heading
   // kept. Nothing for an unknown id.
   void Hold(const std::string& id, const Setpoint& at);
+  // Agent `id`'s setpoint from `from` (a previous one) braking to rest within its limits: Hold
+  // where it has no acceleration or turn-rate limit. Nothing for an unknown id.
+  void Brake(const std::string& id, const Setpoint& from, const PolygonPaths* free);
   // Puts agent `id`'s setpoint at world point `to` (metres, in sight of `from` in the site), a
   // step from `from` (a previous setpoint): a step aside round another robot. Nothing for an
   // unknown id or a point outside the map.
@@ -114,8 +130,9 @@ class SetpointTracker {
  private:
   struct Agent {
     Setpoint setpoint;
-    double max_speed = 0;  // 0: the rules'
-    bool moved = false;    // heading set by a step
+    double max_speed = 0;                            // 0: the rules'
+    double max_acceleration = 0, max_turn_rate = 0;  // 0: the rules'
+    bool moved = false;                              // heading set by a step
     bool reported = false;
     double last_report_s = 0;
     Eigen::Vector2d estimate = Eigen::Vector2d::Zero();
@@ -131,6 +148,11 @@ class SetpointTracker {
   // Stores `next` as a's setpoint with its mode, velocity and heading (facing `facing`, world
   // metres, while it has not moved yet).
   Setpoint Finish(Agent& a, Setpoint next, TrackMode mode, const Eigen::Vector2d* facing);
+  // Stores LimitStep's step from `previous` towards `wanted` (world), going to `goal`, as a's
+  // setpoint with its mode; one the map cannot place holds.
+  Setpoint FinishLimited(Agent& a, const KinematicLimits& limits, const Setpoint& previous,
+                         const Eigen::Vector2d& wanted, const Eigen::Vector2d& goal, TrackMode mode,
+                         const PolygonPaths* free);
 
   std::shared_ptr<const AnnulusMap> map_;
   SetpointRules rules_;

@@ -36,6 +36,10 @@ class PolygonPaths {
   // Whether the segment ab lies in the closed domain (it may run along the boundary and through
   // corners). a and b must be in the domain.
   bool Visible(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;
+  // How far one may go from p (in the domain) along the unit vector `direction` and stay in the
+  // domain, metres, at most `limit`: up to the first boundary the ray meets (conservative where it
+  // only grazes a corner), 0 when it leaves at once (p on the boundary, facing out).
+  double FreeDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& direction, double limit) const;
 
   // Corners (reflex vertices of the domain) visible from q with their distances: a query point's
   // share of the work, which callers may cache when q is reused with many sources.
