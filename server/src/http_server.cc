@@ -155,6 +155,10 @@ void HttpServer::Stop() {
     MutexLock lock(&s.mu);
     auto idle = [&s]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(s.mu) { return s.running == 0; };
     s.mu.Await(idle);
+    // The last handlers' answers are on their way out on the loop: let them be written, for at
+    // most 2 s (a client that does not read must not hold the drain up).
+    auto written = [&s]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(s.mu) { return s.answering <= 0; };
+    s.mu.AwaitFor(written, std::chrono::seconds(2));
   }
   s.ioc.stop();
   for (std::thread& t : s.threads) t.join();

@@ -187,7 +187,8 @@ TEST_F(SessionPauseTest, PauseAndResumeOverRestNameABadAgent) {
   r = http.Patch(path.c_str(), R"({"resume": {}})", "application/json");
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 200) << r->body;
-  for (const json& a : json::parse(r->body)["state"]["agents"]) EXPECT_EQ(a.value("control", ""), "CONTROL_RUNNING");
+  const json resumed = json::parse(r->body);  // named: a range over a temporary's member dangles
+  for (const json& a : resumed["state"]["agents"]) EXPECT_EQ(a.value("control", ""), "CONTROL_RUNNING");
 }
 
 TEST_F(SessionPauseTest, ALostAgentIsShownWhereItWasLastKnown) {

@@ -304,7 +304,12 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
         } catch (const std::exception& e) {
           response = self->server_.render(500, "internal error");
         }
-        post([self, response = std::move(response)]() mutable { self->Write(std::move(response)); });
+        // Counted before the handler's own count goes: Stop waits for the answer's write too.
+        self->server_.AnswerPosted();
+        post([self, response = std::move(response)]() mutable {
+          self->answer_counted_ = true;
+          self->Write(std::move(response));
+        });
       });
     }
     if (queued) {
@@ -357,6 +362,10 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
     res->prepare_payload();
     Lowest().expires_after(Ms(server_.options.write_timeout_s));
     http::async_write(stream_, *res, [self = this->shared_from_this(), res](beast::error_code ec, size_t) {
+      if (self->answer_counted_) {
+        self->answer_counted_ = false;
+        self->server_.AnswerWritten();
+      }
       if (ec) return self->Close();
       if (!res->keep_alive()) return self->unread_body_ ? self->Linger() : self->Close();
       self->ReadHeader();
@@ -503,6 +512,7 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
   bool closed_ = false;
   bool writing_ = false;
   bool watching_ = false;                    // WatchPeer's wait is outstanding
+  bool answer_counted_ = false;              // the write under way is a handler's answer (answering)
   uint64_t watch_ = 0;                       // which WatchPeer's wait is the current one
   std::shared_ptr<std::atomic<bool>> gone_;  // the running handler's HttpRequest::client_gone
   std::shared_ptr<HttpEventSource> source_;

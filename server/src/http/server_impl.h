@@ -45,6 +45,10 @@ struct HttpServer::Impl {
   std::atomic<int> connections{0};
   Mutex mu;
   int running ABSL_GUARDED_BY(mu) = 0;  // handlers submitted and not yet finished
+  // Answers of finished handlers not yet written: Stop waits for them too (bounded), or a drain
+  // that stops the loop right after the last handler drops the answer it just made (seen under
+  // ASan: a plan's 503 "server is shutting down" logged, never sent).
+  int answering ABSL_GUARDED_BY(mu) = 0;
   std::atomic<bool> stopping{false};
 
   boost::asio::io_context ioc;
@@ -83,6 +87,15 @@ struct HttpServer::Impl {
       --running;
     }
     return queued;
+  }
+
+  void AnswerPosted() ABSL_LOCKS_EXCLUDED(mu) {
+    MutexLock lock(&mu);
+    ++answering;
+  }
+  void AnswerWritten() ABSL_LOCKS_EXCLUDED(mu) {
+    MutexLock lock(&mu);
+    --answering;
   }
 
   void Accept();
