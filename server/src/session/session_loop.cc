@@ -40,17 +40,20 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
     previous.reserve(wish.ids.size());
     for (const std::string& id : wish.ids) previous.push_back(setpoints.Current(id));
     const PolygonPaths& free = live.model().paths();
-    // A paused agent brakes to rest within its limits (at once without any); a stopped one holds.
-    std::vector<char> stopped(wish.ids.size());
-    for (size_t i = 0; i < wish.ids.size(); ++i) stopped[i] = StoppedAtOnce(wish.ids[i]) ? 1 : 0;
+    // Each agent's control this step. A paused agent brakes to rest within its limits (at once
+    // without any); a stopped one holds.
+    std::vector<v1::ControlMode> control(wish.ids.size(), v1::CONTROL_RUNNING);
+    for (size_t i = 0; i < wish.ids.size(); ++i) {
+      if (const Agent* a = Find(wish.ids[i])) control[i] = a->view.control;
+    }
     auto pause = [&](size_t i) {
-      if (stopped[i]) return setpoints.Hold(wish.ids[i], previous[i]);
+      if (control[i] == v1::CONTROL_STOPPED) return setpoints.Hold(wish.ids[i], previous[i]);
       setpoints.Brake(wish.ids[i], previous[i], &free);
     };
     bool limited = false;
     for (size_t i = 0; i < wish.ids.size(); ++i) {
       limited = limited || setpoints.LimitsOf(wish.ids[i]).limited();
-      if (Paused(wish.ids[i])) {
+      if (control[i] != v1::CONTROL_RUNNING) {
         pause(i);
         continue;
       }
@@ -71,7 +74,7 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
                                                     live.follows_in_world() && !limited ? &free : nullptr);
     for (size_t i = 0; i < wish.ids.size(); ++i) {
       // KeepApart steps aside only agents it held, which a paused one may be: it pauses all the same.
-      if (Paused(wish.ids[i])) {
+      if (control[i] != v1::CONTROL_RUNNING) {
         pause(i);
       } else if (limited && std::find(held.begin(), held.end(), wish.ids[i]) != held.end()) {
         setpoints.Brake(wish.ids[i], previous[i], &free);

@@ -56,20 +56,6 @@ void Session::ApplyOwnKinematics(const std::string& agent_id) {
   }
 }
 
-bool Session::Paused(const std::string& agent_id) const {
-  for (const Agent& a : agents_) {
-    if (a.view.id == agent_id) return a.view.control != v1::CONTROL_RUNNING;
-  }
-  return false;
-}
-
-bool Session::StoppedAtOnce(const std::string& agent_id) const {
-  for (const Agent& a : agents_) {
-    if (a.view.id == agent_id) return a.view.control == v1::CONTROL_STOPPED;
-  }
-  return false;
-}
-
 bool Session::EveryActiveAgentPaused() const {
   bool any = false;
   for (const Agent& a : agents_) {

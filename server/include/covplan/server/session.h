@@ -161,12 +161,8 @@ class Session final : public LiveSession {
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   double Seconds(Clock::time_point t) const { return std::chrono::duration<double>(t - epoch_).count(); }
   Agent* Find(const std::string& agent_id) ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
-  // Whether agent `agent_id`'s setpoint holds (UpdateSession pause, until a resume).
-  bool Paused(const std::string& agent_id) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   // Agent `agent_id`'s own acceleration and turn-rate limits (its spec's) on its setpoint.
   void ApplyOwnKinematics(const std::string& agent_id) ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
-  // Whether agent `agent_id` had an emergency stop: it holds at once, whatever its limits.
-  bool StoppedAtOnce(const std::string& agent_id) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   // True when there is an active agent and every one is paused: the dynamics stand still.
   bool EveryActiveAgentPaused() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   // 0: the session's.
