@@ -67,6 +67,9 @@ void AddPlan(CLI::App& app, RemoteContext& remote, std::vector<CliCommand>* comm
   plan->add_option("--robot-radius", args->robot_radius,
                    "Robots' radius, metres: plan in the region shrunk by it (default 0)");
   plan->add_flag("--json", remote.json, "Print one JSON object");
+  plan->add_flag("--input-coordinates", args->input_coordinates,
+                 "--start, --density and the plan's positions in the region's own CRS (longitude/latitude, ...), "
+                 "not local metres");
   commands->push_back({plan, false, [plan, args, &remote](std::ostream& out, std::ostream& err) {
                          args->json = remote.json;
                          args->quiet = remote.quiet;

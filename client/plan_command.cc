@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cstdio>
 #include <memory>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "cli.h"
 #include "covplan/api/convert.h"
+#include "covplan/api/input_coordinates.h"
 #include "covplan/geometry/free_space.h"
 #include "covplan/mesh/mesh_io.h"
 #include "progress.h"
@@ -127,8 +129,6 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
     if (!parsed.ok()) return Fail(err, Prefixed(parsed.status(), args.density + ": "));
     model = *parsed;
   }
-  absl::StatusOr<Density> density = Density::Create(model);
-  if (!density.ok()) return Fail(err, density.status());
   if (!args.start.empty()) {
     absl::StatusOr<std::string> text = ReadFile(args.start);
     if (!text.ok()) return Fail(err, text.status());
@@ -138,6 +138,35 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   }
   absl::StatusOr<RegionInput> input = ReadRegionInput(args.region);
   if (!input.ok()) return Fail(err, input.status());
+  std::optional<SiteFrame> site;
+  if (args.input_coordinates) {
+    if (input->is_mesh) {
+      return Fail(err, absl::InvalidArgumentError("--input-coordinates: needs a GeoJSON region, not a mesh"));
+    }
+    absl::StatusOr<SiteFrame> frame = SiteFrame::Create(input->frame);
+    if (!frame.ok()) return Fail(err, Prefixed(frame.status(), args.region + ": "));
+    site.emplace(*std::move(frame));
+    // The starts and the density to local metres, as the server converts a request's.
+    if (!args.start.empty()) {
+      v1::CreatePlanRequest starts;
+      for (Eigen::Index i = 0; i < options.start->rows(); ++i) {
+        *starts.add_start() = ToPoint(options.start->row(i).transpose());
+      }
+      if (absl::Status s = PointsFromInput(*site, starts.mutable_start(), "start"); !s.ok()) {
+        return Fail(err, Prefixed(s, args.start + ": "));
+      }
+      options.start = FromPoints(starts.start());
+    }
+    v1::DensitySpec spec = DensityToProto(model);
+    if (absl::Status s = DensityFromInput(*site, &spec, "density"); !s.ok()) {
+      return Fail(err, Prefixed(s, args.density + ": "));
+    }
+    absl::StatusOr<DensityModel> metric = DensityFromProto(spec);
+    if (!metric.ok()) return Fail(err, Prefixed(metric.status(), args.density + ": "));
+    model = *std::move(metric);
+  }
+  absl::StatusOr<Density> density = Density::Create(model);
+  if (!density.ok()) return Fail(err, density.status());
   if (args.robot_radius != 0) {
     if (input->is_mesh) {
       return Fail(err, absl::InvalidArgumentError("--robot-radius: needs a GeoJSON region, not a mesh"));
@@ -169,7 +198,11 @@ int RunPlan(const PlanArgs& args, std::ostream& out, std::ostream& err) {
   bar.Finish();
   if (!plan.ok()) return Fail(err, AsFlagError(plan.status(), args));
   if (args.json) {
-    out << MessageToJson(PlanToProto(*plan)) << "\n";  // the server's JSON, field for field
+    v1::Plan proto = PlanToProto(*plan);
+    if (site) {
+      if (absl::Status s = PlanToInput(*site, &proto); !s.ok()) return Fail(err, s);
+    }
+    out << MessageToJson(proto) << "\n";  // the server's JSON, field for field
   } else {
     PrintPlanSummary(out, args, *plan);
   }

@@ -26,6 +26,9 @@ struct PlanArgs {
   double robot_radius = 0;  // metres: plan in the region shrunk by it
   bool json = false;
   bool quiet = false;  // no progress bar
+  // --start, --density and the plan's positions in the region's input CRS (longitude/latitude,
+  // ...), not local metres.
+  bool input_coordinates = false;
   PlanOptions options;
 };
 

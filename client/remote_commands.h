@@ -55,7 +55,8 @@ struct SessionArgs {
   std::string density;              // density file, or a density id ("dns_...")
   std::string strategy;
   double rate_hz = 0, time_scale = 0, lost_after_s = 0, max_speed = 0;
-  double robot_radius = 0;  // metres
+  double robot_radius = 0;         // metres
+  bool input_coordinates = false;  // positions and the density in the region's input CRS
 };
 int RunSessionStart(const RemoteContext& remote, const SessionArgs& args, std::ostream& out, std::ostream& err);
 struct SessionUpdateArgs {
@@ -63,8 +64,11 @@ struct SessionUpdateArgs {
   std::string leave;    // agent id
   std::string density;  // density file or density id
   std::optional<double> k_psi, k_p;
+  bool input_coordinates = false;  // the join's position and the density in the region's input CRS
+  bool pause = false, emergency_stop = false, resume = false;
+  std::vector<std::string> agent_ids;  // whom pause, emergency_stop and resume name (none: all)
 };
-// Exactly one of join, leave, density, gains.
+// Exactly one of join, leave, density, gains, pause, emergency_stop, resume.
 int RunSessionUpdate(const RemoteContext& remote, const std::string& id, const SessionUpdateArgs& args,
                      std::ostream& out, std::ostream& err);
 // The points in `file` (a JSON array [[x, y], ...]) through `direction` (TO_ANNULUS: tau,

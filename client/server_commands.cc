@@ -123,6 +123,8 @@ void AddSession(CLI::App& app, RemoteContext& remote, std::vector<CliCommand>* c
   start_app->add_option("--max-speed", start->max_speed, "Setpoint speed limit, m/s (default 2)");
   start_app->add_option("--robot-radius", start->robot_radius,
                         "Robots' radius, metres: the session runs in the region shrunk by it");
+  start_app->add_flag("--input-coordinates", start->input_coordinates,
+                      "--agent positions and --density in the region's own CRS (longitude/latitude, ...)");
   start_app->add_flag("--json", remote.json, "Print JSON");
   Add(commands, start_app,
       [start, &remote](std::ostream& out, std::ostream& err) { return RunSessionStart(remote, *start, out, err); });
@@ -139,6 +141,13 @@ void AddSession(CLI::App& app, RemoteContext& remote, std::vector<CliCommand>* c
   update_app->add_option("--density", update->args.density, "A new density: file or density id");
   update_app->add_option("--k-psi", update->args.k_psi, "New bar gain");
   update_app->add_option("--k-p", update->args.k_p, "New agent gain");
+  update_app->add_flag("--pause", update->args.pause, "Pause (every agent, or --agent-ids): setpoints brake and hold");
+  update_app->add_flag("--emergency-stop", update->args.emergency_stop, "Stop at once (every agent, or --agent-ids)");
+  update_app->add_flag("--resume", update->args.resume, "Resume paused or stopped agents (every one, or --agent-ids)");
+  update_app->add_option("--agent-ids", update->args.agent_ids, "Agents --pause, --emergency-stop or --resume act on")
+      ->delimiter(',');
+  update_app->add_flag("--input-coordinates", update->args.input_coordinates,
+                       "--join's position and --density in the region's own CRS (longitude/latitude, ...)");
   update_app->add_flag("--json", remote.json, "Print JSON");
   Add(commands, update_app, [update, &remote](std::ostream& out, std::ostream& err) {
     return RunSessionUpdate(remote, update->id, update->args, out, err);

@@ -41,9 +41,12 @@ server_targets=(covplan-server server_test server_target_worker_test server_e2e_
                 server_binary_test server_fault_test)
 fuzz_targets=(geojson mesh_io density http_request drive_report report_body drive_stream)
 # Left out of both sanitized server runs: the 1,000-stream probe test (its 1,100 connections must
-# all be served within 10 s, which the sanitizers' slowdown decides, not the server) and the
+# all be served within 10 s, which the sanitizers' slowdown decides, not the server), the density
+# updates' frame gap (three periods of a 64-agent session, a latency figure), the kinematic fleet
+# on the binary (26 s of frames at their rate; its parts run under the sanitizers in
+# SessionKinematicsTest, SessionReportTest's restart and ServerBinaryTest's kill -9) and the
 # end-to-end suite's PostgreSQL re-run.
-server_excluded='HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes|\.postgresql$'
+server_excluded='HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes|SessionReportTest\.DensityUpdatesAreBuiltBesideTheRunningSession|FleetKinematicsTest\.|\.postgresql$'
 # Left out of the ASan run of the numerical suites (the release suite runs them): tests that
 # repeat, at a larger scale, code that other tests run under ASan. The search at K* = 300 (the
 # same search as at 30), 64 live agents (the same dynamics as 4 and 16), the 24 plans of the slit
@@ -60,8 +63,18 @@ server_excluded='HostileTest.HeldStreamsAndSlowClientsDoNotStarveTheProbes|\.pos
 # (2026-12-24, 2734 s in all): the live session up the bays of a site with several obstacles (89 s;
 # SessionsTest.AgentsDriveIntoADriveway drives a live session through a narrow part, and the deep
 # bays' plan test, which stays, cuts the same parts off a slit map) and the computed search's
-# refinement on the warehouse (46 s; every plan under ASan runs the same refinement).
-asan_excluded='SlitLiveTest\.AgentsGoUpTheDeepBaysOfASiteWithSeveralObstacles|SlitPlan\.TheComputedSearchsRefinementStaysInTheBestMembersBasin|Planner\.TheSearchAgreesWithOneTenTimesLonger|LiveCoverageTest\.SixtyFourAgentsRebalanceInBoundedTime|SlitPlan\.ACorpusOfSitesWithSeveralObstaclesIsBalancedInTheSite|Planner\.SitesWithNarrowPartsArePlannedAndBalanced|WorldTarget\.ALiveSessionDrivesIntoTheDrivewayToTheBruteForceBest|WorldTarget\.GeneratedDrivewaysAgreeWithTheBruteForce|SlitPlan\.TheOrderTheObstaclesAreListedInChangesNothing|BalancedBars\.EveryWorkloadIsEqualToTheLastDigits|Planner\.SectorialPathsStayInTheFreeSpaceAtTheSpeedLimit'
+# refinement on the warehouse (46 s; every plan under ASan runs the same refinement). Then, in the
+# clean-clone run of 42d41c9 (2026-12-24, 691 s of ASan numerical suites): the crowded driveway's
+# separation (129 s; KeepApart runs under ASan in SetpointTracker's tests and every server
+# session, and the driveway's world target in WorldTarget.TheDrivewaysFarEnd...), targets searched
+# on another thread (37 s; TargetWorker's test runs the same search under ASan in the server run),
+# the sector dynamics' convergence to the centroids (49 s; SectorDynamics' other tests and every
+# live and planned session step the same dynamics) and the strategies that move agents in the
+# annulus round the racks (42 s; SlitLiveTest's annulus placement and the CLI's plans on the
+# warehouse run the same strategies), a narrow peak's plan (31 s; BalancedBars' narrow peak splits
+# the same density under ASan) and the live dynamics' report and density change (30 s; the
+# server's SessionsTest.DensityUpdateRebalancesTheBars drives the same under ASan).
+asan_excluded='Planner\.ANarrowPeakIsBalancedWithBarsInCyclicOrder|LiveCoverageTest\.ReportMovesTheAgentAndTheNewDensityMovesTheBars|WorldTarget\.ACrowdedDrivewayKeepsRobotsApart|LiveCoverageTest\.TargetsSearchedElsewhereAreTheTargetsSearchedHere|SectorDynamics\.AgentsReachTheirCentroidsAndStayInTheAnnulus|SlitPlan\.StrategiesThatMoveAgentsInTheAnnulusGoRoundTheObstaclesInTheSite|SlitLiveTest\.AgentsGoUpTheDeepBaysOfASiteWithSeveralObstacles|SlitPlan\.TheComputedSearchsRefinementStaysInTheBestMembersBasin|Planner\.TheSearchAgreesWithOneTenTimesLonger|LiveCoverageTest\.SixtyFourAgentsRebalanceInBoundedTime|SlitPlan\.ACorpusOfSitesWithSeveralObstaclesIsBalancedInTheSite|Planner\.SitesWithNarrowPartsArePlannedAndBalanced|WorldTarget\.ALiveSessionDrivesIntoTheDrivewayToTheBruteForceBest|WorldTarget\.GeneratedDrivewaysAgreeWithTheBruteForce|SlitPlan\.TheOrderTheObstaclesAreListedInChangesNothing|BalancedBars\.EveryWorkloadIsEqualToTheLastDigits|Planner\.SectorialPathsStayInTheFreeSpaceAtTheSpeedLimit'
 # The server's suites run two at a time, but these alone, after them: each bounds a time the
 # product promises (a drained or killed replica's session on another within 1 or 3 s, 20 frames at
 # 20 Hz in under 3 s, a header trickle cut within 2.5 s), and a second sanitized test process

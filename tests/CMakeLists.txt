@@ -52,7 +52,7 @@ covplan_test(coverage_test SOURCES core/coverage/length_metric_test.cc core/cove
                                    core/coverage/sector_cost_test.cc core/coverage/sector_dynamics_test.cc
                                    core/coverage/planner_test.cc core/coverage/slit_plan_test.cc
                   LIBS covplan::coverage)
-covplan_test(cli_test SOURCES client/cli_test.cc LIBS covplan_cli nlohmann_json::nlohmann_json)
+covplan_test(cli_test SOURCES client/cli_test.cc LIBS covplan_cli covplan::proto nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE COVPLAN_CLI_PATH="$<TARGET_FILE:covplan>")
 add_dependencies(cli_test covplan)
 covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc server/redis_bus_test.cc
@@ -60,6 +60,7 @@ covplan_test(server_test SOURCES server/store_test.cc server/map_cache_test.cc s
 covplan_test(server_target_worker_test SOURCES server/target_worker_test.cc LIBS covplan::live)
 covplan_test(server_e2e_test SOURCES server/grpc_api_test.cc server/sessions_test.cc server/http_test.cc
                                        server/session_pause_test.cc server/session_kinematics_test.cc
+                                       server/session_report_test.cc
                                        server/fleet_test.cc server/resume_test.cc server/lonlat_test.cc
                                        server/shared_store_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
@@ -82,7 +83,8 @@ set(covplan_store_agnostic
   GrpcApiTest.BuildProgressStreamsStagesThenTheSummary GrpcApiTest.MapMeshIsTheMapsMeshWithItsDistortion
   HttpTest.ServesTheWebViewWithEveryModuleItImports HttpTest.ErrorsHaveOneShapeAndNameTheField
   SessionPauseTest.PauseAndResumeOverRestNameABadAgent SessionPauseTest.ALostAgentIsShownWhereItWasLastKnown
-  SessionKinematicsTest.*)
+  SessionKinematicsTest.* SessionReportTest.ReportsCarryTimeAndPoseAndALateOneIsRefusedByName
+  SessionReportTest.DensityUpdatesAreBuiltBesideTheRunningSession)
 list(JOIN covplan_store_agnostic ":" covplan_store_agnostic)
 gtest_discover_tests(server_e2e_test TEST_SUFFIX .postgresql DISCOVERY_TIMEOUT 60
                      TEST_FILTER "-SessionsTest.AnUpdateTheStoreRefusesChangesNothing:SharedStoreTest.*:${covplan_store_agnostic}"
@@ -103,7 +105,7 @@ covplan_test(server_binary_test SOURCES server/server_binary_test.cc
                  LIBS covplan::server covplan::server_flags PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(server_binary_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 add_dependencies(server_binary_test covplan-server)
-covplan_test(server_fault_test SOURCES server/fault_test.cc server/replicas_test.cc
+covplan_test(server_fault_test SOURCES server/fault_test.cc server/replicas_test.cc server/fleet_kinematics_test.cc
                  LIBS covplan::server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json SQLite::SQLite3)
 target_compile_definitions(server_fault_test PRIVATE COVPLAN_SERVER_PATH="$<TARGET_FILE:covplan-server>")
 add_dependencies(server_fault_test covplan-server)

@@ -1,7 +1,8 @@
 // Small canvas charts for live figures: a line over the last seconds (imbalance, frame rate) and
-// one bar per agent (workloads, with the equal share marked). Both redraw on the caller's frame.
+// one bar per agent (workloads, with the equal share marked), each with its axes: time in seconds
+// before now, values from 0 to the top in their unit. Both redraw on the caller's frame.
 //
-//   const chart = new LineChart(canvas, {seconds: 30, label: 'imbalance'});  chart.push(t, v);
+//   const chart = new LineChart(canvas, {seconds: 30, label: 'imbalance', unit: ''});  chart.push(t, v);
 
 function prepare(canvas) {
   const dpr = window.devicePixelRatio || 1;
@@ -16,8 +17,8 @@ function prepare(canvas) {
 }
 
 export class LineChart {
-  constructor(canvas, {seconds = 30, label = '', format = (v) => v.toFixed(3)} = {}) {
-    Object.assign(this, {canvas, seconds, label, format, points: []});
+  constructor(canvas, {seconds = 30, label = '', unit = '', format = (v) => v.toFixed(3)} = {}) {
+    Object.assign(this, {canvas, seconds, label, unit, format, points: []});
   }
   push(t, v) {
     this.points.push([t, v]);
@@ -28,7 +29,13 @@ export class LineChart {
     const pts = this.points;
     ctx.fillStyle = '#000';
     const last = pts.length ? pts[pts.length - 1] : null;
-    ctx.fillText(`${this.label}${last ? ': ' + this.format(last[1]) : ''}`, 4, 12);
+    const unit = this.unit ? ` ${this.unit}` : '';
+    ctx.fillText(`${this.label}${last ? ': ' + this.format(last[1]) + unit : ''}`, 4, 12);
+    // The time axis: seconds before now.
+    ctx.fillStyle = '#555';
+    ctx.fillText(`-${this.seconds} s`, 2, h - 4);
+    ctx.fillText('now', w - 22, h - 4);
+    this.axes = {time: [`-${this.seconds} s`, 'now'], unit: this.unit};
     if (pts.length < 2) return;
     const t1 = last[0], t0 = t1 - this.seconds;
     let hi = 0;
@@ -51,12 +58,15 @@ export class LineChart {
     });
     ctx.stroke();
     ctx.fillStyle = '#555';
-    ctx.fillText(this.format(hi), w - 48, 12);
+    ctx.fillText(`${this.format(hi)}${unit}`, w - 64, 12);
+    ctx.fillText('0', w - 10, h - 14);
+    this.axes.top = hi;
   }
 }
 
-// values[i] with labels[i] and colours[i]; a dashed line at the mean (the equal share).
-export function drawBars(canvas, values, labels, colors) {
+// values[i] with labels[i] and colours[i]; a dashed line at the mean (the equal share), the top
+// value in `unit` on the axis.
+export function drawBars(canvas, values, labels, colors, {unit = ''} = {}) {
   const {ctx, w, h} = prepare(canvas);
   if (!values.length) return;
   const hi = Math.max(...values) * 1.1 || 1;
@@ -82,4 +92,7 @@ export function drawBars(canvas, values, labels, colors) {
   ctx.lineTo(w, y);
   ctx.stroke();
   ctx.setLineDash([]);
+  ctx.fillStyle = '#555';
+  ctx.fillText(`${hi.toPrecision(3)}${unit ? ' ' + unit : ''}`, 2, 10);
+  ctx.fillText('equal share', w - 64, Math.max(10, y - 3));
 }

@@ -241,3 +241,39 @@ export function drawMarker(ctx, view, p, {shape = 'dot', color = '#000', size = 
   }
   ctx.restore();
 }
+
+// Labels beside their points without overlapping one another: each label takes the first of eight
+// places round its point whose box is clear of the labels placed before it and of every marker
+// (the first place when none is). items: [{sx, sy, text}] in screen pixels. Returns the boxes
+// drawn, [{text, x, y, w, h}].
+export function placeLabels(ctx, items, {size = 6} = {}) {
+  ctx.save();
+  ctx.font = '11px sans-serif';
+  ctx.fillStyle = '#000';
+  const h = 11;
+  const overlaps = (a, b) => a.x < b.x + b.w && b.x < a.x + a.w && a.y < b.y + b.h && b.y < a.y + a.h;
+  const markers = items.filter((i) => Number.isFinite(i.sx))
+                      .map((i) => ({x: i.sx - size, y: i.sy - size, w: 2 * size, h: 2 * size}));
+  const placed = [];
+  for (const {sx, sy, text} of items) {
+    if (!Number.isFinite(sx) || !text) continue;
+    const w = ctx.measureText(text).width;
+    const places = [
+      [size + 2, -size - h], [size + 2, size], [-size - 2 - w, -size - h], [-size - 2 - w, size],
+      [-w / 2, -size - h - 2], [-w / 2, size + 2], [size + 2, -h / 2], [-size - 2 - w, -h / 2]
+    ];
+    let box = null;
+    for (const [ox, oy] of places) {
+      const b = {x: sx + ox, y: sy + oy, w, h};
+      if (!placed.some((o) => overlaps(o, b)) && !markers.some((m) => overlaps(m, b))) {
+        box = b;
+        break;
+      }
+    }
+    if (!box) box = {x: sx + places[0][0], y: sy + places[0][1], w, h};
+    ctx.fillText(text, box.x, box.y + h - 2);
+    placed.push({text, ...box});
+  }
+  ctx.restore();
+  return placed;
+}

@@ -1,8 +1,11 @@
 // A live session: the region and obstacle, the density as a colour map, the bars, and for each
-// agent its setpoint (dot), last reported position (square), target (cross) and trail; lost
-// agents crossed out. Beside it: workloads and imbalance as live charts, frame rate and latency,
-// the agents' table, the annulus view on demand, and join, leave, density and gains controls. The
-// frames come from the session's event stream, which reconnects by itself.
+// agent its setpoint (dot), last reported position (square), target (cross, joined to its setpoint
+// by a dashed line of its colour) and trail; lost agents crossed out; labels placed clear of one
+// another. A site uploaded in longitude/latitude has a north arrow and the cursor's longitude and
+// latitude. Beside it: workloads and imbalance as live charts, frame rate and latency, the agents'
+// table (with each one's control: running, paused, stopped), the annulus view on demand, and
+// pause, resume, emergency stop, join, leave, density and gains controls. The frames come from the
+// session's event stream, which reconnects by itself.
 //
 //   await showLive(main, 'ses_...', scope);  ...  scope.close();
 //
@@ -13,7 +16,7 @@ import {AnnulusView} from './annulus_view.js';
 import {api, openEvents} from './api.js';
 import {drawBars, LineChart} from './charts.js';
 import {el, field, fmt, toast} from './dom.js';
-import {agentColor, barPieces, boundsOf, densityImage, drawDensity, drawMarker, drawPolyline, drawRegion, inRegion, regionRings} from './draw.js';
+import {agentColor, barPieces, boundsOf, densityImage, drawDensity, drawMarker, drawPolyline, drawRegion, inRegion, placeLabels, regionRings} from './draw.js';
 import {listAll} from './regions_page.js';
 import {WorldView} from './world_view.js';
 
@@ -78,8 +81,9 @@ export async function showLive(main, id, scope) {
   const annulusCanvas = el('canvas', {className: 'annulus', 'data-test': 'live-annulus', hidden: true});
   const showAnnulus = el('input', {type: 'checkbox', 'data-test': 'show-annulus'});
   const tbody = el('tbody', {'data-test': 'agents'});
+  // The imbalance is relative ((largest - smallest workload) / mean): no unit.
   const imbalance = new LineChart(imbalanceCanvas, {label: 'imbalance', format: (v) => v.toFixed(4)});
-  const fps = new LineChart(fpsCanvas, {label: 'frames/s', format: (v) => v.toFixed(1)});
+  const fps = new LineChart(fpsCanvas, {label: 'frame rate', unit: 'frames/s', format: (v) => v.toFixed(1)});
   const annulus = scope.own(new AnnulusView(annulusCanvas));
   showAnnulus.addEventListener('change', () => {
     annulusCanvas.hidden = !showAnnulus.checked;
@@ -95,6 +99,16 @@ export async function showLive(main, id, scope) {
       toast(e);
     }
   };
+  // Pause holds every setpoint (braking within the session's limits), an emergency stop holds at
+  // once, resume lets them go on; per agent from its row.
+  const pauseButton = el('button', {'data-test': 'pause', onclick: () => update({pause: {}}, 'pause')}, 'Pause');
+  const resumeButton = el('button', {'data-test': 'resume', onclick: () => update({resume: {}}, 'resume')}, 'Resume');
+  const stopButton = el('button', {
+    className: 'danger',
+    'data-test': 'emergency-stop',
+    onclick: () => update({pause: {emergency: true}}, 'emergency stop')
+  },
+                        'Emergency stop');
   const joinId = el('input', {type: 'text', placeholder: 'new agent id', 'data-test': 'join-id'});
   const placeButton =
       el('button', {
@@ -176,10 +190,35 @@ export async function showLive(main, id, scope) {
       },
          'Delete session');
 
+  // What the session's density is now, in words, beside the selector (which says what to send).
+  const densityNow = el('span', {className: 'figures', 'data-test': 'density-now'}, '');
+  const describeDensity = (s, model) => {
+    if (s.densityId) return `live: stored ${s.densityId}`;
+    if (model?.gaussianMixture) {
+      const n = (model.gaussianMixture.components || []).length;
+      return `live: Gaussian mixture, ${n} component${n === 1 ? '' : 's'}, floor ${fmt(model.gaussianMixture.floor || 0)}/m²`;
+    }
+    if (model?.raster) return `live: raster ${model.raster.width} x ${model.raster.height}`;
+    return 'live: uniform';
+  };
   const loadDensity = async () => {
     const s = st.session.spec;
     let model = s.density;
     if (s.densityId) model = (await api('GET', `/v1/densities/${s.densityId}`)).density;
+    densityNow.textContent = describeDensity(s, model);
+    // The selector starts from what is live (a stored density selected, a drawn one as drawn);
+    // later it is the user's, whatever the session's changes.
+    if (st.densitySelected) {
+      // as the user left it
+    } else if (s.densityId) {
+      densityKind.value = 'stored';
+      stored.value = s.densityId;
+    } else if (model?.gaussianMixture) {
+      densityKind.value = 'drawn';
+    } else {
+      densityKind.value = 'uniform';
+    }
+    st.densitySelected = true;
     st.density = densityImage(model || {uniform: {}}, rings);
     stats.densityRevision = Number(st.session.revision);
     view.invalidateBackground();
@@ -209,9 +248,127 @@ export async function showLive(main, id, scope) {
   };
   window.covplanLiveView = view;  // for the browser tests: world to screen
 
+  // A site given in longitude/latitude: north, and the cursor in degrees (the server's own
+  // conversion, one request in flight at a time; the newest position wins).
+  const cursorText = el('span', {'data-test': 'cursor'}, '–');
+  const lonLat = region.frame && region.frame.crs === 'EPSG:4326';
+  if (lonLat) view.north = Math.PI / 2 - ((region.frame.rotationDeg || 0) * Math.PI) / 180;
+  let cursorBusy = false, cursorNext = null;
+  const showCursor = async (p) => {
+    cursorNext = p;
+    if (cursorBusy) return;
+    cursorBusy = true;
+    try {
+      while (cursorNext && !scope.closed) {
+        const at = cursorNext;
+        cursorNext = null;
+        const metres = `${fmt(at.x, 2)}, ${fmt(at.y, 2)} m`;
+        if (!lonLat) {
+          cursorText.textContent = metres;
+          continue;
+        }
+        const r = await api('POST', `/v1/regions/${region.id}/points`, {direction: 'TO_INPUT', points: [at]});
+        const q = r.points[0];
+        cursorText.textContent = `${metres} · ${q.y.toFixed(7)}° ${q.y >= 0 ? 'N' : 'S'}, ` +
+            `${Math.abs(q.x).toFixed(7)}° ${q.x >= 0 ? 'E' : 'W'}`;
+        cursorText.dataset.lon = q.x;
+        cursorText.dataset.lat = q.y;
+      }
+    } catch (e) {
+      cursorText.textContent = '–';
+    } finally {
+      cursorBusy = false;
+    }
+  };
+  view.onMove = showCursor;
+
+  // Each agent's sector shaded in its colour: the triangles of a map of the session's free space
+  // (its largest robot radius) by the angle of their image in the annulus, between the agent's bar
+  // and the next. A coarse map (4,000 vertices at most) is enough for a tint under the exact bars,
+  // and costs a seventh of a 20,000-vertex one. One Path2D per sector in world coordinates, made
+  // again at most twice a second when a bar has turned by more than 0.01 rad, painted into a
+  // layer of its own that each frame copies.
+  const shading = {mesh: null, angles: null, key: null, paths: [], layer: null, layerKey: null, madeAt: -Infinity};
+  const radius = Math.max(Number(session.spec.robotRadius) || 0, ...(session.spec.agents || []).map((a) => Number(a.robotRadius) || 0));
+  {
+    const vertices = Math.min(Number(session.spec.targetVertices) || 4000, 4000);
+    const query = [`target_vertices=${vertices}`, radius > 0 ? `robot_radius=${radius}` : ''].filter(Boolean).join('&');
+    api('GET', `/v1/regions/${region.id}/mesh?${query}`)
+        .then((mesh) => {
+          const t = mesh.triangles || [], a = mesh.annulus || [];
+          shading.angles = new Float64Array(t.length / 3);
+          for (let k = 0; k < t.length / 3; ++k) {
+            let x = 0, y = 0;
+            for (let j = 0; j < 3; ++j) {
+              x += a[2 * t[3 * k + j]];
+              y += a[2 * t[3 * k + j] + 1];
+            }
+            shading.angles[k] = Math.atan2(y, x);
+          }
+          shading.mesh = mesh;
+          view.invalidate();
+        })
+        .catch(() => {});
+  }
+  function shadeSectors(ctx, v, bars) {
+    const mesh = shading.mesh;
+    if (!mesh || !bars.length) return 0;
+    const key = bars.map((b) => `${b.agentId}:${Math.round(b.angle * 100)}`).join();
+    const now = performance.now();
+    if (key !== shading.key && (now - shading.madeAt >= 500 || shading.paths.length !== bars.length)) {
+      shading.key = key;
+      shading.madeAt = now;
+      const n = bars.length, w = mesh.world, t = mesh.triangles;
+      const turn = (x) => ((x % (2 * Math.PI)) + 2 * Math.PI) % (2 * Math.PI);
+      // The sectors by their bars' angles, turned to start at 0: a triangle's sector is the last
+      // bar at or before its angle (binary search), the last sector wrapping round past 2 pi.
+      const base = bars[0].angle;
+      const starts = bars.map((b) => turn(b.angle - base));
+      const sectors = bars.map((b) => ({agentId: b.agentId, path: new Path2D()}));
+      for (let k = 0; k < shading.angles.length; ++k) {
+        const a = turn(shading.angles[k] - base);
+        let lo = 0, hi = n - 1;
+        while (lo < hi) {
+          const mid = (lo + hi + 1) >> 1;
+          if (starts[mid] <= a) lo = mid; else hi = mid - 1;
+        }
+        const p = sectors[lo].path, i = 2 * t[3 * k], j = 2 * t[3 * k + 1], m = 2 * t[3 * k + 2];
+        p.moveTo(w[i], w[i + 1]);
+        p.lineTo(w[j], w[j + 1]);
+        p.lineTo(w[m], w[m + 1]);
+        p.closePath();
+      }
+      shading.paths = sectors;
+    }
+    const dpr = window.devicePixelRatio || 1;
+    const cw = ctx.canvas.width, ch = ctx.canvas.height;
+    const [ox, oy] = v.toScreen({x: 0, y: 0});
+    const layerKey = [shading.key, cw, ch, v.scale, ox, oy, ...shading.paths.map((s) => colorOf(s.agentId))].join();
+    if (layerKey !== shading.layerKey) {
+      shading.layerKey = layerKey;
+      if (!shading.layer) shading.layer = document.createElement('canvas');
+      const layer = shading.layer;
+      layer.width = cw;
+      layer.height = ch;
+      const lctx = layer.getContext('2d');
+      lctx.setTransform(dpr * v.scale, 0, 0, -dpr * v.scale, dpr * ox, dpr * oy);
+      lctx.globalAlpha = 0.22;
+      for (const s of shading.paths) {
+        lctx.fillStyle = colorOf(s.agentId);
+        lctx.fill(s.path);
+      }
+    }
+    ctx.save();
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.drawImage(shading.layer, 0, 0);
+    ctx.restore();
+    return shading.paths.length;
+  }
+
   function drawLive(ctx, v) {
     const f = st.frame;
     if (!f) return;
+    const shaded = shadeSectors(ctx, v, f.bars || []);
     let barPiecesDrawn = 0;
     for (const bar of f.bars || []) {
       for (const piece of barPieces(bar)) {
@@ -230,19 +387,29 @@ export async function showLive(main, id, scope) {
       if (a.mode === 'AGENT_LOST') {
         drawMarker(ctx, v, at, {shape: 'lost', size: 6, label: `${a.id} lost`});
       } else {
+        // The target joined to its robot's setpoint, dashed, in the robot's colour.
+        if (a.target && at) {
+          ctx.save();
+          ctx.setLineDash([4, 4]);
+          drawPolyline(ctx, v, [at, a.target], {color: c, width: 1});
+          ctx.restore();
+        }
         drawMarker(ctx, v, a.target, {shape: 'cross', color: c, size: 6});
         if (a.reported) drawMarker(ctx, v, a.reported, {shape: 'square', color: c, size: 5});
-        drawMarker(ctx, v, at, {shape: 'dot', color: c, size: 5, label: a.id});
+        drawMarker(ctx, v, at, {shape: 'dot', color: c, size: 5});
       }
       const [sx, sy] = at ? v.toScreen(at) : [NaN, NaN];
-      drawn.push({id: a.id, x: at ? at.x : null, y: at ? at.y : null, sx, sy, mode: a.mode});
+      const control = a.control && a.control !== 'CONTROL_RUNNING' ? ` (${a.control.replace('CONTROL_', '').toLowerCase()})` : '';
+      const label = a.mode === 'AGENT_LOST' ? `${a.id} lost` : `${a.id}${control}`;
+      drawn.push({id: a.id, x: at ? at.x : null, y: at ? at.y : null, sx, sy, mode: a.mode, label, control: a.control});
     }
-    stats.drawn = {tick: Number(f.tick), agents: drawn, barPieces: barPiecesDrawn};
+    const labels = placeLabels(ctx, drawn.map((d) => ({sx: d.sx, sy: d.sy, text: d.label})));
+    stats.drawn = {tick: Number(f.tick), agents: drawn, barPieces: barPiecesDrawn, labels, shaded};
   }
 
   // The agents' table: one row per agent, kept and refilled.
   const rows = new Map();
-  const cells = ['mode', 'x', 'y', 'reported', 'target', 'workload', 'setpoint'];
+  const cells = ['mode', 'control', 'x', 'y', 'reported', 'target', 'workload', 'setpoint', 'battery'];
   function updateTable(f) {
     const seen = new Set();
     for (const a of f.agents || []) {
@@ -257,13 +424,29 @@ export async function showLive(main, id, scope) {
           row.td[k] = el('td', {className: 'num', 'data-cell': k});
           row.tr.append(row.td[k]);
         }
-        row.tr.append(
-            el('td', {},
-               el('button', {'data-test': 'leave', onclick: () => update({leave: a.id}, `leave ${a.id}`)}, 'leave')));
+        // Pause or resume this agent alone, as its control is now.
+        row.pause = el('button', {
+          'data-test': 'agent-pause',
+          onclick: () => {
+            const paused = row.tr.dataset.control && row.tr.dataset.control !== 'CONTROL_RUNNING';
+            update(paused ? {resume: {agentIds: [a.id]}} : {pause: {agentIds: [a.id]}},
+                   `${paused ? 'resume' : 'pause'} ${a.id}`);
+          }
+        },
+                       'pause');
+        row.tr.append(el(
+            'td', {}, row.pause,
+            el('button', {'data-test': 'leave', onclick: () => update({leave: a.id}, `leave ${a.id}`)}, 'leave')));
         rows.set(a.id, row);
         tbody.append(row.tr);
       }
       row.td.mode.textContent = a.mode === 'AGENT_LOST' ? 'lost' : 'active';
+      const control = a.control || 'CONTROL_RUNNING';
+      row.tr.dataset.control = control;
+      row.td.control.textContent = control.replace('CONTROL_', '').toLowerCase();
+      row.pause.textContent = control === 'CONTROL_RUNNING' ? 'pause' : 'resume';
+      row.td.battery.textContent = a.battery !== undefined ? `${Math.round(100 * a.battery)} %` : '–';
+      row.td.battery.title = [a.operatingMode, a.error].filter(Boolean).join(' · ');
       row.tr.classList.toggle('lost', a.mode === 'AGENT_LOST');
       row.td.x.textContent = a.position ? a.position.x.toFixed(3) : '–';
       row.td.y.textContent = a.position ? a.position.y.toFixed(3) : '–';
@@ -310,7 +493,8 @@ export async function showLive(main, id, scope) {
       const f = st.frame;
       updateTable(f);
       const active = (f.agents || []).filter((a) => a.mode !== 'AGENT_LOST');
-      drawBars(workloads, active.map((a) => a.workload), active.map((a) => a.id), active.map((a) => colorOf(a.id)));
+      drawBars(workloads, active.map((a) => a.workload), active.map((a) => a.id), active.map((a) => colorOf(a.id)),
+               {unit: 'work units'});
       imbalance.draw();
       fps.draw();
       tickText.textContent = f.tick;
@@ -378,16 +562,17 @@ export async function showLive(main, id, scope) {
   main.replaceChildren(
       el('h1', {}, 'Session ', el('code', {}, id), ' ', badge),
       el('p', {className: 'figures'}, 'tick ', tickText, ' · ', rateText, ' frames/s · latency ', latencyText,
-         ' · region ', el('a', {href: `#/regions/${region.id}`}, region.id)),
+         ' · region ', el('a', {href: `#/regions/${region.id}`}, region.id), ' · cursor ', cursorText),
       el('div', {className: 'row'}, canvas,
          el('div', {className: 'side'}, el('h3', {}, 'Workloads'), workloads, imbalanceCanvas, fpsCanvas,
             el('label', {}, showAnnulus, ' annulus view'), annulusCanvas)),
       el('p', {className: 'legend'},
-         'dot: setpoint · square: reported position · cross: target (its sector\'s centroid) · ' +
+         'dot: setpoint · square: reported position · cross: target (its sector\'s centroid), dashed to its setpoint · ' +
              'line: the last 10 s · X: lost. Drag to pan, wheel to zoom, double-click to fit.'),
+      el('div', {className: 'controls'}, pauseButton, resumeButton, stopButton),
       el('div', {className: 'controls'}, field('Join', joinId), placeButton, joinButton, field('k_psi', kPsi),
          field('k_p', kP), gainsButton, field('Density', densityKind), field('Stored', stored), field('σ, m', sigma),
-         densityButton, deleteButton),
+         densityButton, densityNow, deleteButton),
       el('table', {className: 'list small'},
          el('thead', {}, el('tr', {}, ...['agent', ...cells, ''].map((h) => el('th', {}, h)))), tbody));
   view.fit(boundsOf(rings.outer));

@@ -1,6 +1,8 @@
 // A canvas that shows world metres: it fits a box, pans with a drag, zooms with the wheel (about
-// the pointer) and draws a scale bar. Drawing is the caller's, in world coordinates through
-// `toScreen`, and runs at most once per animation frame after `invalidate()`.
+// the pointer) and draws a scale bar, and a north arrow where the caller says where north is
+// (`north`, radians from the world's +x). Drawing is the caller's, in world coordinates through
+// `toScreen`, and runs at most once per animation frame after `invalidate()`; `onMove(p)` hears
+// the pointer's world position while it hovers.
 //
 //   const view = new WorldView(canvas, (ctx, view) => { ... view.toScreen(p) ... });
 //   view.fit([xmin, ymin, xmax, ymax]);  view.invalidate();  ...  view.destroy();
@@ -25,6 +27,8 @@ export class WorldView {
     this.pending = false;
     this.lastDrawMs = 0;
     this.onDrawn = null;  // (drawMs) after each draw
+    this.onMove = null;   // (world point) while the pointer hovers, not while it drags
+    this.north = null;    // radians from +x: a north arrow in the top right corner
     this.bounds = null;
     this.attachInput();
     this.resizeObserver = new ResizeObserver(() => this.invalidate());
@@ -108,6 +112,7 @@ export class WorldView {
     }
     this.draw(ctx, this);
     if (this.showScaleBar) this.drawScaleBar(ctx, w, h);
+    if (this.north !== null) this.drawNorth(ctx, w);
     this.lastDrawMs = performance.now() - t0;
     if (this.onDrawn) this.onDrawn(this.lastDrawMs);
   }
@@ -135,6 +140,32 @@ export class WorldView {
     this.scaleBar = {metres, pixels: px};
   }
 
+  // An arrow pointing north (screen y is down), "N" at its head.
+  drawNorth(ctx, w) {
+    const x = w - 26, y = 34, len = 18;
+    const dx = Math.cos(this.north), dy = -Math.sin(this.north);
+    ctx.save();
+    ctx.strokeStyle = '#000';
+    ctx.fillStyle = '#000';
+    ctx.lineWidth = 2;
+    ctx.beginPath();
+    ctx.moveTo(x - dx * len, y - dy * len);
+    ctx.lineTo(x + dx * len, y + dy * len);
+    ctx.stroke();
+    ctx.beginPath();  // the head
+    ctx.moveTo(x + dx * len, y + dy * len);
+    ctx.lineTo(x + dx * (len - 7) - dy * 5, y + dy * (len - 7) + dx * 5);
+    ctx.lineTo(x + dx * (len - 7) + dy * 5, y + dy * (len - 7) - dx * 5);
+    ctx.closePath();
+    ctx.fill();
+    ctx.font = 'bold 12px sans-serif';
+    ctx.textAlign = 'center';
+    ctx.textBaseline = 'middle';
+    ctx.fillText('N', x + dx * (len + 9), y + dy * (len + 9));
+    ctx.restore();
+    this.northArrow = {x, y, dx, dy};
+  }
+
   attachInput() {
     let drag = null;
     this.canvas.addEventListener('pointerdown', (e) => {
@@ -142,7 +173,13 @@ export class WorldView {
       this.canvas.setPointerCapture(e.pointerId);
     });
     this.canvas.addEventListener('pointermove', (e) => {
-      if (!drag) return;
+      if (!drag) {
+        if (this.onMove) {
+          const r = this.canvas.getBoundingClientRect();
+          this.onMove(this.toWorld(e.clientX - r.left, e.clientY - r.top));
+        }
+        return;
+      }
       const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
       if (Math.abs(dx) + Math.abs(dy) > 3) drag.moved = true;
       this.cx = drag.cx - dx / this.scale;

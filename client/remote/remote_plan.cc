@@ -64,6 +64,7 @@ int RunRemotePlan(const RemoteContext& context, const PlanArgs& args, std::ostre
   if (o.arrival_tolerance != defaults.arrival_tolerance) p->set_arrival_tolerance(o.arrival_tolerance);
   if (o.separation != defaults.separation) p->set_separation(o.separation);
   request.set_robot_radius(args.robot_radius);
+  request.set_input_coordinates(args.input_coordinates);
   Remote remote(context);
   auto ctx = remote.Context();
   auto reader = remote.plans->StreamPlan(ctx.get(), request);

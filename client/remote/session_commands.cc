@@ -48,6 +48,7 @@ int RunSessionStart(const RemoteContext& context, const SessionArgs& args, std::
   request.set_lost_after_s(args.lost_after_s);
   request.set_max_speed(args.max_speed);
   request.set_robot_radius(args.robot_radius);
+  request.set_input_coordinates(args.input_coordinates);
   Remote remote(context);
   v1::Session session;
   if (absl::Status s = remote.Check(remote.sessions->CreateSession(remote.Context().get(), request, &session));
@@ -62,12 +63,24 @@ int RunSessionUpdate(const RemoteContext& context, const std::string& id, const 
                      std::ostream& out, std::ostream& err) {
   v1::UpdateSessionRequest request;
   request.set_id(id);
-  const int given = !args.join.empty() + !args.leave.empty() + !args.density.empty() + (args.k_psi || args.k_p);
+  request.set_input_coordinates(args.input_coordinates);
+  const int given = !args.join.empty() + !args.leave.empty() + !args.density.empty() + (args.k_psi || args.k_p) +
+                    args.pause + args.emergency_stop + args.resume;
   if (given != 1) {
-    return Fail(err,
-                absl::InvalidArgumentError("update: give exactly one of --join, --leave, --density, --k-psi/--k-p"));
+    return Fail(err, absl::InvalidArgumentError("update: give exactly one of --join, --leave, --density, "
+                                                "--k-psi/--k-p, --pause, --emergency-stop, --resume"));
   }
-  if (!args.join.empty()) {
+  if (!args.agent_ids.empty() && !(args.pause || args.emergency_stop || args.resume)) {
+    return Fail(err,
+                absl::InvalidArgumentError("--agent-ids: names whom --pause, --emergency-stop or --resume act on"));
+  }
+  if (args.pause || args.emergency_stop) {
+    for (const std::string& a : args.agent_ids) request.mutable_pause()->add_agent_ids(a);
+    request.mutable_pause()->set_emergency(args.emergency_stop);
+  } else if (args.resume) {
+    for (const std::string& a : args.agent_ids) request.mutable_resume()->add_agent_ids(a);
+    request.mutable_resume();
+  } else if (!args.join.empty()) {
     if (absl::Status s = ParseAgent(args.join, "--join", request.mutable_join()); !s.ok()) return Fail(err, s);
   } else if (!args.leave.empty()) {
     request.set_leave(args.leave);

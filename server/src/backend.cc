@@ -287,7 +287,11 @@ absl::StatusOr<Backend::RegionMap> Backend::LoadMap(const RequestContext& ctx, c
 
 absl::StatusOr<v1::MapSummary> Backend::GetMap(const RequestContext& ctx, const v1::GetMapRequest& request,
                                                const Progress& progress) {
-  absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices(), progress);
+  if (!(request.robot_radius() >= 0 && request.robot_radius() <= 50)) {
+    return absl::InvalidArgumentError(absl::StrCat("robot_radius: must be 0 to 50 m, got ", request.robot_radius()));
+  }
+  absl::StatusOr<RegionMap> map =
+      LoadMap(ctx, request.region_id(), request.target_vertices(), progress, request.robot_radius());
   if (!map.ok()) return map.status();
   v1::MapSummary summary = MapSummaryToProto(request.region_id(), map->vertices, *map->map);
   summary.set_cache_hit(map->cache_hit);
@@ -302,7 +306,11 @@ absl::StatusOr<v1::MapMesh> Backend::GetMapMesh(const RequestContext& ctx, const
         absl::StrCat("target_vertices: the mesh is sent for maps of at most ", kMaxMeshVertices, " vertices, got ",
                      *vertices, request.target_vertices() == 0 ? " (the server's --default-vertices)" : ""));
   }
-  absl::StatusOr<RegionMap> map = LoadMap(ctx, request.region_id(), request.target_vertices());
+  if (!(request.robot_radius() >= 0 && request.robot_radius() <= 50)) {
+    return absl::InvalidArgumentError(absl::StrCat("robot_radius: must be 0 to 50 m, got ", request.robot_radius()));
+  }
+  absl::StatusOr<RegionMap> map =
+      LoadMap(ctx, request.region_id(), request.target_vertices(), {}, request.robot_radius());
   if (!map.ok()) return map.status();
   const TriMesh world = map->map->WorldMesh();
   const Eigen::MatrixX2d& annulus = map->map->AnnulusVertices();
@@ -496,8 +504,17 @@ absl::StatusOr<std::shared_ptr<const CoverageModel>> Backend::Model(const Region
   return shared;
 }
 
-absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1::CreatePlanRequest& request,
+absl::StatusOr<v1::Plan> Backend::CreatePlan(const RequestContext& ctx, const v1::CreatePlanRequest& given,
                                              const Progress& progress) {
+  // Inputs in the region's input CRS are made metric first (a copy: the caller's is left as sent).
+  std::optional<v1::CreatePlanRequest> metric;
+  if (given.input_coordinates()) {
+    absl::StatusOr<std::shared_ptr<const SiteFrame>> frame = RegionFrame(ctx, given.region_id());
+    if (!frame.ok()) return frame.status();
+    metric = given;
+    if (absl::Status s = PlanRequestFromInput(**frame, &*metric, config_.max_raster_cells); !s.ok()) return s;
+  }
+  const v1::CreatePlanRequest& request = metric ? *metric : given;
   absl::StatusOr<PlanOptions> options = PlanOptionsFromProto(request.strategy(), request.parameters());
   if (!options.ok()) return options.status();
   if (absl::Status quota = quotas_.Acquire(QuotaKind::kPlans, ctx.tenant); !quota.ok()) {

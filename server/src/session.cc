@@ -18,6 +18,7 @@
 namespace covplan {
 
 using session_internal::StartOf;
+using session_internal::UnixMillisNow;
 
 Session::Session(const Deps& deps, std::string id, v1::CreateSessionRequest spec, int64_t created_unix_ms,
                  int64_t revision)
@@ -33,6 +34,14 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
                                                         int64_t created_unix_ms, int64_t revision,
                                                         const v1::SessionState* resume, bool stored) {
   v1::CreateSessionRequest spec = request;
+  if (spec.input_coordinates()) {
+    // Stored and run in local metres: converted once, here.
+    absl::StatusOr<std::shared_ptr<const SiteFrame>> frame = deps.backend->RegionFrame(ctx, spec.region_id());
+    if (!frame.ok()) return frame.status();
+    if (absl::Status s = SessionSpecFromInput(**frame, &spec, deps.backend->config().max_raster_cells); !s.ok()) {
+      return s;
+    }
+  }
   if (absl::Status s = ResolveSessionSpec(spec); !s.ok()) return s;
   absl::StatusOr<LiveParams> params = LiveParamsOf(spec);
   if (!params.ok()) return params.status();
@@ -83,7 +92,7 @@ absl::StatusOr<std::shared_ptr<Session>> Session::Start(const Deps& deps, const 
   session->tenant_ = ctx.tenant;
   session->site_frame_ = std::move(*site_frame);
   session->period_s_ = 1.0 / spec.rate_hz();
-  session->inbox_ = std::make_unique<ReportInbox>(map->region, map->map, spec.report_tolerance());
+  session->inbox_ = std::make_unique<ReportInbox>(map->region, map->map, spec.report_tolerance(), spec.lost_after_s());
   session->frames_ = std::make_unique<FrameAssembler>(1e-3 * BoundingDiagonal(map->region.outer));
   auto plan = std::make_unique<Plan>();
   plan->map = std::move(*map);
@@ -150,6 +159,11 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
   }
   std::map<std::string, const v1::AgentState*> saved;
   for (const v1::AgentState& a : state.agents()) saved[a.id()] = &a;
+  // A driven session's robots went on after the save: each setpoint starts where its robot last
+  // reported (and moves once it reports again), not where the setpoint stood at the save.
+  auto start_of = [&](const v1::AgentState& s) -> const v1::Point& {
+    return state.driven() && s.has_reported() ? s.reported() : s.position();
+  };
   resumed.agents_annulus.resize(static_cast<Eigen::Index>(resumed.ids.size()), 2);
   for (size_t i = 0; i < resumed.ids.size(); ++i) {
     auto it = saved.find(resumed.ids[i]);
@@ -158,7 +172,7 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
           absl::StrCat("state: bar ", i, "'s agent \"", resumed.ids[i], "\" is not active"));
     }
     absl::StatusOr<Eigen::Vector2d> p =
-        StartOf(map, it->second->position(), absl::StrCat("state.agents.", resumed.ids[i]));
+        StartOf(map, start_of(*it->second), absl::StrCat("state.agents.", resumed.ids[i]));
     if (!p.ok()) return p.status();
     resumed.agents_annulus.row(static_cast<Eigen::Index>(i)) = p->transpose();
   }
@@ -189,13 +203,14 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
       const Eigen::RowVector2d p = resumed.agents_annulus.row(
           std::find(resumed.ids.begin(), resumed.ids.end(), a.view.id) - resumed.ids.begin());
       // Where it was in the world (a narrow part's point has its mouth's annulus image).
-      const Eigen::Vector2d world(s.position().x(), s.position().y());
+      const Eigen::Vector2d world(start_of(s).x(), start_of(s).y());
       absl::Status st = live_world ? setpoints.AddAt(a.view.id, p.transpose(), world, OwnSpeed(a.view.id))
                                    : setpoints.Add(a.view.id, p.transpose(), OwnSpeed(a.view.id));
       if (!st.ok()) return st;
       ApplyOwnKinematics(a.view.id);
-      setpoints.SetHeading(a.view.id, s.heading());
+      setpoints.SetHeading(a.view.id, state.driven() && s.has_reported_heading() ? s.reported_heading() : s.heading());
       a.view.setpoint = setpoints.Current(a.view.id);
+      a.reanchor = state.driven();
     }
     a.view.active = active;
     if (!active && s.has_position()) a.view.setpoint.world = Eigen::Vector2d(s.position().x(), s.position().y());
@@ -208,6 +223,7 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
       a.view.reported = Eigen::Vector2d(s.reported().x(), s.reported().y());
       a.view.last_report = s.last_report();
       a.view.report_offset = s.report_offset();
+      SelfReportFrom(s, &a.view.self);
     }
   }
   if (state.driven()) {
@@ -216,7 +232,17 @@ absl::Status Session::ResumeFrom(const v1::SessionState& state, const LiveParams
     driven_since_ = Clock::now();
     setpoints.MarkDriven();
   }
-  tick_ = state.tick();
+  // No tick number for two states: past the stored tick, past every tick the run before could
+  // have published since its save unless the save was its last (SessionState.final).
+  int64_t skipped = 0;
+  if (!state.final()) {
+    const int64_t saved_ms = state.save_time().seconds() * 1000 + int64_t{state.save_time().nanos() / 1000000};
+    const double since_s = std::max(0.0, 1e-3 * static_cast<double>(UnixMillisNow() - saved_ms));
+    skipped = static_cast<int64_t>(std::ceil((std::min(since_s, 1e6) + 1.0) * spec_.rate_hz()));
+  }
+  resumed_from_tick_ = state.tick();
+  tick_ = state.tick() + skipped;
+  resumed_at_tick_ = tick_ + 1;
   return absl::OkStatus();
 }
 

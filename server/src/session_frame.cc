@@ -23,6 +23,23 @@ v1::SetpointMode SetpointModeOf(TrackMode mode) {
   return v1::SETPOINT_MODE_UNSPECIFIED;
 }
 
+void SelfReportFields(const v1::AgentReport& self, v1::AgentState* out) {
+  if (self.has_heading()) out->set_reported_heading(self.heading());
+  if (self.has_covariance()) *out->mutable_report_covariance() = self.covariance();
+  if (self.has_battery()) out->set_battery(self.battery());
+  out->set_operating_mode(self.operating_mode());
+  out->set_error(self.error());
+}
+
+void SelfReportFrom(const v1::AgentState& state, v1::AgentReport* self) {
+  self->set_agent_id(state.id());
+  if (state.has_reported_heading()) self->set_heading(state.reported_heading());
+  if (state.has_report_covariance()) *self->mutable_covariance() = state.report_covariance();
+  if (state.has_battery()) self->set_battery(state.battery());
+  self->set_operating_mode(state.operating_mode());
+  self->set_error(state.error());
+}
+
 std::shared_ptr<v1::Frame> FrameAssembler::Assemble(const std::string& session_id, int64_t revision,
                                                     const LiveSnapshot& snap, const std::vector<AgentView>& agents,
                                                     const CoverageModel& model, bool partition) {
@@ -42,6 +59,7 @@ std::shared_ptr<v1::Frame> FrameAssembler::Assemble(const std::string& session_i
     out->set_last_report(a.last_report);
     out->set_report_offset(a.report_offset);
     SetTimestamp(a.last_report_unix_ms, out->mutable_last_report_time());
+    SelfReportFields(a.self, out);
   };
   if (partition) {
     frame->set_imbalance(snap.imbalance);

@@ -211,6 +211,10 @@ describe('the web view', () => {
       seen.push(shown);
     }
     assert.ok(seen[seen.length - 1].tick > seen[0].tick, 'the page follows the frames');
+    // Every agent's sector is shaded (one shaded sector per bar).
+    const last = seen[seen.length - 1];
+    const bars = frames.byTick.get(last.tick).bars.length;
+    assert.equal(await until('the sectors shaded', () => page.evaluate(() => window.covplanLive.drawn.shaded || 0)), bars);
     const moved = seen[0].agents.filter((a, i) => {
       const b = seen[seen.length - 1].agents.find((x) => x.id === a.id);
       return b && Math.hypot(b.x - a.x, b.y - a.y) > 1e-3;
@@ -270,6 +274,88 @@ describe('the web view', () => {
     // The frames carry the new revision, and the page redraws the density for it.
     await until('a frame of the new revision', () => frames.last && Number(frames.last.revision) >= Number(s.revision));
     await until('the page on the new revision', async () => (await page.evaluate(() => window.covplanLive.densityRevision)) >= Number(s.revision));
+    assert.deepEqual(errors, []);
+  });
+
+  it('pauses, stops and resumes from the page, the whole session and one agent', async () => {
+    const all = (mode) => frames.last && frames.last.agents.length > 0 &&
+        frames.last.agents.every((a) => (a.control || 'CONTROL_RUNNING') === mode);
+    const controls = () => page.evaluate(() => [...document.querySelectorAll('[data-test=agents] tr')].map((tr) =>
+      [tr.dataset.agent, tr.querySelector('[data-cell=control]').textContent]));
+    await page.click('[data-test=pause]');
+    await until('every agent paused in the frames', () => all('CONTROL_PAUSED'));
+    await until('the table says paused', async () => (await controls()).every(([, c]) => c === 'paused'));
+    await until('the labels say paused', async () => {
+      const d = await page.evaluate(() => window.covplanLive.drawn);
+      return d.labels.length === d.agents.length && d.labels.every((l) => / \(paused\)$/.test(l.text));
+    });
+    // Held: a paused fleet's setpoints move less than a millimetre over a second of frames.
+    const held = frames.last;
+    await page.waitForTimeout(1000);
+    for (const a of frames.last.agents) {
+      const b = held.agents.find((x) => x.id === a.id);
+      assert.ok(Math.hypot(a.position.x - b.position.x, a.position.y - b.position.y) < 1e-3, `${a.id} held`);
+    }
+    await page.click('[data-test=resume]');
+    await until('every agent running again', () => all('CONTROL_RUNNING'));
+    // One agent from its row: paused alone, its button now resumes it. (The button acts on what its
+    // row shows: the table catches up with the frames within a quarter of a second.)
+    const r1Button = page.locator('tr[data-agent="r1"] [data-test=agent-pause]');
+    await until('r1\'s button pauses', async () => (await r1Button.innerText()) === 'pause');
+    await page.click('tr[data-agent="r1"] [data-test=agent-pause]');
+    await until('r1 paused alone', () => frames.last && frames.last.agents.every((a) =>
+      (a.control || 'CONTROL_RUNNING') === (a.id === 'r1' ? 'CONTROL_PAUSED' : 'CONTROL_RUNNING')));
+    await until('its button resumes', async () => (await r1Button.innerText()) === 'resume');
+    await page.click('tr[data-agent="r1"] [data-test=agent-pause]');
+    await until('r1 running', () => all('CONTROL_RUNNING'));
+    await page.click('[data-test=emergency-stop]');
+    await until('every agent stopped', () => all('CONTROL_STOPPED'));
+    await until('the table says stopped', async () => (await controls()).every(([, c]) => c === 'stopped'));
+    await page.click('[data-test=resume]');
+    await until('running after the stop', () => all('CONTROL_RUNNING'));
+    // The density that is live is named as it is (the previous test drew one component).
+    assert.match(await page.locator('[data-test=density-now]').innerText(), /Gaussian mixture, 1 component/);
+    // Labels of a tight cluster are placed clear of one another.
+    const boxes = await page.evaluate(async () => {
+      const {placeLabels} = await import('/ui/draw.js');
+      const ctx = document.createElement('canvas').getContext('2d');
+      return placeLabels(ctx, [0, 1, 2, 3].map((k) => ({sx: 100 + 4 * k, sy: 100 + 3 * (k % 2), text: `r${k + 10}`})));
+    });
+    assert.equal(boxes.length, 4);
+    for (let i = 0; i < boxes.length; ++i) {
+      for (let j = i + 1; j < boxes.length; ++j) {
+        const a = boxes[i], b = boxes[j];
+        assert.ok(!(a.x < b.x + b.w && b.x < a.x + a.w && a.y < b.y + b.h && b.y < a.y + a.h), `${a.text} and ${b.text} overlap`);
+      }
+    }
+    assert.deepEqual(errors, []);
+  });
+
+  it('shows the cursor in longitude/latitude and a north arrow on a site uploaded in it', async () => {
+    const region = await api(server.url, 'POST', '/v1/regions', drivewaySiteLonLat());
+    const s = await api(server.url, 'POST', '/v1/sessions', {regionId: region.id, agents: [{id: 'a'}, {id: 'b'}], rateHz: 10});
+    await page.goto(`${server.url}/ui/#/sessions/${s.id}`);
+    await page.locator('[data-test=stream-state]:text-is("live")').waitFor();
+    const north = await until('the north arrow', () => page.evaluate(() => window.covplanLiveView.northArrow));
+    assert.ok(Math.abs(north.dx) < 1e-9 && Math.abs(north.dy + 1) < 1e-9, `north is up: ${JSON.stringify(north)}`);
+    // The cursor over a point of the site: the page's degrees are the API's for the point under it.
+    const box = await page.locator('[data-test=live-world]').boundingBox();
+    const [sx, sy] = await page.evaluate(() => window.covplanLiveView.toScreen({x: 10, y: -5}));
+    await page.mouse.move(box.x + sx, box.y + sy);
+    const shown = await until('the cursor in degrees', async () => {
+      const d = await page.evaluate(() => document.querySelector('[data-test=cursor]').dataset);
+      return d.lon ? {lon: Number(d.lon), lat: Number(d.lat)} : null;
+    });
+    const under = await page.evaluate(([x, y]) => window.covplanLiveView.toWorld(x, y), [sx, sy]);
+    const expected = (await api(server.url, 'POST', `/v1/regions/${region.id}/points`, {direction: 'TO_INPUT', points: [under]})).points[0];
+    assert.ok(Math.abs(shown.lon - expected.x) < 1e-6 && Math.abs(shown.lat - expected.y) < 1e-6,
+              `${JSON.stringify(shown)} against ${JSON.stringify(expected)}`);
+    assert.match(await page.locator('[data-test=cursor]').innerText(), /° N, .*° E/);
+    await page.waitForTimeout(500);
+    await page.screenshot({path: path.join(shots, 'web-live-lonlat.png')});
+    await api(server.url, 'DELETE', `/v1/sessions/${s.id}`);
+    await page.goto(`${server.url}/ui/#/sessions/${sessionId}`);
+    await page.locator('[data-test=stream-state]:text-is("live")').waitFor();
     assert.deepEqual(errors, []);
   });
 

@@ -10,6 +10,7 @@
 
 #include "covplan/conformal/annulus_map.h"
 #include "covplan/mesh/mesh_io.h"
+#include "server/lonlat_site.h"
 #include "testing/regions.h"
 
 namespace covplan {
@@ -289,6 +290,52 @@ TEST(CliPlan, EveryStrategyAndAStartFile) {
     EXPECT_EQ(j["paths"][1]["points"][0]["x"].get<double>(), 110);  // the API JSON: paths are Polylines
     EXPECT_EQ(j["paths"][1]["points"][0]["y"].get<double>(), 10);
   }
+}
+
+// A site surveyed in longitude/latitude: with --input-coordinates the start file and the density
+// are in degrees, and so is the plan printed; without it, degrees are metres off the site.
+TEST(CliPlan, InputCoordinatesAreTheRegionsOwn) {
+  const testing::Site site{11.5820, 48.1351};
+  const std::string region = WriteTemp("munich_yard.geojson", testing::LonLatGeoJson(site));
+  std::ostringstream start, density;
+  start.precision(12);
+  density.precision(12);
+  start << "[";
+  const std::vector<std::pair<double, double>> metres = {{10, 10}, {110, 10}, {110, 60}, {10, 60}};
+  for (size_t i = 0; i < metres.size(); ++i) {
+    const v1::Point p = site.LonLat(metres[i].first, metres[i].second);
+    start << (i ? ", " : "") << "[" << p.x() << ", " << p.y() << "]";
+  }
+  start << "]";
+  const v1::Point mean = site.LonLat(100, 60);
+  density << R"({"type": "gaussian_mixture", "floor": 0.01, "components": [{"weight": 1000, "mean": [)" << mean.x()
+          << ", " << mean.y() << R"(], "covariance": [[40, 0], [0, 40]]}]})";
+  const std::string start_file = WriteTemp("start_degrees.json", start.str());
+  const std::string density_file = WriteTemp("density_degrees.json", density.str());
+  const CliRun run = Cli({"plan", region, "--agents", "4", "--start", start_file, "--density", density_file,
+                          "--vertices", "2000", "--k-star", "3", "--input-coordinates", "--json"});
+  ASSERT_EQ(run.code, kExitOk) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  EXPECT_EQ(j["balanced"], true);
+  // Each path starts at its start, in degrees (to the round trip through the local frame).
+  for (size_t i = 0; i < metres.size(); ++i) {
+    const v1::Point p = site.LonLat(metres[i].first, metres[i].second);
+    v1::Point got;
+    got.set_x(j["paths"][i]["points"][0]["x"].get<double>());
+    got.set_y(j["paths"][i]["points"][0]["y"].get<double>());
+    EXPECT_LT(site.Metres(got, p), 1e-3) << i;
+  }
+  // The density's peak is in the north-east: the agent nearest it has the smallest sector there,
+  // and every centroid lies on the site, in degrees.
+  for (const auto& c : j["centroids"]) {
+    EXPECT_GT(c["x"].get<double>(), site.lon0);
+    EXPECT_LT(c["x"].get<double>(), site.LonLat(120, 0).x());
+    EXPECT_GT(c["y"].get<double>(), site.lat0);
+    EXPECT_LT(c["y"].get<double>(), site.LonLat(0, 70).y());
+  }
+  const CliRun metric = Cli({"plan", region, "--agents", "4", "--start", start_file, "--vertices", "2000", "--json"});
+  EXPECT_EQ(metric.code, kExitUsage);
+  EXPECT_NE(metric.err.find("start[0]"), std::string::npos) << metric.err;
 }
 
 TEST(CliPlan, PrintsAHumanSummary) {

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <thread>
 
@@ -168,6 +169,26 @@ TEST_F(RemoteCliTest, SessionStartWatchDriveStop) {
   Result two = Run({"session", "update", id, "--leave", "a1", "--k-p", "0.2"});
   EXPECT_EQ(two.code, 2);
   EXPECT_NE(two.err.find("exactly one"), std::string::npos);
+  // Pause one agent, stop every one, resume: each agent's control as asked.
+  auto controls = [](const Result& r) {
+    std::map<std::string, std::string> out;
+    const json session = json::parse(r.out);  // named: a range over a temporary's member dangles
+    for (const json& a : session["state"]["agents"]) out[a["id"]] = a.value("control", "");
+    return out;
+  };
+  Result paused = Run({"session", "update", id, "--pause", "--agent-ids", "r1", "--json"});
+  ASSERT_EQ(paused.code, 0) << paused.err;
+  EXPECT_EQ(controls(paused)["r1"], "CONTROL_PAUSED");
+  EXPECT_EQ(controls(paused)["a1"], "CONTROL_RUNNING");
+  Result stopped = Run({"session", "update", id, "--emergency-stop", "--json"});
+  ASSERT_EQ(stopped.code, 0) << stopped.err;
+  for (const auto& [agent, control] : controls(stopped)) EXPECT_EQ(control, "CONTROL_STOPPED") << agent;
+  Result resumed = Run({"session", "update", id, "--resume", "--json"});
+  ASSERT_EQ(resumed.code, 0) << resumed.err;
+  for (const auto& [agent, control] : controls(resumed)) EXPECT_EQ(control, "CONTROL_RUNNING") << agent;
+  Result nobody = Run({"session", "update", id, "--pause", "--agent-ids", "r1,zz"});
+  EXPECT_EQ(nobody.code, 2) << nobody.err;
+  EXPECT_NE(nobody.err.find("pause.agent_ids[1]"), std::string::npos) << nobody.err;
 
   // A picture of the live partition, with trajectories over 5 frames.
   const std::string svg = ::testing::TempDir() + "/covplan_session.svg";

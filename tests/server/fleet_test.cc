@@ -217,7 +217,8 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
               1e-3);
   }
 
-  // The server restarts: the session goes on from its last save, tick and setpoints continued.
+  // The server restarts: the session goes on from its last save, the tick continued, each setpoint
+  // where its robot last reported (the robots had left the saved setpoints behind).
   const v1::Frame before = frame;
   client_.reset();
   server_.reset();
@@ -236,8 +237,12 @@ TEST_F(FleetTest, SimulatedFleetGetsFollowableSetpoints) {
     for (const v1::AgentState& b : before.agents()) {
       if (b.id() != a.id() || b.mode() != v1::AGENT_ACTIVE) continue;
       const double limit = a.id() == "f" ? 0.5 : 1.5;
-      EXPECT_LE(std::hypot(a.position().x() - b.position().x(), a.position().y() - b.position().y()),
-                limit * period * static_cast<double>(after.tick() - before.tick()))
+      ASSERT_TRUE(a.has_reported() && b.has_reported()) << a.id();
+      EXPECT_LT(std::hypot(a.position().x() - a.reported().x(), a.position().y() - a.reported().y()), 1e-6) << a.id();
+      // The robot's last report is no farther from the one before the restart than it could
+      // drive in between, give or take its 5 cm noise.
+      EXPECT_LE(std::hypot(a.reported().x() - b.reported().x(), a.reported().y() - b.reported().y()),
+                limit * period * static_cast<double>(after.tick() - before.tick()) + 0.3)
           << a.id();
       // A driven session resumes holding: the robots must report before their setpoints move on.
       EXPECT_EQ(a.setpoint_mode(), v1::SETPOINT_HOLDING) << a.id();

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_cat.h"
+
 #include "server/lonlat_site.h"
 #include "server/test_server.h"
 
@@ -132,6 +134,157 @@ std::string TwoObstacleLonLat(const std::string& properties) {
         [[13.4003,52.5003],[13.4003,52.5006],[13.4006,52.5006],[13.4006,52.5003],[13.4003,52.5003]]]}},
       {"type":"Feature","properties":{"role":"keep-out"},"geometry":{"type":"Polygon","coordinates":[
         [[13.4008,52.5008],[13.4009,52.5008],[13.4009,52.5009],[13.4008,52.5009],[13.4008,52.5008]]]}}]})";
+}
+
+// Every input may be given in longitude/latitude (input_coordinates): a plan's starts and inline
+// density, a session's agents and density, a join, a density update, a raster. Each is checked
+// against the same input converted by MapPoints and sent in metres: the plan is the same plan,
+// the stored positions are the same positions; a uniform raster in degrees over the site weighs
+// what the uniform density of its value does.
+TEST_F(LonLatTest, EveryInputMayBeInLongitudeLatitude) {
+  StartServer("lonlat_inputs");
+  const Site site{11.5820, 48.1351};  // Munich
+  v1::CreateRegionRequest upload;
+  upload.set_geojson(LonLatGeoJson(site));
+  v1::Region region;
+  ASSERT_TRUE(client_->regions->CreateRegion(Deadline().get(), upload, &region).ok());
+  auto to_local = [&](const std::vector<v1::Point>& points) {
+    v1::MapPointsRequest request;
+    request.set_region_id(region.id());
+    request.set_direction(v1::MapPointsRequest::FROM_INPUT);
+    for (const v1::Point& p : points) *request.add_points() = p;
+    v1::MapPointsResponse out;
+    EXPECT_TRUE(client_->regions->MapPoints(Deadline().get(), request, &out).ok());
+    return std::vector<v1::Point>(out.points().begin(), out.points().end());
+  };
+  auto near = [](const v1::Point& a, const v1::Point& b) { return std::hypot(a.x() - b.x(), a.y() - b.y()); };
+  const std::vector<v1::Point> starts = {site.LonLat(10, 10), site.LonLat(110, 10), site.LonLat(110, 60),
+                                         site.LonLat(10, 60)};
+  const v1::Point mean = site.LonLat(100, 60);
+  const std::vector<v1::Point> local = to_local({starts[0], starts[1], starts[2], starts[3], mean});
+  ASSERT_EQ(local.size(), 5u);
+
+  // The plan: in degrees with input_coordinates, and the same in metres.
+  auto density = [](const v1::Point& at) {
+    v1::DensitySpec d;
+    v1::GaussianComponent* c = d.mutable_gaussian_mixture()->add_components();
+    c->set_weight(1000);
+    *c->mutable_mean() = at;
+    for (double v : {40.0, 0.0, 0.0, 40.0}) c->add_covariance(v);
+    d.mutable_gaussian_mixture()->set_floor(0.01);
+    return d;
+  };
+  v1::CreatePlanRequest in_degrees;
+  in_degrees.set_region_id(region.id());
+  for (const v1::Point& p : starts) *in_degrees.add_start() = p;
+  *in_degrees.mutable_density() = density(mean);
+  in_degrees.set_input_coordinates(true);
+  v1::CreatePlanRequest in_metres = in_degrees;
+  in_metres.set_input_coordinates(false);
+  for (int i = 0; i < 4; ++i) *in_metres.mutable_start(i) = local[static_cast<size_t>(i)];
+  *in_metres.mutable_density() = density(local[4]);
+  v1::Plan degrees_plan, metres_plan;
+  grpc::Status s = client_->plans->CreatePlan(Deadline(300).get(), in_degrees, &degrees_plan);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  s = client_->plans->CreatePlan(Deadline(300).get(), in_metres, &metres_plan);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_TRUE(degrees_plan.balanced());
+  EXPECT_NEAR(degrees_plan.total_mass(), metres_plan.total_mass(), 1e-9 * metres_plan.total_mass());
+  ASSERT_EQ(degrees_plan.centroids_size(), metres_plan.centroids_size());
+  const std::vector<v1::Point> centroids_local =
+      to_local(std::vector<v1::Point>(degrees_plan.centroids().begin(), degrees_plan.centroids().end()));
+  for (int i = 0; i < metres_plan.centroids_size(); ++i) {
+    EXPECT_LT(near(centroids_local[static_cast<size_t>(i)], metres_plan.centroids(i)), 1e-3) << i;
+  }
+  // A start in degrees without the flag is metres far off the site: refused by name.
+  v1::CreatePlanRequest unflagged = in_degrees;
+  unflagged.set_input_coordinates(false);
+  s = client_->plans->CreatePlan(Deadline(120).get(), unflagged, &degrees_plan);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("start[0]"), std::string::npos) << s.error_message();
+
+  // A session in degrees: stored in metres, where MapPoints puts them.
+  v1::CreateSessionRequest session_request;
+  session_request.set_region_id(region.id());
+  for (int i = 0; i < 3; ++i) {
+    v1::AgentSpec* a = session_request.add_agents();
+    a->set_id(absl::StrCat("r", i));
+    *a->mutable_position() = starts[static_cast<size_t>(i)];
+  }
+  *session_request.mutable_density() = density(mean);
+  session_request.set_input_coordinates(true);
+  v1::Session session;
+  s = client_->sessions->CreateSession(Deadline(120).get(), session_request, &session);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_FALSE(session.spec().input_coordinates());
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LT(near(session.spec().agents(i).position(), local[static_cast<size_t>(i)]), 1e-6) << i;
+  }
+  EXPECT_LT(near(session.spec().density().gaussian_mixture().components(0).mean(), local[4]), 1e-6);
+  // A join in degrees.
+  v1::UpdateSessionRequest join;
+  join.set_id(session.id());
+  join.mutable_join()->set_id("r3");
+  *join.mutable_join()->mutable_position() = starts[3];
+  join.set_input_coordinates(true);
+  v1::Session joined;
+  s = client_->sessions->UpdateSession(Deadline(60).get(), join, &joined);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  ASSERT_EQ(joined.spec().agents_size(), 4);
+  EXPECT_LT(near(joined.spec().agents(3).position(), local[3]), 1e-6);
+  // A density update in degrees: a uniform raster of 2 per m^2 over a box round the site, in
+  // degrees; resampled to metres, it weighs twice the region's area.
+  v1::UpdateSessionRequest raster;
+  raster.set_id(session.id());
+  raster.set_input_coordinates(true);
+  v1::Raster* r = raster.mutable_density()->mutable_raster();
+  const v1::Point lo = site.LonLat(-20, -20), hi = site.LonLat(140, 90);
+  for (double b : {lo.x(), lo.y(), hi.x(), hi.y()}) r->add_bounds(b);
+  r->set_width(40);
+  r->set_height(30);
+  for (int i = 0; i < 40 * 30; ++i) r->add_values(2.0);
+  v1::Session rastered;
+  s = client_->sessions->UpdateSession(Deadline(60).get(), raster, &rastered);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  const v1::Raster& metric = rastered.spec().density().raster();
+  ASSERT_EQ(metric.bounds_size(), 4);
+  // Metres now: the box is 160 m x 110 m.
+  EXPECT_NEAR(metric.bounds(2) - metric.bounds(0), 160, 0.5);
+  EXPECT_NEAR(metric.bounds(3) - metric.bounds(1), 110, 0.5);
+  v1::WatchSessionRequest watch;
+  watch.set_id(session.id());
+  auto ctx = Deadline(30);
+  auto reader = client_->sessions->WatchSession(ctx.get(), watch);
+  v1::Frame frame;
+  bool weighed = false;
+  for (int k = 0; k < 100 && !weighed && reader->Read(&frame); ++k) {
+    weighed = frame.revision() >= rastered.revision() &&
+              std::abs(frame.total_mass() - 2 * region.area()) < 1e-3 * region.area();
+  }
+  EXPECT_TRUE(weighed) << "total mass " << frame.total_mass() << ", twice the area " << 2 * region.area();
+  ctx->TryCancel();
+  reader->Finish().IgnoreError();
+  // A mean PROJ cannot place is refused by name.
+  v1::UpdateSessionRequest bad;
+  bad.set_id(session.id());
+  bad.set_input_coordinates(true);
+  *bad.mutable_density() = density(site.LonLat(0, 0));
+  bad.mutable_density()->mutable_gaussian_mixture()->mutable_components(0)->mutable_mean()->set_y(std::nan(""));
+  s = client_->sessions->UpdateSession(Deadline(60).get(), bad, &rastered);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("density.gaussian_mixture.components[0].mean"), std::string::npos)
+      << s.error_message();
+  // A raster past the server's cell limit is refused before it is resampled.
+  v1::UpdateSessionRequest huge = raster;
+  v1::Raster* big = huge.mutable_density()->mutable_raster();
+  big->set_width(600);
+  big->set_height(600);
+  big->clear_values();
+  for (int i = 0; i < 600 * 600; ++i) big->add_values(1.0);
+  s = client_->sessions->UpdateSession(Deadline(60).get(), huge, &rastered);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("density: a raster of 600 x 600 = 360000 cells"), std::string::npos)
+      << s.error_message();
 }
 
 TEST_F(LonLatTest, ANamedCentreInLongitudeLatitudeIsPartOfTheRegionAndSurvivesARestart) {

@@ -117,7 +117,7 @@ TEST_F(RequestCostTest, AReportRequestPastItsLimitIsRefusedWholeBeforeItCostsAny
   const std::string refused = ReadUntilClose(fd, 30);
   ::close(fd);
   EXPECT_EQ(StatusOf(refused), 413) << refused.substr(0, 300);
-  EXPECT_NE(BodyOf(refused).find("body: larger than 1048576 bytes"), std::string::npos) << refused.substr(0, 300);
+  EXPECT_NE(BodyOf(refused).find("body: larger than 4194304 bytes"), std::string::npos) << refused.substr(0, 300);
   EXPECT_LT(RssMib() - before, 64) << "MiB grown while refusing one body";
 
   // gRPC's unary Report: the same limit, its own code.

@@ -64,9 +64,11 @@ TEST_F(ResumeTest, ARestartResumesWhereTheSessionWas) {
   ASSERT_TRUE(client_->sessions->GetSession(Deadline().get(), get, &resumed).ok());
   EXPECT_GE(resumed.state().tick(), before.tick());
   const v1::Frame after = FirstFrameAfter(session.id(), 0);
-  // The frame counter and the dynamics' time go on from where they were, not from 0 ...
+  // The frame counter and the dynamics' time go on from where they were, not from 0 (past the
+  // ticks a shared store's hand-over ran on for, which resumed_at_tick skips) ...
   EXPECT_GT(after.tick(), before.tick());
-  EXPECT_LT(after.tick(), before.tick() + 60);
+  EXPECT_GE(after.tick(), resumed.state().resumed_at_tick());
+  EXPECT_LT(after.tick(), resumed.state().resumed_at_tick() + 60);
   EXPECT_GT(after.sim_time(), before.sim_time());
   EXPECT_LT(after.sim_time(), before.sim_time() + 5 * 3.0);
   // ... the bars in the same cyclic order, and every setpoint no farther from where it was than

@@ -247,6 +247,13 @@ TEST(ServerBinaryTest, KillNineResumesSessionsFromTheirLastSave) {
     if (saved < tick_before) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   ASSERT_GE(saved, tick_before) << "no save at or after tick " << tick_before << " in 30 s";
+  // GetSession tells the live tick from the stored one.
+  const nlohmann::json at_kill = GetJson(http, "/v1/sessions/" + id);
+  const auto int_of = [](const nlohmann::json& state, const char* field) {
+    return state.contains(field) ? std::stoll(state[field].get<std::string>()) : int64_t{0};
+  };
+  EXPECT_GE(int_of(at_kill["state"], "savedTick"), tick_before);
+  EXPECT_LE(int_of(at_kill["state"], "savedTick"), tick_of(at_kill));
   const int status = first.Kill(SIGKILL);
   ASSERT_TRUE(WIFSIGNALED(status)) << first.Log();
 
@@ -258,6 +265,16 @@ TEST(ServerBinaryTest, KillNineResumesSessionsFromTheirLastSave) {
   // Resumed from the last save before the kill (at or after tick_before), not from tick 0.
   const int64_t tick_after = tick_of(after);
   EXPECT_GE(tick_after, saved) << second.Log();
+  // It says so, and numbers no frame as one the killed server may have published: frames went on
+  // after its last save, so the ticks they could have had are skipped.
+  const int64_t resumed_from = int_of(after["state"], "resumedFromTick");
+  const int64_t resumed_at = int_of(after["state"], "resumedAtTick");
+  EXPECT_GE(resumed_from, saved);
+  EXPECT_GT(resumed_at, tick_of(at_kill));
+  EXPECT_GE(tick_after, resumed_at - 1);
+  std::printf("kill -9: saved tick %lld, live tick %lld at the kill; resumed from %lld at %lld\n",
+              static_cast<long long>(saved), static_cast<long long>(tick_of(at_kill)),
+              static_cast<long long>(resumed_from), static_cast<long long>(resumed_at));
   EXPECT_GT(after["state"]["simTime"].get<double>(), before["state"]["simTime"].get<double>());
   EXPECT_EQ(after["revision"], before["revision"]);
   EXPECT_TRUE(WIFEXITED(second.Kill(SIGTERM)));

@@ -130,6 +130,16 @@ TEST_F(SessionKinematicsTest, EveryFrameKeepsTheSpeedAccelerationAndTurnRateLimi
   grpc::Status refused = client_->sessions->UpdateSession(Deadline().get(), bad, &out);
   EXPECT_EQ(refused.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(refused.error_message().find("settings.max_turn_rate"), std::string::npos) << refused.error_message();
+  // An agent's own, named as sent.
+  v1::UpdateSessionRequest own;
+  own.set_id(session.id());
+  v1::AgentSpeed* own_speed = own.mutable_settings()->add_agent_speeds();
+  own_speed->set_agent_id("d");
+  own_speed->set_max_acceleration(101);
+  refused = client_->sessions->UpdateSession(Deadline().get(), own, &out);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(refused.error_message().find("settings.agent_speeds[0].max_acceleration"), std::string::npos)
+      << refused.error_message();
 }
 
 }  // namespace

@@ -453,6 +453,8 @@ TEST_F(SessionsTest, SettingsUpdatesChangeTheMutableFields) {
   v1::AgentSpeed* speed = s->add_agent_speeds();
   speed->set_agent_id("b");
   speed->set_max_speed(0.3);
+  speed->set_max_acceleration(0.7);  // its own kinematic limits too
+  speed->set_max_turn_rate(2);
   s->mutable_parameters()->set_k_psi(0.02);
   s->mutable_parameters()->set_dt(0.1);
   v1::Session updated;
@@ -463,6 +465,9 @@ TEST_F(SessionsTest, SettingsUpdatesChangeTheMutableFields) {
   EXPECT_EQ(updated.spec().lost_after_s(), 5);
   EXPECT_EQ(updated.spec().report_tolerance(), 1.5);
   EXPECT_EQ(updated.spec().agents(1).max_speed(), 0.3);
+  EXPECT_EQ(updated.spec().agents(1).max_acceleration(), 0.7);
+  EXPECT_EQ(updated.spec().agents(1).max_turn_rate(), 2);
+  EXPECT_EQ(updated.spec().agents(0).max_acceleration(), 0);
   EXPECT_EQ(updated.spec().parameters().k_psi(), 0.02);
   EXPECT_EQ(updated.spec().parameters().dt(), 0.1);
   EXPECT_EQ(updated.revision(), session.revision() + 1);

@@ -34,26 +34,32 @@ def main():
     args = ap.parse_args()
     random.seed(7)
 
+    # A server that restarts takes a moment to listen again: the channel reconnects with a backoff
+    # (0.25 s, doubling to 5 s), and every call waits for it (wait_for_ready) within its timeout
+    # instead of failing UNAVAILABLE at once.
+    options = [("grpc.initial_reconnect_backoff_ms", 250), ("grpc.max_reconnect_backoff_ms", 5000)]
     if args.ca:
         with open(args.ca, "rb") as f:
-            channel = grpc.secure_channel(args.server, grpc.ssl_channel_credentials(root_certificates=f.read()))
+            channel = grpc.secure_channel(args.server, grpc.ssl_channel_credentials(root_certificates=f.read()),
+                                          options=options)
     else:
-        channel = grpc.insecure_channel(args.server)
+        channel = grpc.insecure_channel(args.server, options=options)
     # The key goes on every covplan call as "authorization: Bearer <key>" (health checks need none).
     md = [("authorization", "Bearer " + args.api_key)] if args.api_key else None
     health = health_pb2_grpc.HealthStub(channel).Check(
-        health_pb2.HealthCheckRequest(service="covplan.v1.Sessions"), timeout=10)
+        health_pb2.HealthCheckRequest(service="covplan.v1.Sessions"), timeout=10, wait_for_ready=True)
     if health.status != health_pb2.HealthCheckResponse.SERVING:
         print("covplan.v1.Sessions is not serving", file=sys.stderr)
         return 1
     regions = rpc.RegionsStub(channel)
     sessions = rpc.SessionsStub(channel)
     with open(args.region) as f:
-        region = regions.CreateRegion(pb.CreateRegionRequest(geojson=f.read()), timeout=60, metadata=md)
+        region = regions.CreateRegion(pb.CreateRegionRequest(geojson=f.read()), timeout=60, metadata=md,
+                                      wait_for_ready=True)
     rate, speed = 20.0, 1.5
     session = sessions.CreateSession(
         pb.CreateSessionRequest(region_id=region.id, agents=[pb.AgentSpec(id=i) for i in ("r1", "r2", "r3")],
-                                rate_hz=rate, max_speed=speed), timeout=60, metadata=md)
+                                rate_hz=rate, max_speed=speed), timeout=60, metadata=md, wait_for_ready=True)
 
     outbox = queue.Queue()
     outbox.put(pb.DriveRequest(session_id=session.id))
@@ -66,7 +72,7 @@ def main():
             yield item
 
     robots, last, frames, worst, refused = {}, {}, 0, 0.0, 0
-    stream = sessions.Drive(requests(), timeout=60, metadata=md)
+    stream = sessions.Drive(requests(), timeout=60, metadata=md, wait_for_ready=True)
     for frame in stream:
         frames += 1
         refused += sum(1 for r in frame.report_results if r.outcome == pb.REPORT_REJECTED)

@@ -69,8 +69,10 @@ KinematicState LimitStep(const KinematicState& from, const Eigen::Vector2d& want
     const double s_want = std::max(0.0, want.dot(u)) / dt;  // the wanted step's share along u
     double s = std::clamp(s_want, lo, std::max(lo, std::min(hi, cap)));
     // Straight on and still too fast (a state the limits did not make: a start at speed, a lowered
-    // limit, a wall met by a turn it could not finish): the free space wins over the acceleration.
+    // limit, a wall met by a turn it could not finish): the free space and the speed limit win over
+    // the acceleration (a lowered speed limit is a zone's or a safety rule's, and holds at once).
     if (s * dt > room) s = room / dt;
+    s = std::min(s, max_speed);
     KinematicState out;
     out.position = p + s * dt * u;
     out.velocity = s * u;

@@ -1,5 +1,6 @@
 #include "covplan/coverage/setpoint_tracker.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -127,7 +128,7 @@ Setpoint SetpointTracker::FinishLimited(Agent& a, const KinematicLimits& limits,
   return next;
 }
 
-void SetpointTracker::Observe(const std::string& id, const Eigen::Vector2d& world, double time_s) {
+void SetpointTracker::Observe(const std::string& id, const Eigen::Vector2d& world, double time_s, double weight) {
   auto it = agents_.find(id);
   if (it == agents_.end()) return;
   Agent& a = it->second;
@@ -135,11 +136,11 @@ void SetpointTracker::Observe(const std::string& id, const Eigen::Vector2d& worl
     a.estimate = world;
   } else {
     const double dt = std::max(0.0, time_s - a.last_report_s);
-    const double alpha = 1 - std::exp(-dt / rules_.filter_time);
+    const double alpha = std::clamp(weight, 0.0, 1.0) * (1 - std::exp(-dt / rules_.filter_time));
     a.estimate += alpha * (world - a.estimate);
   }
   a.reported = true;
-  a.last_report_s = time_s;
+  a.last_report_s = std::max(a.last_report_s, time_s);
   driven_ = true;
 }
 
@@ -308,6 +309,20 @@ void SetpointTracker::Hold(const std::string& id, const Setpoint& at) {
   s.velocity = Eigen::Vector2d::Zero();
   s.heading = heading;
   s.mode = mode;
+}
+
+void SetpointTracker::Place(const std::string& id, const Eigen::Vector2d& p, const Eigen::Vector2d& world,
+                            double heading) {
+  auto it = agents_.find(id);
+  if (it == agents_.end() || !p.allFinite() || !world.allFinite()) return;
+  Setpoint& s = it->second.setpoint;
+  s.annulus = p;
+  s.world = world;
+  s.velocity = Eigen::Vector2d::Zero();
+  if (std::isfinite(heading)) {
+    s.heading = heading;
+    it->second.moved = true;
+  }
 }
 
 void SetpointTracker::Brake(const std::string& id, const Setpoint& from, const PolygonPaths* free) {

@@ -28,8 +28,7 @@ void SessionManager::Shutdown(const absl::Status& reason) {
   for (auto& [id, session] : sessions) {
     // On the embedded store: the definition stays stored with its newest state, and a restart
     // resumes it.
-    if (!store_.Shared()) session->SaveNow();
-    session->Stop(reason);
+    session->Stop(reason, /*save_final=*/!store_.Shared());
     if (relay_) relay_->Unserve(id);
   }
 }

@@ -14,13 +14,16 @@
 namespace covplan::rest {
 namespace {
 
-// GET /v1/regions/{id}/map and .../mesh: the region and ?target_vertices=.
+// GET /v1/regions/{id}/map and .../mesh: the region, ?target_vertices= and ?robot_radius=.
 absl::StatusOr<v1::GetMapRequest> MapRequestOf(const HttpRequest& req) {
   v1::GetMapRequest request;
   request.set_region_id(req.path_params[0]);
   absl::StatusOr<int> vertices = IntParam(req, "target_vertices");
   if (!vertices.ok()) return vertices.status();
   request.set_target_vertices(*vertices);
+  absl::StatusOr<double> radius = NumberParam(req, "robot_radius");
+  if (!radius.ok()) return radius.status();
+  request.set_robot_radius(*radius);
   return request;
 }
 

@@ -1,10 +1,12 @@
 #include "rest/request_params.h"
 
 #include <cctype>
+#include <cmath>
 #include <exception>
 
 #include <google/protobuf/util/json_util.h>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "covplan/server/untrusted_text.h"
 
@@ -49,6 +51,14 @@ absl::StatusOr<int> IntParam(const HttpRequest& req, const char* name) {
   } catch (const std::exception&) {
   }
   return absl::InvalidArgumentError(absl::StrCat(name, ": must be an integer, got \"", LogSafe(v, 64), "\""));
+}
+
+absl::StatusOr<double> NumberParam(const HttpRequest& req, const char* name) {
+  if (!HasParam(req, name)) return 0.0;
+  const std::string v = Param(req, name);
+  double x = 0;
+  if (absl::SimpleAtod(v, &x) && std::isfinite(x)) return x;
+  return absl::InvalidArgumentError(absl::StrCat(name, ": must be a number, got \"", LogSafe(v, 64), "\""));
 }
 
 absl::Status CheckText(const HttpRequest& req, const std::vector<std::string>& param_names) {

@@ -26,6 +26,8 @@ bool HasParam(const HttpRequest& req, const std::string& snake);
 std::string Param(const HttpRequest& req, const std::string& snake);
 // An integer parameter; 0 when absent.
 absl::StatusOr<int> IntParam(const HttpRequest& req, const char* name);
+// A finite number; 0 when absent.
+absl::StatusOr<double> NumberParam(const HttpRequest& req, const char* name);
 
 // ?page_size= and ?page_token= as a ListRequest.
 absl::StatusOr<v1::ListRequest> ListRequestOf(const HttpRequest& req);

@@ -14,7 +14,7 @@ void Session::HandOver() {
   handed_over_ = true;
 }
 
-void Session::Stop(const absl::Status& reason) {
+void Session::Stop(const absl::Status& reason, bool save_final) {
   {
     MutexLock lock(&run_mu_);
     if (stopped_) return;
@@ -22,6 +22,11 @@ void Session::Stop(const absl::Status& reason) {
   }
   if (loop_.joinable()) loop_.join();
   targets_.Stop();
+  if (save_final) {
+    // No frame will follow: a restart goes on right after the last one.
+    MutexLock lock(&state_mu_);
+    saves_.Put(RecordLocked(/*final=*/true));
+  }
   saves_.Close(absl::OkStatus());  // the record waiting, if any, is saved before the saver ends
   if (saver_.joinable()) saver_.join();
   {

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string_view>
+#include <unordered_map>
 
 #include "absl/strings/str_cat.h"
 #include "covplan/api/convert.h"
@@ -21,6 +23,15 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
   LiveCoverage& live = *plan_->live;
   SetpointTracker& setpoints = *plan_->setpoints;
   const bool partition = dormant_.empty();
+  // Each agent by id for this step (agents_ keeps its size through it): the step looks agents up
+  // in O(1) each, not by N scans of the fleet (ApplyReports still scans per report).
+  std::unordered_map<std::string_view, Agent*> by_id;
+  by_id.reserve(agents_.size());
+  for (Agent& a : agents_) by_id.emplace(a.view.id, &a);
+  auto find = [&by_id](const std::string& id) -> Agent* {
+    auto it = by_id.find(id);
+    return it == by_id.end() ? nullptr : it->second;
+  };
   if (partition) {
     // While every active agent is paused the dynamics stand still: a resume goes on from the bars
     // as they were. With some paused, the others go on round them (their dynamics' agents are
@@ -44,7 +55,7 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
     // without any); a stopped one holds.
     std::vector<v1::ControlMode> control(wish.ids.size(), v1::CONTROL_RUNNING);
     for (size_t i = 0; i < wish.ids.size(); ++i) {
-      if (const Agent* a = Find(wish.ids[i])) control[i] = a->view.control;
+      if (const Agent* a = find(wish.ids[i])) control[i] = a->view.control;
     }
     auto pause = [&](size_t i) {
       if (control[i] == v1::CONTROL_STOPPED) return setpoints.Hold(wish.ids[i], previous[i]);
@@ -83,7 +94,7 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
     for (const std::string& id : wish.ids) {
       const Setpoint& next = setpoints.Current(id);
       live.Report(id, next.annulus).IgnoreError();
-      if (Agent* a = Find(id)) a->view.setpoint = next;
+      if (Agent* a = find(id)) a->view.setpoint = next;
     }
   }
   std::vector<AgentView> views;
@@ -92,6 +103,8 @@ std::shared_ptr<v1::Frame> Session::PlanStep() {
   std::shared_ptr<v1::Frame> frame =
       frames_->Assemble(id_, revision_, live.Snapshot(), views, *plan_->model, partition);
   frame->set_tick(++tick_);
+  frame->set_resumed_from_tick(resumed_from_tick_);
+  frame->set_resumed_at_tick(resumed_at_tick_);
   return frame;
 }
 

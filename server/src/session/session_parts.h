@@ -41,8 +41,8 @@ struct Session::Undo {
 };
 
 struct Session::Pending {
-  std::vector<std::string> joined, left;  // for the report inbox (and the trails of those who left)
-  std::optional<double> report_tolerance;
+  std::vector<std::string> joined, left;                 // for the report inbox (and the trails of those who left)
+  std::optional<double> report_tolerance, lost_after_s;  // set together
 };
 
 namespace session_internal {
@@ -50,6 +50,12 @@ namespace session_internal {
 // The error of `field`: "field: problem".
 inline absl::Status Invalid(const std::string& field, const std::string& problem) {
   return absl::InvalidArgumentError(absl::StrCat(field, ": ", problem));
+}
+
+// The wall clock now, UTC milliseconds.
+inline int64_t UnixMillisNow() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 // The wall clock now, as a protobuf timestamp.

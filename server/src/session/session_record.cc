@@ -36,6 +36,7 @@ v1::Session Session::Describe() const {
     out = DescribeLocked();
   }
   out.set_runner(deps_.lease_owner);  // not in the stored record: it changes with the lease
+  out.mutable_state()->set_saved_tick(SavedTick());
   return out;
 }
 
@@ -44,6 +45,8 @@ v1::SessionState Session::StateLocked() const {
   out.set_tick(tick_);  // the step the dynamics stand at: a resumed session's next frame is tick_ + 1
   Now(out.mutable_save_time());
   out.set_driven(driven_since_.has_value());
+  out.set_resumed_from_tick(resumed_from_tick_);
+  out.set_resumed_at_tick(resumed_at_tick_);
   const LiveSnapshot snap = plan_->live->Snapshot(false);
   out.set_sim_time(snap.time);
   if (dormant_.empty()) {
@@ -67,15 +70,18 @@ v1::SessionState Session::StateLocked() const {
       s->set_last_report(a.view.last_report);
       s->set_report_offset(a.view.report_offset);
       SetTimestamp(a.view.last_report_unix_ms, s->mutable_last_report_time());
+      SelfReportFields(a.view.self, s);
     }
   }
   return out;
 }
 
-Session::Record Session::RecordLocked() {
+Session::Record Session::RecordLocked(bool final) {
   v1::Session session = DescribeLocked();
+  session.mutable_state()->set_final(final);
   Record out;
   out.seq = ++records_built_;
+  out.tick = tick_;
   (void)google::protobuf::util::MessageToJsonString(session, &out.json);
   return out;
 }
@@ -103,6 +109,7 @@ absl::Status Session::Save(const Record& record) {
     return s;
   }
   saved_seq_ = record.seq;
+  saved_tick_.store(record.tick);
   return absl::OkStatus();
 }
 

@@ -108,10 +108,8 @@ void Session::ApplyReports() {
     agent->view.reported = report.world;
     agent->view.last_report = report.outcome;
     agent->view.report_offset = report.offset;
-    agent->view.last_report_unix_ms =
-        std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch() -
-                                                              (Clock::now() - report.at))
-            .count();
+    agent->view.last_report_unix_ms = report.unix_ms;
+    agent->view.self = report.self;
     if (!agent->view.active) {
       if (absl::Status s = Rejoin(*agent, report.annulus, &report.world); !s.ok()) {
         spdlog::warn("session {}: agent {} could not rejoin: {}", id_, agent_id, std::string(s.message()));
@@ -120,7 +118,15 @@ void Session::ApplyReports() {
       ++revision_;
       spdlog::info("session {}: agent {} rejoined (revision {})", id_, agent_id, revision_);
     }
-    plan_->setpoints->Observe(agent_id, report.world, Seconds(report.at));
+    if (agent->reanchor && agent->view.active) {
+      // The first report since a restart: the setpoint starts from where the robot is, at rest.
+      agent->reanchor = false;
+      plan_->setpoints->Place(agent_id, report.annulus, report.world,
+                              report.self.has_heading() ? report.self.heading() : std::nan(""));
+      agent->view.setpoint = plan_->setpoints->Current(agent_id);
+    }
+    plan_->setpoints->Observe(agent_id, report.world, Seconds(report.at),
+                              kReportVarianceScale / (kReportVarianceScale + report.variance));
   }
 }
 

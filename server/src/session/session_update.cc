@@ -19,7 +19,43 @@ namespace covplan {
 using session_internal::Invalid;
 using session_internal::StartOf;
 
-absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& request) {
+absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& given) {
+  using U = v1::UpdateSessionRequest;
+  // A join's position and a density in the region's input CRS, made metric first.
+  std::optional<v1::UpdateSessionRequest> metric;
+  if (given.input_coordinates()) {
+    metric = given;
+    absl::Status s = absl::OkStatus();
+    if (metric->has_join() && metric->join().has_position()) {
+      s = PointFromInput(*site_frame_, metric->mutable_join()->mutable_position(), "join.position");
+    } else if (metric->has_density()) {
+      s = DensityFromInput(*site_frame_, metric->mutable_density(), "density",
+                           deps_.backend->config().max_raster_cells);
+    }
+    if (!s.ok()) return s;
+    metric->set_input_coordinates(false);
+  }
+  const v1::UpdateSessionRequest& request = metric ? *metric : given;
+  // A new density's model (its masses on the map's mesh, the heavy part) is built beside the
+  // running one, without the state lock: the frames go on meanwhile, and the lock is held only to
+  // swap it in (LiveCoverage::SetModel) and store the record.
+  std::shared_ptr<const CoverageModel> built;
+  if (request.update_case() == U::kDensity || request.update_case() == U::kDensityId) {
+    Backend::RegionMap map;
+    {
+      MutexLock lock(&state_mu_);
+      if (absl::Status s = RefuseIfFailed(); !s.ok()) return s;
+      map = plan_->map;  // fixed for the session's life
+    }
+    absl::StatusOr<DensityModel> density =
+        request.update_case() == U::kDensity
+            ? DensityFromProto(request.density())
+            : deps_.backend->ResolveDensity(TenantContext(), request.density_id(), nullptr);
+    if (!density.ok()) return density.status();
+    absl::StatusOr<std::shared_ptr<const CoverageModel>> model = deps_.backend->Model(map, *density);
+    if (!model.ok()) return model.status();
+    built = *std::move(model);
+  }
   MutexLock lock(&state_mu_);
   if (absl::Status s = RefuseIfFailed(); !s.ok()) return s;
   // Acknowledged means stored, and an update that is not stored changes nothing: what it changes
@@ -28,7 +64,7 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
   Undo undo{spec_,     agents_,   plan_->model, *plan_->setpoints, plan_->live->Snapshot(false),
             period_s_, revision_, dormant_,     driven_since_};
   Pending once_stored;
-  if (absl::Status s = ApplyLocked(request, once_stored); !s.ok()) return s;
+  if (absl::Status s = ApplyLocked(request, std::move(built), once_stored); !s.ok()) return s;
   ++revision_;
   if (absl::Status s = Persist(); !s.ok()) {
     absl::Status back = RollBackLocked(std::move(undo));
@@ -47,7 +83,7 @@ absl::StatusOr<v1::Session> Session::Update(const v1::UpdateSessionRequest& requ
     frames_->Forget(id);
     inbox_->RemoveAgent(id);
   }
-  if (once_stored.report_tolerance) inbox_->SetTolerance(*once_stored.report_tolerance);
+  if (once_stored.report_tolerance) inbox_->SetLimits(*once_stored.report_tolerance, *once_stored.lost_after_s);
   v1::Session out = DescribeLocked();
   out.set_runner(deps_.lease_owner);
   return out;
@@ -71,21 +107,16 @@ absl::Status Session::RollBackLocked(Undo&& undo) {
   return absl::OkStatus();
 }
 
-absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pending& once_stored) {
+absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request,
+                                  std::shared_ptr<const CoverageModel> density_model, Pending& once_stored) {
   using U = v1::UpdateSessionRequest;
   LiveCoverage& live = *plan_->live;
   switch (request.update_case()) {
     case U::kDensity:
     case U::kDensityId: {
-      absl::StatusOr<DensityModel> density =
-          request.update_case() == U::kDensity
-              ? DensityFromProto(request.density())
-              : deps_.backend->ResolveDensity(TenantContext(), request.density_id(), nullptr);
-      if (!density.ok()) return density.status();
-      absl::StatusOr<std::shared_ptr<const CoverageModel>> model = deps_.backend->Model(plan_->map, *density);
-      if (!model.ok()) return model.status();
-      if (absl::Status s = live.SetModel(*model); !s.ok()) return s;
-      plan_->model = *model;
+      if (!density_model) return absl::InternalError("a density update without its model");
+      if (absl::Status s = live.SetModel(density_model); !s.ok()) return s;
+      plan_->model = std::move(density_model);
       if (request.update_case() == U::kDensity) {
         spec_.clear_density_id();
         *spec_.mutable_density() = request.density();
@@ -213,6 +244,10 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
                                                   "\" in session ", id_));
         }
         it->set_max_speed(s.max_speed());
+        if (s.has_max_acceleration()) it->set_max_acceleration(s.max_acceleration());
+        if (s.has_max_turn_rate()) it->set_max_turn_rate(s.max_turn_rate());
+        // Named as sent (the rest of the agent's spec was valid before).
+        if (absl::Status c = CheckAgentSpec(*it, absl::StrCat("settings.agent_speeds[", i, "]")); !c.ok()) return c;
       }
       if (u.has_parameters()) {
         v1::PlanParameters* p = next.mutable_parameters();
@@ -240,10 +275,14 @@ absl::Status Session::ApplyLocked(const v1::UpdateSessionRequest& request, Pendi
       SetpointTracker& setpoints = *plan_->setpoints;
       spec_ = std::move(next);
       for (Agent& a : agents_) {
-        if (setpoints.Has(a.view.id)) setpoints.SetMaxSpeed(a.view.id, OwnSpeed(a.view.id)).IgnoreError();
+        if (setpoints.Has(a.view.id)) {
+          setpoints.SetMaxSpeed(a.view.id, OwnSpeed(a.view.id)).IgnoreError();
+          ApplyOwnKinematics(a.view.id);  // checked with the spec above
+        }
         a.view.max_speed = setpoints.MaxSpeed(a.view.id);
       }
       once_stored.report_tolerance = spec_.report_tolerance();
+      once_stored.lost_after_s = spec_.lost_after_s();
       period_s_ = 1.0 / spec_.rate_hz();
       break;
     }

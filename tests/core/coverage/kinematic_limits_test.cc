@@ -149,5 +149,29 @@ TEST(KinematicLimits, AReversalIsATurnAndTheGoalIsReachedAtRest) {
   EXPECT_LT((free_step.position - Eigen::Vector2d(5.05, 5.05)).norm(), 1e-9);
 }
 
+// A speed limit lowered under a setpoint moving faster holds from the next step, past the
+// acceleration limit: a cap, not a wish; from there the acceleration limit holds again.
+TEST(KinematicLimits, ALoweredSpeedLimitHoldsAtOnce) {
+  const PolygonPaths paths(Site());
+  KinematicLimits limits;
+  limits.max_speed = 0.3;
+  limits.max_acceleration = 0.5;
+  limits.max_turn_rate = 1;
+  const double dt = 0.1;
+  KinematicState s;
+  s.position = {5, 5};
+  s.velocity = {2, 0};
+  s.heading = 0;
+  KinematicState next = LimitStep(s, {7, 5}, {20, 5}, limits, dt, &paths);
+  EXPECT_LE(next.velocity.norm(), 0.3 * (1 + 1e-9));
+  EXPECT_GT(next.velocity.norm(), 0.29);
+  for (int k = 0; k < 20; ++k) {
+    const KinematicState after = LimitStep(next, next.position + Eigen::Vector2d(0.2, 0), {20, 5}, limits, dt, &paths);
+    EXPECT_LE(after.velocity.norm(), 0.3 * (1 + 1e-9)) << k;
+    EXPECT_LE((after.velocity - next.velocity).norm(), 0.5 * dt * (1 + 1e-6)) << k;
+    next = after;
+  }
+}
+
 }  // namespace
 }  // namespace covplan

@@ -151,6 +151,34 @@ TEST(SetpointTracker, TheFilterSmoothsNoisyReports) {
   EXPECT_GT(filtered / raw, 0.06);
 }
 
+// A less certain report moves the estimate less: the filter's step scaled by its weight, exactly,
+// and a report measured earlier than the last one does not step it back in time.
+TEST(SetpointTracker, AReportsWeightScalesItsStepAndTimeGoesForwardOnly) {
+  SetpointRules rules;
+  rules.filter_time = 0.25;
+  SetpointTracker tracker = MustTracker(rules);
+  const AnnulusMap& map = *testing::YardMap();
+  for (const char* id : {"sure", "unsure"}) ASSERT_TRUE(tracker.Add(id, ToAnnulus(map, {10, 10}), 0).ok());
+  for (const char* id : {"sure", "unsure"}) tracker.Observe(id, {20, 10}, 1.0);
+  tracker.Observe("sure", {21, 10}, 1.1, 1.0);
+  tracker.Observe("unsure", {21, 10}, 1.1, 0.25);
+  Eigen::Vector2d sure, unsure;
+  ASSERT_TRUE(tracker.Estimate("sure", &sure));
+  ASSERT_TRUE(tracker.Estimate("unsure", &unsure));
+  const double alpha = 1 - std::exp(-0.1 / 0.25);
+  EXPECT_NEAR(sure.x() - 20, alpha, 1e-12);
+  EXPECT_NEAR(unsure.x() - 20, 0.25 * alpha, 1e-12);
+  // Out of order (time 1.05 after 1.1): no time passed, so it moves the estimate not at all.
+  tracker.Observe("sure", {30, 10}, 1.05, 1.0);
+  Eigen::Vector2d after;
+  ASSERT_TRUE(tracker.Estimate("sure", &after));
+  EXPECT_EQ(after, sure);
+  // Nor does it set the clock back: the next report's step is from 1.1.
+  tracker.Observe("sure", {21, 10}, 1.2, 1.0);
+  ASSERT_TRUE(tracker.Estimate("sure", &after));
+  EXPECT_NEAR(after.x() - sure.x(), alpha * (21 - sure.x()), 1e-12);
+}
+
 TEST(SetpointTracker, BadRulesAndSpeedsNameTheField) {
   SetpointRules rules;
   rules.max_speed = -1;

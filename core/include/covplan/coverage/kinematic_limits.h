@@ -35,8 +35,9 @@ struct KinematicState {
 // wanted  the point the setpoint logic would step to (in sight of from.position)
 // goal    where the setpoint is going (metres): its speed lets it stop there
 // free    the free space (SetpointTracker's paths); null: no free-space cap
-// Within `limits` on every call; where `from` already breaks them (a lowered max_speed), the
-// speed comes down at max_acceleration.
+// Within `limits` on every call. Where `from` already breaks them, max_speed and the free space
+// hold at once, past max_acceleration if they must: a lowered speed limit (a zone's, a safety
+// rule's) is a cap, not a wish.
 KinematicState LimitStep(const KinematicState& from, const Eigen::Vector2d& wanted, const Eigen::Vector2d& goal,
                          const KinematicLimits& limits, double dt, const PolygonPaths* free);
 

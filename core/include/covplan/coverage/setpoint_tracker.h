@@ -88,8 +88,10 @@ class SetpointTracker {
   KinematicLimits LimitsOf(const std::string& id) const;
 
   // A measured position of agent `id` (world metres, inside the region) at `time_s` (seconds on a
-  // monotonic clock). The first report anywhere makes the session driven.
-  void Observe(const std::string& id, const Eigen::Vector2d& world, double time_s);
+  // monotonic clock, when it was measured). `weight` in (0, 1] scales its share of the filter's
+  // step (a less certain report moves the estimate less); an agent's first report is taken as it
+  // is. The first report anywhere makes the session driven.
+  void Observe(const std::string& id, const Eigen::Vector2d& world, double time_s, double weight = 1);
   bool driven() const { return driven_; }
   // A resumed session that was driven: its agents hold until they report again.
   void MarkDriven() { driven_ = true; }
@@ -114,6 +116,10 @@ class SetpointTracker {
   // Puts agent `id`'s setpoint back to `at` (a previous one), at rest: velocity zero, the heading
   // kept. Nothing for an unknown id.
   void Hold(const std::string& id, const Setpoint& at);
+  // Puts agent `id`'s setpoint at world point `world` (metres; `p` its annulus image), at rest,
+  // facing `heading` (radians; NaN keeps the heading): a resumed agent's setpoint taken to where its
+  // robot reports it is. Nothing for an unknown id or a point that is not finite.
+  void Place(const std::string& id, const Eigen::Vector2d& p, const Eigen::Vector2d& world, double heading);
   // Agent `id`'s setpoint from `from` (a previous one) braking to rest within its limits: Hold
   // where it has no acceleration or turn-rate limit. Nothing for an unknown id.
   void Brake(const std::string& id, const Setpoint& from, const PolygonPaths* free);

@@ -68,9 +68,10 @@ class Session final : public LiveSession {
   ~Session() override;
 
   // Stops the loop and closes every sink with `reason` (after a last frame marked stopped when
-  // the reason is OK). Idempotent.
-  void Stop(const absl::Status& reason);
-  // Saves the state now (a drain's last save, so a restart resumes from the last frame).
+  // the reason is OK). With save_final, stores the state once the loop has stopped (a drain's
+  // last save, marked final: a restart resumes right after the last frame). Idempotent.
+  void Stop(const absl::Status& reason, bool save_final = false);
+  // Saves the state now.
   void SaveNow();
   // A drain on a shared store: saves the state now and stores nothing more, while the session
   // runs on until another server has taken it over (an update meanwhile is refused UNAVAILABLE,
@@ -118,6 +119,8 @@ class Session final : public LiveSession {
     AgentView view;              // what frames show
     Clock::time_point joined{};  // creation, join or rejoin
     Clock::time_point last_report{};
+    // Resumed in a driven session: the setpoint is put where the robot's first report puts it.
+    bool reanchor = false;
   };
   struct Plan;     // the map, the model, the dynamics and the setpoints
   struct Undo;     // what an update changes, put back when its record is not stored
@@ -144,18 +147,24 @@ class Session final : public LiveSession {
   // The stored record: the definition with the state. Saving happens outside the lock.
   struct Record {
     int64_t seq = 0;  // in the order built: a record older than the last saved is dropped
+    int64_t tick = 0;
     std::string json;
   };
-  Record RecordLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  // final: made after the loop stopped (SessionState.final).
+  Record RecordLocked(bool final = false) ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  // The tick of the record last stored; read without save_mu_, which a save holds through the
+  // store's write (GetSession must not wait out a busy store).
+  int64_t SavedTick() const { return saved_tick_.load(); }
   // The store's write (OK and nothing once the session stopped, or for an older record).
   absl::Status Save(const Record& record) ABSL_LOCKS_EXCLUDED(save_mu_);
   // Acknowledged means stored: an update saves under the state lock.
   absl::Status Persist() ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_) { return Save(RecordLocked()); }
   v1::Session DescribeLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   v1::SessionState StateLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
-  // One update's change, checked: on an error nothing changed.
-  absl::Status ApplyLocked(const v1::UpdateSessionRequest& request, Pending& once_stored)
-      ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
+  // One update's change, checked: on an error nothing changed. A density update's model is built
+  // before (`density_model`; null for the other updates).
+  absl::Status ApplyLocked(const v1::UpdateSessionRequest& request, std::shared_ptr<const CoverageModel> density_model,
+                           Pending& once_stored) ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   absl::Status RollBackLocked(Undo&& undo) ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
   absl::Status ResumeFrom(const v1::SessionState& state, const LiveParams& params)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(state_mu_);
@@ -196,15 +205,19 @@ class Session final : public LiveSession {
   std::shared_ptr<const SiteFrame> site_frame_;  // immutable; set before the loop starts
 
   int64_t records_built_ ABSL_GUARDED_BY(state_mu_) = 0;
-  absl::Status failure_ ABSL_GUARDED_BY(state_mu_);   // see failure()
-  std::atomic<bool> failed_{false};                   // failure_ is set (read without the lock)
-  int64_t tick_ ABSL_GUARDED_BY(state_mu_) = 0;       // the step of the newest planned frame
+  absl::Status failure_ ABSL_GUARDED_BY(state_mu_);  // see failure()
+  std::atomic<bool> failed_{false};                  // failure_ is set (read without the lock)
+  int64_t tick_ ABSL_GUARDED_BY(state_mu_) = 0;      // the step of the newest planned frame
+  // A resumed session: the stored tick it resumed from and its first tick since (0: not resumed).
+  int64_t resumed_from_tick_ ABSL_GUARDED_BY(state_mu_) = 0;
+  int64_t resumed_at_tick_ ABSL_GUARDED_BY(state_mu_) = 0;
   double period_s_ ABSL_GUARDED_BY(state_mu_) = 0.1;  // 1 / rate_hz
 
   Mutex save_mu_;                                       // serialises saves, so an older record never lands last
   bool save_closed_ ABSL_GUARDED_BY(save_mu_) = false;  // Stop has run: the record may be deleted, write nothing more
   bool handed_over_ ABSL_GUARDED_BY(save_mu_) = false;  // HandOver has run: another server stores it
   int64_t saved_seq_ ABSL_GUARDED_BY(save_mu_) = 0;
+  std::atomic<int64_t> saved_tick_{0};  // the tick of the record last stored (written under save_mu_)
 
   mutable Mutex frame_mu_;
   std::shared_ptr<const v1::Frame> latest_ ABSL_GUARDED_BY(frame_mu_);  // stamped, what a new subscriber gets first

@@ -32,7 +32,8 @@ struct AgentView {
   Setpoint setpoint;                              // active agents; a lost one's last (frames show it where it was)
   double max_speed = 0;                           // m/s
   v1::ControlMode control = v1::CONTROL_RUNNING;  // paused and stopped agents hold their setpoints
-  int64_t last_report_unix_ms = 0;                // when the report behind `reported` was taken
+  int64_t last_report_unix_ms = 0;                // when the report behind `reported` was measured
+  v1::AgentReport self;                           // what that report said of the robot (heading, battery, ...)
 };
 
 class FrameAssembler {
@@ -58,6 +59,10 @@ class FrameAssembler {
 };
 
 v1::SetpointMode SetpointModeOf(TrackMode mode);
+// An agent's report's self-description (heading, covariance, battery, mode, error) into its
+// state, and back (a resumed session's record).
+void SelfReportFields(const v1::AgentReport& self, v1::AgentState* out);
+void SelfReportFrom(const v1::AgentState& state, v1::AgentReport* self);
 
 }  // namespace covplan
 
