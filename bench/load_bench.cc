@@ -16,6 +16,9 @@
 //
 //   load_bench [--watchers 1000] [--sessions 10] [--agents 8] [--rate 10] [--seconds 10]
 //              [--drive-agents 64] [--drive-rate 20] [--vertices 20000] [--replicas 3]
+//              [--channels 8] [--scenarios watch,drive,replicas] [--settle 0]
+// --settle S: the watch scenario's sessions run S seconds first, and a row of their CPU alone
+// comes before the watchers', so the watchers' row less it is the fan-out's own cost.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -23,10 +26,12 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <sstream>
@@ -34,6 +39,7 @@
 #include <thread>
 #include <vector>
 
+#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 
 #include "covplan/v1/covplan.grpc.pb.h"
@@ -54,6 +60,11 @@ struct Options {
   double drive_rate = 20;
   int channels = 8;
   int replicas = 3;
+  int settle_s = 0;                                // watch: seconds the sessions run before the watchers attach
+  std::string scenarios = "watch,drive,replicas";  // which to run, comma-separated
+  bool Runs(const char* scenario) const {
+    return ("," + scenarios + ",").find(std::string(",") + scenario + ",") != std::string::npos;
+  }
 };
 
 // --- the server as a child process --------------------------------------------------------------
@@ -141,11 +152,24 @@ struct Samples {
   std::mutex mu;
   std::vector<double> latency_ms;
   int64_t frames = 0, skipped = 0;
+  int64_t silent = 0;                // streams that read no frame in the window
+  std::map<std::string, int> ended;  // streams that ended before the stop, by status
   void Add(const std::vector<double>& l, int64_t f, int64_t s) {
     std::lock_guard<std::mutex> lock(mu);
     latency_ms.insert(latency_ms.end(), l.begin(), l.end());
     frames += f;
     skipped += s;
+    silent += f == 0;
+  }
+  void Ended(const grpc::Status& status) {
+    std::lock_guard<std::mutex> lock(mu);
+    ++ended[std::to_string(status.error_code()) + " " + status.error_message()];
+  }
+  // What did not reach the table's figures: streams that got nothing, or ended early.
+  void PrintTrouble() {
+    std::lock_guard<std::mutex> lock(mu);
+    if (silent > 0) std::printf("  %lld streams read no frame in the window\n", static_cast<long long>(silent));
+    for (const auto& [status, n] : ended) std::printf("  %d streams ended early: %s\n", n, status.c_str());
   }
 };
 
@@ -155,10 +179,9 @@ double Percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
 }
 
-double LatencyMs(const v1::Frame& f) {
+double LatencyMs(double published_ms) {
   const auto now = std::chrono::system_clock::now().time_since_epoch();
-  const double now_ms = std::chrono::duration<double, std::milli>(now).count();
-  return now_ms - (f.time().seconds() * 1e3 + f.time().nanos() * 1e-6);
+  return std::chrono::duration<double, std::milli>(now).count() - published_ms;
 }
 
 std::atomic<bool> g_measuring{false};
@@ -167,28 +190,115 @@ std::atomic<bool> g_measuring{false};
 struct StreamStats {
   std::vector<double> latency;
   int64_t frames = 0, skipped = 0, last_tick = 0;
-  void Record(const v1::Frame& frame) {
+  void Record(int64_t tick, double published_ms) {
     if (g_measuring.load(std::memory_order_relaxed)) {
-      latency.push_back(LatencyMs(frame));
+      latency.push_back(LatencyMs(published_ms));
       ++frames;
-      if (last_tick > 0 && frame.tick() > last_tick + 1) skipped += frame.tick() - last_tick - 1;
+      if (last_tick > 0 && tick > last_tick + 1) skipped += tick - last_tick - 1;
     }
-    last_tick = frame.tick();
+    last_tick = tick;
+  }
+  void Record(const v1::Frame& frame) {
+    Record(frame.tick(), frame.time().seconds() * 1e3 + frame.time().nanos() * 1e-6);
   }
   void AddTo(Samples& into) const { into.Add(latency, frames, skipped); }
 };
 
-class Watcher final : public grpc::ClientReadReactor<v1::Frame> {
+// The frame's tick and publish time, read from its bytes without parsing the rest: a watcher
+// that parsed every frame whole (bars, agents) cost the shared cores more than the server did at
+// 10,000 watchers, so the benchmark would have measured its own client.
+struct FrameHead {
+  int64_t tick = 0;
+  double time_ms = 0;
+  bool ok = false;
+};
+
+bool ReadVarint(const uint8_t*& p, const uint8_t* end, uint64_t* v) {
+  *v = 0;
+  for (int shift = 0; p < end && shift < 64; shift += 7) {
+    const uint8_t b = *p++;
+    *v |= static_cast<uint64_t>(b & 0x7f) << shift;
+    if (!(b & 0x80)) return true;
+  }
+  return false;
+}
+
+// Walks one message's fields, calling field(number, varint value) for varints and
+// nested(number, begin, end) for length-delimited fields; false when the bytes do not decode.
+template <typename Varint, typename Nested>
+bool WalkFields(const uint8_t* p, const uint8_t* end, Varint&& varint, Nested&& nested) {
+  while (p < end) {
+    uint64_t key = 0, v = 0;
+    if (!ReadVarint(p, end, &key)) return false;
+    const uint64_t number = key >> 3;
+    switch (key & 7) {
+      case 0:
+        if (!ReadVarint(p, end, &v)) return false;
+        varint(number, v);
+        break;
+      case 1:
+        p += 8;
+        break;
+      case 2:
+        if (!ReadVarint(p, end, &v) || v > static_cast<uint64_t>(end - p)) return false;
+        nested(number, p, p + v);
+        p += v;
+        break;
+      case 5:
+        p += 4;
+        break;
+      default:
+        return false;
+    }
+  }
+  return p == end;
+}
+
+FrameHead ReadHead(const grpc::ByteBuffer& wire, std::string* scratch) {
+  std::vector<grpc::Slice> slices;
+  FrameHead head;
+  if (!wire.Dump(&slices).ok()) return head;
+  scratch->clear();
+  for (const grpc::Slice& s : slices) scratch->append(reinterpret_cast<const char*>(s.begin()), s.size());
+  const auto* begin = reinterpret_cast<const uint8_t*>(scratch->data());
+  int64_t seconds = 0, nanos = 0;
+  head.ok = WalkFields(
+      begin, begin + scratch->size(),
+      [&](uint64_t number, uint64_t v) {
+        if (number == 5) head.tick = static_cast<int64_t>(v);
+      },
+      [&](uint64_t number, const uint8_t* b, const uint8_t* e) {
+        if (number != 2) return;  // Frame.time, a google.protobuf.Timestamp
+        WalkFields(
+            b, e,
+            [&](uint64_t n, uint64_t v) {
+              if (n == 1) seconds = static_cast<int64_t>(v);
+              if (n == 2) nanos = static_cast<int64_t>(v);
+            },
+            [](uint64_t, const uint8_t*, const uint8_t*) {});
+      });
+  head.time_ms = static_cast<double>(seconds) * 1e3 + static_cast<double>(nanos) * 1e-6;
+  return head;
+}
+
+// A watcher on the raw method: the request's bytes out, the frames' bytes in.
+class Watcher final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
  public:
-  Watcher(v1::Sessions::Stub* stub, const std::string& session) {
-    request_.set_id(session);
-    stub->async()->WatchSession(&ctx_, &request_, this);
+  Watcher(grpc::GenericStub* stub, const std::string& session) {
+    v1::WatchSessionRequest request;
+    request.set_id(session);
+    const std::string bytes = request.SerializeAsString();
+    grpc::Slice slice(bytes);
+    request_ = grpc::ByteBuffer(&slice, 1);
+    stub->PrepareBidiStreamingCall(&ctx_, "/covplan.v1.Sessions/WatchSession", grpc::StubOptions(), this);
+    StartWriteLast(&request_, grpc::WriteOptions());
     StartRead(&frame_);
     StartCall();
   }
   void OnReadDone(bool ok) override {
     if (!ok) return;
-    stats_.Record(frame_);
+    const FrameHead head = ReadHead(frame_, &scratch_);
+    if (head.ok) stats_.Record(head.tick, head.time_ms);
     StartRead(&frame_);
   }
   void OnDone(const grpc::Status& s) override {
@@ -197,19 +307,27 @@ class Watcher final : public grpc::ClientReadReactor<v1::Frame> {
     status_ = s;
     cv_.notify_all();
   }
-  void Cancel() { ctx_.TryCancel(); }
+  void Cancel() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      ended_early_ = done_;
+    }
+    ctx_.TryCancel();
+  }
   // After Cancel: waits for the stream's end. Cancelling every watcher first and then waiting
   // keeps the stop O(1) in their number (one by one, 10,000 busy streams took minutes).
   void WaitAndCollect(Samples& into) {
     std::unique_lock<std::mutex> lock(mu_);
     cv_.wait(lock, [this] { return done_; });
     stats_.AddTo(into);
+    if (ended_early_) into.Ended(status_);
   }
 
  private:
+  bool ended_early_ = false;  // the stream had ended before Cancel
   grpc::ClientContext ctx_;
-  v1::WatchSessionRequest request_;
-  v1::Frame frame_;
+  grpc::ByteBuffer request_, frame_;
+  std::string scratch_;
   StreamStats stats_;
   std::mutex mu_;
   std::condition_variable cv_;
@@ -280,15 +398,28 @@ class Driver final : public grpc::ClientBidiReactor<v1::DriveRequest, v1::Frame>
   grpc::Status status_;
 };
 
-std::vector<std::unique_ptr<v1::Sessions::Stub>> Channels(const std::string& address, int n) {
-  std::vector<std::unique_ptr<v1::Sessions::Stub>> stubs;
+// One connection's stubs: the typed one the fleets drive with, the raw one the watchers read.
+struct Stubs {
+  std::unique_ptr<v1::Sessions::Stub> typed;
+  std::unique_ptr<grpc::GenericStub> raw;
+};
+
+std::vector<Stubs> Channels(const std::string& address, int n) {
+  std::vector<Stubs> stubs;
   for (int c = 0; c < n; ++c) {
     grpc::ChannelArguments args;
     args.SetInt("covplan.bench.channel", c);  // distinct arguments: distinct connections
-    stubs.push_back(
-        v1::Sessions::NewStub(grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args)));
+    auto channel = grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+    stubs.push_back({v1::Sessions::NewStub(channel), std::make_unique<grpc::GenericStub>(channel)});
   }
   return stubs;
+}
+
+// Watchers arrive 50 at a time, 20 ms apart: thousands opened in one instant would be refused in
+// part (RESOURCE_EXHAUSTED: more opens than --max-inflight wait for the server's pool) and would
+// have to retry with backoff.
+void Arrive(int w) {
+  if (w > 0 && w % 50 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
 }
 
 std::string Must(const grpc::Status& s, const char* what) {
@@ -330,7 +461,7 @@ struct Row {
   int streams = 0;
   double fps = 0, expected_fps = 0, p50 = 0, p99 = 0;
   int64_t skipped = 0;
-  double rss = 0, cpu = 0;
+  double rss = 0, cpu = 0, client_cpu = 0;
 };
 
 Row RowOf(const Samples& all, double wall) {
@@ -343,17 +474,18 @@ Row RowOf(const Samples& all, double wall) {
 }
 
 void PrintHeader() {
-  std::printf("| %-34s | %7s | %9s | %9s | %8s | %8s | %8s | %8s | %5s |\n", "scenario", "streams", "frames/s",
-              "expected", "p50 ms", "p99 ms", "skipped", "RSS MiB", "CPU");
-  std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(36, '-').c_str(), std::string(9, '-').c_str(),
+  std::printf("| %-34s | %7s | %9s | %9s | %8s | %8s | %8s | %8s | %5s | %6s |\n", "scenario", "streams", "frames/s",
+              "expected", "p50 ms", "p99 ms", "skipped", "RSS MiB", "CPU", "client");
+  std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(36, '-').c_str(), std::string(9, '-').c_str(),
               std::string(11, '-').c_str(), std::string(11, '-').c_str(), std::string(10, '-').c_str(),
               std::string(10, '-').c_str(), std::string(10, '-').c_str(), std::string(10, '-').c_str(),
-              std::string(7, '-').c_str());
+              std::string(7, '-').c_str(), std::string(8, '-').c_str());
 }
 
 void PrintRow(const Row& r) {
-  std::printf("| %-34s | %7d | %9.0f | %9.0f | %8.2f | %8.2f | %8lld | %8.0f | %5.2f |\n", r.scenario.c_str(),
-              r.streams, r.fps, r.expected_fps, r.p50, r.p99, static_cast<long long>(r.skipped), r.rss, r.cpu);
+  std::printf("| %-34s | %7d | %9.0f | %9.0f | %8.2f | %8.2f | %8lld | %8.0f | %5.2f | %6.2f |\n", r.scenario.c_str(),
+              r.streams, r.fps, r.expected_fps, r.p50, r.p99, static_cast<long long>(r.skipped), r.rss, r.cpu,
+              r.client_cpu);
   std::fflush(stdout);
 }
 
@@ -369,11 +501,12 @@ ProcessUsage Usage(const std::vector<pid_t>& pids) {
   return all;
 }
 
-// CPU is that of `servers` together over the window, RSS their largest sum.
+// CPU is that of `servers` together over the window, RSS their largest sum; the client's (this
+// process, every watcher and fleet) beside it.
 template <typename Run>
 Row Measure(const std::vector<pid_t>& servers, int seconds, Run&& collect) {
   std::this_thread::sleep_for(std::chrono::seconds(2));  // warm-up: every stream has its first frame
-  const ProcessUsage before = Usage(servers);
+  const ProcessUsage before = Usage(servers), client_before = Usage(getpid());
   g_measuring = true;
   const auto start = Clock::now();
   double rss = 0;
@@ -383,8 +516,9 @@ Row Measure(const std::vector<pid_t>& servers, int seconds, Run&& collect) {
   }
   g_measuring = false;
   const double wall = std::chrono::duration<double>(Clock::now() - start).count();
-  const ProcessUsage after = Usage(servers);
+  const ProcessUsage after = Usage(servers), client_after = Usage(getpid());
   Row row = collect(wall);
+  row.client_cpu = (client_after.cpu_seconds - client_before.cpu_seconds) / wall;
   row.rss = rss;
   row.cpu = (after.cpu_seconds - before.cpu_seconds) / wall;
   return row;
@@ -439,7 +573,7 @@ void RunReplicas(const Options& o, const std::string& geojson, const std::string
   for (int s = 0; s < o.sessions; ++s) {
     ids.push_back(StartSessions(control[s % o.replicas].get(), region.id(), 1, o.agents, o.rate)[0]);
   }
-  std::vector<std::vector<std::unique_ptr<v1::Sessions::Stub>>> stubs;
+  std::vector<std::vector<Stubs>> stubs;
   for (const Child& r : replicas) stubs.push_back(Channels(r.address, std::max(1, o.channels / o.replicas)));
   std::vector<std::unique_ptr<Watcher>> watchers;
   std::vector<bool> relayed;
@@ -447,7 +581,8 @@ void RunReplicas(const Options& o, const std::string& geojson, const std::string
     // Replica and session independent of each other: about (k-1)/k of the watchers are relayed.
     const int at = w % o.replicas, session = (w / o.replicas) % o.sessions;
     auto& pool = stubs[at];
-    watchers.push_back(std::make_unique<Watcher>(pool[(w / o.replicas) % pool.size()].get(), ids[session]));
+    Arrive(w);
+    watchers.push_back(std::make_unique<Watcher>(pool[(w / o.replicas) % pool.size()].raw.get(), ids[session]));
     relayed.push_back(session % o.replicas != at);
   }
   Samples local, relay;
@@ -489,6 +624,10 @@ int main(int argc, char** argv) {
   Options o;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
+    if (flag == "--scenarios") {
+      o.scenarios = argv[i + 1];
+      continue;
+    }
     const double v = std::stod(argv[i + 1]);
     if (flag == "--watchers")
       o.watchers = static_cast<int>(v);
@@ -510,6 +649,8 @@ int main(int argc, char** argv) {
       o.channels = static_cast<int>(v);
     else if (flag == "--replicas")
       o.replicas = static_cast<int>(v);
+    else if (flag == "--settle")
+      o.settle_s = static_cast<int>(v);
     else {
       std::fprintf(stderr, "load_bench: unknown flag %s\n", flag.c_str());
       return 2;
@@ -558,15 +699,24 @@ int main(int argc, char** argv) {
   }
 
   // Watchers of M sessions.
-  {
+  if (o.Runs("watch")) {
     const std::vector<std::string> ids = StartSessions(sessions.get(), region.id(), o.sessions, o.agents, o.rate);
+    if (o.settle_s > 0) {
+      // The sessions' own work apart: once settled from the depot their bars stop and their
+      // targets are kept, so what the watchers add is the fan-out alone.
+      std::this_thread::sleep_for(std::chrono::seconds(o.settle_s));
+      Row alone = Measure({server.pid}, o.seconds, [](double) { return Row(); });
+      alone.scenario = "  the sessions alone, no stream";
+      PrintRow(alone);
+    }
     auto stubs = Channels(server.address, o.channels);
     std::vector<std::unique_ptr<Watcher>> watchers;
     for (int w = 0; w < o.watchers; ++w) {
-      watchers.push_back(std::make_unique<Watcher>(stubs[w % stubs.size()].get(), ids[w % ids.size()]));
+      Arrive(w);
+      watchers.push_back(std::make_unique<Watcher>(stubs[w % stubs.size()].raw.get(), ids[w % ids.size()]));
     }
+    Samples all;
     Row row = Measure({server.pid}, o.seconds, [&](double wall) {
-      Samples all;
       for (auto& w : watchers) w->Cancel();
       for (auto& w : watchers) w->WaitAndCollect(all);
       return RowOf(all, wall);
@@ -577,17 +727,18 @@ int main(int argc, char** argv) {
     row.streams = o.watchers;
     row.expected_fps = o.watchers * o.rate;
     PrintRow(row);
+    all.PrintTrouble();
     StopSessions(sessions.get(), ids);
   }
 
   // Fleets driving M sessions of N agents.
-  {
+  if (o.Runs("drive")) {
     const std::vector<std::string> ids =
         StartSessions(sessions.get(), region.id(), o.sessions, o.drive_agents, o.drive_rate);
     auto stubs = Channels(server.address, std::min<int>(o.channels, o.sessions));
     std::vector<std::unique_ptr<Driver>> drivers;
     for (size_t s = 0; s < ids.size(); ++s)
-      drivers.push_back(std::make_unique<Driver>(stubs[s % stubs.size()].get(), ids[s]));
+      drivers.push_back(std::make_unique<Driver>(stubs[s % stubs.size()].typed.get(), ids[s]));
     int64_t reports = 0;
     Row row = Measure({server.pid}, o.seconds, [&](double wall) {
       Samples all;
@@ -609,7 +760,7 @@ int main(int argc, char** argv) {
   StopServer(server.pid);
   std::filesystem::remove_all(data_dir);
 #ifdef COVPLAN_BENCH_REPLICAS
-  if (o.replicas > 0) {
+  if (o.replicas > 0 && o.Runs("replicas")) {
     std::printf(
         "\nthe watch scenario again on %d replicas of one PostgreSQL store, relaying over Redis "
         "(CPU and RSS: the replicas' and Redis's together)\n\n",

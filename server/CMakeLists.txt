@@ -154,7 +154,7 @@ covplan_public_headers(covplan_server_flags covplan/server include/covplan/serve
 target_link_libraries(covplan_server_flags PUBLIC covplan::server_base PRIVATE CLI11::CLI11 absl::strings)
 
 add_executable(covplan-server src/main.cc)
-target_link_libraries(covplan-server PRIVATE covplan::server covplan::server_flags spdlog::spdlog)
+target_link_libraries(covplan-server PRIVATE covplan::server covplan::server_flags spdlog::spdlog absl::synchronization)
 install(TARGETS covplan-server RUNTIME DESTINATION bin)
 
 # What the fuzz targets drive (tests/fuzz): HTTP requests and a fleet's reports.

@@ -28,7 +28,9 @@ struct GrpcServices::Impl {
 
 GrpcServices::GrpcServices(Backend& backend, SessionManager& sessions, ThreadPool& heavy, ThreadPool& light,
                            Metrics& metrics, ApiKeys* keys, ByteBudget* buffered)
-    : env_(new Env{backend, sessions, heavy, light, metrics, keys, buffered}), impl_(std::make_unique<Impl>(*env_)) {}
+    : env_(new Env{
+          backend, sessions, heavy, light, metrics, keys, buffered, {0}, rpc::FrameWireCache(metrics.frame_encodings)}),
+      impl_(std::make_unique<Impl>(*env_)) {}
 GrpcServices::~GrpcServices() = default;
 
 int GrpcServices::uploads_open() const { return env_->uploads.load(); }

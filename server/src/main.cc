@@ -6,6 +6,7 @@
 #include <string>
 #include <thread>
 
+#include "absl/synchronization/mutex.h"
 #include "covplan/server/server.h"
 #include "covplan/server/server_flags.h"
 #include "spdlog/spdlog.h"
@@ -18,6 +19,10 @@ int main(int argc, char** argv) {
   }
   if (!*config) return 0;  // --help
   spdlog::set_level(spdlog::level::from_str((*config)->log_level));
+  // Debian's Abseil keeps absl::Mutex's deadlock detection on, and gRPC's locks pay for its lock
+  // graph on every acquisition (covplan's own locks are std::mutex: covplan/sync/mutex.h). The
+  // tests keep it; the binary serves.
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
 
   // Block the signals before any thread starts, so that only sigwait below receives them.

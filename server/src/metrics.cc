@@ -51,6 +51,9 @@ std::string Metrics::Render() const {
         << "covplan_request_seconds_count{" << labels << "} " << s.count << "\n";
   }
   scalar("covplan_frames_sent_total", "Session frames written to streams.", "counter", frames_sent.load());
+  scalar("covplan_frame_encodings_total",
+         "Frames encoded for streams: once per frame, encoding and coordinate choice, not per stream.", "counter",
+         frame_encodings.load());
   scalar("covplan_frames_skipped_total", "Frames replaced by a newer one before a slow stream took them.", "counter",
          frames_skipped.load());
   scalar("covplan_streams_open", "Open watch, drive and event streams.", "gauge", streams_open.load());

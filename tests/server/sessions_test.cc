@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <set>
 #include <string>
 #include <thread>
 #include <tuple>
@@ -245,6 +246,85 @@ TEST_F(SessionsTest, ReportsAreCheckedOneByOneAndTheStreamGoesOn) {
   ASSERT_TRUE(client_->sessions->Report(Deadline().get(), unary, &response).ok());
   ASSERT_EQ(response.results_size(), 1);
   EXPECT_EQ(response.results(0).outcome(), v1::REPORT_REJECTED);
+}
+
+TEST_F(SessionsTest, StreamsShareEachFramesBytesAndEachReadsItsOwnSeq) {
+  // Every stream of a session writes the same serialised frame, made once, and then its own
+  // bytes: its seq and, on a Drive stream, its report results. The client parses both as one
+  // frame, so what each reads is the frame with its own seq and results.
+  StartServer("shared_bytes");
+  const v1::Session session = StartSession(UploadYard(), 4, 20);
+  WatchUntil(session.id(), [](const v1::Frame&) { return true; });  // the session is running
+  const int64_t encodings_before = server_->metrics().frame_encodings.load();
+  const int64_t sent_before = server_->metrics().frames_sent.load();
+  constexpr int kWatchers = 8, kFrames = 15;
+  std::vector<std::vector<v1::Frame>> watched(kWatchers);
+  std::vector<std::thread> threads;
+  for (int w = 0; w < kWatchers; ++w) {
+    threads.emplace_back([&, w] {
+      WatchUntil(
+          session.id(), [](const v1::Frame& f) { return f.seq() == kFrames; }, &watched[w]);
+    });
+  }
+  // A fleet on the same session whose report of an unknown agent comes back with its frames.
+  std::vector<v1::Frame> driven;
+  {
+    auto ctx = Deadline(30);
+    auto stream = client_->sessions->Drive(ctx.get());
+    Report(*stream, {{"nobody", 10, 10}}, session.id());
+    v1::Frame frame;
+    while (driven.size() < kFrames && stream->Read(&frame)) driven.push_back(frame);
+    ctx->TryCancel();
+    stream->Finish().IgnoreError();
+  }
+  for (std::thread& t : threads) t.join();
+  const int64_t encodings = server_->metrics().frame_encodings.load() - encodings_before;
+  const int64_t sent = server_->metrics().frames_sent.load() - sent_before;
+
+  // Each stream numbers its own frames 1, 2, 3, ... whatever the others do.
+  std::map<int64_t, v1::Frame> by_tick;  // the first stream's frame of each tick, seq cleared
+  for (const std::vector<v1::Frame>& frames : watched) {
+    ASSERT_EQ(frames.size(), static_cast<size_t>(kFrames));
+    for (size_t i = 0; i < frames.size(); ++i) {
+      EXPECT_EQ(frames[i].seq(), static_cast<int64_t>(i + 1));
+      EXPECT_EQ(frames[i].report_results_size(), 0);
+      v1::Frame bare = frames[i];
+      bare.clear_seq();
+      // Two streams' frames of one tick are the same bytes apart from their seq.
+      auto [at, fresh] = by_tick.emplace(bare.tick(), bare);
+      if (!fresh) {
+        EXPECT_EQ(at->second.SerializeAsString(), bare.SerializeAsString()) << "tick " << bare.tick();
+      }
+    }
+  }
+  ASSERT_EQ(driven.size(), static_cast<size_t>(kFrames));
+  bool results = false;
+  int compared = 0;
+  for (size_t i = 0; i < driven.size(); ++i) {
+    EXPECT_EQ(driven[i].seq(), static_cast<int64_t>(i + 1));
+    for (const v1::ReportResult& r : driven[i].report_results()) {
+      results = true;
+      EXPECT_EQ(r.outcome(), v1::REPORT_REJECTED);
+      EXPECT_NE(r.error().find("reports[0].agent_id"), std::string::npos) << r.error();
+    }
+    v1::Frame bare = driven[i];
+    bare.clear_seq();
+    bare.clear_report_results();
+    if (auto at = by_tick.find(bare.tick()); at != by_tick.end()) {
+      ++compared;
+      EXPECT_EQ(at->second.SerializeAsString(), bare.SerializeAsString()) << "tick " << bare.tick();
+    }
+  }
+  EXPECT_TRUE(results);
+  EXPECT_GT(compared, 0);
+  // One encoding per frame, not per stream: the 9 streams were sent at least 9 x 15 frames, made
+  // from one encoding per tick any of them read, and at most one more a stream (a frame in
+  // flight when it was cancelled, or two streams that missed a new frame at the same moment).
+  std::set<int64_t> ticks;
+  for (const auto& [tick, frame] : by_tick) ticks.insert(tick);
+  for (const v1::Frame& f : driven) ticks.insert(f.tick());
+  EXPECT_GE(sent, (kWatchers + 1) * kFrames);
+  EXPECT_LE(encodings, static_cast<int64_t>(ticks.size()) + kWatchers + 1) << sent << " frames sent";
 }
 
 TEST_F(SessionsTest, ANewerDriveStreamTakesOver) {

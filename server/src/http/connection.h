@@ -9,6 +9,7 @@
 #include <sys/socket.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -17,6 +18,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <boost/asio/ip/tcp.hpp>
@@ -442,7 +444,7 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
       if (ec || self->closed_) return;
       if (!self->writing_ &&
           std::chrono::steady_clock::now() - self->last_write_ >= Ms(self->server_.options.keepalive_event_s)) {
-        self->WriteChunk(": keepalive\n\n", false);
+        self->WriteChunk(HttpEvent::Text(": keepalive\n\n"), false);
       }
       self->ArmKeepalive();
     });
@@ -452,28 +454,33 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
     if (writing_ || closed_ || !source_) return;
     if (server_.stopping) return Close();
     bool last = false;
-    std::string event = source_->Next(&last);
+    HttpEvent event = source_->Next(&last);
     if (event.empty() && !last) return;
     WriteChunk(std::move(event), last);
   }
 
-  void WriteChunk(std::string text, bool last) {
+  void WriteChunk(HttpEvent event, bool last) {
     writing_ = true;
-    chunk_ = std::move(text);
+    event_ = std::move(event);
     Lowest().expires_after(Ms(server_.options.write_timeout_s));
     auto done = [self = this->shared_from_this(), last](beast::error_code ec, size_t) {
       self->writing_ = false;
+      self->event_.shared.reset();  // let the frame's bytes go with the frame
       if (ec) return self->Close();
       self->Lowest().expires_never();
       self->last_write_ = std::chrono::steady_clock::now();
       if (last) return self->FinishEvents();
       self->Pump();
     };
-    if (chunk_.empty()) {
-      done(beast::error_code(), 0);
-    } else {
-      net::async_write(stream_, http::make_chunk(net::buffer(chunk_)), std::move(done));
-    }
+    // One chunk of three buffers, the shared one not copied: one write, whatever the frame's size.
+    const std::string_view shared =
+        event_.shared ? std::string_view(*event_.shared).substr(std::min(event_.shared_from, event_.shared->size()))
+                      : std::string_view();
+    // An empty chunk would end the body: write none.
+    if (event_.text.size() + shared.size() + event_.tail.size() == 0) return done(beast::error_code(), 0);
+    const std::array<net::const_buffer, 3> parts = {net::buffer(event_.text), net::buffer(shared.data(), shared.size()),
+                                                    net::buffer(event_.tail)};
+    net::async_write(stream_, http::make_chunk(parts), std::move(done));
   }
 
   void FinishEvents() {
@@ -516,7 +523,7 @@ class Connection : public std::enable_shared_from_this<Connection<Stream>> {
   uint64_t watch_ = 0;                       // which WatchPeer's wait is the current one
   std::shared_ptr<std::atomic<bool>> gone_;  // the running handler's HttpRequest::client_gone
   std::shared_ptr<HttpEventSource> source_;
-  std::string chunk_;
+  HttpEvent event_;  // the event being written
   char sink_byte_[64];
   // From Linger to the connection's end (a read may still be in flight into it after Close).
   std::unique_ptr<char[]> drain_;

@@ -23,7 +23,7 @@ namespace covplan::rest {
 
 struct Env {
   Env(Backend& b, SessionManager& s, Metrics& m, const ServerConfig& c, ApiKeys* k)
-      : backend(b), sessions(s), metrics(m), config(c), keys(k) {}
+      : backend(b), sessions(s), metrics(m), config(c), keys(k), frame_json(m.frame_encodings) {}
   Backend& backend;
   SessionManager& sessions;
   Metrics& metrics;

@@ -45,25 +45,29 @@ class SseSink final : public FrameSink, public HttpEventSource {
     wake_ = std::move(wake);
     if (box_.has_pending()) wake_();
   }
-  // On the event loop: the newest frame (or the end) as SSE text.
-  std::string Next(bool* last) override {
+  // On the event loop: the newest frame (or the end) as an SSE event; the frame's JSON is shared
+  // with every other stream that sends it.
+  HttpEvent Next(bool* last) override {
     LatestValueMailbox<std::shared_ptr<const v1::Frame>>::Taken taken = box_.Take();
     if (taken.value) {
-      const std::shared_ptr<const std::string> json = json_.Get(*taken.value, input_frame_.get());
-      ++seq_;  // only the event loop touches seq_
+      HttpEvent event;
+      event.shared = json_.Get(*taken.value, input_frame_.get());
+      event.shared_from = 1;  // past its "{": the stream's seq goes first
+      ++seq_;                 // only the event loop touches seq_
       ++metrics_.frames_sent;
       // The JSON mapping writes int64 as a string; the frame's other fields follow.
-      return absl::StrCat("id: ", seq_, "\nevent: frame\ndata: {\"seq\":\"", seq_, "\",",
-                          absl::string_view(*json).substr(1), "\n\n");
+      event.text = absl::StrCat("id: ", seq_, "\nevent: frame\ndata: {\"seq\":\"", seq_, "\",");
+      event.tail = "\n\n";
+      return event;
     }
     if (taken.end) {
       *last = true;
       nlohmann::json end = {{"status", StatusCodeName(taken.end->code())},
                             {"message", std::string(taken.end->message())}};
-      return absl::StrCat("event: end\ndata: ", end.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
-                          "\n\n");
+      return HttpEvent::Text(absl::StrCat(
+          "event: end\ndata: ", end.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), "\n\n"));
     }
-    return "";
+    return {};
   }
   void Cancel() override ABSL_LOCKS_EXCLUDED(mu_) {
     {

@@ -21,6 +21,7 @@
 #include "covplan/server/session_manager.h"
 #include "covplan/server/thread_pool.h"
 #include "covplan/sync/byte_budget.h"
+#include "rpc/frame_wire_cache.h"
 
 namespace covplan {
 
@@ -30,9 +31,10 @@ struct GrpcServices::Env {
   ThreadPool& heavy;  // map builds, plans, uploads (IsHeavyMethod), shared with REST's
   ThreadPool& light;  // every other call and stream open, shared with REST's
   Metrics& metrics;
-  ApiKeys* keys;                // null: no keys, every caller is the default tenant's
-  ByteBudget* buffered;         // request bodies and upload parts held at once, shared with REST
-  std::atomic<int> uploads{0};  // upload streams open (--max-uploads)
+  ApiKeys* keys;                   // null: no keys, every caller is the default tenant's
+  ByteBudget* buffered;            // request bodies and upload parts held at once, shared with REST
+  std::atomic<int> uploads{0};     // upload streams open (--max-uploads)
+  rpc::FrameWireCache frame_wire;  // the frames' bytes, shared by every Watch and Drive stream
 };
 
 namespace rpc {

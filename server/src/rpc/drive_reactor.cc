@@ -16,8 +16,7 @@ namespace covplan::rpc {
 namespace {
 
 class DriveReactor final
-    : public SessionStreamReactor<DriveReactor, grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>,
-                                  grpc::ByteBuffer> {
+    : public SessionStreamReactor<DriveReactor, grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>> {
  public:
   DriveReactor(Env& env, grpc::CallbackServerContext* ctx) : SessionStreamReactor(env) {
     if (!Begin(ctx, "Drive")) return;

@@ -1,9 +1,9 @@
 // What the Watch and Drive reactors share: the stream's sink, its hold on the session, its stream
 // slot, and two references, the call's (OnDone) and the pool's while it opens the session; the
-// last one let go deletes the reactor. `GrpcReactor` is gRPC's reactor type, `Wire` the
-// stream's write type.
+// last one let go deletes the reactor. `GrpcReactor` is gRPC's reactor type (raw: it writes
+// grpc::ByteBuffer).
 //
-//   using Base = rpc::SessionStreamReactor<WatchReactor, grpc::ServerWriteReactor<v1::Frame>, v1::Frame>;
+//   using Base = rpc::SessionStreamReactor<WatchReactor, grpc::ServerWriteReactor<grpc::ByteBuffer>>;
 //   class WatchReactor final : public Base { ... Begin(ctx, "WatchSession"); OpenOnPool(...); };
 #ifndef COVPLAN_SERVER_RPC_SESSION_STREAM_REACTOR_H_
 #define COVPLAN_SERVER_RPC_SESSION_STREAM_REACTOR_H_
@@ -24,7 +24,7 @@
 
 namespace covplan::rpc {
 
-template <typename Reactor, typename GrpcReactor, typename Wire>
+template <typename Reactor, typename GrpcReactor>
 class SessionStreamReactor : public GrpcReactor {
  public:
   // Each reaction comes after what started it (HappensBefore(Key()) there), and OnDone after
@@ -66,7 +66,7 @@ class SessionStreamReactor : public GrpcReactor {
     }
     opened_ = true;
     rc_.cancelled = [this, ctx] { return hold_.Cancelled(ctx); };
-    sink_ = std::make_shared<StreamSink<Reactor, Wire>>(static_cast<Reactor*>(this), env_.metrics);
+    sink_ = std::make_shared<StreamSink<Reactor>>(static_cast<Reactor*>(this), env_.metrics, env_.frame_wire);
     return true;
   }
 
@@ -88,7 +88,7 @@ class SessionStreamReactor : public GrpcReactor {
   Env& env_;
   RequestContext rc_;
   SessionStreamHold hold_;
-  std::shared_ptr<StreamSink<Reactor, Wire>> sink_;
+  std::shared_ptr<StreamSink<Reactor>> sink_;
 
  private:
   void Unref() {

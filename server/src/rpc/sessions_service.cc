@@ -14,11 +14,11 @@
 namespace covplan::rpc {
 namespace {
 
-// Drive served raw (see DriveReactor).
+// Watch and Drive served raw (see StreamSink).
 using SessionsBase = v1::Sessions::WithCallbackMethod_CreateSession<
     v1::Sessions::WithCallbackMethod_GetSession<v1::Sessions::WithCallbackMethod_ListSessions<
         v1::Sessions::WithCallbackMethod_UpdateSession<v1::Sessions::WithCallbackMethod_DeleteSession<
-            v1::Sessions::WithCallbackMethod_WatchSession<v1::Sessions::WithRawCallbackMethod_Drive<
+            v1::Sessions::WithRawCallbackMethod_WatchSession<v1::Sessions::WithRawCallbackMethod_Drive<
                 v1::Sessions::WithCallbackMethod_Report<v1::Sessions::Service>>>>>>>>;
 
 class SessionsService final : public SessionsBase {
@@ -52,8 +52,8 @@ class SessionsService final : public SessionsBase {
     return Offload(env_, ctx, "DeleteSession", resp,
                    [this, req](const RequestContext& rc) { return env_.sessions.Delete(rc, req->id()); });
   }
-  grpc::ServerWriteReactor<v1::Frame>* WatchSession(grpc::CallbackServerContext* ctx,
-                                                    const v1::WatchSessionRequest* req) override {
+  grpc::ServerWriteReactor<grpc::ByteBuffer>* WatchSession(grpc::CallbackServerContext* ctx,
+                                                           const grpc::ByteBuffer* req) override {
     return NewWatchReactor(env_, ctx, *req);
   }
   grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* Drive(grpc::CallbackServerContext* ctx) override {

@@ -1,7 +1,8 @@
 // The sink of one stream of a session's frames (Watch, Drive): a latest-value mailbox between
-// the session's loop and the reactor's one write in flight.
+// the session's loop and the reactor's one write in flight. Both methods are served raw: a write
+// is the frame's bytes, serialised once for every stream (FrameWireCache), then the stream's own.
 //
-//   auto sink = std::make_shared<rpc::StreamSink<MyReactor, v1::Frame>>(reactor, metrics);
+//   auto sink = std::make_shared<rpc::StreamSink<MyReactor>>(reactor, metrics, wire_cache);
 //   session->Subscribe(sink);   // ... reactor's OnWriteDone: sink->OnWriteDone(ok)
 #ifndef COVPLAN_SERVER_RPC_STREAM_SINK_H_
 #define COVPLAN_SERVER_RPC_STREAM_SINK_H_
@@ -10,11 +11,11 @@
 #include <cstdint>
 #include <deque>
 #include <memory>
-#include <type_traits>
 #include <utility>
 #include <vector>
 
 #include <grpcpp/support/byte_buffer.h>
+#include <grpcpp/support/slice.h>
 
 #include "absl/status/status.h"
 #include "covplan/api/input_coordinates.h"
@@ -26,7 +27,7 @@
 #include "covplan/sync/happens_before.h"
 #include "covplan/sync/mutex.h"
 #include "covplan/v1/covplan.pb.h"
-#include "rpc/wire.h"
+#include "rpc/frame_wire_cache.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan::rpc {
@@ -36,12 +37,12 @@ inline constexpr size_t kMaxResultsPerFrame = size_t{2} * kMaxReportsPerMessage;
 
 // One stream of frames: the session's loop offers frames to a latest-value mailbox and the
 // reactor writes one at a time (a frame offered during a write waits; a newer one replaces it
-// and counts as skipped), then finishes once after the last write. `Wire` is the stream's write
-// type: v1::Frame, or grpc::ByteBuffer for a raw method.
-template <typename Reactor, typename Wire>
+// and counts as skipped), then finishes once after the last write.
+template <typename Reactor>
 class StreamSink final : public FrameSink {
  public:
-  StreamSink(Reactor* reactor, Metrics& metrics) : reactor_(reactor), metrics_(metrics) {}
+  StreamSink(Reactor* reactor, Metrics& metrics, FrameWireCache& wire_cache)
+      : reactor_(reactor), metrics_(metrics), wire_cache_(wire_cache) {}
 
   void Offer(std::shared_ptr<const v1::Frame> frame) override {
     if (box_.Put(std::move(frame))) ++metrics_.frames_skipped;
@@ -101,49 +102,48 @@ class StreamSink final : public FrameSink {
   // (HappensBefore just before each call).
   void Start(Taken taken) {
     if (taken.value) {
-      Prepare(**taken.value);
-      if constexpr (std::is_same_v<Wire, grpc::ByteBuffer>) {
-        ToWire(frame_, &wire_);
-        HappensBefore(reactor_);
-        reactor_->StartWrite(&wire_);
-      } else {
-        HappensBefore(reactor_);
-        reactor_->StartWrite(&frame_);
-      }
+      Encode(*taken.value);
+      HappensBefore(reactor_);
+      reactor_->StartWrite(&wire_);
     } else if (taken.end) {
       grpc::Status status = ToGrpcStatus(*taken.end);
       HappensBefore(reactor_);
       reactor_->Finish(std::move(status));
     }
   }
-  // Only the one write in flight touches frame_, wire_ and seq_.
-  void Prepare(const v1::Frame& frame) ABSL_LOCKS_EXCLUDED(mu_) {
-    frame_.CopyFrom(frame);
-    frame_.set_seq(++seq_);
+  // The frame's shared bytes, then this stream's own: its seq and the report results that go
+  // with this frame. Only the one write in flight touches wire_ and seq_.
+  void Encode(const std::shared_ptr<const v1::Frame>& frame) ABSL_LOCKS_EXCLUDED(mu_) {
+    v1::Frame own;
+    own.set_seq(++seq_);
     std::shared_ptr<const SiteFrame> input;
     {
       MutexLock lock(&mu_);
-      for (v1::ReportResult& r : results_) *frame_.add_report_results() = std::move(r);
+      for (v1::ReportResult& r : results_) *own.add_report_results() = std::move(r);
       results_.clear();
-      frame_.set_report_results_dropped(dropped_);
+      own.set_report_results_dropped(dropped_);
       dropped_ = 0;
       input = input_frame_;
     }
-    if (input) {
-      if (absl::Status s = FrameToInput(*input, &frame_); !s.ok()) {
-        spdlog::warn("frame {} not converted to input coordinates: {}", frame_.tick(), std::string(s.message()));
+    if (input && own.report_results_size() > 0) {
+      if (absl::Status s = FrameToInput(*input, &own); !s.ok()) {
+        spdlog::warn("report results of frame {} not converted to input coordinates: {}", frame->tick(),
+                     std::string(s.message()));
       }
     }
+    const grpc::Slice parts[2] = {wire_cache_.Get(frame, input.get()), grpc::Slice(own.SerializeAsString())};
+    grpc::ByteBuffer wire(parts, 2);
+    wire_.Swap(&wire);
   }
   Reactor* const reactor_;
   Metrics& metrics_;
+  FrameWireCache& wire_cache_;
   LatestValueMailbox<std::shared_ptr<const v1::Frame>> box_;
   Mutex mu_;
   std::deque<v1::ReportResult> results_ ABSL_GUARDED_BY(mu_);
   int64_t dropped_ ABSL_GUARDED_BY(mu_) = 0;
   std::shared_ptr<const SiteFrame> input_frame_ ABSL_GUARDED_BY(mu_);
-  v1::Frame frame_;
-  Wire wire_;
+  grpc::ByteBuffer wire_;
   int64_t seq_ = 0;
 };
 

@@ -2,17 +2,26 @@
 
 #include "absl/status/statusor.h"
 #include "covplan/server/live_session.h"
+#include "covplan/v1/covplan.pb.h"
 #include "rpc/session_stream_reactor.h"
+#include "rpc/wire.h"
 #include "spdlog/spdlog.h"
 
 namespace covplan::rpc {
 namespace {
 
-class WatchReactor final : public SessionStreamReactor<WatchReactor, grpc::ServerWriteReactor<v1::Frame>, v1::Frame> {
+// Served raw, as Drive is: its frames are written as the bytes every stream shares.
+class WatchReactor final : public SessionStreamReactor<WatchReactor, grpc::ServerWriteReactor<grpc::ByteBuffer>> {
  public:
-  WatchReactor(Env& env, grpc::CallbackServerContext* ctx, const v1::WatchSessionRequest& request)
-      : SessionStreamReactor(env) {
+  WatchReactor(Env& env, grpc::CallbackServerContext* ctx, const grpc::ByteBuffer& wire) : SessionStreamReactor(env) {
     if (!Begin(ctx, "WatchSession")) return;
+    v1::WatchSessionRequest request;
+    if (grpc::ByteBuffer bytes = wire; !ParseWire(&bytes, &request)) {
+      ++env_.metrics.rejected;
+      sink_->Close(absl::InvalidArgumentError(
+          "request: the bytes do not decode as the request message of /covplan.v1.Sessions/WatchSession"));
+      return;
+    }
     OpenOnPool("WatchSession", [this, request]() -> absl::Status {
       absl::StatusOr<std::shared_ptr<LiveSession>> session = env_.sessions.Find(rc_, request.id());
       if (!session.ok()) return session.status();
@@ -26,8 +35,8 @@ class WatchReactor final : public SessionStreamReactor<WatchReactor, grpc::Serve
 
 }  // namespace
 
-grpc::ServerWriteReactor<v1::Frame>* NewWatchReactor(Env& env, grpc::CallbackServerContext* ctx,
-                                                     const v1::WatchSessionRequest& request) {
+grpc::ServerWriteReactor<grpc::ByteBuffer>* NewWatchReactor(Env& env, grpc::CallbackServerContext* ctx,
+                                                            const grpc::ByteBuffer& request) {
   return new WatchReactor(env, ctx, request);
 }
 

@@ -59,6 +59,22 @@ struct HttpResponse {
   std::vector<std::pair<std::string, std::string>> headers;
 };
 
+// One event of an event stream, as the bytes `text`, then `shared` from `shared_from` on (bytes
+// other streams write too, kept alive and never copied per stream; may be null), then `tail`.
+struct HttpEvent {
+  std::string text;
+  std::shared_ptr<const std::string> shared;
+  size_t shared_from = 0;
+  std::string tail;
+  bool empty() const { return text.empty() && !shared && tail.empty(); }
+  // An event of its own bytes only.
+  static HttpEvent Text(std::string bytes) {
+    HttpEvent e;
+    e.text = std::move(bytes);
+    return e;
+  }
+};
+
 // A response of events (text/event-stream): written chunk by chunk as the source has them.
 class HttpEventSource {
  public:
@@ -66,9 +82,9 @@ class HttpEventSource {
   // Called once before the first Next; `wake` may be called from any thread, any number of
   // times, whenever Next may have something new. It must not be called after Cancel returns.
   virtual void SetWake(std::function<void()> wake) = 0;
-  // Never blocks: the next event's text, or "" when there is none yet. *last turns true with the
-  // final event (the stream ends after it).
-  virtual std::string Next(bool* last) = 0;
+  // Never blocks: the next event, or an empty one when there is none yet. *last turns true with
+  // the final event (the stream ends after it).
+  virtual HttpEvent Next(bool* last) = 0;
   // The client went away or the server stops: no more Next; release what the source holds.
   virtual void Cancel() = 0;
 };

@@ -35,6 +35,9 @@ class Metrics {
 
   std::atomic<int64_t> frames_sent{0};
   std::atomic<int64_t> frames_skipped{0};  // replaced in a stream's mailbox before they were written
+  // Frames encoded for streams (protobuf or JSON, per coordinate choice): once per frame and
+  // encoding, however many streams write it (FrameEncodingCache).
+  std::atomic<int64_t> frame_encodings{0};
   std::atomic<int64_t> streams_open{0};
   std::atomic<int64_t> map_builds{0};  // maps computed (not loaded)
   std::atomic<int64_t> map_loads{0};   // maps read back from the store
