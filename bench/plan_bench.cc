@@ -18,6 +18,7 @@
 //   plan_bench                   # 20000 vertices, 5 repeats
 //   plan_bench --vertices 50000 --repeat 3
 //   plan_bench --only obstacles --repeat 3   # table 5 alone
+//   plan_bench --only live --repeat 2        # table 3 alone
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -154,30 +155,35 @@ void SearchTable(const covplan::CoverageModel& model, int repeat) {
 void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
                const std::shared_ptr<const covplan::CoverageModel>& other, int repeat) {
   std::printf(
-      "\nLive dynamics (normalised bar law, world placement), dt = 0.05: one step of the dynamics; one\n"
+      "\nLive dynamics (normalised bar law, world placement), dt = 0.05: one step of the dynamics while\n"
+      "the bars move (the first 40 steps from the depot) and once balanced; one\n"
       "frame's work on a session's loop (the step, the targets' request, the snapshot, each agent's\n"
       "wish along its shortest path to the targets last adopted); one search of every sector's world\n"
       "target, on the session's TargetWorker; and time units to imbalance < 1e-3 from the depot, after\n"
       "an agent is lost, after it rejoins at the depot, and after the density changes (medians)\n");
-  std::printf("%6s %12s %12s %12s %12s %12s %12s %12s\n", "N", "us/step", "us/frame", "us/search", "from depot",
-              "after loss", "rejoin", "density");
+  std::printf("%6s %12s %12s %12s %12s %12s %12s %12s %12s\n", "N", "us/moving", "us/step", "us/frame", "us/search",
+              "from depot", "after loss", "rejoin", "density");
   for (int n : {4, 16, 64, 256}) {
-    std::vector<double> step, frame, search, depot, loss, rejoin, density;
+    std::vector<double> moving, step, frame, search, depot, loss, rejoin, density;
     for (int r = 0; r < repeat; ++r) {
       std::vector<std::string> ids;
       for (int i = 0; i < n; ++i) ids.push_back("a" + std::to_string(i));
       covplan::LiveCoverage live =
           OrDie(covplan::LiveCoverage::Create(model, {}, ids, covplan::DepotPositions(model->map().inner_radius(), n)),
                 "live");
-      auto settle = [&] {
-        double t = 0;
+      {
+        const Clock::time_point t = Clock::now();
+        for (int s = 0; s < 40; ++s) live.Advance(0.05);
+        moving.push_back(Seconds(t) / 40);
+      }
+      auto settle = [&](double t = 0) {
         while (live.Snapshot().imbalance > 1e-3 && t < 500) {
           live.Advance(0.05);
           t += 0.05;
         }
         return t;
       };
-      depot.push_back(settle());
+      depot.push_back(settle(2));  // 2: the 40 steps above
       const Clock::time_point t = Clock::now();
       for (int s = 0; s < 40; ++s) live.Advance(0.05);
       step.push_back(Seconds(t) / 40);
@@ -209,8 +215,9 @@ void LiveTable(const std::shared_ptr<const covplan::CoverageModel>& model,
       if (!live.SetModel(other).ok()) std::exit(1);
       density.push_back(settle());
     }
-    std::printf("%6d %12.1f %12.1f %12.1f %12.2f %12.2f %12.2f %12.2f\n", n, 1e6 * Median(step), 1e6 * Median(frame),
-                1e6 * Median(search), Median(depot), Median(loss), Median(rejoin), Median(density));
+    std::printf("%6d %12.1f %12.1f %12.1f %12.1f %12.2f %12.2f %12.2f %12.2f\n", n, 1e6 * Median(moving),
+                1e6 * Median(step), 1e6 * Median(frame), 1e6 * Median(search), Median(depot), Median(loss),
+                Median(rejoin), Median(density));
   }
 }
 
@@ -262,11 +269,14 @@ void ObstaclesTable(int vertices, int repeat) {
 
 int main(int argc, char** argv) {
   int vertices = 20000, repeat = 5;
-  bool obstacles_only = false;
+  bool obstacles_only = false, live_only = false;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--vertices")) vertices = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--repeat")) repeat = std::max(1, std::atoi(argv[i + 1]));
-    if (!std::strcmp(argv[i], "--only")) obstacles_only = !std::strcmp(argv[i + 1], "obstacles");
+    if (!std::strcmp(argv[i], "--only")) {
+      obstacles_only = !std::strcmp(argv[i + 1], "obstacles");
+      live_only = !std::strcmp(argv[i + 1], "live");
+    }
   }
   if (obstacles_only) {
     ObstaclesTable(vertices, repeat);
@@ -289,14 +299,16 @@ int main(int argc, char** argv) {
   }
   std::printf("coverage model built in %.3f s (median of %d): %zu quadrature cells, mass error bound %.1e\n",
               Median(build), repeat, model->mass().cells().size(), model->mass().error_bound());
-  CaseStudyTable(*model, repeat);
-  SearchTable(*model, repeat);
+  if (!live_only) {
+    CaseStudyTable(*model, repeat);
+    SearchTable(*model, repeat);
+  }
   const auto moved = std::make_shared<const covplan::CoverageModel>(
       OrDie(covplan::CoverageModel::Create(map, region,
                                            DensityOf(R"({"type": "gaussian_mixture", "floor": 0.2, "components": [
           {"weight": 4000, "mean": [85, 15], "covariance": [[60, 0], [0, 60]]}]})")),
             "model"));
   LiveTable(model, moved, std::max(1, repeat / 2));
-  ObstaclesTable(vertices, std::max(1, repeat / 2));
+  if (!live_only) ObstaclesTable(vertices, std::max(1, repeat / 2));
   return 0;
 }
