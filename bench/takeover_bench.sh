@@ -2,7 +2,8 @@
 # Take-over of many sessions: three covplan-server replicas on one PostgreSQL (started here in a
 # temporary directory, as user postgres when run as root), N sessions of 3 agents at 20 Hz created
 # through replica 1, then kill -9 of replica 1; prints how long until each session answers 200 on
-# a surviving replica (the median and the last).
+# a surviving replica (the median and the last). Each replica may run all N (--max-sessions; the
+# default is 64).
 #   bash bench/takeover_bench.sh [sessions=60] [build=build]
 set -euo pipefail
 n=${1:-60}
@@ -26,7 +27,7 @@ ports=()
 for i in 0 1 2; do
   hp=$((pgport + 1 + i))
   "$server" --store "$url" --grpc-port 0 --http-port "$hp" --data-dir "$work/d$i" --default-vertices 1500 \
-    --session-save-seconds 0.2 --log-level warn > "$work/r$i.log" 2>&1 &
+    --session-save-seconds 0.2 --max-sessions "$((n + 8))" --log-level warn > "$work/r$i.log" 2>&1 &
   pids+=($!)
   ports+=("$hp")
 done
