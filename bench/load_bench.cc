@@ -204,9 +204,9 @@ struct StreamStats {
   void AddTo(Samples& into) const { into.Add(latency, frames, skipped); }
 };
 
-// The frame's tick and publish time, read from its bytes without parsing the rest: a watcher
-// that parsed every frame whole (bars, agents) cost the shared cores more than the server did at
-// 10,000 watchers, so the benchmark would have measured its own client.
+// The frame's tick and publish time, read from its bytes without parsing the rest: the client
+// shares the server's cores, and 10,000 watchers parsing every frame whole (bars, agents) would
+// spend them on the benchmark's own side.
 struct FrameHead {
   int64_t tick = 0;
   double time_ms = 0;
